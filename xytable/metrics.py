@@ -1,0 +1,162 @@
+"""Tracking and contouring metrics of a run, in m.
+
+The circle metrics follow the circular test of ISO 230-4: radii about the
+least-squares centre, over whole revolutions.  :mod:`xytable.circular` builds
+the full two-direction report on the same functions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+# Axis reversals on a circle about its centre: X turns where x is extreme.
+REVERSAL_ANGLES_DEG = {0.0: "x", 90.0: "y", 180.0: "x", 270.0: "y"}
+SPIKE_WINDOW_DEG = 30.0  # half-width of the window searched for a reversal spike
+BASELINE_ORDER = 2  # Fourier order of the baseline: centre offset and ovality are not spikes
+
+
+def tracking_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s: float = 0.0) -> dict[str, Any]:
+    """RMS and max of the tracking error ref - pos, (n, 2) each, over t >= from_s."""
+    sel = t >= from_s
+    err = ref[sel] - pos[sel]
+    norm = np.hypot(err[:, 0], err[:, 1])
+    axes = {
+        name: {
+            "rms_tracking_error_m": float(np.sqrt(np.mean(err[:, i] ** 2))),
+            "max_tracking_error_m": float(np.max(np.abs(err[:, i]))),
+        }
+        for i, name in enumerate("xy")
+    }
+    return {
+        "rms_tracking_error_m": float(np.sqrt(np.mean(norm**2))),
+        "max_tracking_error_m": float(np.max(norm)),
+        "axes": axes,
+    }
+
+
+def fit_circle(xy: np.ndarray, iterations: int = 20) -> tuple[float, float, float]:
+    """Least-squares circle of points ``xy`` (n, 2): centre and radius minimising sum (|p - c| - R)^2.
+
+    Starts from the algebraic (Kasa) fit and refines with Gauss-Newton.
+    """
+    x, y = xy[:, 0], xy[:, 1]
+    a = np.column_stack([x, y, np.ones_like(x)])
+    (p, q, s), *_ = np.linalg.lstsq(a, x**2 + y**2, rcond=None)
+    c = np.array([p / 2.0, q / 2.0])
+    radius = math.sqrt(s + c @ c)
+    for _ in range(iterations):
+        d = xy - c
+        r = np.hypot(d[:, 0], d[:, 1])
+        jac = np.column_stack([-d[:, 0] / r, -d[:, 1] / r, -np.ones_like(r)])
+        step, *_ = np.linalg.lstsq(jac, -(r - radius), rcond=None)
+        c = c + step[:2]
+        radius += step[2]
+        if np.max(np.abs(step)) < 1e-15:
+            break
+    return float(c[0]), float(c[1]), float(radius)
+
+
+def polar(xy: np.ndarray, centre: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Angle in degrees [0, 360) and radius about ``centre`` for points (n, 2)."""
+    d = xy - np.asarray(centre)
+    return np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 360.0, np.hypot(d[:, 0], d[:, 1])
+
+
+def _wrap(deg: np.ndarray) -> np.ndarray:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def _fourier(theta_deg: np.ndarray, order: int) -> np.ndarray:
+    th = np.radians(theta_deg)
+    cols = [np.ones_like(th)]
+    for k in range(1, order + 1):
+        cols += [np.cos(k * th), np.sin(k * th)]
+    return np.column_stack(cols)
+
+
+def reversal_spikes(
+    theta_deg: np.ndarray,
+    r: np.ndarray,
+    t: np.ndarray,
+    *,
+    window_deg: float = SPIKE_WINDOW_DEG,
+    order: int = BASELINE_ORDER,
+) -> tuple[list[dict[str, Any]], np.ndarray]:
+    """Spikes of the radius r(theta) at the four axis reversals, and the residual r - baseline.
+
+    The baseline is a Fourier series of ``order`` fitted to the samples
+    outside every window of +-``window_deg`` about a reversal.  A spike's
+    height is the signed residual of largest magnitude inside its window
+    (positive outwards); its width is the contiguous stretch around the peak
+    where the residual is at least half the height, in degrees and seconds.
+    Samples must be in time order (n,) each.
+    """
+    near = np.zeros(len(r), dtype=bool)
+    for angle in REVERSAL_ANGLES_DEG:
+        near |= np.abs(_wrap(theta_deg - angle)) <= window_deg
+    if np.count_nonzero(~near) < 4 * (2 * order + 1):
+        raise ValueError("too few samples outside the reversal windows to fit a baseline")
+    basis = _fourier(theta_deg, order)
+    coef, *_ = np.linalg.lstsq(basis[~near], r[~near], rcond=None)
+    resid = r - basis @ coef
+    spikes = []
+    for angle, axis in REVERSAL_ANGLES_DEG.items():
+        inside = np.abs(_wrap(theta_deg - angle)) <= window_deg
+        idx = np.flatnonzero(inside)
+        if len(idx) == 0:
+            continue
+        peak = idx[np.argmax(np.abs(resid[idx]))]
+        height = float(resid[peak])
+        half = 0.5 * abs(height)
+        lo = hi = peak
+        while lo > 0 and inside[lo - 1] and abs(resid[lo - 1]) >= half:
+            lo -= 1
+        while hi < len(r) - 1 and inside[hi + 1] and abs(resid[hi + 1]) >= half:
+            hi += 1
+        width_deg = float(abs(np.sum(_wrap(np.diff(theta_deg[lo : hi + 1]))))) if hi > lo else 0.0
+        spikes.append(
+            {
+                "axis": axis,
+                "angle_deg": angle,
+                "peak_angle_deg": float(theta_deg[peak]),
+                "height_m": height,
+                "width_deg": width_deg,
+                "width_s": float(t[hi] - t[lo]),
+            }
+        )
+    return spikes, resid
+
+
+def steady_revolutions(t: np.ndarray, period_s: float, *, settle_s: float) -> np.ndarray:
+    """Boolean mask of the whole revolutions after ``settle_s``; refuses a run too short for one."""
+    n_rev = math.floor((t[-1] + (t[1] - t[0]) - settle_s) / period_s + 1e-9)
+    if n_rev < 1:
+        raise ValueError(
+            f"duration {t[-1] + (t[1] - t[0]):.3g} s holds no whole revolution of {period_s:.3g} s "
+            f"after the {settle_s:.3g} s run-in"
+        )
+    return (t >= settle_s) & (t < settle_s + n_rev * period_s)
+
+
+def circle_metrics(
+    t: np.ndarray, pos: np.ndarray, *, period_s: float, settle_s: float, nominal_radius_m: float
+) -> dict[str, Any]:
+    """Circular deviation and reversal spikes of the actual path over whole steady revolutions."""
+    sel = steady_revolutions(t, period_s, settle_s=settle_s)
+    xy = pos[sel]
+    cx, cy, radius = fit_circle(xy)
+    theta, r = polar(xy, (cx, cy))
+    spikes, _ = reversal_spikes(theta, r, t[sel])
+    return {
+        "circular_deviation_m": float(r.max() - r.min()),
+        "max_reversal_spike_m": float(max(abs(s["height_m"]) for s in spikes)),
+        "reversal_spikes": spikes,
+        "fitted_centre_m": [cx, cy],
+        "fitted_radius_m": radius,
+        "mean_radial_deviation_m": radius - nominal_radius_m,
+        "evaluated_from_s": float(t[sel][0]),
+        "evaluated_revolutions": round(float(np.count_nonzero(sel) * (t[1] - t[0]) / period_s)),
+    }
