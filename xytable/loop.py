@@ -74,12 +74,21 @@ class Driver(Protocol):
 
 
 class ServoDriver:
-    """The two-axis cascade servo following a sampled reference, with the one-sample hold delay."""
+    """The two-axis cascade servo following a sampled reference, with the one-sample hold delay.
 
-    def __init__(self, *, axes: tuple[AxisServo, AxisServo], ref: np.ndarray) -> None:
+    A stable loop saturates the amplifier only briefly (a step's first tens of
+    ms); ``max_saturated_samples`` in a row means the gains make the loop
+    unstable, and the run stops with a :class:`DivergenceError`.
+    """
+
+    def __init__(
+        self, *, axes: tuple[AxisServo, AxisServo], ref: np.ndarray, max_saturated_samples: int = 2000
+    ) -> None:
         self.axes = axes
         self.ref = ref
         self._held = (0.0, 0.0)
+        self.max_saturated_samples = max_saturated_samples
+        self._saturated = 0
 
     def command(self, k: int) -> tuple[float, float]:
         return self._held
@@ -87,7 +96,16 @@ class ServoDriver:
     def observe(self, k: int, q: tuple[float, float], v: tuple[float, float], trace: Trace) -> None:
         ax, ay = self.axes
         ref = self.ref[k]
-        self._held = (ax.update(ref[0], q[0], v[0]), ay.update(ref[1], q[1], v[1]))
+        self._held = u = (ax.update(ref[0], q[0], v[0]), ay.update(ref[1], q[1], v[1]))
+        if abs(u[0]) >= ax.force_limit_n or abs(u[1]) >= ay.force_limit_n:
+            self._saturated += 1
+            if self._saturated > self.max_saturated_samples:
+                raise DivergenceError(
+                    f"the loop diverged: the amplifier has been saturated for {self._saturated} samples in a row "
+                    f"(sample {k}); the gains kp/kv/ti make the cascade unstable"
+                )
+        else:
+            self._saturated = 0
         trace.pos_meas[k] = (ax.x_meas, ay.x_meas)
         trace.vel_meas[k] = (ax.v_meas, ay.v_meas)
         trace.u_r[k] = (ax.u_r, ay.u_r)
@@ -124,6 +142,8 @@ class StepLoop:
         substeps: int,
         n_samples: int,
         travel_m: float,
+        gear_rad_per_m: float,
+        torque_limit_n_m: float,
         ref: np.ndarray | None = None,
         ref_vel: np.ndarray | None = None,
     ) -> None:
@@ -135,19 +155,32 @@ class StepLoop:
         self.n_samples = n_samples
         self.n_steps = n_samples * substeps
         self.travel_m = travel_m
+        self.gear = gear_rad_per_m
+        self.torque_limit = torque_limit_n_m
         self.trace = Trace.empty(n_samples)
         if ref is not None:
             self.trace.ref[:] = ref
         if ref_vel is not None:
             self.trace.ref_vel[:] = ref_vel
         self._cmd_step = -1
-        self._cmd = (0.0, 0.0)
+        self._cmd = self.ctrl = (0.0, 0.0)
         self._observed = -1
 
     def command(self, step: int) -> tuple[float, float]:
-        """The force applied over physics step ``step``; asked once per step of the driver."""
+        """The force (N) applied over physics step ``step``; the driver is asked once per step.
+
+        The force goes through the motor as MuJoCo applies it: torque
+        ``ctrl = f / gear`` clamped to the amplifier limit, then ``gear * ctrl``,
+        so both plants see the same floating-point force.  ``self.ctrl`` holds
+        the torques (N.m).
+        """
         if step != self._cmd_step:
-            self._cmd = self.driver.command(min(step // self.substeps, self.n_samples - 1))
+            f0, f1 = self.driver.command(min(step // self.substeps, self.n_samples - 1))
+            g, lim = self.gear, self.torque_limit
+            c0 = min(max(f0 / g, -lim), lim)
+            c1 = min(max(f1 / g, -lim), lim)
+            self.ctrl = (c0, c1)
+            self._cmd = (g * c0, g * c1)
             self._cmd_step = step
         return self._cmd
 

@@ -62,7 +62,6 @@ class MujocoPlant:
         self.timestep_s = float(self.model.opt.timestep)
         self.substeps = substeps_per_sample(self.model, params.controller.sample_s)
         self.mass_kg = axis_masses(self.model)
-        self.gear = tuple(float(g) for g in self.model.actuator_gear[:, 0])
 
     # Named accessors for the state after a run.
     @property
@@ -75,17 +74,32 @@ class MujocoPlant:
 
     @property
     def tool_position(self) -> tuple[float, float, float]:
-        """World position of the tool site (m)."""
+        """World position of the tool site (m) for the current state."""
+        mujoco.mj_kinematics(self.model, self.data)
         return tuple(float(c) for c in self.data.site("tool").xpos)  # type: ignore[return-value]
 
-    def run(self, loop: StepLoop, start_m: tuple[float, float]) -> None:
+    def run(
+        self,
+        loop: StepLoop,
+        start_m: tuple[float, float],
+        *,
+        chunk_steps: int | None = None,
+        between: Callable[[mujoco.MjModel, mujoco.MjData], None] | None = None,
+    ) -> None:
+        """Run ``loop`` from rest at ``start_m``.
+
+        By default in one ``mj_step(model, data, n)`` call.  With
+        ``chunk_steps``, in chunks of that many steps with ``between(model,
+        data)`` called after each (e.g. to render a frame); the callbacks stay
+        installed, so ``between`` may call ``mj_forward`` without advancing
+        the controller.
+        """
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:] = start_m
         qpos, qvel, ctrl, qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_passive
         dt = self.timestep_s
         inv_dt = 1.0 / dt
-        g0, g1 = self.gear
         address = d._address
 
         def passive(_m: mujoco.MjModel, d_: mujoco.MjData) -> None:
@@ -101,15 +115,23 @@ class MujocoPlant:
             if d_._address != address:
                 return
             step = int(d_.time * inv_dt + 0.5)
-            f0, f1 = loop.command(step)
-            ctrl[0] = f0 / g0
-            ctrl[1] = f1 / g1
+            loop.command(step)
+            ctrl[0], ctrl[1] = loop.ctrl
             q0, q1 = qpos.tolist()
             v0, v1 = qvel.tolist()
             loop.observe(step, d_.time, q0, q1, v0, v1)
 
         with installed_callbacks(passive=passive, control=control):
-            mujoco.mj_step(m, d, loop.n_steps)
+            if chunk_steps is None:
+                mujoco.mj_step(m, d, loop.n_steps)
+            else:
+                done = 0
+                while done < loop.n_steps:
+                    n = min(chunk_steps, loop.n_steps - done)
+                    mujoco.mj_step(m, d, n)
+                    done += n
+                    if between is not None:
+                        between(m, d)
         raise_on_warnings(d)
 
 

@@ -68,7 +68,7 @@ def fig_trajectory(runs: Sequence[RunResult], path: Path, title: str) -> str:
     ax.set_title(title)
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3)
-    if "circular_deviation_m" in runs[0].metrics:
+    if all(r.metrics.get("circular_deviation_m") is not None for r in runs):
         for r in runs:  # radial error about the fitted centre, one steady revolution
             m, tr = r.metrics, r.trace
             sel = tr.t >= m["evaluated_from_s"]

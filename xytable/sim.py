@@ -119,6 +119,8 @@ def run(
         substeps=plant_obj.substeps,
         n_samples=n,
         travel_m=params.table.travel_m,
+        gear_rad_per_m=params.table.gear_rad_per_m,
+        torque_limit_n_m=params.motor.torque_limit_n_m,
         ref=ref,
         ref_vel=ref_vel,
     )
@@ -179,6 +181,8 @@ def run_open_loop(
         substeps=plant_obj.substeps,
         n_samples=len(force_n),
         travel_m=params.table.travel_m,
+        gear_rad_per_m=params.table.gear_rad_per_m,
+        torque_limit_n_m=params.motor.torque_limit_n_m,
     )
     plant_obj.run(loop, start_m)
     return loop.trace

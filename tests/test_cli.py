@@ -1,0 +1,74 @@
+"""The command line: outputs, and bad input refused with status 2 and nothing written."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import xytable
+from xytable.cli import main
+from xytable.loop import TRACE_FIELDS
+
+
+def test_run_writes_trace_metrics_and_figures(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "circle", "--compensator", "model", "--duration", "4", "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"trace.npz", "metrics.json", "fig06_x_position.png", "fig07_xy_trajectory.png"} <= names
+    tr = np.load(out / "trace.npz")
+    n = len(tr["t"])
+    assert n == 16000
+    for f in ("ref", "pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "friction"):
+        assert tr[f].shape == (n, 2)
+    assert set(TRACE_FIELDS) | {"t"} == set(tr.files)
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("rms_tracking_error_m", "max_tracking_error_m", "circular_deviation_m", "max_reversal_spike_m"):
+        assert math.isfinite(m[key]) and m[key] > 0
+    assert set(m["axes"]) == {"x", "y"}
+    # the measured position is the true one quantized to 0.25 mm
+    assert np.max(np.abs(tr["pos_meas"] - tr["pos"])) <= 0.125e-3 + 1e-12
+
+
+def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
+    none = xytable.run("circle", compensator="none").metrics
+    model = xytable.run("circle", compensator="model").metrics
+    assert model["max_reversal_spike_m"] <= 0.6 * none["max_reversal_spike_m"]
+    assert model["circular_deviation_m"] < none["circular_deviation_m"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["run", "circle", "--duration", "-1"], "duration"),
+        (["run", "circle", "--duration", "nan"], "duration"),
+        (["run", "ellipse"], "ellipse"),
+        (["run", "circle", "--compensator", "magic"], "magic"),
+        (["run", "circle", "--radius", "-0.1"], "radius"),
+        (["run", "circle", "--kp", "nan"], "kp"),
+        (["run", "steps", "--radius", "0.1"], "radius"),
+        (["run", "circle", "--kp", "4000", "--duration", "1"], "diverged"),
+    ],
+)
+def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, argv, named):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main([*argv, "--out", str(out)]))
+    assert exc.value.code == 2
+    assert named in capsys.readouterr().err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # no temporary left behind either
+
+
+def test_short_circle_says_why_it_has_no_circle_metrics(tmp_path, capsys):
+    assert main(["run", "circle", "--duration", "1", "--out", str(tmp_path / "o"), "--plant", "analytic"]) == 0
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["circular_deviation_m"] is None and "revolution" in m["circle_metrics_note"]
+    assert "no circle metrics" in capsys.readouterr().err
+
+
+def test_compare_plants_json(capsys):
+    assert main(["compare-plants", "--json", "--duration", "1"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["max_position_deviation_m"] <= 1e-6 and rep["max_velocity_deviation_m"] <= 1e-6
+    assert {"max_position_deviation_m", "max_velocity_deviation_m"} <= set(rep["fine_step"])
