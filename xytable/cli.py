@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from xytable import cli_more
 from xytable.compensator import COMPENSATORS, WeightsError
 from xytable.loop import DivergenceError
 from xytable.plant import MujocoWarningError
@@ -141,15 +142,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_compare_plants)
 
-    from xytable import cli_more
-
     cli_more.register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:  # everything after it belongs to train/train.py's own parser
+        args = argparse.Namespace(func=cli_more.cmd_train, rest=argv[1:])
+    else:
+        args = parser.parse_args(argv)
     try:
         return int(args.func(args))
     except (UsageError, WeightsError, DivergenceError, MujocoWarningError, ValueError) as exc:

@@ -211,7 +211,7 @@ class StepLoop:
                 f"+-{lim} m travel; check the gains"
             )
         tr = self.trace
-        tr.t[k] = t
+        tr.t[k] = step * self.timestep_s  # exact sample times, not the engine's accumulated clock
         tr.pos[k] = (q0, q1)
         tr.vel[k] = (v0, v1)
         self.driver.observe(k, (q0, q1), (v0, v1), tr)

@@ -7,6 +7,7 @@ the full two-direction report on the same functions.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -159,4 +160,43 @@ def circle_metrics(
         "mean_radial_deviation_m": radius - nominal_radius_m,
         "evaluated_from_s": float(t[sel][0]),
         "evaluated_revolutions": round(float(np.count_nonzero(sel) * (t[1] - t[0]) / period_s)),
+    }
+
+
+def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
+    """Settling errors of a step-pulse run, per reference edge and axis.
+
+    After each edge the axis moves, decelerates and sticks; friction shows
+    as the error left while it should be at rest.  The settling error is the
+    mean |ref - pos| over the second half of the interval to the next edge;
+    the final error is the error just before that edge.  A start away from
+    the reference counts as an edge at t = 0; a last interval cut short by
+    the end of the run is left out.
+    """
+    steps = []
+    for i, axis in enumerate("xy"):
+        edges = (np.flatnonzero(np.diff(ref[:, i]) != 0) + 1).tolist()
+        if ref[0, i] != pos[0, i]:
+            edges.insert(0, 0)
+        bounds = [*edges, len(t)]
+        gaps = np.diff(bounds)
+        if len(gaps) > 1 and gaps[-1] < np.median(gaps[:-1]):
+            bounds.pop()
+        for start, stop in itertools.pairwise(bounds):
+            lo = start + (stop - start) // 2
+            err = ref[lo:stop, i] - pos[lo:stop, i]
+            steps.append(
+                {
+                    "axis": axis,
+                    "t_s": float(t[start]),
+                    "settling_error_m": float(np.mean(np.abs(err))),
+                    "final_error_m": float(err[-1]),
+                }
+            )
+    if not steps:
+        raise ValueError("the reference has no step edges")
+    return {
+        "step_settling_error_m": float(np.mean([s["settling_error_m"] for s in steps])),
+        "max_step_settling_error_m": float(np.max([s["settling_error_m"] for s in steps])),
+        "steps": steps,
     }

@@ -15,7 +15,7 @@ import numpy as np
 from xytable.compensator import NNWeights, load_weights, make_compensator
 from xytable.controller import AxisServo
 from xytable.loop import ForceDriver, ServoDriver, StepLoop, Trace
-from xytable.metrics import circle_metrics, tracking_metrics
+from xytable.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.params import Params
 from xytable.plant import AnalyticPlant, Plant, make_plant
 from xytable.trajectories import Circle, Trajectory, make_trajectory
@@ -152,6 +152,8 @@ def evaluate(result: RunResult) -> dict[str, Any]:
             )
         except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
             out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
+    else:
+        out.update(step_metrics(tr.t, tr.ref, tr.pos))
     return out
 
 
