@@ -42,3 +42,68 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--circle-duration", type=finite_float("circle-duration"), help="s (default 6)")
     p.add_argument("--steps-duration", type=finite_float("steps-duration"), help="s (default 4)")
     p.set_defaults(func=cmd_reproduce)
+
+    register_circular(sub)
+
+
+def cmd_circular_test(args: argparse.Namespace) -> int:
+    import json
+    import shutil
+    import tempfile
+
+    from xytable import circular
+    from xytable.cli import UsageError, load_cli_weights
+    from xytable.plots import fig_polar
+
+    reports: dict[str, dict] = {}
+    if args.from_csv is not None:
+        if args.radius is None:
+            raise UsageError("--from-csv needs --radius, the nominal radius in m")
+        centre = None
+        if args.centre is not None:
+            try:
+                cx, cy = (float(v) for v in args.centre.split(","))
+            except ValueError:
+                raise UsageError(f"--centre must be X,Y in m, got {args.centre!r}") from None
+            centre = (cx, cy)
+        t, xy = circular.read_path_csv(args.from_csv)
+        rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
+        rep["conditions"].update({"source": str(args.from_csv), "compensator": None})
+        reports["measured"] = rep
+    else:
+        names = args.compensator.split(",")
+        weights = load_cli_weights(args) if "nn" in names else None
+        for name in names:
+            if name not in ("none", "model", "nn"):
+                raise UsageError(f"unknown compensator {name!r}: choose from none, model, nn")
+            reports[name] = circular.simulate(
+                compensator=name, radius_m=args.radius or 0.1, feed_m_s=args.feed, weights=weights
+            )
+    main_report = circular.strip_private(next(iter(reports.values())))
+    if len(reports) > 1:
+        main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory(prefix=".xytable-", dir=out.parent if out.parent.exists() else None) as tmp:
+        tmp_dir = Path(tmp)
+        (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
+        (tmp_dir / "report.md").write_text(circular.markdown(reports))
+        fig_polar(reports, tmp_dir / "polar.png")
+        out.mkdir(parents=True, exist_ok=True)
+        for name in ("report.json", "report.md", "polar.png"):
+            shutil.move(tmp_dir / name, out / name)
+    print((out / "report.md").read_text())
+    return 0
+
+
+def register_circular(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from xytable.cli import finite_float
+
+    p = sub.add_parser("circular-test", help="ISO 230-4 circular test: simulated cw+ccw, or a measured CSV")
+    p.add_argument("--compensator", default="none", help="none, model, nn, or a comma list to overlay")
+    p.add_argument("--weights", type=Path, help="NN weights file (default: the shipped one)")
+    p.add_argument("--radius", type=finite_float("radius"), help="nominal radius in m (default 0.1)")
+    p.add_argument("--feed", type=finite_float("feed"), default=0.1 * 2 * 3.141592653589793 * 0.5, help="m/s")
+    p.add_argument("--from-csv", type=Path, help="measured path: header t,x,y in s and m")
+    p.add_argument("--centre", help="X,Y of the centre in m (default: least squares)")
+    p.add_argument("--out", type=Path, default=Path("out/circular-test"))
+    p.set_defaults(func=cmd_circular_test)

@@ -92,8 +92,8 @@ def reversal_spikes(
     outside every window of +-``window_deg`` about a reversal.  A spike's
     height is the signed residual of largest magnitude inside its window
     (positive outwards); its width is the contiguous stretch around the peak
-    where the residual is at least half the height, in degrees and seconds.
-    Samples must be in time order (n,) each.
+    where the residual is at least half the height, in degrees, and in
+    seconds at the path's median angular speed.  Samples (n,) each, in time order.
     """
     near = np.zeros(len(r), dtype=bool)
     for angle in REVERSAL_ANGLES_DEG:
@@ -103,6 +103,7 @@ def reversal_spikes(
     basis = _fourier(theta_deg, order)
     coef, *_ = np.linalg.lstsq(basis[~near], r[~near], rcond=None)
     resid = r - basis @ coef
+    deg_per_s = float(np.median(np.abs(_wrap(np.diff(theta_deg))) / np.diff(t)))  # feed as angular speed
     spikes = []
     for angle, axis in REVERSAL_ANGLES_DEG.items():
         inside = np.abs(_wrap(theta_deg - angle)) <= window_deg
@@ -111,13 +112,18 @@ def reversal_spikes(
             continue
         peak = idx[np.argmax(np.abs(resid[idx]))]
         height = float(resid[peak])
-        half = 0.5 * abs(height)
-        lo = hi = peak
-        while lo > 0 and inside[lo - 1] and abs(resid[lo - 1]) >= half:
+        # Width in angle, walking out from the peak through the window's samples
+        # sorted by angle (robust to a path that starts at a reversal).
+        rel = _wrap(theta_deg[idx] - theta_deg[peak])
+        order = np.argsort(rel, kind="stable")
+        rel, big = rel[order], np.abs(resid[idx][order]) >= 0.5 * abs(height)
+        at = int(np.searchsorted(rel, 0.0))
+        lo, hi = at, at
+        while lo > 0 and big[lo - 1]:
             lo -= 1
-        while hi < len(r) - 1 and inside[hi + 1] and abs(resid[hi + 1]) >= half:
+        while hi < len(rel) - 1 and big[hi + 1]:
             hi += 1
-        width_deg = float(abs(np.sum(_wrap(np.diff(theta_deg[lo : hi + 1]))))) if hi > lo else 0.0
+        width_deg = float(rel[hi] - rel[lo])
         spikes.append(
             {
                 "axis": axis,
@@ -125,7 +131,7 @@ def reversal_spikes(
                 "peak_angle_deg": float(theta_deg[peak]),
                 "height_m": height,
                 "width_deg": width_deg,
-                "width_s": float(t[hi] - t[lo]),
+                "width_s": width_deg / deg_per_s,
             }
         )
     return spikes, resid

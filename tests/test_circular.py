@@ -1,0 +1,141 @@
+"""The ISO 230-4 circular test on synthetic paths with known answers, and on the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from xytable import circular
+from xytable.cli import main
+
+R = 0.1
+
+
+def path(*, n=3600, centre=(0.0, 0.0), radius=R, clockwise=False, form=None, spikes=(), revs=1.0):
+    """A circle of ``revs`` revolutions; ``form(theta_rad)`` and Gaussian spikes (deg, height m, sigma deg) add to r."""
+    theta = np.linspace(0, 2 * math.pi * revs, n, endpoint=True)
+    r = np.full(n, radius)
+    if form is not None:
+        r = r + form(theta)
+    deg = np.degrees(theta) % 360
+    for angle, height, sigma in spikes:
+        d = (deg - angle + 180) % 360 - 180
+        r = r + height * np.exp(-0.5 * (d / sigma) ** 2)
+    s = -1.0 if clockwise else 1.0
+    xy = np.column_stack([centre[0] + r * np.cos(theta), centre[1] + s * r * np.sin(theta)])
+    return np.linspace(0, 2.0 * revs, n), xy
+
+
+def test_perfect_circle_has_zero_deviation():
+    rep = circular.evaluate_paths([path()], nominal_radius_m=R)
+    assert rep["ccw"]["circular_deviation_m"] == pytest.approx(0, abs=1e-12)
+    assert rep["mean_radial_deviation_m"] == pytest.approx(0, abs=1e-12)
+    assert rep["hysteresis_m"] is None
+
+
+def test_offset_centre_is_recovered():
+    rep = circular.evaluate_paths([path(centre=(0.012, -0.007))], nominal_radius_m=R)
+    assert rep["ccw"]["centre_m"] == pytest.approx([0.012, -0.007], abs=1e-12)
+    assert rep["ccw"]["circular_deviation_m"] == pytest.approx(0, abs=1e-12)
+
+
+def test_known_form_error_gives_known_g():
+    a = 20e-6  # three-lobed form: r = R + a cos(3 theta), G = 2a
+    rep = circular.evaluate_paths([path(form=lambda th: a * np.cos(3 * th))], nominal_radius_m=R)
+    assert rep["ccw"]["circular_deviation_m"] == pytest.approx(2 * a, rel=1e-3)
+    assert rep["ccw"]["radial_deviation_max_m"] == pytest.approx(a, rel=1e-3)
+
+
+def test_injected_spikes_are_found_with_height_and_width():
+    spikes = [(0, 30e-6, 3.0), (90, -20e-6, 3.0), (180, 40e-6, 3.0), (270, 25e-6, 3.0)]
+    rep = circular.evaluate_paths([path(spikes=spikes)], nominal_radius_m=R)
+    found = {s["angle_deg"]: s for s in rep["ccw"]["reversal_spikes"]}
+    fwhm = 2 * math.sqrt(2 * math.log(2)) * 3.0
+    for angle, height, _ in spikes:
+        assert found[angle]["height_m"] == pytest.approx(height, rel=0.05)
+        assert found[angle]["width_deg"] == pytest.approx(fwhm, rel=0.1)
+        assert found[angle]["width_s"] == pytest.approx(fwhm / 360 * 2.0, rel=0.1)
+    assert [found[a]["axis"] for a in (0, 90, 180, 270)] == ["x", "y", "x", "y"]
+
+
+def test_cw_and_ccw_give_hysteresis():
+    ccw = path(radius=R + 5e-6)
+    cw = path(radius=R - 5e-6, clockwise=True)
+    rep = circular.evaluate_paths([ccw, cw], nominal_radius_m=R)
+    assert rep["ccw"]["direction"] == "ccw" and rep["cw"]["direction"] == "cw"
+    assert rep["hysteresis_m"] == pytest.approx(10e-6, rel=1e-3)
+    assert rep["bidirectional_deviation_m"] == pytest.approx(10e-6, rel=1e-3)
+
+
+def _write(p, t, xy):
+    p.write_text(
+        "t,x,y\n" + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, (b, c) in zip(t, xy, strict=True))
+    )
+
+
+def test_csv_with_both_directions_matches_independent_least_squares(tmp_path):
+    least_squares = pytest.importorskip("scipy.optimize").least_squares
+    form = lambda th: 15e-6 * np.cos(2 * th + 0.3)  # noqa: E731
+    t1, ccw = path(centre=(0.003, 0.001), form=form, spikes=[(90, 30e-6, 4.0)], revs=1.1)
+    theta_end = math.atan2(ccw[-1, 1] - 0.001, ccw[-1, 0] - 0.003)
+    t2, cw = path(centre=(0.003, 0.001), form=form, clockwise=True, revs=1.1)
+    rot = np.array([[math.cos(theta_end), -math.sin(theta_end)], [math.sin(theta_end), math.cos(theta_end)]])
+    cw = (cw - (0.003, 0.001)) @ rot.T + (0.003, 0.001)  # start the cw pass where the ccw pass ended
+    t = np.concatenate([t1, t1[-1] + 1e-3 + t2[1:]])
+    xy = np.concatenate([ccw, cw[1:]])
+    csv_path = tmp_path / "measured.csv"
+    _write(csv_path, t, xy)
+    out = tmp_path / "ct"
+    assert main(["circular-test", "--from-csv", str(csv_path), "--radius", str(R), "--out", str(out)]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert {"cw", "ccw", "bidirectional_deviation_m", "hysteresis_m", "mean_radial_deviation_m"} <= set(rep)
+    assert (out / "polar.png").stat().st_size > 10000
+
+    ccw_xy = xy[: len(t1)]  # independent: scipy's geometric fit over the first whole revolution
+    ang = np.unwrap(np.arctan2(ccw_xy[:, 1] - 0.001, ccw_xy[:, 0] - 0.003))
+    one = ccw_xy[ang - ang[0] <= 2 * math.pi]
+    fit = least_squares(lambda p: np.hypot(one[:, 0] - p[0], one[:, 1] - p[1]) - p[2], [0, 0, R]).x
+    r = np.hypot(one[:, 0] - fit[0], one[:, 1] - fit[1])
+    assert rep["ccw"]["circular_deviation_m"] == pytest.approx(r.max() - r.min(), rel=0.05)
+    spike = next(s for s in rep["ccw"]["reversal_spikes"] if s["angle_deg"] == 90)
+    assert spike["height_m"] == pytest.approx(30e-6, rel=0.25)
+
+
+@pytest.mark.parametrize(
+    ("content", "named"),
+    [
+        ("t,x\n0,1\n", "missing column 'y'"),
+        ("t,x,y\n0,0.1,0\n1,abc,0\n", "line 3, column 'x'"),
+        ("t,x,y\n0,0.1,0\n1,0.1,0.01\n", "too few samples"),
+        ("", "empty"),
+    ],
+)
+def test_malformed_csv_exits_2_and_writes_nothing(tmp_path, capsys, content, named):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(content)
+    out = tmp_path / "ct"
+    assert main(["circular-test", "--from-csv", str(bad), "--radius", "0.1", "--out", str(out)]) == 2
+    assert named in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_radius_that_does_not_fit_is_refused(tmp_path, capsys):
+    t, xy = path()
+    _write(tmp_path / "p.csv", t, xy)
+    code = main(
+        ["circular-test", "--from-csv", str(tmp_path / "p.csv"), "--radius", "100", "--out", str(tmp_path / "o")]
+    )
+    assert code == 2 and "radius 100" in capsys.readouterr().err
+
+
+def test_simulated_circular_test_reports_both_directions(tmp_path):
+    out = tmp_path / "ct"
+    assert main(["circular-test", "--compensator", "none,model", "--out", str(out)]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    for d in ("cw", "ccw"):
+        assert len(rep[d]["reversal_spikes"]) == 4
+        assert rep[d]["circular_deviation_m"] > 0
+    assert rep["conditions"]["compensator"] == "none" and rep["conditions"]["feed_m_s"] > 0
+    assert rep["compared"]["model"]["bidirectional_deviation_m"] < rep["bidirectional_deviation_m"]
+    assert rep["hysteresis_m"] > 0
