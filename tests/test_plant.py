@@ -6,10 +6,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 import xytable
-from xytable.loop import ForceDriver, StepLoop
+from xytable.loop import ForceDriver
 from xytable.model import check_model, load_model, model_path, substeps_per_sample
 from xytable.params import Params
 from xytable.plant import MujocoPlant, MujocoWarningError
+from xytable.sim import make_loop
 from xytable.twin import compare_plants
 
 
@@ -69,6 +70,10 @@ def test_quantized_runs_agree_between_plants():
     assert_allclose(a.pos, b.pos, atol=1e-6)
 
 
+def _loop(plant, driver, n):
+    return make_loop(plant, driver, n)
+
+
 def test_controller_runs_once_per_step_even_with_extra_forward_calls():
     p = Params()
     plant = MujocoPlant(p)
@@ -78,17 +83,7 @@ def test_controller_runs_once_per_step_even_with_extra_forward_calls():
         def observe(self, k, q, v, trace):
             calls.append(k)
 
-    loop = StepLoop(
-        driver=Counting(np.zeros((50, 2))),
-        friction=p.friction,
-        mass_kg=plant.mass_kg,
-        timestep_s=plant.timestep_s,
-        substeps=1,
-        n_samples=50,
-        travel_m=p.table.travel_m,
-        gear_rad_per_m=p.table.gear_rad_per_m,
-        torque_limit_n_m=p.motor.torque_limit_n_m,
-    )
+    loop = _loop(plant, Counting(np.zeros((50, 2))), 50)
     forwards = []
 
     def forward_twice(m, d):  # as a renderer or a user would, with the callbacks installed
@@ -107,18 +102,7 @@ def _run_raising(plant):
             if k == 10:
                 raise ZeroDivisionError("inside the callback")
 
-    p = plant.params
-    loop = StepLoop(
-        driver=Boom(np.zeros((20, 2))),
-        friction=p.friction,
-        mass_kg=plant.mass_kg,
-        timestep_s=plant.timestep_s,
-        substeps=1,
-        n_samples=20,
-        travel_m=p.table.travel_m,
-        gear_rad_per_m=p.table.gear_rad_per_m,
-        torque_limit_n_m=p.motor.torque_limit_n_m,
-    )
+    loop = _loop(plant, Boom(np.zeros((20, 2))), 20)
     plant.run(loop, (0.0, 0.0))
 
 
@@ -143,17 +127,6 @@ def test_mujoco_warning_fails_the_run():
         def command(self, k):
             return (float("nan"), 0.0) if k == 3 else (0.0, 0.0)
 
-    p = plant.params
-    loop = StepLoop(
-        driver=NaNDriver(force),
-        friction=p.friction,
-        mass_kg=plant.mass_kg,
-        timestep_s=plant.timestep_s,
-        substeps=1,
-        n_samples=10,
-        travel_m=p.table.travel_m,
-        gear_rad_per_m=p.table.gear_rad_per_m,
-        torque_limit_n_m=p.motor.torque_limit_n_m,
-    )
+    loop = _loop(plant, NaNDriver(force), 10)
     with pytest.raises(MujocoWarningError, match="MuJoCo warned"):
         plant.run(loop, (0.0, 0.0))

@@ -14,7 +14,7 @@ import numpy as np
 
 from xytable.compensator import NNWeights, load_weights, make_compensator
 from xytable.controller import AxisServo
-from xytable.loop import ForceDriver, ServoDriver, StepLoop, Trace
+from xytable.loop import Driver, ForceDriver, ServoDriver, StepLoop, Trace
 from xytable.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.params import Params
 from xytable.plant import AnalyticPlant, Plant, make_plant
@@ -65,6 +65,26 @@ class RunResult:
         return out
 
 
+def make_loop(
+    plant: Plant, driver: Driver, n_samples: int, *, ref: np.ndarray | None = None, ref_vel: np.ndarray | None = None
+) -> StepLoop:
+    """The per-step loop for ``plant`` (its timestep, inertia and parameters) and ``driver``."""
+    p = plant.params
+    return StepLoop(
+        driver=driver,
+        friction=p.friction,
+        mass_kg=plant.mass_kg,
+        timestep_s=plant.timestep_s,
+        substeps=plant.substeps,
+        n_samples=n_samples,
+        travel_m=p.table.travel_m,
+        gear_rad_per_m=p.table.gear_rad_per_m,
+        torque_limit_n_m=p.motor.torque_limit_n_m,
+        ref=ref,
+        ref_vel=ref_vel,
+    )
+
+
 def _check_duration(duration_s: float) -> None:
     if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) or not math.isfinite(duration_s):
         raise ValueError(f"duration must be a finite number of seconds, got {duration_s!r}")
@@ -111,19 +131,7 @@ def run(
         )
         for mass in params.axis_mass_kg
     )
-    loop = StepLoop(
-        driver=ServoDriver(axes=axes, ref=ref),  # type: ignore[arg-type]
-        friction=params.friction,
-        mass_kg=plant_obj.mass_kg,
-        timestep_s=plant_obj.timestep_s,
-        substeps=plant_obj.substeps,
-        n_samples=n,
-        travel_m=params.table.travel_m,
-        gear_rad_per_m=params.table.gear_rad_per_m,
-        torque_limit_n_m=params.motor.torque_limit_n_m,
-        ref=ref,
-        ref_vel=ref_vel,
-    )
+    loop = make_loop(plant_obj, ServoDriver(axes=axes, ref=ref), n, ref=ref, ref_vel=ref_vel)  # type: ignore[arg-type]
     plant_obj.run(loop, traj.start_m)
     result = RunResult(
         scenario=traj.name,
@@ -175,17 +183,7 @@ def run_open_loop(
     if not np.all(np.isfinite(force_n)):
         raise ValueError("force_n contains NaN or infinite values")
     plant_obj = make_plant(plant, params) if isinstance(plant, str) else plant
-    loop = StepLoop(
-        driver=ForceDriver(force_n),
-        friction=params.friction,
-        mass_kg=plant_obj.mass_kg,
-        timestep_s=plant_obj.timestep_s,
-        substeps=plant_obj.substeps,
-        n_samples=len(force_n),
-        travel_m=params.table.travel_m,
-        gear_rad_per_m=params.table.gear_rad_per_m,
-        torque_limit_n_m=params.motor.torque_limit_n_m,
-    )
+    loop = make_loop(plant_obj, ForceDriver(force_n), len(force_n))
     plant_obj.run(loop, start_m)
     return loop.trace
 
