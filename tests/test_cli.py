@@ -72,3 +72,16 @@ def test_compare_plants_json(capsys):
     rep = json.loads(capsys.readouterr().out)
     assert rep["max_position_deviation_m"] <= 1e-6 and rep["max_velocity_deviation_m"] <= 1e-6
     assert {"max_position_deviation_m", "max_velocity_deviation_m"} <= set(rep["fine_step"])
+
+
+def test_a_failure_while_writing_leaves_nothing(tmp_path):
+    from xytable.output import staged_output
+
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError), staged_output(out) as stage:
+        (stage / "metrics.json").write_text("{}")
+        raise RuntimeError("figure failed")
+    assert list(tmp_path.iterdir()) == []
+    with staged_output(out) as stage:
+        (stage / "metrics.json").write_text("{}")
+    assert [p.name for p in out.iterdir()] == ["metrics.json"]

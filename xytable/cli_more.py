@@ -1,8 +1,9 @@
-"""Subcommands beyond run and compare-plants: train and reproduce."""
+"""Subcommands beyond run and compare-plants: train, reproduce and circular-test."""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -48,12 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def cmd_circular_test(args: argparse.Namespace) -> int:
     import json
-    import shutil
-    import tempfile
 
     from xytable import circular
     from xytable.cli import UsageError, load_cli_weights
+    from xytable.output import staged_output
     from xytable.plots import fig_polar
+    from xytable.trajectories import Circle
 
     reports: dict[str, dict] = {}
     if args.from_csv is not None:
@@ -77,20 +78,19 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
             if name not in ("none", "model", "nn"):
                 raise UsageError(f"unknown compensator {name!r}: choose from none, model, nn")
             reports[name] = circular.simulate(
-                compensator=name, radius_m=args.radius or 0.1, feed_m_s=args.feed, weights=weights
+                compensator=name,
+                radius_m=args.radius or Circle().radius_m,
+                feed_m_s=args.feed or 2 * math.pi * Circle().radius_m * Circle().frequency_hz,
+                weights=weights,
             )
     main_report = circular.strip_private(next(iter(reports.values())))
     if len(reports) > 1:
         main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
     out = Path(args.out)
-    with tempfile.TemporaryDirectory(prefix=".xytable-", dir=out.parent if out.parent.exists() else None) as tmp:
-        tmp_dir = Path(tmp)
+    with staged_output(out) as tmp_dir:
         (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
         (tmp_dir / "report.md").write_text(circular.markdown(reports))
         fig_polar(reports, tmp_dir / "polar.png")
-        out.mkdir(parents=True, exist_ok=True)
-        for name in ("report.json", "report.md", "polar.png"):
-            shutil.move(tmp_dir / name, out / name)
     print((out / "report.md").read_text())
     return 0
 
@@ -102,7 +102,7 @@ def register_circular(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--compensator", default="none", help="none, model, nn, or a comma list to overlay")
     p.add_argument("--weights", type=Path, help="NN weights file (default: the shipped one)")
     p.add_argument("--radius", type=finite_float("radius"), help="nominal radius in m (default 0.1)")
-    p.add_argument("--feed", type=finite_float("feed"), default=0.1 * 2 * 3.141592653589793 * 0.5, help="m/s")
+    p.add_argument("--feed", type=finite_float("feed"), help="m/s (default: the default circle's, 0.314 m/s)")
     p.add_argument("--from-csv", type=Path, help="measured path: header t,x,y in s and m")
     p.add_argument("--centre", help="X,Y of the centre in m (default: least squares)")
     p.add_argument("--out", type=Path, default=Path("out/circular-test"))

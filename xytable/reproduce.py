@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from xytable.compensator import NNWeights, load_weights
 from xytable.nn_data import fit_report
+from xytable.output import staged_output
 from xytable.params import Params
 from xytable.plots import run_figures
 from xytable.sim import RunResult, run
@@ -77,7 +76,6 @@ def reproduce(
     weights = weights or load_weights()
     params = params or Params()
     durations_s = durations_s or {}
-    out = Path(out_dir)
     results: dict[str, dict[str, RunResult]] = {}
     for case in ("circle", "steps"):
         results[case] = {
@@ -92,15 +90,10 @@ def reproduce(
     summary["nn_fit"] = fit_report(weights, friction=params.friction, controller=params.controller)
     summary["weights"] = {k: weights.meta.get(k) for k in ("seed", "final_loss", "train_seconds")}
     summary["claims"] = claims(summary)
-    with tempfile.TemporaryDirectory(prefix=".xytable-", dir=out.parent if out.parent.exists() else None) as tmp:
-        tmp_dir = Path(tmp)
-        names = ["summary.json", "summary.md"]
+    with staged_output(out_dir) as tmp_dir:
         for case, runs in results.items():
             # without and with the network, as the paper's figures; the oracle is in the tables
-            names += run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case])
+            run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case])
         (tmp_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         (tmp_dir / "summary.md").write_text(summary_markdown(summary))
-        out.mkdir(parents=True, exist_ok=True)
-        for name in names:
-            shutil.move(tmp_dir / name, out / name)
     return summary

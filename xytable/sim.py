@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +14,7 @@ from xytable.compensator import NNWeights, load_weights, make_compensator
 from xytable.controller import AxisServo
 from xytable.loop import Driver, ForceDriver, ServoDriver, StepLoop, Trace
 from xytable.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.output import staged_output
 from xytable.params import Params
 from xytable.plant import AnalyticPlant, Plant, make_plant
 from xytable.trajectories import Circle, Trajectory, make_trajectory
@@ -48,20 +47,14 @@ class RunResult:
     def save(self, out_dir: Path | str, *, figures: bool = True) -> Path:
         """Write trace.npz, metrics.json and figures to ``out_dir``, all or nothing."""
         out = Path(out_dir)
-        files = {"trace.npz": None, "metrics.json": None}
-        with tempfile.TemporaryDirectory(prefix=".xytable-", dir=out.parent if out.parent.exists() else None) as tmp:
-            tmp_dir = Path(tmp)
+        with staged_output(out) as tmp_dir:
             np.savez_compressed(tmp_dir / "trace.npz", **self.trace.as_dict())
             doc = {**self.describe(), **self.metrics}
             (tmp_dir / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
             if figures:
                 from xytable.plots import run_figures
 
-                for name in run_figures([self], tmp_dir):
-                    files[name] = None
-            out.mkdir(parents=True, exist_ok=True)
-            for name in files:
-                shutil.move(tmp_dir / name, out / name)  # a rename when tmp is beside out
+                run_figures([self], tmp_dir)
         return out
 
 
