@@ -8,7 +8,7 @@
   carriage rides on the X carriage, so the X motor moves both.
 
   Friction and damping are zero here on purpose: the Karnopp/Stribeck friction
-  of Eqs. 2-6 is injected by xytable through mjcb_passive.
+  of Eqs. 2-6 is injected by xytable's callback into qfrc_passive.
 -->
 <mujoco model="xytable">
   <compiler angle="radian" autolimits="true"/>
@@ -16,6 +16,10 @@
   <!-- 250 us: the paper's sampling time.  Euler is semi-implicit (velocity
        first, then position), the discretization the analytic twin repeats. -->
   <option timestep="0.00025" integrator="Euler"/>
+
+  <!-- Two words for xytable's compiled engine: a marker and the address of
+       the run's context, so its process-global callback can tell runs apart. -->
+  <size nuserdata="2"/>
 
   <default>
     <default class="xytable">

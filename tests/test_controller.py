@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from xytable.controller import AxisServo, NoCompensator, Quantizer
-from xytable.loop import ServoDriver, Trace
+from xytable.controller import AxisServo, NoCompensator, Quantizer, measure, servo_law
+from xytable.loop import ServoDriver
 from xytable.params import ControllerParams, Params, cascade_margins
+from xytable.plant import AnalyticPlant
+from xytable.sim import make_loop
 
 
 def test_quantizer_has_4096_levels_and_saturates():
@@ -36,32 +38,48 @@ def _servo(**kw):
 
 def test_pi_law_by_hand():
     s = _servo(quantize=False)
-    u = s.update(x_ref=1e-3, x=0.0, v=0.0)
+    u_r, u, integral = servo_law(1e-3, 0.0, 0.0, 0.0, 0.0, s.gains)
     ev = 6.0 * 1e-3
-    assert u == pytest.approx(10.0 * 40.0 * (ev + ev * 250e-6 / 0.04))
-    assert s.integral_m == pytest.approx(ev * 250e-6)
+    assert u == u_r == pytest.approx(10.0 * 40.0 * (ev + ev * 250e-6 / 0.04))
+    assert integral == pytest.approx(ev * 250e-6)
 
 
 def test_saturation_stops_the_integrator():
     s = _servo(quantize=False)
+    integral = 0.0
     for _ in range(100):
-        u = s.update(x_ref=0.1, x=0.0, v=0.0)
+        _, u, integral = servo_law(0.1, 0.0, 0.0, integral, 0.0, s.gains)
     assert u == pytest.approx(Params().force_limit_n)
-    assert s.integral_m == 0.0
+    assert integral == 0.0
+    # ... but it integrates again once the error would pull the force back out of the limit
+    _, u, integral = servo_law(-0.1, 0.0, 0.0, integral, 0.0, s.gains)
+    assert u == -Params().force_limit_n and integral == 0.0
+    _, u, integral = servo_law(0.0, 0.0, 0.01, 0.0, 200.0, s.gains)  # compensator pushes + past the limit
+    assert u == Params().force_limit_n and integral < 0.0
+
+
+def test_measure_quantizes_both_converters_or_neither():
+    on, off = _servo().sensors, _servo(quantize=False).sensors
+    assert measure(0.12e-3, 0.0149, on) == (0.0, 0.01)
+    assert measure(0.13e-3, -0.0151, on) == (pytest.approx(0.25e-3), -0.02)
+    assert measure(0.12e-3, 0.0149, off) == (0.12e-3, 0.0149)
 
 
 def test_hold_delays_the_command_by_exactly_one_sample():
-    ax = [_servo(quantize=False) for _ in range(2)]
-    ref = np.zeros((3, 2))
-    ref[1] = 1e-3
-    drv = ServoDriver(axes=tuple(ax), ref=ref)
-    tr = Trace.empty(3)
-    assert drv.command(0) == (0.0, 0.0)
-    drv.observe(0, (0.0, 0.0), (0.0, 0.0), tr)
-    assert drv.command(1) == (0.0, 0.0)  # reference zero at sample 0
-    drv.observe(1, (0.0, 0.0), (0.0, 0.0), tr)
-    f = drv.command(2)  # computed at sample 1 from the 1 mm step, applied at sample 2
-    assert f[0] > 0 and f[0] == tr.u_r[1, 0]
+    p = Params().with_changes(controller={"quantize": False})
+    plant = AnalyticPlant(p)
+    ref = np.zeros((4, 2))
+    ref[1:] = 1e-3  # the reference steps at sample 1
+    axes = tuple(
+        AxisServo(params=p.controller, mass_kg=m, force_limit_n=p.force_limit_n, compensator=NoCompensator())
+        for m in p.axis_mass_kg
+    )
+    loop = make_loop(plant, ServoDriver(axes=axes, ref=ref), 4)
+    plant.run(loop, (0.0, 0.0))
+    tr = loop.trace
+    assert tr.u_r[0, 0] == 0.0 and tr.u_r[1, 0] > 0.0  # computed at sample 1 ...
+    assert tr.force[1, 0] == 0.0  # ... not applied during sample 1 ...
+    assert tr.force[2, 0] == pytest.approx(tr.u_r[1, 0], rel=1e-12)  # ... but over sample 2
 
 
 def test_cascade_is_stable_and_well_damped():

@@ -3,10 +3,12 @@
 import mujoco
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 import xytable
-from xytable.loop import ForceDriver
+from xytable.controller import AxisServo, NoCompensator
+from xytable.fast import FastUnavailable
+from xytable.loop import ForceDriver, ServoDriver
 from xytable.model import check_model, load_model, model_path, substeps_per_sample
 from xytable.params import Params
 from xytable.plant import MujocoPlant, MujocoWarningError
@@ -70,63 +72,84 @@ def test_quantized_runs_agree_between_plants():
     assert_allclose(a.pos, b.pos, atol=1e-6)
 
 
-def _loop(plant, driver, n):
-    return make_loop(plant, driver, n)
+class Counting:
+    """A compensator that records the samples it is asked about (and can fail on one)."""
+
+    name = "counting"
+
+    def __init__(self, fail_at=None):
+        self.calls = 0
+        self.fail_at = fail_at
+
+    def reset(self):
+        self.calls = 0
+
+    def __call__(self, v_meas):
+        if self.calls == self.fail_at:
+            raise ZeroDivisionError("inside the callback")
+        self.calls += 1
+        return 0.0
 
 
-def test_controller_runs_once_per_step_even_with_extra_forward_calls():
-    p = Params()
-    plant = MujocoPlant(p)
-    calls = []
+def _servo_loop(plant, comp, n):
+    p = plant.params
+    axes = tuple(
+        AxisServo(params=p.controller, mass_kg=m, force_limit_n=p.force_limit_n, compensator=c)
+        for m, c in zip(p.axis_mass_kg, (comp, NoCompensator()), strict=True)
+    )
+    return make_loop(plant, ServoDriver(axes=axes, ref=np.zeros((n, 2))), n)
 
-    class Counting(ForceDriver):
-        def observe(self, k, q, v, trace):
-            calls.append(k)
 
-    loop = _loop(plant, Counting(np.zeros((50, 2))), 50)
-    forwards = []
-
-    def forward_twice(m, d):  # as a renderer or a user would, with the callbacks installed
+@pytest.mark.parametrize("engine", ["python", "fast"])
+def test_controller_runs_once_per_sample_even_with_extra_forward_calls(engine):
+    def forward_twice(m, d):  # as a renderer or a user would, with the callback installed
         mujoco.mj_forward(m, d)
         mujoco.mj_forward(m, d)
         forwards.append(d.time)
 
+    forwards = []
+    plant = MujocoPlant(Params(), engine="python")
+    comp = Counting()
+    loop = _servo_loop(plant, comp, 50)
     plant.run(loop, (0.0, 0.0), chunk_steps=3, between=forward_twice)
     assert len(forwards) == 17
-    assert calls == list(range(50))
-
-
-def _run_raising(plant):
-    class Boom(ForceDriver):
-        def observe(self, k, q, v, trace):
-            if k == 10:
-                raise ZeroDivisionError("inside the callback")
-
-    loop = _loop(plant, Boom(np.zeros((20, 2))), 20)
-    plant.run(loop, (0.0, 0.0))
+    assert comp.calls == 50
+    plain = MujocoPlant(Params(), engine=engine)
+    ref_loop = _servo_loop(plain, NoCompensator(), 50)
+    plain.run(ref_loop, (0.0, 0.0))
+    assert_array_equal(loop.trace.pos, ref_loop.trace.pos)  # the extra calls changed nothing
 
 
 def test_callback_exception_reaches_caller_and_callbacks_are_removed():
-    plant = MujocoPlant(Params())
+    plant = MujocoPlant(Params(), engine="python")
+    loop = _servo_loop(plant, Counting(fail_at=10), 20)
     with pytest.raises(ZeroDivisionError, match="inside the callback"):
-        _run_raising(plant)
+        plant.run(loop, (0.0, 0.0), chunk_steps=5)
     assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_passive() is None
-    assert plant.data.time == pytest.approx(10 * 250e-6)  # stopped where it failed
+    assert plant.data.time == pytest.approx(15 * 250e-6)  # stopped at the end of the chunk where it failed
+    assert len(loop.rows) == 10
 
 
-def test_callbacks_removed_after_a_normal_run():
-    xytable.run("circle", duration_s=0.05, metrics=False)
+def test_custom_compensator_needs_the_python_engine():
+    plant = MujocoPlant(Params(), engine="fast")
+    with pytest.raises(FastUnavailable, match="Counting"):
+        plant.run(_servo_loop(plant, Counting(), 5), (0.0, 0.0))
+    auto = MujocoPlant(Params())
+    with pytest.warns(RuntimeWarning, match="Python engine"):
+        auto.run(_servo_loop(auto, Counting(), 5), (0.0, 0.0))
+    assert auto.engine_used == "python"
+
+
+@pytest.mark.parametrize("engine", ["python", "fast"])
+def test_callbacks_removed_after_a_normal_run(engine):
+    xytable.run("circle", duration_s=0.05, metrics=False, engine=engine)
     assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_passive() is None
 
 
-def test_mujoco_warning_fails_the_run():
-    plant = MujocoPlant(Params())
+@pytest.mark.parametrize("engine", ["python", "fast"])
+def test_mujoco_warning_fails_the_run(engine):
     force = np.zeros((10, 2))
-
-    class NaNDriver(ForceDriver):
-        def command(self, k):
-            return (float("nan"), 0.0) if k == 3 else (0.0, 0.0)
-
-    loop = _loop(plant, NaNDriver(force), 10)
+    force[3, 0] = np.nan  # run_open_loop refuses this; the loop itself passes it to MuJoCo
+    plant = MujocoPlant(Params(), engine=engine)
     with pytest.raises(MujocoWarningError, match="MuJoCo warned"):
-        plant.run(loop, (0.0, 0.0))
+        plant.run(make_loop(plant, ForceDriver(force), 10), (0.0, 0.0))

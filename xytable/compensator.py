@@ -129,32 +129,66 @@ def load_weights(path: Path | str | None = None) -> NNWeights:
     return weights_from_dict(doc, where=str(path))
 
 
+def mlp_5_5_1(a: float, b: float, c: float, d: float, e: float, w1: Any, b1: Any, w2: Any, b2: float) -> float:
+    """Kernel: the 5-5-1 network on one window, newest velocity ``a`` first.
+
+    ``w1`` (5, 5) already includes 1/input_scale and ``w2`` (5,), ``b2`` the
+    output scale; rows of tuples in Python, arrays in the compiled engine.
+    """
+    out = b2
+    for j in range(N_HIDDEN):
+        r = w1[j]
+        out += w2[j] * math.tanh(r[0] * a + r[1] * b + r[2] * c + r[3] * d + r[4] * e + b1[j])
+    return out
+
+
 class NNCompensator:
-    """The network in the loop, on Python floats: about 3 us per axis and sample."""
+    """The network in the loop, on Python floats.
+
+    The quantized velocity takes few values, so the same five-sample window
+    recurs for long stretches: a window equal to the previous one returns the
+    previous output (seven samples in eight on the default circle), and other
+    windows are memoized.  Either way the floats are those of evaluating the
+    network afresh.
+    """
 
     name = "nn"
+    MEMO_SIZE = 1 << 16
 
     def __init__(self, weights: NNWeights) -> None:
         s = 1.0 / weights.input_scale_m_s
-        # Fold the input scale into W1 and keep rows as tuples for fast float math.
-        self._w1 = tuple(tuple(float(w) * s for w in row) for row in weights.w1)
-        self._b1 = tuple(float(b) for b in weights.b1)
-        self._w2 = tuple(float(w) * weights.output_scale_n for w in weights.w2[0])
-        self._b2 = float(weights.b2[0]) * weights.output_scale_n
+        # Fold the scales into the weights and keep rows as tuples for fast float math.
+        self.w1 = tuple(tuple(float(w) * s for w in row) for row in weights.w1)
+        self.b1 = tuple(float(b) for b in weights.b1)
+        self.w2 = tuple(float(w) * weights.output_scale_n for w in weights.w2[0])
+        self.b2 = float(weights.b2[0]) * weights.output_scale_n
+        self._memo: dict[tuple[float, ...], float] = {}
         self.reset()
 
     def reset(self) -> None:
         self._hist = [0.0] * N_INPUTS  # the table starts at rest
+        self._last, self._run = 0.0, N_INPUTS  # the newest input, and how many in a row equal it
+        self._out = self._evaluate(tuple(self._hist))
+
+    def _evaluate(self, window: tuple[float, ...]) -> float:
+        out = self._memo.get(window)
+        if out is None:
+            if len(self._memo) >= self.MEMO_SIZE:
+                self._memo.clear()
+            out = self._memo[window] = mlp_5_5_1(*window, self.w1, self.b1, self.w2, self.b2)
+        return out
 
     def __call__(self, v_meas: float) -> float:
+        if v_meas == self._last:
+            if self._run >= N_INPUTS:  # the window was all v_meas and stays so
+                return self._out
+            self._run += 1
+        else:
+            self._last, self._run = v_meas, 1
         hist = self._hist
         hist.pop()
         hist.insert(0, v_meas)
-        a, b, c, d, e = hist
-        tanh = math.tanh
-        out = self._b2
-        for (w0, w1, w2, w3, w4), bias, wo in zip(self._w1, self._b1, self._w2, strict=True):
-            out += wo * tanh(w0 * a + w1 * b + w2 * c + w3 * d + w4 * e + bias)
+        self._out = out = self._evaluate(tuple(hist))
         return out
 
 

@@ -14,30 +14,88 @@ computation delay).  Forces are at the carriage, in N.
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from xytable.friction import slip_force
 from xytable.params import ControllerParams, FrictionParams
+
+# The functions below are kernels: plain float arithmetic that the Python
+# path calls as it is and :mod:`xytable.fast` compiles unchanged, so the two
+# engines cannot drift apart.
+
+
+def quantize_code(x: float, resolution: float, lo: int, hi: int) -> int:
+    """The converter's code for ``x``: round to the nearest level, saturate to [lo, hi]."""
+    c = math.floor(x / resolution + 0.5)
+    return lo if c < lo else hi if c > hi else c
+
+
+class Sensors(NamedTuple):
+    """The position and velocity converters of one axis, as the kernel :func:`measure` takes them."""
+
+    position_resolution_m: float
+    velocity_resolution_m_s: float
+    code_lo: int  # lowest code, -2**(bits-1)
+    code_hi: int  # highest code, 2**(bits-1) - 1
+    enabled: bool  # False: ideal sensors
+
+
+def measure(x: float, v: float, s: Sensors) -> tuple[float, float]:
+    """Kernel: what the converters read for position ``x`` (m) and velocity ``v`` (m/s)."""
+    if not s.enabled:
+        return x, v
+    rp, rv = s.position_resolution_m, s.velocity_resolution_m_s
+    return quantize_code(x, rp, s.code_lo, s.code_hi) * rp, quantize_code(v, rv, s.code_lo, s.code_hi) * rv
+
+
+class ServoGains(NamedTuple):
+    """One axis' cascade constants, as the kernel :func:`servo_law` takes them."""
+
+    kp_per_s: float  # position-loop gain
+    gain_n_s_per_m: float  # M * Kv: velocity error to force
+    ti_s: float  # integral time
+    sample_s: float
+    force_limit_n: float  # amplifier limit at the carriage
+
+
+def servo_law(
+    x_ref: float, x_meas: float, v_meas: float, integral_m: float, u_c: float, g: ServoGains
+) -> tuple[float, float, float]:
+    """Eqs. 10-12 for one sample: returns (u_r, u, the new integral of the velocity error in m)."""
+    ev = g.kp_per_s * (x_ref - x_meas) - v_meas
+    u_r = g.gain_n_s_per_m * (ev + (integral_m + ev * g.sample_s) / g.ti_s)
+    u = u_r + u_c
+    lim = g.force_limit_n
+    if u > lim:
+        u = lim
+    elif u < -lim:
+        u = -lim
+    # Conditional integration: the integrator stops while the amplifier is
+    # saturated in the direction it would push, so steps do not wind it up.
+    if u == u_r + u_c or (u > 0.0) != (ev > 0.0):
+        integral_m += ev * g.sample_s
+    return u_r, u, integral_m
 
 
 class Quantizer:
     """Mid-tread converter with ``2**bits`` levels: codes -2**(bits-1) .. 2**(bits-1)-1, saturating."""
 
+    __slots__ = ("enabled", "hi", "levels", "lo", "resolution")
+
     def __init__(self, resolution: float, bits: int, enabled: bool = True) -> None:
         self.resolution = resolution
         self.levels = 2**bits
-        self._lo = -(self.levels // 2)
-        self._hi = self.levels // 2 - 1
+        self.lo = -(self.levels // 2)
+        self.hi = self.levels // 2 - 1
         self.enabled = enabled
 
     def code(self, x: float) -> int:
-        c = math.floor(x / self.resolution + 0.5)
-        return self._lo if c < self._lo else self._hi if c > self._hi else c
+        return quantize_code(x, self.resolution, self.lo, self.hi)
 
     def __call__(self, x: float) -> float:
         if not self.enabled:
             return x
-        return self.code(x) * self.resolution
+        return quantize_code(x, self.resolution, self.lo, self.hi) * self.resolution
 
 
 class Compensator(Protocol):
@@ -76,40 +134,32 @@ class ModelCompensator:
 
 
 class AxisServo:
-    """One axis of the cascade.  ``update`` runs once per sample and returns the force for the next one."""
+    """One axis of the cascade: its constants for the kernels, and its compensator.
+
+    The loop (:mod:`xytable.loop`, or the compiled :mod:`xytable.fast`) runs
+    it once per sample: ``measure``, then the compensator on the measured
+    velocity, then ``servo_law``; the force is applied one sample later.
+    """
+
+    __slots__ = ("compensator", "force_limit_n", "gains", "sensors")
 
     def __init__(
         self, *, params: ControllerParams, mass_kg: float, force_limit_n: float, compensator: Compensator
     ) -> None:
-        self.p = params
-        self.gain_n_s_per_m = mass_kg * params.kv_rad_s
+        self.gains = ServoGains(
+            kp_per_s=params.kp_per_s,
+            gain_n_s_per_m=mass_kg * params.kv_rad_s,
+            ti_s=params.ti_s,
+            sample_s=params.sample_s,
+            force_limit_n=force_limit_n,
+        )
+        lo, hi = -(2 ** (params.adc_bits - 1)), 2 ** (params.adc_bits - 1) - 1
+        self.sensors = Sensors(
+            position_resolution_m=params.position_resolution_m,
+            velocity_resolution_m_s=params.velocity_resolution_m_s,
+            code_lo=lo,
+            code_hi=hi,
+            enabled=params.quantize,
+        )
         self.force_limit_n = force_limit_n
         self.compensator = compensator
-        self.q_pos = Quantizer(params.position_resolution_m, params.adc_bits, params.quantize)
-        self.q_vel = Quantizer(params.velocity_resolution_m_s, params.adc_bits, params.quantize)
-        self.reset()
-
-    def reset(self) -> None:
-        self.integral_m = 0.0  # integral of the velocity error
-        self.x_meas = self.v_meas = self.u_r = self.u_c = self.u = 0.0
-        self.compensator.reset()
-
-    def update(self, x_ref: float, x: float, v: float) -> float:
-        p = self.p
-        self.x_meas = xm = self.q_pos(x)
-        self.v_meas = vm = self.q_vel(v)
-        ev = p.kp_per_s * (x_ref - xm) - vm
-        u_r = self.gain_n_s_per_m * (ev + (self.integral_m + ev * p.sample_s) / p.ti_s)
-        u_c = self.compensator(vm)
-        u = u_r + u_c
-        lim = self.force_limit_n
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
-        # Conditional integration: the integrator stops while the amplifier is
-        # saturated in the direction it would push, so steps do not wind it up.
-        if u == u_r + u_c or (u > 0.0) != (ev > 0.0):
-            self.integral_m += ev * p.sample_s
-        self.u_r, self.u_c, self.u = u_r, u_c, u
-        return u

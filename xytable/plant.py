@@ -1,24 +1,29 @@
 """The two plants that a :class:`~xytable.loop.StepLoop` can drive.
 
-``MujocoPlant`` steps the MJCF with the friction in ``mjcb_passive`` and the
-controller in ``mjcb_control``; ``AnalyticPlant`` integrates the same two
-axes, M dv/dt = f - F(v), without MuJoCo.  Both call the same loop, friction
-and controller code, so a difference between them is a difference in the
-plant.
+``MujocoPlant`` steps the MJCF with the friction and the controller in
+``mjcb_control``; ``AnalyticPlant`` integrates the same two axes,
+M dv/dt = f - F(v), without MuJoCo.  Both call the same loop, friction and
+controller code, so a difference between them is a difference in the plant.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import warnings
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import mujoco
 
 from xytable.loop import StepLoop
+from xytable.mjlayout import struct_layout
 from xytable.model import axis_masses, load_model, substeps_per_sample
 from xytable.params import Params
 
-Callback = Callable[[mujoco.MjModel, mujoco.MjData], None]
+# mjfGeneric: void (*)(const mjModel*, mjData*)
+CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+CHECK_STEPS = 4000  # a callback's error or a divergence stops the run within 1 s of simulated time
 
 
 class MujocoWarningError(RuntimeError):
@@ -26,16 +31,17 @@ class MujocoWarningError(RuntimeError):
 
 
 @contextlib.contextmanager
-def installed_callbacks(*, passive: Callback, control: Callback) -> Iterator[None]:
-    """Install MuJoCo's process-global callbacks for one run, and always remove them."""
+def installed_callbacks(*, control: Any) -> Iterator[None]:
+    """Install MuJoCo's process-global control callback for one run, and always remove it."""
     if mujoco.get_mjcb_passive() is not None or mujoco.get_mjcb_control() is not None:
-        raise RuntimeError("MuJoCo callbacks are already installed: only one run at a time per process")
+        raise RuntimeError(
+            "MuJoCo callbacks are already installed: one Python-engine run at a time per process "
+            "(xytable.batch runs many in worker processes)"
+        )
     try:
-        mujoco.set_mjcb_passive(passive)
         mujoco.set_mjcb_control(control)
         yield
     finally:
-        mujoco.set_mjcb_passive(None)
         mujoco.set_mjcb_control(None)
 
 
@@ -50,12 +56,26 @@ def raise_on_warnings(data: mujoco.MjData) -> None:
         raise MujocoWarningError("MuJoCo warned during the run: " + ", ".join(hits))
 
 
+ENGINES = ("auto", "fast", "python")
+
+
 class MujocoPlant:
-    """The MJCF table stepped by MuJoCo; one ``mj_step(model, data, n)`` call per run."""
+    """The MJCF table stepped by MuJoCo with the loop in ``mjcb_control``.
+
+    ``engine`` picks the callback: ``"python"``, the reference, a ctypes
+    callback into :meth:`~xytable.loop.StepLoop.stepper`; ``"fast"``, the
+    compiled one of :mod:`xytable.fast`; ``"auto"`` (default), the compiled one
+    where it runs (numba present, built-in compensators), else Python.
+    ``engine_used`` says which ran last.
+    """
 
     name = "mujoco"
 
-    def __init__(self, params: Params, model: mujoco.MjModel | None = None) -> None:
+    def __init__(self, params: Params, model: mujoco.MjModel | None = None, *, engine: str = "auto") -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
+        self.engine = engine
+        self.engine_used: str | None = None
         self.params = params
         self.model = model if model is not None else load_model(params)
         self.data = mujoco.MjData(self.model)
@@ -88,51 +108,92 @@ class MujocoPlant:
     ) -> None:
         """Run ``loop`` from rest at ``start_m``.
 
-        By default in one ``mj_step(model, data, n)`` call.  With
-        ``chunk_steps``, in chunks of that many steps with ``between(model,
-        data)`` called after each (e.g. to render a frame); the callbacks stay
-        installed, so ``between`` may call ``mj_forward`` without advancing
-        the controller.
+        In ``mj_step(model, data, n)`` calls of ``chunk_steps`` steps (default
+        :data:`CHECK_STEPS`), with ``between(model, data)`` called after
+        each; the callback stays installed, so ``between`` may call
+        ``mj_forward`` without advancing the controller.
         """
+        if self.engine != "python":
+            from xytable import fast
+
+            try:
+                fast.run(self.model, self.data, loop, start_m, chunk_steps=chunk_steps or CHECK_STEPS, between=between)
+                self.engine_used = "fast"
+                return
+            except fast.FastUnavailable as exc:
+                if self.engine == "fast":
+                    raise
+                warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=2)
+        self._run_python(loop, start_m, chunk_steps=chunk_steps, between=between)
+        self.engine_used = "python"
+
+    def _run_python(
+        self,
+        loop: StepLoop,
+        start_m: tuple[float, float],
+        *,
+        chunk_steps: int | None,
+        between: Callable[[mujoco.MjModel, mujoco.MjData], None] | None,
+    ) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[:] = start_m
-        qpos, qvel, ctrl, qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_passive
+        # memoryviews: element access costs a tenth of numpy's in the per-step callback
+        qpos, qvel, ctrl, qfrc = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
+        clock = (ctypes.c_double * 1).from_address(d._address + struct_layout().time)
         dt = self.timestep_s
         inv_dt = 1.0 / dt
+        step_fn = loop.stepper()
         address = d._address
+        failure: list[BaseException] = []
 
-        def passive(_m: mujoco.MjModel, d_: mujoco.MjData) -> None:
-            if d_._address != address:  # callbacks are process-global: leave other MjData alone
+        # One callback does both jobs: mjcb_control runs after mj_passive has
+        # filled qfrc_passive and before mj_fwdAcceleration sums it, so the
+        # friction added here acts on this step exactly as from mjcb_passive.
+        # It is a ctypes callback, which costs a third of a bound Python one;
+        # ctypes cannot raise through MuJoCo, so an error is kept, the
+        # callback goes quiet, and the run stops at the end of the chunk.
+        def control(_m: int, d_: int) -> None:
+            if d_ != address or failure:  # callbacks are process-global: leave other MjData alone
                 return
-            step = int(d_.time * inv_dt + 0.5)
-            v0, v1 = qvel.tolist()
-            _, _, fr0, fr1 = loop.friction(step, v0, v1, dt)
-            qfrc[0] -= fr0
-            qfrc[1] -= fr1
+            try:
+                step = int(clock[0] * inv_dt + 0.5)
+                q0, q1 = qpos
+                v0, v1 = qvel
+                fr0, fr1, ctrl[0], ctrl[1] = step_fn(step, q0, q1, v0, v1, dt)
+                qfrc[0] -= fr0
+                qfrc[1] -= fr1
+            except BaseException as exc:
+                failure.append(exc)
 
-        def control(_m: mujoco.MjModel, d_: mujoco.MjData) -> None:
-            if d_._address != address:
-                return
-            step = int(d_.time * inv_dt + 0.5)
-            loop.command(step)
-            ctrl[0], ctrl[1] = loop.ctrl
-            q0, q1 = qpos.tolist()
-            v0, v1 = qvel.tolist()
-            loop.observe(step, d_.time, q0, q1, v0, v1)
-
-        with installed_callbacks(passive=passive, control=control):
-            if chunk_steps is None:
-                mujoco.mj_step(m, d, loop.n_steps)
-            else:
-                done = 0
-                while done < loop.n_steps:
-                    n = min(chunk_steps, loop.n_steps - done)
-                    mujoco.mj_step(m, d, n)
-                    done += n
-                    if between is not None:
-                        between(m, d)
+        with installed_callbacks(control=CALLBACK(control)):
+            step_in_chunks(m, d, loop.n_steps, chunk_steps or CHECK_STEPS, between, stop=lambda: bool(failure))
+        if failure:
+            raise failure[0]
         raise_on_warnings(d)
+
+
+def step_in_chunks(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    n_steps: int,
+    chunk_steps: int,
+    between: Callable[[mujoco.MjModel, mujoco.MjData], None] | None,
+    *,
+    stop: Callable[[], bool],
+) -> None:
+    """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``."""
+    if chunk_steps < 1:
+        raise ValueError(f"chunk_steps must be >= 1, got {chunk_steps}")
+    done = 0
+    while done < n_steps:
+        n = min(chunk_steps, n_steps - done)
+        mujoco.mj_step(m, d, n)
+        done += n
+        if stop():
+            return
+        if between is not None:
+            between(m, d)
 
 
 class AnalyticPlant:
@@ -162,11 +223,12 @@ class AnalyticPlant:
         dt = self.timestep_s
         n_fine = self.fine_substeps
         h = dt / n_fine
+        gear = loop.gear
+        step_fn = loop.stepper()
         for step in range(loop.n_steps):
-            for sub in range(n_fine):
-                f0, f1, fr0, fr1 = loop.friction(step, v0, v1, h, record=sub == 0)
-                if sub == 0:
-                    loop.observe(step, step * dt, q0, q1, v0, v1)
+            for _ in range(n_fine):
+                fr0, fr1, c0, c1 = step_fn(step, q0, q1, v0, v1, h)
+                f0, f1 = gear * c0, gear * c1
                 v0 += h * ((f0 - fr0) / m0)
                 v1 += h * ((f1 - fr1) / m1)
                 q0 += h * v0
@@ -177,9 +239,9 @@ class AnalyticPlant:
 Plant = MujocoPlant | AnalyticPlant
 
 
-def make_plant(name: str, params: Params) -> Plant:
+def make_plant(name: str, params: Params, *, engine: str = "auto") -> Plant:
     if name == "mujoco":
-        return MujocoPlant(params)
+        return MujocoPlant(params, engine=engine)
     if name == "analytic":
         return AnalyticPlant(params)
     raise ValueError(f"unknown plant {name!r}: choose mujoco or analytic")

@@ -34,12 +34,14 @@ class RunResult:
     params: Params
     trace: Trace
     metrics: dict[str, Any] = field(default_factory=dict)
+    engine: str | None = None  # "fast" or "python" on MuJoCo; None on the analytic twin
 
     def describe(self) -> dict[str, Any]:
         return {
             "scenario": self.scenario,
             "compensator": self.compensator,
             "plant": self.plant,
+            "engine": self.engine,
             "duration_s": self.duration_s,
             "trajectory": asdict(self.trajectory),
         }
@@ -94,6 +96,7 @@ def run(
     params: Params | None = None,
     weights: NNWeights | None = None,
     metrics: bool = True,
+    engine: str = "auto",
     **trajectory_kwargs: float,
 ) -> RunResult:
     """Run one closed-loop scenario and return its trace and metrics.
@@ -101,7 +104,8 @@ def run(
     ``scenario`` is ``"circle"``, ``"steps"`` or a trajectory object;
     ``trajectory_kwargs`` set its fields (``radius_m``, ``frequency_hz``,
     ``amplitude_m``, ``period_s``).  ``duration_s`` defaults to three periods
-    of the circle or two of the steps.
+    of the circle or two of the steps.  ``engine`` (``auto``, ``fast``,
+    ``python``) picks MuJoCo's callback when ``plant`` is ``"mujoco"``.
     """
     params = params or Params()
     if compensator == "nn" and weights is None:
@@ -110,7 +114,7 @@ def run(
     if duration_s is None:
         duration_s = DEFAULT_PERIODS[traj.name] * traj.period_s
     _check_duration(duration_s)
-    plant_obj = make_plant(plant, params) if isinstance(plant, str) else plant
+    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     c = params.controller
     n = max(1, round(duration_s / c.sample_s))
     t = np.arange(n) * c.sample_s
@@ -134,6 +138,7 @@ def run(
         trajectory=traj,
         params=params,
         trace=loop.trace,
+        engine=getattr(plant_obj, "engine_used", None),
     )
     if metrics:
         result.metrics = evaluate(result)
@@ -164,6 +169,7 @@ def run_open_loop(
     plant: str | Plant = "mujoco",
     params: Params | None = None,
     start_m: tuple[float, float] = (0.0, 0.0),
+    engine: str = "auto",
 ) -> Trace:
     """Drive either plant with a force profile ``force_n`` (n, 2), N per axis and 250 us sample.
 
@@ -175,7 +181,7 @@ def run_open_loop(
         raise ValueError(f"force_n must have shape (n, 2), got {force_n.shape}")
     if not np.all(np.isfinite(force_n)):
         raise ValueError("force_n contains NaN or infinite values")
-    plant_obj = make_plant(plant, params) if isinstance(plant, str) else plant
+    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     loop = make_loop(plant_obj, ForceDriver(force_n), len(force_n))
     plant_obj.run(loop, start_m)
     return loop.trace
