@@ -48,6 +48,8 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--kp", "nan"], "kp"),
         (["run", "steps", "--radius", "0.1"], "radius"),
         (["run", "circle", "--kp", "4000", "--duration", "1"], "diverged"),
+        (["run", "circle", "--kp", "4000", "--duration", "1", "--engine", "python"], "diverged"),
+        (["run", "circle", "--engine", "turbo"], "turbo"),
     ],
 )
 def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, argv, named):
@@ -85,3 +87,13 @@ def test_a_failure_while_writing_leaves_nothing(tmp_path):
     with staged_output(out) as stage:
         (stage / "metrics.json").write_text("{}")
     assert [p.name for p in out.iterdir()] == ["metrics.json"]
+
+
+def test_both_engines_write_the_same_trace(tmp_path, capsys):
+    for engine in ("fast", "python"):
+        argv = ["run", "steps", "--compensator", "nn", "--duration", "1", "--engine", engine]
+        assert main([*argv, "--out", str(tmp_path / engine)]) == 0
+        assert f"({engine} engine)" in capsys.readouterr().out
+    a, b = (np.load(tmp_path / e / "trace.npz") for e in ("fast", "python"))
+    for f in a.files:
+        np.testing.assert_array_equal(a[f], b[f], err_msg=f)

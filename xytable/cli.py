@@ -12,8 +12,9 @@ from typing import Any
 
 from xytable import cli_more
 from xytable.compensator import COMPENSATORS, WeightsError
+from xytable.fast import FastUnavailable
 from xytable.loop import DivergenceError
-from xytable.plant import MujocoWarningError
+from xytable.plant import ENGINES, MujocoWarningError
 
 
 class UsageError(ValueError):
@@ -100,11 +101,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         duration_s=args.duration,
         params=_params(args),
         weights=load_cli_weights(args),
+        engine=args.engine,
         **kw,
     )
     out = result.save(args.out)
     m = result.metrics
-    print(f"{result.scenario} / {result.compensator} on {result.plant}: {result.duration_s:g} s -> {out}")
+    engine = f" ({result.engine} engine)" if result.engine else ""
+    print(f"{result.scenario} / {result.compensator} on {result.plant}{engine}: {result.duration_s:g} s -> {out}")
     print(
         f"  rms tracking error {m['rms_tracking_error_m'] * 1e3:.3f} mm, max {m['max_tracking_error_m'] * 1e3:.3f} mm"
     )
@@ -133,6 +136,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run one scenario and write trace.npz, metrics.json and figures")
     add_run_options(p)
     p.add_argument("--plant", default="mujoco", choices=("mujoco", "analytic"))
+    p.add_argument(
+        "--engine",
+        default="auto",
+        choices=ENGINES,
+        help="MuJoCo callback: fast (compiled), python (reference), auto (fast where it runs)",
+    )
     p.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
     p.set_defaults(func=cmd_run)
 
@@ -155,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (UsageError, WeightsError, DivergenceError, MujocoWarningError, ValueError) as exc:
+    except (UsageError, WeightsError, DivergenceError, MujocoWarningError, FastUnavailable, ValueError) as exc:
         print(f"xytable: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,4 +1,4 @@
-"""Subcommands beyond run and compare-plants: train, reproduce and circular-test."""
+"""Subcommands beyond run and compare-plants: train, reproduce, circular-test and bench."""
 
 from __future__ import annotations
 
@@ -45,6 +45,29 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=cmd_reproduce)
 
     register_circular(sub)
+
+    p = sub.add_parser("bench", help="the loop's cost against bare mj_step and hand-written peers")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--duration", type=finite_float("duration"), default=10.0, help="simulated s per run (10)")
+    p.add_argument("--rounds", type=int, default=5, help="interleaved rounds; the median is reported (5)")
+    p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from xytable.bench import bench, format_report
+    from xytable.cli import UsageError
+
+    if args.rounds < 1:
+        raise UsageError(f"--rounds must be at least 1, got {args.rounds}")
+    if args.quick:
+        report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
+    else:
+        report = bench(duration_s=args.duration, rounds=args.rounds)
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 0
 
 
 def cmd_circular_test(args: argparse.Namespace) -> int:

@@ -289,9 +289,26 @@ class Compiled(NamedTuple):
     cached: bool  # loaded from the disk cache rather than compiled now
 
 
-@functools.cache
 def compiled() -> Compiled:
     """The compiled callback, from the disk cache if it is there; :class:`FastUnavailable` if it cannot be."""
+    result = _compile_once()
+    if isinstance(result, FastUnavailable):
+        raise result
+    return result
+
+
+@functools.cache
+def _compile_once() -> Compiled | FastUnavailable:
+    """Compile (or load) once per process; a failure is kept too, so it is not retried on every run."""
+    try:
+        return _compile()
+    except FastUnavailable as exc:
+        return exc
+    except Exception as exc:  # a numba that cannot compile this is a reason to fall back, not to crash
+        return FastUnavailable(f"the compiled engine failed to compile ({type(exc).__name__}: {exc})")
+
+
+def _compile() -> Compiled:
     try:
         import numba
         from numba import types as nt

@@ -1,0 +1,67 @@
+"""Many runs at once: batch results equal serial ones, on either engine."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from xytable.batch import RunSpec, run_batch
+from xytable.params import Params
+
+SPECS = [
+    RunSpec("circle", compensator="nn", duration_s=2.5),
+    RunSpec("steps", compensator="model", duration_s=1.0),
+    RunSpec("circle", compensator="none", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 12})),
+    RunSpec("steps", compensator="nn", duration_s=1.0, trajectory={"amplitude_m": 0.005}),
+]
+
+
+@pytest.mark.parametrize("engine", ["fast", "python"])
+def test_batch_equals_serial(engine):
+    specs = [RunSpec(**{**s.__dict__, "engine": engine}) for s in SPECS]
+    serial = [s.run() for s in specs]
+    batch = run_batch(specs, workers=2)
+    assert [r.engine for r in batch] == [engine] * len(specs)
+    for a, b in zip(serial, batch, strict=True):
+        assert (a.scenario, a.compensator, a.duration_s) == (b.scenario, b.compensator, b.duration_s)
+        assert_array_equal(a.trace.pos, b.trace.pos)
+        assert_array_equal(a.trace.u_c, b.trace.u_c)
+        assert a.metrics == b.metrics
+    assert not np.array_equal(batch[0].trace.pos[:4000], batch[2].trace.pos[:4000])  # really different runs
+
+
+def test_batch_failure_names_the_run():
+    bad = RunSpec("circle", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 4000.0}))
+    with pytest.raises(Exception, match="diverged") as info:
+        run_batch([SPECS[1], bad], workers=2)
+    assert any("batch run 1" in note for note in getattr(info.value, "__notes__", []))
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_bad_worker_count_is_refused(workers):
+    with pytest.raises(ValueError, match="workers"):
+        run_batch(SPECS, workers=workers)
+
+
+def test_bench_reports_every_method():
+    out = subprocess.run(
+        [sys.executable, "-m", "xytable.cli", "bench", "--quick", "--json"], capture_output=True, text=True, check=True
+    )
+    report = json.loads(out.stdout)
+    methods = {
+        "bare_mj_step",
+        *(f"mujoco_{e}_{c}" for e in ("python", "fast") for c in ("nn", "none", "model")),
+        "analytic",
+        "peer_numpy_euler",
+        "peer_solve_ivp",
+    }
+    assert set(report["methods"]) == methods
+    for name, m in report["methods"].items():
+        assert m["us_per_step"] > 0 and m["realtime_factor"] > 0, name
+    assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0
+    assert report["fast_vs_python_max_deviation_m"] <= 1e-9
+    assert report["peer_max_deviation_m"]["peer_numpy_euler"] < 1e-6  # an independent implementation agrees
+    assert report["batch"]["workers"] >= 1 and report["batch"]["speedup"] > 0

@@ -1,0 +1,98 @@
+"""Many independent runs at once, over all cores.
+
+MuJoCo's callbacks are process-global.  The compiled engine is built for
+that: one callback serves every MjData, each run keeps its state in its own
+context, and neither it nor ``mj_step`` holds the GIL, so runs go to threads
+and their traces need no copying back.  The Python engine holds the GIL on
+every step and allows one run per process, so its runs go to worker
+processes (forked where the platform allows, so they start with the
+parent's modules loaded).  Either way each run is the same
+:func:`xytable.sim.run` call it would be serially, so batch results equal
+serial ones.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+from xytable.compensator import NNWeights
+from xytable.params import Params
+from xytable.sim import RunResult, run
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a batch: the arguments of :func:`xytable.sim.run`."""
+
+    scenario: str = "circle"
+    compensator: str = "none"
+    duration_s: float | None = None
+    params: Params | None = None
+    weights: NNWeights | None = None
+    metrics: bool = True
+    engine: str = "auto"
+    trajectory: dict[str, float] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, period_s
+
+    def run(self) -> RunResult:
+        return run(
+            self.scenario,
+            compensator=self.compensator,
+            duration_s=self.duration_s,
+            params=self.params,
+            weights=self.weights,
+            metrics=self.metrics,
+            engine=self.engine,
+            **self.trajectory,
+        )
+
+
+def _run_spec(indexed: tuple[int, RunSpec]) -> RunResult:
+    i, spec = indexed
+    try:
+        return spec.run()
+    except Exception as exc:
+        exc.add_note(f"in batch run {i}: {spec.scenario}/{spec.compensator}")
+        raise
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[RunResult]:
+    """Run ``specs`` on ``workers`` threads or processes (default: one per core); results in the order given.
+
+    ``workers=1`` runs them here, one after the other.  The first failing run
+    raises its own exception, with a note naming the run.
+    """
+    specs = list(specs)
+    n = default_workers() if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    n = min(n, len(specs)) or 1
+    if n == 1:
+        return [_run_spec(item) for item in enumerate(specs)]
+    pool: Executor
+    if all(s.engine != "python" for s in specs) and _compiled_engine_runs():
+        pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
+    else:
+        methods = multiprocessing.get_all_start_methods()
+        context: Any = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
+    with pool:
+        return list(pool.map(_run_spec, enumerate(specs)))
+
+
+def _compiled_engine_runs() -> bool:
+    from xytable import fast
+
+    try:
+        fast.compiled()
+    except fast.FastUnavailable:
+        return False
+    return True
