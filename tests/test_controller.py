@@ -1,32 +1,36 @@
-"""Quantizers, the hold delay, and the cascade's step-level behaviour."""
+"""The converters, the PI law, the hold delay, and the cascade's stability."""
 
 import math
 
 import numpy as np
 import pytest
+from numpy.testing import assert_array_equal
 
-from xytable.controller import AxisServo, NoCompensator, Quantizer, measure, servo_law
+from xytable import nn_data
+from xytable.controller import AxisServo, NoCompensator, measure, servo_law
 from xytable.loop import ServoDriver
 from xytable.params import ControllerParams, Params, cascade_margins
 from xytable.plant import AnalyticPlant
 from xytable.sim import make_loop
 
 
-def test_quantizer_has_4096_levels_and_saturates():
-    q = Quantizer(0.25e-3, 12)
-    assert q.levels == 4096
+def test_converters_have_4096_levels_and_saturate():
+    s = _servo().sensors
     xs = np.linspace(-1.0, 1.0, 200001)
-    codes = {q.code(x) for x in xs}
+    codes = {round(measure(x, 0.0, s)[0] / 0.25e-3) for x in xs}
     assert len(codes) == 4096
     assert min(codes) == -2048 and max(codes) == 2047
-    assert q(10.0) == pytest.approx(2047 * 0.25e-3)
-    assert q(-10.0) == pytest.approx(-2048 * 0.25e-3)
-    assert q(0.12e-3) == 0.0 and q(0.13e-3) == pytest.approx(0.25e-3)  # rounds to nearest level
+    assert measure(10.0, 100.0, s) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
+    assert measure(-10.0, -100.0, s) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
     assert ControllerParams().position_range_m == pytest.approx((-0.512, 0.51175))
 
 
-def test_quantizer_disabled_passes_through():
-    assert Quantizer(0.01, 12, enabled=False)(0.123456) == 0.123456
+def test_training_data_quantizes_like_the_loop():
+    c = ControllerParams()
+    v = np.random.default_rng(1).uniform(-25.0, 25.0, 5000)
+    v[:4] = [0.005, -0.005, 0.015, 1e-9]  # exact half levels and near zero
+    s = _servo().sensors
+    assert_array_equal(nn_data.quantize(v, c), [measure(0.0, x, s)[1] for x in v])
 
 
 def _servo(**kw):

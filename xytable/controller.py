@@ -24,12 +24,6 @@ from xytable.params import ControllerParams, FrictionParams
 # engines cannot drift apart.
 
 
-def quantize_code(x: float, resolution: float, lo: int, hi: int) -> int:
-    """The converter's code for ``x``: round to the nearest level, saturate to [lo, hi]."""
-    c = math.floor(x / resolution + 0.5)
-    return lo if c < lo else hi if c > hi else c
-
-
 class Sensors(NamedTuple):
     """The position and velocity converters of one axis, as the kernel :func:`measure` takes them."""
 
@@ -41,11 +35,19 @@ class Sensors(NamedTuple):
 
 
 def measure(x: float, v: float, s: Sensors) -> tuple[float, float]:
-    """Kernel: what the converters read for position ``x`` (m) and velocity ``v`` (m/s)."""
+    """Kernel: what the converters read for position ``x`` (m) and velocity ``v`` (m/s).
+
+    Each is a mid-tread converter: it rounds to the nearest level and
+    saturates at the end codes.  Written out for both rather than as a helper
+    called twice: this runs every 250 us, where a call costs more than the
+    arithmetic.
+    """
     if not s.enabled:
         return x, v
-    rp, rv = s.position_resolution_m, s.velocity_resolution_m_s
-    return quantize_code(x, rp, s.code_lo, s.code_hi) * rp, quantize_code(v, rv, s.code_lo, s.code_hi) * rv
+    rp, rv, lo, hi = s.position_resolution_m, s.velocity_resolution_m_s, s.code_lo, s.code_hi
+    cx = math.floor(x / rp + 0.5)
+    cv = math.floor(v / rv + 0.5)
+    return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
 
 
 class ServoGains(NamedTuple):
@@ -75,27 +77,6 @@ def servo_law(
     if u == u_r + u_c or (u > 0.0) != (ev > 0.0):
         integral_m += ev * g.sample_s
     return u_r, u, integral_m
-
-
-class Quantizer:
-    """Mid-tread converter with ``2**bits`` levels: codes -2**(bits-1) .. 2**(bits-1)-1, saturating."""
-
-    __slots__ = ("enabled", "hi", "levels", "lo", "resolution")
-
-    def __init__(self, resolution: float, bits: int, enabled: bool = True) -> None:
-        self.resolution = resolution
-        self.levels = 2**bits
-        self.lo = -(self.levels // 2)
-        self.hi = self.levels // 2 - 1
-        self.enabled = enabled
-
-    def code(self, x: float) -> int:
-        return quantize_code(x, self.resolution, self.lo, self.hi)
-
-    def __call__(self, x: float) -> float:
-        if not self.enabled:
-            return x
-        return quantize_code(x, self.resolution, self.lo, self.hi) * self.resolution
 
 
 class Compensator(Protocol):

@@ -260,7 +260,6 @@ def _control(m_ptr: Any, d_ptr: Any) -> None:
 KERNELS = (
     _fric.slip_force,
     _fric.karnopp_force,
-    _ctrl.quantize_code,
     _ctrl.measure,
     _ctrl.servo_law,
     _comp.mlp_5_5_1,

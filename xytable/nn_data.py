@@ -40,7 +40,7 @@ def velocity_profiles(rng: np.random.Generator, *, n_profiles: int, samples: int
 
 
 def quantize(v: np.ndarray, c: ControllerParams) -> np.ndarray:
-    """The velocity converter of the controller, vectorised (same levels as :class:`~xytable.controller.Quantizer`)."""
+    """The velocity converter of the controller, vectorised (the levels of :func:`~xytable.controller.measure`)."""
     half = 2 ** (c.adc_bits - 1)
     return np.clip(np.floor(v / c.velocity_resolution_m_s + 0.5), -half, half - 1) * c.velocity_resolution_m_s
 
