@@ -19,5 +19,8 @@
     <!-- Looks down on the work plate from the front, so the tool's path reads as an X-Y plot. -->
     <camera name="overview" pos="0.0 -0.55 0.65" xyaxes="1 0 0 0 0.76 0.65"/>
     <camera name="top" pos="0 0 0.8" xyaxes="1 0 0 0 1 0"/>
+    <!-- Close on the tool (at z = 0.05 + 0.04 + 0.03 + 0.05 = 0.17 m) over the 10 mm step square:
+         it looks along (0, 0.095, -0.12) from 0.15 m away; y axis = view z x (1 0 0). -->
+    <camera name="closeup" pos="0.005 -0.09 0.29" xyaxes="1 0 0 0 0.784 0.62"/>
   </worldbody>
 </mujoco>

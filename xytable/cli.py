@@ -15,10 +15,15 @@ from xytable.compensator import COMPENSATORS, WeightsError
 from xytable.fast import FastUnavailable
 from xytable.loop import DivergenceError
 from xytable.plant import ENGINES, MujocoWarningError
+from xytable.video import VideoError
 
 
 class UsageError(ValueError):
     """Bad input from the command line."""
+
+
+# Errors that are the input's or the machine's, not xytable's: a message and status 2, no traceback.
+USER_ERRORS = (UsageError, WeightsError, DivergenceError, MujocoWarningError, FastUnavailable, VideoError, ValueError)
 
 
 def finite_float(name: str, *, positive: bool = True) -> Callable[[str], float]:
@@ -164,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (UsageError, WeightsError, DivergenceError, MujocoWarningError, FastUnavailable, ValueError) as exc:
+    except USER_ERRORS as exc:
         print(f"xytable: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,10 +1,11 @@
-"""Subcommands beyond run and compare-plants: train, reproduce, circular-test and bench."""
+"""Subcommands beyond run and compare-plants: train, reproduce, circular-test, bench and video."""
 
 from __future__ import annotations
 
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 
@@ -52,6 +53,20 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--rounds", type=int, default=5, help="interleaved rounds; the median is reported (5)")
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("video", help="render a run to an H.264 MP4 or a GIF, offscreen (OSMesa or EGL)")
+    p.add_argument("scenario", choices=("circle", "steps"))
+    p.add_argument("--compensator", default="none", help="none, model or nn")
+    p.add_argument("--compare", help="runs side by side, e.g. none,nn (overrides --compensator)")
+    p.add_argument("--weights", type=Path, help="NN weights file (default: the shipped one)")
+    p.add_argument("--duration", type=finite_float("duration"), help="simulated s (default: as xytable run)")
+    p.add_argument("--fps", type=finite_float("fps"), default=30.0)
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT of each panel in pixels (640x480)")
+    p.add_argument("--camera", choices=("overview", "top", "closeup"), help="default: overview, closeup for steps")
+    p.add_argument("--gl", choices=("osmesa", "egl"), help="offscreen backend (default: $MUJOCO_GL, else osmesa)")
+    p.add_argument("--workers", type=int, help="render processes (default: one per core)")
+    p.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
+    p.set_defaults(func=cmd_video)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -130,3 +145,35 @@ def register_circular(sub: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--centre", help="X,Y of the centre in m (default: least squares)")
     p.add_argument("--out", type=Path, default=Path("out/circular-test"))
     p.set_defaults(func=cmd_circular_test)
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    import os
+
+    from xytable.cli import load_cli_weights
+    from xytable.compensator import COMPENSATORS
+    from xytable.video import VideoSpec, make_video, parse_compensators, parse_size
+
+    names = parse_compensators(args.compare or args.compensator, COMPENSATORS)
+    args.compensator = ",".join(names)  # so --weights is checked against what runs
+    width, height = parse_size(args.size)
+    spec = VideoSpec(
+        scenario=args.scenario,
+        compensators=names,
+        duration_s=args.duration,
+        fps=args.fps,
+        width=width,
+        height=height,
+        camera=args.camera,
+        backend=args.gl or os.environ.get("MUJOCO_GL", "osmesa"),
+        workers=args.workers,
+    )
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    t0 = time.perf_counter()
+    results = make_video(spec, args.out, weights=load_cli_weights(args))
+    print(
+        f"{args.out}: {results[0].duration_s:g} s of {args.scenario} at {args.fps:g} fps, "
+        f"{' | '.join(r.compensator for r in results)}, in {time.perf_counter() - t0:.1f} s"
+    )
+    return 0
