@@ -133,6 +133,32 @@ def batch_scaling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any
     }
 
 
+VIDEO_TARGET_S = 12.0  # a 10 s clip at 30 fps, 640x480
+
+
+def video_bench(*, duration_s: float = 10.0, fps: float = 30.0, rounds: int = 1) -> dict[str, Any]:
+    """Wall time of ``xytable video circle`` end to end (simulate, render, encode), median of ``rounds``."""
+    import tempfile
+    from pathlib import Path
+
+    from xytable.video import VideoSpec, make_video
+
+    spec = VideoSpec("circle", ("nn",), duration_s=duration_s, fps=fps)
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(rounds):
+            walls.append(_timer(lambda i=i: make_video(spec, Path(tmp) / f"bench{i}.mp4")))
+    wall = statistics.median(walls)
+    return {
+        "clip_s": duration_s,
+        "fps": fps,
+        "size": f"{spec.width}x{spec.height}",
+        "wall_s": wall,
+        "ms_per_frame": 1e3 * wall / round(duration_s * fps),
+        "target_wall_s": VIDEO_TARGET_S if duration_s == 10.0 and fps == 30.0 else None,
+    }
+
+
 def bench(
     *, duration_s: float = 10.0, rounds: int = 5, peer_s: float = 2.0, ivp_s: float = 0.25, batch_runs: int = 8
 ) -> dict[str, Any]:
@@ -177,6 +203,13 @@ def format_report(report: dict[str, Any]) -> str:
         note = f"  (target <= {target}x: {'met' if r['ratio_to_bare'] <= target else 'NOT met'})" if target else ""
         lines.append(f"{name:<22} {r['us_per_step']:9.2f} {r['realtime_factor']:11.1f} {r['ratio_to_bare']:8.2f}{note}")
     b = report["batch"]
+    if "video" in report:
+        v = report["video"]
+        target = f" (target <= {v['target_wall_s']:g} s)" if v["target_wall_s"] else ""
+        lines.append(
+            f"video: {v['clip_s']:g} s clip at {v['fps']:g} fps, {v['size']}: {v['wall_s']:.1f} s wall, "
+            f"{v['ms_per_frame']:.1f} ms per frame{target}"
+        )
     lines += [
         "",
         f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",

@@ -52,6 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--duration", type=finite_float("duration"), default=10.0, help="simulated s per run (10)")
     p.add_argument("--rounds", type=int, default=5, help="interleaved rounds; the median is reported (5)")
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
+    p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("video", help="render a run to an H.264 MP4 or a GIF, offscreen (OSMesa or EGL)")
@@ -81,6 +82,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
     else:
         report = bench(duration_s=args.duration, rounds=args.rounds)
+    if args.video:
+        from xytable.bench import video_bench
+
+        report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     return 0
 

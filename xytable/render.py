@@ -30,7 +30,7 @@ TRACE_RGBA = (*tuple(c / 255 for c in TRACE_RGB), 1.0)
 # segment per 50 ms (40 per revolution of the default circle) and the commanded path 120.
 TRACE_POINT_S = 0.05
 PATH_SEGMENTS = 120
-INSET_PX = 170
+INSET_FRACTION = 0.35  # the inset's side, as a fraction of the frame height
 NICE = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
 
 
@@ -179,7 +179,7 @@ class FrameRenderer:
             scene.ngeom += 1
 
     def _inset_box(self, draw: ImageDraw.ImageDraw, title: str) -> tuple[int, int, int]:
-        s = INSET_PX
+        s = round(INSET_FRACTION * self.height)
         x0, y0 = self.width - s - 10, self.height - s - 10
         draw.rectangle((x0, y0, x0 + s, y0 + s), fill=(0, 0, 0, 150))
         draw.text((x0 + 6, y0 + 4), title, fill=(255, 255, 255), font=self._small)

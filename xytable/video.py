@@ -197,10 +197,12 @@ def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: f
                 output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"],
             )
             writer.send(None)
-            for i, frame in enumerate(frame_iter, 1):
-                writer.send(np.ascontiguousarray(frame))
-                progress.update(i)
-            writer.close()
+            try:
+                for i, frame in enumerate(frame_iter, 1):
+                    writer.send(np.ascontiguousarray(frame))
+                    progress.update(i)
+            finally:
+                writer.close()  # ffmpeg has finished with the file before it is renamed or removed
         else:
             from PIL import Image
 
