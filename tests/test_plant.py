@@ -30,7 +30,7 @@ def test_model_objects_and_compiled_values_equal_params():
 
 def test_scene_loads_with_mujocos_own_loader():
     m = mujoco.MjModel.from_xml_path(str(model_path(scene=True)))
-    assert m.ncam == 2 and m.site("tool").id >= 0
+    assert m.ncam == 3 and m.site("tool").id >= 0
 
 
 def test_edited_model_is_refused():
