@@ -140,7 +140,7 @@ class MujocoPlant:
         d.qpos[:] = start_m
         # memoryviews: element access costs a tenth of numpy's in the per-step callback
         qpos, qvel, ctrl, qfrc = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
-        clock = (ctypes.c_double * 1).from_address(d._address + struct_layout().time)
+        clock = memoryview((ctypes.c_double * 1).from_address(d._address + struct_layout().time)).cast("B").cast("d")
         dt = self.timestep_s
         inv_dt = 1.0 / dt
         step_fn = loop.stepper()

@@ -55,8 +55,9 @@ class Circle:
         w = 2.0 * math.pi * self.frequency_hz
         s = -1.0 if self.clockwise else 1.0
         r = self.radius_m
-        pos = np.stack([r * np.cos(w * t), s * r * np.sin(w * t)], axis=1)
-        vel = np.stack([-r * w * np.sin(w * t), s * r * w * np.cos(w * t)], axis=1)
+        c, sn = np.cos(w * t), np.sin(w * t)
+        pos = np.stack([r * c, s * r * sn], axis=1)
+        vel = np.stack([-r * w * sn, s * r * w * c], axis=1)
         return pos, vel
 
 
