@@ -21,8 +21,8 @@ and the tests hold the two to the same trajectory.
 
 from __future__ import annotations
 
-import itertools
 import math
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -34,9 +34,11 @@ from xytable.params import FrictionParams
 
 TRACE_FIELDS = ("ref", "ref_vel", "pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
 # One recorded sample is a row: t, then X and Y of each of these.  The Python
-# engine appends rows as tuples, the compiled one writes them into an array.
+# engine packs each row into bytes (a third of the memory of a tuple of
+# floats, and no conversion afterwards); the compiled one writes an array.
 ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
 ROW_WIDTH = 1 + 2 * len(ROW_FIELDS)
+ROW = struct.Struct(f"={ROW_WIDTH}d")  # native doubles, as numpy reads them
 NO_SIGNALS = (math.nan,) * 8  # x_meas, v_meas, u_r, u_c of an open-loop run
 
 
@@ -168,7 +170,7 @@ class StepLoop:
         nan = np.full((n_samples, 2), np.nan)
         self.ref = nan if ref is None else np.array(ref, dtype=float)
         self.ref_vel = nan.copy() if ref_vel is None else np.array(ref_vel, dtype=float)
-        self.rows: list[tuple[float, ...]] = []
+        self.rows: list[bytes] = []  # packed with ROW
         self._matrix: np.ndarray | None = None  # rows written by the compiled engine
 
     @property
@@ -179,8 +181,7 @@ class StepLoop:
         rows = np.full((self.n_samples, ROW_WIDTH), np.nan)
         if self.rows:
             n = len(self.rows)
-            flat = np.fromiter(itertools.chain.from_iterable(self.rows), dtype=float, count=n * ROW_WIDTH)
-            rows[:n] = flat.reshape(n, ROW_WIDTH)
+            rows[:n] = np.frombuffer(b"".join(self.rows), dtype=np.float64).reshape(n, ROW_WIDTH)
         return Trace.from_rows(rows, self.ref, self.ref_vel)
 
     def set_rows(self, matrix: np.ndarray) -> None:
@@ -199,7 +200,7 @@ class StepLoop:
         """
         self.rows = rows = []
         self._matrix = None
-        record = rows.append
+        append, pack = rows.append, ROW.pack
         drv = self.driver
         servo = isinstance(drv, ServoDriver)
         n_samples, n_steps, substeps, t_step = self.n_samples, self.n_steps, self.substeps, self.timestep_s
@@ -255,9 +256,9 @@ class StepLoop:
                             raise saturated_too_long(saturated, k)
                     else:
                         saturated = 0
-                    record((t, q0, q1, v0, v1, xm0, xm1, vm0, vm1, ur0, ur1, uc0, uc1, f0, f1, fr0, fr1))
+                    append(pack(t, q0, q1, v0, v1, xm0, xm1, vm0, vm1, ur0, ur1, uc0, uc1, f0, f1, fr0, fr1))
                 else:
-                    record((t, q0, q1, v0, v1, *NO_SIGNALS, f0, f1, fr0, fr1))
+                    append(pack(t, q0, q1, v0, v1, *NO_SIGNALS, f0, f1, fr0, fr1))
             return fr0, fr1, c0, c1
 
         return step_fn
