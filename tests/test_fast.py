@@ -101,3 +101,22 @@ def test_compiled_code_is_cached_on_disk(tmp_path):
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert (first.stdout.strip(), second.stdout.strip()) == ("False", "True")
     assert any(tmp_path.rglob("*.nbi"))
+
+
+def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
+    """torch is for training only; the second process loads the compiled engine instead of compiling it."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, time; t = time.perf_counter(); import xytable; from xytable import fast; "
+        "r = xytable.run('steps', duration_s=0.2, metrics=False); "
+        "print('torch' in sys.modules, r.engine, fast.compiled().cached)"
+    )
+    env = {**os.environ, "XYTABLE_CACHE_DIR": str(tmp_path)}
+    outs = [
+        subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        for _ in range(2)
+    ]
+    assert outs == ["False fast False\n", "False fast True\n"]

@@ -99,3 +99,13 @@ def test_a_failing_render_leaves_no_partial_file(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="GL context lost"):
         video.make_video(spec, tmp_path / "v.mp4")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(video.ctypes.util.find_library("EGL") is None, reason="no libEGL on this machine")
+def test_egl_on_request(tmp_path):
+    """--gl egl renders in spawned workers with MuJoCo on EGL, whatever this process uses."""
+    out = tmp_path / "egl.mp4"
+    assert main(["video", "steps", "--gl", "egl", "--duration", "0.3", "--fps", "10", "--out", str(out)]) == 0
+    meta, frames = _decode(out)
+    assert meta["size"] == (640, 480) and len(frames) == 3
+    assert frames[-1].std() > 20
