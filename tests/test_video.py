@@ -78,6 +78,7 @@ def test_missing_osmesa_is_a_clear_error_and_writes_nothing(tmp_path, capsys, mo
         (["--fps", "500", "--out", "v.mp4"], "500"),
         (["--compare", "none,magic", "--out", "v.mp4"], "magic"),
         (["--gl", "glx", "--out", "v.mp4"], "glx"),
+        (["--workers", "0", "--out", "v.mp4"], "workers"),
     ],
 )
 def test_bad_video_options_exit_2_and_write_nothing(tmp_path, capsys, monkeypatch, argv, named):

@@ -173,8 +173,6 @@ def cmd_video(args: argparse.Namespace) -> int:
         backend=args.gl or os.environ.get("MUJOCO_GL", "osmesa"),
         workers=args.workers,
     )
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {args.workers}")
     t0 = time.perf_counter()
     results = make_video(spec, args.out, weights=load_cli_weights(args))
     print(

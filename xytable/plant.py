@@ -113,18 +113,21 @@ class MujocoPlant:
         each; the callback stays installed, so ``between`` may call
         ``mj_forward`` without advancing the controller.
         """
+        chunk = CHECK_STEPS if chunk_steps is None else chunk_steps
+        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+            raise ValueError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
         if self.engine != "python":
             from xytable import fast
 
             try:
-                fast.run(self.model, self.data, loop, start_m, chunk_steps=chunk_steps or CHECK_STEPS, between=between)
+                fast.run(self.model, self.data, loop, start_m, chunk_steps=chunk, between=between)
                 self.engine_used = "fast"
                 return
             except fast.FastUnavailable as exc:
                 if self.engine == "fast":
                     raise
                 warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=2)
-        self._run_python(loop, start_m, chunk_steps=chunk_steps, between=between)
+        self._run_python(loop, start_m, chunk_steps=chunk, between=between)
         self.engine_used = "python"
 
     def _run_python(
@@ -132,7 +135,7 @@ class MujocoPlant:
         loop: StepLoop,
         start_m: tuple[float, float],
         *,
-        chunk_steps: int | None,
+        chunk_steps: int,
         between: Callable[[mujoco.MjModel, mujoco.MjData], None] | None,
     ) -> None:
         m, d = self.model, self.data
@@ -167,7 +170,7 @@ class MujocoPlant:
                 failure.append(exc)
 
         with installed_callbacks(control=CALLBACK(control)):
-            step_in_chunks(m, d, loop.n_steps, chunk_steps or CHECK_STEPS, between, stop=lambda: bool(failure))
+            step_in_chunks(m, d, loop.n_steps, chunk_steps, between, stop=lambda: bool(failure))
         if failure:
             raise failure[0]
         raise_on_warnings(d)
@@ -183,8 +186,6 @@ def step_in_chunks(
     stop: Callable[[], bool],
 ) -> None:
     """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``."""
-    if chunk_steps < 1:
-        raise ValueError(f"chunk_steps must be >= 1, got {chunk_steps}")
     done = 0
     while done < n_steps:
         n = min(chunk_steps, n_steps - done)

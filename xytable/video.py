@@ -68,6 +68,10 @@ def _check(spec: VideoSpec, out: Path) -> None:
     for name, value in (("width", spec.width), ("height", spec.height)):
         if not isinstance(value, int) or not 64 <= value <= 1920 or value % 2:
             raise VideoError(f"{name} must be an even number of pixels in 64..1920 (H.264 needs even), got {value!r}")
+    if spec.workers is not None and (
+        isinstance(spec.workers, bool) or not isinstance(spec.workers, int) or spec.workers < 1
+    ):
+        raise VideoError(f"workers must be a positive integer, got {spec.workers!r}")
     if spec.height > 1080:
         raise VideoError(f"height must be at most 1080 (the scene's offscreen buffer), got {spec.height}")
     check_backend(spec.backend)
@@ -148,12 +152,12 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
                 raise VideoError(f"rendering failed: {message.decode(errors='replace').strip()}")
             yield np.frombuffer(message, dtype=np.uint8).reshape(shape)
     finally:
+        for c in pipes:  # first, so that a worker still sending (the parent stopped early) gets EPIPE and ends
+            c.close()
         for p in procs:
             p.join(timeout=5)
             if p.is_alive():
                 p.terminate()
-        for c in pipes:
-            c.close()
 
 
 # ---------------------------------------------------------------- encoding
