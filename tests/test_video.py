@@ -9,7 +9,7 @@ from PIL import Image
 import xytable
 from xytable import video
 from xytable.cli import main
-from xytable.render import TRACE_RGB, is_visible
+from xytable.render import TRACE_RGB, pixels_near
 
 
 def _decode(path):
@@ -38,8 +38,8 @@ def test_frames_are_not_blank_and_the_trace_grows(clip):
     _, frames = _decode(clip)
     middle = frames[len(frames) // 2]
     assert middle.std() > 20  # a picture, not a flat fill
-    first, last = is_visible(frames[0], TRACE_RGB), is_visible(frames[-1], TRACE_RGB)
-    assert first < 50 < is_visible(middle, TRACE_RGB) < last  # the yellow trace appears and grows
+    first, last = pixels_near(frames[0], TRACE_RGB), pixels_near(frames[-1], TRACE_RGB)
+    assert first < 50 < pixels_near(middle, TRACE_RGB) < last  # the yellow trace appears and grows
 
 
 def test_video_runs_are_the_runs_without_video(tmp_path):

@@ -76,6 +76,8 @@ as_f64: Any = None
 as_i64: Any = None
 NUSERDATA_W = USERDATA_W = TIME_W = QPOS_W = QVEL_W = CTRL_W = QFRC_W = D_WORDS = 0  # word offsets
 
+assert ROW_WIDTH == 17, "advance() writes the 17 columns of a row by position"
+
 # Kernels in dependency order: each is compiled with the ones before it in scope.
 KERNELS = (
     _fric.slip_force,
@@ -157,7 +159,9 @@ def advance(ctx: Any, step: int, qpos: Any, qvel: Any, ctrl: Any, qfrc: Any) -> 
         if not (-travel <= q0 <= travel and -travel <= q1 <= travel and math.isfinite(v0 + v1)):
             ctx[STATUS], ctx[STATUS_AT], ctx[STATUS_Q0], ctx[STATUS_Q1] = 1.0, t, q0, q1
             return
-        r = HEADER + 2 * n + k * ROW_WIDTH
+        r = (
+            HEADER + 2 * n + k * ROW_WIDTH
+        )  # columns as loop.ROW_FIELDS: t, pos, vel, x/v_meas, u_r, u_c, force, friction
         ctx[r], ctx[r + 1], ctx[r + 2], ctx[r + 3], ctx[r + 4] = t, q0, q1, v0, v1
         ctx[r + 13], ctx[r + 14], ctx[r + 15], ctx[r + 16] = f0, f1, fr0, fr1
         if ctx[SERVO] != 0.0:

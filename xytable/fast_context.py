@@ -29,7 +29,7 @@ class FastUnavailable(RuntimeError):
 # The friction parameters as the kernels see them inside compiled code: same names, same order.
 FrictionLaw = NamedTuple("FrictionLaw", [(f.name, float) for f in fields(FrictionParams)])  # type: ignore[misc]
 _N_FRICTION = len(FrictionLaw._fields)
-assert _N_FRICTION == 9, "_law() below spells out nine fields"
+assert _N_FRICTION == 9, "fast_code.friction_law spells out nine fields"
 
 
 class _Layout:

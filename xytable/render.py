@@ -259,6 +259,6 @@ def _at_rest(result: RunResult, after_s: float) -> np.ndarray:
     return since * result.params.controller.sample_s >= after_s
 
 
-def is_visible(frame: np.ndarray, rgb: tuple[int, int, int] = TRACE_RGB, tol: int = 40) -> int:
+def pixels_near(frame: np.ndarray, rgb: tuple[int, int, int] = TRACE_RGB, tol: int = 40) -> int:
     """How many pixels of ``frame`` (h, w, 3) are within ``tol`` of ``rgb``: the trace's footprint."""
     return int(np.sum(np.all(np.abs(frame.astype(int) - np.asarray(rgb)) <= tol, axis=-1)))
