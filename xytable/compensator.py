@@ -147,7 +147,7 @@ class NNCompensator:
 
     The quantized velocity takes few values, so the same five-sample window
     recurs for long stretches: a window equal to the previous one returns the
-    previous output (seven samples in eight on the default circle), and other
+    previous output (most samples on a smooth path), and other
     windows are memoized.  Either way the floats are those of evaluating the
     network afresh.
     """

@@ -122,7 +122,7 @@ class AxisServo:
     velocity, then ``servo_law``; the force is applied one sample later.
     """
 
-    __slots__ = ("compensator", "force_limit_n", "gains", "sensors")
+    __slots__ = ("compensator", "gains", "sensors")
 
     def __init__(
         self, *, params: ControllerParams, mass_kg: float, force_limit_n: float, compensator: Compensator
@@ -142,5 +142,4 @@ class AxisServo:
             code_hi=hi,
             enabled=params.quantize,
         )
-        self.force_limit_n = force_limit_n
         self.compensator = compensator

@@ -51,8 +51,10 @@ _SOURCES = (_friction, _controller, _compensator, _loop, fast_context, fast_code
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("XYTABLE_CACHE_DIR") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return Path(root) / ("xytable" if "XYTABLE_CACHE_DIR" not in os.environ else "")
+    """``$XYTABLE_CACHE_DIR``, else ``xytable`` in the user's cache directory."""
+    if os.environ.get("XYTABLE_CACHE_DIR"):
+        return Path(os.environ["XYTABLE_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "xytable"
 
 
 def _cache_key(offsets: dict[str, int]) -> str:
@@ -111,7 +113,6 @@ def _compile() -> Compiled:
 
     lay = struct_layout()
     offsets = {
-        "NUSERDATA_W": lay.nuserdata // 8,
         "USERDATA_W": lay.userdata // 8,
         "TIME_W": lay.time // 8,
         "QPOS_W": lay.qpos // 8,
@@ -119,7 +120,8 @@ def _compile() -> Compiled:
         "CTRL_W": lay.ctrl // 8,
         "QFRC_W": lay.qfrc_passive // 8,
     }
-    offsets["D_WORDS"] = max(offsets.values()) + 1
+    offsets["D_WORDS"] = max(offsets.values()) + 1  # the mjData words the callback reads
+    offsets["NUSERDATA_W"] = lay.nuserdata // 8  # in mjModel
     ns: dict[str, Any] = {
         **offsets,
         "carray": numba.carray,

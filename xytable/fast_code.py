@@ -26,6 +26,7 @@ from xytable.fast_context import (
     A_B2,
     A_GAINS,
     A_HIST,
+    A_INTEGRAL,
     A_KIND,
     A_LAW,
     A_OUT,
@@ -45,9 +46,9 @@ from xytable.fast_context import (
     HEADER,
     HELD0,
     HELD1,
-    I0,
-    I1,
     INV_DT,
+    KIND_MODEL,
+    KIND_NONE,
     M0,
     M1,
     MAGIC,
@@ -103,9 +104,9 @@ def axis_sample(ctx: Any, a: int, x_ref: float, q: float, v: float) -> tuple[flo
     sensors = Sensors(ctx[s], ctx[s + 1], int(ctx[s + 2]), int(ctx[s + 3]), ctx[s + 4] != 0.0)
     xm, vm = measure(q, v, sensors)
     kind = ctx[a + A_KIND]
-    if kind == 0.0:
+    if kind == KIND_NONE:
         uc = 0.0
-    elif kind == 1.0:
+    elif kind == KIND_MODEL:
         uc = slip_force(vm, friction_law(ctx, a + A_LAW))
     else:
         h = a + A_HIST
@@ -122,12 +123,7 @@ def axis_sample(ctx: Any, a: int, x_ref: float, q: float, v: float) -> tuple[flo
                 w1, ctx[a + A_B1 : a + A_W2], ctx[a + A_W2 : a + A_B2], ctx[a + A_B2],
             )  # fmt: skip
         uc = ctx[a + A_OUT]
-    integral = ctx[I0] if a == AXIS0 else ctx[I1]
-    ur, u, integral = servo_law(x_ref, xm, vm, integral, uc, gains)
-    if a == AXIS0:
-        ctx[I0] = integral
-    else:
-        ctx[I1] = integral
+    ur, u, ctx[a + A_INTEGRAL] = servo_law(x_ref, xm, vm, ctx[a + A_INTEGRAL], uc, gains)
     return u, xm, vm, ur, uc
 
 

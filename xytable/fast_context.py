@@ -48,20 +48,22 @@ _L = _Layout()
 SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, DT = (_L.take() for _ in range(7))
 TRAVEL, GEAR, T_LIM, M0, M1, SERVO, MAX_SAT = (_L.take() for _ in range(7))
 FRICTION = _L.take(_N_FRICTION)
-# per axis: gains (5), sensors (5), compensator kind, its friction law, the network, its input window and output
+# per axis: gains (5), sensors (5), compensator kind, its friction law, the network, its input window and
+# output, and the PI integral
 A_GAINS, A_SENSORS, A_KIND = 0, 5, 10
 A_LAW = 11
 A_W1 = A_LAW + _N_FRICTION
 A_B1, A_W2, A_B2 = A_W1 + N_HIDDEN * N_INPUTS, A_W1 + N_HIDDEN * N_INPUTS + N_HIDDEN, A_W1 + N_HIDDEN * (N_INPUTS + 2)
 A_HIST = A_B2 + 1
 A_OUT = A_HIST + N_INPUTS  # the network's output for the window in A_HIST
-A_SIZE = A_OUT + 1
+A_INTEGRAL = A_OUT + 1  # the integral of the velocity error, m
+A_SIZE = A_INTEGRAL + 1
 AXIS0, AXIS1 = _L.take(A_SIZE), _L.take(A_SIZE)
 # state
-CMD_STEP, C0, C1, F0, F1, HELD0, HELD1, I0, I1, OBSERVED, SATURATED = (_L.take() for _ in range(11))
+CMD_STEP, C0, C1, F0, F1, HELD0, HELD1, OBSERVED, SATURATED = (_L.take() for _ in range(9))
 STATUS, STATUS_AT, STATUS_Q0, STATUS_Q1 = (_L.take() for _ in range(4))  # STATUS: 0 ok, 1 travel, 2 saturation
 HEADER = _L.size  # then: the driver's input (ref or force), 2 columns of n_samples; then the rows
-KIND = {"none": 0, "model": 1, "nn": 2}
+KIND_NONE, KIND_MODEL, KIND_NN = 0.0, 1.0, 2.0  # A_KIND: which compensator
 
 
 def pack(loop: StepLoop) -> np.ndarray:
@@ -93,12 +95,12 @@ def pack(loop: StepLoop) -> np.ndarray:
 
 def _pack_compensator(ctx: np.ndarray, base: int, comp: Any) -> None:
     if type(comp) is NoCompensator:
-        ctx[base + A_KIND] = KIND["none"]
+        ctx[base + A_KIND] = KIND_NONE
     elif type(comp) is ModelCompensator:
-        ctx[base + A_KIND] = KIND["model"]
+        ctx[base + A_KIND] = KIND_MODEL
         ctx[base + A_LAW : base + A_LAW + _N_FRICTION] = [getattr(comp.friction, f) for f in FrictionLaw._fields]
     elif type(comp) is NNCompensator:
-        ctx[base + A_KIND] = KIND["nn"]
+        ctx[base + A_KIND] = KIND_NN
         ctx[base + A_W1 : base + A_B1] = np.ravel(comp.w1)
         ctx[base + A_B1 : base + A_W2] = comp.b1
         ctx[base + A_W2 : base + A_B2] = comp.w2

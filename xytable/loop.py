@@ -34,8 +34,8 @@ from xytable.params import FrictionParams
 
 TRACE_FIELDS = ("ref", "ref_vel", "pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
 # One recorded sample is a row: t, then X and Y of each of these.  The Python
-# engine packs each row into bytes (a third of the memory of a tuple of
-# floats, and no conversion afterwards); the compiled one writes an array.
+# engine packs each row into bytes (less memory than a tuple of floats, and
+# no conversion afterwards); the compiled one writes an array.
 ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
 ROW_WIDTH = 1 + 2 * len(ROW_FIELDS)
 ROW = struct.Struct(f"={ROW_WIDTH}d")  # native doubles, as numpy reads them
@@ -89,10 +89,6 @@ class Trace:
     u_c: np.ndarray
     force: np.ndarray
     friction: np.ndarray
-
-    @classmethod
-    def empty(cls, n: int) -> Trace:
-        return cls(t=np.full(n, np.nan), **{f: np.full((n, 2), np.nan) for f in TRACE_FIELDS})
 
     @classmethod
     def from_rows(cls, rows: np.ndarray, ref: np.ndarray, ref_vel: np.ndarray) -> Trace:
@@ -154,7 +150,6 @@ class StepLoop:
         travel_m: float,
         gear_rad_per_m: float,
         torque_limit_n_m: float,
-        ref: np.ndarray | None = None,
         ref_vel: np.ndarray | None = None,
     ) -> None:
         self.driver = driver
@@ -168,7 +163,7 @@ class StepLoop:
         self.gear = gear_rad_per_m
         self.torque_limit = torque_limit_n_m
         nan = np.full((n_samples, 2), np.nan)
-        self.ref = nan if ref is None else np.array(ref, dtype=float)
+        self.ref = driver.ref if isinstance(driver, ServoDriver) else nan  # recorded with the trace
         self.ref_vel = nan.copy() if ref_vel is None else np.array(ref_vel, dtype=float)
         self.rows: list[bytes] = []  # packed with ROW
         self._matrix: np.ndarray | None = None  # rows written by the compiled engine

@@ -153,7 +153,7 @@ class MujocoPlant:
         # One callback does both jobs: mjcb_control runs after mj_passive has
         # filled qfrc_passive and before mj_fwdAcceleration sums it, so the
         # friction added here acts on this step exactly as from mjcb_passive.
-        # It is a ctypes callback, which costs a third of a bound Python one;
+        # It is a ctypes callback, cheaper than a bound Python one (no MjData wrapper lookup);
         # ctypes cannot raise through MuJoCo, so an error is kept, the
         # callback goes quiet, and the run stops at the end of the chunk.
         def control(_m: int, d_: int) -> None:

@@ -7,7 +7,7 @@ inset on the image.  Rendering reads the trace and never steps the
 simulation, so a run with video is the same run as one without.
 
 The scene is rendered without shadows, reflections or multisampling: in
-software OpenGL these cost 5 to 10 times the rest of the frame.
+software OpenGL these cost several times the rest of the frame.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def radial_deviation(result: RunResult, fit: tuple[float, float, float, int]) ->
 def scene_model() -> mujoco.MjModel:
     """``models/scene.xml`` set up for quick software rendering: no multisampling, a plain floor.
 
-    Each saves a fifth of a frame in OSMesa; the texture is the scene's for
+    Each saves time in OSMesa's software rasterizer; the texture is the scene's for
     renderers with a GPU.
     """
     model = mujoco.MjModel.from_xml_path(str(model_path(scene=True)))
@@ -189,7 +189,8 @@ class FrameRenderer:
         """Ballbar-style: the deviation from the steady circle, magnified ``panel.scale`` times."""
         x0, y0, s = self._inset_box(draw, f"contour error x{panel.scale:g}")
         cx, cy, r0 = x0 + s / 2, y0 + s / 2 + 6, s * 0.3
-        ccx, ccy, radius, first = panel.circle_fit or steady_circle(panel.result)
+        assert panel.circle_fit is not None, "a circle's panel carries its fit (make_panels)"
+        ccx, ccy, radius, first = panel.circle_fit
         px_per_m = panel.scale * r0 / radius
         ring = 100e-6  # the rings are the fitted circle +- 100 um
         for dr, colour in ((0.0, (200, 200, 200, 255)), (ring, (120, 120, 120, 255)), (-ring, (120, 120, 120, 255))):
@@ -231,6 +232,12 @@ def frame_times(duration_s: float, fps: float) -> np.ndarray:
     """Times (s) of the frames of a clip: ``round(duration * fps)`` frames from 0."""
     n = max(1, round(duration_s * fps))
     return np.arange(n) / fps
+
+
+def make_panels(results: list[RunResult]) -> list[Panel]:
+    """The runs of one clip as panels, with one inset scale for all and, for a circle, each one's fit."""
+    scale = inset_scale(results)
+    return [Panel(r, scale, steady_circle(r) if r.scenario == "circle" else None) for r in results]
 
 
 def inset_scale(results: list[RunResult]) -> float:

@@ -60,9 +60,7 @@ class RunResult:
         return out
 
 
-def make_loop(
-    plant: Plant, driver: Driver, n_samples: int, *, ref: np.ndarray | None = None, ref_vel: np.ndarray | None = None
-) -> StepLoop:
+def make_loop(plant: Plant, driver: Driver, n_samples: int, *, ref_vel: np.ndarray | None = None) -> StepLoop:
     """The per-step loop for ``plant`` (its timestep, inertia and parameters) and ``driver``."""
     p = plant.params
     return StepLoop(
@@ -75,7 +73,6 @@ def make_loop(
         travel_m=p.table.travel_m,
         gear_rad_per_m=p.table.gear_rad_per_m,
         torque_limit_n_m=p.motor.torque_limit_n_m,
-        ref=ref,
         ref_vel=ref_vel,
     )
 
@@ -128,7 +125,7 @@ def run(
         )
         for mass in params.axis_mass_kg
     )
-    loop = make_loop(plant_obj, ServoDriver(axes=axes, ref=ref), n, ref=ref, ref_vel=ref_vel)  # type: ignore[arg-type]
+    loop = make_loop(plant_obj, ServoDriver(axes=axes, ref=ref), n, ref_vel=ref_vel)  # type: ignore[arg-type]
     plant_obj.run(loop, traj.start_m)
     result = RunResult(
         scenario=traj.name,

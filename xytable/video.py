@@ -85,13 +85,11 @@ def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResul
 # ---------------------------------------------------------------- workers
 
 
-def _render_worker(conn: Any, results: list[RunResult], spec: VideoSpec, times: list[float]) -> None:
-    """Render frames ``times`` (s) and send each as raw RGB bytes; an error is sent as text."""
+def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[float]) -> None:
+    """Render frames ``times`` (s) of ``panels`` and send each as raw RGB bytes; an error is sent as text."""
     try:
-        from xytable.render import FrameRenderer, Panel, inset_scale, steady_circle
+        from xytable.render import FrameRenderer
 
-        scale = inset_scale(results)
-        panels = [Panel(r, scale, steady_circle(r) if r.scenario == "circle" else None) for r in results]
         camera = spec.camera or ("overview" if spec.scenario == "circle" else "closeup")
         with FrameRenderer(panels, width=spec.width, height=spec.height, camera=camera) as renderer:
             for t in times:
@@ -126,8 +124,9 @@ def _gl_env(backend: str) -> Iterator[None]:
 
 def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
     """Every frame of the clip in order, (height, width * panels, 3) uint8, rendered by worker processes."""
-    from xytable.render import frame_times
+    from xytable.render import frame_times, make_panels
 
+    panels = make_panels(results)  # once here, not in every worker
     times = frame_times(results[0].duration_s, spec.fps).tolist()
     n_workers = max(1, min(spec.workers or default_workers(), len(times)))
     ctx = _context(spec.backend)
@@ -136,7 +135,7 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
     with _gl_env(spec.backend):
         for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
             parent, child = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_render_worker, args=(child, results, spec, times[w::n_workers]), daemon=True)
+            proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers]), daemon=True)
             proc.start()
             child.close()
             pipes.append(parent)
