@@ -17,10 +17,6 @@
        first, then position), the discretization the analytic twin repeats. -->
   <option timestep="0.00025" integrator="Euler"/>
 
-  <!-- Two words for xytable's compiled engine: a marker and the address of
-       the run's context, so its process-global callback can tell runs apart. -->
-  <size nuserdata="2"/>
-
   <default>
     <default class="xytable">
       <geom contype="0" conaffinity="0" group="2"/>
@@ -70,6 +66,11 @@
       </body>
     </body>
   </worldbody>
+
+  <!-- The table at rest in the middle of its travel, where every path is centred. -->
+  <keyframe>
+    <key name="home" qpos="0 0" qvel="0 0" ctrl="0 0"/>
+  </keyframe>
 
   <actuator>
     <motor name="x_motor" class="xytable" joint="x"/>

@@ -11,4 +11,4 @@ if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
 .venv/bin/pip install -q torch==2.13.0   # first: the CPU wheel, so nothing pulls a CUDA build
-.venv/bin/pip install -q -e ".[test]"
+.venv/bin/pip install -q -e ".[test,train]"

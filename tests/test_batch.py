@@ -9,13 +9,13 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from xytable.batch import RunSpec, run_batch
-from xytable.params import Params
+from xytable.physics.params import Params
 
 SPECS = [
     RunSpec("circle", compensator="nn", duration_s=2.5),
     RunSpec("steps", compensator="model", duration_s=1.0),
     RunSpec("circle", compensator="none", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 12})),
-    RunSpec("steps", compensator="nn", duration_s=1.0, trajectory={"amplitude_m": 0.005}),
+    RunSpec("steps", compensator="nn", duration_s=1.0, path_params={"amplitude_m": 0.005}),
 ]
 
 

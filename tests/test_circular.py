@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from xytable import circular
+from xytable.analysis import circular
 from xytable.cli import main
 
 R = 0.1

@@ -8,7 +8,7 @@ import pytest
 
 import xytable
 from xytable.cli import main
-from xytable.loop import TRACE_FIELDS
+from xytable.engine.trace import TRACE_FIELDS
 
 
 def test_run_writes_trace_metrics_and_figures(tmp_path):
@@ -72,12 +72,13 @@ def test_short_circle_says_why_it_has_no_circle_metrics(tmp_path, capsys):
 def test_compare_plants_json(capsys):
     assert main(["compare-plants", "--json", "--duration", "1"]) == 0
     rep = json.loads(capsys.readouterr().out)
-    assert rep["max_position_deviation_m"] <= 1e-6 and rep["max_velocity_deviation_m"] <= 1e-6
-    assert {"max_position_deviation_m", "max_velocity_deviation_m"} <= set(rep["fine_step"])
+    assert rep["max_position_deviation_m"] <= 1e-6 and rep["max_velocity_deviation_m_s"] <= 1e-6
+    assert {"max_position_deviation_m", "max_velocity_deviation_m_s"} <= set(rep["fine_step"])
+    assert not any(k.endswith("velocity_deviation_m") for k in (*rep, *rep["fine_step"]))  # one key, right unit
 
 
 def test_a_failure_while_writing_leaves_nothing(tmp_path):
-    from xytable.output import staged_output
+    from xytable.report.output import staged_output
 
     out = tmp_path / "out"
     with pytest.raises(RuntimeError), staged_output(out) as stage:

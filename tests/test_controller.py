@@ -1,27 +1,35 @@
-"""The converters, the PI law, the hold delay, and the cascade's stability."""
+"""The converters, the PI law, the hold delay, and the cascade's stability margins against the simulated loop."""
 
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from xytable import nn_data
-from xytable.controller import AxisServo, NoCompensator, measure, servo_law
-from xytable.loop import ServoDriver
-from xytable.params import ControllerParams, Params, cascade_margins
-from xytable.plant import AnalyticPlant
-from xytable.sim import make_loop
+import xytable
+from xytable.control import nn_data
+from xytable.control.servo import INTEGRAL, measure, servo_law, servo_words
+from xytable.paths.base import Path
+from xytable.physics.params import ControllerParams, Params, cascade_margins
+
+LIMIT = Params().force_limit_n
+
+
+def axis(**kw):
+    """One axis' servo words as a context of its own (offset 0), mass 10 kg."""
+    return servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT)
 
 
 def test_converters_have_4096_levels_and_saturate():
-    s = _servo().sensors
+    s = axis()
     xs = np.linspace(-1.0, 1.0, 200001)
-    codes = {round(measure(x, 0.0, s)[0] / 0.25e-3) for x in xs}
+    codes = {round(measure(s, 0, x, 0.0)[0] / 0.25e-3) for x in xs}
     assert len(codes) == 4096
     assert min(codes) == -2048 and max(codes) == 2047
-    assert measure(10.0, 100.0, s) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
-    assert measure(-10.0, -100.0, s) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
+    assert measure(s, 0, 10.0, 100.0) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
+    assert measure(s, 0, -10.0, -100.0) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
     assert ControllerParams().position_range_m == pytest.approx((-0.512, 0.51175))
 
 
@@ -29,70 +37,98 @@ def test_training_data_quantizes_like_the_loop():
     c = ControllerParams()
     v = np.random.default_rng(1).uniform(-25.0, 25.0, 5000)
     v[:4] = [0.005, -0.005, 0.015, 1e-9]  # exact half levels and near zero
-    s = _servo().sensors
-    assert_array_equal(nn_data.quantize(v, c), [measure(0.0, x, s)[1] for x in v])
-
-
-def _servo(**kw):
-    p = Params()
-    return AxisServo(
-        params=ControllerParams(**kw), mass_kg=10.0, force_limit_n=p.force_limit_n, compensator=NoCompensator()
-    )
+    s = axis()
+    assert_array_equal(nn_data.quantize(v, c), [measure(s, 0, 0.0, x)[1] for x in v])
 
 
 def test_pi_law_by_hand():
-    s = _servo(quantize=False)
-    u_r, u, integral = servo_law(1e-3, 0.0, 0.0, 0.0, 0.0, s.gains)
+    s = axis(quantize=False)
+    u_r, u = servo_law(s, 0, 1e-3, 0.0, 0.0, 0.0)
     ev = 6.0 * 1e-3
     assert u == u_r == pytest.approx(10.0 * 40.0 * (ev + ev * 250e-6 / 0.04))
-    assert integral == pytest.approx(ev * 250e-6)
+    assert s[INTEGRAL] == pytest.approx(ev * 250e-6)
 
 
 def test_saturation_stops_the_integrator():
-    s = _servo(quantize=False)
-    integral = 0.0
+    s = axis(quantize=False)
     for _ in range(100):
-        _, u, integral = servo_law(0.1, 0.0, 0.0, integral, 0.0, s.gains)
-    assert u == pytest.approx(Params().force_limit_n)
-    assert integral == 0.0
+        _, u = servo_law(s, 0, 0.1, 0.0, 0.0, 0.0)
+    assert u == pytest.approx(LIMIT)
+    assert s[INTEGRAL] == 0.0
     # ... but it integrates again once the error would pull the force back out of the limit
-    _, u, integral = servo_law(-0.1, 0.0, 0.0, integral, 0.0, s.gains)
-    assert u == -Params().force_limit_n and integral == 0.0
-    _, u, integral = servo_law(0.0, 0.0, 0.01, 0.0, 200.0, s.gains)  # compensator pushes + past the limit
-    assert u == Params().force_limit_n and integral < 0.0
+    _, u = servo_law(s, 0, -0.1, 0.0, 0.0, 0.0)
+    assert u == -LIMIT and s[INTEGRAL] == 0.0
+    _, u = servo_law(s, 0, 0.0, 0.0, 0.01, 200.0)  # compensator pushes + past the limit
+    assert u == LIMIT and s[INTEGRAL] < 0.0
 
 
 def test_measure_quantizes_both_converters_or_neither():
-    on, off = _servo().sensors, _servo(quantize=False).sensors
-    assert measure(0.12e-3, 0.0149, on) == (0.0, 0.01)
-    assert measure(0.13e-3, -0.0151, on) == (pytest.approx(0.25e-3), -0.02)
-    assert measure(0.12e-3, 0.0149, off) == (0.12e-3, 0.0149)
+    on, off = axis(), axis(quantize=False)
+    assert measure(on, 0, 0.12e-3, 0.0149) == (0.0, 0.01)
+    assert measure(on, 0, 0.13e-3, -0.0151) == (pytest.approx(0.25e-3), -0.02)
+    assert measure(off, 0, 0.12e-3, 0.0149) == (0.12e-3, 0.0149)
+
+
+@dataclass(frozen=True)
+class Jump(Path):
+    """Both axes step by 1 mm at sample 1 (a path of the test's own)."""
+
+    name: ClassVar[str] = "jump"
+    doc: ClassVar[str] = "1 mm step at 250 us"
+    period_s: float = 1.0
+
+    def sample(self, t):
+        pos = np.where(t[:, None] >= 250e-6 - 1e-12, 1e-3, 0.0) * np.ones((1, 2))
+        return pos, np.zeros_like(pos), np.zeros_like(pos)
 
 
 def test_hold_delays_the_command_by_exactly_one_sample():
     p = Params().with_changes(controller={"quantize": False})
-    plant = AnalyticPlant(p)
-    ref = np.zeros((4, 2))
-    ref[1:] = 1e-3  # the reference steps at sample 1
-    axes = tuple(
-        AxisServo(params=p.controller, mass_kg=m, force_limit_n=p.force_limit_n, compensator=NoCompensator())
-        for m in p.axis_mass_kg
-    )
-    loop = make_loop(plant, ServoDriver(axes=axes, ref=ref), 4)
-    plant.run(loop, (0.0, 0.0))
-    tr = loop.trace
+    tr = xytable.run(Jump(), plant="analytic", params=p, duration_s=4 * 250e-6, metrics=False).trace
     assert tr.u_r[0, 0] == 0.0 and tr.u_r[1, 0] > 0.0  # computed at sample 1 ...
     assert tr.force[1, 0] == 0.0  # ... not applied during sample 1 ...
     assert tr.force[2, 0] == pytest.approx(tr.u_r[1, 0], rel=1e-12)  # ... but over sample 2
 
 
-def test_cascade_is_stable_and_well_damped():
+def test_cascade_margins_are_the_exact_solution_of_the_loop_model():
     m = cascade_margins(Params())
-    assert m["phase_margin_deg"] > 45
+    assert m["crossover_rad_s"] == pytest.approx(45.6, abs=0.05)  # not Kv = 40: the integral adds gain
+    assert m["phase_margin_deg"] == pytest.approx(60.3, abs=0.05)
     assert m["outer_damping_ratio"] > 0.7
 
 
-@pytest.mark.parametrize("bad", [{"kp_per_s": math.nan}, {"ti_s": -1.0}, {"adc_bits": 0}])
+FRICTIONLESS = {k: 1e-9 for k in ("static_pos_n", "static_neg_n", "drop_pos_n", "drop_neg_n", "alpha_m_s")}
+
+
+def _harmonic(t, y, w):
+    """Complex amplitude of y at angular frequency w (least squares on cos, sin, offset)."""
+    a = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)])
+    (c, s, _), *_ = np.linalg.lstsq(a, y, rcond=None)
+    return complex(c, -s)
+
+
+@pytest.mark.parametrize("gains", [{}, {"kv_rad_s": 80.0, "ti_s": 0.02}])
+def test_margins_hold_on_the_simulated_loop(gains):
+    """At the computed crossover the simulated velocity loop has gain 1 and the computed phase margin.
+
+    The velocity loop's open-loop response is v_meas / e_v, with e_v = Kp (x_ref - x_meas) - v_meas the
+    error its PI law acts on; a small circle at the crossover frequency excites it on the frictionless plant.
+    """
+    p = Params().with_changes(controller={"quantize": False, **gains}, friction=FRICTIONLESS)
+    m = cascade_margins(p)
+    w = m["crossover_rad_s"]
+    period = 2 * math.pi / w
+    r = xytable.run("circle", params=p, radius_m=1e-3, frequency_hz=1 / period, duration_s=12 * period, metrics=False)
+    tr, c = r.trace, p.controller
+    sel = tr.t >= 6 * period
+    t, v = tr.t[sel], tr.vel_meas[sel, 0]
+    e = c.kp_per_s * (tr.ref[sel, 0] - tr.pos_meas[sel, 0]) - v
+    loop = _harmonic(t, v, w) / _harmonic(t, e, w)
+    assert abs(loop) == pytest.approx(1.0, abs=0.02)
+    assert 180.0 + math.degrees(np.angle(loop)) == pytest.approx(m["phase_margin_deg"], abs=1.0)
+
+
+@pytest.mark.parametrize("bad", [{"kp_per_s": math.nan}, {"ti_s": -1.0}, {"adc_bits": 0}, {"kv_rad_s": True}])
 def test_bad_controller_parameters_are_refused_by_name(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         ControllerParams(**bad)

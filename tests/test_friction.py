@@ -7,9 +7,22 @@ import pytest
 from numpy.testing import assert_allclose
 
 from xytable import FrictionParams, Params, run_open_loop
-from xytable.friction import karnopp_force, slip_bound, slip_force, slip_force_array
+from xytable.physics.karnopp import KARNOPP, karnopp_force, slip_force, slip_force_array
 
 P = FrictionParams()
+
+
+def words(p=P):
+    """A context holding just this law's parameter words, at offset 0."""
+    return KARNOPP.with_params(p).param_words()
+
+
+def slip(v, p=P):
+    return slip_force(words(p), 0, v)
+
+
+def stick(v, f, m, dt, p=P):
+    return karnopp_force(words(p), 0, 0, v, f, 0.0, m, dt)
 
 
 @pytest.mark.parametrize(
@@ -27,39 +40,46 @@ P = FrictionParams()
     ],
 )
 def test_slip_law_values(v, expected):
-    assert slip_force(v, P) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    assert slip(v) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 def test_slip_law_asymmetry_uses_each_directions_parameters():
     p = FrictionParams(static_neg_n=5.0, drop_neg_n=1.0, stribeck_neg_m_s=0.1, viscous_neg_n_s_per_m=2.0)
-    assert slip_force(0.3, p) == pytest.approx(slip_force(0.3, P))
-    assert slip_force(-0.3, p) == pytest.approx(-5.0 + 1.0 * (1 - math.exp(-3.0)) - 0.6)
+    assert slip(0.3, p) == pytest.approx(slip(0.3))
+    assert slip(-0.3, p) == pytest.approx(-5.0 + 1.0 * (1 - math.exp(-3.0)) - 0.6)
 
 
 def test_array_version_matches_scalar():
     v = np.linspace(-1, 1, 2001)
-    assert_allclose(slip_force_array(v, P), [slip_force(x, P) for x in v], rtol=0, atol=1e-14)
+    assert_allclose(slip_force_array(v, P), [slip(x) for x in v], rtol=0, atol=1e-14)
 
 
 def test_dissipative_and_bounded_by_eq9():
     v = np.concatenate([np.linspace(-5, -1e-6, 5000), np.linspace(1e-6, 5, 5000)])
     f = slip_force_array(v, P)
     assert np.all(f * v > 0)
-    f0, b1 = slip_bound(P)
-    assert np.all(np.abs(f) <= f0 + b1 * np.abs(v))
+    f0 = max(P.static_pos_n, P.static_neg_n)  # Eq. 9: |F_slip(v)| <= F0 + B1 |v|
+    b1 = max(P.viscous_pos_n_s_per_m, P.viscous_neg_n_s_per_m)
+    assert np.all(np.abs(f) <= f0 + b1 * np.abs(v) + 1e-12)
 
 
 def test_stick_cancels_applied_force_and_momentum():
     m, dt = 10.0, 250e-6
     # at rest under 2 N: friction is exactly the applied force
-    assert karnopp_force(0.0, 2.0, m, dt, P) == 2.0
+    assert stick(0.0, 2.0, m, dt) == 2.0
     # inside the band, moving: the force that stops it within one step
-    f = karnopp_force(5e-5, 0.0, m, dt, P)
+    f = stick(5e-5, 0.0, m, dt)
     assert f == pytest.approx(2.0)
     assert 5e-5 + dt * (0.0 - f) / m == pytest.approx(0.0, abs=1e-18)
     # above the static level it is capped: breakaway
-    assert karnopp_force(0.0, 10.0, m, dt, P) == P.static_pos_n
-    assert karnopp_force(0.0, -10.0, m, dt, P) == -P.static_neg_n
+    assert stick(0.0, 10.0, m, dt) == P.static_pos_n
+    assert stick(0.0, -10.0, m, dt) == -P.static_neg_n
+
+
+@pytest.mark.parametrize("bad", [{"drop_pos_n": 4.0}, {"alpha_m_s": 0.0}, {"static_neg_n": math.inf}])
+def test_bad_friction_parameters_are_refused_by_name(bad):
+    with pytest.raises(ValueError, match=r"drop|alpha|static_neg_n"):
+        FrictionParams(**bad)
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "analytic"])
@@ -99,7 +119,7 @@ def test_open_loop_matches_independent_ode_solution():
     tr = run_open_loop(np.full((n, 2), force), plant="mujoco")
 
     def rhs(_t, s):
-        return [s[1], (force - slip_force(s[1], P)) / m]
+        return [s[1], (force - slip(s[1])) / m]
 
     # From rest the axis breaks away at once (5 N > Fs); start the ODE just off zero.
     sol = solve_ivp(rhs, (0, n * 250e-6), [0.0, 1e-12], rtol=1e-10, atol=1e-14, dense_output=True)

@@ -1,24 +1,79 @@
 """The friction network: training, the weights file, inference in the loop, and the paper's claims."""
 
 import json
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+import xytable
 from xytable.cli import main
-from xytable.compensator import NNCompensator, WeightsError, load_weights, weights_from_dict
-from xytable.nn_data import fit_report
-from xytable.reproduce import reproduce
+from xytable.cli.train import load_training
+from xytable.control.nn import network_law
+from xytable.control.nn_data import fit_report
+from xytable.control.nn_weights import WeightsError, load_weights, weights_from_dict
+from xytable.core.signals import SIGNALS, V_MEAS
+from xytable.report.reproduce import reproduce
 
 
 @pytest.fixture(scope="module")
 def quick_weights(tmp_path_factory):
-    from train.train import main as train_main
-
     path = tmp_path_factory.mktemp("nn") / "quick.json"
-    w = train_main(["--quick", "--seed=3", f"--out={path}"])
+    w = load_training().main(["--quick", "--seed=3", f"--out={path}"])
     return path, w
+
+
+def kernel_outputs(weights, windows):
+    """The network kernel in the loop, fed each window oldest first, on a context of its own."""
+    law = network_law(weights)
+    out = []
+    for row in windows:
+        params, state = law.param_words(), law.state_words()
+        ctx = [*params, *state, *[0.0] * len(SIGNALS)]
+        sig = len(params) + len(state)
+        for x in row[::-1]:  # oldest first, so that the window is the row, newest first
+            ctx[sig + V_MEAS] = float(x)
+            y = law.kernel(ctx, 0, len(params), sig)
+        out.append(y)
+    return out
+
+
+def test_training_without_torch_says_what_to_install(tmp_path):
+    """torch is an extra: a run never needs it, and xytable train without it names the install."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "from xytable.cli import main\n"
+        f"print(main(['train', '--quick', '--out={tmp_path / 'w.json'}']))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "2" and "xytable[train]" in out.stderr
+    assert not (tmp_path / "w.json").exists()
+
+
+def test_reproduce_runs_without_torch(tmp_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "from xytable.cli import main\n"
+        f"main(['reproduce', '--circle-duration', '4', '--steps-duration', '2', '--out', '{tmp_path / 'r'}'])\n"
+        "assert 'torch' not in sys.modules or sys.modules['torch'] is None"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode in (0, 1), out.stderr  # 1: a claim fails on the short runs; it still ran
+    assert (tmp_path / "r" / "summary.json").is_file()
+
+
+def test_training_refuses_to_write_into_the_package(capsys):
+    pkg = Path(xytable.__file__).parent / "data" / "friction_nn.json"
+    assert main(["train", "--quick", f"--out={pkg}"]) == 2
+    assert "inside the xytable package" in capsys.readouterr().err
 
 
 def test_quick_training_lowers_the_loss_and_writes_a_valid_file(quick_weights):
@@ -29,46 +84,71 @@ def test_quick_training_lowers_the_loss_and_writes_a_valid_file(quick_weights):
     for key in ("architecture", "friction", "data", "fit", "format", "version"):
         assert key in doc
     again = load_weights(path)
-    assert_allclose(again.w1, w.w1, rtol=0, atol=0)
+    assert_allclose(again.layers[0][0], w.layers[0][0], rtol=0, atol=0)
 
 
 def test_training_is_reproducible(quick_weights, tmp_path):
-    from train.train import main as train_main
-
-    w = train_main(["--quick", "--seed=3", f"--out={tmp_path / 'b.json'}"])
-    assert_allclose(w.w1, quick_weights[1].w1, rtol=0, atol=0)
+    w = load_training().main(["--quick", "--seed=3", f"--out={tmp_path / 'b.json'}"])
+    assert_allclose(w.layers[0][0], quick_weights[1].layers[0][0], rtol=0, atol=0)
 
 
 def test_python_forward_equals_torch():
     torch = pytest.importorskip("torch")
     w = load_weights()
     net = torch.nn.Sequential(torch.nn.Linear(5, 5), torch.nn.Tanh(), torch.nn.Linear(5, 1)).double()
+    (w1, b1), (w2, b2) = w.layers
     with torch.no_grad():
-        net[0].weight[:] = torch.tensor(w.w1)
-        net[0].bias[:] = torch.tensor(w.b1)
-        net[2].weight[:] = torch.tensor(w.w2)
-        net[2].bias[:] = torch.tensor(w.b2)
+        net[0].weight[:] = torch.tensor(w1)
+        net[0].bias[:] = torch.tensor(b1)
+        net[2].weight[:] = torch.tensor(w2)
+        net[2].bias[:] = torch.tensor(b2)
     rng = np.random.default_rng(0)
     v = np.round(rng.uniform(-0.5, 0.5, (500, 5)) / 0.01) * 0.01
     with torch.no_grad():
         ref = net(torch.tensor(v / w.input_scale_m_s)).numpy()[:, 0] * w.output_scale_n
-    comp = NNCompensator(w)
-    loop_out = []
-    for row in v:  # feed oldest first so the history is the row, newest first
-        comp.reset()
-        for x in row[::-1]:
-            y = comp(float(x))
-        loop_out.append(y)
-    assert_allclose(loop_out, ref, rtol=0, atol=1e-6)
+    assert_allclose(kernel_outputs(w, v), ref, rtol=0, atol=1e-6)
     assert_allclose(w.forward(v), ref, rtol=0, atol=1e-9)
+
+
+def test_shipped_network_gives_the_floats_of_the_original_5_5_1_kernel():
+    """The generic MLP kernel sums in the order the 5-5-1 kernel did: same floats, not merely close ones."""
+    w = load_weights()
+    (w1, b1), (w2, b2) = w.layers
+    s = 1.0 / w.input_scale_m_s
+    rows = [[float(x) * s for x in row] for row in w1]
+    out_w = [float(x) * w.output_scale_n for x in w2[0]]
+    out_b = float(b2[0]) * w.output_scale_n
+    v = np.round(np.random.default_rng(5).uniform(-0.5, 0.5, (300, 5)) / 0.01) * 0.01
+    expected = []
+    for a, b, c, d, e in v:
+        out = out_b
+        for j in range(5):
+            r = rows[j]
+            out += out_w[j] * math.tanh(r[0] * a + r[1] * b + r[2] * c + r[3] * d + r[4] * e + float(b1[j]))
+        expected.append(out)
+    assert kernel_outputs(w, v) == expected
+
+
+@pytest.mark.parametrize("hidden", ["10", "8,8"])
+def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
+    path = tmp_path / "w.json"
+    load_training().main(["--quick", f"--hidden={hidden}", f"--out={path}"])
+    w = load_weights(path)
+    assert w.sizes == [5, *map(int, hidden.split(",")), 1]
+    runs = [xytable.run("circle", compensator="nn", weights=w, engine=e, duration_s=1.0) for e in ("fast", "python")]
+    assert [r.engine for r in runs] == ["fast", "python"]
+    np.testing.assert_array_equal(runs[0].trace.pos, runs[1].trace.pos)
+    np.testing.assert_array_equal(runs[0].trace.u_c, runs[1].trace.u_c)
+    assert np.any(runs[0].trace.u_c != 0.0)
 
 
 def test_weights_round_trip(tmp_path):
     w = load_weights()
     w.save(tmp_path / "w.json")
     again = load_weights(tmp_path / "w.json")
-    for a in ("w1", "b1", "w2", "b2"):
-        assert_allclose(getattr(again, a), getattr(w, a), rtol=0, atol=0)
+    for (wa, ba), (wb, bb) in zip(again.layers, w.layers, strict=True):
+        assert_allclose(wa, wb, rtol=0, atol=0)
+        assert_allclose(ba, bb, rtol=0, atol=0)
     assert again.meta["seed"] == w.meta["seed"]
 
 
@@ -77,10 +157,14 @@ def test_weights_round_trip(tmp_path):
     [
         (lambda d: d.update(W1=[[0.0] * 4] * 5), "W1 has shape"),
         (lambda d: d["b1"].__setitem__(2, float("nan")), "NaN"),
-        (lambda d: d.pop("W2"), "missing keys W2"),
+        (lambda d: d.pop("W2"), "missing key W2"),
         (lambda d: d.update(version=99), "unknown version"),
+        (lambda d: d.update(version=True), "unknown version"),
         (lambda d: d.update(format="something"), "format"),
         (lambda d: d.update(input_scale_m_s=-1), "input_scale_m_s"),
+        (lambda d: d["architecture"].update(layers=[5, 6, 1]), "W1 has shape"),
+        (lambda d: d["architecture"].update(layers=[5, 5, 2]), "end in 1"),
+        (lambda d: d["architecture"].update(layers=[5, True, 1]), "architecture.layers"),
     ],
 )
 def test_bad_weights_are_refused(mutate, message):

@@ -1,19 +1,23 @@
 """The MJCF plant: the model, the callbacks, and agreement with the analytic twin."""
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import xytable
-from xytable.controller import AxisServo, NoCompensator
-from xytable.fast import FastUnavailable
-from xytable.loop import ForceDriver, ServoDriver
-from xytable.model import check_model, load_model, model_path, substeps_per_sample
-from xytable.params import Params
-from xytable.plant import MujocoPlant, MujocoWarningError
-from xytable.sim import make_loop
-from xytable.twin import compare_plants
+from xytable.core.law import CompensatorLaw, Words
+from xytable.engine.context import AxisSetup
+from xytable.engine.errors import MujocoWarningError
+from xytable.engine.layout import USERDATA_WORDS
+from xytable.engine.plants import MujocoPlant
+from xytable.paths import Steps
+from xytable.physics.model import check_model, load_model, model_path, substeps_per_sample
+from xytable.physics.params import Params
+from xytable.sim.run import _pack, plant_friction, servo_setup
+from xytable.sim.twin import compare_plants
 
 
 def test_model_objects_and_compiled_values_equal_params():
@@ -26,6 +30,13 @@ def test_model_objects_and_compiled_values_equal_params():
     assert_allclose(m.actuator_gear[:, 0], [2 * np.pi / 0.02] * 2, rtol=1e-12)
     assert m.opt.timestep == 250e-6
     assert np.all(m.dof_damping == 0) and np.all(m.dof_frictionloss == 0)
+    assert m.key("home").qpos.tolist() == [0.0, 0.0]
+
+
+def test_userdata_is_reserved_from_python_not_in_the_physics_file():
+    assert "nuserdata" not in model_path().read_text()
+    assert load_model().nuserdata == 0
+    assert load_model(nuserdata=USERDATA_WORDS).nuserdata == USERDATA_WORDS == MujocoPlant(Params()).model.nuserdata
 
 
 def test_scene_loads_with_mujocos_own_loader():
@@ -54,13 +65,13 @@ def test_control_period_must_be_a_multiple_of_the_timestep():
 def test_tool_site_follows_the_joints():
     plant = MujocoPlant(Params())
     xytable.run("circle", plant=plant, duration_s=0.1, metrics=False)
-    x, y, _ = plant.tool_position
-    assert (x, y) == pytest.approx((plant.x_position, plant.y_position))
+    mujoco.mj_kinematics(plant.model, plant.data)
+    x, y, _ = plant.data.site("tool").xpos
+    assert (x, y) == pytest.approx(tuple(plant.data.qpos))
 
 
 def test_mjcf_matches_same_discretization_twin_and_reports_fine_step():
     rep = compare_plants(duration_s=2.0)
-    assert rep["max_position_deviation_m"] <= 1e-6
     assert rep["max_position_deviation_m"] < 1e-12  # in fact, rounding level
     fine = rep["fine_step"]["max_position_deviation_m"]
     assert 1e-9 < fine < 1e-3  # the 250 us step has a real, bounded discretization error
@@ -72,32 +83,25 @@ def test_quantized_runs_agree_between_plants():
     assert_allclose(a.pos, b.pos, atol=1e-6)
 
 
-class Counting:
-    """A compensator that records the samples it is asked about (and can fail on one)."""
+@dataclass(frozen=True)
+class FailAt:
+    """Raise at this sample (in Python: a division by zero); never, if negative."""
 
-    name = "counting"
-
-    def __init__(self, fail_at=None):
-        self.calls = 0
-        self.fail_at = fail_at
-
-    def reset(self):
-        self.calls = 0
-
-    def __call__(self, v_meas):
-        if self.calls == self.fail_at:
-            raise ZeroDivisionError("inside the callback")
-        self.calls += 1
-        return 0.0
+    sample: float = -1.0
 
 
-def _servo_loop(plant, comp, n):
-    p = plant.params
-    axes = tuple(
-        AxisServo(params=p.controller, mass_kg=m, force_limit_n=p.force_limit_n, compensator=c)
-        for m, c in zip(p.axis_mass_kg, (comp, NoCompensator()), strict=True)
-    )
-    return make_loop(plant, ServoDriver(axes=axes, ref=np.zeros((n, 2))), n)
+def counting(ctx: Words, p: int, s: int, sig: int) -> float:
+    """Counts the samples it is asked about in its state word; at ``FailAt.sample`` it divides by zero."""
+    ctx[s] += 1.0
+    return 0.0 if ctx[s] != ctx[p] + 1.0 else 1.0 / (ctx[s] - ctx[s])
+
+
+def counter(fail_at: float = -1.0) -> CompensatorLaw:
+    return CompensatorLaw(name="counting", kernel=counting, params=FailAt(fail_at), state_size=lambda _: 1, reads=())
+
+
+def _setup(plant, comp, n):
+    return servo_setup(plant, Steps(), n, plant_friction("karnopp", plant.params), (comp, comp))
 
 
 @pytest.mark.parametrize("engine", ["python", "fast"])
@@ -108,36 +112,32 @@ def test_controller_runs_once_per_sample_even_with_extra_forward_calls(engine):
         forwards.append(d.time)
 
     forwards = []
-    plant = MujocoPlant(Params(), engine="python")
-    comp = Counting()
-    loop = _servo_loop(plant, comp, 50)
-    plant.run(loop, (0.0, 0.0), chunk_steps=3, between=forward_twice)
+    plant = MujocoPlant(Params(), engine=engine)
+    setup = _setup(plant, counter(), 50)
+    plant.run(setup, (0.0, 0.0), chunk_steps=3, between=forward_twice)
+    assert plant.engine_used == engine
     assert len(forwards) == 17
-    assert comp.calls == 50
+    assert setup.ctx[_state_offset(setup)] == 50  # one compensator call per sample on X
     plain = MujocoPlant(Params(), engine=engine)
-    ref_loop = _servo_loop(plain, NoCompensator(), 50)
-    plain.run(ref_loop, (0.0, 0.0))
-    assert_array_equal(loop.trace.pos, ref_loop.trace.pos)  # the extra calls changed nothing
+    ref = _setup(plain, counter(), 50)
+    plain.run(ref, (0.0, 0.0))
+    assert_array_equal(setup.rec, ref.rec)  # the extra calls changed nothing
+
+
+def _state_offset(setup):
+    from xytable.engine.layout import AXIS_X, CS
+
+    return int(setup.ctx[int(setup.ctx[AXIS_X]) + CS])
 
 
 def test_callback_exception_reaches_caller_and_callbacks_are_removed():
     plant = MujocoPlant(Params(), engine="python")
-    loop = _servo_loop(plant, Counting(fail_at=10), 20)
-    with pytest.raises(ZeroDivisionError, match="inside the callback"):
-        plant.run(loop, (0.0, 0.0), chunk_steps=5)
+    setup = _setup(plant, counter(fail_at=10), 20)
+    with pytest.raises(ZeroDivisionError):
+        plant.run(setup, (0.0, 0.0), chunk_steps=5)
     assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_passive() is None
     assert plant.data.time == pytest.approx(15 * 250e-6)  # stopped at the end of the chunk where it failed
-    assert len(loop.rows) == 10
-
-
-def test_custom_compensator_needs_the_python_engine():
-    plant = MujocoPlant(Params(), engine="fast")
-    with pytest.raises(FastUnavailable, match="Counting"):
-        plant.run(_servo_loop(plant, Counting(), 5), (0.0, 0.0))
-    auto = MujocoPlant(Params())
-    with pytest.warns(RuntimeWarning, match="Python engine"):
-        auto.run(_servo_loop(auto, Counting(), 5), (0.0, 0.0))
-    assert auto.engine_used == "python"
+    assert np.count_nonzero(~np.isnan(setup.rec[:, 0])) == 10
 
 
 @pytest.mark.parametrize("engine", ["python", "fast"])
@@ -149,7 +149,9 @@ def test_callbacks_removed_after_a_normal_run(engine):
 @pytest.mark.parametrize("engine", ["python", "fast"])
 def test_mujoco_warning_fails_the_run(engine):
     force = np.zeros((10, 2))
-    force[3, 0] = np.nan  # run_open_loop refuses this; the loop itself passes it to MuJoCo
+    force[3, 0] = np.nan  # run_open_loop refuses this; the step itself passes it to MuJoCo
     plant = MujocoPlant(Params(), engine=engine)
+    fric = plant_friction("karnopp", plant.params)
+    axes = tuple(AxisSetup(mass_kg=plant.mass_kg[i], friction=fric[i]) for i in range(2))
     with pytest.raises(MujocoWarningError, match="MuJoCo warned"):
-        plant.run(make_loop(plant, ForceDriver(force), 10), (0.0, 0.0))
+        plant.run(_pack(plant, axes, force), (0.0, 0.0))

@@ -7,9 +7,14 @@ from numpy.testing import assert_array_equal
 from PIL import Image
 
 import xytable
-from xytable import video
 from xytable.cli import main
-from xytable.render import TRACE_RGB, pixels_near
+from xytable.video import video
+from xytable.video.render import TRACE_RGB
+
+
+def pixels_near(frame, rgb, tol=40):
+    """How many pixels of ``frame`` (h, w, 3) are within ``tol`` of ``rgb``: the trace's footprint."""
+    return int(np.sum(np.all(np.abs(frame.astype(int) - np.asarray(rgb)) <= tol, axis=-1)))
 
 
 def _decode(path):

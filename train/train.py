@@ -1,28 +1,36 @@
-"""Train the 5-5-1 friction network of Section III.2 offline, by back-propagation on the slip law.
+"""Train the friction network of Section III.2 offline, by back-propagation on the slip law.
 
 Reads top to bottom: configuration, data, model, training loop, report, save.
 Override any field of :class:`Config` from the command line:
 
-    python -m train.train --steps=500 --optimizer=sgd --lr=0.05 --out=nn.json
-    python -m train.train --quick          # a few seconds, for tests
+    xytable train --steps=500 --optimizer=sgd --lr=0.05 --out=nn.json
+    xytable train --hidden=10            # 5-10-1; --hidden=8,8 for 5-8-8-1
+    xytable train --quick                # a few seconds, for tests
 
 The default optimizer is Adam (faster and steadier than plain gradient
 descent); ``--optimizer=sgd`` is Eq. 16's w(k+1) = w(k) - eta dE/dw on the
-whole batch.
+whole batch.  The weights file describes itself: architecture, scaling,
+friction, config, seed, losses, data and fit.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
+import math
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from xytable.compensator import FORMAT, N_HIDDEN, N_INPUTS, VERSION, NNWeights, default_weights_path
-from xytable.nn_data import dataset, describe_data, fit_report
-from xytable.params import ControllerParams, FrictionParams
+import xytable
+from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
+from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
+from xytable.physics.params import ControllerParams, FrictionParams
+
+QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
 
 
 @dataclass
@@ -30,6 +38,7 @@ class Config:
     seed: int = 0
     n_profiles: int = 256  # random velocity histories
     samples: int = 2000  # per history: 0.5 s at 250 us
+    hidden: str = "5"  # hidden layer widths, comma-separated: the paper's 5-5-1 network
     steps: int = 6000
     batch: int = 4096
     optimizer: str = "adam"  # adam | sgd (Eq. 16, full batch)
@@ -38,68 +47,90 @@ class Config:
     input_scale_m_s: float = 0.1
     output_scale_n: float = 3.8  # Fs: targets of order one
     threads: int = 2
-    out: str = str(default_weights_path())
+    out: str = "friction_nn.json"  # in the current directory; never inside the installed package
     quick: bool = False
 
     def __post_init__(self) -> None:
-        if self.quick:
-            self.n_profiles, self.samples, self.steps = 32, 1000, 300
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"optimizer must be adam or sgd, got {self.optimizer!r}")
-        for name in ("n_profiles", "samples", "steps", "batch", "threads"):
+        for name in ("n_profiles", "steps", "batch", "threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.samples < N_INPUTS + 1:
+            raise ValueError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
         for name in ("lr", "input_scale_m_s", "output_scale_n"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 < value <= 1e6):
+                raise ValueError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
+        if not (math.isfinite(self.lr_final_fraction) and 0 <= self.lr_final_fraction <= 1):
+            raise ValueError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
+        self.layers()  # validates --hidden
+
+    def layers(self) -> list[int]:
+        try:
+            hidden = [int(h) for h in self.hidden.split(",")]
+        except ValueError:
+            raise ValueError(f"hidden must be widths like 5 or 8,8, got {self.hidden!r}") from None
+        if not hidden or any(not 1 <= h <= 256 for h in hidden) or len(hidden) > 7:
+            raise ValueError(f"hidden must be 1 to 7 widths in 1..256, got {self.hidden!r}")
+        return [N_INPUTS, *hidden, 1]
 
 
 def parse_config(argv: list[str]) -> Config:
     p = argparse.ArgumentParser(
-        prog="xytable train", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+        prog="xytable train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     for f in dataclasses.fields(Config):
         if f.type in ("bool", bool):
-            p.add_argument(f"--{f.name}", action="store_true")
+            p.add_argument(f"--{f.name}", action="store_true", help=f"(default: {f.default})")
         else:
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
-            p.add_argument(f"--{f.name}", type=kind, default=f.default)
-    return Config(**vars(p.parse_args(argv)))
+            p.add_argument(f"--{f.name}", type=kind, default=None, help=f"(default: {f.default})")
+    given = {k: v for k, v in vars(p.parse_args(argv)).items() if v is not None}
+    if given.get("quick"):
+        clash = sorted(set(given) & set(QUICK))
+        if clash:
+            p.error(f"--quick sets {', '.join(QUICK)}; do not give --{clash[0]} with it")
+        given.update(QUICK)
+    try:
+        return Config(**given)
+    except ValueError as exc:
+        p.error(str(exc))
 
 
-def main(argv: list[str] | None = None) -> NNWeights:
-    cfg = parse_config(sys.argv[1:] if argv is None else argv)
-    import torch  # only here: importing torch costs about 1.5 s
-
-    torch.manual_seed(cfg.seed)
-    torch.set_num_threads(cfg.threads)
-    friction, controller = FrictionParams(), ControllerParams()
-    t0 = time.perf_counter()
-
-    # --- data: quantized 5-sample velocity windows -> slip friction at the true velocity
+def make_data(cfg: Config, torch: Any, friction: FrictionParams, controller: ControllerParams) -> tuple[Any, Any]:
+    """Quantized velocity windows -> slip friction at the true velocity, scaled to order one."""
     x_np, y_np, _ = dataset(
         seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, friction=friction, controller=controller
     )
     x = torch.tensor(x_np / cfg.input_scale_m_s, dtype=torch.float64)
     y = torch.tensor(y_np / cfg.output_scale_n, dtype=torch.float64)[:, None]
     print(f"data: {len(x)} windows from {cfg.n_profiles} histories")
+    return x, y
 
-    # --- model: 5 inputs, 5 tanh hidden units, 1 linear output (Fig. 5)
-    model = torch.nn.Sequential(
-        torch.nn.Linear(N_INPUTS, N_HIDDEN), torch.nn.Tanh(), torch.nn.Linear(N_HIDDEN, 1)
-    ).double()
-    if cfg.optimizer == "adam":
-        opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    else:
-        opt = torch.optim.SGD(model.parameters(), lr=cfg.lr)
+
+def make_model(cfg: Config, torch: Any) -> Any:
+    """tanh hidden layers and a linear output (Fig. 5 for the default 5-5-1)."""
+    sizes = cfg.layers()
+    parts: list = []
+    for i, (n_in, n_out) in enumerate(itertools.pairwise(sizes)):
+        parts.append(torch.nn.Linear(n_in, n_out))
+        if i < len(sizes) - 2:
+            parts.append(torch.nn.Tanh())
+    return torch.nn.Sequential(*parts).double()
+
+
+def fit(cfg: Config, torch: Any, model: Any, x: Any, y: Any) -> tuple[float, float]:
+    """Error back-propagation on Eq. 15; returns the first and final full-set losses."""
+    params = model.parameters()
+    opt = torch.optim.Adam(params, lr=cfg.lr) if cfg.optimizer == "adam" else torch.optim.SGD(params, lr=cfg.lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, cfg.steps, eta_min=cfg.lr * cfg.lr_final_fraction)
 
-    def loss_fn(xb: torch.Tensor, yb: torch.Tensor) -> torch.Tensor:
+    def loss_fn(xb: Any, yb: Any) -> Any:
         return 0.5 * torch.mean((yb - model(xb)) ** 2)  # Eq. 15, averaged over the batch
 
-    # --- training: error back-propagation
     gen = torch.Generator().manual_seed(cfg.seed)
-    first_loss = loss_fn(x, y).item()
+    first = loss_fn(x, y).item()
     for step in range(cfg.steps):
         if cfg.optimizer == "sgd":
             xb, yb = x, y
@@ -107,6 +138,8 @@ def main(argv: list[str] | None = None) -> NNWeights:
             idx = torch.randint(len(x), (cfg.batch,), generator=gen)
             xb, yb = x[idx], y[idx]
         loss = loss_fn(xb, yb)
+        if not math.isfinite(loss.item()):
+            raise ValueError(f"the loss is {loss.item()} at step {step}: lower --lr (now {cfg.lr})")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -114,53 +147,72 @@ def main(argv: list[str] | None = None) -> NNWeights:
         if step % max(1, cfg.steps // 10) == 0:
             print(f"step {step:5d}  loss {loss.item():.3e}")
     with torch.no_grad():
-        final_loss = loss_fn(x, y).item()
-    elapsed = time.perf_counter() - t0
-    print(f"loss {first_loss:.3e} -> {final_loss:.3e} in {elapsed:.1f} s")
+        return first, loss_fn(x, y).item()
 
-    # --- report and save a self-describing weights file
-    lin1, lin2 = model[0], model[2]
-    weights = NNWeights(
-        w1=lin1.weight.detach().numpy().copy(),
-        b1=lin1.bias.detach().numpy().copy(),
-        w2=lin2.weight.detach().numpy().copy(),
-        b2=lin2.bias.detach().numpy().copy(),
-        input_scale_m_s=cfg.input_scale_m_s,
-        output_scale_n=cfg.output_scale_n,
-        meta={},
-    )
-    fit = fit_report(weights, friction=friction, controller=controller)
-    weights = dataclasses.replace(
-        weights,
-        meta={
-            "architecture": {
-                "layers": [N_INPUTS, N_HIDDEN, 1],
-                "hidden_activation": "tanh",
-                "output_activation": "linear",
-                "forward": "u_c = output_scale_n * (W2 tanh(W1 (v / input_scale_m_s) + b1) + b2)",
-                "inputs": "measured velocity v(t), v(t-1), ..., v(t-4) in m/s, newest first",
-                "output": "friction compensation force u_c in N",
-            },
-            "friction": dataclasses.asdict(friction),
-            "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name},  # no machine paths in the file
-            "seed": cfg.seed,
-            "initial_loss": first_loss,
-            "final_loss": final_loss,
-            "loss": "0.5 * mean((F_slip/output_scale - y)^2) over the training set",
-            "train_seconds": round(elapsed, 2),
-            "data": describe_data(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, controller=controller),
-            "fit": fit,
-            "torch_version": torch.__version__,
+
+def to_weights(cfg: Config, model: Any, meta: dict) -> NNWeights:
+    linears = [m for m in model if hasattr(m, "weight")]
+    layers = tuple((m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in linears)
+    return NNWeights(layers=layers, input_scale_m_s=cfg.input_scale_m_s, output_scale_n=cfg.output_scale_n, meta=meta)
+
+
+def describe(
+    cfg: Config, torch: Any, friction: FrictionParams, controller: ControllerParams, losses: tuple, seconds: float
+) -> dict:
+    """Everything the weights file says about itself besides the arrays."""
+    return {
+        "architecture": {
+            "layers": cfg.layers(),
+            "hidden_activation": "tanh",
+            "output_activation": "linear",
+            "forward": "h0 = v / input_scale_m_s; h_l = tanh(W_l h_(l-1) + b_l); u_c = output_scale_n * (W_L h + b_L)",
+            "inputs": "measured velocity v(t), v(t-1), ..., v(t-4) in m/s, newest first",
+            "output": "friction compensation force u_c in N",
         },
-    )
+        "friction": dataclasses.asdict(friction),
+        "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name},  # no machine paths in the file
+        "seed": cfg.seed,
+        "initial_loss": losses[0],
+        "final_loss": losses[1],
+        "loss": "0.5 * mean((F_slip/output_scale - y)^2) over the training set",
+        "train_seconds": round(seconds, 2),
+        "data": describe_data(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, controller=controller),
+        "torch_version": torch.__version__,
+    }
+
+
+def check_out(out: Path) -> None:
+    """Refuse to write into the installed package: its shipped network is what reproduce checks."""
+    package = Path(xytable.__file__).resolve().parent
+    if package in out.resolve().parents:
+        raise ValueError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
+
+
+def main(argv: list[str] | None = None) -> NNWeights:
+    cfg = parse_config(sys.argv[1:] if argv is None else argv)
+    check_out(Path(cfg.out))
+    import torch  # only here: importing torch costs about 1.5 s
+
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    friction, controller = FrictionParams(), ControllerParams()
+    t0 = time.perf_counter()
+    x, y = make_data(cfg, torch, friction, controller)
+    model = make_model(cfg, torch)
+    losses = fit(cfg, torch, model, x, y)
+    elapsed = time.perf_counter() - t0
+    print(f"loss {losses[0]:.3e} -> {losses[1]:.3e} in {elapsed:.1f} s")
+    weights = to_weights(cfg, model, describe(cfg, torch, friction, controller, losses, elapsed))
+    fit_now = fit_report(weights, friction=friction, controller=controller)
+    weights = dataclasses.replace(weights, meta={**weights.meta, "fit": fit_now})
     assert weights.to_dict()["format"] == FORMAT and weights.to_dict()["version"] == VERSION
     out = Path(cfg.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     weights.save(out)
     print(
-        f"fit: rms error {fit['rms_slip_error_n']:.4f} N at |v| >= 2 cm/s "
-        f"({100 * fit['rms_slip_error_fraction_of_fs']:.2f}% of Fs); "
-        f"near zero {fit['rms_slip_error_near_zero_n']:.3f} N"
+        f"fit: rms error {fit_now['rms_slip_error_n']:.4f} N at |v| >= 2 cm/s "
+        f"({100 * fit_now['rms_slip_error_fraction_of_fs']:.2f}% of Fs); "
+        f"near zero {fit_now['rms_slip_error_near_zero_n']:.3f} N"
     )
     print(f"wrote {out}")
     return weights

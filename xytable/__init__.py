@@ -8,17 +8,30 @@ import os as _os
 if not (_os.environ.get("MUJOCO_GL") or _os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
     _os.environ["MUJOCO_GL"] = "osmesa"
 
-from xytable.params import ControllerParams, FrictionParams, MotorParams, Params, TableParams
-from xytable.sim import RunResult, run, run_open_loop
+from xytable.control.compensators import COMPENSATORS
+from xytable.core.law import CompensatorLaw, FrictionLaw, offsets
+from xytable.core.version import __version__
+from xytable.paths import PATHS
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.params import ControllerParams, FrictionParams, MotorParams, Params, TableParams
+from xytable.report.save import save_run
+from xytable.sim.run import RunResult, run, run_open_loop
 
 __all__ = [
+    "COMPENSATORS",
+    "FRICTION_LAWS",
+    "PATHS",
+    "CompensatorLaw",
     "ControllerParams",
+    "FrictionLaw",
     "FrictionParams",
     "MotorParams",
     "Params",
     "RunResult",
     "TableParams",
+    "__version__",
+    "offsets",
     "run",
     "run_open_loop",
+    "save_run",
 ]
-__version__ = "0.1.0"

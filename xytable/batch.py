@@ -7,7 +7,7 @@ and their traces need no copying back.  The Python engine holds the GIL on
 every step and allows one run per process, so its runs go to worker
 processes (forked where the platform allows, so they start with the
 parent's modules loaded).  Either way each run is the same
-:func:`xytable.sim.run` call it would be serially, so batch results equal
+:func:`xytable.sim.run.run` call it would be serially, so batch results equal
 serial ones.
 """
 
@@ -20,34 +20,40 @@ from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
-from xytable.compensator import NNWeights
-from xytable.params import Params
-from xytable.sim import RunResult, run
+from xytable.control.nn_weights import NNWeights
+from xytable.engine import compiled
+from xytable.engine.context import EngineUnavailable
+from xytable.physics.params import Params
+from xytable.sim.run import PerAxis, RunResult, run
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of a batch: the arguments of :func:`xytable.sim.run`."""
+    """One run of a batch: the arguments of :func:`xytable.sim.run.run`."""
 
-    scenario: str = "circle"
-    compensator: str = "none"
+    path: Any = "circle"  # a name or a path object
+    compensator: PerAxis = "none"
+    friction: PerAxis = "karnopp"
     duration_s: float | None = None
     params: Params | None = None
     weights: NNWeights | None = None
     metrics: bool = True
     engine: str = "auto"
-    trajectory: dict[str, float] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, period_s
+    plant: str = "mujoco"
+    path_params: dict[str, Any] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, ...
 
     def run(self) -> RunResult:
         return run(
-            self.scenario,
+            self.path,
             compensator=self.compensator,
+            friction=self.friction,
+            plant=self.plant,
             duration_s=self.duration_s,
             params=self.params,
             weights=self.weights,
             metrics=self.metrics,
             engine=self.engine,
-            **self.trajectory,
+            **self.path_params,
         )
 
 
@@ -56,7 +62,7 @@ def _run_spec(indexed: tuple[int, RunSpec]) -> RunResult:
     try:
         return spec.run()
     except Exception as exc:
-        exc.add_note(f"in batch run {i}: {spec.scenario}/{spec.compensator}")
+        exc.add_note(f"in batch run {i}: {spec.path}/{spec.compensator}")
         raise
 
 
@@ -78,7 +84,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
     if n == 1:
         return [_run_spec(item) for item in enumerate(specs)]
     pool: Executor
-    if all(s.engine != "python" for s in specs) and _compiled_engine_runs():
+    if all(s.engine != "python" and s.plant == "mujoco" for s in specs) and _compiled_engine_runs():
         pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
     else:
         methods = multiprocessing.get_all_start_methods()
@@ -89,10 +95,8 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
 
 
 def _compiled_engine_runs() -> bool:
-    from xytable import fast
-
     try:
-        fast.compiled()
-    except fast.FastUnavailable:
+        compiled.compiled()
+    except EngineUnavailable:
         return False
     return True

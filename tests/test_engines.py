@@ -1,0 +1,123 @@
+"""The compiled engine against the Python reference: the same step, so the same trajectory to the last bit."""
+
+import ctypes
+
+import mujoco
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+import xytable
+from xytable.engine import compiled
+from xytable.engine.errors import DivergenceError
+from xytable.engine.layout import USERDATA_WORDS
+from xytable.engine.mjlayout import struct_layout
+from xytable.physics.model import load_model
+from xytable.physics.params import Params
+
+FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
+
+
+@pytest.mark.parametrize("scenario", xytable.PATHS.names())
+@pytest.mark.parametrize("compensator", xytable.COMPENSATORS.names())
+def test_fast_and_python_engines_agree(scenario, compensator):
+    runs = {e: xytable.run(scenario, compensator=compensator, engine=e, duration_s=2.5) for e in ("fast", "python")}
+    a, b = runs["fast"], runs["python"]
+    assert (a.engine, b.engine) == ("fast", "python")
+    assert np.max(np.abs(a.trace.pos - b.trace.pos)) <= 1e-9
+    for f in FIELDS:  # in fact bit for bit: the same kernels in the same order
+        assert_array_equal(getattr(a.trace, f), getattr(b.trace, f), err_msg=f)
+    assert a.metrics == b.metrics
+
+
+def test_engines_agree_unquantized_and_with_other_gains():
+    p = Params().with_changes(controller={"quantize": False, "kp_per_s": 15.0, "ti_s": 0.02})
+    a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p) for e in ("fast", "python"))
+    assert_array_equal(a.trace.pos, b.trace.pos)
+    assert a.trace.vel_meas[100, 0] != round(a.trace.vel_meas[100, 0], 2)  # really unquantized
+
+
+def test_engines_agree_open_loop():
+    t = np.arange(2000) * 250e-6
+    force = np.stack([6.0 * np.sin(2 * np.pi * 2 * t), np.full_like(t, 2.0)], axis=1)
+    a, b = (xytable.run_open_loop(force, engine=e) for e in ("fast", "python"))
+    assert_array_equal(a.pos, b.pos)
+    assert np.all(a.pos[:, 1] == 0.0)  # 2 N < Fs: the Y axis sticks in both
+
+
+@pytest.mark.parametrize("engine", ["fast", "python"])
+def test_divergence_is_reported_the_same_way(engine):
+    p = Params().with_changes(controller={"kp_per_s": 4000.0})
+    with pytest.raises(DivergenceError, match="diverged") as info:
+        xytable.run("circle", params=p, engine=engine, duration_s=2.0)
+    assert "t = " in str(info.value) or "saturated" in str(info.value)
+
+
+def test_divergence_messages_are_identical():
+    p = Params().with_changes(controller={"kp_per_s": 4000.0})
+    msgs = []
+    for engine in ("fast", "python"):
+        with pytest.raises(DivergenceError) as info:
+            xytable.run("circle", params=p, engine=engine, duration_s=2.0)
+        msgs.append(str(info.value))
+    assert msgs[0] == msgs[1]
+
+
+def test_callback_ignores_other_models_and_data():
+    """The compiled callback is process-global; an MjData without a context is stepped untouched."""
+    m = load_model(nuserdata=USERDATA_WORDS)
+    d = mujoco.MjData(m)
+    other = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint name="j" type="slide" axis="1 0 0"/><geom size=".1"/></body>'
+        "</worldbody></mujoco>"
+    )
+    od = mujoco.MjData(other)
+    d.qvel[:] = od.qvel[:] = 0.05
+    with compiled.installed():
+        mujoco.mj_step(m, d, 100)
+        mujoco.mj_step(other, od, 100)
+    assert d.qvel[0] == od.qvel[0] == 0.05  # no friction was injected: no context
+    assert mujoco.get_mjcb_control() is None
+
+
+def test_struct_layout_reads_the_real_fields():
+    lay = struct_layout()
+    m = load_model(nuserdata=USERDATA_WORDS)
+    d = mujoco.MjData(m)
+    d.time = 0.625
+    assert ctypes.c_double.from_address(d._address + lay.time).value == 0.625
+    assert ctypes.c_uint64.from_address(d._address + lay.qfrc_passive).value == d.qfrc_passive.ctypes.data
+    assert ctypes.c_int64.from_address(m._address + lay.nuserdata).value == m.nuserdata == 2
+
+
+def test_compiled_code_is_cached_on_disk(tmp_path):
+    """A fresh process finds the compiled callback in the cache instead of compiling again."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "XYTABLE_CACHE_DIR": str(tmp_path)}
+    code = "from xytable.engine import compiled; print(compiled.compiled().cached)"
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert (first.stdout.strip(), second.stdout.strip()) == ("False", "True")
+    assert any(tmp_path.rglob("*.nbi"))
+
+
+def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
+    """torch is for training only; the second process loads the compiled engine instead of compiling it."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, time; t = time.perf_counter(); import xytable; from xytable.engine import compiled; "
+        "r = xytable.run('steps', duration_s=0.2, metrics=False); "
+        "print('torch' in sys.modules, r.engine, compiled.compiled().cached)"
+    )
+    env = {**os.environ, "XYTABLE_CACHE_DIR": str(tmp_path)}
+    outs = [
+        subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        for _ in range(2)
+    ]
+    assert outs == ["False fast False\n", "False fast True\n"]

@@ -1,0 +1,207 @@
+"""The circular test of ISO 230-4, for simulated runs and for measured paths.
+
+Definitions implemented (r(theta) = |p - c|, c the least-squares centre
+unless a centre is given):
+
+* radial deviation F: max and min of r - R_nominal;
+* circular deviation G (per direction): max r - min r about that direction's own centre;
+* bi-directional circular deviation G(b): max r - min r of both paths about one common centre;
+* mean radial deviation D: the common fitted radius minus R_nominal;
+* circular hysteresis H: max over theta of |r_cw(theta) - r_ccw(theta)|, both about the common centre,
+  compared in 1-degree bins;
+* reversal spikes at 0, 90, 180, 270 degrees: see :func:`xytable.analysis.metrics.reversal_spikes`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis.metrics import fit_circle, polar, reversal_spikes
+
+MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample
+
+
+class CsvError(ValueError):
+    """A measured-path file that cannot be evaluated; the message names the line and column."""
+
+
+def direction_of(xy: np.ndarray, centre: tuple[float, float]) -> str:
+    """'ccw' or 'cw' from the sign of the swept angle."""
+    theta = np.unwrap(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0]))
+    return "ccw" if theta[-1] > theta[0] else "cw"
+
+
+def whole_revolutions(t: np.ndarray, xy: np.ndarray, centre: tuple[float, float]) -> np.ndarray:
+    """Mask of the whole revolutions swept from the first sample; refuses less than one."""
+    theta = np.unwrap(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0]))
+    swept = np.abs(theta - theta[0])
+    n_rev = math.floor(swept.max() / (2 * math.pi) + 2e-3)  # a sample's worth of tolerance (0.7 degrees)
+    if n_rev < 1:
+        raise ValueError(f"the path sweeps {math.degrees(swept.max()):.0f} degrees, less than one revolution")
+    mask = swept <= n_rev * 2 * math.pi
+    if np.count_nonzero(mask) < MIN_SAMPLES_PER_REV * n_rev:
+        raise ValueError(f"too few samples for a revolution: {np.count_nonzero(mask)} (need {MIN_SAMPLES_PER_REV})")
+    return mask
+
+
+def evaluate_direction(
+    t: np.ndarray, xy: np.ndarray, *, nominal_radius_m: float, centre: tuple[float, float] | None = None
+) -> dict[str, Any]:
+    """One direction's figures over its whole revolutions.  ``t`` (n,), ``xy`` (n, 2) in s and m."""
+    guess = centre or fit_circle(xy)[:2]
+    sel = whole_revolutions(t, xy, guess)
+    t, xy = t[sel], xy[sel]
+    cx, cy, radius = fit_circle(xy)
+    c = centre or (cx, cy)
+    check_radius(radius, nominal_radius_m)
+    theta, r = polar(xy, c)
+    spikes, _ = reversal_spikes(theta, r, t)
+    return {
+        "direction": direction_of(xy, c),
+        "centre_m": list(c),
+        "fitted_radius_m": radius,
+        "circular_deviation_m": float(r.max() - r.min()),
+        "radial_deviation_max_m": float(r.max() - nominal_radius_m),
+        "radial_deviation_min_m": float(r.min() - nominal_radius_m),
+        "reversal_spikes": [
+            {k: s[k] for k in ("axis", "angle_deg", "height_m", "width_deg", "width_s")} for s in spikes
+        ],
+        "samples": len(t),
+        "_t": t,
+        "_xy": xy,
+    }
+
+
+def check_radius(fitted: float, nominal: float, tolerance: float = 0.25) -> None:
+    if not abs(fitted - nominal) <= tolerance * nominal:
+        raise ValueError(
+            f"radius {nominal} m does not fit the path: its least-squares radius is {fitted:.6g} m "
+            f"(more than {100 * tolerance:.0f}% off)"
+        )
+
+
+def _binned(theta: np.ndarray, r: np.ndarray) -> np.ndarray:
+    bins = np.floor(theta).astype(int) % 360
+    sums = np.bincount(bins, r, minlength=360)
+    counts = np.bincount(bins, minlength=360)
+    with np.errstate(invalid="ignore"):
+        return sums / counts
+
+
+def bidirectional(dirs: dict[str, dict[str, Any]], *, nominal_radius_m: float, centre: tuple[float, float] | None):
+    """G(b), H and D from both directions about one common centre."""
+    xy = np.concatenate([d["_xy"] for d in dirs.values()])
+    cx, cy, radius = fit_circle(xy)
+    c = centre or (cx, cy)
+    r_all = polar(xy, c)[1]
+    out: dict[str, Any] = {
+        "bidirectional_deviation_m": float(r_all.max() - r_all.min()),
+        "mean_radial_deviation_m": float(radius - nominal_radius_m),
+        "common_centre_m": list(c),
+    }
+    if {"cw", "ccw"} <= set(dirs):
+        b_cw = _binned(*polar(dirs["cw"]["_xy"], c))
+        b_ccw = _binned(*polar(dirs["ccw"]["_xy"], c))
+        out["hysteresis_m"] = float(np.nanmax(np.abs(b_cw - b_ccw)))
+    else:
+        out["hysteresis_m"] = None
+    return out
+
+
+def split_directions(t: np.ndarray, xy: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One pass, or two if the path turns back and sweeps another revolution the other way."""
+    c = fit_circle(xy)[:2]
+    theta = np.unwrap(np.arctan2(xy[:, 1] - c[1], xy[:, 0] - c[0]))
+    k = int(np.argmax(np.abs(theta - theta[0])))
+    if abs(theta[-1] - theta[k]) >= 2 * math.pi * 0.99 and k >= MIN_SAMPLES_PER_REV:
+        return [(t[: k + 1], xy[: k + 1]), (t[k:], xy[k:])]
+    return [(t, xy)]
+
+
+def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise CsvError(f"cannot read {path}: {exc.strerror}") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise CsvError(f"{path}: empty file, expected a header t,x,y")
+    header = [h.strip() for h in rows[0]]
+    for col in ("t", "x", "y"):
+        if col not in header:
+            raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)})")
+    idx = [header.index(c) for c in ("t", "x", "y")]
+    data = np.empty((len(rows) - 1, 3))
+    for line, row in enumerate(rows[1:], start=2):
+        for j, (col, i) in enumerate(zip(("t", "x", "y"), idx, strict=True)):
+            cell = row[i].strip() if i < len(row) else ""
+            try:
+                value = float(cell)
+            except ValueError:
+                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not a number") from None
+            if not math.isfinite(value):
+                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not finite")
+            data[line - 2, j] = value
+    if len(data) < MIN_SAMPLES_PER_REV:
+        raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
+    if np.any(np.diff(data[:, 0]) <= 0):
+        bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + 3
+        raise CsvError(f"{path}: line {bad}, column 't': time does not increase")
+    return data[:, 0], data[:, 1:]
+
+
+def evaluate_paths(
+    paths: list[tuple[np.ndarray, np.ndarray]], *, nominal_radius_m: float, centre: tuple[float, float] | None = None
+) -> dict[str, Any]:
+    """The report for one or two directions' paths [(t (n,), xy (n, 2)), ...]."""
+    dirs: dict[str, dict[str, Any]] = {}
+    for t, xy in paths:
+        d = evaluate_direction(t, xy, nominal_radius_m=nominal_radius_m, centre=centre)
+        if d["direction"] in dirs:
+            raise ValueError(f"the data hold two separate {d['direction']} passes; give one pass per direction")
+        dirs[d["direction"]] = d
+    report: dict[str, Any] = {k: v for k, v in dirs.items()}
+    report.update(bidirectional(dirs, nominal_radius_m=nominal_radius_m, centre=centre))
+    report["conditions"] = {
+        "nominal_radius_m": nominal_radius_m,
+        "directions": sorted(dirs),
+        "centring": "given" if centre else "least-squares",
+    }
+    return report
+
+
+def strip_private(report: dict[str, Any]) -> dict[str, Any]:
+    """The JSON-ready report (drops the per-sample arrays kept for plotting)."""
+    out = {}
+    for k, v in report.items():
+        out[k] = {kk: vv for kk, vv in v.items() if not kk.startswith("_")} if isinstance(v, dict) else v
+    return out
+
+
+def markdown(reports: dict[str, dict[str, Any]]) -> str:
+    """A table of the figures, one row per compensator (or measured path) and direction."""
+    lines = [
+        "| run | direction | G [µm] | F max [µm] | F min [µm] | largest spike [µm] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, rep in reports.items():
+        for key in ("ccw", "cw"):
+            if key in rep:
+                d = rep[key]
+                spike = max((s["height_m"] for s in d["reversal_spikes"]), key=abs, default=float("nan"))
+                cells = (d["circular_deviation_m"], d["radial_deviation_max_m"], d["radial_deviation_min_m"], spike)
+                lines.append(f"| {label} | {key} | " + " | ".join(f"{c * 1e6:.1f}" for c in cells) + " |")
+    lines += ["", "| run | G(b) [µm] | H [µm] | D [µm] |", "|---|---|---|---|"]
+    for label, rep in reports.items():
+        h = rep["hysteresis_m"]
+        lines.append(
+            f"| {label} | {rep['bidirectional_deviation_m'] * 1e6:.1f} | {'-' if h is None else f'{h * 1e6:.1f}'}"
+            f" | {rep['mean_radial_deviation_m'] * 1e6:.1f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,58 @@
+"""Contour error on any path: the distance from each actual position to the nearest point of the commanded path."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+SPACING_M = 10e-6  # the commanded polyline is densified to this vertex spacing before the search
+NEIGHBOURS = 4  # nearest vertices whose adjacent segments are searched exactly
+
+
+def densify(path: np.ndarray, spacing_m: float = SPACING_M) -> np.ndarray:
+    """The polyline through ``path`` (n, 2) with extra vertices so no segment is longer than ``spacing_m``."""
+    seg = np.diff(path, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    keep = length > 0
+    seg, length, start = seg[keep], length[keep], path[:-1][keep]
+    if len(seg) == 0:
+        return path[:1]
+    pieces = np.maximum(1, np.ceil(length / spacing_m).astype(int))
+    idx = np.repeat(np.arange(len(seg)), pieces)
+    frac = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / np.repeat(pieces, pieces)
+    return np.vstack([start[idx] + seg[idx] * frac[:, None], path[-1:]])
+
+
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance (m) from each point (n, 2) to the polyline (m, 2), exact on the segments searched."""
+    if len(polyline) == 1:
+        return np.hypot(*(points - polyline[0]).T)
+    _, near = cKDTree(polyline).query(points, k=min(NEIGHBOURS, len(polyline)))
+    near = near.reshape(len(points), -1)
+    best = np.full(len(points), np.inf)
+    for j in range(near.shape[1]):
+        for first in (near[:, j] - 1, near[:, j]):  # the segments before and after each vertex
+            a = np.clip(first, 0, len(polyline) - 2)
+            p0, p1 = polyline[a], polyline[a + 1]
+            d = p1 - p0
+            u = np.clip(np.einsum("ij,ij->i", points - p0, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
+            best = np.minimum(best, np.hypot(*(points - (p0 + u[:, None] * d)).T))
+    return best
+
+
+def contour_metrics(
+    t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s: float, period_s: float
+) -> dict[str, Any]:
+    """Max and RMS contour error after ``from_s``, against the commanded path: one period of ``ref``, closed."""
+    sel = t >= from_s
+    if not np.any(sel):
+        raise ValueError(f"no samples after the {from_s:.3g} s run-in")
+    one = ref[t < period_s]
+    err = distance_to_polyline(pos[sel], densify(np.vstack([one, one[:1]])))
+    return {
+        "max_contour_error_m": float(err.max()),
+        "rms_contour_error_m": float(np.sqrt(np.mean(err**2))),
+        "contour_evaluated_from_s": float(t[sel][0]),
+    }

@@ -1,0 +1,225 @@
+"""``xytable bench``: the loop's cost against MuJoCo's own, and against what a user would write.
+
+Every method is timed in this one process, in interleaved rounds (each
+round times every method once), and reported as the median round.  Ratios
+are to ``bare_mj_step`` of the same rounds, so a shared, noisy machine moves
+numerator and denominator together.  Nothing here is a pass/fail test: the
+targets are printed beside the measurements.
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from xytable.batch import RunSpec, default_workers, run_batch
+from xytable.bench import peers
+from xytable.control.compensators import COMPENSATORS
+from xytable.control.nn_weights import load_weights
+from xytable.engine.plants import AnalyticPlant, MujocoPlant
+from xytable.paths import PATHS
+from xytable.physics.params import Params
+from xytable.sim.run import run
+
+TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8}  # ratio_to_bare at most
+BATCH_TARGET = 1.8  # speed-up on 2 cores at least
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    import numba
+
+    return {
+        "cpu": cpu,
+        "cores": default_workers(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+    }
+
+
+def _timer(fn: Callable[[], Any]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[float, Callable[[], Any]]]:
+    """name -> (simulated seconds, the call to time)."""
+    params = Params()
+    weights = load_weights()
+    model_plant = MujocoPlant(params, engine="fast")
+    m, d = model_plant.model, model_plant.data
+    steps = round(duration_s / m.opt.timestep)
+
+    def bare() -> None:
+        mujoco.mj_resetData(m, d)
+        mujoco.mj_step(m, d, steps)
+
+    out: dict[str, tuple[float, Callable[[], Any]]] = {"bare_mj_step": (duration_s, bare)}
+    for engine in ("python", "fast"):
+        plant = MujocoPlant(params, engine=engine)
+        for comp in ("nn", "none", "model"):
+            out[f"mujoco_{engine}_{comp}"] = (
+                duration_s,
+                lambda p=plant, c=comp: run("circle", compensator=c, plant=p, duration_s=duration_s, metrics=False),
+            )
+    twin = AnalyticPlant(params)
+    out["analytic"] = (
+        duration_s,
+        lambda: run("circle", compensator="nn", plant=twin, duration_s=duration_s, metrics=False, weights=weights),
+    )
+    out["peer_numpy_euler"] = (peer_s, lambda: peers.numpy_euler(params, weights, peer_s))
+    try:
+        import scipy  # noqa: F401
+
+        out["peer_solve_ivp"] = (ivp_s, lambda: peers.solve_ivp_per_sample(params, weights, ivp_s))
+    except ImportError:
+        pass
+    return out
+
+
+def fast_vs_python(duration_s: float = 4.0) -> float:
+    """Largest position difference (m) between the engines over every path with each compensator."""
+    worst = 0.0
+    for scenario in PATHS.names():
+        for comp in COMPENSATORS.names():
+            a, b = (
+                run(scenario, compensator=comp, engine=e, duration_s=duration_s, metrics=False).trace.pos
+                for e in ("fast", "python")
+            )
+            worst = max(worst, float(np.max(np.abs(a - b))))
+    return worst
+
+
+def peer_deviation(methods: dict[str, tuple[float, Callable[[], Any]]]) -> dict[str, float]:
+    """How far the peers' paths are from xytable's (m): independent code, and a different stick law for solve_ivp."""
+    out = {}
+    for name in ("peer_numpy_euler", "peer_solve_ivp"):
+        if name in methods:
+            sim_s, fn = methods[name]
+            ours = run("circle", compensator="nn", duration_s=sim_s, metrics=False).trace.pos
+            out[name] = float(np.max(np.abs(fn() - ours)))
+    return out
+
+
+def batch_scaling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any]:
+    workers = default_workers()
+    names = COMPENSATORS.names()
+    specs = [RunSpec("circle", compensator=names[i % len(names)], duration_s=duration_s) for i in range(runs)]
+    run_batch(specs[:workers], workers=workers)  # warm: fork the pool machinery once
+    serial, parallel = [], []
+    for _ in range(rounds):
+        serial.append(_timer(lambda: run_batch(specs, workers=1)))
+        parallel.append(_timer(lambda: run_batch(specs, workers=workers)))
+    s, p = statistics.median(serial), statistics.median(parallel)
+    return {
+        "runs": runs,
+        "duration_s": duration_s,
+        "workers": workers,
+        "serial_s": s,
+        "parallel_s": p,
+        "speedup": s / p,
+    }
+
+
+VIDEO_TARGET_S = 12.0  # a 10 s clip at 30 fps, 640x480
+
+
+def video_bench(*, duration_s: float = 10.0, fps: float = 30.0, rounds: int = 1) -> dict[str, Any]:
+    """Wall time of ``xytable video circle`` end to end (simulate, render, encode), median of ``rounds``."""
+    import tempfile
+    from pathlib import Path
+
+    from xytable.video import VideoSpec, make_video
+
+    spec = VideoSpec("circle", ("nn",), duration_s=duration_s, fps=fps)
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(rounds):
+            walls.append(_timer(lambda i=i: make_video(spec, Path(tmp) / f"bench{i}.mp4")))
+    wall = statistics.median(walls)
+    return {
+        "clip_s": duration_s,
+        "fps": fps,
+        "size": f"{spec.width}x{spec.height}",
+        "wall_s": wall,
+        "ms_per_frame": 1e3 * wall / round(duration_s * fps),
+        "target_wall_s": VIDEO_TARGET_S if duration_s == 10.0 and fps == 30.0 else None,
+    }
+
+
+def bench(
+    *, duration_s: float = 10.0, rounds: int = 5, peer_s: float = 2.0, ivp_s: float = 0.25, batch_runs: int = 8
+) -> dict[str, Any]:
+    """Run every method ``rounds`` times, interleaved; returns the report (see the module docstring)."""
+    methods = _methods(duration_s, peer_s, ivp_s)
+    for _, fn in methods.values():  # warm-up: compile or load the fast engine, touch the memory
+        fn()
+    times: dict[str, list[float]] = {k: [] for k in methods}
+    for _ in range(rounds):
+        for name, (_, fn) in methods.items():
+            times[name].append(_timer(fn))
+    dt = Params().controller.sample_s
+    report: dict[str, Any] = {"machine": machine(), "rounds": rounds, "methods": {}}
+    us = {k: statistics.median(v) / round(methods[k][0] / dt) * 1e6 for k, v in times.items()}
+    for name, (sim_s, _) in methods.items():
+        report["methods"][name] = {
+            "us_per_step": us[name],
+            "realtime_factor": sim_s / statistics.median(times[name]),
+            "ratio_to_bare": us[name] / us["bare_mj_step"],
+            "simulated_s": sim_s,
+        }
+    report["fast_vs_python_max_deviation_m"] = fast_vs_python()
+    report["peer_max_deviation_m"] = peer_deviation(methods)
+    report["targets"] = {
+        k: {"ratio_to_bare_max": v, "met": report["methods"][k]["ratio_to_bare"] <= v} for k, v in TARGETS.items()
+    }
+    report["batch"] = batch_scaling(runs=batch_runs, duration_s=duration_s, rounds=max(1, rounds // 2))
+    report["batch"]["target_speedup_min"] = BATCH_TARGET
+    return report
+
+
+def format_report(report: dict[str, Any]) -> str:
+    mach = report["machine"]
+    lines = [
+        f"{mach['cpu']}, {mach['cores']} cores; Python {mach['python']}, MuJoCo {mach['mujoco']}, "
+        f"numba {mach['numba']}; median of {report['rounds']} interleaved rounds",
+        "",
+        f"{'method':<22} {'us/step':>9} {'x realtime':>11} {'x bare':>8}",
+    ]
+    for name, r in report["methods"].items():
+        target = TARGETS.get(name)
+        note = f"  (target <= {target}x: {'met' if r['ratio_to_bare'] <= target else 'NOT met'})" if target else ""
+        lines.append(f"{name:<22} {r['us_per_step']:9.2f} {r['realtime_factor']:11.1f} {r['ratio_to_bare']:8.2f}{note}")
+    b = report["batch"]
+    if "video" in report:
+        v = report["video"]
+        target = f" (target <= {v['target_wall_s']:g} s)" if v["target_wall_s"] else ""
+        lines.append(
+            f"video: {v['clip_s']:g} s clip at {v['fps']:g} fps, {v['size']}: {v['wall_s']:.1f} s wall, "
+            f"{v['ms_per_frame']:.1f} ms per frame{target}"
+        )
+    lines += [
+        "",
+        f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",
+        "peers vs xytable, max position deviation: "
+        + ", ".join(f"{k} {v:.3g} m" for k, v in report["peer_max_deviation_m"].items()),
+        f"batch: {b['runs']} runs of {b['duration_s']:g} s on {b['workers']} workers: "
+        f"{b['serial_s']:.2f} s serial, {b['parallel_s']:.2f} s parallel, x{b['speedup']:.2f} "
+        f"(target >= {b['target_speedup_min']})",
+    ]
+    return "\n".join(lines)

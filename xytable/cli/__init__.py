@@ -1,0 +1,39 @@
+"""The ``xytable`` command line.  Bad input exits with status 2 and writes nothing."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from xytable.cli import bench, circular_test, compare_plants, reproduce, run, train, video
+from xytable.cli.common import USER_ERRORS
+from xytable.core.version import __version__
+
+COMMANDS = (run, compare_plants, reproduce, circular_test, video, bench, train)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="xytable", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"xytable {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:  # everything after it belongs to train/train.py's own parser
+        args = argparse.Namespace(func=train.cmd_train, rest=argv[1:])
+    else:
+        args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except USER_ERRORS as exc:
+        print(f"xytable: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from xytable.cli import main
+
+sys.exit(main())

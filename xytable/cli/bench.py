@@ -1,0 +1,34 @@
+"""``xytable bench``: the engines' cost as ratios to bare ``mj_step`` in one run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from xytable.bench.bench import bench, format_report, video_bench
+from xytable.cli.common import Formatter, finite_float, positive_int
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "bench", help="the loop's cost against bare mj_step and hand-written peers", formatter_class=Formatter
+    )
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--duration", type=finite_float("duration"), default=10.0, help="simulated s per run")
+    p.add_argument(
+        "--rounds", type=positive_int("rounds"), default=5, help="interleaved rounds; the median is reported"
+    )
+    p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
+    p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if args.quick:
+        report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
+    else:
+        report = bench(duration_s=args.duration, rounds=args.rounds)
+    if args.video:
+        report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 0

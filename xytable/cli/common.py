@@ -1,0 +1,150 @@
+"""What the commands share: the error that means bad input, number parsing, and the run options."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from xytable.analysis.circular import CsvError
+from xytable.control.compensators import COMPENSATORS
+from xytable.control.nn_weights import NNWeights, WeightsError, load_weights
+from xytable.core.law import split_names
+from xytable.engine.context import EngineUnavailable
+from xytable.engine.errors import DivergenceError, MujocoWarningError
+from xytable.paths import PATHS
+from xytable.paths.base import option_name
+from xytable.physics.params import Params
+from xytable.video.video import VideoError
+
+
+class UsageError(ValueError):
+    """Bad input from the command line."""
+
+
+# Errors that are the input's or the machine's, not xytable's: a message and status 2, no traceback.
+USER_ERRORS = (
+    UsageError, WeightsError, CsvError, DivergenceError, MujocoWarningError, EngineUnavailable, VideoError,
+    ValueError, TypeError,
+)  # fmt: skip
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Every option's default in its help (where it has one of its own), and descriptions kept as written."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if (
+            action.default not in (None, False, argparse.SUPPRESS)
+            and "%(default)" not in text
+            and action.option_strings
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
+def finite_float(name: str, *, positive: bool = True) -> Callable[[str], float]:
+    """An argparse type that names the option in its message."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(value) or (positive and value <= 0):
+            raise argparse.ArgumentTypeError(
+                f"{name} must be a {'positive ' if positive else ''}finite number, got {text}"
+            )
+        return value
+
+    return parse
+
+
+def positive_int(name: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {value}")
+        return value
+
+    return parse
+
+
+def path_fields() -> dict[str, list[tuple[str, dataclasses.Field]]]:
+    """CLI option -> [(path name, its field)], generated from every registered path's parameters."""
+    out: dict[str, list[tuple[str, dataclasses.Field]]] = {}
+    for cls in PATHS:
+        for f in dataclasses.fields(cls):
+            out.setdefault(option_name(f.name), []).append((cls.name, f))
+    return out
+
+
+def add_path_options(p: argparse.ArgumentParser) -> None:
+    """One option per path parameter (``--radius`` for ``radius_m``), with the paths it applies to."""
+    for option, owners in path_fields().items():
+        f0 = owners[0][1]
+        text = "; ".join(f"{name}: {f.metadata['help']}, default {f.default}" for name, f in owners)
+        if f0.type in ("bool", bool):
+            p.add_argument(f"--{option}", action="store_true", default=None, help=text)
+        else:
+            p.add_argument(f"--{option}", type=finite_float(option), default=None, help=text)
+
+
+def path_kwargs(args: argparse.Namespace, path: str) -> dict[str, Any]:
+    """The path's parameters given on the command line; an option of another path is refused."""
+    kw = {}
+    for option, owners in path_fields().items():
+        value = getattr(args, option.replace("-", "_"))
+        if value is None:
+            continue
+        field = next((f for name, f in owners if name == path), None)
+        if field is None:
+            raise UsageError(
+                f"--{option} does not apply to the {path} path (it is for {', '.join(n for n, _ in owners)})"
+            )
+        kw[field.name] = value
+    return kw
+
+
+def check_path(name: str) -> str:
+    if name not in PATHS:
+        raise UsageError(f"unknown path {name!r}: choose one of {', '.join(PATHS.names())}")
+    return name
+
+
+def add_gain_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--kp", type=finite_float("kp"), help="position-loop gain in 1/s (paper: 6)")
+    p.add_argument("--kv", type=finite_float("kv"), help="velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)")
+    p.add_argument("--ti", type=finite_float("ti"), help="velocity-loop integral time in s (paper: 0.04)")
+
+
+def params_from(args: argparse.Namespace) -> Params:
+    changes = {k: getattr(args, o) for o, k in (("kp", "kp_per_s"), ("kv", "kv_rad_s"), ("ti", "ti_s"))}
+    return Params().with_changes(controller={k: v for k, v in changes.items() if v is not None})
+
+
+def compensator_names(text: str) -> list[str]:
+    names = split_names(text)
+    for name in names:
+        if name not in COMPENSATORS:
+            raise UsageError(f"unknown compensator {name!r}: choose one of {', '.join(COMPENSATORS.names())}")
+    if not names:
+        raise UsageError("--compensator needs at least one name")
+    return names
+
+
+def weights_for(args: argparse.Namespace, names: list[str]) -> NNWeights | None:
+    """The network's weights when ``nn`` runs; ``--weights`` without it is refused."""
+    if args.weights is not None and "nn" not in names:
+        raise UsageError("--weights is only used with the nn compensator")
+    return load_weights(args.weights) if "nn" in names and args.weights is not None else None
+
+
+def add_weights_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--weights", type=Path, help="network weights file for nn (default: the shipped 5-5-1 network)")

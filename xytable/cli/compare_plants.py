@@ -1,0 +1,27 @@
+"""``xytable compare-plants``: the MJCF plant against its analytic twin."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from xytable.cli.common import Formatter, finite_float, positive_int
+from xytable.sim.twin import compare_plants
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "compare-plants", help="MuJoCo plant against the analytic twin, unquantized circle", formatter_class=Formatter
+    )
+    p.add_argument("--duration", type=finite_float("duration"), default=2.0, help="simulated time in s")
+    p.add_argument(
+        "--fine-substeps", type=positive_int("fine-substeps"), default=25, help="substeps per 250 µs of the fine twin"
+    )
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=cmd_compare_plants)
+
+
+def cmd_compare_plants(args: argparse.Namespace) -> int:
+    report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
+    print(json.dumps(report, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in report.items()))
+    return 0

@@ -1,0 +1,58 @@
+"""``xytable video PATH``: a run filmed offscreen, as H.264 MP4 or GIF."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+from xytable.cli.common import Formatter, add_weights_option, check_path, finite_float, positive_int, weights_for
+from xytable.control.compensators import COMPENSATORS
+from xytable.paths import PATHS
+from xytable.video.video import VideoSpec, make_video, parse_compensators, parse_size
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "video", help="render a run to an H.264 MP4 or a GIF, offscreen (OSMesa or EGL)", formatter_class=Formatter
+    )
+    p.add_argument("path", metavar="PATH", help=f"the reference path: {', '.join(PATHS.names())}")
+    p.add_argument("--compensator", default="none", help="compensator name")
+    p.add_argument("--compare", help="runs side by side, e.g. none,nn (overrides --compensator)")
+    add_weights_option(p)
+    p.add_argument("--duration", type=finite_float("duration"), help="simulated s (default: as xytable run)")
+    p.add_argument("--fps", type=finite_float("fps"), default=30.0, help="frames per second")
+    p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT of each panel in pixels")
+    p.add_argument(
+        "--camera", choices=("overview", "top", "closeup"), help="default: the path's own (closeup for steps)"
+    )
+    p.add_argument("--gl", choices=("osmesa", "egl"), help="offscreen backend (default: $MUJOCO_GL, else osmesa)")
+    p.add_argument("--workers", type=positive_int("workers"), help="render processes (default: one per core)")
+    p.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
+    p.set_defaults(func=cmd_video)
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    path = check_path(args.path)
+    names = parse_compensators(args.compare or args.compensator, COMPENSATORS.names())
+    width, height = parse_size(args.size)
+    spec = VideoSpec(
+        scenario=path,
+        compensators=names,
+        duration_s=args.duration,
+        fps=args.fps,
+        width=width,
+        height=height,
+        camera=args.camera,
+        backend=args.gl or os.environ.get("MUJOCO_GL", "osmesa"),
+        workers=args.workers,
+    )
+    t0 = time.perf_counter()
+    results = make_video(spec, args.out, weights=weights_for(args, list(names)))
+    print(
+        f"{args.out}: {results[0].duration_s:g} s of {path} at {args.fps:g} fps, "
+        f"{' | '.join(r.compensator for r in results)}, in {time.perf_counter() - t0:.1f} s"
+    )
+    print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,1 @@
+"""The controller: converters and the cascade servo, and the compensators u_c."""

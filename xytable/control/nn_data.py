@@ -1,0 +1,114 @@
+"""Velocity histories for training and judging the friction network (numpy only).
+
+The network sees what the controller sees: five consecutive velocity samples
+at 250 us, quantized at 1 cm/s, newest first.  The target is the slip law
+(Eqs. 4-6) at the true velocity of the newest sample.  The histories cover
+what the servo meets: sinusoidal motion at every speed up to 0.5 m/s,
+reversals at every acceleration, stops with dwell at zero, and the velocity
+ripple that quantized feedback leaves on the axis.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from xytable.control.nn_weights import NNWeights
+from xytable.physics.karnopp import slip_force_array
+from xytable.physics.params import ControllerParams, FrictionParams
+
+N_INPUTS = 5  # the paper's window: v(t), ..., v(t-4)
+
+V_MAX_M_S = 0.5  # above the 0.31 m/s of the default circle
+FIT_SPEED_M_S = 0.02  # the fit is judged at |v| >= 2 cm/s; below, direction is hidden by quantization
+
+
+def velocity_profiles(rng: np.random.Generator, *, n_profiles: int, samples: int, sample_s: float) -> np.ndarray:
+    """Random true-velocity histories (n_profiles, samples) in m/s."""
+    t = np.arange(samples) * sample_s
+    amp = np.exp(rng.uniform(math.log(0.01), math.log(V_MAX_M_S), (n_profiles, 1)))
+    freq = np.exp(rng.uniform(math.log(0.2), math.log(4.0), (n_profiles, 1)))
+    phase = rng.uniform(0, 2 * math.pi, (n_profiles, 1))
+    s = np.sin(2 * math.pi * freq * t + phase)
+    dwell = rng.uniform(0.0, 0.6, (n_profiles, 1)) * (rng.random((n_profiles, 1)) < 0.5)  # stops at zero
+    shape = np.sign(s) * np.maximum(np.abs(s) - dwell, 0.0) / (1.0 - dwell)
+    # ripple of a few mm/s at tens of Hz, as the quantized velocity loop leaves it
+    ripple_amp = rng.uniform(0.0, 0.004, (n_profiles, 1))
+    ripple_f = rng.uniform(10.0, 60.0, (n_profiles, 1))
+    moving = np.abs(shape) > 0
+    return amp * shape + ripple_amp * np.sin(2 * math.pi * ripple_f * t) * moving
+
+
+def quantize(v: np.ndarray, c: ControllerParams) -> np.ndarray:
+    """The velocity converter of the controller, vectorised (the levels of :func:`~xytable.control.servo.measure`)."""
+    half = 2 ** (c.adc_bits - 1)
+    return np.clip(np.floor(v / c.velocity_resolution_m_s + 0.5), -half, half - 1) * c.velocity_resolution_m_s
+
+
+def windows(v_true: np.ndarray, c: ControllerParams, n_inputs: int = N_INPUTS) -> tuple[np.ndarray, np.ndarray]:
+    """Network inputs (n, n_inputs), newest first, quantized; and the true velocity of the newest sample (n,)."""
+    vq = quantize(v_true, c)
+    n = v_true.shape[-1] - (n_inputs - 1)
+    x = np.stack([vq[..., n_inputs - 1 - i : n_inputs - 1 - i + n] for i in range(n_inputs)], axis=-1)
+    return x.reshape(-1, n_inputs), v_true[..., n_inputs - 1 :].reshape(-1)
+
+
+def dataset(
+    *,
+    seed: int,
+    n_profiles: int,
+    samples: int,
+    friction: FrictionParams,
+    controller: ControllerParams,
+    n_inputs: int = N_INPUTS,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inputs (n, n_inputs) in m/s, targets F_slip (n,) in N, and true velocities (n,)."""
+    rng = np.random.default_rng(seed)
+    v = velocity_profiles(rng, n_profiles=n_profiles, samples=samples, sample_s=controller.sample_s)
+    x, v_now = windows(v, controller, n_inputs)
+    return x, slip_force_array(v_now, friction), v_now
+
+
+def describe_data(*, seed: int, n_profiles: int, samples: int, controller: ControllerParams) -> dict[str, Any]:
+    return {
+        "kind": "random velocity histories: sinusoids 0.01-0.5 m/s at 0.2-4 Hz, half with dwell at zero, "
+        "plus 0-4 mm/s ripple at 10-60 Hz",
+        "seed": seed,
+        "profiles": n_profiles,
+        "samples_per_profile": samples,
+        "sample_s": controller.sample_s,
+        "velocity_resolution_m_s": controller.velocity_resolution_m_s,
+        "target": "F_slip(v_true(t)), Eqs. 4-6",
+        "inputs": "quantized v(t), v(t-1), ..., v(t-4) in m/s, newest first",
+    }
+
+
+def fit_report(
+    weights: NNWeights,
+    *,
+    friction: FrictionParams | None = None,
+    controller: ControllerParams | None = None,
+    seed: int = 12345,
+) -> dict[str, float]:
+    """RMS error of the network against the true slip friction on a fixed velocity set (not the training one)."""
+    friction = friction or FrictionParams()
+    controller = controller or ControllerParams()
+    x, target, v = dataset(
+        seed=seed, n_profiles=64, samples=4000, friction=friction, controller=controller, n_inputs=weights.sizes[0]
+    )
+    err = weights.forward(x) - target
+    fast = np.abs(v) >= FIT_SPEED_M_S
+    slow = ~fast & (np.abs(v) > 0)
+    rms_fast = float(np.sqrt(np.mean(err[fast] ** 2)))
+    return {
+        "rms_slip_error_n": rms_fast,
+        "rms_slip_error_fraction_of_fs": rms_fast / friction.static_pos_n,
+        "static_force_n": friction.static_pos_n,
+        "fit_speed_threshold_m_s": FIT_SPEED_M_S,
+        "rms_slip_error_near_zero_n": float(np.sqrt(np.mean(err[slow] ** 2))),
+        "samples_fast": int(np.count_nonzero(fast)),
+        "samples_near_zero": int(np.count_nonzero(slow)),
+        "evaluation_seed": seed,
+    }

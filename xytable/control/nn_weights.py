@@ -1,0 +1,163 @@
+"""The friction network's weights file: a self-describing JSON document, read strictly.
+
+The network (Section III.2, Fig. 5) maps the last few measured velocities,
+newest first, to a force through tanh hidden layers and a linear output:
+
+    h_0 = v / input_scale,  h_l = tanh(W_l h_(l-1) + b_l),  u_c = output_scale * (W_L h_(L-1) + b_L)
+
+``architecture.layers`` gives the sizes, e.g. [5, 5, 1] for the paper's
+5-5-1 network; the file holds W1, b1, ..., WL, bL and is checked against it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = "xytable-friction-nn"
+VERSION = 1
+MAX_FILE_BYTES = 16 << 20  # a 5-5-1 file is 20 kB; this admits networks of about a million weights
+MAX_LAYERS = 8
+MAX_WIDTH = 256
+SCALE_KEYS = ("input_scale_m_s", "output_scale_n")
+
+
+def default_weights_path() -> Path:
+    """The trained network shipped with the package."""
+    return Path(__file__).resolve().parent.parent / "data" / "friction_nn.json"
+
+
+class WeightsError(ValueError):
+    """A weights file that cannot be used."""
+
+
+@dataclass(frozen=True, eq=False)
+class NNWeights:
+    """A validated network: ``layers`` holds (W (out, in), b (out,)) per layer, plus scaling and provenance."""
+
+    layers: tuple[tuple[np.ndarray, np.ndarray], ...]
+    input_scale_m_s: float
+    output_scale_n: float
+    meta: dict[str, Any]
+
+    @property
+    def sizes(self) -> list[int]:
+        """Layer sizes, inputs first: [5, 5, 1] for the paper's network."""
+        return [self.layers[0][0].shape[1], *(w.shape[0] for w, _ in self.layers)]
+
+    def forward(self, v_hist: np.ndarray) -> np.ndarray:
+        """Network output (N) for velocity windows ``v_hist`` (n, inputs), newest first, m/s; returns (n,)."""
+        h = np.asarray(v_hist, dtype=float) / self.input_scale_m_s
+        for i, (w, b) in enumerate(self.layers):
+            h = h @ w.T + b
+            if i < len(self.layers) - 1:
+                h = np.tanh(h)
+        return self.output_scale_n * h[:, 0]
+
+    def to_dict(self) -> dict[str, Any]:
+        arrays = {}
+        for i, (w, b) in enumerate(self.layers, start=1):
+            arrays[f"W{i}"], arrays[f"b{i}"] = w.tolist(), b.tolist()
+        architecture = {**self.meta.get("architecture", {}), "layers": self.sizes}
+        return {
+            **self.meta,
+            "architecture": architecture,
+            "format": FORMAT,
+            "version": VERSION,
+            "input_scale_m_s": self.input_scale_m_s,
+            "output_scale_n": self.output_scale_n,
+            **arrays,
+        }
+
+    def save(self, path: Path | str) -> None:
+        """Write atomically: a crash leaves the old file, never half of a new one."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        tmp.replace(path)
+
+
+def _sizes(doc: dict[str, Any], where: str) -> list[int]:
+    arch = doc.get("architecture")
+    sizes = arch.get("layers") if isinstance(arch, dict) else None
+    if not isinstance(sizes, list) or not 2 <= len(sizes) <= MAX_LAYERS + 1:
+        raise WeightsError(f"{where}: architecture.layers must list 2 to {MAX_LAYERS + 1} layer sizes, got {sizes!r}")
+    for n in sizes:
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WIDTH:
+            raise WeightsError(f"{where}: architecture.layers has {n!r}; sizes are integers in 1..{MAX_WIDTH}")
+    if sizes[-1] != 1:
+        raise WeightsError(f"{where}: architecture.layers must end in 1 output (a force), got {sizes}")
+    return sizes
+
+
+def _array(doc: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    if key not in doc:
+        raise WeightsError(f"{where}: missing key {key} (architecture.layers asks for it)")
+    try:
+        a = np.asarray(doc[key], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise WeightsError(f"{where}: {key} is not an array of numbers ({exc})") from None
+    if a.shape != shape:
+        raise WeightsError(f"{where}: {key} has shape {a.shape}, expected {shape} from architecture.layers")
+    if not np.all(np.isfinite(a)):
+        raise WeightsError(f"{where}: {key} contains NaN or infinite values")
+    return a
+
+
+def weights_from_dict(doc: Any, where: str = "weights") -> NNWeights:
+    """Validate a parsed weights document; every problem names the key at fault."""
+    if not isinstance(doc, dict):
+        raise WeightsError(f"{where}: not a JSON object")
+    missing = [k for k in ("format", "version", "architecture", *SCALE_KEYS) if k not in doc]
+    if missing:
+        raise WeightsError(f"{where}: missing keys {', '.join(missing)}")
+    if doc["format"] != FORMAT:
+        raise WeightsError(f"{where}: format {doc['format']!r} is not {FORMAT!r}")
+    if isinstance(doc["version"], bool) or doc["version"] != VERSION:
+        raise WeightsError(f"{where}: unknown version {doc['version']!r} (this xytable reads version {VERSION})")
+    scales = {}
+    for key in SCALE_KEYS:
+        value = doc[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise WeightsError(f"{where}: {key} must be a positive number, got {value!r}")
+        scales[key] = float(value)
+    sizes = _sizes(doc, where)
+    layers = tuple(
+        (
+            _array(doc, f"W{i}", (sizes[i], sizes[i - 1]), where),
+            _array(doc, f"b{i}", (sizes[i],), where),
+        )
+        for i in range(1, len(sizes))
+    )
+    array_keys = {f"{c}{i}" for i in range(1, len(sizes)) for c in "Wb"}
+    meta = {k: v for k, v in doc.items() if k not in array_keys and k not in ("format", "version", *SCALE_KEYS)}
+    return NNWeights(layers=layers, meta=meta, **scales)
+
+
+def load_weights(path: Path | str | None = None) -> NNWeights:
+    """Read and validate a weights file (default: the shipped one); refuses what it cannot use, naming the file."""
+    path = Path(path) if path is not None else default_weights_path()
+    try:
+        with open(path, "rb") as f:
+            if not os.path.isfile(path):
+                raise WeightsError(f"weights file {path} is not a regular file")
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise WeightsError(f"cannot read weights file {path}: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise WeightsError(f"weights file {path} is larger than {MAX_FILE_BYTES >> 20} MiB")
+    try:
+        doc = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise WeightsError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise WeightsError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise WeightsError(f"{path}: JSON nested too deeply") from None
+    return weights_from_dict(doc, where=str(path))

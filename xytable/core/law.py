@@ -1,0 +1,226 @@
+"""A law (a plant friction model or a compensator) declared once, run by both engines.
+
+A law is one module that declares:
+
+* its parameters: a frozen dataclass with units in the field names, which
+  validates itself in ``__post_init__``;
+* how they become context words (``pack``; default: the fields in order) and
+  the size of its per-axis state (``state_size``), which may depend on them;
+* its kernel: a plain function of floats that indexes the context word by
+  word (no slicing, no numpy calls), so that CPython runs it as it is and
+  numba compiles it unchanged;
+* for a compensator, the signals it reads (:mod:`xytable.core.signals`).
+
+Kernel signatures (``ctx`` is the run's context, ``p`` and ``s`` the offsets
+of this axis' parameter and state words in it):
+
+* friction: ``kernel(ctx, p, s, v_m_s, f_applied_n, x_m, mass_kg, dt_s) -> friction force (N)``,
+  called once per physics step, so a stateful law advances its state in place;
+* compensator: ``kernel(ctx, p, s, sig) -> u_c (N)``, called once per control
+  sample, with ``sig`` the offset of this axis' signal words.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import types
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+from xytable.core.signals import SIGNALS
+
+Words = Any  # a run's context: a float64 array in compiled code, a list of floats in Python
+
+
+class Block:
+    """Named words of one part of the context, declared in order: ``A, B = Block("a", "b")``."""
+
+    def __init__(self, *names: str) -> None:
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate word names in {names}")
+        self.names = names
+        self.index = {n: i for i, n in enumerate(names)}
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(range(len(self.names)))
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def offsets(params_type: type, *names: str) -> range:
+    """Word offsets of a parameter dataclass's fields as ``pack`` lays them out.
+
+    ``names`` must be the dataclass's fields in declaration order, so a kernel's
+    constants cannot silently point at the wrong parameter.
+    """
+    declared = tuple(f.name for f in dataclasses.fields(params_type))
+    if names != declared:
+        raise TypeError(f"offsets({params_type.__name__}, ...) must name its fields in order: {declared}")
+    return range(len(names))
+
+
+def check_number(owner: str, name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> None:
+    """Refuse a bool, a non-number or a non-finite number (and, if asked, a sign), naming the field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        raise ValueError(f"{owner}.{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
+
+
+def check_fields_positive(obj: Any) -> None:
+    """Every numeric field of a parameter dataclass must be a positive finite number."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.type in ("bool", bool):
+            continue
+        check_number(type(obj).__name__, f.name, value, positive=True, allow_zero=False)
+
+
+class PositiveFields:
+    """Base of parameter dataclasses whose every numeric field is a positive finite number."""
+
+    def __post_init__(self) -> None:
+        check_fields_positive(self)
+
+
+def pack_fields(params: Any) -> list[float]:
+    """The default packing: every field of the dataclass, in order, as a float."""
+    return [float(getattr(params, f.name)) for f in dataclasses.fields(params)]
+
+
+def no_state(_params: Any) -> int:
+    return 0
+
+
+@dataclass(frozen=True)
+class Law:
+    """What both engines need of a law; see the module docstring.  ``params`` holds this law's parameters."""
+
+    name: str
+    kernel: Callable[..., float]
+    params: Any
+    doc: str = ""
+    pack: Callable[[Any], Sequence[float]] = pack_fields
+    state_size: Callable[[Any], int] = no_state
+    initial_state: Callable[[Any], Sequence[float]] | None = None  # default: zeros
+    # For the Python engine only: globals of the kernel to rebind for one run, e.g. a memoized
+    # pure helper.  It must return the floats the helper would; the compiled engine never uses it.
+    python_bindings: Callable[[], dict[str, Any]] | None = None
+
+    def __post_init__(self) -> None:
+        if not dataclasses.is_dataclass(self.params) or isinstance(self.params, type):
+            raise TypeError(f"law {self.name!r}: params must be a dataclass instance, got {self.params!r}")
+        if not callable(self.kernel):
+            raise TypeError(f"law {self.name!r}: kernel must be a function")
+
+    def with_params(self, params: Any = None, /, **changes: Any) -> Law:
+        """A copy with other parameters: a whole new dataclass, or some fields changed."""
+        new = params if params is not None else self.params
+        if changes:
+            new = dataclasses.replace(new, **changes)
+        if type(new) is not type(self.params):
+            raise TypeError(f"law {self.name!r} takes {type(self.params).__name__}, got {type(new).__name__}")
+        return dataclasses.replace(self, params=new)
+
+    def python_kernel(self) -> Callable[..., float]:
+        """The kernel as the Python engine runs it for one run (with ``python_bindings`` applied)."""
+        if self.python_bindings is None:
+            return self.kernel
+        fn = self.kernel
+        clone = types.FunctionType(fn.__code__, {**fn.__globals__, **self.python_bindings()}, fn.__name__)
+        clone.__qualname__ = fn.__qualname__
+        return clone
+
+    def param_words(self) -> list[float]:
+        words = [float(w) for w in self.pack(self.params)]
+        if not all(math.isfinite(w) for w in words):
+            raise ValueError(f"law {self.name!r}: its parameters pack to non-finite numbers")
+        return words
+
+    def state_words(self) -> list[float]:
+        n = int(self.state_size(self.params))
+        if self.initial_state is None:
+            return [0.0] * n
+        words = [float(w) for w in self.initial_state(self.params)]
+        if len(words) != n:
+            raise ValueError(f"law {self.name!r}: initial state has {len(words)} words, state_size says {n}")
+        return words
+
+
+@dataclass(frozen=True)
+class FrictionLaw(Law):
+    """A plant friction law, per axis: it reads the true velocity, the applied force, the position and its state."""
+
+
+@dataclass(frozen=True)
+class CompensatorLaw(Law):
+    """u_c of Eq. 10, per axis.  ``reads`` names the signals of :mod:`xytable.core.signals` that it uses."""
+
+    reads: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        unknown = [r for r in self.reads if r not in SIGNALS]
+        if unknown:
+            raise ValueError(f"compensator {self.name!r} reads unknown signals {unknown}: choose from {SIGNALS}")
+
+
+L = TypeVar("L", bound=Law)
+
+
+@dataclass
+class Registry(Generic[L]):
+    """Laws (or paths) by name: what the CLI and the API accept, and the list an error gives."""
+
+    kind: str
+    items: dict[str, L] = field(default_factory=dict)
+
+    def add(self, item: L) -> L:
+        if item.name in self.items:
+            raise ValueError(f"{self.kind} {item.name!r} is registered already")
+        self.items[item.name] = item
+        return item
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.items)
+
+    def get(self, name: str) -> L:
+        if not isinstance(name, str):
+            raise TypeError(f"{self.kind} must be a name or a law object, got {type(name).__name__}")
+        if name not in self.items:
+            names = self.names()
+            close = difflib.get_close_matches(name, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"unknown {self.kind} {name!r}{hint}: choose one of {', '.join(names)}")
+        return self.items[name]
+
+    def __iter__(self) -> Iterator[L]:
+        return iter(self.items.values())
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.items
+
+
+def resolve(registry: Registry[L], value: str | L, expected: type) -> L:
+    """A law given by name or as an object; a wrong kind of object is a TypeError naming it."""
+    if isinstance(value, str):
+        return registry.get(value)
+    if not isinstance(value, expected):
+        raise TypeError(f"{registry.kind} must be a name or a {expected.__name__}, got {type(value).__name__}")
+    return value
+
+
+def split_names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def unique(items: Iterable[Any]) -> list[Any]:
+    out: list[Any] = []
+    for it in items:
+        if it not in out:
+            out.append(it)
+    return out

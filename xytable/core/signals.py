@@ -1,0 +1,22 @@
+"""What a compensator may read, per axis and control sample: one word each in its signal block.
+
+A compensator kernel reads ``ctx[sig + V_MEAS]`` and so on.  The measured
+values are those of the current sample; the commands are those of the
+previous sample (the one being applied now).
+"""
+
+from __future__ import annotations
+
+SIGNALS = (
+    "x_meas",  # measured position, m
+    "v_meas",  # measured velocity, m/s
+    "x_ref",  # reference position, m
+    "v_ref",  # reference velocity, m/s
+    "a_ref",  # reference acceleration, m/s^2
+    "u_prev",  # the command u of the previous sample (after the amplifier limit), N
+    "u_r_prev",  # the feedback part u_r of the previous sample, N
+    "u_c_prev",  # the compensator's own output of the previous sample, N
+    "t_s",  # time of this sample, s
+    "k",  # sample index
+)
+X_MEAS, V_MEAS, X_REF, V_REF, A_REF, U_PREV, U_R_PREV, U_C_PREV, T_S, K = range(len(SIGNALS))

@@ -1,0 +1,209 @@
+"""The compiled engine: the step of :mod:`.step`, compiled by numba into one ``cfunc`` for ``mjcb_control``.
+
+It runs without the GIL and without Python per step.  Each run's context,
+input and record are its own arrays; the context's address goes into the
+MjData's ``userdata`` next to a magic word, so the process-global callback
+finds each run's state from the ``mjData*`` it is called with, ignores any
+other MjData, and several runs can step at once on different threads.  The
+callback calls each law through a dispatcher over every kernel this process
+has seen (:mod:`.kernels`); a law never seen before (a user's own) makes a
+new callback, which replaces the installed one even while other runs use it,
+since it serves their kernels too.
+
+The compiled code is cached on disk (``$XYTABLE_CACHE_DIR``, default
+``~/.cache/xytable``) under a key of the engine's sources, the kernels', the
+struct layout and the numba and MuJoCo versions, so only the first run on a
+machine compiles.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import math
+import os
+import sys
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+
+from xytable.control import servo
+from xytable.core import law, signals
+from xytable.engine import callback, kernels, layout
+from xytable.engine import step as _step
+from xytable.engine.context import EngineUnavailable, Setup
+from xytable.engine.mjlayout import struct_layout
+from xytable.engine.python_engine import Between, step_in_chunks
+
+_SOURCES = (servo, law, signals, layout, kernels, _step, callback, sys.modules[__name__])
+
+
+def cache_dir() -> Path:
+    """``$XYTABLE_CACHE_DIR``, else ``xytable`` in the user's cache directory."""
+    if os.environ.get("XYTABLE_CACHE_DIR"):
+        return Path(os.environ["XYTABLE_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "xytable"
+
+
+class Compiled(NamedTuple):
+    pointer: Any  # the ctypes function pointer to install
+    cached: bool  # loaded from the disk cache rather than compiled now
+    kernels: tuple[int, int]  # how many friction and compensator kernels it dispatches
+
+
+_lock = threading.RLock()
+_built: list[Compiled] = []  # every callback made, kept alive: a replaced one may still be running
+_failure: list[EngineUnavailable] = []
+_installed = 0
+
+
+def compiled() -> Compiled:
+    """A callback that serves every kernel seen so far, from the disk cache if it is there."""
+    with _lock:
+        if _failure:
+            raise _failure[0]
+        need = (len(kernels.kernels(kernels.FRICTION)), len(kernels.kernels(kernels.COMPENSATOR)))
+        if not _built or _built[-1].kernels != need:
+            try:
+                _built.append(_compile(need))
+            except EngineUnavailable as exc:
+                _failure.append(exc)
+                raise
+            except Exception as exc:  # a numba that cannot compile this is a reason to fall back, not to crash
+                _failure.append(
+                    EngineUnavailable(f"the compiled engine failed to compile ({type(exc).__name__}: {exc})")
+                )
+                raise _failure[0] from exc
+            if _installed:
+                mujoco.set_mjcb_control(_built[-1].pointer)
+        return _built[-1]
+
+
+def _offsets() -> dict[str, int]:
+    lay = struct_layout()
+    words = {
+        "USERDATA_W": lay.userdata // 8,
+        "TIME_W": lay.time // 8,
+        "QPOS_W": lay.qpos // 8,
+        "QVEL_W": lay.qvel // 8,
+        "CTRL_W": lay.ctrl // 8,
+        "QFRC_W": lay.qfrc_passive // 8,
+    }
+    words["D_WORDS"] = max(words.values()) + 1  # the mjData words the callback reads
+    words["NUSERDATA_W"] = lay.nuserdata // 8  # in mjModel
+    return words
+
+
+def _cache_key(offsets: dict[str, int], fns: tuple[Any, ...]) -> str:
+    import numba
+
+    h = hashlib.sha256()
+    for mod in _SOURCES:
+        h.update(Path(mod.__file__).read_bytes())  # type: ignore[arg-type]
+    h.update(kernels.source_digest(fns).encode())
+    h.update(repr((sorted(offsets.items()), numba.__version__, mujoco.__version__, sys.version)).encode())
+    return h.hexdigest()[:16]
+
+
+def _pointer_casts() -> tuple[Any, Any]:
+    from numba import types as nt
+    from numba.extending import intrinsic
+
+    def cast(target: Any) -> Any:
+        @intrinsic
+        def to_pointer(typingctx: Any, addr: Any) -> Any:
+            sig = nt.CPointer(target)(nt.int64)
+
+            def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+                return builder.inttoptr(args[0], context.get_value_type(nt.CPointer(target)))
+
+            return sig, codegen
+
+        return to_pointer
+
+    return cast(nt.float64), cast(nt.int64)
+
+
+def _dispatcher(kind: str, njit: Any) -> Any:
+    fns = kernels.kernels(kind)
+    ns: dict[str, Any] = {"math": math, **{f"k{i}": kernels.jit(f, njit) for i, f in enumerate(fns)}}
+    exec(kernels.dispatcher_source(kind, len(fns)), ns)  # generated: one branch per kernel id
+    return njit(ns[f"dispatch_{kind}"])
+
+
+def _compile(need: tuple[int, int]) -> Compiled:
+    try:
+        import numba
+        from numba import types as nt
+    except ImportError as exc:
+        raise EngineUnavailable(f"the compiled engine needs numba ({exc}); pip install numba") from None
+    offsets = _offsets()
+    fns = kernels.kernels(kernels.FRICTION) + kernels.kernels(kernels.COMPENSATOR)
+    directory = cache_dir() / f"numba-{_cache_key(offsets, fns)}"
+    fric, comp = _dispatcher(kernels.FRICTION, numba.njit), _dispatcher(kernels.COMPENSATOR, numba.njit)
+    names = {"friction_x": fric, "friction_y": fric, "compensate_x": comp, "compensate_y": comp}
+    names["servo_sample"] = kernels.jit(_step.servo_sample, numba.njit, names)
+    as_f64, as_i64 = _pointer_casts()
+    ns = {
+        **offsets,
+        "USERDATA_WORDS": layout.USERDATA_WORDS,
+        "carray": numba.carray,
+        "as_f64": as_f64,
+        "as_i64": as_i64,
+        "step": kernels.jit(_step.step, numba.njit, names),
+        "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
+    }
+    cache = _writable(directory)
+    old = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(directory)  # read when the cfunc's cache is set up, just below
+    try:
+        cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
+    finally:
+        numba.config.CACHE_DIR = old
+    return Compiled(pointer=cfunc.ctypes, cached=bool(cache and cfunc.cache_hits), kernels=need)
+
+
+def _writable(directory: Path) -> bool:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        return os.access(directory, os.W_OK)
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def installed() -> Iterator[None]:
+    """Install the compiled callback while any run uses it; runs on several threads share it."""
+    global _installed
+    with _lock:
+        pointer = compiled().pointer
+        if _installed == 0:
+            if mujoco.get_mjcb_control() is not None or mujoco.get_mjcb_passive() is not None:
+                raise RuntimeError("MuJoCo callbacks are already installed: cannot start a compiled-engine run")
+            mujoco.set_mjcb_control(pointer)
+        _installed += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _installed -= 1
+            if _installed == 0:
+                mujoco.set_mjcb_control(None)
+
+
+def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:
+    """Step ``d`` (already at its start state) through the run with the compiled callback."""
+    if m.nuserdata < layout.USERDATA_WORDS:
+        raise EngineUnavailable(f"the model reserves fewer than {layout.USERDATA_WORDS} userdata words")
+    ctx = setup.ctx
+    slot = d.userdata.view(np.int64)
+    slot[0], slot[1] = layout.MAGIC, ctx.ctypes.data
+    try:
+        with installed():
+            step_in_chunks(m, d, setup.n_steps, chunk_steps, between, stop=lambda: ctx[layout.STATUS] != 0.0)
+    finally:
+        slot[:2] = 0  # the context is about to go away: no callback may find it

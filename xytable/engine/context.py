@@ -1,0 +1,123 @@
+"""A run's context, input and record, packed from the laws' declarations.
+
+:class:`Setup` is what both engines execute: the context (:mod:`.layout`),
+the driver's input columns, the record they fill, and the four kernels the
+step's placeholders stand for.  Each law block is preceded by one word, its
+kernel's id (:func:`~xytable.engine.kernels.kernel_id`), for the compiled
+engine's dispatchers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xytable.control.servo import SERVO_WORDS, servo_words
+from xytable.core.law import CompensatorLaw, FrictionLaw
+from xytable.engine import layout as L
+from xytable.engine.kernels import COMPENSATOR, FRICTION, kernel_id
+from xytable.physics.params import ControllerParams
+
+
+class EngineUnavailable(RuntimeError):
+    """The chosen engine cannot run here (numba missing, or a run it does not support)."""
+
+
+@dataclass(frozen=True)
+class AxisSetup:
+    """One axis of a run: its mass as the plant sees it, its friction law, and its servo (None: open loop)."""
+
+    mass_kg: float
+    friction: FrictionLaw
+    controller: ControllerParams | None = None
+    servo_mass_kg: float = 0.0  # M in M*Kv: the controller's idea of the axis inertia
+    force_limit_n: float = 0.0
+    compensator: CompensatorLaw | None = None
+
+
+@dataclass
+class Setup:
+    """Everything one run needs, as arrays; ``rec`` is NaN where a sample has not been reached."""
+
+    ctx: np.ndarray
+    inp: np.ndarray  # (n_samples, IN_WIDTH)
+    rec: np.ndarray  # (n_samples, ROW_WIDTH)
+    kernels: tuple[Any, Any, Any, Any]  # for the Python engine: friction X, Y; compensator X, Y
+    axes: tuple[AxisSetup, AxisSetup]
+    timestep_s: float
+    substeps: int
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.inp)
+
+    @property
+    def n_steps(self) -> int:
+        return self.n_samples * self.substeps
+
+    @property
+    def servo(self) -> bool:
+        return self.ctx[L.SERVO] != 0.0
+
+
+def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
+    if law is None:
+        return [], []
+    return [float(kernel_id(kind, law.kernel)), *law.param_words()], law.state_words()
+
+
+def _axis_words(axis: AxisSetup, at: int) -> list[float]:
+    """The axis block starting at context word ``at``."""
+    if axis.controller is not None:
+        servo = servo_words(axis.controller, mass_kg=axis.servo_mass_kg, force_limit_n=axis.force_limit_n)
+    else:
+        servo = [0.0] * len(SERVO_WORDS)
+    fp, fs = _law_block(FRICTION, axis.friction)
+    cp, cs = _law_block(COMPENSATOR, axis.compensator)
+    fixed = L.AXIS_FIXED
+    starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp)])
+    own = [axis.mass_kg, starts[0] + 1, starts[1], starts[2] + 1, starts[3]]
+    signals = [0.0] * (fixed - len(servo) - len(own))
+    return [*servo, *own, *signals, *fp, *fs, *cp, *cs]
+
+
+def pack(
+    *,
+    axes: tuple[AxisSetup, AxisSetup],
+    inputs: np.ndarray,
+    timestep_s: float,
+    substeps: int,
+    travel_m: float,
+    gear_rad_per_m: float,
+    torque_limit_n_m: float,
+    max_saturated_samples: int = 2000,
+) -> Setup:
+    """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
+    servo = axes[0].controller is not None
+    n = len(inputs)
+    inp = np.zeros((n, L.IN_WIDTH))
+    inp[:, : inputs.shape[1]] = inputs
+    header = [0.0] * len(L.HEADER)
+    ax = len(header)
+    x_words = _axis_words(axes[0], ax)
+    y_words = _axis_words(axes[1], ax + len(x_words))
+    ctx = np.array(header + x_words + y_words)
+    rec = np.full((n, L.ROW_WIDTH), np.nan)
+    ctx[L.SIZE], ctx[L.N_STEPS], ctx[L.N_SAMPLES], ctx[L.SUBSTEPS] = ctx.size, n * substeps, n, substeps
+    ctx[L.T_STEP], ctx[L.INV_DT], ctx[L.TRAVEL] = timestep_s, 1.0 / timestep_s, travel_m
+    ctx[L.GEAR], ctx[L.T_LIM], ctx[L.SERVO] = gear_rad_per_m, torque_limit_n_m, servo
+    ctx[L.MAX_SAT] = max_saturated_samples
+    ctx[L.INP_ADDR], ctx[L.REC_ADDR] = inp.ctypes.data, rec.ctypes.data  # exact: addresses are < 2^53
+    ctx[L.AXIS_X], ctx[L.AXIS_Y] = ax, ax + len(x_words)
+    ctx[L.CALL_STEP] = ctx[L.CMD_STEP] = -1.0
+    always = {"x_meas", "v_meas", "u_prev", "u_r_prev", "u_c_prev"}  # the step writes these in any case
+    ctx[L.ALL_SIGNALS] = servo and any(not always.issuperset(a.compensator.reads) for a in axes)
+    kernels = (
+        axes[0].friction.python_kernel(),
+        axes[1].friction.python_kernel(),
+        axes[0].compensator.python_kernel() if servo else None,
+        axes[1].compensator.python_kernel() if servo else None,
+    )
+    return Setup(ctx=ctx, inp=inp, rec=rec, kernels=kernels, axes=axes, timestep_s=timestep_s, substeps=substeps)

@@ -1,0 +1,31 @@
+"""How a run fails: the loop diverged, or MuJoCo warned."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from xytable.engine import layout as L
+
+
+class DivergenceError(RuntimeError):
+    """The closed loop left the table's travel or produced a non-finite state."""
+
+
+class MujocoWarningError(RuntimeError):
+    """MuJoCo raised a warning (bad qacc, bad ctrl, ...) during a run."""
+
+
+def status_error(ctx: np.ndarray) -> DivergenceError | None:
+    """The error a run's status word stands for, worded the same whichever engine set it."""
+    status = ctx[L.STATUS]
+    if status == L.STATUS_TRAVEL:
+        return DivergenceError(
+            f"the loop diverged at t = {ctx[L.STATUS_AT]:.4f} s: position ({ctx[L.STATUS_Q_X]:.4g}, "
+            f"{ctx[L.STATUS_Q_Y]:.4g}) m left the +-{ctx[L.TRAVEL]} m travel; check the gains"
+        )
+    if status == L.STATUS_SATURATED:
+        return DivergenceError(
+            f"the loop diverged: the amplifier has been saturated for {int(ctx[L.SATURATED])} samples in a row "
+            f"(sample {int(ctx[L.STATUS_AT])}); the gains kp/kv/ti make the cascade unstable"
+        )
+    return None

@@ -1,0 +1,77 @@
+"""The words of a run's context, the driver's input columns and the record's columns, declared once.
+
+A run's context is one float64 array (a list of floats on the Python engine):
+
+* the header (:data:`HEADER`): run constants and the loop's state;
+* one block per axis: the servo's words (:data:`~xytable.control.servo.SERVO_WORDS`),
+  the axis' own words (:data:`AXIS`), its signal block
+  (:data:`~xytable.core.signals.SIGNALS`), then its friction law's parameters
+  and state and its compensator's parameters and state, whose sizes the laws
+  declare.
+
+The offsets of an axis' blocks are run-specific; :mod:`.context` writes them
+into the axis words ``fp``, ``fs``, ``cp``, ``cs`` and the engines hand them
+to the step as one tuple of ints (:func:`run_offsets`).  Nothing here is
+counted by hand: every offset is a position in one of these declarations.
+"""
+
+from __future__ import annotations
+
+from xytable.control.servo import SERVO_WORDS
+from xytable.core.law import Block, Words
+from xytable.core.signals import SIGNALS, U_C_PREV, U_PREV, U_R_PREV
+
+MAGIC = 0x7879_7461_626C_6532  # "xytable2": marks a userdata that holds a context address
+USERDATA_WORDS = 2  # mjData.userdata: MAGIC, then the context's address
+
+HEADER = Block(
+    "size", "n_steps", "n_samples", "substeps", "t_step", "inv_dt", "travel", "gear", "t_lim", "servo", "max_sat",
+    "inp_addr", "rec_addr", "axis_x", "axis_y", "all_signals",
+    # state
+    "call_step", "call_sub", "cmd_step", "c_x", "c_y", "f_x", "f_y", "fr_x", "fr_y",
+    "saturated", "status", "status_at", "status_q_x", "status_q_y",
+)  # fmt: skip
+(
+    SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, TRAVEL, GEAR, T_LIM, SERVO, MAX_SAT,
+    INP_ADDR, REC_ADDR, AXIS_X, AXIS_Y, ALL_SIGNALS,
+    CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
+    SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y,
+) = HEADER  # fmt: skip
+STATUS_OK, STATUS_TRAVEL, STATUS_SATURATED = 0.0, 1.0, 2.0
+
+# After the servo's words: the axis' mass and where its law blocks start;
+# then its signal block.  The command held for the next sample and its parts
+# live in the signal block's u_prev, u_r_prev and u_c_prev words: written
+# after the compensator has read them, they are the previous sample's when
+# it reads them next.
+AXIS = Block("mass_kg", "fp", "fs", "cp", "cs")
+_A = len(SERVO_WORDS)
+MASS, FP, FS, CP, CS = (_A + i for i in AXIS)
+SIG = _A + len(AXIS)  # the signal block
+HELD, U_R, U_C = SIG + U_PREV, SIG + U_R_PREV, SIG + U_C_PREV
+AXIS_FIXED = SIG + len(SIGNALS)  # words before the law blocks
+
+# The driver's input, per sample: the reference (or an open-loop force profile in the first two columns).
+INPUTS = Block("x_ref", "y_ref", "x_ref_vel", "y_ref_vel", "x_ref_acc", "y_ref_acc")
+IN_X, IN_Y, IN_VX, IN_VY, IN_AX, IN_AY = INPUTS
+IN_WIDTH = len(INPUTS)
+
+# One recorded row per sample: t, then X and Y of each field.
+ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
+ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
+(
+    R_T, R_POS_X, R_POS_Y, R_VEL_X, R_VEL_Y, R_XM_X, R_XM_Y, R_VM_X, R_VM_Y,
+    R_UR_X, R_UR_Y, R_UC_X, R_UC_Y, R_F_X, R_F_Y, R_FR_X, R_FR_Y,
+) = ROW  # fmt: skip
+ROW_WIDTH = len(ROW)
+
+
+def run_offsets(ctx: Words) -> tuple[int, int, int, int, int, int, int, int, int, int, int, int]:
+    """The run's constant ints, read once: for X then Y the axis block, friction params and state,
+    compensator params and state; then the physics steps per sample and in all."""
+    ax, ay = int(ctx[AXIS_X]), int(ctx[AXIS_Y])
+    return (
+        ax, int(ctx[ax + FP]), int(ctx[ax + FS]), int(ctx[ax + CP]), int(ctx[ax + CS]),
+        ay, int(ctx[ay + FP]), int(ctx[ay + FS]), int(ctx[ay + CP]), int(ctx[ay + CS]),
+        int(ctx[SUBSTEPS]), int(ctx[N_STEPS]),
+    )  # fmt: skip

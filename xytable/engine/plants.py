@@ -1,0 +1,142 @@
+"""The two plants that run a :class:`~xytable.engine.context.Setup`.
+
+``MujocoPlant`` steps the MJCF with the step in ``mjcb_control``;
+``AnalyticPlant`` integrates the same two axes, M dv/dt = f - F(v), without
+MuJoCo.  Both run the same step function on the same context, so a
+difference between them is a difference in the plant.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import mujoco
+
+from xytable.engine import compiled, python_engine
+from xytable.engine import layout as L
+from xytable.engine.context import EngineUnavailable, Setup
+from xytable.engine.errors import MujocoWarningError, status_error
+from xytable.engine.python_engine import Between
+from xytable.physics.model import axis_masses, load_model, substeps_per_sample
+from xytable.physics.params import Params
+
+CHECK_STEPS = 4000  # a callback's error or a divergence stops the run within 1 s of simulated time
+ENGINES = ("auto", "fast", "python")
+
+
+def raise_on_warnings(data: mujoco.MjData) -> None:
+    """Turn any MuJoCo warning counted in ``data`` into an error."""
+    hits = [
+        f"{name} (x{data.warning[int(w)].number})"
+        for name, w in mujoco.mjtWarning.__members__.items()
+        if name != "mjNWARNING" and data.warning[int(w)].number > 0
+    ]
+    if hits:
+        raise MujocoWarningError("MuJoCo warned during the run: " + ", ".join(hits))
+
+
+def check_engine(engine: Any) -> str:
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
+    return engine
+
+
+class MujocoPlant:
+    """The MJCF table stepped by MuJoCo with the step in ``mjcb_control``.
+
+    ``engine`` picks the callback: ``"python"``, the reference, a ctypes
+    callback running :func:`~xytable.engine.step.step` in CPython;
+    ``"fast"``, the same step compiled (:mod:`.compiled`); ``"auto"``
+    (default), the compiled one where it runs, else Python.  ``engine_used``
+    says which ran last.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, params: Params, model: mujoco.MjModel | None = None, *, engine: str = "auto") -> None:
+        self.engine = check_engine(engine)
+        self.engine_used: str | None = None
+        self.params = params
+        self.model = model if model is not None else load_model(params, nuserdata=L.USERDATA_WORDS)
+        self.data = mujoco.MjData(self.model)
+        self.timestep_s = float(self.model.opt.timestep)
+        self.substeps = substeps_per_sample(self.model, params.controller.sample_s)
+        self.mass_kg = axis_masses(self.model)
+
+    def run(
+        self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int | None = None,
+        between: Between | None = None,
+    ) -> None:  # fmt: skip
+        """Run ``setup`` from rest at ``start_m``.
+
+        In ``mj_step(model, data, n)`` calls of ``chunk_steps`` steps (default
+        :data:`CHECK_STEPS`), with ``between(model, data)`` called after
+        each; the callback stays installed, so ``between`` may call
+        ``mj_forward`` without advancing the controller.
+        """
+        chunk = CHECK_STEPS if chunk_steps is None else chunk_steps
+        if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+            raise ValueError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, 0)  # home: both axes at rest
+        d.qpos[:] = start_m
+        engine = "python" if self.engine == "python" else "fast"
+        if engine == "fast":
+            try:
+                compiled.compiled()
+            except EngineUnavailable as exc:
+                if self.engine == "fast":
+                    raise
+                warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=2)
+                engine = "python"
+        runner = compiled.run_mujoco if engine == "fast" else python_engine.run_mujoco
+        runner(m, d, setup, chunk_steps=chunk, between=between)
+        self.engine_used = engine
+        error = status_error(setup.ctx)
+        if error is not None:
+            raise error
+        raise_on_warnings(d)
+
+
+class AnalyticPlant:
+    """Eq. 1 for each axis as an ODE, integrated without MuJoCo.
+
+    ``fine_substeps = 1`` repeats MuJoCo's semi-implicit Euler step exactly
+    (v += dt a, then x += dt v); a larger value splits every physics step into
+    that many smaller ones, with the friction law re-evaluated on each, to
+    show the discretization error of the 250 us step.
+    """
+
+    MAX_FINE_SUBSTEPS = 1000
+
+    def __init__(self, params: Params, *, fine_substeps: int = 1) -> None:
+        if isinstance(fine_substeps, bool) or not isinstance(fine_substeps, int):
+            raise TypeError(f"fine_substeps must be an integer, got {fine_substeps!r}")
+        if not 1 <= fine_substeps <= self.MAX_FINE_SUBSTEPS:
+            raise ValueError(f"fine_substeps must be in 1..{self.MAX_FINE_SUBSTEPS}, got {fine_substeps}")
+        self.params = params
+        self.fine_substeps = fine_substeps
+        self.timestep_s = params.controller.sample_s
+        self.substeps = 1
+        self.mass_kg = params.axis_mass_kg
+        self.name = "analytic" if fine_substeps == 1 else f"analytic/{fine_substeps}"
+        self.engine_used: str | None = None
+
+    def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
+        python_engine.run_twin(setup, start_m, fine_substeps=self.fine_substeps)
+        self.engine_used = "python"
+        error = status_error(setup.ctx)
+        if error is not None:
+            raise error
+
+
+Plant = MujocoPlant | AnalyticPlant
+
+
+def make_plant(name: str, params: Params, *, engine: str = "auto") -> Plant:
+    if name == "mujoco":
+        return MujocoPlant(params, engine=engine)
+    if name == "analytic":
+        return AnalyticPlant(params)
+    raise ValueError(f"unknown plant {name!r}: choose mujoco or analytic")

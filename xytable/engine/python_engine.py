@@ -1,0 +1,129 @@
+"""The Python engine: the step of :mod:`.step` run by CPython, from a MuJoCo callback or the twin's loop.
+
+It is the reference the compiled engine is held to, and the one that runs
+where numba does not.  The context is a list of floats here (element access
+at a fraction of numpy's cost); the input and the record are memoryviews of
+the run's arrays, so the record needs no conversion afterwards.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import mujoco
+
+from xytable.engine import layout as L
+from xytable.engine.context import Setup
+from xytable.engine.kernels import python_step
+from xytable.engine.mjlayout import struct_layout
+
+# mjfGeneric: void (*)(const mjModel*, mjData*)
+CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+Between = Callable[[mujoco.MjModel, mujoco.MjData], None]
+
+
+@contextlib.contextmanager
+def installed_callback(control: Any) -> Iterator[None]:
+    """Install MuJoCo's process-global control callback for one run, and always remove it."""
+    if mujoco.get_mjcb_passive() is not None or mujoco.get_mjcb_control() is not None:
+        raise RuntimeError(
+            "MuJoCo callbacks are already installed: one Python-engine run at a time per process "
+            "(xytable.batch runs many in worker processes)"
+        )
+    try:
+        mujoco.set_mjcb_control(control)
+        yield
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def step_in_chunks(
+    m: mujoco.MjModel, d: mujoco.MjData, n_steps: int, chunk_steps: int, between: Between | None, *,
+    stop: Callable[[], bool],
+) -> None:  # fmt: skip
+    """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``."""
+    done = 0
+    while done < n_steps:
+        n = min(chunk_steps, n_steps - done)
+        mujoco.mj_step(m, d, n)
+        done += n
+        if stop():
+            return
+        if between is not None:
+            between(m, d)
+
+
+def _views(setup: Setup) -> tuple[list[float], memoryview, memoryview, tuple[int, ...], Any]:
+    ctx = setup.ctx.tolist()
+    return (
+        ctx,
+        memoryview(setup.inp.reshape(-1)),
+        memoryview(setup.rec.reshape(-1)),
+        L.run_offsets(ctx),
+        (python_step(*setup.kernels)),
+    )
+
+
+def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:
+    """Step ``d`` (already at its start state) through the run with a ctypes ``mjcb_control``."""
+    ctx, inp, rec, lay, step_fn = _views(setup)
+    # memoryviews: element access costs a tenth of numpy's in the per-step callback
+    qpos, qvel, ctrl, qfrc = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
+    clock = memoryview((ctypes.c_double * 1).from_address(d._address + struct_layout().time)).cast("B").cast("d")
+    dt = setup.timestep_s
+    inv_dt = 1.0 / dt
+    address = d._address
+    failure: list[BaseException] = []
+
+    # mjcb_control runs after mj_passive has filled qfrc_passive and before
+    # mj_fwdAcceleration sums it, so friction added here acts on this step
+    # exactly as from mjcb_passive.  ctypes cannot raise through MuJoCo, so an
+    # error is kept, the callback goes quiet, and the run stops at the end of
+    # the chunk.
+    def control(_m: int, d_: int) -> None:
+        if d_ != address or failure:  # callbacks are process-global: leave other MjData alone
+            return
+        try:
+            q0, q1 = qpos
+            v0, v1 = qvel
+            fr0, fr1, ctrl[0], ctrl[1] = step_fn(
+                ctx, inp, rec, lay, int(clock[0] * inv_dt + 0.5), 0, q0, q1, v0, v1, dt
+            )
+            qfrc[0] -= fr0
+            qfrc[1] -= fr1
+        except BaseException as exc:
+            failure.append(exc)
+
+    try:
+        with installed_callback(CALLBACK(control)):
+            step_in_chunks(m, d, setup.n_steps, chunk_steps, between, stop=lambda: bool(failure) or ctx[L.STATUS] != 0)
+    finally:
+        setup.ctx[:] = ctx
+    if failure:
+        raise failure[0]
+
+
+def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
+    """Integrate M dv/dt = f - F(v) per axis with MuJoCo's semi-implicit Euler, ``fine_substeps`` per step."""
+    ctx, inp, rec, lay, step_fn = _views(setup)
+    q0, q1 = (float(c) for c in start_m)
+    v0 = v1 = 0.0
+    m0, m1 = (a.mass_kg for a in setup.axes)
+    gear = ctx[L.GEAR]
+    h = setup.timestep_s / fine_substeps
+    try:
+        for i in range(setup.n_steps):
+            for sub in range(fine_substeps):
+                fr0, fr1, c0, c1 = step_fn(ctx, inp, rec, lay, i, sub, q0, q1, v0, v1, h)
+                f0, f1 = gear * c0, gear * c1
+                v0 += h * ((f0 - fr0) / m0)
+                v1 += h * ((f1 - fr1) / m1)
+                q0 += h * v0
+                q1 += h * v1
+            if ctx[L.STATUS] != 0.0:
+                break
+    finally:
+        setup.ctx[:] = ctx

@@ -1,0 +1,181 @@
+"""The 250 us step, written once: the Python engine runs this function, the compiled engine compiles it.
+
+A step from t_i, in the engine's order:
+
+1. At the step's first call the command applied over it is fixed: the servo
+   output held from the previous sample (or the open-loop force), through the
+   motor's torque limit (the amplifier's torque, as MuJoCo's ``ctrl``).
+2. Each axis' friction law gives the friction against it (MuJoCo: added to
+   ``qfrc_passive`` from ``mjcb_control``, after ``mj_passive``).
+3. At a sample's first step the servo samples the state at t_i: converters,
+   compensator, PI law; the sample is recorded.
+4. The plant integrates to t_{i+1}.
+
+A command for sample k may not depend on the state at sample k: the paper's
+one-sample hold delay guarantees this for the servo, and it is what lets the
+stick law, which runs before the controller, know the force being applied now.
+
+``friction_x``, ``friction_y``, ``compensate_x`` and ``compensate_y`` are
+placeholders: each engine binds them to the run's law kernels
+(:mod:`.kernels`).  A call repeated with the same ``(i, sub)`` (MuJoCo's
+``mj_forward``) returns what the first call did and changes nothing; the
+analytic twin's finer substeps pass ``sub`` > 0 and get the friction afresh
+under the same command.  Once ``STATUS`` is set (the axis left its travel,
+or the amplifier stayed saturated) the step does nothing more.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from xytable.control.servo import FORCE_LIMIT, measure, servo_law
+from xytable.core.law import Words
+from xytable.core.signals import A_REF, T_S, V_MEAS, V_REF, X_MEAS, X_REF, K
+from xytable.engine.layout import (
+    ALL_SIGNALS,
+    C_X,
+    C_Y,
+    CALL_STEP,
+    CALL_SUB,
+    CMD_STEP,
+    F_X,
+    F_Y,
+    FR_X,
+    FR_Y,
+    GEAR,
+    HELD,
+    IN_AX,
+    IN_AY,
+    IN_VX,
+    IN_VY,
+    IN_WIDTH,
+    IN_X,
+    IN_Y,
+    MASS,
+    MAX_SAT,
+    N_SAMPLES,
+    R_F_X,
+    R_F_Y,
+    R_FR_X,
+    R_FR_Y,
+    R_POS_X,
+    R_POS_Y,
+    R_T,
+    R_UC_X,
+    R_UC_Y,
+    R_UR_X,
+    R_UR_Y,
+    R_VEL_X,
+    R_VEL_Y,
+    R_VM_X,
+    R_VM_Y,
+    R_XM_X,
+    R_XM_Y,
+    ROW_WIDTH,
+    SATURATED,
+    SERVO,
+    SIG,
+    STATUS,
+    STATUS_AT,
+    STATUS_Q_X,
+    STATUS_Q_Y,
+    STATUS_SATURATED,
+    STATUS_TRAVEL,
+    T_LIM,
+    T_STEP,
+    TRAVEL,
+    U_C,
+    U_R,
+)  # fmt: skip
+
+friction_x: Any = None  # bound by each engine to the run's kernels
+friction_y: Any = None
+compensate_x: Any = None
+compensate_y: Any = None
+
+
+def servo_sample(ctx: Words, inp: Words, rec: Words, ax: int, cpx: int, csx: int, ay: int, cpy: int, csy: int,
+                 k: int, t: float, q0: float, q1: float, v0: float, v1: float, r: int) -> None:  # fmt: skip
+    """Both axes' sample k: converters, signals, compensators, PI laws; the command is held for the next sample.
+
+    Each axis' signal block gets the sample's measurements, and the
+    reference and time when a compensator of the run reads them
+    (``ALL_SIGNALS``, from the laws' declarations); its u_prev, u_r_prev and
+    u_c_prev words already hold the previous sample's command, which this
+    sample then overwrites.
+    """
+    gx, gy = ax + SIG, ay + SIG
+    col = k * IN_WIDTH
+    xm0, vm0 = measure(ctx, ax, q0, v0)
+    xm1, vm1 = measure(ctx, ay, q1, v1)
+    ctx[gx + X_MEAS], ctx[gx + V_MEAS], ctx[gy + X_MEAS], ctx[gy + V_MEAS] = xm0, vm0, xm1, vm1
+    if ctx[ALL_SIGNALS] != 0.0:
+        ctx[gx + X_REF], ctx[gx + V_REF], ctx[gx + A_REF] = inp[col + IN_X], inp[col + IN_VX], inp[col + IN_AX]
+        ctx[gy + X_REF], ctx[gy + V_REF], ctx[gy + A_REF] = inp[col + IN_Y], inp[col + IN_VY], inp[col + IN_AY]
+        ctx[gx + T_S] = ctx[gy + T_S] = t
+        ctx[gx + K] = ctx[gy + K] = k + 0.0
+    uc0 = compensate_x(ctx, cpx, csx, gx)
+    uc1 = compensate_y(ctx, cpy, csy, gy)
+    ur0, u0 = servo_law(ctx, ax, inp[col + IN_X], xm0, vm0, uc0)
+    ur1, u1 = servo_law(ctx, ay, inp[col + IN_Y], xm1, vm1, uc1)
+    ctx[ax + HELD], ctx[ax + U_R], ctx[ax + U_C] = u0, ur0, uc0
+    ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
+    rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
+    rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
+    # A stable loop saturates the amplifier only briefly (a step's first tens of ms).
+    if abs(u0) >= ctx[ax + FORCE_LIMIT] or abs(u1) >= ctx[ay + FORCE_LIMIT]:
+        ctx[SATURATED] += 1.0
+        if ctx[SATURATED] > ctx[MAX_SAT]:
+            ctx[STATUS], ctx[STATUS_AT] = STATUS_SATURATED, k + 0.0
+    else:
+        ctx[SATURATED] = 0.0
+
+
+def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: float, q1: float, v0: float,
+         v1: float, dt: float) -> tuple[float, float, float, float]:  # fmt: skip
+    """Physics step ``i`` (substep ``sub``) from the state (m, m/s) at its start, over ``dt`` s.
+
+    ``lay`` is :func:`~xytable.engine.layout.run_offsets` of ``ctx``.  Returns
+    the friction (N) on X and Y, and the motor torques (N.m) for ``ctrl``.
+    """
+    if ctx[STATUS] != 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if i == ctx[CALL_STEP] and sub == ctx[CALL_SUB]:
+        return ctx[FR_X], ctx[FR_Y], ctx[C_X], ctx[C_Y]
+    ctx[CALL_STEP] = i
+    ctx[CALL_SUB] = sub
+    ax, fpx, fsx, cpx, csx, ay, fpy, fsy, cpy, csy, substeps, n_steps = lay
+    if i != ctx[CMD_STEP]:
+        # The torques applied over this step, clamped to the motor's limit, and the forces MuJoCo
+        # makes of them (gear * ctrl): the servo's output held from the last sample, or the profile.
+        if ctx[SERVO] != 0.0:
+            u0, u1 = ctx[ax + HELD], ctx[ay + HELD]
+        else:
+            c = min(i // substeps, int(ctx[N_SAMPLES]) - 1) * IN_WIDTH
+            u0, u1 = inp[c + IN_X], inp[c + IN_Y]
+        gear, t_lim = ctx[GEAR], ctx[T_LIM]
+        c0, c1 = u0 / gear, u1 / gear
+        c0 = t_lim if c0 > t_lim else -t_lim if c0 < -t_lim else c0
+        c1 = t_lim if c1 > t_lim else -t_lim if c1 < -t_lim else c1
+        ctx[C_X], ctx[C_Y], ctx[CMD_STEP] = c0, c1, i
+        ctx[F_X], ctx[F_Y] = gear * c0, gear * c1
+    f0, f1 = ctx[F_X], ctx[F_Y]
+    fr0 = friction_x(ctx, fpx, fsx, v0, f0, q0, ctx[ax + MASS], dt)
+    fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
+    ctx[FR_X] = fr0
+    ctx[FR_Y] = fr1
+    if sub == 0 and i < n_steps and i % substeps == 0:
+        k = i // substeps
+        t = i * ctx[T_STEP]  # exact sample times, not the engine's accumulated clock
+        travel = ctx[TRAVEL]
+        if not (-travel <= q0 <= travel and -travel <= q1 <= travel and math.isfinite(v0 + v1)):
+            ctx[STATUS], ctx[STATUS_AT], ctx[STATUS_Q_X], ctx[STATUS_Q_Y] = STATUS_TRAVEL, t, q0, q1
+            return 0.0, 0.0, 0.0, 0.0
+        r = k * ROW_WIDTH
+        rec[r + R_POS_X], rec[r + R_POS_Y], rec[r + R_VEL_X], rec[r + R_VEL_Y] = q0, q1, v0, v1
+        rec[r + R_F_X], rec[r + R_F_Y], rec[r + R_FR_X], rec[r + R_FR_Y] = f0, f1, fr0, fr1
+        if ctx[SERVO] != 0.0:
+            servo_sample(ctx, inp, rec, ax, cpx, csx, ay, cpy, csy, k, t, q0, q1, v0, v1, r)
+        rec[r + R_T] = t  # last: a row with its time is a whole row
+    return fr0, fr1, ctx[C_X], ctx[C_Y]

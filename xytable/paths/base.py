@@ -1,0 +1,97 @@
+"""What a path (a reference trajectory for the two axes) declares.
+
+A path is one module: a frozen dataclass of its parameters (units in the
+field names, help text in the field metadata, from which the CLI options are
+generated), its sampling, its default duration and run-in, the metric
+families that apply to it, and the camera that shows it best.  Positions in
+m, velocities in m/s, accelerations in m/s^2, times in s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from xytable.core.law import check_number
+
+UNIT_SUFFIXES = ("_m_s", "_hz", "_m", "_s")  # stripped for the CLI option: radius_m -> --radius
+
+
+def param(default: Any, help: str) -> Any:
+    """A path parameter with its help text (for the generated CLI option)."""
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+def option_name(field_name: str) -> str:
+    for suffix in UNIT_SUFFIXES:
+        if field_name.endswith(suffix):
+            return field_name[: -len(suffix)].replace("_", "-")
+    return field_name.replace("_", "-")
+
+
+@dataclass(frozen=True)
+class Path:
+    """Base of every path; subclasses are frozen dataclasses of their parameters."""
+
+    name: ClassVar[str]
+    doc: ClassVar[str]
+    camera: ClassVar[str] = "top"  # a camera of models/scene.xml
+    metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour")  # families, see xytable.analysis
+    default_periods: ClassVar[float] = 3.0  # default duration, in periods
+    run_in_periods: ClassVar[float] = 1.0  # left out of the contour figures
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("bool", bool):
+                if not isinstance(value, bool):
+                    raise ValueError(f"{self.name}: {f.name} must be true or false, got {value!r}")
+                continue
+            check_number(self.name, f.name, value, positive=True, allow_zero=False)
+
+    @property
+    def period_s(self) -> float:
+        raise NotImplementedError
+
+    @property
+    def start_m(self) -> tuple[float, float]:
+        """Where the table rests at t = 0."""
+        pos, _, _ = self.sample(np.zeros(1))
+        return float(pos[0, 0]), float(pos[0, 1])
+
+    @property
+    def default_duration_s(self) -> float:
+        return self.default_periods * self.period_s
+
+    @property
+    def run_in_s(self) -> float:
+        return self.run_in_periods * self.period_s
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration, each (n, 2), at times ``t`` (n,)."""
+        raise NotImplementedError
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, **dataclasses.asdict(self)}
+
+
+def polygon_path(vertices: np.ndarray, feed_m_s: float, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A closed polygon traversed at constant feed from its first vertex: position, velocity, acceleration.
+
+    The velocity jumps at each corner, where one direction of travel ends and
+    the next starts; the acceleration is 0 between corners (the impulses at
+    the corners are not representable and are left out).
+    """
+    closed = np.vstack([vertices, vertices[:1]])
+    edges = np.diff(closed, axis=0)
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    ends = np.cumsum(lengths)
+    s = np.mod(feed_m_s * np.asarray(t, dtype=float), ends[-1])
+    i = np.minimum(np.searchsorted(ends, s, side="right"), len(edges) - 1)
+    start = ends[i] - lengths[i]
+    direction = edges[i] / lengths[i][:, None]
+    pos = closed[i] + direction * (s - start)[:, None]
+    return pos, feed_m_s * direction, np.zeros_like(pos)

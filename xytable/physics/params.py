@@ -1,0 +1,183 @@
+"""Every physical number of the simulation, in SI units, in one place.
+
+Table 1 of Chung, Kyura and Gotanda gives the motor, controller and friction
+values; the paper leaves the mechanics of the X-Y table open, so the
+assumptions made here are marked ``ASSUMPTION`` with their reasoning.  The
+MJCF in ``models/`` repeats the mechanical numbers (MuJoCo must be able to
+load it on its own); :func:`xytable.model.load_model` refuses a model whose
+compiled values disagree with this module.
+
+Inconsistencies in Table 1 and how they are resolved:
+
+* ``Kt = 7.54 kg.cm/A`` would be 0.739 N.m/A, ten times the torque constant
+  implied by ``Ke = 7.9 mV/rpm = 0.0754 V.s/rad``.  For a DC motor in SI units
+  Kt = Ke, so the unit must be N.cm/A: Kt = 0.0754 N.m/A.
+* ``La = 1.27 MH`` is read as 1.27 mH (electrical time constant 0.8 ms).
+* ``Kp, Kv`` carry no units.  Kp is read as the position-loop gain in 1/s,
+  and Kv as the velocity loop's bandwidth in rad/s: the velocity loop's
+  proportional force is ``M * Kv * (v_ref - v)`` with M the axis' total
+  inertia as a mass (676.65 N.s/m on X), so it crosses over near 40 rad/s
+  (45.6 rad/s exactly, with the integral term; :func:`cascade_margins`).
+  Industrial amplifiers often give Kv in Hz instead; that reading is
+  ``kv_rad_s = 2*pi*40 = 251`` (``--kv 251``), a velocity loop 2*pi times
+  stiffer.
+* Eq. 12 writes the integral gain as 1/Ti, without Kv.  With Ti given as a
+  time constant the standard PI form ``Kv * (1 + 1/(Ti s))`` is used, which
+  puts the integral corner at 1/Ti = 25 rad/s, a decade below crossover.
+  :func:`cascade_margins` checks that the loop is stable and well damped.
+* ``dx_cr`` and ``dF`` for the negative direction are given as magnitudes;
+  Eq. 6b needs them negative (see :mod:`xytable.friction`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from xytable.core.law import PositiveFields
+
+
+@dataclass(frozen=True)
+class MotorParams(PositiveFields):
+    """DC servo motor and its amplifier (Table 1)."""
+
+    armature_resistance_ohm: float = 1.59
+    armature_inductance_h: float = 1.27e-3
+    rotor_inertia_kg_m2: float = 0.235e-4  # Jm = 0.235 kg.cm^2
+    load_inertia_kg_m2: float = 1.175e-4  # Jl = 1.175 kg.cm^2: ball screw and coupling
+    torque_constant_n_m_per_a: float = 0.0754  # Kt, see the module docstring
+    back_emf_v_per_rpm: float = 7.9e-3  # Ke
+    rated_power_w: float = 49.3
+    # ASSUMPTION: a 49.3 W motor rated at 3000 rpm gives 0.157 N.m, i.e. 2.08 A;
+    # amplifiers allow about three times rated current for acceleration.
+    current_limit_a: float = 6.0
+
+    @property
+    def torque_limit_n_m(self) -> float:
+        return self.torque_constant_n_m_per_a * self.current_limit_a
+
+    @property
+    def total_inertia_kg_m2(self) -> float:
+        return self.rotor_inertia_kg_m2 + self.load_inertia_kg_m2
+
+
+@dataclass(frozen=True)
+class FrictionParams(PositiveFields):
+    """Karnopp stick-slip friction with the Stribeck slip law (Eqs. 2-6).
+
+    All values are magnitudes; the negative-direction law uses them with the
+    signs of Eq. 6b.  Forces in N, velocities in m/s.
+    """
+
+    static_pos_n: float = 3.8  # Fs+
+    static_neg_n: float = 3.8  # |Fs-|
+    drop_pos_n: float = 2.1  # dF+: static minus Coulomb level
+    drop_neg_n: float = 2.1  # |dF-|
+    stribeck_pos_m_s: float = 0.2  # x_cr+
+    stribeck_neg_m_s: float = 0.2  # |x_cr-|
+    viscous_pos_n_s_per_m: float = 0.4  # B+
+    viscous_neg_n_s_per_m: float = 0.4  # B-
+    alpha_m_s: float = 0.001  # Karnopp's zero-velocity band, Eq. 2b
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.drop_pos_n > self.static_pos_n or self.drop_neg_n > self.static_neg_n:
+            raise ValueError("friction drop dF must not exceed the static level Fs (Coulomb level would change sign)")
+
+
+@dataclass(frozen=True)
+class ControllerParams(PositiveFields):
+    """P position / PI velocity cascade (Eqs. 10-12) and its sampled sensors."""
+
+    kp_per_s: float = 6.0  # position-loop gain
+    kv_rad_s: float = 40.0  # velocity-loop gain (bandwidth), see the module docstring
+    ti_s: float = 0.04  # velocity-loop integral time
+    sample_s: float = 250e-6
+    position_resolution_m: float = 0.25e-3
+    velocity_resolution_m_s: float = 0.01
+    adc_bits: int = 12
+    quantize: bool = True  # False: ideal sensors (used by compare-plants)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if isinstance(self.adc_bits, bool) or not isinstance(self.adc_bits, int) or not 2 <= self.adc_bits <= 32:
+            raise ValueError(f"ControllerParams.adc_bits must be an integer in 2..32, got {self.adc_bits!r}")
+
+    @property
+    def position_range_m(self) -> tuple[float, float]:
+        """Lowest and highest position the converter reports (4096 levels of 0.25 mm: -0.512 .. 0.51175 m)."""
+        half = 2 ** (self.adc_bits - 1)
+        return (-half * self.position_resolution_m, (half - 1) * self.position_resolution_m)
+
+
+@dataclass(frozen=True)
+class TableParams(PositiveFields):
+    """Mechanics of the X-Y table, which the paper does not give."""
+
+    # ASSUMPTION: a 20 mm lead ball screw, common on light, fast X-Y tables;
+    # it makes the motor's peak 0.452 N.m a 142 N thrust.
+    screw_lead_m: float = 0.020
+    # ASSUMPTION: a light Y carriage with its work plate, and an X carriage
+    # that also carries the Y motor and screw.
+    carriage_x_kg: float = 2.0
+    carriage_y_kg: float = 1.0
+    # ASSUMPTION: +-150 mm of travel, inside the +-512 mm the position ADC reads.
+    travel_m: float = 0.15
+
+    @property
+    def gear_rad_per_m(self) -> float:
+        """Ball-screw transmission: motor angle per carriage travel, 2*pi/lead."""
+        return 2.0 * math.pi / self.screw_lead_m
+
+
+@dataclass(frozen=True)
+class Params:
+    """The whole plant and controller."""
+
+    motor: MotorParams = field(default_factory=MotorParams)
+    friction: FrictionParams = field(default_factory=FrictionParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    table: TableParams = field(default_factory=TableParams)
+
+    @property
+    def armature_kg(self) -> float:
+        """(Jm + Jl) reflected through the screw: J * (2*pi/lead)^2, the same on both axes."""
+        return self.motor.total_inertia_kg_m2 * self.table.gear_rad_per_m**2
+
+    @property
+    def axis_mass_kg(self) -> tuple[float, float]:
+        """Total inertia of each axis as a mass: X moves both carriages, Y only its own."""
+        t = self.table
+        return (t.carriage_x_kg + t.carriage_y_kg + self.armature_kg, t.carriage_y_kg + self.armature_kg)
+
+    @property
+    def force_limit_n(self) -> float:
+        """Peak carriage force: the amplifier's torque limit through the screw."""
+        return self.motor.torque_limit_n_m * self.table.gear_rad_per_m
+
+    def with_changes(self, **groups: dict[str, float]) -> Params:
+        """Copy with some fields changed, e.g. ``with_changes(controller={"kp_per_s": 20})``."""
+        out = self
+        for name, changes in groups.items():
+            out = replace(out, **{name: replace(getattr(out, name), **changes)})
+        return out
+
+
+def cascade_margins(params: Params) -> dict[str, float]:
+    """Linear stability figures of the velocity loop, including the sampling delay.
+
+    The loop is the PI force law on a pure mass with 1.5 samples of delay (one
+    held sample plus the zero-order hold's half sample):
+    L(jw) = (Kv / jw) (1 + 1/(jw Ti)) exp(-jw 1.5 T).  |L| = 1 solves exactly:
+    w^4 - Kv^2 w^2 - Kv^2 / Ti^2 = 0.  Returns the crossover (rad/s), the phase
+    margin (deg) and the outer loop's damping ratio (a P loop around the inner
+    loop taken as first order at the crossover).
+    """
+    c = params.controller
+    kv2 = c.kv_rad_s**2
+    w_c = math.sqrt(0.5 * (kv2 + math.sqrt(kv2 * kv2 + 4.0 * kv2 / c.ti_s**2)))
+    delay_s = 1.5 * c.sample_s
+    phase_margin = 90.0 - math.degrees(math.atan(1.0 / (w_c * c.ti_s))) - math.degrees(w_c * delay_s)
+    # Outer P loop around a first-order inner loop: s^2 + w_c s + w_c Kp = 0.
+    zeta = 0.5 * math.sqrt(w_c / c.kp_per_s)
+    return {"crossover_rad_s": w_c, "phase_margin_deg": phase_margin, "outer_damping_ratio": zeta}

@@ -1,0 +1,1 @@
+"""Outputs: figures, run directories written all or nothing, and the paper's Section IV."""

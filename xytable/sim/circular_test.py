@@ -1,0 +1,41 @@
+"""The circular test's simulated passes: the table run ccw and cw, evaluated as ISO 230-4 asks."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from xytable.analysis.circular import evaluate_paths
+from xytable.paths import Circle
+from xytable.sim.run import run
+
+
+def simulate(
+    *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None
+) -> dict[str, Any]:
+    """Run the table ccw and cw on the circle, each with a one-revolution run-in and a 45-degree run-out."""
+    period = 2 * math.pi * radius_m / feed_m_s
+    paths = []
+    for clockwise in (False, True):
+        traj = Circle(radius_m=radius_m, frequency_hz=1.0 / period, clockwise=clockwise)
+        r = run(
+            traj,
+            compensator=compensator,
+            duration_s=period * (2 + 45 / 360),
+            params=params,
+            weights=weights,
+            metrics=False,
+        )
+        sel = (r.trace.t >= period) & (r.trace.t <= 2 * period)  # the evaluated 360 degrees
+        paths.append((r.trace.t[sel], r.trace.pos[sel]))
+    report = evaluate_paths(paths, nominal_radius_m=radius_m)
+    report["conditions"].update(
+        {
+            "feed_m_s": feed_m_s,
+            "compensator": compensator,
+            "run_in_deg": 360.0,
+            "run_out_deg": 45.0,
+            "source": "simulation",
+        }
+    )
+    return report

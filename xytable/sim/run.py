@@ -1,0 +1,232 @@
+"""The Python API: one call per run, returning a :class:`RunResult`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis.contour import contour_metrics
+from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.control.compensators import COMPENSATORS
+from xytable.control.model import MODEL
+from xytable.control.nn import network_law
+from xytable.control.nn_weights import NNWeights
+from xytable.core.law import CompensatorLaw, FrictionLaw, check_number, resolve
+from xytable.engine.context import AxisSetup, Setup, pack
+from xytable.engine.layout import IN_WIDTH
+from xytable.engine.plants import Plant, make_plant
+from xytable.engine.trace import Trace
+from xytable.paths import Path, make_path
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.params import FrictionParams, Params
+
+PerAxis = Any  # a law, its name, or a pair of them (X, Y)
+
+
+@dataclass
+class RunResult:
+    """A finished run: its inputs, the per-sample trace and the metrics."""
+
+    path: Path
+    compensator: str
+    friction: str
+    plant: str
+    duration_s: float
+    params: Params
+    trace: Trace
+    metrics: dict[str, Any] = field(default_factory=dict)
+    engine: str | None = None  # "fast" or "python"
+
+    @property
+    def scenario(self) -> str:
+        return self.path.name
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "scenario": self.path.name,
+            "compensator": self.compensator,
+            "friction": self.friction,
+            "plant": self.plant,
+            "engine": self.engine,
+            "duration_s": self.duration_s,
+            "path": self.path.describe(),
+        }
+
+
+def _pair(value: PerAxis) -> tuple[Any, Any]:
+    if isinstance(value, tuple | list):
+        if len(value) != 2:
+            raise ValueError(f"a per-axis law is one law or a pair (X, Y), got {len(value)} items")
+        return value[0], value[1]
+    return value, value
+
+
+def plant_friction(friction: PerAxis, params: Params) -> tuple[FrictionLaw, FrictionLaw]:
+    """The plant's friction law per axis; ``"karnopp"`` by name takes ``params.friction``."""
+    out = []
+    for value in _pair(friction):
+        law = resolve(FRICTION_LAWS, value, FrictionLaw)
+        if isinstance(value, str) and law is KARNOPP:
+            law = KARNOPP.with_params(params.friction)
+        out.append(law)
+    return out[0], out[1]
+
+
+def compensator_laws(
+    compensator: PerAxis, friction: tuple[FrictionLaw, FrictionLaw], weights: NNWeights | None
+) -> tuple[CompensatorLaw, CompensatorLaw]:
+    """The compensator per axis.  ``"model"`` by name is the oracle: the slip law with the plant's parameters."""
+    out = []
+    for value, plant_law in zip(_pair(compensator), friction, strict=True):
+        law = resolve(COMPENSATORS, value, CompensatorLaw)
+        if isinstance(value, str) and value == "nn" and weights is not None:
+            law = network_law(weights)
+        elif isinstance(value, str) and law is MODEL and isinstance(plant_law.params, FrictionParams):
+            law = MODEL.with_params(plant_law.params)
+        out.append(law)
+    if weights is not None and not any(c.name == "nn" for c in out):
+        raise ValueError("weights apply to the nn compensator only")
+    return out[0], out[1]
+
+
+def law_name(laws: tuple[Any, Any]) -> str:
+    return laws[0].name if laws[0].name == laws[1].name else f"{laws[0].name}/{laws[1].name}"
+
+
+def servo_setup(plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple) -> Setup:
+    """The closed-loop run of ``path`` for ``n`` samples on ``plant``."""
+    p = plant.params
+    c = p.controller
+    pos, vel, acc = path.sample(np.arange(n) * c.sample_s)
+    inputs = np.empty((n, IN_WIDTH))
+    inputs[:, 0:2], inputs[:, 2:4], inputs[:, 4:6] = pos, vel, acc
+    axes = tuple(
+        AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=c, servo_mass_kg=p.axis_mass_kg[i],
+                  force_limit_n=p.force_limit_n, compensator=compensator[i])
+        for i in range(2)
+    )  # fmt: skip
+    return _pack(plant, axes, inputs)
+
+
+def _pack(plant: Plant, axes: tuple, inputs: np.ndarray) -> Setup:
+    p = plant.params
+    return pack(
+        axes=axes,  # type: ignore[arg-type]
+        inputs=inputs,
+        timestep_s=plant.timestep_s,
+        substeps=plant.substeps,
+        travel_m=p.table.travel_m,
+        gear_rad_per_m=p.table.gear_rad_per_m,
+        torque_limit_n_m=p.motor.torque_limit_n_m,
+    )
+
+
+def _n_samples(duration_s: Any, sample_s: float) -> int:
+    check_number("run", "duration_s", duration_s, positive=True, allow_zero=False)
+    return max(1, round(duration_s / sample_s))
+
+
+def run(
+    path: str | Path = "circle",
+    *,
+    compensator: PerAxis = "none",
+    friction: PerAxis = "karnopp",
+    plant: str | Plant = "mujoco",
+    duration_s: float | None = None,
+    params: Params | None = None,
+    weights: NNWeights | None = None,
+    metrics: bool = True,
+    engine: str = "auto",
+    **path_params: Any,
+) -> RunResult:
+    """Run one closed-loop path and return its trace and metrics.
+
+    ``path`` is a registered name (``circle``, ``steps``, ``square``,
+    ``diamond``, ``eight``) or a path object; ``path_params`` set its fields
+    (``radius_m``, ``frequency_hz``, ...).  ``compensator`` and ``friction``
+    are names, law objects, or (X, Y) pairs of them.  ``duration_s``
+    defaults to the path's own.  ``engine`` (``auto``, ``fast``, ``python``)
+    picks MuJoCo's callback when ``plant`` is ``"mujoco"``.
+    """
+    params = params or Params()
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
+    if weights is not None and not isinstance(weights, NNWeights):
+        raise TypeError(f"weights must be an NNWeights (xytable.control.nn_weights.load_weights), got {weights!r}")
+    traj = make_path(path, **path_params) if isinstance(path, str) else path
+    if not isinstance(traj, Path):
+        raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
+    n = _n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s)
+    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
+    fric = plant_friction(friction, params)
+    comp = compensator_laws(compensator, fric, weights)
+    setup = servo_setup(plant_obj, traj, n, fric, comp)
+    plant_obj.run(setup, traj.start_m)
+    result = RunResult(
+        path=traj,
+        compensator=law_name(comp),
+        friction=law_name(fric),
+        plant=plant_obj.name,
+        duration_s=n * params.controller.sample_s,
+        params=params,
+        trace=Trace.from_record(setup.rec, setup.inp, servo=True),
+        engine=plant_obj.engine_used,
+    )
+    if metrics:
+        result.metrics = evaluate(result)
+    return result
+
+
+def evaluate(result: RunResult) -> dict[str, Any]:
+    """The metrics of a run: each family its path names; the others listed under ``skipped`` with why."""
+    tr, path = result.trace, result.path
+    out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
+    skipped: dict[str, str] = {}
+    try:
+        out.update(contour_metrics(tr.t, tr.ref, tr.pos, from_s=path.run_in_s, period_s=path.period_s))
+    except ValueError as exc:
+        skipped["contour"] = str(exc)
+    if "circle" in path.metrics:
+        try:
+            kw = {"period_s": path.period_s, "settle_s": path.run_in_s, "nominal_radius_m": path.radius_m}
+            out.update(circle_metrics(tr.t, tr.pos, **kw))
+        except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
+            out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
+    else:
+        skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
+    if "steps" in path.metrics:
+        out.update(step_metrics(tr.t, tr.ref, tr.pos))
+    else:
+        skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"
+    out["skipped"] = skipped
+    return out
+
+
+def run_open_loop(
+    force_n: np.ndarray,
+    *,
+    friction: PerAxis = "karnopp",
+    plant: str | Plant = "mujoco",
+    params: Params | None = None,
+    start_m: tuple[float, float] = (0.0, 0.0),
+    engine: str = "auto",
+) -> Trace:
+    """Drive either plant with a force profile ``force_n`` (n, 2), N per axis and 250 us sample.
+
+    Returns the trace; ``pos``, ``vel``, ``force`` and ``friction`` are filled.
+    """
+    params = params or Params()
+    force_n = np.asarray(force_n, dtype=float)
+    if force_n.ndim != 2 or force_n.shape[1] != 2 or len(force_n) == 0:
+        raise ValueError(f"force_n must have shape (n, 2), got {force_n.shape}")
+    if not np.all(np.isfinite(force_n)):
+        raise ValueError("force_n contains NaN or infinite values")
+    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
+    fric = plant_friction(friction, params)
+    axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i]) for i in range(2))
+    setup = _pack(plant_obj, axes, force_n)
+    plant_obj.run(setup, start_m)
+    return Trace.from_record(setup.rec, setup.inp, servo=False)

@@ -1,0 +1,1 @@
+"""``xytable video``: runs filmed offscreen from their traces."""

@@ -1,0 +1,255 @@
+"""``xytable video``: a clip of a run, rendered offscreen (OSMesa by default, EGL on request).
+
+The runs are simulated first, exactly as without video; frames at the video
+rate are then drawn from their traces (:mod:`xytable.video.render`) by worker
+processes, one per core, each with its own GL context, and encoded in frame
+order as they arrive: H.264 MP4 through the ffmpeg that imageio-ffmpeg
+ships, or GIF through Pillow.  The clip is written to a temporary file and
+renamed into place at the end, so a failure leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes.util
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xytable.batch import default_workers
+from xytable.control.nn_weights import NNWeights
+from xytable.paths import PATHS
+from xytable.sim.run import RunResult, run
+
+BACKENDS = ("osmesa", "egl")
+FORMATS = (".mp4", ".gif")
+
+
+class VideoError(RuntimeError):
+    """The video cannot be made: a missing backend, bad settings, a failed encoder."""
+
+
+@dataclass(frozen=True)
+class VideoSpec:
+    """What to film and how: sizes in pixels per panel, ``fps`` frames per second."""
+
+    scenario: str = "circle"
+    compensators: tuple[str, ...] = ("none",)
+    duration_s: float | None = None
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    camera: str | None = None  # default: the path's own (overview for the circle, closeup for the steps)
+    backend: str = "osmesa"
+    workers: int | None = None
+
+
+def check_backend(backend: str) -> None:
+    """Refuse an unknown backend or one whose library is missing, before anything is simulated or written."""
+    if backend not in BACKENDS:
+        raise VideoError(f"unknown GL backend {backend!r}: choose osmesa or egl")
+    library = {"osmesa": "OSMesa", "egl": "EGL"}[backend]
+    if ctypes.util.find_library(library) is None:
+        hint = "apt-get install libosmesa6" if backend == "osmesa" else "apt-get install libegl1 (and a GPU driver)"
+        raise VideoError(f"cannot render offscreen: the {library} library is not installed ({hint})")
+
+
+def _check(spec: VideoSpec, out: Path) -> None:
+    if out.suffix.lower() not in FORMATS:
+        raise VideoError(f"output {out} must end in .mp4 or .gif")
+    if not (isinstance(spec.fps, (int, float)) and 1 <= spec.fps <= 120):
+        raise VideoError(f"fps must be between 1 and 120, got {spec.fps!r}")
+    for name, value in (("width", spec.width), ("height", spec.height)):
+        if not isinstance(value, int) or not 64 <= value <= 1920 or value % 2:
+            raise VideoError(f"{name} must be an even number of pixels in 64..1920 (H.264 needs even), got {value!r}")
+    if spec.workers is not None and (
+        isinstance(spec.workers, bool) or not isinstance(spec.workers, int) or spec.workers < 1
+    ):
+        raise VideoError(f"workers must be a positive integer, got {spec.workers!r}")
+    if spec.height > 1080:
+        raise VideoError(f"height must be at most 1080 (the scene's offscreen buffer), got {spec.height}")
+    check_backend(spec.backend)
+
+
+def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResult]:
+    """The runs to film: the same calls, and so the same traces, as ``xytable run``."""
+    return [
+        run(spec.scenario, compensator=c, duration_s=spec.duration_s, weights=weights if c == "nn" else None)
+        for c in spec.compensators
+    ]
+
+
+# ---------------------------------------------------------------- workers
+
+
+def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[float]) -> None:
+    """Render frames ``times`` (s) of ``panels`` and send each as raw RGB bytes; an error is sent as text."""
+    try:
+        from xytable.video.render import FrameRenderer
+
+        camera = spec.camera or PATHS.get(spec.scenario).camera
+        with FrameRenderer(panels, width=spec.width, height=spec.height, camera=camera) as renderer:
+            for t in times:
+                conn.send_bytes(renderer.frame(t).tobytes())
+    except Exception as exc:  # the parent turns this into a VideoError
+        conn.send_bytes(f"{type(exc).__name__}: {exc}".encode())
+    finally:
+        conn.close()
+
+
+def _context(backend: str) -> Any:
+    """Fork where this process already has MuJoCo on ``backend``; otherwise spawn with it selected."""
+    if "fork" in multiprocessing.get_all_start_methods() and os.environ.get("MUJOCO_GL", "") == backend:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
+@contextlib.contextmanager
+def _gl_env(backend: str) -> Iterator[None]:
+    """Spawned workers read MUJOCO_GL (and PyOpenGL its platform) at import: set them while they start."""
+    saved = {k: os.environ.get(k) for k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = backend
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
+    """Every frame of the clip in order, (height, width * panels, 3) uint8, rendered by worker processes."""
+    from xytable.video.render import frame_times, make_panels
+
+    panels = make_panels(results)  # once here, not in every worker
+    times = frame_times(results[0].duration_s, spec.fps).tolist()
+    n_workers = max(1, min(spec.workers or default_workers(), len(times)))
+    ctx = _context(spec.backend)
+    shape = (spec.height, spec.width * len(results), 3)
+    pipes, procs = [], []
+    with _gl_env(spec.backend):
+        for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
+            parent, child = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers]), daemon=True)
+            proc.start()
+            child.close()
+            pipes.append(parent)
+            procs.append(proc)
+    try:
+        for i in range(len(times)):
+            conn = pipes[i % n_workers]
+            try:
+                message = conn.recv_bytes()
+            except EOFError:
+                raise VideoError(f"a render worker stopped at frame {i}") from None
+            if len(message) != int(np.prod(shape)):
+                raise VideoError(f"rendering failed: {message.decode(errors='replace').strip()}")
+            yield np.frombuffer(message, dtype=np.uint8).reshape(shape)
+    finally:
+        for c in pipes:  # first, so that a worker still sending (the parent stopped early) gets EPIPE and ends
+            c.close()
+        for p in procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.terminate()
+
+
+# ---------------------------------------------------------------- encoding
+
+
+class Progress:
+    """A progress bar on stderr: redrawn in place on a terminal, a line per tenth otherwise."""
+
+    def __init__(self, total: int, label: str) -> None:
+        self.total, self.label, self.start = total, label, time.perf_counter()
+        self.tty = sys.stderr.isatty()
+        self._shown = -1
+
+    def update(self, done: int) -> None:
+        tenth = 10 * done // self.total
+        if not self.tty and tenth == self._shown:
+            return
+        self._shown = tenth
+        bar = "#" * (30 * done // self.total)
+        line = f"{self.label} [{bar:<30}] {done}/{self.total} frames, {time.perf_counter() - self.start:.1f} s"
+        print(("\r" + line) if self.tty else line, end="" if self.tty and done < self.total else "\n", file=sys.stderr)
+
+
+def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: float, size: tuple[int, int]) -> None:
+    """Write the frames to ``out`` (.mp4: H.264 yuv420p; .gif) through a temporary file renamed at the end."""
+    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
+    progress = Progress(n_frames, f"rendering {out.name}")
+    try:
+        if out.suffix.lower() == ".mp4":
+            import imageio_ffmpeg
+
+            writer = imageio_ffmpeg.write_frames(
+                str(tmp),
+                size,
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                quality=None,
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+                output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"],
+            )
+            writer.send(None)
+            try:
+                for i, frame in enumerate(frame_iter, 1):
+                    writer.send(np.ascontiguousarray(frame))
+                    progress.update(i)
+            finally:
+                writer.close()  # ffmpeg has finished with the file before it is renamed or removed
+        else:
+            from PIL import Image
+
+            images = []
+            for i, frame in enumerate(frame_iter, 1):
+                images.append(Image.fromarray(frame).quantize(colors=128, method=Image.Quantize.MEDIANCUT))
+                progress.update(i)
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+        tmp.replace(out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def make_video(spec: VideoSpec, out: Path | str, *, weights: NNWeights | None = None) -> list[RunResult]:
+    """Simulate, render and encode ``spec`` to ``out``; returns the runs filmed."""
+    out = Path(out)
+    _check(spec, out)
+    results = simulate(spec, weights)
+    from xytable.video.render import frame_times
+
+    n = len(frame_times(results[0].duration_s, spec.fps))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    encode(frames(results, spec), n, out, fps=spec.fps, size=(spec.width * len(results), spec.height))
+    return results
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise VideoError(f"size must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
+    return w, h
+
+
+def parse_compensators(text: str, known: Sequence[str]) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(","))
+    for n in names:
+        if n not in known:
+            raise VideoError(f"unknown compensator {n!r}: choose from {', '.join(known)}")
+    if len(set(names)) != len(names) or not 1 <= len(names) <= 3:
+        raise VideoError(f"compare one to three different compensators, got {text!r}")
+    return names
