@@ -1,14 +1,16 @@
 <!--
   Two-axis X-Y positioning table of Chung, Kyura and Gotanda (Table 1), for
-  friction studies.  Numbers come from xytable/params.py, which is their single
-  source; xytable.model.load_model refuses this file if they drift apart.
+  friction studies.  Numbers come from xytable/physics/params.py, their single
+  source; xytable.physics.model.load_model refuses this file if they drift
+  apart.  models/README.md says where each number comes from.
 
   Each axis: a DC motor (Jm = 0.235 kg.cm^2) on a 20 mm lead ball screw with
   load inertia Jl = 1.175 kg.cm^2, driving a carriage on a slide joint.  The Y
   carriage rides on the X carriage, so the X motor moves both.
 
   Friction and damping are zero here on purpose: the Karnopp/Stribeck friction
-  of Eqs. 2-6 is injected by xytable's callback into qfrc_passive.
+  of Eqs. 2-6 (or another plant friction law) is injected by xytable's step
+  into qfrc_passive.
 -->
 <mujoco model="xytable">
   <compiler angle="radian" autolimits="true"/>

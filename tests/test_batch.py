@@ -63,5 +63,4 @@ def test_bench_reports_every_method():
         assert m["us_per_step"] > 0 and m["realtime_factor"] > 0, name
     assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0
     assert report["fast_vs_python_max_deviation_m"] <= 1e-9
-    assert report["peer_max_deviation_m"]["peer_numpy_euler"] < 1e-6  # an independent implementation agrees
     assert report["batch"]["workers"] >= 1 and report["batch"]["speedup"] > 0

@@ -22,7 +22,7 @@ def test_polygons_run_at_constant_feed_round_a_closed_square(path):
     assert step.max() <= path.feed_m_s * 250e-6 * (1 + 1e-9)  # continuous: no jumps
     assert np.allclose(pos[0], pos[round(path.period_s / 250e-6)], atol=1e-12)  # closed after one period
     side = path.side_m
-    if isinstance(path, Square):
+    if type(path) is Square:  # the diamond is a turned Square
         assert np.allclose(np.abs(pos).max(axis=0), side / 2)
         assert np.all(np.isclose(np.abs(pos[:, 0]), side / 2) | np.isclose(np.abs(pos[:, 1]), side / 2))
     else:  # |x| + |y| = the centre-to-vertex distance on every edge

@@ -5,9 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-SPACING_M = 10e-6  # the commanded polyline is densified to this vertex spacing before the search
+# Long segments of the commanded polyline (a step's jump, a sparse path) are split to this vertex
+# spacing.  Along a segment, and along a curve closer than its radius of curvature, the distance
+# from a point grows monotonically away from its foot, so the nearest vertices are the ends of the
+# nearest segment: the search is exact there; NEIGHBOURS covers corners and crossings.
+SPACING_M = 1e-3
 NEIGHBOURS = 4  # nearest vertices whose adjacent segments are searched exactly
 
 
@@ -29,6 +32,8 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
     """Distance (m) from each point (n, 2) to the polyline (m, 2), exact on the segments searched."""
     if len(polyline) == 1:
         return np.hypot(*(points - polyline[0]).T)
+    from scipy.spatial import cKDTree  # imported here: 0.2 s that a command which never evaluates should not pay
+
     _, near = cKDTree(polyline).query(points, k=min(NEIGHBOURS, len(polyline)))
     near = near.reshape(len(points), -1)
     best = np.full(len(points), np.inf)

@@ -1,7 +1,7 @@
 """Tracking and contouring metrics of a run, in m.
 
 The circle metrics follow the circular test of ISO 230-4: radii about the
-least-squares centre, over whole revolutions.  :mod:`xytable.circular` builds
+least-squares centre, over whole revolutions.  :mod:`xytable.analysis.circular` builds
 the full two-direction report on the same functions.
 """
 

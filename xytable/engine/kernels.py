@@ -12,10 +12,10 @@ different threads.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import threading
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from xytable.control.compensators import COMPENSATORS
@@ -74,15 +74,22 @@ def dispatcher_source(kind: str, n: int) -> str:
 
 
 def source_digest(fns: tuple[Callable[..., Any], ...]) -> str:
-    """A digest of the kernels' code (and, recursively, of the functions they call), for the disk cache key."""
+    """A digest of the kernels, for the disk cache key: the files they (and the functions they call) live in,
+    and the values of the numbers they read from their globals (offsets may be computed at import)."""
     h = hashlib.sha256()
+    files: set[str] = set()
     for fn in fns:
         for f in _closure(fn):
-            try:
-                h.update(inspect.getsource(f).encode())
-            except (OSError, TypeError):
-                h.update(f.__code__.co_code + repr(f.__code__.co_consts).encode())
             h.update(f"{f.__module__}.{f.__qualname__}".encode())
+            path = f.__code__.co_filename
+            if path not in files:
+                files.add(path)
+                try:
+                    h.update(Path(path).read_bytes())
+                except OSError:  # defined where no file holds it (an interactive session)
+                    h.update(f.__code__.co_code + repr(f.__code__.co_consts).encode())
+            g = f.__globals__
+            h.update(repr(sorted((n, g[n]) for n in f.__code__.co_names if isinstance(g.get(n), int | float))).encode())
     return h.hexdigest()[:16]
 
 

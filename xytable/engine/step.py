@@ -21,7 +21,8 @@ placeholders: each engine binds them to the run's law kernels
 ``mj_forward``) returns what the first call did and changes nothing; the
 analytic twin's finer substeps pass ``sub`` > 0 and get the friction afresh
 under the same command.  Once ``STATUS`` is set (the axis left its travel,
-or the amplifier stayed saturated) the step does nothing more.
+or the amplifier stayed saturated) the step does nothing more, and the
+engines raise at the end of their chunk.
 """
 
 from __future__ import annotations
@@ -158,9 +159,10 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         c0, c1 = u0 / gear, u1 / gear
         c0 = t_lim if c0 > t_lim else -t_lim if c0 < -t_lim else c0
         c1 = t_lim if c1 > t_lim else -t_lim if c1 < -t_lim else c1
-        ctx[C_X], ctx[C_Y], ctx[CMD_STEP] = c0, c1, i
-        ctx[F_X], ctx[F_Y] = gear * c0, gear * c1
-    f0, f1 = ctx[F_X], ctx[F_Y]
+        f0, f1 = gear * c0, gear * c1
+        ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
+    else:
+        f0, f1 = ctx[F_X], ctx[F_Y]
     fr0 = friction_x(ctx, fpx, fsx, v0, f0, q0, ctx[ax + MASS], dt)
     fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
     ctx[FR_X] = fr0

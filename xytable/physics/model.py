@@ -62,7 +62,7 @@ def check_model(model: mujoco.MjModel, params: Params) -> None:
     if model.nkey < 1 or model.key(0).name != "home" or np.any(model.key_qpos[0] != 0.0):
         problems.append("the first keyframe must be 'home', with both axes at 0")
     if problems:
-        raise ValueError("the MJCF disagrees with xytable.params:\n  " + "\n  ".join(problems))
+        raise ValueError("the MJCF disagrees with xytable.physics.params:\n  " + "\n  ".join(problems))
 
 
 def axis_masses(model: mujoco.MjModel) -> tuple[float, float]:

@@ -4,7 +4,7 @@ Table 1 of Chung, Kyura and Gotanda gives the motor, controller and friction
 values; the paper leaves the mechanics of the X-Y table open, so the
 assumptions made here are marked ``ASSUMPTION`` with their reasoning.  The
 MJCF in ``models/`` repeats the mechanical numbers (MuJoCo must be able to
-load it on its own); :func:`xytable.model.load_model` refuses a model whose
+load it on its own); :func:`xytable.physics.model.load_model` refuses a model whose
 compiled values disagree with this module.
 
 Inconsistencies in Table 1 and how they are resolved:
@@ -26,7 +26,7 @@ Inconsistencies in Table 1 and how they are resolved:
   puts the integral corner at 1/Ti = 25 rad/s, a decade below crossover.
   :func:`cascade_margins` checks that the loop is stable and well damped.
 * ``dx_cr`` and ``dF`` for the negative direction are given as magnitudes;
-  Eq. 6b needs them negative (see :mod:`xytable.friction`).
+  Eq. 6b needs them negative (see :mod:`xytable.physics.karnopp`).
 """
 
 from __future__ import annotations

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from xytable.report.output import staged_output
-from xytable.report.plots import run_figures
 from xytable.sim.run import RunResult
 
 
@@ -23,5 +22,7 @@ def save_run(result: RunResult, out_dir: Path | str, *, figures: bool = True) ->
         np.savez_compressed(tmp_dir / "trace.npz", **result.trace.as_dict())
         (tmp_dir / "metrics.json").write_text(json.dumps(metrics_document(result), indent=2) + "\n")
         if figures:
+            from xytable.report.plots import run_figures  # matplotlib loads only when figures are drawn
+
             run_figures([result], tmp_dir)
     return out

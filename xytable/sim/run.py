@@ -16,7 +16,8 @@ from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw, check_number, resolve
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
-from xytable.engine.plants import Plant, make_plant
+from xytable.engine.plants import MujocoPlant, Plant, make_plant
+from xytable.engine.python_engine import Between
 from xytable.engine.trace import Trace
 from xytable.paths import Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
@@ -24,6 +25,7 @@ from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import FrictionParams, Params
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
+BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 
 
 @dataclass
@@ -140,6 +142,7 @@ def run(
     weights: NNWeights | None = None,
     metrics: bool = True,
     engine: str = "auto",
+    between: Between | None = None,
     **path_params: Any,
 ) -> RunResult:
     """Run one closed-loop path and return its trace and metrics.
@@ -149,7 +152,10 @@ def run(
     (``radius_m``, ``frequency_hz``, ...).  ``compensator`` and ``friction``
     are names, law objects, or (X, Y) pairs of them.  ``duration_s``
     defaults to the path's own.  ``engine`` (``auto``, ``fast``, ``python``)
-    picks MuJoCo's callback when ``plant`` is ``"mujoco"``.
+    picks MuJoCo's callback when ``plant`` is ``"mujoco"``.  ``between(model,
+    data)``, on the MuJoCo plant, is called every 0.1 s of simulated time
+    with the callback installed, so it may call ``mj_forward`` (to read a
+    site, render, or log) without changing the run.
     """
     params = params or Params()
     if not isinstance(params, Params):
@@ -164,7 +170,12 @@ def run(
     fric = plant_friction(friction, params)
     comp = compensator_laws(compensator, fric, weights)
     setup = servo_setup(plant_obj, traj, n, fric, comp)
-    plant_obj.run(setup, traj.start_m)
+    if between is None:
+        plant_obj.run(setup, traj.start_m)
+    elif isinstance(plant_obj, MujocoPlant):
+        plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
+    else:
+        raise ValueError("between= applies to the MuJoCo plant only")
     result = RunResult(
         path=traj,
         compensator=law_name(comp),
