@@ -19,6 +19,16 @@ SPECS = [
 ]
 
 
+def test_twin_batch_equals_serial():
+    specs = [RunSpec("circle", compensator=c, duration_s=2.5, plant="analytic") for c in ("nn", "none", "model")]
+    serial = [s.run() for s in specs]
+    batch = run_batch(specs, workers=2)
+    assert [r.engine for r in batch] == ["fast"] * 3
+    for a, b in zip(serial, batch, strict=True):
+        assert_array_equal(a.trace.pos, b.trace.pos)
+        assert a.metrics == b.metrics
+
+
 @pytest.mark.parametrize("engine", ["fast", "python"])
 def test_batch_equals_serial(engine):
     specs = [RunSpec(**{**s.__dict__, "engine": engine}) for s in SPECS]
@@ -54,7 +64,8 @@ def test_bench_reports_every_method():
     methods = {
         "bare_mj_step",
         *(f"mujoco_{e}_{c}" for e in ("python", "fast") for c in ("nn", "none", "model")),
-        "analytic",
+        "analytic_python_nn",
+        "analytic_fast_nn",
         "peer_numpy_euler",
         "peer_solve_ivp",
     }
@@ -62,5 +73,8 @@ def test_bench_reports_every_method():
     for name, m in report["methods"].items():
         assert m["us_per_step"] > 0 and m["realtime_factor"] > 0, name
     assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0
-    assert report["fast_vs_python_max_deviation_m"] <= 1e-9
-    assert report["batch"]["workers"] >= 1 and report["batch"]["speedup"] > 0
+    assert report["fast_vs_python_max_deviation_m"] == 0.0
+    assert report["analytic_fast_vs_mujoco_max_deviation_m"] <= 1e-12
+    for key in ("batch", "batch_twin"):
+        assert report[key]["workers"] >= 1 and report[key]["speedup"] > 0
+    assert set(report["targets"]) == {"mujoco_fast_nn", "mujoco_python_nn", "analytic_fast_nn"}

@@ -10,7 +10,7 @@ from numpy.testing import assert_array_equal
 
 import xytable
 from xytable.control import nn_data
-from xytable.control.servo import INTEGRAL, measure, servo_law, servo_words
+from xytable.control.servo import measure, servo_constants, servo_law, servo_words
 from xytable.paths.base import Path
 from xytable.physics.params import ControllerParams, Params, cascade_margins
 
@@ -18,18 +18,18 @@ LIMIT = Params().force_limit_n
 
 
 def axis(**kw):
-    """One axis' servo words as a context of its own (offset 0), mass 10 kg."""
-    return servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT)
+    """One axis' servo gains and converters, as the step hands them to the kernels; mass 10 kg."""
+    return servo_constants(servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT), 0)
 
 
 def test_converters_have_4096_levels_and_saturate():
-    s = axis()
+    _, s = axis()
     xs = np.linspace(-1.0, 1.0, 200001)
-    codes = {round(measure(s, 0, x, 0.0)[0] / 0.25e-3) for x in xs}
+    codes = {round(measure(x, 0.0, s)[0] / 0.25e-3) for x in xs}
     assert len(codes) == 4096
     assert min(codes) == -2048 and max(codes) == 2047
-    assert measure(s, 0, 10.0, 100.0) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
-    assert measure(s, 0, -10.0, -100.0) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
+    assert measure(10.0, 100.0, s) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
+    assert measure(-10.0, -100.0, s) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
     assert ControllerParams().position_range_m == pytest.approx((-0.512, 0.51175))
 
 
@@ -37,36 +37,37 @@ def test_training_data_quantizes_like_the_loop():
     c = ControllerParams()
     v = np.random.default_rng(1).uniform(-25.0, 25.0, 5000)
     v[:4] = [0.005, -0.005, 0.015, 1e-9]  # exact half levels and near zero
-    s = axis()
-    assert_array_equal(nn_data.quantize(v, c), [measure(s, 0, 0.0, x)[1] for x in v])
+    _, s = axis()
+    assert_array_equal(nn_data.quantize(v, c), [measure(0.0, x, s)[1] for x in v])
 
 
 def test_pi_law_by_hand():
-    s = axis(quantize=False)
-    u_r, u = servo_law(s, 0, 1e-3, 0.0, 0.0, 0.0)
+    g, _ = axis(quantize=False)
+    u_r, u, integral = servo_law(1e-3, 0.0, 0.0, 0.0, 0.0, g)
     ev = 6.0 * 1e-3
     assert u == u_r == pytest.approx(10.0 * 40.0 * (ev + ev * 250e-6 / 0.04))
-    assert s[INTEGRAL] == pytest.approx(ev * 250e-6)
+    assert integral == pytest.approx(ev * 250e-6)
 
 
 def test_saturation_stops_the_integrator():
-    s = axis(quantize=False)
+    g, _ = axis(quantize=False)
+    integral = 0.0
     for _ in range(100):
-        _, u = servo_law(s, 0, 0.1, 0.0, 0.0, 0.0)
+        _, u, integral = servo_law(0.1, 0.0, 0.0, 0.0, integral, g)
     assert u == pytest.approx(LIMIT)
-    assert s[INTEGRAL] == 0.0
+    assert integral == 0.0
     # ... but it integrates again once the error would pull the force back out of the limit
-    _, u = servo_law(s, 0, -0.1, 0.0, 0.0, 0.0)
-    assert u == -LIMIT and s[INTEGRAL] == 0.0
-    _, u = servo_law(s, 0, 0.0, 0.0, 0.01, 200.0)  # compensator pushes + past the limit
-    assert u == LIMIT and s[INTEGRAL] < 0.0
+    _, u, integral = servo_law(-0.1, 0.0, 0.0, 0.0, integral, g)
+    assert u == -LIMIT and integral == 0.0
+    _, u, integral = servo_law(0.0, 0.0, 0.01, 200.0, 0.0, g)  # compensator pushes + past the limit
+    assert u == LIMIT and integral < 0.0
 
 
 def test_measure_quantizes_both_converters_or_neither():
-    on, off = axis(), axis(quantize=False)
-    assert measure(on, 0, 0.12e-3, 0.0149) == (0.0, 0.01)
-    assert measure(on, 0, 0.13e-3, -0.0151) == (pytest.approx(0.25e-3), -0.02)
-    assert measure(off, 0, 0.12e-3, 0.0149) == (0.12e-3, 0.0149)
+    (_, on), (_, off) = axis(), axis(quantize=False)
+    assert measure(0.12e-3, 0.0149, on) == (0.0, 0.01)
+    assert measure(0.13e-3, -0.0151, on) == (pytest.approx(0.25e-3), -0.02)
+    assert measure(0.12e-3, 0.0149, off) == (0.12e-3, 0.0149)
 
 
 @dataclass(frozen=True)

@@ -121,3 +121,33 @@ def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
         for _ in range(2)
     ]
     assert outs == ["False fast False\n", "False fast True\n"]
+
+
+LAWS = [("karnopp", name) for name in xytable.COMPENSATORS.names()]
+
+
+@pytest.mark.parametrize("scenario", xytable.PATHS.names())
+@pytest.mark.parametrize(("friction", "compensator"), LAWS)
+def test_compiled_twin_follows_the_compiled_mujoco_plant(scenario, friction, compensator):
+    """The twin's Euler step is MuJoCo's for this rigid, uncoupled table: equal to rounding, no MuJoCo call."""
+    from xytable.engine.plants import AnalyticPlant, MujocoPlant
+
+    kw = {"friction": friction, "compensator": compensator, "duration_s": 2.0, "metrics": False}
+    twin = xytable.run(scenario, plant=AnalyticPlant(Params(), engine="fast"), **kw)
+    mj = xytable.run(scenario, plant=MujocoPlant(Params(), engine="fast"), **kw)
+    assert (twin.engine, mj.engine) == ("fast", "fast")
+    assert np.max(np.abs(twin.trace.pos - mj.trace.pos)) <= 1e-12
+
+
+@pytest.mark.parametrize("fine_substeps", [1, 7])
+def test_compiled_twin_equals_the_python_twin_bit_for_bit(fine_substeps):
+    from xytable.engine.plants import AnalyticPlant
+
+    runs = [
+        xytable.run("circle", compensator="nn", plant=AnalyticPlant(Params(), fine_substeps=fine_substeps, engine=e),
+                    duration_s=1.0, metrics=False)
+        for e in ("fast", "python")
+    ]  # fmt: skip
+    assert [r.engine for r in runs] == ["fast", "python"]
+    for field in FIELDS:
+        assert_array_equal(getattr(runs[0].trace, field), getattr(runs[1].trace, field), err_msg=field)

@@ -81,3 +81,21 @@ def test_no_import_cycles():
 def test_the_wheel_installs_one_top_level_name():
     text = (PACKAGE.parent / "pyproject.toml").read_text()
     assert 'packages = ["xytable"]' in text
+
+
+def test_every_import_of_the_package_resolves():
+    """Imports inside functions run only when called: check each one names a module or attribute that exists."""
+    import importlib
+
+    missing = []
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("xytable"):
+                module = importlib.import_module(node.module)
+                for alias in node.names:
+                    if not hasattr(module, alias.name):
+                        try:
+                            importlib.import_module(f"{node.module}.{alias.name}")
+                        except ImportError:
+                            missing.append(f"{module_name(path)}: from {node.module} import {alias.name}")
+    assert missing == []

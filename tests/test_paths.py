@@ -69,6 +69,19 @@ def test_contour_metrics_after_the_run_in():
     assert 0.01 - 1.25e-7 < m["rms_contour_error_m"] < 0.01
 
 
+@pytest.mark.parametrize("name", ["circle", "steps", "square", "diamond"])
+def test_closed_forms_agree_with_the_polyline_search(name):
+    """The circle's exact distance and the polygons' corners give what the sampled reference gives."""
+    r = xytable.run(name, duration_s=6.0, metrics=False)
+    tr, path = r.trace, r.path
+    kw = {"from_s": path.run_in_s, "period_s": path.period_s}
+    exact = contour_metrics(tr.t, tr.ref, tr.pos, corners=path.corners(), distance=path.distance_m, **kw)
+    sampled = contour_metrics(tr.t, tr.ref, tr.pos, **kw)
+    assert path.corners() is not None or path.distance_m(tr.pos[:1]) is not None
+    for key in ("max_contour_error_m", "rms_contour_error_m"):
+        assert exact[key] == pytest.approx(sampled[key], abs=1e-8)  # the sampled circle's chords sag 8 nm
+
+
 @pytest.mark.parametrize("name", ["square", "diamond", "eight"])
 def test_run_writes_contour_metrics_and_figures(tmp_path, name):
     out = tmp_path / name

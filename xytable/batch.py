@@ -3,6 +3,7 @@
 MuJoCo's callbacks are process-global.  The compiled engine is built for
 that: one callback serves every MjData, each run keeps its state in its own
 context, and neither it nor ``mj_step`` holds the GIL, so runs go to threads
+(the compiled twin, ``plant="analytic"``, releases the GIL too)
 and their traces need no copying back.  The Python engine holds the GIL on
 every step and allows one run per process, so its runs go to worker
 processes (forked where the platform allows, so they start with the
@@ -84,7 +85,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
     if n == 1:
         return [_run_spec(item) for item in enumerate(specs)]
     pool: Executor
-    if all(s.engine != "python" and s.plant == "mujoco" for s in specs) and _compiled_engine_runs():
+    if all(s.engine != "python" for s in specs) and _compiled_engine_runs():
         pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
     else:
         methods = multiprocessing.get_all_start_methods()

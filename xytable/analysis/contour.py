@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -48,14 +49,28 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
 
 
 def contour_metrics(
-    t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s: float, period_s: float
+    t: np.ndarray,
+    ref: np.ndarray,
+    pos: np.ndarray,
+    *,
+    from_s: float,
+    period_s: float,
+    corners: np.ndarray | None = None,
+    distance: Callable[[np.ndarray], np.ndarray | None] | None = None,
 ) -> dict[str, Any]:
-    """Max and RMS contour error after ``from_s``, against the commanded path: one period of ``ref``, closed."""
+    """Max and RMS contour error after ``from_s``, against the commanded path.
+
+    ``distance`` gives it exactly where the path has a closed form (the circle); else the path is the
+    polygon through ``corners`` where it is one (exact too, and a few segments to search), else one
+    period of ``ref``, closed, as a polyline.
+    """
     sel = t >= from_s
     if not np.any(sel):
         raise ValueError(f"no samples after the {from_s:.3g} s run-in")
-    one = ref[t < period_s]
-    err = distance_to_polyline(pos[sel], densify(np.vstack([one, one[:1]])))
+    err = distance(pos[sel]) if distance is not None else None
+    if err is None:
+        one = ref[t < period_s] if corners is None else corners
+        err = distance_to_polyline(pos[sel], densify(np.vstack([one, one[:1]])))
     return {
         "max_contour_error_m": float(err.max()),
         "rms_contour_error_m": float(np.sqrt(np.mean(err**2))),

@@ -27,7 +27,7 @@ from xytable.paths import PATHS
 from xytable.physics.params import Params
 from xytable.sim.run import run
 
-TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8}  # ratio_to_bare at most
+TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15}  # ratio_to_bare at most
 BATCH_TARGET = 1.8  # speed-up on 2 cores at least
 
 
@@ -77,11 +77,12 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
                 duration_s,
                 lambda p=plant, c=comp: run("circle", compensator=c, plant=p, duration_s=duration_s, metrics=False),
             )
-    twin = AnalyticPlant(params)
-    out["analytic"] = (
-        duration_s,
-        lambda: run("circle", compensator="nn", plant=twin, duration_s=duration_s, metrics=False, weights=weights),
-    )
+    for engine in ("python", "fast"):
+        twin = AnalyticPlant(params, engine=engine)
+        out[f"analytic_{engine}_nn"] = (
+            duration_s,
+            lambda p=twin: run("circle", compensator="nn", plant=p, duration_s=duration_s, metrics=False),
+        )
     out["peer_numpy_euler"] = (peer_s, lambda: peers.numpy_euler(params, weights, peer_s))
     try:
         import scipy  # noqa: F401
@@ -92,16 +93,15 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
     return out
 
 
-def fast_vs_python(duration_s: float = 4.0) -> float:
-    """Largest position difference (m) between the engines over every path with each compensator."""
+def max_deviation(a: dict[str, Any], b: dict[str, Any], duration_s: float = 4.0) -> float:
+    """Largest position difference (m) between two ways of running every path with each compensator."""
     worst = 0.0
     for scenario in PATHS.names():
         for comp in COMPENSATORS.names():
-            a, b = (
-                run(scenario, compensator=comp, engine=e, duration_s=duration_s, metrics=False).trace.pos
-                for e in ("fast", "python")
+            pa, pb = (
+                run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos for kw in (a, b)
             )
-            worst = max(worst, float(np.max(np.abs(a - b))))
+            worst = max(worst, float(np.max(np.abs(pa - pb))))
     return worst
 
 
@@ -116,10 +116,12 @@ def peer_deviation(methods: dict[str, tuple[float, Callable[[], Any]]]) -> dict[
     return out
 
 
-def batch_scaling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any]:
+def batch_scaling(*, runs: int, duration_s: float, rounds: int, plant: str = "mujoco") -> dict[str, Any]:
     workers = default_workers()
     names = COMPENSATORS.names()
-    specs = [RunSpec("circle", compensator=names[i % len(names)], duration_s=duration_s) for i in range(runs)]
+    specs = [
+        RunSpec("circle", compensator=names[i % len(names)], duration_s=duration_s, plant=plant) for i in range(runs)
+    ]
     run_batch(specs[:workers], workers=workers)  # warm: fork the pool machinery once
     serial, parallel = [], []
     for _ in range(rounds):
@@ -127,6 +129,7 @@ def batch_scaling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any
         parallel.append(_timer(lambda: run_batch(specs, workers=workers)))
     s, p = statistics.median(serial), statistics.median(parallel)
     return {
+        "plant": plant,
         "runs": runs,
         "duration_s": duration_s,
         "workers": workers,
@@ -144,7 +147,7 @@ def video_bench(*, duration_s: float = 10.0, fps: float = 30.0, rounds: int = 1)
     import tempfile
     from pathlib import Path
 
-    from xytable.video import VideoSpec, make_video
+    from xytable.video.video import VideoSpec, make_video
 
     spec = VideoSpec("circle", ("nn",), duration_s=duration_s, fps=fps)
     walls = []
@@ -183,13 +186,17 @@ def bench(
             "ratio_to_bare": us[name] / us["bare_mj_step"],
             "simulated_s": sim_s,
         }
-    report["fast_vs_python_max_deviation_m"] = fast_vs_python()
+    report["fast_vs_python_max_deviation_m"] = max_deviation({"engine": "fast"}, {"engine": "python"})
+    report["analytic_fast_vs_mujoco_max_deviation_m"] = max_deviation(
+        {"plant": AnalyticPlant(Params(), engine="fast")}, {"plant": MujocoPlant(Params(), engine="fast")}
+    )
     report["peer_max_deviation_m"] = peer_deviation(methods)
     report["targets"] = {
         k: {"ratio_to_bare_max": v, "met": report["methods"][k]["ratio_to_bare"] <= v} for k, v in TARGETS.items()
     }
-    report["batch"] = batch_scaling(runs=batch_runs, duration_s=duration_s, rounds=max(1, rounds // 2))
-    report["batch"]["target_speedup_min"] = BATCH_TARGET
+    for key, plant in (("batch", "mujoco"), ("batch_twin", "analytic")):
+        report[key] = batch_scaling(runs=batch_runs, duration_s=duration_s, rounds=max(1, rounds // 2), plant=plant)
+        report[key]["target_speedup_min"] = BATCH_TARGET
     return report
 
 
@@ -205,7 +212,6 @@ def format_report(report: dict[str, Any]) -> str:
         target = TARGETS.get(name)
         note = f"  (target <= {target}x: {'met' if r['ratio_to_bare'] <= target else 'NOT met'})" if target else ""
         lines.append(f"{name:<22} {r['us_per_step']:9.2f} {r['realtime_factor']:11.1f} {r['ratio_to_bare']:8.2f}{note}")
-    b = report["batch"]
     if "video" in report:
         v = report["video"]
         target = f" (target <= {v['target_wall_s']:g} s)" if v["target_wall_s"] else ""
@@ -216,10 +222,15 @@ def format_report(report: dict[str, Any]) -> str:
     lines += [
         "",
         f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",
+        f"compiled twin vs compiled MuJoCo: {report['analytic_fast_vs_mujoco_max_deviation_m']:.3g} m",
         "peers vs xytable, max position deviation: "
         + ", ".join(f"{k} {v:.3g} m" for k, v in report["peer_max_deviation_m"].items()),
-        f"batch: {b['runs']} runs of {b['duration_s']:g} s on {b['workers']} workers: "
-        f"{b['serial_s']:.2f} s serial, {b['parallel_s']:.2f} s parallel, x{b['speedup']:.2f} "
-        f"(target >= {b['target_speedup_min']})",
     ]
+    for key in ("batch", "batch_twin"):
+        b = report[key]
+        lines.append(
+            f"{key}: {b['runs']} runs of {b['duration_s']:g} s on {b['plant']}, {b['workers']} workers: "
+            f"{b['serial_s']:.2f} s serial, {b['parallel_s']:.2f} s parallel, x{b['speedup']:.2f} "
+            f"(target >= {b['target_speedup_min']})"
+        )
     return "\n".join(lines)

@@ -8,8 +8,9 @@ Per sample (250 us):
     u = sat(u_r + u_c)                            Eq. 10, amplifier limit
 
 and ``u`` is applied one sample later (zero-order hold with one sample of
-computation delay).  Forces are at the carriage, in N.  The kernels read the
-axis' words (:data:`SERVO_WORDS`) from the run's context at offset ``a``.
+computation delay).  Forces are at the carriage, in N.  The axis' words
+(:data:`SERVO_WORDS`) sit in the run's context; the constant ones are read
+once per run (:func:`servo_constants`) and handed to the kernels as tuples.
 """
 
 from __future__ import annotations
@@ -53,7 +54,18 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float) ->
     ]
 
 
-def measure(ctx: Words, a: int, x: float, v: float) -> tuple[float, float]:
+Gains = tuple[float, float, float, float, float]  # kp, M*Kv, Ti, sample, force limit: the words' order
+Converters = tuple[float, float, float, float, float]  # resolutions, end codes, quantize: the words' order
+
+
+def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
+    """The servo's constant words of axis ``a``, read once per run into two tuples for the kernels below."""
+    gains = (ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + FORCE_LIMIT])
+    converters = (ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + QUANTIZE])
+    return gains, converters
+
+
+def measure(x: float, v: float, converters: Converters) -> tuple[float, float]:
     """Kernel: what the converters read for position ``x`` (m) and velocity ``v`` (m/s).
 
     Each is a mid-tread converter: it rounds to the nearest level and
@@ -61,22 +73,23 @@ def measure(ctx: Words, a: int, x: float, v: float) -> tuple[float, float]:
     called twice: this runs every 250 us, where a call costs more than the
     arithmetic.
     """
-    if ctx[a + QUANTIZE] == 0.0:
+    rp, rv, lo, hi, quantize = converters
+    if quantize == 0.0:
         return x, v
-    rp, rv, lo, hi = ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI]
     cx = floor(x / rp + 0.5)
     cv = floor(v / rv + 0.5)
     return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
 
 
-def servo_law(ctx: Words, a: int, x_ref: float, x_meas: float, v_meas: float, u_c: float) -> tuple[float, float]:
-    """Kernel: Eqs. 10-12 for one sample; returns (u_r, u) and advances the integral."""
-    ev = ctx[a + KP] * (x_ref - x_meas) - v_meas
-    de = ev * ctx[a + SAMPLE]
-    integral = ctx[a + INTEGRAL]
-    u_r = ctx[a + GAIN] * (ev + (integral + de) / ctx[a + TI])
+def servo_law(
+    x_ref: float, x_meas: float, v_meas: float, u_c: float, integral: float, gains: Gains
+) -> tuple[float, float, float]:
+    """Kernel: Eqs. 10-12 for one sample; returns (u_r, u, the new integral of the velocity error in m)."""
+    kp, gain, ti, dt, lim = gains
+    ev = kp * (x_ref - x_meas) - v_meas
+    de = ev * dt
+    u_r = gain * (ev + (integral + de) / ti)
     u = u_r + u_c
-    lim = ctx[a + FORCE_LIMIT]
     if u > lim:
         u = lim
     elif u < -lim:
@@ -84,5 +97,5 @@ def servo_law(ctx: Words, a: int, x_ref: float, x_meas: float, v_meas: float, u_
     # Conditional integration: the integrator stops while the amplifier is
     # saturated in the direction it would push, so steps do not wind it up.
     if u == u_r + u_c or (u > 0.0) != (ev > 0.0):
-        ctx[a + INTEGRAL] = integral + de
-    return u_r, u
+        integral += de
+    return u_r, u, integral

@@ -19,6 +19,7 @@ machine compiles.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import math
 import os
@@ -33,13 +34,13 @@ import numpy as np
 
 from xytable.control import servo
 from xytable.core import law, signals
-from xytable.engine import callback, kernels, layout
+from xytable.engine import callback, kernels, layout, twin
 from xytable.engine import step as _step
 from xytable.engine.context import EngineUnavailable, Setup
 from xytable.engine.mjlayout import struct_layout
 from xytable.engine.python_engine import Between, step_in_chunks
 
-_SOURCES = (servo, law, signals, layout, kernels, _step, callback, sys.modules[__name__])
+_SOURCES = (servo, law, signals, layout, kernels, _step, twin, callback, sys.modules[__name__])
 
 
 def cache_dir() -> Path:
@@ -53,6 +54,7 @@ class Compiled(NamedTuple):
     pointer: Any  # the ctypes function pointer to install
     cached: bool  # loaded from the disk cache rather than compiled now
     kernels: tuple[int, int]  # how many friction and compensator kernels it dispatches
+    twin: Any  # the analytic twin's integrator, compiled around the same step (GIL released)
 
 
 _lock = threading.RLock()
@@ -135,6 +137,15 @@ def _dispatcher(kind: str, njit: Any) -> Any:
     return njit(ns[f"dispatch_{kind}"])
 
 
+@functools.cache
+def _inline_njit() -> Any:
+    """numba's njit, inlining at numba's IR level: LLVM does not inline calls between separately
+    compiled functions, and at a few hundred cycles a step their overhead would be a large part of it."""
+    import numba
+
+    return functools.partial(numba.njit, inline="always")
+
+
 def _compile(need: tuple[int, int]) -> Compiled:
     try:
         import numba
@@ -144,9 +155,10 @@ def _compile(need: tuple[int, int]) -> Compiled:
     offsets = _offsets()
     fns = kernels.kernels(kernels.FRICTION) + kernels.kernels(kernels.COMPENSATOR)
     directory = cache_dir() / f"numba-{_cache_key(offsets, fns)}"
-    fric, comp = _dispatcher(kernels.FRICTION, numba.njit), _dispatcher(kernels.COMPENSATOR, numba.njit)
+    inline = _inline_njit()
+    fric, comp = _dispatcher(kernels.FRICTION, inline), _dispatcher(kernels.COMPENSATOR, inline)
     names = {"friction_x": fric, "friction_y": fric, "compensate_x": comp, "compensate_y": comp}
-    names["servo_sample"] = kernels.jit(_step.servo_sample, numba.njit, names)
+    names["servo_sample"] = kernels.jit(_step.servo_sample, inline, names)
     as_f64, as_i64 = _pointer_casts()
     ns = {
         **offsets,
@@ -154,17 +166,18 @@ def _compile(need: tuple[int, int]) -> Compiled:
         "carray": numba.carray,
         "as_f64": as_f64,
         "as_i64": as_i64,
-        "step": kernels.jit(_step.step, numba.njit, names),
+        "step": kernels.jit(_step.step, inline, names),
         "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
     }
     cache = _writable(directory)
     old = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = str(directory)  # read when the cfunc's cache is set up, just below
+    numba.config.CACHE_DIR = str(directory)  # read when each cache is set up, just below
     try:
         cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
+        integrate = numba.njit(nogil=True, cache=cache)(kernels.rebind(twin.integrate, {"step": ns["step"]}))
     finally:
         numba.config.CACHE_DIR = old
-    return Compiled(pointer=cfunc.ctypes, cached=bool(cache and cfunc.cache_hits), kernels=need)
+    return Compiled(pointer=cfunc.ctypes, cached=bool(cache and cfunc.cache_hits), kernels=need, twin=integrate)
 
 
 def _writable(directory: Path) -> bool:
@@ -193,6 +206,18 @@ def installed() -> Iterator[None]:
             _installed -= 1
             if _installed == 0:
                 mujoco.set_mjcb_control(None)
+
+
+def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
+    """The twin's integrator (:mod:`.twin`) compiled: no MuJoCo call and no Python per step."""
+    integrate = compiled().twin
+    ctx = setup.ctx
+    m0, m1 = (a.mass_kg for a in setup.axes)
+    h = setup.timestep_s / fine_substeps
+    lay = layout.run_offsets(ctx)
+    q0, q1 = (float(c) for c in start_m)
+    integrate(ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), lay, setup.n_steps, fine_substeps, q0, q1, m0, m1,
+              float(ctx[layout.GEAR]), h)  # fmt: skip
 
 
 def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:

@@ -97,8 +97,11 @@ def pack(
     """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
     servo = axes[0].controller is not None
     n = len(inputs)
-    inp = np.zeros((n, L.IN_WIDTH))
-    inp[:, : inputs.shape[1]] = inputs
+    if inputs.shape[1] == L.IN_WIDTH and inputs.flags.c_contiguous and inputs.dtype == np.float64:
+        inp = inputs  # the run's own: no copy
+    else:
+        inp = np.zeros((n, L.IN_WIDTH))
+        inp[:, : inputs.shape[1]] = inputs
     header = [0.0] * len(L.HEADER)
     ax = len(header)
     x_words = _axis_words(axes[0], ax)

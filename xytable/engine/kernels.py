@@ -108,17 +108,17 @@ def _closure(fn: Callable[..., Any]) -> list[types.FunctionType]:
     return out
 
 
-_jitted: dict[types.FunctionType, Any] = {}
+_jitted: dict[tuple[types.FunctionType, Any], Any] = {}
 
 
 def jit(fn: types.FunctionType, njit: Callable[..., Any], names: dict[str, Any] | None = None) -> Any:
     """numba-compile ``fn`` and, recursively, every plain Python function it calls through its globals.
 
-    ``names`` binds some of its globals first (the step's placeholders); without them the result is kept,
-    so a kernel shared by several laws is compiled once.
+    ``names`` binds some of its globals first (the step's placeholders); without them the result is kept
+    (per ``njit`` flavour), so a kernel shared by several laws is compiled once.
     """
-    if names is None and fn in _jitted:
-        return _jitted[fn]
+    if names is None and (fn, njit) in _jitted:
+        return _jitted[fn, njit]
     bound: dict[str, Any] = dict(names or {})
     for name in fn.__code__.co_names:
         target = fn.__globals__.get(name)
@@ -126,7 +126,7 @@ def jit(fn: types.FunctionType, njit: Callable[..., Any], names: dict[str, Any] 
             bound[name] = jit(target, njit)
     compiled = njit(rebind(fn, bound))
     if names is None:
-        _jitted[fn] = compiled
+        _jitted[fn, njit] = compiled
     return compiled
 
 

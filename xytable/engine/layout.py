@@ -17,7 +17,7 @@ counted by hand: every offset is a position in one of these declarations.
 
 from __future__ import annotations
 
-from xytable.control.servo import SERVO_WORDS
+from xytable.control.servo import SERVO_WORDS, servo_constants
 from xytable.core.law import Block, Words
 from xytable.core.signals import SIGNALS, U_C_PREV, U_PREV, U_R_PREV
 
@@ -66,12 +66,12 @@ ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
 ROW_WIDTH = len(ROW)
 
 
-def run_offsets(ctx: Words) -> tuple[int, int, int, int, int, int, int, int, int, int, int, int]:
-    """The run's constant ints, read once: for X then Y the axis block, friction params and state,
-    compensator params and state; then the physics steps per sample and in all."""
+def run_offsets(ctx: Words) -> tuple:
+    """The run's constants, read once: for X then Y the axis block, friction params and state, compensator
+    params and state; the physics steps per sample and in all; each axis' servo gains and converters."""
     ax, ay = int(ctx[AXIS_X]), int(ctx[AXIS_Y])
     return (
         ax, int(ctx[ax + FP]), int(ctx[ax + FS]), int(ctx[ax + CP]), int(ctx[ax + CS]),
         ay, int(ctx[ay + FP]), int(ctx[ay + FS]), int(ctx[ay + CP]), int(ctx[ay + CS]),
-        int(ctx[SUBSTEPS]), int(ctx[N_STEPS]),
+        int(ctx[SUBSTEPS]), int(ctx[N_STEPS]), servo_constants(ctx, ax), servo_constants(ctx, ay),
     )  # fmt: skip

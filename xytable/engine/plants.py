@@ -42,6 +42,20 @@ def check_engine(engine: Any) -> str:
     return engine
 
 
+def pick_engine(engine: str) -> str:
+    """``fast`` where the compiled engine runs; ``auto`` falls back to ``python`` with a warning."""
+    if engine == "python":
+        return "python"
+    try:
+        compiled.compiled()
+    except EngineUnavailable as exc:
+        if engine == "fast":
+            raise
+        warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=3)
+        return "python"
+    return "fast"
+
+
 class MujocoPlant:
     """The MJCF table stepped by MuJoCo with the step in ``mjcb_control``.
 
@@ -81,15 +95,7 @@ class MujocoPlant:
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, 0)  # home: both axes at rest
         d.qpos[:] = start_m
-        engine = "python" if self.engine == "python" else "fast"
-        if engine == "fast":
-            try:
-                compiled.compiled()
-            except EngineUnavailable as exc:
-                if self.engine == "fast":
-                    raise
-                warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=2)
-                engine = "python"
+        engine = pick_engine(self.engine)
         runner = compiled.run_mujoco if engine == "fast" else python_engine.run_mujoco
         runner(m, d, setup, chunk_steps=chunk, between=between)
         self.engine_used = engine
@@ -100,17 +106,19 @@ class MujocoPlant:
 
 
 class AnalyticPlant:
-    """Eq. 1 for each axis as an ODE, integrated without MuJoCo.
+    """Eq. 1 for each axis as an ODE, integrated without MuJoCo (:mod:`.twin`).
 
     ``fine_substeps = 1`` repeats MuJoCo's semi-implicit Euler step exactly
     (v += dt a, then x += dt v); a larger value splits every physics step into
     that many smaller ones, with the friction law re-evaluated on each, to
-    show the discretization error of the 250 us step.
+    show the discretization error of the 250 us step.  ``engine`` as for
+    :class:`MujocoPlant`: the compiled twin makes no MuJoCo call and no
+    Python call per step.
     """
 
     MAX_FINE_SUBSTEPS = 1000
 
-    def __init__(self, params: Params, *, fine_substeps: int = 1) -> None:
+    def __init__(self, params: Params, *, fine_substeps: int = 1, engine: str = "auto") -> None:
         if isinstance(fine_substeps, bool) or not isinstance(fine_substeps, int):
             raise TypeError(f"fine_substeps must be an integer, got {fine_substeps!r}")
         if not 1 <= fine_substeps <= self.MAX_FINE_SUBSTEPS:
@@ -121,11 +129,14 @@ class AnalyticPlant:
         self.substeps = 1
         self.mass_kg = params.axis_mass_kg
         self.name = "analytic" if fine_substeps == 1 else f"analytic/{fine_substeps}"
+        self.engine = check_engine(engine)
         self.engine_used: str | None = None
 
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
-        python_engine.run_twin(setup, start_m, fine_substeps=self.fine_substeps)
-        self.engine_used = "python"
+        engine = pick_engine(self.engine)
+        runner = compiled.run_twin if engine == "fast" else python_engine.run_twin
+        runner(setup, start_m, fine_substeps=self.fine_substeps)
+        self.engine_used = engine
         error = status_error(setup.ctx)
         if error is not None:
             raise error
@@ -138,5 +149,5 @@ def make_plant(name: str, params: Params, *, engine: str = "auto") -> Plant:
     if name == "mujoco":
         return MujocoPlant(params, engine=engine)
     if name == "analytic":
-        return AnalyticPlant(params)
+        return AnalyticPlant(params, engine=engine)
     raise ValueError(f"unknown plant {name!r}: choose mujoco or analytic")

@@ -16,8 +16,9 @@ from typing import Any
 import mujoco
 
 from xytable.engine import layout as L
+from xytable.engine import twin
 from xytable.engine.context import Setup
-from xytable.engine.kernels import python_step
+from xytable.engine.kernels import python_step, rebind
 from xytable.engine.mjlayout import struct_layout
 
 # mjfGeneric: void (*)(const mjModel*, mjData*)
@@ -107,23 +108,12 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
 
 
 def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
-    """Integrate M dv/dt = f - F(v) per axis with MuJoCo's semi-implicit Euler, ``fine_substeps`` per step."""
+    """The twin's integrator (:mod:`.twin`) in CPython, ``fine_substeps`` per physics step."""
     ctx, inp, rec, lay, step_fn = _views(setup)
-    q0, q1 = (float(c) for c in start_m)
-    v0 = v1 = 0.0
+    integrate = rebind(twin.integrate, {"step": step_fn})
     m0, m1 = (a.mass_kg for a in setup.axes)
-    gear = ctx[L.GEAR]
     h = setup.timestep_s / fine_substeps
     try:
-        for i in range(setup.n_steps):
-            for sub in range(fine_substeps):
-                fr0, fr1, c0, c1 = step_fn(ctx, inp, rec, lay, i, sub, q0, q1, v0, v1, h)
-                f0, f1 = gear * c0, gear * c1
-                v0 += h * ((f0 - fr0) / m0)
-                v1 += h * ((f1 - fr1) / m1)
-                q0 += h * v0
-                q1 += h * v1
-            if ctx[L.STATUS] != 0.0:
-                break
+        integrate(ctx, inp, rec, lay, setup.n_steps, fine_substeps, *map(float, start_m), m0, m1, ctx[L.GEAR], h)
     finally:
         setup.ctx[:] = ctx

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from xytable.control.servo import FORCE_LIMIT, measure, servo_law
+from xytable.control.servo import INTEGRAL, measure, servo_law
 from xytable.core.law import Words
 from xytable.core.signals import A_REF, T_S, V_MEAS, V_REF, X_MEAS, X_REF, K
 from xytable.engine.layout import (
@@ -96,8 +96,8 @@ compensate_x: Any = None
 compensate_y: Any = None
 
 
-def servo_sample(ctx: Words, inp: Words, rec: Words, ax: int, cpx: int, csx: int, ay: int, cpy: int, csy: int,
-                 k: int, t: float, q0: float, q1: float, v0: float, v1: float, r: int) -> None:  # fmt: skip
+def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float, q0: float, q1: float,
+                 v0: float, v1: float, r: int) -> None:  # fmt: skip
     """Both axes' sample k: converters, signals, compensators, PI laws; the command is held for the next sample.
 
     Each axis' signal block gets the sample's measurements, and the
@@ -106,10 +106,11 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, ax: int, cpx: int, csx: int
     u_c_prev words already hold the previous sample's command, which this
     sample then overwrites.
     """
+    ax, _, _, cpx, csx, ay, _, _, cpy, csy, _, _, (gains0, conv0), (gains1, conv1) = lay
     gx, gy = ax + SIG, ay + SIG
     col = k * IN_WIDTH
-    xm0, vm0 = measure(ctx, ax, q0, v0)
-    xm1, vm1 = measure(ctx, ay, q1, v1)
+    xm0, vm0 = measure(q0, v0, conv0)
+    xm1, vm1 = measure(q1, v1, conv1)
     ctx[gx + X_MEAS], ctx[gx + V_MEAS], ctx[gy + X_MEAS], ctx[gy + V_MEAS] = xm0, vm0, xm1, vm1
     if ctx[ALL_SIGNALS] != 0.0:
         ctx[gx + X_REF], ctx[gx + V_REF], ctx[gx + A_REF] = inp[col + IN_X], inp[col + IN_VX], inp[col + IN_AX]
@@ -118,14 +119,14 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, ax: int, cpx: int, csx: int
         ctx[gx + K] = ctx[gy + K] = k + 0.0
     uc0 = compensate_x(ctx, cpx, csx, gx)
     uc1 = compensate_y(ctx, cpy, csy, gy)
-    ur0, u0 = servo_law(ctx, ax, inp[col + IN_X], xm0, vm0, uc0)
-    ur1, u1 = servo_law(ctx, ay, inp[col + IN_Y], xm1, vm1, uc1)
+    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], xm0, vm0, uc0, ctx[ax + INTEGRAL], gains0)
+    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], xm1, vm1, uc1, ctx[ay + INTEGRAL], gains1)
     ctx[ax + HELD], ctx[ax + U_R], ctx[ax + U_C] = u0, ur0, uc0
     ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
     rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
     # A stable loop saturates the amplifier only briefly (a step's first tens of ms).
-    if abs(u0) >= ctx[ax + FORCE_LIMIT] or abs(u1) >= ctx[ay + FORCE_LIMIT]:
+    if abs(u0) >= gains0[-1] or abs(u1) >= gains1[-1]:  # the force limit, last of the gains
         ctx[SATURATED] += 1.0
         if ctx[SATURATED] > ctx[MAX_SAT]:
             ctx[STATUS], ctx[STATUS_AT] = STATUS_SATURATED, k + 0.0
@@ -146,7 +147,7 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         return ctx[FR_X], ctx[FR_Y], ctx[C_X], ctx[C_Y]
     ctx[CALL_STEP] = i
     ctx[CALL_SUB] = sub
-    ax, fpx, fsx, cpx, csx, ay, fpy, fsy, cpy, csy, substeps, n_steps = lay
+    ax, fpx, fsx, _, _, ay, fpy, fsy, _, _, substeps, n_steps, _, _ = lay
     if i != ctx[CMD_STEP]:
         # The torques applied over this step, clamped to the motor's limit, and the forces MuJoCo
         # makes of them (gear * ctrl): the servo's output held from the last sample, or the profile.
@@ -167,8 +168,8 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
     fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
     ctx[FR_X] = fr0
     ctx[FR_Y] = fr1
-    if sub == 0 and i < n_steps and i % substeps == 0:
-        k = i // substeps
+    k = i // substeps
+    if sub == 0 and i < n_steps and k * substeps == i:
         t = i * ctx[T_STEP]  # exact sample times, not the engine's accumulated clock
         travel = ctx[TRAVEL]
         if not (-travel <= q0 <= travel and -travel <= q1 <= travel and math.isfinite(v0 + v1)):
@@ -178,6 +179,6 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         rec[r + R_POS_X], rec[r + R_POS_Y], rec[r + R_VEL_X], rec[r + R_VEL_Y] = q0, q1, v0, v1
         rec[r + R_F_X], rec[r + R_F_Y], rec[r + R_FR_X], rec[r + R_FR_Y] = f0, f1, fr0, fr1
         if ctx[SERVO] != 0.0:
-            servo_sample(ctx, inp, rec, ax, cpx, csx, ay, cpy, csy, k, t, q0, q1, v0, v1, r)
+            servo_sample(ctx, inp, rec, lay, k, t, q0, q1, v0, v1, r)
         rec[r + R_T] = t  # last: a row with its time is a whole row
     return fr0, fr1, ctx[C_X], ctx[C_Y]

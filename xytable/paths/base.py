@@ -74,6 +74,14 @@ class Path:
         """Position, velocity and acceleration, each (n, 2), at times ``t`` (n,)."""
         raise NotImplementedError
 
+    def corners(self) -> np.ndarray | None:
+        """The commanded path as a closed polygon's vertices (m, 2), where it is one; else None."""
+        return None
+
+    def distance_m(self, xy: np.ndarray) -> np.ndarray | None:
+        """The exact distance of points (n, 2) to the commanded path, where it has a closed form; else None."""
+        return None
+
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, **dataclasses.asdict(self)}
 

@@ -35,6 +35,9 @@ class Circle(Path):
     def period_s(self) -> float:
         return 1.0 / self.frequency_hz
 
+    def distance_m(self, xy: np.ndarray) -> np.ndarray:
+        return np.abs(np.hypot(xy[:, 0], xy[:, 1]) - self.radius_m)
+
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         w = 2.0 * math.pi * self.frequency_hz
         s = -1.0 if self.clockwise else 1.0

@@ -28,6 +28,9 @@ class Square(Path):
     def period_s(self) -> float:
         return 4.0 * self.side_m / self.feed_m_s
 
+    def corners(self) -> np.ndarray:
+        return self.vertices()
+
     def vertices(self) -> np.ndarray:
         h = 0.5 * self.side_m
         return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])

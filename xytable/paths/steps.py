@@ -34,6 +34,11 @@ class Steps(Path):
         """The table rests at the origin; the first X step comes at t = 0."""
         return (0.0, 0.0)
 
+    def corners(self) -> np.ndarray:
+        """The square the two axes' steps trace together."""
+        a = self.amplitude_m
+        return np.array([[0.0, 0.0], [a, 0.0], [a, a], [0.0, a]])
+
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The velocity and acceleration of a step are 0 between edges."""
         phase_x = np.mod(t / self.period_s, 1.0)

@@ -197,7 +197,13 @@ def evaluate(result: RunResult) -> dict[str, Any]:
     out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
     skipped: dict[str, str] = {}
     try:
-        out.update(contour_metrics(tr.t, tr.ref, tr.pos, from_s=path.run_in_s, period_s=path.period_s))
+        kw = {
+            "from_s": path.run_in_s,
+            "period_s": path.period_s,
+            "corners": path.corners(),
+            "distance": path.distance_m,
+        }
+        out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
     except ValueError as exc:
         skipped["contour"] = str(exc)
     if "circle" in path.metrics:
