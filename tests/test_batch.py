@@ -75,6 +75,6 @@ def test_bench_reports_every_method():
     assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0
     assert report["fast_vs_python_max_deviation_m"] == 0.0
     assert report["analytic_fast_vs_mujoco_max_deviation_m"] <= 1e-12
-    for key in ("batch", "batch_twin"):
+    for key in ("batch", "batch_twin", "batch_twin_metrics"):
         assert report[key]["workers"] >= 1 and report[key]["speedup"] > 0
     assert set(report["targets"]) == {"mujoco_fast_nn", "mujoco_python_nn", "analytic_fast_nn"}

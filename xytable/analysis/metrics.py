@@ -95,9 +95,8 @@ def reversal_spikes(
     where the residual is at least half the height, in degrees, and in
     seconds at the path's median angular speed.  Samples (n,) each, in time order.
     """
-    near = np.zeros(len(r), dtype=bool)
-    for angle in REVERSAL_ANGLES_DEG:
-        near |= np.abs(_wrap(theta_deg - angle)) <= window_deg
+    windows = {angle: np.abs(_wrap(theta_deg - angle)) <= window_deg for angle in REVERSAL_ANGLES_DEG}
+    near = np.logical_or.reduce(list(windows.values()))
     if np.count_nonzero(~near) < 4 * (2 * order + 1):
         raise ValueError("too few samples outside the reversal windows to fit a baseline")
     basis = _fourier(theta_deg, order)
@@ -106,8 +105,7 @@ def reversal_spikes(
     deg_per_s = float(np.median(np.abs(_wrap(np.diff(theta_deg))) / np.diff(t)))  # feed as angular speed
     spikes = []
     for angle, axis in REVERSAL_ANGLES_DEG.items():
-        inside = np.abs(_wrap(theta_deg - angle)) <= window_deg
-        idx = np.flatnonzero(inside)
+        idx = np.flatnonzero(windows[angle])
         if len(idx) == 0:
             continue
         peak = idx[np.argmax(np.abs(resid[idx]))]

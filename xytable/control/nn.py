@@ -4,9 +4,9 @@ Any architecture the weights file gives (:mod:`.nn_weights`) runs on both
 engines.  The parameter words are the layer count, the widest layer, the
 sizes (inputs first), then each layer's W (row-major) and b, with
 1/input_scale folded into the first layer and output_scale into the last.
-The state words are the input window (newest first), the output for that
-window, the newest input and how many samples in a row it has repeated, and
-two scratch rows for the hidden activations.
+The state words are the output for the current window, the newest input and
+how many samples in a row it has repeated, the input window (newest first),
+and two scratch rows for the hidden activations.
 
 The quantized velocity takes few values, so on a smooth path the window
 often stays all equal to the newest sample; then the window is unchanged
@@ -22,7 +22,7 @@ from xytable.core.law import CompensatorLaw, Words
 from xytable.core.signals import V_MEAS
 
 LAYERS, WIDTH, SIZES = 0, 1, 2  # parameter words: weight layers, widest layer, then the sizes
-OUT, LAST, RUN = 0, 1, 2  # state words after the window
+OUT, LAST, RUN, WINDOW = 0, 1, 2, 3  # state words; the window starts at WINDOW
 MEMO_SIZE = 1 << 16  # windows remembered by the Python engine's memo
 
 
@@ -79,19 +79,19 @@ def mlp_forward(ctx: Words, p: int, x: int, scratch: int) -> float:
 def network_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     """Kernel: shift the measured velocity into the window and evaluate, unless the window is unchanged."""
     vm = ctx[sig + V_MEAS]
-    n_in = int(ctx[p + SIZES])
-    st = s + n_in
-    if vm == ctx[st + LAST]:
-        if ctx[st + RUN] >= n_in:  # the window was all vm and stays so
-            return ctx[st + OUT]
-        ctx[st + RUN] += 1.0
+    if vm == ctx[s + LAST]:
+        if ctx[s + RUN] >= ctx[p + SIZES]:  # the window was all vm and stays so
+            return ctx[s + OUT]
+        ctx[s + RUN] += 1.0
     else:
-        ctx[st + LAST], ctx[st + RUN] = vm, 1.0
+        ctx[s + LAST], ctx[s + RUN] = vm, 1.0
+    n_in = int(ctx[p + SIZES])
+    w = s + WINDOW
     for i in range(n_in - 1, 0, -1):
-        ctx[s + i] = ctx[s + i - 1]
-    ctx[s] = vm
-    out = mlp_forward(ctx, p, s, st + RUN + 1)
-    ctx[st + OUT] = out
+        ctx[w + i] = ctx[w + i - 1]
+    ctx[w] = vm
+    out = mlp_forward(ctx, p, w, w + n_in)
+    ctx[s + OUT] = out
     return out
 
 
@@ -100,10 +100,10 @@ def network_initial_state(w: NNWeights) -> list[float]:
     params = pack_network(w)
     n_in = w.sizes[0]
     words = params + [0.0] * network_state_size(w)
-    st = len(params) + n_in
-    words[st + OUT] = mlp_forward(words, 0, len(params), st + RUN + 1)
-    words[st + RUN] = float(n_in)
-    return words[len(params) :]
+    s = len(params)
+    words[s + OUT] = mlp_forward(words, 0, s + WINDOW, s + WINDOW + n_in)
+    words[s + RUN] = float(n_in)
+    return words[s:]
 
 
 def memoized_forward() -> dict[str, object]:

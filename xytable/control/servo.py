@@ -15,8 +15,6 @@ once per run (:func:`servo_constants`) and handed to the kernels as tuples.
 
 from __future__ import annotations
 
-from math import floor
-
 from xytable.core.law import Block, Words
 from xytable.physics.params import ControllerParams
 
@@ -70,14 +68,14 @@ def measure(x: float, v: float, converters: Converters) -> tuple[float, float]:
 
     Each is a mid-tread converter: it rounds to the nearest level and
     saturates at the end codes.  Written out for both rather than as a helper
-    called twice: this runs every 250 us, where a call costs more than the
-    arithmetic.
+    called twice, and with ``// 1.0`` for the floor: this runs every 250 us,
+    where a call costs more than the arithmetic.
     """
     rp, rv, lo, hi, quantize = converters
     if quantize == 0.0:
         return x, v
-    cx = floor(x / rp + 0.5)
-    cv = floor(v / rv + 0.5)
+    cx = (x / rp + 0.5) // 1.0
+    cv = (v / rv + 0.5) // 1.0
     return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
 
 

@@ -43,7 +43,7 @@ class Setup:
 
     ctx: np.ndarray
     inp: np.ndarray  # (n_samples, IN_WIDTH)
-    rec: np.ndarray  # (n_samples, ROW_WIDTH)
+    rec: np.ndarray  # (n_samples, ROW_WIDTH); rows past ctx[ROWS] are NaN once the run has finished
     kernels: tuple[Any, Any, Any, Any]  # for the Python engine: friction X, Y; compensator X, Y
     axes: tuple[AxisSetup, AxisSetup]
     timestep_s: float
@@ -60,6 +60,10 @@ class Setup:
     @property
     def servo(self) -> bool:
         return self.ctx[L.SERVO] != 0.0
+
+    def finish(self) -> None:
+        """Mark the rows the run did not complete (it stopped early, or failed) as NaN."""
+        self.rec[int(self.ctx[L.ROWS]) :] = np.nan
 
 
 def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
@@ -98,16 +102,17 @@ def pack(
     servo = axes[0].controller is not None
     n = len(inputs)
     if inputs.shape[1] == L.IN_WIDTH and inputs.flags.c_contiguous and inputs.dtype == np.float64:
-        inp = inputs  # the run's own: no copy
+        inp = inputs  # the step only reads it: no copy, and it may be shared between runs
     else:
         inp = np.zeros((n, L.IN_WIDTH))
         inp[:, : inputs.shape[1]] = inputs
+        inp.flags.writeable = False  # as a shared reference is: one type for the compiled twin
     header = [0.0] * len(L.HEADER)
     ax = len(header)
     x_words = _axis_words(axes[0], ax)
     y_words = _axis_words(axes[1], ax + len(x_words))
     ctx = np.array(header + x_words + y_words)
-    rec = np.full((n, L.ROW_WIDTH), np.nan)
+    rec = np.empty((n, L.ROW_WIDTH))  # its pages are touched by the step; finish() fills what it did not reach
     ctx[L.SIZE], ctx[L.N_STEPS], ctx[L.N_SAMPLES], ctx[L.SUBSTEPS] = ctx.size, n * substeps, n, substeps
     ctx[L.T_STEP], ctx[L.INV_DT], ctx[L.TRAVEL] = timestep_s, 1.0 / timestep_s, travel_m
     ctx[L.GEAR], ctx[L.T_LIM], ctx[L.SERVO] = gear_rad_per_m, torque_limit_n_m, servo

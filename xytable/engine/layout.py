@@ -29,13 +29,13 @@ HEADER = Block(
     "inp_addr", "rec_addr", "axis_x", "axis_y", "all_signals",
     # state
     "call_step", "call_sub", "cmd_step", "c_x", "c_y", "f_x", "f_y", "fr_x", "fr_y",
-    "saturated", "status", "status_at", "status_q_x", "status_q_y",
+    "saturated", "status", "status_at", "status_q_x", "status_q_y", "rows",
 )  # fmt: skip
 (
     SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, TRAVEL, GEAR, T_LIM, SERVO, MAX_SAT,
     INP_ADDR, REC_ADDR, AXIS_X, AXIS_Y, ALL_SIGNALS,
     CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
-    SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y,
+    SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y, ROWS,
 ) = HEADER  # fmt: skip
 STATUS_OK, STATUS_TRAVEL, STATUS_SATURATED = 0.0, 1.0, 2.0
 

@@ -97,7 +97,10 @@ class MujocoPlant:
         d.qpos[:] = start_m
         engine = pick_engine(self.engine)
         runner = compiled.run_mujoco if engine == "fast" else python_engine.run_mujoco
-        runner(m, d, setup, chunk_steps=chunk, between=between)
+        try:
+            runner(m, d, setup, chunk_steps=chunk, between=between)
+        finally:
+            setup.finish()
         self.engine_used = engine
         error = status_error(setup.ctx)
         if error is not None:
@@ -135,7 +138,10 @@ class AnalyticPlant:
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
         engine = pick_engine(self.engine)
         runner = compiled.run_twin if engine == "fast" else python_engine.run_twin
-        runner(setup, start_m, fine_substeps=self.fine_substeps)
+        try:
+            runner(setup, start_m, fine_substeps=self.fine_substeps)
+        finally:
+            setup.finish()
         self.engine_used = engine
         error = status_error(setup.ctx)
         if error is not None:

@@ -74,6 +74,7 @@ from xytable.engine.layout import (
     R_XM_X,
     R_XM_Y,
     ROW_WIDTH,
+    ROWS,
     SATURATED,
     SERVO,
     SIG,
@@ -90,6 +91,7 @@ from xytable.engine.layout import (
     U_R,
 )  # fmt: skip
 
+INF = math.inf
 friction_x: Any = None  # bound by each engine to the run's kernels
 friction_y: Any = None
 compensate_x: Any = None
@@ -126,7 +128,8 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
     rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
     # A stable loop saturates the amplifier only briefly (a step's first tens of ms).
-    if abs(u0) >= gains0[-1] or abs(u1) >= gains1[-1]:  # the force limit, last of the gains
+    lim0, lim1 = gains0[-1], gains1[-1]  # the force limit, last of the gains
+    if u0 >= lim0 or u0 <= -lim0 or u1 >= lim1 or u1 <= -lim1:
         ctx[SATURATED] += 1.0
         if ctx[SATURATED] > ctx[MAX_SAT]:
             ctx[STATUS], ctx[STATUS_AT] = STATUS_SATURATED, k + 0.0
@@ -172,7 +175,7 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
     if sub == 0 and i < n_steps and k * substeps == i:
         t = i * ctx[T_STEP]  # exact sample times, not the engine's accumulated clock
         travel = ctx[TRAVEL]
-        if not (-travel <= q0 <= travel and -travel <= q1 <= travel and math.isfinite(v0 + v1)):
+        if not (-travel <= q0 <= travel and -travel <= q1 <= travel and -INF < v0 + v1 < INF):  # NaN fails too
             ctx[STATUS], ctx[STATUS_AT], ctx[STATUS_Q_X], ctx[STATUS_Q_Y] = STATUS_TRAVEL, t, q0, q1
             return 0.0, 0.0, 0.0, 0.0
         r = k * ROW_WIDTH
@@ -181,4 +184,5 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         if ctx[SERVO] != 0.0:
             servo_sample(ctx, inp, rec, lay, k, t, q0, q1, v0, v1, r)
         rec[r + R_T] = t  # last: a row with its time is a whole row
+        ctx[ROWS] = k + 1.0
     return fr0, fr1, ctx[C_X], ctx[C_Y]

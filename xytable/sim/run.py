@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,7 @@ from xytable.physics.params import FrictionParams, Params
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
+REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
 
 
 @dataclass
@@ -98,13 +100,29 @@ def law_name(laws: tuple[Any, Any]) -> str:
     return laws[0].name if laws[0].name == laws[1].name else f"{laws[0].name}/{laws[1].name}"
 
 
+@functools.lru_cache(maxsize=8)
+def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
+    """The reference of ``n`` samples as the step reads it, (n, IN_WIDTH), read-only.
+
+    Kept for the runs that follow (a sweep runs one path many times), so that a
+    short compiled run is not dominated by sampling it again with the GIL held.
+    """
+    inputs = np.concatenate(path.sample(np.arange(n) * sample_s), axis=1)
+    inputs.flags.writeable = False
+    return inputs
+
+
+def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
+    if n * IN_WIDTH > REFERENCE_CACHE_WORDS:
+        return _reference.__wrapped__(path, n, sample_s)
+    return _reference(path, n, sample_s)
+
+
 def servo_setup(plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple) -> Setup:
     """The closed-loop run of ``path`` for ``n`` samples on ``plant``."""
     p = plant.params
     c = p.controller
-    pos, vel, acc = path.sample(np.arange(n) * c.sample_s)
-    inputs = np.empty((n, IN_WIDTH))
-    inputs[:, 0:2], inputs[:, 2:4], inputs[:, 4:6] = pos, vel, acc
+    inputs = reference(path, n, c.sample_s)
     axes = tuple(
         AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=c, servo_mass_kg=p.axis_mass_kg[i],
                   force_limit_n=p.force_limit_n, compensator=compensator[i])
