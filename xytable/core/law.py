@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import types
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -136,19 +137,24 @@ class Law:
         return clone
 
     def param_words(self) -> list[float]:
-        words = [float(w) for w in self.pack(self.params)]
-        if not all(math.isfinite(w) for w in words):
-            raise ValueError(f"law {self.name!r}: its parameters pack to non-finite numbers")
-        return words
+        return list(self._words[0])
 
     def state_words(self) -> list[float]:
+        return list(self._words[1])
+
+    @functools.cached_property
+    def _words(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Parameter and initial state words, packed once per law object (it is frozen)."""
+        params = tuple(float(w) for w in self.pack(self.params))
+        if not all(math.isfinite(w) for w in params):
+            raise ValueError(f"law {self.name!r}: its parameters pack to non-finite numbers")
         n = int(self.state_size(self.params))
         if self.initial_state is None:
-            return [0.0] * n
-        words = [float(w) for w in self.initial_state(self.params)]
-        if len(words) != n:
-            raise ValueError(f"law {self.name!r}: initial state has {len(words)} words, state_size says {n}")
-        return words
+            return params, (0.0,) * n
+        state = tuple(float(w) for w in self.initial_state(self.params))
+        if len(state) != n:
+            raise ValueError(f"law {self.name!r}: initial state has {len(state)} words, state_size says {n}")
+        return params, state
 
 
 @dataclass(frozen=True)
