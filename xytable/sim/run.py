@@ -82,7 +82,11 @@ def plant_friction(friction: PerAxis, params: Params) -> tuple[FrictionLaw, Fric
 def compensator_laws(
     compensator: PerAxis, friction: tuple[FrictionLaw, FrictionLaw], weights: NNWeights | None
 ) -> tuple[CompensatorLaw, CompensatorLaw]:
-    """The compensator per axis.  ``"model"`` by name is the oracle: the slip law with the plant's parameters."""
+    """The compensator per axis.
+
+    ``"model"`` by name is the oracle: the slip law with the plant's own parameters; on a plant whose law
+    has no slip-law parameters it is the paper's slip law (a model, no longer an oracle).
+    """
     out = []
     for value, plant_law in zip(_pair(compensator), friction, strict=True):
         law = resolve(COMPENSATORS, value, CompensatorLaw)
@@ -113,9 +117,12 @@ def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
 
 
 def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
-    if n * IN_WIDTH > REFERENCE_CACHE_WORDS:
-        return _reference.__wrapped__(path, n, sample_s)
-    return _reference(path, n, sample_s)
+    if n * IN_WIDTH <= REFERENCE_CACHE_WORDS:
+        try:
+            return _reference(path, n, sample_s)
+        except TypeError:  # a path of the user's own that cannot be hashed: sample it afresh
+            pass
+    return _reference.__wrapped__(path, n, sample_s)
 
 
 def servo_setup(plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple) -> Setup:
