@@ -50,6 +50,13 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--kp", "4000", "--duration", "1"], "diverged"),
         (["run", "circle", "--kp", "4000", "--duration", "1", "--engine", "python"], "diverged"),
         (["run", "circle", "--engine", "turbo"], "turbo"),
+        (["run", "ellipse"], "choose one of circle, steps, square, diamond, eight"),
+        (["run", "square", "--radius", "0.1"], "--radius does not apply to the square path"),
+        (["run", "square", "--side", "-1"], "side"),
+        (["run", "eight", "--feed", "0.1"], "--feed does not apply to the eight path"),
+        (["run", "circle", "--compensator", "nn,none"], "one compensator"),
+        (["run", "circle", "--weights", "w.json"], "only used with the nn compensator"),
+        (["run", "circle", "--friction", "lugrey"], "lugrey"),
     ],
 )
 def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, argv, named):

@@ -100,23 +100,6 @@ def test_a_path_object_runs_with_its_own_duration_and_metrics():
     assert xytable.run(Circle(), metrics=False).duration_s == Circle().default_duration_s
 
 
-@pytest.mark.parametrize(
-    ("argv", "named"),
-    [
-        (["run", "ellipse"], "choose one of circle, steps, square, diamond, eight"),
-        (["run", "square", "--radius", "0.1"], "--radius does not apply to the square path"),
-        (["run", "square", "--side", "-1"], "side"),
-        (["run", "eight", "--feed", "0.1"], "--feed does not apply to the eight path"),
-    ],
-)
-def test_bad_paths_are_refused(tmp_path, capsys, argv, named):
-    with pytest.raises(SystemExit) as exc:
-        raise SystemExit(main([*argv, "--out", str(tmp_path / "o")]))
-    assert exc.value.code == 2
-    assert named in capsys.readouterr().err
-    assert not (tmp_path / "o").exists()
-
-
 def test_registry_and_make_path():
     assert PATHS.names() == ("circle", "steps", "square", "diamond", "eight")
     assert make_path("circle", radius_m=0.05).radius_m == 0.05

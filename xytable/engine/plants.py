@@ -42,6 +42,17 @@ def check_engine(engine: Any) -> str:
     return engine
 
 
+def finished(setup: Setup, runner: Any, *args: Any, **kwargs: Any) -> None:
+    """Run an engine; whatever happens, mark the rows it did not reach; raise what its status says."""
+    try:
+        runner(*args, **kwargs)
+    finally:
+        setup.finish()
+    error = status_error(setup.ctx)
+    if error is not None:
+        raise error
+
+
 def pick_engine(engine: str) -> str:
     """``fast`` where the compiled engine runs; ``auto`` falls back to ``python`` with a warning."""
     if engine == "python":
@@ -95,16 +106,9 @@ class MujocoPlant:
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, 0)  # home: both axes at rest
         d.qpos[:] = start_m
-        engine = pick_engine(self.engine)
-        runner = compiled.run_mujoco if engine == "fast" else python_engine.run_mujoco
-        try:
-            runner(m, d, setup, chunk_steps=chunk, between=between)
-        finally:
-            setup.finish()
-        self.engine_used = engine
-        error = status_error(setup.ctx)
-        if error is not None:
-            raise error
+        self.engine_used = pick_engine(self.engine)
+        runner = compiled.run_mujoco if self.engine_used == "fast" else python_engine.run_mujoco
+        finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
         raise_on_warnings(d)
 
 
@@ -136,16 +140,9 @@ class AnalyticPlant:
         self.engine_used: str | None = None
 
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
-        engine = pick_engine(self.engine)
-        runner = compiled.run_twin if engine == "fast" else python_engine.run_twin
-        try:
-            runner(setup, start_m, fine_substeps=self.fine_substeps)
-        finally:
-            setup.finish()
-        self.engine_used = engine
-        error = status_error(setup.ctx)
-        if error is not None:
-            raise error
+        self.engine_used = pick_engine(self.engine)
+        runner = compiled.run_twin if self.engine_used == "fast" else python_engine.run_twin
+        finished(setup, runner, setup, start_m, fine_substeps=self.fine_substeps)
 
 
 Plant = MujocoPlant | AnalyticPlant
