@@ -1,14 +1,16 @@
 """The compiled engine: the step of :mod:`.step`, compiled by numba into one ``cfunc`` for ``mjcb_control``.
 
-It runs without the GIL and without Python per step.  Each run's context,
-input and record are its own arrays; the context's address goes into the
+It runs without the GIL and without Python per step.  Each run has its own
+context and record (its input is read-only, and runs of one path may share
+it); the context's address goes into the
 MjData's ``userdata`` next to a magic word, so the process-global callback
 finds each run's state from the ``mjData*`` it is called with, ignores any
 other MjData, and several runs can step at once on different threads.  The
 callback calls each law through a dispatcher over every kernel this process
 has seen (:mod:`.kernels`); a law never seen before (a user's own) makes a
 new callback, which replaces the installed one even while other runs use it,
-since it serves their kernels too.
+since it serves their kernels too.  The analytic twin's integrator is
+compiled around the same step (:func:`run_twin`): no MuJoCo call at all.
 
 The compiled code is cached on disk (``$XYTABLE_CACHE_DIR``, default
 ``~/.cache/xytable``) under a key of the engine's sources, the kernels', the
