@@ -77,4 +77,5 @@ def test_bench_reports_every_method():
     assert report["analytic_fast_vs_mujoco_max_deviation_m"] <= 1e-12
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         assert report[key]["workers"] >= 1 and report[key]["speedup"] > 0
+    assert report["parallel_ceiling"]["speedup"] > 0
     assert set(report["targets"]) == {"mujoco_fast_nn", "mujoco_python_nn", "analytic_fast_nn"}

@@ -144,6 +144,40 @@ def batch_scaling(
     }
 
 
+def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any]:
+    """What the cores give GIL-free compiled compute with nothing else in the way: the compiled twin's
+    integrator alone, on contexts packed and records touched beforehand, serially and on every core."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from xytable.engine import compiled, layout
+    from xytable.paths import Circle
+    from xytable.sim.run import compensator_laws, plant_friction, servo_setup
+
+    params = Params()
+    plant = AnalyticPlant(params, engine="fast")
+    friction = plant_friction("karnopp", params)
+    laws = compensator_laws("nn", friction, None)
+    n = round(duration_s / params.controller.sample_s)
+    setups = [servo_setup(plant, Circle(), n, friction, laws) for _ in range(runs)]
+    for setup in setups:
+        setup.rec[:] = 0.0  # touch every page now, not in the timed loop
+    integrate, masses = compiled.compiled().twin, params.axis_mass_kg
+
+    def one(setup: Any) -> None:
+        setup.ctx[layout.CALL_STEP] = -1.0
+        integrate(setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), layout.run_offsets(setup.ctx), n, 1,
+                  *Circle().start_m, *masses, params.table.gear_rad_per_m, params.controller.sample_s)  # fmt: skip
+
+    workers = default_workers()
+    serial, parallel = [], []
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for _ in range(rounds):
+            serial.append(_timer(lambda: [one(s) for s in setups]))
+            parallel.append(_timer(lambda: list(pool.map(one, setups))))
+    return {"runs": runs, "duration_s": duration_s, "workers": workers,
+            "speedup": statistics.median(serial) / statistics.median(parallel)}  # fmt: skip
+
+
 VIDEO_TARGET_S = 12.0  # a 10 s clip at 30 fps, 640x480
 
 
@@ -205,6 +239,7 @@ def bench(
             runs=batch_runs, duration_s=duration_s, rounds=max(1, rounds // 2), plant=plant, metrics=metrics
         )
         report[key]["target_speedup_min"] = BATCH_TARGET if key != "batch_twin_metrics" else None
+    report["parallel_ceiling"] = parallel_ceiling(runs=batch_runs, duration_s=duration_s, rounds=max(3, rounds))
     return report
 
 
@@ -234,6 +269,11 @@ def format_report(report: dict[str, Any]) -> str:
         "peers vs xytable, max position deviation: "
         + ", ".join(f"{k} {v:.3g} m" for k, v in report["peer_max_deviation_m"].items()),
     ]
+    c = report["parallel_ceiling"]
+    lines.append(
+        f"parallel ceiling: the compiled twin's loop alone, {c['runs']} runs of {c['duration_s']:g} s on "
+        f"{c['workers']} workers: x{c['speedup']:.2f}"
+    )
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         b = report[key]
         target = f" (target >= {b['target_speedup_min']})" if b["target_speedup_min"] else ""
