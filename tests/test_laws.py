@@ -105,6 +105,8 @@ def test_no_file_of_the_package_knows_the_toy_laws():
 def test_bad_law_declarations_are_refused():
     with pytest.raises(ValueError, match="unknown signals"):
         CompensatorLaw(name="x", kernel=pd_on_velocity_error, params=PDGains(), reads=("velocity",))
+    with pytest.raises(ValueError, match=r"reads \['v_ref', 'x_ref'\] without declaring"):
+        CompensatorLaw(name="x", kernel=pd_on_velocity_error, params=PDGains(), reads=("x_meas", "v_meas"))
     with pytest.raises(TypeError, match="in order"):
         offsets(PDGains, "kd_n_s_per_m", "kp_n_per_m")
     with pytest.raises(TypeError, match="dataclass instance"):

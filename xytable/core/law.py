@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
+from xytable.core import signals as signal_words
 from xytable.core.signals import SIGNALS
 
 Words = Any  # a run's context: a float64 array in compiled code, a list of floats in Python
@@ -173,6 +174,32 @@ class CompensatorLaw(Law):
         unknown = [r for r in self.reads if r not in SIGNALS]
         if unknown:
             raise ValueError(f"compensator {self.name!r} reads unknown signals {unknown}: choose from {SIGNALS}")
+        # The step writes the reference and time words only for runs whose laws declare them: a kernel
+        # that reads one undeclared would read zeros, so its signal names are checked against `reads`.
+        used = signals_named_in(self.kernel)
+        if not used.issubset(self.reads):
+            raise ValueError(
+                f"compensator {self.name!r} reads {sorted(used - set(self.reads))} without declaring them in reads="
+            )
+
+
+def signals_named_in(fn: Callable[..., Any]) -> set[str]:
+    """The signals whose constants (``V_MEAS``, ...) ``fn`` and the functions it calls name."""
+    found: set[str] = set()
+    seen: list[Any] = []
+
+    def visit(f: Any) -> None:
+        if not isinstance(f, types.FunctionType) or f in seen:
+            return
+        seen.append(f)
+        for name in f.__code__.co_names:
+            value = f.__globals__.get(name)
+            if name.lower() in SIGNALS and value == getattr(signal_words, name, None):
+                found.add(name.lower())
+            visit(value)
+
+    visit(fn)
+    return found
 
 
 L = TypeVar("L", bound=Law)
