@@ -48,6 +48,28 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
     return best
 
 
+def path_distances_m(
+    points: np.ndarray,
+    t: np.ndarray,
+    ref: np.ndarray,
+    *,
+    period_s: float,
+    corners: np.ndarray | None = None,
+    distance: Callable[[np.ndarray], np.ndarray | None] | None = None,
+) -> np.ndarray:
+    """Distance (m) of each point (n, 2) to the commanded path.
+
+    ``distance`` gives it exactly where the path has a closed form (the circle); else the path is the
+    polygon through ``corners`` where it is one (exact too, and a few segments to search), else one
+    period of the reference ``ref`` at times ``t``, closed, as a polyline.
+    """
+    err = distance(points) if distance is not None else None
+    if err is None:
+        one = ref[t < period_s] if corners is None else corners
+        err = distance_to_polyline(points, densify(np.vstack([one, one[:1]])))
+    return err
+
+
 def contour_metrics(
     t: np.ndarray,
     ref: np.ndarray,
@@ -58,19 +80,11 @@ def contour_metrics(
     corners: np.ndarray | None = None,
     distance: Callable[[np.ndarray], np.ndarray | None] | None = None,
 ) -> dict[str, Any]:
-    """Max and RMS contour error after ``from_s``, against the commanded path.
-
-    ``distance`` gives it exactly where the path has a closed form (the circle); else the path is the
-    polygon through ``corners`` where it is one (exact too, and a few segments to search), else one
-    period of ``ref``, closed, as a polyline.
-    """
+    """Max and RMS contour error after ``from_s``, against the commanded path (:func:`path_distances_m`)."""
     sel = t >= from_s
     if not np.any(sel):
         raise ValueError(f"no samples after the {from_s:.3g} s run-in")
-    err = distance(pos[sel]) if distance is not None else None
-    if err is None:
-        one = ref[t < period_s] if corners is None else corners
-        err = distance_to_polyline(pos[sel], densify(np.vstack([one, one[:1]])))
+    err = path_distances_m(pos[sel], t, ref, period_s=period_s, corners=corners, distance=distance)
     return {
         "max_contour_error_m": float(err.max()),
         "rms_contour_error_m": float(np.sqrt(np.mean(err**2))),

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from xytable.analysis.contour import path_distances_m
 from xytable.analysis.metrics import polar
 
 if TYPE_CHECKING:
@@ -89,15 +90,19 @@ def fig_trajectory(runs: Sequence[RunResult], path: Path, title: str) -> str:
         ax_err.set_ylabel("radial error about the LS centre [µm]")
         ax_err.set_xlim(0, 360)
         ax_err.legend(fontsize=8, markerscale=8)
+        ax_err.set_title("radial error about the least-squares centre (a ballbar plot)")
     else:
         for r in runs:
-            err = np.hypot(*(r.trace.ref - r.trace.pos).T)
-            ax_err.plot(r.trace.t, err * 1e3, color=_colour(r), lw=1, label=_label(r))
+            tr, p = r.trace, r.path
+            geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
+            err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
+            ax_err.plot(tr.t, err * 1e6, color=_colour(r), lw=1, label=_label(r))
+        if runs[0].path.run_in_s > 0:
+            ax_err.axvspan(0.0, runs[0].path.run_in_s, color="0.9", lw=0, label="run-in (not in the metrics)")
         ax_err.set_xlabel("time [s]")
-        ax_err.set_ylabel("|position error| [mm]")
-        ax_err.set_yscale("log")
+        ax_err.set_ylabel("distance to the commanded path [µm]")
         ax_err.legend(fontsize=8)
-    ax_err.set_title("contour error, magnified")
+        ax_err.set_title("contour error")
     ax_err.grid(alpha=0.3)
     return _finish(fig, path)
 
