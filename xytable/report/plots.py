@@ -90,7 +90,7 @@ def fig_trajectory(runs: Sequence[RunResult], path: Path, title: str) -> str:
         ax_err.set_ylabel("radial error about the LS centre [µm]")
         ax_err.set_xlim(0, 360)
         ax_err.legend(fontsize=8, markerscale=8)
-        ax_err.set_title("radial error about the least-squares centre (a ballbar plot)")
+        ax_err.set_title("radial error against angle (a ballbar plot)")
     else:
         for r in runs:
             tr, p = r.trace, r.path
