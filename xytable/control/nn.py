@@ -18,11 +18,13 @@ from __future__ import annotations
 import math
 
 from xytable.control.nn_weights import NNWeights, load_weights
-from xytable.core.law import CompensatorLaw, Words
+from xytable.core.law import Block, CompensatorLaw, Words
 from xytable.core.signals import V_MEAS
 
-LAYERS, WIDTH, SIZES = 0, 1, 2  # parameter words: weight layers, widest layer, then the sizes
-OUT, LAST, RUN, WINDOW = 0, 1, 2, 3  # state words; the window starts at WINDOW
+# Parameter words: weight layers, widest layer, then the sizes (inputs first) and the weights.
+LAYERS, WIDTH, SIZES = Block("layers", "widest_layer", "sizes")
+# State words: the output for the window, the newest input and its repeats, then the window and scratch.
+OUT, LAST, RUN, WINDOW = Block("out_n", "last_m_s", "repeats", "window")
 MEMO_SIZE = 1 << 16  # windows remembered by the Python engine's memo
 
 
