@@ -131,3 +131,18 @@ def test_unknown_or_wrong_laws_are_refused_with_the_valid_names(kwargs, named):
         xytable.run("circle", duration_s=0.1, **kwargs)
     if isinstance(info.value, ValueError) and "unknown" in str(info.value):
         assert "choose one of" in str(info.value)
+
+
+def test_a_law_numba_cannot_compile_runs_in_python_and_leaves_the_others_compiled():
+    table = {"gain": 2.0}  # a dict: CPython runs this kernel, numba cannot compile it
+
+    def dict_gain(ctx: Words, p: int, s: int, sig: int) -> float:
+        return table["gain"] * (ctx[sig + V_REF] - ctx[sig + V_MEAS])
+
+    law = CompensatorLaw(name="dict-gain", kernel=dict_gain, params=PDGains(), reads=("v_ref", "v_meas"))
+    with pytest.warns(RuntimeWarning, match="failed to compile"):
+        r = xytable.run("circle", compensator=law, duration_s=0.5, metrics=False)
+    assert r.engine == "python" and np.any(r.trace.u_c != 0.0)
+    with pytest.raises(Exception, match="failed to compile"):
+        xytable.run("circle", compensator=law, duration_s=0.5, metrics=False, engine="fast")
+    assert xytable.run("circle", compensator="nn", duration_s=0.5, metrics=False).engine == "fast"

@@ -133,7 +133,8 @@ class Law:
         if self.python_bindings is None:
             return self.kernel
         fn = self.kernel
-        clone = types.FunctionType(fn.__code__, {**fn.__globals__, **self.python_bindings()}, fn.__name__)
+        globals_ = {**fn.__globals__, **self.python_bindings()}
+        clone = types.FunctionType(fn.__code__, globals_, fn.__name__, fn.__defaults__, fn.__closure__)
         clone.__qualname__ = fn.__qualname__
         return clone
 

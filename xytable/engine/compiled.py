@@ -74,14 +74,21 @@ def compiled() -> Compiled:
         if not _built or _built[-1].kernels != need:
             try:
                 _built.append(_compile(need))
-            except EngineUnavailable as exc:
-                _failure.append(exc)
-                raise
             except Exception as exc:  # a numba that cannot compile this is a reason to fall back, not to crash
-                _failure.append(
-                    EngineUnavailable(f"the compiled engine failed to compile ({type(exc).__name__}: {exc})")
+                error = (
+                    exc
+                    if isinstance(exc, EngineUnavailable)
+                    else EngineUnavailable(
+                        f"the compiled engine failed to compile ({type(exc).__name__}: {str(exc)[:500]})"
+                    )
                 )
-                raise _failure[0] from exc
+                good = _built[-1].kernels if _built else kernels.BUILT_IN
+                if need == kernels.BUILT_IN or need == good:  # the built-in laws themselves fail to compile
+                    _failure.append(error)
+                    raise error from exc
+                # a new law numba cannot compile: forget its kernels, so the other laws keep running compiled
+                kernels.forget_beyond(*good)
+                raise error from exc
             if _installed:
                 mujoco.set_mjcb_control(_built[-1].pointer)
         return _built[-1]
@@ -210,9 +217,19 @@ def installed() -> Iterator[None]:
                 mujoco.set_mjcb_control(None)
 
 
+def _served(setup: Setup) -> Compiled:
+    """The callback, after checking that it serves this run's kernels under the ids their blocks carry."""
+    built = compiled()
+    for kind, fn, kid in setup.law_kernels():
+        known = kernels.kernels(kind)
+        if kid >= len(known) or known[kid] is not fn:  # a law another thread's failed compile dropped
+            raise EngineUnavailable(f"the compiled engine no longer serves the {kind} kernel {fn.__name__}; rerun")
+    return built
+
+
 def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
     """The twin's integrator (:mod:`.twin`) compiled: no MuJoCo call and no Python per step."""
-    integrate = compiled().twin
+    integrate = _served(setup).twin
     ctx = setup.ctx
     m0, m1 = (a.mass_kg for a in setup.axes)
     h = setup.timestep_s / fine_substeps
@@ -226,6 +243,7 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
     """Step ``d`` (already at its start state) through the run with the compiled callback."""
     if m.nuserdata < layout.USERDATA_WORDS:
         raise EngineUnavailable(f"the model reserves fewer than {layout.USERDATA_WORDS} userdata words")
+    _served(setup)
     ctx = setup.ctx
     slot = d.userdata.view(np.int64)
     slot[0], slot[1] = layout.MAGIC, ctx.ctypes.data

@@ -61,6 +61,16 @@ class Setup:
     def servo(self) -> bool:
         return self.ctx[L.SERVO] != 0.0
 
+    def law_kernels(self) -> list[tuple[str, Any, int]]:
+        """(kind, kernel, the id its block carries) for each law of the run."""
+        out = []
+        for axis, key in zip(self.axes, (L.AXIS_X, L.AXIS_Y), strict=True):
+            a = int(self.ctx[key])
+            out.append((FRICTION, axis.friction.kernel, int(self.ctx[int(self.ctx[a + L.FP]) - 1])))
+            if axis.compensator is not None:
+                out.append((COMPENSATOR, axis.compensator.kernel, int(self.ctx[int(self.ctx[a + L.CP]) - 1])))
+        return out
+
     def finish(self) -> None:
         """Mark the rows the run did not complete (it stopped early, or failed) as NaN."""
         self.rec[int(self.ctx[L.ROWS]) :] = np.nan

@@ -42,6 +42,13 @@ def kernel_id(kind: str, fn: Callable[..., float]) -> int:
         return len(table) - 1
 
 
+def forget_beyond(n_friction: int, n_compensator: int) -> None:
+    """Drop the kernels seen after the first ones (a law the compiled engine could not compile)."""
+    with _lock:
+        del _ids[FRICTION][n_friction:]
+        del _ids[COMPENSATOR][n_compensator:]
+
+
 def kernels(kind: str) -> tuple[Callable[..., float], ...]:
     with _lock:
         return tuple(_ids[kind])
@@ -49,7 +56,7 @@ def kernels(kind: str) -> tuple[Callable[..., float], ...]:
 
 def rebind(fn: Callable[..., Any], names: dict[str, Any]) -> types.FunctionType:
     """``fn`` with some of its globals replaced (the same code object, so the same arithmetic)."""
-    clone = types.FunctionType(fn.__code__, {**fn.__globals__, **names}, fn.__name__, fn.__defaults__)
+    clone = types.FunctionType(fn.__code__, {**fn.__globals__, **names}, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__ = fn.__qualname__
     clone.__doc__ = fn.__doc__
     return clone
@@ -139,3 +146,4 @@ def _seed() -> None:
 
 
 _seed()
+BUILT_IN = (len(_ids[FRICTION]), len(_ids[COMPENSATOR]))  # how many of each kind the registries hold
