@@ -27,7 +27,7 @@ import difflib
 import functools
 import math
 import types
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
@@ -250,11 +250,3 @@ def resolve(registry: Registry[L], value: str | L, expected: type) -> L:
 
 def split_names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
-
-
-def unique(items: Iterable[Any]) -> list[Any]:
-    out: list[Any] = []
-    for it in items:
-        if it not in out:
-            out.append(it)
-    return out

@@ -20,3 +20,6 @@ SIGNALS = (
     "k",  # sample index
 )
 X_MEAS, V_MEAS, X_REF, V_REF, A_REF, U_PREV, U_R_PREV, U_C_PREV, T_S, K = range(len(SIGNALS))
+# What the step writes at every sample whatever the laws declare; the reference and time words are
+# written only for runs whose compensators declare that they read them.
+ALWAYS_WRITTEN = ("x_meas", "v_meas", "u_prev", "u_r_prev", "u_c_prev")

@@ -1,8 +1,8 @@
 """A run's context, input and record, packed from the laws' declarations.
 
 :class:`Setup` is what both engines execute: the context (:mod:`.layout`),
-the driver's input columns, the record they fill, and the four kernels the
-step's placeholders stand for.  Each law block is preceded by one word, its
+the driver's input columns, the record they fill, and the axes' laws, whose
+kernels the step's placeholders stand for.  Each law block is preceded by one word, its
 kernel's id (:func:`~xytable.engine.kernels.kernel_id`), for the compiled
 engine's dispatchers.
 """
@@ -16,6 +16,7 @@ import numpy as np
 
 from xytable.control.servo import SERVO_WORDS, servo_words
 from xytable.core.law import CompensatorLaw, FrictionLaw
+from xytable.core.signals import ALWAYS_WRITTEN
 from xytable.engine import layout as L
 from xytable.engine.kernels import COMPENSATOR, FRICTION, kernel_id
 from xytable.physics.params import ControllerParams
@@ -44,7 +45,6 @@ class Setup:
     ctx: np.ndarray
     inp: np.ndarray  # (n_samples, IN_WIDTH)
     rec: np.ndarray  # (n_samples, ROW_WIDTH); rows past ctx[ROWS] are NaN once the run has finished
-    kernels: tuple[Any, Any, Any, Any]  # for the Python engine: friction X, Y; compensator X, Y
     axes: tuple[AxisSetup, AxisSetup]
     timestep_s: float
     substeps: int
@@ -60,6 +60,12 @@ class Setup:
     @property
     def servo(self) -> bool:
         return self.ctx[L.SERVO] != 0.0
+
+    def python_kernels(self) -> tuple[Any, Any, Any, Any]:
+        """Friction X, Y and compensator X, Y as the Python engine runs them (each law's Python bindings)."""
+        fx, fy = (a.friction.python_kernel() for a in self.axes)
+        cx, cy = (a.compensator.python_kernel() if a.compensator is not None else None for a in self.axes)
+        return fx, fy, cx, cy
 
     def law_kernels(self) -> list[tuple[str, Any, int]]:
         """(kind, kernel, the id its block carries) for each law of the run."""
@@ -130,12 +136,5 @@ def pack(
     ctx[L.INP_ADDR], ctx[L.REC_ADDR] = inp.ctypes.data, rec.ctypes.data  # exact: addresses are < 2^53
     ctx[L.AXIS_X], ctx[L.AXIS_Y] = ax, ax + len(x_words)
     ctx[L.CALL_STEP] = ctx[L.CMD_STEP] = -1.0
-    always = {"x_meas", "v_meas", "u_prev", "u_r_prev", "u_c_prev"}  # the step writes these in any case
-    ctx[L.ALL_SIGNALS] = servo and any(not always.issuperset(a.compensator.reads) for a in axes)
-    kernels = (
-        axes[0].friction.python_kernel(),
-        axes[1].friction.python_kernel(),
-        axes[0].compensator.python_kernel() if servo else None,
-        axes[1].compensator.python_kernel() if servo else None,
-    )
-    return Setup(ctx=ctx, inp=inp, rec=rec, kernels=kernels, axes=axes, timestep_s=timestep_s, substeps=substeps)
+    ctx[L.ALL_SIGNALS] = servo and any(not set(a.compensator.reads) <= set(ALWAYS_WRITTEN) for a in axes)
+    return Setup(ctx=ctx, inp=inp, rec=rec, axes=axes, timestep_s=timestep_s, substeps=substeps)

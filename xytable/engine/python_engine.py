@@ -64,7 +64,7 @@ def _views(setup: Setup) -> tuple[list[float], memoryview, memoryview, tuple[int
         memoryview(setup.inp.reshape(-1)),
         memoryview(setup.rec.reshape(-1)),
         L.run_offsets(ctx),
-        (python_step(*setup.kernels)),
+        python_step(*setup.python_kernels()),
     )
 
 
