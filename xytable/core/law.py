@@ -161,7 +161,43 @@ class Law:
 
 @dataclass(frozen=True)
 class FrictionLaw(Law):
-    """A plant friction law, per axis: it reads the true velocity, the applied force, the position and its state."""
+    """A plant friction law, per axis: it reads the true velocity, the applied force, the position and its state.
+
+    ``levels`` names the parameter fields that are friction force levels (N):
+    a scale, drift or ripple (:mod:`xytable.physics.variation`) multiplies
+    these and nothing else.  ``check_step(params, mass_kg, dt_s)`` refuses
+    parameters whose discrete law would be unstable on an axis of that
+    inertia at that step.  ``steady_state(v, params)`` is the law's force at
+    steady sliding (numpy, any shape), for training and plots.  A law that
+    MuJoCo computes itself has ``mujoco_edit(spec, joint_name, params)``,
+    which adds it to the model; its kernel then contributes nothing.
+    """
+
+    levels: tuple[str, ...] = ()
+    check_step: Callable[[Any, float, float], None] | None = None
+    steady_state: Callable[[Any, Any], Any] | None = None
+    mujoco_edit: Callable[[Any, str, Any], None] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        names = {f.name for f in dataclasses.fields(self.params)}
+        unknown = [n for n in self.levels if n not in names]
+        if unknown:
+            raise ValueError(f"friction law {self.name!r}: levels {unknown} are not fields of its parameters")
+
+    @property
+    def native(self) -> bool:
+        """True for a law MuJoCo computes (it runs on the MuJoCo plant only)."""
+        return self.mujoco_edit is not None
+
+    def scaled(self, factor: float) -> FrictionLaw:
+        """The law with every friction level multiplied by ``factor``."""
+        check_number(f"friction law {self.name!r}", "scale", factor, positive=True, allow_zero=False)
+        return self.with_params(**{n: getattr(self.params, n) * factor for n in self.levels})  # type: ignore[return-value]
+
+    def check(self, mass_kg: float, dt_s: float) -> None:
+        if self.check_step is not None:
+            self.check_step(self.params, mass_kg, dt_s)
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from xytable.core.signals import ALWAYS_WRITTEN
 from xytable.engine import layout as L
 from xytable.engine.kernels import COMPENSATOR, FRICTION, kernel_id
 from xytable.physics.params import ControllerParams
+from xytable.physics.variation import Variation
 
 
 class EngineUnavailable(RuntimeError):
@@ -36,6 +37,7 @@ class AxisSetup:
     servo_mass_kg: float = 0.0  # M in M*Kv: the controller's idea of the axis inertia
     force_limit_n: float = 0.0
     compensator: CompensatorLaw | None = None
+    variation: Variation | None = None  # drift and ripple during the run (fixed factors are in ``friction``)
 
 
 @dataclass
@@ -96,11 +98,13 @@ def _axis_words(axis: AxisSetup, at: int) -> list[float]:
         servo = [0.0] * len(SERVO_WORDS)
     fp, fs = _law_block(FRICTION, axis.friction)
     cp, cs = _law_block(COMPENSATOR, axis.compensator)
+    vary = axis.variation.words(axis.friction) if axis.variation is not None else []
     fixed = L.AXIS_FIXED
-    starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp)])
-    own = [axis.mass_kg, starts[0] + 1, starts[1], starts[2] + 1, starts[3]]
+    starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp), len(cs)])
+    own = [axis.mass_kg, starts[0] + 1, starts[1], starts[2] + 1, starts[3], starts[4] if vary else 0,
+           starts[1] if fs else -1]  # fmt: skip
     signals = [0.0] * (fixed - len(servo) - len(own))
-    return [*servo, *own, *signals, *fp, *fs, *cp, *cs]
+    return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
 
 
 def pack(
@@ -116,6 +120,8 @@ def pack(
 ) -> Setup:
     """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
     servo = axes[0].controller is not None
+    for axis in axes:  # a law whose discrete form is unstable on this axis at this step is refused here
+        axis.friction.check(axis.mass_kg, timestep_s)
     n = len(inputs)
     if inputs.shape[1] == L.IN_WIDTH and inputs.flags.c_contiguous and inputs.dtype == np.float64:
         inp = inputs  # the step only reads it: no copy, and it may be shared between runs

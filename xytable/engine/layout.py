@@ -44,9 +44,11 @@ STATUS_TRAVEL, STATUS_SATURATED = 1.0, 2.0  # STATUS: 0 while the run is fine
 # live in the signal block's u_prev, u_r_prev and u_c_prev words: written
 # after the compensator has read them, they are the previous sample's when
 # it reads them next.
-AXIS = Block("mass_kg", "fp", "fs", "cp", "cs")
+# ``vary``: where the axis' friction variation block starts (0: none); ``fz``: the friction state word
+# the record keeps (-1: the law has none).
+AXIS = Block("mass_kg", "fp", "fs", "cp", "cs", "vary", "fz")
 _A = len(SERVO_WORDS)
-MASS, FP, FS, CP, CS = (_A + i for i in AXIS)
+MASS, FP, FS, CP, CS, VARY, FZ = (_A + i for i in AXIS)
 SIG = _A + len(AXIS)  # the signal block
 HELD, U_R, U_C = SIG + U_PREV, SIG + U_R_PREV, SIG + U_C_PREV
 AXIS_FIXED = SIG + len(SIGNALS)  # words before the law blocks
@@ -57,11 +59,11 @@ IN_X, IN_Y, IN_VX, IN_VY, IN_AX, IN_AY = INPUTS
 IN_WIDTH = len(INPUTS)
 
 # One recorded row per sample: t, then X and Y of each field.
-ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
+ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction", "friction_state")
 ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
 (
     R_T, R_POS_X, R_POS_Y, R_VEL_X, R_VEL_Y, R_XM_X, R_XM_Y, R_VM_X, R_VM_Y,
-    R_UR_X, R_UR_Y, R_UC_X, R_UC_Y, R_F_X, R_F_Y, R_FR_X, R_FR_Y,
+    R_UR_X, R_UR_Y, R_UC_X, R_UC_Y, R_F_X, R_F_Y, R_FR_X, R_FR_Y, R_FZ_X, R_FZ_Y,
 ) = ROW  # fmt: skip
 ROW_WIDTH = len(ROW)
 

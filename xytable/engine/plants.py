@@ -12,6 +12,7 @@ import warnings
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from xytable.engine import compiled, python_engine
 from xytable.engine import layout as L
@@ -88,6 +89,19 @@ class MujocoPlant:
         self.timestep_s = float(self.model.opt.timestep)
         self.substeps = substeps_per_sample(self.model, params.controller.sample_s)
         self.mass_kg = axis_masses(self.model)
+        self._models: dict[Any, tuple[mujoco.MjModel, mujoco.MjData]] = {(): (self.model, self.data)}
+        self._own_model = model is None
+
+    def _select_model(self, setup: Setup) -> None:
+        """The model for the setup's friction: the table's own, or one with MuJoCo-computed laws added."""
+        native = tuple((i, a.friction.name, a.friction.params) for i, a in enumerate(setup.axes) if a.friction.native)
+        if native and not self._own_model:
+            raise ValueError("a MujocoPlant given its own model cannot add MuJoCo-computed friction laws to it")
+        if native not in self._models:
+            laws = [a.friction if a.friction.native else None for a in setup.axes]
+            model = load_model(self.params, nuserdata=L.USERDATA_WORDS, native=laws)
+            self._models[native] = (model, mujoco.MjData(model))
+        self.model, self.data = self._models[native]
 
     def run(
         self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int | None = None,
@@ -103,6 +117,7 @@ class MujocoPlant:
         chunk = CHECK_STEPS if chunk_steps is None else chunk_steps
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
             raise ValueError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
+        self._select_model(setup)
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, 0)  # home: both axes at rest
         d.qpos[:] = start_m
@@ -110,6 +125,26 @@ class MujocoPlant:
         runner = compiled.run_mujoco if self.engine_used == "fast" else python_engine.run_mujoco
         finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
         raise_on_warnings(d)
+        recover_native_friction(setup, self.substeps)
+
+
+def recover_native_friction(setup: Setup, substeps: int) -> None:
+    """The friction column of axes whose friction MuJoCo computed, from the motion.
+
+    MuJoCo's Euler step gives v_{k+1} = v_k + dt (f_k - F_k) / M on each
+    uncoupled axis, so F_k = f_k - M (v_{k+1} - v_k) / dt is the friction that
+    acted over step k, exactly but for rounding.  With several physics steps
+    per sample, or for the last sample, it is not known: NaN.
+    """
+    rec = setup.rec
+    for i, axis in enumerate(setup.axes):
+        if not axis.friction.native:
+            continue
+        col_f, col_v, col = L.R_F_X + i, L.R_VEL_X + i, L.R_FR_X + i
+        rec[:, col] = np.nan
+        if substeps == 1 and len(rec) > 1:
+            dv = rec[1:, col_v] - rec[:-1, col_v]
+            rec[:-1, col] = rec[:-1, col_f] - axis.mass_kg * dv / setup.timestep_s
 
 
 class AnalyticPlant:
@@ -140,6 +175,9 @@ class AnalyticPlant:
         self.engine_used: str | None = None
 
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
+        native = [a.friction.name for a in setup.axes if a.friction.native]
+        if native:
+            raise ValueError(f"friction law {native[0]!r} is computed by MuJoCo: it runs on the mujoco plant only")
         self.engine_used = pick_engine(self.engine)
         runner = compiled.run_twin if self.engine_used == "fast" else python_engine.run_twin
         finished(setup, runner, setup, start_m, fine_substeps=self.fine_substeps)

@@ -6,7 +6,9 @@ A step from t_i, in the engine's order:
    output held from the previous sample (or the open-loop force), through the
    motor's torque limit (the amplifier's torque, as MuJoCo's ``ctrl``).
 2. Each axis' friction law gives the friction against it (MuJoCo: added to
-   ``qfrc_passive`` from ``mjcb_control``, after ``mj_passive``).
+   ``qfrc_passive`` from ``mjcb_control``, after ``mj_passive``), its force
+   levels first set for this step's time and position if they drift or
+   ripple (:mod:`xytable.physics.variation`).
 3. At a sample's first step the servo samples the state at t_i: converters,
    compensator, PI law; the sample is recorded.
 4. The plant integrates to t_{i+1}.
@@ -44,6 +46,7 @@ from xytable.engine.layout import (
     F_Y,
     FR_X,
     FR_Y,
+    FZ,
     GEAR,
     HELD,
     IN_AX,
@@ -60,6 +63,8 @@ from xytable.engine.layout import (
     R_F_Y,
     R_FR_X,
     R_FR_Y,
+    R_FZ_X,
+    R_FZ_Y,
     R_POS_X,
     R_POS_Y,
     R_T,
@@ -89,9 +94,12 @@ from xytable.engine.layout import (
     TRAVEL,
     U_C,
     U_R,
+    VARY,
 )  # fmt: skip
+from xytable.physics.variation import vary_levels
 
 INF = math.inf
+NAN = math.nan
 friction_x: Any = None  # bound by each engine to the run's kernels
 friction_y: Any = None
 compensate_x: Any = None
@@ -167,6 +175,10 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
     else:
         f0, f1 = ctx[F_X], ctx[F_Y]
+    if ctx[ax + VARY] != 0.0:  # drift or ripple: this step's friction levels
+        vary_levels(ctx, int(ctx[ax + VARY]), fpx, i * ctx[T_STEP], q0)
+    if ctx[ay + VARY] != 0.0:
+        vary_levels(ctx, int(ctx[ay + VARY]), fpy, i * ctx[T_STEP], q1)
     fr0 = friction_x(ctx, fpx, fsx, v0, f0, q0, ctx[ax + MASS], dt)
     fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
     ctx[FR_X] = fr0
@@ -181,6 +193,9 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         r = k * ROW_WIDTH
         rec[r + R_POS_X], rec[r + R_POS_Y], rec[r + R_VEL_X], rec[r + R_VEL_Y] = q0, q1, v0, v1
         rec[r + R_F_X], rec[r + R_F_Y], rec[r + R_FR_X], rec[r + R_FR_Y] = f0, f1, fr0, fr1
+        zx, zy = int(ctx[ax + FZ]), int(ctx[ay + FZ])
+        rec[r + R_FZ_X] = ctx[zx] if zx >= 0 else NAN  # the law's state after this step's update
+        rec[r + R_FZ_Y] = ctx[zy] if zy >= 0 else NAN
         if ctx[SERVO] != 0.0:
             servo_sample(ctx, inp, rec, lay, k, t, q0, q1, v0, v1, r)
         rec[r + R_T] = t  # last: a row with its time is a whole row

@@ -20,6 +20,9 @@ class Trace:
     converters read; ``u_r`` the feedback and ``u_c`` the compensator's part
     of the command; ``force`` the force applied over the sample and
     ``friction`` the friction acting against it; forces in N at the carriage.
+    ``friction_state`` is the friction law's first state word after the
+    sample's step (z in m for LuGre), NaN for a law without state or one
+    that MuJoCo computes.
     """
 
     t: np.ndarray
@@ -34,6 +37,7 @@ class Trace:
     u_c: np.ndarray
     force: np.ndarray
     friction: np.ndarray
+    friction_state: np.ndarray
 
     @classmethod
     def from_record(cls, rec: np.ndarray, inp: np.ndarray, *, servo: bool) -> Trace:

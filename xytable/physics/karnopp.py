@@ -81,4 +81,6 @@ KARNOPP = FrictionLaw(
     kernel=karnopp_force,
     params=FrictionParams(),
     doc="Karnopp stick-slip with the Stribeck slip law (Eqs. 2-6), the paper's friction",
+    levels=("static_pos_n", "static_neg_n", "drop_pos_n", "drop_neg_n"),
+    steady_state=slip_force_array,
 )

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -32,15 +34,18 @@ def _close(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
 
 
-def check_model(model: mujoco.MjModel, params: Params) -> None:
-    """Refuse a model whose compiled mechanics differ from ``params`` (the single source)."""
+def check_model(model: mujoco.MjModel, params: Params, *, native: Sequence[str] = ()) -> None:
+    """Refuse a model whose compiled mechanics differ from ``params`` (the single source).
+
+    ``native`` names the joints whose friction a MuJoCo-computed law has set.
+    """
     problems = []
     for name in JOINTS:
         j = model.joint(name)
         dof = int(j.dofadr[0])
         if not _close(float(model.dof_armature[dof]), params.armature_kg):
             problems.append(f"joint {name}: armature {model.dof_armature[dof]} != {params.armature_kg} kg")
-        if model.dof_damping[dof] != 0 or model.dof_frictionloss[dof] != 0:
+        if name not in native and (model.dof_damping[dof] != 0 or model.dof_frictionloss[dof] != 0):
             problems.append(f"joint {name}: MuJoCo damping/frictionloss must be 0, friction is injected")
         lo, hi = model.jnt_range[j.id]
         if not (_close(-lo, params.table.travel_m) and _close(hi, params.table.travel_m)):
@@ -91,21 +96,30 @@ def apply_params(model: mujoco.MjModel, params: Params) -> None:
     model.body_mass[model.body("y_carriage").id] = t.carriage_y_kg
 
 
-def load_model(params: Params | None = None, *, scene: bool = False, nuserdata: int = 0) -> mujoco.MjModel:
+def load_model(
+    params: Params | None = None, *, scene: bool = False, nuserdata: int = 0, native: Sequence[Any] = ()
+) -> mujoco.MjModel:
     """Load ``models/xytable.xml`` (or ``scene.xml``), check it against the defaults, then apply ``params``.
 
     The file must equal :class:`~xytable.physics.params.Params` () exactly;
     other ``params`` are written into the compiled model and checked again.
     ``nuserdata`` words of ``mjData.userdata`` are reserved through
     ``MjSpec``: they are the engine's business, not the physics file's.
+    ``native`` holds a friction law per axis (X, Y) or None: each law MuJoCo
+    computes adds itself to that axis' joint (``FrictionLaw.mujoco_edit``).
     """
     spec = mujoco.MjSpec.from_file(str(model_path(scene)))
     spec.nuserdata = nuserdata
+    edited = []
+    for joint, law in zip(JOINTS, native, strict=False):
+        if law is not None and law.mujoco_edit is not None:
+            law.mujoco_edit(spec, joint, law.params)
+            edited.append(joint)
     model = spec.compile()
-    check_model(model, Params())
+    check_model(model, Params(), native=edited)
     if params is not None and params != Params():
         apply_params(model, params)
-        check_model(model, params)
+        check_model(model, params, native=edited)
     return model
 
 
