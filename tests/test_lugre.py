@@ -11,9 +11,9 @@ import pytest
 
 from xytable import Params, TableParams, run_open_loop
 from xytable.engine.plants import AnalyticPlant
+from xytable.physics.karnopp import slip_force_array
 from xytable.physics.lugre import LUGRE, LuGreParams, bristle_damping_ratio, lugre_force, lugre_steady_state
 from xytable.physics.params import FrictionParams
-from xytable.physics.karnopp import slip_force_array
 
 DT = 250e-6
 P = LuGreParams()
@@ -142,7 +142,7 @@ def test_bad_parameters_are_refused_with_their_names():
     with pytest.raises(ValueError, match="stiffness_n_per_m"):
         LuGreParams(stiffness_n_per_m=-1e5)
     law = LUGRE.with_params(damping_n_s_per_m=2e5)  # fine as numbers, unstable at 250 us on this axis
-    with pytest.raises(ValueError, match="damping_n_s_per_m = 200000 N.s/m .* unstable"):
+    with pytest.raises(ValueError, match=r"damping_n_s_per_m = 200000 N.s/m .* unstable"):
         run_open_loop(np.zeros((10, 2)), friction=law)
 
 

@@ -149,7 +149,7 @@ def test_the_friction_column_of_a_mujoco_law_is_recovered_from_the_motion():
 
 
 def test_mujoco_laws_run_on_the_mujoco_plant_only():
-    with pytest.raises(ValueError, match="mujoco-lugre.*mujoco plant only"):
+    with pytest.raises(ValueError, match=r"mujoco-lugre.*mujoco plant only"):
         run_open_loop(np.zeros((10, 2)), friction="mujoco-lugre", plant=AnalyticPlant(Params()))
-    with pytest.raises(ValueError, match="frictionloss.*mujoco plant only"):
+    with pytest.raises(ValueError, match=r"frictionloss.*mujoco plant only"):
         run("circle", friction="frictionloss", plant="analytic", duration_s=0.1)

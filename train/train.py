@@ -6,6 +6,7 @@ Override any field of :class:`Config` from the command line:
     xytable train --steps=500 --optimizer=sgd --lr=0.05 --out=nn.json
     xytable train --hidden=10            # 5-10-1; --hidden=8,8 for 5-8-8-1
     xytable train --quick                # a few seconds, for tests
+    xytable train --friction=lugre --friction_scale=0.8   # on a law and levels the plant need not have
 
 The default optimizer is Adam (faster and steadier than plain gradient
 descent); ``--optimizer=sgd`` is Eq. 16's w(k+1) = w(k) - eta dE/dw on the
@@ -28,7 +29,9 @@ from typing import Any
 import xytable
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
-from xytable.physics.params import ControllerParams, FrictionParams
+from xytable.core.law import FrictionLaw
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.params import ControllerParams
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
 
@@ -44,6 +47,8 @@ class Config:
     optimizer: str = "adam"  # adam | sgd (Eq. 16, full batch)
     lr: float = 0.01  # eta
     lr_final_fraction: float = 0.05  # cosine decay to this fraction of lr
+    friction: str = "karnopp"  # the law whose steady sliding curve is the target: karnopp, lugre, ...
+    friction_scale: float = 1.0  # its force levels times this: train on friction the plant does not have
     input_scale_m_s: float = 0.1
     output_scale_n: float = 3.8  # Fs: targets of order one
     threads: int = 2
@@ -58,7 +63,9 @@ class Config:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.samples < N_INPUTS + 1:
             raise ValueError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
-        for name in ("lr", "input_scale_m_s", "output_scale_n"):
+        if self.friction not in FRICTION_LAWS:
+            raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, got {self.friction!r}")
+        for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 < value <= 1e6):
                 raise ValueError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
@@ -98,7 +105,7 @@ def parse_config(argv: list[str]) -> Config:
         p.error(str(exc))
 
 
-def make_data(cfg: Config, torch: Any, friction: FrictionParams, controller: ControllerParams) -> tuple[Any, Any]:
+def make_data(cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams) -> tuple[Any, Any]:
     """Quantized velocity windows -> slip friction at the true velocity, scaled to order one."""
     x_np, y_np, _ = dataset(
         seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, friction=friction, controller=controller
@@ -157,7 +164,7 @@ def to_weights(cfg: Config, model: Any, meta: dict) -> NNWeights:
 
 
 def describe(
-    cfg: Config, torch: Any, friction: FrictionParams, controller: ControllerParams, losses: tuple, seconds: float
+    cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams, losses: tuple, seconds: float
 ) -> dict:
     """Everything the weights file says about itself besides the arrays."""
     return {
@@ -169,7 +176,7 @@ def describe(
             "inputs": "measured velocity v(t), v(t-1), ..., v(t-4) in m/s, newest first",
             "output": "friction compensation force u_c in N",
         },
-        "friction": dataclasses.asdict(friction),
+        "friction": {"law": friction.name, **dataclasses.asdict(friction.params)},
         "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name},  # no machine paths in the file
         "seed": cfg.seed,
         "initial_loss": losses[0],
@@ -195,7 +202,7 @@ def main(argv: list[str] | None = None) -> NNWeights:
 
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    friction, controller = FrictionParams(), ControllerParams()
+    friction, controller = FRICTION_LAWS.get(cfg.friction).scaled(cfg.friction_scale), ControllerParams()
     t0 = time.perf_counter()
     x, y = make_data(cfg, torch, friction, controller)
     model = make_model(cfg, torch)

@@ -17,7 +17,6 @@ from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
 from xytable.paths.base import option_name
-from xytable.physics.params import Params
 from xytable.video.video import VideoError
 
 
@@ -116,17 +115,6 @@ def check_path(name: str) -> str:
     if name not in PATHS:
         raise UsageError(f"unknown path {name!r}: choose one of {', '.join(PATHS.names())}")
     return name
-
-
-def add_gain_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--kp", type=finite_float("kp"), help="position-loop gain in 1/s (paper: 6)")
-    p.add_argument("--kv", type=finite_float("kv"), help="velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)")
-    p.add_argument("--ti", type=finite_float("ti"), help="velocity-loop integral time in s (paper: 0.04)")
-
-
-def params_from(args: argparse.Namespace) -> Params:
-    changes = {k: getattr(args, o) for o, k in (("kp", "kp_per_s"), ("kv", "kv_rad_s"), ("ti", "ti_s"))}
-    return Params().with_changes(controller={k: v for k, v in changes.items() if v is not None})
 
 
 def compensator_names(text: str) -> list[str]:

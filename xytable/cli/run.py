@@ -9,19 +9,17 @@ from pathlib import Path
 from xytable.cli.common import (
     Formatter,
     UsageError,
-    add_gain_options,
     add_path_options,
     add_weights_option,
     check_path,
     compensator_names,
     finite_float,
-    params_from,
     path_kwargs,
     weights_for,
 )  # fmt: skip
+from xytable.cli.plant_options import add_plant_options, compensator_for, plant_from
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS
-from xytable.physics.friction import FRICTION_LAWS
 from xytable.report.save import save_run
 from xytable.sim.run import run
 
@@ -32,11 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("path", metavar="PATH", help=f"the reference path: {', '.join(PATHS.names())}")
     p.add_argument("--compensator", default="none", help="compensator name (see xytable.COMPENSATORS)")
-    p.add_argument("--friction", default="karnopp", help=f"plant friction law: {', '.join(FRICTION_LAWS.names())}")
     add_weights_option(p)
     p.add_argument("--duration", type=finite_float("duration"), help="simulated time in s (default: the path's own)")
     add_path_options(p)
-    add_gain_options(p)
+    add_plant_options(p)
     p.add_argument("--plant", default="mujoco", choices=("mujoco", "analytic"), help="MuJoCo or the analytic twin")
     p.add_argument(
         "--engine",
@@ -53,17 +50,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = compensator_names(args.compensator)
     if len(names) != 1:
         raise UsageError(f"run takes one compensator, got {args.compensator!r} (circular-test compares several)")
-    if args.friction not in FRICTION_LAWS:
-        raise UsageError(f"unknown friction law {args.friction!r}: choose one of {', '.join(FRICTION_LAWS.names())}")
+    plant = plant_from(args)
     result = run(
         path,
-        compensator=names[0],
-        friction=args.friction,
+        compensator=compensator_for(names[0], args),
+        friction=plant.friction,
         plant=args.plant,
         duration_s=args.duration,
-        params=params_from(args),
+        params=plant.params,
         weights=weights_for(args, names),
         engine=args.engine,
+        variation=plant.variation,
         **path_kwargs(args, path),
     )
     out = save_run(result, args.out)

@@ -16,8 +16,11 @@ from typing import Any
 import numpy as np
 
 from xytable.control.nn_weights import NNWeights
-from xytable.physics.karnopp import slip_force_array
+from xytable.core.law import FrictionLaw
+from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import ControllerParams, FrictionParams
+
+Friction = FrictionParams | FrictionLaw  # the paper's parameters, or any law with a steady-state curve
 
 N_INPUTS = 5  # the paper's window: v(t), ..., v(t-4)
 
@@ -60,7 +63,7 @@ def dataset(
     seed: int,
     n_profiles: int,
     samples: int,
-    friction: FrictionParams,
+    friction: Friction,
     controller: ControllerParams,
     n_inputs: int = N_INPUTS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -68,7 +71,22 @@ def dataset(
     rng = np.random.default_rng(seed)
     v = velocity_profiles(rng, n_profiles=n_profiles, samples=samples, sample_s=controller.sample_s)
     x, v_now = windows(v, controller, n_inputs)
-    return x, slip_force_array(v_now, friction), v_now
+    law = as_law(friction)
+    return x, law.steady_state(v_now, law.params), v_now
+
+
+def as_law(friction: Friction) -> FrictionLaw:
+    """A law whose steady-state sliding curve is the network's target."""
+    law = KARNOPP.with_params(friction) if isinstance(friction, FrictionParams) else friction
+    if not isinstance(law, FrictionLaw) or law.steady_state is None:
+        raise ValueError(f"the network's target needs a friction law with a steady-state curve, got {friction!r}")
+    return law  # type: ignore[return-value]
+
+
+def static_level_n(friction: Friction) -> float:
+    """The curve's value just above zero velocity: the level the fit error is judged against."""
+    law = as_law(friction)
+    return float(law.steady_state(np.array([1e-12]), law.params)[0])
 
 
 def describe_data(*, seed: int, n_profiles: int, samples: int, controller: ControllerParams) -> dict[str, Any]:
@@ -80,7 +98,7 @@ def describe_data(*, seed: int, n_profiles: int, samples: int, controller: Contr
         "samples_per_profile": samples,
         "sample_s": controller.sample_s,
         "velocity_resolution_m_s": controller.velocity_resolution_m_s,
-        "target": "F_slip(v_true(t)), Eqs. 4-6",
+        "target": "the friction law's steady sliding force at v_true(t) (Karnopp: F_slip, Eqs. 4-6)",
         "inputs": "quantized v(t), v(t-1), ..., v(t-4) in m/s, newest first",
     }
 
@@ -88,7 +106,7 @@ def describe_data(*, seed: int, n_profiles: int, samples: int, controller: Contr
 def fit_report(
     weights: NNWeights,
     *,
-    friction: FrictionParams | None = None,
+    friction: Friction | None = None,
     controller: ControllerParams | None = None,
     seed: int = 12345,
 ) -> dict[str, float]:
@@ -102,10 +120,11 @@ def fit_report(
     fast = np.abs(v) >= FIT_SPEED_M_S
     slow = ~fast & (np.abs(v) > 0)
     rms_fast = float(np.sqrt(np.mean(err[fast] ** 2)))
+    static = static_level_n(friction)
     return {
         "rms_slip_error_n": rms_fast,
-        "rms_slip_error_fraction_of_fs": rms_fast / friction.static_pos_n,
-        "static_force_n": friction.static_pos_n,
+        "rms_slip_error_fraction_of_fs": rms_fast / static,
+        "static_force_n": static,
         "fit_speed_threshold_m_s": FIT_SPEED_M_S,
         "rms_slip_error_near_zero_n": float(np.sqrt(np.mean(err[slow] ** 2))),
         "samples_fast": int(np.count_nonzero(fast)),

@@ -19,9 +19,10 @@ def status_error(ctx: np.ndarray) -> DivergenceError | None:
     """The error a run's status word stands for, worded the same whichever engine set it."""
     status = ctx[L.STATUS]
     if status == L.STATUS_TRAVEL:
+        what, hint = ("the loop diverged", "check the gains") if ctx[L.SERVO] else ("the axis ran off", "less force")
         return DivergenceError(
-            f"the loop diverged at t = {ctx[L.STATUS_AT]:.4f} s: position ({ctx[L.STATUS_Q_X]:.4g}, "
-            f"{ctx[L.STATUS_Q_Y]:.4g}) m left the +-{ctx[L.TRAVEL]} m travel; check the gains"
+            f"{what} at t = {ctx[L.STATUS_AT]:.4f} s: position ({ctx[L.STATUS_Q_X]:.4g}, "
+            f"{ctx[L.STATUS_Q_Y]:.4g}) m left the +-{ctx[L.TRAVEL]} m travel; {hint}"
         )
     if status == L.STATUS_SATURATED:
         return DivergenceError(

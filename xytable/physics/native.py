@@ -67,7 +67,9 @@ def computed_by_mujoco(ctx: Words, p: int, s: int, v: float, f_applied: float, x
 def add_dcmotor_lugre(spec: mujoco.MjSpec, joint: str, p: MujocoLuGreParams) -> None:
     act = spec.add_actuator(name=f"{joint}_lugre", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
     lugre = [p.stiffness_n_per_m, p.damping_n_s_per_m, p.coulomb_n, p.static_n, p.stribeck_m_s]
-    act.set_to_dcmotor(motorconst=[0.0, 0.0], resistance=1.0, lugre=lugre, ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_NONE))
+    act.set_to_dcmotor(
+        motorconst=[0.0, 0.0], resistance=1.0, lugre=lugre, ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_NONE)
+    )
     act.damping = np.array([p.viscous_n_s_per_m, 0.0, 0.0])
 
 

@@ -32,7 +32,7 @@ Inconsistencies in Table 1 and how they are resolved:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 from xytable.core.law import PositiveFields
 
@@ -130,14 +130,39 @@ class TableParams(PositiveFields):
         return 2.0 * math.pi / self.screw_lead_m
 
 
+SERVO_GAINS = ("kp_per_s", "kv_rad_s", "ti_s")  # what may differ between the axes; the clock and sensors may not
+
+
 @dataclass(frozen=True)
 class Params:
-    """The whole plant and controller."""
+    """The whole plant and controller.
+
+    ``controller`` is both axes' servo unless ``controller_y`` gives Y its own
+    gains: the classic servo mismatch that turns a circle into an ellipse.
+    """
 
     motor: MotorParams = field(default_factory=MotorParams)
     friction: FrictionParams = field(default_factory=FrictionParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     table: TableParams = field(default_factory=TableParams)
+    controller_y: ControllerParams | None = None
+
+    def __post_init__(self) -> None:
+        y = self.controller_y
+        if y is None:
+            return
+        for f in fields(ControllerParams):
+            if f.name not in SERVO_GAINS and getattr(y, f.name) != getattr(self.controller, f.name):
+                raise ValueError(
+                    f"controller_y.{f.name} = {getattr(y, f.name)!r} differs from the X axis' "
+                    f"{getattr(self.controller, f.name)!r}: the axes share one sample clock and one kind of "
+                    f"converter; only {', '.join(SERVO_GAINS)} may differ"
+                )
+
+    @property
+    def axis_controllers(self) -> tuple[ControllerParams, ControllerParams]:
+        """The servo of X and of Y."""
+        return self.controller, self.controller_y if self.controller_y is not None else self.controller
 
     @property
     def armature_kg(self) -> float:
@@ -159,7 +184,10 @@ class Params:
         """Copy with some fields changed, e.g. ``with_changes(controller={"kp_per_s": 20})``."""
         out = self
         for name, changes in groups.items():
-            out = replace(out, **{name: replace(getattr(out, name), **changes)})
+            base = getattr(out, name)
+            if name == "controller_y" and base is None:
+                base = out.controller
+            out = replace(out, **{name: replace(base, **changes)})
         return out
 
 

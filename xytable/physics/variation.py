@@ -64,7 +64,7 @@ class Variation:
         check_number("Variation", "drift_t0_s", self.drift_t0_s, positive=True)
         check_number("Variation", "spread_pct", self.spread_pct, positive=True)
         # The factor must stay positive: friction never pushes.
-        if not -100.0 < self.drift_pct:
+        if self.drift_pct <= -100.0:
             raise ValueError(f"Variation.drift_pct must be above -100, got {self.drift_pct}")
         if not abs(self.ripple_pct) < 100.0:
             raise ValueError(f"Variation.ripple_pct must be within (-100, 100), got {self.ripple_pct}")
@@ -97,7 +97,7 @@ class Variation:
                 raise ValueError(f"friction law {law.name!r} declares no force levels: it cannot be scaled or varied")
             if self.varies_in_run and law.native:
                 raise ValueError(
-                    f"drift and ripple change {law.name!r}'s levels during the run, but MuJoCo computes that law: "
+                    f"drift and ripple change the friction levels during the run, but MuJoCo computes the {law.name} law: "
                     "use a law xytable computes (karnopp, lugre)"
                 )
             out.append(law.scaled(factor) if factor != 1.0 else law)
@@ -123,10 +123,7 @@ def level_factor(ctx: Words, b: int, t: float, x: float) -> float:
     if ctx[b + DRIFT] != 0.0:
         age = ctx[b + T0] + t
         tau = ctx[b + TAU]
-        if ctx[b + RAMP] != 0.0:
-            w = age / tau if age < tau else 1.0
-        else:
-            w = 1.0 - exp(-age / tau)
+        w = (age / tau if age < tau else 1.0) if ctx[b + RAMP] != 0.0 else 1.0 - exp(-age / tau)
         f *= 1.0 + ctx[b + DRIFT] * w
     if ctx[b + RIPPLE] != 0.0:
         f *= 1.0 + ctx[b + RIPPLE] * sin(ctx[b + WAVENUMBER] * x)

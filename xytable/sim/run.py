@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,6 +25,7 @@ from xytable.paths import Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import FrictionParams, Params
+from xytable.physics.variation import Variation
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
@@ -43,6 +45,8 @@ class RunResult:
     trace: Trace
     metrics: dict[str, Any] = field(default_factory=dict)
     engine: str | None = None  # "fast" or "python"
+    friction_laws: tuple[Any, Any] | None = None  # the plant's laws per axis, as they ran (scaled)
+    variation: Variation | None = None
 
     @property
     def scenario(self) -> str:
@@ -57,6 +61,11 @@ class RunResult:
             "engine": self.engine,
             "duration_s": self.duration_s,
             "path": self.path.describe(),
+            "servo": [dataclasses.asdict(c) for c in self.params.axis_controllers],
+            "friction_params": None
+            if self.friction_laws is None
+            else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
+            "variation": None if self.variation is None else dataclasses.asdict(self.variation),
         }
 
 
@@ -68,15 +77,26 @@ def _pair(value: PerAxis) -> tuple[Any, Any]:
     return value, value
 
 
-def plant_friction(friction: PerAxis, params: Params) -> tuple[FrictionLaw, FrictionLaw]:
-    """The plant's friction law per axis; ``"karnopp"`` by name takes ``params.friction``."""
+def plant_friction(
+    friction: PerAxis, params: Params, variation: Variation | None = None
+) -> tuple[FrictionLaw, FrictionLaw]:
+    """The plant's friction law per axis; ``"karnopp"`` by name takes ``params.friction``.
+
+    ``variation``'s fixed factors (scale, seeded spread) are applied to the laws here; its drift and
+    ripple go to the step with the axes.
+    """
     out = []
     for value in _pair(friction):
         law = resolve(FRICTION_LAWS, value, FrictionLaw)
         if isinstance(value, str) and law is KARNOPP:
             law = KARNOPP.with_params(params.friction)
         out.append(law)
-    return out[0], out[1]
+    laws = (out[0], out[1])
+    if variation is None:
+        return laws
+    if not isinstance(variation, Variation):
+        raise TypeError(f"variation must be an xytable Variation, got {type(variation).__name__}")
+    return variation.apply(laws)
 
 
 def compensator_laws(
@@ -125,14 +145,16 @@ def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
     return _reference.__wrapped__(path, n, sample_s)
 
 
-def servo_setup(plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple) -> Setup:
+def servo_setup(
+    plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple, variation: Variation | None = None
+) -> Setup:
     """The closed-loop run of ``path`` for ``n`` samples on ``plant``."""
     p = plant.params
-    c = p.controller
-    inputs = reference(path, n, c.sample_s)
+    inputs = reference(path, n, p.controller.sample_s)
     axes = tuple(
-        AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=c, servo_mass_kg=p.axis_mass_kg[i],
-                  force_limit_n=p.force_limit_n, compensator=compensator[i])
+        AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=p.axis_controllers[i],
+                  servo_mass_kg=p.axis_mass_kg[i], force_limit_n=p.force_limit_n, compensator=compensator[i],
+                  variation=variation)
         for i in range(2)
     )  # fmt: skip
     return _pack(plant, axes, inputs)
@@ -168,6 +190,7 @@ def run(
     metrics: bool = True,
     engine: str = "auto",
     between: Between | None = None,
+    variation: Variation | None = None,
     **path_params: Any,
 ) -> RunResult:
     """Run one closed-loop path and return its trace and metrics.
@@ -180,7 +203,9 @@ def run(
     picks MuJoCo's callback when ``plant`` is ``"mujoco"``.  ``between(model,
     data)``, on the MuJoCo plant, is called every 0.1 s of simulated time
     with the callback installed, so it may call ``mj_forward`` (to read a
-    site, render, or log) without changing the run.
+    site, render, or log) without changing the run.  ``variation``
+    (:class:`~xytable.physics.variation.Variation`) scales, spreads, drifts
+    or ripples the plant's friction levels; the compensator is not told.
     """
     params = params or Params()
     if not isinstance(params, Params):
@@ -192,9 +217,9 @@ def run(
         raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
     n = _n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s)
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
-    fric = plant_friction(friction, params)
+    fric = plant_friction(friction, params, variation)
     comp = compensator_laws(compensator, fric, weights)
-    setup = servo_setup(plant_obj, traj, n, fric, comp)
+    setup = servo_setup(plant_obj, traj, n, fric, comp, variation)
     if between is None:
         plant_obj.run(setup, traj.start_m)
     elif isinstance(plant_obj, MujocoPlant):
@@ -210,6 +235,8 @@ def run(
         params=params,
         trace=Trace.from_record(setup.rec, setup.inp, servo=True),
         engine=plant_obj.engine_used,
+        friction_laws=fric,
+        variation=variation,
     )
     if metrics:
         result.metrics = evaluate(result)
@@ -255,6 +282,7 @@ def run_open_loop(
     params: Params | None = None,
     start_m: tuple[float, float] = (0.0, 0.0),
     engine: str = "auto",
+    variation: Variation | None = None,
 ) -> Trace:
     """Drive either plant with a force profile ``force_n`` (n, 2), N per axis and 250 us sample.
 
@@ -267,8 +295,8 @@ def run_open_loop(
     if not np.all(np.isfinite(force_n)):
         raise ValueError("force_n contains NaN or infinite values")
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
-    fric = plant_friction(friction, params)
-    axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i]) for i in range(2))
+    fric = plant_friction(friction, params, variation)
+    axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i], variation=variation) for i in range(2))
     setup = _pack(plant_obj, axes, force_n)
     plant_obj.run(setup, start_m)
     return Trace.from_record(setup.rec, setup.inp, servo=False)

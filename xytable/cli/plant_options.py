@@ -1,0 +1,132 @@
+"""The plant on the command line: friction laws per axis, their parameters, variation, servo gains per axis."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from xytable.cli.common import UsageError, finite_float
+from xytable.control.compensators import COMPENSATORS
+from xytable.control.model import MODEL
+from xytable.core.law import FrictionLaw
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.params import SERVO_GAINS, Params
+from xytable.physics.variation import DRIFT_SHAPES, Variation
+
+GAINS = (("kp", "kp_per_s", "position-loop gain in 1/s (paper: 6)"),
+         ("kv", "kv_rad_s", "velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)"),
+         ("ti", "ti_s", "velocity-loop integral time in s (paper: 0.04)"))  # fmt: skip
+assert tuple(g[1] for g in GAINS) == SERVO_GAINS
+
+# Variation's fields as options: (option, field, help); every field of Variation is here.
+VARIATION = (
+    ("friction-scale", "scale", "factor on every friction level of the plant (1.2: 20%% more)"),
+    (
+        "friction-spread-pct",
+        "spread_pct",
+        "1-sigma random change of the levels per axis, %%, drawn from --friction-seed",
+    ),
+    ("friction-seed", "seed", "seed of --friction-spread-pct: the same seed gives the same run"),
+    ("drift-pct", "drift_pct", "change of the levels once warm, %% (-20: 20%% less friction)"),
+    ("drift-tau-s", "drift_tau_s", "warm-up time constant (exp) or duration (ramp), s"),
+    ("drift-shape", "drift_shape", f"warm-up shape: {', '.join(DRIFT_SHAPES)}"),
+    ("drift-t0-s", "drift_t0_s", "time since warm-up began at the run's start, s"),
+    ("ripple-pct", "ripple_pct", "amplitude of the levels' ripple along the travel, %%"),
+    ("ripple-wavelength-m", "ripple_wavelength_m", "ripple wavelength, m (default: the 20 mm screw lead)"),
+)
+assert {v[1] for v in VARIATION} == {f.name for f in dataclasses.fields(Variation)}
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What the plant options say: the parameters (gains per axis), the friction law per axis, its variation."""
+
+    params: Params
+    friction: tuple[FrictionLaw, FrictionLaw]
+    variation: Variation | None
+
+
+def add_plant_options(p: argparse.ArgumentParser) -> None:
+    names = ", ".join(FRICTION_LAWS.names())
+    g = p.add_argument_group("plant friction")
+    g.add_argument("--friction", default="karnopp", help=f"plant friction law of both axes: {names}")
+    g.add_argument("--friction-x", help="the X axis' law (default: --friction)")
+    g.add_argument("--friction-y", help="the Y axis' law (default: --friction)")
+    for axis in ("", "-x", "-y"):
+        g.add_argument(
+            f"--friction-param{axis}", action="append", default=[], metavar="NAME=VALUE",
+            help=f"a parameter of the friction law{' of ' + axis[1:].upper() if axis else 's'}, repeatable: "
+            "e.g. static_neg_n=3.2 (asymmetric levels), stiffness_n_per_m=3e5",
+        )  # fmt: skip
+    for option, name, text in VARIATION:
+        kind: Any = str if name == "drift_shape" else int if name == "seed" else finite_float(option, positive=False)
+        g.add_argument(f"--{option}", type=kind, default=None, help=text)
+    s = p.add_argument_group("servo gains (both axes, or per axis: the mismatch that makes a circle an ellipse)")
+    for short, _, text in GAINS:
+        s.add_argument(f"--{short}", type=finite_float(short), help=text)
+        for axis in "xy":
+            s.add_argument(f"--{short}-{axis}", type=finite_float(f"{short}-{axis}"), help=f"{short} of {axis.upper()}")
+    p.add_argument("--model-params", choices=("plant", "nominal"), default="plant",
+                   help="the model compensator's friction: the plant's own Karnopp parameters (an oracle) or "
+                   "the nominal Table 1 ones, whatever the plant has")  # fmt: skip
+
+
+def _law(name: str, params: Params) -> FrictionLaw:
+    if name not in FRICTION_LAWS:
+        raise UsageError(f"unknown friction law {name!r}: choose one of {', '.join(FRICTION_LAWS.names())}")
+    law = FRICTION_LAWS.get(name)
+    return KARNOPP.with_params(params.friction) if law is KARNOPP else law
+
+
+def _with_params(law: FrictionLaw, items: list[str], option: str) -> FrictionLaw:
+    fields = {f.name for f in dataclasses.fields(law.params)}
+    changes: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in fields:
+            raise UsageError(
+                f"--{option} {item!r}: the {law.name} law takes NAME=VALUE with NAME one of {', '.join(sorted(fields))}"
+            )
+        changes[name] = finite_float(f"--{option} {name}", positive=False)(text)
+    return law.with_params(**changes) if changes else law  # type: ignore[return-value]
+
+
+def gains_from(args: argparse.Namespace) -> Params:
+    both = {field: getattr(args, short) for short, field, _ in GAINS if getattr(args, short) is not None}
+    params = Params().with_changes(controller=both)
+    x = {field: getattr(args, f"{short}_x") for short, field, _ in GAINS if getattr(args, f"{short}_x") is not None}
+    y = {field: getattr(args, f"{short}_y") for short, field, _ in GAINS if getattr(args, f"{short}_y") is not None}
+    y = {**both, **y} if y else {}
+    params = params.with_changes(controller={**both, **x}) if x else params
+    if y:
+        params = params.with_changes(controller_y=y)
+    return params
+
+
+def plant_from(args: argparse.Namespace) -> Plant:
+    """The plant the options describe; a name, parameter or value that does not fit is a UsageError."""
+    params = gains_from(args)
+    laws = []
+    for axis in ("x", "y"):
+        law = _law(getattr(args, f"friction_{axis}") or args.friction, params)
+        law = _with_params(law, args.friction_param, "friction-param")
+        laws.append(_with_params(law, getattr(args, f"friction_param_{axis}"), f"friction-param-{axis}"))
+    given = {name: getattr(args, option.replace("-", "_")) for option, name, _ in VARIATION}
+    given = {k: v for k, v in given.items() if v is not None}
+    variation = Variation(**given) if given else None
+    if variation is not None:
+        variation.apply((laws[0], laws[1]))  # refuse a law that cannot vary now, before any work
+    for i, law in enumerate(laws):
+        law.check(params.axis_mass_kg[i], params.controller.sample_s)
+    return Plant(params=params, friction=(laws[0], laws[1]), variation=variation)
+
+
+def compensator_for(name: str, args: argparse.Namespace) -> Any:
+    """The compensator by name, or with --model-params nominal the model law with Table 1's parameters."""
+    if name not in COMPENSATORS:
+        raise UsageError(f"unknown compensator {name!r}: choose one of {', '.join(COMPENSATORS.names())}")
+    return MODEL if name == "model" and args.model_params == "nominal" else name
