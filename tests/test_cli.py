@@ -57,6 +57,21 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--compensator", "nn,none"], "one compensator"),
         (["run", "circle", "--weights", "w.json"], "only used with the nn compensator"),
         (["run", "circle", "--friction", "lugrey"], "lugrey"),
+        (["run", "circle", "--friction-y", "lugrey"], "lugrey"),
+        (["run", "circle", "--friction", "lugre", "--friction-param", "coulomb_n=5"], "coulomb_n"),
+        (["run", "circle", "--friction", "lugre", "--friction-param", "stiffness_n_per_m=0"], "stiffness_n_per_m"),
+        (["run", "circle", "--friction", "lugre", "--friction-param", "damping_n_s_per_m=1e6"], "unstable"),
+        (["run", "circle", "--friction-param", "stiffness_n_per_m=1e5"], "static_neg_n"),  # not a karnopp field
+        (["run", "circle", "--friction-param-x", "static_pos_n"], "NAME=VALUE"),
+        (["run", "circle", "--friction-param", "static_pos_n=abc"], "static_pos_n"),
+        (["run", "circle", "--friction-param", "drop_pos_n=5"], "drop"),
+        (["run", "circle", "--friction", "mujoco-lugre", "--drift-pct", "-20"], "MuJoCo computes"),
+        (["run", "circle", "--friction", "frictionloss", "--plant", "analytic"], "mujoco plant only"),
+        (["run", "circle", "--ripple-pct", "120"], "ripple_pct"),
+        (["run", "circle", "--drift-shape", "sine", "--drift-pct", "5"], "drift_shape"),
+        (["run", "circle", "--friction-scale", "0"], "scale"),
+        (["run", "circle", "--kp-y", "-3"], "kp-y"),
+        (["robustness", "--cases", "karnopp,teflon"], "teflon"),
     ],
 )
 def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, argv, named):
@@ -105,3 +120,40 @@ def test_both_engines_write_the_same_trace(tmp_path, capsys):
     a, b = (np.load(tmp_path / e / "trace.npz") for e in ("fast", "python"))
     for f in a.files:
         np.testing.assert_array_equal(a[f], b[f], err_msg=f)
+
+
+def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
+    out = tmp_path / "run"
+    argv = ["run", "circle", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y", "7",
+            "--drift-pct", "-10", "--drift-tau-s", "2", "--duration", "1", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    meta = json.loads((out / "metrics.json").read_text())
+    run = meta.get("run", meta)
+    assert run["friction"] == "lugre/karnopp"
+    assert [s["kp_per_s"] for s in run["servo"]] == [6.0, 7.0]
+    assert run["friction_params"][1]["static_neg_n"] == 3.0 and run["variation"]["drift_pct"] == -10.0
+    z = np.load(out / "trace.npz")["friction_state"]
+    assert np.isfinite(z[:, 0]).all() and np.isnan(z[:, 1]).all()
+
+
+def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    for argv in (["run", "circle"], ["robustness"]):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out", str(blocker)])
+        assert exc.value.code == 2 and "not a directory" in capsys.readouterr().err
+
+
+def test_robustness_writes_its_table_and_figure(tmp_path, capsys):
+    out = tmp_path / "rob"
+    assert main(["robustness", "--cases", "karnopp,lugre", "--out", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == {"robustness.json", "robustness.md", "robustness.png"}
+    doc = json.loads((out / "robustness.json").read_text())
+    rows = {(r["plant"], r["compensator"]): r for r in doc["rows"]}
+    assert len(rows) == 6
+    for r in rows.values():
+        assert all(r[k] is not None and r[k] > 0 for k in ("G_um", "spike_um", "settle_um"))
+    # on the plant it was built for, the network cuts G by more than half; the table says so
+    assert rows["karnopp", "nn"]["G_um"] < 0.5 * rows["karnopp", "none"]["G_um"]
+    assert "| lugre |" in (out / "robustness.md").read_text() and "| lugre |" in capsys.readouterr().out

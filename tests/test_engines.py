@@ -15,7 +15,7 @@ from xytable.engine.mjlayout import struct_layout
 from xytable.physics.model import load_model
 from xytable.physics.params import Params
 
-FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction")
+FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction", "friction_state")
 
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
@@ -28,6 +28,18 @@ def test_fast_and_python_engines_agree(scenario, compensator):
     for f in FIELDS:  # in fact bit for bit: the same kernels in the same order
         assert_array_equal(getattr(a.trace, f), getattr(b.trace, f), err_msg=f)
     assert a.metrics == b.metrics
+
+
+@pytest.mark.parametrize("friction", xytable.FRICTION_LAWS.names())
+@pytest.mark.parametrize("scenario", ["circle", "steps"])
+def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
+    """Every registered plant friction law, under the network, with drift and ripple where the law allows."""
+    law = xytable.FRICTION_LAWS.get(friction)
+    var = None if law.native else xytable.Variation(drift_pct=-20.0, drift_tau_s=1.0, ripple_pct=5.0)
+    runs = [xytable.run(scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5)
+            for e in ("fast", "python")]  # fmt: skip
+    for f in FIELDS:
+        assert_array_equal(getattr(runs[0].trace, f), getattr(runs[1].trace, f), err_msg=f)
 
 
 def test_engines_agree_unquantized_and_with_other_gains():

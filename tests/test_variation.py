@@ -42,7 +42,10 @@ def sliding_friction(variation, n=N):
     return tr.t, tr.pos[:, 0], tr.vel[:, 0], tr.friction[:, 0]
 
 
-def level_part(v, p=FrictionParams()):
+NOMINAL = FrictionParams()
+
+
+def level_part(v, p=NOMINAL):
     """The slip law without its viscous term: the part the levels scale (v > 0)."""
     return slip_force_array(v, p) - p.viscous_pos_n_s_per_m * v
 
@@ -50,7 +53,7 @@ def level_part(v, p=FrictionParams()):
 @pytest.mark.parametrize("shape", ["exp", "ramp"])
 def test_drift_scales_the_levels_by_its_warm_up(shape):
     var = Variation(drift_pct=-20.0, drift_tau_s=0.5, drift_shape=shape, drift_t0_s=0.1)
-    t, x, v, f = sliding_friction(var)
+    t, _, v, f = sliding_friction(var)
     age = 0.1 + t
     w = 1 - np.exp(-age / 0.5) if shape == "exp" else np.minimum(age / 0.5, 1.0)
     sliding = v > FrictionParams().alpha_m_s
@@ -63,7 +66,7 @@ def test_drift_scales_the_levels_by_its_warm_up(shape):
 def test_ripple_follows_the_position_with_the_screw_lead():
     var = Variation(ripple_pct=10.0)
     assert var.ripple_wavelength_m == Params().table.screw_lead_m
-    t, x, v, f = sliding_friction(var)
+    _, x, v, f = sliding_friction(var)
     sliding = v > FrictionParams().alpha_m_s
     expected = (1 + 0.1 * np.sin(2 * math.pi * x / 0.02)) * level_part(v) + 0.4 * v
     np.testing.assert_allclose(f[sliding], expected[sliding], rtol=1e-12)
@@ -99,7 +102,7 @@ def test_drift_works_on_the_lugre_law_too_and_both_engines_agree():
                                  {"seed": -1}, {"spread_pct": 50.0}, {"drift_tau_s": float("nan")}])  # fmt: skip
 def test_bad_variations_are_refused_with_their_names(bad):
     name = next(iter(bad))
-    with pytest.raises(ValueError, match=f"Variation.{name}"):
+    with pytest.raises(ValueError, match=rf"Variation\.{name}"):
         Variation(**bad)
 
 
@@ -127,5 +130,5 @@ def test_per_axis_gains_make_the_circle_an_ellipse_of_the_linear_cascades_axes()
 
 
 def test_axes_share_the_clock_and_the_converters():
-    with pytest.raises(ValueError, match="controller_y.sample_s"):
+    with pytest.raises(ValueError, match=r"controller_y\.sample_s"):
         Params().with_changes(controller_y={"sample_s": 500e-6})

@@ -13,7 +13,9 @@ from xytable.core.law import CompensatorLaw, FrictionLaw, offsets
 from xytable.core.version import __version__
 from xytable.paths import PATHS
 from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.lugre import LuGreParams
 from xytable.physics.params import ControllerParams, FrictionParams, MotorParams, Params, TableParams
+from xytable.physics.variation import Variation
 from xytable.report.save import save_run
 from xytable.sim.run import RunResult, run, run_open_loop
 
@@ -25,10 +27,12 @@ __all__ = [
     "ControllerParams",
     "FrictionLaw",
     "FrictionParams",
+    "LuGreParams",
     "MotorParams",
     "Params",
     "RunResult",
     "TableParams",
+    "Variation",
     "__version__",
     "offsets",
     "run",

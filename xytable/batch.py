@@ -25,6 +25,7 @@ from xytable.control.nn_weights import NNWeights
 from xytable.engine import compiled
 from xytable.engine.context import EngineUnavailable
 from xytable.physics.params import Params
+from xytable.physics.variation import Variation
 from xytable.sim.run import PerAxis, RunResult, run
 
 
@@ -42,6 +43,7 @@ class RunSpec:
     engine: str = "auto"
     plant: str = "mujoco"
     path_params: dict[str, Any] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, ...
+    variation: Variation | None = None
 
     def run(self) -> RunResult:
         return run(
@@ -54,6 +56,7 @@ class RunSpec:
             weights=self.weights,
             metrics=self.metrics,
             engine=self.engine,
+            variation=self.variation,
             **self.path_params,
         )
 

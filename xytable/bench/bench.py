@@ -27,7 +27,8 @@ from xytable.paths import PATHS
 from xytable.physics.params import Params
 from xytable.sim.run import run
 
-TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15}  # ratio_to_bare at most
+# ratio_to_bare at most
+TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4}
 BATCH_TARGET = 1.8  # speed-up on 2 cores at least
 
 
@@ -77,6 +78,13 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
                 duration_s,
                 lambda p=plant, c=comp: run("circle", compensator=c, plant=p, duration_s=duration_s, metrics=False),
             )
+        # the LuGre plant under the network: a stateful law with an exponential per physics step
+        out[f"mujoco_{engine}_lugre"] = (
+            duration_s,
+            lambda p=plant: run(
+                "circle", compensator="nn", friction="lugre", plant=p, duration_s=duration_s, metrics=False
+            ),
+        )
     for engine in ("python", "fast"):
         twin = AnalyticPlant(params, engine=engine)
         out[f"analytic_{engine}_nn"] = (

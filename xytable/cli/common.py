@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,17 @@ def finite_float(name: str, *, positive: bool = True) -> Callable[[str], float]:
         return value
 
     return parse
+
+
+def out_dir(text: str) -> Path:
+    """An argparse type for an output directory: refused up front if it cannot be one, before any work."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"--out {text} exists and is not a directory")
+    parent = next((p for p in (path, *path.parents) if p.exists()), Path("."))
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"--out {text}: cannot create or write in {parent}")
+    return path
 
 
 def positive_int(name: str) -> Callable[[str], int]:

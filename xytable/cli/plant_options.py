@@ -91,7 +91,10 @@ def _with_params(law: FrictionLaw, items: list[str], option: str) -> FrictionLaw
             raise UsageError(
                 f"--{option} {item!r}: the {law.name} law takes NAME=VALUE with NAME one of {', '.join(sorted(fields))}"
             )
-        changes[name] = finite_float(f"--{option} {name}", positive=False)(text)
+        try:
+            changes[name] = finite_float(f"--{option} {name}", positive=False)(text)
+        except argparse.ArgumentTypeError as exc:
+            raise UsageError(str(exc)) from None
     return law.with_params(**changes) if changes else law  # type: ignore[return-value]
 
 

@@ -14,6 +14,7 @@ from xytable.cli.common import (
     check_path,
     compensator_names,
     finite_float,
+    out_dir,
     path_kwargs,
     weights_for,
 )  # fmt: skip
@@ -41,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         choices=ENGINES,
         help="fast (compiled), python (reference), auto (fast where it runs)",
     )
-    p.add_argument("--out", type=Path, default=Path("out/run"), help="output directory")
+    p.add_argument("--out", type=out_dir, default=Path("out/run"), help="output directory")
     p.set_defaults(func=cmd_run)
 
 

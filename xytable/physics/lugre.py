@@ -84,8 +84,9 @@ def lugre_force(ctx: Words, p: int, s: int, v: float, f_applied: float, x: float
     sigma0 = ctx[p + SIGMA0]
     speed = v if v >= 0.0 else -v
     if speed > 0.0:
-        fc = ctx[p + FC]
-        g = fc + (ctx[p + FS] - fc) * exp(-((speed / ctx[p + VS]) ** ctx[p + DELTA]))
+        fc, delta = ctx[p + FC], ctx[p + DELTA]
+        u = speed / ctx[p + VS]
+        g = fc + (ctx[p + FS] - fc) * exp(-(u if delta == 1.0 else u**delta))  # the paper's delta = 1: no pow
         z_ss = g / sigma0 if v > 0.0 else -g / sigma0
         z_new = z_ss + (z - z_ss) * exp(-sigma0 * speed / g * dt_s)
     else:

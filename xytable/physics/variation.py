@@ -97,8 +97,8 @@ class Variation:
                 raise ValueError(f"friction law {law.name!r} declares no force levels: it cannot be scaled or varied")
             if self.varies_in_run and law.native:
                 raise ValueError(
-                    f"drift and ripple change the friction levels during the run, but MuJoCo computes the {law.name} law: "
-                    "use a law xytable computes (karnopp, lugre)"
+                    "drift and ripple change the friction levels during the run, but MuJoCo computes the "
+                    f"{law.name} law: use a law xytable computes (karnopp, lugre)"
                 )
             out.append(law.scaled(factor) if factor != 1.0 else law)
         return out[0], out[1]

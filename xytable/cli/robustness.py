@@ -1,0 +1,46 @@
+"""``xytable robustness``: the paper's compensators on plants whose friction they were not built from."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from xytable.cli.common import Formatter, UsageError, out_dir, positive_int
+from xytable.core.law import split_names
+from xytable.engine.plants import ENGINES
+from xytable.report.output import staged_output
+from xytable.report.robustness import CASES, markdown, robustness, write
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "robustness",
+        help="none, the network and the nominal model on LuGre, MuJoCo's LuGre, +-20%%, drift, ripple, mismatch",
+        formatter_class=Formatter,
+        description="Writes robustness.json, robustness.md and robustness.png: G, the largest reversal spike "
+        "(circle) and the step settling error (steps) for each plant and compensator.",
+    )
+    p.add_argument("--out", type=out_dir, default=Path("out/robustness"), help="output directory")
+    p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {', '.join(c.name for c in CASES)}")
+    p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
+    p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    p.set_defaults(func=cmd_robustness)
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    cases = CASES
+    if args.cases is not None:
+        names = split_names(args.cases)
+        known = {c.name: c for c in CASES}
+        unknown = [n for n in names if n not in known]
+        if unknown or not names:
+            raise UsageError(
+                f"unknown plant case {unknown[0] if unknown else args.cases!r}: choose from {', '.join(known)}"
+            )
+        cases = tuple(known[n] for n in names)
+    rows = robustness(cases, engine=args.engine, workers=args.workers)
+    with staged_output(args.out) as tmp:
+        write(rows, tmp, cases)
+    print(markdown(rows), end="")
+    print(f"wrote {args.out}/robustness.json, robustness.md, robustness.png")
+    return 0

@@ -1,0 +1,145 @@
+"""How the paper's compensators hold up on plants whose friction they were not built from.
+
+Three compensators, each built from the nominal Karnopp friction of Table 1:
+``none``; the paper's network (trained offline on that slip law); and the
+slip-law ``model`` with the nominal parameters (the oracle on the nominal
+plant, a model everywhere else).  Each runs the default circle (G and the
+largest reversal spike, ISO 230-4) and the default steps (mean settling
+error) on every plant case below.  The table is the baseline a better
+compensator must beat.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from xytable.batch import RunSpec, run_batch
+from xytable.control.model import MODEL
+from xytable.core.version import __version__
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.params import Params
+from xytable.physics.variation import Variation
+
+
+@dataclass(frozen=True)
+class PlantCase:
+    """A plant: its friction per axis, how its levels vary, its parameters (servo gains per axis)."""
+
+    name: str
+    about: str
+    friction: Any = "karnopp"
+    variation: Variation | None = None
+    params: Params | None = None
+
+
+CASES = (
+    PlantCase("karnopp", "the paper's plant: Table 1's Karnopp friction"),
+    PlantCase("lugre", "LuGre with the same steady-state curve", friction="lugre"),
+    PlantCase("mujoco-lugre", "MuJoCo's dcmotor LuGre: Gaussian Stribeck curve", friction="mujoco-lugre"),
+    PlantCase("friction +20%", "every Karnopp level 20% higher", variation=Variation(scale=1.2)),
+    PlantCase("friction -20%", "every Karnopp level 20% lower", variation=Variation(scale=0.8)),
+    PlantCase("drift", "5 min into a -20% warm-up with tau = 5 min (levels -12.6% .. -12.7%)",
+              variation=Variation(drift_pct=-20.0, drift_tau_s=300.0, drift_t0_s=300.0)),
+    PlantCase("ripple", "levels +-10% along the travel, one period per 20 mm screw turn",
+              variation=Variation(ripple_pct=10.0)),
+    PlantCase("mismatch", "Y: levels +20% and Kp 6.3/s against X's 6/s (5% servo mismatch)",
+              friction=("karnopp", KARNOPP.scaled(1.2)), params=Params().with_changes(controller_y={"kp_per_s": 6.3})),
+)  # fmt: skip
+COMPENSATORS = {"none": "none", "nn": "nn", "model": MODEL}  # model: the nominal slip law, never the plant's own
+METRICS = {  # column: (path, metric key)
+    "G_um": ("circle", "circular_deviation_m"),
+    "spike_um": ("circle", "max_reversal_spike_m"),
+    "settle_um": ("steps", "step_settling_error_m"),
+}
+
+
+def specs(cases: Sequence[PlantCase] = CASES, *, engine: str = "auto") -> list[tuple[PlantCase, str, str, RunSpec]]:
+    out = []
+    for case in cases:
+        for comp_name, comp in COMPENSATORS.items():
+            for path in ("circle", "steps"):
+                spec = RunSpec(path=path, compensator=comp, friction=case.friction, params=case.params,
+                               variation=case.variation, engine=engine)  # fmt: skip
+                out.append((case, comp_name, path, spec))
+    return out
+
+
+def robustness(cases: Sequence[PlantCase] = CASES, *, engine: str = "auto", workers: int | None = None) -> list[dict]:
+    """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um."""
+    planned = specs(cases, engine=engine)
+    results = run_batch([s for *_, s in planned], workers=workers)
+    rows: dict[tuple[str, str], dict] = {}
+    for (case, comp, path, _), result in zip(planned, results, strict=True):
+        row = rows.setdefault((case.name, comp), {"plant": case.name, "compensator": comp, "about": case.about})
+        for column, (metric_path, key) in METRICS.items():
+            if metric_path == path:
+                value = result.metrics.get(key)
+                row[column] = None if value is None else round(float(value) * 1e6, 2)
+    return list(rows.values())
+
+
+def markdown(rows: Sequence[dict]) -> str:
+    """Plants down, metrics across, none / nn / model in each cell (um)."""
+    comps = list(COMPENSATORS)
+    head = "| plant | " + " | ".join(f"{c.split('_')[0]} ({' / '.join(comps)})" for c in METRICS) + " |"
+    lines = [head, "|" + " --- |" * (1 + len(METRICS))]
+    by = {(r["plant"], r["compensator"]): r for r in rows}
+    for plant in dict.fromkeys(r["plant"] for r in rows):
+        cells = [" / ".join(_fmt(by[plant, c].get(m)) for c in comps) for m in METRICS]
+        lines.append(f"| {plant} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.0f}" if value >= 100 else f"{value:.1f}"
+
+
+def figure(rows: Sequence[dict], path: Path) -> None:
+    """One panel per metric: the three compensators side by side on every plant."""
+    plants = list(dict.fromkeys(r["plant"] for r in rows))
+    by = {(r["plant"], r["compensator"]): r for r in rows}
+    fig, axes = plt.subplots(len(METRICS), 1, figsize=(10, 8.5), sharex=True)
+    x = np.arange(len(plants))
+    width = 0.8 / len(COMPENSATORS)
+    titles = {"G_um": "circular deviation G (circle)", "spike_um": "largest reversal spike (circle)",
+              "settle_um": "mean step settling error (steps)"}  # fmt: skip
+    for ax, metric in zip(axes, METRICS, strict=True):
+        for j, (comp, colour) in enumerate(zip(COMPENSATORS, ("0.55", "tab:blue", "tab:green"), strict=True)):
+            values = [by[p, comp].get(metric) or np.nan for p in plants]
+            ax.bar(x + (j - 1) * width, values, width, label=comp, color=colour)
+        ax.set_ylabel("um")
+        if metric == "G_um":
+            ax.set_yscale("log")  # a servo mismatch makes G an order larger than friction does
+        ax.set_title(titles[metric], fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(title="compensator (built from nominal Karnopp)", fontsize=8, ncol=3)
+    axes[-1].set_xticks(x, plants, rotation=20)
+    fig.suptitle("Robustness: the paper's compensators on plants they were not built from")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def write(rows: Sequence[dict], out_dir: Path, cases: Sequence[PlantCase] = CASES) -> list[Path]:
+    """robustness.json, robustness.md and robustness.png in ``out_dir``."""
+    described = [{"name": c.name, "about": c.about, "variation": None if c.variation is None else
+                  dataclasses.asdict(c.variation)} for c in cases]  # fmt: skip
+    doc = {"xytable": __version__, "units": "um", "metrics": {k: list(v) for k, v in METRICS.items()},
+           "compensators": {k: getattr(v, "name", v) for k, v in COMPENSATORS.items()}, "cases": described,
+           "rows": list(rows)}  # fmt: skip
+    paths = [out_dir / "robustness.json", out_dir / "robustness.md", out_dir / "robustness.png"]
+    paths[0].write_text(json.dumps(doc, indent=2) + "\n")
+    paths[1].write_text(markdown(rows))
+    figure(rows, paths[2])
+    return paths
