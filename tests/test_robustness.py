@@ -1,0 +1,49 @@
+"""The README's robustness claims, on the default circle and on circles nobody tuned for."""
+
+import pytest
+
+from xytable.batch import RunSpec, run_batch
+from xytable.report.robustness import CASES, COMPENSATORS
+
+BY_NAME = {c.name: c for c in CASES}
+
+
+def deviations(case_names, **path_params):
+    """G in um for each (plant case, compensator) on one circle."""
+    keys, specs = [], []
+    for name in case_names:
+        c = BY_NAME[name]
+        for comp_name, comp in COMPENSATORS.items():
+            keys.append((name, comp_name))
+            specs.append(RunSpec("circle", compensator=comp, friction=c.friction, params=c.params,
+                                 variation=c.variation, path_params=path_params))  # fmt: skip
+    return {k: r.metrics["circular_deviation_m"] * 1e6 for k, r in zip(keys, run_batch(specs), strict=True)}
+
+
+FRICTION_PLANTS = ["karnopp", "lugre", "mujoco-lugre", "friction +20%", "friction -20%", "drift", "ripple"]
+
+
+def test_on_the_default_circle_the_network_is_the_nominal_model_and_helps_least_on_less_friction():
+    g = deviations(FRICTION_PLANTS)
+    cut = {p: 1 - g[p, "nn"] / g[p, "none"] for p in FRICTION_PLANTS}
+    for p in FRICTION_PLANTS:
+        assert g[p, "nn"] == pytest.approx(g[p, "model"], rel=0.05)
+        assert 0.2 < cut[p] < 0.9
+    assert cut["friction -20%"] == min(cut.values())
+    assert cut["friction +20%"] == max(cut.values())
+
+
+@pytest.mark.parametrize(("radius_m", "frequency_hz"), [(0.05, 0.8), (0.02, 1.0)])
+def test_on_faster_circles_it_helps_except_with_less_friction(radius_m, frequency_hz):
+    g = deviations(FRICTION_PLANTS, radius_m=radius_m, frequency_hz=frequency_hz)
+    for p in FRICTION_PLANTS:
+        if p == "friction -20%" and radius_m == 0.02:
+            assert g[p, "nn"] == pytest.approx(g[p, "none"], rel=0.05)  # no help at all
+        else:
+            assert g[p, "nn"] < 0.85 * g[p, "none"]  # drift on the small circle: 230 -> 190 um
+
+
+def test_on_a_slow_circle_it_makes_things_worse_unless_the_friction_is_heavier():
+    g = deviations(FRICTION_PLANTS, radius_m=0.15, frequency_hz=0.2)
+    for p in FRICTION_PLANTS:
+        assert (g[p, "nn"] < g[p, "none"]) == (p == "friction +20%")
