@@ -72,6 +72,7 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--friction-scale", "0"], "scale"),
         (["run", "circle", "--kp-y", "-3"], "kp-y"),
         (["robustness", "--cases", "karnopp,teflon"], "teflon"),
+        (["run", "circle", "--compensator", "nn", "--model-params", "nominal"], "--model-params"),
     ],
 )
 def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, argv, named):
@@ -157,3 +158,19 @@ def test_robustness_writes_its_table_and_figure(tmp_path, capsys):
     # on the plant it was built for, the network cuts G by more than half; the table says so
     assert rows["karnopp", "nn"]["G_um"] < 0.5 * rows["karnopp", "none"]["G_um"]
     assert "| lugre |" in (out / "robustness.md").read_text() and "| lugre |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "x", "y"),
+    [
+        (["--kp", "8"], (8.0, 40.0), (8.0, 40.0)),
+        (["--kp-x", "8", "--kv-y", "50"], (8.0, 40.0), (6.0, 50.0)),
+        (["--kp", "7", "--kp-y", "9"], (7.0, 40.0), (9.0, 40.0)),
+    ],
+)
+def test_gains_per_axis_override_the_shared_ones(argv, x, y):
+    from xytable.cli import build_parser
+    from xytable.cli.plant_options import plant_from
+
+    cx, cy = plant_from(build_parser().parse_args(["run", "circle", *argv])).params.axis_controllers
+    assert (cx.kp_per_s, cx.kv_rad_s) == x and (cy.kp_per_s, cy.kv_rad_s) == y

@@ -142,6 +142,26 @@ def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
     assert np.any(runs[0].trace.u_c != 0.0)
 
 
+def test_training_on_another_law_fits_that_law_and_says_so(tmp_path):
+    """The network can learn a friction the plant does not have: LuGre's curve at 80% of its levels."""
+    path = tmp_path / "w.json"
+    w = load_training().main(["--quick", "--friction=lugre", "--friction_scale=0.8", f"--out={path}"])
+    meta = json.loads(path.read_text())
+    assert meta["friction"]["law"] == "lugre" and meta["friction"]["static_n"] == pytest.approx(0.8 * 3.8)
+    assert meta["fit"]["static_force_n"] == pytest.approx(0.8 * 3.8)
+    scaled = xytable.FRICTION_LAWS.get("lugre").scaled(0.8)
+    v = np.array([[0.2] * 5, [-0.1] * 5])
+    assert_allclose(w.forward(v), scaled.steady_state(v[:, 0], scaled.params), atol=0.4)  # quick: a rough fit
+    nominal = fit_report(w)["rms_slip_error_n"]
+    assert fit_report(w, friction=scaled)["rms_slip_error_n"] < nominal  # closer to what it learned
+
+
+def test_training_refuses_an_unknown_law(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--quick", "--friction=teflon"])
+    assert exc.value.code == 2 and "teflon" in capsys.readouterr().err
+
+
 def test_weights_round_trip(tmp_path):
     w = load_weights()
     w.save(tmp_path / "w.json")

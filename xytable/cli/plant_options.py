@@ -99,15 +99,16 @@ def _with_params(law: FrictionLaw, items: list[str], option: str) -> FrictionLaw
 
 
 def gains_from(args: argparse.Namespace) -> Params:
-    both = {field: getattr(args, short) for short, field, _ in GAINS if getattr(args, short) is not None}
-    params = Params().with_changes(controller=both)
-    x = {field: getattr(args, f"{short}_x") for short, field, _ in GAINS if getattr(args, f"{short}_x") is not None}
-    y = {field: getattr(args, f"{short}_y") for short, field, _ in GAINS if getattr(args, f"{short}_y") is not None}
-    y = {**both, **y} if y else {}
-    params = params.with_changes(controller={**both, **x}) if x else params
-    if y:
-        params = params.with_changes(controller_y=y)
-    return params
+    """Both axes' gains from --kp/--kv/--ti, each overridden per axis by --kp-x, --kp-y, ..."""
+    base = Params().controller
+
+    def given(suffix: str) -> dict[str, float]:
+        return {f: getattr(args, s + suffix) for s, f, _ in GAINS if getattr(args, s + suffix) is not None}
+
+    both = given("")
+    x = dataclasses.replace(base, **{**both, **given("_x")})
+    y = dataclasses.replace(base, **{**both, **given("_y")})
+    return Params(controller=x, controller_y=None if y == x else y)
 
 
 def plant_from(args: argparse.Namespace) -> Plant:
@@ -132,4 +133,6 @@ def compensator_for(name: str, args: argparse.Namespace) -> Any:
     """The compensator by name, or with --model-params nominal the model law with Table 1's parameters."""
     if name not in COMPENSATORS:
         raise UsageError(f"unknown compensator {name!r}: choose one of {', '.join(COMPENSATORS.names())}")
+    if args.model_params != "plant" and name != "model":
+        raise UsageError(f"--model-params applies to the model compensator, not {name}")
     return MODEL if name == "model" and args.model_params == "nominal" else name
