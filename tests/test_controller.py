@@ -19,17 +19,23 @@ LIMIT = Params().force_limit_n
 
 def axis(**kw):
     """One axis' servo gains and converters, as the step hands them to the kernels; mass 10 kg."""
-    return servo_constants(servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT), 0)
+    words = servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT, screw_lead_m=0.02)
+    return servo_constants(words, 0)
+
+
+def read(x, v, s, ctx=None):
+    """One reading of the sensors ``s`` (a context of the axis' servo words for the encoder's state)."""
+    return measure(ctx if ctx is not None else [0.0] * 40, 0, x, v, s)
 
 
 def test_converters_have_4096_levels_and_saturate():
     _, s = axis()
     xs = np.linspace(-1.0, 1.0, 200001)
-    codes = {round(measure(x, 0.0, s)[0] / 0.25e-3) for x in xs}
+    codes = {round(read(x, 0.0, s)[0] / 0.25e-3) for x in xs}
     assert len(codes) == 4096
     assert min(codes) == -2048 and max(codes) == 2047
-    assert measure(10.0, 100.0, s) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
-    assert measure(-10.0, -100.0, s) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
+    assert read(10.0, 100.0, s) == (pytest.approx(2047 * 0.25e-3), pytest.approx(2047 * 0.01))
+    assert read(-10.0, -100.0, s) == (pytest.approx(-2048 * 0.25e-3), pytest.approx(-2048 * 0.01))
     assert ControllerParams().position_range_m == pytest.approx((-0.512, 0.51175))
 
 
@@ -38,36 +44,62 @@ def test_training_data_quantizes_like_the_loop():
     v = np.random.default_rng(1).uniform(-25.0, 25.0, 5000)
     v[:4] = [0.005, -0.005, 0.015, 1e-9]  # exact half levels and near zero
     _, s = axis()
-    assert_array_equal(nn_data.quantize(v, c), [measure(0.0, x, s)[1] for x in v])
+    assert_array_equal(nn_data.quantize(v, c), [read(0.0, x, s)[1] for x in v])
 
 
 def test_pi_law_by_hand():
-    g, _ = axis(quantize=False)
-    u_r, u, integral = servo_law(1e-3, 0.0, 0.0, 0.0, 0.0, g)
+    g, _ = axis(sensors="ideal")
+    u_r, u, integral = servo_law(1e-3, 0.0, 0.0, 0.0, 0.0, 0.0, g)
     ev = 6.0 * 1e-3
     assert u == u_r == pytest.approx(10.0 * 40.0 * (ev + ev * 250e-6 / 0.04))
     assert integral == pytest.approx(ev * 250e-6)
 
 
 def test_saturation_stops_the_integrator():
-    g, _ = axis(quantize=False)
+    g, _ = axis(sensors="ideal")
     integral = 0.0
     for _ in range(100):
-        _, u, integral = servo_law(0.1, 0.0, 0.0, 0.0, integral, g)
+        _, u, integral = servo_law(0.1, 0.0, 0.0, 0.0, 0.0, integral, g)
     assert u == pytest.approx(LIMIT)
     assert integral == 0.0
     # ... but it integrates again once the error would pull the force back out of the limit
-    _, u, integral = servo_law(-0.1, 0.0, 0.0, 0.0, integral, g)
+    _, u, integral = servo_law(-0.1, 0.0, 0.0, 0.0, 0.0, integral, g)
     assert u == -LIMIT and integral == 0.0
-    _, u, integral = servo_law(0.0, 0.0, 0.01, 200.0, 0.0, g)  # compensator pushes + past the limit
+    _, u, integral = servo_law(0.0, 0.0, 0.0, 0.01, 200.0, 0.0, g)  # compensator pushes + past the limit
     assert u == LIMIT and integral < 0.0
 
 
 def test_measure_quantizes_both_converters_or_neither():
-    (_, on), (_, off) = axis(), axis(quantize=False)
-    assert measure(0.12e-3, 0.0149, on) == (0.0, 0.01)
-    assert measure(0.13e-3, -0.0151, on) == (pytest.approx(0.25e-3), -0.02)
-    assert measure(0.12e-3, 0.0149, off) == (0.12e-3, 0.0149)
+    (_, on), (_, off) = axis(), axis(sensors="ideal")
+    assert read(0.12e-3, 0.0149, on) == (0.0, 0.01)
+    assert read(0.13e-3, -0.0151, on) == (pytest.approx(0.25e-3), -0.02)
+    assert read(0.12e-3, 0.0149, off) == (0.12e-3, 0.0149)
+
+
+def test_the_encoder_counts_the_screw_and_differences_over_a_sample():
+    """2^20 counts on a 20 mm lead: 19.07 nm steps; velocity is the difference of two readings over 250 us."""
+    _, enc = axis(sensors="encoder")
+    step = 0.02 / 2**20
+    ctx = [0.0] * 40
+    assert read(1e-3, 0.1, enc, ctx) == (pytest.approx(round(1e-3 / step) * step, abs=1e-15), 0.0)  # primes
+    _, v1 = read(1e-3 + 25e-6, 0.1, enc, ctx)  # 0.1 m/s for one sample: 25 um
+    assert v1 == pytest.approx(0.1, abs=step / 250e-6)
+    _, filt = axis(sensors="encoder", velocity_filter_s=1e-3)
+    ctx = [0.0] * 40
+    read(0.0, 0.0, filt, ctx)
+    _, v = read(25e-6, 0.1, filt, ctx)
+    assert v == pytest.approx((1 - math.exp(-0.25)) * 0.1, rel=1e-3)  # one sample of a 1 ms filter
+
+
+def test_velocity_feedforward_adds_the_reference_velocity():
+    g, _ = axis(sensors="ideal", velocity_ff=0.5)
+    u_r, _, _ = servo_law(0.0, 0.2, 0.0, 0.0, 0.0, 0.0, g)
+    assert u_r == pytest.approx(10.0 * 40.0 * 0.1 * (1 + 250e-6 / 0.04))
+
+
+def test_unknown_sensors_are_refused_with_the_choices():
+    with pytest.raises(ValueError, match="paper, encoder, ideal"):
+        ControllerParams(sensors="laser")
 
 
 @dataclass(frozen=True)
@@ -84,7 +116,7 @@ class Jump(Path):
 
 
 def test_hold_delays_the_command_by_exactly_one_sample():
-    p = Params().with_changes(controller={"quantize": False})
+    p = Params().with_changes(controller={"sensors": "ideal"})
     tr = xytable.run(Jump(), plant="analytic", params=p, duration_s=4 * 250e-6, metrics=False).trace
     assert tr.u_r[0, 0] == 0.0 and tr.u_r[1, 0] > 0.0  # computed at sample 1 ...
     assert tr.force[1, 0] == 0.0  # ... not applied during sample 1 ...
@@ -115,7 +147,7 @@ def test_margins_hold_on_the_simulated_loop(gains):
     The velocity loop's open-loop response is v_meas / e_v, with e_v = Kp (x_ref - x_meas) - v_meas the
     error its PI law acts on; a small circle at the crossover frequency excites it on the frictionless plant.
     """
-    p = Params().with_changes(controller={"quantize": False, **gains}, friction=FRICTIONLESS)
+    p = Params().with_changes(controller={"sensors": "ideal", **gains}, friction=FRICTIONLESS)
     m = cascade_margins(p)
     w = m["crossover_rad_s"]
     period = 2 * math.pi / w

@@ -43,7 +43,7 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
 
 
 def test_engines_agree_unquantized_and_with_other_gains():
-    p = Params().with_changes(controller={"quantize": False, "kp_per_s": 15.0, "ti_s": 0.02})
+    p = Params().with_changes(controller={"sensors": "ideal", "kp_per_s": 15.0, "ti_s": 0.02})
     a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p) for e in ("fast", "python"))
     assert_array_equal(a.trace.pos, b.trace.pos)
     assert a.trace.vel_meas[100, 0] != round(a.trace.vel_meas[100, 0], 2)  # really unquantized

@@ -42,7 +42,7 @@ def test_following_error_on_a_circle_matches_the_linear_cascade(radius_m, freque
     at 1 Hz (14.46 against 14.27 mm on R = 20 mm) and 0.7% at 0.5 Hz: the PI loop's own dynamics are
     not negligible there, so it is checked to 2% and the full cascade to 0.2%.
     """
-    p = Params().with_changes(controller={"quantize": False}, friction=FRICTIONLESS)
+    p = Params().with_changes(controller={"sensors": "ideal"}, friction=FRICTIONLESS)
     r = xytable.run("circle", params=p, radius_m=radius_m, frequency_hz=frequency_hz)
     w, kp = 2 * math.pi * frequency_hz, p.controller.kp_per_s
     steady = r.trace.t >= 1.0 / frequency_hz

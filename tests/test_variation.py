@@ -117,7 +117,7 @@ def cascade_position_gain(w, c):
 def test_per_axis_gains_make_the_circle_an_ellipse_of_the_linear_cascades_axes():
     """Kp 6 on X and 12 on Y, no friction, ideal sensors: each axis follows R |X/X_ref| of its own loop."""
     frictionless = {k: 1e-9 for k in ("static_pos_n", "static_neg_n", "drop_pos_n", "drop_neg_n", "alpha_m_s")}
-    p = Params().with_changes(controller={"quantize": False}, friction=frictionless)
+    p = Params().with_changes(controller={"sensors": "ideal"}, friction=frictionless)
     p = p.with_changes(controller_y={"kp_per_s": 12.0})
     assert p.axis_controllers[0].kp_per_s == 6.0 and p.axis_controllers[1].kp_per_s == 12.0
     r = xytable.run("circle", params=p, radius_m=0.02, frequency_hz=1.0, duration_s=4.0)

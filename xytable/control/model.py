@@ -8,6 +8,8 @@ plant's.
 
 from __future__ import annotations
 
+from typing import Any
+
 from xytable.core.law import CompensatorLaw, Words
 from xytable.core.signals import V_MEAS
 from xytable.physics.karnopp import slip_force
@@ -19,10 +21,18 @@ def model_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     return slip_force(ctx, p, ctx[sig + V_MEAS])
 
 
+def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
+    """By name the oracle: the plant's own slip-law parameters, where its law has them."""
+    if isinstance(run.plant_friction.params, FrictionParams):
+        return law.with_params(run.plant_friction.params)  # type: ignore[return-value]
+    return law
+
+
 MODEL = CompensatorLaw(
     name="model",
     kernel=model_compensation,
     params=FrictionParams(),
     doc="the slip law at the measured velocity (an oracle with the plant's parameters)",
     reads=("v_meas",),
+    for_run=for_run,
 )

@@ -2,7 +2,7 @@
 
 Per sample (250 us):
 
-    x_m = Q_pos(x),  v_m = Q_vel(v)               12-bit converters
+    x_m = Q_pos(x),  v_m = Q_vel(v)               12-bit converters (or an encoder, or ideal)
     v_ref = Kp (x_d - x_m)                        P position loop, Eq. 11
     u_r = M Kv [(v_ref - v_m) + (1/Ti) integral (v_ref - v_m) dt]     PI velocity loop, Eq. 12
     u = sat(u_r + u_c)                            Eq. 10, amplifier limit
@@ -15,6 +15,8 @@ once per run (:func:`servo_constants`) and handed to the kernels as tuples.
 
 from __future__ import annotations
 
+import math
+
 from xytable.core.law import Block, Words
 from xytable.physics.params import ControllerParams
 
@@ -23,68 +25,102 @@ SERVO_WORDS = Block(
     "gain_n_s_per_m",  # M * Kv: velocity error to force
     "ti_s",  # integral time
     "sample_s",
+    "velocity_ff",  # velocity feedforward gain, 0..1
     "force_limit_n",  # amplifier limit at the carriage
     "position_resolution_m",
     "velocity_resolution_m_s",
     "code_lo",  # lowest converter code, -2**(bits-1)
     "code_hi",  # highest, 2**(bits-1) - 1
-    "quantize",  # 0: ideal sensors
+    "sensor",  # SENSOR_IDEAL, SENSOR_PAPER or SENSOR_ENCODER
+    "encoder_step_m",  # lead / counts per revolution
+    "velocity_alpha",  # the encoder velocity filter's coefficient, 1 - exp(-T / tau); 1: no filter
     "integral_m",  # state: the integral of the velocity error
+    "encoder_last_m",  # state: the encoder's previous reading
+    "encoder_velocity_m_s",  # state: the filtered encoder velocity
+    "encoder_primed",  # state: 1 once the encoder has a previous reading
 )
-KP, GAIN, TI, SAMPLE, FORCE_LIMIT, RES_X, RES_V, CODE_LO, CODE_HI, QUANTIZE, INTEGRAL = SERVO_WORDS
+(
+    KP, GAIN, TI, SAMPLE, VEL_FF, FORCE_LIMIT, RES_X, RES_V, CODE_LO, CODE_HI, SENSOR, ENC_STEP, VEL_ALPHA,
+    INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED,
+) = SERVO_WORDS  # fmt: skip
+SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
+SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
 
 
-def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float) -> list[float]:
-    """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral at rest."""
+def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, screw_lead_m: float) -> list[float]:
+    """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest."""
     half = 2 ** (c.adc_bits - 1)
+    alpha = 1.0 - math.exp(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     return [
         c.kp_per_s,
         mass_kg * c.kv_rad_s,
         c.ti_s,
         c.sample_s,
+        c.velocity_ff,
         force_limit_n,
         c.position_resolution_m,
         c.velocity_resolution_m_s,
         -half,
         half - 1,
-        1.0 if c.quantize else 0.0,
+        SENSOR_CODES[c.sensors],
+        screw_lead_m / c.encoder_counts_per_rev,
+        alpha,
+        0.0,
+        0.0,
+        0.0,
         0.0,
     ]
 
 
-Gains = tuple[float, float, float, float, float]  # kp, M*Kv, Ti, sample, force limit: the words' order
-Converters = tuple[float, float, float, float, float]  # resolutions, end codes, quantize: the words' order
+Gains = tuple[float, float, float, float, float, float]  # kp, M*Kv, Ti, sample, velocity ff, force limit
+Converters = tuple[float, float, float, float, float, float, float, float]  # see servo_constants
 
 
 def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
     """The servo's constant words of axis ``a``, read once per run into two tuples for the kernels below."""
-    gains = (ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + FORCE_LIMIT])
-    converters = (ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + QUANTIZE])
+    gains = (ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
+    dt = ctx[a + SAMPLE]  # 0 on an open-loop axis, which has no servo
+    converters = (ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
+                  ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0)  # fmt: skip
     return gains, converters
 
 
-def measure(x: float, v: float, converters: Converters) -> tuple[float, float]:
-    """Kernel: what the converters read for position ``x`` (m) and velocity ``v`` (m/s).
+def measure(ctx: Words, a: int, x: float, v: float, converters: Converters) -> tuple[float, float]:
+    """Kernel: what axis ``a``'s sensors read for position ``x`` (m) and velocity ``v`` (m/s).
 
-    Each is a mid-tread converter: it rounds to the nearest level and
-    saturates at the end codes.  Written out for both rather than as a helper
-    called twice, and with ``// 1.0`` for the floor: this runs every 250 us,
-    where a call costs more than the arithmetic.
+    ``paper``: two mid-tread converters that round to the nearest level and
+    saturate at the end codes (written out for both, with ``// 1.0`` for the
+    floor: this runs every 250 us, where a call costs more than the
+    arithmetic).  ``encoder``: the position rounded to the encoder's step,
+    the velocity its difference over one sample through the first-order
+    filter (0 at the first sample: the axis starts at rest).
     """
-    rp, rv, lo, hi, quantize = converters
-    if quantize == 0.0:
+    rp, rv, lo, hi, sensor, step, alpha, inv_dt = converters
+    if sensor == SENSOR_PAPER:
+        cx = (x / rp + 0.5) // 1.0
+        cv = (v / rv + 0.5) // 1.0
+        return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
+    if sensor == SENSOR_IDEAL:
         return x, v
-    cx = (x / rp + 0.5) // 1.0
-    cv = (v / rv + 0.5) // 1.0
-    return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
+    xm = ((x / step + 0.5) // 1.0) * step
+    if ctx[a + ENC_PRIMED] == 0.0:
+        ctx[a + ENC_PRIMED] = 1.0
+        vm = 0.0
+    else:
+        vm = ctx[a + ENC_VEL] + alpha * ((xm - ctx[a + ENC_LAST]) * inv_dt - ctx[a + ENC_VEL])
+    ctx[a + ENC_LAST], ctx[a + ENC_VEL] = xm, vm
+    return xm, vm
 
 
 def servo_law(
-    x_ref: float, x_meas: float, v_meas: float, u_c: float, integral: float, gains: Gains
+    x_ref: float, v_ref: float, x_meas: float, v_meas: float, u_c: float, integral: float, gains: Gains
 ) -> tuple[float, float, float]:
-    """Kernel: Eqs. 10-12 for one sample; returns (u_r, u, the new integral of the velocity error in m)."""
-    kp, gain, ti, dt, lim = gains
-    ev = kp * (x_ref - x_meas) - v_meas
+    """Kernel: Eqs. 10-12 for one sample; returns (u_r, u, the new integral of the velocity error in m).
+
+    ``v_ref`` is the reference velocity, fed forward with the gain ``velocity_ff`` (0 in the paper).
+    """
+    kp, gain, ti, dt, kff, lim = gains
+    ev = kp * (x_ref - x_meas) + kff * v_ref - v_meas
     de = ev * dt
     u_r = gain * (ev + (integral + de) / ti)
     u = u_r + u_c

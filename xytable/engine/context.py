@@ -9,6 +9,7 @@ engine's dispatchers.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -90,10 +91,11 @@ def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
     return [float(kernel_id(kind, law.kernel)), *law.param_words()], law.state_words()
 
 
-def _axis_words(axis: AxisSetup, at: int) -> list[float]:
+def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float) -> list[float]:
     """The axis block starting at context word ``at``."""
     if axis.controller is not None:
-        servo = servo_words(axis.controller, mass_kg=axis.servo_mass_kg, force_limit_n=axis.force_limit_n)
+        servo = servo_words(axis.controller, mass_kg=axis.servo_mass_kg, force_limit_n=axis.force_limit_n,
+                            screw_lead_m=screw_lead_m)  # fmt: skip
     else:
         servo = [0.0] * len(SERVO_WORDS)
     fp, fs = _law_block(FRICTION, axis.friction)
@@ -131,8 +133,9 @@ def pack(
         inp.flags.writeable = False  # as a shared reference is: one type for the compiled twin
     header = [0.0] * len(L.HEADER)
     ax = len(header)
-    x_words = _axis_words(axes[0], ax)
-    y_words = _axis_words(axes[1], ax + len(x_words))
+    lead = 2.0 * math.pi / gear_rad_per_m  # the encoder sits on the screw
+    x_words = _axis_words(axes[0], ax, lead)
+    y_words = _axis_words(axes[1], ax + len(x_words), lead)
     ctx = np.array(header + x_words + y_words)
     rec = np.empty((n, L.ROW_WIDTH))  # its pages are touched by the step; finish() fills what it did not reach
     ctx[L.SIZE], ctx[L.N_STEPS], ctx[L.N_SAMPLES], ctx[L.SUBSTEPS] = ctx.size, n * substeps, n, substeps

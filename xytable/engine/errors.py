@@ -29,4 +29,10 @@ def status_error(ctx: np.ndarray) -> DivergenceError | None:
             f"the loop diverged: the amplifier has been saturated for {int(ctx[L.SATURATED])} samples in a row "
             f"(sample {int(ctx[L.STATUS_AT])}); the gains kp/kv/ti make the cascade unstable"
         )
+    if status == L.STATUS_COMPENSATOR:
+        return DivergenceError(
+            f"the compensator's output became non-finite at sample {int(ctx[L.STATUS_AT])} "
+            f"(t = {ctx[L.STATUS_AT] * ctx[L.T_STEP] * ctx[L.SUBSTEPS]:.4f} s): a learning compensator's weights "
+            "diverged; lower its learning rate"
+        )
     return None

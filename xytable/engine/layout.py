@@ -37,7 +37,7 @@ HEADER = Block(
     CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
     SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y, ROWS,
 ) = HEADER  # fmt: skip
-STATUS_TRAVEL, STATUS_SATURATED = 1.0, 2.0  # STATUS: 0 while the run is fine
+STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR = 1.0, 2.0, 3.0  # STATUS: 0 while the run is fine
 
 # After the servo's words: the axis' mass and where its law blocks start;
 # then its signal block.  The command held for the next sample and its parts

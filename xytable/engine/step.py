@@ -85,6 +85,7 @@ from xytable.engine.layout import (
     SIG,
     STATUS,
     STATUS_AT,
+    STATUS_COMPENSATOR,
     STATUS_Q_X,
     STATUS_Q_Y,
     STATUS_SATURATED,
@@ -119,8 +120,8 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     ax, _, _, cpx, csx, ay, _, _, cpy, csy, _, _, (gains0, conv0), (gains1, conv1) = lay
     gx, gy = ax + SIG, ay + SIG
     col = k * IN_WIDTH
-    xm0, vm0 = measure(q0, v0, conv0)
-    xm1, vm1 = measure(q1, v1, conv1)
+    xm0, vm0 = measure(ctx, ax, q0, v0, conv0)
+    xm1, vm1 = measure(ctx, ay, q1, v1, conv1)
     ctx[gx + X_MEAS], ctx[gx + V_MEAS], ctx[gy + X_MEAS], ctx[gy + V_MEAS] = xm0, vm0, xm1, vm1
     if ctx[ALL_SIGNALS] != 0.0:
         ctx[gx + X_REF], ctx[gx + V_REF], ctx[gx + A_REF] = inp[col + IN_X], inp[col + IN_VX], inp[col + IN_AX]
@@ -129,8 +130,13 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
         ctx[gx + K] = ctx[gy + K] = k + 0.0
     uc0 = compensate_x(ctx, cpx, csx, gx)
     uc1 = compensate_y(ctx, cpy, csy, gy)
-    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], xm0, vm0, uc0, ctx[ax + INTEGRAL], gains0)
-    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], xm1, vm1, uc1, ctx[ay + INTEGRAL], gains1)
+    if not (-INF < uc0 + uc1 < INF):  # NaN fails too: a learning law diverged; stop before it reaches the plant
+        ctx[STATUS], ctx[STATUS_AT] = STATUS_COMPENSATOR, k + 0.0
+        uc0 = uc1 = 0.0
+    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], inp[col + IN_VX], xm0, vm0, uc0, ctx[ax + INTEGRAL],
+                                            gains0)  # fmt: skip
+    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], inp[col + IN_VY], xm1, vm1, uc1, ctx[ay + INTEGRAL],
+                                            gains1)  # fmt: skip
     ctx[ax + HELD], ctx[ax + U_R], ctx[ax + U_C] = u0, ur0, uc0
     ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1

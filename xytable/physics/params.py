@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from xytable.core.law import PositiveFields
+from xytable.core.law import PositiveFields, check_number
 
 
 @dataclass(frozen=True)
@@ -85,8 +85,11 @@ class FrictionParams(PositiveFields):
             raise ValueError("friction drop dF must not exceed the static level Fs (Coulomb level would change sign)")
 
 
+SENSORS = ("paper", "encoder", "ideal")
+
+
 @dataclass(frozen=True)
-class ControllerParams(PositiveFields):
+class ControllerParams:
     """P position / PI velocity cascade (Eqs. 10-12) and its sampled sensors."""
 
     kp_per_s: float = 6.0  # position-loop gain
@@ -96,12 +99,32 @@ class ControllerParams(PositiveFields):
     position_resolution_m: float = 0.25e-3
     velocity_resolution_m_s: float = 0.01
     adc_bits: int = 12
-    quantize: bool = True  # False: ideal sensors (used by compare-plants)
+    # What the servo reads (see xytable.control.servo.measure):
+    #   paper:   the 12-bit converters above, position and velocity each quantized;
+    #   encoder: a rotary encoder on the screw, position quantized to lead / counts (19 nm at 2^20 counts on
+    #            20 mm), velocity the position difference over a sample through a first-order filter;
+    #   ideal:   the true state.
+    sensors: str = "paper"
+    encoder_counts_per_rev: int = 1 << 20
+    velocity_filter_s: float = 0.0  # encoder velocity filter time constant; 0: the raw difference
+    # Velocity feedforward (the CNC standard, 0 to 1): v_ref = Kp (x_d - x_m) + kff dx_d/dt.  0 in the paper.
+    velocity_ff: float = 0.0
 
     def __post_init__(self) -> None:
-        super().__post_init__()
+        for f in fields(self):
+            if f.name not in ("sensors", "velocity_filter_s", "velocity_ff"):
+                check_number(type(self).__name__, f.name, getattr(self, f.name), positive=True, allow_zero=False)
+        check_number("ControllerParams", "velocity_filter_s", self.velocity_filter_s, positive=True)
+        check_number("ControllerParams", "velocity_ff", self.velocity_ff)
         if isinstance(self.adc_bits, bool) or not isinstance(self.adc_bits, int) or not 2 <= self.adc_bits <= 32:
             raise ValueError(f"ControllerParams.adc_bits must be an integer in 2..32, got {self.adc_bits!r}")
+        counts = self.encoder_counts_per_rev
+        if isinstance(counts, bool) or not isinstance(counts, int) or not 1 <= counts <= 1 << 40:
+            raise ValueError(f"ControllerParams.encoder_counts_per_rev must be an integer in 1..2^40, got {counts!r}")
+        if self.sensors not in SENSORS:
+            raise ValueError(f"unknown sensors {self.sensors!r}: choose one of {', '.join(SENSORS)}")
+        if not 0.0 <= self.velocity_ff <= 1.0:
+            raise ValueError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")
 
     @property
     def position_range_m(self) -> tuple[float, float]:
@@ -130,7 +153,8 @@ class TableParams(PositiveFields):
         return 2.0 * math.pi / self.screw_lead_m
 
 
-SERVO_GAINS = ("kp_per_s", "kv_rad_s", "ti_s")  # what may differ between the axes; the clock and sensors may not
+SERVO_GAINS = ("kp_per_s", "kv_rad_s", "ti_s")
+PER_AXIS = (*SERVO_GAINS, "velocity_ff")  # what may differ between the axes; the clock and sensors may not
 
 
 @dataclass(frozen=True)
@@ -152,11 +176,11 @@ class Params:
         if y is None:
             return
         for f in fields(ControllerParams):
-            if f.name not in SERVO_GAINS and getattr(y, f.name) != getattr(self.controller, f.name):
+            if f.name not in PER_AXIS and getattr(y, f.name) != getattr(self.controller, f.name):
                 raise ValueError(
                     f"controller_y.{f.name} = {getattr(y, f.name)!r} differs from the X axis' "
                     f"{getattr(self.controller, f.name)!r}: the axes share one sample clock and one kind of "
-                    f"converter; only {', '.join(SERVO_GAINS)} may differ"
+                    f"converter; only {', '.join(PER_AXIS)} may differ"
                 )
 
     @property

@@ -12,7 +12,7 @@ import numpy as np
 from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.control.compensators import COMPENSATORS
-from xytable.control.model import MODEL
+from xytable.control.compose import compose
 from xytable.control.nn import network_law
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw, check_number, resolve
@@ -24,7 +24,7 @@ from xytable.engine.trace import Trace
 from xytable.paths import Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import FrictionParams, Params
+from xytable.physics.params import Params
 from xytable.physics.variation import Variation
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
@@ -99,25 +99,57 @@ def plant_friction(
     return variation.apply(laws)
 
 
-def compensator_laws(
-    compensator: PerAxis, friction: tuple[FrictionLaw, FrictionLaw], weights: NNWeights | None
-) -> tuple[CompensatorLaw, CompensatorLaw]:
-    """The compensator per axis.
+@dataclass(frozen=True)
+class LawRun:
+    """What a law chosen by name may adapt to (``CompensatorLaw.for_run``)."""
 
-    ``"model"`` by name is the oracle: the slip law with the plant's own parameters; on a plant whose law
-    has no slip-law parameters it is the paper's slip law (a model, no longer an oracle).
+    params: Params
+    axis: int
+    plant_friction: FrictionLaw
+    path: Path | None
+
+
+def compensator_laws(
+    compensator: PerAxis,
+    friction: tuple[FrictionLaw, FrictionLaw],
+    weights: NNWeights | None,
+    params: Params | None = None,
+    path: Path | None = None,
+) -> tuple[CompensatorLaw, CompensatorLaw]:
+    """The compensator per axis: names (``a+b`` for a sum), law objects, or an (X, Y) pair of them.
+
+    A law given by name adapts itself to the run (its ``for_run``): ``model``
+    takes the plant's own Karnopp parameters (the oracle; on a plant whose law
+    has none, the paper's slip law, a model no longer an oracle), the laws that
+    predict through the servo take its gains, ``repetitive`` the path's period.
     """
+    params = params or Params()
     out = []
-    for value, plant_law in zip(_pair(compensator), friction, strict=True):
-        law = resolve(COMPENSATORS, value, CompensatorLaw)
-        if isinstance(value, str) and value == "nn" and weights is not None:
-            law = network_law(weights)
-        elif isinstance(value, str) and law is MODEL and isinstance(plant_law.params, FrictionParams):
-            law = MODEL.with_params(plant_law.params)
+    for axis, (value, plant_law) in enumerate(zip(_pair(compensator), friction, strict=True)):
+        run = LawRun(params=params, axis=axis, plant_friction=plant_law, path=path)
+        if isinstance(value, str):
+            parts = [_by_name(name, run, weights) for name in value.split("+")]
+            law = parts[0]
+            for part in parts[1:]:
+                law = compose(law, part)
+        else:
+            law = resolve(COMPENSATORS, value, CompensatorLaw)
         out.append(law)
-    if weights is not None and not any(c.name == "nn" for c in out):
-        raise ValueError("weights apply to the nn compensator only")
+    names = [n for c in out for n in c.name.split("+")]
+    if weights is not None and "nn" not in names and "nn-online" not in names:
+        raise ValueError("weights apply to the nn and nn-online compensators only")
     return out[0], out[1]
+
+
+def _by_name(name: str, run: LawRun, weights: NNWeights | None) -> CompensatorLaw:
+    law = COMPENSATORS.get(name.strip())
+    if weights is not None and law.name == "nn":
+        law = network_law(weights)
+    if weights is not None and law.name == "nn-online":
+        law = law.with_params(initial=weights)
+    if law.for_run is not None:
+        law = law.for_run(law, run)
+    return law
 
 
 def law_name(laws: tuple[Any, Any]) -> str:
@@ -218,7 +250,7 @@ def run(
     n = _n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s)
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
-    comp = compensator_laws(compensator, fric, weights)
+    comp = compensator_laws(compensator, fric, weights, params, traj)
     setup = servo_setup(plant_obj, traj, n, fric, comp, variation)
     if between is None:
         plant_obj.run(setup, traj.start_m)

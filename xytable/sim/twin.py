@@ -22,7 +22,7 @@ def compare_plants(*, duration_s: float = 2.0, fine_substeps: int = 25, params: 
     compiled twin against the compiled MuJoCo engine, on the paper's
     quantized loop with the network, every path.
     """
-    params = (params or Params()).with_changes(controller={"quantize": False})
+    params = (params or Params()).with_changes(controller={"sensors": "ideal"})
     fine = AnalyticPlant(params, fine_substeps=fine_substeps)  # refuses a bad count before anything runs
     kw = {"compensator": "none", "duration_s": duration_s, "params": params, "metrics": False}
     mj = run("circle", plant=MujocoPlant(params), **kw).trace

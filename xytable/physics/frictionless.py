@@ -1,0 +1,28 @@
+"""No friction at all: the plant of the sensors' floor, which no compensator can beat."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from xytable.core.law import FrictionLaw, Words
+
+
+@dataclass(frozen=True)
+class NoFriction:
+    """This law has no parameters."""
+
+
+def no_friction(ctx: Words, p: int, s: int, v: float, f_applied: float, x: float, mass_kg: float, dt_s: float) -> float:
+    """Kernel: zero."""
+    return 0.0
+
+
+FRICTIONLESS = FrictionLaw(
+    name="frictionless",
+    kernel=no_friction,
+    params=NoFriction(),
+    doc="no friction: the floor of a comparison, what the loop and its sensors do on their own",
+    steady_state=lambda v, _p: np.zeros_like(np.asarray(v, dtype=float)),
+)

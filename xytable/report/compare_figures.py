@@ -1,0 +1,114 @@
+"""The figures of ``xytable compare``: bars against the floor, a polar overlay, learning curves, a feed sweep."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from xytable.analysis.metrics import fit_circle, polar, steady_revolutions
+from xytable.report.compare import FLOOR, LEARNING
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def bars(doc: dict[str, Any], path: Path) -> Path:
+    """Each metric that applies, one bar per compensator, the floor as a dashed line."""
+    rows = [r for r in doc["rows"] if r["compensator"] != FLOOR]
+    floor = next(r for r in doc["rows"] if r["compensator"] == FLOOR)
+    keys = [k for k in ("G_m", "spike_m", "settle_m") if floor.get(k) is not None]
+    titles = {"G_m": "circular deviation G", "spike_m": "largest reversal spike", "settle_m": "mean settling error"}
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.2), squeeze=False)
+    for ax, key in zip(axes[0], keys, strict=True):
+        names = [r["compensator"] for r in rows]
+        values = [(r[key] or np.nan) * 1e6 for r in rows]
+        colours = [
+            "0.55" if n == "none" else "tab:green" if r["oracle"] else "tab:blue"
+            for n, r in zip(names, rows, strict=True)
+        ]
+        ax.bar(range(len(rows)), values, color=colours)
+        ax.axhline(floor[key] * 1e6, ls="--", color="k", lw=1, label=f"floor {floor[key] * 1e6:.1f} µm")
+        ax.set_xticks(range(len(rows)), names, rotation=35, ha="right", fontsize=8)
+        ax.set_ylabel("µm")
+        ax.set_title(titles[key], fontsize=10)
+        ax.legend(fontsize=8)
+    s = doc["setting"]
+    fig.suptitle(f"{s['path']['name']}, {s['sensors']} sensors, {s['friction']} plant (green: oracle)", fontsize=10)
+    return _save(fig, path)
+
+
+def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
+    """The radial error of the last revolutions about each run's own centre, magnified, one line each."""
+    fig = plt.figure(figsize=(6.5, 6.5))
+    ax = fig.add_subplot(projection="polar")
+    curves = []
+    for name, result in doc["_results"].items():
+        tr, p = result.trace, result.path
+        sel = steady_revolutions(tr.t, p.period_s, settle_s=p.run_in_s)
+        theta, r = polar(tr.pos[sel], fit_circle(tr.pos[sel])[:2])
+        curves.append((name, theta, (r - r.mean()) * 1e6))
+    span = max(float(np.max(np.abs(c[2]))) for c in curves) or 1.0
+    ring = next(
+        m * 10 ** math.floor(math.log10(span)) for m in (1, 2, 5, 10) if m * 10 ** math.floor(math.log10(span)) >= span
+    )
+    for i, (name, theta, err) in enumerate(curves):
+        o = np.argsort(theta)
+        style = {"ls": "--", "color": "k"} if name == FLOOR else {"color": f"C{i}"}
+        ax.plot(np.radians(theta[o]), 2 * ring + err[o], lw=1, label=name, **style)
+    ax.set_rlim(0, 3 * ring)
+    ax.set_rticks([ring, 2 * ring, 3 * ring])
+    ax.set_yticklabels([f"-{ring:g} µm", "mean", f"+{ring:g} µm"], fontsize=7)
+    ax.set_title("radial error about each run's centre", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.14), ncol=3)
+    return _save(fig, path)
+
+
+def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
+    """G per revolution of the learning compensators, with none and the floor for scale."""
+    rows = [r for r in doc["rows"] if r.get("G_per_revolution_m")]
+    learning = [r for r in rows if any(part in LEARNING for part in r["compensator"].split("+"))]
+    if not learning:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for r in [*learning, *(r for r in rows if r["compensator"] == "none")]:
+        g = np.array(r["G_per_revolution_m"]) * 1e6
+        ax.plot(np.arange(1, len(g) + 1), g, "o-", ms=3, label=r["compensator"])
+    floor = next(r for r in doc["rows"] if r["compensator"] == FLOOR)
+    ax.axhline(floor["G_m"] * 1e6, ls="--", color="k", lw=1, label="floor (steady)")
+    ax.set_xlabel("revolution")
+    ax.set_ylabel("G of that revolution, µm")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    ax.set_title("learning: circular deviation per revolution", fontsize=10)
+    return _save(fig, path)
+
+
+def feed_sweep(sweep: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Gap closure of G against feed, one line per compensator (none is 0, the floor 1)."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    names = [r["compensator"] for r in sweep[0]["rows"] if r["compensator"] not in ("none", FLOOR)]
+    feeds = [d["feed_m_s"] for d in sweep]
+    for i, name in enumerate(names):
+        ys = [next(r for r in d["rows"] if r["compensator"] == name)["closure_G_m"] for d in sweep]
+        ax.plot(feeds, [np.nan if y is None else y for y in ys], "o-", color=f"C{i}", label=name)
+    ax.axhline(1.0, ls="--", color="k", lw=1)
+    ax.axhline(0.0, color="0.5", lw=1)
+    ax.set_xscale("log")
+    ax.set_xlabel("feed, m/s")
+    ax.set_ylabel("gap closure of G: (none - c) / (none - floor)")
+    ax.set_ylim(-1.0, 1.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"feed sweep on R = {sweep[0]['radius_m'] * 1e3:g} mm, {sweep[0]['sensors']} sensors", fontsize=10)
+    return _save(fig, path)
