@@ -62,7 +62,10 @@ def compensator_list(text: str) -> list[str]:
 def feeds(text: str | None) -> list[float]:
     if text is None:
         return []
-    values = [finite_float("--feed-sweep")(t) for t in split_names(text)]
+    try:
+        values = [finite_float("--feed-sweep")(t) for t in split_names(text)]
+    except argparse.ArgumentTypeError as exc:
+        raise UsageError(str(exc)) from None
     if not values:
         raise UsageError("--feed-sweep needs at least one feed")
     return values

@@ -6,7 +6,10 @@ from xytable.control.dob import DOB
 from xytable.control.feedforward import FEEDFORWARD, FEEDFORWARD_ADAPTIVE
 from xytable.control.model import MODEL
 from xytable.control.nn import shipped_network
+from xytable.control.nn_online import NN_ONLINE
 from xytable.control.none import NONE
+from xytable.control.repetitive import REPETITIVE
+from xytable.control.reversal_pulse import REVERSAL_PULSE, REVERSAL_PULSE_LEARN
 from xytable.core.law import CompensatorLaw, Registry
 
 COMPENSATORS: Registry[CompensatorLaw] = Registry("compensator")
@@ -16,3 +19,7 @@ COMPENSATORS.add(shipped_network())
 COMPENSATORS.add(FEEDFORWARD)
 COMPENSATORS.add(FEEDFORWARD_ADAPTIVE)
 COMPENSATORS.add(DOB)
+COMPENSATORS.add(NN_ONLINE)
+COMPENSATORS.add(REVERSAL_PULSE)
+COMPENSATORS.add(REVERSAL_PULSE_LEARN)
+COMPENSATORS.add(REPETITIVE)

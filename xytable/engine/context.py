@@ -80,6 +80,15 @@ class Setup:
                 out.append((COMPENSATOR, axis.compensator.kernel, int(self.ctx[int(self.ctx[a + L.CP]) - 1])))
         return out
 
+    def compensator_state(self, axis: int) -> np.ndarray:
+        """A copy of axis ``axis``'s compensator state words as the run left them (a learnt law's weights)."""
+        law = self.axes[axis].compensator
+        if law is None:
+            return np.empty(0)
+        a = int(self.ctx[(L.AXIS_X, L.AXIS_Y)[axis]])
+        start = int(self.ctx[a + L.CS])
+        return self.ctx[start : start + len(law.state_words())].copy()
+
     def finish(self) -> None:
         """Mark the rows the run did not complete (it stopped early, or failed) as NaN."""
         self.rec[int(self.ctx[L.ROWS]) :] = np.nan

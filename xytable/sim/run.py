@@ -46,6 +46,8 @@ class RunResult:
     metrics: dict[str, Any] = field(default_factory=dict)
     engine: str | None = None  # "fast" or "python"
     friction_laws: tuple[Any, Any] | None = None  # the plant's laws per axis, as they ran (scaled)
+    compensator_laws: tuple[Any, Any] | None = None  # the compensator per axis, as it ran
+    compensator_states: tuple[np.ndarray, np.ndarray] | None = None  # its state words at the end (learnt weights)
     variation: Variation | None = None
 
     @property
@@ -269,6 +271,8 @@ def run(
         engine=plant_obj.engine_used,
         friction_laws=fric,
         variation=variation,
+        compensator_laws=comp,
+        compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
     )
     if metrics:
         result.metrics = evaluate(result)

@@ -1,0 +1,100 @@
+"""Repetitive control (Tomizuka's prototype form), learnt in the force domain, for periodic paths.
+
+On a periodic path the friction's error repeats every period of N samples.
+A buffer of one period holds u_c by phase; each sample the slot ``lead``
+samples back is corrected through a Q-filter by the error now:
+
+    u[k - lead] <- q (u[k - lead] + gain e_f[k]),   u_c[k] = u[k mod N]
+
+with e_f the feedback force u_r, low-passed at ``cutoff_hz``: the position
+error as the servo has already turned it into force.  Learning from the
+position error itself was tried first and diverges here (G 309 -> 1159 um
+over 15 revolutions at k_r = 400 N/m): the PI velocity loop rejects a
+steady force, so from force to position error the loop turns the phase by
+up to 90 degrees and no single lead fits the whole period.  In the force
+domain the loop passes u_c to -u_r with little phase at the period's
+harmonics, so the update converges.  q < 1 forgets what the quantized
+sensors' noise would otherwise pile up in the buffer.  A path without a
+period is refused; by name, the period is the run's path's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from xytable.core.law import Block, CompensatorLaw, Words, check_number
+from xytable.core.signals import U_R_PREV, K
+
+MAX_PERIOD_SAMPLES = 1 << 20  # 262 s at 250 us: the buffer's bound
+
+
+@dataclass(frozen=True)
+class RepetitiveParams:
+    period_s: float = 2.0  # by name: the path's
+    gain: float = 0.2  # of u_r, per period
+    lead_s: float = 0.0
+    q: float = 0.98
+    cutoff_hz: float = 20.0
+    sample_s: float = 250e-6
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            check_number(
+                "RepetitiveParams", f.name, getattr(self, f.name), positive=True, allow_zero=f.name == "lead_s"
+            )
+        if not self.q <= 1.0:
+            raise ValueError(f"RepetitiveParams.q must be at most 1, got {self.q}")
+        n = round(self.period_s / self.sample_s)
+        if not 2 <= n <= MAX_PERIOD_SAMPLES:
+            raise ValueError(f"RepetitiveParams.period_s = {self.period_s:g} s: the buffer needs 2..2^20 samples")
+        if self.lead_s >= self.period_s:
+            raise ValueError(f"RepetitiveParams.lead_s ({self.lead_s}) must be shorter than the period")
+
+
+WORDS = Block("n", "gain", "lead", "q", "alpha")
+N, GAIN, LEAD, Q, ALPHA = WORDS
+E_FILT, BUFFER = 0, 1  # state: the filtered error, then the period's buffer
+
+
+def pack(p: RepetitiveParams) -> list[float]:
+    return [float(round(p.period_s / p.sample_s)), p.gain, float(round(p.lead_s / p.sample_s)), p.q,
+            1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s)]  # fmt: skip
+
+
+def repetitive_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
+    """Kernel: correct the slot ``lead`` back by the filtered error, then return this phase's u_c (N)."""
+    n = ctx[p + N]
+    k = ctx[sig + K]
+    e = ctx[s + E_FILT] + ctx[p + ALPHA] * (ctx[sig + U_R_PREV] - ctx[s + E_FILT])
+    ctx[s + E_FILT] = e
+    back = k - ctx[p + LEAD]
+    if back >= 0.0:
+        j = s + BUFFER + int(back - n * ((back / n) // 1.0))
+        ctx[j] = ctx[p + Q] * (ctx[j] + ctx[p + GAIN] * e)
+    return ctx[s + BUFFER + int(k - n * ((k / n) // 1.0))]
+
+
+def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
+    """By name: one period of the run's path, at the servo's sample; a path without one is refused."""
+    try:
+        period = float(run.path.period_s)
+    except (AttributeError, NotImplementedError, TypeError):
+        period = math.nan
+    if not math.isfinite(period) or period <= 0:
+        raise ValueError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
+    return law.with_params(period_s=period, sample_s=run.params.axis_controllers[run.axis].sample_s)  # type: ignore[return-value]
+
+
+REPETITIVE = CompensatorLaw(
+    name="repetitive",
+    kernel=repetitive_compensation,
+    params=RepetitiveParams(),
+    doc="repetitive control: u_c by phase, learnt from the last period's error (periodic paths only)",
+    pack=pack,
+    state_size=lambda p: 1 + round(p.period_s / p.sample_s),
+    reads=("u_r_prev", "k"),
+    for_run=for_run,
+)
