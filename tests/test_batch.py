@@ -64,6 +64,7 @@ def test_bench_reports_every_method():
     methods = {
         "bare_mj_step",
         *(f"mujoco_{e}_{c}" for e in ("python", "fast") for c in ("nn", "none", "model", "lugre")),
+        "mujoco_fast_nn_online",
         "analytic_python_nn",
         "analytic_fast_nn",
         "peer_numpy_euler",
@@ -78,4 +79,10 @@ def test_bench_reports_every_method():
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         assert report[key]["workers"] >= 1 and report[key]["speedup"] > 0
     assert report["parallel_ceiling"]["speedup"] > 0
-    assert set(report["targets"]) == {"mujoco_fast_nn", "mujoco_python_nn", "analytic_fast_nn", "mujoco_fast_lugre"}
+    assert set(report["targets"]) == {
+        "mujoco_fast_nn",
+        "mujoco_python_nn",
+        "analytic_fast_nn",
+        "mujoco_fast_lugre",
+        "mujoco_fast_nn_online",
+    }

@@ -77,7 +77,7 @@ def test_compare_writes_its_table_figures_and_verdicts(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("argv", "named"),
     [
-        (["compare", "--compensator", "none,teflon"], "choose from"),
+        (["compare", "--compensator", "none,teflon"], "choose one of none, model, nn"),
         (["compare", "--compensator", "feedforward+teflon"], "teflon"),
         (["compare", "--sensors", "laser"], "paper, encoder, ideal"),
         (["run", "circle", "--compensator", "teflon"], "teflon"),

@@ -42,6 +42,18 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
         assert_array_equal(getattr(runs[0].trace, f), getattr(runs[1].trace, f), err_msg=f)
 
 
+@pytest.mark.parametrize("sensors", ["encoder", "ideal"])
+@pytest.mark.parametrize("compensator", ["nn-online", "feedforward+dob", "repetitive", "reversal-pulse-learn"])
+def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, compensator):
+    p = Params().with_changes(controller={"sensors": sensors, "velocity_filter_s": 1e-3, "velocity_ff": 0.5})
+    a, b = (
+        xytable.run("circle", compensator=compensator, engine=e, duration_s=2.5, params=p) for e in ("fast", "python")
+    )
+    for f in FIELDS:
+        assert_array_equal(getattr(a.trace, f), getattr(b.trace, f), err_msg=f)
+    assert_array_equal(a.compensator_states[0], b.compensator_states[0])  # the learnt state too
+
+
 def test_engines_agree_unquantized_and_with_other_gains():
     p = Params().with_changes(controller={"sensors": "ideal", "kp_per_s": 15.0, "ti_s": 0.02})
     a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p) for e in ("fast", "python"))

@@ -28,7 +28,8 @@ from xytable.physics.params import Params
 from xytable.sim.run import run
 
 # ratio_to_bare at most
-TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4}
+TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
+           "mujoco_fast_nn_online": 1.5}  # fmt: skip
 BATCH_TARGET = 1.8  # speed-up on 2 cores at least
 
 
@@ -85,6 +86,12 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
                 "circle", compensator="nn", friction="lugre", plant=p, duration_s=duration_s, metrics=False
             ),
         )
+    # the heaviest compensator: the network learning every sample (36 weights, forward and backward)
+    fast = MujocoPlant(params, engine="fast")
+    out["mujoco_fast_nn_online"] = (
+        duration_s,
+        lambda p=fast: run("circle", compensator="nn-online", plant=p, duration_s=duration_s, metrics=False),
+    )
     for engine in ("python", "fast"):
         twin = AnalyticPlant(params, engine=engine)
         out[f"analytic_{engine}_nn"] = (

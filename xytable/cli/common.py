@@ -132,8 +132,9 @@ def check_path(name: str) -> str:
 def compensator_names(text: str) -> list[str]:
     names = split_names(text)
     for name in names:
-        if name not in COMPENSATORS:
-            raise UsageError(f"unknown compensator {name!r}: choose one of {', '.join(COMPENSATORS.names())}")
+        for part in name.split("+"):  # a+b: the two added
+            if part not in COMPENSATORS:
+                raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
     if not names:
         raise UsageError("--compensator needs at least one name")
     return names

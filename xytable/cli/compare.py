@@ -23,7 +23,6 @@ from xytable.control.compensators import COMPENSATORS
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS
-from xytable.physics.params import SENSORS
 from xytable.report import compare_figures as figures
 from xytable.report.compare import Setting, compare, markdown, public, target_lines
 from xytable.report.output import staged_output
@@ -36,7 +35,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--compensator", default="none,nn,feedforward,feedforward-adaptive,dob,feedforward+dob",
                    help=f"a comma list; a+b adds two: {', '.join(COMPENSATORS.names())}")  # fmt: skip
     p.add_argument("--path", default="circle", help=f"the reference path: {', '.join(PATHS.names())}")
-    p.add_argument("--sensors", default="paper", help=f"what the servo reads: {', '.join(SENSORS)}")
     p.add_argument("--duration", type=finite_float("duration"), help="simulated time in s (default: the path's own)")
     p.add_argument("--feed-sweep", help="circle feeds in m/s, comma list: also writes feed_sweep.png/json")
     add_path_options(p)
@@ -55,7 +53,7 @@ def compensator_list(text: str) -> list[str]:
     for name in names:
         for part in name.split("+"):
             if part not in COMPENSATORS:
-                raise UsageError(f"unknown compensator {part!r}: choose from {', '.join(COMPENSATORS.names())}")
+                raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
     return names
 
 
@@ -74,15 +72,14 @@ def feeds(text: str | None) -> list[float]:
 def cmd_compare(args: argparse.Namespace) -> int:
     path = check_path(args.path)
     names = compensator_list(args.compensator)
-    if args.sensors not in SENSORS:
-        raise UsageError(f"unknown sensors {args.sensors!r}: choose one of {', '.join(SENSORS)}")
     if args.weights is not None:
         raise UsageError("--weights is not used by compare: it compares the registered compensators")
     sweep = feeds(args.feed_sweep)
     if sweep and path != "circle":
         raise UsageError("--feed-sweep applies to the circle path")
     plant = plant_from(args)
-    setting = Setting(path=path, path_params=path_kwargs(args, path), sensors=args.sensors, friction=plant.friction,
+    setting = Setting(path=path, path_params=path_kwargs(args, path), sensors=plant.params.controller.sensors,
+                      friction=plant.friction,
                       variation=plant.variation, params=plant.params, duration_s=args.duration,
                       engine=args.engine)  # fmt: skip
     doc = compare(names, setting, workers=args.workers)

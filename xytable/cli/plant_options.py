@@ -7,13 +7,13 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from xytable.cli.common import UsageError, finite_float
+from xytable.cli.common import UsageError, finite_float, positive_int
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.model import MODEL
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import SERVO_GAINS, Params
+from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, Params
 from xytable.physics.variation import DRIFT_SHAPES, Variation
 
 GAINS = (("kp", "kp_per_s", "position-loop gain in 1/s (paper: 6)"),
@@ -69,6 +69,14 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
         s.add_argument(f"--{short}", type=finite_float(short), help=text)
         for axis in "xy":
             s.add_argument(f"--{short}-{axis}", type=finite_float(f"{short}-{axis}"), help=f"{short} of {axis.upper()}")
+    c = p.add_argument_group("sensors and feedforward (both axes)")
+    c.add_argument("--sensors", default="paper", help=f"what the servo reads: {', '.join(SENSORS)}")
+    c.add_argument("--encoder-counts", type=positive_int("encoder-counts"), help="encoder counts per screw turn "
+                   f"(default {ControllerParams().encoder_counts_per_rev}: 19 nm on the 20 mm lead)")  # fmt: skip
+    c.add_argument("--velocity-filter-s", type=finite_float("velocity-filter-s", positive=False),
+                   help="time constant of the encoder velocity's first-order filter, s (default 0: none)")  # fmt: skip
+    c.add_argument("--velocity-ff", type=finite_float("velocity-ff", positive=False),
+                   help="velocity feedforward gain 0..1 (the CNC standard; the paper: 0)")  # fmt: skip
     p.add_argument("--model-params", choices=("plant", "nominal"), default="plant",
                    help="the model compensator's friction: the plant's own Karnopp parameters (an oracle) or "
                    "the nominal Table 1 ones, whatever the plant has")  # fmt: skip
@@ -106,6 +114,13 @@ def gains_from(args: argparse.Namespace) -> Params:
         return {f: getattr(args, s + suffix) for s, f, _ in GAINS if getattr(args, s + suffix) is not None}
 
     both = given("")
+    if args.sensors not in SENSORS:
+        raise UsageError(f"unknown sensors {args.sensors!r}: choose one of {', '.join(SENSORS)}")
+    both["sensors"] = args.sensors
+    for option, name in (("encoder_counts", "encoder_counts_per_rev"), ("velocity_filter_s", "velocity_filter_s"),
+                         ("velocity_ff", "velocity_ff")):  # fmt: skip
+        if getattr(args, option) is not None:
+            both[name] = getattr(args, option)
     x = dataclasses.replace(base, **{**both, **given("_x")})
     y = dataclasses.replace(base, **{**both, **given("_y")})
     return Params(controller=x, controller_y=None if y == x else y)
@@ -131,8 +146,9 @@ def plant_from(args: argparse.Namespace) -> Plant:
 
 def compensator_for(name: str, args: argparse.Namespace) -> Any:
     """The compensator by name, or with --model-params nominal the model law with Table 1's parameters."""
-    if name not in COMPENSATORS:
-        raise UsageError(f"unknown compensator {name!r}: choose one of {', '.join(COMPENSATORS.names())}")
+    for part in name.split("+"):
+        if part not in COMPENSATORS:
+            raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
     if args.model_params != "plant" and name != "model":
         raise UsageError(f"--model-params applies to the model compensator, not {name}")
     return MODEL if name == "model" and args.model_params == "nominal" else name

@@ -8,11 +8,12 @@ velocity reverses before the axis does; this law passes it through the
 closed position loop's model, Kp / (s + Kp) (the velocity loop taken as
 fast), and evaluates the slip law (Eqs. 4-6, nominal parameters) there:
 
-    v_pred[k] = v_pred[k-1] + (1 - exp(-Kp T)) (v_ref[k] - v_pred[k-1])
-    u_c = F_slip(v_pred)
+    v_lag[k] = v_lag[k-1] + (1 - exp(-Kp T)) (v_ref[k] - v_lag[k-1])
+    v_pred = kff v_ref + (1 - kff) v_lag,   u_c = F_slip(v_pred)
 
-so its sign changes when the axis actually reverses.  By name, ``Kp`` and
-``T`` are the run's servo's.
+so its sign changes when the axis actually reverses (with the servo's
+velocity feedforward kff the loop is (Kp + kff s) / (s + Kp)).  By name,
+``Kp``, ``kff`` and ``T`` are the run's servo's.
 
 ``feedforward-adaptive`` also learns the friction's level, which the
 nominal curve gets wrong on a warm or worn table: feedback-error learning
@@ -44,6 +45,7 @@ class FeedforwardParams:
     friction: FrictionParams = dataclasses.field(default_factory=FrictionParams)
     kp_per_s: float = 6.0
     sample_s: float = 250e-6
+    velocity_ff: float = 0.0  # the servo's: with it the loop is (Kp + kff s) / (s + Kp)
     # Feedback-error learning of the friction's level (0: off): the scale theta on the curve follows
     # d theta/dt = rate (u_r / Fs) (F_slip(v_pred) / Fs), kept in [0.2, 3].
     adapt_rate_per_s: float = 0.0
@@ -51,6 +53,8 @@ class FeedforwardParams:
     def __post_init__(self) -> None:
         if not isinstance(self.friction, FrictionParams):
             raise TypeError(f"FeedforwardParams.friction must be a FrictionParams, got {self.friction!r}")
+        if isinstance(self.velocity_ff, bool) or not 0.0 <= self.velocity_ff <= 1.0:
+            raise ValueError(f"FeedforwardParams.velocity_ff must be in 0..1, got {self.velocity_ff!r}")
         for name in ("kp_per_s", "sample_s", "adapt_rate_per_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
@@ -63,11 +67,13 @@ def pack(p: FeedforwardParams) -> list[float]:
     """The slip law's words first (so :func:`slip_force` reads them at ``p``), then the predictor's gain."""
     friction = [float(getattr(p.friction, f.name)) for f in dataclasses.fields(FrictionParams)]
     fs = p.friction.static_pos_n
-    return [*friction, 1.0 - math.exp(-p.kp_per_s * p.sample_s), p.adapt_rate_per_s * p.sample_s / (fs * fs)]
+    lag = 1.0 - math.exp(-p.kp_per_s * p.sample_s)
+    return [*friction, lag, p.adapt_rate_per_s * p.sample_s / (fs * fs), float(p.velocity_ff)]
 
 
-GAIN, ADAPT = N_FRICTION, N_FRICTION + 1  # after the slip law's words: the predictor's coefficient, the learning step
-V_PRED, THETA, LAST = 0, 1, 2  # state: the predicted velocity (m/s), the level's scale, the last curve value (N)
+# After the slip law's words: the predictor's coefficient, the learning step, the servo's velocity feedforward.
+GAIN, ADAPT, KFF = N_FRICTION, N_FRICTION + 1, N_FRICTION + 2
+V_LAG, THETA, LAST = 0, 1, 2  # state: the lagged reference velocity (m/s), the level's scale, the last curve (N)
 THETA_MIN, THETA_MAX = 0.2, 3.0
 
 
@@ -78,10 +84,11 @@ def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
         theta += ctx[p + ADAPT] * ctx[sig + U_R_PREV] * ctx[s + LAST]
         theta = THETA_MIN if theta < THETA_MIN else THETA_MAX if theta > THETA_MAX else theta
         ctx[s + THETA] = theta
-    v = ctx[s + V_PRED]
-    v += ctx[p + GAIN] * (ctx[sig + V_REF] - v)
-    ctx[s + V_PRED] = v
-    curve = slip_force(ctx, p, v)
+    v_ref = ctx[sig + V_REF]
+    lagged = ctx[s + V_LAG] + ctx[p + GAIN] * (v_ref - ctx[s + V_LAG])
+    ctx[s + V_LAG] = lagged
+    kff = ctx[p + KFF]
+    curve = slip_force(ctx, p, lagged if kff == 0.0 else kff * v_ref + (1.0 - kff) * lagged)
     ctx[s + LAST] = curve
     return theta * curve
 
@@ -89,7 +96,7 @@ def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the prediction runs through the run's own position loop."""
     c = run.params.axis_controllers[run.axis]
-    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s)  # type: ignore[return-value]
+    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, velocity_ff=c.velocity_ff)  # type: ignore[return-value]
 
 
 FEEDFORWARD = CompensatorLaw(
