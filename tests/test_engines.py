@@ -35,7 +35,8 @@ def test_fast_and_python_engines_agree(scenario, compensator):
 def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
     """Every registered plant friction law, under the network, with drift and ripple where the law allows."""
     law = xytable.FRICTION_LAWS.get(friction)
-    var = None if law.native else xytable.Variation(drift_pct=-20.0, drift_tau_s=1.0, ripple_pct=5.0)
+    varies = law.levels and not law.native  # drift and ripple need levels, and a law xytable computes
+    var = xytable.Variation(drift_pct=-20.0, drift_tau_s=1.0, ripple_pct=5.0) if varies else None
     runs = [xytable.run(scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5)
             for e in ("fast", "python")]  # fmt: skip
     for f in FIELDS:
