@@ -16,7 +16,8 @@ from xytable.engine.plants import MujocoPlant
 from xytable.paths import Steps
 from xytable.physics.model import check_model, load_model, model_path, substeps_per_sample
 from xytable.physics.params import Params
-from xytable.sim.run import _pack, plant_friction, servo_setup
+from xytable.sim.laws import plant_friction
+from xytable.sim.run import _pack, servo_setup
 from xytable.sim.twin import compare_plants
 
 

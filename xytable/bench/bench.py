@@ -166,7 +166,8 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
 
     from xytable.engine import compiled, layout
     from xytable.paths import Circle
-    from xytable.sim.run import compensator_laws, plant_friction, servo_setup
+    from xytable.sim.laws import compensator_laws, plant_friction
+    from xytable.sim.run import servo_setup
 
     params = Params()
     plant = AnalyticPlant(params, engine="fast")

@@ -83,10 +83,8 @@ def dob_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    c = run.params.axis_controllers[run.axis]
-    p = law.params
-    hz = BANDWIDTH_BY_SENSORS[c.sensors] if p.bandwidth_hz is None else p.bandwidth_hz
-    return law.with_params(mass_kg=run.params.axis_mass_kg[run.axis], bandwidth_hz=hz, sample_s=c.sample_s)  # type: ignore[return-value]
+    hz = BANDWIDTH_BY_SENSORS[run.servo.sensors] if law.params.bandwidth_hz is None else law.params.bandwidth_hz
+    return law.with_params(mass_kg=run.mass_kg, bandwidth_hz=hz, sample_s=run.servo.sample_s)  # type: ignore[return-value]
 
 
 DOB = CompensatorLaw(

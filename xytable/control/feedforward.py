@@ -95,7 +95,7 @@ def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the prediction runs through the run's own position loop."""
-    c = run.params.axis_controllers[run.axis]
+    c = run.servo
     return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, velocity_ff=c.velocity_ff)  # type: ignore[return-value]
 
 

@@ -171,8 +171,7 @@ def weight_log(state: Any, params: NNOnlineParams) -> np.ndarray:
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the axis' nominal mass and its servo, for the teacher's inertia."""
-    c = run.params.axis_controllers[run.axis]
-    return law.with_params(mass_kg=run.params.axis_mass_kg[run.axis], kp_per_s=c.kp_per_s, sample_s=c.sample_s)  # type: ignore[return-value]
+    return law.with_params(mass_kg=run.mass_kg, kp_per_s=run.servo.kp_per_s, sample_s=run.servo.sample_s)  # type: ignore[return-value]
 
 
 NN_ONLINE = CompensatorLaw(

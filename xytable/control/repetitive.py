@@ -85,7 +85,7 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
         period = math.nan
     if not math.isfinite(period) or period <= 0:
         raise ValueError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
-    return law.with_params(period_s=period, sample_s=run.params.axis_controllers[run.axis].sample_s)  # type: ignore[return-value]
+    return law.with_params(period_s=period, sample_s=run.servo.sample_s)  # type: ignore[return-value]
 
 
 REPETITIVE = CompensatorLaw(

@@ -91,8 +91,7 @@ def initial_state(p: PulseParams) -> list[float]:
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the servo's Kp and sample for the prediction, the axis' mass for the inertia."""
-    c = run.params.axis_controllers[run.axis]
-    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, mass_kg=run.params.axis_mass_kg[run.axis])  # type: ignore[return-value]
+    return law.with_params(kp_per_s=run.servo.kp_per_s, sample_s=run.servo.sample_s, mass_kg=run.mass_kg)  # type: ignore[return-value]
 
 
 REVERSAL_PULSE = CompensatorLaw(

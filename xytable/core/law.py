@@ -205,8 +205,9 @@ class CompensatorLaw(Law):
     """u_c of Eq. 10, per axis.  ``reads`` names the signals of :mod:`xytable.core.signals` that it uses.
 
     ``for_run(law, run)``, if given, adapts a law chosen *by name* to the run
-    it joins (``run`` has ``params``, ``axis`` (0 or 1), ``plant_friction``
-    and ``path``): the servo's gains, the axis mass, the path's period.  A
+    it joins (``run`` has ``params``, ``axis`` (0 or 1), ``servo`` and
+    ``mass_kg`` of that axis, ``plant_friction`` and ``path``): the servo's
+    gains, the axis mass, the path's period.  A
     law given as an object is used as it is.
     """
 

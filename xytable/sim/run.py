@@ -11,23 +11,18 @@ import numpy as np
 
 from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
-from xytable.control.compensators import COMPENSATORS
-from xytable.control.compose import compose
-from xytable.control.nn import network_law
 from xytable.control.nn_weights import NNWeights
-from xytable.core.law import CompensatorLaw, FrictionLaw, check_number, resolve
+from xytable.core.law import check_number
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
 from xytable.engine.python_engine import Between
 from xytable.engine.trace import Trace
 from xytable.paths import Path, make_path
-from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim.laws import PerAxis, compensator_laws, law_name, plant_friction
 
-PerAxis = Any  # a law, its name, or a pair of them (X, Y)
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
 
@@ -69,93 +64,6 @@ class RunResult:
             else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
             "variation": None if self.variation is None else dataclasses.asdict(self.variation),
         }
-
-
-def _pair(value: PerAxis) -> tuple[Any, Any]:
-    if isinstance(value, tuple | list):
-        if len(value) != 2:
-            raise ValueError(f"a per-axis law is one law or a pair (X, Y), got {len(value)} items")
-        return value[0], value[1]
-    return value, value
-
-
-def plant_friction(
-    friction: PerAxis, params: Params, variation: Variation | None = None
-) -> tuple[FrictionLaw, FrictionLaw]:
-    """The plant's friction law per axis; ``"karnopp"`` by name takes ``params.friction``.
-
-    ``variation``'s fixed factors (scale, seeded spread) are applied to the laws here; its drift and
-    ripple go to the step with the axes.
-    """
-    out = []
-    for value in _pair(friction):
-        law = resolve(FRICTION_LAWS, value, FrictionLaw)
-        if isinstance(value, str) and law is KARNOPP:
-            law = KARNOPP.with_params(params.friction)
-        out.append(law)
-    laws = (out[0], out[1])
-    if variation is None:
-        return laws
-    if not isinstance(variation, Variation):
-        raise TypeError(f"variation must be an xytable Variation, got {type(variation).__name__}")
-    return variation.apply(laws)
-
-
-@dataclass(frozen=True)
-class LawRun:
-    """What a law chosen by name may adapt to (``CompensatorLaw.for_run``)."""
-
-    params: Params
-    axis: int
-    plant_friction: FrictionLaw
-    path: Path | None
-
-
-def compensator_laws(
-    compensator: PerAxis,
-    friction: tuple[FrictionLaw, FrictionLaw],
-    weights: NNWeights | None,
-    params: Params | None = None,
-    path: Path | None = None,
-) -> tuple[CompensatorLaw, CompensatorLaw]:
-    """The compensator per axis: names (``a+b`` for a sum), law objects, or an (X, Y) pair of them.
-
-    A law given by name adapts itself to the run (its ``for_run``): ``model``
-    takes the plant's own Karnopp parameters (the oracle; on a plant whose law
-    has none, the paper's slip law, a model no longer an oracle), the laws that
-    predict through the servo take its gains, ``repetitive`` the path's period.
-    """
-    params = params or Params()
-    out = []
-    for axis, (value, plant_law) in enumerate(zip(_pair(compensator), friction, strict=True)):
-        run = LawRun(params=params, axis=axis, plant_friction=plant_law, path=path)
-        if isinstance(value, str):
-            parts = [_by_name(name, run, weights) for name in value.split("+")]
-            law = parts[0]
-            for part in parts[1:]:
-                law = compose(law, part)
-        else:
-            law = resolve(COMPENSATORS, value, CompensatorLaw)
-        out.append(law)
-    names = [n for c in out for n in c.name.split("+")]
-    if weights is not None and "nn" not in names and "nn-online" not in names:
-        raise ValueError("weights apply to the nn and nn-online compensators only")
-    return out[0], out[1]
-
-
-def _by_name(name: str, run: LawRun, weights: NNWeights | None) -> CompensatorLaw:
-    law = COMPENSATORS.get(name.strip())
-    if weights is not None and law.name == "nn":
-        law = network_law(weights)
-    if weights is not None and law.name == "nn-online":
-        law = law.with_params(initial=weights)
-    if law.for_run is not None:
-        law = law.for_run(law, run)
-    return law
-
-
-def law_name(laws: tuple[Any, Any]) -> str:
-    return laws[0].name if laws[0].name == laws[1].name else f"{laws[0].name}/{laws[1].name}"
 
 
 @functools.lru_cache(maxsize=8)
