@@ -2,8 +2,12 @@
 
 Feedback-error learning (Kawato; Gomi and Kawato): the feedback controller's
 output u_r is what the feedforward network failed to supply, so it is the
-network's error signal.  Every sample, with e = u_r / output_scale of the
-previous sample and the network's gradient at the inputs it had then,
+network's error signal.  Less, here, the force the nominal mass needs for
+the acceleration the axis is predicted to have: on a 0.5 Hz circle that is
+17 N against Fs = 3.8 N, and the network would otherwise spend itself on
+inertia.  Every sample, with e = (u_r - M a_pred) / output_scale of the
+previous sample, clipped to +-1.5 (a start-up transient must not teach it),
+and the network's gradient at the inputs it had then,
 
     w <- (1 - eta lambda) w + eta e dy/dw,   each weight clipped to +-w_max
 
