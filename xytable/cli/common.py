@@ -141,10 +141,12 @@ def compensator_names(text: str) -> list[str]:
 
 
 def weights_for(args: argparse.Namespace, names: list[str]) -> NNWeights | None:
-    """The network's weights when ``nn`` runs; ``--weights`` without it is refused."""
-    if args.weights is not None and "nn" not in names:
-        raise UsageError("--weights is only used with the nn compensator")
-    return load_weights(args.weights) if "nn" in names and args.weights is not None else None
+    """The network's weights when ``nn`` or ``nn-online`` (its start) runs; ``--weights`` without them is refused."""
+    if args.weights is None:
+        return None
+    if not {"nn", "nn-online"} & {part for name in names for part in name.split("+")}:
+        raise UsageError("--weights is only used with the nn compensator, or nn-online, which starts from them")
+    return load_weights(args.weights)
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:

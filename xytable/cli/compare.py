@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -13,6 +14,7 @@ from xytable.cli.common import (
     add_path_options,
     add_weights_option,
     check_path,
+    compensator_names,
     finite_float,
     out_dir,
     path_kwargs,
@@ -22,7 +24,7 @@ from xytable.cli.plant_options import add_plant_options, plant_from
 from xytable.control.compensators import COMPENSATORS
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
-from xytable.paths import PATHS
+from xytable.paths import PATHS, Circle
 from xytable.report import compare_figures as figures
 from xytable.report.compare import Setting, compare, markdown, public, target_lines
 from xytable.report.output import staged_output
@@ -46,17 +48,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=cmd_compare)
 
 
-def compensator_list(text: str) -> list[str]:
-    names = split_names(text)
-    if not names:
-        raise UsageError("--compensator needs at least one name")
-    for name in names:
-        for part in name.split("+"):
-            if part not in COMPENSATORS:
-                raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
-    return names
-
-
 def feeds(text: str | None) -> list[float]:
     if text is None:
         return []
@@ -71,7 +62,7 @@ def feeds(text: str | None) -> list[float]:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     path = check_path(args.path)
-    names = compensator_list(args.compensator)
+    names = compensator_names(args.compensator)
     if args.weights is not None:
         raise UsageError("--weights is not used by compare: it compares the registered compensators")
     sweep = feeds(args.feed_sweep)
@@ -82,8 +73,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       friction=plant.friction,
                       variation=plant.variation, params=plant.params, duration_s=args.duration,
                       engine=args.engine)  # fmt: skip
+    points = [sweep_setting(setting, f) for f in sweep]
+    for s in (setting, *points):  # every path's parameters are checked before any run
+        s.path_object()
     doc = compare(names, setting, workers=args.workers)
-    swept = [sweep_point(names, setting, f, args.workers) for f in sweep]
+    swept = [sweep_point(names, s, f, args.workers) for s, f in zip(points, sweep, strict=True)]
     with staged_output(args.out) as tmp:
         (tmp / "compare.json").write_text(json.dumps(public(doc), indent=2) + "\n")
         (tmp / "compare.md").write_text(markdown(doc) + "\n" + "\n".join(target_lines(doc)) + "\n")
@@ -101,11 +95,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def sweep_point(names: list[str], setting: Setting, feed_m_s: float, workers: int | None) -> dict:
-    """The comparison on a circle of the setting's radius at this feed."""
-    radius = setting.path_params.get("radius_m", 0.1)
-    hz = feed_m_s / (2 * math.pi * radius)
-    point = Setting(**{**setting.__dict__, "path_params": {**setting.path_params, "frequency_hz": hz}})
+def sweep_setting(setting: Setting, feed_m_s: float) -> Setting:
+    """The setting's circle, of its radius, at this feed."""
+    hz = feed_m_s / (2 * math.pi * setting.path_params.get("radius_m", Circle().radius_m))
+    return dataclasses.replace(setting, path_params={**setting.path_params, "frequency_hz": hz})
+
+
+def sweep_point(names: list[str], point: Setting, feed_m_s: float, workers: int | None) -> dict:
+    """The comparison at one feed of the sweep."""
     doc = public(compare(names, point, workers=workers))
-    return {"feed_m_s": feed_m_s, "radius_m": radius, "frequency_hz": hz, "sensors": setting.sensors,
+    return {"feed_m_s": feed_m_s, "radius_m": point.path_object().radius_m, "sensors": point.sensors,
+            "frequency_hz": point.path_params["frequency_hz"],
             "rows": doc["rows"], "targets": doc["targets"]}  # fmt: skip

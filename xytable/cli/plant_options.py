@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from xytable.cli.common import UsageError, finite_float, positive_int
-from xytable.control.compensators import COMPENSATORS
 from xytable.control.model import MODEL
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
@@ -83,9 +82,7 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
 
 
 def _law(name: str, params: Params) -> FrictionLaw:
-    if name not in FRICTION_LAWS:
-        raise UsageError(f"unknown friction law {name!r}: choose one of {', '.join(FRICTION_LAWS.names())}")
-    law = FRICTION_LAWS.get(name)
+    law = FRICTION_LAWS.get(name)  # an unknown name is refused with the choices (and a close match)
     return KARNOPP.with_params(params.friction) if law is KARNOPP else law
 
 
@@ -145,10 +142,8 @@ def plant_from(args: argparse.Namespace) -> Plant:
 
 
 def compensator_for(name: str, args: argparse.Namespace) -> Any:
-    """The compensator by name, or with --model-params nominal the model law with Table 1's parameters."""
-    for part in name.split("+"):
-        if part not in COMPENSATORS:
-            raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
+    """The compensator by name (checked by ``compensator_names``), or with --model-params nominal the model
+    law with Table 1's parameters."""
     if args.model_params != "plant" and name != "model":
         raise UsageError(f"--model-params applies to the model compensator, not {name}")
     return MODEL if name == "model" and args.model_params == "nominal" else name

@@ -139,19 +139,14 @@ def _pointer_casts() -> tuple[Any, Any]:
     return cast(nt.float64), cast(nt.int64)
 
 
-INLINE_MAX_BYTECODE = 16  # a compensator (with what it calls) larger than this (all but none) is compiled apart
-
-
 def _dispatcher(kind: str, njit: Any) -> Any:
     """Friction laws, small and called every physics step, are inlined into the step.  Compensators are
     compiled each on its own and kept, so that a new law compiles itself and the dispatcher, not every law
     again: with all twelve inlined one build took a minute, now 12-18 s, for 0-3% of a step."""
     import numba
 
-    def flavour(f: Any) -> Any:
-        return njit if kind == kernels.FRICTION or kernels.code_size(f) <= INLINE_MAX_BYTECODE else numba.njit
-
-    jitted = {f"k{i}": kernels.jit(f, flavour(f)) for i, f in enumerate(kernels.kernels(kind))}
+    flavour = njit if kind == kernels.FRICTION else numba.njit
+    jitted = {f"k{i}": kernels.jit(f, flavour) for i, f in enumerate(kernels.kernels(kind))}
     ns: dict[str, Any] = {"math": math, **jitted}
     exec(kernels.dispatcher_source(kind, len(jitted)), ns)  # generated: one branch per kernel id
     return njit(ns[f"dispatch_{kind}"])
@@ -159,8 +154,8 @@ def _dispatcher(kind: str, njit: Any) -> Any:
 
 @functools.cache
 def _inline_njit() -> Any:
-    """numba's njit, inlining at numba's IR level: LLVM does not inline calls between separately
-    compiled functions, and at a few hundred cycles a step their overhead would be a large part of it."""
+    """numba's njit, inlining at numba's IR level, for the step and the friction laws: LLVM does not inline
+    calls between separately compiled functions, and the step is a few hundred cycles."""
     import numba
 
     return functools.partial(numba.njit, inline="always")

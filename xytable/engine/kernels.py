@@ -100,11 +100,6 @@ def source_digest(fns: tuple[Callable[..., Any], ...]) -> str:
     return h.hexdigest()[:16]
 
 
-def code_size(fn: Callable[..., Any]) -> int:
-    """Bytes of bytecode of ``fn`` and every plain function it calls: how much inlining it would copy."""
-    return sum(len(f.__code__.co_code) for f in _closure(fn))
-
-
 def _closure(fn: Callable[..., Any]) -> list[types.FunctionType]:
     """``fn`` and the plain Python functions it calls through its globals, depth first."""
     out: list[types.FunctionType] = []

@@ -70,10 +70,12 @@ ROW_WIDTH = len(ROW)
 
 def run_offsets(ctx: Words) -> tuple:
     """The run's constants, read once: for X then Y the axis block, friction params and state, compensator
-    params and state; the physics steps per sample and in all; each axis' servo gains and converters."""
+    params and state; the physics steps per sample and in all; each axis' servo gains and converters; then
+    for X and Y the variation block (0: none) and the friction state word the record keeps (-1: none)."""
     ax, ay = int(ctx[AXIS_X]), int(ctx[AXIS_Y])
     return (
         ax, int(ctx[ax + FP]), int(ctx[ax + FS]), int(ctx[ax + CP]), int(ctx[ax + CS]),
         ay, int(ctx[ay + FP]), int(ctx[ay + FS]), int(ctx[ay + CP]), int(ctx[ay + CS]),
         int(ctx[SUBSTEPS]), int(ctx[N_STEPS]), servo_constants(ctx, ax), servo_constants(ctx, ay),
+        int(ctx[ax + VARY]), int(ctx[ay + VARY]), int(ctx[ax + FZ]), int(ctx[ay + FZ]),
     )  # fmt: skip

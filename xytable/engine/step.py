@@ -46,7 +46,6 @@ from xytable.engine.layout import (
     F_Y,
     FR_X,
     FR_Y,
-    FZ,
     GEAR,
     HELD,
     IN_AX,
@@ -95,7 +94,6 @@ from xytable.engine.layout import (
     TRAVEL,
     U_C,
     U_R,
-    VARY,
 )  # fmt: skip
 from xytable.physics.variation import vary_levels
 
@@ -117,7 +115,7 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     u_c_prev words already hold the previous sample's command, which this
     sample then overwrites.
     """
-    ax, _, _, cpx, csx, ay, _, _, cpy, csy, _, _, (gains0, conv0), (gains1, conv1) = lay
+    ax, _, _, cpx, csx, ay, _, _, cpy, csy, _, _, (gains0, conv0), (gains1, conv1), _, _, _, _ = lay
     gx, gy = ax + SIG, ay + SIG
     col = k * IN_WIDTH
     xm0, vm0 = measure(ctx, ax, q0, v0, conv0)
@@ -164,7 +162,7 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         return ctx[FR_X], ctx[FR_Y], ctx[C_X], ctx[C_Y]
     ctx[CALL_STEP] = i
     ctx[CALL_SUB] = sub
-    ax, fpx, fsx, _, _, ay, fpy, fsy, _, _, substeps, n_steps, _, _ = lay
+    ax, fpx, fsx, _, _, ay, fpy, fsy, _, _, substeps, n_steps, _, _, vx, vy, zx, zy = lay
     if i != ctx[CMD_STEP]:
         # The torques applied over this step, clamped to the motor's limit, and the forces MuJoCo
         # makes of them (gear * ctrl): the servo's output held from the last sample, or the profile.
@@ -181,10 +179,10 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
     else:
         f0, f1 = ctx[F_X], ctx[F_Y]
-    if ctx[ax + VARY] != 0.0:  # drift or ripple: this step's friction levels
-        vary_levels(ctx, int(ctx[ax + VARY]), fpx, i * ctx[T_STEP], q0)
-    if ctx[ay + VARY] != 0.0:
-        vary_levels(ctx, int(ctx[ay + VARY]), fpy, i * ctx[T_STEP], q1)
+    if vx != 0:  # drift or ripple: this step's friction levels
+        vary_levels(ctx, vx, fpx, i * ctx[T_STEP], q0)
+    if vy != 0:
+        vary_levels(ctx, vy, fpy, i * ctx[T_STEP], q1)
     fr0 = friction_x(ctx, fpx, fsx, v0, f0, q0, ctx[ax + MASS], dt)
     fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
     ctx[FR_X] = fr0
@@ -199,7 +197,6 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         r = k * ROW_WIDTH
         rec[r + R_POS_X], rec[r + R_POS_Y], rec[r + R_VEL_X], rec[r + R_VEL_Y] = q0, q1, v0, v1
         rec[r + R_F_X], rec[r + R_F_Y], rec[r + R_FR_X], rec[r + R_FR_Y] = f0, f1, fr0, fr1
-        zx, zy = int(ctx[ax + FZ]), int(ctx[ay + FZ])
         rec[r + R_FZ_X] = ctx[zx] if zx >= 0 else NAN  # the law's state after this step's update
         rec[r + R_FZ_Y] = ctx[zy] if zy >= 0 else NAN
         if ctx[SERVO] != 0.0:

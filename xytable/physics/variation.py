@@ -84,6 +84,7 @@ class Variation:
         if self.spread_pct == 0.0:
             return self.scale, self.scale
         draws = np.random.default_rng(self.seed).standard_normal(2)
+        # a draw below -3.2 sigma at the largest spread would make friction negative: held at 5% of the level
         out = [self.scale * max(1.0 + self.spread_pct / 100.0 * float(d), 0.05) for d in draws]
         return out[0], out[1]
 
