@@ -83,6 +83,7 @@ def test_compare_writes_its_table_figures_and_verdicts(tmp_path, capsys):
         (["run", "circle", "--compensator", "teflon"], "teflon"),
         (["compare", "--path", "steps", "--feed-sweep", "0.1"], "circle"),
         (["compare", "--feed-sweep", "-1"], "feed-sweep"),
+        (["compare", "--feed-sweep", "0.1,1e6"], "--feed-sweep 1e+06 m/s"),
     ],
 )
 def test_unknown_names_are_refused_with_the_valid_ones(tmp_path, capsys, argv, named):

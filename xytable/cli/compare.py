@@ -74,6 +74,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
                       variation=plant.variation, params=plant.params, duration_s=args.duration,
                       engine=args.engine)  # fmt: skip
     points = [sweep_setting(setting, f) for f in sweep]
+    reach = plant.params.force_limit_n / max(plant.params.axis_mass_kg)  # the amplifier's acceleration, m/s^2
+    for f, point in zip(sweep, points, strict=True):
+        radius = point.path_object().radius_m
+        if f * f / radius > reach:
+            raise UsageError(f"--feed-sweep {f:g} m/s on a {radius:g} m circle needs {f * f / radius:.3g} m/s^2, "
+                             f"more than the amplifier's {reach:.3g} m/s^2")  # fmt: skip
     for s in (setting, *points):  # every path's parameters are checked before any run
         s.path_object()
     doc = compare(names, setting, workers=args.workers)
