@@ -9,10 +9,11 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import xytable
+from xytable.analysis.loop import cascade_margins
 from xytable.control import nn_data
 from xytable.control.servo import measure, servo_constants, servo_law, servo_words
 from xytable.paths.base import Path
-from xytable.physics.params import ControllerParams, Params, cascade_margins
+from xytable.physics.params import ControllerParams, Params
 
 LIMIT = Params().force_limit_n
 
@@ -123,11 +124,17 @@ def test_hold_delays_the_command_by_exactly_one_sample():
     assert tr.force[2, 0] == pytest.approx(tr.u_r[1, 0], rel=1e-12)  # ... but over sample 2
 
 
-def test_cascade_margins_are_the_exact_solution_of_the_loop_model():
+def test_cascade_margins_agree_with_the_closed_form_of_the_continuous_loop():
+    """The continuous PI-on-a-mass loop with 1.5 samples of delay, solved by hand, is within 0.3% of the
+    exact discrete loop's crossover and 0.2 degrees of its phase margin: the delay is the only difference."""
     m = cascade_margins(Params())
-    assert m["crossover_rad_s"] == pytest.approx(45.6, abs=0.05)  # not Kv = 40: the integral adds gain
-    assert m["phase_margin_deg"] == pytest.approx(60.3, abs=0.05)
-    assert m["outer_damping_ratio"] > 0.7
+    c = Params().controller
+    kv2 = c.kv_rad_s**2
+    w_c = math.sqrt(0.5 * (kv2 + math.sqrt(kv2 * kv2 + 4.0 * kv2 / c.ti_s**2)))  # |L(jw)| = 1
+    pm = 90.0 - math.degrees(math.atan(1.0 / (w_c * c.ti_s))) - math.degrees(w_c * 1.5 * c.sample_s)
+    assert w_c == pytest.approx(45.6, abs=0.05)  # not Kv = 40: the integral adds gain
+    assert m["crossover_rad_s"] == pytest.approx(w_c, rel=3e-3)
+    assert m["phase_margin_deg"] == pytest.approx(pm, abs=0.2)
 
 
 FRICTIONLESS = {k: 1e-9 for k in ("static_pos_n", "static_neg_n", "drop_pos_n", "drop_neg_n", "alpha_m_s")}
@@ -158,7 +165,7 @@ def test_margins_hold_on_the_simulated_loop(gains):
     e = c.kp_per_s * (tr.ref[sel, 0] - tr.pos_meas[sel, 0]) - v
     loop = _harmonic(t, v, w) / _harmonic(t, e, w)
     assert abs(loop) == pytest.approx(1.0, abs=0.02)
-    assert 180.0 + math.degrees(np.angle(loop)) == pytest.approx(m["phase_margin_deg"], abs=1.0)
+    assert 180.0 + math.degrees(np.angle(loop)) == pytest.approx(m["phase_margin_deg"], abs=0.2)
 
 
 @pytest.mark.parametrize("bad", [{"kp_per_s": math.nan}, {"ti_s": -1.0}, {"adc_bits": 0}, {"kv_rad_s": True}])

@@ -6,11 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from xytable.cli import bench, circular_test, compare, compare_plants, reproduce, robustness, run, train, video
+from xytable.cli import bench, circular_test, compare, compare_plants, loop, reproduce, robustness, run, train, video
 from xytable.cli.common import USER_ERRORS
 from xytable.core.version import __version__
 
-COMMANDS = (run, compare, compare_plants, reproduce, circular_test, robustness, video, bench, train)
+COMMANDS = (run, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
 
 
 def build_parser() -> argparse.ArgumentParser:

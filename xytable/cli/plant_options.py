@@ -63,6 +63,14 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     for option, name, text in VARIATION:
         kind: Any = str if name == "drift_shape" else int if name == "seed" else finite_float(option, positive=False)
         g.add_argument(f"--{option}", type=kind, default=None, help=text)
+    add_servo_options(p)
+    p.add_argument("--model-params", choices=("plant", "nominal"), default="plant",
+                   help="the model compensator's friction: the plant's own Karnopp parameters (an oracle) or "
+                   "the nominal Table 1 ones, whatever the plant has")  # fmt: skip
+
+
+def add_servo_options(p: argparse.ArgumentParser) -> None:
+    """The servo's gains per axis, its sensors and feedforward: what :func:`gains_from` reads."""
     s = p.add_argument_group("servo gains (both axes, or per axis: the mismatch that makes a circle an ellipse)")
     for short, _, text in GAINS:
         s.add_argument(f"--{short}", type=finite_float(short), help=text)
@@ -76,9 +84,6 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
                    help="time constant of the encoder velocity's first-order filter, s (default 0: none)")  # fmt: skip
     c.add_argument("--velocity-ff", type=finite_float("velocity-ff", positive=False),
                    help="velocity feedforward gain 0..1 (the CNC standard; the paper: 0)")  # fmt: skip
-    p.add_argument("--model-params", choices=("plant", "nominal"), default="plant",
-                   help="the model compensator's friction: the plant's own Karnopp parameters (an oracle) or "
-                   "the nominal Table 1 ones, whatever the plant has")  # fmt: skip
 
 
 def _law(name: str, params: Params) -> FrictionLaw:

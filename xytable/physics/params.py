@@ -17,14 +17,14 @@ Inconsistencies in Table 1 and how they are resolved:
   and Kv as the velocity loop's bandwidth in rad/s: the velocity loop's
   proportional force is ``M * Kv * (v_ref - v)`` with M the axis' total
   inertia as a mass (676.65 N.s/m on X), so it crosses over near 40 rad/s
-  (45.6 rad/s exactly, with the integral term; :func:`cascade_margins`).
+  (45.7 rad/s with the integral term and the sample delay: :mod:`xytable.analysis.loop`).
   Industrial amplifiers often give Kv in Hz instead; that reading is
   ``kv_rad_s = 2*pi*40 = 251`` (``--kv 251``), a velocity loop 2*pi times
   stiffer.
 * Eq. 12 writes the integral gain as 1/Ti, without Kv.  With Ti given as a
   time constant the standard PI form ``Kv * (1 + 1/(Ti s))`` is used, which
   puts the integral corner at 1/Ti = 25 rad/s, a decade below crossover.
-  :func:`cascade_margins` checks that the loop is stable and well damped.
+  :mod:`xytable.analysis.loop` gives its margins (60.4 degrees on the velocity loop).
 * ``dx_cr`` and ``dF`` for the negative direction are given as magnitudes;
   Eq. 6b needs them negative (see :mod:`xytable.physics.karnopp`).
 """
@@ -213,23 +213,3 @@ class Params:
                 base = out.controller
             out = replace(out, **{name: replace(base, **changes)})
         return out
-
-
-def cascade_margins(params: Params) -> dict[str, float]:
-    """Linear stability figures of the velocity loop, including the sampling delay.
-
-    The loop is the PI force law on a pure mass with 1.5 samples of delay (one
-    held sample plus the zero-order hold's half sample):
-    L(jw) = (Kv / jw) (1 + 1/(jw Ti)) exp(-jw 1.5 T).  |L| = 1 solves exactly:
-    w^4 - Kv^2 w^2 - Kv^2 / Ti^2 = 0.  Returns the crossover (rad/s), the phase
-    margin (deg) and the outer loop's damping ratio (a P loop around the inner
-    loop taken as first order at the crossover).
-    """
-    c = params.controller
-    kv2 = c.kv_rad_s**2
-    w_c = math.sqrt(0.5 * (kv2 + math.sqrt(kv2 * kv2 + 4.0 * kv2 / c.ti_s**2)))
-    delay_s = 1.5 * c.sample_s
-    phase_margin = 90.0 - math.degrees(math.atan(1.0 / (w_c * c.ti_s))) - math.degrees(w_c * delay_s)
-    # Outer P loop around a first-order inner loop: s^2 + w_c s + w_c Kp = 0.
-    zeta = 0.5 * math.sqrt(w_c / c.kp_per_s)
-    return {"crossover_rad_s": w_c, "phase_margin_deg": phase_margin, "outer_damping_ratio": zeta}
