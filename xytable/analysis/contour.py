@@ -29,13 +29,16 @@ def densify(path: np.ndarray, spacing_m: float = SPACING_M) -> np.ndarray:
     return np.vstack([start[idx] + seg[idx] * frac[:, None], path[-1:]])
 
 
-def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Distance (m) from each point (n, 2) to the polyline (m, 2), exact on the segments searched."""
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray, tree: Any = None) -> np.ndarray:
+    """Distance (m) from each point (n, 2) to the polyline (m, 2), exact on the segments searched.
+
+    ``tree``: the polyline's ``cKDTree``, when the caller queries one polyline many times.
+    """
     if len(polyline) == 1:
         return np.hypot(*(points - polyline[0]).T)
     from scipy.spatial import cKDTree  # imported here: 0.2 s that a command which never evaluates should not pay
 
-    _, near = cKDTree(polyline).query(points, k=min(NEIGHBOURS, len(polyline)))
+    _, near = (tree or cKDTree(polyline)).query(points, k=min(NEIGHBOURS, len(polyline)))
     near = near.reshape(len(points), -1)
     best = np.full(len(points), np.inf)
     for j in range(near.shape[1]):
@@ -90,3 +93,39 @@ def contour_metrics(
         "rms_contour_error_m": float(np.sqrt(np.mean(err**2))),
         "contour_evaluated_from_s": float(t[sel][0]),
     }
+
+
+class PathDistance:
+    """The distance (m) of points (n, 2) to one commanded path, set up once and queried often.
+
+    Exact where the path has a closed form, or is a polygon (every edge searched: a polygon has few);
+    else one period of its reference sampled every ``sample_s``, as a closed polyline (as
+    :func:`path_distances_m`), searched through a KD-tree built here once.
+    """
+
+    def __init__(self, path: Any, sample_s: float) -> None:
+        self._exact = path.distance_m if path.distance_m(np.zeros((1, 2))) is not None else None
+        self._edges: tuple[np.ndarray, np.ndarray] | None = None
+        if self._exact is not None:
+            return
+        corners = path.corners()
+        if corners is not None:
+            closed = np.vstack([corners, corners[:1]])
+            self._edges = (closed[:-1], np.diff(closed, axis=0))
+            return
+        from scipy.spatial import cKDTree
+
+        one = path.sample(np.arange(0.0, path.period_s, sample_s))[0]
+        self._polyline = densify(np.vstack([one, one[:1]]))
+        self._tree = cKDTree(self._polyline)
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        if self._exact is not None:
+            return self._exact(points)
+        if self._edges is not None:
+            p0, d = self._edges  # (m, 2) each
+            rel = points[:, None, :] - p0[None, :, :]
+            u = np.clip(np.sum(rel * d, axis=2) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0.0, 1.0)
+            gap = rel - u[:, :, None] * d
+            return np.sqrt(np.min(np.sum(gap * gap, axis=2), axis=1))
+        return distance_to_polyline(points, self._polyline, self._tree)

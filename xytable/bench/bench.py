@@ -20,6 +20,7 @@ import numpy as np
 
 from xytable.batch import RunSpec, default_workers, run_batch
 from xytable.bench import peers
+from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import load_weights
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
@@ -98,6 +99,7 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
             duration_s,
             lambda p=twin: run("circle", compensator="nn", plant=p, duration_s=duration_s, metrics=False),
         )
+    out.update(env_methods(min(duration_s, 2.0)))
     out["peer_numpy_euler"] = (peer_s, lambda: peers.numpy_euler(params, weights, peer_s))
     try:
         import scipy  # noqa: F401
@@ -241,6 +243,7 @@ def bench(
             "ratio_to_bare": us[name] / us["bare_mj_step"],
             "simulated_s": sim_s,
         }
+    report["env"] = env_summary(report["methods"])
     report["fast_vs_python_max_deviation_m"] = max_deviation({"engine": "fast"}, {"engine": "python"})
     report["analytic_fast_vs_mujoco_max_deviation_m"] = max_deviation(
         {"plant": AnalyticPlant(Params(), engine="fast")}, {"plant": MujocoPlant(Params(), engine="fast")}
@@ -278,6 +281,8 @@ def format_report(report: dict[str, Any]) -> str:
             f"video: {v['clip_s']:g} s clip at {v['fps']:g} fps, {v['size']}: {v['wall_s']:.1f} s wall, "
             f"{v['ms_per_frame']:.1f} ms per frame{target}"
         )
+    if "env" in report:
+        lines += ["", *format_env(report["env"])]
     lines += [
         "",
         f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",

@@ -113,7 +113,7 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float) -> list[float]:
     fixed = L.AXIS_FIXED
     starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp), len(cs)])
     own = [axis.mass_kg, starts[0] + 1, starts[1], starts[2] + 1, starts[3], starts[4] if vary else 0,
-           starts[1] if fs else -1]  # fmt: skip
+           starts[1] if fs else -1, 0.0]  # fmt: skip
     signals = [0.0] * (fixed - len(servo) - len(own))
     return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
 

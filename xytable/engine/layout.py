@@ -45,10 +45,11 @@ STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR = 1.0, 2.0, 3.0  # STATUS: 0
 # after the compensator has read them, they are the previous sample's when
 # it reads them next.
 # ``vary``: where the axis' friction variation block starts (0: none); ``fz``: the friction state word
-# the record keeps (-1: the law has none).
-AXIS = Block("mass_kg", "fp", "fs", "cp", "cs", "vary", "fz")
+# the record keeps (-1: the law has none); ``action``: a force (N) added to the compensator's output, set
+# between samples by a step-wise caller (xytable.Simulation), 0 in a whole run.
+AXIS = Block("mass_kg", "fp", "fs", "cp", "cs", "vary", "fz", "action")
 _A = len(SERVO_WORDS)
-MASS, FP, FS, CP, CS, VARY, FZ = (_A + i for i in AXIS)
+MASS, FP, FS, CP, CS, VARY, FZ, ACTION = (_A + i for i in AXIS)
 SIG = _A + len(AXIS)  # the signal block
 HELD, U_R, U_C = SIG + U_PREV, SIG + U_R_PREV, SIG + U_C_PREV
 AXIS_FIXED = SIG + len(SIGNALS)  # words before the law blocks

@@ -28,6 +28,8 @@ ENGINES = ("auto", "fast", "python")
 
 def raise_on_warnings(data: mujoco.MjData) -> None:
     """Turn any MuJoCo warning counted in ``data`` into an error."""
+    if not data.warning.number.any():  # one array read: a step-wise run checks after every call
+        return
     hits = [
         f"{name} (x{data.warning[int(w)].number})"
         for name, w in mujoco.mjtWarning.__members__.items()

@@ -68,8 +68,11 @@ def _views(setup: Setup) -> tuple[list[float], memoryview, memoryview, tuple[int
     )
 
 
-def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:
-    """Step ``d`` (already at its start state) through the run with a ctypes ``mjcb_control``."""
+def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], list[BaseException]]:
+    """A ctypes ``mjcb_control`` stepping ``setup`` on ``d``, the context (a list) it works on, and its errors.
+
+    The caller copies the list back into ``setup.ctx`` when it stops stepping.
+    """
     ctx, inp, rec, lay, step_fn = _views(setup)
     # memoryviews: element access costs a tenth of numpy's in the per-step callback
     qpos, qvel, ctrl, qfrc = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
@@ -98,8 +101,14 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
         except BaseException as exc:
             failure.append(exc)
 
+    return CALLBACK(control), ctx, failure
+
+
+def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:
+    """Step ``d`` (already at its start state) through the run with a ctypes ``mjcb_control``."""
+    control, ctx, failure = mujoco_callback(d, setup)
     try:
-        with installed_callback(CALLBACK(control)):
+        with installed_callback(control):
             step_in_chunks(m, d, setup.n_steps, chunk_steps, between, stop=lambda: bool(failure) or ctx[L.STATUS] != 0)
     finally:
         setup.ctx[:] = ctx

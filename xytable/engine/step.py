@@ -36,6 +36,7 @@ from xytable.control.servo import INTEGRAL, measure, servo_law
 from xytable.core.law import Words
 from xytable.core.signals import A_REF, T_S, V_MEAS, V_REF, X_MEAS, X_REF, K
 from xytable.engine.layout import (
+    ACTION,
     ALL_SIGNALS,
     C_X,
     C_Y,
@@ -126,8 +127,8 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
         ctx[gy + X_REF], ctx[gy + V_REF], ctx[gy + A_REF] = inp[col + IN_Y], inp[col + IN_VY], inp[col + IN_AY]
         ctx[gx + T_S] = ctx[gy + T_S] = t
         ctx[gx + K] = ctx[gy + K] = k + 0.0
-    uc0 = compensate_x(ctx, cpx, csx, gx)
-    uc1 = compensate_y(ctx, cpy, csy, gy)
+    uc0 = compensate_x(ctx, cpx, csx, gx) + ctx[ax + ACTION]  # ACTION: 0 but in a step-wise run
+    uc1 = compensate_y(ctx, cpy, csy, gy) + ctx[ay + ACTION]
     if not (-INF < uc0 + uc1 < INF):  # NaN fails too: a learning law diverged; stop before it reaches the plant
         ctx[STATUS], ctx[STATUS_AT] = STATUS_COMPENSATOR, k + 0.0
         uc0 = uc1 = 0.0

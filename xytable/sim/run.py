@@ -149,6 +149,34 @@ def run(
     (:class:`~xytable.physics.variation.Variation`) scales, spreads, drifts
     or ripples the plant's friction levels; the compensator is not told.
     """
+    job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params)
+    traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
+    setup = servo_setup(plant_obj, traj, job.n_samples, fric, comp, variation)
+    if between is None:
+        plant_obj.run(setup, traj.start_m)
+    elif isinstance(plant_obj, MujocoPlant):
+        plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
+    else:
+        raise ValueError("between= applies to the MuJoCo plant only")
+    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=metrics)
+
+
+@dataclass(frozen=True)
+class Job:
+    """A run's inputs, resolved and checked: what :func:`run` and :class:`~xytable.sim.simulation.Simulation` share."""
+
+    path: Path
+    plant: Plant
+    friction: tuple[Any, Any]
+    compensator: tuple[Any, Any]
+    params: Params
+    n_samples: int
+    variation: Variation | None
+
+
+def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, duration_s: Any, params: Any,
+            weights: Any, engine: str, variation: Any, path_params: dict[str, Any]) -> Job:  # fmt: skip
+    """Resolve and check a run's arguments, naming the one at fault; nothing runs yet."""
     params = params or Params()
     if not isinstance(params, Params):
         raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
@@ -161,25 +189,24 @@ def run(
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
     comp = compensator_laws(compensator, fric, weights, params, traj)
-    setup = servo_setup(plant_obj, traj, n, fric, comp, variation)
-    if between is None:
-        plant_obj.run(setup, traj.start_m)
-    elif isinstance(plant_obj, MujocoPlant):
-        plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
-    else:
-        raise ValueError("between= applies to the MuJoCo plant only")
+    return Job(traj, plant_obj, fric, comp, params, n, variation)
+
+
+def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metrics: bool = True) -> RunResult:
+    """The result of the first ``n_done`` samples of ``setup``'s run."""
+    trace = Trace.from_record(setup.rec[:n_done], setup.inp[:n_done], servo=True)
     result = RunResult(
-        path=traj,
-        compensator=law_name(comp),
-        friction=law_name(fric),
-        plant=plant_obj.name,
-        duration_s=n * params.controller.sample_s,
-        params=params,
-        trace=Trace.from_record(setup.rec, setup.inp, servo=True),
-        engine=plant_obj.engine_used,
-        friction_laws=fric,
-        variation=variation,
-        compensator_laws=comp,
+        path=job.path,
+        compensator=law_name(job.compensator),
+        friction=law_name(job.friction),
+        plant=job.plant.name,
+        duration_s=n_done * job.params.controller.sample_s,
+        params=job.params,
+        trace=trace,
+        engine=engine_used,
+        friction_laws=job.friction,
+        variation=job.variation,
+        compensator_laws=job.compensator,
         compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
     )
     if metrics:

@@ -1,0 +1,60 @@
+"""The Gymnasium environment and the step-wise API in ``xytable bench``: steps per second, and the ratio to
+the fast engine running the same samples in one call."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+ENV_METHODS = ("gym_env_step", "gym_env_step_x10", "simulation_step")
+
+
+def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]:
+    """name -> (simulated seconds, the call to time): an episode of the circle with a zero action."""
+    from xytable.envs import XYTableEnv
+    from xytable.sim.simulation import Simulation
+
+    def episode(repeat: int) -> Callable[[], Any]:
+        env = XYTableEnv("circle", duration_s=duration_s, action_repeat=repeat, engine="fast")
+        action = np.zeros(2)
+
+        def go() -> None:
+            env.reset(seed=0)
+            done = False
+            while not done:
+                _, _, terminated, truncated, _ = env.step(action)
+                done = terminated or truncated
+
+        return go
+
+    def stepped() -> None:
+        with Simulation("circle", duration_s=duration_s, engine="fast") as sim:
+            force = (0.0, 0.0)
+            while not sim.done:
+                sim.step(force)
+
+    return {"gym_env_step": (duration_s, episode(1)), "gym_env_step_x10": (duration_s, episode(10)),
+            "simulation_step": (duration_s, stepped)}  # fmt: skip
+
+
+def env_summary(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Env steps per second (an env step is ``action_repeat`` samples) and the ratio to the fast engine's."""
+    fast = 1e6 / methods["mujoco_fast_none"]["us_per_step"]  # samples per second in one whole run
+    out: dict[str, Any] = {"fast_engine_steps_per_s": fast}
+    for name, repeat in (("gym_env_step", 1), ("gym_env_step_x10", 10), ("simulation_step", 1)):
+        samples_per_s = 1e6 / methods[name]["us_per_step"]
+        out[name] = {"action_repeat": repeat, "env_steps_per_s": samples_per_s / repeat,
+                     "samples_per_s": samples_per_s, "ratio_to_fast_engine": samples_per_s / fast}  # fmt: skip
+    return out
+
+
+def format_env(summary: dict[str, Any]) -> list[str]:
+    lines = [f"step-wise (a 250 µs sample per step unless repeated), against the fast engine's "
+             f"{summary['fast_engine_steps_per_s']:,.0f} samples/s in one call:"]  # fmt: skip
+    for name in ENV_METHODS:
+        s = summary[name]
+        lines.append(f"  {name:<18} {s['env_steps_per_s']:10,.0f} steps/s (action_repeat {s['action_repeat']}): "
+                     f"{s['ratio_to_fast_engine']:.3f} of the fast engine's sample rate")  # fmt: skip
+    return lines

@@ -1,0 +1,170 @@
+"""The step-wise API: a closed-loop run advanced from Python, with a force added to the command per axis.
+
+    sim = xytable.Simulation("circle", compensator="none", duration_s=2.0)
+    sim.step((0.5, -0.2))      # one 250 us sample with u_c += (0.5, -0.2) N
+    sim.step_samples(400)      # 400 more samples, the last force held
+    sim.state                  # the last sample: measurements, reference, command
+    result = sim.result()      # a RunResult of the samples run so far, with metrics
+
+It runs the MuJoCo plant on the engine a whole :func:`~xytable.sim.run.run`
+uses (the compiled one where numba is, else Python).  The force the caller
+sets goes into each axis' ``action`` word, which the step adds to the
+compensator's output: with a zero force every sample is bit for bit the
+whole run's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from xytable.control.nn_weights import NNWeights
+from xytable.engine import layout as L
+from xytable.engine.plants import MujocoPlant
+from xytable.engine.stepwise import Stepper
+from xytable.physics.params import Params
+from xytable.physics.variation import Variation
+from xytable.sim.laws import PerAxis
+from xytable.sim.run import RunResult, evaluate, finish, prepare, servo_setup
+
+
+@dataclass(frozen=True)
+class State:
+    """The last sample run: time (s), true and measured position (m) and velocity (m/s), the reference,
+    and the command (N) the servo computed there, which acts over the next sample; arrays are (X, Y)."""
+
+    t_s: float
+    pos_m: np.ndarray
+    vel_m_s: np.ndarray
+    pos_meas_m: np.ndarray
+    vel_meas_m_s: np.ndarray
+    ref_m: np.ndarray
+    ref_vel_m_s: np.ndarray
+    command_n: np.ndarray
+    action_n: np.ndarray
+    sample: int
+
+
+class Simulation:
+    """A run of ``path`` that Python advances; the arguments are :func:`xytable.run`'s (MuJoCo plant only).
+
+    A ``MujocoPlant`` given as ``plant`` is reused (its model is loaded once): one run at a time on it.
+    """
+
+    def __init__(
+        self,
+        path: Any = "circle",
+        *,
+        compensator: PerAxis = "none",
+        friction: PerAxis = "karnopp",
+        plant: str | MujocoPlant = "mujoco",
+        duration_s: float | None = None,
+        params: Params | None = None,
+        weights: NNWeights | None = None,
+        engine: str = "auto",
+        variation: Variation | None = None,
+        **path_params: Any,
+    ) -> None:
+        if not (plant == "mujoco" or isinstance(plant, MujocoPlant)):
+            raise ValueError(f'Simulation steps the MuJoCo plant ("mujoco" or a MujocoPlant), got {plant!r}')
+        job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation,
+                      path_params)  # fmt: skip
+        self._job = job
+        self.setup = servo_setup(job.plant, job.path, job.n_samples, job.friction, job.compensator, variation)
+        self._stepper = Stepper(job.plant, self.setup, job.path.start_m)
+        ctx = self.setup.ctx
+        self._axes = (int(ctx[L.AXIS_X]), int(ctx[L.AXIS_Y]))
+        self._action_words = tuple(a + L.ACTION for a in self._axes)
+        self.force_limit_n = job.params.force_limit_n
+        self.sample_s = job.params.controller.sample_s
+
+    @property
+    def path(self) -> Any:
+        """The run's path object."""
+        return self._job.path
+
+    @property
+    def engine(self) -> str:
+        return self._stepper.engine
+
+    @property
+    def samples_done(self) -> int:
+        return self._stepper.samples_done
+
+    @property
+    def n_samples(self) -> int:
+        return self.setup.n_samples
+
+    @property
+    def done(self) -> bool:
+        return self._stepper.remaining == 0
+
+    def set_action(self, force_n: Any) -> None:
+        """The force (N) per axis added to the compensator's output from the next sample on."""
+        f = np.asarray(force_n, dtype=float).reshape(-1)
+        if f.shape != (2,):
+            raise ValueError(f"the action is a force per axis, shape (2,), got shape {np.shape(force_n)}")
+        fx, fy = float(f[0]), float(f[1])
+        if not (math.isfinite(fx) and math.isfinite(fy)):
+            raise ValueError(f"the action must be finite forces in N, got {fx!r}, {fy!r}")
+        self._stepper.write(self._action_words[0], fx)
+        self._stepper.write(self._action_words[1], fy)
+
+    def step(self, force_n: Any = (0.0, 0.0)) -> State:
+        """One sample with ``force_n`` added to the command; returns its state."""
+        self.set_action(force_n)
+        return self.step_samples(1)
+
+    def step_samples(self, k: int) -> State:
+        """``k`` samples with the force last set held (fewer at the run's end); returns the last one's state."""
+        self.advance(k)
+        return self.state
+
+    def advance(self, k: int) -> int:
+        """As :meth:`step_samples`, returning how many samples ran rather than the state."""
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+            raise ValueError(f"step_samples needs a positive number of samples, got {k!r}")
+        if self.done:
+            raise RuntimeError(f"the run is over: all {self.n_samples} samples have run")
+        return self._stepper.advance(int(k))
+
+    @property
+    def state(self) -> State:
+        k = self.samples_done - 1
+        if k < 0:
+            raise RuntimeError("no sample has run yet: call step() or step_samples() first")
+        row, ref, ctx = self.setup.rec[k], self.setup.inp[k], self.setup.ctx
+        pair = lambda c: np.array([row[c], row[c + 1]])  # noqa: E731
+        return State(
+            t_s=float(row[L.R_T]), pos_m=pair(L.R_POS_X), vel_m_s=pair(L.R_VEL_X), pos_meas_m=pair(L.R_XM_X),
+            vel_meas_m_s=pair(L.R_VM_X), ref_m=np.array([ref[L.IN_X], ref[L.IN_Y]]),
+            ref_vel_m_s=np.array([ref[L.IN_VX], ref[L.IN_VY]]),
+            command_n=np.array([ctx[a + L.HELD] for a in self._axes]),
+            action_n=np.array([ctx[w] for w in self._action_words]), sample=k,
+        )  # fmt: skip
+
+    def result(self, *, metrics: bool = True) -> RunResult:
+        """The samples run so far as a :class:`~xytable.sim.run.RunResult` (copies: the run may go on)."""
+        n = self.samples_done
+        res = finish(self._job, self.setup, self.engine, n, metrics=False)
+        res.trace = type(res.trace).from_record(self.setup.rec[:n].copy(), self.setup.inp[:n].copy(), servo=True)
+        if metrics:
+            res.metrics = evaluate(res)
+        return res
+
+    def close(self) -> None:
+        self._stepper.close()
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        stepper = getattr(self, "_stepper", None)
+        if stepper is not None:
+            stepper.close()
