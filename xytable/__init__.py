@@ -18,6 +18,7 @@ from xytable.physics.params import ControllerParams, FrictionParams, MotorParams
 from xytable.physics.variation import Variation
 from xytable.report.save import save_run
 from xytable.sim.run import RunResult, run, run_open_loop
+from xytable.sim.simulation import Simulation
 
 __all__ = [
     "COMPENSATORS",
@@ -31,6 +32,7 @@ __all__ = [
     "MotorParams",
     "Params",
     "RunResult",
+    "Simulation",
     "TableParams",
     "Variation",
     "__version__",

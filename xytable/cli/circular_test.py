@@ -11,7 +11,7 @@ from xytable.analysis import circular
 from xytable.cli.common import Formatter, UsageError, add_weights_option, compensator_names, finite_float, weights_for
 from xytable.paths import Circle
 from xytable.report.output import staged_output
-from xytable.report.plots import fig_polar
+from xytable.report.polar_plot import fig_polar
 from xytable.sim.circular_test import simulate
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s

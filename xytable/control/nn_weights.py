@@ -11,6 +11,7 @@ newest first, to a force through tanh hidden layers and a linear output:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -50,6 +51,16 @@ class NNWeights:
     def sizes(self) -> list[int]:
         """Layer sizes, inputs first: [5, 5, 1] for the paper's network."""
         return [self.layers[0][0].shape[1], *(w.shape[0] for w, _ in self.layers)]
+
+    @property
+    def digest(self) -> str:
+        """The first 12 hex digits of the SHA-256 of the arrays and scales: what a figure's caption cites."""
+        h = hashlib.sha256()
+        for w, b in self.layers:
+            h.update(np.ascontiguousarray(w, dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(b, dtype="<f8").tobytes())
+        h.update(np.array([self.input_scale_m_s, self.output_scale_n], dtype="<f8").tobytes())
+        return h.hexdigest()[:12]
 
     def forward(self, v_hist: np.ndarray) -> np.ndarray:
         """Network output (N) for velocity windows ``v_hist`` (n, inputs), newest first, m/s; returns (n,)."""

@@ -1,8 +1,13 @@
-"""Figures in the style of the paper's Figs. 6-13 (position, X-Y path, velocity, friction)."""
+"""Figures in the style of the paper's Figs. 6-13 (position, X-Y path, velocity, friction).
+
+Each ``*_figure`` builds and returns the figure (the tests read its axes);
+``fig_*`` saves it.  Every figure carries a caption with the scenario and the
+network's digest, errors are in µm, and a zoom inset shows a reversal (or,
+on the steps, the settling) where the curves are told apart.
+"""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -15,178 +20,181 @@ import numpy as np
 
 from xytable.analysis.contour import path_distances_m
 from xytable.analysis.metrics import polar
+from xytable.report.figure_parts import caption, colour, finish, label, reversal_time, skipped_note, style, zoom_inset
 
 if TYPE_CHECKING:
     from xytable.sim.run import RunResult
 
-COLOURS = {"none": "tab:red", "model": "tab:green", "nn": "tab:blue"}
-LABELS = {"none": "w/o compensator", "model": "model (oracle)", "nn": "w/ NN compensator"}
+INSET_HALF_S = 0.04  # +-40 ms about a reversal: a tenth of the paper's circle, the glitch and its decay
 
 
-def _label(r: RunResult) -> str:
-    return LABELS.get(r.compensator, r.compensator)
+def _is_steps(runs: Sequence[RunResult]) -> bool:
+    return "steps" in runs[0].path.metrics
 
 
-def _colour(r: RunResult) -> str:
-    return COLOURS.get(r.compensator, "tab:gray")
+def _settling_inset(ax: plt.Axes, runs: Sequence[RunResult], scale: float) -> None:
+    """On the steps: the end of the first X step's interval, where each run has stuck with its settling error."""
+    r = runs[0]
+    t_end = 0.5 * r.path.period_s
+    lines = [(x.trace.t, x.trace.pos[:, 0] * scale, {"color": colour(x), "lw": 1, "ls": style(x)}) for x in runs]
+    lines.append((r.trace.t, r.trace.ref[:, 0] * scale, {"color": "k", "lw": 0.8, "ls": "--"}))
+    zoom_inset(ax, lines, 0.75 * t_end, 0.24 * t_end, bounds=(0.55, 0.25, 0.4, 0.4), title="settled: µm apart")
 
 
-def _finish(fig: plt.Figure, path: Path) -> str:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path.name
-
-
-def fig_position(runs: Sequence[RunResult], path: Path, title: str) -> str:
-    """X position against time with the reference, and the X error magnified below."""
-    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1))
+def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | None = None) -> plt.Figure:
+    """X position against time with the reference and a zoom inset; below, in µm, the error that friction
+    adds (each run's position against the frictionless ``floor``'s), or the X error if there is no floor."""
+    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
     ax.plot(ref.t, ref.ref[:, 0] * 1e3, "k--", lw=1, label="reference")
     for r in runs:
         tr = r.trace
-        ax.plot(tr.t, tr.pos[:, 0] * 1e3, color=_colour(r), lw=1.2, label=_label(r))
-        ax_err.plot(tr.t, (tr.ref[:, 0] - tr.pos[:, 0]) * 1e3, color=_colour(r), lw=1)
+        ax.plot(tr.t, tr.pos[:, 0] * 1e3, color=colour(r), ls=style(r), lw=1.2, label=label(r))
+        base = floor.trace.pos[:, 0] if floor is not None else tr.ref[:, 0]
+        ax_err.plot(tr.t, (base - tr.pos[:, 0]) * 1e6, color=colour(r), ls=style(r), lw=1)
+    if _is_steps(runs):
+        _settling_inset(ax, runs, 1e3)
+        ax_err.set_yscale("symlog", linthresh=10.0)  # the edges' millimetres and the settled micrometres
+    else:
+        t0 = reversal_time(runs[0])
+        if t0 is not None:
+            lines = [(r.trace.t, r.trace.pos[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
+            zoom_inset(ax, lines, t0, INSET_HALF_S, bounds=(0.62, 0.55, 0.34, 0.4), title="X reversal [mm]")
     ax.set_ylabel("x position [mm]")
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=8)
-    ax_err.set_ylabel("x error [mm]")
+    ax.legend(loc="lower left", fontsize=8)
+    if floor is not None:
+        ax_err.set_ylabel("friction's error: x_floor - x [µm]")
+    else:
+        ax_err.set_ylabel("x error ref - actual [µm]")
     ax_err.set_xlabel("time [s]")
     for a in (ax, ax_err):
         a.grid(alpha=0.3)
-    return _finish(fig, path)
+    caption(fig, runs)
+    return fig
 
 
-def fig_trajectory(runs: Sequence[RunResult], path: Path, title: str) -> str:
-    """The X-Y path at full scale, and beside it the contour error magnified."""
-    fig, (ax, ax_err) = plt.subplots(1, 2, figsize=(11, 5))
+def _radial_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
+    for r in runs:  # radial error about the fitted centre, the steady revolutions
+        m, tr = r.metrics, r.trace
+        sel = tr.t >= m["evaluated_from_s"]
+        theta, rad = polar(tr.pos[sel], tuple(m["fitted_centre_m"]))
+        order = np.argsort(theta, kind="stable")
+        ax.plot(theta[order], (rad[order] - m["fitted_radius_m"]) * 1e6, ".", ms=1, color=colour(r),
+                label=f"{label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
+    for a in (90, 180, 270):
+        ax.axvline(a, color="k", lw=0.5, alpha=0.4)
+    ax.set_xlabel("angle on the circle [deg] (axis reversals at 0, 90, 180, 270)")
+    ax.set_ylabel("radial error about the LS centre [µm]")
+    ax.set_xlim(0, 360)
+    ax.legend(fontsize=7, markerscale=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    ax.set_title("radial error against angle")
+
+
+def _contour_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
+    for r in runs:
+        tr, p = r.trace, r.path
+        geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
+        err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
+        ax.plot(tr.t, err * 1e6, color=colour(r), ls=style(r), lw=1, label=label(r))
+    if runs[0].path.run_in_s > 0:
+        ax.axvspan(0.0, runs[0].path.run_in_s, color="0.9", lw=0, label="run-in (not in the metrics)")
+    if _is_steps(runs):
+        ax.set_yscale("symlog", linthresh=10.0)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("distance to the commanded path [µm]")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    ax.set_title("contour error against time")
+
+
+def trajectory_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
+    """The X-Y path at full scale, and beside it the error magnified: radial against angle on the circle
+    (every run, the oracle and the floor among them), contour error against time elsewhere."""
+    fig, (ax, ax_err) = plt.subplots(1, 2, figsize=(11, 5.6))
     ref = runs[0].trace
     ax.plot(ref.ref[:, 0] * 1e3, ref.ref[:, 1] * 1e3, "k--", lw=1, label="reference")
     for r in runs:
-        ax.plot(r.trace.pos[:, 0] * 1e3, r.trace.pos[:, 1] * 1e3, color=_colour(r), lw=1.2, label=_label(r))
+        ax.plot(r.trace.pos[:, 0] * 1e3, r.trace.pos[:, 1] * 1e3, color=colour(r), ls=style(r), lw=1.1, label=label(r))
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3)
     ax.grid(alpha=0.3)
-    if all(r.metrics.get("circular_deviation_m") is not None for r in runs):
-        for r in runs:  # radial error about the fitted centre, one steady revolution
-            m, tr = r.metrics, r.trace
-            sel = tr.t >= m["evaluated_from_s"]
-            theta, rad = polar(tr.pos[sel], tuple(m["fitted_centre_m"]))
-            order = np.argsort(theta, kind="stable")
-            ax_err.plot(
-                theta[order],
-                (rad[order] - m["fitted_radius_m"]) * 1e6,
-                ".",
-                ms=1,
-                color=_colour(r),
-                label=f"{_label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm",
-            )
-        for a in (90, 180, 270):
-            ax_err.axvline(a, color="k", lw=0.5, alpha=0.4)
-        ax_err.set_xlabel("angle on the circle [deg] (axis reversals at 0, 90, 180, 270)")
-        ax_err.set_ylabel("radial error about the LS centre [µm]")
-        ax_err.set_xlim(0, 360)
-        ax_err.legend(fontsize=8, markerscale=8)
-        ax_err.set_title("radial error against angle (a ballbar plot)")
+    if "circle" in runs[0].path.metrics and all(r.metrics.get("circular_deviation_m") is not None for r in runs):
+        _radial_panel(ax_err, runs)
     else:
-        for r in runs:
-            tr, p = r.trace, r.path
-            geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
-            err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
-            ax_err.plot(tr.t, err * 1e6, color=_colour(r), lw=1, label=_label(r))
-        if runs[0].path.run_in_s > 0:
-            ax_err.axvspan(0.0, runs[0].path.run_in_s, color="0.9", lw=0, label="run-in (not in the metrics)")
-        ax_err.set_xlabel("time [s]")
-        ax_err.set_ylabel("distance to the commanded path [µm]")
-        ax_err.legend(fontsize=8)
-        ax_err.set_title("contour error")
+        _contour_panel(ax_err, runs)
+        skipped_note(ax_err, runs, "circle")
     ax_err.grid(alpha=0.3)
-    return _finish(fig, path)
+    caption(fig, runs)
+    return fig
 
 
-def fig_velocity(runs: Sequence[RunResult], path: Path, title: str) -> str:
-    """X velocity against time with the reference velocity, and the deviation below."""
-    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, height_ratios=(2, 1))
+def velocity_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
+    """X velocity against time with the reference velocity and a reversal inset; the deviation below."""
+    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
     ax.plot(ref.t, ref.ref_vel[:, 0], "k--", lw=1, label="ref. velocity")
     for r in runs:
         tr = r.trace
-        ax.plot(tr.t, tr.vel[:, 0], color=_colour(r), lw=1, label=_label(r))
-        ax_err.plot(tr.t, (tr.ref_vel[:, 0] - tr.vel[:, 0]) * 1e3, color=_colour(r), lw=0.8)
+        ax.plot(tr.t, tr.vel[:, 0], color=colour(r), ls=style(r), lw=1, label=label(r))
+        ax_err.plot(tr.t, (tr.ref_vel[:, 0] - tr.vel[:, 0]) * 1e3, color=colour(r), ls=style(r), lw=0.8)
+    t0 = reversal_time(runs[0])
+    if t0 is not None:
+        lines = [(r.trace.t, r.trace.vel[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
+        zoom_inset(ax, lines, t0, INSET_HALF_S, bounds=(0.62, 0.55, 0.34, 0.4), title="at the reversal [mm/s]")
     ax.set_ylabel("x velocity [m/s]")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="lower left")
     ax_err.set_ylabel("ref - actual [mm/s]")
     ax_err.set_xlabel("time [s]")
     for a in (ax, ax_err):
         a.grid(alpha=0.3)
-    return _finish(fig, path)
+    caption(fig, runs)
+    return fig
 
 
-def fig_friction(run: RunResult, path: Path, title: str) -> str:
-    """The friction acting on the X axis against the compensator's output u_c."""
+def friction_figure(run: RunResult, title: str) -> plt.Figure:
+    """The friction acting on the X axis against the compensator's output u_c, with a reversal inset."""
     tr = run.trace
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(7, 4.4))
     ax.plot(tr.t, tr.friction[:, 0], color="k", lw=1.2, label="simulated friction F")
-    ax.plot(tr.t, tr.u_c[:, 0], color=_colour(run), lw=0.9, alpha=0.8, label=f"{_label(run)} output u_c")
+    ax.plot(tr.t, tr.u_c[:, 0], color=colour(run), lw=0.9, alpha=0.8, label=f"{label(run)} output u_c")
+    steps = _is_steps([run])  # on the steps: the return stroke's reversal, where the network holds the axis
+    t0 = reversal_time(run, after_s=0.5 * run.path.period_s if steps else None)
+    if t0 is not None:
+        lines = [(tr.t, tr.friction[:, 0], {"color": "k", "lw": 1}), (tr.t, tr.u_c[:, 0], {"color": colour(run)})]
+        half = 4 * INSET_HALF_S if steps else INSET_HALF_S / 2
+        zoom_inset(ax, lines, t0 + (half if steps else 0.0), half, bounds=(0.6, 0.1, 0.36, 0.36), title="at a reversal")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("force [N]")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
-    return _finish(fig, path)
+    caption(fig, [run])
+    return fig
 
 
-def run_figures(runs: Sequence[RunResult], out_dir: Path, *, first: int = 6) -> list[str]:
-    """Figures for one case: position, trajectory, velocity (Figs. 6-8 or 10-12), and friction if compensated."""
+def run_figures(
+    runs: Sequence[RunResult], out_dir: Path, *, first: int = 6, extra: Sequence[RunResult] = ()
+) -> list[str]:
+    """Figures for one case: position, trajectory, velocity (Figs. 6-8 or 10-12), and friction if compensated.
+
+    ``extra`` runs (the model oracle, the frictionless floor) join the trajectory figure, where their
+    errors are read against the others'; the floor (the run on the frictionless plant) is also what the
+    position figure's lower panel subtracts, to show the error friction adds.
+    """
+    floor = next((r for r in extra if r.friction == "frictionless"), None)
     out_dir = Path(out_dir)
     case = {"circle": "case (a)", "steps": "case (b)"}.get(runs[0].scenario, runs[0].scenario)
-    names = [
-        fig_position(runs, out_dir / f"fig{first:02d}_x_position.png", f"X-position time response, {case}"),
-        fig_trajectory(runs, out_dir / f"fig{first + 1:02d}_xy_trajectory.png", f"Position trajectory, {case}"),
-        fig_velocity(runs, out_dir / f"fig{first + 2:02d}_x_velocity.png", f"Velocity time response (X), {case}"),
+    figures = [
+        (f"fig{first:02d}_x_position.png", position_figure(runs, f"X-position time response, {case}", floor)),
+        (f"fig{first + 1:02d}_xy_trajectory.png", trajectory_figure([*runs, *extra], f"Position trajectory, {case}")),
+        (f"fig{first + 2:02d}_x_velocity.png", velocity_figure(runs, f"Velocity time response (X), {case}")),
     ]
     compensated = [r for r in runs if r.compensator != "none"]
     if compensated:
         r = next((r for r in compensated if r.compensator == "nn"), compensated[0])
-        names.append(fig_friction(r, out_dir / f"fig{first + 3:02d}_friction.png", f"Friction and compensator, {case}"))
-    return names
-
-
-def fig_polar(reports: dict[str, dict], path: Path, *, title: str = "Circular test (ISO 230-4)") -> str:
-    """Ballbar-style polar plot: the radial error, magnified, about the nominal circle; cw and ccw overlaid."""
-    errs = [
-        polar(d["_xy"], tuple(rep["common_centre_m"]))[1] - rep["conditions"]["nominal_radius_m"]
-        for rep in reports.values()
-        for key, d in rep.items()
-        if key in ("cw", "ccw")
-    ]
-    span = max(float(np.max(np.abs(e - np.mean(e)))) for e in errs) or 1e-9
-    decade = 10 ** math.floor(math.log10(span * 1e6))
-    scale_um = next(m * decade for m in (1, 2, 5, 10) if m * decade >= span * 1e6)  # ring spacing, um
-    fig = plt.figure(figsize=(6.5, 6.5))
-    ax = fig.add_subplot(projection="polar")
-    styles = {"ccw": "-", "cw": "--"}
-    for i, (label, rep) in enumerate(reports.items()):
-        colour = COLOURS.get(label, f"C{i}")
-        for key in ("ccw", "cw"):
-            if key not in rep:
-                continue
-            d = rep[key]
-            theta, r = polar(d["_xy"], tuple(rep["common_centre_m"]))
-            o = np.argsort(theta)
-            err_um = (r[o] - np.mean(r)) * 1e6
-            ax.plot(
-                np.radians(theta[o]), 2 * scale_um + err_um, styles[key], color=colour, lw=1, label=f"{label} {key}"
-            )
-            for s in d["reversal_spikes"]:
-                ax.plot(np.radians(s["angle_deg"]), 2 * scale_um + s["height_m"] * 1e6, "o", color=colour, ms=4)
-    ax.set_rlim(0, 3 * scale_um)
-    ax.set_rticks([scale_um, 2 * scale_um, 3 * scale_um])
-    ax.set_yticklabels([f"-{scale_um:g} µm", "mean", f"+{scale_um:g} µm"], fontsize=7)
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.12), ncol=3)
-    return _finish(fig, path)
+        figures.append((f"fig{first + 3:02d}_friction.png", friction_figure(r, f"Friction and compensator, {case}")))
+    return [finish(fig, out_dir / name) for name, fig in figures]

@@ -77,6 +77,7 @@ def reproduce(
     params = params or Params()
     durations_s = durations_s or {}
     results: dict[str, dict[str, RunResult]] = {}
+    floors: dict[str, RunResult] = {}
     for case in ("circle", "steps"):
         results[case] = {
             comp: run(
@@ -89,6 +90,8 @@ def reproduce(
             )
             for comp in COMPENSATORS
         }
+        # the sensors' floor: the same loop without friction, which no compensator can beat
+        floors[case] = run(case, friction="frictionless", plant=plant, params=params, duration_s=durations_s.get(case))
     summary: dict[str, Any] = {
         case: {comp: {**r.describe(), **r.metrics} for comp, r in runs.items()} for case, runs in results.items()
     }
@@ -97,8 +100,9 @@ def reproduce(
     summary["claims"] = claims(summary)
     with staged_output(out_dir) as tmp_dir:
         for case, runs in results.items():
-            # without and with the network, as the paper's figures; the oracle is in the tables
-            run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case])
+            # without and with the network, as the paper's figures; the oracle and the floor join the trajectory
+            run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case],
+                        extra=[runs["model"], floors[case]])  # fmt: skip
         (tmp_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         (tmp_dir / "summary.md").write_text(summary_markdown(summary))
     return summary
