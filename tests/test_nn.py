@@ -21,7 +21,7 @@ from xytable.report.reproduce import reproduce
 @pytest.fixture(scope="module")
 def quick_weights(tmp_path_factory):
     path = tmp_path_factory.mktemp("nn") / "quick.json"
-    w = load_training().main(["--quick", "--seed=3", f"--out={path}"])
+    w = load_training().main(["--quick", "--seed=3", f"--out={path}", f"--tensorboard={path.parent / 'tb'}"])
     return path, w
 
 
@@ -74,6 +74,20 @@ def test_training_refuses_to_write_into_the_package(capsys):
     pkg = Path(xytable.__file__).parent / "data" / "friction_nn.json"
     assert main(["train", "--quick", f"--out={pkg}"]) == 2
     assert "inside the xytable package" in capsys.readouterr().err
+
+
+def test_training_logs_its_loss_beside_the_weights_and_to_tensorboard(quick_weights):
+    path, w = quick_weights
+    rows = (path.parent / "quick.loss.csv").read_text().splitlines()
+    assert rows[0] == "step,loss,lr" and len(rows) == 1 + 300  # --quick: 300 steps, one row each
+    steps, losses, lrs = zip(*(map(float, r.split(",")) for r in rows[1:]), strict=True)
+    assert steps == tuple(range(300)) and all(math.isfinite(x) and x > 0 for x in losses)
+    assert lrs[0] == 0.01 and lrs[-1] < lrs[0]  # the cosine schedule
+    assert np.mean(losses[-30:]) < 0.5 * np.mean(losses[:30])
+    assert (path.parent / "quick.loss.png").stat().st_size > 10_000
+    events = list((path.parent / "tb").glob("events.out.tfevents.*"))
+    assert len(events) == 1 and events[0].stat().st_size > 1000
+    assert w.meta["config"]["tensorboard"] is True  # no machine path in the weights file
 
 
 def test_quick_training_lowers_the_loss_and_writes_a_valid_file(quick_weights):

@@ -29,6 +29,7 @@ from typing import Any
 import xytable
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
+from xytable.core import progress
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import ControllerParams
@@ -53,7 +54,9 @@ class Config:
     output_scale_n: float = 3.8  # Fs: targets of order one
     threads: int = 2
     out: str = "friction_nn.json"  # in the current directory; never inside the installed package
+    tensorboard: str = ""  # a TensorBoard log directory; "" for none (the loss CSV and figure are always written)
     quick: bool = False
+    quiet: bool = False
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
@@ -83,16 +86,45 @@ class Config:
         return [N_INPUTS, *hidden, 1]
 
 
-def parse_config(argv: list[str]) -> Config:
+HELP = {  # every option's help text; Config's comments say the same, for readers of the dataclass
+    "seed": "seed of the data and of the initial weights: the same seed gives the same file",
+    "n_profiles": "random velocity histories in the training set",
+    "samples": "samples per history (250 us each)",
+    "hidden": "hidden layer widths, comma-separated: 5 is the paper's 5-5-1 network, 8,8 is 5-8-8-1",
+    "steps": "optimizer steps",
+    "batch": "windows per Adam step (sgd uses the whole set)",
+    "optimizer": "adam, or sgd: Eq. 16's plain gradient descent on the whole batch",
+    "lr": "learning rate eta",
+    "lr_final_fraction": "the cosine schedule decays the learning rate to this fraction of lr",
+    "friction": "the friction law whose steady sliding curve is the target: " + ", ".join(FRICTION_LAWS.names()),
+    "friction_scale": "its force levels times this: train on friction the plant does not have",
+    "input_scale_m_s": "velocities are divided by this before the first layer, m/s",
+    "output_scale_n": "the output is multiplied by this, N (Fs: targets of order one)",
+    "threads": "torch threads",
+    "out": "the weights file to write (its loss log and figure go beside it: NAME.loss.csv, NAME.loss.png)",
+    "tensorboard": "also log the loss to TensorBoard in this directory",
+    "quick": f"a few seconds, for tests: sets {', '.join(f'{k}={v}' for k, v in QUICK.items())}",
+    "quiet": "no progress bar",
+}
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """An option per field of :class:`Config`, with its help from :data:`HELP`."""
     p = argparse.ArgumentParser(
         prog="xytable train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     for f in dataclasses.fields(Config):
+        text = f"{HELP[f.name]} (default: {f.default!r})"
         if f.type in ("bool", bool):
-            p.add_argument(f"--{f.name}", action="store_true", help=f"(default: {f.default})")
+            p.add_argument(f"--{f.name}", action="store_true", help=text)
         else:
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
-            p.add_argument(f"--{f.name}", type=kind, default=None, help=f"(default: {f.default})")
+            p.add_argument(f"--{f.name}", type=kind, default=None, help=text)
+    return p
+
+
+def parse_config(argv: list[str]) -> Config:
+    p = make_parser()
     given = {k: v for k, v in vars(p.parse_args(argv)).items() if v is not None}
     if given.get("quick"):
         clash = sorted(set(given) & set(QUICK))
@@ -127,7 +159,7 @@ def make_model(cfg: Config, torch: Any) -> Any:
     return torch.nn.Sequential(*parts).double()
 
 
-def fit(cfg: Config, torch: Any, model: Any, x: Any, y: Any) -> tuple[float, float]:
+def fit(cfg: Config, torch: Any, model: Any, x: Any, y: Any, log: LossLog) -> tuple[float, float]:
     """Error back-propagation on Eq. 15; returns the first and final full-set losses."""
     params = model.parameters()
     opt = torch.optim.Adam(params, lr=cfg.lr) if cfg.optimizer == "adam" else torch.optim.SGD(params, lr=cfg.lr)
@@ -138,23 +170,74 @@ def fit(cfg: Config, torch: Any, model: Any, x: Any, y: Any) -> tuple[float, flo
 
     gen = torch.Generator().manual_seed(cfg.seed)
     first = loss_fn(x, y).item()
-    for step in range(cfg.steps):
-        if cfg.optimizer == "sgd":
-            xb, yb = x, y
-        else:
-            idx = torch.randint(len(x), (cfg.batch,), generator=gen)
-            xb, yb = x[idx], y[idx]
-        loss = loss_fn(xb, yb)
-        if not math.isfinite(loss.item()):
-            raise ValueError(f"the loss is {loss.item()} at step {step}: lower --lr (now {cfg.lr})")
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        if step % max(1, cfg.steps // 10) == 0:
-            print(f"step {step:5d}  loss {loss.item():.3e}")
+    with progress.bar(total=cfg.steps, desc="training", unit="step") as bar:
+        for step in range(cfg.steps):
+            if cfg.optimizer == "sgd":
+                xb, yb = x, y
+            else:
+                idx = torch.randint(len(x), (cfg.batch,), generator=gen)
+                xb, yb = x[idx], y[idx]
+            loss = loss_fn(xb, yb)
+            if not math.isfinite(loss.item()):
+                raise ValueError(f"the loss is {loss.item()} at step {step}: lower --lr (now {cfg.lr})")
+            log.add(step, loss.item(), sched.get_last_lr()[0])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            bar.update(1)
+            if step % max(1, cfg.steps // 10) == 0:
+                bar.write(f"step {step:5d}  loss {loss.item():.3e}")
     with torch.no_grad():
         return first, loss_fn(x, y).item()
+
+
+class LossLog:
+    """The loss of every step: kept for the CSV and the figure, and sent to TensorBoard if asked."""
+
+    def __init__(self, tensorboard_dir: str) -> None:
+        self.rows: list[tuple[int, float, float]] = []
+        self.writer = None
+        if tensorboard_dir:
+            from torch.utils.tensorboard import SummaryWriter  # needs the tensorboard package (the train extra)
+
+            self.writer = SummaryWriter(tensorboard_dir)
+
+    def add(self, step: int, loss: float, lr: float) -> None:
+        self.rows.append((step, loss, lr))
+        if self.writer is not None:
+            self.writer.add_scalar("loss/batch", loss, step)
+            self.writer.add_scalar("lr", lr, step)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+    def write(self, out: Path) -> list[Path]:
+        """NAME.loss.csv and NAME.loss.png beside the weights file ``out``, each written atomically."""
+        csv, png = out.with_name(out.stem + ".loss.csv"), out.with_name(out.stem + ".loss.png")
+        tmp = csv.with_name(csv.name + ".tmp")
+        tmp.write_text("step,loss,lr\n" + "".join(f"{s},{loss!r},{lr!r}\n" for s, loss, lr in self.rows))
+        tmp.replace(csv)
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        steps, losses = [r[0] for r in self.rows], [r[1] for r in self.rows]
+        ax.semilogy(steps, losses, lw=0.6, color="tab:blue", label="batch loss (Eq. 15)")
+        ax.set_xlabel("step")
+        ax.set_ylabel("0.5 mean((F/Fs - y)^2)")
+        ax.set_title(f"training loss: {out.name}")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        tmp_png = png.with_name(png.stem + ".tmp.png")
+        fig.savefig(tmp_png, dpi=110)
+        plt.close(fig)
+        tmp_png.replace(png)
+        return [csv, png]
 
 
 def to_weights(cfg: Config, model: Any, meta: dict) -> NNWeights:
@@ -177,7 +260,8 @@ def describe(
             "output": "friction compensation force u_c in N",
         },
         "friction": {"law": friction.name, **dataclasses.asdict(friction.params)},
-        "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name},  # no machine paths in the file
+        # no machine paths in the file
+        "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name, "tensorboard": bool(cfg.tensorboard)},
         "seed": cfg.seed,
         "initial_loss": losses[0],
         "final_loss": losses[1],
@@ -198,6 +282,7 @@ def check_out(out: Path) -> None:
 def main(argv: list[str] | None = None) -> NNWeights:
     cfg = parse_config(sys.argv[1:] if argv is None else argv)
     check_out(Path(cfg.out))
+    progress.set_quiet(cfg.quiet or progress.quiet())
     import torch  # only here: importing torch costs about 1.5 s
 
     torch.manual_seed(cfg.seed)
@@ -206,7 +291,11 @@ def main(argv: list[str] | None = None) -> NNWeights:
     t0 = time.perf_counter()
     x, y = make_data(cfg, torch, friction, controller)
     model = make_model(cfg, torch)
-    losses = fit(cfg, torch, model, x, y)
+    log = LossLog(cfg.tensorboard)
+    try:
+        losses = fit(cfg, torch, model, x, y, log)
+    finally:
+        log.close()
     elapsed = time.perf_counter() - t0
     print(f"loss {losses[0]:.3e} -> {losses[1]:.3e} in {elapsed:.1f} s")
     weights = to_weights(cfg, model, describe(cfg, torch, friction, controller, losses, elapsed))
@@ -216,12 +305,14 @@ def main(argv: list[str] | None = None) -> NNWeights:
     out = Path(cfg.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     weights.save(out)
+    logs = log.write(out)
     print(
         f"fit: rms error {fit_now['rms_slip_error_n']:.4f} N at |v| >= 2 cm/s "
         f"({100 * fit_now['rms_slip_error_fraction_of_fs']:.2f}% of Fs); "
         f"near zero {fit_now['rms_slip_error_near_zero_n']:.3f} N"
     )
-    print(f"wrote {out}")
+    board = f", TensorBoard in {cfg.tensorboard}" if cfg.tensorboard else ""
+    print(f"wrote {out}, {', '.join(str(p) for p in logs)}{board}")
     return weights
 
 

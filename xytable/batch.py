@@ -17,11 +17,12 @@ from __future__ import annotations
 import multiprocessing
 import os
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
 from xytable.control.nn_weights import NNWeights
+from xytable.core.progress import bar, track
 from xytable.engine import compiled
 from xytable.engine.context import EngineUnavailable
 from xytable.physics.params import Params
@@ -86,7 +87,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     n = min(n, len(specs)) or 1
     if n == 1:
-        return [_run_spec(item) for item in enumerate(specs)]
+        return [_run_spec(item) for item in track(enumerate(specs), total=len(specs), desc="runs", unit="run")]
     pool: Executor
     if all(s.engine != "python" for s in specs) and _compiled_engine_runs():
         pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
@@ -94,8 +95,11 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
         methods = multiprocessing.get_all_start_methods()
         context: Any = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
         pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
-    with pool:
-        return list(pool.map(_run_spec, enumerate(specs)))
+    with pool, bar(total=len(specs), desc="runs", unit="run") as progress:
+        futures = [pool.submit(_run_spec, item) for item in enumerate(specs)]
+        for _ in as_completed(futures):
+            progress.update(1)
+        return [f.result() for f in futures]  # in the order given; the first failing run in that order raises
 
 
 def _compiled_engine_runs() -> bool:

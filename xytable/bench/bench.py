@@ -23,6 +23,7 @@ from xytable.bench import peers
 from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import load_weights
+from xytable.core.progress import track
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import PATHS
 from xytable.physics.params import Params
@@ -54,7 +55,7 @@ def machine() -> dict[str, Any]:
     }
 
 
-def _timer(fn: Callable[[], Any]) -> float:
+def timer(fn: Callable[[], Any]) -> float:
     t0 = time.perf_counter()
     fn()
     return time.perf_counter() - t0
@@ -146,8 +147,8 @@ def batch_scaling(
     run_batch(specs[:workers], workers=workers)  # warm: fork the pool machinery once
     serial, parallel = [], []
     for _ in range(rounds):
-        serial.append(_timer(lambda: run_batch(specs, workers=1)))
-        parallel.append(_timer(lambda: run_batch(specs, workers=workers)))
+        serial.append(timer(lambda: run_batch(specs, workers=1)))
+        parallel.append(timer(lambda: run_batch(specs, workers=workers)))
     s, p = statistics.median(serial), statistics.median(parallel)
     return {
         "plant": plant,
@@ -190,36 +191,10 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
     serial, parallel = [], []
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for _ in range(rounds):
-            serial.append(_timer(lambda: [one(s) for s in setups]))
-            parallel.append(_timer(lambda: list(pool.map(one, setups))))
+            serial.append(timer(lambda: [one(s) for s in setups]))
+            parallel.append(timer(lambda: list(pool.map(one, setups))))
     return {"runs": runs, "duration_s": duration_s, "workers": workers,
             "speedup": statistics.median(serial) / statistics.median(parallel)}  # fmt: skip
-
-
-VIDEO_TARGET_S = 12.0  # a 10 s clip at 30 fps, 640x480
-
-
-def video_bench(*, duration_s: float = 10.0, fps: float = 30.0, rounds: int = 1) -> dict[str, Any]:
-    """Wall time of ``xytable video circle`` end to end (simulate, render, encode), median of ``rounds``."""
-    import tempfile
-    from pathlib import Path
-
-    from xytable.video.video import VideoSpec, make_video
-
-    spec = VideoSpec("circle", ("nn",), duration_s=duration_s, fps=fps)
-    walls = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for i in range(rounds):
-            walls.append(_timer(lambda i=i: make_video(spec, Path(tmp) / f"bench{i}.mp4")))
-    wall = statistics.median(walls)
-    return {
-        "clip_s": duration_s,
-        "fps": fps,
-        "size": f"{spec.width}x{spec.height}",
-        "wall_s": wall,
-        "ms_per_frame": 1e3 * wall / round(duration_s * fps),
-        "target_wall_s": VIDEO_TARGET_S if duration_s == 10.0 and fps == 30.0 else None,
-    }
 
 
 def bench(
@@ -230,9 +205,9 @@ def bench(
     for _, fn in methods.values():  # warm-up: compile or load the fast engine, touch the memory
         fn()
     times: dict[str, list[float]] = {k: [] for k in methods}
-    for _ in range(rounds):
+    for _ in track(range(rounds), total=rounds, desc="bench rounds", unit="round"):
         for name, (_, fn) in methods.items():
-            times[name].append(_timer(fn))
+            times[name].append(timer(fn))
     dt = Params().controller.sample_s
     report: dict[str, Any] = {"machine": machine(), "rounds": rounds, "methods": {}}
     us = {k: statistics.median(v) / round(methods[k][0] / dt) * 1e6 for k, v in times.items()}

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from xytable.cli import bench, circular_test, compare, compare_plants, loop, reproduce, robustness, run, train, video
 from xytable.cli.common import USER_ERRORS
+from xytable.core import progress
 from xytable.core.version import __version__
 
 COMMANDS = (run, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
@@ -19,6 +20,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub)
+    for name, command_parser in sub.choices.items():
+        if name != "train":  # train/train.py parses its own options, --quiet among them
+            command_parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser
 
 
@@ -28,6 +32,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = argparse.Namespace(func=train.cmd_train, rest=argv[1:])
     else:
         args = build_parser().parse_args(argv)
+    if getattr(args, "quiet", False):
+        progress.set_quiet(True)
     try:
         return int(args.func(args))
     except USER_ERRORS as exc:

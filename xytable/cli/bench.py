@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from xytable.bench.bench import bench, format_report, video_bench
-from xytable.cli.common import Formatter, finite_float, positive_int
+from xytable.bench.bench import bench, format_report
+from xytable.bench.video_bench import video_bench
+from xytable.cli.common import Formatter, finite_float, out_file, positive_int, write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -20,6 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
+    p.add_argument("--out", type=out_file, help="also write the report as JSON to this file (default: stdout only)")
     p.set_defaults(func=cmd_bench)
 
 
@@ -31,4 +33,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.video:
         report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
     print(json.dumps(report, indent=2) if args.json else format_report(report))
+    if args.out is not None:
+        write_json(args.out, report)
+        print(f"wrote {args.out}")
+    else:
+        print("the report is on stdout above (--out FILE writes it as JSON)")
     return 0

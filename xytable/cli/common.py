@@ -74,6 +74,17 @@ def out_dir(text: str) -> Path:
     return path
 
 
+def out_file(text: str) -> Path:
+    """An argparse type for an output file: refused up front if it cannot be written, before any work."""
+    path = Path(text)
+    if not text or path.is_dir():
+        raise argparse.ArgumentTypeError(f"--out {text!r} must be a file name")
+    parent = path.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"--out {text}: cannot write in {parent}")
+    return path
+
+
 def positive_int(name: str) -> Callable[[str], int]:
     def parse(text: str) -> int:
         try:
@@ -151,3 +162,17 @@ def weights_for(args: argparse.Namespace, names: list[str]) -> NNWeights | None:
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--weights", type=Path, help="network weights file for nn (default: the shipped 5-5-1 network)")
+
+
+def write_json(path: Path, doc: Any) -> None:
+    """``doc`` as JSON at ``path``, through a temporary file renamed into place: never half a file."""
+    import json
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_text(json.dumps(doc, indent=2) + "\n")
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise UsageError(f"cannot write {path}: {exc.strerror}") from None

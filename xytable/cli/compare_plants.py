@@ -24,4 +24,5 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def cmd_compare_plants(args: argparse.Namespace) -> int:
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
     print(json.dumps(report, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in report.items()))
+    print("the report is on stdout above (nothing written to disk)")
     return 0

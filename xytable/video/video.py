@@ -14,8 +14,6 @@ import contextlib
 import ctypes.util
 import multiprocessing
 import os
-import sys
-import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ import numpy as np
 
 from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
+from xytable.core.progress import bar
 from xytable.paths import PATHS
 from xytable.sim.run import RunResult, run
 
@@ -166,28 +165,10 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
 # ---------------------------------------------------------------- encoding
 
 
-class Progress:
-    """A progress bar on stderr: redrawn in place on a terminal, a line per tenth otherwise."""
-
-    def __init__(self, total: int, label: str) -> None:
-        self.total, self.label, self.start = total, label, time.perf_counter()
-        self.tty = sys.stderr.isatty()
-        self._shown = -1
-
-    def update(self, done: int) -> None:
-        tenth = 10 * done // self.total
-        if not self.tty and tenth == self._shown:
-            return
-        self._shown = tenth
-        bar = "#" * (30 * done // self.total)
-        line = f"{self.label} [{bar:<30}] {done}/{self.total} frames, {time.perf_counter() - self.start:.1f} s"
-        print(("\r" + line) if self.tty else line, end="" if self.tty and done < self.total else "\n", file=sys.stderr)
-
-
 def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: float, size: tuple[int, int]) -> None:
     """Write the frames to ``out`` (.mp4: H.264 yuv420p; .gif) through a temporary file renamed at the end."""
     tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
-    progress = Progress(n_frames, f"rendering {out.name}")
+    progress = bar(total=n_frames, desc=f"rendering {out.name}", unit="frame")
     try:
         if out.suffix.lower() == ".mp4":
             import imageio_ffmpeg
@@ -205,23 +186,25 @@ def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: f
             )
             writer.send(None)
             try:
-                for i, frame in enumerate(frame_iter, 1):
+                for frame in frame_iter:
                     writer.send(np.ascontiguousarray(frame))
-                    progress.update(i)
+                    progress.update(1)
             finally:
                 writer.close()  # ffmpeg has finished with the file before it is renamed or removed
         else:
             from PIL import Image
 
             images = []
-            for i, frame in enumerate(frame_iter, 1):
+            for frame in frame_iter:
                 images.append(Image.fromarray(frame).quantize(colors=128, method=Image.Quantize.MEDIANCUT))
-                progress.update(i)
+                progress.update(1)
             images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
         tmp.replace(out)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        progress.close()
 
 
 def make_video(spec: VideoSpec, out: Path | str, *, weights: NNWeights | None = None) -> list[RunResult]:
