@@ -69,8 +69,15 @@ def test_bench_reports_every_method():
         "analytic_fast_nn",
         "peer_numpy_euler",
         "peer_solve_ivp",
+        "gym_env_step",
+        "gym_env_step_x10",
+        "simulation_step",
     }
     assert set(report["methods"]) == methods
+    env = report["env"]
+    for name in ("gym_env_step", "gym_env_step_x10", "simulation_step"):
+        assert env[name]["env_steps_per_s"] > 0 and 0 < env[name]["ratio_to_fast_engine"] < 1.5, name
+    assert env["gym_env_step_x10"]["env_steps_per_s"] < env["gym_env_step_x10"]["samples_per_s"]
     for name, m in report["methods"].items():
         assert m["us_per_step"] > 0 and m["realtime_factor"] > 0, name
     assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0

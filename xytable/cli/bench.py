@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from xytable.bench.bench import bench, format_report
 from xytable.bench.video_bench import video_bench
@@ -35,7 +36,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     if args.out is not None:
         write_json(args.out, report)
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}", file=sys.stderr)  # stdout is the report alone, JSON with --json
     else:
-        print("the report is on stdout above (--out FILE writes it as JSON)")
+        print("the report is on stdout (--out FILE also writes it as JSON)", file=sys.stderr)
     return 0

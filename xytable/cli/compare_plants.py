@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from xytable.cli.common import Formatter, finite_float, positive_int
 from xytable.sim.twin import compare_plants
@@ -24,5 +25,5 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def cmd_compare_plants(args: argparse.Namespace) -> int:
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
     print(json.dumps(report, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in report.items()))
-    print("the report is on stdout above (nothing written to disk)")
+    print("the report is on stdout (nothing written to disk)", file=sys.stderr)  # stdout: the report alone
     return 0

@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "(circle) and the step settling error (steps) for each plant and compensator.",
     )
     p.add_argument("--out", type=out_dir, default=Path("out/robustness"), help="output directory")
-    p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {', '.join(c.name for c in CASES).replace('%', '%%')}")
+    names = ", ".join(c.name for c in CASES).replace("%", "%%")  # argparse formats help with %
+    p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {names}")
     p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
     p.set_defaults(func=cmd_robustness)

@@ -1,0 +1,62 @@
+"""Is the sampled cascade stable?  The closed loop's state matrix, exactly as the engine samples it, in numpy.
+
+One axis without friction, quantization or the amplifier limit, reference at
+zero; the state before sample k is s_k = [x_k, v_k, I_(k-1), u_(k-1), vm_(k-1)]:
+
+    vm_k = (1 - a) vm_(k-1) + a v_k           the encoder velocity's filter (a = 1: none)
+    e_k  = -Kp x_k - vm_k                     the velocity loop's error
+    I_k  = I_(k-1) + T e_k,  u_k = M Kv (e_k + I_k / Ti)
+    v_(k+1) = v_k + (T/M) u_(k-1)             the command of the previous sample acts over this step
+    x_(k+1) = x_k + T v_(k+1)                 MuJoCo's semi-implicit Euler
+
+The loop is stable when every eigenvalue of that map lies inside the unit
+circle.  :mod:`xytable.analysis.loop` (python-control) gives the same poles
+and the margins; this module is the check every run makes, cheaply.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from xytable.physics.params import ControllerParams, Params
+
+STABLE_RADIUS = 1.0 - 1e-9  # a pole on the unit circle is not stable
+
+
+class UnstableLoopError(ValueError):
+    """The servo gains make the cascade unstable: refused before the run."""
+
+
+def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float) -> np.ndarray:
+    x, v, integral, held, vm_prev = s
+    vm = (1.0 - a) * vm_prev + a * v
+    e = -kp * x - vm
+    integral_k = integral + t * e
+    u = gain * (e + integral_k / ti)
+    v_next = v + (t / m) * held
+    return np.array([x + t * v_next, v_next, integral_k, u, vm])
+
+
+@functools.lru_cache(maxsize=256)
+def pole_radius(c: ControllerParams, mass_kg: float) -> float:
+    """The largest |eigenvalue| of one axis' closed-loop map (< 1: stable)."""
+    t = c.sample_s
+    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
+    matrix = np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
+    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+
+
+def check_stable(params: Params) -> None:
+    """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
+    for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
+        radius = pole_radius(c, m)
+        if not radius < STABLE_RADIUS:
+            raise UnstableLoopError(
+                f"the servo loop of {'XY'[axis]} is unstable with kp {c.kp_per_s:g}/s, kv {c.kv_rad_s:g} rad/s, "
+                f"ti {c.ti_s:g} s: a closed-loop pole at |z| = {radius:.6g} (>= 1); lower kv or kp, or raise ti "
+                "(xytable loop shows the margins)"
+            )
