@@ -45,7 +45,7 @@ def test_batch_equals_serial(engine):
 
 def test_batch_failure_names_the_run():
     bad = RunSpec("circle", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 4000.0}))
-    with pytest.raises(Exception, match="diverged") as info:
+    with pytest.raises(Exception, match="unstable with kp 4000") as info:
         run_batch([SPECS[1], bad], workers=2)
     assert any("batch run 1" in note for note in getattr(info.value, "__notes__", []))
 

@@ -16,11 +16,24 @@ from xytable.physics.model import load_model
 from xytable.physics.params import Params
 
 FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction", "friction_state")
+# A finding of the limit-cycle watch: the online network on the steps, with the paper's sensors, drives the
+# amplifier from one limit to the other (1300 times a second by t = 3.4 s); it used to finish "successfully".
+LIMIT_CYCLES = {("steps", "nn-online")}
+
+
+def _divergence(**kw) -> str:
+    with pytest.raises(DivergenceError) as exc:
+        xytable.run(kw.pop("scenario"), duration_s=2.5, **kw)
+    return str(exc.value)
 
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
 @pytest.mark.parametrize("compensator", xytable.COMPENSATORS.names())
 def test_fast_and_python_engines_agree(scenario, compensator):
+    if (scenario, compensator) in LIMIT_CYCLES:  # both engines stop it, at the same sample, with the same words
+        errors = [_divergence(scenario=scenario, compensator=compensator, engine=e) for e in ("fast", "python")]
+        assert errors[0] == errors[1] and "limit cycle" in errors[0]
+        return
     runs = {e: xytable.run(scenario, compensator=compensator, engine=e, duration_s=2.5) for e in ("fast", "python")}
     a, b = runs["fast"], runs["python"]
     assert (a.engine, b.engine) == ("fast", "python")
@@ -72,14 +85,14 @@ def test_engines_agree_open_loop():
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
 def test_divergence_is_reported_the_same_way(engine):
-    p = Params().with_changes(controller={"kp_per_s": 4000.0})
-    with pytest.raises(DivergenceError, match="diverged") as info:
+    p = Params().with_changes(controller={"kv_rad_s": 2000.0})  # linearly stable: caught at run time
+    with pytest.raises(DivergenceError, match="limit cycle of saturation") as info:
         xytable.run("circle", params=p, engine=engine, duration_s=2.0)
-    assert "t = " in str(info.value) or "saturated" in str(info.value)
+    assert "t = " in str(info.value) and "saturated" in str(info.value)
 
 
 def test_divergence_messages_are_identical():
-    p = Params().with_changes(controller={"kp_per_s": 4000.0})
+    p = Params().with_changes(controller={"kv_rad_s": 2000.0})
     msgs = []
     for engine in ("fast", "python"):
         with pytest.raises(DivergenceError) as info:
@@ -158,6 +171,11 @@ def test_compiled_twin_follows_the_compiled_mujoco_plant(scenario, friction, com
     from xytable.engine.plants import AnalyticPlant, MujocoPlant
 
     kw = {"friction": friction, "compensator": compensator, "duration_s": 2.0, "metrics": False}
+    if (scenario, compensator) in LIMIT_CYCLES:
+        errors = [_divergence(scenario=scenario, plant=p(Params(), engine="fast"), friction=friction,
+                              compensator=compensator) for p in (AnalyticPlant, MujocoPlant)]  # fmt: skip
+        assert errors[0] == errors[1]
+        return
     twin = xytable.run(scenario, plant=AnalyticPlant(Params(), engine="fast"), **kw)
     mj = xytable.run(scenario, plant=MujocoPlant(Params(), engine="fast"), **kw)
     assert (twin.engine, mj.engine) == ("fast", "fast")

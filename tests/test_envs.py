@@ -149,13 +149,15 @@ def test_a_vector_env_runs_several_tables():
 
 
 def test_a_diverging_episode_terminates_with_its_reason():
-    env = XYTableEnv(duration_s=1.0, params=xytable.Params().with_changes(controller={"kp_per_s": 3200.0}))
+    env = XYTableEnv(duration_s=1.0, params=xytable.Params().with_changes(controller={"kv_rad_s": 2000.0}))
     env.reset(seed=0)
     for _ in range(4000):
         _, r, terminated, truncated, info = env.step(np.zeros(2))
         if terminated or truncated:
             break
-    assert terminated and "diverged" in info["error"] and r == -env.params.table.travel_m * 1e6
+    assert terminated and "limit cycle" in info["error"] and r == -env.params.table.travel_m * 1e6
+    with pytest.raises(ValueError, match="unstable with kp 3200"):
+        XYTableEnv(params=xytable.Params().with_changes(controller={"kp_per_s": 3200.0}))
 
 
 def test_bad_env_arguments_are_refused_by_name():

@@ -68,7 +68,7 @@ def axis_loop(params: Params, axis: int) -> AxisLoop:
     forward_v = pi * delay * plant_v
     velocity_open = forward_v * velocity_filter
     velocity_closed = ct.feedback(forward_v, velocity_filter)
-    position_open = ct.minreal(c.kp_per_s * velocity_closed * integrator_x, verbose=False)
+    position_open = c.kp_per_s * velocity_closed * integrator_x  # no minreal: it would cancel a slow pole
     position_closed = ct.feedback(position_open, 1)
     return AxisLoop("xy"[axis], c, m, velocity_open, position_open, position_closed)
 

@@ -9,6 +9,7 @@ targets are printed beside the measurements.
 
 from __future__ import annotations
 
+import math
 import platform
 import statistics
 import time
@@ -24,6 +25,7 @@ from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import load_weights
 from xytable.core.progress import track
+from xytable.engine.errors import DivergenceError
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import PATHS
 from xytable.physics.params import Params
@@ -116,10 +118,16 @@ def max_deviation(a: dict[str, Any], b: dict[str, Any], duration_s: float = 4.0)
     worst = 0.0
     for scenario in PATHS.names():
         for comp in COMPENSATORS.names():
-            pa, pb = (
-                run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos for kw in (a, b)
-            )
-            worst = max(worst, float(np.max(np.abs(pa - pb))))
+            out = []
+            for kw in (a, b):
+                try:
+                    out.append(run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos)
+                except DivergenceError as exc:  # nn-online's limit cycle on the steps: both must stop alike
+                    out.append(str(exc))
+            if isinstance(out[0], str) or isinstance(out[1], str):
+                worst = worst if out[0] == out[1] else math.inf
+            else:
+                worst = max(worst, float(np.max(np.abs(out[0] - out[1]))))
     return worst
 
 

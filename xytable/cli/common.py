@@ -65,6 +65,8 @@ def finite_float(name: str, *, positive: bool = True) -> Callable[[str], float]:
 
 def out_dir(text: str) -> Path:
     """An argparse type for an output directory: refused up front if it cannot be one, before any work."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--out '' is empty: give a directory (it would write into the current one)")
     path = Path(text)
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"--out {text} exists and is not a directory")
@@ -119,11 +121,21 @@ def add_path_options(p: argparse.ArgumentParser) -> None:
 
 
 def path_kwargs(args: argparse.Namespace, path: str) -> dict[str, Any]:
-    """The path's parameters given on the command line; an option of another path is refused."""
+    """The path's parameters given on the command line; an option of another path is refused.
+
+    The circle also takes ``--feed`` (m/s), the ballbar's way to say it: its frequency is then
+    feed / (2 pi radius).
+    """
     kw = {}
+    feed = getattr(args, "feed", None)
+    if path == "circle" and feed is not None:
+        if args.frequency is not None:
+            raise UsageError("give the circle --feed or --frequency, not both")
+        radius = args.radius if args.radius is not None else PATHS.get("circle")().radius_m  # type: ignore[attr-defined]
+        kw["frequency_hz"] = feed / (2.0 * math.pi * radius)
     for option, owners in path_fields().items():
         value = getattr(args, option.replace("-", "_"))
-        if value is None:
+        if value is None or (path == "circle" and option == "feed"):
             continue
         field = next((f for name, f in owners if name == path), None)
         if field is None:

@@ -29,6 +29,16 @@ def status_error(ctx: np.ndarray) -> DivergenceError | None:
             f"the loop diverged: the amplifier has been saturated for {int(ctx[L.SATURATED])} samples in a row "
             f"(sample {int(ctx[L.STATUS_AT])}); the gains kp/kv/ti make the cascade unstable"
         )
+    if status == L.STATUS_LIMIT_CYCLE:
+        sample_s = ctx[L.T_STEP] * ctx[L.SUBSTEPS]
+        rate = ctx[L.FLIP_AVG] / sample_s
+        return DivergenceError(
+            f"the loop is in a limit cycle of saturation at t = {ctx[L.STATUS_AT] * sample_s:.4f} s:"
+            f" the amplifier was saturated on {100 * ctx[L.SAT_AVG]:.0f}% of the last "
+            f"{L.WATCH_SAMPLES * sample_s:g} s, jumping between its limits {rate:.0f} times a "
+            "second; the gains kp/kv/ti (kv above all: one velocity code times M Kv may exceed the limit) make the "
+            "sampled loop chatter; xytable loop shows its margins"
+        )
     if status == L.STATUS_COMPENSATOR:
         return DivergenceError(
             f"the compensator's output became non-finite at sample {int(ctx[L.STATUS_AT])} "

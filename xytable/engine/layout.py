@@ -30,14 +30,24 @@ HEADER = Block(
     # state
     "call_step", "call_sub", "cmd_step", "c_x", "c_y", "f_x", "f_y", "fr_x", "fr_y",
     "saturated", "status", "status_at", "status_q_x", "status_q_y", "rows",
+    # the limit-cycle watch: moving averages of "saturated" and of "flipped from one limit to the other",
+    # and each axis' last limit (+1, -1, or 0 when not saturated)
+    "sat_avg", "flip_avg", "last_lim_x", "last_lim_y",
 )  # fmt: skip
 (
     SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, TRAVEL, GEAR, T_LIM, SERVO, MAX_SAT,
     INP_ADDR, REC_ADDR, AXIS_X, AXIS_Y, ALL_SIGNALS,
     CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
     SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y, ROWS,
+    SAT_AVG, FLIP_AVG, LAST_LIM_X, LAST_LIM_Y,
 ) = HEADER  # fmt: skip
-STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR = 1.0, 2.0, 3.0  # STATUS: 0 while the run is fine
+STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR, STATUS_LIMIT_CYCLE = 1.0, 2.0, 3.0, 4.0  # 0: the run is fine
+# A limit cycle of saturation: over about WATCH_SAMPLES (0.1 s) the amplifier is saturated on more than
+# LIMIT_CYCLE_SAT of the samples and jumps from one limit to the other more than LIMIT_CYCLE_FLIPS_PER_S
+# times a second.  A stable loop saturates in one direction for tens of ms after a step, and never flips.
+WATCH_SAMPLES = 400.0
+LIMIT_CYCLE_SAT = 0.25
+LIMIT_CYCLE_FLIPS_PER_S = 50.0
 
 # After the servo's words: the axis' mass and where its law blocks start;
 # then its signal block.  The command held for the next sample and its parts

@@ -45,6 +45,7 @@ from xytable.engine.layout import (
     CMD_STEP,
     F_X,
     F_Y,
+    FLIP_AVG,
     FR_X,
     FR_Y,
     GEAR,
@@ -56,6 +57,10 @@ from xytable.engine.layout import (
     IN_WIDTH,
     IN_X,
     IN_Y,
+    LAST_LIM_X,
+    LAST_LIM_Y,
+    LIMIT_CYCLE_FLIPS_PER_S,
+    LIMIT_CYCLE_SAT,
     MASS,
     MAX_SAT,
     N_SAMPLES,
@@ -80,12 +85,14 @@ from xytable.engine.layout import (
     R_XM_Y,
     ROW_WIDTH,
     ROWS,
+    SAT_AVG,
     SATURATED,
     SERVO,
     SIG,
     STATUS,
     STATUS_AT,
     STATUS_COMPENSATOR,
+    STATUS_LIMIT_CYCLE,
     STATUS_Q_X,
     STATUS_Q_Y,
     STATUS_SATURATED,
@@ -95,6 +102,7 @@ from xytable.engine.layout import (
     TRAVEL,
     U_C,
     U_R,
+    WATCH_SAMPLES,
 )  # fmt: skip
 from xytable.physics.variation import vary_levels
 
@@ -140,14 +148,26 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
     rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
-    # A stable loop saturates the amplifier only briefly (a step's first tens of ms).
+    # A stable loop saturates the amplifier only briefly (a step's first tens of ms), in one direction.
     lim0, lim1 = gains0[-1], gains1[-1]  # the force limit, last of the gains
-    if u0 >= lim0 or u0 <= -lim0 or u1 >= lim1 or u1 <= -lim1:
+    at0 = 1.0 if u0 >= lim0 else -1.0 if u0 <= -lim0 else 0.0
+    at1 = 1.0 if u1 >= lim1 else -1.0 if u1 <= -lim1 else 0.0
+    if at0 != 0.0 or at1 != 0.0:
         ctx[SATURATED] += 1.0
         if ctx[SATURATED] > ctx[MAX_SAT]:
             ctx[STATUS], ctx[STATUS_AT] = STATUS_SATURATED, k + 0.0
     else:
         ctx[SATURATED] = 0.0
+    flip = 1.0 if at0 * ctx[LAST_LIM_X] < 0.0 or at1 * ctx[LAST_LIM_Y] < 0.0 else 0.0
+    if at0 != 0.0:
+        ctx[LAST_LIM_X] = at0
+    if at1 != 0.0:
+        ctx[LAST_LIM_Y] = at1
+    w = 1.0 / WATCH_SAMPLES
+    ctx[SAT_AVG] += w * ((1.0 if at0 != 0.0 or at1 != 0.0 else 0.0) - ctx[SAT_AVG])
+    ctx[FLIP_AVG] += w * (flip - ctx[FLIP_AVG])
+    if ctx[SAT_AVG] > LIMIT_CYCLE_SAT and ctx[FLIP_AVG] > LIMIT_CYCLE_FLIPS_PER_S * gains0[3]:  # flips/sample
+        ctx[STATUS], ctx[STATUS_AT] = STATUS_LIMIT_CYCLE, k + 0.0
 
 
 def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: float, q1: float, v0: float,

@@ -9,6 +9,21 @@ import numpy as np
 from xytable.engine.layout import IN_AX, IN_VX, IN_X, ROW_FIELDS
 
 TRACE_FIELDS = ("ref", "ref_vel", "ref_acc", *ROW_FIELDS)
+UNITS = {
+    "ref": "_m",
+    "ref_vel": "_m_s",
+    "ref_acc": "_m_s2",
+    "pos": "_m",
+    "vel": "_m_s",
+    "pos_meas": "_m",
+    "vel_meas": "_m_s",
+    "u_r": "_n",
+    "u_c": "_n",
+    "force": "_n",
+    "friction": "_n",
+    "friction_state": "",
+}  # fmt: skip  (the friction law's own state: z in m for LuGre)
+assert set(UNITS) == set(TRACE_FIELDS)
 
 
 @dataclass
@@ -48,6 +63,14 @@ class Trace:
         else:
             ref = {k: np.full((len(inp), 2), np.nan) for k in ("ref", "ref_vel", "ref_acc")}
         return cls(t=rec[:, 0], **ref, **cols)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """One unit-suffixed column per axis and field: ``t_s``, ``x_ref_m``, ..., ``y_friction_state``."""
+        out = {"t_s": self.t}
+        for name in TRACE_FIELDS:
+            for i, axis in enumerate("xy"):
+                out[f"{axis}_{name}{UNITS[name]}"] = getattr(self, name)[:, i]
+        return out
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {"t": self.t, **{f: getattr(self, f) for f in TRACE_FIELDS}}

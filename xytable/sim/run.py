@@ -11,8 +11,8 @@ import numpy as np
 
 from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.analysis.stability import check_stable
 from xytable.control.nn_weights import NNWeights
-from xytable.core.law import check_number
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
@@ -21,6 +21,7 @@ from xytable.engine.trace import Trace
 from xytable.paths import Path, make_path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim.bounds import check_period, check_travel, n_samples
 from xytable.sim.laws import PerAxis, compensator_laws, law_name, plant_friction
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
@@ -48,6 +49,13 @@ class RunResult:
     @property
     def scenario(self) -> str:
         return self.path.name
+
+    def to_dataframe(self) -> Any:
+        """The trace as a pandas DataFrame: a row per sample, unit-suffixed columns (``t_s``, ``x_pos_m``,
+        ``y_friction_n``, ...).  pandas is imported here, not by a run."""
+        import pandas as pd
+
+        return pd.DataFrame(self.trace.columns())
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -93,6 +101,7 @@ def servo_setup(
     """The closed-loop run of ``path`` for ``n`` samples on ``plant``."""
     p = plant.params
     inputs = reference(path, n, p.controller.sample_s)
+    check_travel(path, inputs, p.table.travel_m)
     axes = tuple(
         AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=p.axis_controllers[i],
                   servo_mass_kg=p.axis_mass_kg[i], force_limit_n=p.force_limit_n, compensator=compensator[i],
@@ -115,11 +124,6 @@ def _pack(plant: Plant, axes: tuple, inputs: np.ndarray) -> Setup:
     )
 
 
-def _n_samples(duration_s: Any, sample_s: float) -> int:
-    check_number("run", "duration_s", duration_s, positive=True, allow_zero=False)
-    return max(1, round(duration_s / sample_s))
-
-
 def run(
     path: str | Path = "circle",
     *,
@@ -133,6 +137,7 @@ def run(
     engine: str = "auto",
     between: Between | None = None,
     variation: Variation | None = None,
+    max_samples: int | None = None,
     **path_params: Any,
 ) -> RunResult:
     """Run one closed-loop path and return its trace and metrics.
@@ -148,8 +153,14 @@ def run(
     site, render, or log) without changing the run.  ``variation``
     (:class:`~xytable.physics.variation.Variation`) scales, spreads, drifts
     or ripples the plant's friction levels; the compensator is not told.
+    Refused before anything runs: gains whose sampled cascade is unstable
+    (:mod:`xytable.analysis.stability`), a path repeating in under 20
+    samples, a reference outside the travel, and a run of more than
+    ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min)
+    or under 4 samples.
     """
-    job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params)
+    job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params,
+                  max_samples)  # fmt: skip
     traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
     setup = servo_setup(plant_obj, traj, job.n_samples, fric, comp, variation)
     if between is None:
@@ -175,7 +186,8 @@ class Job:
 
 
 def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, duration_s: Any, params: Any,
-            weights: Any, engine: str, variation: Any, path_params: dict[str, Any]) -> Job:  # fmt: skip
+            weights: Any, engine: str, variation: Any, path_params: dict[str, Any],
+            max_samples: int | None = None) -> Job:  # fmt: skip
     """Resolve and check a run's arguments, naming the one at fault; nothing runs yet."""
     params = params or Params()
     if not isinstance(params, Params):
@@ -185,7 +197,10 @@ def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, dura
     traj = make_path(path, **path_params) if isinstance(path, str) else path
     if not isinstance(traj, Path):
         raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
-    n = _n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s)
+    check_period(traj, params.controller.sample_s)
+    n = n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s,
+                  max_samples)  # fmt: skip
+    check_stable(params)
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
     comp = compensator_laws(compensator, fric, weights, params, traj)

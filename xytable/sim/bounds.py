@@ -1,0 +1,60 @@
+"""A run's bounds, checked before anything is allocated or run: its length, its path's period, its reach."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from xytable.core.law import check_number
+from xytable.paths import Path
+
+MIN_SAMPLES = 4  # the metrics need a few samples; a shorter run is a typo
+MAX_SAMPLES = 2_400_000  # 10 min at 250 us: about 1.5 GB at the 635 bytes a sample a run peaks at
+MIN_PERIOD_SAMPLES = 20  # a path repeating faster than this is aliased by the 250 us loop
+BYTES_PER_SAMPLE = 635  # measured peak of a run with metrics, per sample (xytable bench)
+
+
+def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) -> int:
+    """The samples of a run of ``duration_s``, refused before any allocation if out of bounds."""
+    check_number("run", "duration_s", duration_s, positive=True, allow_zero=False)
+    limit = MAX_SAMPLES if max_samples is None else max_samples
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < MIN_SAMPLES:
+        raise ValueError(f"max_samples must be an integer of at least {MIN_SAMPLES}, got {max_samples!r}")
+    exact = duration_s / sample_s  # a float: 1e308 s is inf samples, not an OverflowError
+    if exact > limit:
+        raise ValueError(
+            f"duration_s {duration_s:g} s is {exact:.3g} samples of {sample_s * 1e6:g} µs, more than the limit of "
+            f"{limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); raise "
+            "max_samples (--max-samples) if the machine has the memory"
+        )
+    if exact < MIN_SAMPLES - 0.5:
+        raise ValueError(f"duration_s {duration_s:g} s is under {MIN_SAMPLES} samples ({MIN_SAMPLES * sample_s:g} s)")
+    return round(exact)
+
+
+def _fields(path: Path) -> str:
+    return ", ".join(f"{k} = {v:g}" for k, v in path.describe().items() if isinstance(v, float))
+
+
+def check_period(path: Path, sample_s: float) -> None:
+    """Refuse a path that repeats too fast for the sampled loop: it would alias to something else."""
+    period = path.period_s
+    if not (math.isfinite(period) and period >= MIN_PERIOD_SAMPLES * sample_s):
+        raise ValueError(
+            f"the {path.name} path repeats every {period:g} s, under {MIN_PERIOD_SAMPLES} samples "
+            f"({MIN_PERIOD_SAMPLES * sample_s:g} s): the {sample_s * 1e6:g} µs loop would see an alias of it; "
+            f"check {_fields(path)}"
+        )
+
+
+def check_travel(path: Path, inputs: np.ndarray, travel_m: float) -> None:
+    """Refuse a reference that leaves the travel before the run, naming the path's parameters."""
+    reach = np.max(np.abs(inputs[:, :2]), axis=0)
+    for axis in (0, 1):
+        if not reach[axis] <= travel_m:
+            raise ValueError(
+                f"the {path.name} reference reaches {reach[axis]:.4g} m on {'XY'[axis]}, outside the +-{travel_m:g} m "
+                f"travel: check {_fields(path)}"
+            )
