@@ -45,6 +45,7 @@ class RunSpec:
     plant: str = "mujoco"
     path_params: dict[str, Any] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, ...
     variation: Variation | None = None
+    max_samples: int | None = None
 
     def run(self) -> RunResult:
         return run(
@@ -58,6 +59,7 @@ class RunSpec:
             metrics=self.metrics,
             engine=self.engine,
             variation=self.variation,
+            max_samples=self.max_samples,
             **self.path_params,
         )
 
@@ -89,7 +91,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
     if n == 1:
         return [_run_spec(item) for item in track(enumerate(specs), total=len(specs), desc="runs", unit="run")]
     pool: Executor
-    if all(s.engine != "python" for s in specs) and _compiled_engine_runs():
+    if all(s.engine != "python" for s in specs) and compiled_engine_runs():
         pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
     else:
         methods = multiprocessing.get_all_start_methods()
@@ -102,7 +104,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
         return [f.result() for f in futures]  # in the order given; the first failing run in that order raises
 
 
-def _compiled_engine_runs() -> bool:
+def compiled_engine_runs() -> bool:
     try:
         compiled.compiled()
     except EngineUnavailable:

@@ -6,12 +6,24 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from xytable.cli import bench, circular_test, compare, compare_plants, loop, reproduce, robustness, run, train, video
+from xytable.cli import (
+    bench,
+    circular_test,
+    compare,
+    compare_plants,
+    loop,
+    reproduce,
+    robustness,
+    run,
+    sweep,
+    train,
+    video,
+)
 from xytable.cli.common import USER_ERRORS
 from xytable.core import progress
 from xytable.core.version import __version__
 
-COMMANDS = (run, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
+COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,6 +44,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = argparse.Namespace(func=train.cmd_train, rest=argv[1:])
     else:
         args = build_parser().parse_args(argv)
+        args.argv = argv[1:]  # the command's own words: a scenario file re-parses them over its defaults
     if getattr(args, "quiet", False):
         progress.set_quiet(True)
     try:

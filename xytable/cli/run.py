@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+import xytable.cli.scenario as scenario
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -16,20 +17,42 @@ from xytable.cli.common import (
     finite_float,
     out_dir,
     path_kwargs,
+    positive_int,
     weights_for,
 )  # fmt: skip
 from xytable.cli.plant_options import add_plant_options, compensator_for, plant_from
+from xytable.control.nn_weights import load_weights
+from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS
 from xytable.report.save import save_run
+from xytable.sim.bounds import MAX_SAMPLES
 from xytable.sim.run import run
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
-        "run", help="run one path and write trace.npz, metrics.json and figures", formatter_class=Formatter
-    )
-    p.add_argument("path", metavar="PATH", help=f"the reference path: {', '.join(PATHS.names())}")
+        "run", help="run one path and write trace.npz, metrics.json and figures", formatter_class=Formatter,
+        description="A run's options may come from a scenario file (--config s.toml; see xytable.cli.scenario); "
+        "any option given here overrides the file, and --dump-config prints the complete file of the run.",
+    )  # fmt: skip
+    p.add_argument("path", metavar="PATH", nargs="?", help=f"the reference path: {', '.join(PATHS.names())}")
+    p.add_argument("--config", type=Path, help="a scenario file (TOML) whose keys set the options' defaults")
+    p.add_argument("--dump-config", action="store_true", help="print the run's complete scenario file and stop")
+    add_run_options(p)
+    p.set_defaults(func=cmd_run, parser=p)
+
+
+def standalone_parser() -> argparse.ArgumentParser:
+    """The run command's options on a parser of their own: how a sweep turns each point into a run."""
+    p = argparse.ArgumentParser(prog="xytable run", add_help=False)
+    p.add_argument("path", nargs="?")
+    add_run_options(p)
+    return p
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """Everything a scenario file sets (:data:`xytable.cli.scenario.KEYS`)."""
     p.add_argument("--compensator", default="none", help="compensator name (see xytable.COMPENSATORS)")
     add_weights_option(p)
     p.add_argument("--duration", type=finite_float("duration"), help="simulated time in s (default: the path's own)")
@@ -42,16 +65,61 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         choices=ENGINES,
         help="fast (compiled), python (reference), auto (fast where it runs)",
     )
+    p.add_argument(
+        "--max-samples",
+        type=positive_int("max-samples"),
+        default=MAX_SAMPLES,
+        help="refuse runs longer than this many 250 µs samples: the memory bound, raise it knowingly",
+    )
+    p.add_argument("--format", type=formats, default="npz", help="trace formats, a comma list of npz, csv, parquet")
     p.add_argument("--out", type=out_dir, default=Path("out/run"), help="output directory")
-    p.set_defaults(func=cmd_run)
+
+
+def formats(text: str) -> str:
+    names = split_names(text)
+    bad = [n for n in names if n not in scenario.FORMATS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"--format {text!r}: choose from {', '.join(scenario.FORMATS)}")
+    return ",".join(names)
+
+
+def with_config(args: argparse.Namespace, argv: list[str]) -> tuple[argparse.Namespace, dict]:
+    """The options again, with the scenario file's values as their defaults; a bad file or value is refused
+    with its line."""
+    values, text = scenario.read(args.config)
+    parser = args.parser
+    parser.set_defaults(**scenario.defaults_for(values))
+    new = parser.parse_args(argv)
+    new.config_values, new.config_text = values, text
+    return new, values
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    values: dict = {}
+    if args.config is not None:
+        args, values = with_config(args, args.argv)
+    if args.path is None:
+        raise UsageError("give a PATH, or a scenario file with path.name (--config)")
+    try:
+        return _run(args)
+    except (ValueError, TypeError) as exc:
+        pinned = scenario.blame(exc, values, args.config, args.config_text) if values else None
+        raise (pinned or exc) from None
+
+
+def _run(args: argparse.Namespace) -> int:
     path = check_path(args.path)
     names = compensator_names(args.compensator)
     if len(names) != 1:
         raise UsageError(f"run takes one compensator, got {args.compensator!r} (circular-test compares several)")
     plant = plant_from(args)
+    weights = weights_for(args, names)
+    doc = scenario.complete(args)
+    if weights is not None or "nn" in names[0].split("+") or "nn-online" in names[0].split("+"):
+        doc["compensator"]["weights_digest"] = (weights or load_weights()).digest
+    if args.dump_config:
+        print(scenario.dump(doc), end="")
+        return 0
     result = run(
         path,
         compensator=compensator_for(names[0], args),
@@ -59,12 +127,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         plant=args.plant,
         duration_s=args.duration,
         params=plant.params,
-        weights=weights_for(args, names),
+        weights=weights,
         engine=args.engine,
         variation=plant.variation,
+        max_samples=args.max_samples,
         **path_kwargs(args, path),
     )
-    out = save_run(result, args.out)
+    out = save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc))
     m = result.metrics
     print(
         f"{result.scenario} / {result.compensator} on {result.plant} ({result.engine} engine): {result.duration_s:g} s"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +16,27 @@ def metrics_document(result: RunResult) -> dict:
     return {**result.describe(), **result.metrics}
 
 
-def save_run(result: RunResult, out_dir: Path | str, *, figures: bool = True) -> Path:
-    """Write trace.npz, metrics.json and figures to ``out_dir``, all or nothing."""
+def save_run(
+    result: RunResult, out_dir: Path | str, *, figures: bool = True, formats: Sequence[str] = ("npz",),
+    scenario_toml: str | None = None,
+) -> Path:  # fmt: skip
+    """Write the trace (``formats``: npz, csv, parquet), metrics.json, the scenario file and figures, all or
+    nothing.  ``csv`` also writes ``xy.csv`` (``t,x,y``), which ``xytable circular-test --from-csv`` reads."""
     out = Path(out_dir)
     with staged_output(out) as tmp_dir:
-        np.savez_compressed(tmp_dir / "trace.npz", **result.trace.as_dict())
+        if "npz" in formats:
+            np.savez_compressed(tmp_dir / "trace.npz", **result.trace.as_dict())
+        if "csv" in formats or "parquet" in formats:
+            frame = result.to_dataframe()
+            if "csv" in formats:
+                frame.to_csv(tmp_dir / "trace.csv", index=False, float_format="%.17g")
+                xy = frame[["t_s", "x_pos_m", "y_pos_m"]].set_axis(["t", "x", "y"], axis=1)
+                xy.to_csv(tmp_dir / "xy.csv", index=False, float_format="%.17g")
+            if "parquet" in formats:
+                frame.to_parquet(tmp_dir / "trace.parquet", index=False)
         (tmp_dir / "metrics.json").write_text(json.dumps(metrics_document(result), indent=2) + "\n")
+        if scenario_toml is not None:
+            (tmp_dir / "scenario.toml").write_text(scenario_toml)
         if figures:
             from xytable.report.plots import run_figures  # matplotlib loads only when figures are drawn
 

@@ -1,0 +1,167 @@
+"""``xytable sweep SPEC.toml``: a scenario file with a ``[sweep]`` table, run over a grid or at random.
+
+    [sweep]                      # a grid: every combination of these lists
+    "path.feed_m_s" = [0.05, 0.1, 0.2, 0.3]
+    "compensator.name" = ["none", "nn"]
+    [sweep.random]               # and/or seeded random samples: [lo, hi] is a uniform range, else a choice
+    n = 16
+    seed = 0
+    "plant.scale" = [0.8, 1.2]
+
+``--sweep key=v1,v2`` adds an axis or replaces one; a plain scenario file
+works too, with the axes given only by ``--sweep``.  Writes results.parquet,
+results.csv, a figure per metric, and sweep.json; each run is cached under
+``DIR/cache`` so a sweep that is stopped (even by SIGKILL) and started again
+runs only what is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import random
+from pathlib import Path
+from typing import Any
+
+import xytable.cli.scenario as scenario
+from xytable.cli.common import (
+    Formatter,
+    UsageError,
+    check_path,
+    compensator_names,
+    out_dir,
+    path_kwargs,
+    positive_int,
+    weights_for,
+)
+from xytable.cli.plant_options import compensator_for, plant_from
+from xytable.sweep.runner import BACKENDS, Point, content_key, run_points
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys: one table",
+                       formatter_class=Formatter, description=__doc__)  # fmt: skip
+    p.add_argument("spec", type=Path, metavar="SPEC.toml", help="a scenario file, with or without a [sweep] table")
+    p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="an axis of the grid, a dotted scenario key: path.radius_m=0.05,0.1 (repeatable)")  # fmt: skip
+    p.add_argument("--backend", default="local", choices=BACKENDS, help="local cores, or Ray tasks")
+    p.add_argument("--address", help="a Ray cluster's address (default: start Ray on this machine)")
+    p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    p.add_argument("--out", type=out_dir, default=Path("out/sweep"), help="output directory (and its cache/)")
+    p.set_defaults(func=cmd_sweep)
+
+
+def _value(dotted: str, text: str) -> Any:
+    kind = scenario.KEYS[dotted][1]
+    try:
+        if kind == "float":
+            return float(text)
+        if kind == "int":
+            return int(text)
+        if kind == "bool":
+            return {"true": True, "false": False}[text.lower()]
+    except (ValueError, KeyError):
+        raise UsageError(f"--sweep {dotted}: {text!r} is not a {kind}") from None
+    return text
+
+
+def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tuple[dict[str, list], dict[str, Any]]:
+    """The grid's axes (file, then --sweep) and the random part ({} if none), names and types checked."""
+    grid: dict[str, list] = {}
+    rand: dict[str, Any] = {}
+    for dotted, values in spec.items():
+        if dotted.startswith("random."):
+            rand[dotted[len("random.") :]] = values
+            continue
+        grid[dotted] = _check_axis(dotted, values, file, text)
+    for item in given:
+        dotted, sep, rest = item.partition("=")
+        if not sep or not rest.strip():
+            raise UsageError(f"--sweep {item!r}: write KEY=V1,V2,...")
+        if dotted not in scenario.KEYS:
+            scenario.checked({dotted: None}, Path("--sweep"), "")  # refused with the closest key
+        grid[dotted] = _check_axis(dotted, [_value(dotted, v.strip()) for v in rest.split(",") if v.strip()], file, "")
+    n, seed = rand.pop("n", 0), rand.pop("seed", 0)
+    if rand and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise UsageError(f"{file}: sweep.random.n must be a positive number of samples, got {n!r}")
+    for dotted, values in rand.items():
+        _check_axis(dotted, values, file, text, where=f"sweep.random.{dotted}")
+    return grid, ({"n": n, "seed": seed, "keys": rand} if rand else {})
+
+
+def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | None = None) -> list:
+    """A list of values, each of the key's type; an unknown key is refused with the closest one."""
+    where = where or f"sweep.{dotted}"
+    if not isinstance(values, list) or not values:
+        line = scenario.line_of(text, where) if text else None
+        raise UsageError(f"{file}:{line or '?'}: {where} must be a non-empty list of values")
+    for v in values:
+        scenario.checked({dotted: v}, file, text)
+    return values
+
+
+def combinations(grid: dict[str, list], rand: dict[str, Any]) -> list[dict[str, Any]]:
+    points = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())] or [{}]
+    if not rand:
+        return points
+    rng = random.Random(rand["seed"])
+    draws = []
+    for _ in range(rand["n"]):
+        draw = {}
+        for dotted, choices in rand["keys"].items():
+            numeric = len(choices) == 2 and all(isinstance(c, int | float) and not isinstance(c, bool) for c in choices)
+            draw[dotted] = rng.uniform(*choices) if numeric else rng.choice(choices)
+        draws.append(draw)
+    return [{**p, **d} for p in points for d in draws]
+
+
+def point_of(i: int, values: dict[str, Any], base: dict[str, Any], parser: argparse.ArgumentParser) -> Point:
+    """The run of one point: the file's values, the point's on top, through the run command's own checks."""
+    merged = {**base, **{k: scenario._convert(k, v, scenario.KEYS[k][1]) for k, v in values.items()}}
+    parser.set_defaults(**scenario.defaults_for(merged))
+    args = parser.parse_args([])
+    try:
+        path = check_path(args.path)
+        names = compensator_names(args.compensator)
+        plant = plant_from(args)
+        weights = weights_for(args, names)
+        doc = scenario.complete(args)
+        doc["compensator"]["weights_digest"] = weights.digest if weights is not None else ""
+        from xytable.batch import RunSpec
+
+        spec = RunSpec(path, compensator=compensator_for(names[0], args), friction=plant.friction,
+                       duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
+                       plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
+                       max_samples=args.max_samples)  # fmt: skip
+        return Point(i, values, content_key(doc), spec)
+    except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
+        return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    values, text = scenario.read_spec(args.spec)
+    grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
+    if not grid and not rand:
+        raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
+    from xytable.cli.run import standalone_parser
+
+    run_parser = standalone_parser()
+    combos = combinations(grid, rand)
+    points = [point_of(i, c, values, run_parser) for i, c in enumerate(combos)]
+    keys = [*grid, *rand.get("keys", {})]
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows, counts = run_points(points, cache_dir=args.out / "cache", backend=args.backend, workers=args.workers,
+                              address=args.address)  # fmt: skip
+    from xytable.report.sweep_figures import figures
+    from xytable.sweep import table
+
+    frame = table.frame([p.values for p in points], keys, rows)
+    names = table.write(frame, args.out)
+    names += figures(frame, keys, args.out)
+    summary = {"spec": str(args.spec), "backend": args.backend, "keys": keys, **counts}
+    (args.out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "
+          f"{counts['failed_total']} failed")  # fmt: skip
+    print(f"wrote {', '.join(str(args.out / n) for n in [*names, 'sweep.json'])}")
+    return 0

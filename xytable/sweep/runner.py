@@ -1,0 +1,157 @@
+"""Run a sweep's points, each at most once: a cache entry per point, written atomically, under its content hash.
+
+A point's key is the SHA-256 of its complete scenario (canonical JSON) and
+of its network's digest, so a restarted sweep reruns exactly the points
+without an entry, and a half-written entry is never read (each is written to
+a temporary file and renamed).  A run that fails is a row with its error,
+cached like any other: it never stops the sweep.
+
+Backends: ``local`` runs the points on this machine's cores (threads for the
+compiled engine, which releases the GIL; processes for the Python engine),
+``ray`` as Ray tasks, on a Ray started for the sweep or on a cluster
+(``address``).  Each point is the same :func:`xytable.sim.run.run` call
+either way, so the tables are equal value for value.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from xytable.batch import RunSpec, compiled_engine_runs, default_workers
+from xytable.core.progress import bar
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: its place, its swept values, its content hash, and the run (None: it cannot be
+    built, and ``error`` says why)."""
+
+    index: int
+    values: dict[str, Any]
+    key: str
+    spec: RunSpec | None
+    error: str | None = None
+
+
+def content_key(scenario: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(scenario, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
+def row_of(spec: RunSpec) -> dict[str, Any]:
+    """The run's scalar metrics (unit-suffixed names), or its error."""
+    try:
+        result = spec.run()
+    except Exception as exc:  # a failing run is a row, not the end of the sweep
+        return {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+    notes = [str(v) for k, v in result.metrics.items() if k.endswith("_note")]
+    row: dict[str, Any] = {"status": "ok", "error": "", "engine": result.engine, "notes": "; ".join(notes)}
+    for name, value in result.metrics.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        row[name] = float(value) if math.isfinite(value) else None
+    return row
+
+
+def _write_entry(path: Path, entry: dict[str, Any]) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(entry, sort_keys=True))
+    os.replace(tmp, path)  # atomic: a reader sees the whole entry or none
+
+
+def cached(cache_dir: Path, key: str) -> dict[str, Any] | None:
+    path = cache_dir / f"{key}.json"
+    try:
+        return json.loads(path.read_text())["row"]
+    except (OSError, ValueError, KeyError):
+        return None  # missing (or unreadable): run it
+
+
+def run_points(
+    points: Sequence[Point], *, cache_dir: Path, backend: str = "local", workers: int | None = None,
+    address: str | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, int]]:  # fmt: skip
+    """Every point's row, in order, running only those without a cache entry; and counts of what ran."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    rows: dict[int, dict[str, Any]] = {}
+    todo = []
+    for p in points:
+        hit = cached(cache_dir, p.key)
+        if hit is not None:
+            rows[p.index] = hit
+        elif p.spec is None:
+            rows[p.index] = {"status": "error", "error": p.error}
+            _write_entry(cache_dir / f"{p.key}.json", {"row": rows[p.index], "values": p.values})
+        else:
+            todo.append(p)
+    counts = {"points": len(points), "cached": len(points) - len(todo), "ran": 0, "failed": 0}
+    stream = _ray(todo, workers, address) if backend == "ray" else _local(todo, workers)
+    with bar(total=len(todo), desc="sweep", unit="run") as progress:
+        for point, row in stream:
+            _write_entry(cache_dir / f"{point.key}.json", {"row": row, "values": point.values})
+            rows[point.index] = row
+            counts["ran"] += 1
+            counts["failed"] += row["status"] != "ok"
+            progress.set_postfix(failed=counts["failed"], refresh=False)
+            progress.update(1)
+    counts["failed_total"] = sum(r["status"] != "ok" for r in rows.values())
+    return [rows[p.index] for p in points], counts
+
+
+def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, dict[str, Any]]]:
+    n = min(workers or default_workers(), max(1, len(todo)))
+    if n == 1:
+        for p in todo:
+            yield p, row_of(p.spec)  # type: ignore[arg-type]
+        return
+    pool: Executor
+    if all(p.spec.engine != "python" for p in todo) and compiled_engine_runs():  # type: ignore[union-attr]
+        pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-sweep")
+    else:
+        methods = multiprocessing.get_all_start_methods()
+        pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(
+            "fork" if "fork" in methods else "spawn"))  # fmt: skip
+    with pool:
+        futures = {pool.submit(row_of, p.spec): p for p in todo}  # type: ignore[arg-type]
+        for f in as_completed(futures):
+            yield futures[f], f.result()
+
+
+def ray_start(workers: int | None, address: str | None) -> float:
+    """Connect to Ray (a cluster at ``address``, else a local one for this process); returns the seconds."""
+    import ray
+
+    t0 = time.perf_counter()
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers or default_workers(), include_dashboard=False, log_to_driver=False)
+    return time.perf_counter() - t0
+
+
+def _ray(todo: Sequence[Point], workers: int | None, address: str | None) -> Iterator[tuple[Point, dict[str, Any]]]:
+    if not todo:
+        return
+    import ray
+
+    ray_start(workers, address)
+    task = ray.remote(num_cpus=1)(row_of)
+    refs = {task.remote(p.spec): p for p in todo}
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        yield refs[done[0]], ray.get(done[0])
