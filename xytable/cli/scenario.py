@@ -86,7 +86,7 @@ def line_of(text: str, dotted: str) -> int | None:
         if m:
             name = m.group(1).strip('"')
             full = f"{current}.{name}" if current else name
-            if full == dotted or (current == table and name == key):
+            if full == dotted or (current == table and name == key) or full.endswith(f".{dotted}"):  # in [sweep]
                 return n
     return None
 

@@ -21,7 +21,8 @@ def save_run(
     scenario_toml: str | None = None,
 ) -> Path:  # fmt: skip
     """Write the trace (``formats``: npz, csv, parquet), metrics.json, the scenario file and figures, all or
-    nothing.  ``csv`` also writes ``xy.csv`` (``t,x,y``), which ``xytable circular-test --from-csv`` reads."""
+    nothing.  ``csv`` also writes ``xy.csv`` (``t,x,y`` after the run-in), which ``xytable circular-test
+    --from-csv`` reads."""
     out = Path(out_dir)
     with staged_output(out) as tmp_dir:
         if "npz" in formats:
@@ -29,9 +30,11 @@ def save_run(
         if "csv" in formats or "parquet" in formats:
             frame = result.to_dataframe()
             if "csv" in formats:
-                frame.to_csv(tmp_dir / "trace.csv", index=False, float_format="%.17g")
-                xy = frame[["t_s", "x_pos_m", "y_pos_m"]].set_axis(["t", "x", "y"], axis=1)
-                xy.to_csv(tmp_dir / "xy.csv", index=False, float_format="%.17g")
+                frame.to_csv(tmp_dir / "trace.csv", index=False)  # shortest floats that read back exactly
+                # what a ballbar records: the path after the run-in, in the circular test's t,x,y
+                steady = frame[frame["t_s"] >= result.path.run_in_s]
+                xy = steady[["t_s", "x_pos_m", "y_pos_m"]].set_axis(["t", "x", "y"], axis=1)
+                xy.to_csv(tmp_dir / "xy.csv", index=False)
             if "parquet" in formats:
                 frame.to_parquet(tmp_dir / "trace.parquet", index=False)
         (tmp_dir / "metrics.json").write_text(json.dumps(metrics_document(result), indent=2) + "\n")

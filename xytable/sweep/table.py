@@ -29,8 +29,10 @@ def frame(values: Sequence[dict[str, Any]], keys: Sequence[str], rows: Sequence[
 def write(table: Any, out_dir: Path) -> list[str]:
     """results.parquet (pyarrow) and results.csv, each through a temporary file renamed into place."""
     names = []
-    for name, save in (("results.parquet", lambda p: table.to_parquet(p, index=False)),
-                       ("results.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip  (shortest exact floats)
+    for name, save in (
+        ("results.parquet", lambda p: table.to_parquet(p, index=False)),
+        ("results.csv", lambda p: table.to_csv(p, index=False)),
+    ):  # fmt: skip  (shortest exact floats)
         tmp = out_dir / f".{name}.tmp"
         save(tmp)
         os.replace(tmp, out_dir / name)
