@@ -7,6 +7,8 @@ import pytest
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+# a fallback to the Python engine is a warning: here it fails the test, since the README says "compiled"
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))

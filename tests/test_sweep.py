@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from xytable.cli import main
+from xytable.control.nn_weights import load_weights
 
 FEEDS = [0.05, 0.08, 0.12, 0.16, 0.2, 0.25, 0.3, 0.35]
 SPEC = """\
@@ -55,6 +56,10 @@ def test_a_feed_by_compensator_by_radius_sweep_writes_its_table_and_figures(grid
     pd.testing.assert_frame_equal(csv[numbers], table[numbers], check_dtype=False)  # the CSV's floats are exact
     assert csv["compensator.name"].tolist() == table["compensator.name"].tolist()
     assert (out / "max_reversal_spike_m_vs_path_feed_m_s.png").stat().st_size > 20_000
+    entries = [json.loads(p.read_text()) for p in (out / "cache").glob("*.json")]  # each records its scenario
+    assert all({"path", "plant", "controller", "compensator", "run"} <= set(e["scenario"]) for e in entries)
+    digests = {e["scenario"]["compensator"]["name"]: e["scenario"]["compensator"]["weights_digest"] for e in entries}
+    assert digests == {"none": "", "nn": load_weights().digest}
     # the network cuts the spike on the fast feeds of the large circle
     fast = table[(table["path.radius_m"] == 0.05) & (table["path.feed_m_s"] == 0.3)].set_index("compensator.name")
     assert fast.loc["nn", "max_reversal_spike_m"] < 0.6 * fast.loc["none", "max_reversal_spike_m"]

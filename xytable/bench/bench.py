@@ -266,6 +266,10 @@ def format_report(report: dict[str, Any]) -> str:
         )
     if "env" in report:
         lines += ["", *format_env(report["env"])]
+    if "sweep" in report:
+        from xytable.bench.sweep_bench import format_sweep
+
+        lines += ["", format_sweep(report["sweep"])]
     lines += [
         "",
         f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",

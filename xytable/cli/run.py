@@ -21,7 +21,6 @@ from xytable.cli.common import (
     weights_for,
 )  # fmt: skip
 from xytable.cli.plant_options import add_plant_options, compensator_for, plant_from
-from xytable.control.nn_weights import load_weights
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS
@@ -115,8 +114,7 @@ def _run(args: argparse.Namespace) -> int:
     plant = plant_from(args)
     weights = weights_for(args, names)
     doc = scenario.complete(args)
-    if weights is not None or "nn" in names[0].split("+") or "nn-online" in names[0].split("+"):
-        doc["compensator"]["weights_digest"] = (weights or load_weights()).digest
+    doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
     if args.dump_config:
         print(scenario.dump(doc), end="")
         return 0

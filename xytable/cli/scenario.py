@@ -244,3 +244,13 @@ def dump(doc: dict[str, dict[str, Any]]) -> str:
     import tomli_w
 
     return tomli_w.dumps(doc)
+
+
+def weights_digest(compensator: str, weights: Any) -> str:
+    """The digest of the network the run uses ("" for none): the file's, or the shipped one's for nn by name."""
+    parts = set(compensator.split("+"))
+    if weights is None and not parts & {"nn", "nn-online"}:
+        return ""
+    from xytable.control.nn_weights import load_weights
+
+    return (weights or load_weights()).digest

@@ -127,14 +127,14 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any], parser: argpa
         plant = plant_from(args)
         weights = weights_for(args, names)
         doc = scenario.complete(args)
-        doc["compensator"]["weights_digest"] = weights.digest if weights is not None else ""
+        doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
         from xytable.batch import RunSpec
 
         spec = RunSpec(path, compensator=compensator_for(names[0], args), friction=plant.friction,
                        duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
                        plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
                        max_samples=args.max_samples)  # fmt: skip
-        return Point(i, values, content_key(doc), spec)
+        return Point(i, values, content_key(doc), spec, scenario=doc)
     except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 

@@ -188,11 +188,24 @@ def _compile(need: tuple[int, int]) -> Compiled:
     old = numba.config.CACHE_DIR
     numba.config.CACHE_DIR = str(directory)  # read when each cache is set up, just below
     try:
-        cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
-        integrate = numba.njit(nogil=True, cache=cache)(kernels.rebind(twin.integrate, {"step": ns["step"]}))
+        try:
+            cfunc, integrate = _build(numba, nt, ns, cache)
+        except Exception:
+            if not cache:
+                raise
+            # A law of the user's own, defined after the first run of the process (or in exec'd code), can
+            # make numba's cache fail to pickle the build ("No module named '<dynamic>'"): build it uncached.
+            cache = False
+            cfunc, integrate = _build(numba, nt, ns, cache)
     finally:
         numba.config.CACHE_DIR = old
     return Compiled(pointer=cfunc.ctypes, cached=bool(cache and cfunc.cache_hits), kernels=need, twin=integrate)
+
+
+def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, Any]:
+    cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
+    integrate = numba.njit(nogil=True, cache=cache)(kernels.rebind(twin.integrate, {"step": ns["step"]}))
+    return cfunc, integrate
 
 
 def _writable(directory: Path) -> bool:

@@ -24,6 +24,16 @@ def _unit(metric: str) -> tuple[float, str]:
     return SCALE["_m"] if metric.endswith("_m") else (1.0, "")
 
 
+def _name(metric: str) -> str:
+    """``max_reversal_spike_m`` as ``max reversal spike``: the unit goes in brackets."""
+    return (metric[:-2] if metric.endswith("_m") else metric).replace("_", " ")
+
+
+def _key_label(key: str, value: Any) -> str:
+    table, _, field = key.rpartition(".")
+    return f"{table if field == 'name' else field} {value}"
+
+
 def figures(frame: Any, keys: list[str], out_dir: Path) -> list[str]:
     """Line figures (and heatmaps) per metric that has values; returns the file names."""
     numeric = [k for k in keys if _numeric(frame, k) and frame[k].nunique() >= 2]
@@ -47,15 +57,15 @@ def _lines(frame: Any, x: str, others: list[str], metric: str, out_dir: Path) ->
     for label, group in groups:
         label = label if isinstance(label, tuple) else (label,)
         g = group.sort_values(x)
-        text = ", ".join(f"{k.split('.')[-1]} {v}" for k, v in zip(others, label, strict=True)) or metric
+        text = ", ".join(_key_label(k, v) for k, v in zip(others, label, strict=True)) or _name(metric)
         ax.plot(g[x], g[metric] * scale, "o-", ms=3, lw=1.2, label=text)
     failed = frame[frame["status"] != "ok"]
     if len(failed):
         ax.text(0.01, 0.01, f"{len(failed)} runs failed (results.csv says why)", transform=ax.transAxes,
                 fontsize=7, color="tab:red")  # fmt: skip
     ax.set_xlabel(x)
-    ax.set_ylabel(f"{metric} [{unit}]" if unit else metric)
-    ax.set_title(f"{metric} against {x}")
+    ax.set_ylabel(f"{_name(metric)} [{unit}]" if unit else _name(metric))
+    ax.set_title(f"{_name(metric)} against {x} ({len(frame)} runs)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2)
     fig.tight_layout()
@@ -77,8 +87,8 @@ def _heatmap(frame: Any, x: str, y: str, others: list[str], metric: str, out_dir
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         label = label if isinstance(label, tuple) else (label,)
-        ax.set_title(", ".join(f"{k.split('.')[-1]} {v}" for k, v in zip(others, label, strict=True)), fontsize=8)
-        fig.colorbar(image, ax=ax, label=f"{metric} [{unit}]" if unit else metric)
+        ax.set_title(", ".join(_key_label(k, v) for k, v in zip(others, label, strict=True)), fontsize=8)
+        fig.colorbar(image, ax=ax, label=f"{_name(metric)} [{unit}]" if unit else _name(metric))
     fig.tight_layout()
     name = f"{metric}_map_{x.replace('.', '_')}_{y.replace('.', '_')}.png"
     fig.savefig(out_dir / name, dpi=110)

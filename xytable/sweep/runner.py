@@ -6,9 +6,8 @@ without an entry, and a half-written entry is never read (each is written to
 a temporary file and renamed).  A run that fails is a row with its error,
 cached like any other: it never stops the sweep.
 
-Backends: ``local`` runs the points on this machine's cores (threads for the
-compiled engine, which releases the GIL; processes for the Python engine),
-``ray`` as Ray tasks, on a Ray started for the sweep or on a cluster
+Backends: ``local`` runs the points on this machine's cores (worker processes,
+forked from this one), ``ray`` as Ray tasks, on a Ray started for the sweep or on a cluster
 (``address``).  Each point is the same :func:`xytable.sim.run.run` call
 either way, so the tables are equal value for value.
 """
@@ -22,7 +21,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +42,7 @@ class Point:
     key: str
     spec: RunSpec | None
     error: str | None = None
+    scenario: dict[str, Any] | None = None  # the complete scenario, recorded with the run's cache entry
 
 
 def content_key(scenario: dict[str, Any]) -> str:
@@ -101,7 +101,8 @@ def run_points(
     stream = _ray(todo, workers, address) if backend == "ray" else _local(todo, workers)
     with bar(total=len(todo), desc="sweep", unit="run") as progress:
         for point, row in stream:
-            _write_entry(cache_dir / f"{point.key}.json", {"row": row, "values": point.values})
+            _write_entry(cache_dir / f"{point.key}.json", {"row": row, "values": point.values,
+                                                           "scenario": point.scenario})  # fmt: skip
             rows[point.index] = row
             counts["ran"] += 1
             counts["failed"] += row["status"] != "ok"
@@ -117,13 +118,14 @@ def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, 
         for p in todo:
             yield p, row_of(p.spec)  # type: ignore[arg-type]
         return
-    pool: Executor
-    if all(p.spec.engine != "python" for p in todo) and compiled_engine_runs():  # type: ignore[union-attr]
-        pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-sweep")
-    else:
-        methods = multiprocessing.get_all_start_methods()
-        pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(
-            "fork" if "fork" in methods else "spawn"))  # fmt: skip
+    # Processes, forked where the platform allows (they start with the engine loaded): a sweep returns
+    # rows, not traces, so nothing large crosses, and each run's metrics (numpy, holding the GIL) run in
+    # parallel too, which threads would not give (xytable bench --sweep measures it).
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    if all(p.spec.engine != "python" for p in todo):  # type: ignore[union-attr]
+        compiled_engine_runs()  # compile (or load) once here, before the fork
+    pool: Executor = ProcessPoolExecutor(max_workers=n, mp_context=context)
     with pool:
         futures = {pool.submit(row_of, p.spec): p for p in todo}  # type: ignore[arg-type]
         for f in as_completed(futures):
