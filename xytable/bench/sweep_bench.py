@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 from typing import Any
 
@@ -31,14 +32,20 @@ def _time(stream: Any) -> float:
     return elapsed
 
 
-def sweep_bench(*, runs: int = 64, duration_s: float = 4.0, ray: bool = True) -> dict[str, Any]:
+def sweep_bench(*, runs: int = 64, duration_s: float = 4.0, ray: bool = True, rounds: int = 3) -> dict[str, Any]:
     points = _points(runs, duration_s)
     workers = default_workers()
-    _time(runner._local(points[:workers], workers))  # warm: compile or load the engine, start the pool machinery
-    serial = _time(runner._local(points, 1))
-    local = _time(runner._local(points, workers))
-    out: dict[str, Any] = {"runs": runs, "duration_s": duration_s, "workers": workers, "serial_s": serial,
-                           "local_s": local, "local_speedup": serial / local, "local_target": SWEEP_TARGET}  # fmt: skip
+    t0 = time.perf_counter()
+    _time(runner._local(points[:workers], workers))  # start-up: load the engine, fork the workers
+    startup = time.perf_counter() - t0
+    serials, locals_ = [], []
+    for _ in range(rounds):  # interleaved, medians: the machine's noise moves both alike
+        serials.append(_time(runner._local(points, 1)))
+        locals_.append(_time(runner._local(points, workers)))
+    serial, local = statistics.median(serials), statistics.median(locals_)
+    out: dict[str, Any] = {"runs": runs, "duration_s": duration_s, "workers": workers, "rounds": rounds,
+                           "serial_s": serial, "local_s": local, "local_speedup": serial / local,
+                           "local_target": SWEEP_TARGET, "local_startup_s": startup}  # fmt: skip
     if ray:
         try:
             import ray as ray_module
@@ -48,7 +55,7 @@ def sweep_bench(*, runs: int = 64, duration_s: float = 4.0, ray: bool = True) ->
         runner.ray_start(workers, None)
         _time(runner._ray(points[:workers], workers, None))  # each worker imports xytable and loads the engine
         startup = time.perf_counter() - t0
-        ray_s = _time(runner._ray(points, workers, None))
+        ray_s = statistics.median(_time(runner._ray(points, workers, None)) for _ in range(rounds))
         ray_module.shutdown()
         out |= {"ray_startup_s": startup, "ray_s": ray_s, "ray_throughput_vs_local": local / ray_s,
                 "ray_target": RAY_TARGET}  # fmt: skip
@@ -57,7 +64,8 @@ def sweep_bench(*, runs: int = 64, duration_s: float = 4.0, ray: bool = True) ->
 
 def format_sweep(s: dict[str, Any]) -> str:
     line = (f"sweep: {s['runs']} runs of {s['duration_s']:g} s, {s['workers']} workers: {s['serial_s']:.2f} s "
-            f"serial, {s['local_s']:.2f} s local, x{s['local_speedup']:.2f} "
+            f"serial, {s['local_s']:.2f} s local after a {s['local_startup_s']:.2f} s start-up, "
+            f"x{s['local_speedup']:.2f} "
             f"(target >= {s['local_target']})")  # fmt: skip
     if "ray_s" in s:
         line += (f"; Ray {s['ray_s']:.2f} s after a {s['ray_startup_s']:.1f} s start-up, "

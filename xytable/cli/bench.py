@@ -36,7 +36,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.video:
         report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
     if args.sweep:
-        report["sweep"] = sweep_bench(runs=8, duration_s=0.5) if args.quick else sweep_bench()
+        report["sweep"] = sweep_bench(runs=8, duration_s=0.5, rounds=1) if args.quick else sweep_bench()
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     if args.out is not None:
         write_json(args.out, report)

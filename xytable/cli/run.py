@@ -97,6 +97,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     values: dict = {}
     if args.config is not None:
         args, values = with_config(args, args.argv)
+        # a refusal is pinned on the file's line only for the values the command line left as the file set them
+        values = {k: v for k, v in values.items() if getattr(args, scenario.KEYS[k][0] or "config", None) == v}
     if args.path is None:
         raise UsageError("give a PATH, or a scenario file with path.name (--config)")
     try:

@@ -1,7 +1,7 @@
 """A run on the MuJoCo plant advanced from Python, some samples at a time, by the same engines as a whole run.
 
-Between calls the caller may write context words (an action compensator's
-force).  The compiled engine keeps working on ``setup.ctx`` itself; the
+Between calls the caller may write context words (the axes' action words:
+a force added to the command).  The compiled engine works on ``setup.ctx``; the
 Python engine on a list, copied back after each advance.  Either way the
 step function, the callback and the record are the ones
 :meth:`~xytable.engine.plants.MujocoPlant.run` uses, so stepping a run

@@ -6,14 +6,16 @@ without an entry, and a half-written entry is never read (each is written to
 a temporary file and renamed).  A run that fails is a row with its error,
 cached like any other: it never stops the sweep.
 
-Backends: ``local`` runs the points on this machine's cores (worker processes,
-forked from this one), ``ray`` as Ray tasks, on a Ray started for the sweep or on a cluster
+Backends: ``local`` runs the points on this machine's cores (threads for the
+compiled engine, which releases the GIL; worker processes for the Python
+engine), ``ray`` as Ray tasks, on a Ray started for the sweep or on a cluster
 (``address``).  Each point is the same :func:`xytable.sim.run.run` call
 either way, so the tables are equal value for value.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import math
@@ -21,7 +23,7 @@ import multiprocessing
 import os
 import time
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -118,18 +120,32 @@ def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, 
         for p in todo:
             yield p, row_of(p.spec)  # type: ignore[arg-type]
         return
-    # Processes, forked where the platform allows (they start with the engine loaded): a sweep returns
-    # rows, not traces, so nothing large crosses, and each run's metrics (numpy, holding the GIL) run in
-    # parallel too, which threads would not give (xytable bench --sweep measures it).
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    if all(p.spec.engine != "python" for p in todo):  # type: ignore[union-attr]
-        compiled_engine_runs()  # compile (or load) once here, before the fork
-    pool: Executor = ProcessPoolExecutor(max_workers=n, mp_context=context)
-    with pool:
-        futures = {pool.submit(row_of, p.spec): p for p in todo}  # type: ignore[arg-type]
-        for f in as_completed(futures):
-            yield futures[f], f.result()
+    if all(p.spec.engine != "python" for p in todo) and compiled_engine_runs():  # type: ignore[union-attr]
+        # The compiled engine releases the GIL: threads share this process's engine and reference cache.
+        with ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-sweep") as pool:
+            yield from _completed(pool, todo)
+        return
+    yield from _completed(worker_pool(n), todo)  # the Python engine holds the GIL: worker processes
+
+
+def _completed(pool: Executor, todo: Sequence[Point]) -> Iterator[tuple[Point, dict[str, Any]]]:
+    futures = {pool.submit(row_of, p.spec): p for p in todo}  # type: ignore[arg-type]
+    for f in as_completed(futures):
+        yield futures[f], f.result()
+
+
+_pools: dict[int, Executor] = {}
+
+
+def worker_pool(n: int) -> Executor:
+    """The process's pool of ``n`` worker processes, started once and kept (forked where the platform
+    allows, so they start with this process's modules loaded)."""
+    if n not in _pools:
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        _pools[n] = ProcessPoolExecutor(max_workers=n, mp_context=context)
+        atexit.register(_pools[n].shutdown)
+    return _pools[n]
 
 
 def ray_start(workers: int | None, address: str | None) -> float:
