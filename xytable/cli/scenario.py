@@ -111,7 +111,7 @@ def _flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _convert(dotted: str, value: Any, kind: str) -> Any:
+def convert(dotted: str, value: Any, kind: str) -> Any:
     """The option's value for a file's value, or a TypeError saying what was expected."""
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -177,7 +177,7 @@ def checked(flat: dict[str, Any], file: Path, text: str, *, extra: tuple[str, ..
             hint = f"; did you mean {close[0]}?" if close else f"; the tables are {', '.join(TABLES)}"
             raise ScenarioError(f"{_where(file, text, dotted)}: unknown key{hint}")
         try:
-            out[dotted] = _convert(dotted, value, KEYS[dotted][1])
+            out[dotted] = convert(dotted, value, KEYS[dotted][1])
         except TypeError as exc:
             raise ScenarioError(f"{_where(file, text, dotted)} {exc}") from None
     return out

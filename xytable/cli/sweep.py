@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import xytable.cli.scenario as scenario
+from xytable.batch import RunSpec
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -36,6 +37,7 @@ from xytable.cli.common import (
     weights_for,
 )
 from xytable.cli.plant_options import compensator_for, plant_from
+from xytable.cli.run import standalone_parser
 from xytable.sweep.runner import BACKENDS, Point, content_key, run_points
 
 
@@ -116,9 +118,10 @@ def combinations(grid: dict[str, list], rand: dict[str, Any]) -> list[dict[str, 
     return [{**p, **d} for p in points for d in draws]
 
 
-def point_of(i: int, values: dict[str, Any], base: dict[str, Any], parser: argparse.ArgumentParser) -> Point:
+def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
     """The run of one point: the file's values, the point's on top, through the run command's own checks."""
-    merged = {**base, **{k: scenario._convert(k, v, scenario.KEYS[k][1]) for k, v in values.items()}}
+    merged = {**base, **{k: scenario.convert(k, v, scenario.KEYS[k][1]) for k, v in values.items()}}
+    parser = standalone_parser()  # a fresh one: defaults set for one point must not leak into the next
     parser.set_defaults(**scenario.defaults_for(merged))
     args = parser.parse_args([])
     try:
@@ -128,8 +131,6 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any], parser: argpa
         weights = weights_for(args, names)
         doc = scenario.complete(args)
         doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
-        from xytable.batch import RunSpec
-
         spec = RunSpec(path, compensator=compensator_for(names[0], args), friction=plant.friction,
                        duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
                        plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
@@ -144,11 +145,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
-    from xytable.cli.run import standalone_parser
-
-    run_parser = standalone_parser()
     combos = combinations(grid, rand)
-    points = [point_of(i, c, values, run_parser) for i, c in enumerate(combos)]
+    points = [point_of(i, c, values) for i, c in enumerate(combos)]
     keys = [*grid, *rand.get("keys", {})]
     args.out.mkdir(parents=True, exist_ok=True)
     rows, counts = run_points(points, cache_dir=args.out / "cache", backend=args.backend, workers=args.workers,
