@@ -20,7 +20,7 @@ from xytable.cli import (
     video,
 )
 from xytable.cli.common import USER_ERRORS
-from xytable.core import progress
+from xytable.core import interrupts, progress
 from xytable.core.version import __version__
 
 COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
@@ -47,11 +47,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.argv = argv[1:]  # the command's own words: a scenario file re-parses them over its defaults
     if getattr(args, "quiet", False):
         progress.set_quiet(True)
+    interrupts.install_sigterm()  # SIGTERM unwinds like Ctrl-C: staged outputs vanish, workers stop
     try:
         return int(args.func(args))
     except USER_ERRORS as exc:
         print(f"xytable: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("xytable: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except interrupts.Terminated:
+        print("xytable: terminated; nothing was written", file=sys.stderr)
+        return 143
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ import functools
 import hashlib
 import math
 import os
+import pickle
 import sys
 import threading
 from collections.abc import Iterator
@@ -190,7 +191,7 @@ def _compile(need: tuple[int, int]) -> Compiled:
     try:
         try:
             cfunc, integrate = _build(numba, nt, ns, cache)
-        except Exception:
+        except (ModuleNotFoundError, pickle.PicklingError):
             if not cache:
                 raise
             # A law of the user's own, defined after the first run of the process (or in exec'd code), can

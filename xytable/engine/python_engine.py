@@ -15,6 +15,7 @@ from typing import Any
 
 import mujoco
 
+from xytable.core import interrupts
 from xytable.engine import layout as L
 from xytable.engine import twin
 from xytable.engine.context import Setup
@@ -45,16 +46,22 @@ def step_in_chunks(
     m: mujoco.MjModel, d: mujoco.MjData, n_steps: int, chunk_steps: int, between: Between | None, *,
     stop: Callable[[], bool],
 ) -> None:  # fmt: skip
-    """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``."""
+    """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``.
+
+    Ctrl-C and SIGTERM are raised between chunks (:mod:`xytable.core.interrupts`), never inside the
+    callback, where ctypes would swallow them and the run would go on a sample short.
+    """
     done = 0
-    while done < n_steps:
-        n = min(chunk_steps, n_steps - done)
-        mujoco.mj_step(m, d, n)
-        done += n
-        if stop():
-            return
-        if between is not None:
-            between(m, d)
+    with interrupts.deferred() as check:
+        while done < n_steps:
+            n = min(chunk_steps, n_steps - done)
+            mujoco.mj_step(m, d, n)
+            done += n
+            check()
+            if stop():
+                return
+            if between is not None:
+                between(m, d)
 
 
 def _views(setup: Setup) -> tuple[list[float], memoryview, memoryview, tuple[int, ...], Any]:

@@ -15,6 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from xytable.core import interrupts
 from xytable.engine import compiled, python_engine
 from xytable.engine import layout as L
 from xytable.engine.context import EngineUnavailable, Setup
@@ -65,19 +66,20 @@ class Stepper:
         if n <= 0:
             return 0
         m, d = self.model, self.data
-        if self.engine == "fast":
-            with compiled.installed():
-                mujoco.mj_step(m, d, n)
-        else:
-            try:
-                with python_engine.installed_callback(self._callback):
+        with interrupts.deferred():  # Ctrl-C is raised after the chunk, never inside the callback
+            if self.engine == "fast":
+                with compiled.installed():
                     mujoco.mj_step(m, d, n)
-            finally:
-                self.setup.ctx[:] = self._ctx
-            if self._failure:
-                self.close()
-                raise self._failure[0]
-        self.samples_done += n
+            else:
+                try:
+                    with python_engine.installed_callback(self._callback):
+                        mujoco.mj_step(m, d, n)
+                finally:
+                    self.setup.ctx[:] = self._ctx
+                if self._failure:
+                    self.close()
+                    raise self._failure[0]
+            self.samples_done += n
         error = status_error(self.setup.ctx)
         if error is not None:
             self.close()

@@ -1,0 +1,52 @@
+"""Ctrl-C and SIGTERM stop a run cleanly on both engines: exit 130 or 143, nothing written, no shifted trace."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+RUN = [sys.executable, "-m", "xytable.cli", "run", "circle", "--duration", "500", "--max-samples", "2000000"]
+
+
+CASES = [  # each signal on each engine, at two moments on the Python engine (where the callback is Python)
+    ("fast", signal.SIGINT, 130, 3.0), ("fast", signal.SIGTERM, 143, 3.5),
+    ("python", signal.SIGINT, 130, 3.0), ("python", signal.SIGINT, 130, 4.5),
+    ("python", signal.SIGTERM, 143, 3.0), ("python", signal.SIGTERM, 143, 4.5),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("engine", "sig", "status", "delay_s"), CASES)
+def test_a_signal_stops_a_run_with_its_status_and_writes_nothing(tmp_path, engine, sig, status, delay_s):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*RUN, "--engine", engine, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(delay_s)  # at several moments: while importing numba, while stepping
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    assert "Traceback" not in err and "Exception ignored" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no out, no staging directory, no MUJOCO_LOG.TXT
+
+
+SHIFT_CHECK = """
+import signal, threading, numpy as np, xytable
+threading.Timer(0.7, lambda: signal.raise_signal(signal.SIGINT)).start()
+try:
+    xytable.run("circle", duration_s=60.0, engine="python", metrics=False)
+    print("finished")
+except KeyboardInterrupt:
+    print("interrupted")
+a = xytable.run("circle", duration_s=1.0, engine="python", metrics=False).trace
+b = xytable.run("circle", duration_s=1.0, engine="fast", metrics=False).trace
+print("same" if np.array_equal(a.pos, b.pos) and np.isfinite(a.pos).all() else "shifted")
+"""
+
+
+def test_ctrl_c_in_the_api_raises_and_leaves_the_process_able_to_run_again():
+    """The interrupt arrives while the Python engine's callback runs; it is raised after the chunk, the
+    callback is uninstalled, and the next runs are whole and equal on both engines."""
+    proc = subprocess.run([sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300)
+    assert proc.stdout.split() == ["interrupted", "same"], proc.stderr
+    assert "Exception ignored" not in proc.stderr
