@@ -1,5 +1,6 @@
 """Ctrl-C and SIGTERM stop a run cleanly on both engines: exit 130 or 143, nothing written, no shifted trace."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -10,10 +11,24 @@ import pytest
 RUN = [sys.executable, "-m", "xytable.cli", "run", "circle", "--duration", "500", "--max-samples", "2000000"]
 
 
-CASES = [  # each signal on each engine, at two moments on the Python engine (where the callback is Python)
-    ("fast", signal.SIGINT, 130, 3.0), ("fast", signal.SIGTERM, 143, 3.5),
-    ("python", signal.SIGINT, 130, 3.0), ("python", signal.SIGINT, 130, 4.5),
-    ("python", signal.SIGTERM, 143, 3.0), ("python", signal.SIGTERM, 143, 4.5),
+def _cpu_s(pid: int) -> float:
+    """CPU seconds the process has used (Linux /proc): a clock that a loaded machine does not shift."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _after_cpu(proc: subprocess.Popen, cpu_s: float, timeout_s: float = 120.0) -> None:
+    """Wait until the process has used ``cpu_s`` of CPU: past its imports (about 2 s), stepping."""
+    deadline = time.monotonic() + timeout_s
+    while proc.poll() is None and time.monotonic() < deadline and _cpu_s(proc.pid) < cpu_s:
+        time.sleep(0.02)
+
+
+CASES = [  # each signal on each engine, at two moments (CPU seconds used) on the Python engine
+    ("fast", signal.SIGINT, 130, 4.0), ("fast", signal.SIGTERM, 143, 5.0),
+    ("python", signal.SIGINT, 130, 4.0), ("python", signal.SIGINT, 130, 6.0),
+    ("python", signal.SIGTERM, 143, 4.0), ("python", signal.SIGTERM, 143, 6.0),
 ]  # fmt: skip
 
 
@@ -22,7 +37,8 @@ def test_a_signal_stops_a_run_with_its_status_and_writes_nothing(tmp_path, engin
     out = tmp_path / "out"
     proc = subprocess.Popen([*RUN, "--engine", engine, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
-    time.sleep(delay_s)  # at several moments: while importing numba, while stepping
+    _after_cpu(proc, delay_s)  # while stepping, at several moments
+    assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == status, err
