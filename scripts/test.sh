@@ -6,4 +6,4 @@ bash scripts/setup.sh
 export MUJOCO_GL=osmesa
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-.venv/bin/python -m pytest -q
+.venv/bin/python -m pytest -q -n auto --dist worksteal  # one worker per core; a test stays whole on one
