@@ -38,7 +38,7 @@ from xytable.cli.common import (
 )
 from xytable.cli.plant_options import compensator_for, plant_from
 from xytable.cli.run import standalone_parser
-from xytable.sweep.runner import BACKENDS, Point, content_key, run_points
+from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -148,6 +148,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     combos = combinations(grid, rand)
     points = [point_of(i, c, values) for i, c in enumerate(combos)]
     keys = [*grid, *rand.get("keys", {})]
+    if args.backend == "ray":  # connect before anything is written: a wrong --address leaves nothing behind
+        ray_start(args.workers, args.address)
     args.out.mkdir(parents=True, exist_ok=True)
     rows, counts = run_points(points, cache_dir=args.out / "cache", backend=args.backend, workers=args.workers,
                               address=args.address)  # fmt: skip

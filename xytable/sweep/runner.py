@@ -90,16 +90,16 @@ def run_points(
     cache_dir.mkdir(parents=True, exist_ok=True)
     rows: dict[int, dict[str, Any]] = {}
     todo = []
+    hits = 0
     for p in points:
-        hit = cached(cache_dir, p.key)
-        if hit is not None:
-            rows[p.index] = hit
-        elif p.spec is None:
+        hit = cached(cache_dir, p.key) if p.spec is not None else None
+        if p.spec is None:  # refused by the run's own checks: a row with the reason, nothing to cache
             rows[p.index] = {"status": "error", "error": p.error}
-            _write_entry(cache_dir / f"{p.key}.json", {"row": rows[p.index], "values": p.values})
+        elif hit is not None:
+            rows[p.index], hits = hit, hits + 1
         else:
             todo.append(p)
-    counts = {"points": len(points), "cached": len(points) - len(todo), "ran": 0, "failed": 0}
+    counts = {"points": len(points), "cached": hits, "ran": 0, "failed": 0}
     stream = _ray(todo, workers, address) if backend == "ray" else _local(todo, workers)
     with bar(total=len(todo), desc="sweep", unit="run") as progress:
         for point, row in stream:
@@ -154,10 +154,13 @@ def ray_start(workers: int | None, address: str | None) -> float:
 
     t0 = time.perf_counter()
     if not ray.is_initialized():
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers or default_workers(), include_dashboard=False, log_to_driver=False)
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=workers or default_workers(), include_dashboard=False, log_to_driver=False)
+        except ConnectionError as exc:
+            raise ValueError(f"--address {address}: {exc}") from None
     return time.perf_counter() - t0
 
 
