@@ -33,6 +33,7 @@ from xytable.core import progress
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import ControllerParams
+from xytable.report.output import check_output_file
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
 
@@ -55,6 +56,7 @@ class Config:
     threads: int = 2
     out: str = "friction_nn.json"  # in the current directory; never inside the installed package
     tensorboard: str = ""  # a TensorBoard log directory; "" for none (the loss CSV and figure are always written)
+    force: bool = False
     quick: bool = False
     quiet: bool = False
 
@@ -103,6 +105,7 @@ HELP = {  # every option's help text; Config's comments say the same, for reader
     "threads": "torch threads",
     "out": "the weights file to write (its loss log and figure go beside it: NAME.loss.csv, NAME.loss.png)",
     "tensorboard": "also log the loss to TensorBoard in this directory",
+    "force": "replace an existing --out file",
     "quick": f"a few seconds, for tests: sets {', '.join(f'{k}={v}' for k, v in QUICK.items())}",
     "quiet": "no progress bar",
 }
@@ -272,16 +275,18 @@ def describe(
     }
 
 
-def check_out(out: Path) -> None:
-    """Refuse to write into the installed package: its shipped network is what reproduce checks."""
+def check_out(out: Path, force: bool = False) -> None:
+    """Refuse to write into the installed package (its shipped network is what reproduce checks), or over
+    an existing file unless ``force``; before any training."""
     package = Path(xytable.__file__).resolve().parent
     if package in out.resolve().parents:
         raise ValueError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
+    check_output_file(out, replace=force)
 
 
 def main(argv: list[str] | None = None) -> NNWeights:
     cfg = parse_config(sys.argv[1:] if argv is None else argv)
-    check_out(Path(cfg.out))
+    check_out(Path(cfg.out), cfg.force)
     progress.set_quiet(cfg.quiet or progress.quiet())
     import torch  # only here: importing torch costs about 1.5 s
 

@@ -17,7 +17,8 @@ from xytable.physics.lugre import LuGreParams
 from xytable.physics.params import ControllerParams, FrictionParams, MotorParams, Params, TableParams
 from xytable.physics.variation import Variation
 from xytable.report.save import save_run
-from xytable.sim.run import RunResult, run, run_open_loop
+from xytable.sim.open_loop import run_open_loop
+from xytable.sim.run import RunResult, run
 from xytable.sim.simulation import Simulation
 
 __all__ = [

@@ -270,6 +270,10 @@ def format_report(report: dict[str, Any]) -> str:
         from xytable.bench.sweep_bench import format_sweep
 
         lines += ["", format_sweep(report["sweep"])]
+    if "memory" in report:
+        from xytable.bench.memory_bench import format_memory
+
+        lines += ["", format_memory(report["memory"])]
     lines += [
         "",
         f"fast vs python, max position deviation: {report['fast_vs_python_max_deviation_m']:.3g} m",

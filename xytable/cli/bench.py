@@ -7,6 +7,7 @@ import json
 import sys
 
 from xytable.bench.bench import bench, format_report
+from xytable.bench.memory_bench import memory_bench
 from xytable.bench.sweep_bench import sweep_bench
 from xytable.bench.video_bench import video_bench
 from xytable.cli.common import Formatter, finite_float, out_file, positive_int, write_json
@@ -24,6 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
     p.add_argument("--sweep", action="store_true", help="also time 64 sweep runs: serial, local backend, Ray")
+    p.add_argument(
+        "--memory", action="store_true",
+        help="also measure memory: bytes a sample in memory, and a streamed 1-hour run's peak (about 3 min)",
+    )  # fmt: skip
     p.add_argument("--out", type=out_file, help="also write the report as JSON to this file (default: stdout only)")
     p.set_defaults(func=cmd_bench)
 
@@ -37,6 +42,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
     if args.sweep:
         report["sweep"] = sweep_bench(runs=8, duration_s=0.5, rounds=1) if args.quick else sweep_bench()
+    if args.memory:
+        report["memory"] = memory_bench(duration_s=5.0, hour_s=30.0) if args.quick else memory_bench()
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     if args.out is not None:
         write_json(args.out, report)

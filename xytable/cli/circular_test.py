@@ -8,7 +8,16 @@ import math
 from pathlib import Path
 
 from xytable.analysis import circular
-from xytable.cli.common import Formatter, UsageError, add_weights_option, compensator_names, finite_float, weights_for
+from xytable.cli.common import (
+    Formatter,
+    UsageError,
+    add_out_option,
+    add_weights_option,
+    claim_out,
+    compensator_names,
+    finite_float,
+    weights_for,
+)  # fmt: skip
 from xytable.paths import Circle
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
@@ -29,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--from-csv", type=Path, help="measured path: header t,x,y in s and m")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
-    p.add_argument("--out", type=Path, default=Path("out/circular-test"), help="output directory")
+    add_out_option(p, "out/circular-test")
     p.set_defaults(func=cmd_circular_test)
 
 
@@ -71,12 +80,13 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
 
 
 def cmd_circular_test(args: argparse.Namespace) -> int:
+    claim_out(args)
     reports = _measured(args) if args.from_csv is not None else _simulated(args)
     main_report = circular.strip_private(next(iter(reports.values())))
     if len(reports) > 1:
         main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
     out = Path(args.out)
-    with staged_output(out) as tmp_dir:
+    with staged_output(out, replace=args.force) as tmp_dir:
         (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
         (tmp_dir / "report.md").write_text(circular.markdown(reports))
         fig_polar(reports, tmp_dir / "polar.png")

@@ -18,6 +18,7 @@ from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
 from xytable.paths.base import option_name
+from xytable.report.output import OutputExistsError, check_output_dir
 from xytable.video.video import VideoError
 
 
@@ -28,7 +29,7 @@ class UsageError(ValueError):
 # Errors that are the input's or the machine's, not xytable's: a message and status 2, no traceback.
 USER_ERRORS = (
     UsageError, WeightsError, CsvError, DivergenceError, MujocoWarningError, EngineUnavailable, VideoError,
-    ValueError, TypeError,
+    OutputExistsError, ValueError, TypeError,
 )  # fmt: skip
 
 
@@ -67,13 +68,25 @@ def out_dir(text: str) -> Path:
     """An argparse type for an output directory: refused up front if it cannot be one, before any work."""
     if not text.strip():
         raise argparse.ArgumentTypeError("--out '' is empty: give a directory (it would write into the current one)")
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"--out {text} exists and is not a directory")
-    parent = next((p for p in (path, *path.parents) if p.exists()), Path("."))
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise argparse.ArgumentTypeError(f"--out {text}: cannot create or write in {parent}")
-    return path
+    try:
+        return check_output_dir(Path(text), replace=True)  # whether it may be replaced is --force's, later
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_out_option(p: argparse.ArgumentParser, default: str, help: str = "output directory") -> None:
+    """``--out DIR`` and ``--force``: a directory that holds files is replaced only when asked."""
+    p.add_argument("--out", type=out_dir, default=Path(default), help=help)
+    p.add_argument(
+        "--force", action="store_true",
+        help="replace an --out that already holds files, as a whole: the old directory is removed only once the "
+        "new one is in place",
+    )  # fmt: skip
+
+
+def claim_out(args: argparse.Namespace) -> Path:
+    """Refuse, before the work starts, an --out holding an earlier run's files unless --force."""
+    return check_output_dir(args.out, replace=args.force)
 
 
 def out_file(text: str) -> Path:

@@ -6,17 +6,17 @@ import argparse
 import dataclasses
 import json
 import math
-from pathlib import Path
 
 from xytable.cli.common import (
     Formatter,
     UsageError,
+    add_out_option,
     add_path_options,
     add_weights_option,
     check_path,
+    claim_out,
     compensator_names,
     finite_float,
-    out_dir,
     path_kwargs,
     positive_int,
 )
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_weights_option(p)
     p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
-    p.add_argument("--out", type=out_dir, default=Path("out/compare"), help="output directory")
+    add_out_option(p, "out/compare")
     p.set_defaults(func=cmd_compare)
 
 
@@ -82,9 +82,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
                              f"more than the amplifier's {reach:.3g} m/s^2")  # fmt: skip
     for s in (setting, *points):  # every path's parameters are checked before any run
         s.path_object()
+    claim_out(args)
     doc = compare(names, setting, workers=args.workers)
     swept = [sweep_point(names, s, f, args.workers) for s, f in zip(points, sweep, strict=True)]
-    with staged_output(args.out) as tmp:
+    with staged_output(args.out, replace=args.force) as tmp:
         (tmp / "compare.json").write_text(json.dumps(public(doc), indent=2) + "\n")
         (tmp / "compare.md").write_text(markdown(doc) + "\n" + "\n".join(target_lines(doc)) + "\n")
         figures.bars(doc, tmp / "bars.png")

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from xytable.cli.common import Formatter, out_dir
+from xytable.cli.common import Formatter, add_out_option, claim_out
 from xytable.cli.plant_options import add_servo_options, gains_from
 from xytable.report.output import staged_output
 
@@ -21,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "simulated step (frictionless table, the chosen sensors) shows what they do.",
     )
     add_servo_options(p)
-    p.add_argument("--out", type=out_dir, default=Path("out/loop"), help="output directory")
+    add_out_option(p, "out/loop")
     p.set_defaults(func=cmd_loop)
 
 
@@ -30,7 +29,8 @@ def cmd_loop(args: argparse.Namespace) -> int:
     from xytable.report import loop_figures
 
     params = gains_from(args)
-    with staged_output(args.out) as tmp:
+    claim_out(args)
+    with staged_output(args.out, replace=args.force) as tmp:
         names = loop_figures.write(params, tmp)
     doc = loop.analyse(params)
     for name, axis in doc["axes"].items():

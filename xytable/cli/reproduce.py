@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from xytable.cli.common import Formatter, add_weights_option, finite_float
+from xytable.cli.common import Formatter, add_out_option, add_weights_option, claim_out, finite_float
 from xytable.control.nn_weights import load_weights
 from xytable.report.reproduce import reproduce
 
@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
         "reproduce", help="the paper's Section IV: both cases, none/model/nn, Figs. 6-13", formatter_class=Formatter
     )
-    p.add_argument("--out", type=Path, default=Path("out/reproduce"), help="output directory")
+    add_out_option(p, "out/reproduce")
     add_weights_option(p)
     p.add_argument("--circle-duration", type=finite_float("circle-duration"), help="s (default: 3 periods, 6 s)")
     p.add_argument("--steps-duration", type=finite_float("steps-duration"), help="s (default: 2 periods, 4 s)")
@@ -24,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     durations = {k: v for k, v in (("circle", args.circle_duration), ("steps", args.steps_duration)) if v is not None}
-    summary = reproduce(args.out, weights=load_weights(args.weights), durations_s=durations)
+    weights = load_weights(args.weights)
+    claim_out(args)
+    summary = reproduce(args.out, weights=weights, durations_s=durations, replace=args.force)
     print((Path(args.out) / "summary.md").read_text())
     failed = [k for k, ok in summary["claims"].items() if not ok]
     print(f"wrote {args.out}")

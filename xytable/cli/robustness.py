@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from xytable.cli.common import Formatter, UsageError, out_dir, positive_int
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.report.output import staged_output
@@ -20,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Writes robustness.json, robustness.md and robustness.png: G, the largest reversal spike "
         "(circle) and the step settling error (steps) for each plant and compensator.",
     )
-    p.add_argument("--out", type=out_dir, default=Path("out/robustness"), help="output directory")
+    add_out_option(p, "out/robustness")
     names = ", ".join(c.name for c in CASES).replace("%", "%%")  # argparse formats help with %
     p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {names}")
     p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
@@ -39,8 +38,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 f"unknown plant case {unknown[0] if unknown else args.cases!r}: choose from {', '.join(known)}"
             )
         cases = tuple(known[n] for n in names)
+    claim_out(args)
     rows = robustness(cases, engine=args.engine, workers=args.workers)
-    with staged_output(args.out) as tmp:
+    with staged_output(args.out, replace=args.force) as tmp:
         write(rows, tmp, cases)
     print(markdown(rows), end="")
     print(f"wrote {args.out}/robustness.json, robustness.md, robustness.png")

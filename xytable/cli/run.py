@@ -10,12 +10,13 @@ import xytable.cli.scenario as scenario
 from xytable.cli.common import (
     Formatter,
     UsageError,
+    add_out_option,
     add_path_options,
     add_weights_option,
     check_path,
+    claim_out,
     compensator_names,
     finite_float,
-    out_dir,
     path_kwargs,
     positive_int,
     weights_for,
@@ -23,10 +24,13 @@ from xytable.cli.common import (
 from xytable.cli.plant_options import add_plant_options, compensator_for, plant_from
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
-from xytable.paths import PATHS
-from xytable.report.save import save_run
+from xytable.paths import PATHS, make_path
+from xytable.report.output import staged_output
+from xytable.report.save import write_run
 from xytable.sim.bounds import MAX_SAMPLES
+from xytable.sim.result import RunResult
 from xytable.sim.run import run
+from xytable.sim.stream import MAX_STREAM_SAMPLES
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -67,11 +71,17 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-samples",
         type=positive_int("max-samples"),
-        default=MAX_SAMPLES,
-        help="refuse runs longer than this many 250 µs samples: the memory bound, raise it knowingly",
+        default=MAX_STREAM_SAMPLES,
+        help="refuse runs longer than this many 250 µs samples (24 h): the disk bound, raise it knowingly",
+    )
+    p.add_argument(
+        "--stream",
+        action="store_true",
+        help=f"write the trace to OUT/trace/*.npy as the run goes, so memory stays bounded; runs over "
+        f"{MAX_SAMPLES} samples ({MAX_SAMPLES / 4000:g} s) always stream",
     )
     p.add_argument("--format", type=formats, default="npz", help="trace formats, a comma list of npz, csv, parquet")
-    p.add_argument("--out", type=out_dir, default=Path("out/run"), help="output directory")
+    add_out_option(p, "out/run")
 
 
 def formats(text: str) -> str:
@@ -120,20 +130,33 @@ def _run(args: argparse.Namespace) -> int:
     if args.dump_config:
         print(scenario.dump(doc), end="")
         return 0
-    result = run(
-        path,
-        compensator=compensator_for(names[0], args),
-        friction=plant.friction,
-        plant=args.plant,
-        duration_s=args.duration,
-        params=plant.params,
-        weights=weights,
-        engine=args.engine,
-        variation=plant.variation,
-        max_samples=args.max_samples,
-        **path_kwargs(args, path),
-    )
-    out = save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc))
+    claim_out(args)
+    streamed = args.stream or _samples(args, path, plant.params.controller.sample_s) > MAX_SAMPLES
+    if streamed and args.format != "npz":
+        raise UsageError(f"--format {args.format}: a streamed run writes its trace as trace/record.npy and "
+                         "trace/reference.npy (trace/columns.json names their columns)")  # fmt: skip
+    kw = {
+        "compensator": compensator_for(names[0], args), "friction": plant.friction, "plant": args.plant,
+        "duration_s": args.duration, "params": plant.params, "weights": weights, "engine": args.engine,
+        "variation": plant.variation, "max_samples": args.max_samples, **path_kwargs(args, path),
+    }  # fmt: skip
+    with staged_output(args.out, replace=args.force) as tmp:
+        result = run(path, **kw, record_to=tmp / "trace" if streamed else None)
+        write_run(result, tmp, formats=() if streamed else args.format.split(","), scenario_toml=scenario.dump(doc))
+    report(result, args.out)
+    return 0
+
+
+def _samples(args: argparse.Namespace, path: str, sample_s: float) -> float:
+    """The run's samples, as the run will count them: whether it streams is chosen before it starts."""
+    duration = args.duration
+    if duration is None:
+        duration = make_path(path, **path_kwargs(args, path)).default_duration_s
+    return duration / sample_s
+
+
+def report(result: RunResult, out: Path) -> None:
+    """The run's figures on the terminal; a streamed run's path metrics are over its window."""
     m = result.metrics
     print(
         f"{result.scenario} / {result.compensator} on {result.plant} ({result.engine} engine): {result.duration_s:g} s"
@@ -154,5 +177,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  no circle metrics: {m['circle_metrics_note']}", file=sys.stderr)
     if "step_settling_error_m" in m:
         print(f"  mean step settling error {m['step_settling_error_m'] * 1e6:.1f} µm")
+    if result.window is not None:
+        whole = m["whole_run"]["rms_tracking_error_m"]
+        print(f"  {m['window']['note']}: rms tracking error over the whole run {whole * 1e3:.3f} mm")
     print(f"wrote {out}")
-    return 0

@@ -21,6 +21,7 @@ import argparse
 import itertools
 import json
 import random
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -29,15 +30,17 @@ from xytable.batch import RunSpec
 from xytable.cli.common import (
     Formatter,
     UsageError,
+    add_out_option,
     check_path,
+    claim_out,
     compensator_names,
-    out_dir,
     path_kwargs,
     positive_int,
     weights_for,
 )
 from xytable.cli.plant_options import compensator_for, plant_from
 from xytable.cli.run import standalone_parser
+from xytable.report.output import staged_output
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 
 
@@ -50,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--backend", default="local", choices=BACKENDS, help="local cores, or Ray tasks")
     p.add_argument("--address", help="a Ray cluster's address (default: start Ray on this machine)")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
-    p.add_argument("--out", type=out_dir, default=Path("out/sweep"), help="output directory (and its cache/)")
+    add_out_option(p, "out/sweep", help="output directory, and its cache/: a sweep's own directory is resumed")
     p.set_defaults(func=cmd_sweep)
 
 
@@ -140,6 +143,18 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 
 
+def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, counts: dict, out: Path) -> list[str]:
+    from xytable.report.sweep_figures import figures
+    from xytable.sweep import table
+
+    frame = table.frame([p.values for p in points], keys, rows)
+    names = table.write(frame, out)
+    names += figures(frame, keys, out)
+    summary = {"spec": str(args.spec), "backend": args.backend, "keys": keys, **counts}
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return names
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     values, text = scenario.read_spec(args.spec)
     grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
@@ -150,17 +165,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     keys = [*grid, *rand.get("keys", {})]
     if args.backend == "ray":  # connect before anything is written: a wrong --address leaves nothing behind
         ray_start(args.workers, args.address)
-    args.out.mkdir(parents=True, exist_ok=True)
-    rows, counts = run_points(points, cache_dir=args.out / "cache", backend=args.backend, workers=args.workers,
-                              address=args.address)  # fmt: skip
-    from xytable.report.sweep_figures import figures
-    from xytable.sweep import table
-
-    frame = table.frame([p.values for p in points], keys, rows)
-    names = table.write(frame, args.out)
-    names += figures(frame, keys, args.out)
-    summary = {"spec": str(args.spec), "backend": args.backend, "keys": keys, **counts}
-    (args.out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    # the cache lives in DIR/cache from the first run, so that a sweep killed even by SIGKILL resumes; a sweep's
+    # own directory is resumed, another's refused unless --force, which starts afresh and replaces it at the end
+    resume = (args.out / "cache").is_dir() and not args.force
+    if not resume:
+        claim_out(args)
+    fresh = args.force and args.out.exists()
+    with staged_output(args.out, replace=True) as tmp:  # the tables and figures are all new
+        cache = tmp / "cache" if fresh else args.out / "cache"
+        rows, counts = run_points(points, cache_dir=cache, backend=args.backend, workers=args.workers,
+                                  address=args.address)  # fmt: skip
+        names = _write(args, points, keys, rows, counts, tmp)
+        if not fresh:
+            shutil.move(cache, tmp / "cache")
     print(f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "
           f"{counts['failed_total']} failed")  # fmt: skip
     print(f"wrote {', '.join(str(args.out / n) for n in [*names, 'sweep.json'])}")

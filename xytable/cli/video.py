@@ -30,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--gl", choices=("osmesa", "egl"), help="offscreen backend (default: $MUJOCO_GL, else osmesa)")
     p.add_argument("--workers", type=positive_int("workers"), help="render processes (default: one per core)")
     p.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=cmd_video)
 
 
@@ -49,7 +50,7 @@ def cmd_video(args: argparse.Namespace) -> int:
         workers=args.workers,
     )
     t0 = time.perf_counter()
-    results = make_video(spec, args.out, weights=weights_for(args, list(names)))
+    results = make_video(spec, args.out, weights=weights_for(args, list(names)), replace=args.force)
     print(
         f"{args.out}: {results[0].duration_s:g} s of {path} at {args.fps:g} fps, "
         f"{' | '.join(r.compensator for r in results)}, in {time.perf_counter() - t0:.1f} s"

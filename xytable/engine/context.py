@@ -51,6 +51,7 @@ class Setup:
     axes: tuple[AxisSetup, AxisSetup]
     timestep_s: float
     substeps: int
+    mark_unreached: bool = True  # a streamed run's files are removed on failure instead: no pages touched
 
     @property
     def n_samples(self) -> int:
@@ -91,7 +92,8 @@ class Setup:
 
     def finish(self) -> None:
         """Mark the rows the run did not complete (it stopped early, or failed) as NaN."""
-        self.rec[int(self.ctx[L.ROWS]) :] = np.nan
+        if self.mark_unreached:
+            self.rec[int(self.ctx[L.ROWS]) :] = np.nan
 
 
 def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
@@ -118,6 +120,18 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float) -> list[float]:
     return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
 
 
+def _check_breakaway(axis: AxisSetup) -> None:
+    """A friction level at or above the amplifier's limit would hold the axis for ever: the input's fault."""
+    law = axis.friction
+    for name in law.levels:
+        value = getattr(law.params, name)
+        if value >= axis.force_limit_n:
+            raise ValueError(
+                f"friction law {law.name!r}: {name} = {value:g} N is at or above the amplifier's "
+                f"{axis.force_limit_n:.4g} N limit, so the axis could never break away"
+            )
+
+
 def pack(
     *,
     axes: tuple[AxisSetup, AxisSetup],
@@ -128,11 +142,14 @@ def pack(
     gear_rad_per_m: float,
     torque_limit_n_m: float,
     max_saturated_samples: int = 2000,
+    record: np.ndarray | None = None,
 ) -> Setup:
     """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
     servo = axes[0].controller is not None
     for axis in axes:  # a law whose discrete form is unstable on this axis at this step is refused here
         axis.friction.check(axis.mass_kg, timestep_s)
+        if servo:
+            _check_breakaway(axis)
     n = len(inputs)
     if inputs.shape[1] == L.IN_WIDTH and inputs.flags.c_contiguous and inputs.dtype == np.float64:
         inp = inputs  # the step only reads it: no copy, and it may be shared between runs
@@ -146,7 +163,10 @@ def pack(
     x_words = _axis_words(axes[0], ax, lead)
     y_words = _axis_words(axes[1], ax + len(x_words), lead)
     ctx = np.array(header + x_words + y_words)
-    rec = np.empty((n, L.ROW_WIDTH))  # its pages are touched by the step; finish() fills what it did not reach
+    # its pages are touched by the step; finish() fills what it did not reach.  A streamed run's is a file's map.
+    rec = np.empty((n, L.ROW_WIDTH)) if record is None else record
+    if rec.shape != (n, L.ROW_WIDTH) or rec.dtype != np.float64 or not rec.flags.c_contiguous:
+        raise ValueError(f"record must be a C-contiguous float64 array of shape {(n, L.ROW_WIDTH)}")
     ctx[L.SIZE], ctx[L.N_STEPS], ctx[L.N_SAMPLES], ctx[L.SUBSTEPS] = ctx.size, n * substeps, n, substeps
     ctx[L.T_STEP], ctx[L.INV_DT], ctx[L.TRAVEL] = timestep_s, 1.0 / timestep_s, travel_m
     ctx[L.GEAR], ctx[L.T_LIM], ctx[L.SERVO] = gear_rad_per_m, torque_limit_n_m, servo

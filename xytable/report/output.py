@@ -1,25 +1,119 @@
-"""All-or-nothing output directories: nothing half-written on bad input or a failed run."""
+"""All-or-nothing output directories: nothing half-written on bad input or a failed run, and nothing merged.
+
+A command's outputs are written into a staging directory beside ``--out`` and
+put in place by renames once they are all written.  An ``--out`` that already
+holds something is refused up front, unless it is to be replaced: then the old
+directory is renamed aside, the new one renamed in, and only then the old one
+removed, so at no moment is there a mix of the two runs' files.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 
-@contextlib.contextmanager
-def staged_output(out_dir: Path | str) -> Iterator[Path]:
-    """Yield a temporary directory; if the block succeeds, move every file in it into ``out_dir``.
+class OutputExistsError(ValueError):
+    """An output directory that holds an earlier run's files, and was not to be replaced."""
 
-    The temporary directory sits beside ``out_dir`` when its parent exists, so
-    the moves are renames.  On an exception nothing reaches ``out_dir``.
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _check_name_lengths(out: Path, option: str) -> None:
+    """Before any stat of ``out``, which would raise on a component too long for the filesystem."""
+    limit = os.pathconf("/", "PC_NAME_MAX") - 16  # room for a staging or temporary suffix
+    for part in out.parts:
+        if len(part.encode()) > limit:
+            raise ValueError(f"{option} {out}: the name {part[:20]}... is longer than the filesystem takes")
+
+
+def _check_writable(parent: Path, out: Path, option: str) -> None:
+    """Make and remove a directory in ``parent``: the one test that read-only mounts and /proc cannot fool."""
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {out}: cannot create or write in {parent}")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".xytable-probe-", dir=parent))
+    except OSError as exc:
+        raise ValueError(f"{option} {out}: cannot create or write in {parent} ({exc.strerror})") from None
+
+
+def _nearest_existing(path: Path) -> Path:
+    return next((p for p in path.absolute().parents if p.exists()), Path("/"))
+
+
+def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "--out") -> Path:
+    """Refuse, before any work, an output directory that cannot be written or holds files (unless ``replace``)."""
+    out = Path(out)
+    _check_name_lengths(out, option)
+    if str(out).strip() in ("", "."):
+        raise ValueError(f"{option} {str(out)!r} would write into the current directory: give a directory")
+    if out.is_symlink() and not out.exists():
+        raise ValueError(f"{option} {out} is a dangling symbolic link")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{option} {out} exists and is not a directory")
+    _check_writable(out if out.is_dir() else _nearest_existing(out), out, option)
+    if out.is_dir() and any(out.iterdir()) and not replace:
+        n = sum(1 for _ in out.iterdir())
+        raise OutputExistsError(
+            f"{option} {out} already holds {n} entr{'y' if n == 1 else 'ies'} from an earlier run: give --force "
+            "to replace it as a whole, or another directory"
+        )
+    return out
+
+
+@contextlib.contextmanager
+def staged_output(out_dir: Path | str, *, replace: bool = False) -> Iterator[Path]:
+    """Yield an empty staging directory; if the block succeeds, it becomes ``out_dir``.
+
+    ``out_dir`` must not exist, or be empty, unless ``replace``: then the old
+    directory is replaced as a whole.  On an exception nothing reaches ``out_dir``.
     """
-    out = Path(out_dir)
-    with tempfile.TemporaryDirectory(prefix=".xytable-", dir=out.parent if out.parent.exists() else None) as tmp:
-        staging = Path(tmp)
+    out = check_output_dir(out_dir, replace=replace).absolute()
+    anchor = out.parent if out.parent.exists() else _nearest_existing(out)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.xytable-", dir=anchor))  # same filesystem: renames
+    try:
         yield staging
-        out.mkdir(parents=True, exist_ok=True)
-        for f in sorted(staging.iterdir()):
-            shutil.move(f, out / f.name)
+        os.chmod(staging, 0o777 & ~_umask())  # as mkdir would have made it
+        out.parent.mkdir(parents=True, exist_ok=True)
+        _swap_in(staging, out, replace=replace)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def _swap_in(staging: Path, out: Path, *, replace: bool) -> None:
+    if out.is_dir() and not any(out.iterdir()):
+        out.rmdir()
+    if not out.exists():
+        if staging.parent != out.parent:  # staged in an ancestor: move beside out first, then rename
+            staging = Path(shutil.move(staging, out.parent / staging.name))
+        os.rename(staging, out)
+        return
+    if not replace:  # someone wrote there while we ran
+        raise OutputExistsError(f"{out} was written by something else during the run: nothing replaced")
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    os.rename(out, old / out.name)
+    os.rename(staging, out)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def check_output_file(out: Path | str, *, replace: bool = False, option: str = "--out") -> Path:
+    """Refuse, before any work, an output file that cannot be written, or exists (unless ``replace``)."""
+    out = Path(out)
+    _check_name_lengths(out, option)
+    if not out.name or out.is_dir():
+        raise ValueError(f"{option} {str(out)!r} must be a file name, not a directory")
+    if out.is_symlink() and not out.exists():
+        raise ValueError(f"{option} {out} is a dangling symbolic link")
+    _check_writable(out.parent if out.parent.exists() else _nearest_existing(out), out, option)
+    if out.exists() and not replace:
+        raise OutputExistsError(f"{option} {out} already exists: give --force to replace it, or another name")
+    return out

@@ -9,7 +9,7 @@ from typing import Any
 from xytable.control.nn_data import fit_report
 from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.physics.params import Params
-from xytable.report.output import staged_output
+from xytable.report.output import check_output_dir, staged_output
 from xytable.report.plots import run_figures
 from xytable.sim.run import RunResult, run
 
@@ -71,8 +71,12 @@ def reproduce(
     params: Params | None = None,
     durations_s: dict[str, float] | None = None,
     plant: str = "mujoco",
+    replace: bool = False,
 ) -> dict[str, Any]:
-    """Run both cases with every compensator; write figures, summary.json and summary.md, all or nothing."""
+    """Run both cases with every compensator; write figures, summary.json and summary.md, all or nothing.
+
+    ``out_dir`` must be new or empty unless ``replace``; that is checked before anything runs."""
+    check_output_dir(out_dir, replace=replace)
     weights = weights or load_weights()
     params = params or Params()
     durations_s = durations_s or {}
@@ -98,7 +102,7 @@ def reproduce(
     summary["nn_fit"] = fit_report(weights, friction=params.friction, controller=params.controller)
     summary["weights"] = {k: weights.meta.get(k) for k in ("seed", "final_loss", "train_seconds")}
     summary["claims"] = claims(summary)
-    with staged_output(out_dir) as tmp_dir:
+    with staged_output(out_dir, replace=replace) as tmp_dir:
         for case, runs in results.items():
             # without and with the network, as the paper's figures; the oracle and the floor join the trajectory
             run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case],

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from dataclasses import dataclass, field
+import os
+import pathlib
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from xytable.analysis.contour import contour_metrics
-from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.analysis.stability import check_stable
 from xytable.control.nn_weights import NNWeights
 from xytable.engine.context import AxisSetup, Setup, pack
@@ -21,57 +21,13 @@ from xytable.engine.trace import Trace
 from xytable.paths import Path, make_path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim import stream
 from xytable.sim.bounds import check_period, check_travel, n_samples
 from xytable.sim.laws import PerAxis, compensator_laws, law_name, plant_friction
+from xytable.sim.result import RunResult, evaluate
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
-
-
-@dataclass
-class RunResult:
-    """A finished run: its inputs, the per-sample trace and the metrics."""
-
-    path: Path
-    compensator: str
-    friction: str
-    plant: str
-    duration_s: float
-    params: Params
-    trace: Trace
-    metrics: dict[str, Any] = field(default_factory=dict)
-    engine: str | None = None  # "fast" or "python"
-    friction_laws: tuple[Any, Any] | None = None  # the plant's laws per axis, as they ran (scaled)
-    compensator_laws: tuple[Any, Any] | None = None  # the compensator per axis, as it ran
-    compensator_states: tuple[np.ndarray, np.ndarray] | None = None  # its state words at the end (learnt weights)
-    variation: Variation | None = None
-
-    @property
-    def scenario(self) -> str:
-        return self.path.name
-
-    def to_dataframe(self) -> Any:
-        """The trace as a pandas DataFrame: a row per sample, unit-suffixed columns (``t_s``, ``x_pos_m``,
-        ``y_friction_n``, ...).  pandas is imported here, not by a run."""
-        import pandas as pd
-
-        return pd.DataFrame(self.trace.columns())
-
-    def describe(self) -> dict[str, Any]:
-        return {
-            "scenario": self.path.name,
-            "compensator": self.compensator,
-            "friction": self.friction,
-            "plant": self.plant,
-            "engine": self.engine,
-            "duration_s": self.duration_s,
-            "path": self.path.describe(),
-            "servo": [dataclasses.asdict(c) for c in self.params.axis_controllers],
-            "friction_params": None
-            if self.friction_laws is None
-            else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
-            "variation": None if self.variation is None else dataclasses.asdict(self.variation),
-        }
 
 
 @functools.lru_cache(maxsize=8)
@@ -96,24 +52,27 @@ def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
 
 
 def servo_setup(
-    plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple, variation: Variation | None = None
-) -> Setup:
-    """The closed-loop run of ``path`` for ``n`` samples on ``plant``."""
+    plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple, variation: Variation | None = None,
+    *, inputs: np.ndarray | None = None, record: np.ndarray | None = None,
+) -> Setup:  # fmt: skip
+    """The closed-loop run of ``path`` for ``n`` samples on ``plant``; a streamed run brings its own arrays."""
     p = plant.params
-    inputs = reference(path, n, p.controller.sample_s)
-    check_travel(path, inputs, p.table.travel_m)
+    if inputs is None:
+        inputs = reference(path, n, p.controller.sample_s)
+        check_travel(path, inputs, p.table.travel_m)
     axes = tuple(
         AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=p.axis_controllers[i],
                   servo_mass_kg=p.axis_mass_kg[i], force_limit_n=p.force_limit_n, compensator=compensator[i],
                   variation=variation)
         for i in range(2)
     )  # fmt: skip
-    return _pack(plant, axes, inputs)
+    return _pack(plant, axes, inputs, record)
 
 
-def _pack(plant: Plant, axes: tuple, inputs: np.ndarray) -> Setup:
+def _pack(plant: Plant, axes: tuple, inputs: np.ndarray, record: np.ndarray | None = None) -> Setup:
     p = plant.params
     return pack(
+        record=record,
         axes=axes,  # type: ignore[arg-type]
         inputs=inputs,
         timestep_s=plant.timestep_s,
@@ -138,6 +97,7 @@ def run(
     between: Between | None = None,
     variation: Variation | None = None,
     max_samples: int | None = None,
+    record_to: str | os.PathLike | None = None,
     **path_params: Any,
 ) -> RunResult:
     """Run one closed-loop path and return its trace and metrics.
@@ -157,10 +117,16 @@ def run(
     (:mod:`xytable.analysis.stability`), a path repeating in under 20
     samples, a reference outside the travel, and a run of more than
     ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min)
-    or under 4 samples.
+    or under 4 samples.  ``record_to`` (a directory) streams the run: its reference and record are
+    written to ``reference.npy`` and ``record.npy`` there as it runs, so memory stays bounded
+    (:mod:`xytable.sim.stream`); ``max_samples`` then defaults to 24 h.
     """
+    if record_to is not None and max_samples is None:
+        max_samples = stream.MAX_STREAM_SAMPLES
     job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params,
                   max_samples)  # fmt: skip
+    if record_to is not None:
+        return _streamed(job, pathlib.Path(record_to), between, metrics)
     traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
     setup = servo_setup(plant_obj, traj, job.n_samples, fric, comp, variation)
     if between is None:
@@ -207,6 +173,52 @@ def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, dura
     return Job(traj, plant_obj, fric, comp, params, n, variation)
 
 
+def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metrics: bool) -> RunResult:
+    plant = job.plant
+    if not isinstance(plant, MujocoPlant):
+        raise ValueError("a streamed run (record_to) runs on the mujoco plant")
+    native = [law.name for law in job.friction if law.native]
+    if native:
+        raise ValueError(f"a streamed run cannot take friction law {native[0]!r}, which MuJoCo computes")
+    disk = stream.DiskRecord(directory, job.n_samples)
+    try:
+        travel = job.params.table.travel_m
+        inputs = disk.sample(job.path, job.params.controller.sample_s, lambda p, c: check_travel(p, c, travel))
+        setup = servo_setup(plant, job.path, job.n_samples, job.friction, job.compensator, job.variation,
+                            inputs=inputs, record=disk.record.array)  # fmt: skip
+        setup.mark_unreached = False
+        chunk = BETWEEN_STEPS if between is not None else stream.RELEASE_SAMPLES * plant.substeps
+        plant.run(setup, job.path.start_m, chunk_steps=chunk, between=disk.between(1 / plant.substeps, between))
+        result = finish(job, setup, plant.engine_used, setup.n_samples, metrics=False)
+        if metrics:
+            result.metrics = _streamed_metrics(result, disk)
+    except BaseException:
+        disk.close()
+        disk.remove()
+        raise
+    disk.close()
+    return result
+
+
+def _streamed_metrics(result: RunResult, disk: stream.DiskRecord) -> dict[str, Any]:
+    """The path's metrics over the last whole periods (in memory), and the tracking error over the whole run."""
+    tr = result.trace
+    start = stream.window_start(len(tr.t), result.params.controller.sample_s, result.path)
+    window = Trace(**{k: np.array(v[start:]) for k, v in tr.as_dict().items()})
+    result.window = dataclasses.replace(result, trace=window, duration_s=len(window.t) * (tr.t[1] - tr.t[0]))
+    result.window.metrics = evaluate(result.window)
+    out = dict(result.window.metrics)
+    disk.rewind()
+    out["whole_run"] = stream.chunked_tracking(tr.t, tr.ref, tr.pos, done=disk.release)
+    out["window"] = {
+        "from_s": float(window.t[0]),
+        "to_s": float(window.t[-1]),
+        "note": f"a streamed run: the path's metrics cover its last whole periods within {stream.WINDOW_S:g} s; "
+        "whole_run has the tracking error over all of it",
+    }
+    return out
+
+
 def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metrics: bool = True) -> RunResult:
     """The result of the first ``n_done`` samples of ``setup``'s run."""
     trace = Trace.from_record(setup.rec[:n_done], setup.inp[:n_done], servo=True)
@@ -227,62 +239,3 @@ def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metr
     if metrics:
         result.metrics = evaluate(result)
     return result
-
-
-def evaluate(result: RunResult) -> dict[str, Any]:
-    """The metrics of a run: each family its path names; the others listed under ``skipped`` with why."""
-    tr, path = result.trace, result.path
-    out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
-    skipped: dict[str, str] = {}
-    try:
-        kw = {
-            "from_s": path.run_in_s,
-            "period_s": path.period_s,
-            "corners": path.corners(),
-            "distance": path.distance_m,
-        }
-        out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
-    except ValueError as exc:
-        skipped["contour"] = str(exc)
-    if "circle" in path.metrics:
-        try:
-            kw = {"period_s": path.period_s, "settle_s": path.run_in_s, "nominal_radius_m": path.radius_m}
-            out.update(circle_metrics(tr.t, tr.pos, **kw))
-        except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
-            out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
-    else:
-        skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
-    if "steps" in path.metrics:
-        out.update(step_metrics(tr.t, tr.ref, tr.pos))
-    else:
-        skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"
-    out["skipped"] = skipped
-    return out
-
-
-def run_open_loop(
-    force_n: np.ndarray,
-    *,
-    friction: PerAxis = "karnopp",
-    plant: str | Plant = "mujoco",
-    params: Params | None = None,
-    start_m: tuple[float, float] = (0.0, 0.0),
-    engine: str = "auto",
-    variation: Variation | None = None,
-) -> Trace:
-    """Drive either plant with a force profile ``force_n`` (n, 2), N per axis and 250 us sample.
-
-    Returns the trace; ``pos``, ``vel``, ``force`` and ``friction`` are filled.
-    """
-    params = params or Params()
-    force_n = np.asarray(force_n, dtype=float)
-    if force_n.ndim != 2 or force_n.shape[1] != 2 or len(force_n) == 0:
-        raise ValueError(f"force_n must have shape (n, 2), got {force_n.shape}")
-    if not np.all(np.isfinite(force_n)):
-        raise ValueError("force_n contains NaN or infinite values")
-    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
-    fric = plant_friction(friction, params, variation)
-    axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i], variation=variation) for i in range(2))
-    setup = _pack(plant_obj, axes, force_n)
-    plant_obj.run(setup, start_m)
-    return Trace.from_record(setup.rec, setup.inp, servo=False)

@@ -25,6 +25,7 @@ from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
 from xytable.core.progress import bar
 from xytable.paths import PATHS
+from xytable.report.output import check_output_file
 from xytable.sim.run import RunResult, run
 
 BACKENDS = ("osmesa", "egl")
@@ -207,10 +208,17 @@ def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: f
         progress.close()
 
 
-def make_video(spec: VideoSpec, out: Path | str, *, weights: NNWeights | None = None) -> list[RunResult]:
-    """Simulate, render and encode ``spec`` to ``out``; returns the runs filmed."""
+def make_video(
+    spec: VideoSpec, out: Path | str, *, weights: NNWeights | None = None, replace: bool = False
+) -> list[RunResult]:
+    """Simulate, render and encode ``spec`` to ``out``; returns the runs filmed.  An existing ``out`` is
+    refused before anything runs, unless ``replace``."""
     out = Path(out)
     _check(spec, out)
+    try:
+        check_output_file(out, replace=replace)
+    except ValueError as exc:
+        raise VideoError(str(exc)) from None
     results = simulate(spec, weights)
     from xytable.video.render import frame_times
 

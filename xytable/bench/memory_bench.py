@@ -1,0 +1,70 @@
+"""Memory in ``xytable bench``: bytes a run holds and peaks at per sample, and a streamed hour's peak.
+
+Each figure is measured in a fresh Python process (``ru_maxrss``, the peak
+resident set), after a 1 s warm-up run has loaded MuJoCo and the compiled
+engine, so that the growth is the run's own.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from typing import Any
+
+from xytable.sim import stream
+
+STREAM_PEAK_TARGET_MB = 1024.0  # a 1-hour streamed run's whole-process peak
+HELD_TARGET_B = 200.0  # what a finished in-memory run holds per sample
+
+_CHILD = """
+import json, resource, sys
+import numpy as np
+import xytable
+xytable.run("circle", duration_s=1.0)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+duration, metrics, record_to = float(sys.argv[1]), sys.argv[2] == "1", sys.argv[3] or None
+r = xytable.run("circle", duration_s=duration, metrics=metrics, record_to=record_to)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+held = sum(a.nbytes for a in r.trace.as_dict().values()) if record_to is None else 0
+print(json.dumps({"base_b": base, "peak_b": peak, "held_b": held, "samples": len(r.trace.t)}))
+"""
+
+
+def _child(duration_s: float, *, metrics: bool, record_to: str = "") -> dict[str, Any]:
+    proc = subprocess.run([sys.executable, "-c", _CHILD, str(duration_s), "1" if metrics else "0", record_to],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def memory_bench(*, duration_s: float = 120.0, hour_s: float = 3600.0) -> dict[str, Any]:
+    """Per-sample figures from ``duration_s`` in-memory runs; the peak of a streamed ``hour_s`` run."""
+    out: dict[str, Any] = {"in_memory_duration_s": duration_s}
+    for metrics in (False, True):
+        r = _child(duration_s, metrics=metrics)
+        key = "with_metrics" if metrics else "without_metrics"
+        out[f"peak_b_per_sample_{key}"] = (r["peak_b"] - r["base_b"]) / r["samples"]
+        out["held_b_per_sample"] = r["held_b"] / r["samples"]  # the trace's arrays: record and reference
+    with tempfile.TemporaryDirectory(prefix="xytable-bench-") as tmp:
+        r = _child(hour_s, metrics=True, record_to=f"{tmp}/trace")
+    out |= {
+        "stream_duration_s": hour_s,
+        "stream_peak_mb": r["peak_b"] / 2**20,
+        "stream_base_mb": r["base_b"] / 2**20,
+        "stream_disk_b_per_sample": stream.BYTES_PER_SAMPLE,
+        "stream_peak_target_mb": STREAM_PEAK_TARGET_MB,
+        "held_target_b": HELD_TARGET_B,
+    }
+    return out
+
+
+def format_memory(m: dict[str, Any]) -> str:
+    return (
+        f"memory: an in-memory run holds {m['held_b_per_sample']:.0f} B a sample (target <= {m['held_target_b']:g}) "
+        f"and peaks at {m['peak_b_per_sample_without_metrics']:.0f} B a sample, "
+        f"{m['peak_b_per_sample_with_metrics']:.0f} with its metrics ({m['in_memory_duration_s']:g} s runs); "
+        f"a streamed {m['stream_duration_s']:g} s run peaks at {m['stream_peak_mb']:.0f} MB for the whole process "
+        f"({m['stream_base_mb']:.0f} MB before it; target <= {m['stream_peak_target_mb']:g} MB), with "
+        f"{m['stream_disk_b_per_sample']} B a sample on disk"
+    )

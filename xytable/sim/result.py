@@ -1,0 +1,94 @@
+"""A finished run, and the metrics that apply to its path."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis.contour import contour_metrics
+from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.engine.trace import Trace
+from xytable.paths import Path
+from xytable.physics.params import Params
+from xytable.physics.variation import Variation
+
+
+@dataclass
+class RunResult:
+    """A finished run: its inputs, the per-sample trace and the metrics."""
+
+    path: Path
+    compensator: str
+    friction: str
+    plant: str
+    duration_s: float
+    params: Params
+    trace: Trace
+    metrics: dict[str, Any] = field(default_factory=dict)
+    engine: str | None = None  # "fast" or "python"
+    friction_laws: tuple[Any, Any] | None = None  # the plant's laws per axis, as they ran (scaled)
+    compensator_laws: tuple[Any, Any] | None = None  # the compensator per axis, as it ran
+    compensator_states: tuple[np.ndarray, np.ndarray] | None = None  # its state words at the end (learnt weights)
+    variation: Variation | None = None
+    window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
+
+    @property
+    def scenario(self) -> str:
+        return self.path.name
+
+    def to_dataframe(self) -> Any:
+        """The trace as a pandas DataFrame: a row per sample, unit-suffixed columns (``t_s``, ``x_pos_m``,
+        ``y_friction_n``, ...).  pandas is imported here, not by a run."""
+        import pandas as pd
+
+        return pd.DataFrame(self.trace.columns())
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "scenario": self.path.name,
+            "compensator": self.compensator,
+            "friction": self.friction,
+            "plant": self.plant,
+            "engine": self.engine,
+            "duration_s": self.duration_s,
+            "path": self.path.describe(),
+            "servo": [dataclasses.asdict(c) for c in self.params.axis_controllers],
+            "friction_params": None
+            if self.friction_laws is None
+            else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
+            "variation": None if self.variation is None else dataclasses.asdict(self.variation),
+        }
+
+
+def evaluate(result: RunResult) -> dict[str, Any]:
+    """The metrics of a run: each family its path names; the others listed under ``skipped`` with why."""
+    tr, path = result.trace, result.path
+    out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
+    skipped: dict[str, str] = {}
+    try:
+        kw = {
+            "from_s": path.run_in_s,
+            "period_s": path.period_s,
+            "corners": path.corners(),
+            "distance": path.distance_m,
+        }
+        out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
+    except ValueError as exc:
+        skipped["contour"] = str(exc)
+    if "circle" in path.metrics:
+        try:
+            kw = {"period_s": path.period_s, "settle_s": path.run_in_s, "nominal_radius_m": path.radius_m}
+            out.update(circle_metrics(tr.t, tr.pos, **kw))
+        except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
+            out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
+    else:
+        skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
+    if "steps" in path.metrics:
+        out.update(step_metrics(tr.t, tr.ref, tr.pos))
+    else:
+        skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"
+    out["skipped"] = skipped
+    return out
