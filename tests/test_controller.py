@@ -168,7 +168,11 @@ def test_margins_hold_on_the_simulated_loop(gains):
     assert 180.0 + math.degrees(np.angle(loop)) == pytest.approx(m["phase_margin_deg"], abs=0.2)
 
 
-@pytest.mark.parametrize("bad", [{"kp_per_s": math.nan}, {"ti_s": -1.0}, {"adc_bits": 0}, {"kv_rad_s": True}])
-def test_bad_controller_parameters_are_refused_by_name(bad):
-    with pytest.raises(ValueError, match=next(iter(bad))):
+@pytest.mark.parametrize(
+    ("bad", "error"),
+    [({"kp_per_s": math.nan}, ValueError), ({"ti_s": -1.0}, ValueError), ({"adc_bits": 0}, ValueError),
+     ({"kv_rad_s": True}, TypeError), ({"kp_per_s": "6"}, TypeError)],
+)  # fmt: skip
+def test_bad_controller_parameters_are_refused_by_name(bad, error):
+    with pytest.raises(error, match=next(iter(bad))):
         ControllerParams(**bad)

@@ -126,9 +126,11 @@ def split_directions(t: np.ndarray, xy: np.ndarray) -> list[tuple[np.ndarray, np
 def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
     try:
-        text = Path(path).read_text()
+        text = Path(path).read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is not part of 't'
     except OSError as exc:
         raise CsvError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise CsvError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise CsvError(f"{path}: empty file, expected a header t,x,y")
@@ -153,7 +155,17 @@ def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if np.any(np.diff(data[:, 0]) <= 0):
         bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + 3
         raise CsvError(f"{path}: line {bad}, column 't': time does not increase")
+    check_encloses(data[:, 1:], str(path))
     return data[:, 0], data[:, 1:]
+
+
+def check_encloses(xy: np.ndarray, source: str) -> None:
+    """Refuse a path with no area to fit a circle to: all its points at one spot or on one line."""
+    spread = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False) / math.sqrt(len(xy))
+    if not spread[0] > 0:
+        raise CsvError(f"{source}: every point is at ({xy[0, 0]:g}, {xy[0, 1]:g}) m: the path does not move")
+    if spread[1] < 1e-6 * spread[0]:
+        raise CsvError(f"{source}: the points lie on one line: the path encloses no circle")
 
 
 def evaluate_paths(
@@ -162,6 +174,7 @@ def evaluate_paths(
     """The report for one or two directions' paths [(t (n,), xy (n, 2)), ...]."""
     dirs: dict[str, dict[str, Any]] = {}
     for t, xy in paths:
+        check_encloses(np.asarray(xy, dtype=float), "the measured path")
         d = evaluate_direction(t, xy, nominal_radius_m=nominal_radius_m, centre=centre)
         if d["direction"] in dirs:
             raise ValueError(f"the data hold two separate {d['direction']} passes; give one pass per direction")

@@ -26,6 +26,7 @@ import dataclasses
 import difflib
 import functools
 import math
+import numbers
 import types
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -67,7 +68,9 @@ def offsets(params_type: type, *names: str) -> range:
 
 def check_number(owner: str, name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> None:
     """Refuse a bool, a non-number or a non-finite number (and, if asked, a sign), naming the field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{owner}.{name} must be a real number (not {type(value).__name__}), got {value!r}")
+    if not math.isfinite(value):
         raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
     if positive and (value < 0 or (value == 0 and not allow_zero)):
         raise ValueError(f"{owner}.{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")

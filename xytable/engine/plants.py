@@ -8,7 +8,10 @@ difference between them is a difference in the plant.
 
 from __future__ import annotations
 
+import contextlib
+import threading
 import warnings
+from collections.abc import Iterator
 from typing import Any
 
 import mujoco
@@ -26,17 +29,49 @@ CHECK_STEPS = 4000  # a callback's error or a divergence stops the run within 1 
 ENGINES = ("auto", "fast", "python")
 
 
+_log_lock = threading.Lock()
+_log_users = [0, None]  # runs inside quiet_mujoco_log, and the log config they found
+
+
+@contextlib.contextmanager
+def quiet_mujoco_log() -> Iterator[None]:
+    """MuJoCo's default log handler off while runs step: no MUJOCO_LOG.TXT, nothing on the console.
+
+    Every warning a run meets is raised by :func:`raise_on_warnings` with MuJoCo's own text
+    instead.  Counted, so that runs on threads overlap safely; the config is restored after the last.
+    """
+    with _log_lock:
+        if _log_users[0] == 0:
+            config = mujoco.MjLogConfig.get()
+            _log_users[1] = (config.logto_file, config.logto_console)
+            config.logto_file, config.logto_console = 0, 0
+            config.set()
+        _log_users[0] += 1
+    try:
+        yield
+    finally:
+        with _log_lock:
+            _log_users[0] -= 1
+            if _log_users[0] == 0:
+                config = mujoco.MjLogConfig.get()
+                config.logto_file, config.logto_console = _log_users[1]
+                config.set()
+
+
 def raise_on_warnings(data: mujoco.MjData) -> None:
-    """Turn any MuJoCo warning counted in ``data`` into an error."""
+    """Turn any MuJoCo warning counted in ``data`` into an error carrying MuJoCo's own text."""
     if not data.warning.number.any():  # one array read: a step-wise run checks after every call
         return
     hits = [
-        f"{name} (x{data.warning[int(w)].number})"
+        f"{name} (x{stat.number}): {mujoco.mju_warningText(int(w), stat.lastinfo)}"
         for name, w in mujoco.mjtWarning.__members__.items()
-        if name != "mjNWARNING" and data.warning[int(w)].number > 0
+        if name != "mjNWARNING" and (stat := data.warning[int(w)]).number > 0
     ]
     if hits:
-        raise MujocoWarningError("MuJoCo warned during the run: " + ", ".join(hits))
+        raise MujocoWarningError(
+            "MuJoCo warned during the run: " + "; ".join(hits) + " (the plant's forces or state became huge or "
+            "non-finite: check the friction parameters, the masses and the gains)"
+        )
 
 
 def check_engine(engine: Any) -> str:
@@ -125,7 +160,8 @@ class MujocoPlant:
         d.qpos[:] = start_m
         self.engine_used = pick_engine(self.engine)
         runner = compiled.run_mujoco if self.engine_used == "fast" else python_engine.run_mujoco
-        finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
+        with quiet_mujoco_log():
+            finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
         raise_on_warnings(d)
         recover_native_friction(setup, self.substeps)
 

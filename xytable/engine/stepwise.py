@@ -20,7 +20,7 @@ from xytable.engine import compiled, python_engine
 from xytable.engine import layout as L
 from xytable.engine.context import EngineUnavailable, Setup
 from xytable.engine.errors import status_error
-from xytable.engine.plants import MujocoPlant, pick_engine, raise_on_warnings
+from xytable.engine.plants import MujocoPlant, pick_engine, quiet_mujoco_log, raise_on_warnings
 
 
 class Stepper:
@@ -66,7 +66,7 @@ class Stepper:
         if n <= 0:
             return 0
         m, d = self.model, self.data
-        with interrupts.deferred():  # Ctrl-C is raised after the chunk, never inside the callback
+        with interrupts.deferred(), quiet_mujoco_log():  # Ctrl-C is raised after the chunk, never in the callback
             if self.engine == "fast":
                 with compiled.installed():
                     mujoco.mj_step(m, d, n)

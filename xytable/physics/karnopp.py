@@ -76,6 +76,23 @@ def slip_force_array(v: np.ndarray, p: FrictionParams) -> np.ndarray:
     return np.where(v > 0.0, pos, np.where(v < 0.0, neg, 0.0))
 
 
+def check_karnopp_step(p: FrictionParams, mass_kg: float, dt_s: float) -> None:
+    """Refuse a viscous coefficient that would reverse the axis within one step.
+
+    The slip law is applied explicitly over the step: v' = v - dt B v / M from
+    viscous friction alone, which changes the sign of v when B dt / M > 1, so
+    the bound on B is M / dt (about 100 N s/m per kg at 250 us).
+    """
+    bound = mass_kg / dt_s
+    for name in ("viscous_pos_n_s_per_m", "viscous_neg_n_s_per_m"):
+        value = getattr(p, name)
+        if value >= bound:
+            raise ValueError(
+                f"karnopp {name} = {value:g} would reverse the {mass_kg:g} kg axis within one {dt_s * 1e6:g} us "
+                f"step (B dt / M = {value * dt_s / mass_kg:.3g}); it must be under M / dt = {bound:.4g} N s/m"
+            )
+
+
 KARNOPP = FrictionLaw(
     name="karnopp",
     kernel=karnopp_force,
@@ -83,4 +100,5 @@ KARNOPP = FrictionLaw(
     doc="Karnopp stick-slip with the Stribeck slip law (Eqs. 2-6), the paper's friction",
     levels=("static_pos_n", "static_neg_n", "drop_pos_n", "drop_neg_n"),
     steady_state=slip_force_array,
+    check_step=check_karnopp_step,
 )
