@@ -66,3 +66,54 @@ def test_ctrl_c_in_the_api_raises_and_leaves_the_process_able_to_run_again():
     proc = subprocess.run([sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300)
     assert proc.stdout.split() == ["interrupted", "same"], proc.stderr
     assert "Exception ignored" not in proc.stderr
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (Linux /proc), children of children included."""
+    parents = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    parents[int(entry)] = int(f.read().rsplit(")", 1)[1].split()[1])
+            except OSError:
+                continue
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, pp in parents.items() if pp in frontier} - found
+        found |= frontier
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_during_a_video_leaves_no_process_and_no_file(tmp_path, sig):
+    """Finding 4: SIGTERM used to orphan ffmpeg and both render workers, holding 640 MB, and a .partial.mp4."""
+    out = tmp_path / "clip.mp4"
+    proc = subprocess.Popen([*CLI_VIDEO, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "osmesa"})  # fmt: skip
+    deadline, children = time.monotonic() + 180, set()
+    while time.monotonic() < deadline and proc.poll() is None:
+        children = _descendants(proc.pid)
+        if len(children) >= 2 and any(p.name.endswith(".partial.mp4") for p in tmp_path.iterdir()):
+            break  # the render workers and ffmpeg are at work
+        time.sleep(0.05)
+    assert proc.poll() is None and children, "the video ended, or never started its workers"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == {signal.SIGTERM: 143, signal.SIGINT: 130}[sig], err
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and any(_alive(p) for p in children):
+        time.sleep(0.1)
+    assert not [p for p in children if _alive(p)], "processes left behind"
+    assert list(tmp_path.iterdir()) == []
+
+
+CLI_VIDEO = [sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--fps", "30", "--quiet"]

@@ -20,7 +20,7 @@ import numpy as np
 from xytable.engine import compiled, python_engine
 from xytable.engine import layout as L
 from xytable.engine.context import EngineUnavailable, Setup
-from xytable.engine.errors import MujocoWarningError, status_error
+from xytable.engine.errors import DivergenceError, MujocoWarningError, status_error
 from xytable.engine.python_engine import Between
 from xytable.physics.model import axis_masses, load_model, substeps_per_sample
 from xytable.physics.params import Params
@@ -161,7 +161,11 @@ class MujocoPlant:
         self.engine_used = pick_engine(self.engine)
         runner = compiled.run_mujoco if self.engine_used == "fast" else python_engine.run_mujoco
         with quiet_mujoco_log():
-            finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
+            try:
+                finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
+            except DivergenceError:
+                raise_on_warnings(d)  # MuJoCo's warning is the cause: it reset the state the loop then lost
+                raise
         raise_on_warnings(d)
         recover_native_friction(setup, self.substeps)
 

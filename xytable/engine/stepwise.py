@@ -83,6 +83,7 @@ class Stepper:
         error = status_error(self.setup.ctx)
         if error is not None:
             self.close()
+            raise_on_warnings(d)  # MuJoCo's warning first: it is the cause
             raise error
         raise_on_warnings(d)
         return n

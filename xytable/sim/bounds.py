@@ -11,9 +11,9 @@ from xytable.core.law import check_number
 from xytable.paths import Path
 
 MIN_SAMPLES = 4  # the metrics need a few samples; a shorter run is a typo
-MAX_SAMPLES = 2_400_000  # 10 min at 250 us: about 1.5 GB at the 635 bytes a sample a run peaks at
+MAX_SAMPLES = 2_400_000  # 10 min at 250 us in memory: about 0.85 GB at the bytes a sample a run peaks at
 MIN_PERIOD_SAMPLES = 20  # a path repeating faster than this is aliased by the 250 us loop
-BYTES_PER_SAMPLE = 635  # measured peak of a run with metrics, per sample (xytable bench)
+BYTES_PER_SAMPLE = 360  # measured peak of a 120 s run with metrics, per sample (xytable bench --memory)
 
 
 def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) -> int:
@@ -26,8 +26,9 @@ def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) 
     if exact > limit:
         raise ValueError(
             f"duration_s {duration_s:g} s is {exact:.3g} samples of {sample_s * 1e6:g} µs, more than the limit of "
-            f"{limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); raise "
-            "max_samples (--max-samples) if the machine has the memory"
+            f"{limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); stream "
+            "it to disk (record_to=, which xytable run does beyond 600 s), or raise max_samples (xytable run "
+            "--max-samples) knowingly"
         )
     if exact < MIN_SAMPLES - 0.5:
         raise ValueError(f"duration_s {duration_s:g} s is under {MIN_SAMPLES} samples ({MIN_SAMPLES * sample_s:g} s)")
