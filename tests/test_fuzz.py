@@ -16,11 +16,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from xytable import Params
+from xytable import COMPENSATORS, FRICTION_LAWS, Params
 from xytable.analysis.circular import CsvError, read_path_csv
 from xytable.analysis.stability import pole_radius
 from xytable.cli import main
+from xytable.cli.scenario import FORMATS
 from xytable.control.nn_weights import WeightsError, default_weights_path, load_weights
+from xytable.engine.plants import ENGINES
+from xytable.physics.params import SENSORS
 from xytable.sim.run import prepare
 
 # capsys is read (and so emptied) by every example
@@ -64,8 +67,7 @@ def test_a_bad_number_is_refused_naming_the_option_and_nothing_is_written(option
     value=st.text(min_size=1, max_size=12).filter(lambda s: s.strip() and not s.startswith("-")),
 )
 def test_a_bad_name_is_refused_with_the_valid_choices(option, value, capsys):
-    known = {"none", "nn", "model", "karnopp", "lugre", "paper", "encoder", "ideal", "auto", "fast", "python",
-             "mujoco", "analytic", "npz", "csv", "parquet", "frictionless", "feedforward", "dob", "repetitive"}  # fmt: skip
+    known = {*COMPENSATORS.names(), *FRICTION_LAWS.names(), *SENSORS, *ENGINES, "mujoco", "analytic", *FORMATS}
     if value.strip() in known or "," in value or "+" in value:
         return  # a valid name, or a list: not this property's
     with tempfile.TemporaryDirectory() as tmp:
