@@ -111,7 +111,7 @@ def test_a_failure_while_writing_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
     with staged_output(out) as stage:
         (stage / "metrics.json").write_text("{}")
-    assert [p.name for p in out.iterdir()] == ["metrics.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".xytable", "metrics.json"]  # the marker --force reads
 
 
 def test_both_engines_write_the_same_trace(tmp_path, capsys):
@@ -150,7 +150,7 @@ def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
 def test_robustness_writes_its_table_and_figure(tmp_path, capsys):
     out = tmp_path / "rob"
     assert main(["robustness", "--cases", "karnopp,lugre", "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == {"robustness.json", "robustness.md", "robustness.png"}
+    assert {p.name for p in out.iterdir()} == {".xytable", "robustness.json", "robustness.md", "robustness.png"}
     doc = json.loads((out / "robustness.json").read_text())
     rows = {(r["plant"], r["compensator"]): r for r in doc["rows"]}
     assert len(rows) == 6

@@ -95,7 +95,7 @@ def test_measured_step_info_reads_a_known_response():
 def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kp-y", "20", "--sensors", "encoder", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["bode.png", "loop.json", "nyquist.png", "step.png"]
+    assert sorted(p.name for p in out.iterdir()) == [".xytable", "bode.png", "loop.json", "nyquist.png", "step.png"]
     doc = json.loads((out / "loop.json").read_text())
     assert doc["axes"]["x"]["velocity_loop"]["phase_margin_deg"] == pytest.approx(60.41, abs=0.01)
     assert doc["axes"]["y"]["kp_per_s"] == 20.0

@@ -62,6 +62,22 @@ def test_every_directory_command_refuses_a_non_empty_out_before_any_work(tmp_pat
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
 
 
+def test_force_replaces_only_what_xytable_wrote(tmp_path, monkeypatch):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("years of work\n")
+    proc = _cli(["run", "circle", *SHORT, "--out", str(mine), "--force"], tmp_path)
+    assert proc.returncode == 2 and "was not written by xytable" in proc.stderr
+    assert (mine / "thesis.tex").read_text() == "years of work\n"
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / ".xytable").write_text("")  # even if it says xytable wrote it: it holds the current directory
+    (work / "sub").mkdir()
+    proc = _cli(["run", "circle", *SHORT, "--out", "..", "--force"], work / "sub")
+    assert proc.returncode == 2 and "holds the current or home directory" in proc.stderr
+    assert sorted(p.name for p in work.iterdir()) == [".xytable", "sub"]
+
+
 def test_a_file_output_is_refused_when_it_exists(tmp_path):
     weights = tmp_path / "nn.json"
     weights.write_text("{}")
@@ -112,11 +128,11 @@ def test_staging_leaves_nothing_on_failure_and_replaces_only_when_asked(tmp_path
     with staged_output(out) as tmp:
         (tmp / "a.txt").write_text("a")
     assert oct(out.stat().st_mode & 0o777) == oct(0o777 & ~_umask())  # as mkdir makes it, not mkdtemp's 0700
-    with pytest.raises(OutputExistsError, match="already holds 1 entry"):
+    with pytest.raises(OutputExistsError, match="already holds 2 entries"):  # a.txt and the marker
         check_output_dir(out)
     with staged_output(out, replace=True) as tmp:
         (tmp / "b.txt").write_text("b")
-    assert [p.name for p in out.iterdir()] == ["b.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [".xytable", "b.txt"]
     assert sorted(p.name for p in out.parent.iterdir()) == ["out"]
 
 

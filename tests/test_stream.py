@@ -57,6 +57,9 @@ def test_a_failed_streamed_run_leaves_no_file(tmp_path):
     with pytest.raises(ValueError, match="outside the"):
         xytable.run("circle", duration_s=5.0, radius_m=0.2, record_to=tmp_path / "c")
     assert list(tmp_path.iterdir()) == []
+    xytable.run("circle", duration_s=0.5, record_to=tmp_path / "d", metrics=False)
+    with pytest.raises(ValueError, match=r"already holds reference\.npy"):  # an earlier run is never overwritten
+        xytable.run("circle", duration_s=0.5, record_to=tmp_path / "d", metrics=False)
 
 
 def test_the_cli_streams_long_runs_and_refuses_formats_that_do_not_apply(tmp_path, capsys):
@@ -72,17 +75,26 @@ def test_the_cli_streams_long_runs_and_refuses_formats_that_do_not_apply(tmp_pat
 
 
 PEAK = """
-import resource, sys, xytable
+import sys, xytable
+def status(key):
+    return next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith(key + ":"))
 xytable.run("circle", duration_s=1.0)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+open("/proc/self/clear_refs", "w").write("5")  # the peak from here on is the run's own
+base = status("VmRSS")
 xytable.run("circle", duration_s=float(sys.argv[1]), **({"record_to": sys.argv[2]} if len(sys.argv) > 2 else {}))
-print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 1024)
+print(status("VmHWM") - base)
 """
 
 
-def test_a_streamed_run_grows_memory_far_less_than_the_samples_would(tmp_path):
-    """Five minutes: 1.2 million samples, 240 MB of record and reference, which an in-memory run holds."""
-    n = 300.0 * 4000
-    grown = int(subprocess.run([sys.executable, "-c", PEAK, "300", str(tmp_path / "t")], capture_output=True,
-                               text=True, check=True, timeout=300).stdout)  # fmt: skip
-    assert grown < 0.5 * n * stream.BYTES_PER_SAMPLE, grown / n  # the window and the metrics, not the run
+def _growth(duration_s: float, directory) -> int:
+    proc = subprocess.run([sys.executable, "-c", PEAK, str(duration_s), str(directory)], capture_output=True,
+                          text=True, check=True, timeout=600)  # fmt: skip
+    return int(proc.stdout)
+
+
+def test_a_streamed_runs_memory_does_not_grow_with_its_length(tmp_path):
+    """2 and 8 minutes streamed: what the run holds is its 60 s window and metrics, whatever its length.  In
+    memory the 6 minutes between them would be 1.44 million samples, 288 MB of record and reference."""
+    short, long = _growth(120.0, tmp_path / "a"), _growth(480.0, tmp_path / "b")
+    in_memory = (480.0 - 120.0) * 4000 * stream.BYTES_PER_SAMPLE
+    assert long - short < 0.25 * in_memory, (short, long)  # 30 MB of run-to-run noise either way

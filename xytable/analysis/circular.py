@@ -21,9 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from xytable.analysis.ballbar import diagnose
 from xytable.analysis.metrics import fit_circle, polar, reversal_spikes
 
 MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample
+DEFAULT_PITCH_M = 0.020  # the cyclic error's pitch: the screw lead of TableParams
 
 
 class CsvError(ValueError):
@@ -69,7 +71,8 @@ def evaluate_direction(
         "radial_deviation_max_m": float(r.max() - nominal_radius_m),
         "radial_deviation_min_m": float(r.min() - nominal_radius_m),
         "reversal_spikes": [
-            {k: s[k] for k in ("axis", "angle_deg", "height_m", "width_deg", "width_s")} for s in spikes
+            {k: s[k] for k in ("axis", "angle_deg", "peak_angle_deg", "height_m", "width_deg", "width_s")}
+            for s in spikes
         ],
         "samples": len(t),
         "_t": t,
@@ -169,9 +172,16 @@ def check_encloses(xy: np.ndarray, source: str) -> None:
 
 
 def evaluate_paths(
-    paths: list[tuple[np.ndarray, np.ndarray]], *, nominal_radius_m: float, centre: tuple[float, float] | None = None
-) -> dict[str, Any]:
-    """The report for one or two directions' paths [(t (n,), xy (n, 2)), ...]."""
+    paths: list[tuple[np.ndarray, np.ndarray]], *, nominal_radius_m: float, centre: tuple[float, float] | None = None,
+    reference_centre: tuple[float, float] | None = None, pitch_m: float = DEFAULT_PITCH_M, timed: bool = True,
+) -> dict[str, Any]:  # fmt: skip
+    """The report for one or two directions' paths [(t (n,), xy (n, 2)), ...].
+
+    ``centre`` fixes the centre of the ISO figures (default: least squares).  The diagnostics
+    (:mod:`xytable.analysis.ballbar`) measure the centre offset from ``reference_centre`` (the
+    commanded centre; default ``centre``); with neither they are about the least-squares centre.
+    ``timed`` False: ``t`` is a placeholder (an export without a feed), so nothing in seconds is reported.
+    """
     dirs: dict[str, dict[str, Any]] = {}
     for t, xy in paths:
         check_encloses(np.asarray(xy, dtype=float), "the measured path")
@@ -186,7 +196,37 @@ def evaluate_paths(
         "directions": sorted(dirs),
         "centring": "given" if centre else "least-squares",
     }
+    report["diagnostics"] = diagnostics(dirs, nominal_radius_m, reference_centre or centre, report, pitch_m)
+    if not timed:
+        report["diagnostics"] |= {
+            "servo_mismatch_ms": None,
+            "feed_m_s": None,
+            "servo_note": "the data hold no time: give the feed for the servo mismatch",
+        }
+        for d in dirs.values():
+            for s in d["reversal_spikes"]:
+                s["width_s"] = None
     return report
+
+
+def diagnostics(
+    dirs: dict[str, dict[str, Any]], radius_m: float, reference: tuple[float, float] | None, report: dict[str, Any],
+    pitch_m: float,
+) -> dict[str, Any]:  # fmt: skip
+    """The ballbar's diagnosis of the passes, about ``reference`` or else the common least-squares centre."""
+    c = tuple(reference) if reference is not None else tuple(report["common_centre_m"])
+    passes, speeds = {}, []
+    for key, d in dirs.items():
+        theta, r = polar(d["_xy"], c)
+        passes[key] = (theta, r - radius_m)
+        swept = np.unwrap(np.radians(theta))  # the actual feed: angular rate times the radius traced
+        speeds.append(abs(swept[-1] - swept[0]) / (d["_t"][-1] - d["_t"][0]) * float(np.mean(r)))
+    out = diagnose(passes, radius_m=radius_m, feed_m_s=float(np.mean(speeds)), pitch_m=pitch_m, centre_m=c)
+    out["centring"] = (
+        "about the reference centre" if reference is not None
+        else "about the least-squares centre: the centre offset is not measured (give the centre)"
+    )  # fmt: skip
+    return out
 
 
 def strip_private(report: dict[str, Any]) -> dict[str, Any]:
@@ -217,4 +257,22 @@ def markdown(reports: dict[str, dict[str, Any]]) -> str:
             f"| {label} | {rep['bidirectional_deviation_m'] * 1e6:.1f} | {'-' if h is None else f'{h * 1e6:.1f}'}"
             f" | {rep['mean_radial_deviation_m'] * 1e6:.1f} |"
         )
+    lines += ["", *diagnosis_markdown(reports)]
     return "\n".join(lines) + "\n"
+
+
+def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
+    """The ballbar diagnosis, one row per run."""
+    lines = ["| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
+             "| cyclic X / Y [µm] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for label, rep in reports.items():
+        d = rep.get("diagnostics")
+        if not d:
+            continue
+        keys = ("centre_offset", "backlash", "cyclic")
+        pair = {k: f"{d[k + '_x_m'] * 1e6:.1f} / {d[k + '_y_m'] * 1e6:.1f}" for k in keys}
+        sq = "-" if d["squareness_um_per_m"] is None else f"{d['squareness_um_per_m']:.1f}"
+        servo = "-" if d["servo_mismatch_ms"] is None else f"{d['servo_mismatch_ms']:.3f}"
+        lines.append(f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
+                     f"{pair['backlash']} | {pair['cyclic']} |")  # fmt: skip
+    return lines

@@ -20,15 +20,21 @@ HELD_TARGET_B = 200.0  # what a finished in-memory run holds per sample
 
 _CHILD = """
 import json, resource, sys
-import numpy as np
 import xytable
+
+def status(key):  # kB lines of /proc/self/status
+    return next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith(key + ":"))
+
 xytable.run("circle", duration_s=1.0)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+process_peak_b = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # loading MuJoCo and the engine
+open("/proc/self/clear_refs", "w").write("5")  # reset the peak (VmHWM): what follows is the run's own
+base = status("VmRSS")
 duration, metrics, record_to = float(sys.argv[1]), sys.argv[2] == "1", sys.argv[3] or None
 r = xytable.run("circle", duration_s=duration, metrics=metrics, record_to=record_to)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = status("VmHWM")
 held = sum(a.nbytes for a in r.trace.as_dict().values()) if record_to is None else 0
-print(json.dumps({"base_b": base, "peak_b": peak, "held_b": held, "samples": len(r.trace.t)}))
+print(json.dumps({"base_b": base, "peak_b": peak, "held_b": held, "samples": len(r.trace.t),
+                  "process_peak_b": max(process_peak_b, peak)}))
 """
 
 
@@ -50,7 +56,8 @@ def memory_bench(*, duration_s: float = 120.0, hour_s: float = 3600.0) -> dict[s
         r = _child(hour_s, metrics=True, record_to=f"{tmp}/trace")
     out |= {
         "stream_duration_s": hour_s,
-        "stream_peak_mb": r["peak_b"] / 2**20,
+        "stream_peak_mb": r["process_peak_b"] / 2**20,  # the whole process, loading included
+        "stream_run_peak_mb": r["peak_b"] / 2**20,
         "stream_base_mb": r["base_b"] / 2**20,
         "stream_disk_b_per_sample": stream.BYTES_PER_SAMPLE,
         "stream_peak_target_mb": STREAM_PEAK_TARGET_MB,
@@ -64,7 +71,8 @@ def format_memory(m: dict[str, Any]) -> str:
         f"memory: an in-memory run holds {m['held_b_per_sample']:.0f} B a sample (target <= {m['held_target_b']:g}) "
         f"and peaks at {m['peak_b_per_sample_without_metrics']:.0f} B a sample, "
         f"{m['peak_b_per_sample_with_metrics']:.0f} with its metrics ({m['in_memory_duration_s']:g} s runs); "
-        f"a streamed {m['stream_duration_s']:g} s run peaks at {m['stream_peak_mb']:.0f} MB for the whole process "
-        f"({m['stream_base_mb']:.0f} MB before it; target <= {m['stream_peak_target_mb']:g} MB), with "
+        f"a streamed {m['stream_duration_s']:g} s run peaks at {m['stream_run_peak_mb']:.0f} MB "
+        f"({m['stream_base_mb']:.0f} MB before it), the whole process at {m['stream_peak_mb']:.0f} MB "
+        f"(target <= {m['stream_peak_target_mb']:g} MB), with "
         f"{m['stream_disk_b_per_sample']} B a sample on disk"
     )

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import math
 from pathlib import Path
 
-from xytable.analysis import circular
+from xytable.analysis import ballbar_export, circular
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -19,6 +20,7 @@ from xytable.cli.common import (
     weights_for,
 )  # fmt: skip
 from xytable.paths import Circle
+from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
 from xytable.sim.circular_test import simulate
@@ -34,9 +36,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_weights_option(p)
     p.add_argument("--radius", type=finite_float("radius"), help=f"nominal radius in m (default {Circle().radius_m})")
     p.add_argument(
-        "--feed", type=finite_float("feed"), help=f"m/s (default: the default circle's, {DEFAULT_FEED_M_S:.3f})"
+        "--feed",
+        type=finite_float("feed"),
+        help=f"m/s: the simulated test's (default: the default circle's, {DEFAULT_FEED_M_S:.3f}), or a ballbar "
+        "export's, which has no time (without it, no servo mismatch)",
     )
-    p.add_argument("--from-csv", type=Path, help="measured path: header t,x,y in s and m")
+    p.add_argument(
+        "--from-csv", type=Path,
+        help="a measured path, header t,x,y in s and m; or a ballbar export, angle_deg,radius_mm or "
+        "angle_deg,deviation_um (one pass, or two where the angle turns back)",
+    )  # fmt: skip
+    p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
     add_out_option(p, "out/circular-test")
     p.set_defaults(func=cmd_circular_test)
@@ -57,13 +67,24 @@ def _centre(text: str | None) -> tuple[float, float] | None:
 def _measured(args: argparse.Namespace) -> dict[str, dict]:
     if args.radius is None:
         raise UsageError("--from-csv needs --radius, the nominal radius in m")
-    given = [o for o in ("feed", "weights") if getattr(args, o) is not None]
+    given = [o for o in ("weights",) if getattr(args, o) is not None]
     if given or args.compensator != "none":
         raise UsageError(f"--{(given or ['compensator'])[0]} does not apply to a measured path (--from-csv)")
-    t, xy = circular.read_path_csv(args.from_csv)
+    rows = ballbar_export.read_rows(args.from_csv)
     centre = _centre(args.centre)
-    rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
-    rep["conditions"].update({"source": str(args.from_csv), "compensator": None})
+    if ballbar_export.is_export([h.strip() for h in rows[0]]):  # radius against angle, about the bar's pivot
+        passes = ballbar_export.read_export(args.from_csv, rows, radius_m=args.radius, feed_m_s=args.feed,
+                                            direction=args.direction)  # fmt: skip
+        rep = circular.evaluate_paths(passes, nominal_radius_m=args.radius, centre=centre, reference_centre=(0, 0),
+                                      timed=args.feed is not None)  # fmt: skip
+    else:
+        if args.feed is not None or args.direction is not None:
+            raise UsageError(f"--{'feed' if args.feed is not None else 'direction'} does not apply to a t,x,y path "
+                             "(its time and direction are in the data)")  # fmt: skip
+        t, xy = circular.read_path_csv(args.from_csv)
+        rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
+    rep["conditions"].update({"source": str(args.from_csv), "compensator": None,
+                              "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")})  # fmt: skip
     return {"measured": rep}
 
 
@@ -90,6 +111,7 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
         (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
         (tmp_dir / "report.md").write_text(circular.markdown(reports))
         fig_polar(reports, tmp_dir / "polar.png")
+        write_html(reports, tmp_dir / "polar.png", tmp_dir / "report.html")
     print((out / "report.md").read_text())
     print(f"wrote {out}")
     return 0

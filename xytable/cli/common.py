@@ -69,7 +69,7 @@ def out_dir(text: str) -> Path:
     if not text.strip():
         raise argparse.ArgumentTypeError("--out '' is empty: give a directory (it would write into the current one)")
     try:
-        return check_output_dir(Path(text), replace=True)  # whether it may be replaced is --force's, later
+        return check_output_dir(Path(text), contents=False)  # what it holds is --force's business, later
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 

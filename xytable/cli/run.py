@@ -26,7 +26,7 @@ from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS, make_path
 from xytable.report.output import staged_output
-from xytable.report.save import write_run
+from xytable.report.save import save_run, write_run
 from xytable.sim.bounds import MAX_SAMPLES
 from xytable.sim.result import RunResult
 from xytable.sim.run import run
@@ -140,9 +140,13 @@ def _run(args: argparse.Namespace) -> int:
         "duration_s": args.duration, "params": plant.params, "weights": weights, "engine": args.engine,
         "variation": plant.variation, "max_samples": args.max_samples, **path_kwargs(args, path),
     }  # fmt: skip
-    with staged_output(args.out, replace=args.force) as tmp:
-        result = run(path, **kw, record_to=tmp / "trace" if streamed else None)
-        write_run(result, tmp, formats=() if streamed else args.format.split(","), scenario_toml=scenario.dump(doc))
+    if streamed:  # the record is written into the staging directory as the run goes
+        with staged_output(args.out, replace=args.force) as tmp:
+            result = run(path, **kw, record_to=tmp / "trace")
+            write_run(result, tmp, formats=(), scenario_toml=scenario.dump(doc))
+    else:
+        result = run(path, **kw)
+        save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc), replace=args.force)
     report(result, args.out)
     return 0
 
@@ -156,7 +160,7 @@ def _samples(args: argparse.Namespace, path: str, sample_s: float) -> float:
 
 
 def report(result: RunResult, out: Path) -> None:
-    """The run's figures on the terminal; a streamed run's path metrics are over its window."""
+    """The run's numbers on the terminal; a streamed run's path metrics are over its window."""
     m = result.metrics
     print(
         f"{result.scenario} / {result.compensator} on {result.plant} ({result.engine} engine): {result.duration_s:g} s"

@@ -40,7 +40,7 @@ from xytable.cli.common import (
 )
 from xytable.cli.plant_options import compensator_for, plant_from
 from xytable.cli.run import standalone_parser
-from xytable.report.output import staged_output
+from xytable.report.output import MARKER, staged_output
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 
 
@@ -171,6 +171,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not resume:
         claim_out(args)
     fresh = args.force and args.out.exists()
+    if not fresh:  # a sweep's own directory from its first run on, so that a killed one is resumed and replaced
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / MARKER).write_text("a sweep's cache, written by xytable\n")
     with staged_output(args.out, replace=True) as tmp:  # the tables and figures are all new
         cache = tmp / "cache" if fresh else args.out / "cache"
         rows, counts = run_points(points, cache_dir=cache, backend=args.backend, workers=args.workers,

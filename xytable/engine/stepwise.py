@@ -10,6 +10,7 @@ sample by sample gives the whole run's trace bit for bit.
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any
 
 import mujoco
@@ -66,7 +67,10 @@ class Stepper:
         if n <= 0:
             return 0
         m, d = self.model, self.data
-        with interrupts.deferred(), quiet_mujoco_log():  # Ctrl-C is raised after the chunk, never in the callback
+        # The Python engine's callback runs bytecode, in which a Ctrl-C would be swallowed: it is deferred to
+        # after the chunk.  The compiled one runs none, so Python raises it after mj_step returns anyway.
+        guard = interrupts.deferred() if self.engine != "fast" else contextlib.nullcontext()
+        with guard, quiet_mujoco_log():
             if self.engine == "fast":
                 with compiled.installed():
                     mujoco.mj_step(m, d, n)

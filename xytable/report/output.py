@@ -16,6 +16,10 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from xytable.core.version import __version__
+
+MARKER = ".xytable"  # in every output directory: what --force may replace
+
 
 class OutputExistsError(ValueError):
     """An output directory that holds an earlier run's files, and was not to be replaced."""
@@ -49,8 +53,9 @@ def _nearest_existing(path: Path) -> Path:
     return next((p for p in path.absolute().parents if p.exists()), Path("/"))
 
 
-def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "--out") -> Path:
-    """Refuse, before any work, an output directory that cannot be written or holds files (unless ``replace``)."""
+def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "--out", contents: bool = True) -> Path:
+    """Refuse, before any work, an output directory that cannot be written, or (``contents``) holds files,
+    unless ``replace`` and xytable wrote them."""
     out = Path(out)
     _check_name_lengths(out, option)
     if str(out).strip() in ("", "."):
@@ -60,13 +65,27 @@ def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "-
     if out.exists() and not out.is_dir():
         raise ValueError(f"{option} {out} exists and is not a directory")
     _check_writable(out if out.is_dir() else _nearest_existing(out), out, option)
-    if out.is_dir() and any(out.iterdir()) and not replace:
+    if contents and out.is_dir() and any(out.iterdir()):
         n = sum(1 for _ in out.iterdir())
-        raise OutputExistsError(
-            f"{option} {out} already holds {n} entr{'y' if n == 1 else 'ies'} from an earlier run: give --force "
-            "to replace it as a whole, or another directory"
-        )
+        if not replace:
+            raise OutputExistsError(
+                f"{option} {out} already holds {n} entr{'y' if n == 1 else 'ies'} from an earlier run: give "
+                "--force to replace it as a whole, or another directory"
+            )
+        _check_replaceable(out, option)
     return out
+
+
+def _check_replaceable(out: Path, option: str) -> None:
+    """--force replaces only what xytable wrote: never a directory of the user's, nor one holding the cwd."""
+    here = Path.cwd().resolve()
+    if out.resolve() in (here, *here.parents, Path.home().resolve()):
+        raise OutputExistsError(f"{option} {out} holds the current or home directory: it is never replaced")
+    if not (out / MARKER).is_file():
+        raise OutputExistsError(
+            f"{option} {out} was not written by xytable (it has no {MARKER} file), so --force does not replace it: "
+            "remove it yourself, or give another directory"
+        )
 
 
 @contextlib.contextmanager
@@ -80,6 +99,7 @@ def staged_output(out_dir: Path | str, *, replace: bool = False) -> Iterator[Pat
     anchor = out.parent if out.parent.exists() else _nearest_existing(out)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.xytable-", dir=anchor))  # same filesystem: renames
     try:
+        (staging / MARKER).write_text(f"written by xytable {__version__}\n")
         yield staging
         os.chmod(staging, 0o777 & ~_umask())  # as mkdir would have made it
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -101,7 +121,12 @@ def _swap_in(staging: Path, out: Path, *, replace: bool) -> None:
         raise OutputExistsError(f"{out} was written by something else during the run: nothing replaced")
     old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
     os.rename(out, old / out.name)
-    os.rename(staging, out)
+    try:
+        os.rename(staging, out)
+    except OSError:
+        os.rename(old / out.name, out)  # the earlier run stays as it was
+        old.rmdir()
+        raise
     shutil.rmtree(old, ignore_errors=True)
 
 

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import datetime
 import math
 from typing import Any
 
 from xytable.analysis.circular import evaluate_paths
+from xytable.control.nn_weights import load_weights
 from xytable.paths import Circle
+from xytable.physics.params import Params
 from xytable.sim.run import run
 
 
 def simulate(
-    *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None
-) -> dict[str, Any]:
+    *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
+    friction: Any = "karnopp",
+) -> dict[str, Any]:  # fmt: skip
     """Run the table ccw and cw on the circle, each with a one-revolution run-in and a 45-degree run-out."""
     period = 2 * math.pi * radius_m / feed_m_s
     paths = []
@@ -24,18 +28,25 @@ def simulate(
             duration_s=period * (2 + 45 / 360),
             params=params,
             weights=weights,
+            friction=friction,
             metrics=False,
         )
         sel = (r.trace.t >= period) & (r.trace.t <= 2 * period)  # the evaluated 360 degrees
         paths.append((r.trace.t[sel], r.trace.pos[sel]))
-    report = evaluate_paths(paths, nominal_radius_m=radius_m)
+    p = params or Params()
+    report = evaluate_paths(paths, nominal_radius_m=radius_m, reference_centre=(0.0, 0.0), pitch_m=p.table.screw_lead_m)
+    uses_nn = weights is not None or bool({"nn", "nn-online"} & set(compensator.split("+")))
     report["conditions"].update(
         {
             "feed_m_s": feed_m_s,
             "compensator": compensator,
+            "friction": friction if isinstance(friction, str) else getattr(friction, "name", str(friction)),
+            "sensors": p.controller.sensors,
+            "weights_digest": (weights or load_weights()).digest if uses_nn else None,
             "run_in_deg": 360.0,
             "run_out_deg": 45.0,
             "source": "simulation",
+            "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         }
     )
     return report

@@ -206,6 +206,8 @@ def _streamed_metrics(result: RunResult, disk: stream.DiskRecord) -> dict[str, A
     start = stream.window_start(len(tr.t), result.params.controller.sample_s, result.path)
     window = Trace(**{k: np.array(v[start:]) for k, v in tr.as_dict().items()})
     result.window = dataclasses.replace(result, trace=window, duration_s=len(window.t) * (tr.t[1] - tr.t[0]))
+    disk.rewind()
+    disk.release(len(tr.t))  # the window is copied: its file pages go back
     result.window.metrics = evaluate(result.window)
     out = dict(result.window.metrics)
     disk.rewind()

@@ -85,6 +85,9 @@ class DiskRecord:
     def __init__(self, directory: FsPath | str, n: int) -> None:
         self.directory = FsPath(directory)
         need = n * BYTES_PER_SAMPLE
+        taken = [f for f in ("reference.npy", "record.npy", "columns.json") if (self.directory / f).exists()]
+        if taken:
+            raise ValueError(f"record_to {self.directory} already holds {taken[0]}: give a new directory")
         self._made = not self.directory.exists()
         self.directory.mkdir(parents=True, exist_ok=True)
         free = shutil.disk_usage(self.directory).free

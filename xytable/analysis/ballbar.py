@@ -1,0 +1,144 @@
+"""Ballbar diagnostics: a circular test's radial error split into the causes a commercial ballbar names.
+
+The radial deviation dr(theta) = r - R about a reference centre is, to first
+order in small errors, ex cos(theta) + ey sin(theta) for axis errors ex, ey.
+Each cause gives ex, ey a known form, and so dr a known shape in theta and
+the direction s (+1 ccw, -1 cw).  With R the radius, v the feed, p the
+cyclic pitch, and x = R cos(theta) + cx, y = R sin(theta) + cy:
+
+* centre offset cx, cy (the path's centre less the reference centre):
+  ``cx cos + cy sin``;
+* mean radial deviation D: ``D``;
+* scale mismatch k = kx - ky, axes reading (1 + kx) x and (1 + ky) y:
+  ``(R / 2) k cos 2theta`` (the common part is in D);
+* squareness a (rad; Y leans towards +X by a, so x reads x + a y):
+  ``(R / 2) a sin 2theta``, the same in both directions;
+* servo mismatch dt = tx - ty, each axis lagging its reference by t:
+  ``s (v / 2) dt sin 2theta``, which changes sign with the direction;
+* backlash bx, by (lost motion: the axis stays b / 2 behind in the direction
+  of motion, ex = -(bx / 2) sign(vx)): ``-(bx / 2) sign(vx) cos`` and
+  ``-(by / 2) sign(vy) sin``, a step of b at each reversal of that axis;
+* cyclic error of amplitude c along each axis at the pitch p:
+  ``c sin(2 pi x / p + phi) cos``, and the same in y.
+
+Both directions are fitted together by linear least squares, leaving out
++-:data:`EXCLUDE_DEG` around the four axis reversals, where stick-slip
+spikes would bias the steps.  The spikes are then measured on what the fit
+leaves: height (the signed extreme) and width (where the residual exceeds half
+of it), per axis and direction.  The fit is of the
+radial deviation alone, as a ballbar's is; centre offsets need a reference
+centre (given, or the commanded one of a simulated run), and are 0 about a
+least-squares centre.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+EXCLUDE_DEG = 8.0  # half-width left out of the fit around each reversal
+SPIKE_DEG = 20.0  # half-width searched for a spike in the fit's residual
+REVERSALS = ((0.0, "x"), (90.0, "y"), (180.0, "x"), (270.0, "y"))
+TERMS = ("offset_x", "offset_y", "radius", "scale", "squareness", "servo", "backlash_x", "backlash_y",
+         "cyclic_x_sin", "cyclic_x_cos", "cyclic_y_sin", "cyclic_y_cos")  # fmt: skip
+
+
+def _columns(th: np.ndarray, s: np.ndarray, radius_m: float, feed_m_s: float, pitch_m: float) -> np.ndarray:
+    """The basis of :data:`TERMS` at angles ``th`` (rad) in directions ``s``: one column per term."""
+    c, si = np.cos(th), np.sin(th)
+    vx, vy = -s * si, s * c  # the directions of the axes' velocities
+    kx, ky = 2 * math.pi * radius_m * c / pitch_m, 2 * math.pi * radius_m * si / pitch_m
+    return np.column_stack([
+        c, si, np.ones_like(th), radius_m / 2 * np.cos(2 * th), radius_m / 2 * np.sin(2 * th),
+        s * feed_m_s / 2 * np.sin(2 * th), -np.sign(vx) * c / 2, -np.sign(vy) * si / 2,
+        np.sin(kx) * c, np.cos(kx) * c, np.sin(ky) * si, np.cos(ky) * si,
+    ])  # fmt: skip
+
+
+def _near_reversal(theta_deg: np.ndarray, half_deg: float) -> np.ndarray:
+    d = np.abs((theta_deg[:, None] - np.array([a for a, _ in REVERSALS]) + 180.0) % 360.0 - 180.0)
+    return np.any(d < half_deg, axis=1)
+
+
+def diagnose(
+    passes: dict[str, tuple[np.ndarray, np.ndarray]], *, radius_m: float, feed_m_s: float, pitch_m: float,
+    centre_m: tuple[float, float],
+) -> dict[str, Any]:  # fmt: skip
+    """The diagnostic terms of ``passes`` ({"ccw"|"cw": (theta_deg (n,), dr_m (n,))}) about ``centre_m``.
+
+    With one direction only, squareness and servo mismatch (both sin 2theta) cannot be told apart: their
+    sum is reported as ``squareness_or_servo``.
+    """
+    th_deg = np.concatenate([p[0] for p in passes.values()])
+    dr = np.concatenate([p[1] for p in passes.values()])
+    s = np.concatenate([np.full(len(p[0]), 1.0 if k == "ccw" else -1.0) for k, p in passes.items()])
+    a = _columns(np.radians(th_deg), s, radius_m, feed_m_s, pitch_m)
+    keep = ~_near_reversal(th_deg, EXCLUDE_DEG)
+    names = list(TERMS)
+    if len(passes) == 1:  # sin 2theta twice: keep one column, named for what it cannot separate
+        a = np.delete(a, names.index("servo"), axis=1)
+        names.remove("servo")
+    coef, *_ = np.linalg.lstsq(a[keep], dr[keep], rcond=None)
+    fit = dict(zip(names, coef.tolist(), strict=True))
+    residual = dr - a @ coef
+    out = _terms(fit, radius_m, feed_m_s, pitch_m, both=len(passes) == 2)
+    out["residual_rms_m"] = float(np.sqrt(np.mean(residual[keep] ** 2)))
+    out["reversal_spikes"] = _spikes(passes, residual)
+    out["centre_m"] = list(centre_m)
+    return out
+
+
+def _terms(fit: dict[str, float], radius_m: float, feed_m_s: float, pitch_m: float, *, both: bool) -> dict:
+    sq = fit["squareness"]
+    out: dict[str, Any] = {
+        "centre_offset_x_m": fit["offset_x"],
+        "centre_offset_y_m": fit["offset_y"],
+        "mean_radial_deviation_m": fit["radius"],
+        "scale_mismatch_um_per_m": fit["scale"] * 1e6,  # X less Y
+        "backlash_x_m": fit["backlash_x"],
+        "backlash_y_m": fit["backlash_y"],
+        "cyclic_x_m": math.hypot(fit["cyclic_x_sin"], fit["cyclic_x_cos"]),
+        "cyclic_y_m": math.hypot(fit["cyclic_y_sin"], fit["cyclic_y_cos"]),
+        "cyclic_pitch_m": pitch_m,
+        "feed_m_s": feed_m_s,
+    }
+    if both:
+        out |= {
+            "squareness_um_per_m": sq * 1e6,
+            "squareness_arcsec": math.degrees(sq) * 3600,
+            "servo_mismatch_ms": fit["servo"] * 1e3,  # X lags Y by this much when positive
+        }
+    else:
+        out |= {"squareness_um_per_m": None, "squareness_arcsec": None, "servo_mismatch_ms": None,
+                "squareness_or_servo_m": sq * radius_m / 2}  # fmt: skip
+    return out
+
+
+def _running_median(x: np.ndarray, width: int = 5) -> np.ndarray:
+    if len(x) < width:
+        return x
+    padded = np.pad(x, width // 2, mode="edge")
+    return np.median(np.lib.stride_tricks.sliding_window_view(padded, width), axis=1)
+
+
+def _spikes(passes: dict[str, tuple[np.ndarray, np.ndarray]], residual: np.ndarray) -> list[dict[str, Any]]:
+    """Per direction and reversal: the residual's signed extreme near it, and its width at half height."""
+    out, start = [], 0
+    for direction, (th_deg, _) in passes.items():
+        res = residual[start : start + len(th_deg)]
+        start += len(th_deg)
+        for angle, axis in REVERSALS:
+            d = (th_deg - angle + 180.0) % 360.0 - 180.0
+            sel = np.abs(d) < SPIKE_DEG
+            if not np.any(sel):
+                continue
+            order = np.argsort(d[sel])
+            dd, rr = d[sel][order], _running_median(res[sel][order])  # one sample astride a step is not a spike
+            i = int(np.argmax(np.abs(rr)))
+            height = float(rr[i])
+            wide = dd[np.abs(rr) >= abs(height) / 2]
+            out.append({"direction": direction, "axis": axis, "angle_deg": angle, "height_m": height,
+                        "width_deg": float(wide.max() - wide.min()) if len(wide) else 0.0})  # fmt: skip
+    return out
