@@ -11,6 +11,7 @@ from xytable.cli import (
     circular_test,
     compare,
     compare_plants,
+    identify,
     loop,
     reproduce,
     robustness,
@@ -23,7 +24,8 @@ from xytable.cli.common import USER_ERRORS
 from xytable.core import interrupts, progress
 from xytable.core.version import __version__
 
-COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, robustness, loop, video, bench, train)
+COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, identify, robustness, loop, video, bench,
+            train)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

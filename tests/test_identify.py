@@ -1,0 +1,75 @@
+"""Friction identified from the Stribeck experiment and from logs, against the truth it was simulated with."""
+
+import json
+
+import numpy as np
+import pytest
+
+from xytable import FrictionParams, Params
+from xytable.analysis.identify import identify_axis, karnopp_params
+from xytable.cli import main
+from xytable.physics.karnopp import KARNOPP
+from xytable.sim.experiment import run_stribeck
+
+TRUTH = (  # X and Y differ, and so do their directions
+    FrictionParams(static_pos_n=3.8, static_neg_n=3.2, drop_pos_n=2.1, drop_neg_n=1.6, stribeck_pos_m_s=0.2,
+                   stribeck_neg_m_s=0.12, viscous_pos_n_s_per_m=0.4, viscous_neg_n_s_per_m=0.7),
+    FrictionParams(static_pos_n=2.9, static_neg_n=3.4, drop_pos_n=1.2, drop_neg_n=1.9, stribeck_pos_m_s=0.08,
+                   stribeck_neg_m_s=0.25, viscous_pos_n_s_per_m=0.9, viscous_neg_n_s_per_m=0.3),
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def encoder_run():
+    params = Params().with_changes(controller={"sensors": "encoder"})
+    return params, run_stribeck(params=params, friction=tuple(KARNOPP.with_params(p) for p in TRUTH)).trace
+
+
+def test_the_slip_law_is_recovered_per_axis_and_direction(encoder_run):
+    """Fs and dF within 3%, x_cr within 10%.  The viscous B is not (a finding): the 0.35 m/s plateaus that
+    carry it settle within the stroke only just, so their forces are good to ~0.02 N, on a B v of 0.1-0.3 N;
+    its 95% interval says so, and covers the truth."""
+    params, tr = encoder_run
+    for ax in (0, 1):
+        res = identify_axis(tr.t, tr.pos_meas[:, ax], tr.force[:, ax], params.axis_mass_kg[ax])
+        got, truth = karnopp_params(res), TRUTH[ax]
+        for key, tol in (("static", 0.03), ("drop", 0.03), ("stribeck", 0.10)):
+            for d in ("pos", "neg"):
+                name = next(n for n in got if n.startswith(f"{key}_{d}"))
+                assert got[name] == pytest.approx(getattr(truth, name), rel=tol), ("xy"[ax], name)
+        for d, direction in (("pos", "positive"), ("neg", "negative")):
+            b, ci = res[direction]["viscous_n_s_per_m"], res[direction]["ci95"]["viscous_n_s_per_m"]
+            assert abs(b - getattr(truth, f"viscous_{d}_n_s_per_m")) <= ci, ("xy"[ax], d, b, ci)
+
+
+def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run, tmp_path, capsys):
+    params, tr = encoder_run
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([tr.t, tr.pos_meas, tr.force]), delimiter=",",
+               header="t,x_x,x_y,force_x,force_y", comments="")  # fmt: skip
+    out = tmp_path / "id"
+    assert main(["identify", "--from-csv", str(log), "--mass-kg", str(params.axis_mass_kg[0]), "--out", str(out)]) == 0
+    doc = json.loads((out / "identified.json").read_text())
+    direct = karnopp_params(identify_axis(tr.t, tr.pos_meas[:, 0], tr.force[:, 0], params.axis_mass_kg[0]))
+    for k, v in direct.items():
+        assert doc["axes"]["x"]["karnopp"][k] == pytest.approx(v, rel=1e-6)
+    assert doc["provenance"]["log"] == str(log) and len(doc["provenance"]["sha256"]) == 64
+    assert {"identified.json", "stribeck.png"} <= {p.name for p in out.iterdir()}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("t,x,force\n0,0,x\n", r"line 2, column 'force': 'x' is not a number"),
+     ("t,x\n0,0\n", r"line 1: x has no force or current column"),
+     ("t,x,current\n0,0,1\n", r"current is a current: give --kt"),
+     ("s,x,force\n0,0,0\n", r"line 1: missing column 't'"),
+     ("t,x,force\n0,0\n", r"line 2: 2 fields, the header has 3"),
+     ("t,x,force\n" + "".join(f"{i * 1e-3},0,0\n" for i in range(200)), r"the position never changes")],
+)  # fmt: skip
+def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text, message):
+    import re
+
+    (tmp_path / "log.csv").write_text(text)
+    assert main(["identify", "--from-csv", str(tmp_path / "log.csv"), "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]

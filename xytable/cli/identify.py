@@ -1,0 +1,146 @@
+"""``xytable identify``: the slip law per axis and direction, from the Stribeck experiment or a user's log."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis import identify
+from xytable.analysis.ballbar_export import read_rows
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
+from xytable.cli.plant_options import add_plant_options, plant_from
+from xytable.core.version import __version__
+from xytable.report.output import check_output_file, staged_output
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "identify", help="friction from constant-velocity plateaus: the experiment, or your own log",
+        formatter_class=Formatter,
+        description="Writes identified.json (the slip law per axis and direction, 95%% intervals, the residual "
+        "and where the data came from), stribeck.png and, for the experiment, log.csv.  The log's header is "
+        "t (s), x (m) and force (N), or x_x, x_y, force_x, force_y for two axes; current_* (A) with --kt.",
+    )  # fmt: skip
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--experiment", choices=("stribeck",), help="run the experiment on the simulated table")
+    src.add_argument("--from-csv", type=Path, help="a log of constant-velocity plateaus, out and back")
+    p.add_argument(
+        "--mass-kg", type=finite_float("mass-kg"),
+        help="the axis' moving mass, kg, to take the inertia out of settling plateaus (default: the table's for "
+        "the experiment; fitted for a log)",
+    )  # fmt: skip
+    p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read current_* columns as forces")
+    p.add_argument(
+        "--export-reference", type=Path,
+        help="write the experiment's reference to this CSV (t, x, v in s, m, m/s), to run it on a real machine",
+    )  # fmt: skip
+    add_plant_options(p)
+    add_out_option(p, "out/identify")
+    p.set_defaults(func=cmd_identify)
+
+
+def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """t and, per axis found, (x, force) from a log; problems name the line and column."""
+    rows = read_rows(path)
+    header = [h.strip() for h in rows[0]]
+    data = np.array(_numbers(path, rows, header), dtype=float).T
+    col = dict(zip(header, data, strict=True))
+    if "t" not in col:
+        raise UsageError(f"{path}: line 1: missing column 't' (header is {','.join(header)})")
+    axes = {}
+    for suffix, name in (("", "x"), ("_x", "x"), ("_y", "y")):
+        if f"x{suffix}" not in col:
+            continue
+        force = col.get(f"force{suffix}")
+        if force is None and f"current{suffix}" in col:
+            if kt is None:
+                raise UsageError(f"{path}: column current{suffix} is a current: give --kt (N per A)")
+            force = kt * col[f"current{suffix}"]
+        if force is None:
+            raise UsageError(f"{path}: line 1: x{suffix} has no force{suffix} or current{suffix} column")
+        axes[name] = (col[f"x{suffix}"], force)
+    if not axes:
+        raise UsageError(f"{path}: line 1: no position column x, x_x or x_y (header is {','.join(header)})")
+    return col["t"], axes
+
+
+def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> list[list[float]]:
+    out = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise UsageError(f"{path}: line {line}: {len(row)} fields, the header has {len(header)}")
+        values = []
+        for name, cell in zip(header, row, strict=True):
+            try:
+                values.append(float(cell))
+            except ValueError:
+                raise UsageError(f"{path}: line {line}, column {name!r}: {cell.strip()!r} is not a number") from None
+        out.append(values)
+    return out
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    claim_out(args)
+    if args.export_reference is not None:
+        if args.experiment is None:
+            raise UsageError("--export-reference applies to --experiment")
+        check_output_file(args.export_reference, option="--export-reference")
+    if args.from_csv is not None:
+        t, axes = _log_columns(args.from_csv, args.kt)
+        masses = {a: args.mass_kg for a in axes}
+        source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
+        log, reference = None, None
+    else:
+        t, axes, masses, source, log, reference = _experiment(args)
+    for name, (x, force) in axes.items():
+        identify.check_log(t, {f"x_{name}": x, f"force_{name}": force}, source.get("log", "the experiment"))
+    results = {name: identify.identify_axis(t, x, f, masses[name]) for name, (x, f) in axes.items()}
+    doc = _document(results, source)
+    with staged_output(args.out, replace=args.force) as tmp:
+        (tmp / "identified.json").write_text(json.dumps(doc, indent=2) + "\n")
+        from xytable.report.identify_figures import stribeck_figure
+
+        stribeck_figure(results, tmp / "stribeck.png")
+        if log is not None:
+            np.savetxt(tmp / "log.csv", log, delimiter=",", header="t,x_x,x_y,force_x,force_y", comments="")
+
+    if args.export_reference is not None:
+        tmp_ref = args.export_reference.with_name(f".{args.export_reference.name}.tmp")
+        np.savetxt(tmp_ref, reference, delimiter=",", header="t,x,v", comments="")
+        tmp_ref.replace(args.export_reference)
+        print(f"wrote {args.export_reference}")
+    for name, axis in doc["axes"].items():
+        print(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis["karnopp"].items()))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
+    from xytable.sim.experiment import Stribeck, run_stribeck
+
+    plant = plant_from(args)
+    path = Stribeck()
+    r = run_stribeck(path, params=plant.params, friction=plant.friction)
+    tr = r.trace
+    axes = {name: (tr.pos_meas[:, i], tr.force[:, i]) for i, name in enumerate("xy")}
+    masses = dict(zip("xy", plant.params.axis_mass_kg, strict=True)) if args.mass_kg is None else {
+        "x": args.mass_kg, "y": args.mass_kg}  # fmt: skip
+    source = {"experiment": path.describe(), "sensors": plant.params.controller.sensors,
+              "friction": [law.name for law in plant.friction]}  # fmt: skip
+    log = np.column_stack([tr.t, tr.pos_meas, tr.force])
+    return tr.t, axes, masses, source, log, np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]])
+
+
+def _document(results: dict[str, dict[str, Any]], source: dict[str, Any]) -> dict[str, Any]:
+    axes = {}
+    for name, res in results.items():
+        axes[name] = {"karnopp": identify.karnopp_params(res), "positive": res["positive"],
+                      "negative": res["negative"], "points": res["points"]}  # fmt: skip
+    return {"law": "karnopp", "axes": axes, "provenance": {**source, "xytable": __version__,
+            "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}}  # fmt: skip
