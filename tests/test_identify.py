@@ -73,3 +73,13 @@ def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text,
     assert main(["identify", "--from-csv", str(tmp_path / "log.csv"), "--out", str(tmp_path / "o")]) == 2
     assert re.search(message, capsys.readouterr().err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
+
+
+def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys):
+    """Their 1 cm/s velocity code makes the axis stick and slip on the slow plateaus: the points do not
+    determine the law, and the refusal says which parameters and how loosely, with nothing written."""
+    out = tmp_path / "id"
+    assert main(["identify", "--experiment", "stribeck", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "plateaus do not determine the slip law" in err and "95%" in err
+    assert not out.exists()

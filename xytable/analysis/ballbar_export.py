@@ -9,16 +9,20 @@ the servo mismatch, which is a time, is then not reported.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 import numpy as np
 
+from xytable.analysis import circular
 from xytable.analysis.circular import MIN_SAMPLES_PER_REV, CsvError
 
 FORMATS = ("angle_deg,radius_mm", "angle_deg,deviation_um")
 NOMINAL_FEED_M_S = 1.0  # the time axis of an export read without --feed: a placeholder, flagged
+
+
+def read_rows(path: Path) -> list[list[str]]:
+    return circular.read_rows(path, expected=f"{' or '.join(FORMATS)}, or t,x,y")
 
 
 def is_export(header: list[str]) -> bool:
@@ -81,17 +85,3 @@ def _split(path: Path, angle: np.ndarray, direction: str | None) -> list[slice]:
             raise CsvError(f"{path}: --direction {direction}, but the angle runs {sense} first"
                            f"{' and then back' if len(passes) > 1 else ''}")  # fmt: skip
     return passes
-
-
-def read_rows(path: Path) -> list[list[str]]:
-    """The file's rows; a BOM is not part of the first name, and a non-UTF-8 file is refused naming it."""
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise CsvError(f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise CsvError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise CsvError(f"{path}: empty file, expected a header ({' or '.join(FORMATS)}, or t,x,y)")
-    return rows

@@ -126,17 +126,24 @@ def split_directions(t: np.ndarray, xy: np.ndarray) -> list[tuple[np.ndarray, np
     return [(t, xy)]
 
 
-def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
+def read_rows(path: Path, *, expected: str) -> list[list[str]]:
+    """A CSV file's rows; a spreadsheet's byte-order mark is not part of the first name, and a file that is
+    not UTF-8, or empty, is refused naming it (``expected`` says what its header should be)."""
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is not part of 't'
+        text = Path(path).read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise CsvError(f"cannot read {path}: {exc.strerror}") from None
     except UnicodeDecodeError as exc:
         raise CsvError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     rows = list(csv.reader(text.splitlines()))
     if not rows:
-        raise CsvError(f"{path}: empty file, expected a header t,x,y")
+        raise CsvError(f"{path}: empty file, expected a header {expected}")
+    return rows
+
+
+def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
+    rows = read_rows(path, expected="t,x,y")
     header = [h.strip() for h in rows[0]]
     for col in ("t", "x", "y"):
         if col not in header:

@@ -164,6 +164,11 @@ def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | No
     popt, pcov = curve_fit(model, va, f, p0=p0, bounds=(lo, hi), maxfev=20000)
     err = 1.96 * np.sqrt(np.maximum(np.diag(pcov), 0.0))
     names = NAMES if fixed else (*NAMES, "mass_kg")
+    loose = [f"{n} {v:.3g} +- {e:.2g}" for n, v, e in zip(names[:3], popt, err, strict=False) if not e <= 0.5 * v]
+    if loose:  # never a plausible-looking law the data do not determine
+        raise ValueError(f"the {'+' if sign > 0 else '-'} direction's plateaus do not determine the slip law "
+                         f"({'; '.join(loose)}, 95%): the axis did not slide steadily, or the plateaus do not "
+                         "span the Stribeck velocity")  # fmt: skip
     return {
         **{n: float(x) for n, x in zip(names, popt, strict=True)},
         "ci95": {n: float(e) for n, e in zip(names, err, strict=True)},

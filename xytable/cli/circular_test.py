@@ -19,6 +19,7 @@ from xytable.cli.common import (
     finite_float,
     weights_for,
 )  # fmt: skip
+from xytable.cli.plant_options import add_plant_options, given_plant_options, plant_from
 from xytable.paths import Circle
 from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
@@ -48,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )  # fmt: skip
     p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
+    add_plant_options(p)
     add_out_option(p, "out/circular-test")
     p.set_defaults(func=cmd_circular_test)
 
@@ -67,7 +69,8 @@ def _centre(text: str | None) -> tuple[float, float] | None:
 def _measured(args: argparse.Namespace) -> dict[str, dict]:
     if args.radius is None:
         raise UsageError("--from-csv needs --radius, the nominal radius in m")
-    given = [o for o in ("weights",) if getattr(args, o) is not None]
+    given = [o for o in ("weights",) if getattr(args, o) is not None] + [
+        o.lstrip("-") for o in given_plant_options(args)]  # fmt: skip
     if given or args.compensator != "none":
         raise UsageError(f"--{(given or ['compensator'])[0]} does not apply to a measured path (--from-csv)")
     rows = ballbar_export.read_rows(args.from_csv)
@@ -93,11 +96,15 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         raise UsageError("--centre applies to a measured path only (--from-csv)")
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
+    if args.model_params != "plant":
+        raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
+    plant = plant_from(args)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     return {
-        name: simulate(compensator=name, radius_m=radius, feed_m_s=feed, weights=weights if name == "nn" else None)
+        name: simulate(compensator=name, radius_m=radius, feed_m_s=feed, weights=weights if name == "nn" else None,
+                       params=plant.params, friction=plant.friction, variation=plant.variation)
         for name in names
-    }
+    }  # fmt: skip
 
 
 def cmd_circular_test(args: argparse.Namespace) -> int:

@@ -128,6 +128,14 @@ def gains_from(args: argparse.Namespace) -> Params:
     return Params(controller=x, controller_y=None if y == x else y)
 
 
+def given_plant_options(args: argparse.Namespace) -> list[str]:
+    """The plant and servo options set to something other than their defaults, as --option names."""
+    p = argparse.ArgumentParser(add_help=False)
+    add_plant_options(p)
+    defaults = vars(p.parse_args([]))
+    return [f"--{k.replace('_', '-')}" for k, v in defaults.items() if getattr(args, k, v) != v]
+
+
 def plant_from(args: argparse.Namespace) -> Plant:
     """The plant the options describe; a name, parameter or value that does not fit is a UsageError."""
     params = gains_from(args)

@@ -15,7 +15,7 @@ from xytable.sim.run import run
 
 def simulate(
     *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
-    friction: Any = "karnopp",
+    friction: Any = "karnopp", variation: Any = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Run the table ccw and cw on the circle, each with a one-revolution run-in and a 45-degree run-out."""
     period = 2 * math.pi * radius_m / feed_m_s
@@ -29,6 +29,7 @@ def simulate(
             params=params,
             weights=weights,
             friction=friction,
+            variation=variation,
             metrics=False,
         )
         sel = (r.trace.t >= period) & (r.trace.t <= 2 * period)  # the evaluated 360 degrees
