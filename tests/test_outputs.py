@@ -169,3 +169,18 @@ def test_sigterm_while_staging_a_streamed_run_leaves_nothing(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_error_of_the_machines_is_status_1_with_the_path_and_no_traceback(tmp_path, monkeypatch, capsys):
+    """A full disk while the outputs are written: the staging goes, the message names the file."""
+    import numpy as np
+
+    def full(path, **_):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(np, "savez_compressed", full)
+    out = tmp_path / "out"
+    assert main(["run", "circle", "--duration", "0.5", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "trace.npz" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -55,6 +55,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except USER_ERRORS as exc:
         print(f"xytable: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"xytable: error: {exc.strerror or exc}{where}; nothing was written", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("xytable: interrupted; nothing was written", file=sys.stderr)
         return 130
