@@ -11,6 +11,12 @@ import pytest
 RUN = [sys.executable, "-m", "xytable.cli", "run", "circle", "--duration", "500", "--max-samples", "2000000"]
 
 
+def _interruptible() -> None:
+    """In the child before exec: SIGINT as a terminal's foreground job has it.  A shell's background job (a
+    CI runner's, say) starts with SIGINT ignored, which the child would inherit, and rightly keep."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cpu_s(pid: int) -> float:
     """CPU seconds the process has used (Linux /proc): a clock that a loaded machine does not shift."""
     with open(f"/proc/{pid}/stat") as f:
@@ -36,7 +42,7 @@ CASES = [  # each signal on each engine, at two moments (CPU seconds used) on th
 def test_a_signal_stops_a_run_with_its_status_and_writes_nothing(tmp_path, engine, sig, status, delay_s):
     out = tmp_path / "out"
     proc = subprocess.Popen([*RUN, "--engine", engine, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_interruptible)  # fmt: skip
     _after_cpu(proc, delay_s)  # while stepping, at several moments
     assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(sig)
@@ -63,7 +69,8 @@ print("same" if np.array_equal(a.pos, b.pos) and np.isfinite(a.pos).all() else "
 def test_ctrl_c_in_the_api_raises_and_leaves_the_process_able_to_run_again():
     """The interrupt arrives while the Python engine's callback runs; it is raised after the chunk, the
     callback is uninstalled, and the next runs are whole and equal on both engines."""
-    proc = subprocess.run([sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300,
+                          preexec_fn=_interruptible)  # fmt: skip
     assert proc.stdout.split() == ["interrupted", "same"], proc.stderr
     assert "Exception ignored" not in proc.stderr
 
@@ -98,7 +105,8 @@ def test_a_signal_during_a_video_leaves_no_process_and_no_file(tmp_path, sig):
     """Finding 4: SIGTERM used to orphan ffmpeg and both render workers, holding 640 MB, and a .partial.mp4."""
     out = tmp_path / "clip.mp4"
     proc = subprocess.Popen([*CLI_VIDEO, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "osmesa"})  # fmt: skip
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "osmesa"},
+                            preexec_fn=_interruptible)  # fmt: skip
     deadline, children = time.monotonic() + 180, set()
     while time.monotonic() < deadline and proc.poll() is None:
         children = _descendants(proc.pid)
@@ -117,3 +125,20 @@ def test_a_signal_during_a_video_leaves_no_process_and_no_file(tmp_path, sig):
 
 
 CLI_VIDEO = [sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--fps", "30", "--quiet"]
+
+
+IGNORED = """
+import signal, sys, xytable
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a shell's background job starts
+import threading
+threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT)).start()
+r = xytable.run("circle", duration_s=8.0, metrics=False, engine=sys.argv[1])
+print("finished", len(r.trace.t))
+"""
+
+
+@pytest.mark.parametrize("engine", ["fast", "python"])
+def test_a_process_that_ignores_sigint_keeps_ignoring_it_while_stepping(engine):
+    """nohup-style immunity is the shell's to give: the engines' deferral does not take it away."""
+    proc = subprocess.run([sys.executable, "-c", IGNORED, engine], capture_output=True, text=True, timeout=300)
+    assert proc.stdout.split() == ["finished", "32000"], proc.stderr

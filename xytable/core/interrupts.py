@@ -54,7 +54,9 @@ def deferred() -> Iterator[Callable[[], None]]:
         if pending:
             raise_for(pending[0])
 
-    old = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    # a signal the process ignores (SIGINT in a shell's background job) stays ignored while stepping, too
+    watched = [s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not signal.SIG_IGN]
+    old = {s: signal.signal(s, note) for s in watched}
     try:
         yield check
     finally:
