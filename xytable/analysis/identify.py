@@ -1,13 +1,14 @@
 """Friction identified from a log of constant-velocity plateaus: the slip law per axis and direction, with CIs.
 
 At steady sliding the applied force balances friction, so each plateau
-gives one point (v, F) of the Stribeck curve: v the slope of a straight line
-fitted to the logged position over the plateau's settled part, F the mean
-force over the same samples.  Plateaus are found without knowing the
-reference: a plateau is a stretch of motion in one direction between two
-reversals (the experiment, :mod:`xytable.sim.experiment`, comes back after
-each), and its cruise is where the velocity stays within 10% of the
-stretch's own central speed; the first :data:`SETTLE_FRACTION` of a cruise is
+gives one point (v, F) of the Stribeck curve: v the travel over the time of
+the plateau's cruise, F the mean force over it less the inertia's share (the
+mass times the change of velocity between the cruise's ends, over its time).
+Plateaus are found without knowing the reference: a plateau is a stretch of
+motion in one direction between two reversals (the experiment,
+:mod:`xytable.sim.experiment`, comes back after each), and its cruise is
+where the local velocity stays within 2% (plus the sensor's resolution) of
+the stretch's central speed; the first :data:`SETTLE_FRACTION` of a cruise is
 left out.  The slip law of Eqs. 4-6 is then fitted per direction by
 ``scipy.optimize.curve_fit``, whose covariance gives 95% intervals:
 
@@ -15,7 +16,7 @@ left out.  The slip law of Eqs. 4-6 is then fitted per direction by
 
 scipy's least squares is used rather than ``mujoco.sysid``: the points are
 already steady-state, so the fit is a four-parameter curve, not a
-simulation.
+simulation.  A fit whose intervals exceed half of Fs, dF or x_cr is refused.
 """
 
 from __future__ import annotations
