@@ -98,6 +98,8 @@ CASES = [
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--centre", "nan,nan", *OUT],
      r"--centre must be finite, got 'nan,nan'"),
     (11, ["run", "circle", "--stream", "--format", "csv", *OUT], r"a streamed run writes its trace as"),
+    (11, ["circular-test", "--direction", "cw", *OUT], r"--direction applies to a ballbar export"),
+    (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--kp", "8", *OUT], r"--kp does not apply"),
 ]  # fmt: skip
 
 

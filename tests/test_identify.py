@@ -83,3 +83,20 @@ def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys
     err = capsys.readouterr().err
     assert "plateaus do not determine the slip law" in err and "95%" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["--from-csv", "log.csv", "--kp", "8"], r"--kp does not apply to a log"),
+     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt applies to current columns"),
+     (["--experiment", "stribeck", "--kt", "0.5"], r"--kt applies to a log's current columns"),
+     (["--from-csv", "log.csv", "--export-reference", "ref.csv"], r"--export-reference applies to --experiment")],
+)  # fmt: skip
+def test_options_that_do_not_apply_are_refused(tmp_path, monkeypatch, capsys, argv, message):
+    import re
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "log.csv").write_text("t,x,force\n0,0,0\n")
+    assert main(["identify", *argv, "--out", "o"]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]

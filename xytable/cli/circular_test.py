@@ -94,6 +94,8 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
 def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     if args.centre is not None:
         raise UsageError("--centre applies to a measured path only (--from-csv)")
+    if args.direction is not None:
+        raise UsageError("--direction applies to a ballbar export (--from-csv); the simulated test runs both")
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
     if args.model_params != "plant":

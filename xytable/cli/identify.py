@@ -14,7 +14,7 @@ import numpy as np
 from xytable.analysis import identify
 from xytable.analysis.ballbar_export import read_rows
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
-from xytable.cli.plant_options import add_plant_options, plant_from
+from xytable.cli.plant_options import add_plant_options, given_plant_options, plant_from
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
 
@@ -58,6 +58,8 @@ def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tu
         if f"x{suffix}" not in col:
             continue
         force = col.get(f"force{suffix}")
+        if force is not None and kt is not None:
+            raise UsageError(f"{path}: --kt applies to current columns, and force{suffix} is a force")
         if force is None and f"current{suffix}" in col:
             if kt is None:
                 raise UsageError(f"{path}: column current{suffix} is a current: give --kt (N per A)")
@@ -87,11 +89,16 @@ def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> list[list[
 
 def cmd_identify(args: argparse.Namespace) -> int:
     claim_out(args)
+    if args.experiment is not None and args.kt is not None:
+        raise UsageError("--kt applies to a log's current columns (--from-csv)")
     if args.export_reference is not None:
         if args.experiment is None:
             raise UsageError("--export-reference applies to --experiment")
         check_output_file(args.export_reference, option="--export-reference")
     if args.from_csv is not None:
+        given = given_plant_options(args)
+        if given:
+            raise UsageError(f"{given[0]} does not apply to a log (--from-csv): it is the simulated table's")
         t, axes = _log_columns(args.from_csv, args.kt)
         masses = {a: args.mass_kg for a in axes}
         source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
