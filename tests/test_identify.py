@@ -48,7 +48,8 @@ def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run,
     np.savetxt(log, np.column_stack([tr.t, tr.pos_meas, tr.force]), delimiter=",",
                header="t,x_x,x_y,force_x,force_y", comments="")  # fmt: skip
     out = tmp_path / "id"
-    assert main(["identify", "--from-csv", str(log), "--mass-kg", str(params.axis_mass_kg[0]), "--out", str(out)]) == 0
+    mass = ",".join(str(m) for m in params.axis_mass_kg)
+    assert main(["identify", "--from-csv", str(log), "--mass-kg", mass, "--out", str(out)]) == 0
     doc = json.loads((out / "identified.json").read_text())
     direct = karnopp_params(identify_axis(tr.t, tr.pos_meas[:, 0], tr.force[:, 0], params.axis_mass_kg[0]))
     for k, v in direct.items():
@@ -100,3 +101,25 @@ def test_options_that_do_not_apply_are_refused(tmp_path, monkeypatch, capsys, ar
     assert main(["identify", *argv, "--out", "o"]) == 2
     assert re.search(message, capsys.readouterr().err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
+
+
+def test_the_network_trains_on_the_identified_law(encoder_run, tmp_path, capsys):
+    """`xytable train --friction identified.json`: the weights file records the identified law it learnt."""
+    params, tr = encoder_run
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([tr.t, tr.pos_meas, tr.force]), delimiter=",",
+               header="t,x_x,x_y,force_x,force_y", comments="")  # fmt: skip
+    mass = ",".join(str(m) for m in params.axis_mass_kg)
+    assert main(["identify", "--from-csv", str(log), "--mass-kg", mass, "--out", str(tmp_path / "id")]) == 0
+    identified = tmp_path / "id" / "identified.json"
+    weights = tmp_path / "nn.json"
+    argv = ["train", "--quick", "--quiet", f"--friction={identified}", "--friction_axis=y", f"--out={weights}"]
+    assert main(argv) == 0
+    learnt = json.loads(weights.read_text())["friction"]
+    assert learnt["law"] == "karnopp"
+    for key, value in json.loads(identified.read_text())["axes"]["y"]["karnopp"].items():
+        assert learnt[key] == value
+    (tmp_path / "bad.json").write_text('{"law": "lugre"}')
+    assert main(["train", "--quick", f"--friction={tmp_path / 'bad.json'}", f"--out={tmp_path / 'w.json'}"]) == 2
+    assert "not an identified.json" in capsys.readouterr().err
+    assert not (tmp_path / "w.json").exists()

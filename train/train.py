@@ -27,12 +27,14 @@ from pathlib import Path
 from typing import Any
 
 import xytable
+from xytable.analysis.identify import load_identified
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.params import ControllerParams
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.params import ControllerParams, FrictionParams
 from xytable.report.output import check_output_file
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
@@ -49,7 +51,9 @@ class Config:
     optimizer: str = "adam"  # adam | sgd (Eq. 16, full batch)
     lr: float = 0.01  # eta
     lr_final_fraction: float = 0.05  # cosine decay to this fraction of lr
-    friction: str = "karnopp"  # the law whose steady sliding curve is the target: karnopp, lugre, ...
+    friction: str = "karnopp"  # the law whose steady sliding curve is the target: karnopp, lugre, ..., or a
+    # identified.json of xytable identify (its friction_axis)
+    friction_axis: str = "x"
     friction_scale: float = 1.0  # its force levels times this: train on friction the plant does not have
     input_scale_m_s: float = 0.1
     output_scale_n: float = 3.8  # Fs: targets of order one
@@ -68,8 +72,11 @@ class Config:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.samples < N_INPUTS + 1:
             raise ValueError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
-        if self.friction not in FRICTION_LAWS:
-            raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, got {self.friction!r}")
+        if self.friction not in FRICTION_LAWS and not self.friction.endswith(".json"):
+            raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
+                             f"got {self.friction!r}")  # fmt: skip
+        if self.friction_axis not in ("x", "y"):
+            raise ValueError(f"friction_axis must be x or y, got {self.friction_axis!r}")
         for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 < value <= 1e6):
@@ -98,7 +105,10 @@ HELP = {  # every option's help text; Config's comments say the same, for reader
     "optimizer": "adam, or sgd: Eq. 16's plain gradient descent on the whole batch",
     "lr": "learning rate eta",
     "lr_final_fraction": "the cosine schedule decays the learning rate to this fraction of lr",
-    "friction": "the friction law whose steady sliding curve is the target: " + ", ".join(FRICTION_LAWS.names()),
+    "friction": "the friction law whose steady sliding curve is the target: "
+    + ", ".join(FRICTION_LAWS.names())
+    + ", or an identified.json of xytable identify",
+    "friction_axis": "with an identified.json: the axis whose identified law to train on, x or y",
     "friction_scale": "its force levels times this: train on friction the plant does not have",
     "input_scale_m_s": "velocities are divided by this before the first layer, m/s",
     "output_scale_n": "the output is multiplied by this, N (Fs: targets of order one)",
@@ -284,15 +294,27 @@ def check_out(out: Path, force: bool = False) -> None:
     check_output_file(out, replace=force)
 
 
+def target_law(cfg: Config) -> FrictionLaw:
+    """The law by name, or the Karnopp law a friction identification found (its parameters checked)."""
+    if not cfg.friction.endswith(".json"):
+        return FRICTION_LAWS.get(cfg.friction)
+    params = load_identified(cfg.friction, cfg.friction_axis)
+    try:
+        return KARNOPP.with_params(FrictionParams(**params))  # type: ignore[return-value]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{cfg.friction}: axis {cfg.friction_axis}'s parameters: {exc}") from None
+
+
 def main(argv: list[str] | None = None) -> NNWeights:
     cfg = parse_config(sys.argv[1:] if argv is None else argv)
     check_out(Path(cfg.out), cfg.force)
+    target_law(cfg)  # a bad identified.json is refused before torch loads
     progress.set_quiet(cfg.quiet or progress.quiet())
     import torch  # only here: importing torch costs about 1.5 s
 
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    friction, controller = FRICTION_LAWS.get(cfg.friction).scaled(cfg.friction_scale), ControllerParams()
+    friction, controller = target_law(cfg).scaled(cfg.friction_scale), ControllerParams()
     t0 = time.perf_counter()
     x, y = make_data(cfg, torch, friction, controller)
     model = make_model(cfg, torch)

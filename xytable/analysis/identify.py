@@ -209,3 +209,24 @@ def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> Non
             )
     if math.isclose(float(np.ptp(next(iter(columns.values())))), 0.0):
         raise ValueError(f"{source}: the position never changes")
+
+
+def load_identified(path: str, axis: str) -> dict[str, float]:
+    """The Karnopp parameters of ``axis`` ("x" or "y") from an ``identified.json``; refused naming the file."""
+    import json
+    from pathlib import Path
+
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f"cannot read {path}: {exc.strerror}") from None
+    except (ValueError, RecursionError):
+        raise ValueError(f"{path}: not an identified.json (not JSON)") from None
+    if not isinstance(doc, dict) or doc.get("law") != "karnopp" or not isinstance(doc.get("axes"), dict):
+        raise ValueError(f"{path}: not an identified.json of xytable identify (law karnopp, axes)")
+    if axis not in doc["axes"]:
+        raise ValueError(f"{path}: holds axes {', '.join(doc['axes'])}, not {axis!r}")
+    params = doc["axes"][axis].get("karnopp")
+    if not isinstance(params, dict):
+        raise ValueError(f"{path}: axis {axis!r} has no karnopp parameters")
+    return params

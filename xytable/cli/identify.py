@@ -31,9 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     src.add_argument("--experiment", choices=("stribeck",), help="run the experiment on the simulated table")
     src.add_argument("--from-csv", type=Path, help="a log of constant-velocity plateaus, out and back")
     p.add_argument(
-        "--mass-kg", type=finite_float("mass-kg"),
-        help="the axis' moving mass, kg, to take the inertia out of settling plateaus (default: the table's for "
-        "the experiment; fitted for a log)",
+        "--mass-kg", type=masses_kg,
+        help="the moving mass in kg, M for every axis or MX,MY, to take the inertia out of settling plateaus "
+        "(default: the table's for the experiment; fitted for a log)",
     )  # fmt: skip
     p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read current_* columns as forces")
     p.add_argument(
@@ -43,6 +43,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_plant_options(p)
     add_out_option(p, "out/identify")
     p.set_defaults(func=cmd_identify)
+
+
+def masses_kg(text: str) -> dict[str, float]:
+    """``M`` or ``MX,MY`` as {"x": ..., "y": ...}, each a positive finite number."""
+    parse = finite_float("mass-kg")
+    parts = [parse(v) for v in text.split(",")]
+    if len(parts) not in (1, 2):
+        raise argparse.ArgumentTypeError(f"--mass-kg takes M or MX,MY, got {text!r}")
+    return {"x": parts[0], "y": parts[-1]}
 
 
 def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
@@ -100,7 +109,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         if given:
             raise UsageError(f"{given[0]} does not apply to a log (--from-csv): it is the simulated table's")
         t, axes = _log_columns(args.from_csv, args.kt)
-        masses = {a: args.mass_kg for a in axes}
+        masses = {a: args.mass_kg[a] if args.mass_kg else None for a in axes}
         source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
         log, reference = None, None
     else:
@@ -136,8 +145,7 @@ def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
     r = run_stribeck(path, params=plant.params, friction=plant.friction)
     tr = r.trace
     axes = {name: (tr.pos_meas[:, i], tr.force[:, i]) for i, name in enumerate("xy")}
-    masses = dict(zip("xy", plant.params.axis_mass_kg, strict=True)) if args.mass_kg is None else {
-        "x": args.mass_kg, "y": args.mass_kg}  # fmt: skip
+    masses = args.mass_kg or dict(zip("xy", plant.params.axis_mass_kg, strict=True))
     source = {"experiment": path.describe(), "sensors": plant.params.controller.sensors,
               "friction": [law.name for law in plant.friction]}  # fmt: skip
     log = np.column_stack([tr.t, tr.pos_meas, tr.force])
