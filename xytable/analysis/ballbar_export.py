@@ -9,7 +9,6 @@ the servo mismatch, which is a time, is then not reported.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +37,7 @@ def read_export(
     if value is None:
         raise CsvError(f"{path}: line 1: an export needs a radius_mm or deviation_um column beside angle_deg "
                        f"(header is {','.join(header)}; formats read: {' or '.join(FORMATS)}, or t,x,y)")  # fmt: skip
-    data = _numbers(path, rows, header, ("angle_deg", value))
+    data = _numbers(path, rows, ("angle_deg", value))
     angle = np.unwrap(np.radians(data[:, 0]))
     r = data[:, 1] * 1e-3 if value == "radius_mm" else radius_m + data[:, 1] * 1e-6
     if np.any(r <= 0):
@@ -53,18 +52,8 @@ def read_export(
     return out
 
 
-def _numbers(path: Path, rows: list[list[str]], header: list[str], cols: tuple[str, str]) -> np.ndarray:
-    idx = [header.index(c) for c in cols]
-    data = np.empty((len(rows) - 1, 2))
-    for line, row in enumerate(rows[1:], start=2):
-        for j, (col, i) in enumerate(zip(cols, idx, strict=True)):
-            cell = row[i].strip() if i < len(row) else ""
-            try:
-                data[line - 2, j] = float(cell)
-            except ValueError:
-                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not a number") from None
-            if not math.isfinite(data[line - 2, j]):
-                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not finite")
+def _numbers(path: Path, rows: list[list[str]], cols: tuple[str, str]) -> np.ndarray:
+    data = circular.numeric_columns(path, rows, cols)
     if len(data) < MIN_SAMPLES_PER_REV:
         raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
     return data

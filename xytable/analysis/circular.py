@@ -141,17 +141,14 @@ def read_rows(path: Path, *, expected: str) -> list[list[str]]:
     return rows
 
 
-def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
-    rows = read_rows(path, expected="t,x,y")
+def numeric_columns(path: Path, rows: list[list[str]], cols: tuple[str, ...]) -> np.ndarray:
+    """Columns ``cols`` of the rows after the header, (n, len(cols)); a cell that is not a finite number is
+    refused with its line and column."""
     header = [h.strip() for h in rows[0]]
-    for col in ("t", "x", "y"):
-        if col not in header:
-            raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)})")
-    idx = [header.index(c) for c in ("t", "x", "y")]
-    data = np.empty((len(rows) - 1, 3))
+    idx = [header.index(c) for c in cols]
+    data = np.empty((len(rows) - 1, len(cols)))
     for line, row in enumerate(rows[1:], start=2):
-        for j, (col, i) in enumerate(zip(("t", "x", "y"), idx, strict=True)):
+        for j, (col, i) in enumerate(zip(cols, idx, strict=True)):
             cell = row[i].strip() if i < len(row) else ""
             try:
                 value = float(cell)
@@ -160,6 +157,17 @@ def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
             if not math.isfinite(value):
                 raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not finite")
             data[line - 2, j] = value
+    return data
+
+
+def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
+    rows = read_rows(path, expected="t,x,y")
+    header = [h.strip() for h in rows[0]]
+    for col in ("t", "x", "y"):
+        if col not in header:
+            raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)})")
+    data = numeric_columns(path, rows, ("t", "x", "y"))
     if len(data) < MIN_SAMPLES_PER_REV:
         raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
     if np.any(np.diff(data[:, 0]) <= 0):

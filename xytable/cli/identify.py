@@ -13,6 +13,7 @@ import numpy as np
 
 from xytable.analysis import identify
 from xytable.analysis.ballbar_export import read_rows
+from xytable.analysis.circular import numeric_columns
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
 from xytable.cli.plant_options import add_plant_options, given_plant_options, plant_from
 from xytable.core.version import __version__
@@ -58,7 +59,7 @@ def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tu
     """t and, per axis found, (x, force) from a log; problems name the line and column."""
     rows = read_rows(path)
     header = [h.strip() for h in rows[0]]
-    data = np.array(_numbers(path, rows, header), dtype=float).T
+    data = _numbers(path, rows, header).T
     col = dict(zip(header, data, strict=True))
     if "t" not in col:
         raise UsageError(f"{path}: line 1: missing column 't' (header is {','.join(header)})")
@@ -81,19 +82,11 @@ def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tu
     return col["t"], axes
 
 
-def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> list[list[float]]:
-    out = []
+def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> np.ndarray:
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise UsageError(f"{path}: line {line}: {len(row)} fields, the header has {len(header)}")
-        values = []
-        for name, cell in zip(header, row, strict=True):
-            try:
-                values.append(float(cell))
-            except ValueError:
-                raise UsageError(f"{path}: line {line}, column {name!r}: {cell.strip()!r} is not a number") from None
-        out.append(values)
-    return out
+    return numeric_columns(path, rows, tuple(header))
 
 
 def cmd_identify(args: argparse.Namespace) -> int:

@@ -38,7 +38,6 @@ class Stepper:
         mujoco.mj_resetDataKeyframe(self.model, self.data, 0)  # home: both axes at rest
         self.data.qpos[:] = start_m
         self.engine = pick_engine(plant.engine)
-        self.samples_done = 0
         self._closed = False
         if self.engine == "fast":
             if self.model.nuserdata < L.USERDATA_WORDS:
@@ -49,6 +48,12 @@ class Stepper:
             slot[0], slot[1] = L.MAGIC, setup.ctx.ctypes.data
         else:
             self._callback, self._ctx, self._failure = python_engine.mujoco_callback(self.data, setup)
+
+    @property
+    def samples_done(self) -> int:
+        """Samples the step has completed: its own row count, so a Ctrl-C between the step and Python's
+        bookkeeping cannot leave it behind."""
+        return int(self.setup.ctx[L.ROWS])
 
     @property
     def remaining(self) -> int:
@@ -83,7 +88,6 @@ class Stepper:
                 if self._failure:
                     self.close()
                     raise self._failure[0]
-            self.samples_done += n
         error = status_error(self.setup.ctx)
         if error is not None:
             self.close()
