@@ -46,6 +46,7 @@ class RunSpec:
     path_params: dict[str, Any] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, ...
     variation: Variation | None = None
     max_samples: int | None = None
+    nominal_friction: Any = None  # FrictionParams or a pair: what feedforward and model believe
 
     def run(self) -> RunResult:
         return run(
@@ -60,6 +61,7 @@ class RunSpec:
             engine=self.engine,
             variation=self.variation,
             max_samples=self.max_samples,
+            nominal_friction=self.nominal_friction,
             **self.path_params,
         )
 

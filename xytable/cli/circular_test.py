@@ -19,12 +19,13 @@ from xytable.cli.common import (
     finite_float,
     weights_for,
 )  # fmt: skip
-from xytable.cli.plant_options import add_plant_options, given_plant_options, plant_from
+from xytable.cli.plant_options import add_plant_options, given_plant_options, nominal_from, plant_from
 from xytable.paths import Circle
 from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
 from xytable.sim.circular_test import simulate
+from xytable.sim.laws import uses_nominal
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
 
@@ -101,10 +102,12 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     if args.model_params != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
     plant = plant_from(args)
+    nominal = nominal_from(args, names, any_of=True)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     return {
         name: simulate(compensator=name, radius_m=radius, feed_m_s=feed, weights=weights if name == "nn" else None,
-                       params=plant.params, friction=plant.friction, variation=plant.variation)
+                       params=plant.params, friction=plant.friction, variation=plant.variation,
+                       nominal_friction=nominal if uses_nominal(name) else None)
         for name in names
     }  # fmt: skip
 

@@ -20,7 +20,7 @@ from xytable.cli.common import (
     path_kwargs,
     positive_int,
 )
-from xytable.cli.plant_options import add_plant_options, plant_from
+from xytable.cli.plant_options import add_plant_options, nominal_from, plant_from
 from xytable.control.compensators import COMPENSATORS
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
@@ -72,7 +72,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     setting = Setting(path=path, path_params=path_kwargs(args, path), sensors=plant.params.controller.sensors,
                       friction=plant.friction,
                       variation=plant.variation, params=plant.params, duration_s=args.duration,
-                      engine=args.engine)  # fmt: skip
+                      engine=args.engine, nominal_friction=nominal_from(args, names, any_of=True))  # fmt: skip
     points = [sweep_setting(setting, f) for f in sweep]
     reach = plant.params.force_limit_n / max(plant.params.axis_mass_kg)  # the amplifier's acceleration, m/s^2
     for f, point in zip(sweep, points, strict=True):

@@ -5,15 +5,18 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+from xytable.analysis.identify import load_identified
 from xytable.cli.common import UsageError, finite_float, positive_int
 from xytable.control.model import MODEL
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, Params
+from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, FrictionParams, Params
 from xytable.physics.variation import DRIFT_SHAPES, Variation
+from xytable.sim.laws import NOMINAL_USERS, uses_nominal
 
 GAINS = (("kp", "kp_per_s", "position-loop gain in 1/s (paper: 6)"),
          ("kv", "kv_rad_s", "velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)"),
@@ -67,6 +70,10 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model-params", choices=("plant", "nominal"), default="plant",
                    help="the model compensator's friction: the plant's own Karnopp parameters (an oracle) or "
                    "the nominal Table 1 ones, whatever the plant has")  # fmt: skip
+    p.add_argument("--nominal", type=Path, metavar="IDENTIFIED_JSON",
+                   help="the friction that feedforward, feedforward-adaptive and model believe: an "
+                   "identified.json of xytable identify, each axis its own (default: Table 1's; the plant's own "
+                   "for model)")  # fmt: skip
 
 
 def add_servo_options(p: argparse.ArgumentParser) -> None:
@@ -136,6 +143,14 @@ def given_plant_options(args: argparse.Namespace) -> list[str]:
     return [f"--{k.replace('_', '-')}" for k, v in defaults.items() if getattr(args, k, v) != v]
 
 
+def given_servo_options(args: argparse.Namespace) -> list[str]:
+    """The servo options (gains, sensors, feedforward) set to something other than their defaults."""
+    p = argparse.ArgumentParser(add_help=False)
+    add_servo_options(p)
+    defaults = vars(p.parse_args([]))
+    return [f"--{k.replace('_', '-')}" for k, v in defaults.items() if getattr(args, k, v) != v]
+
+
 def plant_from(args: argparse.Namespace) -> Plant:
     """The plant the options describe; a name, parameter or value that does not fit is a UsageError."""
     params = gains_from(args)
@@ -152,6 +167,24 @@ def plant_from(args: argparse.Namespace) -> Plant:
     for i, law in enumerate(laws):
         law.check(params.axis_mass_kg[i], params.controller.sample_s)
     return Plant(params=params, friction=(laws[0], laws[1]), variation=variation)
+
+
+def nominal_from(args: argparse.Namespace, names: list[str], *,
+                 any_of: bool = False) -> tuple[FrictionParams, FrictionParams] | None:  # fmt: skip
+    """--nominal's identified law per axis, refused up front for a compensator that has no nominal friction
+    (with ``any_of``, as compare lists several, only if none of them has)."""
+    if args.nominal is None:
+        return None
+    wrong = [n for n in names if not uses_nominal(n)]
+    if wrong if not any_of else len(wrong) == len(names):
+        raise UsageError(f"--nominal applies to {', '.join(NOMINAL_USERS)} (alone or in a sum), not {wrong[0]}")
+    if args.model_params != "plant":
+        raise UsageError("--model-params nominal and --nominal both set the model's parameters: give one")
+    try:
+        return (FrictionParams(**load_identified(str(args.nominal), "x")),
+                FrictionParams(**load_identified(str(args.nominal), "y")))  # fmt: skip
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"--nominal {args.nominal}: {exc}") from None
 
 
 def compensator_for(name: str, args: argparse.Namespace) -> Any:

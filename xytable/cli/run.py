@@ -21,7 +21,7 @@ from xytable.cli.common import (
     positive_int,
     weights_for,
 )  # fmt: skip
-from xytable.cli.plant_options import add_plant_options, compensator_for, plant_from
+from xytable.cli.plant_options import add_plant_options, compensator_for, nominal_from, plant_from
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS, make_path
@@ -125,6 +125,7 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(f"run takes one compensator, got {args.compensator!r} (circular-test compares several)")
     plant = plant_from(args)
     weights = weights_for(args, names)
+    nominal = nominal_from(args, names)
     doc = scenario.complete(args)
     doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
     if args.dump_config:
@@ -139,6 +140,7 @@ def _run(args: argparse.Namespace) -> int:
         "compensator": compensator_for(names[0], args), "friction": plant.friction, "plant": args.plant,
         "duration_s": args.duration, "params": plant.params, "weights": weights, "engine": args.engine,
         "variation": plant.variation, "max_samples": args.max_samples, **path_kwargs(args, path),
+        "nominal_friction": nominal,
     }  # fmt: skip
     if streamed:  # the record is written into the staging directory as the run goes
         with staged_output(args.out, replace=args.force) as tmp:

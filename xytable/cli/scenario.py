@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import difflib
+import hashlib
 import math
 import re
 import tomllib
@@ -59,6 +60,8 @@ def _keys() -> dict[str, tuple[str, str]]:
              "controller.velocity_ff": ("velocity_ff", "float"),
              "compensator.name": ("compensator", "str"), "compensator.weights": ("weights", "str"),
              "compensator.model_params": ("model_params", "str"),
+             "compensator.nominal": ("nominal", "str"),  # an identified.json; "" for Table 1's
+             "compensator.nominal_digest": ("", "str"),  # its SHA-256, recorded so a sweep's cache sees a change
              "compensator.weights_digest": ("", "str"),  # recorded with the outputs; read back, it is not an option
              "run.duration_s": ("duration", "float"), "run.engine": ("engine", "str"),
              "run.max_samples": ("max_samples", "int"),
@@ -188,6 +191,8 @@ def defaults_for(values: dict[str, Any]) -> dict[str, Any]:
     out = {KEYS[k][0]: v for k, v in values.items() if KEYS[k][0]}
     if out.get("weights") == "":
         out["weights"] = None  # the shipped network
+    if "nominal" in out:
+        out["nominal"] = Path(out["nominal"]) if out["nominal"] else None
     return out
 
 
@@ -232,7 +237,8 @@ def complete(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         if own:
             doc[f"controller_{axis}"] = own
     doc["compensator"] = {"name": args.compensator, "weights": str(args.weights) if args.weights else "",
-                          "model_params": args.model_params}  # fmt: skip
+                          "model_params": args.model_params, "nominal": str(args.nominal) if args.nominal else "",
+                          "nominal_digest": _digest(args.nominal)}  # fmt: skip
     duration = args.duration if args.duration is not None else traj.default_duration_s
     doc["run"] = {"duration_s": duration, "engine": args.engine, "max_samples": args.max_samples}
     doc["outputs"] = {"dir": str(args.out), "format": args.format.split(",")}
@@ -244,6 +250,14 @@ def dump(doc: dict[str, dict[str, Any]]) -> str:
     import tomli_w
 
     return tomli_w.dumps(doc)
+
+
+def _digest(path: Any) -> str:
+    """The SHA-256 of a file the run reads, "" for none (an unreadable one is refused where it is read)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path else ""
+    except OSError:
+        return ""
 
 
 def weights_digest(compensator: str, weights: Any) -> str:

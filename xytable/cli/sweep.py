@@ -38,7 +38,7 @@ from xytable.cli.common import (
     positive_int,
     weights_for,
 )
-from xytable.cli.plant_options import compensator_for, plant_from
+from xytable.cli.plant_options import compensator_for, nominal_from, plant_from
 from xytable.cli.run import standalone_parser
 from xytable.report.output import MARKER, staged_output
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
@@ -132,12 +132,13 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
         names = compensator_names(args.compensator)
         plant = plant_from(args)
         weights = weights_for(args, names)
+        nominal = nominal_from(args, names)
         doc = scenario.complete(args)
         doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
         spec = RunSpec(path, compensator=compensator_for(names[0], args), friction=plant.friction,
                        duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
                        plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
-                       max_samples=args.max_samples)  # fmt: skip
+                       max_samples=args.max_samples, nominal_friction=nominal)  # fmt: skip
         return Point(i, values, content_key(doc), spec, scenario=doc)
     except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))

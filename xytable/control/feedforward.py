@@ -94,9 +94,11 @@ def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    """By name: the prediction runs through the run's own position loop."""
+    """By name: the prediction runs through the run's own position loop, on the run's nominal friction if
+    it has one (an identified law)."""
     c = run.servo
-    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, velocity_ff=c.velocity_ff)  # type: ignore[return-value]
+    nominal = {} if run.nominal_friction is None else {"friction": run.nominal_friction}
+    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, velocity_ff=c.velocity_ff, **nominal)  # type: ignore[return-value]
 
 
 FEEDFORWARD = CompensatorLaw(

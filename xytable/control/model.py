@@ -22,7 +22,10 @@ def model_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    """By name the oracle: the plant's own slip-law parameters, where its law has them."""
+    """By name the oracle: the plant's own slip-law parameters, where its law has them; with a nominal
+    friction (an identified law), that one, and no oracle."""
+    if run.nominal_friction is not None:
+        return law.with_params(run.nominal_friction)  # type: ignore[return-value]
     if isinstance(run.plant_friction.params, FrictionParams):
         return law.with_params(run.plant_friction.params)  # type: ignore[return-value]
     return law

@@ -19,6 +19,7 @@ from xytable.batch import RunSpec, run_batch
 from xytable.paths import Path, make_path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim.laws import uses_nominal
 from xytable.sim.run import RunResult
 
 ORACLES = ("model",)  # compensators that know the plant's own friction
@@ -47,6 +48,7 @@ class Setting:
     params: Params = field(default_factory=Params)
     duration_s: float | None = None
     engine: str = "auto"
+    nominal_friction: Any = None  # the identified law the model-based compensators believe (--nominal)
 
     def path_object(self) -> Path:
         return make_path(self.path, **self.path_params)
@@ -56,8 +58,13 @@ class Setting:
         return p.with_changes(controller_y={"sensors": self.sensors}) if p.controller_y is not None else p
 
 
-def is_oracle(name: str) -> bool:
-    return any(part in ORACLES for part in name.split("+"))
+def is_oracle(name: str, nominal: Any = None) -> bool:
+    """A compensator that knows the plant's own friction: ``model``, unless it was given a nominal law."""
+    return nominal is None and any(part in ORACLES for part in name.split("+"))
+
+
+def _nominal_for(name: str, nominal: Any) -> Any:
+    return nominal if uses_nominal(name) else None
 
 
 def specs(compensators: Sequence[str], s: Setting) -> list[RunSpec]:
@@ -65,14 +72,15 @@ def specs(compensators: Sequence[str], s: Setting) -> list[RunSpec]:
     params = s.run_params()
     common = {"path": s.path, "params": params, "duration_s": s.duration_s, "engine": s.engine,
               "path_params": dict(s.path_params)}  # fmt: skip
-    out = [RunSpec(compensator=c, friction=s.friction, variation=s.variation, **common) for c in compensators]
+    out = [RunSpec(compensator=c, friction=s.friction, variation=s.variation,
+                   nominal_friction=_nominal_for(c, s.nominal_friction), **common) for c in compensators]  # fmt: skip
     out.append(RunSpec(compensator="none", friction="frictionless", **common))
     return out
 
 
-def row_of(name: str, result: RunResult) -> dict[str, Any]:
+def row_of(name: str, result: RunResult, nominal: Any = None) -> dict[str, Any]:
     m = result.metrics
-    row: dict[str, Any] = {"compensator": name, "oracle": is_oracle(name)}
+    row: dict[str, Any] = {"compensator": name, "oracle": is_oracle(name, _nominal_for(name, nominal))}
     for key, metric in COLUMNS.items():
         value = m.get(metric)
         row[key] = None if value is None else float(value)
@@ -95,7 +103,7 @@ def compare(compensators: Sequence[str], setting: Setting, *, workers: int | Non
     if "none" not in compensators:
         compensators = ["none", *compensators]
     results = run_batch(specs(compensators, setting), workers=workers)
-    rows = [row_of(c, r) for c, r in zip([*compensators, FLOOR], results, strict=True)]
+    rows = [row_of(c, r, setting.nominal_friction) for c, r in zip([*compensators, FLOOR], results, strict=True)]
     by = {r["compensator"]: r for r in rows}
     for r in rows:
         for key in CLOSED:

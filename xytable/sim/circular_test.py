@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import math
 from typing import Any
@@ -15,7 +16,7 @@ from xytable.sim.run import run
 
 def simulate(
     *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
-    friction: Any = "karnopp", variation: Any = None,
+    friction: Any = "karnopp", variation: Any = None, nominal_friction: Any = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Run the table ccw and cw on the circle, each with a one-revolution run-in and a 45-degree run-out."""
     period = 2 * math.pi * radius_m / feed_m_s
@@ -30,6 +31,7 @@ def simulate(
             weights=weights,
             friction=friction,
             variation=variation,
+            nominal_friction=nominal_friction,
             metrics=False,
         )
         sel = (r.trace.t >= period) & (r.trace.t <= 2 * period)  # the evaluated 360 degrees
@@ -41,7 +43,8 @@ def simulate(
         {
             "feed_m_s": feed_m_s,
             "compensator": compensator,
-            "friction": friction if isinstance(friction, str) else getattr(friction, "name", str(friction)),
+            "friction": _friction_name(friction),
+            "nominal_friction": None if nominal_friction is None else _nominal_record(nominal_friction),
             "sensors": p.controller.sensors,
             "weights_digest": (weights or load_weights()).digest if uses_nn else None,
             "run_in_deg": 360.0,
@@ -51,3 +54,18 @@ def simulate(
         }
     )
     return report
+
+
+def _friction_name(friction: Any) -> str:
+    if isinstance(friction, str):
+        return friction
+    if isinstance(friction, tuple | list):
+        names = [_friction_name(f) for f in friction]
+        return names[0] if len(set(names)) == 1 else "/".join(names)
+    return getattr(friction, "name", type(friction).__name__)
+
+
+def _nominal_record(nominal: Any) -> Any:
+    """The friction the compensators were told, per axis, as the report's conditions record it."""
+    pair = nominal if isinstance(nominal, tuple | list) else (nominal, nominal)
+    return {axis: dataclasses.asdict(p) for axis, p in zip("xy", pair, strict=True)}

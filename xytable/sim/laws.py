@@ -13,10 +13,11 @@ from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
 from xytable.paths import Path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import Params
+from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
+NOMINAL_USERS = ("feedforward", "feedforward-adaptive", "model")  # the laws by name that take a nominal friction
 
 
 def _pair(value: PerAxis) -> tuple[Any, Any]:
@@ -57,6 +58,7 @@ class LawRun:
     axis: int
     plant_friction: FrictionLaw
     path: Path | None
+    nominal_friction: FrictionParams | None = None  # what model-based laws believe, where the user gave it
 
     @property
     def servo(self) -> Any:
@@ -75,18 +77,22 @@ def compensator_laws(
     weights: NNWeights | None,
     params: Params | None = None,
     path: Path | None = None,
+    *,
+    nominal: Any = None,
 ) -> tuple[CompensatorLaw, CompensatorLaw]:
     """The compensator per axis: names (``a+b`` for a sum), law objects, or an (X, Y) pair of them.
 
     A law given by name adapts itself to the run (its ``for_run``): ``model``
     takes the plant's own Karnopp parameters (the oracle; on a plant whose law
     has none, the paper's slip law, a model no longer an oracle), the laws that
-    predict through the servo take its gains, ``repetitive`` the path's period.
+    predict through the servo take its gains, ``repetitive`` the path's period.  ``nominal`` (FrictionParams
+    or a pair) is the friction the model-based laws by name believe; a compensator that has none is refused it.
     """
     params = params or Params()
+    nominals = _nominal(nominal, compensator)
     out = []
     for axis, (value, plant_law) in enumerate(zip(_pair(compensator), friction, strict=True)):
-        run = LawRun(params=params, axis=axis, plant_friction=plant_law, path=path)
+        run = LawRun(params=params, axis=axis, plant_friction=plant_law, path=path, nominal_friction=nominals[axis])
         if isinstance(value, str):
             parts = [_by_name(name, run, weights) for name in value.split("+")]
             law = parts[0]
@@ -99,6 +105,23 @@ def compensator_laws(
     if weights is not None and "nn" not in names and "nn-online" not in names:
         raise ValueError("weights apply to the nn and nn-online compensators only")
     return out[0], out[1]
+
+
+def uses_nominal(name: str) -> bool:
+    """Whether the compensator ``name`` (a sum ``a+b`` too) has a part that takes a nominal friction."""
+    return bool({part.strip() for part in name.split("+")} & set(NOMINAL_USERS))
+
+
+def _nominal(nominal: Any, compensator: PerAxis) -> tuple[Any, Any]:
+    if nominal is None:
+        return None, None
+    pair = _pair(nominal)
+    for value in pair:
+        if not isinstance(value, FrictionParams):
+            raise TypeError(f"nominal_friction must be FrictionParams or an (X, Y) pair of them, got {value!r}")
+    if not any(isinstance(c, str) and uses_nominal(c) for c in _pair(compensator)):
+        raise ValueError(f"a nominal friction applies to {', '.join(NOMINAL_USERS)}, not {compensator!r}")
+    return pair
 
 
 def _by_name(name: str, run: LawRun, weights: NNWeights | None) -> CompensatorLaw:

@@ -98,6 +98,7 @@ def run(
     variation: Variation | None = None,
     max_samples: int | None = None,
     record_to: str | os.PathLike | None = None,
+    nominal_friction: Any = None,
     **path_params: Any,
 ) -> RunResult:
     """Run one closed-loop path and return its trace and metrics.
@@ -119,12 +120,15 @@ def run(
     ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min)
     or under 4 samples.  ``record_to`` (a directory) streams the run: its reference and record are
     written to ``reference.npy`` and ``record.npy`` there as it runs, so memory stays bounded
-    (:mod:`xytable.sim.stream`); ``max_samples`` then defaults to 24 h.
+    (:mod:`xytable.sim.stream`); ``max_samples`` then defaults to 24 h.  ``nominal_friction``
+    (:class:`~xytable.physics.params.FrictionParams`, or an (X, Y) pair; ``load_identified`` reads one) is
+    the friction that the model-based compensators chosen by name (``feedforward``, ``feedforward-adaptive``,
+    ``model``) believe, instead of Table 1's (or, for ``model``, the plant's own).
     """
     if record_to is not None and max_samples is None:
         max_samples = stream.MAX_STREAM_SAMPLES
     job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params,
-                  max_samples)  # fmt: skip
+                  max_samples, nominal_friction)  # fmt: skip
     if record_to is not None:
         return _streamed(job, pathlib.Path(record_to), between, metrics)
     traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
@@ -153,7 +157,7 @@ class Job:
 
 def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, duration_s: Any, params: Any,
             weights: Any, engine: str, variation: Any, path_params: dict[str, Any],
-            max_samples: int | None = None) -> Job:  # fmt: skip
+            max_samples: int | None = None, nominal_friction: Any = None) -> Job:  # fmt: skip
     """Resolve and check a run's arguments, naming the one at fault; nothing runs yet."""
     params = params or Params()
     if not isinstance(params, Params):
@@ -169,7 +173,7 @@ def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, dura
     check_stable(params)
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
-    comp = compensator_laws(compensator, fric, weights, params, traj)
+    comp = compensator_laws(compensator, fric, weights, params, traj, nominal=nominal_friction)
     return Job(traj, plant_obj, fric, comp, params, n, variation)
 
 
