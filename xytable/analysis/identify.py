@@ -140,14 +140,19 @@ def _resolution(x: np.ndarray) -> float:
     return max(float(np.min(steps)) if len(steps) else 1e-9, 1e-9)
 
 
-def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | None) -> dict[str, Any]:
+def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | None, *,
+                  strict: bool = True) -> dict[str, Any]:  # fmt: skip
     """The slip law fitted to one direction's steady points, with 95% intervals and the residual.
 
     A point's force is the slip law plus the inertia's share M a; with ``mass_kg`` None, M is fitted too.
+    ``strict=False`` (a start for the loop fit, not a result) takes every point where too few are steady and
+    lets a loose fit through.
     """
     from scipy.optimize import curve_fit  # imported here: only identification needs it
 
     pts = [p for p in points if np.sign(p["v_m_s"]) == sign and p["steady"]]
+    if not strict and len(pts) < MIN_POINTS:
+        pts = [p for p in points if np.sign(p["v_m_s"]) == sign]
     if len(pts) < MIN_POINTS:
         raise ValueError(f"{len(pts)} steady plateaus in the {'+' if sign > 0 else '-'} direction; the fit needs "
                          f"{MIN_POINTS}: log more constant-velocity plateaus")  # fmt: skip
@@ -166,7 +171,7 @@ def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | No
     err = 1.96 * np.sqrt(np.maximum(np.diag(pcov), 0.0))
     names = NAMES if fixed else (*NAMES, "mass_kg")
     loose = [f"{n} {v:.3g} +- {e:.2g}" for n, v, e in zip(names[:3], popt, err, strict=False) if not e <= 0.5 * v]
-    if loose:  # never a plausible-looking law the data do not determine
+    if loose and strict:  # never a plausible-looking law the data do not determine
         raise ValueError(f"the {'+' if sign > 0 else '-'} direction's plateaus do not determine the slip law "
                          f"({'; '.join(loose)}, 95%): the axis did not slide steadily, or the plateaus do not "
                          "span the Stribeck velocity")  # fmt: skip
@@ -212,7 +217,8 @@ def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> Non
 
 
 def load_identified(path: str, axis: str) -> dict[str, float]:
-    """The Karnopp parameters of ``axis`` ("x" or "y") from an ``identified.json``; refused naming the file."""
+    """The Karnopp parameters of ``axis`` ("x" or "y") from an ``identified.json`` (of a LuGre fit: its steady
+    curve's); refused naming the file."""
     import json
     from pathlib import Path
 
@@ -222,8 +228,8 @@ def load_identified(path: str, axis: str) -> dict[str, float]:
         raise ValueError(f"cannot read {path}: {exc.strerror}") from None
     except (ValueError, RecursionError):
         raise ValueError(f"{path}: not an identified.json (not JSON)") from None
-    if not isinstance(doc, dict) or doc.get("law") != "karnopp" or not isinstance(doc.get("axes"), dict):
-        raise ValueError(f"{path}: not an identified.json of xytable identify (law karnopp, axes)")
+    if not isinstance(doc, dict) or doc.get("law") not in ("karnopp", "lugre") or not isinstance(doc.get("axes"), dict):
+        raise ValueError(f"{path}: not an identified.json of xytable identify (law karnopp or lugre, axes)")
     if axis not in doc["axes"]:
         raise ValueError(f"{path}: holds axes {', '.join(doc['axes'])}, not {axis!r}")
     params = doc["axes"][axis].get("karnopp")

@@ -15,7 +15,14 @@ from xytable.analysis import identify
 from xytable.analysis.ballbar_export import read_rows
 from xytable.analysis.circular import numeric_columns
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
-from xytable.cli.plant_options import add_plant_options, given_plant_options, plant_from
+from xytable.cli.identify_loop import axis_document, check_args, fit_logged, loop_log, start_laws
+from xytable.cli.plant_options import (
+    add_plant_options,
+    gains_from,
+    given_plant_options,
+    given_servo_options,
+    plant_from,
+)
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
 
@@ -29,8 +36,24 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "t (s), x (m) and force (N), or x_x, x_y, force_x, force_y for two axes; current_* (A) with --kt.",
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--experiment", choices=("stribeck",), help="run the experiment on the simulated table")
-    src.add_argument("--from-csv", type=Path, help="a log of constant-velocity plateaus, out and back")
+    src.add_argument("--experiment", choices=("stribeck", "circle"),
+                     help="run the experiment on the simulated table: the plateaus, or the paper's circle "
+                     "(a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
+    src.add_argument("--from-csv", type=Path, help="a log: plateaus out and back (t, x, force), or for --fit loop "
+                     "any closed-loop log of both axes (t, x_x, x_y, ref_x, ref_y)")  # fmt: skip
+    p.add_argument(
+        "--fit",
+        choices=("plateaus", "loop"),
+        default=None,
+        help="plateaus: the slip law through steady (v, F) points; loop: the loop simulated on the log's "
+        "reference, its friction fitted to the logged positions (default: plateaus, loop for the circle)",
+    )
+    p.add_argument(
+        "--law",
+        choices=("karnopp", "lugre"),
+        default="karnopp",
+        help="the law fitted: lugre (with its presliding stiffness and damping) needs --fit loop",
+    )
     p.add_argument(
         "--mass-kg", type=masses_kg,
         help="the moving mass in kg, M for every axis or MX,MY, to take the inertia out of settling plateaus "
@@ -55,12 +78,17 @@ def masses_kg(text: str) -> dict[str, float]:
     return {"x": parts[0], "y": parts[-1]}
 
 
-def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """t and, per axis found, (x, force) from a log; problems name the line and column."""
+def _columns(path: Path) -> dict[str, np.ndarray]:
+    """A log's columns by header name; problems name the line and column."""
     rows = read_rows(path)
     header = [h.strip() for h in rows[0]]
-    data = _numbers(path, rows, header).T
-    col = dict(zip(header, data, strict=True))
+    return dict(zip(header, _numbers(path, rows, header).T, strict=True))
+
+
+def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """t and, per axis found, (x, force) from a log; problems name the line and column."""
+    col = _columns(path)
+    header = list(col)
     if "t" not in col:
         raise UsageError(f"{path}: line 1: missing column 't' (header is {','.join(header)})")
     axes = {}
@@ -91,6 +119,10 @@ def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> np.ndarray
 
 def cmd_identify(args: argparse.Namespace) -> int:
     claim_out(args)
+    if args.nominal is not None or args.model_params != "plant":
+        raise UsageError("--nominal and --model-params set a compensator's friction; identify runs no compensator")
+    args.fit = args.fit or ("loop" if args.experiment == "circle" else "plateaus")
+    check_args(args)
     if args.experiment is not None and args.kt is not None:
         raise UsageError("--kt applies to a log's current columns (--from-csv)")
     if args.export_reference is not None:
@@ -98,26 +130,24 @@ def cmd_identify(args: argparse.Namespace) -> int:
             raise UsageError("--export-reference applies to --experiment")
         check_output_file(args.export_reference, option="--export-reference")
     if args.from_csv is not None:
-        given = given_plant_options(args)
-        if given:
-            raise UsageError(f"{given[0]} does not apply to a log (--from-csv): it is the simulated table's")
-        t, axes = _log_columns(args.from_csv, args.kt)
-        masses = {a: args.mass_kg[a] if args.mass_kg else None for a in axes}
-        source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
-        log, reference = None, None
+        t, axes, masses, source, log, reference, loop = _from_log(args)
     else:
-        t, axes, masses, source, log, reference = _experiment(args)
+        t, axes, masses, source, log, reference, loop = _experiment(args)
     for name, (x, force) in axes.items():
         identify.check_log(t, {f"x_{name}": x, f"force_{name}": force}, source.get("log", "the experiment"))
-    results = {name: identify.identify_axis(t, x, f, masses[name]) for name, (x, f) in axes.items()}
-    doc = _document(results, source)
+    if args.fit == "loop":
+        results = _fit_loop(args, axes, t, masses, loop)
+    else:
+        results = {name: identify.identify_axis(t, x, f, masses[name]) for name, (x, f) in axes.items()}
+    doc = _document(results, source, args)
     with staged_output(args.out, replace=args.force) as tmp:
         (tmp / "identified.json").write_text(json.dumps(doc, indent=2) + "\n")
         from xytable.report.identify_figures import stribeck_figure
 
         stribeck_figure(results, tmp / "stribeck.png")
         if log is not None:
-            np.savetxt(tmp / "log.csv", log, delimiter=",", header="t,x_x,x_y,force_x,force_y", comments="")
+            np.savetxt(tmp / "log.csv", log, delimiter=",", header="t,x_x,x_y,force_x,force_y,ref_x,ref_y",
+                       comments="")  # fmt: skip
 
     if args.export_reference is not None:
         tmp_ref = args.export_reference.with_name(f".{args.export_reference.name}.tmp")
@@ -125,30 +155,76 @@ def cmd_identify(args: argparse.Namespace) -> int:
         tmp_ref.replace(args.export_reference)
         print(f"wrote {args.export_reference}")
     for name, axis in doc["axes"].items():
-        print(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis["karnopp"].items()))
+        print(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis[doc["law"]].items()))
     print(f"wrote {args.out}")
     return 0
 
 
 def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
-    from xytable.sim.experiment import Stribeck, run_stribeck
+    """The experiment run on the simulated table: its log, and for the loop fit the path and servo it ran."""
+    from xytable.paths import make_path
+    from xytable.sim.experiment import Stribeck, experiment_params, run_stribeck
+    from xytable.sim.run import run
 
     plant = plant_from(args)
-    path = Stribeck()
-    r = run_stribeck(path, params=plant.params, friction=plant.friction)
-    tr = r.trace
+    if args.experiment == "circle":
+        path, params = make_path("circle"), plant.params
+        tr = run(path, params=params, friction=plant.friction, metrics=False).trace
+    else:
+        path, params = Stribeck(), experiment_params(plant.params)
+        tr = run_stribeck(path, params=plant.params, friction=plant.friction).trace
     axes = {name: (tr.pos_meas[:, i], tr.force[:, i]) for i, name in enumerate("xy")}
     masses = args.mass_kg or dict(zip("xy", plant.params.axis_mass_kg, strict=True))
     source = {"experiment": path.describe(), "sensors": plant.params.controller.sensors,
               "friction": [law.name for law in plant.friction]}  # fmt: skip
-    log = np.column_stack([tr.t, tr.pos_meas, tr.force])
-    return tr.t, axes, masses, source, log, np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]])
+    log = np.column_stack([tr.t, tr.pos_meas, tr.force, tr.ref])
+    return tr.t, axes, masses, source, log, np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]]), (path, params)
 
 
-def _document(results: dict[str, dict[str, Any]], source: dict[str, Any]) -> dict[str, Any]:
+def _from_log(args: argparse.Namespace) -> tuple[Any, ...]:
+    """A user's log: the plateau fit takes no plant option; the loop fit takes the servo's (the log's loop)."""
+    given = given_plant_options(args)
+    servo = set(given_servo_options(args)) if args.fit == "loop" else set()
+    wrong = [g for g in given if g not in servo]
+    if wrong:
+        raise UsageError(
+            f"{wrong[0]} does not apply to a log (--from-csv): it is the simulated table's"
+            + (" friction; the log's loop takes only the servo options" if args.fit == "loop" else "")
+        )
+    source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
+    if args.fit != "loop":
+        t, axes = _log_columns(args.from_csv, args.kt)
+        return t, axes, {a: args.mass_kg[a] if args.mass_kg else None for a in axes}, source, None, None, None
+    from xytable.paths.logged import Logged
+
+    params = gains_from(args)
+    t, x, ref = loop_log(args.from_csv, _columns(args.from_csv), params)
+    axes = {name: (x[:, i], np.zeros(len(t))) for i, name in enumerate("xy")}
+    masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
+    path = Logged(x_m=ref, sample_s=params.controller.sample_s)
+    return t, axes, masses, {**source, "sensors": params.controller.sensors}, None, None, (path, params)
+
+
+def _fit_loop(args: argparse.Namespace, axes: dict[str, Any], t: np.ndarray, masses: dict[str, float],
+              loop: tuple[Any, Any]) -> dict[str, Any]:  # fmt: skip
+    """Per axis, the loop fit's result as identified.json holds it, started from the plateaus where there are."""
+    path, params = loop
+    points = {name: identify.plateaus(t, x, f) for name, (x, f) in axes.items()} if args.experiment == "stribeck" \
+        else {name: [] for name in axes}  # fmt: skip
+    start = start_laws(args.law, points, masses)
+    x_log = np.column_stack([axes["x"][0], axes["y"][0]])
+    fitted = fit_logged(path, x_log, params, args.law, start)
+    v_max = float(np.max(np.abs(path.sample(t)[1])))
+    return {name: axis_document(fitted[name], points[name], masses[name], v_max) for name in axes}
+
+
+def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     axes = {}
     for name, res in results.items():
+        if args.fit == "loop":  # already in the document's form
+            axes[name] = res
+            continue
         axes[name] = {"karnopp": identify.karnopp_params(res), "positive": res["positive"],
                       "negative": res["negative"], "points": res["points"]}  # fmt: skip
-    return {"law": "karnopp", "axes": axes, "provenance": {**source, "xytable": __version__,
+    return {"law": args.law, "method": args.fit, "axes": axes, "provenance": {**source, "xytable": __version__,
             "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}}  # fmt: skip

@@ -16,7 +16,8 @@ from xytable.report.figure_parts import finish
 
 
 def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
-    """One panel per axis: |F| against |v| on a log speed axis, both directions, points and fit."""
+    """One panel per axis: |F| against |v| on a log speed axis, both directions, points (where the fit had
+    plateaus) and fit."""
     fig, panels = plt.subplots(1, len(axes), figsize=(5.5 * len(axes), 4.2), squeeze=False)
     for ax, (name, res) in zip(panels[0], axes.items(), strict=True):
         for direction, sign, colour in (("positive", 1.0, "tab:blue"), ("negative", -1.0, "tab:red")):
@@ -25,8 +26,9 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             other = [p for p in pts if not p["steady"]]
             fit = res[direction]
             corr = [sign * (p["force_n"] - fit["mass_kg"] * p["a_m_s2"]) for p in steady]
-            ax.semilogx([abs(p["v_m_s"]) for p in steady], corr, "o", color=colour, ms=4,
-                        label=f"{direction} plateaus")  # fmt: skip
+            if steady:
+                ax.semilogx([abs(p["v_m_s"]) for p in steady], corr, "o", color=colour, ms=4,
+                            label=f"{direction} plateaus")  # fmt: skip
             if other:
                 ax.semilogx([abs(p["v_m_s"]) for p in other], [sign * p["force_n"] for p in other], "x",
                             color=colour, ms=5, label=f"{direction}: not steady, left out")  # fmt: skip
@@ -36,7 +38,8 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             ax.semilogx(v, slip(v, *law), "-", color=colour, lw=1, label=text)
         ax.set_xlabel("|v| [m/s]")
         ax.set_ylabel("|F| [N]")
-        ax.set_title(f"{name.upper()} axis: friction at steady sliding")
+        how = "fitted to the loop's simulation error" if "fit" in res else "through the plateaus"
+        ax.set_title(f"{name.upper()} axis: friction at steady sliding, {how}", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
     return finish(fig, path)

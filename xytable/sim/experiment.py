@@ -94,13 +94,17 @@ class Stribeck(Path):
         return both(x), both(v), both(a)
 
 
+def experiment_params(params: Params | None = None) -> Params:
+    """The servo the experiment runs: ``params``' with velocity feedforward 1 (the loop follows each plateau's
+    velocity from its start, as a drive's velocity mode would)."""
+    p = (params or Params()).with_changes(controller={"velocity_ff": 1.0})
+    return p if p.controller_y is None else p.with_changes(controller_y={"velocity_ff": 1.0})
+
+
 def run_stribeck(path: Stribeck | None = None, *, params: Params | None = None, friction: Any = "karnopp",
                  engine: str = "auto") -> RunResult:  # fmt: skip
-    """The experiment on the simulated table, with velocity feedforward 1 (the loop follows each plateau's
-    velocity from its start, as a drive's velocity mode would); the rest of the servo as given."""
+    """The experiment on the simulated table, with :func:`experiment_params`' servo."""
     path = path or Stribeck()
-    p = (params or Params()).with_changes(controller={"velocity_ff": 1.0})
-    if p.controller_y is not None:
-        p = p.with_changes(controller_y={"velocity_ff": 1.0})
+    p = experiment_params(params)
     duration = math.floor(path.period_s / p.controller.sample_s) * p.controller.sample_s
     return run(path, params=p, friction=friction, engine=engine, duration_s=duration, metrics=False)

@@ -1,0 +1,162 @@
+"""The loop's simulation-error fit (`identify --fit loop`): the truth recovered from closed-loop circle logs, the
+laws that cannot be recovered refused, and compensators set or trained on the identified law."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from test_identify import TRUTH
+
+from xytable import FrictionParams, Params
+from xytable.cli import main
+from xytable.control.nn import network_law
+from xytable.control.nn_weights import load_weights
+from xytable.paths import make_path
+from xytable.paths.logged import Logged
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.lugre import LUGRE, LuGreParams
+from xytable.sim.fit_loop import fit_loop
+from xytable.sim.run import run
+
+ENCODER = Params().with_changes(controller={"sensors": "encoder"})
+PLANT = tuple(KARNOPP.with_params(p) for p in TRUTH)
+LUGRE_TRUTH = (  # neither is the law's default, from which the fit starts
+    LuGreParams(static_n=3.5, coulomb_n=1.5, stribeck_m_s=0.1, stiffness_n_per_m=2e5, damping_n_s_per_m=1500,
+                viscous_n_s_per_m=0.5),
+    LuGreParams(static_n=3.0, coulomb_n=1.8, stribeck_m_s=0.05, stiffness_n_per_m=5e4, damping_n_s_per_m=1000,
+                viscous_n_s_per_m=0.3),
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def karnopp_fit():
+    path = make_path("circle")
+    log = run(path, params=ENCODER, friction=PLANT, duration_s=6.0, metrics=False).trace
+    return fit_loop(path, log.pos_meas, params=ENCODER)
+
+
+def test_the_loop_fit_recovers_each_axis_and_direction_from_a_circle(karnopp_fit):
+    """From Table 1's law, on an encoder circle log: Fs and dF within 3%, x_cr within 10%, per axis-direction.
+
+    B within 3% where the circle's 0.31 m/s passes well beyond x_cr; on Y- (x_cr 0.25 m/s) the exponential has not
+    died out at the circle's speed, B trades against it, and the interval says so: it covers the truth.
+    """
+    for axis, truth in zip("xy", TRUTH, strict=True):
+        fit = karnopp_fit[axis]
+        for name, value in fit["params"].items():
+            error = abs(value / getattr(truth, name) - 1)
+            tol = 0.10 if name.startswith("stribeck") else 0.03
+            if name.startswith("viscous") and getattr(truth, name.replace("viscous", "stribeck")[:-9] + "m_s") > 0.2:
+                assert abs(value - getattr(truth, name)) <= fit["ci95"][name], (axis, name, value, fit["ci95"][name])
+            else:
+                assert error <= tol, (axis, name, value, getattr(truth, name))
+        assert fit["roughness"] < 0.25 and fit["residual_rms_m"] < 20e-9  # the encoder's 19 nm code
+
+
+def test_lugre_presliding_stiffness_and_damping_are_recovered():
+    """sigma0 and sigma1 from the bristles' presliding at the circle's reversals, with the rest of the law."""
+    path = make_path("circle")
+    laws = tuple(LUGRE.with_params(p) for p in LUGRE_TRUTH)
+    log = run(path, params=ENCODER, friction=laws, duration_s=6.0, metrics=False).trace
+    fits = fit_loop(path, log.pos_meas, params=ENCODER, law="lugre")
+    for axis, truth in zip("xy", LUGRE_TRUTH, strict=True):
+        for name, value in fits[axis]["params"].items():
+            tol = 0.10 if name in ("stiffness_n_per_m", "damping_n_s_per_m", "stribeck_m_s") else 0.03
+            assert abs(value / getattr(truth, name) - 1) <= tol, (axis, name, value)
+
+
+def test_the_papers_sensors_are_refused_not_fitted(tmp_path, capsys):
+    """With 0.25 mm and 1 cm/s codes in the loop, the log is set by the quantizers' switching: refused, exit 2."""
+    out = tmp_path / "id"
+    assert main(["identify", "--experiment", "circle", "--out", str(out)]) == 2
+    assert "does not respond smoothly" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_users_log_with_its_reference_gives_what_the_experiment_gives(tmp_path, capsys):
+    """The experiment's log.csv, read back with the log's servo options, fits the same law as the experiment."""
+    common = ["--sensors", "encoder"]
+    argv = ["identify", "--experiment", "circle", *common, "--friction", "lugre", "--law", "lugre"]
+    assert main([*argv, "--out", str(tmp_path / "exp")]) == 0
+    log = tmp_path / "exp" / "log.csv"
+    assert main(["identify", "--from-csv", str(log), "--fit", "loop", "--law", "lugre", *common,
+                 "--out", str(tmp_path / "log")]) == 0  # fmt: skip
+    a, b = (json.loads((tmp_path / d / "identified.json").read_text()) for d in ("exp", "log"))
+    assert a["method"] == b["method"] == "loop" and b["law"] == "lugre"
+    for axis in "xy":
+        for name, value in a["axes"][axis]["lugre"].items():
+            assert b["axes"][axis]["lugre"][name] == pytest.approx(value, rel=1e-3), (axis, name)
+    assert (tmp_path / "log" / "stribeck.png").exists()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x_x,x_y\n" + "".join(f"{i * 250e-6},0,0\n" for i in range(200)))
+    assert main(["identify", "--from-csv", str(bad), "--fit", "loop", "--out", str(tmp_path / "bad")]) == 2
+    assert "missing ref_x,ref_y" in capsys.readouterr().err
+
+
+def test_a_logged_reference_is_the_paths_own():
+    """A logged circle sampled back at the servo's instants: the same positions, velocities within O(dt^2)."""
+    circle = make_path("circle")
+    t = np.arange(4000) * 250e-6
+    x, v, _ = circle.sample(t)
+    xl, vl, _ = Logged(x_m=x).sample(t)
+    assert np.array_equal(xl, x)
+    assert np.max(np.abs(vl[1:-1] - v[1:-1])) < 1e-6
+
+
+def _as_identified(params: tuple, path) -> str:
+    doc = {"law": "karnopp", "axes": {a: {"karnopp": dataclasses.asdict(p)} for a, p in zip("xy", params, strict=True)}}
+    path.write_text(json.dumps(doc))
+    return str(path)
+
+
+def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, tmp_path, capsys):
+    """feedforward set on the identified law, and the network trained on it, within 10% of G on the true law's;
+    on the default circle and on two nobody tuned for, with both sensor models for feedforward."""
+    truth = _as_identified(TRUTH, tmp_path / "truth.json")
+    fitted = tuple(FrictionParams(**karnopp_fit[a]["params"]) for a in "xy")
+    identified = _as_identified(fitted, tmp_path / "identified.json")
+    circles = ((0.1, 0.5), (0.08, 0.7), (0.03, 0.8))
+    for sensors in ("paper", "encoder"):
+        params = Params().with_changes(controller={"sensors": sensors})
+        for radius, hz in circles:
+            g = [
+                run(
+                    "circle",
+                    compensator="feedforward",
+                    friction=PLANT,
+                    params=params,
+                    nominal_friction=nominal,
+                    radius_m=radius,
+                    frequency_hz=hz,
+                ).metrics["circular_deviation_m"]
+                for nominal in (TRUTH, fitted)
+            ]
+            assert abs(g[1] / g[0] - 1) <= 0.10, (sensors, radius, hz, g)  # fmt: skip
+    nets = {}
+    for name, source in (("truth", truth), ("identified", identified)):
+        for axis in "xy":
+            out = tmp_path / f"{name}_{axis}.json"
+            argv = ["train", "--quiet", "--steps=600", "--n_profiles=32", f"--friction={source}",
+                    f"--friction_axis={axis}", f"--out={out}"]  # fmt: skip
+            assert main(argv) == 0
+            nets[name, axis] = network_law(load_weights(out))
+    for radius, hz in circles:
+        g = [
+            run(
+                "circle",
+                compensator=(nets[name, "x"], nets[name, "y"]),
+                friction=PLANT,
+                params=ENCODER,
+                radius_m=radius,
+                frequency_hz=hz,
+            ).metrics["circular_deviation_m"]
+            for name in ("truth", "identified")
+        ]
+        assert abs(g[1] / g[0] - 1) <= 0.10, (radius, hz, g)  # fmt: skip
+    capsys.readouterr()
+    assert main(["run", "circle", "--compensator", "feedforward", "--nominal", identified,
+                 "--out", str(tmp_path / "run")]) == 0  # fmt: skip
+    assert main(["run", "circle", "--compensator", "nn", "--nominal", identified, "--out", str(tmp_path / "r2")]) == 2
+    assert "--nominal applies to feedforward" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()

@@ -1,0 +1,98 @@
+"""``xytable identify --fit loop``: the simulation-error fit, on the experiment's log or on a user's closed-loop log."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis import identify
+from xytable.cli.common import UsageError
+from xytable.physics.params import Params
+
+LOG_COLUMNS = ("t", "x_x", "x_y", "ref_x", "ref_y")  # s, m: the loop's positions and its commanded ones
+DECIMATE_SAMPLES = 12_000  # residual samples per axis: a long log is compared every k-th sample
+
+
+def loop_log(path: Path, col: dict[str, np.ndarray], params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """t, the logged positions (n, 2) and the reference (n, 2) of a two-axis log, at the servo's sample."""
+    missing = [c for c in LOG_COLUMNS if c not in col]
+    if missing:
+        raise UsageError(f"{path}: line 1: --fit loop needs the columns {','.join(LOG_COLUMNS)} (both axes and "
+                         f"their reference); missing {','.join(missing)}")  # fmt: skip
+    t = col["t"]
+    dt = params.controller.sample_s
+    steps = np.diff(t)
+    if not np.allclose(steps, dt, rtol=1e-6, atol=0):
+        row = int(np.argmax(~np.isclose(steps, dt, rtol=1e-6, atol=0))) + 3
+        raise UsageError(f"{path}: line {row}: the loop fit needs one row per servo sample ({dt * 1e6:g} us); "
+                         f"this step is {steps[row - 3] * 1e6:.6g} us")  # fmt: skip
+    return t, np.column_stack([col["x_x"], col["x_y"]]), np.column_stack([col["ref_x"], col["ref_y"]])
+
+
+def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None, masses: dict[str, float]) -> tuple | None:
+    """Where the fit starts: the plateau fit where there are plateaus (loose or not), else the law's defaults."""
+    if law != "karnopp" or not points:
+        return None
+    from xytable.physics.params import FrictionParams
+
+    out = []
+    for name in ("x", "y"):
+        try:
+            dirs = [identify.fit_direction(points[name], s, masses[name], strict=False) for s in (1.0, -1.0)]
+        except (ValueError, RuntimeError):
+            return None
+        fields = identify.karnopp_params({"positive": dirs[0], "negative": dirs[1]})
+        fields = {k: max(v, 1e-3) for k, v in fields.items()}
+        try:
+            out.append(FrictionParams(**fields))
+        except ValueError:
+            return None
+    return tuple(out)
+
+
+def fit_logged(path_obj: Any, x_log: np.ndarray, params: Params, law: str, start: tuple | None) -> dict[str, Any]:
+    from xytable.sim.fit_loop import fit_loop
+
+    decimate = max(1, math.ceil(len(x_log) / DECIMATE_SAMPLES))
+    try:
+        return fit_loop(path_obj, x_log, params=params, law=law, start=start, decimate=decimate)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: float,
+                  v_max_m_s: float) -> dict[str, Any]:  # fmt: skip
+    """One axis of identified.json: the law's parameters, their Karnopp (steady-curve) form, and each direction
+    as the plateau fit writes it, so that ``train``, ``--nominal`` and the figure read either fit alike."""
+    p, ci = res["params"], res["ci95"]
+    if res["law"] == "lugre":  # its steady curve is the slip law's with x_cr = vs and B = sigma2 (delta = 1)
+        one = {"static": "static_n", "stribeck": "stribeck_m_s", "viscous": "viscous_n_s_per_m"}
+        karnopp = {f"{k}_{s}_{u}": p[v] for s in ("pos", "neg") for (k, v), u in
+                   zip(one.items(), ("n", "m_s", "n_s_per_m"), strict=True)}  # fmt: skip
+        for s in ("pos", "neg"):
+            karnopp[f"drop_{s}_n"] = p["static_n"] - p["coulomb_n"]
+    else:
+        karnopp = dict(p)
+    speeds = [abs(q["v_m_s"]) for q in points] or [1e-3, v_max_m_s]
+    directions = {}
+    for direction, s in (("positive", "pos"), ("negative", "neg")):
+        directions[direction] = {
+            "static_n": karnopp[f"static_{s}_n"], "drop_n": karnopp[f"drop_{s}_n"],
+            "stribeck_m_s": karnopp[f"stribeck_{s}_m_s"], "viscous_n_s_per_m": karnopp[f"viscous_{s}_n_s_per_m"],
+            "mass_kg": mass_kg, "speed_range_m_s": [min(speeds), max(speeds)],
+        }  # fmt: skip
+    fit_info = {k: v for k, v in res.items() if k not in ("params", "law")}
+    return {"karnopp": karnopp, res["law"]: p, "fit": {"method": "loop", **fit_info, "ci95": ci}, **directions,
+            "points": points}  # fmt: skip
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """The fit's options that do not fit together, refused before any work."""
+    if args.law != "karnopp" and args.fit != "loop":
+        raise UsageError(f"--law {args.law} is fitted by the loop's simulation error: add --fit loop")
+    if args.experiment == "circle" and args.fit == "plateaus":
+        raise UsageError("the circle has no constant-velocity plateaus: identify from it with --fit loop")
