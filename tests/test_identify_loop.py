@@ -157,6 +157,11 @@ def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, t
     capsys.readouterr()
     assert main(["run", "circle", "--compensator", "feedforward", "--nominal", identified,
                  "--out", str(tmp_path / "run")]) == 0  # fmt: skip
+    ct = tmp_path / "ct"
+    assert main(["circular-test", "--compensator", "none,feedforward", "--nominal", identified, "--sensors", "encoder",
+                 "--out", str(ct)]) == 0  # fmt: skip
+    told = json.loads((ct / "report.json").read_text())["compared"]["feedforward"]["conditions"]["nominal_friction"]
+    assert told["y"]["static_neg_n"] == pytest.approx(fitted[1].static_neg_n)
     assert main(["run", "circle", "--compensator", "nn", "--nominal", identified, "--out", str(tmp_path / "r2")]) == 2
     assert "--nominal applies to feedforward" in capsys.readouterr().err
     assert not (tmp_path / "r2").exists()

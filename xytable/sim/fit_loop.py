@@ -33,11 +33,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from xytable.core.law import FrictionLaw
 from xytable.paths.base import Path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import Params
@@ -82,6 +82,40 @@ def _params(theta: np.ndarray, template: Any, law: str) -> Any:
     return dataclasses.replace(template, **values)
 
 
+@dataclass(frozen=True)
+class _Loop:
+    """The simulation the fit moves: the loop on ``path`` with a candidate law per axis, against the log."""
+
+    path: Path
+    params: Params
+    law: str
+    start: tuple[Any, Any]
+    logged_m: np.ndarray  # (m, 2): the log every ``decimate`` samples
+    decimate: int
+    duration_s: float
+
+    def residual_um(self, theta: np.ndarray) -> np.ndarray:
+        """Simulated true positions less logged ones, um: X's samples, then Y's."""
+        base = FRICTION_LAWS.get(self.law)
+        laws = tuple(base.with_params(_params(th, s, self.law)) for th, s in zip(np.split(theta, 2), self.start,
+                                                                                     strict=True))  # fmt: skip
+        tr = run(self.path, params=self.params, friction=laws, plant="analytic", duration_s=self.duration_s,
+                 metrics=False).trace  # fmt: skip
+        return ((tr.pos[:: self.decimate] - self.logged_m) * 1e6).T.ravel()
+
+    def jacobian(self, theta: np.ndarray, step: float = STEP) -> np.ndarray:
+        """Forward differences; parameter j of both axes moves in one simulation (the axes do not interact)."""
+        f0, k = self.residual_um(theta), len(theta) // 2
+        half = len(f0) // 2
+        jac = np.zeros((len(f0), len(theta)))
+        for j in range(k):
+            moved = theta.copy()
+            moved[[j, k + j]] += step
+            d = (self.residual_um(moved) - f0) / step
+            jac[:half, j], jac[half:, k + j] = d[:half], d[half:]
+        return jac
+
+
 def fit_loop(
     path: Path, x_log_m: np.ndarray, *, params: Params, law: str = "karnopp", start: tuple[Any, Any] | None = None,
     decimate: int = 10,
@@ -92,54 +126,36 @@ def fit_loop(
     "x" and "y", the parameters, their 95% intervals, the residual and the fit's own diagnostics; a loop or a
     log that does not determine the law raises ValueError naming why.
     """
-    from scipy.optimize import least_squares  # imported here: only identification needs it
-
-    base: FrictionLaw = FRICTION_LAWS.get(law)
-    start = start or (base.params, base.params)
-    n = len(x_log_m)
-    duration = n * params.controller.sample_s
-    logged = np.asarray(x_log_m, dtype=float)[::decimate]
-
-    def residual_um(theta: np.ndarray) -> np.ndarray:
-        laws = tuple(base.with_params(_params(th, s, law)) for th, s in zip(np.split(theta, 2), start, strict=True))
-        tr = run(path, params=params, friction=laws, plant="analytic", duration_s=duration, metrics=False).trace
-        return ((tr.pos[::decimate] - logged) * 1e6).T.ravel()  # X's samples, then Y's
-
-    def jacobian(theta: np.ndarray, step: float = STEP) -> np.ndarray:
-        f0, k = residual_um(theta), len(theta) // 2
-        half = len(f0) // 2
-        jac = np.zeros((len(f0), len(theta)))
-        for j in range(k):
-            moved = theta.copy()
-            moved[[j, k + j]] += step
-            d = (residual_um(moved) - f0) / step
-            jac[:half, j], jac[half:, k + j] = d[:half], d[half:]
-        return jac
-
-    theta0 = np.concatenate([_theta(s, law) for s in start])
-    bounds = (theta0 - SPAN, theta0 + SPAN)
-    # Two fits, from the start and from 10% off it: where the simulation's small-scale roughness stops the
-    # optimizer short in a valley of the cost, the two stop apart, and the interval must cover that.
-    other = theta0 + DISPLACE * (-1.0) ** np.arange(len(theta0))
-    fits = [least_squares(residual_um, t0, jac=jacobian, bounds=bounds, x_scale="jac", ftol=1e-12, xtol=1e-10,
-                          gtol=1e-12) for t0 in (theta0, np.clip(other, *bounds))]  # fmt: skip
+    start = start or (FRICTION_LAWS.get(law).params,) * 2
+    loop = _Loop(path, params, law, start, np.asarray(x_log_m, dtype=float)[::decimate], decimate,
+                 len(x_log_m) * params.controller.sample_s)  # fmt: skip
+    fits = _two_fits(loop, np.concatenate([_theta(s, law) for s in start]))
     # the axes do not interact: each takes the better of the two fits on its own residual
-    k, half = len(theta0) // 2, len(fits[0].fun) // 2
+    k, half = len(fits[0].x) // 2, len(fits[0].fun) // 2
     best = [min(fits, key=lambda f, i=i: float(f.fun[i * half : (i + 1) * half] @ f.fun[i * half : (i + 1) * half]))
             for i in range(2)]  # fmt: skip
     theta = np.concatenate([best[0].x[:k], best[1].x[k:]])
-    fine, coarse = jacobian(theta), jacobian(theta, 4 * STEP)
-    r = residual_um(theta)
-    floor = _cost_floor(residual_um, theta, r)
+    fine, coarse, r = loop.jacobian(theta), loop.jacobian(theta, 4 * STEP), loop.residual_um(theta)
+    floor = _cost_floor(loop.residual_um, theta, r)
     spread = np.abs(fits[0].x - fits[1].x)
-    evaluations = sum(f.nfev for f in fits)
     out = {}
     for i, axis in enumerate("xy"):
         rows, cols = slice(i * half, (i + 1) * half), slice(i * k, (i + 1) * k)
         out[axis] = _axis_result(axis, theta[cols], fine[rows, cols], coarse[rows, cols], r[rows], spread[cols],
                                  floor[i], start[i], law)  # fmt: skip
-        out[axis]["evaluations"] = evaluations
+        out[axis]["evaluations"] = sum(f.nfev for f in fits)
     return out
+
+
+def _two_fits(loop: _Loop, theta0: np.ndarray) -> list[Any]:
+    """From the start and from 10% off it: where the simulation's small-scale roughness stops the optimizer
+    short in a valley of the cost, the two stop apart, and the interval must cover that."""
+    from scipy.optimize import least_squares  # imported here: only identification needs it
+
+    bounds = (theta0 - SPAN, theta0 + SPAN)
+    other = np.clip(theta0 + DISPLACE * (-1.0) ** np.arange(len(theta0)), *bounds)
+    return [least_squares(loop.residual_um, t0, jac=loop.jacobian, bounds=bounds, x_scale="jac", ftol=1e-12,
+                          xtol=1e-10, gtol=1e-12) for t0 in (theta0, other)]  # fmt: skip
 
 
 def _cost_floor(residual_um: Any, theta: np.ndarray, r0: np.ndarray) -> tuple[float, float]:
