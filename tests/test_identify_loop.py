@@ -16,6 +16,7 @@ from xytable.paths import make_path
 from xytable.paths.logged import Logged
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.lugre import LUGRE, LuGreParams
+from xytable.sim.experiment import IDENTIFY_CIRCLE
 from xytable.sim.fit_loop import fit_loop
 from xytable.sim.run import run
 
@@ -29,41 +30,47 @@ LUGRE_TRUTH = (  # neither is the law's default, from which the fit starts
 )  # fmt: skip
 
 
+def _circle_fit(truth: tuple, law: str = "karnopp", **circle: float) -> dict:
+    path = make_path("circle", **(circle or IDENTIFY_CIRCLE))
+    friction = tuple((LUGRE if law == "lugre" else KARNOPP).with_params(p) for p in truth)
+    log = run(path, params=ENCODER, friction=friction, duration_s=3 * path.period_s, metrics=False).trace
+    return fit_loop(path, log.pos_meas, params=ENCODER, law=law)
+
+
 @pytest.fixture(scope="module")
 def karnopp_fit():
-    path = make_path("circle")
-    log = run(path, params=ENCODER, friction=PLANT, duration_s=6.0, metrics=False).trace
-    return fit_loop(path, log.pos_meas, params=ENCODER)
+    return _circle_fit(TRUTH)
 
 
 def test_the_loop_fit_recovers_each_axis_and_direction_from_a_circle(karnopp_fit):
-    """From Table 1's law, on an encoder circle log: Fs and dF within 3%, x_cr within 10%, per axis-direction.
-
-    B within 3% where the circle's 0.31 m/s passes well beyond x_cr; on Y- (x_cr 0.25 m/s) the exponential has not
-    died out at the circle's speed, B trades against it, and the interval says so: it covers the truth.
-    """
+    """From Table 1's law, on the identification circle's encoder log: Fs, dF and B within 3%, x_cr within 10%."""
     for axis, truth in zip("xy", TRUTH, strict=True):
         fit = karnopp_fit[axis]
         for name, value in fit["params"].items():
-            error = abs(value / getattr(truth, name) - 1)
             tol = 0.10 if name.startswith("stribeck") else 0.03
-            if name.startswith("viscous") and getattr(truth, name.replace("viscous", "stribeck")[:-9] + "m_s") > 0.2:
-                assert abs(value - getattr(truth, name)) <= fit["ci95"][name], (axis, name, value, fit["ci95"][name])
-            else:
-                assert error <= tol, (axis, name, value, getattr(truth, name))
+            assert abs(value / getattr(truth, name) - 1) <= tol, (axis, name, value, getattr(truth, name))
+            assert abs(value - getattr(truth, name)) <= fit["ci95"][name], (axis, name, value, fit["ci95"][name])
         assert fit["roughness"] < 0.25 and fit["residual_rms_m"] < 20e-9  # the encoder's 19 nm code
+
+
+def test_where_the_circle_is_too_slow_for_b_the_interval_says_so():
+    """On the paper's circle (0.31 m/s) Y-'s exponential (x_cr 0.25 m/s) has not died out, B trades against it and
+    comes out up to ~3% off; on a 0.3 Hz one (0.19 m/s) up to ~10%.  The intervals widen to cover the truth."""
+    for hz in (0.5, 0.3):
+        fits = _circle_fit(TRUTH, radius_m=0.1, frequency_hz=hz)
+        for axis, truth in zip("xy", TRUTH, strict=True):
+            for name, value in fits[axis]["params"].items():
+                assert abs(value - getattr(truth, name)) <= fits[axis]["ci95"][name], (hz, axis, name, value)
 
 
 def test_lugre_presliding_stiffness_and_damping_are_recovered():
     """sigma0 and sigma1 from the bristles' presliding at the circle's reversals, with the rest of the law."""
-    path = make_path("circle")
-    laws = tuple(LUGRE.with_params(p) for p in LUGRE_TRUTH)
-    log = run(path, params=ENCODER, friction=laws, duration_s=6.0, metrics=False).trace
-    fits = fit_loop(path, log.pos_meas, params=ENCODER, law="lugre")
+    fits = _circle_fit(LUGRE_TRUTH, "lugre")
     for axis, truth in zip("xy", LUGRE_TRUTH, strict=True):
         for name, value in fits[axis]["params"].items():
             tol = 0.10 if name in ("stiffness_n_per_m", "damping_n_s_per_m", "stribeck_m_s") else 0.03
             assert abs(value / getattr(truth, name) - 1) <= tol, (axis, name, value)
+            assert abs(value - getattr(truth, name)) <= fits[axis]["ci95"][name], (axis, name, value)
 
 
 def test_the_papers_sensors_are_refused_not_fitted(tmp_path, capsys):

@@ -37,8 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--experiment", choices=("stribeck", "circle"),
-                     help="run the experiment on the simulated table: the plateaus, or the paper's circle "
-                     "(a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
+                     help="run the experiment on the simulated table: the plateaus, or a circle of 0.14 m at "
+                     "0.8 Hz (0.70 m/s: a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
     src.add_argument("--from-csv", type=Path, help="a log: plateaus out and back (t, x, force), or for --fit loop "
                      "any closed-loop log of both axes (t, x_x, x_y, ref_x, ref_y)")  # fmt: skip
     p.add_argument(
@@ -163,12 +163,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
 def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
     """The experiment run on the simulated table: its log, and for the loop fit the path and servo it ran."""
     from xytable.paths import make_path
-    from xytable.sim.experiment import Stribeck, experiment_params, run_stribeck
+    from xytable.sim.experiment import IDENTIFY_CIRCLE, Stribeck, experiment_params, run_stribeck
     from xytable.sim.run import run
 
     plant = plant_from(args)
     if args.experiment == "circle":
-        path, params = make_path("circle"), plant.params
+        path, params = make_path("circle", **IDENTIFY_CIRCLE), plant.params
         tr = run(path, params=params, friction=plant.friction, metrics=False).trace
     else:
         path, params = Stribeck(), experiment_params(plant.params)

@@ -94,6 +94,13 @@ class Stribeck(Path):
         return both(x), both(v), both(a)
 
 
+# The identification circle (``xytable identify --experiment circle``): fast enough that the slip law's
+# exponential has died out (0.70 m/s is 2.8 x_cr for x_cr = 0.25 m/s), so the viscous B is not traded
+# against it, within the travel (0.14 of +-0.15 m) and the amplifier: v^2/R = (2 pi 0.8)^2 0.14 = 3.5 m/s^2,
+# 60 N on X's 16.9 kg of the 142 N.  Three revolutions; every reversal also shows LuGre's presliding.
+IDENTIFY_CIRCLE = {"radius_m": 0.14, "frequency_hz": 0.8}
+
+
 def experiment_params(params: Params | None = None) -> Params:
     """The servo the experiment runs: ``params``' with velocity feedforward 1 (the loop follows each plateau's
     velocity from its start, as a drive's velocity mode would)."""
