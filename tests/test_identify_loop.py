@@ -3,6 +3,7 @@ laws that cannot be recovered refused, and compensators set or trained on the id
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -172,3 +173,30 @@ def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, t
     assert main(["run", "circle", "--compensator", "nn", "--nominal", identified, "--out", str(tmp_path / "r2")]) == 2
     assert "--nominal applies to feedforward" in capsys.readouterr().err
     assert not (tmp_path / "r2").exists()
+
+
+def _loop_log(rows: int, dt: float = 250e-6, header: str = "t,x_x,x_y,ref_x,ref_y") -> str:
+    return header + "\n" + "".join(f"{i * dt:.9f},{i * 1e-5},{i * 1e-5},{i * 1e-5},{i * 1e-5}\n" for i in range(rows))
+
+
+@pytest.mark.parametrize(
+    ("text", "extra", "message"),
+    [
+        (
+            _loop_log(200, dt=1e-3),
+            [],
+            r"line 3: the loop fit needs one row per servo sample \(250 us\); this step is 1000",
+        ),
+        (_loop_log(50), [], "time must increase over at least 100 samples"),
+        (_loop_log(200, header="t,x_x,x_y,ref_x,ref_q"), [], "missing ref_y"),
+        (_loop_log(200), ["--mass-kg", "17"], "--mass-kg applies to the plateau fit"),
+        (_loop_log(200), ["--friction-scale", "1.2"], "--friction-scale does not apply to a log"),
+        (_loop_log(200), ["--nominal", "x.json"], "identify runs no compensator"),
+    ],
+)
+def test_a_loop_log_that_cannot_be_fitted_is_refused_before_any_fit(tmp_path, capsys, text, extra, message):
+    log = tmp_path / "log.csv"
+    log.write_text(text)
+    assert main(["identify", "--from-csv", str(log), "--fit", "loop", *extra, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]

@@ -199,6 +199,7 @@ def _from_log(args: argparse.Namespace) -> tuple[Any, ...]:
 
     params = gains_from(args)
     t, x, ref = loop_log(args.from_csv, _columns(args.from_csv), params)
+    identify.check_log(t, {"x_x": x[:, 0], "x_y": x[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1]}, str(args.from_csv))
     axes = {name: (x[:, i], np.zeros(len(t))) for i, name in enumerate("xy")}
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     path = Logged(x_m=ref, sample_s=params.controller.sample_s)
@@ -214,7 +215,7 @@ def _fit_loop(args: argparse.Namespace, axes: dict[str, Any], t: np.ndarray, mas
     start = start_laws(args.law, points, masses)
     x_log = np.column_stack([axes["x"][0], axes["y"][0]])
     fitted = fit_logged(path, x_log, params, args.law, start)
-    v_max = float(np.max(np.abs(path.sample(t)[1])))
+    v_max = float(np.max(np.abs(path.sample(np.arange(len(t)) * params.controller.sample_s)[1])))
     return {name: axis_document(fitted[name], points[name], masses[name], v_max) for name in axes}
 
 

@@ -14,6 +14,7 @@ from xytable.cli.common import UsageError
 from xytable.physics.params import Params
 
 LOG_COLUMNS = ("t", "x_x", "x_y", "ref_x", "ref_y")  # s, m: the loop's positions and its commanded ones
+JITTER = 0.01  # of the sample time: a time column printed to the microsecond still reads as one row a sample
 DECIMATE_SAMPLES = 12_000  # residual samples per axis: a long log is compared every k-th sample
 
 
@@ -26,8 +27,8 @@ def loop_log(path: Path, col: dict[str, np.ndarray], params: Params) -> tuple[np
     t = col["t"]
     dt = params.controller.sample_s
     steps = np.diff(t)
-    if not np.allclose(steps, dt, rtol=1e-6, atol=0):
-        row = int(np.argmax(~np.isclose(steps, dt, rtol=1e-6, atol=0))) + 3
+    if not np.allclose(steps, dt, rtol=JITTER, atol=0):
+        row = int(np.argmax(~np.isclose(steps, dt, rtol=JITTER, atol=0))) + 3
         raise UsageError(f"{path}: line {row}: the loop fit needs one row per servo sample ({dt * 1e6:g} us); "
                          f"this step is {steps[row - 3] * 1e6:.6g} us")  # fmt: skip
     return t, np.column_stack([col["x_x"], col["x_y"]]), np.column_stack([col["ref_x"], col["ref_y"]])
@@ -96,3 +97,5 @@ def check_args(args: argparse.Namespace) -> None:
         raise UsageError(f"--law {args.law} is fitted by the loop's simulation error: add --fit loop")
     if args.experiment == "circle" and args.fit == "plateaus":
         raise UsageError("the circle has no constant-velocity plateaus: identify from it with --fit loop")
+    if args.fit == "loop" and args.mass_kg is not None:
+        raise UsageError("--mass-kg applies to the plateau fit: the loop fit simulates the table's own axis masses")
