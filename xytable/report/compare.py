@@ -116,6 +116,9 @@ def compare(compensators: Sequence[str], setting: Setting, *, workers: int | Non
             "friction": results[0].friction,
             "variation": None if setting.variation is None else dataclasses.asdict(setting.variation),
             "duration_s": results[0].duration_s,
+            "nominal_friction": None
+            if setting.nominal_friction is None
+            else [dataclasses.asdict(p) for p in setting.nominal_friction],
         },
         "rows": rows,
         "targets": targets(rows, setting, path),

@@ -23,10 +23,16 @@ Refused rather than written:
   do the same with an encoder.  The test compares the
   Jacobian over two steps (:data:`STEP`, 4 x :data:`STEP`);
 - a fit whose 95% interval exceeds half of a level or of the Stribeck
-  velocity (as the plateau fit).  The intervals come from the Jacobian and
-  the residual, with the residual's correlation taken into account (its
-  effective sample count), so that 10 000 correlated samples do not pass
-  for 10 000 independent ones.
+  velocity (as the plateau fit).
+
+A parameter's interval is the widest of three: the Jacobian's, with the
+residual's correlation counted (its effective sample count: 10 000
+correlated samples are not 10 000 independent ones); the change that raises
+the cost, the other parameters refitted, by as much as the simulation's own
+small-scale roughness moves it (:func:`_cost_floor`); and the spread of two
+fits from different starts (:func:`_two_fits`).  The optimizer stops where
+the roughness hides the minimum, and the Jacobian alone does not know it:
+without the last two, intervals were 5 to 50 times narrower than the error.
 """
 
 from __future__ import annotations
