@@ -35,6 +35,22 @@ def test_the_best_compensator_reaches_the_floor(plant, sensors, radius_m, freque
     assert failed == []
 
 
+@pytest.mark.parametrize("plant", list(PLANTS))
+def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plant):
+    """20 revolutions of the default circle, encoder: within 1.2x of the offline network's G by revolution 20 (and
+    still there at the end) on the paper's plant; better than it at the end on LuGre and drift (measured: 15.5
+    against 16.3 um from revolution 3; 88 against 118; 14 against 51)."""
+    case = PLANTS[plant]
+    setting = Setting(sensors="encoder", friction=case.friction, variation=case.variation, duration_s=40.0)
+    doc = compare(["none", "nn", "nn-online"], setting)
+    target = doc["targets"]["nn-online"]
+    assert target["holds"], target_lines(doc)
+    if plant == "karnopp":
+        assert target["reached_revolution"] <= 20 and target["final_m"] <= 1.2 * target["offline_m"]
+    else:
+        assert target["final_m"] < target["offline_m"]
+
+
 def test_steps_settle_at_least_half_better_on_paper_sensors_and_at_the_floor_on_an_encoder():
     """Paper sensors: the network cuts the settling error 54%.  Encoder: friction is not what is left.
 

@@ -44,7 +44,11 @@ class NNOnlineParams:
     learning_rate: float = 1e-2
     leakage: float = 1e-4  # lambda: the pull of every weight towards 0, per unit of eta
     weight_bound: float = 100.0
-    input_scale_m_s: float = 0.02  # steeper than the offline 0.1: the step at v = 0 is learnt sooner
+    # 3 mm/s, steeper than the offline 0.1: friction's step at v = 0 is what the network must represent, and
+    # an input this steep makes it one tanh wide.  Measured with an encoder over 20 revolutions (G, um, against
+    # the offline network): 0.02 levelled at 28-31 on the default circle (offline 16), 0.003 at 13-16; on
+    # LuGre 88 (offline 118), on drift 14 (49); better than 0.02 on five circles of 0.02-0.15 m.
+    input_scale_m_s: float = 0.003
     output_scale_n: float = 3.8
     initial: NNWeights | None = None  # None: from scratch
     seed: int = 0

@@ -169,9 +169,45 @@ def targets(rows: Sequence[dict], setting: Setting, path: Path) -> dict[str, dic
             need = 0.9 if default else 0.8
             out["G"] = _cut_target(rows, "G_m", need)
             out["spike"] = _cut_target(rows, "spike_m", need)
+        if setting.sensors == "encoder" and default:
+            learning = _learning_target(rows, setting)
+            if learning is not None:
+                out["nn-online"] = learning
     if "steps" in path.metrics:
         out["settle"] = _cut_target(rows, "settle_m", 0.5)
     return out
+
+
+def _plant_kind(setting: Setting) -> str | None:
+    """``karnopp`` (the paper's plant), ``lugre`` or ``drift``: the plants the learning target names."""
+    laws = setting.friction if isinstance(setting.friction, tuple | list) else (setting.friction,)
+    names = {law if isinstance(law, str) else law.name for law in laws}
+    v = setting.variation
+    if v is not None and v.drift_pct != 0.0 and names == {"karnopp"}:
+        return "drift"
+    if v is not None:
+        return None
+    return "karnopp" if names == {"karnopp"} else "lugre" if names == {"lugre"} else None
+
+
+def _learning_target(rows: Sequence[dict], setting: Setting) -> dict[str, Any] | None:
+    """nn-online from scratch against the offline network: within 1.2x of its G in at most 20 revolutions,
+    and still there at the end, on the paper's plant; better than it at the end on LuGre and drift."""
+    by = {r["compensator"]: r for r in rows}
+    kind, online, offline = _plant_kind(setting), by.get("nn-online"), by.get("nn")
+    if kind is None or online is None or offline is None or not online.get("G_per_revolution_m"):
+        return None
+    g, ref = online["G_per_revolution_m"], offline["G_m"]
+    if kind == "karnopp":
+        reached = next((i for i, x in enumerate(g[:20], start=1) if x <= 1.2 * ref), None)
+        holds = reached is not None and g[-1] <= 1.2 * ref
+        rule, when = "from scratch, within 1.2x of nn's G in <= 20 revolutions", f"from revolution {reached}"
+    else:
+        holds, reached = g[-1] < ref, None
+        rule, when = "from scratch, ends better than nn", f"after {len(g)} revolutions"
+    how = f"nn-online {g[-1] * 1e6:.1f} µm at the end ({when}), nn {ref * 1e6:.1f} µm"
+    return {"holds": holds, "best": "nn-online", "rule": rule, "how": how, "reached_revolution": reached,
+            "final_m": g[-1], "offline_m": ref}  # fmt: skip
 
 
 def _um(value: float | None) -> str:
@@ -202,7 +238,9 @@ def target_lines(doc: dict[str, Any]) -> list[str]:
             out.append(f"target {metric}: not judged ({t['why']})")
             continue
         verdict = "holds" if t["holds"] else "does NOT hold"
-        if "closure" in t:
+        if "how" in t:
+            how = t["how"]
+        elif "closure" in t:
             how = f"{t['best']} closes {t['closure']:.0%} of the gap"
         elif "cut" in t:
             how = f"{t['best']} cuts it {t['cut']:.0%}"
