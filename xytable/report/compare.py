@@ -200,8 +200,12 @@ def _learning_target(rows: Sequence[dict], setting: Setting) -> dict[str, Any] |
     g, ref = online["G_per_revolution_m"], offline["G_m"]
     if kind == "karnopp":
         reached = next((i for i, x in enumerate(g[:20], start=1) if x <= 1.2 * ref), None)
+        if reached is None and len(g) < 20:
+            return {"holds": None, "why": f"nn-online ran {len(g)} revolutions, not within 1.2x of nn yet: the "
+                    "target allows 20 (--duration 40 on the default circle)"}  # fmt: skip
         holds = reached is not None and g[-1] <= 1.2 * ref
-        rule, when = "from scratch, within 1.2x of nn's G in <= 20 revolutions", f"from revolution {reached}"
+        rule = "from scratch, within 1.2x of nn's G in <= 20 revolutions"
+        when = f"from revolution {reached}" if reached is not None else "never within 1.2x in 20 revolutions"
     else:
         holds, reached = g[-1] < ref, None
         rule, when = "from scratch, ends better than nn", f"after {len(g)} revolutions"
