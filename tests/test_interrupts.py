@@ -142,3 +142,49 @@ def test_a_process_that_ignores_sigint_keeps_ignoring_it_while_stepping(engine):
     """nohup-style immunity is the shell's to give: the engines' deferral does not take it away."""
     proc = subprocess.run([sys.executable, "-c", IGNORED, engine], capture_output=True, text=True, timeout=300)
     assert proc.stdout.split() == ["finished", "32000"], proc.stderr
+
+
+SIGNAL_IN_START = """
+import multiprocessing, os, signal, time
+os.environ["MUJOCO_GL"] = "osmesa"
+from xytable.core import interrupts
+from xytable.video import video
+
+interrupts.install_sigterm()
+spec = video.VideoSpec(duration_s=1.0, width=64, height=48, workers=2)
+results = video.simulate(spec)
+real = video._context(spec.backend)
+
+
+class SignalInSecondStart:  # the real context, but SIGTERM arrives inside the second worker's start()
+    def Pipe(self, duplex):
+        return real.Pipe(duplex=duplex)
+
+    def Process(self, **kw):
+        p, start = real.Process(**kw), None
+        start = p.start
+        def start_and_signal():
+            start()
+            if len(multiprocessing.active_children()) == 2:
+                signal.raise_signal(signal.SIGTERM)
+        p.start = start_and_signal
+        return p
+
+
+video._context = lambda backend: SignalInSecondStart()
+try:
+    next(video.frames(results, spec))
+except interrupts.Terminated:
+    print("terminated")
+deadline = time.monotonic() + 10
+while multiprocessing.active_children() and time.monotonic() < deadline:
+    time.sleep(0.05)
+print("left", len(multiprocessing.active_children()))
+"""
+
+
+def test_a_signal_while_the_render_workers_start_leaves_none_of_them():
+    """A SIGTERM raised inside a worker's start() used to leave that worker unjoined, blocked on its pipe with the
+    command's stdout held, so the command never ended (CI caught it once in about forty runs)."""
+    proc = subprocess.run([sys.executable, "-c", SIGNAL_IN_START], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.split() == ["terminated", "left", "0"], proc.stderr

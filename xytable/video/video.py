@@ -14,6 +14,7 @@ import contextlib
 import ctypes.util
 import multiprocessing
 import os
+import signal
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +24,7 @@ import numpy as np
 
 from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
+from xytable.core import interrupts
 from xytable.core.progress import bar
 from xytable.paths import PATHS
 from xytable.report.output import check_output_file
@@ -90,7 +92,13 @@ def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResul
 
 
 def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[float]) -> None:
-    """Render frames ``times`` (s) of ``panels`` and send each as raw RGB bytes; an error is sent as text."""
+    """Render frames ``times`` (s) of ``panels`` and send each as raw RGB bytes; an error is sent as text.
+
+    The parent ends the workers: SIGTERM (its ``terminate``) kills one at once, and Ctrl-C, which the terminal
+    sends the whole group, is left to the parent.  A forked worker would otherwise keep the parent's handlers,
+    and one forked while signals were deferred would only note its SIGTERM."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         from xytable.video.render import FrameRenderer
 
@@ -136,15 +144,17 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
     ctx = _context(spec.backend)
     shape = (spec.height, spec.width * len(results), 3)
     pipes, procs = [], []
-    with _gl_env(spec.backend):
-        for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
-            parent, child = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers]), daemon=True)
-            proc.start()
-            child.close()
-            pipes.append(parent)
-            procs.append(proc)
     try:
+        # A signal while a worker forks waits until it is in ``procs``: one raised inside Process.start() left
+        # a worker nobody joined, blocked on its pipe with the parent's stdout held, so the command never ended.
+        with _gl_env(spec.backend), interrupts.deferred():
+            for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
+                parent, child = ctx.Pipe(duplex=False)
+                pipes.append(parent)
+                proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers]), daemon=True)
+                proc.start()
+                procs.append(proc)
+                child.close()
         for i in range(len(times)):
             conn = pipes[i % n_workers]
             try:
