@@ -11,7 +11,7 @@ import numpy as np
 
 from xytable.analysis import identify
 from xytable.cli.common import UsageError
-from xytable.physics.params import Params
+from xytable.physics.params import FrictionParams, Params
 
 LOG_COLUMNS = ("t", "x_x", "x_y", "ref_x", "ref_y")  # s, m: the loop's positions and its commanded ones
 JITTER = 0.01  # of the sample time: a time column printed to the microsecond still reads as one row a sample
@@ -38,8 +38,6 @@ def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None, masses:
     """Where the fit starts: the plateau fit where there are plateaus (loose or not), else the law's defaults."""
     if law != "karnopp" or not points:
         return None
-    from xytable.physics.params import FrictionParams
-
     out = []
     for name in ("x", "y"):
         try:
