@@ -188,3 +188,47 @@ def test_a_signal_while_the_render_workers_start_leaves_none_of_them():
     command's stdout held, so the command never ended (CI caught it once in about forty runs)."""
     proc = subprocess.run([sys.executable, "-c", SIGNAL_IN_START], capture_output=True, text=True, timeout=120)
     assert proc.stdout.split() == ["terminated", "left", "0"], proc.stderr
+
+
+SIGNAL_BETWEEN_FRAMES = """
+import os, sys
+os.environ["MUJOCO_GL"] = "osmesa"
+from xytable.core import interrupts
+from xytable.video import video
+
+real_frames = video.frames
+
+
+class StopsAfterTwoFrames:  # SIGTERM lands in encode's own code, between frames, not inside the generator
+    def __init__(self, *args):
+        self.inner, self.n = real_frames(*args), 0
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        self.n += 1
+        if self.n == 3:
+            raise interrupts.Terminated("terminated by signal 15")
+        return next(self.inner)
+
+    def close(self):
+        self.inner.close()
+
+
+video.frames = StopsAfterTwoFrames
+try:
+    video.make_video(video.VideoSpec(duration_s=4.0, workers=2), sys.argv[1])
+except interrupts.Terminated:
+    print("terminated", os.path.exists(sys.argv[1]))
+"""
+
+
+def test_a_signal_between_frames_ends_the_workers_before_waiting_for_ffmpeg(tmp_path):
+    """Forked after ffmpeg, the workers hold its stdin: they must end before ffmpeg is waited for, or all three wait
+    on each other (a SIGTERM between frames left the command, ffmpeg and both workers asleep)."""
+    out = tmp_path / "clip.mp4"
+    proc = subprocess.run([sys.executable, "-c", SIGNAL_BETWEEN_FRAMES, str(out)], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)  # fmt: skip
+    assert proc.stdout.split() == ["terminated", "False"], proc.stderr
+    assert list(tmp_path.iterdir()) == []

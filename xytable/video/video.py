@@ -143,7 +143,7 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
     n_workers = max(1, min(spec.workers or default_workers(), len(times)))
     ctx = _context(spec.backend)
     shape = (spec.height, spec.width * len(results), 3)
-    pipes, procs = [], []
+    pipes, procs, received = [], [], 0
     try:
         # A signal while a worker forks waits until it is in ``procs``: one raised inside Process.start() left
         # a worker nobody joined, blocked on its pipe with the parent's stdout held, so the command never ended.
@@ -164,13 +164,15 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
             if len(message) != int(np.prod(shape)):
                 raise VideoError(f"rendering failed: {message.decode(errors='replace').strip()}")
             yield np.frombuffer(message, dtype=np.uint8).reshape(shape)
+            received += 1
     finally:
         for c in pipes:  # first, so that a worker still sending (the parent stopped early) gets EPIPE and ends
             c.close()
-        for p in procs:
-            p.join(timeout=5)
+        for p in procs:  # a worker forked after another holds that one's read end too: then only terminate ends it
+            p.join(timeout=5 if received == len(times) else 0.5)
             if p.is_alive():
                 p.terminate()
+                p.join(timeout=5)
 
 
 # ---------------------------------------------------------------- encoding
@@ -201,6 +203,9 @@ def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: f
                     writer.send(np.ascontiguousarray(frame))
                     progress.update(1)
             finally:
+                # The render workers end first: forked after ffmpeg, they hold its stdin, which must reach EOF
+                # before close() stops waiting for ffmpeg (a SIGTERM here once left all three waiting).
+                getattr(frame_iter, "close", lambda: None)()
                 writer.close()  # ffmpeg has finished with the file before it is renamed or removed
         else:
             from PIL import Image
