@@ -25,7 +25,7 @@ from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
 from xytable.sim.circular_test import simulate
-from xytable.sim.laws import uses_nominal
+from xytable.sim.laws import nominal_for
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
 
@@ -107,7 +107,7 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     return {
         name: simulate(compensator=name, radius_m=radius, feed_m_s=feed, weights=weights if name == "nn" else None,
                        params=plant.params, friction=plant.friction, variation=plant.variation,
-                       nominal_friction=nominal if uses_nominal(name) else None)
+                       nominal_friction=nominal_for(name, nominal))
         for name in names
     }  # fmt: skip
 

@@ -57,10 +57,7 @@ def fit_logged(path_obj: Any, x_log: np.ndarray, params: Params, law: str, start
     from xytable.sim.fit_loop import fit_loop
 
     decimate = max(1, math.ceil(len(x_log) / DECIMATE_SAMPLES))
-    try:
-        return fit_loop(path_obj, x_log, params=params, law=law, start=start, decimate=decimate)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return fit_loop(path_obj, x_log, params=params, law=law, start=start, decimate=decimate)
 
 
 def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: float,

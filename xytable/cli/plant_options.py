@@ -135,20 +135,22 @@ def gains_from(args: argparse.Namespace) -> Params:
     return Params(controller=x, controller_y=None if y == x else y)
 
 
-def given_plant_options(args: argparse.Namespace) -> list[str]:
-    """The plant and servo options set to something other than their defaults, as --option names."""
+def _given(args: argparse.Namespace, add: Any) -> list[str]:
+    """The options ``add`` registers that ``args`` sets to something other than their defaults, as --names."""
     p = argparse.ArgumentParser(add_help=False)
-    add_plant_options(p)
+    add(p)
     defaults = vars(p.parse_args([]))
     return [f"--{k.replace('_', '-')}" for k, v in defaults.items() if getattr(args, k, v) != v]
+
+
+def given_plant_options(args: argparse.Namespace) -> list[str]:
+    """The plant and servo options set to something other than their defaults, as --option names."""
+    return _given(args, add_plant_options)
 
 
 def given_servo_options(args: argparse.Namespace) -> list[str]:
     """The servo options (gains, sensors, feedforward) set to something other than their defaults."""
-    p = argparse.ArgumentParser(add_help=False)
-    add_servo_options(p)
-    defaults = vars(p.parse_args([]))
-    return [f"--{k.replace('_', '-')}" for k, v in defaults.items() if getattr(args, k, v) != v]
+    return _given(args, add_servo_options)
 
 
 def plant_from(args: argparse.Namespace) -> Plant:

@@ -39,6 +39,7 @@ class Logged(Path):
             raise ValueError(f"a logged reference velocity is (n, 2) finite, like its positions {x.shape}")
         object.__setattr__(self, "x_m", x)
         object.__setattr__(self, "v_m_s", v)
+        object.__setattr__(self, "_a_m_s2", np.gradient(v, self.sample_s, axis=0))  # once: streams sample in chunks
 
     @property
     def period_s(self) -> float:
@@ -47,8 +48,7 @@ class Logged(Path):
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The logged rows at the sample times ``t`` (the last row held after the log ends)."""
         k = np.clip(np.rint(np.asarray(t, dtype=float) / self.sample_s).astype(int), 0, len(self.x_m) - 1)
-        a = np.gradient(self.v_m_s, self.sample_s, axis=0)  # type: ignore[arg-type]
-        return self.x_m[k], self.v_m_s[k], a[k]  # type: ignore[index]
+        return self.x_m[k], self.v_m_s[k], self._a_m_s2[k]  # type: ignore[index]
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "samples": len(self.x_m), "sample_s": self.sample_s}

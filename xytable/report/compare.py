@@ -19,7 +19,7 @@ from xytable.batch import RunSpec, run_batch
 from xytable.paths import Path, make_path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
-from xytable.sim.laws import uses_nominal
+from xytable.sim.laws import nominal_for
 from xytable.sim.run import RunResult
 
 ORACLES = ("model",)  # compensators that know the plant's own friction
@@ -63,24 +63,20 @@ def is_oracle(name: str, nominal: Any = None) -> bool:
     return nominal is None and any(part in ORACLES for part in name.split("+"))
 
 
-def _nominal_for(name: str, nominal: Any) -> Any:
-    return nominal if uses_nominal(name) else None
-
-
 def specs(compensators: Sequence[str], s: Setting) -> list[RunSpec]:
     """One run per compensator, then the floor: ``none`` on the frictionless plant."""
     params = s.run_params()
     common = {"path": s.path, "params": params, "duration_s": s.duration_s, "engine": s.engine,
               "path_params": dict(s.path_params)}  # fmt: skip
     out = [RunSpec(compensator=c, friction=s.friction, variation=s.variation,
-                   nominal_friction=_nominal_for(c, s.nominal_friction), **common) for c in compensators]  # fmt: skip
+                   nominal_friction=nominal_for(c, s.nominal_friction), **common) for c in compensators]  # fmt: skip
     out.append(RunSpec(compensator="none", friction="frictionless", **common))
     return out
 
 
 def row_of(name: str, result: RunResult, nominal: Any = None) -> dict[str, Any]:
     m = result.metrics
-    row: dict[str, Any] = {"compensator": name, "oracle": is_oracle(name, _nominal_for(name, nominal))}
+    row: dict[str, Any] = {"compensator": name, "oracle": is_oracle(name, nominal_for(name, nominal))}
     for key, metric in COLUMNS.items():
         value = m.get(metric)
         row[key] = None if value is None else float(value)

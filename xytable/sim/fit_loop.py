@@ -191,7 +191,7 @@ def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r
         raise ValueError(f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
                          f"two steps differs by {rough:.0%}): discrete events, the quantizers' codes or the stops in "
                          "the stick band, set what the log shows, so a simulation-error fit cannot determine the "
-                         "law; a log with fewer stops (a circle) or finer sensors can")  # fmt: skip
+                         "law; an encoder's log that keeps moving (a circle, not slow plateaus) can")  # fmt: skip
     values = _params(theta, template, law)
     cov_theta = _covariance(jf, r, k)
     names = [name for name, _ in UNKNOWNS[law]]

@@ -112,6 +112,11 @@ def uses_nominal(name: str) -> bool:
     return bool({part.strip() for part in name.split("+")} & set(NOMINAL_USERS))
 
 
+def nominal_for(name: str, nominal: Any) -> Any:
+    """The nominal friction for the compensator ``name`` of a comparison: ``nominal`` if it takes one, else None."""
+    return nominal if uses_nominal(name) else None
+
+
 def _nominal(nominal: Any, compensator: PerAxis) -> tuple[Any, Any]:
     if nominal is None:
         return None, None
