@@ -1,37 +1,44 @@
-"""Friction feedforward: the slip law on the velocity the axis will have, predicted from the reference.
+"""Friction feedforward: the slip law on the velocity the axis will have, predicted through the loop.
 
 The paper's compensators read the measured velocity, which the 1 cm/s
 converter holds at 0 around every reversal, so they cannot know the
-direction of motion when it matters.  The reference knows it.  But the
-axis lags its reference through the position loop, so the reference
-velocity reverses before the axis does; this law passes it through the
-closed position loop's model, Kp / (s + Kp) (the velocity loop taken as
-fast), and evaluates the slip law (Eqs. 4-6, nominal parameters) there:
-
-    v_lag[k] = v_lag[k-1] + (1 - exp(-Kp T)) (v_ref[k] - v_lag[k-1])
-    v_pred = kff v_ref + (1 - kff) v_lag,   u_c = F_slip(v_pred)
-
-so its sign changes when the axis actually reverses (with the servo's
-velocity feedforward kff the loop is (Kp + kff s) / (s + Kp)).  By name,
-``Kp``, ``kff`` and ``T`` are the run's servo's.
+direction of motion when it matters.  The reference knows it.  But the axis
+lags its reference through the servo, so the reference velocity reverses
+before the axis does.  This law runs a model of the sampled loop on the
+reference (:mod:`xytable.control.loop_model`) and evaluates the slip law
+(Eqs. 4-6, nominal parameters) at the model's velocity, whose sign changes
+when the loop, not the reference, reverses.  By name, the model is the run's
+servo and axis mass.
 
 ``feedforward-adaptive`` also learns the friction's level, which the
 nominal curve gets wrong on a warm or worn table: feedback-error learning
 (Kawato) takes the feedback force u_r as the error of the feedforward and
-moves the curve's scale theta along its gradient, d theta/dt = rate (u_r/Fs)
-(F_slip/Fs).  Over a steady circle the inertial part of u_r is uncorrelated
-with the friction's sign, so what theta learns is the level.
+moves the curve's scale theta along its gradient.  u_r also carries the
+inertial force, and the model knows it (its own command), so it is taken
+out first:
+
+    d theta/dt = rate ((u_r - M a_model) / Fs) (F_slip(v_model) / Fs).
+
+Left in, it averages out over a revolution only if the curve's velocity is
+the axis' own (the integral of M dv/dt F(v) over a periodic orbit is that of
+d Phi(v), Phi' = F), and within a revolution it swings theta by about
+rate M dv F / Fs^2; clipped at 0 on a frictionless plant the swing left
+theta at 0.19 (X) and 0.36 (Y) (measured), and the earlier first-order
+predictor's phase error left 0.35 and 0.54.  theta is kept in [0, 2]: what
+the law adds is bounded by twice the nominal friction.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
-from xytable.core.law import CompensatorLaw, Words
-from xytable.core.signals import U_R_PREV, V_REF
+from xytable.control import loop_model
+from xytable.control.loop_model import LoopModel, inertial_force
+from xytable.control.loop_model import advance as advance_loop
+from xytable.core.law import CompensatorLaw, Words, check_number
+from xytable.core.signals import U_R_PREV, V_REF, X_REF
 from xytable.physics.karnopp import slip_force
 from xytable.physics.params import FrictionParams
 
@@ -40,82 +47,78 @@ N_FRICTION = len(dataclasses.fields(FrictionParams))
 
 @dataclass(frozen=True)
 class FeedforwardParams:
-    """The friction curve fed forward (nominal Table 1) and the position loop it predicts through."""
+    """The friction curve fed forward (nominal Table 1) and the servo loop it predicts through."""
 
     friction: FrictionParams = dataclasses.field(default_factory=FrictionParams)
-    kp_per_s: float = 6.0
-    sample_s: float = 250e-6
-    velocity_ff: float = 0.0  # the servo's: with it the loop is (Kp + kff s) / (s + Kp)
+    loop: LoopModel = dataclasses.field(default_factory=LoopModel)  # by name, the run's
     # Feedback-error learning of the friction's level (0: off): the scale theta on the curve follows
-    # d theta/dt = rate (u_r / Fs) (F_slip(v_pred) / Fs), kept in [0.2, 3].
+    # d theta/dt = rate ((u_r - M a_model) / Fs) (F_slip(v_model) / Fs), kept in [THETA_MIN, THETA_MAX].
     adapt_rate_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.friction, FrictionParams):
             raise TypeError(f"FeedforwardParams.friction must be a FrictionParams, got {self.friction!r}")
-        if isinstance(self.velocity_ff, bool) or not 0.0 <= self.velocity_ff <= 1.0:
-            raise ValueError(f"FeedforwardParams.velocity_ff must be in 0..1, got {self.velocity_ff!r}")
-        for name in ("kp_per_s", "sample_s", "adapt_rate_per_s"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"FeedforwardParams.{name} must be a finite number >= 0, got {value!r}")
-            if value == 0 and name != "adapt_rate_per_s":
-                raise ValueError(f"FeedforwardParams.{name} must be positive, got {value!r}")
+        if not isinstance(self.loop, LoopModel):
+            raise TypeError(f"FeedforwardParams.loop must be a LoopModel, got {self.loop!r}")
+        check_number("FeedforwardParams", "adapt_rate_per_s", self.adapt_rate_per_s, positive=True)
+
+
+# After the slip law's words: the loop model's, then the learning step.  State: the model's, then theta and
+# the last curve (N).
+LOOP_AT, ADAPT = N_FRICTION, N_FRICTION + len(loop_model.WORDS)
+MODEL_AT, THETA, LAST = 0, len(loop_model.STATE), len(loop_model.STATE) + 1
+THETA_MIN, THETA_MAX = 0.0, 2.0
 
 
 def pack(p: FeedforwardParams) -> list[float]:
-    """The slip law's words first (so :func:`slip_force` reads them at ``p``), then the predictor's gain."""
+    """The slip law's words first (so :func:`slip_force` reads them at ``p``), then the loop model's."""
     friction = [float(getattr(p.friction, f.name)) for f in dataclasses.fields(FrictionParams)]
     fs = p.friction.static_pos_n
-    lag = 1.0 - math.exp(-p.kp_per_s * p.sample_s)
-    return [*friction, lag, p.adapt_rate_per_s * p.sample_s / (fs * fs), float(p.velocity_ff)]
-
-
-# After the slip law's words: the predictor's coefficient, the learning step, the servo's velocity feedforward.
-GAIN, ADAPT, KFF = N_FRICTION, N_FRICTION + 1, N_FRICTION + 2
-V_LAG, THETA, LAST = 0, 1, 2  # state: the lagged reference velocity (m/s), the level's scale, the last curve (N)
-THETA_MIN, THETA_MAX = 0.2, 3.0
+    return [*friction, *p.loop.words(), p.adapt_rate_per_s * p.loop.sample_s / (fs * fs)]
 
 
 def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
-    """Kernel: advance the predicted velocity one sample and return the (scaled) slip law there (N)."""
+    """Kernel: the (scaled) slip law at the loop model's velocity (N)."""
     theta = ctx[s + THETA]
-    if ctx[p + ADAPT] != 0.0:  # u_r of the last sample, against the curve it was computed with
-        theta += ctx[p + ADAPT] * ctx[sig + U_R_PREV] * ctx[s + LAST]
+    if ctx[p + ADAPT] != 0.0:  # u_r of the last sample less its inertial part, against that sample's curve
+        residual = ctx[sig + U_R_PREV] - inertial_force(ctx, p + LOOP_AT, s + MODEL_AT)
+        theta += ctx[p + ADAPT] * residual * ctx[s + LAST]
         theta = THETA_MIN if theta < THETA_MIN else THETA_MAX if theta > THETA_MAX else theta
         ctx[s + THETA] = theta
-    v_ref = ctx[sig + V_REF]
-    lagged = ctx[s + V_LAG] + ctx[p + GAIN] * (v_ref - ctx[s + V_LAG])
-    ctx[s + V_LAG] = lagged
-    kff = ctx[p + KFF]
-    curve = slip_force(ctx, p, lagged if kff == 0.0 else kff * v_ref + (1.0 - kff) * lagged)
+    v = advance_loop(ctx, p + LOOP_AT, s + MODEL_AT, ctx[sig + X_REF], ctx[sig + V_REF])
+    curve = slip_force(ctx, p, v)
     ctx[s + LAST] = curve
     return theta * curve
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    """By name: the prediction runs through the run's own position loop, on the run's nominal friction if
-    it has one (an identified law)."""
-    c = run.servo
+    """By name: the prediction runs through the run's own servo loop, on the run's nominal friction if it has
+    one (an identified law)."""
     nominal = {} if run.nominal_friction is None else {"friction": run.nominal_friction}
-    return law.with_params(kp_per_s=c.kp_per_s, sample_s=c.sample_s, velocity_ff=c.velocity_ff, **nominal)  # type: ignore[return-value]
+    return law.with_params(loop=LoopModel.of_run(run), **nominal)  # type: ignore[return-value]
+
+
+def _initial_state(_p: FeedforwardParams) -> list[float]:
+    state = [0.0] * (LAST + 1)
+    state[THETA] = 1.0
+    return state
 
 
 FEEDFORWARD = CompensatorLaw(
     name="feedforward",
     kernel=feedforward_compensation,
     params=FeedforwardParams(),
-    doc="the nominal slip law on the reference velocity passed through the position loop's model",
+    doc="the nominal slip law at the velocity a model of the servo loop predicts from the reference",
     pack=pack,
-    state_size=lambda _p: 3,
-    initial_state=lambda _p: [0.0, 1.0, 0.0],
-    reads=("v_ref", "u_r_prev"),
+    state_size=lambda _p: LAST + 1,
+    initial_state=_initial_state,
+    reads=("x_ref", "v_ref", "u_r_prev"),
     for_run=for_run,
 )
 
 FEEDFORWARD_ADAPTIVE = dataclasses.replace(
     FEEDFORWARD,
     name="feedforward-adaptive",
-    params=FeedforwardParams(adapt_rate_per_s=0.5),
+    params=FeedforwardParams(adapt_rate_per_s=2.0),
     doc="feedforward whose friction level is learnt from the feedback u_r (feedback-error learning, 0.5/s)",
 )

@@ -2,10 +2,11 @@
 
 Feedback-error learning (Kawato; Gomi and Kawato): the feedback controller's
 output u_r is what the feedforward network failed to supply, so it is the
-network's error signal.  Less, here, the force the nominal mass needs for
-the acceleration the axis is predicted to have: on a 0.5 Hz circle that is
-17 N against Fs = 3.8 N, and the network would otherwise spend itself on
-inertia.  Every sample, with e = (u_r - M a_pred) / output_scale of the
+network's error signal.  Less, here, its inertial part, the force a model of
+the loop commands on the reference (:mod:`xytable.control.loop_model`): on a
+0.5 Hz circle that is 17 N against Fs = 3.8 N, and the network would
+otherwise spend itself on inertia.  Every sample, with
+e = (u_r - M a_model) / output_scale of the
 previous sample, clipped to +-1.5 (a start-up transient must not teach it),
 and the network's gradient at the inputs it had then,
 
@@ -17,19 +18,39 @@ offline weights (``initial``) or from scratch: output layer at zero, so
 u_c = 0 at first, and the hidden layer at a small seeded draw that breaks
 the symmetry between its units.  Every ``log_every_samples`` the weights
 are copied into a log in the law's state (:func:`weight_log`).
+
+What it adds is clipped to +-``max_output_n``, twice the nominal static
+friction: a network that has learnt the quantized velocity's chatter
+otherwise drives the amplifier into a limit cycle of saturation (measured
+with the paper's sensors on six of eight slow circles, feeds 0.03-0.13 m/s,
+within 0.7-13 s).  Within that bound the loop stays linear and stable, so
+the network cannot break it, whatever it learns.
+
+A velocity code coarser than the input scale cannot show the network
+friction's step at v = 0, and its teacher u_r then carries the loop's own
+reaction to the code (M Kv times its error), which the network learns as
+negative damping.  There it learns nothing and adds nothing
+(``velocity_code_m_s``, by name the run's sensors'): with the paper's 1 cm/s
+code, learning made G 1.4-3.2 times none's on eight slow circles, within
+the bound (measured).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from xytable.control import loop_model
+from xytable.control.learning import learner_bound_n
+from xytable.control.loop_model import LoopModel, inertial_force
+from xytable.control.loop_model import advance as advance_loop
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import Block, CompensatorLaw, Words, check_number
-from xytable.core.signals import A_REF, U_R_PREV, V_MEAS
+from xytable.core.signals import U_R_PREV, V_MEAS, V_REF, X_REF
 
 N_IN, N_HID = 5, 5
 TEACH_MAX = 1.5  # the teacher's bound, in output scales (5.7 N)
@@ -54,20 +75,22 @@ class NNOnlineParams:
     seed: int = 0
     log_every_samples: int = 4000  # 1 s at 250 us
     log_capacity: int = 120
-    # The teacher is u_r less the force the axis' nominal mass needs for the acceleration it will have
-    # (the reference's, through the position loop Kp / (s + Kp)): friction is what the network should learn,
-    # not inertia.  By name these are the run's axis mass and servo; mass 0 teaches with u_r alone.
-    mass_kg: float = 0.0
-    kp_per_s: float = 6.0
-    sample_s: float = 250e-6
+    # The teacher is u_r less its inertial part, the force a model of the loop commands on the reference
+    # (xytable.control.loop_model): friction is what the network should learn, not inertia.  By name the
+    # model is the run's servo and axis; its mass 0 (a law given as an object) teaches with u_r alone.
+    loop: LoopModel = dataclasses.field(default_factory=lambda: LoopModel(mass_kg=0.0))
+    max_output_n: float = 7.6  # what it may add: 2 Fs of Table 1 (by name, of the run's nominal friction)
+    velocity_code_m_s: float = 0.0  # the velocity step it reads (by name, the run's sensors'); coarser than
+    # input_scale_m_s, it cannot learn and adds nothing
 
     def __post_init__(self) -> None:
         for name in ("learning_rate", "weight_bound", "input_scale_m_s", "output_scale_n"):
             check_number("NNOnlineParams", name, getattr(self, name), positive=True, allow_zero=False)
         check_number("NNOnlineParams", "leakage", self.leakage, positive=True)
-        check_number("NNOnlineParams", "mass_kg", self.mass_kg, positive=True)
-        for name in ("kp_per_s", "sample_s"):
-            check_number("NNOnlineParams", name, getattr(self, name), positive=True, allow_zero=False)
+        check_number("NNOnlineParams", "velocity_code_m_s", self.velocity_code_m_s, positive=True)
+        check_number("NNOnlineParams", "max_output_n", self.max_output_n, positive=True, allow_zero=False)
+        if not isinstance(self.loop, LoopModel):
+            raise TypeError(f"NNOnlineParams.loop must be a LoopModel, got {self.loop!r}")
         if self.learning_rate > 0.1:
             raise ValueError(f"NNOnlineParams.learning_rate must be at most 0.1 per sample, got {self.learning_rate}")
         for name in ("seed", "log_every_samples", "log_capacity"):
@@ -78,19 +101,26 @@ class NNOnlineParams:
             raise ValueError(f"nn-online is the 5-5-1 network; the initial weights are {self.initial.sizes}")
 
 
-WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "log_every", "log_capacity", "mass", "lag")
-ETA, DECAY, BOUND, INV_IN, OUT_SCALE, LOG_EVERY, LOG_CAPACITY, MASS, LAG = WORDS
-# State: the weights, the window and hidden row of the last evaluation, then the weight log.
-STATE = Block("weights", "window", "hidden", "count", "logged", "a_pred", "log")
+WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "log_every", "log_capacity", "max_out")
+ETA, DECAY, BOUND, INV_IN, OUT_SCALE, LOG_EVERY, LOG_CAPACITY, MAX_OUT = WORDS
+LOOP_AT = len(WORDS)  # then the loop model's words
+# State: the weights, the window and hidden row of the last evaluation, the loop model's, then the weight log.
+STATE = Block("weights", "window", "hidden", "count", "logged", "model", "log")
 WEIGHTS, WINDOW, HIDDEN = 0, N_W, N_W + N_IN
-COUNT, LOGGED, A_PRED, LOG = (N_W + N_IN + N_HID + i for i in range(4))
+COUNT, LOGGED, MODEL_AT = (N_W + N_IN + N_HID + i for i in range(3))
+LOG = MODEL_AT + len(loop_model.STATE)
+
+
+def blind(p: NNOnlineParams) -> bool:
+    """Whether the velocity it reads is too coarse to learn from: then it learns nothing and adds nothing."""
+    return p.velocity_code_m_s > p.input_scale_m_s
 
 
 def pack(p: NNOnlineParams) -> list[float]:
-    eta = p.learning_rate
+    eta = 0.0 if blind(p) else p.learning_rate
     return [eta, 1.0 - eta * p.leakage, p.weight_bound, 1.0 / p.input_scale_m_s, p.output_scale_n,
-            float(p.log_every_samples), float(p.log_capacity), p.mass_kg,
-            1.0 - math.exp(-p.kp_per_s * p.sample_s)]  # fmt: skip
+            float(p.log_every_samples), float(p.log_capacity), 0.0 if blind(p) else p.max_output_n,
+            *p.loop.words()]  # fmt: skip
 
 
 def initial_weights(p: NNOnlineParams) -> list[float]:
@@ -152,11 +182,11 @@ def forward(ctx: Words, s: int) -> float:
 def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     """Kernel: learn from the last sample's u_r, log the weights when due, shift the window, evaluate (N)."""
     count = ctx[s + COUNT]
-    if count > 0.0:  # the teacher: last sample's u_r less the inertia of last sample's predicted acceleration
-        e = (ctx[sig + U_R_PREV] - ctx[p + MASS] * ctx[s + A_PRED]) / ctx[p + OUT_SCALE]
+    if count > 0.0:  # the teacher: last sample's u_r less the inertial force the loop model commanded then
+        e = (ctx[sig + U_R_PREV] - inertial_force(ctx, p + LOOP_AT, s + MODEL_AT)) / ctx[p + OUT_SCALE]
         # clipped to the friction's own size: a start-up transient must not teach the network its forces
         learn(ctx, p, s, TEACH_MAX if e > TEACH_MAX else -TEACH_MAX if e < -TEACH_MAX else e)
-    ctx[s + A_PRED] += ctx[p + LAG] * (ctx[sig + A_REF] - ctx[s + A_PRED])
+    advance_loop(ctx, p + LOOP_AT, s + MODEL_AT, ctx[sig + X_REF], ctx[sig + V_REF])
     every = ctx[p + LOG_EVERY]
     if count - every * ((count / every) // 1.0) == 0.0 and ctx[s + LOGGED] < ctx[p + LOG_CAPACITY]:
         at = s + LOG + int(ctx[s + LOGGED]) * N_W
@@ -167,7 +197,7 @@ def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     for i in range(N_IN - 1, 0, -1):
         ctx[s + WINDOW + i] = ctx[s + WINDOW + i - 1]
     ctx[s + WINDOW] = ctx[sig + V_MEAS] * ctx[p + INV_IN]
-    return ctx[p + OUT_SCALE] * forward(ctx, s)
+    return _clip(ctx[p + OUT_SCALE] * forward(ctx, s), ctx[p + MAX_OUT])
 
 
 def weight_log(state: Any, params: NNOnlineParams) -> np.ndarray:
@@ -178,8 +208,10 @@ def weight_log(state: Any, params: NNOnlineParams) -> np.ndarray:
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    """By name: the axis' nominal mass and its servo, for the teacher's inertia."""
-    return law.with_params(mass_kg=run.mass_kg, kp_per_s=run.servo.kp_per_s, sample_s=run.servo.sample_s)  # type: ignore[return-value]
+    """By name: the axis' nominal mass and its servo, for the teacher's inertia; the bound on what it adds from
+    the run's nominal friction (Table 1's unless identified)."""
+    return law.with_params(loop=LoopModel.of_run(run), max_output_n=learner_bound_n(run),  # type: ignore[return-value]
+                           velocity_code_m_s=run.servo.velocity_code_m_s(run.params.table.screw_lead_m))  # fmt: skip
 
 
 NN_ONLINE = CompensatorLaw(
@@ -190,6 +222,6 @@ NN_ONLINE = CompensatorLaw(
     pack=pack,
     state_size=state_size,
     initial_state=initial_state,
-    reads=("v_meas", "u_r_prev", "a_ref"),
+    reads=("v_meas", "u_r_prev", "x_ref", "v_ref"),
     for_run=for_run,
 )

@@ -6,16 +6,22 @@ samples back is corrected through a Q-filter by the error now:
 
     u[k - lead] <- q (u[k - lead] + gain e_f[k]),   u_c[k] = u[k mod N]
 
-with e_f the feedback force u_r, low-passed at ``cutoff_hz``: the position
-error as the servo has already turned it into force.  Learning from the
+with e_f the feedback force u_r less its inertial part (the force a model of
+the loop commands on the reference, :mod:`xytable.control.loop_model`),
+low-passed at ``cutoff_hz``: the position error as the servo has already
+turned it into force, less what the mass needs, so that what the buffer
+learns is friction.  Learning from the
 position error itself was tried first and diverges here (G 309 -> 1159 um
 over 15 revolutions at k_r = 400 N/m): the PI velocity loop rejects a
 steady force, so from force to position error the loop turns the phase by
 up to 90 degrees and no single lead fits the whole period.  In the force
 domain the loop passes u_c to -u_r with little phase at the period's
 harmonics, so the update converges.  q < 1 forgets what the quantized
-sensors' noise would otherwise pile up in the buffer.  A path without a
-period is refused; by name, the period is the run's path's.
+sensors' noise would otherwise pile up in the buffer.  Each slot is kept
+within +-``max_n``, twice the nominal static friction
+(:mod:`xytable.control.learning`): with q = 0.98 an unbounded slot can
+reach gain / (1 - q) = 10 times u_r.  A path without a period is refused;
+by name, the period is the run's path's.
 """
 
 from __future__ import annotations
@@ -25,8 +31,12 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from xytable.control import loop_model
+from xytable.control.learning import learner_bound_n
+from xytable.control.loop_model import LoopModel, inertial_force
+from xytable.control.loop_model import advance as advance_loop
 from xytable.core.law import Block, CompensatorLaw, Words, check_number
-from xytable.core.signals import U_R_PREV, K
+from xytable.core.signals import U_R_PREV, V_REF, X_REF, K
 
 MAX_PERIOD_SAMPLES = 1 << 20  # 262 s at 250 us: the buffer's bound
 
@@ -39,9 +49,13 @@ class RepetitiveParams:
     q: float = 0.98
     cutoff_hz: float = 20.0
     sample_s: float = 250e-6
+    max_n: float = 7.6  # each slot's bound: 2 Fs of Table 1 (by name, of the run's nominal friction)
+    loop: LoopModel = dataclasses.field(default_factory=LoopModel)  # whose command is the inertia (by name, the run's)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
+            if f.name == "loop":
+                continue
             check_number(
                 "RepetitiveParams", f.name, getattr(self, f.name), positive=True, allow_zero=f.name == "lead_s"
             )
@@ -54,26 +68,32 @@ class RepetitiveParams:
             raise ValueError(f"RepetitiveParams.lead_s ({self.lead_s}) must be shorter than the period")
 
 
-WORDS = Block("n", "gain", "lead", "q", "alpha")
-N, GAIN, LEAD, Q, ALPHA = WORDS
-E_FILT, BUFFER = 0, 1  # state: the filtered error, then the period's buffer
+WORDS = Block("n", "gain", "lead", "q", "alpha", "max")  # then the loop model's
+N, GAIN, LEAD, Q, ALPHA, MAX = WORDS
+LOOP_AT = len(WORDS)
+# State: the filtered error, the loop model's, then the period's buffer.
+E_FILT, MODEL_AT, BUFFER = 0, 1, 1 + len(loop_model.STATE)
 
 
 def pack(p: RepetitiveParams) -> list[float]:
     return [float(round(p.period_s / p.sample_s)), p.gain, float(round(p.lead_s / p.sample_s)), p.q,
-            1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s)]  # fmt: skip
+            1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s), p.max_n, *p.loop.words()]  # fmt: skip
 
 
 def repetitive_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     """Kernel: correct the slot ``lead`` back by the filtered error, then return this phase's u_c (N)."""
     n = ctx[p + N]
     k = ctx[sig + K]
-    e = ctx[s + E_FILT] + ctx[p + ALPHA] * (ctx[sig + U_R_PREV] - ctx[s + E_FILT])
+    friction = ctx[sig + U_R_PREV] - inertial_force(ctx, p + LOOP_AT, s + MODEL_AT)
+    advance_loop(ctx, p + LOOP_AT, s + MODEL_AT, ctx[sig + X_REF], ctx[sig + V_REF])
+    e = ctx[s + E_FILT] + ctx[p + ALPHA] * (friction - ctx[s + E_FILT])
     ctx[s + E_FILT] = e
     back = k - ctx[p + LEAD]
     if back >= 0.0:
         j = s + BUFFER + int(back - n * ((back / n) // 1.0))
-        ctx[j] = ctx[p + Q] * (ctx[j] + ctx[p + GAIN] * e)
+        u = ctx[p + Q] * (ctx[j] + ctx[p + GAIN] * e)
+        bound = ctx[p + MAX]
+        ctx[j] = bound if u > bound else -bound if u < -bound else u
     return ctx[s + BUFFER + int(k - n * ((k / n) // 1.0))]
 
 
@@ -85,7 +105,8 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
         period = math.nan
     if not math.isfinite(period) or period <= 0:
         raise ValueError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
-    return law.with_params(period_s=period, sample_s=run.servo.sample_s)  # type: ignore[return-value]
+    return law.with_params(period_s=period, sample_s=run.servo.sample_s, max_n=learner_bound_n(run),  # type: ignore[return-value]
+                           loop=LoopModel.of_run(run))  # fmt: skip
 
 
 REPETITIVE = CompensatorLaw(
@@ -94,7 +115,7 @@ REPETITIVE = CompensatorLaw(
     params=RepetitiveParams(),
     doc="repetitive control: u_c by phase, learnt from the last period's error (periodic paths only)",
     pack=pack,
-    state_size=lambda p: 1 + round(p.period_s / p.sample_s),
-    reads=("u_r_prev", "k"),
+    state_size=lambda p: BUFFER + round(p.period_s / p.sample_s),
+    reads=("u_r_prev", "k", "x_ref", "v_ref"),
     for_run=for_run,
 )

@@ -2,17 +2,25 @@
 
 When an axis reverses, the friction jumps from one side to the other while
 the axis is momentarily stuck; the integrator needs tens of ms to follow,
-which is the quadrant glitch.  The axis reverses 1/Kp (167 ms) after its
-reference does, so the reversal is taken where the reference velocity,
-passed through the position loop Kp / (s + Kp), changes sign.  There this
-law adds, in the new direction, A exp(-t / T), with A = amplitude +
-accel_gain |a_ref| (a harder reversal, a bigger pulse).
+which is the quadrant glitch.  The axis reverses well after its reference
+does, so the reversal is taken where the velocity of a model of the loop
+run on the reference (:mod:`xytable.control.loop_model`) changes sign.
+There this law adds, in the new direction, A exp(-t / T), with
+A = amplitude + accel_gain |a_ref| (a harder reversal, a bigger pulse).
 
-``reversal-pulse-learn`` adapts A from what the feedback still had to do:
-over ``window_s`` after each reversal it averages u_r less the force the
-nominal mass needs for the predicted acceleration, in the direction of
-motion (the friction the pulse left to the integrator), and adds
-``learn_gain`` times it to A, within [0, 3 Fs].  The axis' own lag is no
+``reversal-pulse-learn`` adapts A from how far the axis fell behind: over
+``window_s`` after each reversal it averages the lag of the measured
+position behind the model's, in the direction of motion (the glitch itself,
+since the model is the loop without friction), and adds ``learn_gain`` (N/m)
+times it to A, within [0, 2 Fs] (:mod:`xytable.control.learning`).  It
+first learnt from the feedback force u_r less its inertial part, as
+feedback-error learning does; but after a reversal u_r holds the sliding
+friction, which a decaying pulse cannot remove, and that drove A to its
+bound on every circle, with friction or without (measured).  The lag it
+learns from is 50-200 µm, so a position code coarser than
+:data:`LEARNABLE_CODE_M` cannot show it: there (the paper's 0.25 mm) it
+keeps its starting amplitude, since learning from the code made G 1.23
+times none's on 0.02 m at 0.1 m/s (measured).  The axis' own lag is no
 guide: the quantized loop leaves a glitch of its own that no pulse removes.
 """
 
@@ -23,8 +31,12 @@ from dataclasses import dataclass
 from math import exp
 from typing import Any
 
+from xytable.control import loop_model
+from xytable.control.learning import learner_bound_n
+from xytable.control.loop_model import LoopModel, model_position
+from xytable.control.loop_model import advance as advance_loop
 from xytable.core.law import Block, CompensatorLaw, Words, check_number
-from xytable.core.signals import A_REF, U_R_PREV, V_REF
+from xytable.core.signals import A_REF, V_REF, X_MEAS, X_REF
 
 
 @dataclass(frozen=True)
@@ -32,53 +44,58 @@ class PulseParams:
     amplitude_n: float = 3.8  # Fs: the friction's jump is Fs + Fc, the integrator carries part of it
     tau_s: float = 0.03
     accel_gain_n_s2_per_m: float = 0.0
-    learn_gain: float = 0.0  # 0: fixed amplitude
+    learn_gain: float = 0.0  # N of amplitude per m of mean lag over the window; 0: fixed amplitude
     window_s: float = 0.1
-    max_amplitude_n: float = 11.4  # 3 Fs
-    kp_per_s: float = 6.0
-    sample_s: float = 250e-6
-    mass_kg: float = 16.916142205535994  # by name, the axis' own
+    max_amplitude_n: float = 7.6  # 2 Fs of Table 1 (by name, of the run's nominal friction)
+    position_code_m: float = 0.0  # the position step it reads (by name, the run's sensors'); coarser than
+    # LEARNABLE_CODE_M, it does not learn
+    loop: LoopModel = dataclasses.field(default_factory=LoopModel)  # by name, the run's servo and axis
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            zero_ok = f.name in ("accel_gain_n_s2_per_m", "learn_gain", "amplitude_n")
+            if f.name == "loop":
+                continue
+            zero_ok = f.name in ("accel_gain_n_s2_per_m", "learn_gain", "amplitude_n", "position_code_m")
             check_number("PulseParams", f.name, getattr(self, f.name), positive=True, allow_zero=zero_ok)
 
 
-WORDS = Block("amplitude", "decay", "accel_gain", "learn_gain", "window", "max_amplitude", "mass", "lag")
-AMP, DECAY, ACCEL, LEARN, WINDOW, MAX_AMP, MASS, LAG = WORDS
-STATE = Block("direction", "pulse", "since", "residual_sum", "learned", "v_pred", "a_pred")
-DIRECTION, PULSE, SINCE, RESIDUAL, LEARNED, V_PRED, A_PRED = STATE
+LEARN_GAIN_N_PER_M = 2e4  # 2 N more amplitude per 100 um of mean lag over the window
+LEARNABLE_CODE_M = 10e-6  # a tenth of the smallest glitch it learns from: a coarser position code hides it
+
+WORDS = Block("amplitude", "decay", "accel_gain", "learn_gain", "window", "max_amplitude")  # then the model's
+AMP, DECAY, ACCEL, LEARN, WINDOW, MAX_AMP = WORDS
+LOOP_AT = len(WORDS)
+STATE = Block("direction", "pulse", "since", "lag_sum", "learned")  # then the loop model's
+DIRECTION, PULSE, SINCE, LAG_SUM, LEARNED = STATE
+MODEL_AT = len(STATE)
 
 
 def pack(p: PulseParams) -> list[float]:
-    return [p.amplitude_n, exp(-p.sample_s / p.tau_s), p.accel_gain_n_s2_per_m, p.learn_gain,
-            round(p.window_s / p.sample_s), p.max_amplitude_n, p.mass_kg,
-            1.0 - exp(-p.kp_per_s * p.sample_s)]  # fmt: skip
+    t = p.loop.sample_s
+    learn = p.learn_gain if p.position_code_m <= LEARNABLE_CODE_M else 0.0
+    return [p.amplitude_n, exp(-t / p.tau_s), p.accel_gain_n_s2_per_m, learn, round(p.window_s / t),
+            p.max_amplitude_n, *p.loop.words()]  # fmt: skip
 
 
 def pulse_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     """Kernel: start a pulse where the predicted velocity changes sign, decay it, learn its amplitude."""
-    v = ctx[sig + V_REF]
-    # u_r of the last sample against the acceleration predicted for it, before the prediction moves on
-    residual = ctx[sig + U_R_PREV] - ctx[p + MASS] * ctx[s + A_PRED]
-    vp = ctx[s + V_PRED] + ctx[p + LAG] * (v - ctx[s + V_PRED])
-    ctx[s + V_PRED] = vp
-    ctx[s + A_PRED] += ctx[p + LAG] * (ctx[sig + A_REF] - ctx[s + A_PRED])
+    # how far the axis is behind the frictionless loop's model at this sample, before the model moves on
+    behind = model_position(ctx, s + MODEL_AT) - ctx[sig + X_MEAS]
+    vp = advance_loop(ctx, p + LOOP_AT, s + MODEL_AT, ctx[sig + X_REF], ctx[sig + V_REF])
     direction = 1.0 if vp > 0.0 else -1.0 if vp < 0.0 else 0.0
     last = ctx[s + DIRECTION]
     n = ctx[s + SINCE]
     if direction != 0.0:
         if last != 0.0 and direction != last:  # a reversal: learn from the one before, start a new pulse
             if ctx[p + LEARN] != 0.0 and n >= ctx[p + WINDOW]:
-                a = ctx[s + LEARNED] + ctx[p + LEARN] * ctx[s + RESIDUAL] / ctx[p + WINDOW]
+                a = ctx[s + LEARNED] + ctx[p + LEARN] * ctx[s + LAG_SUM] / ctx[p + WINDOW]
                 ctx[s + LEARNED] = 0.0 if a < 0.0 else ctx[p + MAX_AMP] if a > ctx[p + MAX_AMP] else a
             a_ref = ctx[sig + A_REF]
             ctx[s + PULSE] = direction * (ctx[s + LEARNED] + ctx[p + ACCEL] * (a_ref if a_ref > 0.0 else -a_ref))
-            n, ctx[s + RESIDUAL] = 0.0, 0.0
+            n, ctx[s + LAG_SUM] = 0.0, 0.0
         ctx[s + DIRECTION] = direction
-    if n < ctx[p + WINDOW]:  # what the feedback did beyond inertia, in the direction of motion
-        ctx[s + RESIDUAL] += residual if ctx[s + DIRECTION] > 0.0 else -residual
+    if n < ctx[p + WINDOW]:  # the lag in the direction of motion
+        ctx[s + LAG_SUM] += behind if ctx[s + DIRECTION] > 0.0 else -behind
     ctx[s + SINCE] = n + 1.0
     out = ctx[s + PULSE]
     ctx[s + PULSE] = out * ctx[p + DECAY]
@@ -86,12 +103,15 @@ def pulse_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 
 def initial_state(p: PulseParams) -> list[float]:
-    return [0.0, 0.0, 1e12, 0.0, p.amplitude_n, 0.0, 0.0]  # "since" far past: nothing to learn before a reversal
+    """ "since" far past: nothing to learn before a reversal; then the loop model at rest."""
+    return [0.0, 0.0, 1e12, 0.0, p.amplitude_n] + [0.0] * len(loop_model.STATE)
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    """By name: the servo's Kp and sample for the prediction, the axis' mass for the inertia."""
-    return law.with_params(kp_per_s=run.servo.kp_per_s, sample_s=run.servo.sample_s, mass_kg=run.mass_kg)  # type: ignore[return-value]
+    """By name: the run's servo and axis for the prediction and the inertia, and the bound from its nominal
+    friction."""
+    return law.with_params(loop=LoopModel.of_run(run), max_amplitude_n=learner_bound_n(run),  # type: ignore[return-value]
+                           position_code_m=run.servo.position_code_m(run.params.table.screw_lead_m))  # fmt: skip
 
 
 REVERSAL_PULSE = CompensatorLaw(
@@ -100,14 +120,14 @@ REVERSAL_PULSE = CompensatorLaw(
     params=PulseParams(),
     doc="a pulse A exp(-t/T) in the new direction at each commanded reversal (quadrant-glitch compensation)",
     pack=pack,
-    state_size=lambda _p: len(STATE),
+    state_size=lambda _p: MODEL_AT + len(loop_model.STATE),
     initial_state=initial_state,
-    reads=("v_ref", "a_ref", "u_r_prev"),
+    reads=("x_ref", "v_ref", "a_ref", "x_meas"),
     for_run=for_run,
 )
 REVERSAL_PULSE_LEARN = dataclasses.replace(
     REVERSAL_PULSE,
     name="reversal-pulse-learn",
-    params=PulseParams(learn_gain=0.5),
+    params=PulseParams(learn_gain=LEARN_GAIN_N_PER_M),
     doc="reversal-pulse whose amplitude adapts from the feedback's work after each reversal",
 )

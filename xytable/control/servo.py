@@ -34,6 +34,7 @@ SERVO_WORDS = Block(
     "sensor",  # SENSOR_IDEAL, SENSOR_PAPER or SENSOR_ENCODER
     "encoder_step_m",  # lead / counts per revolution
     "velocity_alpha",  # the encoder velocity filter's coefficient, 1 - exp(-T / tau); 1: no filter
+    "grid_offset_codes",  # the table's zero against the position converter's grid, in codes
     "integral_m",  # state: the integral of the velocity error
     "encoder_last_m",  # state: the encoder's previous reading
     "encoder_velocity_m_s",  # state: the filtered encoder velocity
@@ -41,7 +42,7 @@ SERVO_WORDS = Block(
 )
 (
     KP, GAIN, TI, SAMPLE, VEL_FF, FORCE_LIMIT, RES_X, RES_V, CODE_LO, CODE_HI, SENSOR, ENC_STEP, VEL_ALPHA,
-    INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED,
+    GRID_OFFSET, INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED,
 ) = SERVO_WORDS  # fmt: skip
 SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
 SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
@@ -65,6 +66,7 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
         SENSOR_CODES[c.sensors],
         screw_lead_m / c.encoder_counts_per_rev,
         alpha,
+        c.grid_offset,
         0.0,
         0.0,
         0.0,
@@ -73,7 +75,7 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
 
 
 Gains = tuple[float, float, float, float, float, float]  # kp, M*Kv, Ti, sample, velocity ff, force limit
-Converters = tuple[float, float, float, float, float, float, float, float]  # see servo_constants
+Converters = tuple[float, float, float, float, float, float, float, float, float]  # see servo_constants
 
 
 def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
@@ -81,7 +83,8 @@ def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
     gains = (ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
     dt = ctx[a + SAMPLE]  # 0 on an open-loop axis, which has no servo
     converters = (ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
-                  ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0)  # fmt: skip
+                  ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0,
+                  ctx[a + GRID_OFFSET])  # fmt: skip
     return gains, converters
 
 
@@ -93,16 +96,19 @@ def measure(ctx: Words, a: int, x: float, v: float, converters: Converters) -> t
     floor: this runs every 250 us, where a call costs more than the
     arithmetic).  ``encoder``: the position rounded to the encoder's step,
     the velocity its difference over one sample through the first-order
-    filter (0 at the first sample: the axis starts at rest).
+    filter (0 at the first sample: the axis starts at rest).  The position's
+    grid is offset by ``grid_offset`` codes (``+ 0.0`` leaves a float as it is,
+    so the paper's 0 is bit for bit the loop without the offset).
     """
-    rp, rv, lo, hi, sensor, step, alpha, inv_dt = converters
+    rp, rv, lo, hi, sensor, step, alpha, inv_dt, off = converters
     if sensor == SENSOR_PAPER:
-        cx = (x / rp + 0.5) // 1.0
+        cx = (x / rp + off + 0.5) // 1.0
         cv = (v / rv + 0.5) // 1.0
-        return (lo if cx < lo else hi if cx > hi else cx) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
+        cx = lo if cx < lo else hi if cx > hi else cx
+        return (cx - off) * rp, (lo if cv < lo else hi if cv > hi else cv) * rv
     if sensor == SENSOR_IDEAL:
         return x, v
-    xm = ((x / step + 0.5) // 1.0) * step
+    xm = ((x / step + off + 0.5) // 1.0 - off) * step
     if ctx[a + ENC_PRIMED] == 0.0:
         ctx[a + ENC_PRIMED] = 1.0
         vm = 0.0

@@ -109,10 +109,13 @@ class ControllerParams:
     velocity_filter_s: float = 0.0  # encoder velocity filter time constant; 0: the raw difference
     # Velocity feedforward (the CNC standard, 0 to 1): v_ref = Kp (x_d - x_m) + kff dx_d/dt.  0 in the paper.
     velocity_ff: float = 0.0
+    # Where the table's zero sits on the position converter's grid (the ADC's or the encoder's), in codes,
+    # 0 <= f < 1: what no real test controls, so an ensemble draws it per repeat and axis.  0 in the paper.
+    grid_offset: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name not in ("sensors", "velocity_filter_s", "velocity_ff"):
+            if f.name not in ("sensors", "velocity_filter_s", "velocity_ff", "grid_offset"):
                 check_number(type(self).__name__, f.name, getattr(self, f.name), positive=True, allow_zero=False)
         check_number("ControllerParams", "velocity_filter_s", self.velocity_filter_s, positive=True)
         check_number("ControllerParams", "velocity_ff", self.velocity_ff)
@@ -125,6 +128,23 @@ class ControllerParams:
             raise ValueError(f"unknown sensors {self.sensors!r}: choose one of {', '.join(SENSORS)}")
         if not 0.0 <= self.velocity_ff <= 1.0:
             raise ValueError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")
+        check_number("ControllerParams", "grid_offset", self.grid_offset)
+        if not 0.0 <= self.grid_offset < 1.0:
+            raise ValueError(f"ControllerParams.grid_offset must be in [0, 1) of a code, got {self.grid_offset}")
+
+    def position_code_m(self, screw_lead_m: float) -> float:
+        """The step of the position the servo reads: the converter's code, the encoder's count on the screw
+        (19 nm on the 20 mm lead), or 0 for the ideal sensors."""
+        if self.sensors == "paper":
+            return self.position_resolution_m
+        return screw_lead_m / self.encoder_counts_per_rev if self.sensors == "encoder" else 0.0
+
+    def velocity_code_m_s(self, screw_lead_m: float) -> float:
+        """The step of the velocity the servo reads: the converter's code, one encoder count over a sample
+        (0.076 mm/s on the 20 mm lead), or 0 for the ideal sensors."""
+        if self.sensors == "paper":
+            return self.velocity_resolution_m_s
+        return self.position_code_m(screw_lead_m) / self.sample_s
 
     @property
     def position_range_m(self) -> tuple[float, float]:
@@ -154,7 +174,8 @@ class TableParams(PositiveFields):
 
 
 SERVO_GAINS = ("kp_per_s", "kv_rad_s", "ti_s")
-PER_AXIS = (*SERVO_GAINS, "velocity_ff")  # what may differ between the axes; the clock and sensors may not
+# what may differ between the axes; the clock and the kind of sensor may not
+PER_AXIS = (*SERVO_GAINS, "velocity_ff", "grid_offset")
 
 
 @dataclass(frozen=True)
