@@ -19,7 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from xytable.batch import RunSpec, default_workers, run_batch
+from xytable.batch import RunSpec, default_workers, run_batch, run_ensemble
 from xytable.bench import peers
 from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
@@ -27,9 +27,10 @@ from xytable.control.nn_weights import load_weights
 from xytable.core.progress import track
 from xytable.engine.errors import DivergenceError
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
-from xytable.paths import PATHS
+from xytable.paths import PATHS, Circle
 from xytable.physics.params import Params
 from xytable.sim.run import run
+from xytable.sim.run_in import shortest_duration_s
 
 # ratio_to_bare at most
 TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
@@ -145,9 +146,12 @@ def peer_deviation(methods: dict[str, tuple[float, Callable[[], Any]]]) -> dict[
 def batch_scaling(
     *, runs: int, duration_s: float, rounds: int, plant: str = "mujoco", metrics: bool = True
 ) -> dict[str, Any]:
-    """``runs`` runs serially and on every core; the metrics are Python (numpy) and hold the GIL in part."""
+    """``runs`` runs serially and on every core; the metrics are Python (numpy) and hold the GIL in part.
+    With metrics, a run is at least as long as the circle's metrics need (one settled revolution)."""
     workers = default_workers()
     names = COMPENSATORS.names()
+    if metrics:
+        duration_s = max(duration_s, shortest_duration_s(Circle(), Params()))
     specs = [
         RunSpec("circle", compensator=names[i % len(names)], duration_s=duration_s, plant=plant, metrics=metrics)
         for i in range(runs)
@@ -170,13 +174,25 @@ def batch_scaling(
     }
 
 
+def ensemble_cost(*, repeats: int, rounds: int) -> dict[str, Any]:
+    """The wall time of an ensemble of ``repeats`` against one run of the same scenario: the default circle,
+    MuJoCo, with metrics, as ``compare`` runs it with the paper's sensors."""
+    spec = RunSpec("circle", compensator="feedforward-adaptive")
+    run_ensemble(spec, repeats)  # warm
+    one, many = [], []
+    for _ in range(rounds):
+        one.append(timer(spec.run))
+        many.append(timer(lambda: run_ensemble(spec, repeats)))
+    o, m = statistics.median(one), statistics.median(many)
+    return {"repeats": repeats, "workers": default_workers(), "one_run_s": o, "ensemble_s": m, "ratio": m / o}
+
+
 def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, Any]:
     """What the cores give GIL-free compiled compute with nothing else in the way: the compiled twin's
     integrator alone, on contexts packed and records touched beforehand, serially and on every core."""
     from concurrent.futures import ThreadPoolExecutor
 
     from xytable.engine import compiled, layout
-    from xytable.paths import Circle
     from xytable.sim.laws import compensator_laws, plant_friction
     from xytable.sim.run import servo_setup
 
@@ -242,6 +258,7 @@ def bench(
         )
         report[key]["target_speedup_min"] = BATCH_TARGET if key != "batch_twin_metrics" else None
     report["parallel_ceiling"] = parallel_ceiling(runs=batch_runs, duration_s=duration_s, rounds=max(3, rounds))
+    report["ensemble"] = ensemble_cost(repeats=8, rounds=max(1, rounds // 2))
     return report
 
 
@@ -285,6 +302,11 @@ def format_report(report: dict[str, Any]) -> str:
     lines.append(
         f"parallel ceiling: the compiled twin's loop alone, {c['runs']} runs of {c['duration_s']:g} s on "
         f"{c['workers']} workers: x{c['speedup']:.2f}"
+    )
+    e = report["ensemble"]
+    lines.append(
+        f"ensemble: {e['repeats']} repeats of the default circle on {e['workers']} workers: {e['ensemble_s']:.2f} s "
+        f"against {e['one_run_s']:.2f} s for one run, x{e['ratio']:.2f}"
     )
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         b = report[key]
