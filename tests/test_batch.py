@@ -12,15 +12,15 @@ from xytable.batch import RunSpec, run_batch
 from xytable.physics.params import Params
 
 SPECS = [
-    RunSpec("circle", compensator="nn", duration_s=2.5),
+    RunSpec("circle", compensator="nn", duration_s=5.5),  # the loop's run-in and a revolution
     RunSpec("steps", compensator="model", duration_s=1.0),
-    RunSpec("circle", compensator="none", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 12})),
+    RunSpec("circle", compensator="none", duration_s=4.0, params=Params().with_changes(controller={"kp_per_s": 12})),
     RunSpec("steps", compensator="nn", duration_s=1.0, path_params={"amplitude_m": 0.005}),
 ]
 
 
 def test_twin_batch_equals_serial():
-    specs = [RunSpec("circle", compensator=c, duration_s=2.5, plant="analytic") for c in ("nn", "none", "model")]
+    specs = [RunSpec("circle", compensator=c, duration_s=5.5, plant="analytic") for c in ("nn", "none", "model")]
     serial = [s.run() for s in specs]
     batch = run_batch(specs, workers=2)
     assert [r.engine for r in batch] == ["fast"] * 3

@@ -13,12 +13,12 @@ from xytable.engine.trace import TRACE_FIELDS
 
 def test_run_writes_trace_metrics_and_figures(tmp_path):
     out = tmp_path / "run"
-    assert main(["run", "circle", "--compensator", "model", "--duration", "4", "--out", str(out)]) == 0
+    assert main(["run", "circle", "--compensator", "model", "--duration", "5.5", "--out", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"trace.npz", "metrics.json", "fig06_x_position.png", "fig07_xy_trajectory.png"} <= names
     tr = np.load(out / "trace.npz")
     n = len(tr["t"])
-    assert n == 16000
+    assert n == 22000
     for f in ("ref", "pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "friction"):
         assert tr[f].shape == (n, 2)
     assert set(TRACE_FIELDS) | {"t"} == set(tr.files)
@@ -48,8 +48,8 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--kp", "nan"], "kp"),
         (["run", "steps", "--radius", "0.1"], "radius"),
         (["run", "circle", "--kp", "4000", "--duration", "1"], "unstable with kp 4000"),
-        (["run", "circle", "--kv", "2000", "--duration", "1"], "limit cycle"),
-        (["run", "circle", "--kv", "2000", "--duration", "1", "--engine", "python"], "limit cycle"),
+        (["run", "circle", "--kv", "2000", "--duration", "6"], "limit cycle"),
+        (["run", "circle", "--kv", "2000", "--duration", "6", "--engine", "python"], "limit cycle"),
         (["run", "circle", "--engine", "turbo"], "turbo"),
         (["run", "ellipse"], "choose one of circle, steps, square, diamond, eight"),
         (["run", "square", "--radius", "0.1"], "--radius does not apply to the square path"),
@@ -86,11 +86,11 @@ def test_bad_input_exits_2_names_the_value_and_writes_nothing(tmp_path, capsys, 
     assert list(tmp_path.iterdir()) == []  # no temporary left behind either
 
 
-def test_short_circle_says_why_it_has_no_circle_metrics(tmp_path, capsys):
-    assert main(["run", "circle", "--duration", "1", "--out", str(tmp_path / "o"), "--plant", "analytic"]) == 0
-    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
-    assert m["circular_deviation_m"] is None and "revolution" in m["circle_metrics_note"]
-    assert "no circle metrics" in capsys.readouterr().err
+def test_a_circle_too_short_for_its_metrics_is_refused_with_the_shortest_that_works(tmp_path, capsys):
+    assert main(["run", "circle", "--duration", "1", "--out", str(tmp_path / "o"), "--plant", "analytic"]) == 2
+    err = capsys.readouterr().err
+    assert "duration 1 s is too short" in err and "shortest duration that works is 5.092 s" in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_compare_plants_json(capsys):
@@ -127,7 +127,7 @@ def test_both_engines_write_the_same_trace(tmp_path, capsys):
 def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
     out = tmp_path / "run"
     argv = ["run", "circle", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y", "7",
-            "--drift-pct", "-10", "--drift-tau-s", "2", "--duration", "1", "--out", str(out)]  # fmt: skip
+            "--drift-pct", "-10", "--drift-tau-s", "2", "--duration", "5.5", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     meta = json.loads((out / "metrics.json").read_text())
     run = meta.get("run", meta)

@@ -16,30 +16,29 @@ from xytable.physics.model import load_model
 from xytable.physics.params import Params
 
 FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction", "friction_state")
-# A finding of the limit-cycle watch: the online network on the steps, with the paper's sensors, drives the
-# amplifier from one limit to the other (1300 times a second by t = 3.4 s); it used to finish "successfully".
-LIMIT_CYCLES = {("steps", "nn-online")}
 
 
 def _divergence(**kw) -> str:
     with pytest.raises(DivergenceError) as exc:
-        xytable.run(kw.pop("scenario"), duration_s=2.5, **kw)
+        xytable.run(kw.pop("scenario"), duration_s=2.5, metrics=False, **kw)
     return str(exc.value)
 
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
 @pytest.mark.parametrize("compensator", xytable.COMPENSATORS.names())
 def test_fast_and_python_engines_agree(scenario, compensator):
-    if (scenario, compensator) in LIMIT_CYCLES:  # both engines stop it, at the same sample, with the same words
-        errors = [_divergence(scenario=scenario, compensator=compensator, engine=e) for e in ("fast", "python")]
-        assert errors[0] == errors[1] and "limit cycle" in errors[0]
-        return
-    runs = {e: xytable.run(scenario, compensator=compensator, engine=e, duration_s=2.5) for e in ("fast", "python")}
+    kw = {"compensator": compensator, "duration_s": 2.5, "metrics": False}  # the metrics: see the next test
+    runs = {e: xytable.run(scenario, engine=e, **kw) for e in ("fast", "python")}
     a, b = runs["fast"], runs["python"]
     assert (a.engine, b.engine) == ("fast", "python")
     assert np.max(np.abs(a.trace.pos - b.trace.pos)) <= 1e-9
     for f in FIELDS:  # in fact bit for bit: the same kernels in the same order
         assert_array_equal(getattr(a.trace, f), getattr(b.trace, f), err_msg=f)
+
+
+@pytest.mark.parametrize("scenario", xytable.PATHS.names())
+def test_fast_and_python_engines_give_the_same_metrics(scenario):
+    a, b = (xytable.run(scenario, compensator="feedforward-adaptive", engine=e) for e in ("fast", "python"))
     assert a.metrics == b.metrics
 
 
@@ -50,8 +49,8 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
     law = xytable.FRICTION_LAWS.get(friction)
     varies = law.levels and not law.native  # drift and ripple need levels, and a law xytable computes
     var = xytable.Variation(drift_pct=-20.0, drift_tau_s=1.0, ripple_pct=5.0) if varies else None
-    runs = [xytable.run(scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5)
-            for e in ("fast", "python")]  # fmt: skip
+    runs = [xytable.run(scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5,
+                        metrics=False) for e in ("fast", "python")]  # fmt: skip
     for f in FIELDS:
         assert_array_equal(getattr(runs[0].trace, f), getattr(runs[1].trace, f), err_msg=f)
 
@@ -61,7 +60,8 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
 def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, compensator):
     p = Params().with_changes(controller={"sensors": sensors, "velocity_filter_s": 1e-3, "velocity_ff": 0.5})
     a, b = (
-        xytable.run("circle", compensator=compensator, engine=e, duration_s=2.5, params=p) for e in ("fast", "python")
+        xytable.run("circle", compensator=compensator, engine=e, duration_s=2.5, params=p, metrics=False)
+        for e in ("fast", "python")
     )
     for f in FIELDS:
         assert_array_equal(getattr(a.trace, f), getattr(b.trace, f), err_msg=f)
@@ -70,7 +70,8 @@ def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, com
 
 def test_engines_agree_unquantized_and_with_other_gains():
     p = Params().with_changes(controller={"sensors": "ideal", "kp_per_s": 15.0, "ti_s": 0.02})
-    a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p) for e in ("fast", "python"))
+    a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p, metrics=False)
+            for e in ("fast", "python"))  # fmt: skip
     assert_array_equal(a.trace.pos, b.trace.pos)
     assert a.trace.vel_meas[100, 0] != round(a.trace.vel_meas[100, 0], 2)  # really unquantized
 
@@ -87,7 +88,7 @@ def test_engines_agree_open_loop():
 def test_divergence_is_reported_the_same_way(engine):
     p = Params().with_changes(controller={"kv_rad_s": 2000.0})  # linearly stable: caught at run time
     with pytest.raises(DivergenceError, match="limit cycle of saturation") as info:
-        xytable.run("circle", params=p, engine=engine, duration_s=2.0)
+        xytable.run("circle", params=p, engine=engine, duration_s=2.0, metrics=False)
     assert "t = " in str(info.value) and "saturated" in str(info.value)
 
 
@@ -96,7 +97,7 @@ def test_divergence_messages_are_identical():
     msgs = []
     for engine in ("fast", "python"):
         with pytest.raises(DivergenceError) as info:
-            xytable.run("circle", params=p, engine=engine, duration_s=2.0)
+            xytable.run("circle", params=p, engine=engine, duration_s=2.0, metrics=False)
         msgs.append(str(info.value))
     assert msgs[0] == msgs[1]
 
@@ -171,11 +172,6 @@ def test_compiled_twin_follows_the_compiled_mujoco_plant(scenario, friction, com
     from xytable.engine.plants import AnalyticPlant, MujocoPlant
 
     kw = {"friction": friction, "compensator": compensator, "duration_s": 2.0, "metrics": False}
-    if (scenario, compensator) in LIMIT_CYCLES:
-        errors = [_divergence(scenario=scenario, plant=p(Params(), engine="fast"), friction=friction,
-                              compensator=compensator) for p in (AnalyticPlant, MujocoPlant)]  # fmt: skip
-        assert errors[0] == errors[1]
-        return
     twin = xytable.run(scenario, plant=AnalyticPlant(Params(), engine="fast"), **kw)
     mj = xytable.run(scenario, plant=MujocoPlant(Params(), engine="fast"), **kw)
     assert (twin.engine, mj.engine) == ("fast", "fast")

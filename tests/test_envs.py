@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import xytable
 from xytable.envs import ENV_ID, OBSERVATION, XYTableEnv
+from xytable.sim.result import evaluate
 from xytable.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +25,8 @@ def _same(a, b):
 @pytest.mark.parametrize("engine", ["fast", "python"])
 @pytest.mark.parametrize(("path", "compensator", "friction"), [("circle", "nn", "karnopp"), ("steps", "none", "lugre")])
 def test_stepping_sample_by_sample_gives_the_whole_runs_trace(engine, path, compensator, friction):
-    whole = xytable.run(path, compensator=compensator, friction=friction, duration_s=0.6, engine=engine)
+    whole = xytable.run(path, compensator=compensator, friction=friction, duration_s=0.6, engine=engine, metrics=False)
+    whole.metrics = evaluate(whole)  # a step-wise run reports what a short run has; run() refuses it
     with Simulation(path, compensator=compensator, friction=friction, duration_s=0.6, engine=engine) as sim:
         sim.step((0.0, 0.0))
         chunks = [1, 7, 400, 13]
@@ -171,7 +173,7 @@ def test_bad_env_arguments_are_refused_by_name():
 
 @pytest.mark.parametrize(
     "argv",
-    [[], ["--radius_m=0.02", "--frequency_hz=1", "--duration_s=2.5"]],
+    [[], ["--radius_m=0.02", "--frequency_hz=1", "--duration_s=4.5"]],
     ids=["paper-circle", "small-fast-circle"],
 )
 def test_the_linear_policy_example_reduces_g(argv):

@@ -57,7 +57,7 @@ def test_fig06_tells_none_and_nn_apart_by_the_error_friction_adds(case):
     ax, low = fig.get_axes()[:2]
     assert "µm" in low.get_ylabel() and "floor" in low.get_ylabel()
     t = runs["none"].trace.t
-    steady = t >= runs["none"].path.run_in_s
+    steady = t >= runs["none"].run_in.s
     none, nn = (np.abs(line.get_ydata()[steady]).max() for line in low.get_lines()[:2])
     assert none > 3 * nn  # the network's residual is a third of the uncompensated one, or less
     assert ax.child_axes and "reversal" in ax.child_axes[0].get_title()
@@ -131,8 +131,8 @@ def test_fig11_shows_the_contour_error_in_um_with_the_floor(case):
 
 
 def test_a_skipped_metric_is_said_on_the_figure():
-    short = xytable.run("circle", duration_s=0.5)  # shorter than the run-in: no circle metrics
-    fig = plots.trajectory_figure([short], "t")
+    square = xytable.run("square", duration_s=6.0)  # a square has no circle metrics
+    fig = plots.trajectory_figure([square], "t")
     notes = [t.get_text() for t in fig.get_axes()[1].texts]
     assert any(n.startswith("circle metrics skipped: ") for n in notes)
     plt.close(fig)

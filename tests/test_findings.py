@@ -46,7 +46,7 @@ CASES = [
     # 1: unstable loops refused up front, limit cycles caught at run time
     (1, ["run", "circle", "--kv", "5000", "--duration", "4.5", *OUT], r"unstable with kp 6/s, kv 5000 rad/s"),
     (1, ["run", "circle", "--ti", "1e-4", *OUT], r"unstable .*ti 0\.0001"),
-    (1, ["run", "circle", "--kv", "2000", "--duration", "4.5", *OUT], r"limit cycle of saturation"),
+    (1, ["run", "circle", "--kv", "2000", "--duration", "6", *OUT], r"limit cycle of saturation"),
     # 3: outputs that cannot be, refused before the run
     (3, ["run", "circle", "--out", ""], r"--out '' is empty"),
     (3, ["run", "circle", "--out", "bom.csv"], r"--out bom\.csv exists and is not a directory"),
@@ -183,6 +183,6 @@ def test_a_mujoco_warning_is_an_error_with_mujocos_text_and_no_log_file(tmp_path
     law = FrictionLaw(name="absurd", kernel=absurd_friction, params=Absurd())
     before = mujoco.MjLogConfig.get().logto_file
     with pytest.raises(MujocoWarningError, match=r"mjWARN_BADQACC .*: Nan, Inf or huge value in QACC .* friction"):
-        xytable.run("circle", friction=law, engine=engine, duration_s=2.0)
+        xytable.run("circle", friction=law, engine=engine, duration_s=2.0, metrics=False)
     assert list(tmp_path.iterdir()) == []
     assert mujoco.MjLogConfig.get().logto_file == before  # the handler's config is restored after the run

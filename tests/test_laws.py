@@ -63,7 +63,7 @@ TOY_PD = CompensatorLaw(
 
 @pytest.mark.parametrize("path", xytable.PATHS.names())
 def test_toy_laws_run_on_both_engines_bit_for_bit(path):
-    kw = {"friction": TOY_FRICTION, "compensator": TOY_PD, "duration_s": 2.0}
+    kw = {"friction": TOY_FRICTION, "compensator": TOY_PD, "duration_s": 2.0, "metrics": False}
     runs = [xytable.run(path, engine=e, **kw) for e in ("fast", "python")]
     assert [r.engine for r in runs] == ["fast", "python"]
     a, b = runs
@@ -74,20 +74,22 @@ def test_toy_laws_run_on_both_engines_bit_for_bit(path):
 
 def test_toy_laws_do_what_they_say():
     """Checked against the formulas written out here, on the recorded signals."""
-    r = xytable.run("circle", friction=TOY_FRICTION, compensator=TOY_PD, duration_s=3.0, engine="fast")
+    r = xytable.run("circle", friction=TOY_FRICTION, compensator=TOY_PD, duration_s=3.0, engine="fast", metrics=False)
     tr = r.trace
     moving = np.abs(tr.vel[:, 0]) > 1e-3
     expected = np.sign(tr.vel[moving, 0]) * 2.0 + 3.0 * tr.vel[moving, 0]
     np.testing.assert_allclose(tr.friction[moving, 0], expected, rtol=0, atol=1e-12)
     pd = 400.0 * (tr.ref - tr.pos_meas) + 30.0 * (tr.ref_vel - tr.vel_meas)
     np.testing.assert_allclose(tr.u_c, pd, rtol=0, atol=1e-9)
-    karnopp = xytable.run("circle", duration_s=3.0).trace
+    karnopp = xytable.run("circle", duration_s=3.0, metrics=False).trace
     assert not np.allclose(karnopp.friction, tr.friction)  # the plant really used the toy law
 
 
 def test_per_axis_laws_and_parameters():
     stronger = TOY_FRICTION.with_params(coulomb_n=3.0)
-    r = xytable.run("circle", friction=(TOY_FRICTION, stronger), compensator=("none", TOY_PD), duration_s=2.5)
+    r = xytable.run(
+        "circle", friction=(TOY_FRICTION, stronger), compensator=("none", TOY_PD), duration_s=2.5, metrics=False
+    )
     moving = np.abs(r.trace.vel) > 1e-3
     coulomb = np.abs(r.trace.friction - 3.0 * r.trace.vel)
     assert np.allclose(coulomb[moving[:, 0], 0], 2.0) and np.allclose(coulomb[moving[:, 1], 1], 3.0)

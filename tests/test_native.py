@@ -152,4 +152,4 @@ def test_mujoco_laws_run_on_the_mujoco_plant_only():
     with pytest.raises(ValueError, match=r"mujoco-lugre.*mujoco plant only"):
         run_open_loop(np.zeros((10, 2)), friction="mujoco-lugre", plant=AnalyticPlant(Params()))
     with pytest.raises(ValueError, match=r"frictionloss.*mujoco plant only"):
-        run("circle", friction="frictionloss", plant="analytic", duration_s=0.1)
+        run("circle", friction="frictionloss", plant="analytic", duration_s=0.1, metrics=False)

@@ -62,7 +62,7 @@ def test_reproduce_runs_without_torch(tmp_path):
     code = (
         "import sys; sys.modules['torch'] = None\n"
         "from xytable.cli import main\n"
-        f"main(['reproduce', '--circle-duration', '4', '--steps-duration', '2', '--out', '{tmp_path / 'r'}'])\n"
+        f"main(['reproduce', '--circle-duration', '5.5', '--steps-duration', '2', '--out', '{tmp_path / 'r'}'])\n"
         "assert 'torch' not in sys.modules or sys.modules['torch'] is None"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -149,7 +149,8 @@ def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
     load_training().main(["--quick", f"--hidden={hidden}", f"--out={path}"])
     w = load_weights(path)
     assert w.sizes == [5, *map(int, hidden.split(",")), 1]
-    runs = [xytable.run("circle", compensator="nn", weights=w, engine=e, duration_s=1.0) for e in ("fast", "python")]
+    runs = [xytable.run("circle", compensator="nn", weights=w, engine=e, duration_s=1.0, metrics=False)
+            for e in ("fast", "python")]  # fmt: skip
     assert [r.engine for r in runs] == ["fast", "python"]
     np.testing.assert_array_equal(runs[0].trace.pos, runs[1].trace.pos)
     np.testing.assert_array_equal(runs[0].trace.u_c, runs[1].trace.u_c)
@@ -226,7 +227,7 @@ def test_shipped_weights_fit_within_3_percent_of_fs():
 
 
 def test_reproduce_short_has_every_key(tmp_path):
-    summary = reproduce(tmp_path / "rep", durations_s={"circle": 4.0, "steps": 2.0}, plant="analytic")
+    summary = reproduce(tmp_path / "rep", durations_s={"circle": 5.5, "steps": 2.0}, plant="analytic")
     names = {p.name for p in (tmp_path / "rep").iterdir()}
     assert {f"fig{n:02d}" for n in range(6, 14)} == {n[:5] for n in names if n.startswith("fig")}
     assert {"summary.json", "summary.md"} <= names

@@ -12,7 +12,7 @@ from xytable.cli import main
 from xytable.report.output import OutputExistsError, check_output_dir, staged_output
 
 CLI = [sys.executable, "-m", "xytable.cli"]
-SHORT = ["--duration", "2.5", "--quiet"]
+SHORT = ["--duration", "5.5", "--quiet"]  # the loop's run-in and a revolution
 
 
 def _status(argv):
@@ -45,8 +45,8 @@ def test_an_earlier_run_is_refused_then_replaced_as_a_whole_with_force(tmp_path)
 
 @pytest.mark.parametrize(
     "command",
-    [["loop"], ["circular-test", "--radius", "0.1"], ["reproduce", "--circle-duration", "4.5"],
-     ["compare", "--compensator", "none", "--duration", "4.5"],
+    [["loop"], ["circular-test", "--radius", "0.1"], ["reproduce", "--circle-duration", "5.5"],
+     ["compare", "--compensator", "none", "--duration", "5.5"],
      ["robustness", "--cases", "karnopp"]],
 )  # fmt: skip
 def test_every_directory_command_refuses_a_non_empty_out_before_any_work(tmp_path, command):
@@ -180,7 +180,7 @@ def test_an_error_of_the_machines_is_status_1_with_the_path_and_no_traceback(tmp
 
     monkeypatch.setattr(np, "savez_compressed", full)
     out = tmp_path / "out"
-    assert main(["run", "circle", "--duration", "0.5", "--out", str(out), "--quiet"]) == 1
+    assert main(["run", "circle", "--duration", "5.5", "--plant", "analytic", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err and "trace.npz" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []

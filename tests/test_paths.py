@@ -10,6 +10,8 @@ import xytable
 from xytable.analysis.contour import contour_metrics, densify, distance_to_polyline
 from xytable.cli import main
 from xytable.paths import PATHS, Circle, Diamond, Eight, Square, make_path
+from xytable.physics.params import Params
+from xytable.sim.run_in import default_duration_s, run_in
 
 T = np.arange(0, 8.0, 250e-6)
 
@@ -94,10 +96,12 @@ def test_run_writes_contour_metrics_and_figures(tmp_path, name):
 
 
 def test_a_path_object_runs_with_its_own_duration_and_metrics():
-    r = xytable.run(Eight(frequency_hz=1.0), duration_s=2.5)
-    assert r.scenario == "eight" and r.duration_s == 2.5
+    r = xytable.run(Eight(frequency_hz=1.0), duration_s=4.5)
+    assert r.scenario == "eight" and r.duration_s == 4.5
     assert "step_settling_error_m" not in r.metrics and "max_contour_error_m" in r.metrics
-    assert xytable.run(Circle(), metrics=False).duration_s == Circle().default_duration_s
+    # the default: the path's own periods, lengthened to hold them after the loop's run-in
+    assert xytable.run(Circle(), metrics=False).duration_s == pytest.approx(default_duration_s(Circle(), Params()))
+    assert default_duration_s(Circle(), Params()) == pytest.approx(run_in(Circle(), Params()).s + 2 * 2.0)
 
 
 def test_registry_and_make_path():

@@ -48,14 +48,14 @@ def test_a_limit_cycle_of_saturation_is_a_divergence(kv):
     p = _params(kv_rad_s=kv)
     assert pole_radius(p.controller, p.axis_mass_kg[0]) < 1.0  # the linear loop is stable: caught at run time
     with pytest.raises(DivergenceError, match=r"limit cycle of saturation .* saturated on \d+% .* times a second"):
-        xytable.run("circle", params=p, duration_s=4.5)
+        xytable.run("circle", params=p, duration_s=4.5, metrics=False)
 
 
 @pytest.mark.parametrize("kv", [251.0, 1000.0])
 def test_stiff_but_quiet_loops_still_run(kv):
     """The Hz reading of Kv, and 1000 rad/s, saturate on a few % of samples at most: no limit cycle."""
     for sensors in ("paper", "encoder"):
-        r = xytable.run("circle", params=_params(kv_rad_s=kv, sensors=sensors), duration_s=4.5)
+        r = xytable.run("circle", params=_params(kv_rad_s=kv, sensors=sensors))
         assert r.metrics["circular_deviation_m"] < 200e-6
 
 

@@ -1,23 +1,31 @@
-"""The README's robustness claims, on the default circle and on circles nobody tuned for."""
+"""The README's robustness claims, on the default circle and on circles nobody tuned for.
 
+Each G is the mean of 8 seeded repeats (start phase, grid offsets): with the paper's sensors one run is one
+sample of a chaotic loop.
+"""
+
+import numpy as np
 import pytest
 
-from xytable.batch import RunSpec, run_batch
+from xytable.batch import RunSpec, repeat_specs, run_batch
 from xytable.report.robustness import CASES, COMPENSATORS
 
 BY_NAME = {c.name: c for c in CASES}
+REPEATS = 8
 
 
 def deviations(case_names, **path_params):
-    """G in um for each (plant case, compensator) on one circle."""
+    """G in um for each (plant case, compensator) on one circle, the mean over the repeats."""
     keys, specs = [], []
     for name in case_names:
         c = BY_NAME[name]
         for comp_name, comp in COMPENSATORS.items():
             keys.append((name, comp_name))
-            specs.append(RunSpec("circle", compensator=comp, friction=c.friction, params=c.params,
-                                 variation=c.variation, path_params=path_params))  # fmt: skip
-    return {k: r.metrics["circular_deviation_m"] * 1e6 for k, r in zip(keys, run_batch(specs), strict=True)}
+            spec = RunSpec("circle", compensator=comp, friction=c.friction, params=c.params, variation=c.variation,
+                           path_params=path_params)  # fmt: skip
+            specs += repeat_specs(spec, REPEATS)
+    g = [r.metrics["circular_deviation_m"] * 1e6 for r in run_batch(specs)]
+    return {k: float(np.mean(g[i * REPEATS : (i + 1) * REPEATS])) for i, k in enumerate(keys)}
 
 
 FRICTION_PLANTS = ["karnopp", "lugre", "mujoco-lugre", "friction +20%", "friction -20%", "drift", "ripple"]

@@ -26,7 +26,7 @@ kp_per_s = 8.0
 name = "nn"
 
 [run]
-duration_s = 2.5
+duration_s = 4.5
 """
 
 
@@ -39,7 +39,7 @@ def test_a_run_from_a_file_equals_the_same_run_from_options(tmp_path):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--out", str(tmp_path / "a"), "--quiet"]) == 0
     argv = ["run", "circle", "--radius", "0.05", "--frequency", "1", "--kp", "8", "--compensator", "nn",
-            "--duration", "2.5", "--out", str(tmp_path / "b")]  # fmt: skip
+            "--duration", "4.5", "--out", str(tmp_path / "b")]  # fmt: skip
     assert main(argv) == 0
     a, b = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
     assert a == b
@@ -61,7 +61,7 @@ def test_dump_config_prints_the_complete_file_with_defaults(tmp_path, capsys):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--dump-config"]) == 0
     text = capsys.readouterr().out
-    for key in ("kv_rad_s = 40.0", "ti_s = 0.04", 'sensors = "paper"', 'engine = "auto"', "duration_s = 2.5",
+    for key in ("kv_rad_s = 40.0", "ti_s = 0.04", 'sensors = "paper"', 'engine = "auto"', "duration_s = 4.5",
                 "clockwise = false", 'format = [', 'friction = "karnopp"'):  # fmt: skip
         assert key in text
     (tmp_path / "d.toml").write_text(text)
@@ -112,7 +112,7 @@ def test_the_trace_as_a_dataframe_and_the_csv_that_circular_test_reads_back(tmp_
     assert {"trace.npz", "trace.csv", "trace.parquet", "xy.csv", "scenario.toml"} <= {p.name for p in out.iterdir()}
     assert pd.read_parquet(out / "trace.parquet").equals(pd.read_csv(out / "trace.csv"))
     t, xy = read_path_csv(out / "xy.csv")
-    steady = r.trace.t >= r.path.run_in_s  # xy.csv is what a ballbar records: after the run-in
+    steady = r.trace.t >= r.run_in.s  # xy.csv is what a ballbar records: after the run-in
     assert np.array_equal(xy, r.trace.pos[steady]) and np.array_equal(t, r.trace.t[steady])  # exact floats
     argv = ["circular-test", "--from-csv", str(out / "xy.csv"), "--radius", "0.1", "--out", str(tmp_path / "c")]
     assert main(argv) == 0

@@ -39,23 +39,24 @@ def test_a_streamed_run_reports_its_window_and_the_whole_run(tmp_path, small_chu
     memory = xytable.run("circle", duration_s=20.0)
     streamed = xytable.run("circle", duration_s=20.0, record_to=tmp_path / "trace")
     m = streamed.metrics
-    assert m["window"]["from_s"] == pytest.approx(14.0) and m["evaluated_revolutions"] == 3
+    start = memory.run_in.s + 5 * 2.0  # the last three whole revolutions after the run-in
+    assert m["window"]["from_s"] == pytest.approx(start, abs=1e-3) and m["evaluated_revolutions"] == 3
     whole = m["whole_run"]
     assert whole["rms_tracking_error_m"] == pytest.approx(memory.metrics["rms_tracking_error_m"], rel=1e-12)
     assert whole["axes"]["y"]["max_tracking_error_m"] == memory.metrics["axes"]["y"]["max_tracking_error_m"]
     window = xytable.run("circle", duration_s=20.0).trace  # the same revolutions, evaluated in memory
-    sel = window.t >= 14.0
+    sel = (window.t >= m["window"]["from_s"]) & (window.t < m["window"]["from_s"] + 3 * 2.0)  # whole revolutions
     r = np.hypot(*(window.pos[sel] - m["fitted_centre_m"]).T)
     assert m["circular_deviation_m"] == pytest.approx(r.max() - r.min(), rel=1e-9)
 
 
 def test_a_failed_streamed_run_leaves_no_file(tmp_path):
     with pytest.raises(ValueError, match="on the mujoco plant"):
-        xytable.run("circle", duration_s=5.0, plant="analytic", record_to=tmp_path / "a")
+        xytable.run("circle", duration_s=5.5, plant="analytic", record_to=tmp_path / "a")
     with pytest.raises(ValueError, match="which MuJoCo computes"):
-        xytable.run("circle", duration_s=5.0, friction="frictionloss", record_to=tmp_path / "b")
+        xytable.run("circle", duration_s=5.5, friction="frictionloss", record_to=tmp_path / "b")
     with pytest.raises(ValueError, match="outside the"):
-        xytable.run("circle", duration_s=5.0, radius_m=0.2, record_to=tmp_path / "c")
+        xytable.run("circle", duration_s=5.5, radius_m=0.2, record_to=tmp_path / "c")
     assert list(tmp_path.iterdir()) == []
     xytable.run("circle", duration_s=0.5, record_to=tmp_path / "d", metrics=False)
     with pytest.raises(ValueError, match=r"already holds reference\.npy"):  # an earlier run is never overwritten
@@ -78,7 +79,7 @@ PEAK = """
 import sys, xytable
 def status(key):
     return next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith(key + ":"))
-xytable.run("circle", duration_s=1.0)
+xytable.run("circle", duration_s=1.0, metrics=False)
 open("/proc/self/clear_refs", "w").write("5")  # the peak from here on is the run's own
 base = status("VmRSS")
 xytable.run("circle", duration_s=float(sys.argv[1]), **({"record_to": sys.argv[2]} if len(sys.argv) > 2 else {}))

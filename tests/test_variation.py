@@ -92,7 +92,8 @@ def test_scale_and_a_seeded_spread():
 def test_drift_works_on_the_lugre_law_too_and_both_engines_agree():
     var = Variation(drift_pct=-20.0, drift_tau_s=0.2, ripple_pct=5.0)
     runs = [
-        xytable.run("circle", friction="lugre", variation=var, duration_s=1.0, engine=e) for e in ("python", "fast")
+        xytable.run("circle", friction="lugre", variation=var, duration_s=1.0, engine=e, metrics=False)
+        for e in ("python", "fast")
     ]
     assert np.array_equal(runs[0].trace.pos, runs[1].trace.pos)
     assert np.array_equal(runs[0].trace.friction_state, runs[1].trace.friction_state, equal_nan=True)

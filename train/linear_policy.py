@@ -32,7 +32,7 @@ from xytable.envs import XYTableEnv
 class Config:
     radius_m: float = 0.1
     frequency_hz: float = 0.5
-    duration_s: float = 4.5  # a revolution of run-in and more than one measured
+    duration_s: float = 7.5  # the loop's run-in (3.1 s on this circle, xytable.sim.run_in) and two revolutions
     sensors: str = "paper"
     friction: str = "karnopp"
     seed: int = 0

@@ -14,6 +14,8 @@ serial ones.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import multiprocessing
 import os
 from collections.abc import Sequence
@@ -21,12 +23,15 @@ from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
+from xytable.analysis.spread import summary
 from xytable.control.nn_weights import NNWeights
 from xytable.core.progress import bar, track
 from xytable.engine import compiled
 from xytable.engine.context import EngineUnavailable
+from xytable.paths import PATHS
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim.ensemble import Variant, offset_params, variants
 from xytable.sim.run import PerAxis, RunResult, run
 
 
@@ -64,6 +69,23 @@ class RunSpec:
             nominal_friction=self.nominal_friction,
             **self.path_params,
         )
+
+    def variant(self, start_phase: float, grid_offset: tuple[float, float]) -> RunSpec:
+        """The same run started at ``start_phase`` of its path (a path that starts where it is defined to keeps
+        its start), with each axis' position grid offset."""
+        if not (PATHS.get(self.path) if isinstance(self.path, str) else self.path).start_anywhere:
+            start_phase = 0.0
+        params = offset_params(self.params, grid_offset)
+        if isinstance(self.path, str):
+            return dataclasses.replace(
+                self, params=params, path_params={**self.path_params, "start_phase": start_phase}
+            )
+        return dataclasses.replace(self, params=params, path=dataclasses.replace(self.path, start_phase=start_phase))
+
+
+def repeat_specs(spec: RunSpec, repeats: int, seed: int = 0) -> list[RunSpec]:
+    """``spec``'s ensemble: one spec per repeat of :func:`variants`."""
+    return [spec if v is None else spec.variant(*v) for v in variants(repeats, seed)]
 
 
 def _run_spec(indexed: tuple[int, RunSpec]) -> RunResult:
@@ -112,3 +134,49 @@ def compiled_engine_runs() -> bool:
     except EngineUnavailable:
         return False
     return True
+
+
+def scalar_metrics(metrics: dict[str, Any]) -> dict[str, float | None]:
+    """A run's top-level numeric metrics (unit-suffixed names); a non-finite one is None."""
+    out: dict[str, float | None] = {}
+    for name, value in metrics.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        out[name] = float(value) if math.isfinite(value) else None
+    return out
+
+
+@dataclass
+class Ensemble:
+    """Seeded repeats of one run (:func:`variants`): the runs, what each varied, and their numbers."""
+
+    results: list[RunResult]
+    variants: list[Variant | None]
+    seed: int
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Each scalar metric's mean, spread and 95% interval over the repeats
+        (:func:`~xytable.analysis.spread.summary`); a metric some repeat lacks is left out."""
+        per = [scalar_metrics(r.metrics) for r in self.results]
+        names = [k for k in per[0] if all(p.get(k) is not None for p in per)]
+        return {k: summary([p[k] for p in per]) for k in names}  # type: ignore[misc]
+
+    def describe(self) -> list[dict[str, Any]]:
+        """What each repeat varied, and its scalar metrics."""
+        out = []
+        for v, r in zip(self.variants, self.results, strict=True):
+            varied = {} if v is None else {"start_phase": v[0], "grid_offset": list(v[1])}
+            out.append({**varied, **scalar_metrics(r.metrics)})
+        return out
+
+
+def run_ensemble(spec: RunSpec, repeats: int, *, seed: int = 0, workers: int | None = None) -> Ensemble:
+    """``repeats`` seeded variants of ``spec`` (:func:`variants`) on all cores (:func:`run_batch`).
+
+    One repeat is ``spec`` itself.  The quantized loop is chaotic, so with the
+    paper's sensors a single run is one sample of it; :meth:`Ensemble.summary`
+    gives the mean with its interval.
+    """
+    draws = variants(repeats, seed)
+    specs = [spec if v is None else spec.variant(*v) for v in draws]
+    return Ensemble(run_batch(specs, workers=workers), draws, seed)

@@ -272,8 +272,30 @@ def markdown(reports: dict[str, dict[str, Any]]) -> str:
             f"| {label} | {rep['bidirectional_deviation_m'] * 1e6:.1f} | {'-' if h is None else f'{h * 1e6:.1f}'}"
             f" | {rep['mean_radial_deviation_m'] * 1e6:.1f} |"
         )
-    lines += ["", *diagnosis_markdown(reports)]
+    lines += ["", *diagnosis_markdown(reports), *ensemble_markdown(reports)]
     return "\n".join(lines) + "\n"
+
+
+ENSEMBLE_FIGURES = {"ccw.circular_deviation_m": "G ccw", "cw.circular_deviation_m": "G cw",
+                    "bidirectional_deviation_m": "G(b)", "hysteresis_m": "H"}  # fmt: skip
+
+
+def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
+    """The ISO figures' spread over an ensemble's seeded repeats, where the runs are one."""
+    runs = {label: rep["ensemble"] for label, rep in reports.items() if "ensemble" in rep}
+    if not runs:
+        return []
+    lines = ["", "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
+             "|---|---|" + "---|" * len(ENSEMBLE_FIGURES)]  # fmt: skip
+    for label, e in runs.items():
+        cells = []
+        for key in ENSEMBLE_FIGURES:
+            s = e["figures"].get(key)
+            cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
+        lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
+    lines += ["", "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
+              "above and the sheet are the first repeat's."]  # fmt: skip
+    return lines
 
 
 def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:

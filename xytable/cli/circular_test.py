@@ -12,6 +12,7 @@ from xytable.analysis import ballbar_export, circular
 from xytable.cli.common import (
     Formatter,
     UsageError,
+    add_ensemble_options,
     add_out_option,
     add_weights_option,
     claim_out,
@@ -24,7 +25,8 @@ from xytable.paths import Circle
 from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
-from xytable.sim.circular_test import simulate
+from xytable.sim.circular_test import simulate_repeats
+from xytable.sim.ensemble import check_repeats
 from xytable.sim.laws import nominal_for
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
@@ -51,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
     add_plant_options(p)
+    add_ensemble_options(p)
     add_out_option(p, "out/circular-test")
     p.set_defaults(func=cmd_circular_test)
 
@@ -74,6 +77,9 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
         o.lstrip("-") for o in given_plant_options(args)]  # fmt: skip
     if given or args.compensator != "none":
         raise UsageError(f"--{(given or ['compensator'])[0]} does not apply to a measured path (--from-csv)")
+    if args.repeats != 1:
+        raise UsageError(f"--repeats {args.repeats}: a measured path is one run (--from-csv); repeat the test "
+                         "on the machine and read each pass")  # fmt: skip
     rows = ballbar_export.read_rows(args.from_csv)
     centre = _centre(args.centre)
     if ballbar_export.is_export([h.strip() for h in rows[0]]):  # radius against angle, about the bar's pivot
@@ -99,15 +105,17 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         raise UsageError("--direction applies to a ballbar export (--from-csv); the simulated test runs both")
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
+    check_repeats(args.repeats)
     if args.model_params != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
     plant = plant_from(args)
     nominal = nominal_from(args, names, any_of=True)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     return {
-        name: simulate(compensator=name, radius_m=radius, feed_m_s=feed, weights=weights if name == "nn" else None,
-                       params=plant.params, friction=plant.friction, variation=plant.variation,
-                       nominal_friction=nominal_for(name, nominal))
+        name: simulate_repeats(compensator=name, radius_m=radius, feed_m_s=feed,
+                               weights=weights if name == "nn" else None, params=plant.params, friction=plant.friction,
+                               variation=plant.variation, nominal_friction=nominal_for(name, nominal),
+                               repeats=check_repeats(args.repeats), seed=args.seed)
         for name in names
     }  # fmt: skip
 

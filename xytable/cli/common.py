@@ -19,6 +19,7 @@ from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
 from xytable.paths.base import option_name
 from xytable.report.output import OutputExistsError, check_output_dir
+from xytable.sim.ensemble import MAX_REPEATS, check_repeats
 from xytable.video.video import VideoError
 
 
@@ -130,7 +131,8 @@ def add_path_options(p: argparse.ArgumentParser) -> None:
         if f0.type in ("bool", bool):
             p.add_argument(f"--{option}", action="store_true", default=None, help=text)
         else:
-            p.add_argument(f"--{option}", type=finite_float(option), default=None, help=text)
+            positive = f0.metadata.get("positive", True)
+            p.add_argument(f"--{option}", type=finite_float(option, positive=positive), default=None, help=text)
 
 
 def path_kwargs(args: argparse.Namespace, path: str) -> dict[str, Any]:
@@ -201,3 +203,41 @@ def write_json(path: Path, doc: Any) -> None:
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise UsageError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def repeats_arg(*, auto: bool) -> Callable[[str], int | None]:
+    """``--repeats``: a whole number of seeded repeats, or (where the command has one) ``auto``: None."""
+
+    def parse(text: str) -> int | None:
+        if auto and text == "auto":
+            return None
+        try:
+            value = int(text)
+        except ValueError:
+            either = " or auto" if auto else ""
+            raise argparse.ArgumentTypeError(f"--repeats must be a whole number{either}, got {text!r}") from None
+        try:
+            return check_repeats(value)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"--repeats {text}: {exc}") from None
+
+    return parse
+
+
+def seed_arg(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be >= 0, got {value}")
+    return value
+
+
+def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None) -> None:
+    """``--repeats N`` seeded variants of the run (start phase, grid offsets) and ``--seed`` for their draws."""
+    default = "auto" if auto else "1"
+    p.add_argument("--repeats", type=repeats_arg(auto=auto is not None), default=default,
+                   help=f"seeded repeats that differ only in the start phase and the converters' grid offsets, "
+                   f"1 to {MAX_REPEATS}" + (f" ({auto})" if auto else ""))  # fmt: skip
+    p.add_argument("--seed", type=seed_arg, default=0, help="the repeats' draws")

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
+from xytable.cli.common import Formatter, UsageError, add_ensemble_options, add_out_option, claim_out, positive_int
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.report.output import staged_output
-from xytable.report.robustness import CASES, markdown, robustness, write
+from xytable.report.robustness import CASES, DEFAULT_REPEATS, markdown, robustness, write
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -24,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {names}")
     p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    add_ensemble_options(p, f"auto: {DEFAULT_REPEATS}, the paper's sensors")
     p.set_defaults(func=cmd_robustness)
 
 
@@ -39,7 +40,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             )
         cases = tuple(known[n] for n in names)
     claim_out(args)
-    rows = robustness(cases, engine=args.engine, workers=args.workers)
+    repeats = DEFAULT_REPEATS if args.repeats is None else args.repeats
+    rows = robustness(cases, engine=args.engine, workers=args.workers, repeats=repeats, seed=args.seed)
     with staged_output(args.out, replace=args.force) as tmp:
         write(rows, tmp, cases)
     print(markdown(rows), end="")

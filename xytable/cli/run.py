@@ -7,9 +7,11 @@ import sys
 from pathlib import Path
 
 import xytable.cli.scenario as scenario
+from xytable.batch import RunSpec, run_ensemble
 from xytable.cli.common import (
     Formatter,
     UsageError,
+    add_ensemble_options,
     add_out_option,
     add_path_options,
     add_weights_option,
@@ -21,15 +23,17 @@ from xytable.cli.common import (
     positive_int,
     weights_for,
 )  # fmt: skip
-from xytable.cli.plant_options import add_plant_options, compensator_for, nominal_from, plant_from
+from xytable.cli.plant_options import add_plant_options, compensator_for, gains_from, nominal_from, plant_from
 from xytable.core.law import split_names
 from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS, make_path
 from xytable.report.output import staged_output
 from xytable.report.save import save_run, write_run
 from xytable.sim.bounds import MAX_SAMPLES
+from xytable.sim.ensemble import check_repeats
 from xytable.sim.result import RunResult
 from xytable.sim.run import run
+from xytable.sim.run_in import default_duration_s
 from xytable.sim.stream import MAX_STREAM_SAMPLES
 
 
@@ -81,6 +85,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
         f"{MAX_SAMPLES} samples ({MAX_SAMPLES / 4000:g} s) always stream",
     )
     p.add_argument("--format", type=formats, default="npz", help="trace formats, a comma list of npz, csv, parquet")
+    add_ensemble_options(p)
     add_out_option(p, "out/run")
 
 
@@ -131,11 +136,14 @@ def _run(args: argparse.Namespace) -> int:
     if args.dump_config:
         print(scenario.dump(doc), end="")
         return 0
-    claim_out(args)
+    repeats, seed = check_repeats(args.repeats), args.seed
     streamed = args.stream or _samples(args, path, plant.params.controller.sample_s) > MAX_SAMPLES
     if streamed and args.format != "npz":
         raise UsageError(f"--format {args.format}: a streamed run writes its trace as trace/record.npy and "
                          "trace/reference.npy (trace/columns.json names their columns)")  # fmt: skip
+    if streamed and repeats > 1:
+        raise UsageError(f"--repeats {repeats}: a streamed run is one run; run the repeats unstreamed, or as a sweep")
+    claim_out(args)
     kw = {
         "compensator": compensator_for(names[0], args), "friction": plant.friction, "plant": args.plant,
         "duration_s": args.duration, "params": plant.params, "weights": weights, "engine": args.engine,
@@ -146,6 +154,13 @@ def _run(args: argparse.Namespace) -> int:
         with staged_output(args.out, replace=args.force) as tmp:
             result = run(path, **kw, record_to=tmp / "trace")
             write_run(result, tmp, formats=(), scenario_toml=scenario.dump(doc))
+    elif repeats > 1:
+        path_params = {k: kw.pop(k) for k in path_kwargs(args, path)}
+        ensemble = run_ensemble(RunSpec(path, path_params=path_params, **kw), repeats, seed=seed)
+        result = ensemble.results[0]
+        result.metrics["ensemble"] = {"repeats": repeats, "seed": seed, "varied": "start phase, grid offsets",
+                                      "metrics": ensemble.summary(), "runs": ensemble.describe()}  # fmt: skip
+        save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc), replace=args.force)
     else:
         result = run(path, **kw)
         save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc), replace=args.force)
@@ -157,7 +172,7 @@ def _samples(args: argparse.Namespace, path: str, sample_s: float) -> float:
     """The run's samples, as the run will count them: whether it streams is chosen before it starts."""
     duration = args.duration
     if duration is None:
-        duration = make_path(path, **path_kwargs(args, path)).default_duration_s
+        duration = default_duration_s(make_path(path, **path_kwargs(args, path)), gains_from(args))
     return duration / sample_s
 
 
@@ -167,6 +182,17 @@ def report(result: RunResult, out: Path) -> None:
     print(
         f"{result.scenario} / {result.compensator} on {result.plant} ({result.engine} engine): {result.duration_s:g} s"
     )
+    if "ensemble" in m:
+        e = m["ensemble"]
+        print(f"  {e['repeats']} seeded repeats (seed {e['seed']}; varied: {e['varied']}): mean ± 95% half-interval; "
+              "the trace and figures are the first repeat's")  # fmt: skip
+        for key in ("circular_deviation_m", "max_reversal_spike_m", "max_contour_error_m", "step_settling_error_m"):
+            if key in e["metrics"]:
+                s = e["metrics"][key]
+                print(f"  {key.removesuffix('_m').replace('_', ' ')} {s['mean'] * 1e6:.1f} ± "
+                      f"{(s['hi'] - s['mean']) * 1e6:.1f} µm (sd {s['std'] * 1e6:.1f})")  # fmt: skip
+        print(f"wrote {out}")
+        return
     print(
         f"  rms tracking error {m['rms_tracking_error_m'] * 1e3:.3f} mm, max {m['max_tracking_error_m'] * 1e3:.3f} mm"
     )

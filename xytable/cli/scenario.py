@@ -29,10 +29,11 @@ from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import UsageError, path_fields, path_kwargs
-from xytable.cli.plant_options import GAINS, VARIATION
+from xytable.cli.plant_options import GAINS, VARIATION, gains_from
 from xytable.paths import make_path
 from xytable.physics.params import ControllerParams
 from xytable.physics.variation import Variation
+from xytable.sim.run_in import default_duration_s
 
 FORMATS = ("npz", "csv", "parquet")
 
@@ -64,7 +65,8 @@ def _keys() -> dict[str, tuple[str, str]]:
              "compensator.nominal_digest": ("", "str"),  # its SHA-256, recorded so a sweep's cache sees a change
              "compensator.weights_digest": ("", "str"),  # recorded with the outputs; read back, it is not an option
              "run.duration_s": ("duration", "float"), "run.engine": ("engine", "str"),
-             "run.max_samples": ("max_samples", "int"),
+             "run.max_samples": ("max_samples", "int"), "run.repeats": ("repeats", "int"),
+             "run.seed": ("seed", "int"),
              "outputs.dir": ("out", "str"), "outputs.format": ("format", "list")}  # fmt: skip
     return keys
 
@@ -239,8 +241,9 @@ def complete(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     doc["compensator"] = {"name": args.compensator, "weights": str(args.weights) if args.weights else "",
                           "model_params": args.model_params, "nominal": str(args.nominal) if args.nominal else "",
                           "nominal_digest": _digest(args.nominal)}  # fmt: skip
-    duration = args.duration if args.duration is not None else traj.default_duration_s
-    doc["run"] = {"duration_s": duration, "engine": args.engine, "max_samples": args.max_samples}
+    duration = args.duration if args.duration is not None else default_duration_s(traj, gains_from(args))
+    doc["run"] = {"duration_s": duration, "engine": args.engine, "max_samples": args.max_samples,
+                  "repeats": args.repeats, "seed": args.seed}  # fmt: skip
     doc["outputs"] = {"dir": str(args.out), "format": args.format.split(",")}
     return doc
 

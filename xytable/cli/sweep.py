@@ -36,11 +36,14 @@ from xytable.cli.common import (
     compensator_names,
     path_kwargs,
     positive_int,
+    repeats_arg,
+    seed_arg,
     weights_for,
 )
 from xytable.cli.plant_options import compensator_for, nominal_from, plant_from
 from xytable.cli.run import standalone_parser
 from xytable.report.output import MARKER, staged_output
+from xytable.sim.ensemble import check_repeats
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 
 
@@ -53,6 +56,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--backend", default="local", choices=BACKENDS, help="local cores, or Ray tasks")
     p.add_argument("--address", help="a Ray cluster's address (default: start Ray on this machine)")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    p.add_argument("--repeats", type=repeats_arg(auto=False),
+                   help="seeded repeats per point, whose means and 95%% intervals the table holds (default: the "
+                   "file's run.repeats, else 1)")  # fmt: skip
+    p.add_argument("--seed", type=seed_arg, help="the repeats' draws (default: the file's run.seed, else 0)")
     add_out_option(p, "out/sweep", help="output directory, and its cache/: a sweep's own directory is resumed")
     p.set_defaults(func=cmd_sweep)
 
@@ -139,7 +146,8 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
                        duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
                        plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
                        max_samples=args.max_samples, nominal_friction=nominal)  # fmt: skip
-        return Point(i, values, content_key(doc), spec, scenario=doc)
+        return Point(i, values, content_key(doc), spec, scenario=doc, repeats=check_repeats(args.repeats),
+                     seed=args.seed)  # fmt: skip
     except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 
@@ -159,6 +167,7 @@ def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, 
 def cmd_sweep(args: argparse.Namespace) -> int:
     values, text = scenario.read_spec(args.spec)
     grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
+    values |= {f"run.{k}": getattr(args, k) for k in ("repeats", "seed") if getattr(args, k) is not None}
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
     combos = combinations(grid, rand)

@@ -41,10 +41,31 @@ class Path:
     camera: ClassVar[str] = "top"  # a camera of models/scene.xml
     metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour")  # families, see xytable.analysis
     default_periods: ClassVar[float] = 3.0  # default duration, in periods
-    run_in_periods: ClassVar[float] = 1.0  # left out of the contour figures
+    run_in_periods: ClassVar[float] = 1.0  # the least run-in (xytable.sim.run_in derives it from the loop)
+    # Whether a run may start anywhere on its period (start_phase), as an ensemble draws it: a test of the path
+    # that does not fix where it starts.
+    start_anywhere: ClassVar[bool] = True
+
+    # Where on the path the run starts (the table at rest there), as a fraction of a period: what a real test
+    # does not choose, so an ensemble draws it per repeat.  Keyword-only, so subclasses keep their positions.
+    start_phase: float = dataclasses.field(
+        default=0.0,
+        kw_only=True,
+        metadata={
+            "help": "where on the path the run starts, as a fraction of a period, 0 <= phase < 1",
+            "positive": False,
+        },
+    )
 
     def __post_init__(self) -> None:
+        check_number(self.name, "start_phase", self.start_phase)
+        if not 0.0 <= self.start_phase < 1.0:
+            raise ValueError(f"{self.name}: start_phase must be in [0, 1) of a period, got {self.start_phase!r}")
+        if self.start_phase != 0.0 and not self.start_anywhere:
+            raise ValueError(f"{self.name}: start_phase {self.start_phase:g}: this path starts where it is defined to")
         for f in dataclasses.fields(self):
+            if f.name == "start_phase":
+                continue
             value = getattr(self, f.name)
             if f.type in ("bool", bool):
                 if not isinstance(value, bool):
@@ -59,7 +80,7 @@ class Path:
     @property
     def start_m(self) -> tuple[float, float]:
         """Where the table rests at t = 0."""
-        pos, _, _ = self.sample(np.zeros(1))
+        pos, _, _ = self.reference(np.zeros(1))
         return float(pos[0, 0]), float(pos[0, 1])
 
     @property
@@ -71,8 +92,12 @@ class Path:
         return self.run_in_periods * self.period_s
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and acceleration, each (n, 2), at times ``t`` (n,)."""
+        """Position, velocity and acceleration, each (n, 2), at times ``t`` (n,) of the path itself."""
         raise NotImplementedError
+
+    def reference(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What a run follows at its times ``t`` (n,): the path from its ``start_phase`` on."""
+        return self.sample(t + self.start_phase * self.period_s) if self.start_phase else self.sample(t)
 
     def corners(self) -> np.ndarray | None:
         """The commanded path as a closed polygon's vertices (m, 2), where it is one; else None."""

@@ -25,6 +25,7 @@ class Logged(Path):
     metrics: ClassVar[tuple[str, ...]] = ("tracking",)
     default_periods: ClassVar[float] = 1.0
     run_in_periods: ClassVar[float] = 0.0
+    start_anywhere: ClassVar[bool] = False
 
     x_m: np.ndarray = field(repr=False)
     sample_s: float = 250e-6

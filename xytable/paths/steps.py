@@ -25,6 +25,8 @@ class Steps(Path):
     metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour", "steps")
     default_periods: ClassVar[float] = 2.0
     run_in_periods: ClassVar[float] = 0.0
+    start_anywhere: ClassVar[bool] = False  # case (b) steps from rest at the origin at t = 0; an ensemble
+    # varies the converters' grid only
 
     amplitude_m: float = param(0.010, "step height in m")
     period_s: float = param(2.0, "time between repeats in s")  # type: ignore[assignment]

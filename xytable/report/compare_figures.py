@@ -1,4 +1,4 @@
-"""The figures of ``xytable compare``: bars against the floor, a polar overlay, learning curves, a feed sweep."""
+"""The figures of ``xytable compare``: bars with their intervals, a polar overlay, learning curves, a feed sweep."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from xytable.analysis.metrics import fit_circle, polar, steady_revolutions
-from xytable.report.compare import FLOOR, LEARNING
+from xytable.report.compare import LEARNING, REFERENCE
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -25,10 +25,11 @@ def _save(fig: plt.Figure, path: Path) -> Path:
 
 
 def bars(doc: dict[str, Any], path: Path) -> Path:
-    """Each metric that applies, one bar per compensator, the floor as a dashed line."""
-    rows = [r for r in doc["rows"] if r["compensator"] != FLOOR]
-    floor = next(r for r in doc["rows"] if r["compensator"] == FLOOR)
-    keys = [k for k in ("G_m", "spike_m", "settle_m") if floor.get(k) is not None]
+    """Each metric that applies, one bar per compensator with its 95% interval over the repeats, the
+    frictionless reference as a dashed line."""
+    rows = [r for r in doc["rows"] if r["compensator"] != REFERENCE]
+    ref = next(r for r in doc["rows"] if r["compensator"] == REFERENCE)
+    keys = [k for k in ("G_m", "spike_m", "settle_m") if ref.get(k) is not None]
     titles = {"G_m": "circular deviation G", "spike_m": "largest reversal spike", "settle_m": "mean settling error"}
     fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.2), squeeze=False)
     for ax, key in zip(axes[0], keys, strict=True):
@@ -38,14 +39,17 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
             "0.55" if n == "none" else "tab:green" if r["oracle"] else "tab:blue"
             for n, r in zip(names, rows, strict=True)
         ]
-        ax.bar(range(len(rows)), values, color=colours)
-        ax.axhline(floor[key] * 1e6, ls="--", color="k", lw=1, label=f"floor {floor[key] * 1e6:.1f} µm")
+        spread = [[(r[key] - r[f"{key}_lo"]) * 1e6 if r[f"{key}_lo"] is not None else 0.0 for r in rows],
+                  [(r[f"{key}_hi"] - r[key]) * 1e6 if r[f"{key}_hi"] is not None else 0.0 for r in rows]]  # fmt: skip
+        ax.bar(range(len(rows)), values, color=colours, yerr=spread, capsize=3, ecolor="k")
+        ax.axhline(ref[key] * 1e6, ls="--", color="k", lw=1, label=f"{REFERENCE} {ref[key] * 1e6:.1f} µm")
         ax.set_xticks(range(len(rows)), names, rotation=35, ha="right", fontsize=8)
         ax.set_ylabel("µm")
         ax.set_title(titles[key], fontsize=10)
         ax.legend(fontsize=8)
     s = doc["setting"]
-    fig.suptitle(f"{s['path']['name']}, {s['sensors']} sensors, {s['friction']} plant (green: oracle)", fontsize=10)
+    fig.suptitle(f"{s['path']['name']}, {s['sensors']} sensors, {s['friction']} plant, {s['repeats']} repeat(s), "
+                 "95% intervals (green: oracle)", fontsize=10)  # fmt: skip
     return _save(fig, path)
 
 
@@ -56,7 +60,7 @@ def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
     curves = []
     for name, result in doc["_results"].items():
         tr, p = result.trace, result.path
-        sel = steady_revolutions(tr.t, p.period_s, settle_s=p.run_in_s)
+        sel = steady_revolutions(tr.t, p.period_s, settle_s=result.run_in.s)
         theta, r = polar(tr.pos[sel], fit_circle(tr.pos[sel])[:2])
         curves.append((name, theta, (r - r.mean()) * 1e6))
     span = max(float(np.max(np.abs(c[2]))) for c in curves) or 1.0
@@ -65,7 +69,7 @@ def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
     )
     for i, (name, theta, err) in enumerate(curves):
         o = np.argsort(theta)
-        style = {"ls": "--", "color": "k"} if name == FLOOR else {"color": f"C{i}"}
+        style = {"ls": "--", "color": "k"} if name == REFERENCE else {"color": f"C{i}"}
         ax.plot(np.radians(theta[o]), 2 * ring + err[o], lw=1, label=name, **style)
     ax.set_rlim(0, 3 * ring)
     ax.set_rticks([ring, 2 * ring, 3 * ring])
@@ -76,7 +80,8 @@ def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
 
 
 def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
-    """G per revolution of the learning compensators, with none and the floor for scale."""
+    """G per revolution of the learning compensators (the mean over the repeats), with none and the
+    frictionless reference for scale."""
     rows = [r for r in doc["rows"] if r.get("G_per_revolution_m")]
     learning = [r for r in rows if any(part in LEARNING for part in r["compensator"].split("+"))]
     if not learning:
@@ -85,8 +90,8 @@ def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
     for r in [*learning, *(r for r in rows if r["compensator"] == "none")]:
         g = np.array(r["G_per_revolution_m"]) * 1e6
         ax.plot(np.arange(1, len(g) + 1), g, "o-", ms=3, label=r["compensator"])
-    floor = next(r for r in doc["rows"] if r["compensator"] == FLOOR)
-    ax.axhline(floor["G_m"] * 1e6, ls="--", color="k", lw=1, label="floor (steady)")
+    ref = next(r for r in doc["rows"] if r["compensator"] == REFERENCE)
+    ax.axhline(ref["G_m"] * 1e6, ls="--", color="k", lw=1, label=f"{REFERENCE} (steady)")
     ax.set_xlabel("revolution")
     ax.set_ylabel("G of that revolution, µm")
     ax.set_yscale("log")
@@ -96,21 +101,26 @@ def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
 
 
 def feed_sweep(sweep: Sequence[dict[str, Any]], path: Path) -> Path:
-    """Gap closure of G against feed, one line per compensator (none is 0, the floor 1)."""
+    """G's ratio to none against feed, with its 95% interval, one line per compensator and the reference
+    (none is 1; below 1 helps).  A ratio is defined at every feed, where a gap closure is not."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    names = [r["compensator"] for r in sweep[0]["rows"] if r["compensator"] not in ("none", FLOOR)]
+    names = [r["compensator"] for r in sweep[0]["rows"] if r["compensator"] != "none"]
     feeds = [d["feed_m_s"] for d in sweep]
     for i, name in enumerate(names):
-        ys = [next(r for r in d["rows"] if r["compensator"] == name)["closure_G_m"] for d in sweep]
-        ax.plot(feeds, [np.nan if y is None else y for y in ys], "o-", color=f"C{i}", label=name)
-    ax.axhline(1.0, ls="--", color="k", lw=1)
-    ax.axhline(0.0, color="0.5", lw=1)
+        rows = [next(r for r in d["rows"] if r["compensator"] == name) for d in sweep]
+        ys = np.array([np.nan if r["G_ratio"] is None else r["G_ratio"] for r in rows])
+        style = {"ls": "--", "color": "k"} if name == REFERENCE else {"color": f"C{i}"}
+        ax.plot(feeds, ys, "o-", label=name, **style)
+        lo = [r["G_ratio_lo"] for r in rows]
+        if all(v is not None for v in lo):
+            ax.fill_between(feeds, lo, [r["G_ratio_hi"] for r in rows], alpha=0.15, **{"color": style["color"]})
+    ax.axhline(1.0, color="0.5", lw=1)
     ax.set_xscale("log")
     ax.set_xticks(feeds, [f"{f:g}" for f in feeds])
     ax.minorticks_off()
-    ax.set_xlabel("feed, m/s (none within 10% of the floor: no point)")
-    ax.set_ylabel("gap closure of G: (none - c) / (none - floor)")
-    ax.set_ylim(-1.0, 1.3)
+    ax.set_xlabel("feed, m/s")
+    ax.set_ylabel("G / G of none (95% interval)")
+    ax.set_yscale("log")
     ax.legend(fontsize=8)
     ax.set_title(f"feed sweep on R = {sweep[0]['radius_m'] * 1e3:g} mm, {sweep[0]['sensors']} sensors", fontsize=10)
     return _save(fig, path)

@@ -87,7 +87,7 @@ def reversal_time(r: RunResult, axis: int = 0, after_s: float | None = None) -> 
     changes sign, where friction flips: on a lagging circle well after the reference does); None if never."""
     tr = r.trace
     v = tr.vel[:, axis]
-    after = tr.t[1:] >= (r.path.run_in_s if after_s is None else after_s)
+    after = tr.t[1:] >= (r.run_in.s if after_s is None else after_s)
     flips = np.flatnonzero(after & (np.sign(v[1:]) != np.sign(v[:-1])) & (v[:-1] != 0) & np.isfinite(v[1:]))
     return float(tr.t[flips[0] + 1]) if len(flips) else None
 

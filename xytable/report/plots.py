@@ -97,8 +97,8 @@ def _contour_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
         geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
         err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
         ax.plot(tr.t, err * 1e6, color=colour(r), ls=style(r), lw=1, label=label(r))
-    if runs[0].path.run_in_s > 0:
-        ax.axvspan(0.0, runs[0].path.run_in_s, color="0.9", lw=0, label="run-in (not in the metrics)")
+    if runs[0].run_in.s > 0:
+        ax.axvspan(0.0, runs[0].run_in.s, color="0.9", lw=0, label="run-in (not in the metrics)")
     if _is_steps(runs):
         ax.set_yscale("symlog", linthresh=10.0)
     ax.set_xlabel("time [s]")

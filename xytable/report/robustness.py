@@ -5,8 +5,10 @@ Three compensators, each built from the nominal Karnopp friction of Table 1:
 slip-law ``model`` with the nominal parameters (the oracle on the nominal
 plant, a model everywhere else).  Each runs the default circle (G and the
 largest reversal spike, ISO 230-4) and the default steps (mean settling
-error) on every plant case below.  The table is the baseline a better
-compensator must beat.
+error) on every plant case below, as an ensemble of seeded repeats
+(:func:`xytable.batch.variants`: the paper's sensors make one run one
+sample of a chaotic loop); each cell is the mean with its 95% half-interval.
+The table is the baseline a better compensator must beat.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from xytable.batch import RunSpec, run_batch
+from xytable.analysis.spread import summary
+from xytable.batch import RunSpec, repeat_specs, run_batch
 from xytable.control.model import MODEL
 from xytable.core.version import __version__
 from xytable.physics.karnopp import KARNOPP
@@ -75,22 +78,33 @@ def specs(cases: Sequence[PlantCase] = CASES, *, engine: str = "auto") -> list[t
     return out
 
 
-def robustness(cases: Sequence[PlantCase] = CASES, *, engine: str = "auto", workers: int | None = None) -> list[dict]:
-    """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um."""
+DEFAULT_REPEATS = 8
+
+
+def robustness(
+    cases: Sequence[PlantCase] = CASES, *, engine: str = "auto", workers: int | None = None,
+    repeats: int = DEFAULT_REPEATS, seed: int = 0,
+) -> list[dict]:  # fmt: skip
+    """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um,
+    each the mean over ``repeats`` seeded repeats with its 95% half-interval (``<column>_ci``; None for one)."""
     planned = specs(cases, engine=engine)
-    results = run_batch([s for *_, s in planned], workers=workers)
+    results = run_batch([v for *_, s in planned for v in repeat_specs(s, repeats, seed)], workers=workers)
     rows: dict[tuple[str, str], dict] = {}
-    for (case, comp, path, _), result in zip(planned, results, strict=True):
-        row = rows.setdefault((case.name, comp), {"plant": case.name, "compensator": comp, "about": case.about})
+    for i, (case, comp, path, _) in enumerate(planned):
+        group = results[i * repeats : (i + 1) * repeats]
+        row = rows.setdefault((case.name, comp), {"plant": case.name, "compensator": comp, "about": case.about,
+                                                  "repeats": repeats})  # fmt: skip
         for column, (metric_path, key) in METRICS.items():
             if metric_path == path:
-                value = result.metrics.get(key)
-                row[column] = None if value is None else round(float(value) * 1e6, 2)
+                values = [r.metrics.get(key) for r in group]
+                s = None if any(v is None for v in values) else summary([float(v) * 1e6 for v in values])
+                row[column] = None if s is None else round(s["mean"], 2)
+                row[f"{column}_ci"] = None if s is None or s["hi"] is None else round(s["hi"] - s["mean"], 2)
     return list(rows.values())
 
 
 def markdown(rows: Sequence[dict]) -> str:
-    """Plants down, metrics across, none / nn / model in each cell (um)."""
+    """Plants down, metrics across, none / nn / model in each cell (um, the ensembles' means)."""
     comps = list(COMPENSATORS)
     head = "| plant | " + " | ".join(f"{c.split('_')[0]} ({' / '.join(comps)})" for c in METRICS) + " |"
     lines = [head, "|" + " --- |" * (1 + len(METRICS))]
@@ -98,6 +112,11 @@ def markdown(rows: Sequence[dict]) -> str:
     for plant in dict.fromkeys(r["plant"] for r in rows):
         cells = [" / ".join(_fmt(by[plant, c].get(m)) for c in comps) for m in METRICS]
         lines.append(f"| {plant} | " + " | ".join(cells) + " |")
+    spread = [r.get(f"{m}_ci") for r in rows for m in METRICS if r.get(f"{m}_ci") is not None]
+    if spread:
+        n = rows[0]["repeats"]
+        lines += ["", f"Means over {n} seeded repeats (start phase, grid offsets); their 95% half-intervals are "
+                  f"{min(spread):.1f}-{max(spread):.1f} µm (robustness.json has each)."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -117,7 +136,8 @@ def figure(rows: Sequence[dict], path: Path) -> None:
     for ax, metric in zip(axes, METRICS, strict=True):
         for j, (comp, colour) in enumerate(zip(COMPENSATORS, ("0.55", "tab:blue", "tab:green"), strict=True)):
             values = [by[p, comp].get(metric) or np.nan for p in plants]
-            ax.bar(x + (j - 1) * width, values, width, label=comp, color=colour)
+            ci = [by[p, comp].get(f"{metric}_ci") or 0.0 for p in plants]
+            ax.bar(x + (j - 1) * width, values, width, label=comp, color=colour, yerr=ci, capsize=2, ecolor="k")
         ax.set_ylabel("um")
         if metric == "G_um":
             ax.set_yscale("log")  # a servo mismatch makes G an order larger than friction does

@@ -44,7 +44,7 @@ def write_run(
         if "csv" in formats:
             frame.to_csv(tmp_dir / "trace.csv", index=False)  # shortest floats that read back exactly
             # what a ballbar records: the path after the run-in, in the circular test's t,x,y
-            steady = frame[frame["t_s"] >= result.path.run_in_s]
+            steady = frame[frame["t_s"] >= result.run_in.s]
             xy = steady[["t_s", "x_pos_m", "y_pos_m"]].set_axis(["t", "x", "y"], axis=1)
             xy.to_csv(tmp_dir / "xy.csv", index=False)
         if "parquet" in formats:

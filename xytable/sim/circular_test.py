@@ -8,25 +8,38 @@ import math
 from typing import Any
 
 from xytable.analysis.circular import evaluate_paths
+from xytable.analysis.spread import summary
 from xytable.control.nn_weights import load_weights
 from xytable.paths import Circle
 from xytable.physics.params import Params
+from xytable.sim.ensemble import offset_params, variants
 from xytable.sim.run import run
+from xytable.sim.run_in import run_in
+
+RUN_OUT_DEG = 45.0  # after the measured revolution, so its end is not the run's
 
 
 def simulate(
     *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
-    friction: Any = "karnopp", variation: Any = None, nominal_friction: Any = None,
+    friction: Any = "karnopp", variation: Any = None, nominal_friction: Any = None, start_phase: float = 0.0,
 ) -> dict[str, Any]:  # fmt: skip
-    """Run the table ccw and cw on the circle, each with a one-revolution run-in and a 45-degree run-out."""
+    """Run the table ccw and cw on the circle, each with a feed-in arc and a 45-degree run-out.
+
+    The feed-in arc is the loop's run-in (:mod:`xytable.sim.run_in`): at least a
+    revolution, and as long as the start-up transient takes to fade, so a fast
+    circle's first revolution is not measured.  ``start_phase`` (of a revolution)
+    is where both passes start, as an ensemble varies it.
+    """
     period = 2 * math.pi * radius_m / feed_m_s
+    p = params or Params()
     paths = []
     for clockwise in (False, True):
-        traj = Circle(radius_m=radius_m, frequency_hz=1.0 / period, clockwise=clockwise)
+        traj = Circle(radius_m=radius_m, frequency_hz=1.0 / period, clockwise=clockwise, start_phase=start_phase)
+        feed_in = run_in(traj, p).s
         r = run(
             traj,
             compensator=compensator,
-            duration_s=period * (2 + 45 / 360),
+            duration_s=feed_in + period * (1 + RUN_OUT_DEG / 360),
             params=params,
             weights=weights,
             friction=friction,
@@ -34,9 +47,8 @@ def simulate(
             nominal_friction=nominal_friction,
             metrics=False,
         )
-        sel = (r.trace.t >= period) & (r.trace.t <= 2 * period)  # the evaluated 360 degrees
+        sel = (r.trace.t >= feed_in) & (r.trace.t <= feed_in + period)  # the evaluated 360 degrees
         paths.append((r.trace.t[sel], r.trace.pos[sel]))
-    p = params or Params()
     report = evaluate_paths(paths, nominal_radius_m=radius_m, reference_centre=(0.0, 0.0), pitch_m=p.table.screw_lead_m)
     uses_nn = weights is not None or bool({"nn", "nn-online"} & set(compensator.split("+")))
     report["conditions"].update(
@@ -47,8 +59,9 @@ def simulate(
             "nominal_friction": None if nominal_friction is None else _nominal_record(nominal_friction),
             "sensors": p.controller.sensors,
             "weights_digest": (weights or load_weights()).digest if uses_nn else None,
-            "run_in_deg": 360.0,
-            "run_out_deg": 45.0,
+            "run_in_deg": 360.0 * feed_in / period,
+            "run_in_why": run_in(traj, p).why,
+            "run_out_deg": RUN_OUT_DEG,
             "source": "simulation",
             "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         }
@@ -69,3 +82,34 @@ def _nominal_record(nominal: Any) -> Any:
     """The friction the compensators were told, per axis, as the report's conditions record it."""
     pair = nominal if isinstance(nominal, tuple | list) else (nominal, nominal)
     return {axis: dataclasses.asdict(p) for axis, p in zip("xy", pair, strict=True)}
+
+
+def _figures(report: dict[str, Any], prefix: str = "") -> dict[str, float]:
+    """The report's numbers by dotted key, its test conditions left out."""
+    out: dict[str, float] = {}
+    for k, v in report.items():
+        if k.startswith("_") or k == "conditions":
+            continue
+        if isinstance(v, dict):
+            out |= _figures(v, f"{prefix}{k}.")
+        elif isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+            out[f"{prefix}{k}"] = float(v)
+    return out
+
+
+def simulate_repeats(*, repeats: int, seed: int = 0, params: Any = None, **kw: Any) -> dict[str, Any]:
+    """:func:`simulate` as an ensemble: the first repeat's report, with ``ensemble`` holding each figure's
+    mean, spread and 95% interval over the seeded repeats (:mod:`xytable.sim.ensemble`)."""
+    reports = []
+    for v in variants(repeats, seed):
+        if v is None:
+            reports.append(simulate(params=params, **kw))
+        else:
+            reports.append(simulate(params=offset_params(params, v[1]), start_phase=v[0], **kw))
+    report = reports[0]
+    if repeats > 1:
+        per = [_figures(r) for r in reports]
+        keys = [k for k in per[0] if all(k in p for p in per)]
+        report["ensemble"] = {"repeats": repeats, "seed": seed, "varied": "start phase, grid offsets",
+                              "figures": {k: summary([p[k] for p in per]) for k in keys}}  # fmt: skip
+    return report

@@ -73,6 +73,7 @@ class Stribeck(Path):
 
     default_periods: ClassVar[float] = 1.0
     run_in_periods: ClassVar[float] = 0.0
+    start_anywhere: ClassVar[bool] = False
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exact: x, v and a of each raised cosine or cruise; both axes follow the same profile."""

@@ -14,6 +14,7 @@ from xytable.engine.trace import Trace
 from xytable.paths import Path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim.run_in import RunIn, run_in
 
 
 @dataclass
@@ -34,6 +35,11 @@ class RunResult:
     compensator_states: tuple[np.ndarray, np.ndarray] | None = None  # its state words at the end (learnt weights)
     variation: Variation | None = None
     window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
+
+    @property
+    def run_in(self) -> RunIn:
+        """The run-in the path's metrics leave out, from the loop (:mod:`xytable.sim.run_in`)."""
+        return run_in(self.path, self.params)
 
     @property
     def scenario(self) -> str:
@@ -66,11 +72,14 @@ class RunResult:
 def evaluate(result: RunResult) -> dict[str, Any]:
     """The metrics of a run: each family its path names; the others listed under ``skipped`` with why."""
     tr, path = result.trace, result.path
+    settle = result.run_in
     out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
+    out["steady"] = tracking_metrics(tr.t, tr.ref, tr.pos, from_s=settle.s) if tr.t[-1] >= settle.s else None
+    out["run_in"] = settle.describe()
     skipped: dict[str, str] = {}
     try:
         kw = {
-            "from_s": path.run_in_s,
+            "from_s": settle.s,
             "period_s": path.period_s,
             "corners": path.corners(),
             "distance": path.distance_m,
@@ -80,7 +89,7 @@ def evaluate(result: RunResult) -> dict[str, Any]:
         skipped["contour"] = str(exc)
     if "circle" in path.metrics:
         try:
-            kw = {"period_s": path.period_s, "settle_s": path.run_in_s, "nominal_radius_m": path.radius_m}
+            kw = {"period_s": path.period_s, "settle_s": settle.s, "nominal_radius_m": path.radius_m}
             out.update(circle_metrics(tr.t, tr.pos, **kw))
         except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
             out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})

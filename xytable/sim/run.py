@@ -25,6 +25,7 @@ from xytable.sim import stream
 from xytable.sim.bounds import check_period, check_travel, n_samples
 from xytable.sim.laws import PerAxis, compensator_laws, law_name, plant_friction
 from xytable.sim.result import RunResult, evaluate
+from xytable.sim.run_in import check_settles, default_duration_s
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
@@ -37,7 +38,7 @@ def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
     Kept for the runs that follow (a sweep runs one path many times), so that a
     short compiled run is not dominated by sampling it again with the GIL held.
     """
-    inputs = np.concatenate(path.sample(np.arange(n) * sample_s), axis=1)
+    inputs = np.concatenate(path.reference(np.arange(n) * sample_s), axis=1)
     inputs.flags.writeable = False
     return inputs
 
@@ -128,7 +129,7 @@ def run(
     if record_to is not None and max_samples is None:
         max_samples = stream.MAX_STREAM_SAMPLES
     job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params,
-                  max_samples, nominal_friction)  # fmt: skip
+                  max_samples, nominal_friction, metrics=metrics)  # fmt: skip
     if record_to is not None:
         return _streamed(job, pathlib.Path(record_to), between, metrics)
     traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
@@ -157,8 +158,12 @@ class Job:
 
 def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, duration_s: Any, params: Any,
             weights: Any, engine: str, variation: Any, path_params: dict[str, Any],
-            max_samples: int | None = None, nominal_friction: Any = None) -> Job:  # fmt: skip
-    """Resolve and check a run's arguments, naming the one at fault; nothing runs yet."""
+            max_samples: int | None = None, nominal_friction: Any = None, *, metrics: bool = False) -> Job:  # fmt: skip
+    """Resolve and check a run's arguments, naming the one at fault; nothing runs yet.
+
+    With ``metrics``, a run too short for one settled period after the loop's run-in is refused
+    (:mod:`xytable.sim.run_in`); the default duration is long enough for the path's settled periods.
+    """
     params = params or Params()
     if not isinstance(params, Params):
         raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
@@ -168,12 +173,14 @@ def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, dura
     if not isinstance(traj, Path):
         raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
     check_period(traj, params.controller.sample_s)
-    n = n_samples(traj.default_duration_s if duration_s is None else duration_s, params.controller.sample_s,
-                  max_samples)  # fmt: skip
     check_stable(params)
+    duration = default_duration_s(traj, params) if duration_s is None else duration_s
+    n = n_samples(duration, params.controller.sample_s, max_samples)
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
     comp = compensator_laws(compensator, fric, weights, params, traj, nominal=nominal_friction)
+    if metrics:  # last: a run that cannot start at all says why first
+        check_settles(traj, params, n * params.controller.sample_s)
     return Job(traj, plant_obj, fric, comp, params, n, variation)
 
 
@@ -207,7 +214,7 @@ def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metric
 def _streamed_metrics(result: RunResult, disk: stream.DiskRecord) -> dict[str, Any]:
     """The path's metrics over the last whole periods (in memory), and the tracking error over the whole run."""
     tr = result.trace
-    start = stream.window_start(len(tr.t), result.params.controller.sample_s, result.path)
+    start = stream.window_start(len(tr.t), result.params.controller.sample_s, result.path, result.run_in.s)
     window = Trace(**{k: np.array(v[start:]) for k, v in tr.as_dict().items()})
     result.window = dataclasses.replace(result, trace=window, duration_s=len(window.t) * (tr.t[1] - tr.t[0]))
     disk.rewind()

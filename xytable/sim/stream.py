@@ -106,7 +106,7 @@ class DiskRecord:
         for start in range(0, len(out), CHUNK_SAMPLES):
             stop = min(start + CHUNK_SAMPLES, len(out))
             # the same floats as sampling all at once: the samplers are elementwise in t = k dt
-            chunk = np.concatenate(path.sample(np.arange(start, stop) * sample_s), axis=1)
+            chunk = np.concatenate(path.reference(np.arange(start, stop) * sample_s), axis=1)
             check(path, chunk)
             out[start:stop] = chunk
             self.reference.release(stop)
@@ -174,9 +174,9 @@ def chunked_tracking(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, done: Call
     }
 
 
-def window_start(n: int, sample_s: float, path: Path) -> int:
-    """The first sample of the last whole periods after the run-in that fit in :data:`WINDOW_S`."""
-    period, run_in = path.period_s, path.run_in_s
+def window_start(n: int, sample_s: float, path: Path, run_in: float) -> int:
+    """The first sample of the last whole periods after the ``run_in`` (s) that fit in :data:`WINDOW_S`."""
+    period = path.period_s
     whole = max(1, int(WINDOW_S // period)) if period <= WINDOW_S else 0
     if whole == 0:  # a period longer than the window: the window is the run's last WINDOW_S
         return max(0, n - round(WINDOW_S / sample_s))

@@ -83,7 +83,13 @@ def _check(spec: VideoSpec, out: Path) -> None:
 def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResult]:
     """The runs to film: the same calls, and so the same traces, as ``xytable run``."""
     return [
-        run(spec.scenario, compensator=c, duration_s=spec.duration_s, weights=weights if c == "nn" else None)
+        run(
+            spec.scenario,
+            compensator=c,
+            duration_s=spec.duration_s,
+            weights=weights if c == "nn" else None,
+            metrics=False,
+        )
         for c in spec.compensators
     ]
 
