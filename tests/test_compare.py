@@ -151,8 +151,9 @@ def test_steps_settle_better_on_paper_sensors_and_friction_is_not_what_is_left_w
 
 @pytest.mark.parametrize("plant", list(PLANTS))
 def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plant):
-    """20 revolutions of the default circle, encoder: within 1.2x of the offline network's G by revolution 20
-    (and still there at the end) on the paper's plant; better than it at the end on LuGre and drift."""
+    """20 revolutions of the default circle (18 whole ones after the 3.1 s run-in), encoder: within 1.2x of the
+    offline network's G by then (and still there at the end) on the paper's plant; better than it at the end on
+    LuGre and drift."""
     case = PLANTS[plant]
     doc = compare(
         ["none", "nn", "nn-online"],
@@ -160,7 +161,7 @@ def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plan
     )
     by = rows(doc)
     curve, offline = by["nn-online"]["G_per_revolution_m"], by["nn"]["G_m"]
-    assert len(curve) == 20
+    assert len(curve) == 18
     if plant == "karnopp":
         assert any(g <= 1.2 * offline for g in curve) and curve[-1] <= 1.2 * offline
     else:

@@ -206,16 +206,18 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray) -> dict[str, A
     }
 
 
-def deviation_per_revolution(t: np.ndarray, pos: np.ndarray, *, period_s: float) -> list[float]:
-    """G of each whole revolution from the start (the first includes the start-up), each about its own centre.
+def deviation_per_revolution(t: np.ndarray, pos: np.ndarray, *, period_s: float, from_s: float = 0.0) -> list[float]:
+    """G of each whole revolution from ``from_s`` (the run-in: before it, the start-up swamps the rest), each
+    about its own centre.
 
     A learning compensator's curve: how the circular deviation falls as it learns.
     """
     dt = t[1] - t[0]
-    n_rev = math.floor((t[-1] + dt) / period_s + 1e-9)
+    n_rev = math.floor((t[-1] + dt - from_s) / period_s + 1e-9)
     out = []
     for k in range(n_rev):
-        sel = (t >= k * period_s) & (t < (k + 1) * period_s) & np.isfinite(pos[:, 0])
+        start = from_s + k * period_s
+        sel = (t >= start) & (t < start + period_s) & np.isfinite(pos[:, 0])
         if np.count_nonzero(sel) < 8:
             break
         cx, cy, _ = fit_circle(pos[sel])

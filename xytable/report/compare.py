@@ -111,7 +111,8 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
         r = ratio(mine, base) if mine is not None and base is not None else {"value": None, "lo": None, "hi": None}
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
     if "circle" in results[0].path.metrics:
-        curves = [deviation_per_revolution(r.trace.t, r.trace.pos, period_s=r.path.period_s) for r in results]
+        curves = [deviation_per_revolution(r.trace.t, r.trace.pos, period_s=r.path.period_s, from_s=r.run_in.s)
+                  for r in results]  # fmt: skip
         n = min(len(c) for c in curves)
         row["G_per_revolution_m"] = [float(v) for v in np.mean([c[:n] for c in curves], axis=0)] if n else []
     return row
@@ -169,11 +170,15 @@ def _um_ci(r: dict[str, Any], key: str) -> str:
     return _um(r[key]) if r[f"{key}_hi"] is None else f"{_um(r[key])} ± {(r[f'{key}_hi'] - r[key]) * 1e6:.1f}"
 
 
+def _r(value: float) -> str:
+    return f"{value:.2f}" if abs(value) >= 0.1 else f"{value:.3f}"  # a cut to 0.4% is not "0.00"
+
+
 def _ratio(r: dict[str, Any], short: str) -> str:
     v, lo, hi = r[f"{short}_ratio"], r[f"{short}_ratio_lo"], r[f"{short}_ratio_hi"]
     if v is None:
         return "-"
-    return f"{v:.2f}" if lo is None else f"{v:.2f} ({lo:.2f}–{hi:.2f})"
+    return _r(v) if lo is None else f"{_r(v)} ({_r(lo)}–{_r(hi)})"
 
 
 def _closure(doc: dict[str, Any], r: dict[str, Any], short: str) -> str:
@@ -214,8 +219,8 @@ def learning_lines(doc: dict[str, Any]) -> list[str]:
         curve = r.get("G_per_revolution_m") or []
         if curve and any(part in LEARNING for part in name.split("+")):
             offline = f"; nn {by['nn']['G_m'] * 1e6:.1f} µm" if "nn" in by and by["nn"]["G_m"] is not None else ""
-            out.append(f"{name}: G per revolution {curve[0] * 1e6:.1f} µm in the first, {curve[-1] * 1e6:.1f} µm "
-                       f"in revolution {len(curve)}{offline}")  # fmt: skip
+            out.append(f"{name}: G per revolution after the run-in {curve[0] * 1e6:.1f} µm in the first, "
+                       f"{curve[-1] * 1e6:.1f} µm in revolution {len(curve)}{offline}")  # fmt: skip
     return out
 
 

@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 
 from xytable.analysis.metrics import fit_circle, polar, steady_revolutions
@@ -92,7 +93,7 @@ def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
         ax.plot(np.arange(1, len(g) + 1), g, "o-", ms=3, label=r["compensator"])
     ref = next(r for r in doc["rows"] if r["compensator"] == REFERENCE)
     ax.axhline(ref["G_m"] * 1e6, ls="--", color="k", lw=1, label=f"{REFERENCE} (steady)")
-    ax.set_xlabel("revolution")
+    ax.set_xlabel("revolution after the run-in")
     ax.set_ylabel("G of that revolution, µm")
     ax.set_yscale("log")
     ax.legend(fontsize=8)
@@ -110,7 +111,7 @@ def feed_sweep(sweep: Sequence[dict[str, Any]], path: Path) -> Path:
         rows = [next(r for r in d["rows"] if r["compensator"] == name) for d in sweep]
         ys = np.array([np.nan if r["G_ratio"] is None else r["G_ratio"] for r in rows])
         style = {"ls": "--", "color": "k"} if name == REFERENCE else {"color": f"C{i}"}
-        ax.plot(feeds, ys, "o-", label=name, **style)
+        ax.plot(feeds, ys, marker="o", label=name, **style)
         lo = [r["G_ratio_lo"] for r in rows]
         if all(v is not None for v in lo):
             ax.fill_between(feeds, lo, [r["G_ratio_hi"] for r in rows], alpha=0.15, **{"color": style["color"]})
@@ -121,6 +122,8 @@ def feed_sweep(sweep: Sequence[dict[str, Any]], path: Path) -> Path:
     ax.set_xlabel("feed, m/s")
     ax.set_ylabel("G / G of none (95% interval)")
     ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))  # 2, not 2 x 10^0
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
     ax.legend(fontsize=8)
     ax.set_title(f"feed sweep on R = {sweep[0]['radius_m'] * 1e3:g} mm, {sweep[0]['sensors']} sensors", fontsize=10)
     return _save(fig, path)
