@@ -26,13 +26,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from xytable.envs import XYTableEnv
+from xytable.paths import Circle
+from xytable.physics.params import Params
+from xytable.sim.run_in import default_duration_s
 
 
 @dataclass
 class Config:
     radius_m: float = 0.1
     frequency_hz: float = 0.5
-    duration_s: float = 7.5  # the loop's run-in (3.1 s on this circle, xytable.sim.run_in) and two revolutions
+    duration_s: float = 0.0  # 0: the loop's run-in (3.1 s on this circle, xytable.sim.run_in) and two revolutions
     sensors: str = "paper"
     friction: str = "karnopp"
     seed: int = 0
@@ -83,8 +86,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     for f in dataclasses.fields(Config):
         p.add_argument(f"--{f.name}", type=type(f.default), default=f.default, help=f"(default: {f.default})")
     cfg = Config(**vars(p.parse_args(argv)))
-    env = XYTableEnv("circle", path_params={"radius_m": cfg.radius_m, "frequency_hz": cfg.frequency_hz},
-                     duration_s=cfg.duration_s, sensors=cfg.sensors, friction=cfg.friction)  # fmt: skip
+    path = {"radius_m": cfg.radius_m, "frequency_hz": cfg.frequency_hz}
+    duration = cfg.duration_s or default_duration_s(Circle(**path), Params())
+    env = XYTableEnv("circle", path_params=path, duration_s=duration, sensors=cfg.sensors, friction=cfg.friction)
     observations, g_none = episode(env, None, cfg.seed)
     run_in = math.ceil(1.0 / cfg.frequency_hz / env.params.controller.sample_s)
     policy = fit(observations, run_in)
