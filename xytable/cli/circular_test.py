@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 from xytable.analysis import ballbar_export, circular
+from xytable.batch import RunSpec, run_batch
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -115,9 +116,14 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         name: simulate_repeats(compensator=name, radius_m=radius, feed_m_s=feed,
                                weights=weights if name == "nn" else None, params=plant.params, friction=plant.friction,
                                variation=plant.variation, nominal_friction=nominal_for(name, nominal),
-                               repeats=check_repeats(args.repeats), seed=args.seed)
+                               repeats=check_repeats(args.repeats), seed=args.seed, run_all=_on_all_cores)
         for name in names
     }  # fmt: skip
+
+
+def _on_all_cores(calls: list[dict]) -> list:
+    """Every pass of every repeat through the batch runner."""
+    return run_batch([RunSpec(**c) for c in calls])
 
 
 def cmd_circular_test(args: argparse.Namespace) -> int:

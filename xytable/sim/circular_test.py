@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import math
+from collections.abc import Callable
 from typing import Any
 
 from xytable.analysis.circular import evaluate_paths
@@ -13,17 +14,26 @@ from xytable.control.nn_weights import load_weights
 from xytable.paths import Circle
 from xytable.physics.params import Params
 from xytable.sim.ensemble import offset_params, variants
+from xytable.sim.result import RunResult
 from xytable.sim.run import run
 from xytable.sim.run_in import run_in
 
 RUN_OUT_DEG = 45.0  # after the measured revolution, so its end is not the run's
 
 
-def simulate(
+RunAll = Callable[[list[dict[str, Any]]], list[RunResult]]  # run() keyword sets -> their results, in order
+
+
+def _serially(calls: list[dict[str, Any]]) -> list[RunResult]:
+    return [run(**c) for c in calls]
+
+
+def pass_runs(
     *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
     friction: Any = "karnopp", variation: Any = None, nominal_friction: Any = None, start_phase: float = 0.0,
-) -> dict[str, Any]:  # fmt: skip
-    """Run the table ccw and cw on the circle, each with a feed-in arc and a 45-degree run-out.
+) -> list[dict[str, Any]]:  # fmt: skip
+    """The two passes, ccw then cw, as :func:`xytable.sim.run.run` keywords: each a feed-in arc, the measured
+    revolution and a 45-degree run-out.
 
     The feed-in arc is the loop's run-in (:mod:`xytable.sim.run_in`): at least a
     revolution, and as long as the start-up transient takes to fade, so a fast
@@ -31,36 +41,38 @@ def simulate(
     is where both passes start, as an ensemble varies it.
     """
     period = 2 * math.pi * radius_m / feed_m_s
-    p = params or Params()
-    paths = []
+    out = []
     for clockwise in (False, True):
         traj = Circle(radius_m=radius_m, frequency_hz=1.0 / period, clockwise=clockwise, start_phase=start_phase)
-        feed_in = run_in(traj, p).s
-        r = run(
-            traj,
-            compensator=compensator,
-            duration_s=feed_in + period * (1 + RUN_OUT_DEG / 360),
-            params=params,
-            weights=weights,
-            friction=friction,
-            variation=variation,
-            nominal_friction=nominal_friction,
-            metrics=False,
-        )
-        sel = (r.trace.t >= feed_in) & (r.trace.t <= feed_in + period)  # the evaluated 360 degrees
+        feed_in = run_in(traj, params or Params()).s
+        out.append({"path": traj, "compensator": compensator, "duration_s": feed_in + period * (1 + RUN_OUT_DEG / 360),
+                    "params": params, "weights": weights, "friction": friction, "variation": variation,
+                    "nominal_friction": nominal_friction, "metrics": False})  # fmt: skip
+    return out
+
+
+def report_of(results: list[RunResult], *, feed_m_s: float, weights: Any = None, nominal_friction: Any = None) -> dict:
+    """The ISO report of the two passes' runs (:func:`pass_runs`), each over its measured 360 degrees."""
+    paths = []
+    for r in results:
+        feed_in = r.run_in.s
+        sel = (r.trace.t >= feed_in) & (r.trace.t <= feed_in + r.path.period_s)  # the evaluated 360 degrees
         paths.append((r.trace.t[sel], r.trace.pos[sel]))
-    report = evaluate_paths(paths, nominal_radius_m=radius_m, reference_centre=(0.0, 0.0), pitch_m=p.table.screw_lead_m)
+    first, p = results[0], results[0].params
+    report = evaluate_paths(paths, nominal_radius_m=first.path.radius_m, reference_centre=(0.0, 0.0),
+                            pitch_m=p.table.screw_lead_m)  # fmt: skip
+    compensator = first.compensator
     uses_nn = weights is not None or bool({"nn", "nn-online"} & set(compensator.split("+")))
     report["conditions"].update(
         {
             "feed_m_s": feed_m_s,
             "compensator": compensator,
-            "friction": _friction_name(friction),
+            "friction": first.friction,
             "nominal_friction": None if nominal_friction is None else _nominal_record(nominal_friction),
             "sensors": p.controller.sensors,
             "weights_digest": (weights or load_weights()).digest if uses_nn else None,
-            "run_in_deg": 360.0 * feed_in / period,
-            "run_in_why": run_in(traj, p).why,
+            "run_in_deg": 360.0 * first.run_in.s / first.path.period_s,
+            "run_in_why": first.run_in.why,
             "run_out_deg": RUN_OUT_DEG,
             "source": "simulation",
             "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -69,13 +81,11 @@ def simulate(
     return report
 
 
-def _friction_name(friction: Any) -> str:
-    if isinstance(friction, str):
-        return friction
-    if isinstance(friction, tuple | list):
-        names = [_friction_name(f) for f in friction]
-        return names[0] if len(set(names)) == 1 else "/".join(names)
-    return getattr(friction, "name", type(friction).__name__)
+def simulate(*, run_all: RunAll = _serially, **kw: Any) -> dict[str, Any]:
+    """Run the table ccw and cw on the circle (:func:`pass_runs`' keywords) and evaluate it as ISO 230-4 asks."""
+    results = run_all(pass_runs(**kw))
+    return report_of(results, feed_m_s=kw["feed_m_s"], weights=kw.get("weights"),
+                     nominal_friction=kw.get("nominal_friction"))  # fmt: skip
 
 
 def _nominal_record(nominal: Any) -> Any:
@@ -97,15 +107,17 @@ def _figures(report: dict[str, Any], prefix: str = "") -> dict[str, float]:
     return out
 
 
-def simulate_repeats(*, repeats: int, seed: int = 0, params: Any = None, **kw: Any) -> dict[str, Any]:
+def simulate_repeats(*, repeats: int, seed: int = 0, params: Any = None, run_all: RunAll = _serially,
+                     **kw: Any) -> dict[str, Any]:  # fmt: skip
     """:func:`simulate` as an ensemble: the first repeat's report, with ``ensemble`` holding each figure's
-    mean, spread and 95% interval over the seeded repeats (:mod:`xytable.sim.ensemble`)."""
-    reports = []
-    for v in variants(repeats, seed):
-        if v is None:
-            reports.append(simulate(params=params, **kw))
-        else:
-            reports.append(simulate(params=offset_params(params, v[1]), start_phase=v[0], **kw))
+    mean, spread and 95% interval over the seeded repeats (:mod:`xytable.sim.ensemble`).  ``run_all`` runs
+    every pass of every repeat at once (``xytable.batch`` runs them on all cores)."""
+    draws = variants(repeats, seed)
+    calls = [pass_runs(params=params, **kw) if v is None else
+             pass_runs(params=offset_params(params, v[1]), start_phase=v[0], **kw) for v in draws]  # fmt: skip
+    results = run_all([c for pair in calls for c in pair])
+    reports = [report_of(results[2 * i : 2 * i + 2], feed_m_s=kw["feed_m_s"], weights=kw.get("weights"),
+                         nominal_friction=kw.get("nominal_friction")) for i in range(len(draws))]  # fmt: skip
     report = reports[0]
     if repeats > 1:
         per = [_figures(r) for r in reports]
