@@ -175,3 +175,16 @@ def test_nn_online_reaches_the_offline_network_on_circles_nobody_tuned_for(radiu
                 duration_s=20 / frequency_hz, plant="analytic")  # fmt: skip
     by = rows(compare(["none", "nn", "nn-online"], s))
     assert by["nn-online"]["G_per_revolution_m"][-1] <= 1.2 * by["nn"]["G_m"]
+
+
+@pytest.mark.parametrize("plant", ["karnopp", "lugre"])
+@pytest.mark.parametrize(("radius_m", "feed_m_s"), CIRCLES)
+def test_with_the_paper_sensors_no_learner_does_more_harm_than_removing_friction(radius_m, feed_m_s, plant):
+    """Each learner alone: G within 1.10 of none's (upper 95% bound), or within 10% of the frictionless
+    reference's own ratio where that is above 1 (where friction damps the quantized loop, removing it is what
+    harms; measured there: repetitive 1.17-1.34 against the reference's 1.29-1.44)."""
+    doc = compare(["none", *LEARNERS], setting(radius_m, feed_m_s, plant, "paper"))
+    by = rows(doc)
+    allowed = max(1.10, 1.1 * by[REFERENCE]["G_ratio_hi"])
+    for name in LEARNERS:
+        assert by[name]["G_ratio_hi"] <= allowed, markdown(doc)
