@@ -85,7 +85,11 @@ class RunSpec:
 
 def repeat_specs(spec: RunSpec, repeats: int, seed: int = 0) -> list[RunSpec]:
     """``spec``'s ensemble: one spec per repeat of :func:`variants`."""
-    return [spec if v is None else spec.variant(*v) for v in variants(repeats, seed)]
+    return _varied(spec, variants(repeats, seed))
+
+
+def _varied(spec: RunSpec, draws: Sequence[Variant | None]) -> list[RunSpec]:
+    return [spec if v is None else spec.variant(*v) for v in draws]
 
 
 def _run_spec(indexed: tuple[int, RunSpec]) -> RunResult:
@@ -178,5 +182,4 @@ def run_ensemble(spec: RunSpec, repeats: int, *, seed: int = 0, workers: int | N
     gives the mean with its interval.
     """
     draws = variants(repeats, seed)
-    specs = [spec if v is None else spec.variant(*v) for v in draws]
-    return Ensemble(run_batch(specs, workers=workers), draws, seed)
+    return Ensemble(run_batch(_varied(spec, draws), workers=workers), draws, seed)

@@ -101,17 +101,23 @@ def out_file(text: str) -> Path:
     return path
 
 
-def positive_int(name: str) -> Callable[[str], int]:
+def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
+    """An argparse type for a whole number of at least ``least``, naming the option in its message."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be at least 1, got {value}")
+        if value < least:
+            raise argparse.ArgumentTypeError(f"{name} must be at least {least}, got {value}")
         return value
 
     return parse
+
+
+def positive_int(name: str) -> Callable[[str], int]:
+    return whole_number(name, least=1)
 
 
 def path_fields() -> dict[str, list[tuple[str, dataclasses.Field]]]:
@@ -224,14 +230,7 @@ def repeats_arg(*, auto: bool) -> Callable[[str], int | None]:
     return parse
 
 
-def seed_arg(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed must be a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"--seed must be >= 0, got {value}")
-    return value
+seed_arg = whole_number("--seed", least=0)
 
 
 def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None) -> None:
