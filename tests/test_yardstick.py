@@ -48,7 +48,8 @@ def test_the_run_in_is_the_loop_s_settling_and_at_least_a_period():
     slow, fast = make_path("circle", frequency_hz=0.1), make_path("circle", radius_m=0.02, frequency_hz=2.0)
     assert run_in(slow, p).s == pytest.approx(10.0)  # one period rules
     r = run_in(fast, p)
-    assert r.s == r.loop_settle_s > 2 * fast.period_s  # the loop rules: 0.5 s revolutions, 1.6 s and more to settle
+    assert r.s == pytest.approx(r.loop_settle_s, abs=250e-6) and r.s > 2 * fast.period_s  # the loop rules
+    assert round(r.s / 250e-6) * 250e-6 == r.s  # on the sample grid
     # |z|^k from the start's following error down to 1 nm, checked against the sampled loop's own poles
     worst = max(np.max(np.abs(np.linalg.eigvals(_loop_matrix(c, m)))) for c, m in
                 zip(p.axis_controllers, p.axis_mass_kg, strict=True))  # fmt: skip
@@ -195,3 +196,74 @@ def test_a_scenario_file_s_bad_repeats_is_pinned_on_its_line(tmp_path, capsys):
     assert main(["run", "--config", str(spec), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "s.toml" in err and "repeats" in err and not (tmp_path / "o").exists()
+
+
+# --- found by trying scenarios nobody picked ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("radius_m", [0.03, 0.04, 0.1])
+def test_default_and_shortest_durations_hold_their_revolutions_whatever_the_rounding(radius_m):
+    """The run-in is on the sample grid and whole revolutions count from its first sample: 0.03 and 0.04 m
+    used to lose a revolution to half a sample."""
+    p = Params()
+    path = make_path("circle", radius_m=radius_m)
+    assert xytable.run(path, plant="analytic").metrics["evaluated_revolutions"] == 2
+    shortest = shortest_duration_s(path, p)
+    assert xytable.run(path, plant="analytic", duration_s=shortest).metrics["evaluated_revolutions"] == 1
+    with pytest.raises(ValueError, match="too short"):
+        xytable.run(path, plant="analytic", duration_s=shortest - 250e-6)
+
+
+def test_steps_shorter_than_one_whole_interval_are_refused_and_a_cut_interval_is_left_out():
+    """0.5 s of the default steps used to report a settling error from X's half-finished first interval."""
+    with pytest.raises(ValueError, match=r"they need one whole interval between steps, 1 s"):
+        xytable.run("steps", plant="analytic", duration_s=0.5)
+    steps = xytable.run("steps", plant="analytic", duration_s=1.0).metrics["steps"]
+    assert [s["axis"] for s in steps] == ["x"]  # Y's interval from 0.5 s is cut at 1 s: left out
+
+
+def test_a_ratio_to_nothing_is_not_a_number_and_a_few_repeats_widen_the_gap_test():
+    assert ratio([3e-7], [2.9e-10], least=1e-9)["value"] is None  # none at the run-in's resolution
+    none, ref = summary([168.0, 170.0]), summary([100.0, 205.0])  # two repeats, a noisy reference
+    g = gap(none, ref)
+    assert not g["exists"] and g["least"] > 100.0  # t = 12.7 for two: the interval, not 2 standard errors
+    one = gap(summary([120.0]), summary([100.0]))
+    assert one["exists"] and "one run each" in one["why"]
+
+
+def test_an_ensemble_refuses_a_start_phase_of_its_own_and_takes_numpy_integers():
+    with pytest.raises(ValueError, match="start_phase 0.3 is set"):
+        run_ensemble(RunSpec("circle", plant="analytic", path_params={"start_phase": 0.3}), 2)
+    assert len(variants(np.int64(3), seed=np.int64(2))) == 3
+    with pytest.raises(TypeError, match="repeats must be a whole number"):
+        variants("3")
+    steps = run_ensemble(RunSpec("steps", plant="analytic", duration_s=2.0), 2)
+    assert steps.varied == "grid offsets" and all(r["start_phase"] == 0.0 for r in steps.describe())
+
+
+def test_compare_on_a_square_gives_the_contour_ratio(tmp_path):
+    from xytable.cli import main
+
+    assert main(["compare", "--path", "square", "--plant", "analytic", "--repeats", "2", "--compensator",
+                 "none,feedforward", "--out", str(tmp_path / "c"), "--quiet"]) == 0  # fmt: skip
+    text = (tmp_path / "c" / "compare.md").read_text()
+    assert "contour/none" in text and "gap in contour" in text
+
+
+def test_a_one_run_interval_gate_says_why_it_fails(tmp_path, capsys):
+    from xytable.cli import main
+
+    argv = ["compare", "--sensors", "encoder", "--plant", "analytic", "--compensator", "none,feedforward",
+            "--require", "G_ratio_hi<=1.05", "--out", str(tmp_path / "c")]  # fmt: skip
+    assert main(argv) == 1
+    assert "one run has no spread (--repeats 2 or more gives one)" in capsys.readouterr().err
+
+
+def test_a_sweep_file_s_bad_ensemble_is_refused_before_any_run(tmp_path, capsys):
+    from xytable.cli import main
+
+    spec = tmp_path / "s.toml"
+    spec.write_text('[path]\nname = "circle"\n[plant]\nmodel = "analytic"\n[run]\nseed = -1\n'
+                    '[sweep]\n"path.radius_m" = [0.04, 0.08]\n')  # fmt: skip
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    assert "s.toml:6: run.seed" in capsys.readouterr().err and not (tmp_path / "o").exists()

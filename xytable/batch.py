@@ -72,7 +72,12 @@ class RunSpec:
 
     def variant(self, start_phase: float, grid_offset: tuple[float, float]) -> RunSpec:
         """The same run started at ``start_phase`` of its path (a path that starts where it is defined to keeps
-        its start), with each axis' position grid offset."""
+        its start), with each axis' position grid offset.  A spec that sets its own start phase is refused: the
+        ensemble draws it."""
+        given = self.path_params.get("start_phase", 0.0) if isinstance(self.path, str) else self.path.start_phase
+        if given:
+            raise ValueError(f"start_phase {given:g} is set, but an ensemble draws the start phase itself: give "
+                             "one or the other (--start-phase or --repeats)")  # fmt: skip
         if not (PATHS.get(self.path) if isinstance(self.path, str) else self.path).start_anywhere:
             start_phase = 0.0
         params = offset_params(self.params, grid_offset)
@@ -165,11 +170,18 @@ class Ensemble:
         names = [k for k in per[0] if all(p.get(k) is not None for p in per)]
         return {k: summary([p[k] for p in per]) for k in names}  # type: ignore[misc]
 
+    @property
+    def varied(self) -> str:
+        """What the repeats varied, in words."""
+        if len(self.results) == 1:
+            return "nothing (one run)"
+        return "start phase, grid offsets" if self.results[0].path.start_anywhere else "grid offsets"
+
     def describe(self) -> list[dict[str, Any]]:
         """What each repeat varied, and its scalar metrics."""
         out = []
         for v, r in zip(self.variants, self.results, strict=True):
-            varied = {} if v is None else {"start_phase": v[0], "grid_offset": list(v[1])}
+            varied = {} if v is None else {"start_phase": r.path.start_phase, "grid_offset": list(v[1])}
             out.append({**varied, **scalar_metrics(r.metrics)})
         return out
 

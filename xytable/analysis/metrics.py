@@ -136,14 +136,17 @@ def reversal_spikes(
 
 
 def steady_revolutions(t: np.ndarray, period_s: float, *, settle_s: float) -> np.ndarray:
-    """Boolean mask of the whole revolutions after ``settle_s``; refuses a run too short for one."""
-    n_rev = math.floor((t[-1] + (t[1] - t[0]) - settle_s) / period_s + 1e-9)
+    """Boolean mask of the whole revolutions from the first sample at or after ``settle_s``; refuses a run
+    too short for one."""
+    dt = t[1] - t[0]
+    t0 = t[min(int(np.searchsorted(t, settle_s - 0.5 * dt)), len(t) - 1)]
+    n_rev = math.floor((t[-1] + dt - t0) / period_s + 1e-9)
     if n_rev < 1:
         raise ValueError(
-            f"duration {t[-1] + (t[1] - t[0]):.3g} s holds no whole revolution of {period_s:.3g} s "
+            f"duration {t[-1] + dt:.3g} s holds no whole revolution of {period_s:.3g} s "
             f"after the {settle_s:.3g} s run-in"
         )
-    return (t >= settle_s) & (t < settle_s + n_rev * period_s)
+    return (t >= t0) & (t < t0 + n_rev * period_s - 0.5 * dt)
 
 
 def circle_metrics(
@@ -167,7 +170,7 @@ def circle_metrics(
     }
 
 
-def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray) -> dict[str, Any]:
+def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, interval_s: float | None = None) -> dict[str, Any]:
     """Settling errors of a step-pulse run, per reference edge and axis.
 
     After each edge the axis moves, decelerates and sticks; friction shows
@@ -175,7 +178,9 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray) -> dict[str, A
     mean |ref - pos| over the second half of the interval to the next edge;
     the final error is the error just before that edge.  A start away from
     the reference counts as an edge at t = 0; a last interval cut short by
-    the end of the run is left out.
+    the end of the run is left out: shorter than ``interval_s`` (the path's
+    spacing of an axis' edges), or where that is not given, than the median
+    of the others.
     """
     steps = []
     for i, axis in enumerate("xy"):
@@ -184,7 +189,11 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray) -> dict[str, A
             edges.insert(0, 0)
         bounds = [*edges, len(t)]
         gaps = np.diff(bounds)
-        if len(gaps) > 1 and gaps[-1] < np.median(gaps[:-1]):
+        whole = round(interval_s / (t[1] - t[0])) if interval_s is not None else None
+        cut = len(gaps) > 0 and (
+            gaps[-1] < whole if whole is not None else len(gaps) > 1 and gaps[-1] < np.median(gaps[:-1])
+        )
+        if cut:
             bounds.pop()
         for start, stop in itertools.pairwise(bounds):
             lo = start + (stop - start) // 2

@@ -44,14 +44,14 @@ def summary(values: Sequence[float]) -> dict[str, Any]:
     return {"n": n, "mean": mean, "std": std, "se": se, "lo": mean - half, "hi": mean + half}
 
 
-def ratio(num: Sequence[float], den: Sequence[float]) -> dict[str, Any]:
+def ratio(num: Sequence[float], den: Sequence[float], *, least: float = 0.0) -> dict[str, Any]:
     """mean(num) / mean(den) for paired repeats, with its 95% interval (delta method); None where the
-    denominator's mean is not positive, since then the ratio says nothing."""
+    denominator's mean is not above ``least`` (its resolution), since then the ratio says nothing."""
     a, b = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
     if a.shape != b.shape or len(a) == 0:
         raise ValueError(f"a ratio pairs repeats one to one, got {len(a)} and {len(b)}")
     ma, mb = float(np.mean(a)), float(np.mean(b))
-    if not mb > 0.0:
+    if not (mb > 0.0 and mb > least):
         return {"value": None, "lo": None, "hi": None}
     r = ma / mb
     n = len(a)
@@ -67,15 +67,21 @@ def gap(none: dict[str, Any], reference: dict[str, Any], *, least_fraction: floa
     """Is there a gap between ``none`` and the ``reference`` (two :func:`summary` results) to close?
 
     There is where none - reference exceeds both ``least_fraction`` of the
-    reference and twice the combined standard error of the two means.
+    reference and the 95% half-interval of the difference, Student's t on the
+    combined standard error of the two means (a few repeats widen it: t is
+    12.7 for two).  With one run each there is no spread to test against, and
+    the fraction alone decides, which the reason says.
     """
     size = none["mean"] - reference["mean"]
+    n = min(none["n"], reference["n"])
     se = math.hypot(none["se"] or 0.0, reference["se"] or 0.0)
-    need = max(least_fraction * abs(reference["mean"]), 2.0 * se)
+    noise = _t(n) * se if n > 1 else 0.0
+    need = max(least_fraction * abs(reference["mean"]), noise)
+    test = f"{least_fraction:.0%} of the reference" + (" and the 95% half-interval" if n > 1 else " (one run each)")
     if size > need:
-        why = f"exceeds {least_fraction:.0%} of the reference and twice the standard error"
+        why = f"exceeds {test}"
     elif size <= 0.0:
         why = "none is at or below the reference: friction does not add to what the loop does without it"
     else:
-        why = f"within {least_fraction:.0%} of the reference or twice the standard error: noise"
+        why = f"does not exceed {test}: no gap to close"
     return {"exists": size > need, "size": size, "se": se, "least": need, "why": why}

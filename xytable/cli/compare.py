@@ -10,6 +10,7 @@ import math
 import sys
 
 from xytable.analysis.stability import check_stable
+from xytable.batch import repeat_specs
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -31,7 +32,7 @@ from xytable.engine.plants import ENGINES
 from xytable.paths import PATHS, Circle
 from xytable.report import compare_figures as figures
 from xytable.report import require
-from xytable.report.compare import DEFAULT_REPEATS, Setting, compare, learning_lines, markdown, public
+from xytable.report.compare import DEFAULT_REPEATS, Setting, compare, learning_lines, markdown, public, specs
 from xytable.report.output import staged_output
 from xytable.sim.run_in import check_settles, default_duration_s
 
@@ -134,7 +135,7 @@ def check_setting(s: Setting) -> None:
     check_stable(params)
     duration = default_duration_s(traj, params) if s.duration_s is None else s.duration_s
     check_settles(traj, params, duration)
-    _ = s.ensemble_size
+    repeat_specs(specs(["none"], s)[0], s.ensemble_size, s.seed)  # the ensemble itself: size, seed, start phase
 
 
 def sweep_setting(setting: Setting, feed_m_s: float) -> Setting:

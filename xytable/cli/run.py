@@ -158,7 +158,7 @@ def _run(args: argparse.Namespace) -> int:
         path_params = {k: kw.pop(k) for k in path_kwargs(args, path)}
         ensemble = run_ensemble(RunSpec(path, path_params=path_params, **kw), repeats, seed=seed)
         result = ensemble.results[0]
-        result.metrics["ensemble"] = {"repeats": repeats, "seed": seed, "varied": "start phase, grid offsets",
+        result.metrics["ensemble"] = {"repeats": repeats, "seed": seed, "varied": ensemble.varied,
                                       "metrics": ensemble.summary(), "runs": ensemble.describe()}  # fmt: skip
         save_run(result, args.out, formats=args.format.split(","), scenario_toml=scenario.dump(doc), replace=args.force)
     else:

@@ -43,7 +43,7 @@ from xytable.cli.common import (
 from xytable.cli.plant_options import compensator_for, nominal_from, plant_from
 from xytable.cli.run import standalone_parser
 from xytable.report.output import MARKER, staged_output
-from xytable.sim.ensemble import check_repeats
+from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 
 
@@ -168,6 +168,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     values, text = scenario.read_spec(args.spec)
     grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
     values |= {f"run.{k}": getattr(args, k) for k in ("repeats", "seed") if getattr(args, k) is not None}
+    for key, check in (("run.repeats", check_repeats), ("run.seed", check_seed)):  # the ensemble, before any run
+        if key in values:
+            try:
+                check(values[key])
+            except (TypeError, ValueError) as exc:
+                raise scenario.blame(exc, {key: values[key]}, args.spec, text) or UsageError(str(exc)) from None
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
     combos = combinations(grid, rand)

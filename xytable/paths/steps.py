@@ -32,6 +32,11 @@ class Steps(Path):
     period_s: float = param(2.0, "time between repeats in s")  # type: ignore[assignment]
 
     @property
+    def step_interval_s(self) -> float:
+        """The time from one edge of an axis to its next: what the steps metrics need whole."""
+        return self.period_s / 2.0
+
+    @property
     def start_m(self) -> tuple[float, float]:
         """The table rests at the origin; the first X step comes at t = 0."""
         return (0.0, 0.0)

@@ -32,6 +32,7 @@ from xytable.physics.variation import Variation
 from xytable.sim.ensemble import check_repeats
 from xytable.sim.laws import nominal_for
 from xytable.sim.run import RunResult
+from xytable.sim.run_in import SETTLE_RESIDUAL_M
 
 ORACLES = ("model",)  # compensators that know the plant's own friction
 LEARNING = ("feedforward-adaptive", "nn-online", "reversal-pulse-learn", "repetitive")
@@ -44,7 +45,8 @@ COLUMNS = {  # row key: metric key of the run
     "rms_contour_m": "rms_contour_error_m",
     "settle_m": "step_settling_error_m",
 }
-GAPPED = {"G": "G_m", "spike": "spike_m", "settle": "settle_m"}  # ratios and gap closures are given for these
+GAPPED = {"G": "G_m", "spike": "spike_m", "settle": "settle_m", "contour": "max_contour_m"}  # ratios and closures
+RESOLUTION_M = SETTLE_RESIDUAL_M  # none's metric must exceed this for a ratio to it: what the run-in leaves
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,8 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
             row[f"{key}_{part}"] = None if s is None else s[part]
     for short, key in GAPPED.items():
         mine, base = _values(results, COLUMNS[key]), _values(none, COLUMNS[key])
-        r = ratio(mine, base) if mine is not None and base is not None else {"value": None, "lo": None, "hi": None}
+        r = (ratio(mine, base, least=RESOLUTION_M) if mine is not None and base is not None
+             else {"value": None, "lo": None, "hi": None})  # fmt: skip
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
     if "circle" in results[0].path.metrics:
         curves = [deviation_per_revolution(r.trace.t, r.trace.pos, period_s=r.path.period_s, from_s=r.run_in.s)
@@ -189,16 +192,20 @@ def _closure(doc: dict[str, Any], r: dict[str, Any], short: str) -> str:
 
 
 def markdown(doc: dict[str, Any]) -> str:
-    """The table: means (± the 95% half-interval over repeats), ratios to none (95% interval), closures."""
-    shorts = [s for s in GAPPED if any(r[GAPPED[s]] is not None for r in doc["rows"])]
-    head = ["compensator"] + [f"{s} [µm]" for s in shorts] + ["max contour [µm]"]
+    """The table: means (± the 95% half-interval over repeats), ratios to none (95% interval), closures.
+
+    Ratios and closures are shown for G, the spike and the settling error where the path has them, and for
+    the contour error on a path that has none of those (a square, an eight); compare.json has them all."""
+    shorts = [s for s in GAPPED if s != "contour" and any(r[GAPPED[s]] is not None for r in doc["rows"])]
+    shorts = shorts or ["contour"]
+    head = ["compensator"] + [f"{s} [µm]" for s in shorts if s != "contour"] + ["max contour [µm]"]
     head += [f"{s}/none" for s in shorts] + [f"closure {s}" for s in shorts]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in doc["rows"]:
         name = f"{r['compensator']} (oracle)" if r["oracle"] else r["compensator"]
         if r["compensator"] == REFERENCE:
             name = f"{REFERENCE} (reference)"
-        cells = [_um_ci(r, GAPPED[s]) for s in shorts] + [_um_ci(r, "max_contour_m")]
+        cells = [_um_ci(r, GAPPED[s]) for s in shorts if s != "contour"] + [_um_ci(r, "max_contour_m")]
         cells += [_ratio(r, s) for s in shorts] + [_closure(doc, r, s) for s in shorts]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     s = doc["setting"]
@@ -206,6 +213,8 @@ def markdown(doc: dict[str, Any]) -> str:
     lines.append(f"{s['repeats']} repeat(s) per row (seed {s['seed']}; varied: {s['varied']}); metrics after a "
                  f"{s['run_in']['s']:.3g} s run-in.")  # fmt: skip
     for short, g in doc["gaps"].items():
+        if short not in shorts:
+            continue
         lines.append(f"gap in {short}: none - {REFERENCE} = {_um(g['size'])} µm (least {_um(g['least'])} µm): "
                      f"{'a gap' if g['exists'] else 'no gap'}, {g['why']}")  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -30,8 +30,9 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
     frictionless reference as a dashed line."""
     rows = [r for r in doc["rows"] if r["compensator"] != REFERENCE]
     ref = next(r for r in doc["rows"] if r["compensator"] == REFERENCE)
-    keys = [k for k in ("G_m", "spike_m", "settle_m") if ref.get(k) is not None]
-    titles = {"G_m": "circular deviation G", "spike_m": "largest reversal spike", "settle_m": "mean settling error"}
+    keys = [k for k in ("G_m", "spike_m", "settle_m") if ref.get(k) is not None] or ["max_contour_m"]
+    titles = {"G_m": "circular deviation G", "spike_m": "largest reversal spike", "settle_m": "mean settling error",
+              "max_contour_m": "largest contour error"}  # fmt: skip
     fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.2), squeeze=False)
     for ax, key in zip(axes[0], keys, strict=True):
         names = [r["compensator"] for r in rows]

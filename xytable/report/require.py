@@ -27,6 +27,7 @@ KEYS = (
     *(f"{s}_ratio{p}" for s in GAPPED for p in ("", "_lo", "_hi")),
     *(f"closure_{s}" for s in GAPPED),
 )
+SPREAD_SUFFIXES = ("_std", "_lo", "_hi")  # what an ensemble of one run cannot give
 _FORM = re.compile(r"^\s*(?:([A-Za-z0-9_+\-]+)\s*:)?\s*([A-Za-z_]+)\s*(<=|>=|<|>)\s*(\S+)\s*$")
 
 
@@ -47,7 +48,10 @@ class Requirement:
         out = []
         for r in chosen:
             value = r.get(self.key)
-            if value is None:
+            if value is None and r["repeats"] == 1 and self.key.endswith(SPREAD_SUFFIXES):
+                out.append(f"{self.text}: {r['compensator']} has no {self.key}: one run has no spread "
+                           "(--repeats 2 or more gives one)")  # fmt: skip
+            elif value is None:
                 out.append(f"{self.text}: {r['compensator']} has no {self.key} here (not measured)")
             elif not OPS[self.op](value, self.bound):
                 out.append(f"{self.text}: {r['compensator']} has {self.key} = {value:.4g}")

@@ -10,6 +10,7 @@ same draws.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
@@ -20,19 +21,30 @@ MAX_REPEATS = 1000  # an ensemble larger than this is a typo, not a measurement
 Variant = tuple[float, tuple[float, float]]  # start phase, (X, Y) grid offsets
 
 
+def _whole(name: str, value: Any, least: int, most: int | None = None) -> int:
+    """A whole number (numpy's too) in ``least``..``most``: TypeError for another type, ValueError out of range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be a whole number, got {value!r}")
+    if value < least or (most is not None and value > most):
+        span = f"from {least} to {most}" if most is not None else f">= {least}"
+        raise ValueError(f"{name} must be a whole number {span}, got {value!r}")
+    return int(value)
+
+
 def check_repeats(repeats: Any) -> int:
     """An ensemble size: a whole number in 1..:data:`MAX_REPEATS`, named in the refusal."""
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= MAX_REPEATS:
-        raise ValueError(f"repeats must be a whole number from 1 to {MAX_REPEATS}, got {repeats!r}")
-    return repeats
+    return _whole("repeats", repeats, 1, MAX_REPEATS)
+
+
+def check_seed(seed: Any) -> int:
+    """An ensemble's seed: a whole number >= 0."""
+    return _whole("seed", seed, 0)
 
 
 def variants(repeats: int, seed: int = 0) -> list[Variant | None]:
     """What each repeat varies: one repeat is the scenario as given (None); more are drawn uniformly from
     ``seed``, so an ensemble is reproducible."""
-    check_repeats(repeats)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
+    repeats, seed = check_repeats(repeats), check_seed(seed)
     if repeats == 1:
         return [None]
     draws = np.random.default_rng(seed).random((repeats, 3))

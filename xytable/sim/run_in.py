@@ -76,8 +76,14 @@ def _peak_speed_m_s(path: Path, sample_s: float) -> float:
     return float(np.max(np.abs(vel)))
 
 
+def _on_grid(s: float, sample_s: float) -> float:
+    """``s`` rounded up to the servo's sample grid, so that counting samples loses no period to rounding."""
+    return math.ceil(s / sample_s - 1e-9) * sample_s
+
+
 def run_in(path: Path, params: Params) -> RunIn:
-    """The run-in of ``path`` under ``params``' loop; 0 for paths whose metrics are per event (steps, logs)."""
+    """The run-in of ``path`` under ``params``' loop, on the sample grid; 0 for paths whose metrics are per
+    event (steps, logs)."""
     if path.run_in_periods == 0.0:
         return RunIn(0.0, path.period_s, loop_settle_s(params))
     try:
@@ -86,29 +92,38 @@ def run_in(path: Path, params: Params) -> RunIn:
         speed = _peak_speed_m_s.__wrapped__(path, params.controller.sample_s)
     lag = speed / min(c.kp_per_s for c in params.axis_controllers)
     settle = loop_settle_s(params, lag)
-    return RunIn(max(path.run_in_s, settle), path.period_s, settle, lag)
+    return RunIn(_on_grid(max(path.run_in_s, settle), params.controller.sample_s), path.period_s, settle, lag)
 
 
 def shortest_duration_s(path: Path, params: Params) -> float:
-    """The shortest run that holds one whole settled period after the run-in (0 for per-event paths)."""
+    """The shortest run that holds one whole settled period after the run-in, on the sample grid; for the
+    steps, one whole interval between an axis' edges; 0 for a path measured as it goes (a log)."""
     r = run_in(path, params)
-    return 0.0 if r.s == 0.0 else r.s + path.period_s
+    if "steps" in path.metrics:
+        return _on_grid(path.step_interval_s, params.controller.sample_s)  # type: ignore[attr-defined]
+    return 0.0 if r.s == 0.0 else _on_grid(r.s + path.period_s, params.controller.sample_s)
 
 
 def default_duration_s(path: Path, params: Params) -> float:
     """The path's own default, lengthened where the loop's run-in would leave fewer settled periods."""
     r = run_in(path, params)
+    if r.s == 0.0:
+        return path.default_duration_s
     settled = path.default_periods - path.run_in_periods
-    return max(path.default_duration_s, r.s + settled * path.period_s) if r.s > 0.0 else path.default_duration_s
+    return _on_grid(max(path.default_duration_s, r.s + settled * path.period_s), params.controller.sample_s)
 
 
 def check_settles(path: Path, params: Params, duration_s: float) -> None:
-    """Refuse a run with metrics too short for one whole settled period, naming the shortest that works."""
-    need = shortest_duration_s(path, params)
-    if need > 0.0 and duration_s < need - 0.5 * params.controller.sample_s:
+    """Refuse a run with metrics too short for one whole settled period, naming the shortest that works;
+    counted in samples, as the run counts them."""
+    need, t = shortest_duration_s(path, params), params.controller.sample_s
+    if need > 0.0 and round(duration_s / t) < round(need / t):
         r = run_in(path, params)
+        if r.s > 0.0:
+            what = f"they start after a {r.s:.4g} s run-in ({r.why}) and need one whole period of {path.period_s:.4g} s"
+        else:
+            what = f"they need one whole interval between steps, {need:.4g} s"
         raise ValueError(
-            f"duration {duration_s:g} s is too short for the {path.name} path's metrics: they start after a "
-            f"{r.s:.4g} s run-in ({r.why}) and need one whole period of {path.period_s:.4g} s after it; the "
-            f"shortest duration that works is {math.ceil(need * 1000) / 1000:g} s"
+            f"duration {duration_s:g} s is too short for the {path.name} path's metrics: {what}; the shortest "
+            f"duration that works is {math.ceil(need * 1000) / 1000:g} s"
         )
