@@ -232,7 +232,7 @@ def test_a_ratio_to_nothing_is_not_a_number_and_a_few_repeats_widen_the_gap_test
 
 
 def test_an_ensemble_refuses_a_start_phase_of_its_own_and_takes_numpy_integers():
-    with pytest.raises(ValueError, match="start_phase 0.3 is set"):
+    with pytest.raises(ValueError, match=r"start_phase 0\.3 is set"):
         run_ensemble(RunSpec("circle", plant="analytic", path_params={"start_phase": 0.3}), 2)
     assert len(variants(np.int64(3), seed=np.int64(2))) == 3
     with pytest.raises(TypeError, match="repeats must be a whole number"):
