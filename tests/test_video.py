@@ -51,7 +51,7 @@ def test_video_runs_are_the_runs_without_video(tmp_path):
     spec = video.VideoSpec("steps", ("none", "nn"), duration_s=0.5, fps=10, width=320, height=240)
     filmed = video.make_video(spec, tmp_path / "s.mp4")
     for r in filmed:
-        plain = xytable.run("steps", compensator=r.compensator, duration_s=0.5)
+        plain = xytable.run("steps", compensator=r.compensator, duration_s=0.5, metrics=False)
         assert_array_equal(r.trace.pos, plain.trace.pos)
     meta, frames = _decode(tmp_path / "s.mp4")
     assert meta["size"] == (640, 240) and len(frames) == 5  # two panels side by side

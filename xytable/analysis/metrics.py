@@ -207,7 +207,7 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, interval_s:
                 }
             )
     if not steps:
-        raise ValueError("the reference has no step edges")
+        raise ValueError(f"a run of {t[-1] + (t[1] - t[0]):.3g} s holds no whole interval between an axis' steps")
     return {
         "step_settling_error_m": float(np.mean([s["settling_error_m"] for s in steps])),
         "max_step_settling_error_m": float(np.max([s["settling_error_m"] for s in steps])),

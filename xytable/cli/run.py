@@ -207,7 +207,7 @@ def report(result: RunResult, out: Path) -> None:
         )
     elif "circle_metrics_note" in m:
         print(f"  no circle metrics: {m['circle_metrics_note']}", file=sys.stderr)
-    if "step_settling_error_m" in m:
+    if m.get("step_settling_error_m") is not None:
         print(f"  mean step settling error {m['step_settling_error_m'] * 1e6:.1f} µm")
     if result.window is not None:
         whole = m["whole_run"]["rms_tracking_error_m"]

@@ -96,7 +96,10 @@ def evaluate(result: RunResult) -> dict[str, Any]:
     else:
         skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
     if "steps" in path.metrics:
-        out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=path.step_interval_s))  # type: ignore[attr-defined]
+        try:
+            out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=path.step_interval_s))  # type: ignore[attr-defined]
+        except ValueError as exc:  # a step-wise run stopped early: say so, as for the circle
+            out.update({"step_settling_error_m": None, "steps_metrics_note": str(exc)})
     else:
         skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"
     out["skipped"] = skipped
