@@ -127,7 +127,7 @@ def test_a_ratio_of_paired_ensembles_has_the_delta_method_interval():
     assert ratio([1.0, 2.0], [0.0, 0.0])["value"] is None  # no division by nothing
 
 
-def test_a_gap_must_exceed_ten_percent_and_twice_the_standard_error():
+def test_a_gap_must_exceed_ten_percent_and_the_95_percent_half_interval():
     ref = summary([100.0, 102.0, 98.0, 100.0])
     assert gap(summary([150.0, 151.0, 149.0, 150.0]), ref)["exists"]
     assert not gap(summary([105.0, 106.0, 104.0, 105.0]), ref)["exists"]  # under 10%

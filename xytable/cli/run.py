@@ -30,7 +30,7 @@ from xytable.paths import PATHS, make_path
 from xytable.report.output import staged_output
 from xytable.report.save import save_run, write_run
 from xytable.sim.bounds import MAX_SAMPLES
-from xytable.sim.ensemble import check_repeats
+from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.result import RunResult
 from xytable.sim.run import run
 from xytable.sim.run_in import default_duration_s
@@ -136,7 +136,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.dump_config:
         print(scenario.dump(doc), end="")
         return 0
-    repeats, seed = check_repeats(args.repeats), args.seed
+    repeats, seed = check_repeats(args.repeats), check_seed(args.seed)
     streamed = args.stream or _samples(args, path, plant.params.controller.sample_s) > MAX_SAMPLES
     if streamed and args.format != "npz":
         raise UsageError(f"--format {args.format}: a streamed run writes its trace as trace/record.npy and "
