@@ -1,5 +1,6 @@
 """Many runs at once: batch results equal serial ones, on either engine."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -8,20 +9,28 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from xytable.batch import RunSpec, run_batch
+from xytable.batch import run_batch
+from xytable.control.none import NONE
+from xytable.core.law import CompensatorLaw
 from xytable.physics.params import Params
+from xytable.sim.run import run
+from xytable.sim.scenario import Scenario
 
 SPECS = [
-    RunSpec("circle", compensator="nn", duration_s=5.5),  # the loop's run-in and a revolution
-    RunSpec("steps", compensator="model", duration_s=1.0),
-    RunSpec("circle", compensator="none", duration_s=4.0, params=Params().with_changes(controller={"kp_per_s": 12})),
-    RunSpec("steps", compensator="nn", duration_s=1.0, path_params={"amplitude_m": 0.005}),
+    Scenario.from_names("circle", compensator="nn", duration_s=5.5),  # the loop's run-in and a revolution
+    Scenario.from_names("steps", compensator="model", duration_s=1.0),
+    Scenario.from_names(
+        "circle", compensator="none", duration_s=4.0, params=Params().with_changes(controller={"kp_per_s": 12})
+    ),
+    Scenario.from_names("steps", compensator="nn", duration_s=1.0, amplitude_m=0.005),
 ]
 
 
 def test_twin_batch_equals_serial():
-    specs = [RunSpec("circle", compensator=c, duration_s=5.5, plant="analytic") for c in ("nn", "none", "model")]
-    serial = [s.run() for s in specs]
+    specs = [
+        Scenario.from_names("circle", compensator=c, duration_s=5.5, plant="analytic") for c in ("nn", "none", "model")
+    ]
+    serial = [run(s) for s in specs]
     batch = run_batch(specs, workers=2)
     assert [r.engine for r in batch] == ["fast"] * 3
     for a, b in zip(serial, batch, strict=True):
@@ -31,8 +40,8 @@ def test_twin_batch_equals_serial():
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
 def test_batch_equals_serial(engine):
-    specs = [RunSpec(**{**s.__dict__, "engine": engine}) for s in SPECS]
-    serial = [s.run() for s in specs]
+    specs = [dataclasses.replace(s, engine=engine) for s in SPECS]
+    serial = [run(s) for s in specs]
     batch = run_batch(specs, workers=2)
     assert [r.engine for r in batch] == [engine] * len(specs)
     for a, b in zip(serial, batch, strict=True):
@@ -43,9 +52,16 @@ def test_batch_equals_serial(engine):
     assert not np.array_equal(batch[0].trace.pos[:4000], batch[2].trace.pos[:4000])  # really different runs
 
 
+def _failing(ctx, p, s, sig):
+    return 1.0 / 0.0
+
+
 def test_batch_failure_names_the_run():
-    bad = RunSpec("circle", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 4000.0}))
-    with pytest.raises(Exception, match="unstable with kp 4000") as info:
+    with pytest.raises(ValueError, match="unstable with kp 4000"):  # refused when the scenario is made
+        Scenario.from_names("circle", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 4000.0}))
+    law = CompensatorLaw(name="failing", kernel=_failing, params=NONE.params)
+    bad = Scenario.from_names("circle", compensator=law, duration_s=1.0, metrics=False, engine="python")
+    with pytest.raises(ZeroDivisionError) as info:  # one that gets past the checks and fails in the run
         run_batch([SPECS[1], bad], workers=2)
     assert any("batch run 1" in note for note in getattr(info.value, "__notes__", []))
 

@@ -56,7 +56,7 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "square", "--side", "-1"], "side"),
         (["run", "eight", "--feed", "0.1"], "--feed does not apply to the eight path"),
         (["run", "circle", "--compensator", "nn,none"], "one compensator"),
-        (["run", "circle", "--weights", "w.json"], "only used with the nn compensator"),
+        (["run", "circle", "--weights", "w.json"], "only used with nn"),
         (["run", "circle", "--friction", "lugrey"], "lugrey"),
         (["run", "circle", "--friction-y", "lugrey"], "lugrey"),
         (["run", "circle", "--friction", "lugre", "--friction-param", "coulomb_n=5"], "coulomb_n"),

@@ -7,10 +7,11 @@ import sys
 import pytest
 
 import xytable
-from xytable.batch import RunSpec, run_batch
+from xytable.batch import run_batch
 from xytable.cli import build_parser, main
 from xytable.cli.train import load_training
 from xytable.core import progress
+from xytable.sim.scenario import Scenario
 
 
 def _subparsers():
@@ -49,7 +50,7 @@ def test_a_command_help_shows_the_defaults():
 
 def test_progress_is_quiet_off_a_terminal_and_with_quiet(capsys, monkeypatch):
     monkeypatch.delenv(progress.QUIET_ENV, raising=False)
-    run_batch([RunSpec(duration_s=0.01, metrics=False)] * 2, workers=1)
+    run_batch([Scenario.from_names(duration_s=0.01, metrics=False)] * 2, workers=1)
     assert capsys.readouterr().err == ""  # pytest's stderr is not a TTY
     args = build_parser().parse_args(["compare-plants", "--quiet", "--duration", "0.01"])
     assert args.quiet is True

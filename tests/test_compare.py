@@ -14,7 +14,7 @@ import math
 import pytest
 
 from xytable.cli import main
-from xytable.report.compare import REFERENCE, Setting, compare, markdown
+from xytable.report.compare import REFERENCE, compare, markdown, scenario
 from xytable.report.robustness import CASES
 
 PLANTS = {c.name: c for c in CASES if c.name in ("karnopp", "lugre", "drift")}
@@ -26,8 +26,7 @@ PAPER, ENCODER = "feedforward-adaptive", "feedforward+dob"
 def setting(radius_m, feed_m_s, plant, sensors, **kw):
     case = PLANTS[plant]
     hz = feed_m_s / (2 * math.pi * radius_m)
-    return Setting(path_params={"radius_m": radius_m, "frequency_hz": hz}, sensors=sensors, friction=case.friction,
-                   variation=case.variation, plant="analytic", **kw)  # fmt: skip
+    return scenario(sensors=sensors, plant="analytic", radius_m=radius_m, frequency_hz=hz, **kw).replace(**case.changes)
 
 
 def rows(doc):
@@ -140,10 +139,10 @@ def test_steps_settle_better_on_paper_sensors_and_friction_is_not_what_is_left_w
     without an offset read 54%).  Encoder: the steps' settling error is the loop's own slow approach
     (Kp = 6/s); on the frictionless plant it is within 10% of none's, so no friction compensator can cut it by
     50%: a target physics forbids here.  The best one reaches the reference (measured 168.8 against 179.2 um)."""
-    paper = compare(["none", "nn"], Setting(path="steps", sensors="paper", plant="analytic"))
+    paper = compare(["none", "nn"], scenario("steps", sensors="paper", plant="analytic"))
     assert "grid offset" in paper["setting"]["varied"] and "start phase" not in paper["setting"]["varied"]
     assert rows(paper)["nn"]["settle_ratio_hi"] <= 0.7
-    enc = compare(["none", "feedforward+dob"], Setting(path="steps", sensors="encoder", plant="analytic"))
+    enc = compare(["none", "feedforward+dob"], scenario("steps", sensors="encoder", plant="analytic"))
     by = rows(enc)
     assert by[REFERENCE]["settle_m"] > 0.9 * by["none"]["settle_m"]
     assert by["feedforward+dob"]["settle_m"] <= 1.001 * by[REFERENCE]["settle_m"]
@@ -157,7 +156,7 @@ def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plan
     case = PLANTS[plant]
     doc = compare(
         ["none", "nn", "nn-online"],
-        Setting(sensors="encoder", friction=case.friction, variation=case.variation, duration_s=40.0, plant="analytic"),
+        scenario(sensors="encoder", duration_s=40.0, plant="analytic").replace(**case.changes),
     )
     by = rows(doc)
     curve, offline = by["nn-online"]["G_per_revolution_m"], by["nn"]["G_m"]
@@ -171,8 +170,8 @@ def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plan
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), [(0.02, 1.0), (0.12, 0.9)])
 def test_nn_online_reaches_the_offline_network_on_circles_nobody_tuned_for(radius_m, frequency_hz):
     """Beyond the default circle: over 20 revolutions, encoder, it ends within 1.2x of the offline network's G."""
-    s = Setting(path_params={"radius_m": radius_m, "frequency_hz": frequency_hz}, sensors="encoder",
-                duration_s=20 / frequency_hz, plant="analytic")  # fmt: skip
+    s = scenario(sensors="encoder", duration_s=20 / frequency_hz, plant="analytic", radius_m=radius_m,
+                 frequency_hz=frequency_hz)  # fmt: skip
     by = rows(compare(["none", "nn", "nn-online"], s))
     assert by["nn-online"]["G_per_revolution_m"][-1] <= 1.2 * by["nn"]["G_m"]
 

@@ -93,7 +93,7 @@ CASES = [
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--feed", "0.1", *OUT], r"--feed does not"),
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--compensator", "nn", *OUT],
      r"--compensator does not apply"),
-    (11, ["run", "circle", "--weights", "vtrue.json", *OUT], r"--weights is only used with the nn"),
+    (11, ["run", "circle", "--weights", "vtrue.json", *OUT], r"--weights vtrue.json: weights are only used with nn"),
     (11, ["circular-test", "--from-csv", "zero.csv", "--radius", "0.1", *OUT], r"zero\.csv: every point is at"),
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--centre", "nan,nan", *OUT],
      r"--centre must be finite, got 'nan,nan'"),

@@ -1,7 +1,7 @@
 """Property-based tests (hypothesis) over the CLI options and the API: refused by name, or accepted and sound.
 
 Nothing here runs a simulation: a refusal must come before one, and an
-accepted input is checked where it is resolved (``prepare``), so the suite
+accepted input is checked where it is resolved (the ``Scenario``), so the suite
 stays well under a minute.
 """
 
@@ -20,11 +20,12 @@ from xytable import COMPENSATORS, FRICTION_LAWS, Params
 from xytable.analysis.circular import CsvError, read_path_csv
 from xytable.analysis.stability import pole_radius
 from xytable.cli import main
-from xytable.cli.scenario import FORMATS
 from xytable.control.nn_weights import WeightsError, default_weights_path, load_weights
-from xytable.engine.plants import ENGINES
+from xytable.engine.engines import NAMES as ENGINES
 from xytable.physics.params import SENSORS
 from xytable.sim.run import prepare
+from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_keys import FORMATS
 
 # capsys is read (and so emptied) by every example
 FAST = settings(max_examples=60, deadline=None,
@@ -96,8 +97,8 @@ def test_run_arguments_are_refused_by_name_or_accepted_sound(duration, radius, f
     given_names = ("duration_s", "radius_m", "frequency_hz", "kp_per_s", "kv_rad_s", "ti_s")
     try:
         params = Params().with_changes(controller={"kp_per_s": kp, "kv_rad_s": kv, "ti_s": ti})
-        job = prepare("circle", "none", "karnopp", "mujoco", duration, params, None, "auto", None,
-                      {"radius_m": radius, "frequency_hz": frequency})  # fmt: skip
+        job = prepare(Scenario.from_names("circle", duration_s=duration, params=params, metrics=False,
+                                          radius_m=radius, frequency_hz=frequency))  # fmt: skip
     except (ValueError, TypeError) as exc:
         text = str(exc)
         assert any(n in text for n in given_names) or "unstable" in text, text

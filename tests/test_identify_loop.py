@@ -171,12 +171,19 @@ def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, t
     told = json.loads((ct / "report.json").read_text())["compared"]["feedforward"]["conditions"]["nominal_friction"]
     assert told["y"]["static_neg_n"] == pytest.approx(fitted[1].static_neg_n)
     assert main(["run", "circle", "--compensator", "nn", "--nominal", identified, "--out", str(tmp_path / "r2")]) == 2
-    assert "--nominal applies to feedforward" in capsys.readouterr().err
+    assert "--nominal applies to model, feedforward" in capsys.readouterr().err
     assert not (tmp_path / "r2").exists()
 
 
 def _loop_log(rows: int, dt: float = 250e-6, header: str = "t,x_x,x_y,ref_x,ref_y") -> str:
     return header + "\n" + "".join(f"{i * dt:.9f},{i * 1e-5},{i * 1e-5},{i * 1e-5},{i * 1e-5}\n" for i in range(rows))
+
+
+def test_identify_lists_no_option_of_a_compensator_it_does_not_run(capsys):
+    with pytest.raises(SystemExit):
+        main(["identify", "--help"])
+    text = capsys.readouterr().out
+    assert "--friction-scale" in text and not any(o in text for o in ("--nominal", "--model-params", "--weights"))
 
 
 @pytest.mark.parametrize(
@@ -191,7 +198,6 @@ def _loop_log(rows: int, dt: float = 250e-6, header: str = "t,x_x,x_y,ref_x,ref_
         (_loop_log(200, header="t,x_x,x_y,ref_x,ref_q"), [], "missing ref_y"),
         (_loop_log(200), ["--mass-kg", "17"], "--mass-kg applies to the plateau fit"),
         (_loop_log(200), ["--friction-scale", "1.2"], "--friction-scale does not apply to a log"),
-        (_loop_log(200), ["--nominal", "x.json"], "identify runs no compensator"),
     ],
 )
 def test_a_loop_log_that_cannot_be_fitted_is_refused_before_any_fit(tmp_path, capsys, text, extra, message):

@@ -15,8 +15,9 @@ from numpy.testing import assert_array_equal
 
 import xytable
 from xytable import CompensatorLaw, FrictionLaw, offsets
-from xytable.core.law import Words, check_fields_positive
+from xytable.core.law import Words
 from xytable.core.signals import V_MEAS, V_REF, X_MEAS, X_REF
+from xytable.core.validate import check_fields_positive
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,7 @@ def test_bad_law_declarations_are_refused():
     [
         ({"compensator": "magic"}, "magic"),
         ({"friction": "lugrey"}, "lugrey"),
-        ({"compensator": 3}, "compensator must be a name"),
+        ({"compensator": 3}, "compensator.name must be a name"),
         ({"friction": ("karnopp",) * 3}, "pair"),
     ],
 )

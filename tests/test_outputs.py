@@ -144,10 +144,10 @@ def _umask():
 
 def test_a_sweep_resumes_its_own_directory_but_not_another(tmp_path):
     spec = tmp_path / "s.toml"
-    spec.write_text('path.name = "circle"\nrun.duration_s = 4.5\n[sweep]\n"path.radius_m" = [0.05, 0.1]\n')
+    spec.write_text('path.name = "circle"\nrun.duration_s = 5.5\n[sweep]\n"path.radius_m" = [0.05, 0.1]\n')
     out = tmp_path / "out"
     first = _cli(["sweep", str(spec), "--out", str(out), "--quiet"], tmp_path)
-    assert first.returncode == 0, first.stderr
+    assert first.returncode == 0 and "0 failed" in first.stdout, first.stdout + first.stderr
     again = _cli(["sweep", str(spec), "--out", str(out), "--quiet"], tmp_path)
     assert again.returncode == 0 and "2 from the cache" in again.stdout
     other = tmp_path / "other"

@@ -7,8 +7,9 @@ sample of a chaotic loop.
 import numpy as np
 import pytest
 
-from xytable.batch import RunSpec, repeat_specs, run_batch
+from xytable.batch import repeat_specs, run_batch
 from xytable.report.robustness import CASES, COMPENSATORS
+from xytable.sim.scenario import Scenario
 
 BY_NAME = {c.name: c for c in CASES}
 REPEATS = 8
@@ -21,8 +22,8 @@ def deviations(case_names, **path_params):
         c = BY_NAME[name]
         for comp_name, comp in COMPENSATORS.items():
             keys.append((name, comp_name))
-            spec = RunSpec("circle", compensator=comp, friction=c.friction, params=c.params, variation=c.variation,
-                           path_params=path_params)  # fmt: skip
+            path = {f"path.{k}": v for k, v in path_params.items()}
+            spec = Scenario().replace(**c.changes, **comp, **path)
             specs += repeat_specs(spec, REPEATS)
     g = [r.metrics["circular_deviation_m"] * 1e6 for r in run_batch(specs)]
     return {k: float(np.mean(g[i * REPEATS : (i + 1) * REPEATS])) for i, k in enumerate(keys)}

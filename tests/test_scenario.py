@@ -11,7 +11,8 @@ import pytest
 import xytable
 from xytable.analysis.circular import read_path_csv
 from xytable.cli import main
-from xytable.cli.scenario import KEYS, line_of
+from xytable.sim.scenario import line_of
+from xytable.sim.scenario_keys import KEYS, KINDS
 
 BASE = """\
 [path]
@@ -93,8 +94,8 @@ def test_a_bad_scenario_is_refused_with_file_key_and_line(tmp_path, text, messag
 
 
 def test_every_key_has_an_option_and_a_line():
-    for dotted, (_dest, kind) in KEYS.items():
-        assert kind in ("float", "int", "str", "bool", "list", "params"), dotted
+    for dotted, key in KEYS.items():
+        assert key.kind in KINDS, dotted
     text = "[plant.friction_params]\nstatic_pos_n = 4.0\n[plant]\nfriction = 'lugre'\n"
     assert line_of(text, "plant.friction_params") == 1 and line_of(text, "plant.friction") == 4
 

@@ -112,7 +112,7 @@ def test_a_failing_run_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path, c
     assert len(bad) == 2 and (bad["status"] == "error").all()
     assert bad["error"].str.contains("outside the \\+-0.15 m travel").all()
     assert (table[table["path.radius_m"] == 0.05]["status"] == "ok").all()
-    assert "4 runs: 0 from the cache, 4 run now, 2 failed" in capsys.readouterr().out
+    assert "4 runs: 0 from the cache, 2 run now, 2 failed" in capsys.readouterr().out  # refused before running
 
 
 def test_random_samples_are_seeded(tmp_path):

@@ -12,10 +12,12 @@ from scipy import stats
 
 import xytable
 from xytable.analysis.spread import gap, ratio, summary
-from xytable.batch import RunSpec, run_ensemble, variants
+from xytable.batch import run_ensemble, variants
 from xytable.paths import make_path
 from xytable.physics.params import Params
+from xytable.sim.run import run
 from xytable.sim.run_in import run_in, shortest_duration_s
+from xytable.sim.scenario import Scenario
 
 ENCODER = Params().with_changes(controller={"sensors": "encoder"})
 
@@ -94,13 +96,13 @@ def test_one_repeat_is_the_run_itself_and_more_are_seeded_draws():
     a, b = variants(8, seed=3), variants(8, seed=3)
     assert a == b and a != variants(8, seed=4)
     assert all(0 <= v[0] < 1 and all(0 <= o < 1 for o in v[1]) for v in a)
-    spec = RunSpec("circle", plant="analytic")
+    spec = Scenario.from_names("circle", plant="analytic")
     e = run_ensemble(spec, 1)
-    assert e.results[0].trace.pos.tobytes() == spec.run().trace.pos.tobytes()
+    assert e.results[0].trace.pos.tobytes() == run(spec).trace.pos.tobytes()
 
 
 def test_an_ensemble_varies_the_start_and_the_grid_and_reports_the_spread():
-    e = run_ensemble(RunSpec("circle", plant="analytic"), 4, seed=1)
+    e = run_ensemble(Scenario.from_names("circle", plant="analytic"), 4, seed=1)
     g = [r.metrics["circular_deviation_m"] for r in e.results]
     assert len(set(g)) == 4  # a chaotic loop: every start gives its own G
     s = e.summary()["circular_deviation_m"]
@@ -233,11 +235,11 @@ def test_a_ratio_to_nothing_is_not_a_number_and_a_few_repeats_widen_the_gap_test
 
 def test_an_ensemble_refuses_a_start_phase_of_its_own_and_takes_numpy_integers():
     with pytest.raises(ValueError, match=r"start_phase 0\.3 is set"):
-        run_ensemble(RunSpec("circle", plant="analytic", path_params={"start_phase": 0.3}), 2)
+        run_ensemble(Scenario.from_names("circle", plant="analytic", start_phase=0.3), 2)
     assert len(variants(np.int64(3), seed=np.int64(2))) == 3
     with pytest.raises(TypeError, match="repeats must be a whole number"):
         variants("3")
-    steps = run_ensemble(RunSpec("steps", plant="analytic", duration_s=2.0), 2)
+    steps = run_ensemble(Scenario.from_names("steps", plant="analytic", duration_s=2.0), 2)
     assert steps.varied == "grid offsets" and all(r["start_phase"] == 0.0 for r in steps.describe())
 
 

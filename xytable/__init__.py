@@ -19,6 +19,7 @@ from xytable.physics.variation import Variation
 from xytable.report.save import save_run
 from xytable.sim.open_loop import run_open_loop
 from xytable.sim.run import RunResult, run
+from xytable.sim.scenario import Scenario
 from xytable.sim.simulation import Simulation
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "MotorParams",
     "Params",
     "RunResult",
+    "Scenario",
     "Simulation",
     "TableParams",
     "Variation",

@@ -20,89 +20,45 @@ import multiprocessing
 import os
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from xytable.analysis.spread import summary
-from xytable.control.nn_weights import NNWeights
 from xytable.core.progress import bar, track
-from xytable.engine import compiled
-from xytable.engine.context import EngineUnavailable
-from xytable.paths import PATHS
-from xytable.physics.params import Params
-from xytable.physics.variation import Variation
+from xytable.engine.engines import runs_on_threads
 from xytable.sim.ensemble import Variant, offset_params, variants
-from xytable.sim.run import PerAxis, RunResult, run
+from xytable.sim.run import RunResult, run
+from xytable.sim.scenario import Scenario
 
 
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of a batch: the arguments of :func:`xytable.sim.run.run`."""
-
-    path: Any = "circle"  # a name or a path object
-    compensator: PerAxis = "none"
-    friction: PerAxis = "karnopp"
-    duration_s: float | None = None
-    params: Params | None = None
-    weights: NNWeights | None = None
-    metrics: bool = True
-    engine: str = "auto"
-    plant: str = "mujoco"
-    path_params: dict[str, Any] = field(default_factory=dict)  # radius_m, frequency_hz, amplitude_m, ...
-    variation: Variation | None = None
-    max_samples: int | None = None
-    nominal_friction: Any = None  # FrictionParams or a pair: what feedforward and model believe
-
-    def run(self) -> RunResult:
-        return run(
-            self.path,
-            compensator=self.compensator,
-            friction=self.friction,
-            plant=self.plant,
-            duration_s=self.duration_s,
-            params=self.params,
-            weights=self.weights,
-            metrics=self.metrics,
-            engine=self.engine,
-            variation=self.variation,
-            max_samples=self.max_samples,
-            nominal_friction=self.nominal_friction,
-            **self.path_params,
-        )
-
-    def variant(self, start_phase: float, grid_offset: tuple[float, float]) -> RunSpec:
-        """The same run started at ``start_phase`` of its path (a path that starts where it is defined to keeps
-        its start), with each axis' position grid offset.  A spec that sets its own start phase is refused: the
-        ensemble draws it."""
-        given = self.path_params.get("start_phase", 0.0) if isinstance(self.path, str) else self.path.start_phase
-        if given:
-            raise ValueError(f"start_phase {given:g} is set, but an ensemble draws the start phase itself: give "
-                             "one or the other (--start-phase or --repeats)")  # fmt: skip
-        if not (PATHS.get(self.path) if isinstance(self.path, str) else self.path).start_anywhere:
-            start_phase = 0.0
-        params = offset_params(self.params, grid_offset)
-        if isinstance(self.path, str):
-            return dataclasses.replace(
-                self, params=params, path_params={**self.path_params, "start_phase": start_phase}
-            )
-        return dataclasses.replace(self, params=params, path=dataclasses.replace(self.path, start_phase=start_phase))
+def variant(s: Scenario, start_phase: float, grid_offset: tuple[float, float]) -> Scenario:
+    """The same run started at ``start_phase`` of its path (a path that starts where it is defined to keeps its
+    start), with each axis' position grid offset: one repeat.  A scenario that sets its own start phase is
+    refused: the ensemble draws it."""
+    if s.path.start_phase:
+        raise ValueError(f"start_phase {s.path.start_phase:g} is set, but an ensemble draws the start phase itself: "
+                         "give one or the other (--start-phase or --repeats)")  # fmt: skip
+    phase = start_phase if s.path.start_anywhere else 0.0
+    return dataclasses.replace(s, path=dataclasses.replace(s.path, start_phase=phase), repeats=1,
+                               params=offset_params(s.params, grid_offset))  # fmt: skip
 
 
-def repeat_specs(spec: RunSpec, repeats: int, seed: int = 0) -> list[RunSpec]:
-    """``spec``'s ensemble: one spec per repeat of :func:`variants`."""
-    return _varied(spec, variants(repeats, seed))
+def repeat_specs(s: Scenario, repeats: int | None = None, seed: int | None = None) -> list[Scenario]:
+    """The scenario's ensemble (``repeats`` and ``seed`` default to its own): one scenario per repeat."""
+    draws = variants(s.repeats if repeats is None else repeats, s.seed if seed is None else seed)
+    return _varied(s, draws)
 
 
-def _varied(spec: RunSpec, draws: Sequence[Variant | None]) -> list[RunSpec]:
-    return [spec if v is None else spec.variant(*v) for v in draws]
+def _varied(s: Scenario, draws: Sequence[Variant | None]) -> list[Scenario]:
+    return [dataclasses.replace(s, repeats=1) if v is None else variant(s, *v) for v in draws]
 
 
-def _run_spec(indexed: tuple[int, RunSpec]) -> RunResult:
-    i, spec = indexed
+def _run_spec(indexed: tuple[int, Scenario]) -> RunResult:
+    i, s = indexed
     try:
-        return spec.run()
+        return run(s)
     except Exception as exc:
-        exc.add_note(f"in batch run {i}: {spec.path}/{spec.compensator}")
+        exc.add_note(f"in batch run {i}: {s.path.name}/{s.compensator_name}")
         raise
 
 
@@ -110,13 +66,17 @@ def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[RunResult]:
-    """Run ``specs`` on ``workers`` threads or processes (default: one per core); results in the order given.
+def run_batch(specs: Sequence[Scenario], *, workers: int | None = None) -> list[RunResult]:
+    """Run the scenarios ``specs`` on ``workers`` threads or processes (default: one per core); results in the
+    order given.
 
     ``workers=1`` runs them here, one after the other.  The first failing run
     raises its own exception, with a note naming the run.
     """
     specs = list(specs)
+    wrong = [i for i, x in enumerate(specs) if not isinstance(x, Scenario)]
+    if wrong:
+        raise TypeError(f"run_batch takes Scenarios; item {wrong[0]} is a {type(specs[wrong[0]]).__name__}")
     n = default_workers() if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
@@ -124,7 +84,7 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
     if n == 1:
         return [_run_spec(item) for item in track(enumerate(specs), total=len(specs), desc="runs", unit="run")]
     pool: Executor
-    if all(s.engine != "python" for s in specs) and compiled_engine_runs():
+    if runs_on_threads([s.engine for s in specs]):
         pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-batch")
     else:
         methods = multiprocessing.get_all_start_methods()
@@ -135,14 +95,6 @@ def run_batch(specs: Sequence[RunSpec], *, workers: int | None = None) -> list[R
         for _ in as_completed(futures):
             progress.update(1)
         return [f.result() for f in futures]  # in the order given; the first failing run in that order raises
-
-
-def compiled_engine_runs() -> bool:
-    try:
-        compiled.compiled()
-    except EngineUnavailable:
-        return False
-    return True
 
 
 def scalar_metrics(metrics: dict[str, Any]) -> dict[str, float | None]:
@@ -186,12 +138,15 @@ class Ensemble:
         return out
 
 
-def run_ensemble(spec: RunSpec, repeats: int, *, seed: int = 0, workers: int | None = None) -> Ensemble:
-    """``repeats`` seeded variants of ``spec`` (:func:`variants`) on all cores (:func:`run_batch`).
+def run_ensemble(spec: Scenario, repeats: int | None = None, *, seed: int | None = None,
+                 workers: int | None = None) -> Ensemble:  # fmt: skip
+    """``repeats`` seeded variants of ``spec`` (:func:`variants`) on all cores (:func:`run_batch`); ``repeats``
+    and ``seed`` default to the scenario's own.
 
     One repeat is ``spec`` itself.  The quantized loop is chaotic, so with the
     paper's sensors a single run is one sample of it; :meth:`Ensemble.summary`
     gives the mean with its interval.
     """
+    repeats, seed = (spec.repeats if repeats is None else repeats), (spec.seed if seed is None else seed)
     draws = variants(repeats, seed)
     return Ensemble(run_batch(_varied(spec, draws), workers=workers), draws, seed)

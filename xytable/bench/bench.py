@@ -19,7 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from xytable.batch import RunSpec, default_workers, run_batch, run_ensemble
+from xytable.batch import default_workers, run_batch, run_ensemble
 from xytable.bench import peers
 from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
@@ -31,6 +31,7 @@ from xytable.paths import PATHS, Circle
 from xytable.physics.params import Params
 from xytable.sim.run import run
 from xytable.sim.run_in import shortest_duration_s
+from xytable.sim.scenario import Scenario
 
 # ratio_to_bare at most
 TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
@@ -153,7 +154,9 @@ def batch_scaling(
     if metrics:
         duration_s = max(duration_s, shortest_duration_s(Circle(), Params()))
     specs = [
-        RunSpec("circle", compensator=names[i % len(names)], duration_s=duration_s, plant=plant, metrics=metrics)
+        Scenario.from_names(
+            "circle", compensator=names[i % len(names)], duration_s=duration_s, plant=plant, metrics=metrics
+        )
         for i in range(runs)
     ]
     run_batch(specs[:workers], workers=workers)  # warm: fork the pool machinery once
@@ -177,11 +180,11 @@ def batch_scaling(
 def ensemble_cost(*, repeats: int, rounds: int) -> dict[str, Any]:
     """The wall time of an ensemble of ``repeats`` against one run of the same scenario: the default circle,
     MuJoCo, with metrics, as ``compare`` runs it with the paper's sensors."""
-    spec = RunSpec("circle", compensator="feedforward-adaptive")
+    spec = Scenario.from_names("circle", compensator="feedforward-adaptive")
     run_ensemble(spec, repeats)  # warm
     one, many = [], []
     for _ in range(rounds):
-        one.append(timer(spec.run))
+        one.append(timer(lambda: run(spec)))
         many.append(timer(lambda: run_ensemble(spec, repeats)))
     o, m = statistics.median(one), statistics.median(many)
     return {"repeats": repeats, "workers": default_workers(), "one_run_s": o, "ensemble_s": m, "ratio": m / o}

@@ -6,7 +6,8 @@ import statistics
 import time
 from typing import Any
 
-from xytable.batch import RunSpec, default_workers
+from xytable.batch import default_workers
+from xytable.sim.scenario import Scenario
 from xytable.sweep import runner
 
 SWEEP_TARGET = 1.8  # local backend against serial, on 2 cores
@@ -17,8 +18,8 @@ def _points(runs: int, duration_s: float) -> list[runner.Point]:
     feeds = [0.05 + 0.3 * i / (runs // 2) for i in range(runs // 2)]
     points = []
     for i in range(runs):
-        spec = RunSpec("circle", compensator=("none", "nn")[i % 2], duration_s=duration_s,
-                       path_params={"frequency_hz": feeds[i // 2] / (2 * 3.141592653589793 * 0.1)})  # fmt: skip
+        spec = Scenario.from_names("circle", compensator=("none", "nn")[i % 2], duration_s=duration_s,
+                                   frequency_hz=feeds[i // 2] / (2 * 3.141592653589793 * 0.1))  # fmt: skip
         points.append(runner.Point(i, {}, f"bench{i}", spec))
     return points
 

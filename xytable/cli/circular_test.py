@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 
 from xytable.analysis import ballbar_export, circular
-from xytable.batch import RunSpec, run_batch
+from xytable.batch import run_batch
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -21,7 +21,7 @@ from xytable.cli.common import (
     finite_float,
     weights_for,
 )  # fmt: skip
-from xytable.cli.plant_options import add_plant_options, given_plant_options, nominal_from, plant_from
+from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
 from xytable.paths import Circle
 from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
@@ -29,6 +29,8 @@ from xytable.report.polar_plot import fig_polar
 from xytable.sim.circular_test import simulate_repeats
 from xytable.sim.ensemble import check_repeats
 from xytable.sim.laws import nominal_for
+from xytable.sim.laws import weights_for as weights_for_law
+from xytable.sim.scenario import Scenario
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
 
@@ -107,14 +109,14 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
     check_repeats(args.repeats)
-    if args.model_params != "plant":
+    if model_params(args) != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
     plant = plant_from(args)
     nominal = nominal_from(args, names, any_of=True)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     return {
         name: simulate_repeats(compensator=name, radius_m=radius, feed_m_s=feed,
-                               weights=weights if name == "nn" else None, params=plant.params, friction=plant.friction,
+                               weights=weights_for_law(name, weights), params=plant.params, friction=plant.friction,
                                variation=plant.variation, nominal_friction=nominal_for(name, nominal),
                                repeats=check_repeats(args.repeats), seed=args.seed, run_all=_on_all_cores)
         for name in names
@@ -123,7 +125,7 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
 
 def _on_all_cores(calls: list[dict]) -> list:
     """Every pass of every repeat through the batch runner."""
-    return run_batch([RunSpec(**c) for c in calls])
+    return run_batch([Scenario.from_names(**c) for c in calls])
 
 
 def cmd_circular_test(args: argparse.Namespace) -> int:

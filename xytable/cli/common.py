@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import os
 from collections.abc import Callable
@@ -12,12 +11,11 @@ from typing import Any
 
 from xytable.analysis.circular import CsvError
 from xytable.control.compensators import COMPENSATORS
+from xytable.control.compose import split_sum
 from xytable.control.nn_weights import NNWeights, WeightsError, load_weights
-from xytable.core.law import split_names
 from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
-from xytable.paths.base import option_name
 from xytable.report.output import OutputExistsError, check_output_dir
 from xytable.sim.ensemble import MAX_REPEATS, check_repeats
 from xytable.video.video import VideoError
@@ -101,6 +99,11 @@ def out_file(text: str) -> Path:
     return path
 
 
+def split_names(text: str) -> list[str]:
+    """A comma list's items, stripped; empty ones dropped."""
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
 def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
     """An argparse type for a whole number of at least ``least``, naming the option in its message."""
 
@@ -120,53 +123,6 @@ def positive_int(name: str) -> Callable[[str], int]:
     return whole_number(name, least=1)
 
 
-def path_fields() -> dict[str, list[tuple[str, dataclasses.Field]]]:
-    """CLI option -> [(path name, its field)], generated from every registered path's parameters."""
-    out: dict[str, list[tuple[str, dataclasses.Field]]] = {}
-    for cls in PATHS:
-        for f in dataclasses.fields(cls):
-            out.setdefault(option_name(f.name), []).append((cls.name, f))
-    return out
-
-
-def add_path_options(p: argparse.ArgumentParser) -> None:
-    """One option per path parameter (``--radius`` for ``radius_m``), with the paths it applies to."""
-    for option, owners in path_fields().items():
-        f0 = owners[0][1]
-        text = "; ".join(f"{name}: {f.metadata['help']}, default {f.default}" for name, f in owners)
-        if f0.type in ("bool", bool):
-            p.add_argument(f"--{option}", action="store_true", default=None, help=text)
-        else:
-            positive = f0.metadata.get("positive", True)
-            p.add_argument(f"--{option}", type=finite_float(option, positive=positive), default=None, help=text)
-
-
-def path_kwargs(args: argparse.Namespace, path: str) -> dict[str, Any]:
-    """The path's parameters given on the command line; an option of another path is refused.
-
-    The circle also takes ``--feed`` (m/s), the ballbar's way to say it: its frequency is then
-    feed / (2 pi radius).
-    """
-    kw = {}
-    feed = getattr(args, "feed", None)
-    if path == "circle" and feed is not None:
-        if args.frequency is not None:
-            raise UsageError("give the circle --feed or --frequency, not both")
-        radius = args.radius if args.radius is not None else PATHS.get("circle")().radius_m  # type: ignore[attr-defined]
-        kw["frequency_hz"] = feed / (2.0 * math.pi * radius)
-    for option, owners in path_fields().items():
-        value = getattr(args, option.replace("-", "_"))
-        if value is None or (path == "circle" and option == "feed"):
-            continue
-        field = next((f for name, f in owners if name == path), None)
-        if field is None:
-            raise UsageError(
-                f"--{option} does not apply to the {path} path (it is for {', '.join(n for n, _ in owners)})"
-            )
-        kw[field.name] = value
-    return kw
-
-
 def check_path(name: str) -> str:
     if name not in PATHS:
         raise UsageError(f"unknown path {name!r}: choose one of {', '.join(PATHS.names())}")
@@ -176,7 +132,7 @@ def check_path(name: str) -> str:
 def compensator_names(text: str) -> list[str]:
     names = split_names(text)
     for name in names:
-        for part in name.split("+"):  # a+b: the two added
+        for part in split_sum(name):  # a+b: the two added
             if part not in COMPENSATORS:
                 raise UsageError(f"unknown compensator {part!r}: choose one of {', '.join(COMPENSATORS.names())}")
     if not names:
@@ -188,7 +144,7 @@ def weights_for(args: argparse.Namespace, names: list[str]) -> NNWeights | None:
     """The network's weights when ``nn`` or ``nn-online`` (its start) runs; ``--weights`` without them is refused."""
     if args.weights is None:
         return None
-    if not {"nn", "nn-online"} & {part for name in names for part in name.split("+")}:
+    if not any(COMPENSATORS.get(part).with_weights is not None for name in names for part in split_sum(name)):
         raise UsageError("--weights is only used with the nn compensator, or nn-online, which starts from them")
     return load_weights(args.weights)
 

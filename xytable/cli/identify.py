@@ -15,7 +15,7 @@ from xytable.analysis import identify
 from xytable.analysis.ballbar_export import read_rows
 from xytable.analysis.circular import numeric_columns
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
-from xytable.cli.identify_loop import axis_document, check_args, fit_logged, loop_log, start_laws
+from xytable.cli.identify_loop import FIT_LAWS, axis_document, check_args, fit_logged, loop_log, start_laws
 from xytable.cli.plant_options import (
     add_plant_options,
     gains_from,
@@ -25,6 +25,7 @@ from xytable.cli.plant_options import (
 )
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
+from xytable.sim.experiment import EXPERIMENTS
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -36,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "t (s), x (m) and force (N), or x_x, x_y, force_x, force_y for two axes; current_* (A) with --kt.",
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--experiment", choices=("stribeck", "circle"),
+    src.add_argument("--experiment", choices=tuple(EXPERIMENTS),
                      help="run the experiment on the simulated table: the plateaus, or a circle of 0.14 m at "
                      "0.8 Hz (0.70 m/s: a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
     src.add_argument("--from-csv", type=Path, help="a log: plateaus out and back (t, x, force), or for --fit loop "
@@ -50,8 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument(
         "--law",
-        choices=("karnopp", "lugre"),
-        default="karnopp",
+        choices=tuple(FIT_LAWS),
+        default=next(iter(FIT_LAWS)),
         help="the law fitted: lugre (with its presliding stiffness and damping) needs --fit loop",
     )
     p.add_argument(
@@ -64,7 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--export-reference", type=Path,
         help="write the experiment's reference to this CSV (t, x, v in s, m, m/s), to run it on a real machine",
     )  # fmt: skip
-    add_plant_options(p)
+    add_plant_options(p, beliefs=False)  # identify runs no compensator
     add_out_option(p, "out/identify")
     p.set_defaults(func=cmd_identify)
 
@@ -119,9 +120,8 @@ def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> np.ndarray
 
 def cmd_identify(args: argparse.Namespace) -> int:
     claim_out(args)
-    if args.nominal is not None or args.model_params != "plant":
-        raise UsageError("--nominal and --model-params set a compensator's friction; identify runs no compensator")
-    args.fit = args.fit or ("loop" if args.experiment == "circle" else "plateaus")
+    plateaus = args.experiment is None or EXPERIMENTS[args.experiment].plateaus
+    args.fit = args.fit or ("plateaus" if plateaus else "loop")
     check_args(args)
     if args.experiment is not None and args.kt is not None:
         raise UsageError("--kt applies to a log's current columns (--from-csv)")
@@ -162,17 +162,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
     """The experiment run on the simulated table: its log, and for the loop fit the path and servo it ran."""
-    from xytable.paths import make_path
-    from xytable.sim.experiment import IDENTIFY_CIRCLE, Stribeck, experiment_params, run_stribeck
-    from xytable.sim.run import run
-
     plant = plant_from(args)
-    if args.experiment == "circle":
-        path, params = make_path("circle", **IDENTIFY_CIRCLE), plant.params
-        tr = run(path, params=params, friction=plant.friction, metrics=False).trace
-    else:
-        path, params = Stribeck(), experiment_params(plant.params)
-        tr = run_stribeck(path, params=plant.params, friction=plant.friction).trace
+    path, params, tr = EXPERIMENTS[args.experiment].run(plant.params, plant.friction)
     axes = {name: (tr.pos_meas[:, i], tr.force[:, i]) for i, name in enumerate("xy")}
     masses = args.mass_kg or dict(zip("xy", plant.params.axis_mass_kg, strict=True))
     source = {"experiment": path.describe(), "sensors": plant.params.controller.sensors,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +14,7 @@ import numpy as np
 from xytable.analysis import identify
 from xytable.cli.common import UsageError
 from xytable.physics.params import FrictionParams, Params
+from xytable.sim.experiment import EXPERIMENTS
 
 LOG_COLUMNS = ("t", "x_x", "x_y", "ref_x", "ref_y")  # s, m: the loop's positions and its commanded ones
 JITTER = 0.01  # of the sample time: a time column printed to the microsecond still reads as one row a sample
@@ -34,9 +37,32 @@ def loop_log(path: Path, col: dict[str, np.ndarray], params: Params) -> tuple[np
     return t, np.column_stack([col["x_x"], col["x_y"]]), np.column_stack([col["ref_x"], col["ref_y"]])
 
 
+def _lugre_steady(p: dict[str, float]) -> dict[str, float]:
+    """LuGre's steady curve as the slip law's: x_cr = vs and B = sigma2 (delta = 1), symmetric."""
+    one = {"static": "static_n", "stribeck": "stribeck_m_s", "viscous": "viscous_n_s_per_m"}
+    karnopp = {f"{k}_{s}_{u}": p[v] for s in ("pos", "neg") for (k, v), u in
+               zip(one.items(), ("n", "m_s", "n_s_per_m"), strict=True)}  # fmt: skip
+    for s in ("pos", "neg"):
+        karnopp[f"drop_{s}_n"] = p["static_n"] - p["coulomb_n"]
+    return karnopp
+
+
+@dataclass(frozen=True)
+class FitLaw:
+    """A law ``identify`` fits: whether the plateau fit gives it (else the loop fit alone does), and its
+    parameters as the slip law's steady curve, which identified.json always holds."""
+
+    name: str
+    plateau_fit: bool
+    karnopp: Callable[[dict[str, float]], dict[str, float]]
+
+
+FIT_LAWS = {f.name: f for f in (FitLaw("karnopp", True, dict), FitLaw("lugre", False, _lugre_steady))}
+
+
 def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None, masses: dict[str, float]) -> tuple | None:
     """Where the fit starts: the plateau fit where there are plateaus (loose or not), else the law's defaults."""
-    if law != "karnopp" or not points:
+    if not FIT_LAWS[law].plateau_fit or not points:
         return None
     out = []
     for name in ("x", "y"):
@@ -65,14 +91,7 @@ def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: fl
     """One axis of identified.json: the law's parameters, their Karnopp (steady-curve) form, and each direction
     as the plateau fit writes it, so that ``train``, ``--nominal`` and the figure read either fit alike."""
     p, ci = res["params"], res["ci95"]
-    if res["law"] == "lugre":  # its steady curve is the slip law's with x_cr = vs and B = sigma2 (delta = 1)
-        one = {"static": "static_n", "stribeck": "stribeck_m_s", "viscous": "viscous_n_s_per_m"}
-        karnopp = {f"{k}_{s}_{u}": p[v] for s in ("pos", "neg") for (k, v), u in
-                   zip(one.items(), ("n", "m_s", "n_s_per_m"), strict=True)}  # fmt: skip
-        for s in ("pos", "neg"):
-            karnopp[f"drop_{s}_n"] = p["static_n"] - p["coulomb_n"]
-    else:
-        karnopp = dict(p)
+    karnopp = FIT_LAWS[res["law"]].karnopp(p)
     speeds = [abs(q["v_m_s"]) for q in points] or [1e-3, v_max_m_s]
     directions = {}
     for direction, s in (("positive", "pos"), ("negative", "neg")):
@@ -88,9 +107,9 @@ def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: fl
 
 def check_args(args: argparse.Namespace) -> None:
     """The fit's options that do not fit together, refused before any work."""
-    if args.law != "karnopp" and args.fit != "loop":
+    if not FIT_LAWS[args.law].plateau_fit and args.fit != "loop":
         raise UsageError(f"--law {args.law} is fitted by the loop's simulation error: add --fit loop")
-    if args.experiment == "circle" and args.fit == "plateaus":
+    if args.experiment is not None and not EXPERIMENTS[args.experiment].plateaus and args.fit == "plateaus":
         raise UsageError("the circle has no constant-velocity plateaus: identify from it with --fit loop")
     if args.fit == "loop" and args.mass_kg is not None:
         raise UsageError("--mass-kg applies to the plateau fit: the loop fit simulates the table's own axis masses")

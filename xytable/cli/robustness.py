@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from xytable.cli.common import Formatter, UsageError, add_ensemble_options, add_out_option, claim_out, positive_int
-from xytable.core.law import split_names
-from xytable.engine.plants import ENGINES
+from xytable.cli.common import (
+    Formatter,
+    UsageError,
+    add_ensemble_options,
+    add_out_option,
+    claim_out,
+    positive_int,
+    split_names,
+)
+from xytable.cli.scenario_options import add_option, scenario_from
 from xytable.report.output import staged_output
 from xytable.report.robustness import CASES, DEFAULT_REPEATS, markdown, robustness, write
+from xytable.sim.scenario_keys import KEYS
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -22,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_out_option(p, "out/robustness")
     names = ", ".join(c.name for c in CASES).replace("%", "%%")  # argparse formats help with %
     p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {names}")
-    p.add_argument("--engine", default="auto", choices=ENGINES, help="fast (compiled), python, auto")
+    add_option(p, KEYS["run.engine"])
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
     add_ensemble_options(p, f"auto: {DEFAULT_REPEATS}, the paper's sensors")
     p.set_defaults(func=cmd_robustness)
@@ -41,7 +49,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         cases = tuple(known[n] for n in names)
     claim_out(args)
     repeats = DEFAULT_REPEATS if args.repeats is None else args.repeats
-    rows = robustness(cases, engine=args.engine, workers=args.workers, repeats=repeats, seed=args.seed)
+    base = scenario_from(args)
+    rows = robustness(cases, base=base, workers=args.workers, repeats=repeats, seed=args.seed)
     with staged_output(args.out, replace=args.force) as tmp:
         write(rows, tmp, cases)
     print(markdown(rows), end="")

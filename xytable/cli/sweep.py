@@ -18,33 +18,30 @@ runs only what is missing.
 from __future__ import annotations
 
 import argparse
+import difflib
+import functools
 import itertools
 import json
 import random
 import shutil
+import tomllib
 from pathlib import Path
 from typing import Any
 
-import xytable.cli.scenario as scenario
-from xytable.batch import RunSpec
-from xytable.cli.common import (
-    Formatter,
-    UsageError,
-    add_out_option,
-    check_path,
-    claim_out,
-    compensator_names,
-    path_kwargs,
-    positive_int,
-    repeats_arg,
-    seed_arg,
-    weights_for,
-)
-from xytable.cli.plant_options import compensator_for, nominal_from, plant_from
-from xytable.cli.run import standalone_parser
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int, repeats_arg, seed_arg
+from xytable.cli.scenario_options import read_file
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
+from xytable.sim.scenario import Scenario, line_of
+from xytable.sim.scenario_keys import KEYS, convert
+from xytable.sim.stream import MAX_STREAM_SAMPLES
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
+
+
+@functools.cache
+def _base() -> Scenario:
+    """What a point's keys change: a run command's defaults."""
+    return Scenario(max_samples=MAX_STREAM_SAMPLES)
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -65,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _value(dotted: str, text: str) -> Any:
-    kind = scenario.KEYS[dotted][1]
+    kind = KEYS[dotted].kind
     try:
         if kind == "float":
             return float(text)
@@ -76,6 +73,18 @@ def _value(dotted: str, text: str) -> Any:
     except (ValueError, KeyError):
         raise UsageError(f"--sweep {dotted}: {text!r} is not a {kind}") from None
     return text
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A [sweep] table's axes by dotted key (``"path.radius_m" = [...]``, or nested tables)."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        dotted = f"{prefix}{k}"
+        if isinstance(v, dict) and dotted not in KEYS:
+            out |= _flat(v, f"{dotted}.")
+        else:
+            out[dotted] = v
+    return out
 
 
 def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tuple[dict[str, list], dict[str, Any]]:
@@ -91,8 +100,7 @@ def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tu
         dotted, sep, rest = item.partition("=")
         if not sep or not rest.strip():
             raise UsageError(f"--sweep {item!r}: write KEY=V1,V2,...")
-        if dotted not in scenario.KEYS:
-            scenario.checked({dotted: None}, Path("--sweep"), "")  # refused with the closest key
+        _known(dotted, "--sweep")
         grid[dotted] = _check_axis(dotted, [_value(dotted, v.strip()) for v in rest.split(",") if v.strip()], file, "")
     n, seed = rand.pop("n", 0), rand.pop("seed", 0)
     if rand and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
@@ -102,14 +110,25 @@ def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tu
     return grid, ({"n": n, "seed": seed, "keys": rand} if rand else {})
 
 
+def _known(dotted: str, where: str) -> None:
+    if dotted not in KEYS:
+        close = difflib.get_close_matches(dotted, list(KEYS), n=1, cutoff=0.6)
+        raise UsageError(f"{where}: {dotted}: unknown key" + (f"; did you mean {close[0]}?" if close else ""))
+
+
 def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | None = None) -> list:
     """A list of values, each of the key's type; an unknown key is refused with the closest one."""
     where = where or f"sweep.{dotted}"
+    line = line_of(text, where) if text else None
+    at = f"{file}:{line or '?'}"
+    _known(dotted, at)
     if not isinstance(values, list) or not values:
-        line = scenario.line_of(text, where) if text else None
-        raise UsageError(f"{file}:{line or '?'}: {where} must be a non-empty list of values")
+        raise UsageError(f"{at}: {where} must be a non-empty list of values")
     for v in values:
-        scenario.checked({dotted: v}, file, text)
+        try:
+            convert(KEYS[dotted], v)
+        except TypeError as exc:
+            raise UsageError(f"{at}: {where} {exc}") from None
     return values
 
 
@@ -129,25 +148,10 @@ def combinations(grid: dict[str, list], rand: dict[str, Any]) -> list[dict[str, 
 
 
 def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
-    """The run of one point: the file's values, the point's on top, through the run command's own checks."""
-    merged = {**base, **{k: scenario.convert(k, v, scenario.KEYS[k][1]) for k, v in values.items()}}
-    parser = standalone_parser()  # a fresh one: defaults set for one point must not leak into the next
-    parser.set_defaults(**scenario.defaults_for(merged))
-    args = parser.parse_args([])
+    """The run of one point: the file's values with the point's on top, checked as a Scenario."""
     try:
-        path = check_path(args.path)
-        names = compensator_names(args.compensator)
-        plant = plant_from(args)
-        weights = weights_for(args, names)
-        nominal = nominal_from(args, names)
-        doc = scenario.complete(args)
-        doc["compensator"]["weights_digest"] = scenario.weights_digest(names[0], weights)
-        spec = RunSpec(path, compensator=compensator_for(names[0], args), friction=plant.friction,
-                       duration_s=args.duration, params=plant.params, weights=weights, engine=args.engine,
-                       plant=args.plant, path_params=path_kwargs(args, path), variation=plant.variation,
-                       max_samples=args.max_samples, nominal_friction=nominal)  # fmt: skip
-        return Point(i, values, content_key(doc), spec, scenario=doc, repeats=check_repeats(args.repeats),
-                     seed=args.seed)  # fmt: skip
+        s = _base().replace(**{**base, **values})
+        return Point(i, values, s.digest(), s, scenario=s.to_dict())
     except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 
@@ -165,15 +169,19 @@ def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, 
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    values, text = scenario.read_spec(args.spec)
-    grid, rand = axes_of(values.pop("sweep", {}), args.sweep, args.spec, text)
+    values, text = read_file(args.spec, extra=("sweep",))
+    table = tomllib.loads(text).get("sweep", {})
+    if not isinstance(table, dict):
+        raise UsageError(f"{args.spec}:{line_of(text, 'sweep')}: sweep must be a table")
+    grid, rand = axes_of(_flat(table), args.sweep, args.spec, text)
     values |= {f"run.{k}": getattr(args, k) for k in ("repeats", "seed") if getattr(args, k) is not None}
     for key, check in (("run.repeats", check_repeats), ("run.seed", check_seed)):  # the ensemble, before any run
         if key in values:
             try:
                 check(values[key])
             except (TypeError, ValueError) as exc:
-                raise scenario.blame(exc, {key: values[key]}, args.spec, text) or UsageError(str(exc)) from None
+                line = line_of(text, key)
+                raise UsageError(f"{args.spec}:{line}: {key}: {exc}" if line else f"{key}: {exc}") from None
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
     combos = combinations(grid, rand)

@@ -43,6 +43,19 @@ def _sum_kernel(ka: Any, kb: Any, p_off: int, s_off: int) -> Any:
         return _kernels[key]
 
 
+def split_sum(name: str) -> list[str]:
+    """The parts of a sum by name, ``a+b``: the one place that reads the syntax."""
+    return [part.strip() for part in name.split("+")]
+
+
+def compose_all(laws: list[CompensatorLaw]) -> CompensatorLaw:
+    """The sum of one or more laws, left to right."""
+    law = laws[0]
+    for part in laws[1:]:
+        law = compose(law, part)
+    return law
+
+
 def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
     """The law whose output is ``first``'s plus ``second``'s, each with its own parameters and state."""
     if first.python_bindings is not None or second.python_bindings is not None:
@@ -54,11 +67,28 @@ def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
         kernel=_sum_kernel(first.kernel, second.kernel, p_off, s_off),
         params=Sum(first, second),
         doc=f"{first.name} plus {second.name}",
-        pack=lambda p: [*p.first.param_words(), *p.second.param_words()],
-        state_size=lambda p: len(p.first.state_words()) + len(p.second.state_words()),
-        initial_state=lambda p: [*p.first.state_words(), *p.second.state_words()],
+        pack=_pack,
+        state_size=_state_size,
+        initial_state=_initial_state,
         reads=tuple(dict.fromkeys((*first.reads, *second.reads))),
+        takes_nominal=first.takes_nominal or second.takes_nominal,
+        uses_network=first.uses_network or second.uses_network,
+        oracle=first.oracle or second.oracle,
+        learns=first.learns or second.learns,
+        parts=(*first.part_names, *second.part_names),
     )
+
+
+def _pack(p: Sum) -> list[float]:
+    return [*p.first.param_words(), *p.second.param_words()]
+
+
+def _state_size(p: Sum) -> int:
+    return len(p.first.state_words()) + len(p.second.state_words())
+
+
+def _initial_state(p: Sum) -> list[float]:
+    return [*p.first.state_words(), *p.second.state_words()]
 
 
 def _plain(law: CompensatorLaw) -> CompensatorLaw:

@@ -25,8 +25,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from xytable.core.law import Block, CompensatorLaw, Words, check_number
+from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_MEAS
+from xytable.core.validate import check_number
 
 MAX_BANDWIDTH_SAMPLES = 0.05  # bandwidth x sample time: 200 Hz at 250 us; above, two samples of delay destabilise it
 BANDWIDTH_BY_SENSORS = {"paper": 3.0, "encoder": 100.0, "ideal": 100.0}
@@ -93,7 +94,7 @@ DOB = CompensatorLaw(
     params=DobParams(),
     doc="a disturbance observer on the nominal mass, with a Q-filter (3 Hz on paper sensors, 100 Hz on an encoder)",
     pack=pack,
-    state_size=lambda _p: len(STATE),
+    state_size=Fixed(len(STATE)),
     reads=("v_meas", "u_r_prev"),
     for_run=for_run,
 )

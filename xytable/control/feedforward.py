@@ -37,8 +37,9 @@ from typing import Any
 from xytable.control import loop_model
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
-from xytable.core.law import CompensatorLaw, Words, check_number
+from xytable.core.law import CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_REF, X_REF
+from xytable.core.validate import check_number
 from xytable.physics.karnopp import slip_force
 from xytable.physics.params import FrictionParams
 
@@ -110,10 +111,11 @@ FEEDFORWARD = CompensatorLaw(
     params=FeedforwardParams(),
     doc="the nominal slip law at the velocity a model of the servo loop predicts from the reference",
     pack=pack,
-    state_size=lambda _p: LAST + 1,
+    state_size=Fixed(LAST + 1),
     initial_state=_initial_state,
     reads=("x_ref", "v_ref", "u_r_prev"),
     for_run=for_run,
+    takes_nominal=True,
 )
 
 FEEDFORWARD_ADAPTIVE = dataclasses.replace(
@@ -121,4 +123,5 @@ FEEDFORWARD_ADAPTIVE = dataclasses.replace(
     name="feedforward-adaptive",
     params=FeedforwardParams(adapt_rate_per_s=2.0),
     doc="feedforward whose friction level is learnt from the feedback u_r (feedback-error learning, 0.5/s)",
+    learns=True,
 )

@@ -24,7 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from xytable.core.law import Block, Words, check_number
+from xytable.core.law import Block, Words
+from xytable.core.validate import check_number
 
 WORDS = Block("kp", "kv", "ti", "sample", "kff", "alpha", "mass")
 KP, KV, TI, SAMPLE, KFF, ALPHA, MASS = WORDS

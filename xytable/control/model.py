@@ -38,4 +38,6 @@ MODEL = CompensatorLaw(
     doc="the slip law at the measured velocity (an oracle with the plant's parameters)",
     reads=("v_meas",),
     for_run=for_run,
+    takes_nominal=True,
+    oracle=True,
 )

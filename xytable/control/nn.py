@@ -137,7 +137,13 @@ def network_law(weights: NNWeights, name: str = "nn") -> CompensatorLaw:
         initial_state=network_initial_state,
         python_bindings=memoized_forward,
         reads=("v_meas",),
+        with_weights=_with_weights,
+        uses_network=True,
     )
+
+
+def _with_weights(law: CompensatorLaw, weights: NNWeights) -> CompensatorLaw:
+    return network_law(weights, law.name)
 
 
 def shipped_network() -> CompensatorLaw:

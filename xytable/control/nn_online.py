@@ -49,8 +49,9 @@ from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
 from xytable.control.nn_weights import NNWeights
-from xytable.core.law import Block, CompensatorLaw, Words, check_number
+from xytable.core.law import Block, CompensatorLaw, Words
 from xytable.core.signals import U_R_PREV, V_MEAS, V_REF, X_REF
+from xytable.core.validate import check_number
 
 N_IN, N_HID = 5, 5
 TEACH_MAX = 1.5  # the teacher's bound, in output scales (5.7 N)
@@ -214,6 +215,11 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
                            velocity_code_m_s=run.servo.velocity_code_m_s(run.params.table.screw_lead_m))  # fmt: skip
 
 
+def with_weights(law: CompensatorLaw, weights: Any) -> CompensatorLaw:
+    """The law starting from ``weights`` (an offline network) instead of from scratch."""
+    return law.with_params(initial=weights)  # type: ignore[return-value]
+
+
 NN_ONLINE = CompensatorLaw(
     name="nn-online",
     kernel=online_compensation,
@@ -224,4 +230,7 @@ NN_ONLINE = CompensatorLaw(
     initial_state=initial_state,
     reads=("v_meas", "u_r_prev", "x_ref", "v_ref"),
     for_run=for_run,
+    with_weights=with_weights,
+    uses_network=True,
+    learns=True,
 )

@@ -35,8 +35,9 @@ from xytable.control import loop_model
 from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
-from xytable.core.law import Block, CompensatorLaw, Words, check_number
+from xytable.core.law import Block, CompensatorLaw, Words
 from xytable.core.signals import U_R_PREV, V_REF, X_REF, K
+from xytable.core.validate import check_number
 
 MAX_PERIOD_SAMPLES = 1 << 20  # 262 s at 250 us: the buffer's bound
 
@@ -109,13 +110,18 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
                            loop=LoopModel.of_run(run))  # fmt: skip
 
 
+def state_size(p: RepetitiveParams) -> int:
+    return BUFFER + round(p.period_s / p.sample_s)
+
+
 REPETITIVE = CompensatorLaw(
     name="repetitive",
     kernel=repetitive_compensation,
     params=RepetitiveParams(),
     doc="repetitive control: u_c by phase, learnt from the last period's error (periodic paths only)",
     pack=pack,
-    state_size=lambda p: BUFFER + round(p.period_s / p.sample_s),
+    state_size=state_size,
     reads=("u_r_prev", "k", "x_ref", "v_ref"),
     for_run=for_run,
+    learns=True,
 )

@@ -35,8 +35,9 @@ from xytable.control import loop_model
 from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, model_position
 from xytable.control.loop_model import advance as advance_loop
-from xytable.core.law import Block, CompensatorLaw, Words, check_number
+from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import A_REF, V_REF, X_MEAS, X_REF
+from xytable.core.validate import check_number
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ REVERSAL_PULSE = CompensatorLaw(
     params=PulseParams(),
     doc="a pulse A exp(-t/T) in the new direction at each commanded reversal (quadrant-glitch compensation)",
     pack=pack,
-    state_size=lambda _p: MODEL_AT + len(loop_model.STATE),
+    state_size=Fixed(MODEL_AT + len(loop_model.STATE)),
     initial_state=initial_state,
     reads=("x_ref", "v_ref", "a_ref", "x_meas"),
     for_run=for_run,
@@ -130,4 +131,5 @@ REVERSAL_PULSE_LEARN = dataclasses.replace(
     name="reversal-pulse-learn",
     params=PulseParams(learn_gain=LEARN_GAIN_N_PER_M),
     doc="reversal-pulse whose amplitude adapts from the feedback's work after each reversal",
+    learns=True,
 )

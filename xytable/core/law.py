@@ -26,7 +26,6 @@ import dataclasses
 import difflib
 import functools
 import math
-import numbers
 import types
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ from typing import Any, Generic, TypeVar
 
 from xytable.core import signals as signal_words
 from xytable.core.signals import SIGNALS
+from xytable.core.validate import check_number
 
 Words = Any  # a run's context: a float64 array in compiled code, a list of floats in Python
 
@@ -66,32 +66,6 @@ def offsets(params_type: type, *names: str) -> range:
     return range(len(names))
 
 
-def check_number(owner: str, name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> None:
-    """Refuse a bool, a non-number or a non-finite number (and, if asked, a sign), naming the field."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a real number (not {type(value).__name__}), got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
-    if positive and (value < 0 or (value == 0 and not allow_zero)):
-        raise ValueError(f"{owner}.{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
-
-
-def check_fields_positive(obj: Any) -> None:
-    """Every numeric field of a parameter dataclass must be a positive finite number."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if f.type in ("bool", bool):
-            continue
-        check_number(type(obj).__name__, f.name, value, positive=True, allow_zero=False)
-
-
-class PositiveFields:
-    """Base of parameter dataclasses whose every numeric field is a positive finite number."""
-
-    def __post_init__(self) -> None:
-        check_fields_positive(self)
-
-
 def pack_fields(params: Any) -> list[float]:
     """The default packing: every field of the dataclass, in order, as a float."""
     return [float(getattr(params, f.name)) for f in dataclasses.fields(params)]
@@ -99,6 +73,17 @@ def pack_fields(params: Any) -> list[float]:
 
 def no_state(_params: Any) -> int:
     return 0
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """A law's state size that its parameters do not change: ``state_size=Fixed(5)`` (a function, not a
+    lambda, so that a law pickles to a worker process)."""
+
+    words: int
+
+    def __call__(self, _params: Any) -> int:
+        return self.words
 
 
 @dataclass(frozen=True)
@@ -216,6 +201,18 @@ class CompensatorLaw(Law):
 
     reads: tuple[str, ...] = ()
     for_run: Callable[[Any, Any], Any] | None = None
+    # What the law takes and is, which callers read instead of its name:
+    takes_nominal: bool = False  # by name, it believes a nominal friction (FrictionParams) a user may give
+    with_weights: Callable[[Any, Any], Any] | None = None  # the law running other network weights
+    uses_network: bool = False  # it runs the 5-5-1 network (the run records the network's digest)
+    oracle: bool = False  # by name, it knows the plant's own friction
+    learns: bool = False  # it adapts during the run (compare draws its learning curve)
+    parts: tuple[str, ...] = ()  # a sum's parts, by name; () for a law of its own
+
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        """The names of the laws this one adds up: its own, or a sum's parts'."""
+        return self.parts or (self.name,)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -293,7 +290,3 @@ def resolve(registry: Registry[L], value: str | L, expected: type) -> L:
     if not isinstance(value, expected):
         raise TypeError(f"{registry.kind} must be a name or a {expected.__name__}, got {type(value).__name__}")
     return value
-
-
-def split_names(text: str) -> list[str]:
-    return [t.strip() for t in text.split(",") if t.strip()]

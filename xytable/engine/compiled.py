@@ -272,3 +272,24 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
             step_in_chunks(m, d, setup.n_steps, chunk_steps, between, stop=lambda: ctx[layout.STATUS] != 0.0)
     finally:
         slot[:2] = 0  # the context is about to go away: no callback may find it
+
+
+class Session:
+    """A step-wise run on ``d``: its context's address in the MjData's userdata while it lasts, the compiled
+    callback installed for each :meth:`advance`."""
+
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, setup: Setup) -> None:
+        if m.nuserdata < layout.USERDATA_WORDS:
+            raise EngineUnavailable(f"the model reserves fewer than {layout.USERDATA_WORDS} userdata words")
+        _served(setup)
+        self.model, self.data, self.ctx = m, d, setup.ctx
+        slot = d.userdata.view(np.int64)
+        slot[0], slot[1] = layout.MAGIC, setup.ctx.ctypes.data
+
+    def advance(self, n: int) -> None:
+        # No bytecode runs in the callback, so Python raises a Ctrl-C when mj_step returns anyway.
+        with installed():
+            mujoco.mj_step(self.model, self.data, n)
+
+    def detach(self) -> None:
+        self.data.userdata.view(np.int64)[:2] = 0  # no callback may find a context that is going away

@@ -10,23 +10,21 @@ from __future__ import annotations
 
 import contextlib
 import threading
-import warnings
 from collections.abc import Iterator
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from xytable.engine import compiled, python_engine
 from xytable.engine import layout as L
-from xytable.engine.context import EngineUnavailable, Setup
+from xytable.engine.context import Setup
+from xytable.engine.engines import check_engine, pick
 from xytable.engine.errors import DivergenceError, MujocoWarningError, status_error
 from xytable.engine.python_engine import Between
 from xytable.physics.model import axis_masses, load_model, substeps_per_sample
 from xytable.physics.params import Params
 
 CHECK_STEPS = 4000  # a callback's error or a divergence stops the run within 1 s of simulated time
-ENGINES = ("auto", "fast", "python")
 
 
 _log_lock = threading.Lock()
@@ -74,12 +72,6 @@ def raise_on_warnings(data: mujoco.MjData) -> None:
         )
 
 
-def check_engine(engine: Any) -> str:
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
-    return engine
-
-
 def finished(setup: Setup, runner: Any, *args: Any, **kwargs: Any) -> None:
     """Run an engine; whatever happens, mark the rows it did not reach; raise what its status says."""
     try:
@@ -89,20 +81,6 @@ def finished(setup: Setup, runner: Any, *args: Any, **kwargs: Any) -> None:
     error = status_error(setup.ctx)
     if error is not None:
         raise error
-
-
-def pick_engine(engine: str) -> str:
-    """``fast`` where the compiled engine runs; ``auto`` falls back to ``python`` with a warning."""
-    if engine == "python":
-        return "python"
-    try:
-        compiled.compiled()
-    except EngineUnavailable as exc:
-        if engine == "fast":
-            raise
-        warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=3)
-        return "python"
-    return "fast"
 
 
 class MujocoPlant:
@@ -129,7 +107,7 @@ class MujocoPlant:
         self._models: dict[Any, tuple[mujoco.MjModel, mujoco.MjData]] = {(): (self.model, self.data)}
         self._own_model = model is None
 
-    def _select_model(self, setup: Setup) -> None:
+    def select_model(self, setup: Setup) -> None:
         """The model for the setup's friction: the table's own, or one with MuJoCo-computed laws added."""
         native = tuple((i, a.friction.name, a.friction.params) for i, a in enumerate(setup.axes) if a.friction.native)
         if native and not self._own_model:
@@ -154,20 +132,24 @@ class MujocoPlant:
         chunk = CHECK_STEPS if chunk_steps is None else chunk_steps
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
             raise ValueError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
-        self._select_model(setup)
-        m, d = self.model, self.data
-        mujoco.mj_resetDataKeyframe(m, d, 0)  # home: both axes at rest
-        d.qpos[:] = start_m
-        self.engine_used = pick_engine(self.engine)
-        runner = compiled.run_mujoco if self.engine_used == "fast" else python_engine.run_mujoco
+        m, d = self.at_rest(setup, start_m)
+        engine = pick(self.engine)
+        self.engine_used = engine.name
         with quiet_mujoco_log():
             try:
-                finished(setup, runner, m, d, setup, chunk_steps=chunk, between=between)
+                finished(setup, engine.run_mujoco, m, d, setup, chunk_steps=chunk, between=between)
             except DivergenceError:
                 raise_on_warnings(d)  # MuJoCo's warning is the cause: it reset the state the loop then lost
                 raise
         raise_on_warnings(d)
         recover_native_friction(setup, self.substeps)
+
+    def at_rest(self, setup: Setup, start_m: tuple[float, float]) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The model for ``setup`` (:meth:`select_model`) and its data at rest at ``start_m``."""
+        self.select_model(setup)
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)  # home: both axes at rest
+        self.data.qpos[:] = start_m
+        return self.model, self.data
 
 
 def recover_native_friction(setup: Setup, substeps: int) -> None:
@@ -220,17 +202,18 @@ class AnalyticPlant:
         native = [a.friction.name for a in setup.axes if a.friction.native]
         if native:
             raise ValueError(f"friction law {native[0]!r} is computed by MuJoCo: it runs on the mujoco plant only")
-        self.engine_used = pick_engine(self.engine)
-        runner = compiled.run_twin if self.engine_used == "fast" else python_engine.run_twin
-        finished(setup, runner, setup, start_m, fine_substeps=self.fine_substeps)
+        engine = pick(self.engine)
+        self.engine_used = engine.name
+        finished(setup, engine.run_twin, setup, start_m, fine_substeps=self.fine_substeps)
 
 
 Plant = MujocoPlant | AnalyticPlant
 
 
+PLANTS: dict[str, type[MujocoPlant] | type[AnalyticPlant]] = {"mujoco": MujocoPlant, "analytic": AnalyticPlant}
+
+
 def make_plant(name: str, params: Params, *, engine: str = "auto") -> Plant:
-    if name == "mujoco":
-        return MujocoPlant(params, engine=engine)
-    if name == "analytic":
-        return AnalyticPlant(params, engine=engine)
-    raise ValueError(f"unknown plant {name!r}: choose mujoco or analytic")
+    if name not in PLANTS:
+        raise ValueError(f"unknown plant {name!r}: choose one of {', '.join(PLANTS)}")
+    return PLANTS[name](params, engine=engine)

@@ -133,3 +133,26 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
         integrate(ctx, inp, rec, lay, setup.n_steps, fine_substeps, *map(float, start_m), m0, m1, ctx[L.GEAR], h)
     finally:
         setup.ctx[:] = ctx
+
+
+class Session:
+    """A step-wise run on ``d``: the ctypes callback installed for each :meth:`advance`, its context a list
+    copied back into ``setup.ctx`` after each."""
+
+    def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, setup: Setup) -> None:
+        self.model, self.data, self.setup = m, d, setup
+        self._callback, self.ctx, self._failure = mujoco_callback(d, setup)
+
+    def advance(self, n: int) -> None:
+        # The callback runs bytecode, in which a Ctrl-C would be swallowed: it is deferred to after the chunk.
+        with interrupts.deferred():
+            try:
+                with installed_callback(self._callback):
+                    mujoco.mj_step(self.model, self.data, n)
+            finally:
+                self.setup.ctx[:] = self.ctx
+        if self._failure:
+            raise self._failure[0]
+
+    def detach(self) -> None:
+        """Nothing holds the context but this session."""

@@ -15,7 +15,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from xytable.core.law import check_number
+from xytable.core.validate import check_number
+from xytable.paths.families import Contour, F, Family, Tracking
 
 UNIT_SUFFIXES = ("_m_s", "_hz", "_m", "_s")  # stripped for the CLI option: radius_m -> --radius
 
@@ -39,7 +40,6 @@ class Path:
     name: ClassVar[str]
     doc: ClassVar[str]
     camera: ClassVar[str] = "top"  # a camera of models/scene.xml
-    metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour")  # families, see xytable.analysis
     default_periods: ClassVar[float] = 3.0  # default duration, in periods
     run_in_periods: ClassVar[float] = 1.0  # the least run-in (xytable.sim.run_in derives it from the loop)
     # Whether a run may start anywhere on its period (start_phase), as an ensemble draws it: a test of the path
@@ -76,6 +76,19 @@ class Path:
     @property
     def period_s(self) -> float:
         raise NotImplementedError
+
+    def families(self) -> tuple[Family, ...]:
+        """The metric families that measure this path's runs (:mod:`xytable.paths.families`)."""
+        return (Tracking(), Contour())
+
+    def family(self, kind: type[F]) -> F | None:
+        """This path's family of ``kind``, or None if it has none."""
+        return next((f for f in self.families() if isinstance(f, kind)), None)
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """The names of its metric families."""
+        return tuple(f.name for f in self.families())
 
     @property
     def start_m(self) -> tuple[float, float]:

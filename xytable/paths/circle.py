@@ -9,6 +9,7 @@ from typing import ClassVar
 import numpy as np
 
 from xytable.paths.base import Path, param
+from xytable.paths.families import CircleFamily, Family
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,6 @@ class Circle(Path):
     name: ClassVar[str] = "circle"
     doc: ClassVar[str] = "case (a): a circle about the origin (ISO 230-4)"
     camera: ClassVar[str] = "overview"
-    metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour", "circle")
 
     radius_m: float = param(0.100, "circle radius in m")
     frequency_hz: float = param(0.5, "revolutions per second")
@@ -34,6 +34,9 @@ class Circle(Path):
     @property
     def period_s(self) -> float:
         return 1.0 / self.frequency_hz
+
+    def families(self) -> tuple[Family, ...]:
+        return (*super().families(), CircleFamily(nominal_radius_m=self.radius_m, period_s=self.period_s))
 
     def distance_m(self, xy: np.ndarray) -> np.ndarray:
         return np.abs(np.hypot(xy[:, 0], xy[:, 1]) - self.radius_m)

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from xytable.paths.base import Path
+from xytable.paths.families import Family, Tracking
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: hashed by identity, so the run's reference cache can hold it
@@ -22,7 +23,6 @@ class Logged(Path):
 
     name: ClassVar[str] = "logged"
     doc: ClassVar[str] = "a logged reference, one row per servo sample"
-    metrics: ClassVar[tuple[str, ...]] = ("tracking",)
     default_periods: ClassVar[float] = 1.0
     run_in_periods: ClassVar[float] = 0.0
     start_anywhere: ClassVar[bool] = False
@@ -30,6 +30,9 @@ class Logged(Path):
     x_m: np.ndarray = field(repr=False)
     sample_s: float = 250e-6
     v_m_s: np.ndarray | None = field(default=None, repr=False)
+
+    def families(self) -> tuple[Family, ...]:
+        return (Tracking(),)
 
     def __post_init__(self) -> None:
         x = np.asarray(self.x_m, dtype=float)

@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from xytable.paths.base import Path, param
+from xytable.paths.families import Family, StepsFamily
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,6 @@ class Steps(Path):
     name: ClassVar[str] = "steps"
     doc: ClassVar[str] = "case (b): step pulses, X then Y a quarter period later"
     camera: ClassVar[str] = "closeup"
-    metrics: ClassVar[tuple[str, ...]] = ("tracking", "contour", "steps")
     default_periods: ClassVar[float] = 2.0
     run_in_periods: ClassVar[float] = 0.0
     start_anywhere: ClassVar[bool] = False  # case (b) steps from rest at the origin at t = 0; an ensemble
@@ -30,6 +30,9 @@ class Steps(Path):
 
     amplitude_m: float = param(0.010, "step height in m")
     period_s: float = param(2.0, "time between repeats in s")  # type: ignore[assignment]
+
+    def families(self) -> tuple[Family, ...]:
+        return (*super().families(), StepsFamily(interval_s=self.step_interval_s))
 
     @property
     def step_interval_s(self) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -19,10 +20,15 @@ def no_friction(ctx: Words, p: int, s: int, v: float, f_applied: float, x: float
     return 0.0
 
 
+def no_force(v: Any, _p: Any) -> Any:
+    """The steady-state curve: zero at every velocity."""
+    return np.zeros_like(np.asarray(v, dtype=float))
+
+
 FRICTIONLESS = FrictionLaw(
     name="frictionless",
     kernel=no_friction,
     params=NoFriction(),
     doc="no friction: the floor of a comparison, what the loop and its sensors do on their own",
-    steady_state=lambda v, _p: np.zeros_like(np.asarray(v, dtype=float)),
+    steady_state=no_force,
 )

@@ -33,7 +33,8 @@ from math import exp
 
 import numpy as np
 
-from xytable.core.law import FrictionLaw, PositiveFields, Words, offsets
+from xytable.core.law import Fixed, FrictionLaw, Words, offsets
+from xytable.core.validate import PositiveFields
 
 DEFAULT_STIFFNESS_N_PER_M = 1.0e5
 
@@ -136,7 +137,7 @@ LUGRE = FrictionLaw(
     kernel=lugre_force,
     params=LuGreParams(),
     doc="LuGre bristle friction with the paper's Stribeck curve (exact bristle update per step)",
-    state_size=lambda _p: 1,
+    state_size=Fixed(1),
     levels=("static_n", "coulomb_n"),
     check_step=check_lugre_step,
     steady_state=lugre_steady_state,

@@ -27,7 +27,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from xytable.core.law import FrictionLaw, PositiveFields, Words
+from xytable.core.law import FrictionLaw, Words
+from xytable.core.validate import PositiveFields
 from xytable.physics.lugre import LuGreParams
 
 

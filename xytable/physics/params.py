@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from xytable.core.law import PositiveFields, check_number
+from xytable.core.validate import PositiveFields, check_number
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ from math import exp, sin
 
 import numpy as np
 
-from xytable.core.law import Block, FrictionLaw, Words, check_number
+from xytable.core.law import Block, FrictionLaw, Words
+from xytable.core.validate import check_number
 from xytable.physics.params import TableParams
 
 DRIFT_SHAPES = ("exp", "ramp")

@@ -18,24 +18,23 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from xytable.analysis.metrics import deviation_per_revolution
 from xytable.analysis.spread import gap, ratio, summary
-from xytable.batch import RunSpec, repeat_specs, run_batch
-from xytable.paths import Path, make_path
+from xytable.batch import repeat_specs, run_batch
+from xytable.control.compensators import COMPENSATORS
+from xytable.paths import Path
+from xytable.paths.families import CircleFamily
+from xytable.physics.frictionless import FRICTIONLESS
 from xytable.physics.params import Params
-from xytable.physics.variation import Variation
-from xytable.sim.ensemble import check_repeats
-from xytable.sim.laws import nominal_for
+from xytable.sim.laws import nominal_for, pair, parts
 from xytable.sim.run import RunResult
 from xytable.sim.run_in import SETTLE_RESIDUAL_M
+from xytable.sim.scenario import Scenario
 
-ORACLES = ("model",)  # compensators that know the plant's own friction
-LEARNING = ("feedforward-adaptive", "nn-online", "reversal-pulse-learn", "repetitive")
 REFERENCE = "frictionless"  # the row of the same loop on a plant without friction
 DEFAULT_REPEATS = {"paper": 8, "encoder": 1, "ideal": 1}  # the quantized loop is chaotic; the others are not
 COLUMNS = {  # row key: metric key of the run
@@ -49,47 +48,31 @@ GAPPED = {"G": "G_m", "spike": "spike_m", "settle": "settle_m", "contour": "max_
 RESOLUTION_M = SETTLE_RESIDUAL_M  # none's metric must exceed this for a ratio to it: what the run-in leaves
 
 
-@dataclass(frozen=True)
-class Setting:
-    """What every row shares: the path, the sensors, the plant, and the ensemble."""
-
-    path: str = "circle"
-    path_params: dict[str, Any] = field(default_factory=dict)
-    sensors: str = "paper"
-    friction: Any = "karnopp"
-    variation: Variation | None = None
-    params: Params = field(default_factory=Params)
-    duration_s: float | None = None
-    engine: str = "auto"
-    nominal_friction: Any = None  # the identified law the model-based compensators believe (--nominal)
-    repeats: int | None = None  # the ensemble's size; None: DEFAULT_REPEATS for the sensors
-    seed: int = 0  # the ensemble's draws
-    plant: str = "mujoco"
-
-    def path_object(self) -> Path:
-        return make_path(self.path, **self.path_params)
-
-    def run_params(self) -> Params:
-        p = self.params.with_changes(controller={"sensors": self.sensors})
-        return p.with_changes(controller_y={"sensors": self.sensors}) if p.controller_y is not None else p
-
-    @property
-    def ensemble_size(self) -> int:
-        return check_repeats(DEFAULT_REPEATS[self.sensors] if self.repeats is None else self.repeats)
+def scenario(path: str | Path = "circle", *, sensors: str = "paper", repeats: int | None = None,
+             **names: Any) -> Scenario:  # fmt: skip
+    """What every row of a comparison shares, as a Scenario of :meth:`Scenario.from_names`'s keywords, with the
+    servo's ``sensors`` and ``repeats`` (None: :data:`DEFAULT_REPEATS` for the sensors)."""
+    params = names.pop("params", None) or Params()
+    params = params.with_changes(controller={"sensors": sensors})
+    if params.controller_y is not None:
+        params = params.with_changes(controller_y={"sensors": sensors})
+    if sensors not in DEFAULT_REPEATS:
+        raise ValueError(f"unknown sensors {sensors!r}: choose one of {', '.join(DEFAULT_REPEATS)}")
+    n = DEFAULT_REPEATS[sensors] if repeats is None else repeats
+    return Scenario.from_names(path, params=params, repeats=n, **names)
 
 
-def is_oracle(name: str, nominal: Any = None) -> bool:
-    """A compensator that knows the plant's own friction: ``model``, unless it was given a nominal law."""
-    return nominal is None and any(part in ORACLES for part in name.split("+"))
+def is_oracle(compensator: str, nominal: Any = None) -> bool:
+    """A compensator that knows the plant's own friction (``model``), unless it was given a nominal law."""
+    return nominal is None and any(COMPENSATORS.get(p).oracle for p in parts(compensator) if p in COMPENSATORS)
 
 
-def specs(compensators: Sequence[str], s: Setting) -> list[RunSpec]:
-    """One run per compensator, then the reference: ``none`` on the frictionless plant."""
-    common = {"path": s.path, "params": s.run_params(), "duration_s": s.duration_s, "engine": s.engine,
-              "path_params": dict(s.path_params), "plant": s.plant}  # fmt: skip
-    out = [RunSpec(compensator=c, friction=s.friction, variation=s.variation,
-                   nominal_friction=nominal_for(c, s.nominal_friction), **common) for c in compensators]  # fmt: skip
-    out.append(RunSpec(compensator="none", friction="frictionless", **common))
+def specs(compensators: Sequence[str], s: Scenario, nominal_friction: Any = None) -> list[Scenario]:
+    """One scenario per compensator, then the reference: ``none`` on the frictionless plant."""
+    out = [dataclasses.replace(s, compensator=(c, c), nominal_friction=nominal_for(c, nominal_friction))
+           for c in compensators]  # fmt: skip
+    out.append(dataclasses.replace(s, compensator=("none", "none"), friction=(FRICTIONLESS, FRICTIONLESS),
+                                   variation=None, nominal_friction=None, model_params="plant"))  # fmt: skip
     return out
 
 
@@ -113,7 +96,7 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
         r = (ratio(mine, base, least=RESOLUTION_M) if mine is not None and base is not None
              else {"value": None, "lo": None, "hi": None})  # fmt: skip
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
-    if "circle" in results[0].path.metrics:
+    if results[0].path.family(CircleFamily) is not None:
         curves = [deviation_per_revolution(r.trace.t, r.trace.pos, period_s=r.path.period_s, from_s=r.run_in.s)
                   for r in results]  # fmt: skip
         n = min(len(c) for c in curves)
@@ -121,14 +104,17 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
     return row
 
 
-def compare(compensators: Sequence[str], setting: Setting, *, workers: int | None = None) -> dict[str, Any]:
-    """Each compensator's and the reference's ensemble, with ratios to none and, where a gap exists, closures."""
+def compare(compensators: Sequence[str], setting: Scenario, *, nominal_friction: Any = None,
+            workers: int | None = None) -> dict[str, Any]:  # fmt: skip
+    """Each compensator's and the reference's ensemble of ``setting.repeats`` (:func:`scenario` makes one), with
+    ratios to none and, where a gap exists, closures.  ``nominal_friction`` is what the compensators that take a
+    nominal law believe (the others run without it)."""
     names = list(compensators) if "none" in compensators else ["none", *compensators]
-    n = setting.ensemble_size
-    runs = [v for spec in specs(names, setting) for v in repeat_specs(spec, n, setting.seed)]
+    n = setting.repeats
+    runs = [v for spec in specs(names, setting, nominal_friction) for v in repeat_specs(spec)]
     results = run_batch(runs, workers=workers)
     groups = {name: results[i * n : (i + 1) * n] for i, name in enumerate([*names, REFERENCE])}
-    rows = [row_of(c, groups[c], groups["none"], setting.nominal_friction) for c in groups]
+    rows = [row_of(c, groups[c], groups["none"], nominal_friction) for c in groups]
     by = {r["compensator"]: r for r in rows}
     gaps = {}
     for short, key in GAPPED.items():
@@ -143,8 +129,8 @@ def compare(compensators: Sequence[str], setting: Setting, *, workers: int | Non
         "each axis' grid offset (this path starts where it is defined to)")  # fmt: skip
     return {
         "setting": {
-            "path": setting.path_object().describe(),
-            "sensors": setting.sensors,
+            "path": setting.path.describe(),
+            "sensors": setting.params.controller.sensors,
             "friction": first.friction,
             "variation": None if setting.variation is None else dataclasses.asdict(setting.variation),
             "duration_s": first.duration_s,
@@ -153,8 +139,8 @@ def compare(compensators: Sequence[str], setting: Setting, *, workers: int | Non
             "seed": setting.seed,
             "varied": varied if n > 1 else "nothing (one run)",
             "nominal_friction": None
-            if setting.nominal_friction is None
-            else [dataclasses.asdict(p) for p in setting.nominal_friction],
+            if nominal_friction is None
+            else [dataclasses.asdict(p) for p in pair(nominal_friction)],
         },
         "rows": rows,
         "gaps": gaps,
@@ -226,11 +212,16 @@ def learning_lines(doc: dict[str, Any]) -> list[str]:
     out = []
     for name, r in by.items():
         curve = r.get("G_per_revolution_m") or []
-        if curve and any(part in LEARNING for part in name.split("+")):
+        if curve and learns(name):
             offline = f"; nn {by['nn']['G_m'] * 1e6:.1f} µm" if "nn" in by and by["nn"]["G_m"] is not None else ""
             out.append(f"{name}: G per revolution after the run-in {curve[0] * 1e6:.1f} µm in the first, "
                        f"{curve[-1] * 1e6:.1f} µm in revolution {len(curve)}{offline}")  # fmt: skip
     return out
+
+
+def learns(compensator: str) -> bool:
+    """Whether a compensator by name (a sum too) has a part that learns during the run."""
+    return any(COMPENSATORS.get(p).learns for p in parts(compensator) if p in COMPENSATORS)
 
 
 def public(doc: dict[str, Any]) -> dict[str, Any]:

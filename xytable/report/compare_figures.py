@@ -15,7 +15,7 @@ import matplotlib.ticker
 import numpy as np
 
 from xytable.analysis.metrics import fit_circle, polar, steady_revolutions
-from xytable.report.compare import LEARNING, REFERENCE
+from xytable.report.compare import REFERENCE, learns
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -85,7 +85,7 @@ def learning_curves(doc: dict[str, Any], path: Path) -> Path | None:
     """G per revolution of the learning compensators (the mean over the repeats), with none and the
     frictionless reference for scale."""
     rows = [r for r in doc["rows"] if r.get("G_per_revolution_m")]
-    learning = [r for r in rows if any(part in LEARNING for part in r["compensator"].split("+"))]
+    learning = [r for r in rows if learns(r["compensator"])]
     if not learning:
         return None
     fig, ax = plt.subplots(figsize=(7, 4))

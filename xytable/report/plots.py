@@ -20,6 +20,7 @@ import numpy as np
 
 from xytable.analysis.contour import path_distances_m
 from xytable.analysis.metrics import polar
+from xytable.paths.families import CircleFamily, StepsFamily
 from xytable.report.figure_parts import caption, colour, finish, label, reversal_time, skipped_note, style, zoom_inset
 
 if TYPE_CHECKING:
@@ -29,7 +30,7 @@ INSET_HALF_S = 0.04  # +-40 ms about a reversal: a tenth of the paper's circle, 
 
 
 def _is_steps(runs: Sequence[RunResult]) -> bool:
-    return "steps" in runs[0].path.metrics
+    return runs[0].path.family(StepsFamily) is not None
 
 
 def _settling_inset(ax: plt.Axes, runs: Sequence[RunResult], scale: float) -> None:
@@ -121,7 +122,8 @@ def trajectory_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     ax.set_title(title)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3)
     ax.grid(alpha=0.3)
-    if "circle" in runs[0].path.metrics and all(r.metrics.get("circular_deviation_m") is not None for r in runs):
+    measured = all(r.metrics.get("circular_deviation_m") is not None for r in runs)
+    if runs[0].path.family(CircleFamily) is not None and measured:
         _radial_panel(ax_err, runs)
     else:
         _contour_panel(ax_err, runs)
@@ -195,6 +197,8 @@ def run_figures(
     ]
     compensated = [r for r in runs if r.compensator != "none"]
     if compensated:
-        r = next((r for r in compensated if r.compensator == "nn"), compensated[0])
+        r = next(
+            (r for r in compensated if r.compensator_laws and r.compensator_laws[0].uses_network), compensated[0]
+        )  # the network's run where there is one: the paper's Fig. 9 and 13
         figures.append((f"fig{first + 3:02d}_friction.png", friction_figure(r, f"Friction and compensator, {case}")))
     return [finish(fig, out_dir / name) for name, fig in figures]

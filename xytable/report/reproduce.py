@@ -11,6 +11,7 @@ from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.physics.params import Params
 from xytable.report.output import check_output_dir, staged_output
 from xytable.report.plots import run_figures
+from xytable.sim.laws import weights_for
 from xytable.sim.run import RunResult, run
 
 COMPENSATORS = ("none", "model", "nn")
@@ -89,7 +90,7 @@ def reproduce(
                 compensator=comp,
                 plant=plant,
                 params=params,
-                weights=weights if comp == "nn" else None,
+                weights=weights_for(comp, weights),
                 duration_s=durations_s.get(case),
             )
             for comp in COMPENSATORS

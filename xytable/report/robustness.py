@@ -13,10 +13,9 @@ The table is the baseline a better compensator must beat.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,39 +26,40 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from xytable.analysis.spread import summary
-from xytable.batch import RunSpec, repeat_specs, run_batch
-from xytable.control.model import MODEL
+from xytable.batch import repeat_specs, run_batch
 from xytable.core.version import __version__
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import Params
-from xytable.physics.variation import Variation
+from xytable.sim.scenario import Scenario
 
 
 @dataclass(frozen=True)
-class PlantCase:
-    """A plant: its friction per axis, how its levels vary, its parameters (servo gains per axis)."""
+class Case:
+    """A plant: what it changes in the scenario, as dotted keys (:meth:`Scenario.replace`)."""
 
     name: str
     about: str
-    friction: Any = "karnopp"
-    variation: Variation | None = None
-    params: Params | None = None
+    changes: dict[str, Any] = field(default_factory=dict)
 
 
+_LEVELS_Y = {n: 1.2 * getattr(KARNOPP.params, n) for n in KARNOPP.levels}  # Y's Karnopp levels 20% higher
 CASES = (
-    PlantCase("karnopp", "the paper's plant: Table 1's Karnopp friction"),
-    PlantCase("lugre", "LuGre with the same steady-state curve", friction="lugre"),
-    PlantCase("mujoco-lugre", "MuJoCo's dcmotor LuGre: Gaussian Stribeck curve", friction="mujoco-lugre"),
-    PlantCase("friction +20%", "every Karnopp level 20% higher", variation=Variation(scale=1.2)),
-    PlantCase("friction -20%", "every Karnopp level 20% lower", variation=Variation(scale=0.8)),
-    PlantCase("drift", "5 min into a -20% warm-up with tau = 5 min (levels -12.6% .. -12.7%)",
-              variation=Variation(drift_pct=-20.0, drift_tau_s=300.0, drift_t0_s=300.0)),
-    PlantCase("ripple", "levels +-10% along the travel, one period per 20 mm screw turn",
-              variation=Variation(ripple_pct=10.0)),
-    PlantCase("mismatch", "Y: levels +20% and Kp 6.3/s against X's 6/s (5% servo mismatch)",
-              friction=("karnopp", KARNOPP.scaled(1.2)), params=Params().with_changes(controller_y={"kp_per_s": 6.3})),
+    Case("karnopp", "the paper's plant: Table 1's Karnopp friction"),
+    Case("lugre", "LuGre with the same steady-state curve", {"plant.friction": "lugre"}),
+    Case("mujoco-lugre", "MuJoCo's dcmotor LuGre: Gaussian Stribeck curve", {"plant.friction": "mujoco-lugre"}),
+    Case("friction +20%", "every Karnopp level 20% higher", {"plant.scale": 1.2}),
+    Case("friction -20%", "every Karnopp level 20% lower", {"plant.scale": 0.8}),
+    Case("drift", "5 min into a -20% warm-up with tau = 5 min (levels -12.6% .. -12.7%)",
+         {"plant.drift_pct": -20.0, "plant.drift_tau_s": 300.0, "plant.drift_t0_s": 300.0}),
+    Case("ripple", "levels +-10% along the travel, one period per 20 mm screw turn", {"plant.ripple_pct": 10.0}),
+    Case("mismatch", "Y: levels +20% and Kp 6.3/s against X's 6/s (5% servo mismatch)",
+         {"plant.friction_params_y": _LEVELS_Y, "controller_y.kp_per_s": 6.3}),
 )  # fmt: skip
-COMPENSATORS = {"none": "none", "nn": "nn", "model": MODEL}  # model: the nominal slip law, never the plant's own
+COMPENSATORS = {  # the model: the nominal slip law, never the plant's own
+    "none": {"compensator.name": "none"},
+    "nn": {"compensator.name": "nn"},
+    "model": {"compensator.name": "model", "compensator.model_params": "nominal"},
+}
+PATHS = ("circle", "steps")
 METRICS = {  # column: (path, metric key)
     "G_um": ("circle", "circular_deviation_m"),
     "spike_um": ("circle", "max_reversal_spike_m"),
@@ -67,27 +67,23 @@ METRICS = {  # column: (path, metric key)
 }
 
 
-def specs(cases: Sequence[PlantCase] = CASES, *, engine: str = "auto") -> list[tuple[PlantCase, str, str, RunSpec]]:
-    out = []
-    for case in cases:
-        for comp_name, comp in COMPENSATORS.items():
-            for path in ("circle", "steps"):
-                spec = RunSpec(path=path, compensator=comp, friction=case.friction, params=case.params,
-                               variation=case.variation, engine=engine)  # fmt: skip
-                out.append((case, comp_name, path, spec))
-    return out
+def specs(cases: Sequence[Case] = CASES, base: Scenario | None = None) -> list[tuple[Case, str, str, Scenario]]:
+    """Each case, compensator and path as a scenario: ``base`` (default: the defaults) with their changes."""
+    base = base or Scenario()
+    return [(case, comp, path, base.replace(**{"path.name": path, **case.changes, **changes}))
+            for case in cases for comp, changes in COMPENSATORS.items() for path in PATHS]  # fmt: skip
 
 
 DEFAULT_REPEATS = 8
 
 
 def robustness(
-    cases: Sequence[PlantCase] = CASES, *, engine: str = "auto", workers: int | None = None,
+    cases: Sequence[Case] = CASES, *, base: Scenario | None = None, workers: int | None = None,
     repeats: int = DEFAULT_REPEATS, seed: int = 0,
 ) -> list[dict]:  # fmt: skip
     """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um,
     each the mean over ``repeats`` seeded repeats with its 95% half-interval (``<column>_ci``; None for one)."""
-    planned = specs(cases, engine=engine)
+    planned = specs(cases, base)
     results = run_batch([v for *_, s in planned for v in repeat_specs(s, repeats, seed)], workers=workers)
     rows: dict[tuple[str, str], dict] = {}
     for i, (case, comp, path, _) in enumerate(planned):
@@ -151,10 +147,9 @@ def figure(rows: Sequence[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def write(rows: Sequence[dict], out_dir: Path, cases: Sequence[PlantCase] = CASES) -> list[Path]:
+def write(rows: Sequence[dict], out_dir: Path, cases: Sequence[Case] = CASES) -> list[Path]:
     """robustness.json, robustness.md and robustness.png in ``out_dir``."""
-    described = [{"name": c.name, "about": c.about, "variation": None if c.variation is None else
-                  dataclasses.asdict(c.variation)} for c in cases]  # fmt: skip
+    described = [{"name": c.name, "about": c.about, "changes": c.changes} for c in cases]
     doc = {"xytable": __version__, "units": "um", "metrics": {k: list(v) for k, v in METRICS.items()},
            "compensators": {k: getattr(v, "name", v) for k, v in COMPENSATORS.items()}, "cases": described,
            "rows": list(rows)}  # fmt: skip

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from xytable.core.law import check_number
+from xytable.core.validate import check_number
 from xytable.paths import Path
 
 MIN_SAMPLES = 4  # the metrics need a few samples; a shorter run is a typo

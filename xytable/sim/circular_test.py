@@ -62,7 +62,7 @@ def report_of(results: list[RunResult], *, feed_m_s: float, weights: Any = None,
     report = evaluate_paths(paths, nominal_radius_m=first.path.radius_m, reference_centre=(0.0, 0.0),
                             pitch_m=p.table.screw_lead_m)  # fmt: skip
     compensator = first.compensator
-    uses_nn = weights is not None or bool({"nn", "nn-online"} & set(compensator.split("+")))
+    uses_nn = weights is not None or any(law.uses_network for law in first.compensator_laws or ())
     report["conditions"].update(
         {
             "feed_m_s": feed_m_s,

@@ -12,11 +12,13 @@ what :mod:`xytable.analysis.identify` fits.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from xytable.paths import make_path
 from xytable.paths.base import Path, param
 from xytable.physics.params import Params
 from xytable.sim.run import RunResult, run
@@ -116,3 +118,26 @@ def run_stribeck(path: Stribeck | None = None, *, params: Params | None = None, 
     p = experiment_params(params)
     duration = math.floor(path.period_s / p.controller.sample_s) * p.controller.sample_s
     return run(path, params=p, friction=friction, engine=engine, duration_s=duration, metrics=False)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """An identification experiment on the simulated table: whether it holds constant-velocity plateaus
+    (which the plateau fit reads; else it is for the loop fit alone), and how it runs on a plant."""
+
+    name: str
+    plateaus: bool
+    run: Callable[[Params, Any], tuple[Path, Params, Any]]  # (servo, friction) -> the path, the servo it ran, trace
+
+
+def _stribeck(params: Params, friction: Any) -> tuple[Path, Params, Any]:
+    path = Stribeck()
+    return path, experiment_params(params), run_stribeck(path, params=params, friction=friction).trace
+
+
+def _circle(params: Params, friction: Any) -> tuple[Path, Params, Any]:
+    path = make_path("circle", **IDENTIFY_CIRCLE)
+    return path, params, run(path, params=params, friction=friction, metrics=False).trace
+
+
+EXPERIMENTS = {e.name: e for e in (Experiment("stribeck", True, _stribeck), Experiment("circle", False, _circle))}

@@ -6,8 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from xytable.control.compensators import COMPENSATORS
-from xytable.control.compose import compose
-from xytable.control.nn import network_law
+from xytable.control.compose import compose_all, split_sum
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
 from xytable.paths import Path
@@ -17,10 +16,9 @@ from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
 
 PerAxis = Any  # a law, its name, or a pair of them (X, Y)
-NOMINAL_USERS = ("feedforward", "feedforward-adaptive", "model")  # the laws by name that take a nominal friction
 
 
-def _pair(value: PerAxis) -> tuple[Any, Any]:
+def pair(value: PerAxis) -> tuple[Any, Any]:
     if isinstance(value, tuple | list):
         if len(value) != 2:
             raise ValueError(f"a per-axis law is one law or a pair (X, Y), got {len(value)} items")
@@ -37,7 +35,7 @@ def plant_friction(
     ripple go to the step with the axes.
     """
     out = []
-    for value in _pair(friction):
+    for value in pair(friction):
         law = resolve(FRICTION_LAWS, value, FrictionLaw)
         if isinstance(value, str) and law is KARNOPP:
             law = KARNOPP.with_params(params.friction)
@@ -86,55 +84,68 @@ def compensator_laws(
     takes the plant's own Karnopp parameters (the oracle; on a plant whose law
     has none, the paper's slip law, a model no longer an oracle), the laws that
     predict through the servo take its gains, ``repetitive`` the path's period.  ``nominal`` (FrictionParams
-    or a pair) is the friction the model-based laws by name believe; a compensator that has none is refused it.
+    or a pair) is the friction the laws by name that take one believe; a compensator that has none is refused it.
     """
     params = params or Params()
     nominals = _nominal(nominal, compensator)
     out = []
-    for axis, (value, plant_law) in enumerate(zip(_pair(compensator), friction, strict=True)):
+    for axis, (value, plant_law) in enumerate(zip(pair(compensator), friction, strict=True)):
         run = LawRun(params=params, axis=axis, plant_friction=plant_law, path=path, nominal_friction=nominals[axis])
         if isinstance(value, str):
-            parts = [_by_name(name, run, weights) for name in value.split("+")]
-            law = parts[0]
-            for part in parts[1:]:
-                law = compose(law, part)
+            law = compose_all([_by_name(name, run, weights) for name in split_sum(value)])
         else:
             law = resolve(COMPENSATORS, value, CompensatorLaw)
         out.append(law)
-    names = [n for c in out for n in c.name.split("+")]
-    if weights is not None and "nn" not in names and "nn-online" not in names:
-        raise ValueError("weights apply to the nn and nn-online compensators only")
+    if weights is not None and not any(c.with_weights is not None for c in out):
+        names = [c.name for c in COMPENSATORS if c.with_weights is not None]
+        raise ValueError(f"weights apply to {' and '.join(names)} only, not {law_name(tuple(out))}")
     return out[0], out[1]
 
 
-def uses_nominal(name: str) -> bool:
-    """Whether the compensator ``name`` (a sum ``a+b`` too) has a part that takes a nominal friction."""
-    return bool({part.strip() for part in name.split("+")} & set(NOMINAL_USERS))
+def parts(compensator: Any) -> tuple[str, ...]:
+    """The names a compensator adds up: a name's (``a+b``), or a law's parts."""
+    return tuple(split_sum(compensator)) if isinstance(compensator, str) else compensator.part_names
 
 
-def nominal_for(name: str, nominal: Any) -> Any:
-    """The nominal friction for the compensator ``name`` of a comparison: ``nominal`` if it takes one, else None."""
-    return nominal if uses_nominal(name) else None
+def takes_nominal(compensator: Any) -> bool:
+    """Whether a compensator by name (a sum too) has a part that believes a nominal friction."""
+    return any(law.takes_nominal for law in _registered(compensator))
+
+
+def weights_for(compensator: Any, weights: Any) -> Any:
+    """The network weights for a compensator of a comparison: ``weights`` if a part runs a network, else None."""
+    return weights if any(law.with_weights is not None for law in _registered(compensator)) else None
+
+
+def _registered(compensator: Any) -> list[CompensatorLaw]:
+    """The registered laws a compensator by name adds up (none for a law object, or a row that is no law)."""
+    if not isinstance(compensator, str):
+        return []
+    return [COMPENSATORS.get(p) for p in split_sum(compensator) if p in COMPENSATORS]
+
+
+def nominal_for(compensator: Any, nominal: Any) -> Any:
+    """The nominal friction for a compensator of a comparison: ``nominal`` if it takes one, else None."""
+    return nominal if takes_nominal(compensator) else None
 
 
 def _nominal(nominal: Any, compensator: PerAxis) -> tuple[Any, Any]:
     if nominal is None:
         return None, None
-    pair = _pair(nominal)
-    for value in pair:
+    both = pair(nominal)
+    for value in both:
         if not isinstance(value, FrictionParams):
             raise TypeError(f"nominal_friction must be FrictionParams or an (X, Y) pair of them, got {value!r}")
-    if not any(isinstance(c, str) and uses_nominal(c) for c in _pair(compensator)):
-        raise ValueError(f"a nominal friction applies to {', '.join(NOMINAL_USERS)}, not {compensator!r}")
-    return pair
+    if not any(takes_nominal(c) for c in pair(compensator)):
+        takers = ", ".join(c.name for c in COMPENSATORS if c.takes_nominal)
+        raise ValueError(f"a nominal friction applies to {takers}, not {compensator!r}")
+    return both
 
 
 def _by_name(name: str, run: LawRun, weights: NNWeights | None) -> CompensatorLaw:
     law = COMPENSATORS.get(name.strip())
-    if weights is not None and law.name == "nn":
-        law = network_law(weights)
-    if weights is not None and law.name == "nn-online":
-        law = law.with_params(initial=weights)
+    if weights is not None and law.with_weights is not None:
+        law = law.with_weights(law, weights)
     if law.for_run is not None:
         law = law.for_run(law, run)
     return law

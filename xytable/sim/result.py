@@ -12,6 +12,7 @@ from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.engine.trace import Trace
 from xytable.paths import Path
+from xytable.paths.families import CircleFamily, StepsFamily
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
 from xytable.sim.run_in import RunIn, run_in
@@ -87,17 +88,18 @@ def evaluate(result: RunResult) -> dict[str, Any]:
         out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
     except ValueError as exc:
         skipped["contour"] = str(exc)
-    if "circle" in path.metrics:
+    circle, steps = path.family(CircleFamily), path.family(StepsFamily)
+    if circle is not None:
         try:
-            kw = {"period_s": path.period_s, "settle_s": settle.s, "nominal_radius_m": path.radius_m}
+            kw = {"period_s": circle.period_s, "settle_s": settle.s, "nominal_radius_m": circle.nominal_radius_m}
             out.update(circle_metrics(tr.t, tr.pos, **kw))
         except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
             out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
     else:
         skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
-    if "steps" in path.metrics:
+    if steps is not None:
         try:
-            out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=path.step_interval_s))  # type: ignore[attr-defined]
+            out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=steps.interval_s))
         except ValueError as exc:  # a step-wise run stopped early: say so, as for the circle
             out.update({"step_settling_error_m": None, "steps_metrics_note": str(exc)})
     else:

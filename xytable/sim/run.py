@@ -11,21 +11,20 @@ from typing import Any
 
 import numpy as np
 
-from xytable.analysis.stability import check_stable
-from xytable.control.nn_weights import NNWeights
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
 from xytable.engine.python_engine import Between
 from xytable.engine.trace import Trace
-from xytable.paths import Path, make_path
+from xytable.paths import Path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
 from xytable.sim import stream
-from xytable.sim.bounds import check_period, check_travel, n_samples
-from xytable.sim.laws import PerAxis, compensator_laws, law_name, plant_friction
+from xytable.sim.bounds import check_travel
+from xytable.sim.laws import law_name
 from xytable.sim.result import RunResult, evaluate
-from xytable.sim.run_in import check_settles, default_duration_s
+from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_checks import resolved
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
@@ -85,62 +84,68 @@ def _pack(plant: Plant, axes: tuple, inputs: np.ndarray, record: np.ndarray | No
 
 
 def run(
-    path: str | Path = "circle",
+    scenario: Scenario | str | Path = "circle",
     *,
-    compensator: PerAxis = "none",
-    friction: PerAxis = "karnopp",
-    plant: str | Plant = "mujoco",
-    duration_s: float | None = None,
-    params: Params | None = None,
-    weights: NNWeights | None = None,
-    metrics: bool = True,
-    engine: str = "auto",
     between: Between | None = None,
-    variation: Variation | None = None,
-    max_samples: int | None = None,
     record_to: str | os.PathLike | None = None,
-    nominal_friction: Any = None,
-    **path_params: Any,
+    **names: Any,
 ) -> RunResult:
-    """Run one closed-loop path and return its trace and metrics.
+    """Run one closed loop and return its trace and metrics.
 
-    ``path`` is a registered name (``circle``, ``steps``, ``square``,
-    ``diamond``, ``eight``) or a path object; ``path_params`` set its fields
-    (``radius_m``, ``frequency_hz``, ...).  ``compensator`` and ``friction``
-    are names, law objects, or (X, Y) pairs of them.  ``duration_s``
-    defaults to the path's own.  ``engine`` (``auto``, ``fast``, ``python``)
-    picks MuJoCo's callback when ``plant`` is ``"mujoco"``.  ``between(model,
-    data)``, on the MuJoCo plant, is called every 0.1 s of simulated time
-    with the callback installed, so it may call ``mj_forward`` (to read a
-    site, render, or log) without changing the run.  ``variation``
-    (:class:`~xytable.physics.variation.Variation`) scales, spreads, drifts
-    or ripples the plant's friction levels; the compensator is not told.
-    Refused before anything runs: gains whose sampled cascade is unstable
-    (:mod:`xytable.analysis.stability`), a path repeating in under 20
-    samples, a reference outside the travel, and a run of more than
-    ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min)
-    or under 4 samples.  ``record_to`` (a directory) streams the run: its reference and record are
-    written to ``reference.npy`` and ``record.npy`` there as it runs, so memory stays bounded
-    (:mod:`xytable.sim.stream`); ``max_samples`` then defaults to 24 h.  ``nominal_friction``
-    (:class:`~xytable.physics.params.FrictionParams`, or an (X, Y) pair; ``load_identified`` reads one) is
-    the friction that the model-based compensators chosen by name (``feedforward``, ``feedforward-adaptive``,
-    ``model``) believe, instead of Table 1's (or, for ``model``, the plant's own).
+    ``scenario`` is a :class:`~xytable.sim.scenario.Scenario`, or a path (a registered name, ``circle``,
+    ``steps``, ``square``, ``diamond``, ``eight``, or a path object) with ``names``, the keywords of
+    :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`: ``compensator`` and ``friction``
+    (names, law objects, or (X, Y) pairs of them), ``plant`` (``mujoco``, ``analytic``), ``duration_s``
+    (default: the path's own), ``params``, ``weights``, ``engine`` (``auto``, ``fast``, ``python``),
+    ``variation`` (:class:`~xytable.physics.variation.Variation`: the plant's friction levels scaled, spread,
+    drifting or rippling; the compensator is not told), ``max_samples``, ``nominal_friction`` (what the
+    compensators by name that take a nominal law believe; ``load_identified`` reads one), ``metrics``, and the
+    path's own fields (``radius_m``, ``frequency_hz``, ...).
+
+    Refused when the Scenario is built, before anything runs: gains whose sampled cascade is unstable
+    (:mod:`xytable.analysis.stability`), a path repeating in under 20 samples, a reference outside the travel,
+    a run of more than ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min) or under 4
+    samples, and with metrics one too short for a settled period.  A scenario of several repeats is an
+    ensemble: :func:`xytable.batch.run_ensemble` runs it.
+
+    ``between(model, data)``, on the MuJoCo plant, is called every 0.1 s of simulated time with the callback
+    installed, so it may call ``mj_forward`` (to read a site, render, or log) without changing the run.
+    ``record_to`` (a directory) streams the run: its reference and record are written to ``reference.npy`` and
+    ``record.npy`` there as it runs, so memory stays bounded (:mod:`xytable.sim.stream`); a run by keywords
+    then has ``max_samples`` 24 h by default.
     """
-    if record_to is not None and max_samples is None:
-        max_samples = stream.MAX_STREAM_SAMPLES
-    job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation, path_params,
-                  max_samples, nominal_friction, metrics=metrics)  # fmt: skip
+    s = as_scenario(scenario, names, streamed=record_to is not None)
+    if s.repeats != 1:
+        raise ValueError(f"the scenario has {s.repeats} repeats: run_ensemble(scenario) runs them; run() runs one")
+    job = prepare(s)
     if record_to is not None:
-        return _streamed(job, pathlib.Path(record_to), between, metrics)
-    traj, plant_obj, fric, comp, params = job.path, job.plant, job.friction, job.compensator, job.params
-    setup = servo_setup(plant_obj, traj, job.n_samples, fric, comp, variation)
+        return _streamed(job, pathlib.Path(record_to), between, s.metrics)
+    traj, plant_obj = job.path, job.plant
+    setup = servo_setup(plant_obj, traj, job.n_samples, job.friction, job.compensator, job.variation)
     if between is None:
         plant_obj.run(setup, traj.start_m)
     elif isinstance(plant_obj, MujocoPlant):
         plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
     else:
         raise ValueError("between= applies to the MuJoCo plant only")
-    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=metrics)
+    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics)
+
+
+def as_scenario(scenario: Any, names: dict[str, Any], *, streamed: bool = False) -> Scenario:
+    """A Scenario as given, or built from a path and keywords; the two together are refused."""
+    names = dict(names)
+    if "path" in names:  # run(path=...), as the keywords of a pass or a spec name it
+        if scenario != "circle":
+            raise TypeError("give the path once: run(path) or run(path=...)")
+        scenario = names.pop("path")
+    if isinstance(scenario, Scenario):
+        if names:
+            raise TypeError(f"a Scenario comes with no other arguments ({', '.join(names)}): "
+                            "scenario.replace(**{'dotted.key': value}) changes one")  # fmt: skip
+        return scenario
+    if streamed and names.get("max_samples") is None:
+        names = {**names, "max_samples": stream.MAX_STREAM_SAMPLES}
+    return Scenario.from_names(scenario, **names)
 
 
 @dataclass(frozen=True)
@@ -154,34 +159,14 @@ class Job:
     params: Params
     n_samples: int
     variation: Variation | None
+    scenario: Scenario
 
 
-def prepare(path: Any, compensator: PerAxis, friction: PerAxis, plant: Any, duration_s: Any, params: Any,
-            weights: Any, engine: str, variation: Any, path_params: dict[str, Any],
-            max_samples: int | None = None, nominal_friction: Any = None, *, metrics: bool = False) -> Job:  # fmt: skip
-    """Resolve and check a run's arguments, naming the one at fault; nothing runs yet.
-
-    With ``metrics``, a run too short for one settled period after the loop's run-in is refused
-    (:mod:`xytable.sim.run_in`); the default duration is long enough for the path's settled periods.
-    """
-    params = params or Params()
-    if not isinstance(params, Params):
-        raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
-    if weights is not None and not isinstance(weights, NNWeights):
-        raise TypeError(f"weights must be an NNWeights (xytable.control.nn_weights.load_weights), got {weights!r}")
-    traj = make_path(path, **path_params) if isinstance(path, str) else path
-    if not isinstance(traj, Path):
-        raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
-    check_period(traj, params.controller.sample_s)
-    check_stable(params)
-    duration = default_duration_s(traj, params) if duration_s is None else duration_s
-    n = n_samples(duration, params.controller.sample_s, max_samples)
-    plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
-    fric = plant_friction(friction, params, variation)
-    comp = compensator_laws(compensator, fric, weights, params, traj, nominal=nominal_friction)
-    if metrics:  # last: a run that cannot start at all says why first
-        check_settles(traj, params, n * params.controller.sample_s)
-    return Job(traj, plant_obj, fric, comp, params, n, variation)
+def prepare(s: Scenario) -> Job:
+    """The run of a (checked) Scenario: its plant made, its laws as the Scenario resolved them; nothing runs."""
+    friction, compensator, n = resolved(s)
+    plant = make_plant(s.plant, s.params, engine=s.engine) if isinstance(s.plant, str) else s.plant
+    return Job(s.path, plant, friction, compensator, s.params, n, s.variation, s)
 
 
 def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metrics: bool) -> RunResult:

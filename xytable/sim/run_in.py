@@ -27,6 +27,7 @@ import numpy as np
 
 from xytable.analysis.stability import pole_radius
 from xytable.paths import Path
+from xytable.paths.families import StepsFamily
 from xytable.physics.params import Params
 
 SETTLE_DECAY = 1e-4  # at most this much of the start-up transient is left when the metrics start,
@@ -99,8 +100,9 @@ def shortest_duration_s(path: Path, params: Params) -> float:
     """The shortest run that holds one whole settled period after the run-in, on the sample grid; for the
     steps, one whole interval between an axis' edges; 0 for a path measured as it goes (a log)."""
     r = run_in(path, params)
-    if "steps" in path.metrics:
-        return _on_grid(path.step_interval_s, params.controller.sample_s)  # type: ignore[attr-defined]
+    steps = path.family(StepsFamily)
+    if steps is not None:
+        return _on_grid(steps.interval_s, params.controller.sample_s)
     return 0.0 if r.s == 0.0 else _on_grid(r.s + path.period_s, params.controller.sample_s)
 
 

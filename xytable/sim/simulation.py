@@ -21,14 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from xytable.control.nn_weights import NNWeights
 from xytable.engine import layout as L
 from xytable.engine.plants import MujocoPlant
 from xytable.engine.stepwise import Stepper
-from xytable.physics.params import Params
-from xytable.physics.variation import Variation
-from xytable.sim.laws import PerAxis
-from xytable.sim.run import RunResult, evaluate, finish, prepare, servo_setup
+from xytable.sim.run import RunResult, as_scenario, evaluate, finish, prepare, servo_setup
+from xytable.sim.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -49,29 +46,21 @@ class State:
 
 
 class Simulation:
-    """A run of ``path`` that Python advances; the arguments are :func:`xytable.run`'s (MuJoCo plant only).
+    """A run that Python advances: a :class:`~xytable.sim.scenario.Scenario`, or :func:`xytable.run`'s
+    arguments (MuJoCo plant only).
 
     A ``MujocoPlant`` given as ``plant`` is reused (its model is loaded once): one run at a time on it.
     """
 
-    def __init__(
-        self,
-        path: Any = "circle",
-        *,
-        compensator: PerAxis = "none",
-        friction: PerAxis = "karnopp",
-        plant: str | MujocoPlant = "mujoco",
-        duration_s: float | None = None,
-        params: Params | None = None,
-        weights: NNWeights | None = None,
-        engine: str = "auto",
-        variation: Variation | None = None,
-        **path_params: Any,
-    ) -> None:
-        if not (plant == "mujoco" or isinstance(plant, MujocoPlant)):
-            raise ValueError(f'Simulation steps the MuJoCo plant ("mujoco" or a MujocoPlant), got {plant!r}')
-        job = prepare(path, compensator, friction, plant, duration_s, params, weights, engine, variation,
-                      path_params)  # fmt: skip
+    def __init__(self, scenario: Scenario | Any = "circle", **names: Any) -> None:
+        # metrics are result()'s, over what has run: a step-wise run may be of any length
+        s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
+        if not (s.plant == "mujoco" or isinstance(s.plant, MujocoPlant)):
+            raise ValueError(f'Simulation steps the MuJoCo plant ("mujoco" or a MujocoPlant), got {s.plant!r}')
+        if s.repeats != 1:
+            raise ValueError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
+        job = prepare(s)
+        variation = job.variation
         self._job = job
         self.setup = servo_setup(job.plant, job.path, job.n_samples, job.friction, job.compensator, variation)
         self._stepper = Stepper(job.plant, self.setup, job.path.start_m)

@@ -29,14 +29,15 @@ from typing import Any
 
 from xytable.batch import (
     Ensemble,
-    RunSpec,
-    compiled_engine_runs,
     default_workers,
     repeat_specs,
     scalar_metrics,
     variants,
 )
 from xytable.core.progress import bar
+from xytable.engine.engines import runs_on_threads
+from xytable.sim.run import run
+from xytable.sim.scenario import Scenario
 
 BACKENDS = ("local", "ray")
 
@@ -49,29 +50,28 @@ class Point:
     index: int
     values: dict[str, Any]
     key: str
-    spec: RunSpec | None
+    spec: Scenario | None
     error: str | None = None
     scenario: dict[str, Any] | None = None  # the complete scenario, recorded with the run's cache entry
-    repeats: int = 1  # seeded repeats of the run (xytable.batch.variants): the row has their means and spreads
-    seed: int = 0
 
 
 def content_key(scenario: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(scenario, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
 
-def row_of(spec: RunSpec, repeats: int = 1, seed: int = 0) -> dict[str, Any]:
+def row_of(spec: Scenario, repeats: int | None = None, seed: int | None = None) -> dict[str, Any]:
     """The run's scalar metrics (unit-suffixed names), or its error.  With ``repeats``, each metric is the
     mean over the seeded repeats, with ``<metric>_std``, ``_lo`` and ``_hi`` (its 95% interval) beside it."""
     try:
-        results = [s.run() for s in repeat_specs(spec, repeats, seed)]
+        results = [run(s) for s in repeat_specs(spec, repeats, seed)]
     except Exception as exc:  # a failing run is a row, not the end of the sweep
         return {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
     result = results[0]
     notes = [str(v) for k, v in result.metrics.items() if k.endswith("_note")]
     row: dict[str, Any] = {"status": "ok", "error": "", "engine": result.engine, "notes": "; ".join(notes)}
-    if repeats == 1:
+    if len(results) == 1:
         return row | scalar_metrics(result.metrics)
+    repeats, seed = len(results), spec.seed if seed is None else seed
     row["repeats"] = repeats
     for name, s in Ensemble(results, variants(repeats, seed), seed).summary().items():
         row |= {name: s["mean"], f"{name}_std": s["std"], f"{name}_lo": s["lo"], f"{name}_hi": s["hi"]}
@@ -130,9 +130,9 @@ def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, 
     n = min(workers or default_workers(), max(1, len(todo)))
     if n == 1:
         for p in todo:
-            yield p, row_of(p.spec, p.repeats, p.seed)  # type: ignore[arg-type]
+            yield p, row_of(p.spec)  # type: ignore[arg-type]
         return
-    if all(p.spec.engine != "python" for p in todo) and compiled_engine_runs():  # type: ignore[union-attr]
+    if runs_on_threads([p.spec.engine for p in todo]):  # type: ignore[union-attr]
         # The compiled engine releases the GIL: threads share this process's engine and reference cache.
         with ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-sweep") as pool:
             yield from _completed(pool, todo)
@@ -141,7 +141,7 @@ def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, 
 
 
 def _completed(pool: Executor, todo: Sequence[Point]) -> Iterator[tuple[Point, dict[str, Any]]]:
-    futures = {pool.submit(row_of, p.spec, p.repeats, p.seed): p for p in todo}  # type: ignore[arg-type]
+    futures = {pool.submit(row_of, p.spec): p for p in todo}  # type: ignore[arg-type]
     for f in as_completed(futures):
         yield futures[f], f.result()
 
@@ -183,7 +183,7 @@ def _ray(todo: Sequence[Point], workers: int | None, address: str | None) -> Ite
 
     ray_start(workers, address)
     task = ray.remote(num_cpus=1)(row_of)
-    refs = {task.remote(p.spec, p.repeats, p.seed): p for p in todo}
+    refs = {task.remote(p.spec): p for p in todo}
     pending = list(refs)
     while pending:
         done, pending = ray.wait(pending, num_returns=1)

@@ -20,6 +20,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from xytable.analysis.metrics import fit_circle
+from xytable.paths.families import CircleFamily
 from xytable.physics.model import TOOL_SITE, model_path
 from xytable.sim.run import RunResult
 
@@ -150,7 +151,7 @@ class FrameRenderer:
         draw = ImageDraw.Draw(image, "RGBA")
         draw.text((10, 8), f"t = {tr.t[k]:5.2f} s", fill=(255, 255, 255), font=self._font)
         draw.text((10, 8 + self._font.size + 4), panel.label, fill=(255, 255, 255), font=self._font)
-        if panel.result.scenario == "circle":
+        if panel.circle_fit is not None:
             self._polar_inset(draw, panel, k)
         else:
             self._error_inset(draw, panel, k)
@@ -236,14 +237,19 @@ def frame_times(duration_s: float, fps: float) -> np.ndarray:
 def make_panels(results: list[RunResult]) -> list[Panel]:
     """The runs of one clip as panels, with one inset scale for all and, for a circle, each one's fit."""
     scale = inset_scale(results)
-    return [Panel(r, scale, steady_circle(r) if r.scenario == "circle" else None) for r in results]
+    return [Panel(r, scale, steady_circle(r) if _circle(r) else None) for r in results]
+
+
+def _circle(r: RunResult) -> CircleFamily | None:
+    return r.path.family(CircleFamily)
 
 
 def inset_scale(results: list[RunResult]) -> float:
     """One inset scale for every panel, so that panels compare (see :class:`Panel`)."""
-    if results[0].scenario == "circle":
+    circle = _circle(results[0])
+    if circle is not None:
         worst = max(float(np.max(np.abs(radial_deviation(r, steady_circle(r))), initial=0.0)) for r in results)
-        return nice_magnification(worst, results[0].path.radius_m)
+        return nice_magnification(worst, circle.nominal_radius_m)
     # steps: a full scale twice the error the axes settle to, in round um; an axis has settled in the
     # second half of its dwell (a quarter period), as step_metrics measures it
     dwell_s = 0.25 * results[0].path.period_s

@@ -28,6 +28,7 @@ from xytable.core import interrupts
 from xytable.core.progress import bar
 from xytable.paths import PATHS
 from xytable.report.output import check_output_file
+from xytable.sim.laws import weights_for
 from xytable.sim.run import RunResult, run
 
 BACKENDS = ("osmesa", "egl")
@@ -87,7 +88,7 @@ def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResul
             spec.scenario,
             compensator=c,
             duration_s=spec.duration_s,
-            weights=weights if c == "nn" else None,
+            weights=weights_for(c, weights),
             metrics=False,
         )
         for c in spec.compensators

@@ -1,0 +1,136 @@
+"""The run's options on the command line, generated from the Scenario's keys (:mod:`xytable.sim.scenario_keys`),
+and the Scenario that a command line (and a scenario file under it) describes.
+
+Each option's value is stored under its dotted key, so the file's values and the options' meet in one dict,
+the options on top, and :meth:`Scenario.replace` checks them once, before ``--out`` is claimed.  A refusal names
+the option as typed when it came from the command line, and ``file:line: key`` when it came from the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from xytable.cli.common import UsageError, finite_float
+from xytable.sim.scenario import Scenario, ScenarioError, line_of, values_of_toml
+from xytable.sim.scenario_keys import KEYS, Key
+
+PLANT_SECTIONS = ("plant", "controller", "controller_x", "controller_y")
+SERVO_SECTIONS = ("controller", "controller_x", "controller_y")
+
+
+def _params(option: str) -> Any:
+    def parse(text: str) -> dict[str, float]:
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip():
+            raise argparse.ArgumentTypeError(f"--{option} {text!r}: write NAME=VALUE, e.g. static_neg_n=3.2")
+        return {name.strip(): finite_float(f"--{option} {name.strip()}", positive=False)(value)}
+
+    return parse
+
+
+def _list(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _int(flag: str) -> Any:
+    """A whole number; its range is the Scenario's to check, which names the bound."""
+
+    def parse(text: str) -> int:
+        try:
+            return int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a whole number, got {text!r}") from None
+
+    return parse
+
+
+@functools.cache
+def _defaults() -> dict[str, Any]:
+    return Scenario().values()
+
+
+def add_option(p: Any, key: Key) -> None:
+    """``key``'s option on ``p``; its value lands under the dotted key, None when not given.  The help shows
+    the default Scenario's value."""
+    flag, dest = f"--{key.option}", key.dotted
+    default = _defaults().get(key.dotted)
+    shown = default not in (None, "") and key.kind not in ("bool", "params") and key.section != "path"  # a path's
+    text = f"{key.help} (default: {default})" if shown else key.help  # own help gives its defaults per path
+    text = text.replace("%", "%%")  # argparse formats help with %
+    if key.kind == "bool":
+        p.add_argument(flag, dest=dest, action="store_true", default=None, help=text)
+    elif key.kind == "params":
+        p.add_argument(flag, dest=dest, action="append", type=_params(key.option), metavar="NAME=VALUE", help=text)
+    else:
+        kind: Any = {"float": finite_float(flag, positive=key.positive), "int": _int(flag), "str": str,
+                     "list": _list}[key.kind]  # fmt: skip
+        metavar = "{" + ",".join(key.choices) + "}" if key.choices else key.option.upper().replace("-", "_")
+        p.add_argument(flag, dest=dest, type=kind, default=None, help=text, metavar=metavar)
+
+
+def add_scenario_options(p: argparse.ArgumentParser, sections: Iterable[str] | None = None, *,
+                         skip: Iterable[str] = ()) -> None:  # fmt: skip
+    """The keys' options (those of ``sections``, default all), grouped by table, but those in ``skip``."""
+    wanted = None if sections is None else set(sections)
+    groups: dict[str, Any] = {}
+    for key in KEYS.values():
+        if key.option is None or key.dotted in skip or (wanted is not None and key.section not in wanted):
+            continue
+        section = key.section.split("_")[0]
+        group = groups.get(section) or groups.setdefault(section, p.add_argument_group(f"{section} ([{section}])"))
+        add_option(group, key)
+
+
+def given(args: argparse.Namespace) -> dict[str, Any]:
+    """The dotted keys the command line set."""
+    out: dict[str, Any] = {}
+    for dotted, value in vars(args).items():
+        if dotted in KEYS and value is not None:
+            out[dotted] = {k: v for item in value for k, v in item.items()} if KEYS[dotted].kind == "params" else value
+    return out
+
+
+def read_file(file: Path, *, extra: tuple[str, ...] = ()) -> tuple[dict[str, Any], str]:
+    """A scenario file's checked keys and its text; an unreadable or invalid one is refused by name."""
+    try:
+        text = Path(file).read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"cannot read the scenario file {file}: {exc}") from None
+    return values_of_toml(text, file=str(file), extra=extra), text
+
+
+def scenario_from(args: argparse.Namespace, *, file: tuple[Path, dict[str, Any], str] | None = None,
+                  base: Scenario | None = None, drop: Iterable[str] = ()) -> Scenario:  # fmt: skip
+    """The Scenario of ``base`` (default: the defaults), ``file``'s values, then the options given on top.
+
+    ``drop`` leaves keys out (a command that sets them itself).
+    """
+    from_file = {} if file is None else dict(file[1])
+    cli = given(args)
+    values = {k: v for k, v in {**from_file, **cli}.items() if k not in set(drop)}
+    try:
+        return (base or Scenario()).replace(**values)
+    except ScenarioError as exc:
+        raise _blame(exc, cli, from_file, file) from None
+
+
+def _blame(exc: ScenarioError, cli: dict[str, Any], from_file: dict[str, Any], file: Any) -> UsageError:
+    key = KEYS.get(exc.key)
+    if exc.key in cli and key is not None and key.option is not None:
+        if exc.reason.startswith(("does ", "must ", "applies ")):
+            return UsageError(f"--{key.option} {exc.reason}")
+        return UsageError(f"--{key.option} {_shown(cli[exc.key])}: {exc.reason}")
+    if file is not None and (exc.key in from_file or exc.key.split(".")[0] in {k.split(".")[0] for k in from_file}):
+        line = line_of(file[2], exc.key)
+        return UsageError(f"{file[0]}:{line}: {exc}" if line else f"{file[0]}: {exc}")
+    return UsageError(str(exc))
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, dict):
+        return ",".join(f"{k}={v:g}" for k, v in value.items())
+    return str(value)

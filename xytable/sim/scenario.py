@@ -1,0 +1,311 @@
+"""A run's one description: :class:`Scenario`, a frozen dataclass of everything that defines a run.
+
+    s = Scenario.from_names("circle", compensator="nn", radius_m=0.05)   # run()'s keywords
+    s = Scenario.from_toml(pathlib.Path("s.toml").read_text())          # a scenario file
+    s.replace(**{"path.radius_m": 0.02, "compensator.name": "none"})    # what a sweep varies
+    s.digest()                                                          # a sweep's cache key
+    xytable.run(s)
+
+Its dotted names are the scenario file's keys (:mod:`xytable.sim.scenario_keys`,
+the one list of run options, from which the CLI's options are generated too).
+Building a Scenario checks it whole, before anything runs: each value by the
+object it builds, then what spans several (a stable loop, a reference inside
+the travel, a duration within the bound), each refusal naming its key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+from xytable.control.nn_weights import NNWeights, load_weights
+from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
+from xytable.core.validate import InputError
+from xytable.paths import Circle, Path, make_path
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.karnopp import KARNOPP
+from xytable.physics.params import FrictionParams, Params
+from xytable.physics.variation import Variation
+from xytable.sim import scenario_checks
+from xytable.sim.laws import pair as _pair
+from xytable.sim.scenario_checks import ScenarioError, error_of
+from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, MISSING, ORDER, TABLES, convert
+
+
+def _circle() -> Path:
+    return make_path("circle")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a run: what :func:`xytable.run`, :func:`xytable.batch.run_batch`,
+    :class:`xytable.Simulation`, sweeps, compare and robustness take.
+
+    ``friction`` and ``compensator`` are per axis (X, Y): laws, or for the compensator names (``a+b`` a sum),
+    which adapt to the run when it is prepared.  ``params`` is the machine and the servo; the plant's friction
+    is only in ``friction``.  Build one with :meth:`from_names`, :meth:`from_toml` or :meth:`replace`.
+    """
+
+    path: Path = field(default_factory=_circle)
+    friction: tuple[FrictionLaw, FrictionLaw] = (KARNOPP, KARNOPP)
+    compensator: tuple[Any, Any] = ("none", "none")
+    params: Params = field(default_factory=Params)
+    variation: Variation | None = None
+    plant: Any = "mujoco"  # "mujoco", "analytic", or a plant object to reuse (its model loaded once)
+    engine: str = "auto"
+    duration_s: float | None = None  # None: the path's own, long enough for its settled periods
+    max_samples: int | None = None  # None: xytable.sim.bounds.MAX_SAMPLES (10 min)
+    weights: NNWeights | None = None  # the network of nn and nn-online; None: the shipped one
+    nominal_friction: tuple[FrictionParams, FrictionParams] | None = None  # what model-based laws believe
+    model_params: str = "plant"  # "nominal": the model compensator believes Table 1, not the plant
+    repeats: int = 1  # seeded repeats (xytable.batch.run_ensemble)
+    seed: int = 0
+    metrics: bool = True
+    weights_file: str = ""  # where weights and nominal_friction were read from ("": not from a file)
+    nominal_file: str = ""
+    out_dir: str = "out/run"  # where the CLI writes; not part of what the run is
+    formats: tuple[str, ...] = ("npz",)
+
+    def __post_init__(self) -> None:
+        scenario_checks.check(self)
+
+    def __getstate__(self) -> dict[str, Any]:  # what it resolved is made again where it is unpickled
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
+        scenario_checks.check(self)
+
+    # -- building ------------------------------------------------------------------------------------------------
+
+    @classmethod
+    def from_names(cls, path: str | Path = "circle", *, compensator: Any = "none", friction: Any = "karnopp",
+                   plant: Any = "mujoco", duration_s: float | None = None, params: Params | None = None,
+                   weights: NNWeights | None = None, metrics: bool = True, engine: str = "auto",
+                   variation: Variation | None = None, max_samples: int | None = None, nominal_friction: Any = None,
+                   repeats: int = 1, seed: int = 0, **path_params: Any) -> Scenario:  # fmt: skip
+        """The Scenario of :func:`xytable.run`'s keywords; ``path_params`` set the path's fields."""
+        params = Params() if params is None else params
+        if not isinstance(params, Params):
+            raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
+        if not isinstance(path, str | Path):
+            raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
+        traj = make_path(path, **path_params) if isinstance(path, str) else path
+        if path_params and not isinstance(path, str):
+            raise TypeError("path parameters go with a path name; a path object has its own")
+        return cls(path=traj, friction=plant_laws(friction, params), compensator=_pair(compensator), params=params,
+                   variation=variation, plant=plant, engine=engine, duration_s=duration_s, max_samples=max_samples,
+                   weights=weights, nominal_friction=None if nominal_friction is None else _pair(nominal_friction),
+                   repeats=repeats, seed=seed, metrics=metrics)  # fmt: skip
+
+    @classmethod
+    def from_toml(cls, text: str, *, file: str = "<scenario>") -> Scenario:
+        """The Scenario of a scenario file's text; a bad key or value is refused as ``file:line: key``."""
+        return cls().replace(**values_of_toml(text, file=file), _where=(file, text))
+
+    def replace(self, _where: tuple[str, str] | None = None, **dotted: Any) -> Scenario:
+        """A copy with some dotted keys changed (``**{"path.radius_m": 0.05}``), checked as a whole."""
+        draft = self.draft(_where, **dotted)
+        try:
+            return type(self)(**draft)
+        except ScenarioError as exc:
+            raise _at(_where, exc.key, exc.reason, like=exc) from None
+
+    def draft(self, _where: tuple[str, str] | None = None, **dotted: Any) -> dict[str, Any]:
+        """The fields :meth:`replace` would build a Scenario of, each value checked by what it builds, the
+        whole not yet checked: for a command that takes part of a run (``xytable loop`` analyses any gains)."""
+        unknown = [k for k in dotted if k not in KEYS]
+        if unknown:
+            raise _at(_where, unknown[0], "unknown key" + _hint(unknown[0]))
+        if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and \
+                dotted.get("path.name", self.path.name) == Circle.name:  # fmt: skip
+            raise _at(_where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
+        draft = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        draft["friction"], draft["compensator"] = list(self.friction), list(self.compensator)
+        for key in sorted(dotted, key=ORDER.__getitem__):
+            k = KEYS[key]
+            try:
+                value = convert(k, dotted[key])
+                if k.set is not None:
+                    k.set(draft, value)
+            except (TypeError, ValueError) as exc:
+                raise _at(_where, key, str(exc), like=exc) from None
+        draft["friction"], draft["compensator"] = tuple(draft["friction"]), tuple(draft["compensator"])
+        return draft
+
+    # -- reading ---------------------------------------------------------------------------------------------------
+
+    def values(self) -> dict[str, Any]:
+        """Every dotted key this scenario has, defaults included, in the file's order."""
+        out = {}
+        for name, key in KEYS.items():
+            value = key.get(self)
+            if value is not MISSING and value is not None:
+                out[name] = value
+        return out
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The complete scenario as the file's tables."""
+        doc: dict[str, dict[str, Any]] = {}
+        for dotted, value in self.values().items():
+            table, _, key = dotted.partition(".")
+            doc.setdefault(table, {})[key] = value
+        return doc
+
+    def to_toml(self) -> str:
+        """The complete scenario file (tomli-w: the maintained writer of the format the standard library reads)."""
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+    def digest(self) -> str:
+        """A SHA-256 of what the run is (not where it writes): a sweep's cache key."""
+        described = {k: v for k, v in self.values().items() if not k.startswith(DIGEST_FREE)}
+        rest = {"params": dataclasses.asdict(self.params), "metrics": self.metrics,
+                "laws": [repr(law) for law in (*self.friction, *self.compensator) if not _registered(law)],
+                "nominal": None if self.nominal_friction is None else [dataclasses.asdict(n) for n in
+                                                                       self.nominal_friction],
+                "path": repr(self.path) if not _registered(self.path) else None}  # fmt: skip
+        text = json.dumps({"keys": described, **rest}, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+    @property
+    def compensator_name(self) -> str:
+        a, b = (c if isinstance(c, str) else c.name for c in self.compensator)
+        return a if a == b else f"{a}/{b}"
+
+    @property
+    def duration(self) -> float:
+        """The run's simulated time in s: ``duration_s``, or the path's default for this loop."""
+        from xytable.sim.run_in import default_duration_s
+
+        return default_duration_s(self.path, self.params) if self.duration_s is None else self.duration_s
+
+    @property
+    def weights_digest(self) -> str:
+        """The network's digest, "" for a run without one: the file's, or the shipped one for nn by name."""
+        if self.weights is not None:
+            return self.weights.digest
+        return _shipped_digest() if scenario_checks.uses_network(self) else ""
+
+    @property
+    def nominal_digest(self) -> str:
+        return _file_digest(self.nominal_file)
+
+
+def plant_laws(friction: Any, params: Params) -> tuple[FrictionLaw, FrictionLaw]:
+    """The plant's laws per axis.  ``params.friction``, where it is not Table 1's, is Karnopp's (by name)."""
+    out = []
+    for value in _pair(friction):
+        law = resolve(FRICTION_LAWS, value, FrictionLaw)
+        if params.friction != FrictionParams():
+            if not (isinstance(value, str) and law is KARNOPP):
+                raise ValueError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
+                                 "give the law its parameters (law.with_params(...)) instead")  # fmt: skip
+            law = KARNOPP.with_params(params.friction)
+        out.append(law)
+    return out[0], out[1]
+
+
+def _registered(obj: Any) -> bool:
+    from xytable.control.compensators import COMPENSATORS
+    from xytable.paths import PATHS
+
+    if isinstance(obj, str):
+        return True
+    if isinstance(obj, Path):
+        return obj.name in PATHS and type(obj) is type(PATHS.get(obj.name)())
+    registry = FRICTION_LAWS if isinstance(obj, FrictionLaw) else COMPENSATORS
+    if not isinstance(obj, FrictionLaw | CompensatorLaw) or obj.name not in registry:
+        return False
+    return registry.get(obj.name).kernel is obj.kernel
+
+
+def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A scenario file's dotted keys and values, names and types checked (``extra`` tables are kept apart)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    out: dict[str, Any] = {}
+    for table, body in doc.items():
+        if table in extra:
+            continue
+        if not isinstance(body, dict):
+            raise _at((file, text), table, "must be a table" + _hint(table))
+        for key, value in body.items():
+            dotted = f"{table}.{key}"
+            if dotted not in KEYS:
+                flat = _flat(dotted, value)
+                raise _at((file, text), flat, "unknown key" + _hint(flat))
+            try:
+                out[dotted] = convert(KEYS[dotted], value)
+            except TypeError as exc:
+                raise _at((file, text), dotted, str(exc)) from None
+    return out
+
+
+def _flat(dotted: str, value: Any) -> str:
+    """The first leaf under an unknown table (``controler.kp_per_s``), as the error names it."""
+    while isinstance(value, dict) and value and dotted not in KEYS:
+        first = next(iter(value))
+        dotted, value = f"{dotted}.{first}", value[first]
+    return dotted
+
+
+def _hint(dotted: str) -> str:
+    close = difflib.get_close_matches(dotted, list(KEYS), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]}?" if close else f"; the tables are {', '.join(TABLES)}"
+
+
+def _at(where: tuple[str, str] | None, key: str, message: str, *, like: Exception | None = None) -> ScenarioError:
+    """A refusal of ``key`` (of the kind of ``like``), as ``file:line: key`` when it came from a file's text."""
+    kind = type(error_of(key, like)) if like is not None else ScenarioError
+    if where is None:
+        return kind(key, message)  # type: ignore[no-any-return]
+    file, text = where
+    line = line_of(text, key)
+    err = kind(f"{file}:{line}: {key}" if line else f"{file}: {key}", message)
+    err.key = key
+    return err
+
+
+def line_of(text: str, dotted: str) -> int | None:
+    """The line (1-based) where ``dotted`` is set in the TOML ``text``: its table's header, then its key
+    (a ``[sweep]`` table's ``"path.radius_m" = [...]`` too)."""
+    current = ""
+    for n, line in enumerate(text.splitlines(), 1):
+        stripped = line.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            current = stripped.strip("[]").strip()
+            if current == dotted:
+                return n
+            continue
+        if "=" in stripped and not stripped.startswith("#"):
+            name = stripped.partition("=")[0].strip().strip('"')
+            full = f"{current}.{name}" if current else name
+            if full == dotted or full.endswith(f".{dotted}"):
+                return n
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped_digest() -> str:
+    return load_weights().digest
+
+
+def _file_digest(file: str) -> str:
+    if not file:
+        return ""
+    try:
+        with open(file, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        return ""

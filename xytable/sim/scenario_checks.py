@@ -1,0 +1,164 @@
+"""What a :class:`~xytable.sim.scenario.Scenario` checks when it is built: its fields' types, then what spans
+several of them, each refusal naming the dotted key at fault.  Nothing runs and nothing is allocated."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import functools
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis.stability import check_stable
+from xytable.control.compensators import COMPENSATORS
+from xytable.control.nn_weights import NNWeights
+from xytable.core.law import CompensatorLaw, FrictionLaw
+from xytable.core.validate import InputError
+from xytable.paths import Path
+from xytable.physics.params import FrictionParams, Params
+from xytable.physics.variation import Variation
+from xytable.sim.bounds import check_period, check_travel, n_samples
+from xytable.sim.ensemble import check_repeats, check_seed
+from xytable.sim.laws import compensator_laws, takes_nominal
+from xytable.sim.run_in import check_settles, default_duration_s
+from xytable.sim.scenario_keys import ENGINES, FORMATS, PLANTS
+
+TRAVEL_CHECK_SAMPLES = 200_000  # the reference is checked against the travel over at most this much of it
+
+
+class ScenarioError(InputError):
+    """A value of a scenario that cannot be used; ``key`` is its dotted name (``path.radius_m``)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"{key} {message}" if message.startswith(("must ", "does ")) else f"{key}: {message}")
+        self.key, self.reason = key, message
+
+
+class ScenarioTypeError(ScenarioError, TypeError):
+    """A value of the wrong type: a TypeError, as Python's own checks raise."""
+
+
+@functools.cache
+def _kind(original: type) -> type:
+    """A ScenarioError that is also the refusal's own kind (an UnstableLoopError stays one)."""
+    base = ScenarioTypeError if issubclass(original, TypeError) else ScenarioError
+    if issubclass(original, ScenarioError):
+        return original
+    if issubclass(base, original):
+        return base
+    return type(f"Scenario{original.__name__}", (base, original), {"__module__": __name__})
+
+
+def error_of(key: str, exc: Exception) -> ScenarioError:
+    """``exc`` as a refusal of ``key``, of its own kind still."""
+    return _kind(type(exc))(key, str(exc))  # type: ignore[no-any-return]
+
+
+@contextlib.contextmanager
+def blamed(key: str) -> Iterator[None]:
+    """A refusal inside, as a ScenarioError of ``key``."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise error_of(key, exc) from None
+
+
+def check(s: Any) -> None:
+    """Refuse a scenario that cannot run, before anything runs; the laws it resolves are kept on it."""
+    _types(s)
+    sample_s = s.params.controller.sample_s
+    with blamed("path.name"):
+        check_period(s.path, sample_s)
+    with blamed(_reach_key(s.path)):
+        n = min(TRAVEL_CHECK_SAMPLES, max(2, math.ceil(min(s.path.period_s, 3600.0) / sample_s)))
+        check_travel(s.path, np.concatenate(s.path.reference(np.arange(n) * sample_s)[:1], axis=1),
+                     s.params.table.travel_m)  # fmt: skip
+    with blamed("controller"):
+        check_stable(s.params)
+    with blamed("run.duration_s"):
+        duration = default_duration_s(s.path, s.params) if s.duration_s is None else s.duration_s
+        samples = n_samples(duration, sample_s, s.max_samples)
+    with blamed("plant.friction"):
+        for i, law in enumerate(s.friction):
+            law.check(s.params.axis_mass_kg[i], sample_s)
+    with blamed("plant"):
+        friction = s.friction if s.variation is None else s.variation.apply(s.friction)
+    with blamed("compensator.model_params"):
+        _check_model_params(s)
+    with blamed("compensator.name"):
+        named = tuple(_believing(c, s.model_params) for c in s.compensator)
+        laws = compensator_laws(named, friction, s.weights, s.params, s.path, nominal=s.nominal_friction)
+    if s.metrics:
+        with blamed("run.duration_s"):
+            check_settles(s.path, s.params, samples * sample_s)
+    object.__setattr__(s, "_resolved", (friction, laws, samples))
+
+
+def _reach_key(path: Path) -> str:
+    """The path's size parameter, which a reference outside the travel is blamed on."""
+    sizes = [f.name for f in dataclasses.fields(path) if f.name.endswith("_m")]
+    return f"path.{sizes[0]}" if sizes else "path.name"
+
+
+def _types(s: Any) -> None:
+    expect: dict[str, Any] = {"path": Path, "params": Params, "variation": Variation | None,
+                              "weights": NNWeights | None, "metrics": bool}  # fmt: skip
+    for name, kind in expect.items():
+        if not isinstance(getattr(s, name), kind):
+            raise ScenarioTypeError(name, f"must be {kind}, got {type(getattr(s, name)).__name__}")
+    for i, law in enumerate(s.friction):
+        if not isinstance(law, FrictionLaw):
+            raise ScenarioTypeError("plant.friction", f"must be a FrictionLaw on {'XY'[i]}, got {type(law).__name__}")
+    for c in s.compensator:
+        if not isinstance(c, str | CompensatorLaw):
+            raise ScenarioTypeError("compensator.name", f"must be a name or a CompensatorLaw, got {type(c).__name__}")
+    if isinstance(s.plant, str) and s.plant not in PLANTS:
+        raise ScenarioError("plant.model", f"must be one of {', '.join(PLANTS)} (or a plant object), got {s.plant!r}")
+    if s.engine not in ENGINES:
+        raise ScenarioError("run.engine", f"must be one of {', '.join(ENGINES)}, got {s.engine!r}")
+    if s.nominal_friction is not None and not all(isinstance(n, FrictionParams) for n in s.nominal_friction):
+        raise ScenarioError("compensator.nominal", f"must be FrictionParams per axis, got {s.nominal_friction!r}")
+    if not s.formats or not all(f in FORMATS for f in s.formats):
+        raise ScenarioError("outputs.format", f"must be a list of {', '.join(FORMATS)}, got {list(s.formats)!r}")
+    with blamed("run.repeats"):
+        check_repeats(s.repeats)
+    with blamed("run.seed"):
+        check_seed(s.seed)
+
+
+def _believing(compensator: Any, model_params: str) -> Any:
+    """With ``model_params`` nominal, an oracle by name as the registry holds it: an object keeps its own
+    (Table 1's) parameters instead of taking the plant's."""
+    if model_params == "nominal" and isinstance(compensator, str) and COMPENSATORS.get(compensator).oracle:
+        return COMPENSATORS.get(compensator)
+    return compensator
+
+
+def _check_model_params(s: Any) -> None:
+    if s.model_params not in ("plant", "nominal"):
+        raise ValueError(f"must be plant or nominal, got {s.model_params!r}")
+    if s.model_params == "nominal":
+        oracles = ", ".join(c.name for c in COMPENSATORS if c.oracle)
+        if not any(isinstance(c, str) and c in COMPENSATORS and COMPENSATORS.get(c).oracle for c in s.compensator):
+            raise ValueError(f"nominal applies to an oracle compensator alone ({oracles}), not {s.compensator_name}")
+        if s.nominal_friction is not None:
+            raise ValueError("nominal and a nominal friction (compensator.nominal) both set the model's "
+                             "parameters: give one")  # fmt: skip
+    if s.nominal_friction is not None and not any(takes_nominal(c) for c in s.compensator):
+        takers = ", ".join(c.name for c in COMPENSATORS if c.takes_nominal)
+        raise ScenarioError("compensator.nominal", f"applies to {takers} (alone or in a sum), not {s.compensator_name}")
+
+
+def uses_network(s: Any) -> bool:
+    """Whether a compensator of the run runs the shipped (or given) network."""
+    return any(law.uses_network for law in resolved(s)[1])
+
+
+def resolved(s: Any) -> tuple[tuple[Any, Any], tuple[Any, Any], int]:
+    """The plant's laws (varied), the compensator's laws, and the run's samples, as the check resolved them."""
+    return s._resolved  # type: ignore[no-any-return]
