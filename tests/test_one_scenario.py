@@ -1,6 +1,7 @@
 """One Scenario for the API, the CLI, scenario files and sweeps; capabilities declared on the laws."""
 
 import dataclasses
+import math
 import pathlib
 import re
 
@@ -141,3 +142,33 @@ def test_a_scenario_pickles_and_is_checked_again_where_it_lands():
     s = _keywords()
     back = pickle.loads(pickle.dumps(s))
     assert back == s and back.digest() == s.digest()
+
+
+@dataclasses.dataclass(frozen=True)
+class SmoothParams:
+    spare: float = 7.0  # packed after the level: the default pack would put the level at word 1
+    level_n: float = 3.0
+
+
+def _smooth_force(ctx, p, s, v, f_applied, x, mass_kg, dt_s):
+    return ctx[p] * math.tanh(v / 1e-3)
+
+
+def _level_first(params):
+    return [params.level_n, params.spare]
+
+
+def test_a_law_that_packs_its_own_words_declares_where_its_levels_are():
+    from xytable.core.law import FrictionLaw
+
+    with pytest.raises(ValueError, match="packs its own words: declare level_offsets"):
+        FrictionLaw(name="smooth", kernel=_smooth_force, params=SmoothParams(), pack=_level_first,
+                    levels=("level_n",))  # fmt: skip
+    law = FrictionLaw(name="smooth", kernel=_smooth_force, params=SmoothParams(), pack=_level_first,
+                      levels=("level_n",), level_offsets=(0,))  # fmt: skip
+    warm = xytable.Variation(drift_pct=-50.0, drift_tau_s=1.0, drift_t0_s=1e6)  # fully warm: half the level
+    r = xytable.run("circle", friction=law, variation=warm, plant="analytic", engine="python", duration_s=1.0,
+                    metrics=False)  # fmt: skip
+    tr = r.trace
+    expected = 0.5 * 3.0 * np.tanh(tr.vel / 1e-3)
+    assert np.allclose(tr.friction[1:], expected[1:], rtol=1e-9, atol=1e-9)

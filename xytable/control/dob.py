@@ -65,7 +65,12 @@ PENDING, V_LAST, STAGE1, STAGE2, OUT = STATE
 
 def pack(p: DobParams) -> list[float]:
     hz = 100.0 if p.bandwidth_hz is None else p.bandwidth_hz
-    return [p.mass_kg, 1.0 / p.sample_s, 1.0 - math.exp(-2.0 * math.pi * hz * p.sample_s), float(p.order)]
+    return WORDS.pack(
+        mass_kg=p.mass_kg,
+        inv_sample=1.0 / p.sample_s,
+        alpha=1.0 - math.exp(-2.0 * math.pi * hz * p.sample_s),
+        order=p.order,
+    )
 
 
 def dob_compensation(ctx: Words, p: int, s: int, sig: int) -> float:

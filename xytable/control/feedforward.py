@@ -37,7 +37,7 @@ from typing import Any
 from xytable.control import loop_model
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
-from xytable.core.law import CompensatorLaw, Fixed, Words
+from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_REF, X_REF
 from xytable.core.validate import check_number
 from xytable.physics.karnopp import slip_force
@@ -64,18 +64,20 @@ class FeedforwardParams:
         check_number("FeedforwardParams", "adapt_rate_per_s", self.adapt_rate_per_s, positive=True)
 
 
-# After the slip law's words: the loop model's, then the learning step.  State: the model's, then theta and
-# the last curve (N).
-LOOP_AT, ADAPT = N_FRICTION, N_FRICTION + len(loop_model.WORDS)
-MODEL_AT, THETA, LAST = 0, len(loop_model.STATE), len(loop_model.STATE) + 1
+# The slip law's words first (so slip_force reads them at p), the loop model's, then the learning step.
+# State: the model's, then theta and the last curve (N).
+WORDS = Block(("friction", N_FRICTION), ("loop", len(loop_model.WORDS)), "adapt")
+_, LOOP_AT, ADAPT = WORDS
+STATE = Block(("model", len(loop_model.STATE)), "theta", "last")
+MODEL_AT, THETA, LAST = STATE
 THETA_MIN, THETA_MAX = 0.0, 2.0
 
 
 def pack(p: FeedforwardParams) -> list[float]:
     """The slip law's words first (so :func:`slip_force` reads them at ``p``), then the loop model's."""
-    friction = [float(getattr(p.friction, f.name)) for f in dataclasses.fields(FrictionParams)]
+    friction = [getattr(p.friction, f.name) for f in dataclasses.fields(FrictionParams)]
     fs = p.friction.static_pos_n
-    return [*friction, *p.loop.words(), p.adapt_rate_per_s * p.loop.sample_s / (fs * fs)]
+    return WORDS.pack(friction=friction, loop=p.loop.words(), adapt=p.adapt_rate_per_s * p.loop.sample_s / (fs * fs))
 
 
 def feedforward_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
@@ -100,9 +102,7 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
 
 
 def _initial_state(_p: FeedforwardParams) -> list[float]:
-    state = [0.0] * (LAST + 1)
-    state[THETA] = 1.0
-    return state
+    return STATE.pack(model=[0.0] * len(loop_model.STATE), theta=1.0, last=0.0)
 
 
 FEEDFORWARD = CompensatorLaw(
@@ -111,7 +111,7 @@ FEEDFORWARD = CompensatorLaw(
     params=FeedforwardParams(),
     doc="the nominal slip law at the velocity a model of the servo loop predicts from the reference",
     pack=pack,
-    state_size=Fixed(LAST + 1),
+    state_size=Fixed(len(STATE)),
     initial_state=_initial_state,
     reads=("x_ref", "v_ref", "u_r_prev"),
     for_run=for_run,

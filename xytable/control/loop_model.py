@@ -64,7 +64,15 @@ class LoopModel:
         """The words of :data:`WORDS`, in order."""
         t = self.sample_s
         alpha = 1.0 - math.exp(-t / self.velocity_filter_s) if self.velocity_filter_s > 0 else 1.0
-        return [self.kp_per_s, self.kv_rad_s, self.ti_s, t, float(self.velocity_ff), alpha, self.mass_kg]
+        return WORDS.pack(
+            kp=self.kp_per_s,
+            kv=self.kv_rad_s,
+            ti=self.ti_s,
+            sample=t,
+            kff=self.velocity_ff,
+            alpha=alpha,
+            mass=self.mass_kg,
+        )
 
 
 def advance(ctx: Words, q: int, m: int, x_ref: float, v_ref: float) -> float:

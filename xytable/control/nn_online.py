@@ -16,8 +16,7 @@ and the network's gradient at the inputs it had then,
 evaluated on the new window of measured velocities.  It starts from the
 offline weights (``initial``) or from scratch: output layer at zero, so
 u_c = 0 at first, and the hidden layer at a small seeded draw that breaks
-the symmetry between its units.  Every ``log_every_samples`` the weights
-are copied into a log in the law's state (:func:`weight_log`).
+the symmetry between its units.
 
 What it adds is clipped to +-``max_output_n``, twice the nominal static
 friction: a network that has learnt the quantized velocity's chatter
@@ -49,7 +48,7 @@ from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
 from xytable.control.nn_weights import NNWeights
-from xytable.core.law import Block, CompensatorLaw, Words
+from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_MEAS, V_REF, X_REF
 from xytable.core.validate import check_number
 
@@ -61,7 +60,7 @@ W1, B1, W2, B2 = 0, N_HID * N_IN, N_HID * N_IN + N_HID, N_HID * N_IN + 2 * N_HID
 
 @dataclass(frozen=True)
 class NNOnlineParams:
-    """Learning rate per sample, leakage, bound, scales, start, and the weight log."""
+    """Learning rate per sample, leakage, bound, scales, start, the loop it predicts through, its bound."""
 
     learning_rate: float = 1e-2
     leakage: float = 1e-4  # lambda: the pull of every weight towards 0, per unit of eta
@@ -74,8 +73,6 @@ class NNOnlineParams:
     output_scale_n: float = 3.8
     initial: NNWeights | None = None  # None: from scratch
     seed: int = 0
-    log_every_samples: int = 4000  # 1 s at 250 us
-    log_capacity: int = 120
     # The teacher is u_r less its inertial part, the force a model of the loop commands on the reference
     # (xytable.control.loop_model): friction is what the network should learn, not inertia.  By name the
     # model is the run's servo and axis; its mass 0 (a law given as an object) teaches with u_r alone.
@@ -94,22 +91,17 @@ class NNOnlineParams:
             raise TypeError(f"NNOnlineParams.loop must be a LoopModel, got {self.loop!r}")
         if self.learning_rate > 0.1:
             raise ValueError(f"NNOnlineParams.learning_rate must be at most 0.1 per sample, got {self.learning_rate}")
-        for name in ("seed", "log_every_samples", "log_capacity"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "seed" else 1):
-                raise ValueError(f"NNOnlineParams.{name} must be a whole number >= 1, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"NNOnlineParams.seed must be a whole number >= 0, got {self.seed!r}")
         if self.initial is not None and self.initial.sizes != [N_IN, N_HID, 1]:
             raise ValueError(f"nn-online is the 5-5-1 network; the initial weights are {self.initial.sizes}")
 
 
-WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "log_every", "log_capacity", "max_out")
-ETA, DECAY, BOUND, INV_IN, OUT_SCALE, LOG_EVERY, LOG_CAPACITY, MAX_OUT = WORDS
-LOOP_AT = len(WORDS)  # then the loop model's words
-# State: the weights, the window and hidden row of the last evaluation, the loop model's, then the weight log.
-STATE = Block("weights", "window", "hidden", "count", "logged", "model", "log")
-WEIGHTS, WINDOW, HIDDEN = 0, N_W, N_W + N_IN
-COUNT, LOGGED, MODEL_AT = (N_W + N_IN + N_HID + i for i in range(3))
-LOG = MODEL_AT + len(loop_model.STATE)
+WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "max_out", ("loop", len(loop_model.WORDS)))
+ETA, DECAY, BOUND, INV_IN, OUT_SCALE, MAX_OUT, LOOP_AT = WORDS
+# State: the weights, the window and hidden row of the last evaluation, the samples seen, the loop model's.
+STATE = Block(("weights", N_W), ("window", N_IN), ("hidden", N_HID), "count", ("model", len(loop_model.STATE)))
+WEIGHTS, WINDOW, HIDDEN, COUNT, MODEL_AT = STATE
 
 
 def blind(p: NNOnlineParams) -> bool:
@@ -119,9 +111,15 @@ def blind(p: NNOnlineParams) -> bool:
 
 def pack(p: NNOnlineParams) -> list[float]:
     eta = 0.0 if blind(p) else p.learning_rate
-    return [eta, 1.0 - eta * p.leakage, p.weight_bound, 1.0 / p.input_scale_m_s, p.output_scale_n,
-            float(p.log_every_samples), float(p.log_capacity), 0.0 if blind(p) else p.max_output_n,
-            *p.loop.words()]  # fmt: skip
+    return WORDS.pack(
+        eta=eta,
+        decay=1.0 - eta * p.leakage,
+        bound=p.weight_bound,
+        inv_in=1.0 / p.input_scale_m_s,
+        out_scale=p.output_scale_n,
+        max_out=0.0 if blind(p) else p.max_output_n,
+        loop=p.loop.words(),
+    )
 
 
 def initial_weights(p: NNOnlineParams) -> list[float]:
@@ -136,14 +134,14 @@ def initial_weights(p: NNOnlineParams) -> list[float]:
     return [*w1.ravel(), *np.zeros(N_HID), *np.zeros(N_HID), 0.0]
 
 
-def state_size(p: NNOnlineParams) -> int:
-    return LOG + N_W * p.log_capacity
-
-
 def initial_state(p: NNOnlineParams) -> list[float]:
-    words = [0.0] * state_size(p)
-    words[WEIGHTS : WEIGHTS + N_W] = [float(w) for w in initial_weights(p)]
-    return words
+    return STATE.pack(
+        weights=initial_weights(p),
+        window=[0.0] * N_IN,
+        hidden=[0.0] * N_HID,
+        count=0.0,
+        model=[0.0] * len(loop_model.STATE),
+    )
 
 
 def _clip(w: float, bound: float) -> float:
@@ -188,24 +186,11 @@ def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
         # clipped to the friction's own size: a start-up transient must not teach the network its forces
         learn(ctx, p, s, TEACH_MAX if e > TEACH_MAX else -TEACH_MAX if e < -TEACH_MAX else e)
     advance_loop(ctx, p + LOOP_AT, s + MODEL_AT, ctx[sig + X_REF], ctx[sig + V_REF])
-    every = ctx[p + LOG_EVERY]
-    if count - every * ((count / every) // 1.0) == 0.0 and ctx[s + LOGGED] < ctx[p + LOG_CAPACITY]:
-        at = s + LOG + int(ctx[s + LOGGED]) * N_W
-        for i in range(N_W):
-            ctx[at + i] = ctx[s + WEIGHTS + i]
-        ctx[s + LOGGED] += 1.0
     ctx[s + COUNT] = count + 1.0
     for i in range(N_IN - 1, 0, -1):
         ctx[s + WINDOW + i] = ctx[s + WINDOW + i - 1]
     ctx[s + WINDOW] = ctx[sig + V_MEAS] * ctx[p + INV_IN]
     return _clip(ctx[p + OUT_SCALE] * forward(ctx, s), ctx[p + MAX_OUT])
-
-
-def weight_log(state: Any, params: NNOnlineParams) -> np.ndarray:
-    """The logged weights (n_logged, 36) from the law's final state words; row k is at sample k * log_every."""
-    state = np.asarray(state, dtype=float)
-    n = int(state[LOGGED])
-    return state[LOG : LOG + n * N_W].reshape(n, N_W)
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
@@ -226,7 +211,7 @@ NN_ONLINE = CompensatorLaw(
     params=NNOnlineParams(),
     doc="the 5-5-1 network learning in the loop by feedback-error learning (teacher: u_r), from scratch",
     pack=pack,
-    state_size=state_size,
+    state_size=Fixed(len(STATE)),
     initial_state=initial_state,
     reads=("v_meas", "u_r_prev", "x_ref", "v_ref"),
     for_run=for_run,

@@ -69,16 +69,18 @@ class RepetitiveParams:
             raise ValueError(f"RepetitiveParams.lead_s ({self.lead_s}) must be shorter than the period")
 
 
-WORDS = Block("n", "gain", "lead", "q", "alpha", "max")  # then the loop model's
-N, GAIN, LEAD, Q, ALPHA, MAX = WORDS
-LOOP_AT = len(WORDS)
-# State: the filtered error, the loop model's, then the period's buffer.
-E_FILT, MODEL_AT, BUFFER = 0, 1, 1 + len(loop_model.STATE)
+WORDS = Block("n", "gain", "lead", "q", "alpha", "max", ("loop", len(loop_model.WORDS)))
+N, GAIN, LEAD, Q, ALPHA, MAX, LOOP_AT = WORDS
+# State: the filtered error, the loop model's, then the period's buffer (its length is the period's).
+STATE = Block("e_filt", ("model", len(loop_model.STATE)))
+E_FILT, MODEL_AT = STATE
+BUFFER = len(STATE)
 
 
 def pack(p: RepetitiveParams) -> list[float]:
-    return [float(round(p.period_s / p.sample_s)), p.gain, float(round(p.lead_s / p.sample_s)), p.q,
-            1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s), p.max_n, *p.loop.words()]  # fmt: skip
+    return WORDS.pack(n=round(p.period_s / p.sample_s), gain=p.gain, lead=round(p.lead_s / p.sample_s), q=p.q,
+                      alpha=1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s), max=p.max_n,
+                      loop=p.loop.words())  # fmt: skip
 
 
 def repetitive_compensation(ctx: Words, p: int, s: int, sig: int) -> float:

@@ -63,19 +63,19 @@ class PulseParams:
 LEARN_GAIN_N_PER_M = 2e4  # 2 N more amplitude per 100 um of mean lag over the window
 LEARNABLE_CODE_M = 10e-6  # a tenth of the smallest glitch it learns from: a coarser position code hides it
 
-WORDS = Block("amplitude", "decay", "accel_gain", "learn_gain", "window", "max_amplitude")  # then the model's
-AMP, DECAY, ACCEL, LEARN, WINDOW, MAX_AMP = WORDS
-LOOP_AT = len(WORDS)
-STATE = Block("direction", "pulse", "since", "lag_sum", "learned")  # then the loop model's
-DIRECTION, PULSE, SINCE, LAG_SUM, LEARNED = STATE
-MODEL_AT = len(STATE)
+WORDS = Block("amplitude", "decay", "accel_gain", "learn_gain", "window", "max_amplitude",
+              ("loop", len(loop_model.WORDS)))  # fmt: skip
+AMP, DECAY, ACCEL, LEARN, WINDOW, MAX_AMP, LOOP_AT = WORDS
+STATE = Block("direction", "pulse", "since", "lag_sum", "learned", ("model", len(loop_model.STATE)))
+DIRECTION, PULSE, SINCE, LAG_SUM, LEARNED, MODEL_AT = STATE
 
 
 def pack(p: PulseParams) -> list[float]:
     t = p.loop.sample_s
     learn = p.learn_gain if p.position_code_m <= LEARNABLE_CODE_M else 0.0
-    return [p.amplitude_n, exp(-t / p.tau_s), p.accel_gain_n_s2_per_m, learn, round(p.window_s / t),
-            p.max_amplitude_n, *p.loop.words()]  # fmt: skip
+    return WORDS.pack(amplitude=p.amplitude_n, decay=exp(-t / p.tau_s), accel_gain=p.accel_gain_n_s2_per_m,
+                      learn_gain=learn, window=round(p.window_s / t), max_amplitude=p.max_amplitude_n,
+                      loop=p.loop.words())  # fmt: skip
 
 
 def pulse_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
@@ -105,7 +105,9 @@ def pulse_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 def initial_state(p: PulseParams) -> list[float]:
     """ "since" far past: nothing to learn before a reversal; then the loop model at rest."""
-    return [0.0, 0.0, 1e12, 0.0, p.amplitude_n] + [0.0] * len(loop_model.STATE)
+    return STATE.pack(
+        direction=0.0, pulse=0.0, since=1e12, lag_sum=0.0, learned=p.amplitude_n, model=[0.0] * len(loop_model.STATE)
+    )
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
@@ -121,7 +123,7 @@ REVERSAL_PULSE = CompensatorLaw(
     params=PulseParams(),
     doc="a pulse A exp(-t/T) in the new direction at each commanded reversal (quadrant-glitch compensation)",
     pack=pack,
-    state_size=Fixed(MODEL_AT + len(loop_model.STATE)),
+    state_size=Fixed(len(STATE)),
     initial_state=initial_state,
     reads=("x_ref", "v_ref", "a_ref", "x_meas"),
     for_run=for_run,

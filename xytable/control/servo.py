@@ -52,26 +52,14 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
     """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest."""
     half = 2 ** (c.adc_bits - 1)
     alpha = 1.0 - math.exp(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
-    return [
-        c.kp_per_s,
-        mass_kg * c.kv_rad_s,
-        c.ti_s,
-        c.sample_s,
-        c.velocity_ff,
-        force_limit_n,
-        c.position_resolution_m,
-        c.velocity_resolution_m_s,
-        -half,
-        half - 1,
-        SENSOR_CODES[c.sensors],
-        screw_lead_m / c.encoder_counts_per_rev,
-        alpha,
-        c.grid_offset,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-    ]
+    return SERVO_WORDS.pack(
+        kp_per_s=c.kp_per_s, gain_n_s_per_m=mass_kg * c.kv_rad_s, ti_s=c.ti_s, sample_s=c.sample_s,
+        velocity_ff=c.velocity_ff, force_limit_n=force_limit_n, position_resolution_m=c.position_resolution_m,
+        velocity_resolution_m_s=c.velocity_resolution_m_s, code_lo=-half, code_hi=half - 1,
+        sensor=SENSOR_CODES[c.sensors], encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
+        velocity_alpha=alpha, grid_offset_codes=c.grid_offset, integral_m=0.0, encoder_last_m=0.0,
+        encoder_velocity_m_s=0.0, encoder_primed=0.0,
+    )  # fmt: skip
 
 
 Gains = tuple[float, float, float, float, float, float]  # kp, M*Kv, Ti, sample, velocity ff, force limit

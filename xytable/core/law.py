@@ -39,19 +39,42 @@ Words = Any  # a run's context: a float64 array in compiled code, a list of floa
 
 
 class Block:
-    """Named words of one part of the context, declared in order: ``A, B = Block("a", "b")``."""
+    """Named words of one part of the context, declared in order: ``A, B = Block("a", "b")`` gives each
+    entry's offset.  An entry of several words is ``("weights", 36)``; the next starts after it.
 
-    def __init__(self, *names: str) -> None:
-        if len(set(names)) != len(names):
-            raise ValueError(f"duplicate word names in {names}")
-        self.names = names
-        self.index = {n: i for i, n in enumerate(names)}
+    :meth:`pack` lays the words out from their names, so that what a law packs and what its kernel reads
+    are the one declaration.
+    """
+
+    def __init__(self, *entries: str | tuple[str, int]) -> None:
+        named = [(e, 1) if isinstance(e, str) else e for e in entries]
+        self.names = tuple(n for n, _ in named)
+        if len(set(self.names)) != len(self.names):
+            raise ValueError(f"duplicate word names in {self.names}")
+        self.sizes = tuple(int(size) for _, size in named)
+        starts = [sum(self.sizes[:i]) for i in range(len(named))]
+        self.index = dict(zip(self.names, starts, strict=True))
 
     def __iter__(self) -> Iterator[int]:
-        return iter(range(len(self.names)))
+        return iter(self.index.values())
 
     def __len__(self) -> int:
-        return len(self.names)
+        return sum(self.sizes)
+
+    def pack(self, **named: Any) -> list[float]:
+        """The block's words from its entries by name, which must be all of them, in the declared order; an
+        entry of several words takes a sequence of exactly that many."""
+        if tuple(named) != self.names:
+            missing, extra = set(self.names) - set(named), set(named) - set(self.names)
+            why = f"missing {sorted(missing)}" if missing else f"unknown {sorted(extra)}" if extra else "out of order"
+            raise ValueError(f"Block.pack: {why}; the block is {self.names}")
+        out: list[float] = []
+        for (name, value), size in zip(named.items(), self.sizes, strict=True):
+            words = [float(value)] if size == 1 and not hasattr(value, "__len__") else [float(v) for v in value]
+            if len(words) != size:
+                raise ValueError(f"Block.pack: {name} is {size} words, got {len(words)}")
+            out += words
+        return out
 
 
 def offsets(params_type: type, *names: str) -> range:
@@ -162,6 +185,9 @@ class FrictionLaw(Law):
     """
 
     levels: tuple[str, ...] = ()
+    # Where each level sits among the packed words; None: the dataclass field's index, which is where the
+    # default pack puts it.  A law with a pack of its own must give it (a variation rewrites those words).
+    level_offsets: tuple[int, ...] | None = None
     check_step: Callable[[Any, float, float], None] | None = None
     steady_state: Callable[[Any, Any], Any] | None = None
     mujoco_edit: Callable[[Any, str, Any], None] | None = None
@@ -172,6 +198,19 @@ class FrictionLaw(Law):
         unknown = [n for n in self.levels if n not in names]
         if unknown:
             raise ValueError(f"friction law {self.name!r}: levels {unknown} are not fields of its parameters")
+        if self.levels and self.pack is not pack_fields and self.level_offsets is None:
+            raise ValueError(f"friction law {self.name!r} packs its own words: declare level_offsets, where each of "
+                             f"its levels {self.levels} is among them")  # fmt: skip
+        if self.level_offsets is not None and len(self.level_offsets) != len(self.levels):
+            raise ValueError(f"friction law {self.name!r}: {len(self.level_offsets)} level_offsets for "
+                             f"{len(self.levels)} levels")  # fmt: skip
+
+    def level_words(self) -> tuple[int, ...]:
+        """Each level's offset among the law's packed parameter words."""
+        if self.level_offsets is not None:
+            return self.level_offsets
+        names = [f.name for f in dataclasses.fields(self.params)]
+        return tuple(names.index(n) for n in self.levels)
 
     @property
     def native(self) -> bool:

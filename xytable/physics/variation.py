@@ -109,14 +109,18 @@ class Variation:
         """The block :func:`vary_levels` reads for ``law`` (already scaled), or [] if nothing varies in the run."""
         if not self.varies_in_run:
             return []
-        names = [f.name for f in fields(law.params)]
-        index = [float(names.index(n)) for n in law.levels]
+        index = law.level_words()
         base = [float(getattr(law.params, n)) for n in law.levels]
-        head = [0.0] * HEAD
-        head[DRIFT], head[TAU], head[RAMP] = self.drift_pct / 100.0, self.drift_tau_s, self.drift_shape == "ramp"
-        head[T0], head[RIPPLE] = self.drift_t0_s, self.ripple_pct / 100.0
-        head[WAVENUMBER], head[N_LEVELS] = 2.0 * math.pi / self.ripple_wavelength_m, len(index)
-        return [*head, *index, *base]
+        head = WORDS.pack(
+            drift=self.drift_pct / 100.0,
+            tau_s=self.drift_tau_s,
+            ramp=self.drift_shape == "ramp",
+            t0_s=self.drift_t0_s,
+            ripple=self.ripple_pct / 100.0,
+            wavenumber_rad_per_m=2.0 * math.pi / self.ripple_wavelength_m,
+            n_levels=len(index),
+        )
+        return [*head, *map(float, index), *base]
 
 
 def level_factor(ctx: Words, b: int, t: float, x: float) -> float:
