@@ -16,6 +16,7 @@ once per run (:func:`servo_constants`) and handed to the kernels as tuples.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from xytable.core.law import Block, Words
 from xytable.physics.params import ControllerParams
@@ -62,17 +63,38 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
     )  # fmt: skip
 
 
-Gains = tuple[float, float, float, float, float, float]  # kp, M*Kv, Ti, sample, velocity ff, force limit
-Converters = tuple[float, float, float, float, float, float, float, float, float]  # see servo_constants
+class Gains(NamedTuple):
+    """The servo law's constants (numba compiles a NamedTuple as it does a tuple)."""
+
+    kp_per_s: float
+    gain_n_s_per_m: float  # M * Kv
+    ti_s: float
+    sample_s: float
+    velocity_ff: float
+    force_limit_n: float
+
+
+class Converters(NamedTuple):
+    """The converters' constants."""
+
+    position_resolution_m: float
+    velocity_resolution_m_s: float
+    code_lo: float
+    code_hi: float
+    sensor: float
+    encoder_step_m: float
+    velocity_alpha: float
+    inv_sample_per_s: float  # 0 on an open-loop axis, which has no servo
+    grid_offset_codes: float
 
 
 def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
-    """The servo's constant words of axis ``a``, read once per run into two tuples for the kernels below."""
-    gains = (ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
-    dt = ctx[a + SAMPLE]  # 0 on an open-loop axis, which has no servo
-    converters = (ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
-                  ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0,
-                  ctx[a + GRID_OFFSET])  # fmt: skip
+    """The servo's constant words of axis ``a``, read once per run for the kernels below."""
+    gains = Gains(ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
+    dt = ctx[a + SAMPLE]
+    converters = Converters(ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
+                            ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0,
+                            ctx[a + GRID_OFFSET])  # fmt: skip
     return gains, converters
 
 

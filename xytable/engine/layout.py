@@ -11,13 +11,15 @@ A run's context is one float64 array (a list of floats on the Python engine):
 
 The offsets of an axis' blocks are run-specific; :mod:`.context` writes them
 into the axis words ``fp``, ``fs``, ``cp``, ``cs`` and the engines hand them
-to the step as one tuple of ints (:func:`run_offsets`).  Nothing here is
+to the step as one :class:`RunLayout` (:func:`run_offsets`).  Nothing here is
 counted by hand: every offset is a position in one of these declarations.
 """
 
 from __future__ import annotations
 
-from xytable.control.servo import SERVO_WORDS, servo_constants
+from typing import NamedTuple
+
+from xytable.control.servo import SERVO_WORDS, Converters, Gains, servo_constants
 from xytable.core.law import Block, Words
 from xytable.core.signals import SIGNALS, U_C_PREV, U_PREV, U_R_PREV
 
@@ -79,14 +81,36 @@ ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
 ROW_WIDTH = len(ROW)
 
 
-def run_offsets(ctx: Words) -> tuple:
-    """The run's constants, read once: for X then Y the axis block, friction params and state, compensator
-    params and state; the physics steps per sample and in all; each axis' servo gains and converters; then
-    for X and Y the variation block (0: none) and the friction state word the record keeps (-1: none)."""
-    ax, ay = int(ctx[AXIS_X]), int(ctx[AXIS_Y])
-    return (
-        ax, int(ctx[ax + FP]), int(ctx[ax + FS]), int(ctx[ax + CP]), int(ctx[ax + CS]),
-        ay, int(ctx[ay + FP]), int(ctx[ay + FS]), int(ctx[ay + CP]), int(ctx[ay + CS]),
-        int(ctx[SUBSTEPS]), int(ctx[N_STEPS]), servo_constants(ctx, ax), servo_constants(ctx, ay),
-        int(ctx[ax + VARY]), int(ctx[ay + VARY]), int(ctx[ax + FZ]), int(ctx[ay + FZ]),
-    )  # fmt: skip
+class AxisLayout(NamedTuple):
+    """One axis' constants, read once per run: where its blocks start, and its servo's constants."""
+
+    block: int  # the axis block
+    friction_params: int
+    friction_state: int
+    compensator_params: int
+    compensator_state: int
+    variation: int  # the variation block, 0: none
+    state_word: int  # the friction state word the record keeps, -1: none
+    gains: Gains
+    converters: Converters
+
+
+class RunLayout(NamedTuple):
+    """The run's constants, handed to the step (numba compiles NamedTuples as tuples: names at no cost)."""
+
+    x: AxisLayout
+    y: AxisLayout
+    substeps: int  # physics steps per sample
+    n_steps: int  # physics steps in all
+
+
+def axis_layout(ctx: Words, a: int) -> AxisLayout:
+    gains, converters = servo_constants(ctx, a)
+    return AxisLayout(a, int(ctx[a + FP]), int(ctx[a + FS]), int(ctx[a + CP]), int(ctx[a + CS]), int(ctx[a + VARY]),
+                      int(ctx[a + FZ]), gains, converters)  # fmt: skip
+
+
+def run_offsets(ctx: Words) -> RunLayout:
+    """The run's constants, read once."""
+    return RunLayout(axis_layout(ctx, int(ctx[AXIS_X])), axis_layout(ctx, int(ctx[AXIS_Y])), int(ctx[SUBSTEPS]),
+                     int(ctx[N_STEPS]))  # fmt: skip

@@ -124,7 +124,9 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     u_c_prev words already hold the previous sample's command, which this
     sample then overwrites.
     """
-    ax, _, _, cpx, csx, ay, _, _, cpy, csy, _, _, (gains0, conv0), (gains1, conv1), _, _, _, _ = lay
+    x, y = lay.x, lay.y
+    ax, cpx, csx, gains0, conv0 = x.block, x.compensator_params, x.compensator_state, x.gains, x.converters
+    ay, cpy, csy, gains1, conv1 = y.block, y.compensator_params, y.compensator_state, y.gains, y.converters
     gx, gy = ax + SIG, ay + SIG
     col = k * IN_WIDTH
     xm0, vm0 = measure(ctx, ax, q0, v0, conv0)
@@ -149,7 +151,7 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
     rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
     # A stable loop saturates the amplifier only briefly (a step's first tens of ms), in one direction.
-    lim0, lim1 = gains0[-1], gains1[-1]  # the force limit, last of the gains
+    lim0, lim1 = gains0.force_limit_n, gains1.force_limit_n
     at0 = 1.0 if u0 >= lim0 else -1.0 if u0 <= -lim0 else 0.0
     at1 = 1.0 if u1 >= lim1 else -1.0 if u1 <= -lim1 else 0.0
     if at0 != 0.0 or at1 != 0.0:
@@ -166,7 +168,7 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     w = 1.0 / WATCH_SAMPLES
     ctx[SAT_AVG] += w * ((1.0 if at0 != 0.0 or at1 != 0.0 else 0.0) - ctx[SAT_AVG])
     ctx[FLIP_AVG] += w * (flip - ctx[FLIP_AVG])
-    if ctx[SAT_AVG] > LIMIT_CYCLE_SAT and ctx[FLIP_AVG] > LIMIT_CYCLE_FLIPS_PER_S * gains0[3]:  # flips/sample
+    if ctx[SAT_AVG] > LIMIT_CYCLE_SAT and ctx[FLIP_AVG] > LIMIT_CYCLE_FLIPS_PER_S * gains0.sample_s:  # per sample
         ctx[STATUS], ctx[STATUS_AT] = STATUS_LIMIT_CYCLE, k + 0.0
 
 
@@ -183,7 +185,9 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         return ctx[FR_X], ctx[FR_Y], ctx[C_X], ctx[C_Y]
     ctx[CALL_STEP] = i
     ctx[CALL_SUB] = sub
-    ax, fpx, fsx, _, _, ay, fpy, fsy, _, _, substeps, n_steps, _, _, vx, vy, zx, zy = lay
+    x, y, substeps, n_steps = lay
+    ax, fpx, fsx, vx, zx = x.block, x.friction_params, x.friction_state, x.variation, x.state_word
+    ay, fpy, fsy, vy, zy = y.block, y.friction_params, y.friction_state, y.variation, y.state_word
     if i != ctx[CMD_STEP]:
         # The torques applied over this step, clamped to the motor's limit, and the forces MuJoCo
         # makes of them (gear * ctrl): the servo's output held from the last sample, or the profile.
