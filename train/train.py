@@ -31,6 +31,7 @@ from xytable.analysis.identify import load_identified
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
+from xytable.core.atomic import atomic_path, write_text
 from xytable.core.law import FrictionLaw
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -229,9 +230,7 @@ class LossLog:
     def write(self, out: Path) -> list[Path]:
         """NAME.loss.csv and NAME.loss.png beside the weights file ``out``, each written atomically."""
         csv, png = out.with_name(out.stem + ".loss.csv"), out.with_name(out.stem + ".loss.png")
-        tmp = csv.with_name(csv.name + ".tmp")
-        tmp.write_text("step,loss,lr\n" + "".join(f"{s},{loss!r},{lr!r}\n" for s, loss, lr in self.rows))
-        tmp.replace(csv)
+        write_text(csv, "step,loss,lr\n" + "".join(f"{s},{loss!r},{lr!r}\n" for s, loss, lr in self.rows))
         import matplotlib
 
         matplotlib.use("Agg")
@@ -246,10 +245,9 @@ class LossLog:
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        tmp_png = png.with_name(png.stem + ".tmp.png")
-        fig.savefig(tmp_png, dpi=110)
+        with atomic_path(png) as tmp_png:
+            fig.savefig(tmp_png, dpi=110)
         plt.close(fig)
-        tmp_png.replace(png)
         return [csv, png]
 
 

@@ -13,6 +13,7 @@ from xytable.analysis.circular import CsvError
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import split_sum
 from xytable.control.nn_weights import NNWeights, WeightsError, load_weights
+from xytable.core.atomic import write_text
 from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
@@ -157,13 +158,9 @@ def write_json(path: Path, doc: Any) -> None:
     """``doc`` as JSON at ``path``, through a temporary file renamed into place: never half a file."""
     import json
 
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
     try:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n")
-        tmp.replace(path)
+        write_text(path, json.dumps(doc, indent=2) + "\n")
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise UsageError(f"cannot write {path}: {exc.strerror}") from None
 
 

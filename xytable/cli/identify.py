@@ -23,6 +23,7 @@ from xytable.cli.plant_options import (
     given_servo_options,
     plant_from,
 )
+from xytable.core.atomic import atomic_path
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
 from xytable.sim.experiment import EXPERIMENTS
@@ -150,9 +151,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
                        comments="")  # fmt: skip
 
     if args.export_reference is not None:
-        tmp_ref = args.export_reference.with_name(f".{args.export_reference.name}.tmp")
-        np.savetxt(tmp_ref, reference, delimiter=",", header="t,x,v", comments="")
-        tmp_ref.replace(args.export_reference)
+        with atomic_path(args.export_reference) as tmp_ref:
+            np.savetxt(tmp_ref, reference, delimiter=",", header="t,x,v", comments="")
         print(f"wrote {args.export_reference}")
     for name, axis in doc["axes"].items():
         print(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis[doc["law"]].items()))

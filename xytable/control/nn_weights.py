@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.atomic import write_text
+
 FORMAT = "xytable-friction-nn"
 VERSION = 1
 MAX_FILE_BYTES = 16 << 20  # a 5-5-1 file is 20 kB; this admits networks of about a million weights
@@ -88,10 +90,7 @@ class NNWeights:
 
     def save(self, path: Path | str) -> None:
         """Write atomically: a crash leaves the old file, never half of a new one."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        tmp.replace(path)
+        write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
 
 def _sizes(doc: dict[str, Any], where: str) -> list[int]:

@@ -10,14 +10,16 @@ from pathlib import Path
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, *, tag: str | None = None) -> Iterator[Path]:
     """A temporary path beside ``path`` to write; renamed onto ``path`` when the block ends, removed if it raises.
 
     The temporary name keeps the suffix (a writer may choose its format by it) and carries the process and
-    thread, so that writers of one file never share a temporary one.  A reader sees the old file or the new.
+    thread, so that writers of one file never share a temporary one; or ``tag`` (``.v.partial.mp4``), for a
+    file that one writer makes and a user may see appear.  A reader sees the old file or the new.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}-{threading.get_ident()}.tmp{path.suffix}")
+    mark = tag or f"{os.getpid()}-{threading.get_ident()}.tmp"
+    tmp = path.with_name(f".{path.stem}.{mark}{path.suffix}")
     try:
         yield tmp
         os.replace(tmp, path)

@@ -19,7 +19,6 @@ import atexit
 import hashlib
 import json
 import multiprocessing
-import os
 import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
@@ -34,6 +33,7 @@ from xytable.batch import (
     scalar_metrics,
     variants,
 )
+from xytable.core.atomic import write_text
 from xytable.core.progress import bar
 from xytable.engine.engines import runs_on_threads
 from xytable.sim.run import run
@@ -79,9 +79,7 @@ def row_of(spec: Scenario, repeats: int | None = None, seed: int | None = None) 
 
 
 def _write_entry(path: Path, entry: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(entry, sort_keys=True))
-    os.replace(tmp, path)  # atomic: a reader sees the whole entry or none
+    write_text(path, json.dumps(entry, sort_keys=True))  # a reader sees the whole entry or none
 
 
 def cached(cache_dir: Path, key: str) -> dict[str, Any] | None:

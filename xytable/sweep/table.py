@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from xytable.core.atomic import atomic_path
 
 METRICS_FIRST = ("circular_deviation_m", "max_reversal_spike_m", "rms_contour_error_m", "max_contour_error_m",
                  "step_settling_error_m", "rms_tracking_error_m")  # fmt: skip
@@ -33,8 +34,7 @@ def write(table: Any, out_dir: Path) -> list[str]:
         ("results.parquet", lambda p: table.to_parquet(p, index=False)),
         ("results.csv", lambda p: table.to_csv(p, index=False)),
     ):  # fmt: skip  (shortest exact floats)
-        tmp = out_dir / f".{name}.tmp"
-        save(tmp)
-        os.replace(tmp, out_dir / name)
+        with atomic_path(out_dir / name) as tmp:
+            save(tmp)
         names.append(name)
     return names

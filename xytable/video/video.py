@@ -25,6 +25,7 @@ import numpy as np
 from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
 from xytable.core import interrupts
+from xytable.core.atomic import atomic_path
 from xytable.core.progress import bar
 from xytable.paths import PATHS
 from xytable.report.output import check_output_file
@@ -185,47 +186,51 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
 # ---------------------------------------------------------------- encoding
 
 
+def _mp4(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, size: tuple[int, int], progress: Any) -> None:
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(tmp),
+        size,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        quality=None,
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+        output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"],
+    )
+    writer.send(None)
+    try:
+        for frame in frame_iter:
+            writer.send(np.ascontiguousarray(frame))
+            progress.update(1)
+    finally:
+        # The render workers end first: forked after ffmpeg, they hold its stdin, which must reach EOF
+        # before close() stops waiting for ffmpeg (a SIGTERM here once left all three waiting).
+        getattr(frame_iter, "close", lambda: None)()
+        writer.close()  # ffmpeg has finished with the file before it is renamed or removed
+
+
+def _gif(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, progress: Any) -> None:
+    from PIL import Image
+
+    images = []
+    for frame in frame_iter:
+        images.append(Image.fromarray(frame).quantize(colors=128, method=Image.Quantize.MEDIANCUT))
+        progress.update(1)
+    images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+
+
 def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: float, size: tuple[int, int]) -> None:
     """Write the frames to ``out`` (.mp4: H.264 yuv420p; .gif) through a temporary file renamed at the end."""
-    tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
     progress = bar(total=n_frames, desc=f"rendering {out.name}", unit="frame")
     try:
-        if out.suffix.lower() == ".mp4":
-            import imageio_ffmpeg
-
-            writer = imageio_ffmpeg.write_frames(
-                str(tmp),
-                size,
-                fps=fps,
-                codec="libx264",
-                pix_fmt_out="yuv420p",
-                quality=None,
-                macro_block_size=2,
-                ffmpeg_log_level="error",
-                output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"],
-            )
-            writer.send(None)
-            try:
-                for frame in frame_iter:
-                    writer.send(np.ascontiguousarray(frame))
-                    progress.update(1)
-            finally:
-                # The render workers end first: forked after ffmpeg, they hold its stdin, which must reach EOF
-                # before close() stops waiting for ffmpeg (a SIGTERM here once left all three waiting).
-                getattr(frame_iter, "close", lambda: None)()
-                writer.close()  # ffmpeg has finished with the file before it is renamed or removed
-        else:
-            from PIL import Image
-
-            images = []
-            for frame in frame_iter:
-                images.append(Image.fromarray(frame).quantize(colors=128, method=Image.Quantize.MEDIANCUT))
-                progress.update(1)
-            images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
-        tmp.replace(out)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        with atomic_path(out, tag="partial") as tmp:
+            if out.suffix.lower() == ".mp4":
+                _mp4(frame_iter, tmp, fps=fps, size=size, progress=progress)
+            else:
+                _gif(frame_iter, tmp, fps=fps, progress=progress)
     finally:
         progress.close()
 
