@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from xytable import COMPENSATORS, FRICTION_LAWS, Params
-from xytable.analysis.circular import CsvError, read_path_csv
+from xytable.analysis.csv_log import CsvError, read_path_csv
 from xytable.analysis.stability import pole_radius
 from xytable.cli import main
 from xytable.control.nn_weights import WeightsError, default_weights_path, load_weights

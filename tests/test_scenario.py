@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 import xytable
-from xytable.analysis.circular import read_path_csv
+from xytable.analysis.csv_log import read_path_csv
 from xytable.cli import main
 from xytable.sim.scenario import line_of
 from xytable.sim.scenario_keys import KEYS, KINDS

@@ -13,15 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from xytable.analysis import circular
-from xytable.analysis.circular import MIN_SAMPLES_PER_REV, CsvError
+from xytable.analysis import csv_log
+from xytable.analysis.csv_log import MIN_SAMPLES_PER_REV, CsvError
 
 FORMATS = ("angle_deg,radius_mm", "angle_deg,deviation_um")
 NOMINAL_FEED_M_S = 1.0  # the time axis of an export read without --feed: a placeholder, flagged
 
 
 def read_rows(path: Path) -> list[list[str]]:
-    return circular.read_rows(path, expected=f"{' or '.join(FORMATS)}, or t,x,y")
+    return csv_log.read_rows(path, expected=f"{' or '.join(FORMATS)}, or t,x,y")
 
 
 def is_export(header: list[str]) -> bool:
@@ -53,7 +53,7 @@ def read_export(
 
 
 def _numbers(path: Path, rows: list[list[str]], cols: tuple[str, str]) -> np.ndarray:
-    data = circular.numeric_columns(path, rows, cols)
+    data = csv_log.numeric_columns(path, rows, cols)
     if len(data) < MIN_SAMPLES_PER_REV:
         raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
     return data

@@ -14,22 +14,16 @@ unless a centre is given):
 
 from __future__ import annotations
 
-import csv
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from xytable.analysis.ballbar import diagnose
+from xytable.analysis.csv_log import MIN_SAMPLES_PER_REV, check_encloses
 from xytable.analysis.metrics import fit_circle, polar, reversal_spikes
 
-MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample
 DEFAULT_PITCH_M = 0.020  # the cyclic error's pitch: the screw lead of TableParams
-
-
-class CsvError(ValueError):
-    """A measured-path file that cannot be evaluated; the message names the line and column."""
 
 
 def direction_of(xy: np.ndarray, centre: tuple[float, float]) -> str:
@@ -126,66 +120,6 @@ def split_directions(t: np.ndarray, xy: np.ndarray) -> list[tuple[np.ndarray, np
     return [(t, xy)]
 
 
-def read_rows(path: Path, *, expected: str) -> list[list[str]]:
-    """A CSV file's rows; a spreadsheet's byte-order mark is not part of the first name, and a file that is
-    not UTF-8, or empty, is refused naming it (``expected`` says what its header should be)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise CsvError(f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise CsvError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise CsvError(f"{path}: empty file, expected a header {expected}")
-    return rows
-
-
-def numeric_columns(path: Path, rows: list[list[str]], cols: tuple[str, ...]) -> np.ndarray:
-    """Columns ``cols`` of the rows after the header, (n, len(cols)); a cell that is not a finite number is
-    refused with its line and column."""
-    header = [h.strip() for h in rows[0]]
-    idx = [header.index(c) for c in cols]
-    data = np.empty((len(rows) - 1, len(cols)))
-    for line, row in enumerate(rows[1:], start=2):
-        for j, (col, i) in enumerate(zip(cols, idx, strict=True)):
-            cell = row[i].strip() if i < len(row) else ""
-            try:
-                value = float(cell)
-            except ValueError:
-                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not a number") from None
-            if not math.isfinite(value):
-                raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} is not finite")
-            data[line - 2, j] = value
-    return data
-
-
-def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
-    rows = read_rows(path, expected="t,x,y")
-    header = [h.strip() for h in rows[0]]
-    for col in ("t", "x", "y"):
-        if col not in header:
-            raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)})")
-    data = numeric_columns(path, rows, ("t", "x", "y"))
-    if len(data) < MIN_SAMPLES_PER_REV:
-        raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
-    if np.any(np.diff(data[:, 0]) <= 0):
-        bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + 3
-        raise CsvError(f"{path}: line {bad}, column 't': time does not increase")
-    check_encloses(data[:, 1:], str(path))
-    return data[:, 0], data[:, 1:]
-
-
-def check_encloses(xy: np.ndarray, source: str) -> None:
-    """Refuse a path with no area to fit a circle to: all its points at one spot or on one line."""
-    spread = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False) / math.sqrt(len(xy))
-    if not spread[0] > 0:
-        raise CsvError(f"{source}: every point is at ({xy[0, 0]:g}, {xy[0, 1]:g}) m: the path does not move")
-    if spread[1] < 1e-6 * spread[0]:
-        raise CsvError(f"{source}: the points lie on one line: the path encloses no circle")
-
-
 def evaluate_paths(
     paths: list[tuple[np.ndarray, np.ndarray]], *, nominal_radius_m: float, centre: tuple[float, float] | None = None,
     reference_centre: tuple[float, float] | None = None, pitch_m: float = DEFAULT_PITCH_M, timed: bool = True,
@@ -250,66 +184,3 @@ def strip_private(report: dict[str, Any]) -> dict[str, Any]:
     for k, v in report.items():
         out[k] = {kk: vv for kk, vv in v.items() if not kk.startswith("_")} if isinstance(v, dict) else v
     return out
-
-
-def markdown(reports: dict[str, dict[str, Any]]) -> str:
-    """A table of the figures, one row per compensator (or measured path) and direction."""
-    lines = [
-        "| run | direction | G [µm] | F max [µm] | F min [µm] | largest spike [µm] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for label, rep in reports.items():
-        for key in ("ccw", "cw"):
-            if key in rep:
-                d = rep[key]
-                spike = max((s["height_m"] for s in d["reversal_spikes"]), key=abs, default=float("nan"))
-                cells = (d["circular_deviation_m"], d["radial_deviation_max_m"], d["radial_deviation_min_m"], spike)
-                lines.append(f"| {label} | {key} | " + " | ".join(f"{c * 1e6:.1f}" for c in cells) + " |")
-    lines += ["", "| run | G(b) [µm] | H [µm] | D [µm] |", "|---|---|---|---|"]
-    for label, rep in reports.items():
-        h = rep["hysteresis_m"]
-        lines.append(
-            f"| {label} | {rep['bidirectional_deviation_m'] * 1e6:.1f} | {'-' if h is None else f'{h * 1e6:.1f}'}"
-            f" | {rep['mean_radial_deviation_m'] * 1e6:.1f} |"
-        )
-    lines += ["", *diagnosis_markdown(reports), *ensemble_markdown(reports)]
-    return "\n".join(lines) + "\n"
-
-
-ENSEMBLE_FIGURES = {"ccw.circular_deviation_m": "G ccw", "cw.circular_deviation_m": "G cw",
-                    "bidirectional_deviation_m": "G(b)", "hysteresis_m": "H"}  # fmt: skip
-
-
-def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
-    """The ISO figures' spread over an ensemble's seeded repeats, where the runs are one."""
-    runs = {label: rep["ensemble"] for label, rep in reports.items() if "ensemble" in rep}
-    if not runs:
-        return []
-    lines = ["", "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
-             "|---|---|" + "---|" * len(ENSEMBLE_FIGURES)]  # fmt: skip
-    for label, e in runs.items():
-        cells = []
-        for key in ENSEMBLE_FIGURES:
-            s = e["figures"].get(key)
-            cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
-        lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
-    lines += ["", "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
-              "above and the sheet are the first repeat's."]  # fmt: skip
-    return lines
-
-
-def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
-    """The ballbar diagnosis, one row per run."""
-    lines = ["| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
-             "| cyclic X / Y [µm] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
-    for label, rep in reports.items():
-        d = rep.get("diagnostics")
-        if not d:
-            continue
-        keys = ("centre_offset", "backlash", "cyclic")
-        pair = {k: f"{d[k + '_x_m'] * 1e6:.1f} / {d[k + '_y_m'] * 1e6:.1f}" for k in keys}
-        sq = "-" if d["squareness_um_per_m"] is None else f"{d['squareness_um_per_m']:.1f}"
-        servo = "-" if d["servo_mismatch_ms"] is None else f"{d['servo_mismatch_ms']:.3f}"
-        lines.append(f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
-                     f"{pair['backlash']} | {pair['cyclic']} |")  # fmt: skip
-    return lines

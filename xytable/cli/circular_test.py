@@ -8,7 +8,7 @@ import json
 import math
 from pathlib import Path
 
-from xytable.analysis import ballbar_export, circular
+from xytable.analysis import ballbar_export, circular, csv_log
 from xytable.batch import run_batch
 from xytable.cli.common import (
     Formatter,
@@ -23,6 +23,7 @@ from xytable.cli.common import (
 )  # fmt: skip
 from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
 from xytable.paths import Circle
+from xytable.report import circular_markdown
 from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
 from xytable.report.polar_plot import fig_polar
@@ -94,7 +95,7 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
         if args.feed is not None or args.direction is not None:
             raise UsageError(f"--{'feed' if args.feed is not None else 'direction'} does not apply to a t,x,y path "
                              "(its time and direction are in the data)")  # fmt: skip
-        t, xy = circular.read_path_csv(args.from_csv)
+        t, xy = csv_log.read_path_csv(args.from_csv)
         rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
     rep["conditions"].update({"source": str(args.from_csv), "compensator": None,
                               "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")})  # fmt: skip
@@ -137,7 +138,7 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
     out = Path(args.out)
     with staged_output(out, replace=args.force) as tmp_dir:
         (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
-        (tmp_dir / "report.md").write_text(circular.markdown(reports))
+        (tmp_dir / "report.md").write_text(circular_markdown.markdown(reports))
         fig_polar(reports, tmp_dir / "polar.png")
         write_html(reports, tmp_dir / "polar.png", tmp_dir / "report.html")
     print((out / "report.md").read_text())

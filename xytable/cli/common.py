@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from xytable.analysis.circular import CsvError
+from xytable.analysis.csv_log import CsvError
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import split_sum
 from xytable.control.nn_weights import NNWeights, WeightsError, load_weights

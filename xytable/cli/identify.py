@@ -13,7 +13,7 @@ import numpy as np
 
 from xytable.analysis import identify
 from xytable.analysis.ballbar_export import read_rows
-from xytable.analysis.circular import numeric_columns
+from xytable.analysis.csv_log import numeric_columns
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
 from xytable.cli.identify_loop import FIT_LAWS, axis_document, check_args, fit_logged, loop_log, start_laws
 from xytable.cli.plant_options import (

@@ -1,0 +1,68 @@
+"""The circular test's report as Markdown: the ISO figures, the diagnosis, an ensemble's spread."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def markdown(reports: dict[str, dict[str, Any]]) -> str:
+    """A table of the figures, one row per compensator (or measured path) and direction."""
+    lines = [
+        "| run | direction | G [µm] | F max [µm] | F min [µm] | largest spike [µm] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, rep in reports.items():
+        for key in ("ccw", "cw"):
+            if key in rep:
+                d = rep[key]
+                spike = max((s["height_m"] for s in d["reversal_spikes"]), key=abs, default=float("nan"))
+                cells = (d["circular_deviation_m"], d["radial_deviation_max_m"], d["radial_deviation_min_m"], spike)
+                lines.append(f"| {label} | {key} | " + " | ".join(f"{c * 1e6:.1f}" for c in cells) + " |")
+    lines += ["", "| run | G(b) [µm] | H [µm] | D [µm] |", "|---|---|---|---|"]
+    for label, rep in reports.items():
+        h = rep["hysteresis_m"]
+        lines.append(
+            f"| {label} | {rep['bidirectional_deviation_m'] * 1e6:.1f} | {'-' if h is None else f'{h * 1e6:.1f}'}"
+            f" | {rep['mean_radial_deviation_m'] * 1e6:.1f} |"
+        )
+    lines += ["", *diagnosis_markdown(reports), *ensemble_markdown(reports)]
+    return "\n".join(lines) + "\n"
+
+
+ENSEMBLE_FIGURES = {"ccw.circular_deviation_m": "G ccw", "cw.circular_deviation_m": "G cw",
+                    "bidirectional_deviation_m": "G(b)", "hysteresis_m": "H"}  # fmt: skip
+
+
+def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
+    """The ISO figures' spread over an ensemble's seeded repeats, where the runs are one."""
+    runs = {label: rep["ensemble"] for label, rep in reports.items() if "ensemble" in rep}
+    if not runs:
+        return []
+    lines = ["", "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
+             "|---|---|" + "---|" * len(ENSEMBLE_FIGURES)]  # fmt: skip
+    for label, e in runs.items():
+        cells = []
+        for key in ENSEMBLE_FIGURES:
+            s = e["figures"].get(key)
+            cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
+        lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
+    lines += ["", "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
+              "above and the sheet are the first repeat's."]  # fmt: skip
+    return lines
+
+
+def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
+    """The ballbar diagnosis, one row per run."""
+    lines = ["| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
+             "| cyclic X / Y [µm] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for label, rep in reports.items():
+        d = rep.get("diagnostics")
+        if not d:
+            continue
+        keys = ("centre_offset", "backlash", "cyclic")
+        pair = {k: f"{d[k + '_x_m'] * 1e6:.1f} / {d[k + '_y_m'] * 1e6:.1f}" for k in keys}
+        sq = "-" if d["squareness_um_per_m"] is None else f"{d['squareness_um_per_m']:.1f}"
+        servo = "-" if d["servo_mismatch_ms"] is None else f"{d['servo_mismatch_ms']:.3f}"
+        lines.append(f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
+                     f"{pair['backlash']} | {pair['cyclic']} |")  # fmt: skip
+    return lines
