@@ -8,7 +8,7 @@ import pytest
 
 import xytable
 from xytable.cli import main
-from xytable.engine.trace import TRACE_FIELDS
+from xytable.engine.trace import OLD_NAMES, Trace
 
 
 def test_run_writes_trace_metrics_and_figures(tmp_path):
@@ -17,17 +17,20 @@ def test_run_writes_trace_metrics_and_figures(tmp_path):
     names = {p.name for p in out.iterdir()}
     assert {"trace.npz", "metrics.json", "fig06_x_position.png", "fig07_xy_trajectory.png"} <= names
     tr = np.load(out / "trace.npz")
-    n = len(tr["t"])
+    n = len(tr["t_s"])
     assert n == 22000
-    for f in ("ref", "pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "friction"):
+    for f in ("ref_m", "pos_m", "vel_m_s", "pos_meas_m", "vel_meas_m_s", "u_r_n", "u_c_n", "friction_n"):
         assert tr[f].shape == (n, 2)
-    assert set(TRACE_FIELDS) | {"t"} == set(tr.files)
+    assert set(OLD_NAMES.values()) == set(tr.files)  # units in the names
+    old = tmp_path / "old.npz"  # a trace.npz written before the units were in the names reads the same
+    np.savez(old, **{k: tr[v] for k, v in OLD_NAMES.items()})
+    assert np.array_equal(Trace.load(old).pos_m, tr["pos_m"]) and np.array_equal(Trace.load(old).pos, tr["pos_m"])
     m = json.loads((out / "metrics.json").read_text())
     for key in ("rms_tracking_error_m", "max_tracking_error_m", "circular_deviation_m", "max_reversal_spike_m"):
         assert math.isfinite(m[key]) and m[key] > 0
     assert set(m["axes"]) == {"x", "y"}
     # the measured position is the true one quantized to 0.25 mm
-    assert np.max(np.abs(tr["pos_meas"] - tr["pos"])) <= 0.125e-3 + 1e-12
+    assert np.max(np.abs(tr["pos_meas_m"] - tr["pos_m"])) <= 0.125e-3 + 1e-12
 
 
 def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
@@ -134,7 +137,7 @@ def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
     assert run["friction"] == "lugre/karnopp"
     assert [s["kp_per_s"] for s in run["servo"]] == [6.0, 7.0]
     assert run["friction_params"][1]["static_neg_n"] == 3.0 and run["variation"]["drift_pct"] == -10.0
-    z = np.load(out / "trace.npz")["friction_state"]
+    z = Trace.load(out / "trace.npz").friction_state
     assert np.isfinite(z[:, 0]).all() and np.isnan(z[:, 1]).all()
 
 

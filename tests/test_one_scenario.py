@@ -66,7 +66,7 @@ def test_keywords_a_file_and_the_command_line_are_one_scenario_and_one_trace(tmp
     written = np.load(tmp_path / "o" / "trace.npz")
     for s in (by_keywords, by_file, by_cli):
         trace = xytable.run(s).trace
-        for name in ("pos", "vel_meas", "u_c", "friction"):
+        for name in ("pos_m", "vel_meas_m_s", "u_c_n", "friction_n"):
             assert trace.as_dict()[name].tobytes() == written[name].tobytes(), name
     # the file the run records is the same scenario again
     again = Scenario.from_toml((tmp_path / "o" / "scenario.toml").read_text())

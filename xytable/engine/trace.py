@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,51 +28,69 @@ UNITS = {
 assert set(UNITS) == set(TRACE_FIELDS)
 
 
+OLD_NAMES = {"t": "t_s", **{f: f + UNITS[f] for f in TRACE_FIELDS}}  # the names before the units were in them
+
+
 @dataclass
 class Trace:
-    """``t`` is (n,), every other field (n, 2) with columns X, Y.  Samples never reached are NaN.
+    """``t_s`` is (n,), every other field (n, 2) with columns X, Y.  Samples never reached are NaN.
 
-    ``ref``/``ref_vel``/``ref_acc`` in m, m/s, m/s^2 (NaN on an open-loop run);
-    ``pos``, ``vel`` the true state and ``pos_meas``, ``vel_meas`` what the
-    converters read; ``u_r`` the feedback and ``u_c`` the compensator's part
-    of the command; ``force`` the force applied over the sample and
-    ``friction`` the friction acting against it; forces in N at the carriage.
-    ``friction_state`` is the friction law's first state word after the
-    sample's step (z in m for LuGre), NaN for a law without state or one
-    that MuJoCo computes.
+    ``ref_m``/``ref_vel_m_s``/``ref_acc_m_s2``: the reference (NaN on an open-loop run); ``pos_m``,
+    ``vel_m_s`` the true state and ``pos_meas_m``, ``vel_meas_m_s`` what the converters read; ``u_r_n`` the
+    feedback and ``u_c_n`` the compensator's part of the command; ``force_n`` the force applied over the
+    sample and ``friction_n`` the friction acting against it; forces at the carriage.  ``friction_state``
+    is the friction law's first state word after the sample's step (z in m for LuGre), NaN for a law
+    without state or one that MuJoCo computes.  The names without units (``pos``, ``t``, ...) read the
+    same arrays, as code and ``trace.npz`` files written before the units were in the names use them.
     """
 
-    t: np.ndarray
-    ref: np.ndarray
-    ref_vel: np.ndarray
-    ref_acc: np.ndarray
-    pos: np.ndarray
-    vel: np.ndarray
-    pos_meas: np.ndarray
-    vel_meas: np.ndarray
-    u_r: np.ndarray
-    u_c: np.ndarray
-    force: np.ndarray
-    friction: np.ndarray
+    t_s: np.ndarray
+    ref_m: np.ndarray
+    ref_vel_m_s: np.ndarray
+    ref_acc_m_s2: np.ndarray
+    pos_m: np.ndarray
+    vel_m_s: np.ndarray
+    pos_meas_m: np.ndarray
+    vel_meas_m_s: np.ndarray
+    u_r_n: np.ndarray
+    u_c_n: np.ndarray
+    force_n: np.ndarray
+    friction_n: np.ndarray
     friction_state: np.ndarray
 
     @classmethod
     def from_record(cls, rec: np.ndarray, inp: np.ndarray, *, servo: bool) -> Trace:
         """From the record (n, ROW_WIDTH) and the driver's input (n, IN_WIDTH); views, not copies."""
-        cols = {f: rec[:, 1 + 2 * i : 3 + 2 * i] for i, f in enumerate(ROW_FIELDS)}
+        cols = {OLD_NAMES[f]: rec[:, 1 + 2 * i : 3 + 2 * i] for i, f in enumerate(ROW_FIELDS)}
         if servo:
-            ref = {k: inp[:, c : c + 2] for k, c in (("ref", IN_X), ("ref_vel", IN_VX), ("ref_acc", IN_AX))}
+            ref = {OLD_NAMES[k]: inp[:, c : c + 2] for k, c in (("ref", IN_X), ("ref_vel", IN_VX), ("ref_acc", IN_AX))}
         else:
-            ref = {k: np.full((len(inp), 2), np.nan) for k in ("ref", "ref_vel", "ref_acc")}
-        return cls(t=rec[:, 0], **ref, **cols)
+            ref = {OLD_NAMES[k]: np.full((len(inp), 2), np.nan) for k in ("ref", "ref_vel", "ref_acc")}
+        return cls(t_s=rec[:, 0], **ref, **cols)
+
+    @classmethod
+    def load(cls, file: Any) -> Trace:
+        """A ``trace.npz`` (its arrays by name, with units or, from before they were in the names, without)."""
+        with np.load(file) as data:
+            return cls(**{OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files})
 
     def columns(self) -> dict[str, np.ndarray]:
         """One unit-suffixed column per axis and field: ``t_s``, ``x_ref_m``, ..., ``y_friction_state``."""
-        out = {"t_s": self.t}
+        out = {"t_s": self.t_s}
         for name in TRACE_FIELDS:
             for i, axis in enumerate("xy"):
-                out[f"{axis}_{name}{UNITS[name]}"] = getattr(self, name)[:, i]
+                out[f"{axis}_{OLD_NAMES[name]}"] = getattr(self, OLD_NAMES[name])[:, i]
         return out
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        return {"t": self.t, **{f: getattr(self, f) for f in TRACE_FIELDS}}
+        """The arrays by their names with units, as ``trace.npz`` holds them."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def _alias(name: str) -> property:
+    return property(lambda self: getattr(self, name), doc=f"``{name}``, by its name without units")
+
+
+for _old, _new in OLD_NAMES.items():
+    if _old != _new:
+        setattr(Trace, _old, _alias(_new))
