@@ -13,15 +13,14 @@ from xytable.batch import run_batch
 from xytable.cli.common import (
     Formatter,
     UsageError,
-    add_ensemble_options,
     add_out_option,
-    add_weights_option,
     claim_out,
     compensator_names,
     finite_float,
     weights_for,
 )  # fmt: skip
 from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
+from xytable.cli.scenario_options import add_ensemble_options, add_weights_option
 from xytable.paths import Circle
 from xytable.report import circular_markdown
 from xytable.report.iso_report import write_html

@@ -18,7 +18,7 @@ from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
 from xytable.paths import PATHS
 from xytable.report.output import OutputExistsError, check_output_dir
-from xytable.sim.ensemble import MAX_REPEATS, check_repeats
+from xytable.sim.ensemble import check_repeats
 from xytable.video.video import VideoError
 
 
@@ -150,10 +150,6 @@ def weights_for(args: argparse.Namespace, names: list[str]) -> NNWeights | None:
     return load_weights(args.weights)
 
 
-def add_weights_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--weights", type=Path, help="network weights file for nn (default: the shipped 5-5-1 network)")
-
-
 def write_json(path: Path, doc: Any) -> None:
     """``doc`` as JSON at ``path``, through a temporary file renamed into place: never half a file."""
     import json
@@ -184,12 +180,3 @@ def repeats_arg(*, auto: bool) -> Callable[[str], int | None]:
 
 
 seed_arg = whole_number("--seed", least=0)
-
-
-def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None) -> None:
-    """``--repeats N`` seeded variants of the run (start phase, grid offsets) and ``--seed`` for their draws."""
-    default = "auto" if auto else "1"
-    p.add_argument("--repeats", type=repeats_arg(auto=auto is not None), default=default,
-                   help=f"seeded repeats that differ only in the start phase and the converters' grid offsets, "
-                   f"1 to {MAX_REPEATS}" + (f" ({auto})" if auto else ""))  # fmt: skip
-    p.add_argument("--seed", type=seed_arg, default=0, help="the repeats' draws")

@@ -12,7 +12,6 @@ from xytable.batch import repeat_specs
 from xytable.cli.common import (
     Formatter,
     UsageError,
-    add_ensemble_options,
     add_out_option,
     claim_out,
     compensator_names,
@@ -21,7 +20,7 @@ from xytable.cli.common import (
     split_names,
 )
 from xytable.cli.plant_options import add_plant_options, nominal_from, plant_from
-from xytable.cli.scenario_options import add_option, add_scenario_options
+from xytable.cli.scenario_options import add_ensemble_options, add_option, add_scenario_options
 from xytable.control.compensators import COMPENSATORS
 from xytable.paths.families import CircleFamily
 from xytable.report import compare_figures as figures

@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from xytable.cli.common import Formatter, add_out_option, add_weights_option, claim_out, finite_float
+from xytable.cli.common import Formatter, add_out_option, claim_out, finite_float
+from xytable.cli.scenario_options import add_weights_option
 from xytable.control.nn_weights import load_weights
 from xytable.report.reproduce import reproduce
 

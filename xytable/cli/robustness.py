@@ -7,13 +7,12 @@ import argparse
 from xytable.cli.common import (
     Formatter,
     UsageError,
-    add_ensemble_options,
     add_out_option,
     claim_out,
     positive_int,
     split_names,
 )
-from xytable.cli.scenario_options import add_option, scenario_from
+from xytable.cli.scenario_options import add_ensemble_options, add_option, scenario_from
 from xytable.report.output import staged_output
 from xytable.report.robustness import CASES, DEFAULT_REPEATS, markdown, robustness, write
 from xytable.sim.scenario_keys import KEYS

@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from xytable.cli.common import UsageError, finite_float
+from xytable.cli.common import UsageError, finite_float, repeats_arg, seed_arg
 from xytable.sim.scenario import Scenario, ScenarioError, line_of, values_of_toml
 from xytable.sim.scenario_keys import KEYS, Key
 
@@ -134,3 +134,21 @@ def _shown(value: Any) -> str:
     if isinstance(value, dict):
         return ",".join(f"{k}={v:g}" for k, v in value.items())
     return str(value)
+
+
+def add_weights_option(p: argparse.ArgumentParser) -> None:
+    """``--weights``, as the run's key has it, for a command that runs compensators of its own (``args.weights``)."""
+    key = KEYS["compensator.weights"]
+    p.add_argument(f"--{key.option}", dest="weights", type=Path, help=key.help)
+
+
+def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None, *, file: bool = False) -> None:
+    """``--repeats`` and ``--seed``, as the run's keys have them, for a command that runs ensembles of its own
+    (``args.repeats``, ``args.seed``): ``auto`` says what its default of "auto" means; with ``file``, the
+    defaults are a scenario file's (None here)."""
+    repeats, seed = KEYS["run.repeats"], KEYS["run.seed"]
+    extra = f" ({auto})" if auto else " (default: the file's, else 1)" if file else ""
+    p.add_argument(f"--{repeats.option}", dest="repeats", type=repeats_arg(auto=auto is not None),
+                   default=None if file else "auto" if auto else "1", help=repeats.help + extra)  # fmt: skip
+    p.add_argument(f"--{seed.option}", dest="seed", type=seed_arg, default=None if file else 0,
+                   help=seed.help + (" (default: the file's, else 0)" if file else ""))  # fmt: skip

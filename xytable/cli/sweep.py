@@ -28,8 +28,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int, repeats_arg, seed_arg
-from xytable.cli.scenario_options import read_file
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
+from xytable.cli.scenario_options import add_ensemble_options, read_file
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.scenario import Scenario, line_of
@@ -53,10 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--backend", default="local", choices=BACKENDS, help="local cores, or Ray tasks")
     p.add_argument("--address", help="a Ray cluster's address (default: start Ray on this machine)")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
-    p.add_argument("--repeats", type=repeats_arg(auto=False),
-                   help="seeded repeats per point, whose means and 95%% intervals the table holds (default: the "
-                   "file's run.repeats, else 1)")  # fmt: skip
-    p.add_argument("--seed", type=seed_arg, help="the repeats' draws (default: the file's run.seed, else 0)")
+    add_ensemble_options(p, file=True)  # the table holds each point's means and 95% intervals
     add_out_option(p, "out/sweep", help="output directory, and its cache/: a sweep's own directory is resumed")
     p.set_defaults(func=cmd_sweep)
 

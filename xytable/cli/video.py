@@ -7,7 +7,8 @@ import os
 import time
 from pathlib import Path
 
-from xytable.cli.common import Formatter, add_weights_option, check_path, finite_float, positive_int, weights_for
+from xytable.cli.common import Formatter, check_path, finite_float, positive_int, weights_for
+from xytable.cli.scenario_options import add_weights_option
 from xytable.control.compensators import COMPENSATORS
 from xytable.paths import PATHS
 from xytable.video.video import VideoSpec, make_video, parse_compensators, parse_size
