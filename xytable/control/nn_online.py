@@ -47,6 +47,7 @@ from xytable.control import loop_model
 from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
+from xytable.control.nn import mlp_forward
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_MEAS, V_REF, X_REF
@@ -55,7 +56,8 @@ from xytable.core.validate import check_number
 N_IN, N_HID = 5, 5
 TEACH_MAX = 1.5  # the teacher's bound, in output scales (5.7 N)
 N_W = N_HID * N_IN + N_HID + N_HID + 1  # W1, b1, W2, b2
-W1, B1, W2, B2 = 0, N_HID * N_IN, N_HID * N_IN + N_HID, N_HID * N_IN + 2 * N_HID
+W1, B1, W2, B2 = 0, N_HID * N_IN, N_HID * N_IN + N_HID, N_HID * N_IN + 2 * N_HID  # the MLP kernel's layout
+HEADER = (2.0, float(N_HID), float(N_IN), float(N_HID), 1.0)  # layers, widest layer, sizes: what it reads first
 
 
 @dataclass(frozen=True)
@@ -99,9 +101,12 @@ class NNOnlineParams:
 
 WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "max_out", ("loop", len(loop_model.WORDS)))
 ETA, DECAY, BOUND, INV_IN, OUT_SCALE, MAX_OUT, LOOP_AT = WORDS
-# State: the weights, the window and hidden row of the last evaluation, the samples seen, the loop model's.
-STATE = Block(("weights", N_W), ("window", N_IN), ("hidden", N_HID), "count", ("model", len(loop_model.STATE)))
-WEIGHTS, WINDOW, HIDDEN, COUNT, MODEL_AT = STATE
+# State: the network as the MLP kernel (xytable.control.nn) reads it, its header then its weights; the window;
+# the kernel's scratch rows, whose first is the hidden row of the last evaluation; the samples seen; the loop
+# model's.
+STATE = Block(("net", len(HEADER)), ("weights", N_W), ("window", N_IN), ("scratch", 2 * N_HID), "count",
+              ("model", len(loop_model.STATE)))  # fmt: skip
+NET, WEIGHTS, WINDOW, HIDDEN, COUNT, MODEL_AT = STATE
 
 
 def blind(p: NNOnlineParams) -> bool:
@@ -135,13 +140,8 @@ def initial_weights(p: NNOnlineParams) -> list[float]:
 
 
 def initial_state(p: NNOnlineParams) -> list[float]:
-    return STATE.pack(
-        weights=initial_weights(p),
-        window=[0.0] * N_IN,
-        hidden=[0.0] * N_HID,
-        count=0.0,
-        model=[0.0] * len(loop_model.STATE),
-    )
+    return STATE.pack(net=HEADER, weights=initial_weights(p), window=[0.0] * N_IN, scratch=[0.0] * (2 * N_HID),
+                      count=0.0, model=[0.0] * len(loop_model.STATE))  # fmt: skip
 
 
 def _clip(w: float, bound: float) -> float:
@@ -164,20 +164,6 @@ def learn(ctx: Words, p: int, s: int, e: float) -> None:
     ctx[w + B2] = _clip(decay * ctx[w + B2] + g, bound)
 
 
-def forward(ctx: Words, s: int) -> float:
-    """Kernel: the network on the window at ``ctx[s + WINDOW:]``; keeps the hidden row for the next step."""
-    w = s + WEIGHTS
-    out = ctx[w + B2]
-    for j in range(N_HID):
-        acc = ctx[w + B1 + j]
-        for i in range(N_IN):
-            acc += ctx[w + W1 + j * N_IN + i] * ctx[s + WINDOW + i]
-        h = math.tanh(acc)
-        ctx[s + HIDDEN + j] = h
-        out += ctx[w + W2 + j] * h
-    return out
-
-
 def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     """Kernel: learn from the last sample's u_r, log the weights when due, shift the window, evaluate (N)."""
     count = ctx[s + COUNT]
@@ -190,7 +176,8 @@ def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
     for i in range(N_IN - 1, 0, -1):
         ctx[s + WINDOW + i] = ctx[s + WINDOW + i - 1]
     ctx[s + WINDOW] = ctx[sig + V_MEAS] * ctx[p + INV_IN]
-    return _clip(ctx[p + OUT_SCALE] * forward(ctx, s), ctx[p + MAX_OUT])
+    # the one MLP kernel, the offline network's; its first scratch row is the hidden row learn() reads next
+    return _clip(ctx[p + OUT_SCALE] * mlp_forward(ctx, s + NET, s + WINDOW, s + HIDDEN), ctx[p + MAX_OUT])
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
