@@ -7,10 +7,18 @@ import os
 import time
 from pathlib import Path
 
-from xytable.cli.common import Formatter, check_path, finite_float, positive_int, weights_for
-from xytable.cli.scenario_options import add_weights_option
+from xytable.cli.common import Formatter, finite_float, positive_int, weights_for
+from xytable.cli.scenario_options import (
+    PLANT_SECTIONS,
+    add_option,
+    add_scenario_options,
+    add_weights_option,
+    scenario_from,
+)
 from xytable.control.compensators import COMPENSATORS
 from xytable.paths import PATHS
+from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_keys import KEYS
 from xytable.video.video import VideoSpec, make_video, parse_compensators, parse_size
 
 
@@ -18,11 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
         "video", help="render a run to an H.264 MP4 or a GIF, offscreen (OSMesa or EGL)", formatter_class=Formatter
     )
-    p.add_argument("path", metavar="PATH", help=f"the reference path: {', '.join(PATHS.names())}")
+    p.add_argument("path.name", metavar="PATH", help=f"the reference path: {', '.join(PATHS.names())}")
     p.add_argument("--compensator", default="none", help="compensator name")
     p.add_argument("--compare", help="runs side by side, e.g. none,nn (overrides --compensator)")
     add_weights_option(p)
-    p.add_argument("--duration", type=finite_float("duration"), help="simulated s (default: as xytable run)")
+    add_option(p, KEYS["run.duration_s"])
+    add_scenario_options(p, ("path", *PLANT_SECTIONS), skip=("path.name", "plant.model"))  # the run, as xytable run
     p.add_argument("--fps", type=finite_float("fps"), default=30.0, help="frames per second")
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT of each panel in pixels")
     p.add_argument(
@@ -36,13 +45,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    path = check_path(args.path)
     names = parse_compensators(args.compare or args.compensator, COMPENSATORS.names())
     width, height = parse_size(args.size)
+    base = scenario_from(args, base=Scenario(metrics=False))  # checked whole, before anything renders
+    path = base.path.name
     spec = VideoSpec(
-        scenario=path,
+        scenario=base,
         compensators=names,
-        duration_s=args.duration,
+        duration_s=None,
         fps=args.fps,
         width=width,
         height=height,

@@ -15,6 +15,7 @@ whole run's.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -156,4 +157,5 @@ class Simulation:
     def __del__(self) -> None:
         stepper = getattr(self, "_stepper", None)
         if stepper is not None:
-            stepper.close()
+            with contextlib.suppress(Exception):  # at interpreter exit the modules it needs may be gone
+                stepper.close()

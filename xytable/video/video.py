@@ -11,7 +11,9 @@ renamed into place at the end, so a failure leaves no partial file.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import ctypes.util
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -27,10 +29,10 @@ from xytable.control.nn_weights import NNWeights
 from xytable.core import interrupts
 from xytable.core.atomic import atomic_path
 from xytable.core.progress import bar
-from xytable.paths import PATHS
 from xytable.report.output import check_output_file
 from xytable.sim.laws import weights_for
 from xytable.sim.run import RunResult, run
+from xytable.sim.scenario import Scenario
 
 BACKENDS = ("osmesa", "egl")
 FORMATS = (".mp4", ".gif")
@@ -44,9 +46,9 @@ class VideoError(RuntimeError):
 class VideoSpec:
     """What to film and how: sizes in pixels per panel, ``fps`` frames per second."""
 
-    scenario: str = "circle"
+    scenario: Any = "circle"  # a path name, or a Scenario whose compensator each panel replaces
     compensators: tuple[str, ...] = ("none",)
-    duration_s: float | None = None
+    duration_s: float | None = None  # with a path name; a Scenario has its own
     fps: float = 30.0
     width: int = 640
     height: int = 480
@@ -82,18 +84,21 @@ def _check(spec: VideoSpec, out: Path) -> None:
     check_backend(spec.backend)
 
 
+def base_scenario(spec: VideoSpec) -> Scenario:
+    """What every panel shares: the spec's Scenario, or its path name's with its duration."""
+    if isinstance(spec.scenario, Scenario):
+        if spec.duration_s is not None:
+            raise VideoError("duration_s goes with a path name; a Scenario has its own (run.duration_s)")
+        return spec.scenario
+    return Scenario.from_names(spec.scenario, duration_s=spec.duration_s, metrics=False)
+
+
 def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResult]:
-    """The runs to film: the same calls, and so the same traces, as ``xytable run``."""
-    return [
-        run(
-            spec.scenario,
-            compensator=c,
-            duration_s=spec.duration_s,
-            weights=weights_for(c, weights),
-            metrics=False,
-        )
-        for c in spec.compensators
-    ]
+    """The runs to film, one per compensator: the same runs, and so the same traces, as ``xytable run``."""
+    base = base_scenario(spec)
+    panels = [dataclasses.replace(base, compensator=(c, c), weights=weights_for(c, weights), metrics=False)
+              for c in spec.compensators]  # fmt: skip
+    return [run(s) for s in panels]
 
 
 # ---------------------------------------------------------------- workers
@@ -110,7 +115,7 @@ def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[fl
     try:
         from xytable.video.render import FrameRenderer
 
-        camera = spec.camera or PATHS.get(spec.scenario).camera
+        camera = spec.camera or base_scenario(spec).path.camera
         with FrameRenderer(panels, width=spec.width, height=spec.height, camera=camera) as renderer:
             for t in times:
                 conn.send_bytes(renderer.frame(t).tobytes())
