@@ -172,3 +172,54 @@ def test_a_law_that_packs_its_own_words_declares_where_its_levels_are():
     tr = r.trace
     expected = 0.5 * 3.0 * np.tanh(tr.vel / 1e-3)
     assert np.allclose(tr.friction[1:], expected[1:], rtol=1e-9, atol=1e-9)
+
+
+def test_objects_the_file_cannot_name_change_the_digest_and_are_not_written_as_another_run():
+    from xytable.engine.plants import make_plant
+
+    by_name = Scenario.from_names(compensator="model", plant="analytic", duration_s=5.5)
+    oracle_object = Scenario.from_names(compensator=COMPENSATORS.get("model"), plant="analytic", duration_s=5.5)
+    assert by_name.digest() != oracle_object.digest()
+    with pytest.raises(ValueError, match="cannot describe the compensator 'model' given as an object"):
+        oracle_object.to_toml()
+    other = make_plant("analytic", Params().with_changes(controller={"kp_per_s": 20.0}))
+    assert Scenario.from_names(plant=other, duration_s=5.5).params.controller.kp_per_s == 20.0  # its own params
+    with pytest.raises(ScenarioError, match="the plant object was made with other params"):
+        Scenario.from_names(plant=other, params=Params(), duration_s=5.5)
+    per_axis = Scenario.from_names(compensator=("nn", "dob"), plant="analytic", duration_s=5.5)
+    assert Scenario.from_toml(per_axis.to_toml()).digest() == per_axis.digest()
+
+
+def test_an_option_over_a_file_replaces_what_it_overrides(tmp_path):
+    recorded = Scenario.from_toml(FILE.replace('name = "feedforward+dob"', 'name = "nn"')).to_toml()
+    (tmp_path / "d.toml").write_text(recorded)  # a complete file: frequency, per-axis gains, LuGre
+    args = build_parser().parse_args(["run", "--config", str(tmp_path / "d.toml"), "--feed", "0.2", "--kp", "7",
+                                      "--friction", "karnopp"])  # fmt: skip
+    s = scenario_of(args)
+    assert s.path.frequency_hz == pytest.approx(0.2 / (2 * math.pi * 0.05))
+    assert [c.kp_per_s for c in s.params.axis_controllers] == [7.0, 7.0]
+    assert [law.name for law in s.friction] == ["karnopp", "karnopp"]
+    changed = recorded.replace(load_weights_digest(), "0123456789ab")
+    with pytest.raises(ScenarioError, match="recorded 0123456789ab, but the run's file now gives"):
+        Scenario.from_toml(changed, file="d.toml")
+
+
+def load_weights_digest():
+    from xytable.control.nn_weights import load_weights
+
+    return load_weights().digest
+
+
+def test_what_spans_the_run_is_refused_when_the_scenario_is_made():
+    with pytest.raises(ScenarioError, match="could never break away"):
+        Scenario().replace(**{"plant.drift_pct": 5000.0, "plant.drift_t0_s": 1e5})
+    with pytest.raises(ScenarioError, match="repeats draw the start phase themselves"):
+        Scenario().replace(**{"path.start_phase": 0.3, "run.repeats": 4})
+    with pytest.raises(ScenarioError, match=r"run\.max_samples"):
+        Scenario().replace(**{"run.max_samples": 3})
+    with pytest.raises(ScenarioError, match=r"path.frequency_hz: the circle path repeats every"):
+        Scenario().replace(**{"path.frequency_hz": 201.0})
+    with pytest.raises(TypeError, match="compensator must be an \\(X, Y\\) pair"):
+        Scenario(compensator="nn")
+    with pytest.raises(TypeError, match="must be a plant's name or a plant object"):
+        Scenario.from_names(plant=3)

@@ -27,7 +27,11 @@ STABLE_RADIUS = 1.0 - 1e-9  # a pole on the unit circle is not stable
 
 
 class UnstableLoopError(ValueError):
-    """The servo gains make the cascade unstable: refused before the run."""
+    """The servo gains make the cascade unstable: refused before the run; ``axis`` is 0 (X) or 1 (Y)."""
+
+    def __init__(self, axis: int, message: str) -> None:
+        super().__init__(message)
+        self.axis = axis
 
 
 def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float) -> np.ndarray:
@@ -56,7 +60,8 @@ def check_stable(params: Params) -> None:
         radius = pole_radius(c, m)
         if not radius < STABLE_RADIUS:
             raise UnstableLoopError(
+                axis,
                 f"the servo loop of {'XY'[axis]} is unstable with kp {c.kp_per_s:g}/s, kv {c.kv_rad_s:g} rad/s, "
                 f"ti {c.ti_s:g} s: a closed-loop pole at |z| = {radius:.6g} (>= 1); lower kv or kp, or raise ti "
-                "(xytable loop shows the margins)"
+                "(xytable loop shows the margins)",
             )

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import UsageError, finite_float, repeats_arg, seed_arg
-from xytable.sim.scenario import Scenario, ScenarioError, line_of, values_of_toml
+from xytable.sim.scenario import Scenario, ScenarioError, check_recorded, line_of, overlay, values_of_toml
 from xytable.sim.scenario_keys import KEYS, Key
 
 PLANT_SECTIONS = ("plant", "controller", "controller_x", "controller_y")
@@ -58,8 +58,10 @@ def add_option(p: Any, key: Key) -> None:
     the default Scenario's value."""
     flag, dest = f"--{key.option}", key.dotted
     default = _defaults().get(key.dotted)
-    shown = default not in (None, "") and key.kind not in ("bool", "params") and key.section != "path"  # a path's
-    text = f"{key.help} (default: {default})" if shown else key.help  # own help gives its defaults per path
+    shown = (
+        default not in (None, "") and key.kind not in ("bool", "params") and key.show_default and key.section != "path"
+    )  # fmt: skip  (a path's
+    text = f"{key.help} (default: {default})" if shown else key.help  # own help gives its defaults per path)
     text = text.replace("%", "%%")  # argparse formats help with %
     if key.kind == "bool":
         p.add_argument(flag, dest=dest, action="store_true", default=None, help=text)
@@ -111,19 +113,26 @@ def scenario_from(args: argparse.Namespace, *, file: tuple[Path, dict[str, Any],
     """
     from_file = {} if file is None else dict(file[1])
     cli = given(args)
-    values = {k: v for k, v in {**from_file, **cli}.items() if k not in set(drop)}
+    values = {k: v for k, v in overlay(from_file, cli).items() if k not in set(drop)}
     try:
-        return (base or Scenario()).replace(**values)
+        s = (base or Scenario()).replace(**values)
+        check_recorded(s, values)
+        return s
     except ScenarioError as exc:
         raise _blame(exc, cli, from_file, file) from None
 
 
 def _blame(exc: ScenarioError, cli: dict[str, Any], from_file: dict[str, Any], file: Any) -> UsageError:
     key = KEYS.get(exc.key)
+    if exc.key == "path.name" and exc.key in cli:  # the run command's positional
+        return UsageError(f"PATH {cli[exc.key]}: {exc.reason}")
     if exc.key in cli and key is not None and key.option is not None:
-        if exc.reason.startswith(("does ", "must ", "applies ")):
+        if exc.reason.startswith(("does ", "applies ")):  # of the option, whatever its value
             return UsageError(f"--{key.option} {exc.reason}")
         return UsageError(f"--{key.option} {_shown(cli[exc.key])}: {exc.reason}")
+    section = [k for k in cli if k.startswith(f"{exc.key}.") and KEYS[k].option]  # a table's check, "controller"
+    if section and not any(k.startswith(f"{exc.key}.") for k in from_file):
+        return UsageError(", ".join(f"--{KEYS[k].option} {_shown(cli[k])}" for k in section) + f": {exc.reason}")
     if file is not None and (exc.key in from_file or exc.key.split(".")[0] in {k.split(".")[0] for k in from_file}):
         line = line_of(file[2], exc.key)
         return UsageError(f"{file[0]}:{line}: {exc}" if line else f"{file[0]}: {exc}")

@@ -32,7 +32,7 @@ from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out,
 from xytable.cli.scenario_options import add_ensemble_options, read_file
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
-from xytable.sim.scenario import Scenario, line_of
+from xytable.sim.scenario import Scenario, line_of, overlay
 from xytable.sim.scenario_keys import KEYS, convert
 from xytable.sim.stream import MAX_STREAM_SAMPLES
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
@@ -147,7 +147,7 @@ def combinations(grid: dict[str, list], rand: dict[str, Any]) -> list[dict[str, 
 def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
     """The run of one point: the file's values with the point's on top, checked as a Scenario."""
     try:
-        s = _base().replace(**{**base, **values})
+        s = _base().replace(**overlay(base, values))
         return Point(i, values, s.digest(), s, scenario=s.to_dict())
     except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))

@@ -28,6 +28,14 @@ class Sum:
     second: CompensatorLaw
 
 
+@dataclass(frozen=True)
+class SumLaw(CompensatorLaw):
+    """A sum's law.  Its kernel is generated, so it pickles as the sum of its parts (to a worker process)."""
+
+    def __reduce__(self) -> tuple[Any, tuple[CompensatorLaw, CompensatorLaw]]:
+        return compose, (self.params.first, self.params.second)
+
+
 def _sum_kernel(ka: Any, kb: Any, p_off: int, s_off: int) -> Any:
     """``ka`` at (p, s) plus ``kb`` at (p + p_off, s + s_off): one function object per layout."""
     key = (ka, kb, p_off, s_off)
@@ -62,7 +70,7 @@ def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
         first, second = _plain(first), _plain(second)
     p_off = len(first.param_words())
     s_off = len(first.state_words())
-    return CompensatorLaw(
+    return SumLaw(
         name=f"{first.name}+{second.name}",
         kernel=_sum_kernel(first.kernel, second.kernel, p_off, s_off),
         params=Sum(first, second),

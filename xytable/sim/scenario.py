@@ -27,7 +27,7 @@ from typing import Any
 from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
 from xytable.core.validate import InputError
-from xytable.paths import Circle, Path, make_path
+from xytable.paths import PATHS, Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import FrictionParams, Params
@@ -35,7 +35,7 @@ from xytable.physics.variation import Variation
 from xytable.sim import scenario_checks
 from xytable.sim.laws import pair as _pair
 from xytable.sim.scenario_checks import ScenarioError, error_of
-from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, MISSING, ORDER, TABLES, convert
+from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, MISSING, ORDER, TABLES, convert, feed_sets_frequency
 
 
 def _circle() -> Path:
@@ -91,8 +91,11 @@ class Scenario:
                    weights: NNWeights | None = None, metrics: bool = True, engine: str = "auto",
                    variation: Variation | None = None, max_samples: int | None = None, nominal_friction: Any = None,
                    repeats: int = 1, seed: int = 0, **path_params: Any) -> Scenario:  # fmt: skip
-        """The Scenario of :func:`xytable.run`'s keywords; ``path_params`` set the path's fields."""
-        params = Params() if params is None else params
+        """The Scenario of :func:`xytable.run`'s keywords; ``path_params`` set the path's fields.  A plant object
+        brings its own params (``params`` must then be the same); ``params.friction``, where it is not Table 1's,
+        becomes the Karnopp law's parameters."""
+        if params is None:
+            params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()
         if not isinstance(params, Params):
             raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
         if not isinstance(path, str | Path):
@@ -100,15 +103,23 @@ class Scenario:
         traj = make_path(path, **path_params) if isinstance(path, str) else path
         if path_params and not isinstance(path, str):
             raise TypeError("path parameters go with a path name; a path object has its own")
-        return cls(path=traj, friction=plant_laws(friction, params), compensator=_pair(compensator), params=params,
+        laws = plant_laws(friction, params)
+        if isinstance(params, Params) and params.friction != FrictionParams():
+            params = dataclasses.replace(params, friction=FrictionParams())  # the law holds them now
+        return cls(path=traj, friction=laws, compensator=_pair(compensator), params=params,
                    variation=variation, plant=plant, engine=engine, duration_s=duration_s, max_samples=max_samples,
                    weights=weights, nominal_friction=None if nominal_friction is None else _pair(nominal_friction),
                    repeats=repeats, seed=seed, metrics=metrics)  # fmt: skip
 
     @classmethod
     def from_toml(cls, text: str, *, file: str = "<scenario>") -> Scenario:
-        """The Scenario of a scenario file's text; a bad key or value is refused as ``file:line: key``."""
-        return cls().replace(**values_of_toml(text, file=file), _where=(file, text))
+        """The Scenario of a scenario file's text; a bad key or value is refused as ``file:line: key``.  A
+        recorded digest of the network or the nominal law that the files no longer give is refused: the run
+        would not be the recorded one."""
+        values = values_of_toml(text, file=file)
+        s = cls().replace(**values, _where=(file, text))
+        check_recorded(s, values, (file, text))
+        return s
 
     def replace(self, _where: tuple[str, str] | None = None, **dotted: Any) -> Scenario:
         """A copy with some dotted keys changed (``**{"path.radius_m": 0.05}``), checked as a whole."""
@@ -124,8 +135,8 @@ class Scenario:
         unknown = [k for k in dotted if k not in KEYS]
         if unknown:
             raise _at(_where, unknown[0], "unknown key" + _hint(unknown[0]))
-        if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and \
-                dotted.get("path.name", self.path.name) == Circle.name:  # fmt: skip
+        target = PATHS.get(dotted["path.name"]) if "path.name" in dotted else self.path
+        if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and feed_sets_frequency(target):
             raise _at(_where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
         draft = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         draft["friction"], draft["compensator"] = list(self.friction), list(self.compensator)
@@ -160,19 +171,28 @@ class Scenario:
         return doc
 
     def to_toml(self) -> str:
-        """The complete scenario file (tomli-w: the maintained writer of the format the standard library reads)."""
+        """The complete scenario file (tomli-w: the maintained writer of the format the standard library reads).
+
+        A scenario the file cannot describe is refused rather than written as another run: a compensator given
+        as a law object with parameters of its own, a law or path of the user's own, network weights or a
+        nominal friction not read from a file, a plant object, or a machine other than Table 1's.
+        """
         import tomli_w
 
+        unsaid = _not_in_file(self)
+        if unsaid:
+            raise ValueError(f"a scenario file cannot describe {unsaid[0]}: the file would be another run")
         return tomli_w.dumps(self.to_dict())
 
     def digest(self) -> str:
-        """A SHA-256 of what the run is (not where it writes): a sweep's cache key."""
+        """The first 24 hex digits of a SHA-256 of what the run is (not where it writes, nor its bound): a
+        sweep's cache key.  Objects the file cannot name (law objects, a plant object) enter by what they are."""
         described = {k: v for k, v in self.values().items() if not k.startswith(DIGEST_FREE)}
         rest = {"params": dataclasses.asdict(self.params), "metrics": self.metrics,
-                "laws": [repr(law) for law in (*self.friction, *self.compensator) if not _registered(law)],
+                "objects": [_identity(o) for o in (*self.friction, *self.compensator, self.path, self.plant)
+                            if not _expressible(o)],
                 "nominal": None if self.nominal_friction is None else [dataclasses.asdict(n) for n in
-                                                                       self.nominal_friction],
-                "path": repr(self.path) if not _registered(self.path) else None}  # fmt: skip
+                                                                       self.nominal_friction]}  # fmt: skip
         text = json.dumps({"keys": described, **rest}, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -214,18 +234,92 @@ def plant_laws(friction: Any, params: Params) -> tuple[FrictionLaw, FrictionLaw]
     return out[0], out[1]
 
 
-def _registered(obj: Any) -> bool:
+def _expressible(obj: Any) -> bool:
+    """Whether a scenario file's names give this object back as it is: a registered path of its class, a
+    friction law that is the registry's with other parameters, a compensator that is the registry's own and
+    adapts to no run (its name, read back, gives the same law), and a plant by name."""
     from xytable.control.compensators import COMPENSATORS
     from xytable.paths import PATHS
 
     if isinstance(obj, str):
         return True
     if isinstance(obj, Path):
-        return obj.name in PATHS and type(obj) is type(PATHS.get(obj.name)())
-    registry = FRICTION_LAWS if isinstance(obj, FrictionLaw) else COMPENSATORS
-    if not isinstance(obj, FrictionLaw | CompensatorLaw) or obj.name not in registry:
-        return False
-    return registry.get(obj.name).kernel is obj.kernel
+        return obj.name in PATHS and type(obj) is PATHS.get(obj.name)
+    if isinstance(obj, FrictionLaw):
+        return obj.name in FRICTION_LAWS and FRICTION_LAWS.get(obj.name).with_params(obj.params) == obj
+    if isinstance(obj, CompensatorLaw):
+        return obj.name in COMPENSATORS and COMPENSATORS.get(obj.name) == obj and obj.for_run is None
+    return False
+
+
+def _identity(obj: Any) -> Any:
+    """What an object is, for the digest: stable across processes (a kernel by its module and name)."""
+    if isinstance(obj, FrictionLaw | CompensatorLaw):
+        params = obj.params.digest if isinstance(obj.params, NNWeights) else repr(obj.params)
+        return [type(obj).__name__, obj.name, obj.kernel.__module__, obj.kernel.__qualname__, params]
+    if isinstance(obj, Path):
+        return [type(obj).__module__, type(obj).__qualname__, repr(obj)]
+    return [type(obj).__module__, type(obj).__qualname__, getattr(obj, "name", "")]
+
+
+def _not_in_file(s: Scenario) -> list[str]:
+    """What of ``s`` a scenario file cannot say."""
+    out = [f"the {what} {o if isinstance(o, str) else o.name!r} given as an object of its own" for what, objs in
+           (("friction law", s.friction), ("compensator", s.compensator), ("path", (s.path,)))
+           for o in objs if not _expressible(o)]  # fmt: skip
+    if not isinstance(s.plant, str):
+        out.append("a plant object (the file names the plant: mujoco or analytic)")
+    if s.weights is not None and not s.weights_file:
+        out.append("network weights not read from a file (compensator.weights names one)")
+    if s.nominal_friction is not None and not s.nominal_file:
+        out.append("a nominal friction not read from a file (compensator.nominal names one)")
+    if dataclasses.replace(s.params, controller=Params().controller, controller_y=None) != Params():
+        out.append("a machine other than Table 1's (params.table, params.motor)")
+    return out
+
+
+def check_recorded(s: Scenario, values: dict[str, Any], where: tuple[str, str] | None = None) -> None:
+    """Refuse a scenario whose recorded network or nominal-law digest (``compensator.*_digest``) is not what
+    its files now give."""
+    for key, now in (("compensator.weights_digest", s.weights_digest), ("compensator.nominal_digest",
+                                                                          s.nominal_digest)):  # fmt: skip
+        recorded = values.get(key, "")
+        if recorded and recorded != now:
+            raise _at(where, key, f"recorded {recorded}, but the run's file now gives {now or 'none'}: the file "
+                      "changed since; remove the line to run it as it is now")  # fmt: skip
+
+
+def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top``'s dotted keys over ``base``'s, as an option given over a scenario file or a sweep's point over
+    its file: a key for both axes replaces the base's per-axis ones of it, another law drops the base's
+    parameters of the old one, another path the base's keys of the old path, and a circle's feed and frequency
+    replace each other."""
+    out = dict(base)
+    for key in top:
+        for dropped in _replaced_by(key, top[key], base):
+            out.pop(dropped, None)
+    return {**out, **top}
+
+
+def _replaced_by(key: str, value: Any, base: dict[str, Any]) -> list[str]:
+    table, _, leaf = key.partition(".")
+    if key == "path.name":
+        return [k for k in base if k.startswith("path.")] if value != base.get(key, "circle") else []
+    if key in ("path.feed_m_s", "path.frequency_hz"):
+        return ["path.frequency_hz" if key == "path.feed_m_s" else "path.feed_m_s"]
+    if key == "plant.friction":
+        same = value == base.get(key, "karnopp")
+        return ["plant.friction_x", "plant.friction_y", *([] if same else [k for k in base if
+                                                           k.startswith("plant.friction_params")])]  # fmt: skip
+    if key in ("plant.friction_x", "plant.friction_y"):
+        return [f"plant.friction_params_{key[-1]}"]
+    if key == "compensator.name":
+        return ["compensator.name_y", "compensator.weights_digest"]
+    if key in ("compensator.weights", "compensator.nominal"):
+        return [f"{key}_digest"]
+    if table == "controller":
+        return [f"controller_x.{leaf}", f"controller_y.{leaf}"]
+    return []
 
 
 def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -239,7 +333,8 @@ def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...
         if table in extra:
             continue
         if not isinstance(body, dict):
-            raise _at((file, text), table, "must be a table" + _hint(table))
+            hint = f"; write it in its table: [{table.split('.')[0]}]" if table in KEYS else _hint(table)
+            raise _at((file, text), table, "must be a table" + hint)
         for key, value in body.items():
             dotted = f"{table}.{key}"
             if dotted not in KEYS:

@@ -12,15 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from xytable.analysis.stability import check_stable
+from xytable.analysis.stability import UnstableLoopError, check_stable
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.validate import InputError
+from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import Path
 from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
-from xytable.sim.bounds import check_period, check_travel, n_samples
+from xytable.sim.bounds import MIN_SAMPLES, check_period, check_travel, n_samples
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
 from xytable.sim.run_in import check_settles, default_duration_s
@@ -33,7 +34,12 @@ class ScenarioError(InputError):
     """A value of a scenario that cannot be used; ``key`` is its dotted name (``path.radius_m``)."""
 
     def __init__(self, key: str, message: str) -> None:
-        super().__init__(f"{key} {message}" if message.startswith(("must ", "does ")) else f"{key}: {message}")
+        leaf = key.rsplit(".", 1)[-1]
+        for said in (f"{key} ", f"run.{leaf} ", f"{leaf} "):  # "run.duration_s must ...": named already
+            if message.startswith(said) and message[len(said) :].startswith("must "):
+                message = message[len(said) :]
+        text = f"{key} {message}" if message.startswith(("must ", "does ")) else f"{key}: {message}"
+        Exception.__init__(self, text)  # not the refusal's own __init__, whose arguments may differ
         self.key, self.reason = key, message
 
 
@@ -72,14 +78,18 @@ def check(s: Any) -> None:
     """Refuse a scenario that cannot run, before anything runs; the laws it resolves are kept on it."""
     _types(s)
     sample_s = s.params.controller.sample_s
-    with blamed("path.name"):
+    with blamed(_period_key(s.path)):
         check_period(s.path, sample_s)
     with blamed(_reach_key(s.path)):
         n = min(TRAVEL_CHECK_SAMPLES, max(2, math.ceil(min(s.path.period_s, 3600.0) / sample_s)))
         check_travel(s.path, np.concatenate(s.path.reference(np.arange(n) * sample_s)[:1], axis=1),
                      s.params.table.travel_m)  # fmt: skip
-    with blamed("controller"):
+    try:
         check_stable(s.params)
+    except UnstableLoopError as exc:  # the axis' own table when it has one
+        raise error_of("controller_y" if exc.axis == 1 and s.params.controller_y else "controller", exc) from None
+    with blamed("run.max_samples"):
+        n_samples(MIN_SAMPLES * sample_s, sample_s, s.max_samples)
     with blamed("run.duration_s"):
         duration = default_duration_s(s.path, s.params) if s.duration_s is None else s.duration_s
         samples = n_samples(duration, sample_s, s.max_samples)
@@ -88,6 +98,7 @@ def check(s: Any) -> None:
             law.check(s.params.axis_mass_kg[i], sample_s)
     with blamed("plant"):
         friction = s.friction if s.variation is None else s.variation.apply(s.friction)
+        _check_breakaway(friction, s.variation, s.params.force_limit_n)
     with blamed("compensator.model_params"):
         _check_model_params(s)
     with blamed("compensator.name"):
@@ -97,6 +108,27 @@ def check(s: Any) -> None:
         with blamed("run.duration_s"):
             check_settles(s.path, s.params, samples * sample_s)
     object.__setattr__(s, "_resolved", (friction, laws, samples))
+
+
+def _check_breakaway(laws: Any, variation: Variation | None, limit_n: float) -> None:
+    """A friction level that the amplifier cannot overcome, at the run's worst instant, would hold the axis for
+    ever: refused, with drift and ripple at their largest."""
+    worst = 1.0
+    if variation is not None:
+        worst = (1.0 + max(variation.drift_pct, 0.0) / 100.0) * (1.0 + abs(variation.ripple_pct) / 100.0)
+    for axis, law in zip("XY", laws, strict=True):
+        for name in law.levels:
+            level = getattr(law.params, name) * worst
+            if level >= limit_n:
+                why = f", at its largest with drift and ripple (x{worst:.3g})" if worst != 1.0 else ""
+                raise ValueError(f"friction law {law.name!r} on {axis}: {name} = {level:g} N{why} is at or above the "
+                                 f"amplifier's {limit_n:.4g} N limit, so the axis could never break away")  # fmt: skip
+
+
+def _period_key(path: Path) -> str:
+    """The path's parameter that sets how fast it repeats, which a too-fast path is blamed on."""
+    names = [f.name for f in dataclasses.fields(path)]
+    return next((f"path.{n}" for n in ("frequency_hz", "period_s", "feed_m_s") if n in names), "path.name")
 
 
 def _reach_key(path: Path) -> str:
@@ -111,6 +143,18 @@ def _types(s: Any) -> None:
     for name, kind in expect.items():
         if not isinstance(getattr(s, name), kind):
             raise ScenarioTypeError(name, f"must be {kind}, got {type(getattr(s, name)).__name__}")
+    for name in ("friction", "compensator"):
+        value = getattr(s, name)
+        if not isinstance(value, tuple) or len(value) != 2:
+            raise ScenarioTypeError(name, f"must be an (X, Y) pair, got {value!r} (Scenario.from_names takes one "
+                                    "for both axes)")  # fmt: skip
+    for name in ("weights_file", "nominal_file", "out_dir", "model_params", "engine"):
+        if not isinstance(getattr(s, name), str):
+            raise ScenarioTypeError(name, f"must be a string, got {getattr(s, name)!r}")
+    if s.params.friction != FrictionParams():
+        raise ScenarioError("params", "params.friction is Karnopp's levels, which a Scenario holds in its friction "
+                            "law only: Scenario.from_names(params=...) moves them there, or give the law its "
+                            "parameters")  # fmt: skip
     for i, law in enumerate(s.friction):
         if not isinstance(law, FrictionLaw):
             raise ScenarioTypeError("plant.friction", f"must be a FrictionLaw on {'XY'[i]}, got {type(law).__name__}")
@@ -119,6 +163,12 @@ def _types(s: Any) -> None:
             raise ScenarioTypeError("compensator.name", f"must be a name or a CompensatorLaw, got {type(c).__name__}")
     if isinstance(s.plant, str) and s.plant not in PLANTS:
         raise ScenarioError("plant.model", f"must be one of {', '.join(PLANTS)} (or a plant object), got {s.plant!r}")
+    if not isinstance(s.plant, str | MujocoPlant | AnalyticPlant):
+        raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
+    if not isinstance(s.plant, str) and s.plant.params != s.params:
+        raise ScenarioError("plant.model", "the plant object was made with other params than the scenario's: the "
+                            "servo would run on the plant's, the checks and records on the scenario's; make the "
+                            "plant with the scenario's params")  # fmt: skip
     if s.engine not in ENGINES:
         raise ScenarioError("run.engine", f"must be one of {', '.join(ENGINES)}, got {s.engine!r}")
     if s.nominal_friction is not None and not all(isinstance(n, FrictionParams) for n in s.nominal_friction):
@@ -127,6 +177,9 @@ def _types(s: Any) -> None:
         raise ScenarioError("outputs.format", f"must be a list of {', '.join(FORMATS)}, got {list(s.formats)!r}")
     with blamed("run.repeats"):
         check_repeats(s.repeats)
+        if s.repeats > 1 and s.path.start_phase:
+            raise ValueError(f"{s.repeats} repeats draw the start phase themselves, but path.start_phase is "
+                             f"{s.path.start_phase:g}: give one or the other")  # fmt: skip
     with blamed("run.seed"):
         check_seed(s.seed)
 

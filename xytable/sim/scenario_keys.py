@@ -50,6 +50,7 @@ class Key:
     option: str | None = None
     positive: bool = True  # a number's CLI check: > 0 (else any finite number)
     choices: tuple[str, ...] = ()
+    show_default: bool = True  # the help shows the default Scenario's value (not where it depends on the path)
 
     @property
     def section(self) -> str:
@@ -87,7 +88,7 @@ def _fields(path: Any) -> set[str]:
 def _set_feed(d: Draft, feed_m_s: float) -> None:
     """The ballbar's way to give a circle's speed: its frequency is feed / (2 pi radius)."""
     path = d["path"]
-    if "frequency_hz" not in _fields(path) or "radius_m" not in _fields(path):
+    if not feed_sets_frequency(path):
         raise ValueError(f"does not apply to the {path.name} path (a feed is the circle's speed, or a polygon's own)")
     d["path"] = dataclasses.replace(path, frequency_hz=feed_m_s / (2.0 * math.pi * path.radius_m))
 
@@ -263,16 +264,44 @@ def _controller_keys() -> list[Key]:
             keys.append(Key(f"controller_{axis}.{name}", "float", f"{short} of {axis.upper()}",
                             (lambda s: MISSING) if i == 0 else _y_gain(name), _set_servo(name, (i,)),
                             option=f"{short}-{axis}"))  # fmt: skip
+        keys.append(Key(f"controller_{axis}.velocity_ff", "float", f"velocity feedforward of {axis.upper()}",
+                        (lambda s: MISSING) if i == 0 else _y_gain("velocity_ff"), _set_servo("velocity_ff", (i,)),
+                        positive=False))  # fmt: skip
+        keys.append(Key(f"controller_{axis}.grid_offset", "float", f"where {axis.upper()}'s zero sits on the position "
+                        "converter's grid, a fraction of a code (what an ensemble's repeats vary)", _grid(i),
+                        _set_servo("grid_offset", (i,)), positive=False))  # fmt: skip
     return keys
+
+
+def _grid(axis: int) -> Callable[[Any], Any]:
+    def get(s: Any) -> Any:
+        offset = s.params.axis_controllers[axis].grid_offset
+        return offset if offset != 0.0 else MISSING
+
+    return get
+
+
+def feed_sets_frequency(path: Any) -> bool:
+    """Whether a path takes a feed as its frequency (the circle: feed / (2 pi radius)), not as its own field."""
+    names = {f.name for f in dataclasses.fields(path)}
+    return {"frequency_hz", "radius_m"} <= names and "feed_m_s" not in names
 
 
 # -- compensator, run, outputs ----------------------------------------------------------------------------------------
 
 
-def _set_compensator(d: Draft, name: Any) -> None:
-    if "," in name:
-        raise ValueError(f"one compensator per run, got {name!r} (compare and circular-test take a comma list)")
-    d["compensator"] = _axes(name)
+def _set_compensator(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
+    def set_(d: Draft, name: Any) -> None:
+        if "," in name:
+            raise ValueError(f"one compensator per run, got {name!r} (compare and circular-test take a comma list)")
+        for i in axes:
+            d["compensator"][i] = name
+
+    return set_
+
+
+def _name(c: Any) -> str:
+    return c if isinstance(c, str) else c.name
 
 
 def _set_weights(d: Draft, file: Any) -> None:
@@ -304,7 +333,10 @@ def _other_keys() -> list[Key]:
 
     return [
         Key("compensator.name", "str", "compensator name (see xytable.COMPENSATORS); a+b for a sum",
-            lambda s: s.compensator_name, _set_compensator, option="compensator"),
+            lambda s: _name(s.compensator[0]), _set_compensator((0, 1)), option="compensator"),
+        Key("compensator.name_y", "str", "the Y axis' compensator (default: --compensator)",
+            lambda s: _name(s.compensator[1]) if _name(s.compensator[1]) != _name(s.compensator[0]) else MISSING,
+            _set_compensator((1,)), option="compensator-y"),
         Key("compensator.weights", "str", "network weights file for nn (default: the shipped 5-5-1 network)",
             lambda s: s.weights_file, _set_weights, option="weights"),
         Key("compensator.weights_digest", "str", "the network's digest, recorded", lambda s: s.weights_digest, None),
@@ -317,7 +349,7 @@ def _other_keys() -> list[Key]:
         Key("compensator.nominal_digest", "str", "the nominal file's SHA-256, recorded", lambda s: s.nominal_digest,
             None),
         Key("run.duration_s", "float", "simulated time in s (default: the path's own)",
-            lambda s: s.duration, *_field("duration_s")[1:], option="duration"),
+            lambda s: s.duration, *_field("duration_s")[1:], option="duration", show_default=False),
         Key("run.engine", "str", "fast (compiled), python (reference), auto (fast where it runs)",
             *_field("engine"), option="engine", choices=ENGINES),
         Key("run.max_samples", "int", f"refuse runs longer than this many 250 µs samples (default {MAX_SAMPLES}: "
