@@ -25,7 +25,7 @@ from xytable.engine.engines import NAMES as ENGINES
 from xytable.physics.params import SENSORS
 from xytable.sim.run import prepare
 from xytable.sim.scenario import Scenario
-from xytable.sim.scenario_keys import FORMATS
+from xytable.sim.scenario_key import FORMATS
 
 # capsys is read (and so emptied) by every example
 FAST = settings(max_examples=60, deadline=None,

@@ -11,8 +11,9 @@ import pytest
 import xytable
 from xytable.analysis.csv_log import read_path_csv
 from xytable.cli import main
-from xytable.sim.scenario import line_of
-from xytable.sim.scenario_keys import KEYS, KINDS
+from xytable.sim.scenario_file import line_of
+from xytable.sim.scenario_key import KINDS
+from xytable.sim.scenario_keys import KEYS
 
 BASE = """\
 [path]

@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import UsageError, finite_float, repeats_arg, seed_arg
-from xytable.sim.scenario import Scenario, ScenarioError, check_recorded, line_of, overlay, values_of_toml
-from xytable.sim.scenario_keys import KEYS, Key
+from xytable.sim.scenario import Scenario, ScenarioError
+from xytable.sim.scenario_file import check_recorded, line_of, overlay, values_of_toml
+from xytable.sim.scenario_key import Key
+from xytable.sim.scenario_keys import KEYS
 
 PLANT_SECTIONS = ("plant", "controller", "controller_x", "controller_y")
 SERVO_SECTIONS = ("controller", "controller_x", "controller_y")

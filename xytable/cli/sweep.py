@@ -32,8 +32,10 @@ from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out,
 from xytable.cli.scenario_options import add_ensemble_options, read_file
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
-from xytable.sim.scenario import Scenario, line_of, overlay
-from xytable.sim.scenario_keys import KEYS, convert
+from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_file import line_of, overlay
+from xytable.sim.scenario_key import convert
+from xytable.sim.scenario_keys import KEYS
 from xytable.sim.stream import MAX_STREAM_SAMPLES
 from xytable.sweep.runner import BACKENDS, Point, content_key, ray_start, run_points
 

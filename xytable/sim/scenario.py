@@ -16,17 +16,14 @@ the travel, a duration within the bound), each refusal naming its key.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
 import hashlib
 import json
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
 from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
-from xytable.core.validate import InputError
 from xytable.paths import PATHS, Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -34,8 +31,10 @@ from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
 from xytable.sim import scenario_checks
 from xytable.sim.laws import pair as _pair
-from xytable.sim.scenario_checks import ScenarioError, error_of
-from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, MISSING, ORDER, TABLES, convert, feed_sets_frequency
+from xytable.sim.scenario_checks import ScenarioError
+from xytable.sim.scenario_file import at, check_recorded, hint, values_of_toml
+from xytable.sim.scenario_key import MISSING, convert
+from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, ORDER, feed_sets_frequency
 
 
 def _circle() -> Path:
@@ -127,17 +126,17 @@ class Scenario:
         try:
             return type(self)(**draft)
         except ScenarioError as exc:
-            raise _at(_where, exc.key, exc.reason, like=exc) from None
+            raise at(_where, exc.key, exc.reason, like=exc) from None
 
     def draft(self, _where: tuple[str, str] | None = None, **dotted: Any) -> dict[str, Any]:
         """The fields :meth:`replace` would build a Scenario of, each value checked by what it builds, the
         whole not yet checked: for a command that takes part of a run (``xytable loop`` analyses any gains)."""
         unknown = [k for k in dotted if k not in KEYS]
         if unknown:
-            raise _at(_where, unknown[0], "unknown key" + _hint(unknown[0]))
+            raise at(_where, unknown[0], "unknown key" + hint(unknown[0]))
         target = PATHS.get(dotted["path.name"]) if "path.name" in dotted else self.path
         if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and feed_sets_frequency(target):
-            raise _at(_where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
+            raise at(_where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
         draft = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         draft["friction"], draft["compensator"] = list(self.friction), list(self.compensator)
         for key in sorted(dotted, key=ORDER.__getitem__):
@@ -147,7 +146,7 @@ class Scenario:
                 if k.set is not None:
                     k.set(draft, value)
             except (TypeError, ValueError) as exc:
-                raise _at(_where, key, str(exc), like=exc) from None
+                raise at(_where, key, str(exc), like=exc) from None
         draft["friction"], draft["compensator"] = tuple(draft["friction"]), tuple(draft["compensator"])
         return draft
 
@@ -276,119 +275,6 @@ def _not_in_file(s: Scenario) -> list[str]:
     if dataclasses.replace(s.params, controller=Params().controller, controller_y=None) != Params():
         out.append("a machine other than Table 1's (params.table, params.motor)")
     return out
-
-
-def check_recorded(s: Scenario, values: dict[str, Any], where: tuple[str, str] | None = None) -> None:
-    """Refuse a scenario whose recorded network or nominal-law digest (``compensator.*_digest``) is not what
-    its files now give."""
-    for key, now in (("compensator.weights_digest", s.weights_digest), ("compensator.nominal_digest",
-                                                                          s.nominal_digest)):  # fmt: skip
-        recorded = values.get(key, "")
-        if recorded and recorded != now:
-            raise _at(where, key, f"recorded {recorded}, but the run's file now gives {now or 'none'}: the file "
-                      "changed since; remove the line to run it as it is now")  # fmt: skip
-
-
-def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
-    """``top``'s dotted keys over ``base``'s, as an option given over a scenario file or a sweep's point over
-    its file: a key for both axes replaces the base's per-axis ones of it, another law drops the base's
-    parameters of the old one, another path the base's keys of the old path, and a circle's feed and frequency
-    replace each other."""
-    out = dict(base)
-    for key in top:
-        for dropped in _replaced_by(key, top[key], base):
-            out.pop(dropped, None)
-    return {**out, **top}
-
-
-def _replaced_by(key: str, value: Any, base: dict[str, Any]) -> list[str]:
-    table, _, leaf = key.partition(".")
-    if key == "path.name":
-        return [k for k in base if k.startswith("path.")] if value != base.get(key, "circle") else []
-    if key in ("path.feed_m_s", "path.frequency_hz"):
-        return ["path.frequency_hz" if key == "path.feed_m_s" else "path.feed_m_s"]
-    if key == "plant.friction":
-        same = value == base.get(key, "karnopp")
-        return ["plant.friction_x", "plant.friction_y", *([] if same else [k for k in base if
-                                                           k.startswith("plant.friction_params")])]  # fmt: skip
-    if key in ("plant.friction_x", "plant.friction_y"):
-        return [f"plant.friction_params_{key[-1]}"]
-    if key == "compensator.name":
-        return ["compensator.name_y", "compensator.weights_digest"]
-    if key in ("compensator.weights", "compensator.nominal"):
-        return [f"{key}_digest"]
-    if table == "controller":
-        return [f"controller_x.{leaf}", f"controller_y.{leaf}"]
-    return []
-
-
-def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...] = ()) -> dict[str, Any]:
-    """A scenario file's dotted keys and values, names and types checked (``extra`` tables are kept apart)."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}") from None
-    out: dict[str, Any] = {}
-    for table, body in doc.items():
-        if table in extra:
-            continue
-        if not isinstance(body, dict):
-            hint = f"; write it in its table: [{table.split('.')[0]}]" if table in KEYS else _hint(table)
-            raise _at((file, text), table, "must be a table" + hint)
-        for key, value in body.items():
-            dotted = f"{table}.{key}"
-            if dotted not in KEYS:
-                flat = _flat(dotted, value)
-                raise _at((file, text), flat, "unknown key" + _hint(flat))
-            try:
-                out[dotted] = convert(KEYS[dotted], value)
-            except TypeError as exc:
-                raise _at((file, text), dotted, str(exc)) from None
-    return out
-
-
-def _flat(dotted: str, value: Any) -> str:
-    """The first leaf under an unknown table (``controler.kp_per_s``), as the error names it."""
-    while isinstance(value, dict) and value and dotted not in KEYS:
-        first = next(iter(value))
-        dotted, value = f"{dotted}.{first}", value[first]
-    return dotted
-
-
-def _hint(dotted: str) -> str:
-    close = difflib.get_close_matches(dotted, list(KEYS), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]}?" if close else f"; the tables are {', '.join(TABLES)}"
-
-
-def _at(where: tuple[str, str] | None, key: str, message: str, *, like: Exception | None = None) -> ScenarioError:
-    """A refusal of ``key`` (of the kind of ``like``), as ``file:line: key`` when it came from a file's text."""
-    kind = type(error_of(key, like)) if like is not None else ScenarioError
-    if where is None:
-        return kind(key, message)  # type: ignore[no-any-return]
-    file, text = where
-    line = line_of(text, key)
-    err = kind(f"{file}:{line}: {key}" if line else f"{file}: {key}", message)
-    err.key = key
-    return err
-
-
-def line_of(text: str, dotted: str) -> int | None:
-    """The line (1-based) where ``dotted`` is set in the TOML ``text``: its table's header, then its key
-    (a ``[sweep]`` table's ``"path.radius_m" = [...]`` too)."""
-    current = ""
-    for n, line in enumerate(text.splitlines(), 1):
-        stripped = line.strip()
-        if stripped.startswith("[") and stripped.endswith("]"):
-            current = stripped.strip("[]").strip()
-            if current == dotted:
-                return n
-            continue
-        if "=" in stripped and not stripped.startswith("#"):
-            name = stripped.partition("=")[0].strip().strip('"')
-            full = f"{current}.{name}" if current else name
-            if full == dotted or full.endswith(f".{dotted}"):
-                return n
-    return None
 
 
 @functools.lru_cache(maxsize=1)

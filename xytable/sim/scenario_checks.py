@@ -25,7 +25,7 @@ from xytable.sim.bounds import MIN_SAMPLES, check_period, check_travel, n_sample
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
 from xytable.sim.run_in import check_settles, default_duration_s
-from xytable.sim.scenario_keys import ENGINES, FORMATS, PLANTS
+from xytable.sim.scenario_key import ENGINES, FORMATS, PLANTS
 
 TRAVEL_CHECK_SAMPLES = 200_000  # the reference is checked against the travel over at most this much of it
 

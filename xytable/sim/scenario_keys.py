@@ -4,8 +4,9 @@ how it reads off a :class:`~xytable.sim.scenario.Scenario` and how it sets one.
 Everything else is generated from :data:`KEYS`: the ``run`` command's options
 (:mod:`xytable.cli.scenario_options`), the scenario file's tables and their
 checks, a sweep's axes, :meth:`Scenario.replace`'s dotted names.  Adding a run
-option is one :class:`Key` here (and, for a new kind of value, one field of
-the Scenario with its check).
+option is one :class:`~xytable.sim.scenario_key.Key` here, or for the plant and
+the servo in :mod:`xytable.sim.scenario_plant_keys` (and, for a new kind of
+value, one field of the Scenario with its check).
 
 A setter works on the draft of the Scenario's fields (a dict); the objects it
 builds check their own values (a path, a law's parameters, the servo), and
@@ -17,49 +18,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import load_weights
 from xytable.paths import PATHS, make_path
 from xytable.paths.base import option_name
-from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, Params
-from xytable.physics.variation import DRIFT_SHAPES, Variation
 from xytable.sim.ensemble import MAX_REPEATS, check_repeats, check_seed
-
-KINDS = ("float", "int", "str", "bool", "list", "params")
-FORMATS = ("npz", "csv", "parquet")
-ENGINES = ("auto", "fast", "python")
-PLANTS = ("mujoco", "analytic")
-MISSING = object()  # a key the scenario does not write (a field of another path, a variation it has none of)
-
-Draft = dict[str, Any]
-
-
-@dataclass(frozen=True)
-class Key:
-    """One run option.  ``option`` is the CLI's (``--kp``), None for a key the file records but no option sets."""
-
-    dotted: str
-    kind: str
-    help: str
-    get: Callable[[Any], Any]
-    set: Callable[[Draft, Any], None] | None  # None: recorded (a digest), read back and not used
-    option: str | None = None
-    positive: bool = True  # a number's CLI check: > 0 (else any finite number)
-    choices: tuple[str, ...] = ()
-    show_default: bool = True  # the help shows the default Scenario's value (not where it depends on the path)
-
-    @property
-    def section(self) -> str:
-        return self.dotted.split(".")[0]
-
-
-def _axes(value: Any) -> list[Any]:
-    return [value, value]
-
+from xytable.sim.scenario_key import ENGINES, FORMATS, MISSING, Draft, Key
+from xytable.sim.scenario_plant_keys import controller_keys, plant_keys
 
 # -- path ----------------------------------------------------------------------------------------------------------
 
@@ -123,162 +90,6 @@ def _feed_or_own(own: Any) -> Callable[[Draft, Any], None]:
         (own if "feed_m_s" in _fields(d["path"]) else _set_feed)(d, value)
 
     return set_
-
-
-# -- plant ---------------------------------------------------------------------------------------------------------
-
-
-def _set_law(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
-    def set_(d: Draft, name: Any) -> None:
-        for i in axes:
-            old = d["friction"][i]
-            d["friction"][i] = old if getattr(old, "name", None) == name and name not in FRICTION_LAWS else \
-                FRICTION_LAWS.get(name)  # fmt: skip
-
-    return set_
-
-
-def _set_law_params(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
-    def set_(d: Draft, table: dict[str, float]) -> None:
-        for i in axes:
-            law = d["friction"][i]
-            known = {f.name for f in dataclasses.fields(law.params)}
-            wrong = sorted(set(table) - known)
-            if wrong:
-                raise ValueError(f"{wrong[0]}: the {law.name} law takes {', '.join(sorted(known))}")
-            d["friction"][i] = law.with_params(**{k: float(v) for k, v in table.items()})
-
-    return set_
-
-
-def _law_params(s: Any, axis: int | None) -> Any:
-    """The friction parameters that differ from the law's registered ones: common to both axes, or one axis'."""
-    diffs = []
-    for law in s.friction:
-        base = FRICTION_LAWS.get(law.name).params if law.name in FRICTION_LAWS else law.params
-        diffs.append({f.name: getattr(law.params, f.name) for f in dataclasses.fields(law.params)
-                      if getattr(law.params, f.name) != getattr(base, f.name)})  # fmt: skip
-    same = s.friction[0].name == s.friction[1].name
-    common = {k: v for k, v in diffs[0].items() if same and diffs[1].get(k) == v}
-    out = common if axis is None else {k: v for k, v in diffs[axis].items() if k not in common}
-    return {k: float(v) for k, v in out.items()} or MISSING
-
-
-def _variation_key(f: dataclasses.Field, option: str, text: str) -> Key:
-    def get(s: Any) -> Any:
-        return MISSING if s.variation is None else getattr(s.variation, f.name)
-
-    def set_(d: Draft, value: Any) -> None:
-        d["variation"] = dataclasses.replace(d["variation"] or Variation(), **{f.name: value})
-
-    kind = "str" if f.name == "drift_shape" else "int" if f.name == "seed" else "float"
-    return Key(f"plant.{f.name}", kind, text, get, set_, option=option, positive=False,
-               choices=DRIFT_SHAPES if f.name == "drift_shape" else ())  # fmt: skip
-
-
-VARIATION_OPTIONS = {  # Variation's fields as options: (option, help)
-    "scale": ("friction-scale", "factor on every friction level of the plant (1.2: 20% more)"),
-    "spread_pct": ("friction-spread-pct", "1-sigma random change of the levels per axis, %, drawn from "
-                   "--friction-seed"),
-    "seed": ("friction-seed", "seed of --friction-spread-pct: the same seed gives the same run"),
-    "drift_pct": ("drift-pct", "change of the levels once warm, % (-20: 20% less friction)"),
-    "drift_tau_s": ("drift-tau-s", "warm-up time constant (exp) or duration (ramp), s"),
-    "drift_shape": ("drift-shape", f"warm-up shape: {', '.join(DRIFT_SHAPES)}"),
-    "drift_t0_s": ("drift-t0-s", "time since warm-up began at the run's start, s"),
-    "ripple_pct": ("ripple-pct", "amplitude of the levels' ripple along the travel, %"),
-    "ripple_wavelength_m": ("ripple-wavelength-m", "ripple wavelength, m (default: the 20 mm screw lead)"),
-}  # fmt: skip
-assert set(VARIATION_OPTIONS) == {f.name for f in dataclasses.fields(Variation)}
-
-
-def _plant_keys() -> list[Key]:
-    names = ", ".join(FRICTION_LAWS.names())
-    keys = [
-        Key("plant.model", "str", "MuJoCo or the analytic twin", lambda s: getattr(s.plant, "name", s.plant),
-            lambda d, v: d.__setitem__("plant", v), option="plant", choices=PLANTS),
-        Key("plant.friction", "str", f"plant friction law of both axes: {names}", lambda s: s.friction[0].name,
-            _set_law((0, 1)), option="friction"),
-        Key("plant.friction_x", "str", "the X axis' law (default: --friction)", lambda s: MISSING,
-            _set_law((0,)), option="friction-x"),
-        Key("plant.friction_y", "str", "the Y axis' law (default: --friction)",
-            lambda s: s.friction[1].name if s.friction[1].name != s.friction[0].name else MISSING,
-            _set_law((1,)), option="friction-y"),
-    ]  # fmt: skip
-    for suffix, axes, axis in (("", (0, 1), None), ("_x", (0,), 0), ("_y", (1,), 1)):
-        which = f" of {suffix[1:].upper()}" if suffix else "s"
-        keys.append(Key(f"plant.friction_params{suffix}", "params",
-                        f"a parameter of the friction law{which}, repeatable: e.g. static_neg_n=3.2 (asymmetric "
-                        "levels), stiffness_n_per_m=3e5", lambda s, a=axis: _law_params(s, a),
-                        _set_law_params(axes), option=f"friction-param{suffix.replace('_', '-')}"))  # fmt: skip
-    for f in dataclasses.fields(Variation):
-        keys.append(_variation_key(f, *VARIATION_OPTIONS[f.name]))
-    return keys
-
-
-# -- controller ----------------------------------------------------------------------------------------------------
-
-GAIN_HELP = {"kp_per_s": ("kp", "position-loop gain in 1/s (paper: 6)"),
-             "kv_rad_s": ("kv", "velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)"),
-             "ti_s": ("ti", "velocity-loop integral time in s (paper: 0.04)")}  # fmt: skip
-assert tuple(GAIN_HELP) == SERVO_GAINS
-SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
-    "sensors": ("sensors", "str", f"what the servo reads: {', '.join(SENSORS)}"),
-    "encoder_counts_per_rev": ("encoder-counts", "int", "encoder counts per screw turn "
-                               f"(default {ControllerParams().encoder_counts_per_rev}: 19 nm on the 20 mm lead)"),
-    "velocity_filter_s": ("velocity-filter-s", "float", "time constant of the encoder velocity's first-order "
-                          "filter, s (default 0: none)"),
-    "velocity_ff": ("velocity-ff", "float", "velocity feedforward gain 0..1 (the CNC standard; the paper: 0)"),
-}  # fmt: skip
-
-
-def _set_servo(name: str, axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
-    def set_(d: Draft, value: Any) -> None:
-        p: Params = d["params"]
-        x, y = p.axis_controllers
-        x = dataclasses.replace(x, **{name: value}) if 0 in axes else x
-        y = dataclasses.replace(y, **{name: value}) if 1 in axes else y
-        d["params"] = dataclasses.replace(p, controller=x, controller_y=None if y == x else y)
-
-    return set_
-
-
-def _y_gain(name: str) -> Callable[[Any], Any]:
-    def get(s: Any) -> Any:
-        x, y = s.params.axis_controllers
-        return getattr(y, name) if getattr(y, name) != getattr(x, name) else MISSING
-
-    return get
-
-
-def _controller_keys() -> list[Key]:
-    keys = []
-    for name, (short, text) in GAIN_HELP.items():
-        keys.append(Key(f"controller.{name}", "float", text, lambda s, n=name: getattr(s.params.controller, n),
-                        _set_servo(name, (0, 1)), option=short))  # fmt: skip
-    for name, (option, kind, text) in SERVO_OPTIONS.items():
-        keys.append(Key(f"controller.{name}", kind, text, lambda s, n=name: getattr(s.params.controller, n),
-                        _set_servo(name, (0, 1)), option=option, positive=name == "encoder_counts_per_rev",
-                        choices=SENSORS if name == "sensors" else ()))  # fmt: skip
-    for axis, i in (("x", 0), ("y", 1)):
-        for name, (short, _) in GAIN_HELP.items():
-            keys.append(Key(f"controller_{axis}.{name}", "float", f"{short} of {axis.upper()}",
-                            (lambda s: MISSING) if i == 0 else _y_gain(name), _set_servo(name, (i,)),
-                            option=f"{short}-{axis}"))  # fmt: skip
-        keys.append(Key(f"controller_{axis}.velocity_ff", "float", f"velocity feedforward of {axis.upper()}",
-                        (lambda s: MISSING) if i == 0 else _y_gain("velocity_ff"), _set_servo("velocity_ff", (i,)),
-                        positive=False))  # fmt: skip
-        keys.append(Key(f"controller_{axis}.grid_offset", "float", f"where {axis.upper()}'s zero sits on the position "
-                        "converter's grid, a fraction of a code (what an ensemble's repeats vary)", _grid(i),
-                        _set_servo("grid_offset", (i,)), positive=False))  # fmt: skip
-    return keys
-
-
-def _grid(axis: int) -> Callable[[Any], Any]:
-    def get(s: Any) -> Any:
-        offset = s.params.axis_controllers[axis].grid_offset
-        return offset if offset != 0.0 else MISSING
-
-    return get
 
 
 def feed_sets_frequency(path: Any) -> bool:
@@ -366,45 +177,7 @@ def _other_keys() -> list[Key]:
     ]  # fmt: skip
 
 
-KEYS: dict[str, Key] = {k.dotted: k for k in [*_path_keys(), *_plant_keys(), *_controller_keys(), *_other_keys()]}
+KEYS: dict[str, Key] = {k.dotted: k for k in [*_path_keys(), *plant_keys(), *controller_keys(), *_other_keys()]}
 ORDER = {name: i for i, name in enumerate(KEYS)}  # the order setters run in: a path's name before its fields
 TABLES = sorted({k.section for k in KEYS.values()})
 DIGEST_FREE = ("outputs.", "run.max_samples")  # where a run writes, and its bound, are not what it is
-
-
-def convert(key: Key, value: Any) -> Any:
-    """A file's (or a sweep's) value of ``key`` as the key takes it, or a TypeError saying what was expected."""
-    kind = key.kind
-    if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise TypeError(f"must be a finite number, got {value!r}")
-        return float(value)
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise TypeError(f"must be an integer, got {value!r}")
-        return value
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise TypeError(f"must be true or false, got {value!r}")
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise TypeError(f"must be a string, got {value!r}")
-        if key.choices and value not in key.choices:
-            what = key.section if key.dotted.endswith(".name") else key.dotted.split(".")[-1]
-            raise TypeError(f"unknown {what} {value!r}: choose one of {', '.join(key.choices)}")
-        return value
-    if kind == "list":
-        if not isinstance(value, list | tuple) or not value:
-            raise TypeError(f"must be a list of {', '.join(FORMATS)}, got {value!r}")
-        wrong = [v for v in value if v not in FORMATS]
-        if wrong:
-            raise TypeError(f"must be a list of {', '.join(FORMATS)}: unknown format {wrong[0]!r}")
-        return list(value)
-    if not isinstance(value, dict):  # params: NAME = VALUE of the friction law
-        raise TypeError(f"must be a table of NAME = number, got {value!r}")
-    bad = [k for k, v in value.items() if isinstance(v, bool) or not isinstance(v, int | float) or
-           not math.isfinite(v)]  # fmt: skip
-    if bad:
-        raise TypeError(f"{bad[0]} must be a finite number, got {value[bad[0]]!r}")
-    return dict(value)

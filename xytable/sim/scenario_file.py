@@ -1,0 +1,126 @@
+"""A scenario file's text: its keys read and checked by name and type, a refusal's line, and how one set of
+keys overrides another (an option over a file, a sweep's point over its file)."""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from typing import Any
+
+from xytable.core.validate import InputError
+from xytable.sim.scenario_checks import ScenarioError, error_of
+from xytable.sim.scenario_key import convert
+from xytable.sim.scenario_keys import KEYS, TABLES
+
+
+def check_recorded(s: Any, values: dict[str, Any], where: tuple[str, str] | None = None) -> None:
+    """Refuse a scenario whose recorded network or nominal-law digest (``compensator.*_digest``) is not what
+    its files now give."""
+    for key, now in (("compensator.weights_digest", s.weights_digest), ("compensator.nominal_digest",
+                                                                          s.nominal_digest)):  # fmt: skip
+        recorded = values.get(key, "")
+        if recorded and recorded != now:
+            raise at(where, key, f"recorded {recorded}, but the run's file now gives {now or 'none'}: the file "
+                      "changed since; remove the line to run it as it is now")  # fmt: skip
+
+
+def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top``'s dotted keys over ``base``'s, as an option given over a scenario file or a sweep's point over
+    its file: a key for both axes replaces the base's per-axis ones of it, another law drops the base's
+    parameters of the old one, another path the base's keys of the old path, and a circle's feed and frequency
+    replace each other."""
+    out = dict(base)
+    for key in top:
+        for dropped in _replaced_by(key, top[key], base):
+            out.pop(dropped, None)
+    return {**out, **top}
+
+
+def _replaced_by(key: str, value: Any, base: dict[str, Any]) -> list[str]:
+    table, _, leaf = key.partition(".")
+    if key == "path.name":
+        return [k for k in base if k.startswith("path.")] if value != base.get(key, "circle") else []
+    if key in ("path.feed_m_s", "path.frequency_hz"):
+        return ["path.frequency_hz" if key == "path.feed_m_s" else "path.feed_m_s"]
+    if key == "plant.friction":
+        same = value == base.get(key, "karnopp")
+        return ["plant.friction_x", "plant.friction_y", *([] if same else [k for k in base if
+                                                           k.startswith("plant.friction_params")])]  # fmt: skip
+    if key in ("plant.friction_x", "plant.friction_y"):
+        return [f"plant.friction_params_{key[-1]}"]
+    if key == "compensator.name":
+        return ["compensator.name_y", "compensator.weights_digest"]
+    if key in ("compensator.weights", "compensator.nominal"):
+        return [f"{key}_digest"]
+    if table == "controller":
+        return [f"controller_x.{leaf}", f"controller_y.{leaf}"]
+    return []
+
+
+def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A scenario file's dotted keys and values, names and types checked (``extra`` tables are kept apart)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    out: dict[str, Any] = {}
+    for table, body in doc.items():
+        if table in extra:
+            continue
+        if not isinstance(body, dict):
+            where = f"; write it in its table: [{table.split('.')[0]}]" if table in KEYS else hint(table)
+            raise at((file, text), table, "must be a table" + where)
+        for key, value in body.items():
+            dotted = f"{table}.{key}"
+            if dotted not in KEYS:
+                flat = _flat(dotted, value)
+                raise at((file, text), flat, "unknown key" + hint(flat))
+            try:
+                out[dotted] = convert(KEYS[dotted], value)
+            except TypeError as exc:
+                raise at((file, text), dotted, str(exc)) from None
+    return out
+
+
+def _flat(dotted: str, value: Any) -> str:
+    """The first leaf under an unknown table (``controler.kp_per_s``), as the error names it."""
+    while isinstance(value, dict) and value and dotted not in KEYS:
+        first = next(iter(value))
+        dotted, value = f"{dotted}.{first}", value[first]
+    return dotted
+
+
+def hint(dotted: str) -> str:
+    close = difflib.get_close_matches(dotted, list(KEYS), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]}?" if close else f"; the tables are {', '.join(TABLES)}"
+
+
+def at(where: tuple[str, str] | None, key: str, message: str, *, like: Exception | None = None) -> ScenarioError:
+    """A refusal of ``key`` (of the kind of ``like``), as ``file:line: key`` when it came from a file's text."""
+    kind = type(error_of(key, like)) if like is not None else ScenarioError
+    if where is None:
+        return kind(key, message)  # type: ignore[no-any-return]
+    file, text = where
+    line = line_of(text, key)
+    err = kind(f"{file}:{line}: {key}" if line else f"{file}: {key}", message)
+    err.key = key
+    return err
+
+
+def line_of(text: str, dotted: str) -> int | None:
+    """The line (1-based) where ``dotted`` is set in the TOML ``text``: its table's header, then its key
+    (a ``[sweep]`` table's ``"path.radius_m" = [...]`` too)."""
+    current = ""
+    for n, line in enumerate(text.splitlines(), 1):
+        stripped = line.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            current = stripped.strip("[]").strip()
+            if current == dotted:
+                return n
+            continue
+        if "=" in stripped and not stripped.startswith("#"):
+            name = stripped.partition("=")[0].strip().strip('"')
+            full = f"{current}.{name}" if current else name
+            if full == dotted or full.endswith(f".{dotted}"):
+                return n
+    return None
