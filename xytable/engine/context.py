@@ -120,15 +120,17 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float) -> list[float]:
     return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
 
 
-def _check_breakaway(axis: AxisSetup) -> None:
-    """A friction level at or above the amplifier's limit would hold the axis for ever: the input's fault."""
-    law = axis.friction
+def check_breakaway(law: FrictionLaw, force_limit_n: float, *, worst: float = 1.0, axis: str = "") -> None:
+    """A friction level at or above the amplifier's limit would hold the axis for ever: the input's fault.
+    ``worst`` is the largest factor drift and ripple put on the levels during the run."""
     for name in law.levels:
-        value = getattr(law.params, name)
-        if value >= axis.force_limit_n:
+        value = getattr(law.params, name) * worst
+        if value >= force_limit_n:
+            on = f" on {axis}" if axis else ""
+            why = f", at its largest with drift and ripple (x{worst:.3g})" if worst != 1.0 else ""
             raise ValueError(
-                f"friction law {law.name!r}: {name} = {value:g} N is at or above the amplifier's "
-                f"{axis.force_limit_n:.4g} N limit, so the axis could never break away"
+                f"friction law {law.name!r}{on}: {name} = {value:g} N{why} is at or above the amplifier's "
+                f"{force_limit_n:.4g} N limit, so the axis could never break away"
             )
 
 
@@ -149,7 +151,7 @@ def pack(
     for axis in axes:  # a law whose discrete form is unstable on this axis at this step is refused here
         axis.friction.check(axis.mass_kg, timestep_s)
         if servo:
-            _check_breakaway(axis)
+            check_breakaway(axis.friction, axis.force_limit_n)
     n = len(inputs)
     if inputs.shape[1] == L.IN_WIDTH and inputs.flags.c_contiguous and inputs.dtype == np.float64:
         inp = inputs  # the step only reads it: no copy, and it may be shared between runs

@@ -17,6 +17,7 @@ from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.validate import InputError
+from xytable.engine.context import check_breakaway
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import Path
 from xytable.physics.params import FrictionParams, Params
@@ -111,18 +112,12 @@ def check(s: Any) -> None:
 
 
 def _check_breakaway(laws: Any, variation: Variation | None, limit_n: float) -> None:
-    """A friction level that the amplifier cannot overcome, at the run's worst instant, would hold the axis for
-    ever: refused, with drift and ripple at their largest."""
+    """The engine's breakaway check, at the run's worst instant: drift and ripple at their largest."""
     worst = 1.0
     if variation is not None:
         worst = (1.0 + max(variation.drift_pct, 0.0) / 100.0) * (1.0 + abs(variation.ripple_pct) / 100.0)
     for axis, law in zip("XY", laws, strict=True):
-        for name in law.levels:
-            level = getattr(law.params, name) * worst
-            if level >= limit_n:
-                why = f", at its largest with drift and ripple (x{worst:.3g})" if worst != 1.0 else ""
-                raise ValueError(f"friction law {law.name!r} on {axis}: {name} = {level:g} N{why} is at or above the "
-                                 f"amplifier's {limit_n:.4g} N limit, so the axis could never break away")  # fmt: skip
+        check_breakaway(law, limit_n, worst=worst, axis=axis)
 
 
 def _period_key(path: Path) -> str:
