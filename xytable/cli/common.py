@@ -16,7 +16,6 @@ from xytable.control.nn_weights import NNWeights, WeightsError, load_weights
 from xytable.core.atomic import write_text
 from xytable.engine.context import EngineUnavailable
 from xytable.engine.errors import DivergenceError, MujocoWarningError
-from xytable.paths import PATHS
 from xytable.report.output import OutputExistsError, check_output_dir
 from xytable.sim.ensemble import check_repeats
 from xytable.video.video import VideoError
@@ -122,12 +121,6 @@ def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
 
 def positive_int(name: str) -> Callable[[str], int]:
     return whole_number(name, least=1)
-
-
-def check_path(name: str) -> str:
-    if name not in PATHS:
-        raise UsageError(f"unknown path {name!r}: choose one of {', '.join(PATHS.names())}")
-    return name
 
 
 def compensator_names(text: str) -> list[str]:

@@ -26,21 +26,27 @@ def pair(value: PerAxis) -> tuple[Any, Any]:
     return value, value
 
 
-def plant_friction(
-    friction: PerAxis, params: Params, variation: Variation | None = None
-) -> tuple[FrictionLaw, FrictionLaw]:
-    """The plant's friction law per axis; ``"karnopp"`` by name takes ``params.friction``.
-
-    ``variation``'s fixed factors (scale, seeded spread) are applied to the laws here; its drift and
-    ripple go to the step with the axes.
-    """
+def plant_laws(friction: PerAxis, params: Params) -> tuple[FrictionLaw, FrictionLaw]:
+    """The plant's laws per axis.  ``params.friction``, where it is not Table 1's, is Karnopp's (by name), and
+    refused with another law rather than ignored."""
     out = []
     for value in pair(friction):
         law = resolve(FRICTION_LAWS, value, FrictionLaw)
-        if isinstance(value, str) and law is KARNOPP:
+        if params.friction != FrictionParams():
+            if not (isinstance(value, str) and law is KARNOPP):
+                raise ValueError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
+                                 "give the law its parameters (law.with_params(...)) instead")  # fmt: skip
             law = KARNOPP.with_params(params.friction)
         out.append(law)
-    laws = (out[0], out[1])
+    return out[0], out[1]
+
+
+def plant_friction(
+    friction: PerAxis, params: Params, variation: Variation | None = None
+) -> tuple[FrictionLaw, FrictionLaw]:
+    """:func:`plant_laws`, with ``variation``'s fixed factors (scale, seeded spread) applied; its drift and
+    ripple go to the step with the axes."""
+    laws = plant_laws(friction, params)
     if variation is None:
         return laws
     if not isinstance(variation, Variation):

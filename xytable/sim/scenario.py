@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from xytable.control.nn_weights import NNWeights, load_weights
-from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
+from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.paths import PATHS, Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -31,6 +31,7 @@ from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
 from xytable.sim import scenario_checks
 from xytable.sim.laws import pair as _pair
+from xytable.sim.laws import plant_laws
 from xytable.sim.scenario_checks import ScenarioError
 from xytable.sim.scenario_file import at, check_recorded, hint, values_of_toml
 from xytable.sim.scenario_key import MISSING, convert
@@ -217,20 +218,6 @@ class Scenario:
     @property
     def nominal_digest(self) -> str:
         return _file_digest(self.nominal_file)
-
-
-def plant_laws(friction: Any, params: Params) -> tuple[FrictionLaw, FrictionLaw]:
-    """The plant's laws per axis.  ``params.friction``, where it is not Table 1's, is Karnopp's (by name)."""
-    out = []
-    for value in _pair(friction):
-        law = resolve(FRICTION_LAWS, value, FrictionLaw)
-        if params.friction != FrictionParams():
-            if not (isinstance(value, str) and law is KARNOPP):
-                raise ValueError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
-                                 "give the law its parameters (law.with_params(...)) instead")  # fmt: skip
-            law = KARNOPP.with_params(params.friction)
-        out.append(law)
-    return out[0], out[1]
 
 
 def _expressible(obj: Any) -> bool:

@@ -35,10 +35,6 @@ class Key:
         return self.dotted.split(".")[0]
 
 
-def _axes(value: Any) -> list[Any]:
-    return [value, value]
-
-
 def convert(key: Key, value: Any) -> Any:
     """A file's (or a sweep's) value of ``key`` as the key takes it, or a TypeError saying what was expected."""
     kind = key.kind
