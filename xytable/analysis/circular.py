@@ -22,6 +22,7 @@ import numpy as np
 from xytable.analysis.ballbar import diagnose
 from xytable.analysis.csv_log import MIN_SAMPLES_PER_REV, check_encloses
 from xytable.analysis.metrics import fit_circle, polar, reversal_spikes
+from xytable.core.validate import InputError
 
 DEFAULT_PITCH_M = 0.020  # the cyclic error's pitch: the screw lead of TableParams
 
@@ -38,10 +39,10 @@ def whole_revolutions(t: np.ndarray, xy: np.ndarray, centre: tuple[float, float]
     swept = np.abs(theta - theta[0])
     n_rev = math.floor(swept.max() / (2 * math.pi) + 2e-3)  # a sample's worth of tolerance (0.7 degrees)
     if n_rev < 1:
-        raise ValueError(f"the path sweeps {math.degrees(swept.max()):.0f} degrees, less than one revolution")
+        raise InputError(f"the path sweeps {math.degrees(swept.max()):.0f} degrees, less than one revolution")
     mask = swept <= n_rev * 2 * math.pi
     if np.count_nonzero(mask) < MIN_SAMPLES_PER_REV * n_rev:
-        raise ValueError(f"too few samples for a revolution: {np.count_nonzero(mask)} (need {MIN_SAMPLES_PER_REV})")
+        raise InputError(f"too few samples for a revolution: {np.count_nonzero(mask)} (need {MIN_SAMPLES_PER_REV})")
     return mask
 
 
@@ -76,7 +77,7 @@ def evaluate_direction(
 
 def check_radius(fitted: float, nominal: float, tolerance: float = 0.25) -> None:
     if not abs(fitted - nominal) <= tolerance * nominal:
-        raise ValueError(
+        raise InputError(
             f"radius {nominal} m does not fit the path: its least-squares radius is {fitted:.6g} m "
             f"(more than {100 * tolerance:.0f}% off)"
         )
@@ -136,7 +137,7 @@ def evaluate_paths(
         check_encloses(np.asarray(xy, dtype=float), "the measured path")
         d = evaluate_direction(t, xy, nominal_radius_m=nominal_radius_m, centre=centre)
         if d["direction"] in dirs:
-            raise ValueError(f"the data hold two separate {d['direction']} passes; give one pass per direction")
+            raise InputError(f"the data hold two separate {d['direction']} passes; give one pass per direction")
         dirs[d["direction"]] = d
     report: dict[str, Any] = {k: v for k, v in dirs.items()}
     report.update(bidirectional(dirs, nominal_radius_m=nominal_radius_m, centre=centre))

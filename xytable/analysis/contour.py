@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError
+
 # Long segments of the commanded polyline (a step's jump, a sparse path) are split to this vertex
 # spacing.  Along a segment, and along a curve closer than its radius of curvature, the distance
 # from a point grows monotonically away from its foot, so the nearest vertices are the ends of the
@@ -68,7 +70,7 @@ def path_distances_m(
     """
     err = distance(points) if distance is not None else None
     if err is None:
-        one = ref[t < period_s] if corners is None else corners
+        one = ref[t < t[0] + period_s] if corners is None else corners  # a window need not start at 0
         err = distance_to_polyline(points, densify(np.vstack([one, one[:1]])))
     return err
 
@@ -86,7 +88,7 @@ def contour_metrics(
     """Max and RMS contour error after ``from_s``, against the commanded path (:func:`path_distances_m`)."""
     sel = t >= from_s
     if not np.any(sel):
-        raise ValueError(f"no samples after the {from_s:.3g} s run-in")
+        raise InputError(f"no samples after the {from_s:.3g} s run-in")
     err = path_distances_m(pos[sel], t, ref, period_s=period_s, corners=corners, distance=distance)
     return {
         "max_contour_error_m": float(err.max()),

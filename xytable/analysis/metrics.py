@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError
+
 # Axis reversals on a circle about its centre: X turns where x is extreme.
 REVERSAL_ANGLES_DEG = {0.0: "x", 90.0: "y", 180.0: "x", 270.0: "y"}
 SPIKE_WINDOW_DEG = 30.0  # half-width of the window searched for a reversal spike
@@ -98,7 +100,7 @@ def reversal_spikes(
     windows = {angle: np.abs(_wrap(theta_deg - angle)) <= window_deg for angle in REVERSAL_ANGLES_DEG}
     near = np.logical_or.reduce(list(windows.values()))
     if np.count_nonzero(~near) < 4 * (2 * order + 1):
-        raise ValueError("too few samples outside the reversal windows to fit a baseline")
+        raise InputError("too few samples outside the reversal windows to fit a baseline")
     basis = _fourier(theta_deg, order)
     coef, *_ = np.linalg.lstsq(basis[~near], r[~near], rcond=None)
     resid = r - basis @ coef
@@ -142,7 +144,7 @@ def steady_revolutions(t: np.ndarray, period_s: float, *, settle_s: float) -> np
     t0 = t[min(int(np.searchsorted(t, settle_s - 0.5 * dt)), len(t) - 1)]
     n_rev = math.floor((t[-1] + dt - t0) / period_s + 1e-9)
     if n_rev < 1:
-        raise ValueError(
+        raise InputError(
             f"duration {t[-1] + dt:.3g} s holds no whole revolution of {period_s:.3g} s "
             f"after the {settle_s:.3g} s run-in"
         )
@@ -207,7 +209,7 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, interval_s:
                 }
             )
     if not steps:
-        raise ValueError(f"a run of {t[-1] + (t[1] - t[0]):.3g} s holds no whole interval between an axis' steps")
+        raise InputError(f"a run of {t[-1] + (t[1] - t[0]):.3g} s holds no whole interval between an axis' steps")
     return {
         "step_settling_error_m": float(np.mean([s["settling_error_m"] for s in steps])),
         "max_step_settling_error_m": float(np.max([s["settling_error_m"] for s in steps])),

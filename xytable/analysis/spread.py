@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError
+
 CONFIDENCE = 0.95
 
 
@@ -34,7 +36,7 @@ def summary(values: Sequence[float]) -> dict[str, Any]:
     x = np.asarray(values, dtype=float)
     n = len(x)
     if n == 0:
-        raise ValueError("an ensemble needs at least one value")
+        raise InputError("an ensemble needs at least one value")
     mean = float(np.mean(x))
     if n == 1:
         return {"n": 1, "mean": mean, "std": None, "se": None, "lo": None, "hi": None}
@@ -49,7 +51,7 @@ def ratio(num: Sequence[float], den: Sequence[float], *, least: float = 0.0) -> 
     denominator's mean is not above ``least`` (its resolution), since then the ratio says nothing."""
     a, b = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
     if a.shape != b.shape or len(a) == 0:
-        raise ValueError(f"a ratio pairs repeats one to one, got {len(a)} and {len(b)}")
+        raise InputError(f"a ratio pairs repeats one to one, got {len(a)} and {len(b)}")
     ma, mb = float(np.mean(a)), float(np.mean(b))
     if not (mb > 0.0 and mb > least):
         return {"value": None, "lo": None, "hi": None}

@@ -13,6 +13,7 @@ import numpy as np
 
 from xytable.analysis import identify
 from xytable.cli.common import UsageError
+from xytable.core.validate import InputError
 from xytable.physics.params import FrictionParams, Params
 from xytable.sim.experiment import EXPERIMENTS
 
@@ -68,13 +69,13 @@ def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None, masses:
     for name in ("x", "y"):
         try:
             dirs = [identify.fit_direction(points[name], s, masses[name], strict=False) for s in (1.0, -1.0)]
-        except (ValueError, RuntimeError):
+        except (InputError, RuntimeError):
             return None
         fields = identify.karnopp_params({"positive": dirs[0], "negative": dirs[1]})
         fields = {k: max(v, 1e-3) for k, v in fields.items()}
         try:
             out.append(FrictionParams(**fields))
-        except ValueError:
+        except InputError:
             return None
     return tuple(out)
 

@@ -27,7 +27,7 @@ from typing import Any
 
 from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_MEAS
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 
 MAX_BANDWIDTH_SAMPLES = 0.05  # bandwidth x sample time: 200 Hz at 250 us; above, two samples of delay destabilise it
 BANDWIDTH_BY_SENSORS = {"paper": 3.0, "encoder": 100.0, "ideal": 100.0}
@@ -48,13 +48,13 @@ class DobParams:
         if self.bandwidth_hz is not None:
             check_number("DobParams", "bandwidth_hz", self.bandwidth_hz, positive=True, allow_zero=False)
             if self.bandwidth_hz * self.sample_s > MAX_BANDWIDTH_SAMPLES:
-                raise ValueError(
+                raise InputError(
                     f"DobParams.bandwidth_hz = {self.bandwidth_hz:g} Hz is too fast for a {self.sample_s * 1e6:g} us "
                     f"sample: with two samples of delay the observer loop is unstable above "
                     f"{MAX_BANDWIDTH_SAMPLES / self.sample_s:g} Hz"
                 )
         if self.order not in (1, 2) or isinstance(self.order, bool):
-            raise ValueError(f"DobParams.order must be 1 or 2, got {self.order!r}")
+            raise InputError(f"DobParams.order must be 1 or 2, got {self.order!r}")
 
 
 WORDS = Block("mass_kg", "inv_sample", "alpha", "order")

@@ -39,7 +39,7 @@ from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
 from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_REF, X_REF
-from xytable.core.validate import check_number
+from xytable.core.validate import InputTypeError, check_number
 from xytable.physics.karnopp import slip_force
 from xytable.physics.params import FrictionParams
 
@@ -58,9 +58,9 @@ class FeedforwardParams:
 
     def __post_init__(self) -> None:
         if not isinstance(self.friction, FrictionParams):
-            raise TypeError(f"FeedforwardParams.friction must be a FrictionParams, got {self.friction!r}")
+            raise InputTypeError(f"FeedforwardParams.friction must be a FrictionParams, got {self.friction!r}")
         if not isinstance(self.loop, LoopModel):
-            raise TypeError(f"FeedforwardParams.loop must be a LoopModel, got {self.loop!r}")
+            raise InputTypeError(f"FeedforwardParams.loop must be a LoopModel, got {self.loop!r}")
         check_number("FeedforwardParams", "adapt_rate_per_s", self.adapt_rate_per_s, positive=True)
 
 

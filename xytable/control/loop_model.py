@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from xytable.core.law import Block, Words
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 
 WORDS = Block("kp", "kv", "ti", "sample", "kff", "alpha", "mass")
 KP, KV, TI, SAMPLE, KFF, ALPHA, MASS = WORDS
@@ -52,7 +52,7 @@ class LoopModel:
             zero_ok = f.name in ("velocity_ff", "velocity_filter_s", "mass_kg")  # mass 0: no inertia taken out
             check_number("LoopModel", f.name, getattr(self, f.name), positive=True, allow_zero=zero_ok)
         if self.velocity_ff > 1.0:
-            raise ValueError(f"LoopModel.velocity_ff must be in 0..1, got {self.velocity_ff!r}")
+            raise InputError(f"LoopModel.velocity_ff must be in 0..1, got {self.velocity_ff!r}")
 
     @classmethod
     def of_run(cls, run: Any) -> LoopModel:

@@ -17,6 +17,7 @@ import numpy as np
 
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import FrictionLaw
+from xytable.core.validate import InputError
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import ControllerParams, FrictionParams
 
@@ -79,7 +80,7 @@ def as_law(friction: Friction) -> FrictionLaw:
     """A law whose steady-state sliding curve is the network's target."""
     law = KARNOPP.with_params(friction) if isinstance(friction, FrictionParams) else friction
     if not isinstance(law, FrictionLaw) or law.steady_state is None:
-        raise ValueError(f"the network's target needs a friction law with a steady-state curve, got {friction!r}")
+        raise InputError(f"the network's target needs a friction law with a steady-state curve, got {friction!r}")
     return law  # type: ignore[return-value]
 
 

@@ -51,7 +51,7 @@ from xytable.control.nn import mlp_forward
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import Block, CompensatorLaw, Fixed, Words
 from xytable.core.signals import U_R_PREV, V_MEAS, V_REF, X_REF
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, InputTypeError, check_number
 
 N_IN, N_HID = 5, 5
 TEACH_MAX = 1.5  # the teacher's bound, in output scales (5.7 N)
@@ -90,13 +90,13 @@ class NNOnlineParams:
         check_number("NNOnlineParams", "velocity_code_m_s", self.velocity_code_m_s, positive=True)
         check_number("NNOnlineParams", "max_output_n", self.max_output_n, positive=True, allow_zero=False)
         if not isinstance(self.loop, LoopModel):
-            raise TypeError(f"NNOnlineParams.loop must be a LoopModel, got {self.loop!r}")
+            raise InputTypeError(f"NNOnlineParams.loop must be a LoopModel, got {self.loop!r}")
         if self.learning_rate > 0.1:
-            raise ValueError(f"NNOnlineParams.learning_rate must be at most 0.1 per sample, got {self.learning_rate}")
+            raise InputError(f"NNOnlineParams.learning_rate must be at most 0.1 per sample, got {self.learning_rate}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"NNOnlineParams.seed must be a whole number >= 0, got {self.seed!r}")
+            raise InputError(f"NNOnlineParams.seed must be a whole number >= 0, got {self.seed!r}")
         if self.initial is not None and self.initial.sizes != [N_IN, N_HID, 1]:
-            raise ValueError(f"nn-online is the 5-5-1 network; the initial weights are {self.initial.sizes}")
+            raise InputError(f"nn-online is the 5-5-1 network; the initial weights are {self.initial.sizes}")
 
 
 WORDS = Block("eta", "decay", "bound", "inv_in", "out_scale", "max_out", ("loop", len(loop_model.WORDS)))

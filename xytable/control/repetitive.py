@@ -37,7 +37,7 @@ from xytable.control.loop_model import LoopModel, inertial_force
 from xytable.control.loop_model import advance as advance_loop
 from xytable.core.law import Block, CompensatorLaw, Words
 from xytable.core.signals import U_R_PREV, V_REF, X_REF, K
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 
 MAX_PERIOD_SAMPLES = 1 << 20  # 262 s at 250 us: the buffer's bound
 
@@ -61,12 +61,12 @@ class RepetitiveParams:
                 "RepetitiveParams", f.name, getattr(self, f.name), positive=True, allow_zero=f.name == "lead_s"
             )
         if not self.q <= 1.0:
-            raise ValueError(f"RepetitiveParams.q must be at most 1, got {self.q}")
+            raise InputError(f"RepetitiveParams.q must be at most 1, got {self.q}")
         n = round(self.period_s / self.sample_s)
         if not 2 <= n <= MAX_PERIOD_SAMPLES:
-            raise ValueError(f"RepetitiveParams.period_s = {self.period_s:g} s: the buffer needs 2..2^20 samples")
+            raise InputError(f"RepetitiveParams.period_s = {self.period_s:g} s: the buffer needs 2..2^20 samples")
         if self.lead_s >= self.period_s:
-            raise ValueError(f"RepetitiveParams.lead_s ({self.lead_s}) must be shorter than the period")
+            raise InputError(f"RepetitiveParams.lead_s ({self.lead_s}) must be shorter than the period")
 
 
 WORDS = Block("n", "gain", "lead", "q", "alpha", "max", ("loop", len(loop_model.WORDS)))
@@ -107,7 +107,7 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     except (AttributeError, NotImplementedError, TypeError):
         period = math.nan
     if not math.isfinite(period) or period <= 0:
-        raise ValueError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
+        raise InputError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
     return law.with_params(period_s=period, sample_s=run.servo.sample_s, max_n=learner_bound_n(run),  # type: ignore[return-value]
                            loop=LoopModel.of_run(run))  # fmt: skip
 

@@ -33,7 +33,7 @@ from typing import Any, Generic, TypeVar
 
 from xytable.core import signals as signal_words
 from xytable.core.signals import SIGNALS
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, InputTypeError, check_number
 
 Words = Any  # a run's context: a float64 array in compiled code, a list of floats in Python
 
@@ -50,7 +50,7 @@ class Block:
         named = [(e, 1) if isinstance(e, str) else e for e in entries]
         self.names = tuple(n for n, _ in named)
         if len(set(self.names)) != len(self.names):
-            raise ValueError(f"duplicate word names in {self.names}")
+            raise InputError(f"duplicate word names in {self.names}")
         self.sizes = tuple(int(size) for _, size in named)
         starts = [sum(self.sizes[:i]) for i in range(len(named))]
         self.index = dict(zip(self.names, starts, strict=True))
@@ -67,12 +67,12 @@ class Block:
         if tuple(named) != self.names:
             missing, extra = set(self.names) - set(named), set(named) - set(self.names)
             why = f"missing {sorted(missing)}" if missing else f"unknown {sorted(extra)}" if extra else "out of order"
-            raise ValueError(f"Block.pack: {why}; the block is {self.names}")
+            raise InputError(f"Block.pack: {why}; the block is {self.names}")
         out: list[float] = []
         for (name, value), size in zip(named.items(), self.sizes, strict=True):
             words = [float(value)] if size == 1 and not hasattr(value, "__len__") else [float(v) for v in value]
             if len(words) != size:
-                raise ValueError(f"Block.pack: {name} is {size} words, got {len(words)}")
+                raise InputError(f"Block.pack: {name} is {size} words, got {len(words)}")
             out += words
         return out
 
@@ -85,7 +85,7 @@ def offsets(params_type: type, *names: str) -> range:
     """
     declared = tuple(f.name for f in dataclasses.fields(params_type))
     if names != declared:
-        raise TypeError(f"offsets({params_type.__name__}, ...) must name its fields in order: {declared}")
+        raise InputTypeError(f"offsets({params_type.__name__}, ...) must name its fields in order: {declared}")
     return range(len(names))
 
 
@@ -126,9 +126,9 @@ class Law:
 
     def __post_init__(self) -> None:
         if not dataclasses.is_dataclass(self.params) or isinstance(self.params, type):
-            raise TypeError(f"law {self.name!r}: params must be a dataclass instance, got {self.params!r}")
+            raise InputTypeError(f"law {self.name!r}: params must be a dataclass instance, got {self.params!r}")
         if not callable(self.kernel):
-            raise TypeError(f"law {self.name!r}: kernel must be a function")
+            raise InputTypeError(f"law {self.name!r}: kernel must be a function")
 
     def with_params(self, params: Any = None, /, **changes: Any) -> Law:
         """A copy with other parameters: a whole new dataclass, or some fields changed."""
@@ -136,7 +136,7 @@ class Law:
         if changes:
             new = dataclasses.replace(new, **changes)
         if type(new) is not type(self.params):
-            raise TypeError(f"law {self.name!r} takes {type(self.params).__name__}, got {type(new).__name__}")
+            raise InputTypeError(f"law {self.name!r} takes {type(self.params).__name__}, got {type(new).__name__}")
         return dataclasses.replace(self, params=new)
 
     def python_kernel(self) -> Callable[..., float]:
@@ -160,13 +160,13 @@ class Law:
         """Parameter and initial state words, packed once per law object (it is frozen)."""
         params = tuple(float(w) for w in self.pack(self.params))
         if not all(math.isfinite(w) for w in params):
-            raise ValueError(f"law {self.name!r}: its parameters pack to non-finite numbers")
+            raise InputError(f"law {self.name!r}: its parameters pack to non-finite numbers")
         n = int(self.state_size(self.params))
         if self.initial_state is None:
             return params, (0.0,) * n
         state = tuple(float(w) for w in self.initial_state(self.params))
         if len(state) != n:
-            raise ValueError(f"law {self.name!r}: initial state has {len(state)} words, state_size says {n}")
+            raise InputError(f"law {self.name!r}: initial state has {len(state)} words, state_size says {n}")
         return params, state
 
 
@@ -197,12 +197,12 @@ class FrictionLaw(Law):
         names = {f.name for f in dataclasses.fields(self.params)}
         unknown = [n for n in self.levels if n not in names]
         if unknown:
-            raise ValueError(f"friction law {self.name!r}: levels {unknown} are not fields of its parameters")
+            raise InputError(f"friction law {self.name!r}: levels {unknown} are not fields of its parameters")
         if self.levels and self.pack is not pack_fields and self.level_offsets is None:
-            raise ValueError(f"friction law {self.name!r} packs its own words: declare level_offsets, where each of "
+            raise InputError(f"friction law {self.name!r} packs its own words: declare level_offsets, where each of "
                              f"its levels {self.levels} is among them")  # fmt: skip
         if self.level_offsets is not None and len(self.level_offsets) != len(self.levels):
-            raise ValueError(f"friction law {self.name!r}: {len(self.level_offsets)} level_offsets for "
+            raise InputError(f"friction law {self.name!r}: {len(self.level_offsets)} level_offsets for "
                              f"{len(self.levels)} levels")  # fmt: skip
 
     def level_words(self) -> tuple[int, ...]:
@@ -257,12 +257,12 @@ class CompensatorLaw(Law):
         super().__post_init__()
         unknown = [r for r in self.reads if r not in SIGNALS]
         if unknown:
-            raise ValueError(f"compensator {self.name!r} reads unknown signals {unknown}: choose from {SIGNALS}")
+            raise InputError(f"compensator {self.name!r} reads unknown signals {unknown}: choose from {SIGNALS}")
         # The step writes the reference and time words only for runs whose laws declare them: a kernel
         # that reads one undeclared would read zeros, so its signal names are checked against `reads`.
         used = signals_named_in(self.kernel)
         if not used.issubset(self.reads):
-            raise ValueError(
+            raise InputError(
                 f"compensator {self.name!r} reads {sorted(used - set(self.reads))} without declaring them in reads="
             )
 
@@ -298,7 +298,7 @@ class Registry(Generic[L]):
 
     def add(self, item: L) -> L:
         if item.name in self.items:
-            raise ValueError(f"{self.kind} {item.name!r} is registered already")
+            raise InputError(f"{self.kind} {item.name!r} is registered already")
         self.items[item.name] = item
         return item
 
@@ -307,12 +307,12 @@ class Registry(Generic[L]):
 
     def get(self, name: str) -> L:
         if not isinstance(name, str):
-            raise TypeError(f"{self.kind} must be a name or a law object, got {type(name).__name__}")
+            raise InputTypeError(f"{self.kind} must be a name or a law object, got {type(name).__name__}")
         if name not in self.items:
             names = self.names()
             close = difflib.get_close_matches(name, names, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ValueError(f"unknown {self.kind} {name!r}{hint}: choose one of {', '.join(names)}")
+            raise InputError(f"unknown {self.kind} {name!r}{hint}: choose one of {', '.join(names)}")
         return self.items[name]
 
     def __iter__(self) -> Iterator[L]:
@@ -327,5 +327,5 @@ def resolve(registry: Registry[L], value: str | L, expected: type) -> L:
     if isinstance(value, str):
         return registry.get(value)
     if not isinstance(value, expected):
-        raise TypeError(f"{registry.kind} must be a name or a {expected.__name__}, got {type(value).__name__}")
+        raise InputTypeError(f"{registry.kind} must be a name or a {expected.__name__}, got {type(value).__name__}")
     return value

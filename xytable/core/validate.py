@@ -16,14 +16,18 @@ class InputError(ValueError):
     """A value from the user (an argument, a file's key, an option) that cannot be used; the message names it."""
 
 
+class InputTypeError(InputError, TypeError):
+    """A value of the wrong type: also a TypeError, as Python's own checks raise."""
+
+
 def check_number(owner: str, name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> None:
     """Refuse a bool, a non-number or a non-finite number (and, if asked, a sign), naming the field."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a real number (not {type(value).__name__}), got {value!r}")
+        raise InputTypeError(f"{owner}.{name} must be a real number (not {type(value).__name__}), got {value!r}")
     if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be a finite number, got {value!r}")
+        raise InputError(f"{owner}.{name} must be a finite number, got {value!r}")
     if positive and (value < 0 or (value == 0 and not allow_zero)):
-        raise ValueError(f"{owner}.{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
+        raise InputError(f"{owner}.{name} must be {'positive' if not allow_zero else 'non-negative'}, got {value!r}")
 
 
 def check_fields_positive(obj: Any) -> None:

@@ -18,13 +18,14 @@ import numpy as np
 from xytable.control.servo import SERVO_WORDS, servo_words
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.signals import ALWAYS_WRITTEN
+from xytable.core.validate import InputError
 from xytable.engine import layout as L
 from xytable.engine.kernels import COMPENSATOR, FRICTION, kernel_id
 from xytable.physics.params import ControllerParams
 from xytable.physics.variation import Variation
 
 
-class EngineUnavailable(RuntimeError):
+class EngineUnavailable(InputError, RuntimeError):
     """The chosen engine cannot run here (numba missing, or a run it does not support)."""
 
 
@@ -128,7 +129,7 @@ def check_breakaway(law: FrictionLaw, force_limit_n: float, *, worst: float = 1.
         if value >= force_limit_n:
             on = f" on {axis}" if axis else ""
             why = f", at its largest with drift and ripple (x{worst:.3g})" if worst != 1.0 else ""
-            raise ValueError(
+            raise InputError(
                 f"friction law {law.name!r}{on}: {name} = {value:g} N{why} is at or above the amplifier's "
                 f"{force_limit_n:.4g} N limit, so the axis could never break away"
             )
@@ -168,7 +169,7 @@ def pack(
     # its pages are touched by the step; finish() fills what it did not reach.  A streamed run's is a file's map.
     rec = np.empty((n, L.ROW_WIDTH)) if record is None else record
     if rec.shape != (n, L.ROW_WIDTH) or rec.dtype != np.float64 or not rec.flags.c_contiguous:
-        raise ValueError(f"record must be a C-contiguous float64 array of shape {(n, L.ROW_WIDTH)}")
+        raise InputError(f"record must be a C-contiguous float64 array of shape {(n, L.ROW_WIDTH)}")
     ctx[L.SIZE], ctx[L.N_STEPS], ctx[L.N_SAMPLES], ctx[L.SUBSTEPS] = ctx.size, n * substeps, n, substeps
     ctx[L.T_STEP], ctx[L.INV_DT], ctx[L.TRAVEL] = timestep_s, 1.0 / timestep_s, travel_m
     ctx[L.GEAR], ctx[L.T_LIM], ctx[L.SERVO] = gear_rad_per_m, torque_limit_n_m, servo

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from xytable.core.validate import InputError
 from xytable.engine import compiled, python_engine
 from xytable.engine.context import EngineUnavailable
 
@@ -49,7 +50,7 @@ NAMES = (AUTO, *ENGINES)  # what a run's engine may be
 
 def check_engine(name: str) -> str:
     if name not in NAMES:
-        raise ValueError(f"unknown engine {name!r}: choose one of {', '.join(NAMES)}")
+        raise InputError(f"unknown engine {name!r}: choose one of {', '.join(NAMES)}")
     return name
 
 

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.engine import layout as L
 
 
-class DivergenceError(RuntimeError):
+class DivergenceError(InputError, RuntimeError):
     """The closed loop left the table's travel or produced a non-finite state."""
 
 
-class MujocoWarningError(RuntimeError):
+class MujocoWarningError(InputError, RuntimeError):
     """MuJoCo raised a warning (bad qacc, bad ctrl, ...) during a run."""
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from xytable.core.law import Registry
+from xytable.core.validate import InputError
 from xytable.paths.base import Path
 from xytable.paths.circle import Circle
 from xytable.paths.diamond import Diamond
@@ -23,7 +24,7 @@ def make_path(name: str, **params: Any) -> Path:
     known = {f for f in cls.__dataclass_fields__}
     unknown = [k for k, v in params.items() if v is not None and k not in known]
     if unknown:
-        raise ValueError(f"{unknown[0]} does not apply to the {name} path (it takes {', '.join(sorted(known))})")
+        raise InputError(f"{unknown[0]} does not apply to the {name} path (it takes {', '.join(sorted(known))})")
     return cls(**{k: v for k, v in params.items() if v is not None})
 
 

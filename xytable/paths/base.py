@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 from xytable.paths.families import Contour, F, Family, Tracking
 
 UNIT_SUFFIXES = ("_m_s", "_hz", "_m", "_s")  # stripped for the CLI option: radius_m -> --radius
@@ -60,16 +60,16 @@ class Path:
     def __post_init__(self) -> None:
         check_number(self.name, "start_phase", self.start_phase)
         if not 0.0 <= self.start_phase < 1.0:
-            raise ValueError(f"{self.name}: start_phase must be in [0, 1) of a period, got {self.start_phase!r}")
+            raise InputError(f"{self.name}: start_phase must be in [0, 1) of a period, got {self.start_phase!r}")
         if self.start_phase != 0.0 and not self.start_anywhere:
-            raise ValueError(f"{self.name}: start_phase {self.start_phase:g}: this path starts where it is defined to")
+            raise InputError(f"{self.name}: start_phase {self.start_phase:g}: this path starts where it is defined to")
         for f in dataclasses.fields(self):
             if f.name == "start_phase":
                 continue
             value = getattr(self, f.name)
             if f.type in ("bool", bool):
                 if not isinstance(value, bool):
-                    raise ValueError(f"{self.name}: {f.name} must be true or false, got {value!r}")
+                    raise InputError(f"{self.name}: {f.name} must be true or false, got {value!r}")
                 continue
             check_number(self.name, f.name, value, positive=True, allow_zero=False)
 

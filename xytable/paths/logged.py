@@ -13,6 +13,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.paths.base import Path
 from xytable.paths.families import Family, Tracking
 
@@ -37,10 +38,10 @@ class Logged(Path):
     def __post_init__(self) -> None:
         x = np.asarray(self.x_m, dtype=float)
         if x.ndim != 2 or x.shape[1] != 2 or len(x) < 2 or not np.all(np.isfinite(x)):
-            raise ValueError(f"a logged reference is (n >= 2, 2) finite positions, got shape {x.shape}")
+            raise InputError(f"a logged reference is (n >= 2, 2) finite positions, got shape {x.shape}")
         v = np.gradient(x, self.sample_s, axis=0) if self.v_m_s is None else np.asarray(self.v_m_s, dtype=float)
         if v.shape != x.shape or not np.all(np.isfinite(v)):
-            raise ValueError(f"a logged reference velocity is (n, 2) finite, like its positions {x.shape}")
+            raise InputError(f"a logged reference velocity is (n, 2) finite, like its positions {x.shape}")
         object.__setattr__(self, "x_m", x)
         object.__setattr__(self, "v_m_s", v)
         object.__setattr__(self, "_a_m_s2", np.gradient(v, self.sample_s, axis=0))  # once: streams sample in chunks

@@ -19,6 +19,7 @@ from math import exp
 import numpy as np
 
 from xytable.core.law import FrictionLaw, Words, offsets
+from xytable.core.validate import InputError
 from xytable.physics.params import FrictionParams
 
 FS_POS, FS_NEG, DF_POS, DF_NEG, VS_POS, VS_NEG, B_POS, B_NEG, ALPHA = offsets(
@@ -87,7 +88,7 @@ def check_karnopp_step(p: FrictionParams, mass_kg: float, dt_s: float) -> None:
     for name in ("viscous_pos_n_s_per_m", "viscous_neg_n_s_per_m"):
         value = getattr(p, name)
         if value >= bound:
-            raise ValueError(
+            raise InputError(
                 f"karnopp {name} = {value:g} would reverse the {mass_kg:g} kg axis within one {dt_s * 1e6:g} us "
                 f"step (B dt / M = {value * dt_s / mass_kg:.3g}); it must be under M / dt = {bound:.4g} N s/m"
             )

@@ -34,7 +34,7 @@ from math import exp
 import numpy as np
 
 from xytable.core.law import Fixed, FrictionLaw, Words, offsets
-from xytable.core.validate import PositiveFields
+from xytable.core.validate import InputError, PositiveFields
 
 DEFAULT_STIFFNESS_N_PER_M = 1.0e5
 
@@ -59,11 +59,11 @@ class LuGreParams(PositiveFields):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.coulomb_n > self.static_n:
-            raise ValueError(
+            raise InputError(
                 f"LuGreParams.coulomb_n ({self.coulomb_n} N) must not exceed static_n ({self.static_n} N): Fc <= Fs"
             )
         if self.stribeck_exponent > 10:
-            raise ValueError(f"LuGreParams.stribeck_exponent must be in (0, 10], got {self.stribeck_exponent}")
+            raise InputError(f"LuGreParams.stribeck_exponent must be in (0, 10], got {self.stribeck_exponent}")
 
 
 FS, FC, VS, DELTA, SIGMA0, SIGMA1, SIGMA2 = offsets(
@@ -113,7 +113,7 @@ def check_lugre_step(p: LuGreParams, mass_kg: float, dt_s: float) -> None:
     if not radius < 1.0:
         h = dt_s
         limit = (4.0 * mass_kg / h - h * p.stiffness_n_per_m) / 2.0 - p.viscous_n_s_per_m
-        raise ValueError(
+        raise InputError(
             f"LuGre damping_n_s_per_m = {p.damping_n_s_per_m:g} N.s/m (with stiffness_n_per_m = "
             f"{p.stiffness_n_per_m:g} N/m) is unstable at a {h * 1e6:g} us step on a {mass_kg:.3g} kg axis "
             f"(spectral radius {radius:.3f}): keep damping_n_s_per_m below {max(limit, 0.0):.4g} N.s/m"

@@ -10,6 +10,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.physics.params import Params
 
 JOINTS = ("x", "y")
@@ -67,7 +68,7 @@ def check_model(model: mujoco.MjModel, params: Params, *, native: Sequence[str] 
     if model.nkey < 1 or model.key(0).name != "home" or np.any(model.key_qpos[0] != 0.0):
         problems.append("the first keyframe must be 'home', with both axes at 0")
     if problems:
-        raise ValueError("the MJCF disagrees with xytable.physics.params:\n  " + "\n  ".join(problems))
+        raise InputError("the MJCF disagrees with xytable.physics.params:\n  " + "\n  ".join(problems))
 
 
 def axis_masses(model: mujoco.MjModel) -> tuple[float, float]:
@@ -77,7 +78,7 @@ def axis_masses(model: mujoco.MjModel) -> tuple[float, float]:
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)  # MuJoCo 4 signature: (m, d, dst)
     if np.abs(full - np.diag(np.diag(full))).max() > 1e-12:
-        raise ValueError("the X and Y axes are coupled in the mass matrix; the slides must be orthogonal")
+        raise InputError("the X and Y axes are coupled in the mass matrix; the slides must be orthogonal")
     return float(full[0, 0]), float(full[1, 1])
 
 
@@ -128,7 +129,7 @@ def substeps_per_sample(model: mujoco.MjModel, sample_s: float) -> int:
     ratio = sample_s / model.opt.timestep
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * n:
-        raise ValueError(
+        raise InputError(
             f"control period {sample_s} s is not a whole multiple of the physics timestep {model.opt.timestep} s"
         )
     return n

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from xytable.core.law import FrictionLaw, Words
-from xytable.core.validate import PositiveFields
+from xytable.core.validate import InputError, PositiveFields
 from xytable.physics.lugre import LuGreParams
 
 
@@ -46,7 +46,7 @@ class MujocoLuGreParams(PositiveFields):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.coulomb_n > self.static_n:
-            raise ValueError(
+            raise InputError(
                 f"MujocoLuGreParams.coulomb_n ({self.coulomb_n} N) must not exceed static_n ({self.static_n} N)"
             )
 

@@ -88,11 +88,9 @@ def nyquist(params: Params, report: dict[str, Any], path: Path) -> str:
     ax.set_xlabel("Re L")
     ax.set_ylabel("Im L")
     margins = report["axes"]["x"]
-    ax.set_title(
-        f"Nyquist, X: PM {margins['velocity_loop']['phase_margin_deg']:.1f}° (velocity), "
-        f"{margins['position_loop']['phase_margin_deg']:.1f}° (position)",
-        fontsize=10,
-    )
+    pm = [margins[loop]["phase_margin_deg"] for loop in ("velocity_loop", "position_loop")]
+    pm_text = ["no crossover" if v is None else f"{v:.1f}°" for v in pm]  # |L| never crosses 1: no margin
+    ax.set_title(f"Nyquist, X: PM {pm_text[0]} (velocity), {pm_text[1]} (position)", fontsize=10)
     ax.legend(fontsize=8, loc="lower left")
     ax.grid(alpha=0.3)
     _caption(fig, params)

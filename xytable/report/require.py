@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from xytable.core.validate import InputError
 from xytable.report.compare import COLUMNS, GAPPED, REFERENCE
 
 OPS: dict[str, Callable[[float, float], bool]] = {"<=": operator.le, ">=": operator.ge, "<": operator.lt,
@@ -62,17 +63,17 @@ def parse(text: str, compensators: Sequence[str] = ()) -> Requirement:
     """A requirement, or ValueError naming what is wrong with ``text``."""
     m = _FORM.match(text)
     if m is None:
-        raise ValueError(f"--require {text!r}: write [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05' "
+        raise InputError(f"--require {text!r}: write [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05' "
                          f"(OP one of {', '.join(OPS)})")  # fmt: skip
     name, key, op, number = m.groups()
     if key not in KEYS:
-        raise ValueError(f"--require {text!r}: unknown metric {key!r}; choose from {', '.join(KEYS)}")
+        raise InputError(f"--require {text!r}: unknown metric {key!r}; choose from {', '.join(KEYS)}")
     try:
         bound = float(number)
     except ValueError:
-        raise ValueError(f"--require {text!r}: {number!r} is not a number") from None
+        raise InputError(f"--require {text!r}: {number!r} is not a number") from None
     if not math.isfinite(bound):
-        raise ValueError(f"--require {text!r}: the bound must be finite, got {number}")
+        raise InputError(f"--require {text!r}: the bound must be finite, got {number}")
     if name is not None and compensators and name not in (*compensators, "none", REFERENCE):
-        raise ValueError(f"--require {text!r}: {name!r} is not compared here ({', '.join(compensators)})")
+        raise InputError(f"--require {text!r}: {name!r} is not compared here ({', '.join(compensators)})")
     return Requirement(text, name, key, op, bound)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.report.output import staged_output
 from xytable.sim.run import RunResult
 
@@ -36,7 +37,7 @@ def write_run(
     """:func:`save_run`'s files, into a staging directory.  A streamed run's trace is already in ``trace/``
     (``formats`` must then be empty), and its figures show the window its path metrics cover."""
     if result.window is not None and formats:
-        raise ValueError(f"a streamed run's trace is trace/*.npy already: formats {list(formats)} do not apply")
+        raise InputError(f"a streamed run's trace is trace/*.npy already: formats {list(formats)} do not apply")
     if "npz" in formats:
         np.savez_compressed(tmp_dir / "trace.npz", **result.trace.as_dict())
     if "csv" in formats or "parquet" in formats:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 from xytable.paths import Path
 
 MIN_SAMPLES = 4  # the metrics need a few samples; a shorter run is a typo
@@ -21,17 +21,17 @@ def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) 
     check_number("run", "duration_s", duration_s, positive=True, allow_zero=False)
     limit = MAX_SAMPLES if max_samples is None else max_samples
     if isinstance(limit, bool) or not isinstance(limit, int) or limit < MIN_SAMPLES:
-        raise ValueError(f"max_samples must be an integer of at least {MIN_SAMPLES}, got {max_samples!r}")
+        raise InputError(f"max_samples must be an integer of at least {MIN_SAMPLES}, got {max_samples!r}")
     exact = duration_s / sample_s  # a float: 1e308 s is inf samples, not an OverflowError
     if exact > limit:
-        raise ValueError(
+        raise InputError(
             f"duration_s {duration_s:g} s is {exact:.3g} samples of {sample_s * 1e6:g} µs, more than the limit of "
             f"{limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); stream "
             "it to disk (record_to=, which xytable run does beyond 600 s), or raise max_samples (xytable run "
             "--max-samples) knowingly"
         )
     if exact < MIN_SAMPLES - 0.5:
-        raise ValueError(f"duration_s {duration_s:g} s is under {MIN_SAMPLES} samples ({MIN_SAMPLES * sample_s:g} s)")
+        raise InputError(f"duration_s {duration_s:g} s is under {MIN_SAMPLES} samples ({MIN_SAMPLES * sample_s:g} s)")
     return round(exact)
 
 
@@ -45,7 +45,7 @@ def check_period(path: Path, sample_s: float) -> None:
     """Refuse a path that repeats too fast for the sampled loop: it would alias to something else."""
     period = path.period_s
     if not (math.isfinite(period) and period >= MIN_PERIOD_SAMPLES * sample_s):
-        raise ValueError(
+        raise InputError(
             f"the {path.name} path repeats every {period:g} s, under {MIN_PERIOD_SAMPLES} samples "
             f"({MIN_PERIOD_SAMPLES * sample_s:g} s): the {sample_s * 1e6:g} µs loop would see an alias of it; "
             f"check {_fields(path)}"
@@ -57,7 +57,7 @@ def check_travel(path: Path, inputs: np.ndarray, travel_m: float) -> None:
     reach = np.max(np.abs(inputs[:, :2]), axis=0)
     for axis in (0, 1):
         if not reach[axis] <= travel_m:
-            raise ValueError(
+            raise InputError(
                 f"the {path.name} reference reaches {reach[axis]:.4g} m on {'XY'[axis]}, outside the +-{travel_m:g} m "
                 f"travel: check {_fields(path)}"
             )

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError, InputTypeError
 from xytable.physics.params import Params
 
 MAX_REPEATS = 1000  # an ensemble larger than this is a typo, not a measurement
@@ -24,10 +25,10 @@ Variant = tuple[float, tuple[float, float]]  # start phase, (X, Y) grid offsets
 def _whole(name: str, value: Any, least: int, most: int | None = None) -> int:
     """A whole number (numpy's too) in ``least``..``most``: TypeError for another type, ValueError out of range."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be a whole number, got {value!r}")
+        raise InputTypeError(f"{name} must be a whole number, got {value!r}")
     if value < least or (most is not None and value > most):
         span = f"from {least} to {most}" if most is not None else f">= {least}"
-        raise ValueError(f"{name} must be a whole number {span}, got {value!r}")
+        raise InputError(f"{name} must be a whole number {span}, got {value!r}")
     return int(value)
 
 

@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.paths import make_path
 from xytable.paths.base import Path, param
 from xytable.physics.params import Params
@@ -46,10 +47,10 @@ class Stribeck(Path):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not self.v_min_m_s < self.v_max_m_s or self.levels < 2 or self.levels != int(self.levels):
-            raise ValueError(f"stribeck: need v_min < v_max and levels >= 2, got {self.v_min_m_s}, "
+            raise InputError(f"stribeck: need v_min < v_max and levels >= 2, got {self.v_min_m_s}, "
                              f"{self.v_max_m_s}, {self.levels}")  # fmt: skip
         if self.v_max_m_s**2 * math.pi / (2 * ACCEL_M_S2) >= self.stroke_m:
-            raise ValueError(f"stribeck: {self.v_max_m_s} m/s needs more than the {self.stroke_m} m stroke "
+            raise InputError(f"stribeck: {self.v_max_m_s} m/s needs more than the {self.stroke_m} m stroke "
                              f"to reach and leave at {ACCEL_M_S2} m/s^2")  # fmt: skip
 
     def speeds(self) -> np.ndarray:

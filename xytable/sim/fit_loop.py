@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.paths.base import Path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import Params
@@ -188,7 +189,7 @@ def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r
     k = len(theta)
     rough = float(np.linalg.norm(jf - jc) / max(np.linalg.norm(jc), 1e-300))
     if not rough <= ROUGH:
-        raise ValueError(f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
+        raise InputError(f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
                          f"two steps differs by {rough:.0%}): discrete events, the quantizers' codes or the stops in "
                          "the stick band, set what the log shows, so a simulation-error fit cannot determine the "
                          "law; an encoder's log that keeps moving (a circle, not slow plateaus) can")  # fmt: skip
@@ -211,7 +212,7 @@ def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r
     loose = [f"{n} {out[n]:.3g} +- {e:.2g}" for n, e in zip(names, ci, strict=True)
              if n.startswith(REQUIRED[law]) and not e <= 0.5 * out[n]]  # fmt: skip
     if loose:
-        raise ValueError(f"the {axis.upper()} log does not determine the {law} law ({'; '.join(loose)}, 95%): "
+        raise InputError(f"the {axis.upper()} log does not determine the {law} law ({'; '.join(loose)}, 95%): "
                          "it does not excite what those parameters do")  # fmt: skip
     return {
         "law": law,

@@ -9,6 +9,7 @@ from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import compose_all, split_sum
 from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
+from xytable.core.validate import InputError, InputTypeError
 from xytable.paths import Path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -21,7 +22,7 @@ PerAxis = Any  # a law, its name, or a pair of them (X, Y)
 def pair(value: PerAxis) -> tuple[Any, Any]:
     if isinstance(value, tuple | list):
         if len(value) != 2:
-            raise ValueError(f"a per-axis law is one law or a pair (X, Y), got {len(value)} items")
+            raise InputError(f"a per-axis law is one law or a pair (X, Y), got {len(value)} items")
         return value[0], value[1]
     return value, value
 
@@ -34,7 +35,7 @@ def plant_laws(friction: PerAxis, params: Params) -> tuple[FrictionLaw, Friction
         law = resolve(FRICTION_LAWS, value, FrictionLaw)
         if params.friction != FrictionParams():
             if not (isinstance(value, str) and law is KARNOPP):
-                raise ValueError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
+                raise InputError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
                                  "give the law its parameters (law.with_params(...)) instead")  # fmt: skip
             law = KARNOPP.with_params(params.friction)
         out.append(law)
@@ -50,7 +51,7 @@ def plant_friction(
     if variation is None:
         return laws
     if not isinstance(variation, Variation):
-        raise TypeError(f"variation must be an xytable Variation, got {type(variation).__name__}")
+        raise InputTypeError(f"variation must be an xytable Variation, got {type(variation).__name__}")
     return variation.apply(laws)
 
 
@@ -104,7 +105,7 @@ def compensator_laws(
         out.append(law)
     if weights is not None and not any(c.with_weights is not None for c in out):
         names = [c.name for c in COMPENSATORS if c.with_weights is not None]
-        raise ValueError(f"weights apply to {' and '.join(names)} only, not {law_name(tuple(out))}")
+        raise InputError(f"weights apply to {' and '.join(names)} only, not {law_name(tuple(out))}")
     return out[0], out[1]
 
 
@@ -141,10 +142,10 @@ def _nominal(nominal: Any, compensator: PerAxis) -> tuple[Any, Any]:
     both = pair(nominal)
     for value in both:
         if not isinstance(value, FrictionParams):
-            raise TypeError(f"nominal_friction must be FrictionParams or an (X, Y) pair of them, got {value!r}")
+            raise InputTypeError(f"nominal_friction must be FrictionParams or an (X, Y) pair of them, got {value!r}")
     if not any(takes_nominal(c) for c in pair(compensator)):
         takers = ", ".join(c.name for c in COMPENSATORS if c.takes_nominal)
-        raise ValueError(f"a nominal friction applies to {takers}, not {compensator!r}")
+        raise InputError(f"a nominal friction applies to {takers}, not {compensator!r}")
     return both
 
 

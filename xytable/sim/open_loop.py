@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.engine.context import AxisSetup
 from xytable.engine.plants import Plant, make_plant
 from xytable.engine.trace import Trace
@@ -30,9 +31,9 @@ def run_open_loop(
     params = params or Params()
     force_n = np.asarray(force_n, dtype=float)
     if force_n.ndim != 2 or force_n.shape[1] != 2 or len(force_n) == 0:
-        raise ValueError(f"force_n must have shape (n, 2), got {force_n.shape}")
+        raise InputError(f"force_n must have shape (n, 2), got {force_n.shape}")
     if not np.all(np.isfinite(force_n)):
-        raise ValueError("force_n contains NaN or infinite values")
+        raise InputError("force_n contains NaN or infinite values")
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
     axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i], variation=variation) for i in range(2))

@@ -10,6 +10,7 @@ import numpy as np
 
 from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.core.validate import InputError
 from xytable.engine.trace import Trace
 from xytable.paths import Path
 from xytable.paths.families import CircleFamily, StepsFamily
@@ -86,21 +87,21 @@ def evaluate(result: RunResult) -> dict[str, Any]:
             "distance": path.distance_m,
         }
         out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
-    except ValueError as exc:
+    except InputError as exc:
         skipped["contour"] = str(exc)
     circle, steps = path.family(CircleFamily), path.family(StepsFamily)
     if circle is not None:
         try:
             kw = {"period_s": circle.period_s, "settle_s": settle.s, "nominal_radius_m": circle.nominal_radius_m}
             out.update(circle_metrics(tr.t, tr.pos, **kw))
-        except ValueError as exc:  # too short: say so in the metrics rather than drop the keys
+        except InputError as exc:  # too short: say so in the metrics rather than drop the keys
             out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
     else:
         skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
     if steps is not None:
         try:
             out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=steps.interval_s))
-        except ValueError as exc:  # a step-wise run stopped early: say so, as for the circle
+        except InputError as exc:  # a step-wise run stopped early: say so, as for the circle
             out.update({"step_settling_error_m": None, "steps_metrics_note": str(exc)})
     else:
         skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
@@ -116,7 +117,7 @@ def run(
     """
     s = as_scenario(scenario, names, streamed=record_to is not None)
     if s.repeats != 1:
-        raise ValueError(f"the scenario has {s.repeats} repeats: run_ensemble(scenario) runs them; run() runs one")
+        raise InputError(f"the scenario has {s.repeats} repeats: run_ensemble(scenario) runs them; run() runs one")
     job = prepare(s)
     if record_to is not None:
         return _streamed(job, pathlib.Path(record_to), between, s.metrics)
@@ -127,7 +128,7 @@ def run(
     elif isinstance(plant_obj, MujocoPlant):
         plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
     else:
-        raise ValueError("between= applies to the MuJoCo plant only")
+        raise InputError("between= applies to the MuJoCo plant only")
     return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics)
 
 
@@ -136,11 +137,11 @@ def as_scenario(scenario: Any, names: dict[str, Any], *, streamed: bool = False)
     names = dict(names)
     if "path" in names:  # run(path=...), as the keywords of a pass or a spec name it
         if scenario != "circle":
-            raise TypeError("give the path once: run(path) or run(path=...)")
+            raise InputTypeError("give the path once: run(path) or run(path=...)")
         scenario = names.pop("path")
     if isinstance(scenario, Scenario):
         if names:
-            raise TypeError(f"a Scenario comes with no other arguments ({', '.join(names)}): "
+            raise InputTypeError(f"a Scenario comes with no other arguments ({', '.join(names)}): "
                             "scenario.replace(**{'dotted.key': value}) changes one")  # fmt: skip
         return scenario
     if streamed and names.get("max_samples") is None:
@@ -172,10 +173,10 @@ def prepare(s: Scenario) -> Job:
 def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metrics: bool) -> RunResult:
     plant = job.plant
     if not isinstance(plant, MujocoPlant):
-        raise ValueError("a streamed run (record_to) runs on the mujoco plant")
+        raise InputError("a streamed run (record_to) runs on the mujoco plant")
     native = [law.name for law in job.friction if law.native]
     if native:
-        raise ValueError(f"a streamed run cannot take friction law {native[0]!r}, which MuJoCo computes")
+        raise InputError(f"a streamed run cannot take friction law {native[0]!r}, which MuJoCo computes")
     disk = stream.DiskRecord(directory, job.n_samples)
     try:
         travel = job.params.table.travel_m

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from xytable.analysis.stability import pole_radius
+from xytable.core.validate import InputError
 from xytable.paths import Path
 from xytable.paths.families import StepsFamily
 from xytable.physics.params import Params
@@ -125,7 +126,7 @@ def check_settles(path: Path, params: Params, duration_s: float) -> None:
             what = f"they start after a {r.s:.4g} s run-in ({r.why}) and need one whole period of {path.period_s:.4g} s"
         else:
             what = f"they need one whole interval between steps, {need:.4g} s"
-        raise ValueError(
+        raise InputError(
             f"duration {duration_s:g} s is too short for the {path.name} path's metrics: {what}; the shortest "
             f"duration that works is {math.ceil(need * 1000) / 1000:g} s"
         )

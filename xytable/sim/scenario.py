@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from xytable.control.nn_weights import NNWeights, load_weights
+from xytable.core.files import WEIGHTS_MAX_BYTES, read_bytes
 from xytable.core.law import CompensatorLaw, FrictionLaw
+from xytable.core.validate import InputError, InputTypeError
 from xytable.paths import PATHS, Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -97,12 +99,12 @@ class Scenario:
         if params is None:
             params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()
         if not isinstance(params, Params):
-            raise TypeError(f"params must be an xytable.Params, got {type(params).__name__}")
+            raise InputTypeError(f"params must be an xytable.Params, got {type(params).__name__}")
         if not isinstance(path, str | Path):
-            raise TypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
+            raise InputTypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
         traj = make_path(path, **path_params) if isinstance(path, str) else path
         if path_params and not isinstance(path, str):
-            raise TypeError("path parameters go with a path name; a path object has its own")
+            raise InputTypeError("path parameters go with a path name; a path object has its own")
         laws = plant_laws(friction, params)
         if isinstance(params, Params) and params.friction != FrictionParams():
             params = dataclasses.replace(params, friction=FrictionParams())  # the law holds them now
@@ -146,7 +148,7 @@ class Scenario:
                 value = convert(k, dotted[key])
                 if k.set is not None:
                     k.set(draft, value)
-            except (TypeError, ValueError) as exc:
+            except InputError as exc:
                 raise at(_where, key, str(exc), like=exc) from None
         draft["friction"], draft["compensator"] = tuple(draft["friction"]), tuple(draft["compensator"])
         return draft
@@ -181,7 +183,7 @@ class Scenario:
 
         unsaid = _not_in_file(self)
         if unsaid:
-            raise ValueError(f"a scenario file cannot describe {unsaid[0]}: the file would be another run")
+            raise InputError(f"a scenario file cannot describe {unsaid[0]}: the file would be another run")
         return tomli_w.dumps(self.to_dict())
 
     def digest(self) -> str:
@@ -272,8 +274,7 @@ def _shipped_digest() -> str:
 def _file_digest(file: str) -> str:
     if not file:
         return ""
-    try:
-        with open(file, "rb") as f:
-            return hashlib.sha256(f.read()).hexdigest()
-    except OSError:
+    try:  # the file a weights or nominal key was read from: bounded as those are
+        return hashlib.sha256(read_bytes(file, what="file", max_bytes=WEIGHTS_MAX_BYTES)).hexdigest()
+    except InputError:
         return ""

@@ -77,7 +77,7 @@ def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...
                 raise at((file, text), flat, "unknown key" + hint(flat))
             try:
                 out[dotted] = convert(KEYS[dotted], value)
-            except TypeError as exc:
+            except InputError as exc:
                 raise at((file, text), dotted, str(exc)) from None
     return out
 

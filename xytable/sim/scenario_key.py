@@ -7,6 +7,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from xytable.core.validate import InputTypeError
+
 KINDS = ("float", "int", "str", "bool", "list", "params")
 FORMATS = ("npz", "csv", "parquet")
 ENGINES = ("auto", "fast", "python")
@@ -40,34 +42,34 @@ def convert(key: Key, value: Any) -> Any:
     kind = key.kind
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise TypeError(f"must be a finite number, got {value!r}")
+            raise InputTypeError(f"must be a finite number, got {value!r}")
         return float(value)
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise TypeError(f"must be an integer, got {value!r}")
+            raise InputTypeError(f"must be an integer, got {value!r}")
         return value
     if kind == "bool":
         if not isinstance(value, bool):
-            raise TypeError(f"must be true or false, got {value!r}")
+            raise InputTypeError(f"must be true or false, got {value!r}")
         return value
     if kind == "str":
         if not isinstance(value, str):
-            raise TypeError(f"must be a string, got {value!r}")
+            raise InputTypeError(f"must be a string, got {value!r}")
         if key.choices and value not in key.choices:
             what = key.section if key.dotted.endswith(".name") else key.dotted.split(".")[-1]
-            raise TypeError(f"unknown {what} {value!r}: choose one of {', '.join(key.choices)}")
+            raise InputTypeError(f"unknown {what} {value!r}: choose one of {', '.join(key.choices)}")
         return value
     if kind == "list":
         if not isinstance(value, list | tuple) or not value:
-            raise TypeError(f"must be a list of {', '.join(FORMATS)}, got {value!r}")
+            raise InputTypeError(f"must be a list of {', '.join(FORMATS)}, got {value!r}")
         wrong = [v for v in value if v not in FORMATS]
         if wrong:
-            raise TypeError(f"must be a list of {', '.join(FORMATS)}: unknown format {wrong[0]!r}")
+            raise InputTypeError(f"must be a list of {', '.join(FORMATS)}: unknown format {wrong[0]!r}")
         return list(value)
     if not isinstance(value, dict):  # params: NAME = VALUE of the friction law
-        raise TypeError(f"must be a table of NAME = number, got {value!r}")
+        raise InputTypeError(f"must be a table of NAME = number, got {value!r}")
     bad = [k for k, v in value.items() if isinstance(v, bool) or not isinstance(v, int | float) or
            not math.isfinite(v)]  # fmt: skip
     if bad:
-        raise TypeError(f"{bad[0]} must be a finite number, got {value[bad[0]]!r}")
+        raise InputTypeError(f"{bad[0]} must be a finite number, got {value[bad[0]]!r}")
     return dict(value)

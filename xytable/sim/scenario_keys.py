@@ -22,6 +22,7 @@ from typing import Any
 
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import load_weights
+from xytable.core.validate import InputError
 from xytable.paths import PATHS, make_path
 from xytable.paths.base import option_name
 from xytable.sim.ensemble import MAX_REPEATS, check_repeats, check_seed
@@ -42,7 +43,7 @@ def _path_field(name: str) -> tuple[Callable, Callable]:
     def set_(d: Draft, value: Any) -> None:
         if name not in _fields(d["path"]):
             owners = [cls.name for cls in PATHS if name in _fields(cls)]
-            raise ValueError(f"does not apply to the {d['path'].name} path (it is for {', '.join(owners)})")
+            raise InputError(f"does not apply to the {d['path'].name} path (it is for {', '.join(owners)})")
         d["path"] = dataclasses.replace(d["path"], **{name: value})
 
     return get, set_
@@ -56,7 +57,7 @@ def _set_feed(d: Draft, feed_m_s: float) -> None:
     """The ballbar's way to give a circle's speed: its frequency is feed / (2 pi radius)."""
     path = d["path"]
     if not feed_sets_frequency(path):
-        raise ValueError(f"does not apply to the {path.name} path (a feed is the circle's speed, or a polygon's own)")
+        raise InputError(f"does not apply to the {path.name} path (a feed is the circle's speed, or a polygon's own)")
     d["path"] = dataclasses.replace(path, frequency_hz=feed_m_s / (2.0 * math.pi * path.radius_m))
 
 
@@ -104,7 +105,7 @@ def feed_sets_frequency(path: Any) -> bool:
 def _set_compensator(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
     def set_(d: Draft, name: Any) -> None:
         if "," in name:
-            raise ValueError(f"one compensator per run, got {name!r} (compare and circular-test take a comma list)")
+            raise InputError(f"one compensator per run, got {name!r} (compare and circular-test take a comma list)")
         for i in axes:
             d["compensator"][i] = name
 
@@ -121,7 +122,7 @@ def _set_weights(d: Draft, file: Any) -> None:
     if file and not any(COMPENSATORS.get(p).with_weights for c in d["compensator"] if isinstance(c, str)
                         for p in parts(c) if p in COMPENSATORS):  # fmt: skip
         takers = " and ".join(c.name for c in COMPENSATORS if c.with_weights is not None)
-        raise ValueError(f"weights are only used with {takers}, which start from them")
+        raise InputError(f"weights are only used with {takers}, which start from them")
     d["weights"] = load_weights(file) if file else None
     d["weights_file"] = file
 

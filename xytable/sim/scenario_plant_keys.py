@@ -7,6 +7,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+from xytable.core.validate import InputError
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, Params
 from xytable.physics.variation import DRIFT_SHAPES, Variation
@@ -32,7 +33,7 @@ def _set_law_params(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
             known = {f.name for f in dataclasses.fields(law.params)}
             wrong = sorted(set(table) - known)
             if wrong:
-                raise ValueError(f"{wrong[0]}: the {law.name} law takes {', '.join(sorted(known))}")
+                raise InputError(f"{wrong[0]}: the {law.name} law takes {', '.join(sorted(known))}")
             d["friction"][i] = law.with_params(**{k: float(v) for k, v in table.items()})
 
     return set_

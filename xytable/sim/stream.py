@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.engine.layout import IN_WIDTH, ROW_FIELDS, ROW_WIDTH
 from xytable.engine.trace import UNITS
 from xytable.paths import Path
@@ -87,12 +88,12 @@ class DiskRecord:
         need = n * BYTES_PER_SAMPLE
         taken = [f for f in ("reference.npy", "record.npy", "columns.json") if (self.directory / f).exists()]
         if taken:
-            raise ValueError(f"record_to {self.directory} already holds {taken[0]}: give a new directory")
+            raise InputError(f"record_to {self.directory} already holds {taken[0]}: give a new directory")
         self._made = not self.directory.exists()
         self.directory.mkdir(parents=True, exist_ok=True)
         free = shutil.disk_usage(self.directory).free
         if need > 0.9 * free:
-            raise ValueError(
+            raise InputError(
                 f"a streamed run of {n} samples needs {need / 1e9:.3g} GB in {self.directory}, which has "
                 f"{free / 1e9:.3g} GB free"
             )

@@ -35,6 +35,7 @@ from xytable.batch import (
 )
 from xytable.core.atomic import write_text
 from xytable.core.progress import bar
+from xytable.core.validate import InputError
 from xytable.engine.engines import runs_on_threads
 from xytable.sim.run import run
 from xytable.sim.scenario import Scenario
@@ -96,7 +97,7 @@ def run_points(
 ) -> tuple[list[dict[str, Any]], dict[str, int]]:  # fmt: skip
     """Every point's row, in order, running only those without a cache entry; and counts of what ran."""
     if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
+        raise InputError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")
     cache_dir.mkdir(parents=True, exist_ok=True)
     rows: dict[int, dict[str, Any]] = {}
     todo = []
@@ -170,7 +171,7 @@ def ray_start(workers: int | None, address: str | None) -> float:
             else:
                 ray.init(num_cpus=workers or default_workers(), include_dashboard=False, log_to_driver=False)
         except ConnectionError as exc:
-            raise ValueError(f"--address {address}: {exc}") from None
+            raise InputError(f"--address {address}: {exc}") from None
     return time.perf_counter() - t0
 
 

@@ -1,0 +1,94 @@
+"""The ``xytable`` command line: the parser, its commands, and what each kind of error ends as."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+
+import xytable.cli.bench as bench
+import xytable.cli.circular_test as circular_test
+import xytable.cli.compare as compare
+import xytable.cli.compare_plants as compare_plants
+import xytable.cli.identify as identify
+import xytable.cli.loop as loop
+import xytable.cli.reproduce as reproduce
+import xytable.cli.robustness as robustness
+import xytable.cli.run as run
+import xytable.cli.sweep as sweep
+import xytable.cli.train as train
+import xytable.cli.video as video
+from xytable.core import interrupts, progress
+from xytable.core.validate import InputError
+from xytable.core.version import __version__
+
+DESCRIPTION = "The xytable command line.  Bad input exits with status 2 and writes nothing; a bug exits 1."
+
+COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, identify, robustness, loop, video, bench,
+            train)  # fmt: skip
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="xytable", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"xytable {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.register(sub)
+    for name, command_parser in sub.choices.items():
+        if name != "train":  # train/train.py parses its own options, --quiet among them
+            command_parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def dispatch(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` and run the command; an error ends as one line on stderr and its status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["train"]:  # everything after it belongs to train/train.py's own parser
+        args = argparse.Namespace(func=train.cmd_train, rest=argv[1:])
+    else:
+        args = build_parser().parse_args(argv)
+        args.argv = argv[1:]  # the command's own words: a scenario file re-parses them over its defaults
+    if getattr(args, "quiet", False):
+        progress.set_quiet(True)
+    try:
+        status = int(args.func(args))
+        written, signals = interrupts.late()
+        if signals:  # the command had succeeded: its outputs are whole
+            name = signal.Signals(signals[0]).name
+            print(f"xytable: {name} arrived after {', '.join(written)} was in place; it is complete", file=sys.stderr)
+        return status
+    except InputError as exc:
+        print(f"xytable: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
+        target = exc.filename or getattr(args, "out", None)  # a full disk's write names no file: the output then
+        where = f": {'writing ' if not exc.filename else ''}{target}" if target else ""
+        print(f"xytable: error: {exc.strerror or exc}{where}; nothing was written", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("xytable: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except interrupts.Terminated:
+        print("xytable: terminated; nothing was written", file=sys.stderr)
+        return 143
+    except Exception as exc:
+        return internal_error(exc)
+
+
+def internal_error(exc: BaseException) -> int:
+    """A bug: one line naming it, the full traceback with XYTABLE_DEBUG=1, status 1.  By the time this
+    runs the exception has unwound every staged output, so nothing is left half-written."""
+    if os.environ.get("XYTABLE_DEBUG", "") not in ("", "0"):
+        traceback.print_exception(exc)
+    first = (str(exc).strip().splitlines() or [""])[0][:300]
+    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    at = f" at {Path(where.filename).name}:{where.lineno}" if where else ""
+    print(f"xytable: internal error{at}: {type(exc).__name__}: {first}", file=sys.stderr)
+    if os.environ.get("XYTABLE_DEBUG", "") in ("", "0"):
+        print("xytable: this is a bug in xytable, not in the input; XYTABLE_DEBUG=1 shows the traceback; "
+              "nothing was written", file=sys.stderr)  # fmt: skip
+    return 1
