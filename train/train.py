@@ -32,7 +32,9 @@ from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
 from xytable.core.atomic import atomic_path, write_text
+from xytable.core.budget import WORKERS_PER_CORE, max_workers
 from xytable.core.law import FrictionLaw
+from xytable.core.validate import InputError
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import ControllerParams, FrictionParams
@@ -67,32 +69,37 @@ class Config:
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
-            raise ValueError(f"optimizer must be adam or sgd, got {self.optimizer!r}")
+            raise InputError(f"optimizer must be adam or sgd, got {self.optimizer!r}")
         for name in ("n_profiles", "steps", "batch", "threads"):
             if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+                raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.threads > max_workers():
+            raise InputError(f"threads {self.threads} is more than {max_workers()}, {WORKERS_PER_CORE} per core of "
+                             "this machine's: more threads than that only contend for the cores")  # fmt: skip
+        if self.tensorboard and Path(self.tensorboard).exists() and not Path(self.tensorboard).is_dir():
+            raise InputError(f"tensorboard {self.tensorboard} exists and is not a directory: give a log directory")
         if self.samples < N_INPUTS + 1:
-            raise ValueError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
+            raise InputError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
         if self.friction not in FRICTION_LAWS and not self.friction.endswith(".json"):
-            raise ValueError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
+            raise InputError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
                              f"got {self.friction!r}")  # fmt: skip
         if self.friction_axis not in ("x", "y"):
-            raise ValueError(f"friction_axis must be x or y, got {self.friction_axis!r}")
+            raise InputError(f"friction_axis must be x or y, got {self.friction_axis!r}")
         for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 < value <= 1e6):
-                raise ValueError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
+                raise InputError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
         if not (math.isfinite(self.lr_final_fraction) and 0 <= self.lr_final_fraction <= 1):
-            raise ValueError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
+            raise InputError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
         self.layers()  # validates --hidden
 
     def layers(self) -> list[int]:
         try:
             hidden = [int(h) for h in self.hidden.split(",")]
         except ValueError:
-            raise ValueError(f"hidden must be widths like 5 or 8,8, got {self.hidden!r}") from None
+            raise InputError(f"hidden must be widths like 5 or 8,8, got {self.hidden!r}") from None
         if not hidden or any(not 1 <= h <= 256 for h in hidden) or len(hidden) > 7:
-            raise ValueError(f"hidden must be 1 to 7 widths in 1..256, got {self.hidden!r}")
+            raise InputError(f"hidden must be 1 to 7 widths in 1..256, got {self.hidden!r}")
         return [N_INPUTS, *hidden, 1]
 
 
@@ -147,7 +154,7 @@ def parse_config(argv: list[str]) -> Config:
         given.update(QUICK)
     try:
         return Config(**given)
-    except ValueError as exc:
+    except InputError as exc:
         p.error(str(exc))
 
 
@@ -193,7 +200,7 @@ def fit(cfg: Config, torch: Any, model: Any, x: Any, y: Any, log: LossLog) -> tu
                 xb, yb = x[idx], y[idx]
             loss = loss_fn(xb, yb)
             if not math.isfinite(loss.item()):
-                raise ValueError(f"the loss is {loss.item()} at step {step}: lower --lr (now {cfg.lr})")
+                raise InputError(f"the loss is {loss.item()} at step {step}: lower --lr (now {cfg.lr})")
             log.add(step, loss.item(), sched.get_last_lr()[0])
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -288,7 +295,7 @@ def check_out(out: Path, force: bool = False) -> None:
     an existing file unless ``force``; before any training."""
     package = Path(xytable.__file__).resolve().parent
     if package in out.resolve().parents:
-        raise ValueError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
+        raise InputError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
     check_output_file(out, replace=force)
 
 
@@ -299,8 +306,8 @@ def target_law(cfg: Config) -> FrictionLaw:
     params = load_identified(cfg.friction, cfg.friction_axis)
     try:
         return KARNOPP.with_params(FrictionParams(**params))  # type: ignore[return-value]
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{cfg.friction}: axis {cfg.friction_axis}'s parameters: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{cfg.friction}: axis {cfg.friction_axis}'s parameters: {exc}") from None
 
 
 def main(argv: list[str] | None = None) -> NNWeights:

@@ -17,18 +17,21 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
-import os
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
 from xytable.analysis.spread import summary
+from xytable.core.budget import check_memory, check_runs, check_workers, cores
 from xytable.core.progress import bar, track
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine.engines import runs_on_threads
+from xytable.engine.trace import BYTES_PER_SAMPLE as TRACE_BYTES_PER_SAMPLE
 from xytable.sim.ensemble import Variant, offset_params, variants
 from xytable.sim.run import RunResult, run
 from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_checks import resolved
 
 
 def variant(s: Scenario, start_phase: float, grid_offset: tuple[float, float]) -> Scenario:
@@ -36,7 +39,7 @@ def variant(s: Scenario, start_phase: float, grid_offset: tuple[float, float]) -
     start), with each axis' position grid offset: one repeat.  A scenario that sets its own start phase is
     refused: the ensemble draws it."""
     if s.path.start_phase:
-        raise ValueError(f"start_phase {s.path.start_phase:g} is set, but an ensemble draws the start phase itself: "
+        raise InputError(f"start_phase {s.path.start_phase:g} is set, but an ensemble draws the start phase itself: "
                          "give one or the other (--start-phase or --repeats)")  # fmt: skip
     phase = start_phase if s.path.start_anywhere else 0.0
     return dataclasses.replace(s, path=dataclasses.replace(s.path, start_phase=phase), repeats=1,
@@ -63,24 +66,37 @@ def _run_spec(indexed: tuple[int, Scenario]) -> RunResult:
 
 
 def default_workers() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return cores()
 
 
-def run_batch(specs: Sequence[Scenario], *, workers: int | None = None) -> list[RunResult]:
+def check_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs: int | None = None) -> int:
+    """The workers a batch of ``specs`` runs on, after its bounds: at most ``max_runs`` runs
+    (:data:`~xytable.core.budget.MAX_RUNS` by default), their kept traces within the machine's memory, and
+    no more workers than the cores can use.  Raised before anything runs."""
+    wrong = [i for i, x in enumerate(specs) if not isinstance(x, Scenario)]
+    if wrong:
+        raise InputTypeError(f"run_batch takes Scenarios; item {wrong[0]} is a {type(specs[wrong[0]]).__name__}")
+    n = default_workers() if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InputError(f"workers must be a positive integer, got {workers!r}")
+    check_workers(n, option="workers (--workers)")
+    check_runs(len(specs), what="the batch", max_runs=max_runs, option="max_runs (--max-runs)")
+    samples = sum(resolved(s)[2] for s in specs)
+    advice = "run fewer or shorter runs, or stream each to disk (record_to=, xytable run --stream)"
+    check_memory(samples * TRACE_BYTES_PER_SAMPLE, what=f"{len(specs)} runs of {samples:,} samples", advice=advice)
+    return min(n, len(specs)) or 1
+
+
+def run_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs: int | None = None) -> list[RunResult]:
     """Run the scenarios ``specs`` on ``workers`` threads or processes (default: one per core); results in the
     order given.
 
     ``workers=1`` runs them here, one after the other.  The first failing run
-    raises its own exception, with a note naming the run.
+    raises its own exception, with a note naming the run.  The batch's bounds
+    (:func:`check_batch`) are checked before any run starts.
     """
     specs = list(specs)
-    wrong = [i for i, x in enumerate(specs) if not isinstance(x, Scenario)]
-    if wrong:
-        raise TypeError(f"run_batch takes Scenarios; item {wrong[0]} is a {type(specs[wrong[0]]).__name__}")
-    n = default_workers() if workers is None else workers
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    n = min(n, len(specs)) or 1
+    n = check_batch(specs, workers=workers, max_runs=max_runs)
     if n == 1:
         return [_run_spec(item) for item in track(enumerate(specs), total=len(specs), desc="runs", unit="run")]
     pool: Executor
@@ -139,7 +155,7 @@ class Ensemble:
 
 
 def run_ensemble(spec: Scenario, repeats: int | None = None, *, seed: int | None = None,
-                 workers: int | None = None) -> Ensemble:  # fmt: skip
+                 workers: int | None = None, max_runs: int | None = None) -> Ensemble:  # fmt: skip
     """``repeats`` seeded variants of ``spec`` (:func:`variants`) on all cores (:func:`run_batch`); ``repeats``
     and ``seed`` default to the scenario's own.
 
@@ -149,4 +165,4 @@ def run_ensemble(spec: Scenario, repeats: int | None = None, *, seed: int | None
     """
     repeats, seed = (spec.repeats if repeats is None else repeats), (spec.seed if seed is None else seed)
     draws = variants(repeats, seed)
-    return Ensemble(run_batch(_varied(spec, draws), workers=workers), draws, seed)
+    return Ensemble(run_batch(_varied(spec, draws), workers=workers, max_runs=max_runs), draws, seed)

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 
+from xytable.core.files import LOG_MAX_BYTES, read_text
+from xytable.core.validate import InputError
+
+MAX_LOG_ROWS = 2_400_000  # 10 min at 4 kHz, as many samples as a run may hold
+MAX_COORDINATE_M = 1e3  # a kilometre: past any machine tool's travel, so a coordinate past it is not in m
 MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample: the fewest a measured revolution may have
 
 
-class CsvError(ValueError):
+class CsvError(InputError):
     """A measured-path file that cannot be evaluated; the message names the line and column."""
 
 
@@ -19,12 +25,13 @@ def read_rows(path: Path, *, expected: str) -> list[list[str]]:
     """A CSV file's rows; a spreadsheet's byte-order mark is not part of the first name, and a file that is
     not UTF-8, or empty, is refused naming it (``expected`` says what its header should be)."""
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise CsvError(f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise CsvError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    rows = list(csv.reader(text.splitlines()))
+        text = read_text(path, what="the log", max_bytes=LOG_MAX_BYTES)
+    except InputError as exc:
+        raise CsvError(str(exc)) from None
+    rows = list(itertools.islice(csv.reader(text.splitlines()), MAX_LOG_ROWS + 2))
+    if len(rows) > MAX_LOG_ROWS + 1:
+        raise CsvError(f"{path}: more than {MAX_LOG_ROWS:,} rows ({MAX_LOG_ROWS / 4000 / 60:g} min at 4 kHz): "
+                       "split the log, or resample it")  # fmt: skip
     if not rows:
         raise CsvError(f"{path}: empty file, expected a header {expected}")
     return rows
@@ -67,7 +74,12 @@ def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_encloses(xy: np.ndarray, source: str) -> None:
-    """Refuse a path with no area to fit a circle to: all its points at one spot or on one line."""
+    """Refuse a path with no area to fit a circle to: all its points at one spot or on one line; or one
+    beyond any machine's travel (which would overflow the fit)."""
+    far = float(np.max(np.abs(xy)))
+    if not far <= MAX_COORDINATE_M:
+        raise CsvError(f"{source}: a coordinate of {far:.3g} m, beyond the {MAX_COORDINATE_M:g} m any machine's travel "
+                       "is: the columns are x and y in m")  # fmt: skip
     spread = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False) / math.sqrt(len(xy))
     if not spread[0] > 0:
         raise CsvError(f"{source}: every point is at ({xy[0, 0]:g}, {xy[0, 1]:g}) m: the path does not move")

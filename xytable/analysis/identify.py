@@ -26,6 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.files import NOMINAL_MAX_BYTES, read_text
+from xytable.core.validate import InputError
+
 SETTLE_FRACTION = 0.1
 MIN_TRAVEL_M = 2e-3  # a stretch shorter than this is jitter about a stop, not a plateau
 MIN_POINTS = 5  # per direction: the four parameters and one more
@@ -154,7 +157,7 @@ def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | No
     if not strict and len(pts) < MIN_POINTS:
         pts = [p for p in points if np.sign(p["v_m_s"]) == sign]
     if len(pts) < MIN_POINTS:
-        raise ValueError(f"{len(pts)} steady plateaus in the {'+' if sign > 0 else '-'} direction; the fit needs "
+        raise InputError(f"{len(pts)} steady plateaus in the {'+' if sign > 0 else '-'} direction; the fit needs "
                          f"{MIN_POINTS}: log more constant-velocity plateaus")  # fmt: skip
     va = np.array([[abs(p["v_m_s"]), sign * p["a_m_s2"]] for p in pts]).T
     f = np.array([sign * p["force_n"] for p in pts])
@@ -172,7 +175,7 @@ def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | No
     names = NAMES if fixed else (*NAMES, "mass_kg")
     loose = [f"{n} {v:.3g} +- {e:.2g}" for n, v, e in zip(names[:3], popt, err, strict=False) if not e <= 0.5 * v]
     if loose and strict:  # never a plausible-looking law the data do not determine
-        raise ValueError(f"the {'+' if sign > 0 else '-'} direction's plateaus do not determine the slip law "
+        raise InputError(f"the {'+' if sign > 0 else '-'} direction's plateaus do not determine the slip law "
                          f"({'; '.join(loose)}, 95%): the axis did not slide steadily, or the plateaus do not "
                          "span the Stribeck velocity")  # fmt: skip
     return {
@@ -206,33 +209,31 @@ def karnopp_params(axis: dict[str, Any]) -> dict[str, float]:
 def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> None:
     """Refuse a log the fit cannot use, naming what is wrong."""
     if len(t) < 100 or not np.all(np.diff(t) > 0):
-        raise ValueError(f"{source}: time must increase over at least 100 samples")
+        raise InputError(f"{source}: time must increase over at least 100 samples")
     for name, col in columns.items():
         if not np.all(np.isfinite(col)):
-            raise ValueError(
+            raise InputError(
                 f"{source}: column {name!r} has a non-finite value at row {int(np.argmin(np.isfinite(col))) + 2}"
             )
     if math.isclose(float(np.ptp(next(iter(columns.values())))), 0.0):
-        raise ValueError(f"{source}: the position never changes")
+        raise InputError(f"{source}: the position never changes")
 
 
 def load_identified(path: str, axis: str) -> dict[str, float]:
     """The Karnopp parameters of ``axis`` ("x" or "y") from an ``identified.json`` (of a LuGre fit: its steady
     curve's); refused naming the file."""
     import json
-    from pathlib import Path
 
+    text = read_text(path, what="file", max_bytes=NOMINAL_MAX_BYTES)
     try:
-        doc = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f"cannot read {path}: {exc.strerror}") from None
+        doc = json.loads(text)
     except (ValueError, RecursionError):
-        raise ValueError(f"{path}: not an identified.json (not JSON)") from None
+        raise InputError(f"{path}: not an identified.json (not JSON)") from None
     if not isinstance(doc, dict) or doc.get("law") not in ("karnopp", "lugre") or not isinstance(doc.get("axes"), dict):
-        raise ValueError(f"{path}: not an identified.json of xytable identify (law karnopp or lugre, axes)")
+        raise InputError(f"{path}: not an identified.json of xytable identify (law karnopp or lugre, axes)")
     if axis not in doc["axes"]:
-        raise ValueError(f"{path}: holds axes {', '.join(doc['axes'])}, not {axis!r}")
+        raise InputError(f"{path}: holds axes {', '.join(doc['axes'])}, not {axis!r}")
     params = doc["axes"][axis].get("karnopp")
     if not isinstance(params, dict):
-        raise ValueError(f"{path}: axis {axis!r} has no karnopp parameters")
+        raise InputError(f"{path}: axis {axis!r} has no karnopp parameters")
     return params

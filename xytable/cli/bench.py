@@ -10,7 +10,11 @@ from xytable.bench.bench import bench, format_report
 from xytable.bench.memory_bench import memory_bench
 from xytable.bench.sweep_bench import sweep_bench
 from xytable.bench.video_bench import video_bench
-from xytable.cli.common import Formatter, finite_float, out_file, positive_int, write_json
+from xytable.cli.common import Formatter, UsageError, finite_float, out_file, whole_number, write_json
+from xytable.core.budget import MAX_ROUNDS
+from xytable.core.validate import InputError
+from xytable.physics.params import ControllerParams
+from xytable.sim.bounds import n_samples
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -19,9 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--duration", type=finite_float("duration"), default=10.0, help="simulated s per run")
-    p.add_argument(
-        "--rounds", type=positive_int("rounds"), default=5, help="interleaved rounds; the median is reported"
-    )
+    p.add_argument("--rounds", type=whole_number("--rounds", least=1, most=MAX_ROUNDS), default=5,
+                   help="interleaved rounds; the median is reported")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
     p.add_argument("--sweep", action="store_true", help="also time 64 sweep runs: serial, local backend, Ray")
@@ -34,6 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    try:  # a run the bench can hold, before any is timed
+        n_samples(args.duration, ControllerParams().sample_s)
+    except InputError as exc:
+        raise UsageError(f"--duration {args.duration:g}: {exc}") from None
     if args.quick:
         report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
     else:

@@ -21,6 +21,7 @@ from xytable.cli.common import (
 )  # fmt: skip
 from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
 from xytable.cli.scenario_options import add_ensemble_options, add_weights_option
+from xytable.core.budget import check_runs
 from xytable.paths import Circle
 from xytable.report import circular_markdown
 from xytable.report.iso_report import write_html
@@ -108,7 +109,8 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         raise UsageError("--direction applies to a ballbar export (--from-csv); the simulated test runs both")
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
-    check_repeats(args.repeats)
+    check_runs(len(names) * check_repeats(args.repeats) * 2, what="the test (compensators x repeats x 2 directions)",
+               max_runs=args.max_runs)  # fmt: skip
     if model_params(args) != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
     plant = plant_from(args)

@@ -9,27 +9,18 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from xytable.analysis.csv_log import CsvError
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import split_sum
-from xytable.control.nn_weights import NNWeights, WeightsError, load_weights
+from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.core.atomic import write_text
-from xytable.engine.context import EngineUnavailable
-from xytable.engine.errors import DivergenceError, MujocoWarningError
-from xytable.report.output import OutputExistsError, check_output_dir
+from xytable.core.budget import check_workers
+from xytable.core.validate import InputError
+from xytable.report.output import check_output_dir
 from xytable.sim.ensemble import check_repeats
-from xytable.video.video import VideoError
 
 
-class UsageError(ValueError):
+class UsageError(InputError):
     """Bad input from the command line."""
-
-
-# Errors that are the input's or the machine's, not xytable's: a message and status 2, no traceback.
-USER_ERRORS = (
-    UsageError, WeightsError, CsvError, DivergenceError, MujocoWarningError, EngineUnavailable, VideoError,
-    OutputExistsError, ValueError, TypeError,
-)  # fmt: skip
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter):
@@ -69,7 +60,7 @@ def out_dir(text: str) -> Path:
         raise argparse.ArgumentTypeError("--out '' is empty: give a directory (it would write into the current one)")
     try:
         return check_output_dir(Path(text), contents=False)  # what it holds is --force's business, later
-    except ValueError as exc:
+    except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
@@ -104,8 +95,8 @@ def split_names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
-def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
-    """An argparse type for a whole number of at least ``least``, naming the option in its message."""
+def whole_number(name: str, *, least: int = 1, most: int | None = None) -> Callable[[str], int]:
+    """An argparse type for a whole number in ``least``..``most``, naming the option in its message."""
 
     def parse(text: str) -> int:
         try:
@@ -114,6 +105,8 @@ def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
         if value < least:
             raise argparse.ArgumentTypeError(f"{name} must be at least {least}, got {value}")
+        if most is not None and value > most:
+            raise argparse.ArgumentTypeError(f"{name} must be at most {most}, got {value}")
         return value
 
     return parse
@@ -121,6 +114,16 @@ def whole_number(name: str, *, least: int = 1) -> Callable[[str], int]:
 
 def positive_int(name: str) -> Callable[[str], int]:
     return whole_number(name, least=1)
+
+
+def workers_arg(text: str) -> int:
+    """``--workers``: a whole number of parallel workers, at most :data:`~xytable.core.budget.WORKERS_PER_CORE`
+    per core of this machine."""
+    value = positive_int("--workers")(text)
+    try:
+        return check_workers(value)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def compensator_names(text: str) -> list[str]:
@@ -148,7 +151,7 @@ def write_json(path: Path, doc: Any) -> None:
     import json
 
     try:
-        write_text(path, json.dumps(doc, indent=2) + "\n")
+        write_text(path, json.dumps(doc, indent=2) + "\n", output=True)
     except OSError as exc:
         raise UsageError(f"cannot write {path}: {exc.strerror}") from None
 
@@ -166,7 +169,7 @@ def repeats_arg(*, auto: bool) -> Callable[[str], int | None]:
             raise argparse.ArgumentTypeError(f"--repeats must be a whole number{either}, got {text!r}") from None
         try:
             return check_repeats(value)
-        except ValueError as exc:
+        except InputError as exc:
             raise argparse.ArgumentTypeError(f"--repeats {text}: {exc}") from None
 
     return parse

@@ -16,12 +16,14 @@ from xytable.cli.common import (
     claim_out,
     compensator_names,
     finite_float,
-    positive_int,
     split_names,
+    workers_arg,
 )
 from xytable.cli.plant_options import add_plant_options, nominal_from, plant_from
 from xytable.cli.scenario_options import add_ensemble_options, add_option, add_scenario_options
 from xytable.control.compensators import COMPENSATORS
+from xytable.core.budget import check_runs
+from xytable.core.validate import InputError
 from xytable.paths.families import CircleFamily
 from xytable.report import compare_figures as figures
 from xytable.report import require
@@ -49,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--require", action="append", default=[], metavar="EXPR",
                    help="a bound on the measurements, [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05'; "
                    "exit 1 if it fails (repeatable; keys: see xytable.report.require)")  # fmt: skip
-    p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    p.add_argument("--workers", type=workers_arg, help="parallel runs (default: one per core)")
     add_out_option(p, "out/compare")
     p.set_defaults(func=cmd_compare)
 
@@ -74,7 +76,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError("--feed-sweep applies to the circle path")
     try:
         requirements = [require.parse(text, names) for text in args.require]
-    except ValueError as exc:
+    except InputError as exc:
         raise UsageError(str(exc)) from None
     nominal = nominal_from(args, names, any_of=True)
     repeats = DEFAULT_REPEATS[base.params.controller.sensors] if args.repeats is None else args.repeats
@@ -90,9 +92,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise UsageError(f"--feed-sweep: {exc}") from None
     repeat_specs(specs(["none"], setting)[0])  # the ensemble itself: its start phase
+    rows = len({"none", *names}) + 1  # and the frictionless reference
+    check_runs((1 + len(points)) * rows * repeats, what=f"the comparison ({1 + len(points)} circle(s) x {rows} rows x "
+               f"{repeats} repeats)", max_runs=args.max_runs)  # fmt: skip
     claim_out(args)
-    doc = compare(names, setting, nominal_friction=nominal, workers=args.workers)
-    swept = [sweep_point(names, s, f, args.workers, nominal) for s, f in zip(points, sweep, strict=True)]
+    doc = compare(names, setting, nominal_friction=nominal, workers=args.workers, max_runs=args.max_runs)
+    swept = [sweep_point(names, s, f, args.workers, nominal, args.max_runs) for s, f in zip(points, sweep, strict=True)]
     failed = [line for req in requirements for line in req.failures(doc["rows"])]
     doc["required"] = [{"require": req.text, "failures": req.failures(doc["rows"])} for req in requirements]
     with staged_output(args.out, replace=args.force) as tmp:
@@ -116,9 +121,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def sweep_point(names: list[str], point: Scenario, feed_m_s: float, workers: int | None, nominal: Any) -> dict:
+def sweep_point(names: list[str], point: Scenario, feed_m_s: float, workers: int | None, nominal: Any,
+                max_runs: int) -> dict:  # fmt: skip
     """The comparison at one feed of the sweep."""
-    doc = public(compare(names, point, nominal_friction=nominal, workers=workers))
+    doc = public(compare(names, point, nominal_friction=nominal, workers=workers, max_runs=max_runs))
     circle = point.path.family(CircleFamily)
     return {"feed_m_s": feed_m_s, "radius_m": circle.nominal_radius_m,  # type: ignore[union-attr]
             "sensors": point.params.controller.sensors, "frequency_hz": 1.0 / circle.period_s,  # type: ignore[union-attr]

@@ -24,6 +24,7 @@ from xytable.cli.plant_options import (
     plant_from,
 )
 from xytable.core.atomic import atomic_path
+from xytable.core.files import LOG_MAX_BYTES, read_bytes
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
 from xytable.sim.experiment import EXPERIMENTS
@@ -151,7 +152,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
                        comments="")  # fmt: skip
 
     if args.export_reference is not None:
-        with atomic_path(args.export_reference) as tmp_ref:
+        with atomic_path(args.export_reference, output=True) as tmp_ref:
             np.savetxt(tmp_ref, reference, delimiter=",", header="t,x,v", comments="")
         print(f"wrote {args.export_reference}")
     for name, axis in doc["axes"].items():
@@ -182,7 +183,10 @@ def _from_log(args: argparse.Namespace) -> tuple[Any, ...]:
             f"{wrong[0]} does not apply to a log (--from-csv): it is the simulated table's"
             + (" friction; the log's loop takes only the servo options" if args.fit == "loop" else "")
         )
-    source = {"log": str(args.from_csv), "sha256": hashlib.sha256(args.from_csv.read_bytes()).hexdigest()}
+    source = {
+        "log": str(args.from_csv),
+        "sha256": hashlib.sha256(read_bytes(args.from_csv, what="the log", max_bytes=LOG_MAX_BYTES)).hexdigest(),
+    }
     if args.fit != "loop":
         t, axes = _log_columns(args.from_csv, args.kt)
         return t, axes, {a: args.mass_kg[a] if args.mass_kg else None for a in axes}, source, None, None, None

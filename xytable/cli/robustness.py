@@ -9,8 +9,8 @@ from xytable.cli.common import (
     UsageError,
     add_out_option,
     claim_out,
-    positive_int,
     split_names,
+    workers_arg,
 )
 from xytable.cli.scenario_options import add_ensemble_options, add_option, scenario_from
 from xytable.report.output import staged_output
@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     names = ", ".join(c.name for c in CASES).replace("%", "%%")  # argparse formats help with %
     p.add_argument("--cases", help=f"a comma list of plant cases (default: all): {names}")
     add_option(p, KEYS["run.engine"])
-    p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
+    p.add_argument("--workers", type=workers_arg, help="parallel runs (default: one per core)")
     add_ensemble_options(p, f"auto: {DEFAULT_REPEATS}, the paper's sensors")
     p.set_defaults(func=cmd_robustness)
 
@@ -49,7 +49,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     claim_out(args)
     repeats = DEFAULT_REPEATS if args.repeats is None else args.repeats
     base = scenario_from(args)
-    rows = robustness(cases, base=base, workers=args.workers, repeats=repeats, seed=args.seed)
+    rows = robustness(cases, base=base, workers=args.workers, repeats=repeats, seed=args.seed,
+                      max_runs=args.max_runs)  # fmt: skip
     with staged_output(args.out, replace=args.force) as tmp:
         write(rows, tmp, cases)
     print(markdown(rows), end="")

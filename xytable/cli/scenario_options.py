@@ -14,7 +14,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from xytable.cli.common import UsageError, finite_float, repeats_arg, seed_arg
+from xytable.cli.common import UsageError, finite_float, positive_int, repeats_arg, seed_arg
+from xytable.core.budget import MAX_RUNS
+from xytable.core.files import SCENARIO_MAX_BYTES, read_text
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_file import check_recorded, line_of, overlay, values_of_toml
 from xytable.sim.scenario_key import Key
@@ -100,10 +102,7 @@ def given(args: argparse.Namespace) -> dict[str, Any]:
 
 def read_file(file: Path, *, extra: tuple[str, ...] = ()) -> tuple[dict[str, Any], str]:
     """A scenario file's checked keys and its text; an unreadable or invalid one is refused by name."""
-    try:
-        text = Path(file).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"cannot read the scenario file {file}: {exc}") from None
+    text = read_text(file, what="the scenario file", max_bytes=SCENARIO_MAX_BYTES)
     return values_of_toml(text, file=str(file), extra=extra), text
 
 
@@ -163,3 +162,5 @@ def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None, *,
                    default=None if file else "auto" if auto else "1", help=repeats.help + extra)  # fmt: skip
     p.add_argument(f"--{seed.option}", dest="seed", type=seed_arg, default=None if file else 0,
                    help=seed.help + (" (default: the file's, else 0)" if file else ""))  # fmt: skip
+    p.add_argument("--max-runs", type=positive_int("--max-runs"), default=MAX_RUNS,
+                   help="refuse, before any run, a command of more runs than this")  # fmt: skip

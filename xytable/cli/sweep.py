@@ -22,14 +22,18 @@ import difflib
 import functools
 import itertools
 import json
+import math
 import random
 import shutil
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
 from xytable.cli.scenario_options import add_ensemble_options, read_file
+from xytable.core.budget import check_runs, check_workers
+from xytable.core.validate import InputError
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.scenario import Scenario
@@ -126,9 +130,16 @@ def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | No
     for v in values:
         try:
             convert(KEYS[dotted], v)
-        except TypeError as exc:
+        except InputError as exc:
             raise UsageError(f"{at}: {where} {exc}") from None
     return values
+
+
+def check_size(grid: dict[str, list], rand: dict[str, Any], repeats: int, max_runs: int) -> None:
+    """Refuse, before a point is made, a sweep of more runs than ``max_runs``."""
+    sizes = [len(v) for v in grid.values()] + ([rand["n"]] if rand else [])
+    what = f"the sweep ({' x '.join(map(str, sizes))} points x {repeats} repeats)"
+    check_runs(math.prod(sizes) * repeats, what=what, max_runs=max_runs)
 
 
 def combinations(grid: dict[str, list], rand: dict[str, Any]) -> list[dict[str, Any]]:
@@ -151,7 +162,7 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
     try:
         s = _base().replace(**overlay(base, values))
         return Point(i, values, s.digest(), s, scenario=s.to_dict())
-    except (ValueError, TypeError) as exc:  # a point that cannot run is a row with its reason
+    except InputError as exc:  # a point that cannot run is a row with its reason
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 
 
@@ -178,14 +189,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if key in values:
             try:
                 check(values[key])
-            except (TypeError, ValueError) as exc:
+            except InputError as exc:
                 line = line_of(text, key)
                 raise UsageError(f"{args.spec}:{line}: {key}: {exc}" if line else f"{key}: {exc}") from None
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
+    check_size(grid, rand, values.get("run.repeats", 1), args.max_runs)
     combos = combinations(grid, rand)
     points = [point_of(i, c, values) for i, c in enumerate(combos)]
+    if all(p.error for p in points):  # nothing would run: bad input, said before anything is written
+        raise UsageError(f"{args.spec}: every one of the {len(points)} points is refused; the first, "
+                         f"{points[0].values}: {points[0].error}")  # fmt: skip
     keys = [*grid, *rand.get("keys", {})]
+    if args.workers is not None and args.backend == "local":  # a Ray cluster's cores are its own
+        check_workers(args.workers)
     if args.backend == "ray":  # connect before anything is written: a wrong --address leaves nothing behind
         ray_start(args.workers, args.address)
     # the cache lives in DIR/cache from the first run, so that a sweep killed even by SIGKILL resumes; a sweep's
@@ -207,4 +224,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "
           f"{counts['failed_total']} failed")  # fmt: skip
     print(f"wrote {', '.join(str(args.out / n) for n in [*names, 'sweep.json'])}")
+    if counts["failed_total"] == counts["points"]:  # the table says why each failed; the status says none ran
+        print(f"xytable: every one of the {counts['points']} runs failed (the table's status column says why)",
+              file=sys.stderr)  # fmt: skip
+        return 1
     return 0

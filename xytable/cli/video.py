@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from xytable.cli.common import Formatter, finite_float, positive_int, weights_for
+from xytable.cli.common import Formatter, finite_float, weights_for, workers_arg
 from xytable.cli.scenario_options import (
     PLANT_SECTIONS,
     add_option,
@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--camera", choices=("overview", "top", "closeup"), help="default: the path's own (closeup for steps)"
     )
     p.add_argument("--gl", choices=("osmesa", "egl"), help="offscreen backend (default: $MUJOCO_GL, else osmesa)")
-    p.add_argument("--workers", type=positive_int("workers"), help="render processes (default: one per core)")
+    p.add_argument("--workers", type=workers_arg, help="render processes (default: one per core)")
     p.add_argument("--out", type=Path, required=True, help="FILE.mp4 or FILE.gif")
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=cmd_video)

@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,10 +21,11 @@ from typing import Any
 import numpy as np
 
 from xytable.core.atomic import write_text
+from xytable.core.files import WEIGHTS_MAX_BYTES, read_bytes
+from xytable.core.validate import InputError
 
 FORMAT = "xytable-friction-nn"
 VERSION = 1
-MAX_FILE_BYTES = 16 << 20  # a 5-5-1 file is 20 kB; this admits networks of about a million weights
 MAX_LAYERS = 8
 MAX_WIDTH = 256
 SCALE_KEYS = ("input_scale_m_s", "output_scale_n")
@@ -36,7 +36,7 @@ def default_weights_path() -> Path:
     return Path(__file__).resolve().parent.parent / "data" / "friction_nn.json"
 
 
-class WeightsError(ValueError):
+class WeightsError(InputError):
     """A weights file that cannot be used."""
 
 
@@ -106,6 +106,9 @@ def _sizes(doc: dict[str, Any], where: str) -> list[int]:
     return sizes
 
 
+MAX_ABS_WEIGHT = 1e4  # the shipped network's largest is 4.1; inputs and target are scaled to order one
+
+
 def _array(doc: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
     if key not in doc:
         raise WeightsError(f"{where}: missing key {key} (architecture.layers asks for it)")
@@ -117,6 +120,11 @@ def _array(doc: dict[str, Any], key: str, shape: tuple[int, ...], where: str) ->
         raise WeightsError(f"{where}: {key} has shape {a.shape}, expected {shape} from architecture.layers")
     if not np.all(np.isfinite(a)):
         raise WeightsError(f"{where}: {key} contains NaN or infinite values")
+    big = np.abs(a) > MAX_ABS_WEIGHT
+    if np.any(big):
+        at = tuple(int(i) for i in np.unravel_index(int(np.argmax(big)), a.shape))
+        raise WeightsError(f"{where}: {key}{list(at)} is {a[at]:g}, beyond the {MAX_ABS_WEIGHT:g} a trained network's "
+                           "weight reaches (inputs and output are scaled to order one): a corrupt file?")  # fmt: skip
     return a
 
 
@@ -154,14 +162,9 @@ def load_weights(path: Path | str | None = None) -> NNWeights:
     """Read and validate a weights file (default: the shipped one); refuses what it cannot use, naming the file."""
     path = Path(path) if path is not None else default_weights_path()
     try:
-        with open(path, "rb") as f:
-            if not os.path.isfile(path):
-                raise WeightsError(f"weights file {path} is not a regular file")
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise WeightsError(f"cannot read weights file {path}: {exc.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise WeightsError(f"weights file {path} is larger than {MAX_FILE_BYTES >> 20} MiB")
+        raw = read_bytes(path, what="weights file", max_bytes=WEIGHTS_MAX_BYTES)
+    except InputError as exc:
+        raise WeightsError(str(exc)) from None
     try:
         doc = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:

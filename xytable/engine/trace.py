@@ -28,6 +28,8 @@ UNITS = {
 assert set(UNITS) == set(TRACE_FIELDS)
 
 
+BYTES_PER_SAMPLE = 8 * (1 + 2 * len(TRACE_FIELDS))  # a kept run's trace: t_s, and X and Y of each field, float64
+
 OLD_NAMES = {"t": "t_s", **{f: f + UNITS[f] for f in TRACE_FIELDS}}  # the names before the units were in them
 
 

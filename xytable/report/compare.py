@@ -26,6 +26,7 @@ from xytable.analysis.metrics import deviation_per_revolution
 from xytable.analysis.spread import gap, ratio, summary
 from xytable.batch import repeat_specs, run_batch
 from xytable.control.compensators import COMPENSATORS
+from xytable.core.validate import InputError
 from xytable.paths import Path
 from xytable.paths.families import CircleFamily
 from xytable.physics.frictionless import FRICTIONLESS
@@ -57,7 +58,7 @@ def scenario(path: str | Path = "circle", *, sensors: str = "paper", repeats: in
     if params.controller_y is not None:
         params = params.with_changes(controller_y={"sensors": sensors})
     if sensors not in DEFAULT_REPEATS:
-        raise ValueError(f"unknown sensors {sensors!r}: choose one of {', '.join(DEFAULT_REPEATS)}")
+        raise InputError(f"unknown sensors {sensors!r}: choose one of {', '.join(DEFAULT_REPEATS)}")
     n = DEFAULT_REPEATS[sensors] if repeats is None else repeats
     return Scenario.from_names(path, params=params, repeats=n, **names)
 
@@ -105,14 +106,14 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
 
 
 def compare(compensators: Sequence[str], setting: Scenario, *, nominal_friction: Any = None,
-            workers: int | None = None) -> dict[str, Any]:  # fmt: skip
+            workers: int | None = None, max_runs: int | None = None) -> dict[str, Any]:  # fmt: skip
     """Each compensator's and the reference's ensemble of ``setting.repeats`` (:func:`scenario` makes one), with
     ratios to none and, where a gap exists, closures.  ``nominal_friction`` is what the compensators that take a
     nominal law believe (the others run without it)."""
     names = list(compensators) if "none" in compensators else ["none", *compensators]
     n = setting.repeats
     runs = [v for spec in specs(names, setting, nominal_friction) for v in repeat_specs(spec)]
-    results = run_batch(runs, workers=workers)
+    results = run_batch(runs, workers=workers, max_runs=max_runs)
     groups = {name: results[i * n : (i + 1) * n] for i, name in enumerate([*names, REFERENCE])}
     rows = [row_of(c, groups[c], groups["none"], nominal_friction) for c in groups]
     by = {r["compensator"]: r for r in rows}

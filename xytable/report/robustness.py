@@ -79,12 +79,13 @@ DEFAULT_REPEATS = 8
 
 def robustness(
     cases: Sequence[Case] = CASES, *, base: Scenario | None = None, workers: int | None = None,
-    repeats: int = DEFAULT_REPEATS, seed: int = 0,
+    repeats: int = DEFAULT_REPEATS, seed: int = 0, max_runs: int | None = None,
 ) -> list[dict]:  # fmt: skip
     """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um,
     each the mean over ``repeats`` seeded repeats with its 95% half-interval (``<column>_ci``; None for one)."""
     planned = specs(cases, base)
-    results = run_batch([v for *_, s in planned for v in repeat_specs(s, repeats, seed)], workers=workers)
+    results = run_batch([v for *_, s in planned for v in repeat_specs(s, repeats, seed)],
+                        workers=workers, max_runs=max_runs)  # fmt: skip
     rows: dict[tuple[str, str], dict] = {}
     for i, (case, comp, path, _) in enumerate(planned):
         group = results[i * repeats : (i + 1) * repeats]
