@@ -18,20 +18,23 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 
 import numpy as np
 
+from xytable.core.validate import InputError
 from xytable.physics.params import ControllerParams, Params
 
 STABLE_RADIUS = 1.0 - 1e-9  # a pole on the unit circle is not stable
 
 
-class UnstableLoopError(ValueError):
-    """The servo gains make the cascade unstable: refused before the run; ``axis`` is 0 (X) or 1 (Y)."""
+class UnstableLoopError(InputError):
+    """The servo gains make the cascade unstable: refused before the run; ``axis`` is 0 (X) or 1 (Y), and
+    ``element`` the loop element that makes it so when the gains alone do not (``velocity_filter_s``)."""
 
-    def __init__(self, axis: int, message: str) -> None:
+    def __init__(self, axis: int, message: str, element: str | None = None) -> None:
         super().__init__(message)
-        self.axis = axis
+        self.axis, self.element = axis, element
 
 
 def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float) -> np.ndarray:
@@ -54,10 +57,31 @@ def pole_radius(c: ControllerParams, mass_kg: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(matrix))))
 
 
+def _stable(c: ControllerParams, mass_kg: float) -> bool:
+    return pole_radius(c, mass_kg) < STABLE_RADIUS
+
+
+def _longest_filter_s(c: ControllerParams, mass_kg: float) -> float:
+    """The longest velocity filter that keeps the loop stable (bisection; the loop is stable at 0)."""
+    lo, hi = 0.0, c.velocity_filter_s
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable(replace(c, velocity_filter_s=mid), mass_kg) else (lo, mid)
+    return lo
+
+
 def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
         radius = pole_radius(c, m)
+        if not radius < STABLE_RADIUS and c.velocity_filter_s > 0 and _stable(replace(c, velocity_filter_s=0.0), m):
+            raise UnstableLoopError(
+                axis,
+                f"the servo loop of {'XY'[axis]} is unstable with its {c.velocity_filter_s:g} s velocity filter (a "
+                f"closed-loop pole at |z| = {radius:.6g}), and stable without it: the filter's lag does it; the "
+                f"longest filter these gains take is about {_longest_filter_s(c, m):.3g} s",
+                element="velocity_filter_s",
+            )
         if not radius < STABLE_RADIUS:
             raise UnstableLoopError(
                 axis,

@@ -13,6 +13,7 @@ shut down.  The command line turns them into exit status 130 and 143.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -30,6 +31,69 @@ def raise_for(signum: int) -> None:
 
 def _raise_terminated(signum: int, _frame: object) -> None:
     raise_for(signum)
+
+
+_written: list[str] = []  # the command's outputs in place: from the first, the command has succeeded
+_late: list[int] = []  # signals that arrived after it
+_before: dict[int, object] = {}  # the handlers before the first output was in place
+
+
+def _note_late(signum: int, _frame: object) -> None:
+    _late.append(signum)
+
+
+@contextlib.contextmanager
+def committing(path: object) -> Iterator[None]:
+    """Around the rename that puts a command's output (``path``) in place.  A signal during the rename waits
+    for it; once it is done the command has succeeded, so later SIGINT and SIGTERM are only noted
+    (:func:`late`), and the command ends as it would have.  If the rename fails, a noted signal is raised."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    watched = [s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not signal.SIG_IGN]
+    old = {s: signal.signal(s, _note_late) for s in watched}
+    try:
+        yield
+    except BaseException:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if _late and not _written:
+            raise_for(_late[0])
+        raise
+    if not _written:
+        _before.update(old)
+    _written.append(str(path))  # the handlers stay as they are: what is left is to say so and exit
+
+
+def late() -> tuple[list[str], list[int]]:
+    """The outputs in place, and the signals that arrived once they were."""
+    return list(_written), list(_late)
+
+
+def finish() -> None:
+    """The command has ended: the handlers of before its first output, and nothing noted."""
+    for s, handler in _before.items():
+        signal.signal(s, handler)  # type: ignore[arg-type]
+    _before.clear()
+    _written.clear()
+    _late.clear()
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a child process (a render worker, ffmpeg before its exec): be killed when the parent dies, even by
+    SIGKILL, as the OOM killer sends, which no handler of the parent's can pass on.  Linux only; elsewhere
+    the child ends when its pipe from the parent closes."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent_pid:  # the parent died before the request was made
+        os._exit(1)
 
 
 def install_sigterm() -> None:

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import weakref
 from collections.abc import Iterator
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import layout as L
 from xytable.engine.context import Setup
 from xytable.engine.engines import check_engine, pick
@@ -106,12 +108,26 @@ class MujocoPlant:
         self.mass_kg = axis_masses(self.model)
         self._models: dict[Any, tuple[mujoco.MjModel, mujoco.MjData]] = {(): (self.model, self.data)}
         self._own_model = model is None
+        self._stepper: weakref.ref | None = None  # the open step-wise run on this plant's data, if any
+
+    def claim(self, stepper: object) -> None:
+        """``stepper`` (an open step-wise run) now owns this plant's data: refused while another one does."""
+        owner = self._stepper() if self._stepper is not None else None
+        if owner is not None and owner is not stepper and not getattr(owner, "_closed", True):
+            raise InputError("this MujocoPlant is stepped by another open Simulation, whose state is its data: "
+                             "close() that one first, or give each Simulation a plant of its own")  # fmt: skip
+        if stepper is not None:
+            self._stepper = weakref.ref(stepper)
+
+    def release(self, stepper: object) -> None:
+        if self._stepper is not None and self._stepper() is stepper:
+            self._stepper = None
 
     def select_model(self, setup: Setup) -> None:
         """The model for the setup's friction: the table's own, or one with MuJoCo-computed laws added."""
         native = tuple((i, a.friction.name, a.friction.params) for i, a in enumerate(setup.axes) if a.friction.native)
         if native and not self._own_model:
-            raise ValueError("a MujocoPlant given its own model cannot add MuJoCo-computed friction laws to it")
+            raise InputError("a MujocoPlant given its own model cannot add MuJoCo-computed friction laws to it")
         if native not in self._models:
             laws = [a.friction if a.friction.native else None for a in setup.axes]
             model = load_model(self.params, nuserdata=L.USERDATA_WORDS, native=laws)
@@ -131,7 +147,8 @@ class MujocoPlant:
         """
         chunk = CHECK_STEPS if chunk_steps is None else chunk_steps
         if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-            raise ValueError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
+            raise InputError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
+        self.claim(None)  # a whole run resets the data an open step-wise run holds: refused while one does
         m, d = self.at_rest(setup, start_m)
         engine = pick(self.engine)
         self.engine_used = engine.name
@@ -186,9 +203,9 @@ class AnalyticPlant:
 
     def __init__(self, params: Params, *, fine_substeps: int = 1, engine: str = "auto") -> None:
         if isinstance(fine_substeps, bool) or not isinstance(fine_substeps, int):
-            raise TypeError(f"fine_substeps must be an integer, got {fine_substeps!r}")
+            raise InputTypeError(f"fine_substeps must be an integer, got {fine_substeps!r}")
         if not 1 <= fine_substeps <= self.MAX_FINE_SUBSTEPS:
-            raise ValueError(f"fine_substeps must be in 1..{self.MAX_FINE_SUBSTEPS}, got {fine_substeps}")
+            raise InputError(f"fine_substeps must be in 1..{self.MAX_FINE_SUBSTEPS}, got {fine_substeps}")
         self.params = params
         self.fine_substeps = fine_substeps
         self.timestep_s = params.controller.sample_s
@@ -201,7 +218,7 @@ class AnalyticPlant:
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
         native = [a.friction.name for a in setup.axes if a.friction.native]
         if native:
-            raise ValueError(f"friction law {native[0]!r} is computed by MuJoCo: it runs on the mujoco plant only")
+            raise InputError(f"friction law {native[0]!r} is computed by MuJoCo: it runs on the mujoco plant only")
         engine = pick(self.engine)
         self.engine_used = engine.name
         finished(setup, engine.run_twin, setup, start_m, fine_substeps=self.fine_substeps)
@@ -215,5 +232,5 @@ PLANTS: dict[str, type[MujocoPlant] | type[AnalyticPlant]] = {"mujoco": MujocoPl
 
 def make_plant(name: str, params: Params, *, engine: str = "auto") -> Plant:
     if name not in PLANTS:
-        raise ValueError(f"unknown plant {name!r}: choose one of {', '.join(PLANTS)}")
+        raise InputError(f"unknown plant {name!r}: choose one of {', '.join(PLANTS)}")
     return PLANTS[name](params, engine=engine)

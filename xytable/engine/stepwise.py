@@ -10,6 +10,7 @@ sample by sample gives the whole run's trace bit for bit.
 
 from __future__ import annotations
 
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import layout as L
 from xytable.engine.context import Setup
 from xytable.engine.engines import pick
@@ -22,11 +23,12 @@ class Stepper:
 
     def __init__(self, plant: MujocoPlant, setup: Setup, start_m: tuple[float, float]) -> None:
         if not isinstance(plant, MujocoPlant):
-            raise TypeError(f"a step-wise run needs the MuJoCo plant, got {type(plant).__name__}")
+            raise InputTypeError(f"a step-wise run needs the MuJoCo plant, got {type(plant).__name__}")
         if plant.substeps != 1:
-            raise ValueError("a step-wise run needs one physics step per sample (timestep = sample time)")
+            raise InputError("a step-wise run needs one physics step per sample (timestep = sample time)")
+        plant.claim(self)  # one MjData per plant: a second run on it would step the first one's
         self.model, self.data = plant.at_rest(setup, start_m)
-        self.setup = setup
+        self.setup, self.plant = setup, plant
         engine = pick(plant.engine)
         self.engine = engine.name
         self._closed = False
@@ -75,3 +77,4 @@ class Stepper:
         self._closed = True
         self._session.detach()
         self.setup.finish()
+        self.plant.release(self)

@@ -22,7 +22,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium
@@ -30,6 +29,7 @@ import numpy as np
 from gymnasium import spaces
 
 from xytable.analysis.contour import PathDistance
+from xytable.core.validate import InputError, InputTypeError, check_number
 from xytable.engine import layout as L
 from xytable.engine.errors import DivergenceError
 from xytable.engine.plants import MujocoPlant
@@ -63,10 +63,20 @@ class XYTableEnv(gymnasium.Env):
         reward_scale_per_m: float = 1e6,
     ) -> None:
         if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
-            raise ValueError(f"action_repeat must be a positive integer, got {action_repeat!r}")
+            raise InputError(f"action_repeat must be a positive integer, got {action_repeat!r}")
+        if not isinstance(friction_scale_range, tuple | list) or len(friction_scale_range) != 2:
+            raise InputTypeError(f"friction_scale_range must be (lo, hi), got {friction_scale_range!r}")
+        for name, value in zip(("lo", "hi"), friction_scale_range, strict=True):
+            check_number("friction_scale_range", name, value, positive=True, allow_zero=False)
         lo, hi = (float(v) for v in friction_scale_range)
-        if not (0 < lo <= hi and math.isfinite(hi)):
-            raise ValueError(f"friction_scale_range must be (lo, hi) with 0 < lo <= hi, got {friction_scale_range!r}")
+        if not lo <= hi:
+            raise InputError(f"friction_scale_range must be (lo, hi) with 0 < lo <= hi, got {friction_scale_range!r}")
+        check_number("XYTableEnv", "reward_scale_per_m", reward_scale_per_m, positive=True, allow_zero=False)
+        check_number("XYTableEnv", "friction_spread_pct", friction_spread_pct, positive=True)
+        try:
+            Variation(spread_pct=friction_spread_pct)
+        except InputError as exc:
+            raise InputError(f"friction_spread_pct {friction_spread_pct:g}: {exc}") from None
         self.params = (params or Params()).with_changes(controller={"sensors": sensors})
         if params is not None and params.controller_y is not None:
             self.params = self.params.with_changes(controller_y={"sensors": sensors})
@@ -81,7 +91,11 @@ class XYTableEnv(gymnasium.Env):
         self.action_space = spaces.Box(-limit, limit, shape=(2,), dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(OBSERVATION),), dtype=np.float64)
         self.sim: Simulation | None = None
-        self._new_sim(Variation())  # checks the scenario now, not at the first reset
+        for scale in (hi, lo):  # both ends of the randomisation checked now (breakaway, ...), not at a reset
+            try:
+                self._new_sim(Variation(scale=scale, spread_pct=self.friction_spread_pct))
+            except InputError as exc:
+                raise InputError(f"friction_scale_range {scale:g}: {exc}") from None
         self._distance = PathDistance(self.sim.path, self.params.controller.sample_s)  # type: ignore[union-attr]
 
     def _new_sim(self, variation: Variation) -> None:

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
-from xytable.core.validate import PositiveFields, check_number
+from xytable.core.validate import InputError, InputTypeError, PositiveFields, check_number
 
 
 @dataclass(frozen=True)
@@ -82,7 +82,12 @@ class FrictionParams(PositiveFields):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.drop_pos_n > self.static_pos_n or self.drop_neg_n > self.static_neg_n:
-            raise ValueError("friction drop dF must not exceed the static level Fs (Coulomb level would change sign)")
+            side = "pos" if self.drop_pos_n > self.static_pos_n else "neg"
+            raise InputError(
+                f"drop_{side}_n {getattr(self, f'drop_{side}_n'):g} N is above static_{side}_n "
+                f"{getattr(self, f'static_{side}_n'):g} N: the drop dF must not exceed the static level Fs (the "
+                "Coulomb level Fs - dF would change sign)"
+            )
 
 
 SENSORS = ("paper", "encoder", "ideal")
@@ -120,17 +125,17 @@ class ControllerParams:
         check_number("ControllerParams", "velocity_filter_s", self.velocity_filter_s, positive=True)
         check_number("ControllerParams", "velocity_ff", self.velocity_ff)
         if isinstance(self.adc_bits, bool) or not isinstance(self.adc_bits, int) or not 2 <= self.adc_bits <= 32:
-            raise ValueError(f"ControllerParams.adc_bits must be an integer in 2..32, got {self.adc_bits!r}")
+            raise InputError(f"ControllerParams.adc_bits must be an integer in 2..32, got {self.adc_bits!r}")
         counts = self.encoder_counts_per_rev
         if isinstance(counts, bool) or not isinstance(counts, int) or not 1 <= counts <= 1 << 40:
-            raise ValueError(f"ControllerParams.encoder_counts_per_rev must be an integer in 1..2^40, got {counts!r}")
+            raise InputError(f"ControllerParams.encoder_counts_per_rev must be an integer in 1..2^40, got {counts!r}")
         if self.sensors not in SENSORS:
-            raise ValueError(f"unknown sensors {self.sensors!r}: choose one of {', '.join(SENSORS)}")
+            raise InputError(f"unknown sensors {self.sensors!r}: choose one of {', '.join(SENSORS)}")
         if not 0.0 <= self.velocity_ff <= 1.0:
-            raise ValueError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")
+            raise InputError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")
         check_number("ControllerParams", "grid_offset", self.grid_offset)
         if not 0.0 <= self.grid_offset < 1.0:
-            raise ValueError(f"ControllerParams.grid_offset must be in [0, 1) of a code, got {self.grid_offset}")
+            raise InputError(f"ControllerParams.grid_offset must be in [0, 1) of a code, got {self.grid_offset}")
 
     def position_code_m(self, screw_lead_m: float) -> float:
         """The step of the position the servo reads: the converter's code, the encoder's count on the screw
@@ -198,7 +203,7 @@ class Params:
             return
         for f in fields(ControllerParams):
             if f.name not in PER_AXIS and getattr(y, f.name) != getattr(self.controller, f.name):
-                raise ValueError(
+                raise InputError(
                     f"controller_y.{f.name} = {getattr(y, f.name)!r} differs from the X axis' "
                     f"{getattr(self.controller, f.name)!r}: the axes share one sample clock and one kind of "
                     f"converter; only {', '.join(PER_AXIS)} may differ"
@@ -226,11 +231,21 @@ class Params:
         return self.motor.torque_limit_n_m * self.table.gear_rad_per_m
 
     def with_changes(self, **groups: dict[str, float]) -> Params:
-        """Copy with some fields changed, e.g. ``with_changes(controller={"kp_per_s": 20})``."""
+        """Copy with some fields changed, e.g. ``with_changes(controller={"kp_per_s": 20})``; an unknown group or
+        field is refused by name, with the ones there are."""
         out = self
+        groups_known = [f.name for f in fields(self)]
         for name, changes in groups.items():
+            if name not in groups_known:
+                raise InputTypeError(f"Params has no group {name!r}: choose from {', '.join(groups_known)}")
+            if not isinstance(changes, dict):
+                raise InputTypeError(f"Params.with_changes({name}=...) takes a dict of fields, got {changes!r}")
             base = getattr(out, name)
             if name == "controller_y" and base is None:
                 base = out.controller
+            known = [f.name for f in fields(base)]
+            wrong = [k for k in changes if k not in known]
+            if wrong:
+                raise InputTypeError(f"Params.{name} has no field {wrong[0]!r}: choose from {', '.join(known)}")
             out = replace(out, **{name: replace(base, **changes)})
         return out

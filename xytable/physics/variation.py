@@ -24,7 +24,7 @@ from math import exp, sin
 import numpy as np
 
 from xytable.core.law import Block, FrictionLaw, Words
-from xytable.core.validate import check_number
+from xytable.core.validate import InputError, check_number
 from xytable.physics.params import TableParams
 
 DRIFT_SHAPES = ("exp", "ramp")
@@ -54,10 +54,10 @@ class Variation:
             value = getattr(self, f.name)
             if f.name == "drift_shape":
                 if value not in DRIFT_SHAPES:
-                    raise ValueError(f"Variation.drift_shape must be one of {DRIFT_SHAPES}, got {value!r}")
+                    raise InputError(f"Variation.drift_shape must be one of {DRIFT_SHAPES}, got {value!r}")
             elif f.name == "seed":
                 if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                    raise ValueError(f"Variation.seed must be a non-negative integer, got {value!r}")
+                    raise InputError(f"Variation.seed must be a non-negative integer, got {value!r}")
             else:
                 check_number("Variation", f.name, value)
         for name in ("scale", "drift_tau_s", "ripple_wavelength_m"):
@@ -66,11 +66,11 @@ class Variation:
         check_number("Variation", "spread_pct", self.spread_pct, positive=True)
         # The factor must stay positive: friction never pushes.
         if self.drift_pct <= -100.0:
-            raise ValueError(f"Variation.drift_pct must be above -100, got {self.drift_pct}")
+            raise InputError(f"Variation.drift_pct must be above -100, got {self.drift_pct}")
         if not abs(self.ripple_pct) < 100.0:
-            raise ValueError(f"Variation.ripple_pct must be within (-100, 100), got {self.ripple_pct}")
+            raise InputError(f"Variation.ripple_pct must be within (-100, 100), got {self.ripple_pct}")
         if not 0.0 <= self.spread_pct <= 30.0:
-            raise ValueError(f"Variation.spread_pct must be in [0, 30] (a 1-sigma spread), got {self.spread_pct}")
+            raise InputError(f"Variation.spread_pct must be in [0, 30] (a 1-sigma spread), got {self.spread_pct}")
 
     @property
     def varies_in_run(self) -> bool:
@@ -96,9 +96,9 @@ class Variation:
         out = []
         for law, factor in zip(laws, self.factors(), strict=True):
             if not law.levels:
-                raise ValueError(f"friction law {law.name!r} declares no force levels: it cannot be scaled or varied")
+                raise InputError(f"friction law {law.name!r} declares no force levels: it cannot be scaled or varied")
             if self.varies_in_run and law.native:
-                raise ValueError(
+                raise InputError(
                     "drift and ripple change the friction levels during the run, but MuJoCo computes the "
                     f"{law.name} law: use a law xytable computes (karnopp, lugre)"
                 )

@@ -16,12 +16,14 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from xytable.core import interrupts
+from xytable.core.validate import InputError
 from xytable.core.version import __version__
 
 MARKER = ".xytable"  # in every output directory: what --force may replace
 
 
-class OutputExistsError(ValueError):
+class OutputExistsError(InputError):
     """An output directory that holds an earlier run's files, and was not to be replaced."""
 
 
@@ -36,17 +38,17 @@ def _check_name_lengths(out: Path, option: str) -> None:
     limit = os.pathconf("/", "PC_NAME_MAX") - 16  # room for a staging or temporary suffix
     for part in out.parts:
         if len(part.encode()) > limit:
-            raise ValueError(f"{option} {out}: the name {part[:20]}... is longer than the filesystem takes")
+            raise InputError(f"{option} {out}: the name {part[:20]}... is longer than the filesystem takes")
 
 
 def _check_writable(parent: Path, out: Path, option: str) -> None:
     """Make and remove a directory in ``parent``: the one test that read-only mounts and /proc cannot fool."""
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {out}: cannot create or write in {parent}")
+        raise InputError(f"{option} {out}: cannot create or write in {parent}")
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".xytable-probe-", dir=parent))
     except OSError as exc:
-        raise ValueError(f"{option} {out}: cannot create or write in {parent} ({exc.strerror})") from None
+        raise InputError(f"{option} {out}: cannot create or write in {parent} ({exc.strerror})") from None
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -59,11 +61,11 @@ def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "-
     out = Path(out)
     _check_name_lengths(out, option)
     if str(out).strip() in ("", "."):
-        raise ValueError(f"{option} {str(out)!r} would write into the current directory: give a directory")
+        raise InputError(f"{option} {str(out)!r} would write into the current directory: give a directory")
     if out.is_symlink() and not out.exists():
-        raise ValueError(f"{option} {out} is a dangling symbolic link")
+        raise InputError(f"{option} {out} is a dangling symbolic link")
     if out.exists() and not out.is_dir():
-        raise ValueError(f"{option} {out} exists and is not a directory")
+        raise InputError(f"{option} {out} exists and is not a directory")
     _check_writable(out if out.is_dir() else _nearest_existing(out), out, option)
     if contents and out.is_dir() and any(out.iterdir()):
         n = sum(1 for _ in out.iterdir())
@@ -103,7 +105,8 @@ def staged_output(out_dir: Path | str, *, replace: bool = False) -> Iterator[Pat
         yield staging
         os.chmod(staging, 0o777 & ~_umask())  # as mkdir would have made it
         out.parent.mkdir(parents=True, exist_ok=True)
-        _swap_in(staging, out, replace=replace)
+        with interrupts.committing(out):  # once in place, a signal no longer undoes the command
+            _swap_in(staging, out, replace=replace)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -135,9 +138,9 @@ def check_output_file(out: Path | str, *, replace: bool = False, option: str = "
     out = Path(out)
     _check_name_lengths(out, option)
     if not out.name or out.is_dir():
-        raise ValueError(f"{option} {str(out)!r} must be a file name, not a directory")
+        raise InputError(f"{option} {str(out)!r} must be a file name, not a directory")
     if out.is_symlink() and not out.exists():
-        raise ValueError(f"{option} {out} is a dangling symbolic link")
+        raise InputError(f"{option} {out} is a dangling symbolic link")
     _check_writable(out.parent if out.parent.exists() else _nearest_existing(out), out, option)
     if out.exists() and not replace:
         raise OutputExistsError(f"{option} {out} already exists: give --force to replace it, or another name")

@@ -7,6 +7,7 @@ import contextlib
 import dataclasses
 import functools
 import math
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -36,9 +37,8 @@ class ScenarioError(InputError):
 
     def __init__(self, key: str, message: str) -> None:
         leaf = key.rsplit(".", 1)[-1]
-        for said in (f"{key} ", f"run.{leaf} ", f"{leaf} "):  # "run.duration_s must ...": named already
-            if message.startswith(said) and message[len(said) :].startswith("must "):
-                message = message[len(said) :]
+        # "run.duration_s must ..." or the API's "Variation.spread_pct must ...": the key names it already
+        message = re.sub(rf"^(?:{re.escape(key)}|(?:\w+\.)?{re.escape(leaf)}) (?=must )", "", message)
         text = f"{key} {message}" if message.startswith(("must ", "does ")) else f"{key}: {message}"
         Exception.__init__(self, text)  # not the refusal's own __init__, whose arguments may differ
         self.key, self.reason = key, message
@@ -71,7 +71,7 @@ def blamed(key: str) -> Iterator[None]:
         yield
     except ScenarioError:
         raise
-    except (TypeError, ValueError) as exc:
+    except InputError as exc:
         raise error_of(key, exc) from None
 
 
@@ -87,8 +87,9 @@ def check(s: Any) -> None:
                      s.params.table.travel_m)  # fmt: skip
     try:
         check_stable(s.params)
-    except UnstableLoopError as exc:  # the axis' own table when it has one
-        raise error_of("controller_y" if exc.axis == 1 and s.params.controller_y else "controller", exc) from None
+    except UnstableLoopError as exc:  # the axis' own table when it has one, and the element when it is the cause
+        table = "controller_y" if exc.axis == 1 and s.params.controller_y else "controller"
+        raise error_of(f"{table}.{exc.element}" if exc.element else table, exc) from None
     with blamed("run.max_samples"):
         n_samples(MIN_SAMPLES * sample_s, sample_s, s.max_samples)
     with blamed("run.duration_s"):
@@ -173,7 +174,7 @@ def _types(s: Any) -> None:
     with blamed("run.repeats"):
         check_repeats(s.repeats)
         if s.repeats > 1 and s.path.start_phase:
-            raise ValueError(f"{s.repeats} repeats draw the start phase themselves, but path.start_phase is "
+            raise InputError(f"{s.repeats} repeats draw the start phase themselves, but path.start_phase is "
                              f"{s.path.start_phase:g}: give one or the other")  # fmt: skip
     with blamed("run.seed"):
         check_seed(s.seed)
@@ -189,13 +190,13 @@ def _believing(compensator: Any, model_params: str) -> Any:
 
 def _check_model_params(s: Any) -> None:
     if s.model_params not in ("plant", "nominal"):
-        raise ValueError(f"must be plant or nominal, got {s.model_params!r}")
+        raise InputError(f"must be plant or nominal, got {s.model_params!r}")
     if s.model_params == "nominal":
         oracles = ", ".join(c.name for c in COMPENSATORS if c.oracle)
         if not any(isinstance(c, str) and c in COMPENSATORS and COMPENSATORS.get(c).oracle for c in s.compensator):
-            raise ValueError(f"nominal applies to an oracle compensator alone ({oracles}), not {s.compensator_name}")
+            raise InputError(f"nominal applies to an oracle compensator alone ({oracles}), not {s.compensator_name}")
         if s.nominal_friction is not None:
-            raise ValueError("nominal and a nominal friction (compensator.nominal) both set the model's "
+            raise InputError("nominal and a nominal friction (compensator.nominal) both set the model's "
                              "parameters: give one")  # fmt: skip
     if s.nominal_friction is not None and not any(takes_nominal(c) for c in s.compensator):
         takers = ", ".join(c.name for c in COMPENSATORS if c.takes_nominal)

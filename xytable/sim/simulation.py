@@ -15,13 +15,14 @@ whole run's.
 
 from __future__ import annotations
 
-import contextlib
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import layout as L
 from xytable.engine.plants import MujocoPlant
 from xytable.engine.stepwise import Stepper
@@ -57,9 +58,9 @@ class Simulation:
         # metrics are result()'s, over what has run: a step-wise run may be of any length
         s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
         if not (s.plant == "mujoco" or isinstance(s.plant, MujocoPlant)):
-            raise ValueError(f'Simulation steps the MuJoCo plant ("mujoco" or a MujocoPlant), got {s.plant!r}')
+            raise InputError(f'Simulation steps the MuJoCo plant ("mujoco" or a MujocoPlant), got {s.plant!r}')
         if s.repeats != 1:
-            raise ValueError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
+            raise InputError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
         job = prepare(s)
         variation = job.variation
         self._job = job
@@ -94,12 +95,17 @@ class Simulation:
 
     def set_action(self, force_n: Any) -> None:
         """The force (N) per axis added to the compensator's output from the next sample on."""
+        items = list(force_n) if isinstance(force_n, list | tuple) else None
+        if items is not None and any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in items):
+            raise InputTypeError(f"the action is two forces in N, numbers, got {force_n!r}")
+        if np.asarray(force_n).dtype.kind not in "fiu":
+            raise InputTypeError(f"the action is two forces in N, numbers, got {force_n!r}")
         f = np.asarray(force_n, dtype=float).reshape(-1)
         if f.shape != (2,):
-            raise ValueError(f"the action is a force per axis, shape (2,), got shape {np.shape(force_n)}")
+            raise InputError(f"the action is a force per axis, shape (2,), got shape {np.shape(force_n)}")
         fx, fy = float(f[0]), float(f[1])
         if not (math.isfinite(fx) and math.isfinite(fy)):
-            raise ValueError(f"the action must be finite forces in N, got {fx!r}, {fy!r}")
+            raise InputError(f"the action must be finite forces in N, got {fx!r}, {fy!r}")
         self._stepper.write(self._action_words[0], fx)
         self._stepper.write(self._action_words[1], fy)
 
@@ -116,7 +122,7 @@ class Simulation:
     def advance(self, k: int) -> int:
         """As :meth:`step_samples`, returning how many samples ran rather than the state."""
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-            raise ValueError(f"step_samples needs a positive number of samples, got {k!r}")
+            raise InputError(f"step_samples needs a positive number of samples, got {k!r}")
         if self.done:
             raise RuntimeError(f"the run is over: all {self.n_samples} samples have run")
         return self._stepper.advance(int(k))
@@ -139,6 +145,8 @@ class Simulation:
     def result(self, *, metrics: bool = True) -> RunResult:
         """The samples run so far as a :class:`~xytable.sim.run.RunResult` (copies: the run may go on)."""
         n = self.samples_done
+        if n == 0:
+            raise RuntimeError("no sample has run yet: call step() or step_samples() before result()")
         res = finish(self._job, self.setup, self.engine, n, metrics=False)
         res.trace = type(res.trace).from_record(self.setup.rec[:n].copy(), self.setup.inp[:n].copy(), servo=True)
         if metrics:
@@ -157,5 +165,8 @@ class Simulation:
     def __del__(self) -> None:
         stepper = getattr(self, "_stepper", None)
         if stepper is not None:
-            with contextlib.suppress(Exception):  # at interpreter exit the modules it needs may be gone
+            # no module globals here: at interpreter exit they may be gone (contextlib is None by then)
+            try:  # noqa: SIM105
                 stepper.close()
+            except Exception:
+                pass

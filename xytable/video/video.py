@@ -17,8 +17,10 @@ import dataclasses
 import multiprocessing
 import os
 import signal
+import subprocess
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +31,7 @@ from xytable.control.nn_weights import NNWeights
 from xytable.core import interrupts
 from xytable.core.atomic import atomic_path
 from xytable.core.progress import bar
+from xytable.core.validate import InputError
 from xytable.report.output import check_output_file
 from xytable.sim.laws import weights_for
 from xytable.sim.run import RunResult, run
@@ -38,7 +41,7 @@ BACKENDS = ("osmesa", "egl")
 FORMATS = (".mp4", ".gif")
 
 
-class VideoError(RuntimeError):
+class VideoError(InputError, RuntimeError):
     """The video cannot be made: a missing backend, bad settings, a failed encoder."""
 
 
@@ -104,7 +107,7 @@ def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResul
 # ---------------------------------------------------------------- workers
 
 
-def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[float]) -> None:
+def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[float], parent: int) -> None:
     """Render frames ``times`` (s) of ``panels`` and send each as raw RGB bytes; an error is sent as text.
 
     The parent ends the workers: SIGTERM (its ``terminate``) kills one at once, and Ctrl-C, which the terminal
@@ -112,6 +115,7 @@ def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[fl
     and one forked while signals were deferred would only note its SIGTERM."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    interrupts.die_with_parent(parent)
     try:
         from xytable.video.render import FrameRenderer
 
@@ -164,7 +168,8 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
             for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
                 parent, child = ctx.Pipe(duplex=False)
                 pipes.append(parent)
-                proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers]), daemon=True)
+                proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers], os.getpid()),
+                                   daemon=True)  # fmt: skip
                 proc.start()
                 procs.append(proc)
                 child.close()
@@ -191,30 +196,43 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
 # ---------------------------------------------------------------- encoding
 
 
-def _mp4(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, size: tuple[int, int], progress: Any) -> None:
+def _ffmpeg(tmp: Path, *, fps: float, size: tuple[int, int]) -> subprocess.Popen:
+    """imageio-ffmpeg's ffmpeg reading raw RGB frames on stdin, H.264 out; its own process group (Ctrl-C is the
+    parent's to handle), killed with the parent even by SIGKILL."""
     import imageio_ffmpeg
 
-    writer = imageio_ffmpeg.write_frames(
-        str(tmp),
-        size,
-        fps=fps,
-        codec="libx264",
-        pix_fmt_out="yuv420p",
-        quality=None,
-        macro_block_size=2,
-        ffmpeg_log_level="error",
-        output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"],
-    )
-    writer.send(None)
+    parent = os.getpid()
+    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-vcodec", "rawvideo",
+           "-s", f"{size[0]}x{size[1]}", "-pix_fmt", "rgb24", "-r", str(Fraction(fps).limit_denominator()),
+           "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "20",
+           "-movflags", "+faststart", str(tmp)]  # fmt: skip
+
+    def child() -> None:
+        os.setpgrp()
+        interrupts.die_with_parent(parent)
+
+    return subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, preexec_fn=child)
+
+
+def _mp4(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, size: tuple[int, int], progress: Any) -> None:
+    proc = _ffmpeg(tmp, fps=fps, size=size)
+    done = False
     try:
         for frame in frame_iter:
-            writer.send(np.ascontiguousarray(frame))
+            proc.stdin.write(np.ascontiguousarray(frame).tobytes())  # type: ignore[union-attr]
             progress.update(1)
+        done = True
     finally:
         # The render workers end first: forked after ffmpeg, they hold its stdin, which must reach EOF
-        # before close() stops waiting for ffmpeg (a SIGTERM here once left all three waiting).
+        # before ffmpeg ends (a SIGTERM here once left all three waiting).
         getattr(frame_iter, "close", lambda: None)()
-        writer.close()  # ffmpeg has finished with the file before it is renamed or removed
+        with contextlib.suppress(BrokenPipeError):
+            proc.stdin.close()  # type: ignore[union-attr]
+        if not done:
+            proc.kill()
+        proc.wait()  # ffmpeg has finished with the file before it is renamed or removed
+    if proc.returncode != 0:
+        raise VideoError(f"ffmpeg failed with status {proc.returncode} writing {tmp.name} (its message is above)")
 
 
 def _gif(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, progress: Any) -> None:
@@ -231,7 +249,7 @@ def encode(frame_iter: Iterator[np.ndarray], n_frames: int, out: Path, *, fps: f
     """Write the frames to ``out`` (.mp4: H.264 yuv420p; .gif) through a temporary file renamed at the end."""
     progress = bar(total=n_frames, desc=f"rendering {out.name}", unit="frame")
     try:
-        with atomic_path(out, tag="partial") as tmp:
+        with atomic_path(out, tag="partial", output=True) as tmp:
             if out.suffix.lower() == ".mp4":
                 _mp4(frame_iter, tmp, fps=fps, size=size, progress=progress)
             else:
@@ -249,7 +267,7 @@ def make_video(
     _check(spec, out)
     try:
         check_output_file(out, replace=replace)
-    except ValueError as exc:
+    except InputError as exc:
         raise VideoError(str(exc)) from None
     results = simulate(spec, weights)
     from xytable.video.render import frame_times

@@ -1,0 +1,331 @@
+"""Bounded everywhere: each finding of the review that measured xytable off its test suite, as the user typed it.
+
+Each CLI case runs in a clean directory and must exit with its status, name
+the value, file or option at fault, print no traceback, and leave the
+directory as it found it.  The signal cases run the command as a process.
+"""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import xytable
+from xytable.cli import main
+from xytable.control.nn_weights import default_weights_path
+from xytable.core.budget import cores
+from xytable.engine.plants import MujocoPlant
+
+SEVEN_KEYS = ["path.radius_m", "path.frequency_hz", "plant.scale", "run.seed", "controller.kp_per_s",
+              "controller.kv_rad_s", "controller.ti_s"]  # fmt: skip
+
+
+def _inputs(d):
+    """The files the cases read, made in the working directory before each case."""
+    grid = "\n".join(f'"{k}" = [{", ".join(str(1 + i) for i in range(10))}]' for k in SEVEN_KEYS)
+    (d / "grid.toml").write_text(f"[sweep]\n{grid}\n")
+    (d / "random.toml").write_text('[sweep.random]\nn = 1000000000\n"plant.scale" = [0.8, 1.2]\n')
+    (d / "refused.toml").write_text('[sweep]\n"controller.kv_rad_s" = [5000, 6000]\n')
+    os.mkfifo(d / "fifo")
+    with open(d / "sparse.csv", "wb") as f:  # 3 GB that costs no disk
+        f.write(b"t,x,y\n")
+        f.truncate(3 << 30)
+    t = np.linspace(0, 2, 400)
+    huge = np.column_stack([t, 1e300 * np.cos(np.pi * t), 1e300 * np.sin(np.pi * t)])
+    np.savetxt(d / "huge.csv", huge, delimiter=",", header="t,x,y", comments="")
+    doc = json.loads(default_weights_path().read_text())
+    doc["W2"][0][0] = 1e300
+    (d / "w300.json").write_text(json.dumps(doc))
+
+
+OUT = ["--out", "out"]
+CASES = [  # (row of the table, argv, status, message)
+    ("work", ["sweep", "grid.toml", *OUT], 2, r"the sweep \(10 x 10 x 10 x 10 x 10 x 10 x 10 points x 1 repeats\) is "
+     r"10,000,000 runs, more than the limit of 10,000; give --max-runs 10000000 if it is meant"),
+    ("work", ["sweep", "random.toml", *OUT], 2, r"1,000,000,000 runs, more than the limit of 10,000"),
+    ("work", ["video", "circle", "--workers", "1000", "--out", "v.mp4"], 2, r"--workers 1000 is more than \d+ "
+     r"\(4 per core"),
+    ("work", ["video", "circle", "--workers", "100000", "--out", "v.mp4"], 2, r"--workers 100000 is more than"),
+    ("work", ["bench", "--rounds", "1000000000"], 2, r"--rounds must be at most 100, got 1000000000"),
+    ("work", ["compare", "--repeats", "1000", "--duration", "60", *OUT], 2, r"7000 runs of 1,680,000,000 samples "
+     r"would hold about 313 GiB at once, more than [\d.]+ GiB \(50% of this machine's"),
+    ("work", ["compare", "--repeats", "20", "--duration", "6", "--max-runs", "10", *OUT], 2, r"the comparison "
+     r"\(1 circle\(s\) x 7 rows x 20 repeats\) is 140 runs, more than the limit of 10; give --max-runs 140"),
+    ("files", ["run", "circle", "--config", "/dev/zero", *OUT], 2, r"scenario file /dev/zero is a character device"),
+    ("files", ["sweep", "/dev/zero", *OUT], 2, r"/dev/zero is a character device"),
+    ("files", ["compare", "--compensator", "feedforward", "--nominal", "/dev/zero", *OUT], 2, r"--nominal.*/dev/zero "
+     r"is a character device"),
+    ("files", ["identify", "--from-csv", "/dev/zero", *OUT], 2, r"the log /dev/zero is a character device"),
+    ("files", ["circular-test", "--from-csv", "/dev/zero", "--radius", "0.1", *OUT], 2, r"/dev/zero is a character"),
+    ("files", ["circular-test", "--from-csv", "sparse.csv", "--radius", "0.1", *OUT], 2, r"sparse\.csv is 3072 MiB, "
+     r"more than the 512 MiB allowed"),
+    ("files", ["run", "circle", "--config", "fifo", *OUT], 2, r"fifo is a FIFO \(named pipe\)"),
+    ("files", ["identify", "--from-csv", "fifo", *OUT], 2, r"the log fifo is a FIFO"),
+    ("files", ["run", "circle", "--compensator", "nn", "--weights", "fifo", *OUT], 2, r"--weights fifo: .*is a FIFO"),
+    ("files", ["run", "circle", "--config", ".", *OUT], 2, r"the scenario file \. is a directory"),
+    ("short", ["run", "circle", "--stream", "--duration", "1.5", *OUT], 2, r"--duration 1\.5: .*the shortest "
+     r"duration that works is 5\.09\d* s"),
+    ("breakaway", ["run", "circle", "--drift-pct", "1e9", "--duration", "6", *OUT], 2, r"--drift-pct 1000000000\.0: "
+     r".*could never break away"),
+    ("breakaway", ["run", "circle", "--drift-pct", "5000", "--drift-t0-s", "1e6", *OUT], 2, r"--drift-pct 5000\.0, "
+     r"--drift-t0-s 1000000\.0: .*never break away"),
+    ("breakaway", ["run", "circle", "--ripple-pct", "99", "--friction-scale", "20", *OUT], 2, r"--friction-scale "
+     r"20\.0, --ripple-pct 99\.0: .*never break away"),
+    ("internal", ["compare", "--duration", "0.5", *OUT], 2, r"--duration 0\.5: .*shortest duration that works"),
+    ("internal", ["bench", "--duration", "1e9"], 2, r"--duration 1e\+09: .*more than the limit"),
+    ("internal", ["circular-test", "--from-csv", "huge.csv", "--radius", "0.1", *OUT], 2, r"huge\.csv: a coordinate "
+     r"of 1e\+300 m"),
+    ("blame", ["run", "circle", "--velocity-filter-s", "0.05", "--sensors", "encoder", *OUT], 2, r"--velocity-filter-s "
+     r"0\.05: .*velocity filter .* stable without it.*longest filter these gains take is about 0\.0\d+ s"),
+    ("blame", ["run", "circle", "--friction-param", "static_pos_n=1", *OUT], 2, r"drop_pos_n 2\.1 N is above "
+     r"static_pos_n 1 N"),
+    ("blame", ["run", "circle", "--friction-spread-pct", "1e9", *OUT], 2, r"--friction-spread-pct 1000000000\.0: must "
+     r"be in \[0, 30\]"),
+    ("blame", ["run", "circle", "--compensator", "nn", "--weights", "w300.json", *OUT], 2, r"w300\.json: W2\[0, 0\] "
+     r"is 1e\+300"),
+    ("statuses", ["sweep", "refused.toml", *OUT], 2, r"every one of the 2 points is refused; the first, "
+     r"\{'controller.kv_rad_s': 5000\}: .*unstable"),
+    ("statuses", ["identify", "--from-csv", ".", *OUT], 2, r"the log \. is a directory"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("row", "argv", "status", "message"), CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)])
+def test_each_finding_ends_with_its_status_naming_the_value_and_leaves_nothing(
+    tmp_path, monkeypatch, capsys, row, argv, status, message
+):
+    monkeypatch.chdir(tmp_path)
+    _inputs(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    try:
+        got = main(argv)
+    except SystemExit as exc:  # argparse's own refusals
+        got = exc.code
+    err = capsys.readouterr().err
+    assert got == status, err
+    assert re.search(message, err), err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no output, log or staging directory
+
+
+def test_train_threads_are_bounded_by_the_cores(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("torch")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--quick", "--threads", "100000"])
+    assert exc.value.code == 2
+    assert f"threads 100000 is more than {4 * cores()}" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "board").write_text("a file")
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--quick", "--tensorboard", "board"])
+    assert exc.value.code == 2 and "board exists and is not a directory" in capsys.readouterr().err
+
+
+def test_a_sweep_whose_every_run_fails_exits_1_with_the_table(tmp_path, monkeypatch, capsys):
+    """Points that build but whose runs fail: the table says why, and the status says none ran."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.toml").write_text('[run]\nduration_s = 6.0\n[sweep]\n"controller.kv_rad_s" = [2000, 2500]\n')
+    assert main(["sweep", "s.toml", "--out", "out", "--quiet"]) == 1
+    assert "every one of the 2 runs failed" in capsys.readouterr().err
+    assert (tmp_path / "out" / "results.csv").is_file()
+
+
+def test_a_loop_with_no_crossover_is_analysed_not_an_error(tmp_path, capsys):
+    """`loop --kv 1e9` was an internal error shown as bad input; the loop is unstable, and the report says so."""
+    assert main(["loop", "--kv", "1e9", "--out", str(tmp_path / "l")]) == 0
+    assert "UNSTABLE" in capsys.readouterr().out
+    assert (tmp_path / "l" / "nyquist.png").is_file()
+
+
+def test_a_streamed_run_too_short_leaves_no_directory(tmp_path):
+    with pytest.raises(ValueError, match=r"shortest duration that works is 5\.09"):
+        xytable.run("circle", duration_s=1.5, record_to=tmp_path / "a" / "b" / "c")
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- internal errors are bugs: status 1
+
+
+def test_a_bug_inside_a_run_exits_1_with_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    """A deliberately broken law: its ValueError is xytable's bug, not the input's, so it is not status 2."""
+    from xytable.sim import result
+
+    def broken(*_a, **_k):
+        raise ValueError("a broken law's own ValueError")
+
+    monkeypatch.setattr(result, "tracking_metrics", broken)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "circle", "--duration", "6", "--out", "out", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert re.search(r"xytable: internal error at test_bounded\.py:\d+: ValueError: a broken law's own ValueError", err)
+    assert "XYTABLE_DEBUG=1" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setenv("XYTABLE_DEBUG", "1")
+    assert main(["run", "circle", "--duration", "6", "--out", "out", "--quiet"]) == 1
+    assert "Traceback" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_broken_friction_law_is_a_bug_of_status_1(tmp_path, monkeypatch, capsys):
+    """A user's law whose kernel raises ValueError inside the run (Python engine): status 1, not 2."""
+    from xytable.physics.friction import FRICTION_LAWS
+    from xytable.physics.karnopp import KARNOPP
+
+    def kernel(ctx, p, s, v, f, x, m, dt):
+        if abs(v) > 0.01:
+            raise ValueError("the kernel's own bug")
+        return KARNOPP.kernel(ctx, p, s, v, f, x, m, dt)
+
+    law = xytable.FrictionLaw(name="broken", kernel=kernel, params=KARNOPP.params, level_offsets=KARNOPP.level_offsets)
+    monkeypatch.setitem(FRICTION_LAWS.items, "broken", law)
+    monkeypatch.chdir(tmp_path)
+    status = main(["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", *OUT, "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 1, err
+    assert "internal error" in err and "ValueError: the kernel's own bug" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- the API as strict as the CLI
+
+
+def test_two_simulations_cannot_share_one_plant():
+    plant = MujocoPlant(xytable.Params())
+    s1 = xytable.Simulation("circle", plant=plant, duration_s=2.0)
+    with pytest.raises(ValueError, match="stepped by another open Simulation"):
+        xytable.Simulation("circle", plant=plant, duration_s=2.0)
+    s1.step_samples(10)
+    assert s1.samples_done == 10
+    s1.close()
+    with xytable.Simulation("circle", plant=plant, duration_s=2.0) as s2:
+        with pytest.raises(RuntimeError, match="no sample has run yet"):
+            s2.result()
+        with pytest.raises(TypeError, match="two forces in N"):
+            s2.step(("1", "2"))
+        with pytest.raises(TypeError, match="two forces in N"):
+            s2.step((1.0, True))
+
+
+def test_an_unclosed_simulation_is_silent_at_exit():
+    code = "import xytable\ns = xytable.Simulation('circle', duration_s=2.0)\ns.step_samples(5)\n"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def test_api_arguments_are_checked_when_made():
+    from xytable.batch import run_batch
+    from xytable.envs.table import XYTableEnv
+
+    with pytest.raises(TypeError, match="Params has no group 'nonsense'"):
+        xytable.Params().with_changes(nonsense={"a": 1})
+    with pytest.raises(TypeError, match=r"Params.controller has no field 'kp'"):
+        xytable.Params().with_changes(controller={"kp": 1})
+    with pytest.raises(TypeError, match="run_batch takes Scenarios; item 0 is a str"):
+        run_batch(["circle"])
+    with pytest.raises(ValueError, match=r"run.duration_s must be a finite number, got nan"):
+        xytable.Scenario.from_names("circle", duration_s=float("nan"))
+    with pytest.raises(ValueError, match="reward_scale_per_m must be a finite number"):
+        XYTableEnv(reward_scale_per_m=float("nan"))
+    with pytest.raises(ValueError, match=r"friction_scale_range 39: .*never break away"):
+        XYTableEnv(friction_scale_range=(38, 39))
+    with pytest.raises(ValueError, match=r"friction_spread_pct 1e\+09: .*must be in \[0, 30\]"):
+        XYTableEnv(friction_spread_pct=1e9)
+
+
+def test_help_lists_only_what_the_command_takes(capsys):
+    with pytest.raises(SystemExit):
+        main(["compare", "--help"])
+    assert "--weights" not in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------- signals right to the last instant
+
+INTERRUPTIBLE = {"preexec_fn": lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)}
+AFTER_RENAME = """
+import os, signal, sys
+from xytable.report import output
+from xytable.core import atomic
+from xytable.cli import main
+swap, replace = output._swap_in, atomic.os.replace
+def late_swap(*a, **k):
+    swap(*a, **k)
+    os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+def late_replace(src, dst):
+    replace(src, dst)
+    if str(dst).endswith(".mp4"):
+        os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+output._swap_in = late_swap
+atomic.os.replace = late_replace
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("argv", [["run", "circle", "--duration", "6", "--out", "o"],
+                                  ["video", "circle", "--duration", "0.5", "--out", "o.mp4"]])  # fmt: skip
+def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig, argv):
+    proc = subprocess.run([sys.executable, "-c", AFTER_RENAME, sig, *argv, "--quiet"], cwd=tmp_path, text=True,
+                          capture_output=True, timeout=300, **INTERRUPTIBLE)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert f"{sig} arrived after" in proc.stderr and "it is complete" in proc.stderr
+    assert "nothing was written" not in proc.stderr
+    out = tmp_path / argv[-1]
+    assert (out / "metrics.json").is_file() if out.suffix != ".mp4" else out.stat().st_size > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == [argv[-1]]
+
+
+@pytest.mark.parametrize("delay_s", [0.3, 0.8, 1.5])
+def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, delay_s):
+    """Past the interpreter's own start (about 0.1 s, before xytable's code runs), during the imports."""
+    proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "run", "circle", "--out", "o", "--quiet"],
+                            cwd=tmp_path, stderr=subprocess.PIPE, text=True, **INTERRUPTIBLE)  # fmt: skip
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip() == "xytable: interrupted; nothing was written"
+    assert list(tmp_path.iterdir()) == []
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.add(int(entry))
+            except OSError:
+                continue
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
+    """As the OOM killer does: no handler runs, so the children must watch their parent themselves."""
+    proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--out",
+                             "v.mp4", "--quiet"], cwd=tmp_path, stderr=subprocess.DEVNULL, **INTERRUPTIBLE)  # fmt: skip
+    deadline, children = time.monotonic() + 180, set()
+    while time.monotonic() < deadline and proc.poll() is None and len(children) < 3:
+        children = _children(proc.pid)  # two render workers and ffmpeg
+        time.sleep(0.05)
+    assert len(children) >= 3, "the video never started its workers and ffmpeg"
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and any(_alive(p) for p in children):
+        time.sleep(0.1)
+    assert not [p for p in children if _alive(p)], "processes left behind"
