@@ -172,23 +172,33 @@ def test_a_bug_inside_a_run_exits_1_with_one_line_and_writes_nothing(tmp_path, m
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_broken_friction_law_is_a_bug_of_status_1(tmp_path, monkeypatch, capsys):
-    """A user's law whose kernel raises ValueError inside the run (Python engine): status 1, not 2."""
-    from xytable.physics.friction import FRICTION_LAWS
-    from xytable.physics.karnopp import KARNOPP
+BROKEN_LAW = """
+import sys
+import xytable
+from xytable.cli import main
+from xytable.physics.friction import FRICTION_LAWS
+from xytable.physics.karnopp import KARNOPP
 
-    def kernel(ctx, p, s, v, f, x, m, dt):
-        if abs(v) > 0.01:
-            raise ValueError("the kernel's own bug")
-        return KARNOPP.kernel(ctx, p, s, v, f, x, m, dt)
+def kernel(ctx, p, s, v, f, x, m, dt):
+    if abs(v) > 0.01:
+        raise ValueError("the kernel's own bug")
+    return KARNOPP.kernel(ctx, p, s, v, f, x, m, dt)
 
-    law = xytable.FrictionLaw(name="broken", kernel=kernel, params=KARNOPP.params, level_offsets=KARNOPP.level_offsets)
-    monkeypatch.setitem(FRICTION_LAWS.items, "broken", law)
-    monkeypatch.chdir(tmp_path)
-    status = main(["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", *OUT, "--quiet"])
-    err = capsys.readouterr().err
-    assert status == 1, err
-    assert "internal error" in err and "ValueError: the kernel's own bug" in err
+FRICTION_LAWS.add(xytable.FrictionLaw(name="broken", kernel=kernel, params=KARNOPP.params,
+                                      level_offsets=KARNOPP.level_offsets))
+sys.exit(main(["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", "--out", "o",
+               "--quiet"]))
+"""
+
+
+def test_a_broken_friction_law_is_a_bug_of_status_1(tmp_path):
+    """A user's law whose kernel raises ValueError inside the run (Python engine): status 1, not 2.  In its own
+    process: a kernel numba cannot compile would leave this one's compiled engine to fall back."""
+    proc = subprocess.run([sys.executable, "-c", BROKEN_LAW], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert proc.returncode == 1, proc.stderr
+    assert "internal error" in proc.stderr and "ValueError: the kernel's own bug" in proc.stderr
+    assert "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == []
 
 
@@ -329,3 +339,12 @@ def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     while time.monotonic() < deadline and any(_alive(p) for p in children):
         time.sleep(0.1)
     assert not [p for p in children if _alive(p)], "processes left behind"
+
+
+def test_the_clis_peak_does_not_grow_with_the_figures_or_the_npz():
+    """xytable run with metrics, figures and trace.npz, marginal peak a recorded sample: 530-570 B before the
+    figures drew envelopes one at a time and the npz was written in blocks; 205-315 B since, over a floor of
+    the 200 B the run holds.  The bound is the regression's, not the target's (250 B is not held yet)."""
+    from xytable.bench.memory_bench import cli_marginal
+
+    assert cli_marginal(40.0) < 400.0

@@ -71,7 +71,7 @@ def test_model_oracle_cuts_the_reversal_spike_by_40_percent():
         (["run", "circle", "--friction-param", "drop_pos_n=5"], "drop"),
         (["run", "circle", "--friction", "mujoco-lugre", "--drift-pct", "-20"], "MuJoCo computes"),
         (["run", "circle", "--friction", "frictionloss", "--plant", "analytic"], "mujoco plant only"),
-        (["run", "circle", "--ripple-pct", "120"], "ripple_pct"),
+        (["run", "circle", "--ripple-pct", "120"], "ripple-pct"),
         (["run", "circle", "--drift-shape", "sine", "--drift-pct", "5"], "drift_shape"),
         (["run", "circle", "--friction-scale", "0"], "scale"),
         (["run", "circle", "--kp-y", "-3"], "kp-y"),

@@ -56,9 +56,8 @@ def test_fig06_tells_none_and_nn_apart_by_the_error_friction_adds(case):
     _check_common(fig, "circle")
     ax, low = fig.get_axes()[:2]
     assert "µm" in low.get_ylabel() and "floor" in low.get_ylabel()
-    t = runs["none"].trace.t
-    steady = t >= runs["none"].run_in.s
-    none, nn = (np.abs(line.get_ydata()[steady]).max() for line in low.get_lines()[:2])
+    run_in = runs["none"].run_in.s  # each line's own samples: a long run's lines are its envelope
+    none, nn = (np.abs(line.get_ydata()[line.get_xdata() >= run_in]).max() for line in low.get_lines()[:2])
     assert none > 3 * nn  # the network's residual is a third of the uncompensated one, or less
     assert ax.child_axes and "reversal" in ax.child_axes[0].get_title()
     assert DIGEST in caption_text([runs["none"], runs["nn"]])

@@ -82,8 +82,9 @@ CASES = [
      r"static_pos_n = 1e\+300 N is at or above the amplifier's"),
     (9, ["run", "circle", "--friction-scale", "40", *OUT], r"could never break away"),
     # 10: weights files
-    (10, ["run", "circle", "--compensator", "nn", "--weights", "huge.json", *OUT], r"huge\.json is larger than"),
-    (10, ["run", "circle", "--compensator", "nn", "--weights", "/dev/zero", *OUT], r"/dev/zero is not a regular"),
+    (10, ["run", "circle", "--compensator", "nn", "--weights", "huge.json", *OUT], r"huge\.json is 100 MiB, more "
+     r"than the 16 MiB allowed"),
+    (10, ["run", "circle", "--compensator", "nn", "--weights", "/dev/zero", *OUT], r"/dev/zero is a character device"),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "deep.json", *OUT], r"deep\.json: JSON nested too"),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "latin1.json", *OUT], r"latin1\.json: not UTF-8"),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "vtrue.json", *OUT], r"vtrue\.json: unknown version"),

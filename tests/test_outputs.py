@@ -173,14 +173,23 @@ def test_sigterm_while_staging_a_streamed_run_leaves_nothing(tmp_path):
 
 def test_an_error_of_the_machines_is_status_1_with_the_path_and_no_traceback(tmp_path, monkeypatch, capsys):
     """A full disk while the outputs are written: the staging goes, the message names the file."""
-    import numpy as np
+    from xytable.report import save
 
-    def full(path, **_):
+    def full(path, *_a, **_k):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(np, "savez_compressed", full)
+    monkeypatch.setattr(save, "savez_blocks", full)
     out = tmp_path / "out"
     assert main(["run", "circle", "--duration", "5.5", "--plant", "analytic", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err and "trace.npz" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+    def full_write(*_a, **_k):  # a write() that fills the disk names no file: the message names the output
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(save, "savez_blocks", full_write)
+    assert main(["run", "circle", "--duration", "5.5", "--plant", "analytic", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert f"No space left on device: writing {out}; nothing was written" in err
     assert list(tmp_path.iterdir()) == []

@@ -77,7 +77,7 @@ BAD = [
     ("[path]\nname = 'circle'\n[controler]\nkp_per_s = 6.0\n", "s.toml:4: controler.kp_per_s: unknown key; did you"),
     ("[path]\nname = 'circle'\n[controller]\nkp_per_s = '6'\n", "s.toml:4: controller.kp_per_s must be a finite"),
     ("[path]\nname = 'circle'\n[controller]\nkp_per_s = true\n", "s.toml:4: controller.kp_per_s must be a finite"),
-    ("[path]\nname = 'circle'\n[controller]\n\nkp_per_s = -6.0\n", "s.toml:5: controller.kp_per_s must be positive, got -6.0"),
+    ("[path]\nname = 'circle'\n[controller]\n\nkp_per_s = -6.0\n", "s.toml:5: controller.kp_per_s must be positive"),
     ("[path]\nname = 'circle'\nradius_m = 0.3\n", "s.toml:3: path.radius_m: the circle reference reaches 0.3"),
     ("[path]\nname = 'circle'\n[run]\nduration_s = 1e9\n", "s.toml:4: run.duration_s: duration_s 1e+09 s is"),
     ("[path]\nname = 'circle'\n[outputs]\nformat = ['npz', 'xls']\n", "s.toml:4: outputs.format must be a list of"),

@@ -86,9 +86,10 @@ def contour_metrics(
     distance: Callable[[np.ndarray], np.ndarray | None] | None = None,
 ) -> dict[str, Any]:
     """Max and RMS contour error after ``from_s``, against the commanded path (:func:`path_distances_m`)."""
-    sel = t >= from_s
-    if not np.any(sel):
+    i0 = int(np.searchsorted(t, from_s))  # t is sorted: a slice, a view rather than a masked copy
+    if i0 >= len(t):
         raise InputError(f"no samples after the {from_s:.3g} s run-in")
+    sel = slice(i0, None)
     err = path_distances_m(pos[sel], t, ref, period_s=period_s, corners=corners, distance=distance)
     return {
         "max_contour_error_m": float(err.max()),

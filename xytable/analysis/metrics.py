@@ -20,41 +20,56 @@ REVERSAL_ANGLES_DEG = {0.0: "x", 90.0: "y", 180.0: "x", 270.0: "y"}
 SPIKE_WINDOW_DEG = 30.0  # half-width of the window searched for a reversal spike
 BASELINE_ORDER = 2  # Fourier order of the baseline: centre offset and ovality are not spikes
 
+BLOCK = 1 << 16  # samples a block of the metrics' sums: bounded temporaries, whatever the run's length
+
 
 def tracking_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s: float = 0.0) -> dict[str, Any]:
-    """RMS and max of the tracking error ref - pos, (n, 2) each, over t >= from_s."""
-    sel = t >= from_s
-    err = ref[sel] - pos[sel]
-    norm = np.hypot(err[:, 0], err[:, 1])
+    """RMS and max of the tracking error ref - pos, (n, 2) each, over t >= from_s (t sorted); summed a block at
+    a time, so that no copy of the run's length is made."""
+    i0 = int(np.searchsorted(t, from_s))
+    sq, mx, nsq, nmx = np.zeros(2), np.zeros(2), 0.0, 0.0
+    for b in range(i0, len(t), BLOCK):
+        err = ref[b : b + BLOCK] - pos[b : b + BLOCK]
+        e2 = err * err
+        sq += e2.sum(axis=0)
+        mx = np.maximum(mx, np.abs(err).max(axis=0))
+        n2 = e2[:, 0] + e2[:, 1]
+        nsq += float(n2.sum())
+        nmx = max(nmx, float(n2.max()))
+    m = len(t) - i0
     axes = {
-        name: {
-            "rms_tracking_error_m": float(np.sqrt(np.mean(err[:, i] ** 2))),
-            "max_tracking_error_m": float(np.max(np.abs(err[:, i]))),
-        }
+        name: {"rms_tracking_error_m": float(np.sqrt(sq[i] / m)), "max_tracking_error_m": float(mx[i])}
         for i, name in enumerate("xy")
     }
-    return {
-        "rms_tracking_error_m": float(np.sqrt(np.mean(norm**2))),
-        "max_tracking_error_m": float(np.max(norm)),
-        "axes": axes,
-    }
+    return {"rms_tracking_error_m": float(np.sqrt(nsq / m)), "max_tracking_error_m": float(np.sqrt(nmx)),
+            "axes": axes}  # fmt: skip
 
 
 def fit_circle(xy: np.ndarray, iterations: int = 20) -> tuple[float, float, float]:
     """Least-squares circle of points ``xy`` (n, 2): centre and radius minimising sum (|p - c| - R)^2.
 
-    Starts from the algebraic (Kasa) fit and refines with Gauss-Newton.
+    Starts from the algebraic (Kasa) fit and refines with Gauss-Newton, each step's normal equations summed a
+    block at a time, so that no (n, 3) matrix is built (3x3 systems: the conditioning is the circle's).
     """
-    x, y = xy[:, 0], xy[:, 1]
-    a = np.column_stack([x, y, np.ones_like(x)])
-    (p, q, s), *_ = np.linalg.lstsq(a, x**2 + y**2, rcond=None)
+    n = len(xy)
+    ata, atb = np.zeros((3, 3)), np.zeros(3)
+    for b in range(0, n, BLOCK):
+        x, y = xy[b : b + BLOCK, 0], xy[b : b + BLOCK, 1]
+        a = np.column_stack([x, y, np.ones_like(x)])
+        ata += a.T @ a
+        atb += a.T @ (x * x + y * y)
+    (p, q, s), *_ = np.linalg.lstsq(ata, atb, rcond=None)
     c = np.array([p / 2.0, q / 2.0])
     radius = math.sqrt(s + c @ c)
     for _ in range(iterations):
-        d = xy - c
-        r = np.hypot(d[:, 0], d[:, 1])
-        jac = np.column_stack([-d[:, 0] / r, -d[:, 1] / r, -np.ones_like(r)])
-        step, *_ = np.linalg.lstsq(jac, -(r - radius), rcond=None)
+        jtj, jtf = np.zeros((3, 3)), np.zeros(3)
+        for b in range(0, n, BLOCK):
+            d = xy[b : b + BLOCK] - c
+            r = np.hypot(d[:, 0], d[:, 1])
+            jac = np.column_stack([-d[:, 0] / r, -d[:, 1] / r, -np.ones_like(r)])
+            jtj += jac.T @ jac
+            jtf += jac.T @ (r - radius)
+        step, *_ = np.linalg.lstsq(jtj, -jtf, rcond=None)
         c = c + step[:2]
         radius += step[2]
         if np.max(np.abs(step)) < 1e-15:
@@ -101,10 +116,25 @@ def reversal_spikes(
     near = np.logical_or.reduce(list(windows.values()))
     if np.count_nonzero(~near) < 4 * (2 * order + 1):
         raise InputError("too few samples outside the reversal windows to fit a baseline")
-    basis = _fourier(theta_deg, order)
-    coef, *_ = np.linalg.lstsq(basis[~near], r[~near], rcond=None)
-    resid = r - basis @ coef
-    deg_per_s = float(np.median(np.abs(_wrap(np.diff(theta_deg))) / np.diff(t)))  # feed as angular speed
+    k = 2 * order + 1  # the baseline's normal equations and the residual, a block at a time
+    btb, btr = np.zeros((k, k)), np.zeros(k)
+    for b in range(0, len(r), BLOCK):
+        out = ~near[b : b + BLOCK]
+        basis = _fourier(theta_deg[b : b + BLOCK][out], order)
+        btb += basis.T @ basis
+        btr += basis.T @ r[b : b + BLOCK][out]
+    coef, *_ = np.linalg.lstsq(btb, btr, rcond=None)
+    resid = np.empty_like(r)
+    for b in range(0, len(r), BLOCK):
+        resid[b : b + BLOCK] = r[b : b + BLOCK] - _fourier(theta_deg[b : b + BLOCK], order) @ coef
+    rate = np.diff(theta_deg)
+    rate += 180.0
+    np.mod(rate, 360.0, out=rate)
+    rate -= 180.0
+    np.abs(rate, out=rate)
+    rate /= np.diff(t)
+    deg_per_s = float(np.median(rate, overwrite_input=True))  # feed as angular speed
+    del rate
     spikes = []
     for angle, axis in REVERSAL_ANGLES_DEG.items():
         idx = np.flatnonzero(windows[angle])
@@ -156,6 +186,8 @@ def circle_metrics(
 ) -> dict[str, Any]:
     """Circular deviation and reversal spikes of the actual path over whole steady revolutions."""
     sel = steady_revolutions(t, period_s, settle_s=settle_s)
+    i0 = int(np.argmax(sel))  # the whole revolutions are one stretch: a view, not a copy
+    sel = slice(i0, i0 + int(np.count_nonzero(sel)))
     xy = pos[sel]
     cx, cy, radius = fit_circle(xy)
     theta, r = polar(xy, (cx, cy))
@@ -168,7 +200,7 @@ def circle_metrics(
         "fitted_radius_m": radius,
         "mean_radial_deviation_m": radius - nominal_radius_m,
         "evaluated_from_s": float(t[sel][0]),
-        "evaluated_revolutions": round(float(np.count_nonzero(sel) * (t[1] - t[0]) / period_s)),
+        "evaluated_revolutions": round(float((sel.stop - sel.start) * (t[1] - t[0]) / period_s)),
     }
 
 

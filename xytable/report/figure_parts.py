@@ -121,4 +121,31 @@ def finish(fig: plt.Figure, path: Path) -> str:
     fig.tight_layout(rect=(0, 0.025, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    fig.clear()  # the axes and their lines' copies of the data go now, not at the next cyclic collection
     return path.name
+
+
+ENVELOPE_BINS = 2000  # over twice the pixel columns of a 7 in panel at 110 dpi
+XY_POINTS = 20_000  # an X-Y path at full scale: far more points than the panel has pixels along it
+
+
+def envelope(x: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """A time series (``x`` sorted) as each bin's minimum and maximum, in time order: what the pixels show,
+    without matplotlib's copies of a run's every sample."""
+    n = len(x)
+    k = -(-n // bins)  # samples a bin
+    if k <= 2:
+        return np.asarray(x), np.asarray(y)
+    m = n // k
+    whole = np.asarray(y)[: m * k].reshape(m, k)
+    lo = np.argmin(np.where(np.isnan(whole), np.inf, whole), axis=1)
+    hi = np.argmax(np.where(np.isnan(whole), -np.inf, whole), axis=1)
+    start = np.arange(m) * k
+    idx = np.column_stack([start + np.minimum(lo, hi), start + np.maximum(lo, hi)]).ravel()
+    idx = np.concatenate([idx, np.arange(m * k, n)])  # the last, partial bin as it is
+    return np.asarray(x)[idx], np.asarray(y)[idx]
+
+
+def stride(n: int, points: int = XY_POINTS) -> slice:
+    """Every k-th of ``n`` samples, at most ``points`` of them: an X-Y path drawn at full scale."""
+    return slice(None, None, max(1, -(-n // points)))

@@ -19,9 +19,20 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from xytable.analysis.contour import path_distances_m
-from xytable.analysis.metrics import polar
+from xytable.analysis.metrics import BLOCK, polar
 from xytable.paths.families import CircleFamily, StepsFamily
-from xytable.report.figure_parts import caption, colour, finish, label, reversal_time, skipped_note, style, zoom_inset
+from xytable.report.figure_parts import (
+    caption,
+    colour,
+    envelope,
+    finish,
+    label,
+    reversal_time,
+    skipped_note,
+    stride,
+    style,
+    zoom_inset,
+)
 
 if TYPE_CHECKING:
     from xytable.sim.run import RunResult
@@ -47,12 +58,12 @@ def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | No
     adds (each run's position against the frictionless ``floor``'s), or the X error if there is no floor."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
-    ax.plot(ref.t, ref.ref[:, 0] * 1e3, "k--", lw=1, label="reference")
+    ax.plot(*envelope(ref.t, ref.ref[:, 0] * 1e3), "k--", lw=1, label="reference")
     for r in runs:
         tr = r.trace
-        ax.plot(tr.t, tr.pos[:, 0] * 1e3, color=colour(r), ls=style(r), lw=1.2, label=label(r))
+        ax.plot(*envelope(tr.t, tr.pos[:, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2, label=label(r))
         base = floor.trace.pos[:, 0] if floor is not None else tr.ref[:, 0]
-        ax_err.plot(tr.t, (base - tr.pos[:, 0]) * 1e6, color=colour(r), ls=style(r), lw=1)
+        ax_err.plot(*envelope(tr.t, (base - tr.pos[:, 0]) * 1e6), color=colour(r), ls=style(r), lw=1)
     if _is_steps(runs):
         _settling_inset(ax, runs, 1e3)
         ax_err.set_yscale("symlog", linthresh=10.0)  # the edges' millimetres and the settled micrometres
@@ -75,13 +86,36 @@ def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | No
     return fig
 
 
+RADIAL_CELLS = (1440, 480)  # angle x radius: finer than the panel's pixels, so the cells draw as the points
+
+
+def _radial_cells(pos: np.ndarray, centre: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The radial scatter (angle in degrees, radius in m) as the centres of the cells of a grid finer than
+    the pixels that its points touch, found a block at a time: the picture of every sample, at the cost of
+    the grid rather than of the run's length."""
+    blocks = [slice(b, b + BLOCK) for b in range(0, len(pos), BLOCK)]
+    lo, hi = np.inf, -np.inf  # the radii's range first, then the cells they fill
+    for b in blocks:
+        rad = polar(pos[b], centre)[1]
+        lo, hi = min(lo, float(np.nanmin(rad))), max(hi, float(np.nanmax(rad)))
+    na, nr = RADIAL_CELLS
+    occupied = np.zeros((na, nr), bool)
+    for b in blocks:
+        theta, rad = polar(pos[b], centre)
+        ok = np.isfinite(rad)
+        ia = np.minimum((theta[ok] * (na / 360.0)).astype(np.int32), na - 1)
+        ir = np.minimum(((rad[ok] - lo) * (nr / max(hi - lo, 1e-300))).astype(np.int32), nr - 1)
+        occupied[ia, ir] = True
+    ia, ir = np.nonzero(occupied)
+    return (ia + 0.5) * (360.0 / na), lo + (ir + 0.5) * ((hi - lo) / nr)
+
+
 def _radial_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
     for r in runs:  # radial error about the fitted centre, the steady revolutions
         m, tr = r.metrics, r.trace
-        sel = tr.t >= m["evaluated_from_s"]
-        theta, rad = polar(tr.pos[sel], tuple(m["fitted_centre_m"]))
-        order = np.argsort(theta, kind="stable")
-        ax.plot(theta[order], (rad[order] - m["fitted_radius_m"]) * 1e6, ".", ms=1, color=colour(r),
+        i0 = int(np.searchsorted(tr.t, m["evaluated_from_s"]))
+        theta, rad = _radial_cells(tr.pos[i0:], tuple(m["fitted_centre_m"]))
+        ax.plot(theta, (rad - m["fitted_radius_m"]) * 1e6, ".", ms=1, color=colour(r),
                 label=f"{label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
     for a in (90, 180, 270):
         ax.axvline(a, color="k", lw=0.5, alpha=0.4)
@@ -97,7 +131,7 @@ def _contour_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
         tr, p = r.trace, r.path
         geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
         err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
-        ax.plot(tr.t, err * 1e6, color=colour(r), ls=style(r), lw=1, label=label(r))
+        ax.plot(*envelope(tr.t, err * 1e6), color=colour(r), ls=style(r), lw=1, label=label(r))
     if runs[0].run_in.s > 0:
         ax.axvspan(0.0, runs[0].run_in.s, color="0.9", lw=0, label="run-in (not in the metrics)")
     if _is_steps(runs):
@@ -113,9 +147,11 @@ def trajectory_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     (every run, the oracle and the floor among them), contour error against time elsewhere."""
     fig, (ax, ax_err) = plt.subplots(1, 2, figsize=(11, 5.6))
     ref = runs[0].trace
-    ax.plot(ref.ref[:, 0] * 1e3, ref.ref[:, 1] * 1e3, "k--", lw=1, label="reference")
+    k = stride(len(ref.t))
+    ax.plot(ref.ref[k, 0] * 1e3, ref.ref[k, 1] * 1e3, "k--", lw=1, label="reference")
     for r in runs:
-        ax.plot(r.trace.pos[:, 0] * 1e3, r.trace.pos[:, 1] * 1e3, color=colour(r), ls=style(r), lw=1.1, label=label(r))
+        k = stride(len(r.trace.t))
+        ax.plot(r.trace.pos[k, 0] * 1e3, r.trace.pos[k, 1] * 1e3, color=colour(r), ls=style(r), lw=1.1, label=label(r))
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
@@ -137,11 +173,11 @@ def velocity_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     """X velocity against time with the reference velocity and a reversal inset; the deviation below."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
-    ax.plot(ref.t, ref.ref_vel[:, 0], "k--", lw=1, label="ref. velocity")
+    ax.plot(*envelope(ref.t, ref.ref_vel[:, 0]), "k--", lw=1, label="ref. velocity")
     for r in runs:
         tr = r.trace
-        ax.plot(tr.t, tr.vel[:, 0], color=colour(r), ls=style(r), lw=1, label=label(r))
-        ax_err.plot(tr.t, (tr.ref_vel[:, 0] - tr.vel[:, 0]) * 1e3, color=colour(r), ls=style(r), lw=0.8)
+        ax.plot(*envelope(tr.t, tr.vel[:, 0]), color=colour(r), ls=style(r), lw=1, label=label(r))
+        ax_err.plot(*envelope(tr.t, (tr.ref_vel[:, 0] - tr.vel[:, 0]) * 1e3), color=colour(r), ls=style(r), lw=0.8)
     t0 = reversal_time(runs[0])
     if t0 is not None:
         lines = [(r.trace.t, r.trace.vel[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
@@ -161,8 +197,8 @@ def friction_figure(run: RunResult, title: str) -> plt.Figure:
     """The friction acting on the X axis against the compensator's output u_c, with a reversal inset."""
     tr = run.trace
     fig, ax = plt.subplots(figsize=(7, 4.4))
-    ax.plot(tr.t, tr.friction[:, 0], color="k", lw=1.2, label="simulated friction F")
-    ax.plot(tr.t, tr.u_c[:, 0], color=colour(run), lw=0.9, alpha=0.8, label=f"{label(run)} output u_c")
+    ax.plot(*envelope(tr.t, tr.friction[:, 0]), color="k", lw=1.2, label="simulated friction F")
+    ax.plot(*envelope(tr.t, tr.u_c[:, 0]), color=colour(run), lw=0.9, alpha=0.8, label=f"{label(run)} output u_c")
     steps = _is_steps([run])  # on the steps: the return stroke's reversal, where the network holds the axis
     t0 = reversal_time(run, after_s=0.5 * run.path.period_s if steps else None)
     if t0 is not None:
@@ -190,15 +226,17 @@ def run_figures(
     floor = next((r for r in extra if r.friction == "frictionless"), None)
     out_dir = Path(out_dir)
     case = {"circle": "case (a)", "steps": "case (b)"}.get(runs[0].scenario, runs[0].scenario)
-    figures = [
-        (f"fig{first:02d}_x_position.png", position_figure(runs, f"X-position time response, {case}", floor)),
-        (f"fig{first + 1:02d}_xy_trajectory.png", trajectory_figure([*runs, *extra], f"Position trajectory, {case}")),
-        (f"fig{first + 2:02d}_x_velocity.png", velocity_figure(runs, f"Velocity time response (X), {case}")),
-    ]
+    figures = [  # built, saved and closed one at a time: one figure's memory at once
+        (f"fig{first:02d}_x_position.png", lambda: position_figure(runs, f"X-position time response, {case}", floor)),
+        (f"fig{first + 1:02d}_xy_trajectory.png",
+         lambda: trajectory_figure([*runs, *extra], f"Position trajectory, {case}")),
+        (f"fig{first + 2:02d}_x_velocity.png", lambda: velocity_figure(runs, f"Velocity time response (X), {case}")),
+    ]  # fmt: skip
     compensated = [r for r in runs if r.compensator != "none"]
     if compensated:
         r = next(
             (r for r in compensated if r.compensator_laws and r.compensator_laws[0].uses_network), compensated[0]
         )  # the network's run where there is one: the paper's Fig. 9 and 13
-        figures.append((f"fig{first + 3:02d}_friction.png", friction_figure(r, f"Friction and compensator, {case}")))
-    return [finish(fig, out_dir / name) for name, fig in figures]
+        title = f"Friction and compensator, {case}"
+        figures.append((f"fig{first + 3:02d}_friction.png", lambda: friction_figure(r, title)))
+    return [finish(make(), out_dir / name) for name, make in figures]

@@ -13,6 +13,20 @@ from xytable.report.output import staged_output
 from xytable.sim.run import RunResult
 
 
+def savez_blocks(path: Path, arrays: dict, rows: int = 1 << 16) -> None:
+    """The file ``np.savez_compressed`` writes (``numpy.load`` reads it), written ``rows`` at a time: numpy's
+    own writes each array whole, a copy and its compressed bytes of the run's length."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        for name, a in arrays.items():
+            with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                header = np.lib.format.header_data_from_array_1_0(np.empty((0, *a.shape[1:]), a.dtype))
+                np.lib.format.write_array_header_2_0(f, header | {"shape": a.shape})
+                for b in range(0, len(a), rows):
+                    f.write(np.ascontiguousarray(a[b : b + rows]).data)
+
+
 def metrics_document(result: RunResult) -> dict:
     return {**result.describe(), **result.metrics}
 
@@ -39,7 +53,7 @@ def write_run(
     if result.window is not None and formats:
         raise InputError(f"a streamed run's trace is trace/*.npy already: formats {list(formats)} do not apply")
     if "npz" in formats:
-        np.savez_compressed(tmp_dir / "trace.npz", **result.trace.as_dict())
+        savez_blocks(tmp_dir / "trace.npz", result.trace.as_dict())
     if "csv" in formats or "parquet" in formats:
         frame = result.to_dataframe()
         if "csv" in formats:

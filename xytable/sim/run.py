@@ -38,7 +38,11 @@ def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
     Kept for the runs that follow (a sweep runs one path many times), so that a
     short compiled run is not dominated by sampling it again with the GIL held.
     """
-    inputs = np.concatenate(path.reference(np.arange(n) * sample_s), axis=1)
+    inputs = np.empty((n, IN_WIDTH))  # sampled into place a block at a time: no (n, 2) temporaries
+    for b in range(0, n, 1 << 16):
+        pos, vel, acc = path.reference(np.arange(b, min(n, b + (1 << 16))) * sample_s)
+        rows = inputs[b : b + len(pos)]
+        rows[:, 0:2], rows[:, 2:4], rows[:, 4:6] = pos, vel, acc
     inputs.flags.writeable = False
     return inputs
 

@@ -30,6 +30,7 @@ from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
 from xytable.core import interrupts
 from xytable.core.atomic import atomic_path
+from xytable.core.budget import check_workers
 from xytable.core.progress import bar
 from xytable.core.validate import InputError
 from xytable.report.output import check_output_file
@@ -82,6 +83,8 @@ def _check(spec: VideoSpec, out: Path) -> None:
         isinstance(spec.workers, bool) or not isinstance(spec.workers, int) or spec.workers < 1
     ):
         raise VideoError(f"workers must be a positive integer, got {spec.workers!r}")
+    if spec.workers is not None:
+        check_workers(spec.workers, option="workers")
     if spec.height > 1080:
         raise VideoError(f"height must be at most 1080 (the scene's offscreen buffer), got {spec.height}")
     check_backend(spec.backend)
@@ -283,6 +286,9 @@ def parse_size(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise VideoError(f"size must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
+    if not (64 <= w <= 1920 and 64 <= h <= 1080 and w % 2 == h % 2 == 0):
+        raise VideoError(f"size {text}: width and height must be even numbers of pixels (H.264 needs even), the width "
+                         "in 64..1920 and the height in 64..1080 (the scene's offscreen buffer)")  # fmt: skip
     return w, h
 
 
