@@ -348,3 +348,14 @@ def test_the_clis_peak_does_not_grow_with_the_figures_or_the_npz():
     from xytable.bench.memory_bench import cli_marginal
 
     assert cli_marginal(40.0) < 400.0
+
+
+def test_a_command_in_process_leaves_the_signal_handlers_as_it_found_them(tmp_path):
+    """Once an output is in place the command only notes signals; after it, the handlers are those the command
+    line keeps (SIGTERM raising, from the first command on), not its noting ones."""
+    argv = ["run", "circle", "--duration", "6", "--plant", "analytic", "--quiet", "--out"]
+    assert main([*argv, str(tmp_path / "a")]) == 0
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert main([*argv, str(tmp_path / "b")]) == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -77,6 +77,8 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         return 143
     except Exception as exc:
         return internal_error(exc)
+    finally:
+        interrupts.finish()  # the handlers as they were, for a caller that runs the next command in-process
 
 
 def internal_error(exc: BaseException) -> int:
