@@ -341,13 +341,13 @@ def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     assert not [p for p in children if _alive(p)], "processes left behind"
 
 
-def test_the_clis_peak_does_not_grow_with_the_figures_or_the_npz():
-    """xytable run with metrics, figures and trace.npz, marginal peak a recorded sample: 530-570 B before the
-    figures drew envelopes one at a time and the npz was written in blocks; 205-315 B since, over a floor of
-    the 200 B the run holds.  The bound is the regression's, not the target's (250 B is not held yet)."""
+def test_the_clis_marginal_peak_is_at_most_250_bytes_a_sample():
+    """xytable run with metrics, figures and trace.npz, 40 s against 160 s: 530-570 B a recorded sample before
+    the figures drew envelopes one at a time, the metrics summed their fits a block at a time and the npz was
+    written in blocks; 238-240 B since, over the 200 B the run holds (its record and reference)."""
     from xytable.bench.memory_bench import cli_marginal
 
-    assert cli_marginal(40.0) < 400.0
+    assert cli_marginal(160.0) <= 250.0
 
 
 def test_a_command_in_process_leaves_the_signal_handlers_as_it_found_them(tmp_path):

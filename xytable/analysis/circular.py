@@ -57,7 +57,7 @@ def evaluate_direction(
     c = centre or (cx, cy)
     check_radius(radius, nominal_radius_m)
     theta, r = polar(xy, c)
-    spikes, _ = reversal_spikes(theta, r, t)
+    spikes = reversal_spikes(theta, r, t)
     return {
         "direction": direction_of(xy, c),
         "centre_m": list(c),

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from xytable.analysis.metrics import BLOCK
 from xytable.core.validate import InputError
 
 # Long segments of the commanded polyline (a step's jump, a sparse path) are split to this vertex
@@ -85,17 +87,40 @@ def contour_metrics(
     corners: np.ndarray | None = None,
     distance: Callable[[np.ndarray], np.ndarray | None] | None = None,
 ) -> dict[str, Any]:
-    """Max and RMS contour error after ``from_s``, against the commanded path (:func:`path_distances_m`)."""
+    """Max and RMS contour error after ``from_s``, against the commanded path (:func:`path_distances_m`),
+    a block of samples at a time: the run's length costs no temporaries."""
     i0 = int(np.searchsorted(t, from_s))  # t is sorted: a slice, a view rather than a masked copy
     if i0 >= len(t):
         raise InputError(f"no samples after the {from_s:.3g} s run-in")
-    sel = slice(i0, None)
-    err = path_distances_m(pos[sel], t, ref, period_s=period_s, corners=corners, distance=distance)
+    measure = distance_function(pos[i0 : i0 + 1], t, ref, period_s=period_s, corners=corners, distance=distance)
+    worst, squares = 0.0, 0.0
+    for b in range(i0, len(t), BLOCK):
+        err = measure(pos[b : b + BLOCK])
+        worst, squares = max(worst, float(err.max())), squares + float(np.dot(err, err))
     return {
-        "max_contour_error_m": float(err.max()),
-        "rms_contour_error_m": float(np.sqrt(np.mean(err**2))),
-        "contour_evaluated_from_s": float(t[sel][0]),
+        "max_contour_error_m": worst,
+        "rms_contour_error_m": math.sqrt(squares / (len(t) - i0)),
+        "contour_evaluated_from_s": float(t[i0]),
     }
+
+
+def distance_function(
+    probe: np.ndarray, t: np.ndarray, ref: np.ndarray, **geometry: Any
+) -> Callable[[np.ndarray], np.ndarray]:
+    """:func:`path_distances_m` as a function of the points, its polyline (if it needs one) made once;
+    ``probe``, a point or a few, tells whether the path's closed form applies."""
+    distance = geometry["distance"]
+    if distance is not None and distance(probe) is not None:
+        return distance  # type: ignore[no-any-return]
+    corners = geometry["corners"]
+    one = ref[t < t[0] + geometry["period_s"]] if corners is None else corners
+    polyline = densify(np.vstack([one, one[:1]]))
+    if len(polyline) == 1:
+        return lambda points: distance_to_polyline(points, polyline)
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(polyline)
+    return lambda points: distance_to_polyline(points, polyline, tree)
 
 
 class PathDistance:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -95,6 +96,42 @@ def _fourier(theta_deg: np.ndarray, order: int) -> np.ndarray:
     return np.column_stack(cols)
 
 
+PolarAt = Callable[[Any], tuple[np.ndarray, np.ndarray]]  # samples (a slice or indices) -> angle (deg), radius
+
+
+def _angular_speed_deg_s(polar_at: PolarAt, t: np.ndarray) -> float:
+    """The path's median angular speed, from each sample to the next, built a block at a time."""
+    rate = np.empty(len(t) - 1)
+    for b in range(0, len(rate), BLOCK):
+        e = min(b + BLOCK, len(rate))
+        theta = polar_at(slice(b, e + 1))[0]
+        rate[b:e] = np.abs(_wrap(np.diff(theta))) / (t[b + 1 : e + 1] - t[b:e])
+    return float(np.median(rate, overwrite_input=True))
+
+
+def _baseline(polar_at: PolarAt, n: int, window_deg: float, order: int) -> tuple[np.ndarray, dict]:
+    """The Fourier baseline's coefficients, fitted outside every reversal window, and each window's samples;
+    the normal equations summed a block at a time."""
+    k = 2 * order + 1
+    btb, btr, outside = np.zeros((k, k)), np.zeros(k), 0
+    windows: dict[float, list[np.ndarray]] = {angle: [] for angle in REVERSAL_ANGLES_DEG}
+    for b in range(0, n, BLOCK):
+        th, rad = polar_at(slice(b, b + BLOCK))
+        near = np.zeros(len(th), bool)
+        for angle, found in windows.items():
+            w = np.abs(_wrap(th - angle)) <= window_deg
+            found.append(np.flatnonzero(w) + b)
+            near |= w
+        basis = _fourier(th[~near], order)
+        btb += basis.T @ basis
+        btr += basis.T @ rad[~near]
+        outside += int(np.count_nonzero(~near))
+    if outside < 4 * k:
+        raise InputError("too few samples outside the reversal windows to fit a baseline")
+    coef, *_ = np.linalg.lstsq(btb, btr, rcond=None)
+    return coef, {angle: np.concatenate(found) for angle, found in windows.items()}
+
+
 def reversal_spikes(
     theta_deg: np.ndarray,
     r: np.ndarray,
@@ -102,8 +139,8 @@ def reversal_spikes(
     *,
     window_deg: float = SPIKE_WINDOW_DEG,
     order: int = BASELINE_ORDER,
-) -> tuple[list[dict[str, Any]], np.ndarray]:
-    """Spikes of the radius r(theta) at the four axis reversals, and the residual r - baseline.
+) -> list[dict[str, Any]]:
+    """Spikes of the radius r(theta) at the four axis reversals, above a baseline.
 
     The baseline is a Fourier series of ``order`` fitted to the samples
     outside every window of +-``window_deg`` about a reversal.  A spike's
@@ -112,41 +149,29 @@ def reversal_spikes(
     where the residual is at least half the height, in degrees, and in
     seconds at the path's median angular speed.  Samples (n,) each, in time order.
     """
-    windows = {angle: np.abs(_wrap(theta_deg - angle)) <= window_deg for angle in REVERSAL_ANGLES_DEG}
-    near = np.logical_or.reduce(list(windows.values()))
-    if np.count_nonzero(~near) < 4 * (2 * order + 1):
-        raise InputError("too few samples outside the reversal windows to fit a baseline")
-    k = 2 * order + 1  # the baseline's normal equations and the residual, a block at a time
-    btb, btr = np.zeros((k, k)), np.zeros(k)
-    for b in range(0, len(r), BLOCK):
-        out = ~near[b : b + BLOCK]
-        basis = _fourier(theta_deg[b : b + BLOCK][out], order)
-        btb += basis.T @ basis
-        btr += basis.T @ r[b : b + BLOCK][out]
-    coef, *_ = np.linalg.lstsq(btb, btr, rcond=None)
-    resid = np.empty_like(r)
-    for b in range(0, len(r), BLOCK):
-        resid[b : b + BLOCK] = r[b : b + BLOCK] - _fourier(theta_deg[b : b + BLOCK], order) @ coef
-    rate = np.diff(theta_deg)
-    rate += 180.0
-    np.mod(rate, 360.0, out=rate)
-    rate -= 180.0
-    np.abs(rate, out=rate)
-    rate /= np.diff(t)
-    deg_per_s = float(np.median(rate, overwrite_input=True))  # feed as angular speed
-    del rate
+    return spikes_of(lambda sel: (theta_deg[sel], r[sel]), t, window_deg=window_deg, order=order)
+
+
+def spikes_of(polar_at: PolarAt, t: np.ndarray, *, window_deg: float = SPIKE_WINDOW_DEG,
+              order: int = BASELINE_ORDER) -> list[dict[str, Any]]:  # fmt: skip
+    """:func:`reversal_spikes` of the samples ``polar_at`` gives (their angles and radii, computed a block
+    at a time where they are not kept), with the residual computed inside the windows only."""
+    coef, windows = _baseline(polar_at, len(t), window_deg, order)
+    deg_per_s = _angular_speed_deg_s(polar_at, t)  # feed as angular speed
     spikes = []
     for angle, axis in REVERSAL_ANGLES_DEG.items():
-        idx = np.flatnonzero(windows[angle])
+        idx = windows[angle]
         if len(idx) == 0:
             continue
-        peak = idx[np.argmax(np.abs(resid[idx]))]
-        height = float(resid[peak])
+        theta, rad = polar_at(idx)
+        resid = rad - _fourier(theta, order) @ coef
+        at_peak = int(np.argmax(np.abs(resid)))
+        height = float(resid[at_peak])
         # Width in angle, walking out from the peak through the window's samples
         # sorted by angle (robust to a path that starts at a reversal).
-        rel = _wrap(theta_deg[idx] - theta_deg[peak])
-        order = np.argsort(rel, kind="stable")
-        rel, big = rel[order], np.abs(resid[idx][order]) >= 0.5 * abs(height)
+        rel = _wrap(theta - theta[at_peak])
+        by_angle = np.argsort(rel, kind="stable")
+        rel, big = rel[by_angle], np.abs(resid[by_angle]) >= 0.5 * abs(height)
         at = int(np.searchsorted(rel, 0.0))
         lo, hi = at, at
         while lo > 0 and big[lo - 1]:
@@ -154,17 +179,9 @@ def reversal_spikes(
         while hi < len(rel) - 1 and big[hi + 1]:
             hi += 1
         width_deg = float(rel[hi] - rel[lo])
-        spikes.append(
-            {
-                "axis": axis,
-                "angle_deg": angle,
-                "peak_angle_deg": float(theta_deg[peak]),
-                "height_m": height,
-                "width_deg": width_deg,
-                "width_s": width_deg / deg_per_s,
-            }
-        )
-    return spikes, resid
+        spikes.append({"axis": axis, "angle_deg": angle, "peak_angle_deg": float(theta[at_peak]),
+                       "height_m": height, "width_deg": width_deg, "width_s": width_deg / deg_per_s})  # fmt: skip
+    return spikes
 
 
 def steady_revolutions(t: np.ndarray, period_s: float, *, settle_s: float) -> np.ndarray:
@@ -190,10 +207,13 @@ def circle_metrics(
     sel = slice(i0, i0 + int(np.count_nonzero(sel)))
     xy = pos[sel]
     cx, cy, radius = fit_circle(xy)
-    theta, r = polar(xy, (cx, cy))
-    spikes, _ = reversal_spikes(theta, r, t[sel])
+    spikes = spikes_of(lambda s: polar(xy[s], (cx, cy)), t[sel])  # the angles and radii a block at a time
+    lo, hi = math.inf, -math.inf
+    for b in range(0, len(xy), BLOCK):
+        r = polar(xy[b : b + BLOCK], (cx, cy))[1]
+        lo, hi = min(lo, float(r.min())), max(hi, float(r.max()))
     return {
-        "circular_deviation_m": float(r.max() - r.min()),
+        "circular_deviation_m": hi - lo,
         "max_reversal_spike_m": float(max(abs(s["height_m"]) for s in spikes)),
         "reversal_spikes": spikes,
         "fitted_centre_m": [cx, cy],

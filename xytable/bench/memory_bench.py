@@ -71,15 +71,16 @@ def _child(duration_s: float, *, metrics: bool, record_to: str = "") -> dict[str
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def memory_bench(*, duration_s: float = 120.0, hour_s: float = 3600.0) -> dict[str, Any]:
-    """Per-sample figures from ``duration_s`` in-memory runs; the peak of a streamed ``hour_s`` run."""
+def memory_bench(*, duration_s: float = 120.0, hour_s: float = 3600.0, cli_s: float = 160.0) -> dict[str, Any]:
+    """Per-sample figures from ``duration_s`` in-memory runs; the CLI's marginal peak from ``xytable run`` of
+    ``cli_s`` against a quarter of it; the peak of a streamed ``hour_s`` run."""
     out: dict[str, Any] = {"in_memory_duration_s": duration_s}
     for metrics in (False, True):
         r = _child(duration_s, metrics=metrics)
         key = "with_metrics" if metrics else "without_metrics"
         out[f"peak_b_per_sample_{key}"] = (r["peak_b"] - r["base_b"]) / r["samples"]
         out["held_b_per_sample"] = r["held_b"] / r["samples"]  # the trace's arrays: record and reference
-    out["cli_peak_b_per_sample"] = cli_marginal(duration_s)
+    out["cli_peak_b_per_sample"], out["cli_durations_s"] = cli_marginal(cli_s), [max(8.0, cli_s / 4), cli_s]
     with tempfile.TemporaryDirectory(prefix="xytable-bench-") as tmp:
         r = _child(hour_s, metrics=True, record_to=f"{tmp}/trace")
     out |= {

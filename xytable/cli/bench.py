@@ -50,7 +50,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.sweep:
         report["sweep"] = sweep_bench(runs=8, duration_s=0.5, rounds=1) if args.quick else sweep_bench()
     if args.memory:
-        report["memory"] = memory_bench(duration_s=8.0, hour_s=30.0) if args.quick else memory_bench()
+        report["memory"] = memory_bench(duration_s=8.0, hour_s=30.0, cli_s=16.0) if args.quick else memory_bench()
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     if args.out is not None:
         write_json(args.out, report)

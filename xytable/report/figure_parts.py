@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from xytable.analysis.metrics import BLOCK
 from xytable.control.nn_weights import NNWeights
 
 if TYPE_CHECKING:
@@ -129,21 +130,29 @@ ENVELOPE_BINS = 2000  # over twice the pixel columns of a 7 in panel at 110 dpi
 XY_POINTS = 20_000  # an X-Y path at full scale: far more points than the panel has pixels along it
 
 
-def envelope(x: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+def envelope(x: np.ndarray, y: Any, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
     """A time series (``x`` sorted) as each bin's minimum and maximum, in time order: what the pixels show,
-    without matplotlib's copies of a run's every sample."""
+    without matplotlib's copies of a run's every sample.  ``y`` is the values, or a function of a slice of
+    the samples that computes them (then no array of the run's length is made for them)."""
+    y_of = y if callable(y) else (lambda s: np.asarray(y)[s])
     n = len(x)
     k = -(-n // bins)  # samples a bin
     if k <= 2:
-        return np.asarray(x), np.asarray(y)
-    m = n // k
-    whole = np.asarray(y)[: m * k].reshape(m, k)
-    lo = np.argmin(np.where(np.isnan(whole), np.inf, whole), axis=1)
-    hi = np.argmax(np.where(np.isnan(whole), -np.inf, whole), axis=1)
-    start = np.arange(m) * k
-    idx = np.column_stack([start + np.minimum(lo, hi), start + np.maximum(lo, hi)]).ravel()
-    idx = np.concatenate([idx, np.arange(m * k, n)])  # the last, partial bin as it is
-    return np.asarray(x)[idx], np.asarray(y)[idx]
+        return np.asarray(x), np.asarray(y_of(slice(0, n)))
+    m, per = n // k, max(1, BLOCK // k)  # whole bins, and bins a block
+    idx, ys = [], []
+    for b0 in range(0, m, per):
+        b1 = min(m, b0 + per)
+        whole = np.asarray(y_of(slice(b0 * k, b1 * k))).reshape(b1 - b0, k)
+        lo = np.argmin(np.where(np.isnan(whole), np.inf, whole), axis=1)
+        hi = np.argmax(np.where(np.isnan(whole), -np.inf, whole), axis=1)
+        local = (np.arange(b1 - b0) * k)[:, None] + np.column_stack([np.minimum(lo, hi), np.maximum(lo, hi)])
+        idx.append(local.ravel() + b0 * k)
+        ys.append(whole.ravel()[local.ravel()])
+    if m * k < n:  # the last, partial bin as it is
+        idx.append(np.arange(m * k, n))
+        ys.append(np.asarray(y_of(slice(m * k, n))))
+    return np.asarray(x)[np.concatenate(idx)], np.concatenate(ys)
 
 
 def stride(n: int, points: int = XY_POINTS) -> slice:

@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from xytable.analysis.contour import path_distances_m
+from xytable.analysis.contour import distance_function
 from xytable.analysis.metrics import BLOCK, polar
 from xytable.paths.families import CircleFamily, StepsFamily
 from xytable.report.figure_parts import (
@@ -58,12 +58,14 @@ def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | No
     adds (each run's position against the frictionless ``floor``'s), or the X error if there is no floor."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
-    ax.plot(*envelope(ref.t, ref.ref[:, 0] * 1e3), "k--", lw=1, label="reference")
+    ax.plot(*envelope(ref.t, lambda s: ref.ref[s, 0] * 1e3), "k--", lw=1, label="reference")
     for r in runs:
         tr = r.trace
-        ax.plot(*envelope(tr.t, tr.pos[:, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2, label=label(r))
+        ax.plot(*envelope(tr.t, lambda s, tr=tr: tr.pos[s, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2,
+                label=label(r))  # fmt: skip
         base = floor.trace.pos[:, 0] if floor is not None else tr.ref[:, 0]
-        ax_err.plot(*envelope(tr.t, (base - tr.pos[:, 0]) * 1e6), color=colour(r), ls=style(r), lw=1)
+        error = lambda s, tr=tr, base=base: (base[s] - tr.pos[s, 0]) * 1e6  # noqa: E731
+        ax_err.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=1)
     if _is_steps(runs):
         _settling_inset(ax, runs, 1e3)
         ax_err.set_yscale("symlog", linthresh=10.0)  # the edges' millimetres and the settled micrometres
@@ -130,8 +132,9 @@ def _contour_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
     for r in runs:
         tr, p = r.trace, r.path
         geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
-        err = path_distances_m(tr.pos, tr.t, tr.ref, **geometry)
-        ax.plot(*envelope(tr.t, err * 1e6), color=colour(r), ls=style(r), lw=1, label=label(r))
+        measure = distance_function(tr.pos[:1], tr.t, tr.ref, **geometry)
+        error = lambda s, tr=tr, measure=measure: measure(tr.pos[s]) * 1e6  # noqa: E731
+        ax.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=1, label=label(r))
     if runs[0].run_in.s > 0:
         ax.axvspan(0.0, runs[0].run_in.s, color="0.9", lw=0, label="run-in (not in the metrics)")
     if _is_steps(runs):
@@ -177,7 +180,8 @@ def velocity_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     for r in runs:
         tr = r.trace
         ax.plot(*envelope(tr.t, tr.vel[:, 0]), color=colour(r), ls=style(r), lw=1, label=label(r))
-        ax_err.plot(*envelope(tr.t, (tr.ref_vel[:, 0] - tr.vel[:, 0]) * 1e3), color=colour(r), ls=style(r), lw=0.8)
+        error = lambda s, tr=tr: (tr.ref_vel[s, 0] - tr.vel[s, 0]) * 1e3  # noqa: E731
+        ax_err.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=0.8)
     t0 = reversal_time(runs[0])
     if t0 is not None:
         lines = [(r.trace.t, r.trace.vel[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
