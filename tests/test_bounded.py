@@ -359,3 +359,27 @@ def test_a_command_in_process_leaves_the_signal_handlers_as_it_found_them(tmp_pa
     assert main([*argv, str(tmp_path / "b")]) == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_library_caller_keeps_its_signal_handlers_after_an_output(tmp_path):
+    """Only the command line ends at its output; save_run and staged_output from Python give the handlers back."""
+    from xytable.report.output import staged_output
+
+    before = signal.getsignal(signal.SIGINT)
+    with staged_output(tmp_path / "o") as tmp:
+        (tmp / "a.txt").write_text("a")
+    assert signal.getsignal(signal.SIGINT) is before
+    with pytest.raises(KeyboardInterrupt):
+        signal.raise_signal(signal.SIGINT)
+
+
+def test_an_identified_law_with_an_unknown_key_and_a_nul_in_a_name_are_bad_input(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    doc = {"law": "karnopp", "axes": {"x": {"karnopp": {"bogus": 1.0}}, "y": {"karnopp": {"bogus": 1.0}}}}
+    (tmp_path / "id.json").write_text(json.dumps(doc))
+    assert main(["run", "circle", "--compensator", "model", "--nominal", "id.json", *OUT]) == 2
+    assert "karnopp.bogus is not one of its parameters" in capsys.readouterr().err
+    (tmp_path / "s.toml").write_text('[path]\nname = "circle"\n[compensator]\nname = "nn"\nweights = "a\\u0000b"\n')
+    assert main(["run", "--config", "s.toml", *OUT]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["id.json", "s.toml"]

@@ -70,11 +70,7 @@ def path_distances_m(
     polygon through ``corners`` where it is one (exact too, and a few segments to search), else one
     period of the reference ``ref`` at times ``t``, closed, as a polyline.
     """
-    err = distance(points) if distance is not None else None
-    if err is None:
-        one = ref[t < t[0] + period_s] if corners is None else corners  # a window need not start at 0
-        err = distance_to_polyline(points, densify(np.vstack([one, one[:1]])))
-    return err
+    return distance_function(points[:1], t, ref, period_s=period_s, corners=corners, distance=distance)(points)
 
 
 def contour_metrics(
@@ -96,7 +92,7 @@ def contour_metrics(
     worst, squares = 0.0, 0.0
     for b in range(i0, len(t), BLOCK):
         err = measure(pos[b : b + BLOCK])
-        worst, squares = max(worst, float(err.max())), squares + float(np.dot(err, err))
+        worst, squares = float(np.maximum(worst, err.max())), squares + float(np.dot(err, err))  # NaN stays NaN
     return {
         "max_contour_error_m": worst,
         "rms_contour_error_m": math.sqrt(squares / (len(t) - i0)),

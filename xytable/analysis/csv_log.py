@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import math
 from pathlib import Path
@@ -28,7 +29,7 @@ def read_rows(path: Path, *, expected: str) -> list[list[str]]:
         text = read_text(path, what="the log", max_bytes=LOG_MAX_BYTES)
     except InputError as exc:
         raise CsvError(str(exc)) from None
-    rows = list(itertools.islice(csv.reader(text.splitlines()), MAX_LOG_ROWS + 2))
+    rows = list(itertools.islice(csv.reader(io.StringIO(text)), MAX_LOG_ROWS + 2))  # lazily: the bound holds
     if len(rows) > MAX_LOG_ROWS + 1:
         raise CsvError(f"{path}: more than {MAX_LOG_ROWS:,} rows ({MAX_LOG_ROWS / 4000 / 60:g} min at 4 kHz): "
                        "split the log, or resample it")  # fmt: skip

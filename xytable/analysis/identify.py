@@ -21,6 +21,7 @@ simulation.  A fit whose intervals exceed half of Fs, dF or x_cr is refused.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -28,6 +29,7 @@ import numpy as np
 
 from xytable.core.files import NOMINAL_MAX_BYTES, read_text
 from xytable.core.validate import InputError
+from xytable.physics.params import FrictionParams
 
 SETTLE_FRACTION = 0.1
 MIN_TRAVEL_M = 2e-3  # a stretch shorter than this is jitter about a stop, not a plateau
@@ -170,7 +172,11 @@ def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | No
     lo, hi = [0, 0, 1e-5, 0], [np.inf, np.inf, 10.0, np.inf]
     if not fixed:
         p0, lo, hi = [*p0, 1.0], [*lo, 0.0], [*hi, np.inf]
-    popt, pcov = curve_fit(model, va, f, p0=p0, bounds=(lo, hi), maxfev=20000)
+    try:
+        popt, pcov = curve_fit(model, va, f, p0=p0, bounds=(lo, hi), maxfev=20000)
+    except (ValueError, RuntimeError) as exc:  # scipy's: a start outside the bounds, no convergence
+        raise InputError(f"the {'+' if sign > 0 else '-'} direction's plateaus cannot be fitted ({exc}): the "
+                         "forces or speeds of the log do not fit a slip law") from None  # fmt: skip
     err = 1.96 * np.sqrt(np.maximum(np.diag(pcov), 0.0))
     names = NAMES if fixed else (*NAMES, "mass_kg")
     loose = [f"{n} {v:.3g} +- {e:.2g}" for n, v, e in zip(names[:3], popt, err, strict=False) if not e <= 0.5 * v]
@@ -233,7 +239,13 @@ def load_identified(path: str, axis: str) -> dict[str, float]:
         raise InputError(f"{path}: not an identified.json of xytable identify (law karnopp or lugre, axes)")
     if axis not in doc["axes"]:
         raise InputError(f"{path}: holds axes {', '.join(doc['axes'])}, not {axis!r}")
-    params = doc["axes"][axis].get("karnopp")
+    entry = doc["axes"][axis]
+    params = entry.get("karnopp") if isinstance(entry, dict) else None
     if not isinstance(params, dict):
         raise InputError(f"{path}: axis {axis!r} has no karnopp parameters")
+    known = [f.name for f in dataclasses.fields(FrictionParams)]
+    wrong = [k for k in params if k not in known] + [k for k in known if k not in params]
+    if wrong:
+        raise InputError(f"{path}: axis {axis!r}: karnopp.{wrong[0]} is not one of its parameters "
+                         f"({', '.join(known)}), or is missing")  # fmt: skip
     return params

@@ -28,6 +28,8 @@ def tracking_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s:
     """RMS and max of the tracking error ref - pos, (n, 2) each, over t >= from_s (t sorted); summed a block at
     a time, so that no copy of the run's length is made."""
     i0 = int(np.searchsorted(t, from_s))
+    if i0 >= len(t):
+        raise InputError(f"no samples after {from_s:.3g} s")
     sq, mx, nsq, nmx = np.zeros(2), np.zeros(2), 0.0, 0.0
     for b in range(i0, len(t), BLOCK):
         err = ref[b : b + BLOCK] - pos[b : b + BLOCK]
@@ -36,7 +38,7 @@ def tracking_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s:
         mx = np.maximum(mx, np.abs(err).max(axis=0))
         n2 = e2[:, 0] + e2[:, 1]
         nsq += float(n2.sum())
-        nmx = max(nmx, float(n2.max()))
+        nmx = float(np.maximum(nmx, n2.max()))  # np.maximum: a NaN stays NaN, as np.max kept it
     m = len(t) - i0
     axes = {
         name: {"rms_tracking_error_m": float(np.sqrt(sq[i] / m)), "max_tracking_error_m": float(mx[i])}

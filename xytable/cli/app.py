@@ -47,6 +47,28 @@ def build_parser() -> argparse.ArgumentParser:
 def dispatch(argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` and run the command; an error ends as one line on stderr and its status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    with interrupts.command():
+        try:
+            return _run(argv)
+        except InputError as exc:
+            print(f"xytable: error: {exc}{_kept('')}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
+            target = exc.filename or getattr(exc, "out", None)
+            where = f": {target}" if target else ""
+            print(f"xytable: error: {exc.strerror or exc}{where}{_kept()}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"xytable: interrupted{_kept()}", file=sys.stderr)
+            return 130
+        except interrupts.Terminated:
+            print(f"xytable: terminated{_kept()}", file=sys.stderr)
+            return 143
+        except Exception as exc:
+            return internal_error(exc)
+
+
+def _run(argv: list[str]) -> int:
     if argv[:1] == ["train"]:  # everything after it belongs to train/train.py's own parser
         args = argparse.Namespace(func=train.cmd_train, rest=argv[1:])
     else:
@@ -56,29 +78,21 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         progress.set_quiet(True)
     try:
         status = int(args.func(args))
-        written, signals = interrupts.late()
-        if signals:  # the command had succeeded: its outputs are whole
-            name = signal.Signals(signals[0]).name
-            print(f"xytable: {name} arrived after {', '.join(written)} was in place; it is complete", file=sys.stderr)
-        return status
-    except InputError as exc:
-        print(f"xytable: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
-        target = exc.filename or getattr(args, "out", None)  # a full disk's write names no file: the output then
-        where = f": {'writing ' if not exc.filename else ''}{target}" if target else ""
-        print(f"xytable: error: {exc.strerror or exc}{where}; nothing was written", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("xytable: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    except interrupts.Terminated:
-        print("xytable: terminated; nothing was written", file=sys.stderr)
-        return 143
-    except Exception as exc:
-        return internal_error(exc)
-    finally:
-        interrupts.finish()  # the handlers as they were, for a caller that runs the next command in-process
+    except OSError as exc:
+        if not exc.filename:  # a full disk's write names no file: the output then
+            exc.out = f"writing {getattr(args, 'out', '')}" if getattr(args, "out", None) else None  # type: ignore[attr-defined]
+        raise
+    written, signals = interrupts.late()
+    if signals:  # the command had succeeded: its outputs are whole
+        name = signal.Signals(signals[0]).name
+        print(f"xytable: {name} arrived after {', '.join(written)} was in place; it is complete", file=sys.stderr)
+    return status
+
+
+def _kept(nothing: str = "; nothing was written") -> str:
+    """What an error's message ends with: ``nothing``, or which outputs are in place and whole."""
+    written = interrupts.late()[0]
+    return f"; {', '.join(written)} was written and is complete, nothing else" if written else nothing
 
 
 def internal_error(exc: BaseException) -> int:
@@ -91,6 +105,6 @@ def internal_error(exc: BaseException) -> int:
     at = f" at {Path(where.filename).name}:{where.lineno}" if where else ""
     print(f"xytable: internal error{at}: {type(exc).__name__}: {first}", file=sys.stderr)
     if os.environ.get("XYTABLE_DEBUG", "") in ("", "0"):
-        print("xytable: this is a bug in xytable, not in the input; XYTABLE_DEBUG=1 shows the traceback; "
-              "nothing was written", file=sys.stderr)  # fmt: skip
+        print("xytable: this is a bug in xytable, not in the input; XYTABLE_DEBUG=1 shows the traceback"
+              f"{_kept()}", file=sys.stderr)  # fmt: skip
     return 1

@@ -135,8 +135,10 @@ def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | No
     return values
 
 
-def check_size(grid: dict[str, list], rand: dict[str, Any], repeats: int, max_runs: int) -> None:
-    """Refuse, before a point is made, a sweep of more runs than ``max_runs``."""
+def check_size(grid: dict[str, list], rand: dict[str, Any], values: dict[str, Any], max_runs: int) -> None:
+    """Refuse, before a point is made, a sweep of more runs than ``max_runs`` (at the most repeats a point has)."""
+    swept = [*grid.get("run.repeats", []), *rand.get("keys", {}).get("run.repeats", [])]
+    repeats = max([values.get("run.repeats", 1), *swept])
     sizes = [len(v) for v in grid.values()] + ([rand["n"]] if rand else [])
     what = f"the sweep ({' x '.join(map(str, sizes))} points x {repeats} repeats)"
     check_runs(math.prod(sizes) * repeats, what=what, max_runs=max_runs)
@@ -194,7 +196,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 raise UsageError(f"{args.spec}:{line}: {key}: {exc}" if line else f"{key}: {exc}") from None
     if not grid and not rand:
         raise UsageError(f"{args.spec}: nothing to sweep: add a [sweep] table or --sweep KEY=V1,V2")
-    check_size(grid, rand, values.get("run.repeats", 1), args.max_runs)
+    check_size(grid, rand, values, args.max_runs)
     combos = combinations(grid, rand)
     points = [point_of(i, c, values) for i, c in enumerate(combos)]
     if all(p.error for p in points):  # nothing would run: bad input, said before anything is written

@@ -34,8 +34,8 @@ def check_input(path: str | Path, *, what: str, max_bytes: int) -> int:
     """Refuse ``path`` unless it is a regular file of at most ``max_bytes``; its size."""
     try:
         st = os.stat(path)
-    except OSError as exc:
-        raise InputError(f"cannot read {what} {path}: {exc.strerror}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the name
+        raise InputError(f"cannot read {what} {path!r}: {getattr(exc, 'strerror', None) or exc}") from None
     for is_kind, kind in _KINDS.items():
         if is_kind(st.st_mode):
             raise InputError(f"{what} {path} is {kind}: give a regular file")

@@ -36,6 +36,7 @@ def _raise_terminated(signum: int, _frame: object) -> None:
 _written: list[str] = []  # the command's outputs in place: from the first, the command has succeeded
 _late: list[int] = []  # signals that arrived after it
 _before: dict[int, object] = {}  # the handlers before the first output was in place
+_command: list[bool] = []  # set while the command line runs a command: it alone ends at the output
 
 
 def _note_late(signum: int, _frame: object) -> None:
@@ -60,6 +61,12 @@ def committing(path: object) -> Iterator[None]:
         if _late and not _written:
             raise_for(_late[0])
         raise
+    if not _command:  # a library caller: its handlers back, and a signal in the rename raised now
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if _late:
+            raise_for(_late.pop(0))
+        return
     if not _written:
         _before.update(old)
     _written.append(str(path))  # the handlers stay as they are: what is left is to say so and exit
@@ -68,6 +75,18 @@ def committing(path: object) -> Iterator[None]:
 def late() -> tuple[list[str], list[int]]:
     """The outputs in place, and the signals that arrived once they were."""
     return list(_written), list(_late)
+
+
+@contextlib.contextmanager
+def command() -> Iterator[None]:
+    """While the command line runs one command: once its output is in place the command has succeeded, and a
+    later signal is only noted (:func:`committing`); at the end, the handlers of before it (:func:`finish`)."""
+    _command.append(True)
+    try:
+        yield
+    finally:
+        _command.clear()
+        finish()
 
 
 def finish() -> None:
@@ -82,16 +101,25 @@ def finish() -> None:
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
+def _prctl() -> Callable[..., int] | None:
+    try:
+        import ctypes
+
+        return ctypes.CDLL(None, use_errno=True).prctl  # type: ignore[no-any-return]
+    except (OSError, AttributeError):  # not Linux
+        return None
+
+
+PRCTL = _prctl()  # looked up here, in the parent: a child between fork and exec only calls it
+
+
 def die_with_parent(parent_pid: int) -> None:
     """In a child process (a render worker, ffmpeg before its exec): be killed when the parent dies, even by
     SIGKILL, as the OOM killer sends, which no handler of the parent's can pass on.  Linux only; elsewhere
     the child ends when its pipe from the parent closes."""
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
+    if PRCTL is None:
         return
+    PRCTL(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent_pid:  # the parent died before the request was made
         os._exit(1)
 

@@ -41,6 +41,26 @@ OBSERVATION = ("x_meas_m", "y_meas_m", "x_vel_meas_m_s", "y_vel_meas_m_s", "x_re
                "x_ref_vel_m_s", "y_ref_vel_m_s", "x_command_n", "y_command_n")  # fmt: skip
 
 
+def _checked(action_repeat: Any, scale_range: Any, spread_pct: Any, reward_scale: Any) -> tuple[float, float]:
+    """The constructor's numbers, refused by name when made (not at the first reset); the scale range."""
+    if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
+        raise InputError(f"action_repeat must be a positive integer, got {action_repeat!r}")
+    if not isinstance(scale_range, tuple | list) or len(scale_range) != 2:
+        raise InputTypeError(f"friction_scale_range must be (lo, hi), got {scale_range!r}")
+    for name, value in zip(("lo", "hi"), scale_range, strict=True):
+        check_number("friction_scale_range", name, value, positive=True, allow_zero=False)
+    lo, hi = (float(v) for v in scale_range)
+    if not lo <= hi:
+        raise InputError(f"friction_scale_range must be (lo, hi) with 0 < lo <= hi, got {scale_range!r}")
+    check_number("XYTableEnv", "reward_scale_per_m", reward_scale, positive=True, allow_zero=False)
+    check_number("XYTableEnv", "friction_spread_pct", spread_pct, positive=True)
+    try:
+        Variation(spread_pct=spread_pct)
+    except InputError as exc:
+        raise InputError(f"friction_spread_pct {spread_pct:g}: {exc}") from None
+    return lo, hi
+
+
 class XYTableEnv(gymnasium.Env):
     """See the module docstring; the constructor's arguments are the scenario and its randomisation."""
 
@@ -62,21 +82,7 @@ class XYTableEnv(gymnasium.Env):
         engine: str = "auto",
         reward_scale_per_m: float = 1e6,
     ) -> None:
-        if isinstance(action_repeat, bool) or not isinstance(action_repeat, int) or action_repeat < 1:
-            raise InputError(f"action_repeat must be a positive integer, got {action_repeat!r}")
-        if not isinstance(friction_scale_range, tuple | list) or len(friction_scale_range) != 2:
-            raise InputTypeError(f"friction_scale_range must be (lo, hi), got {friction_scale_range!r}")
-        for name, value in zip(("lo", "hi"), friction_scale_range, strict=True):
-            check_number("friction_scale_range", name, value, positive=True, allow_zero=False)
-        lo, hi = (float(v) for v in friction_scale_range)
-        if not lo <= hi:
-            raise InputError(f"friction_scale_range must be (lo, hi) with 0 < lo <= hi, got {friction_scale_range!r}")
-        check_number("XYTableEnv", "reward_scale_per_m", reward_scale_per_m, positive=True, allow_zero=False)
-        check_number("XYTableEnv", "friction_spread_pct", friction_spread_pct, positive=True)
-        try:
-            Variation(spread_pct=friction_spread_pct)
-        except InputError as exc:
-            raise InputError(f"friction_spread_pct {friction_spread_pct:g}: {exc}") from None
+        lo, hi = _checked(action_repeat, friction_scale_range, friction_spread_pct, reward_scale_per_m)
         self.params = (params or Params()).with_changes(controller={"sensors": sensors})
         if params is not None and params.controller_y is not None:
             self.params = self.params.with_changes(controller_y={"sensors": sensors})

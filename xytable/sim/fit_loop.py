@@ -161,8 +161,11 @@ def _two_fits(loop: _Loop, theta0: np.ndarray) -> list[Any]:
 
     bounds = (theta0 - SPAN, theta0 + SPAN)
     other = np.clip(theta0 + DISPLACE * (-1.0) ** np.arange(len(theta0)), *bounds)
-    return [least_squares(loop.residual_um, t0, jac=loop.jacobian, bounds=bounds, x_scale="jac", ftol=1e-12,
-                          xtol=1e-10, gtol=1e-12) for t0 in (theta0, other)]  # fmt: skip
+    try:
+        return [least_squares(loop.residual_um, t0, jac=loop.jacobian, bounds=bounds, x_scale="jac", ftol=1e-12,
+                              xtol=1e-10, gtol=1e-12) for t0 in (theta0, other)]  # fmt: skip
+    except ValueError as exc:  # scipy's: residuals that are not finite, from a log the loop cannot follow
+        raise InputError(f"the loop fit cannot follow the log ({exc}): is it the servo's own loop?") from None
 
 
 def _cost_floor(residual_um: Any, theta: np.ndarray, r0: np.ndarray) -> tuple[float, float]:

@@ -87,9 +87,10 @@ def check(s: Any) -> None:
                      s.params.table.travel_m)  # fmt: skip
     try:
         check_stable(s.params)
-    except UnstableLoopError as exc:  # the axis' own table when it has one, and the element when it is the cause
+    except UnstableLoopError as exc:  # the axis' own table when it has one, or the element that is the cause
         table = "controller_y" if exc.axis == 1 and s.params.controller_y else "controller"
-        raise error_of(f"{table}.{exc.element}" if exc.element else table, exc) from None
+        # an element (the velocity filter) is both axes' servo's: its key is the controller table's
+        raise error_of(f"controller.{exc.element}" if exc.element else table, exc) from None
     with blamed("run.max_samples"):
         n_samples(MIN_SAMPLES * sample_s, sample_s, s.max_samples)
     with blamed("run.duration_s"):
