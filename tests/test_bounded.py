@@ -78,7 +78,7 @@ CASES = [  # (row of the table, argv, status, message)
     ("breakaway", ["run", "circle", "--ripple-pct", "99", "--friction-scale", "20", *OUT], 2, r"--friction-scale "
      r"20\.0, --ripple-pct 99\.0: .*never break away"),
     ("internal", ["compare", "--duration", "0.5", *OUT], 2, r"--duration 0\.5: .*shortest duration that works"),
-    ("internal", ["bench", "--duration", "1e9"], 2, r"--duration 1e\+09: .*more than the limit"),
+    ("internal", ["bench", "--duration", "1e9"], 2, r"--duration 1e\+09: a bench run is held in memory: at most 600 s"),
     ("internal", ["circular-test", "--from-csv", "huge.csv", "--radius", "0.1", *OUT], 2, r"huge\.csv: a coordinate "
      r"of 1e\+300 m"),
     ("blame", ["run", "circle", "--velocity-filter-s", "0.05", "--sensors", "encoder", *OUT], 2, r"--velocity-filter-s "
@@ -383,3 +383,17 @@ def test_an_identified_law_with_an_unknown_key_and_a_nul_in_a_name_are_bad_input
     assert main(["run", "--config", "s.toml", *OUT]) == 2
     assert "cannot read" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["id.json", "s.toml"]
+
+
+def test_a_tool_that_fails_while_rendering_is_status_1_not_bad_input(tmp_path, monkeypatch, capsys):
+    """ffmpeg ending with an error is the machine's, not the input's (2) and not xytable's bug."""
+    from xytable.video import video
+
+    monkeypatch.setattr(video, "_ffmpeg", lambda tmp, **_: subprocess.Popen(
+        ["sh", "-c", "cat > /dev/null; exit 3"], stdin=subprocess.PIPE))  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    status = main(["video", "steps", "--duration", "0.3", "--fps", "10", "--out", "v.mp4", "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 1, err
+    assert "xytable: error: ffmpeg failed with status 3" in err and "internal error" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -23,7 +23,7 @@ import xytable.cli.sweep as sweep
 import xytable.cli.train as train
 import xytable.cli.video as video
 from xytable.core import interrupts, progress
-from xytable.core.validate import InputError
+from xytable.core.validate import InputError, MachineError
 from xytable.core.version import __version__
 
 DESCRIPTION = "The xytable command line.  Bad input exits with status 2 and writes nothing; a bug exits 1."
@@ -53,6 +53,9 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         except InputError as exc:
             print(f"xytable: error: {exc}{_kept('')}", file=sys.stderr)
             return 2
+        except MachineError as exc:  # a tool's (ffmpeg, a render process): neither the input's nor a bug
+            print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
+            return 1
         except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
             target = exc.filename or getattr(exc, "out", None)
             where = f": {target}" if target else ""

@@ -14,7 +14,7 @@ from xytable.cli.common import Formatter, UsageError, finite_float, out_file, wh
 from xytable.core.budget import MAX_ROUNDS
 from xytable.core.validate import InputError
 from xytable.physics.params import ControllerParams
-from xytable.sim.bounds import n_samples
+from xytable.sim.bounds import MAX_SAMPLES, n_samples
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -40,7 +40,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     try:  # a run the bench can hold, before any is timed
         n_samples(args.duration, ControllerParams().sample_s)
     except InputError as exc:
-        raise UsageError(f"--duration {args.duration:g}: {exc}") from None
+        limit = MAX_SAMPLES * ControllerParams().sample_s
+        why = f"a bench run is held in memory: at most {limit:g} s ({MAX_SAMPLES:,} samples)"
+        raise UsageError(f"--duration {args.duration:g}: {why if args.duration > limit else exc}") from None
     if args.quick:
         report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
     else:

@@ -16,6 +16,11 @@ class InputError(ValueError):
     """A value from the user (an argument, a file's key, an option) that cannot be used; the message names it."""
 
 
+class MachineError(RuntimeError):
+    """A failure of the machine or of a tool xytable runs (ffmpeg, a render process): neither the input's nor
+    a bug in xytable.  The CLI says it and exits 1, as for a full disk."""
+
+
 class InputTypeError(InputError, TypeError):
     """A value of the wrong type: also a TypeError, as Python's own checks raise."""
 

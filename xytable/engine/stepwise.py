@@ -26,13 +26,18 @@ class Stepper:
             raise InputTypeError(f"a step-wise run needs the MuJoCo plant, got {type(plant).__name__}")
         if plant.substeps != 1:
             raise InputError("a step-wise run needs one physics step per sample (timestep = sample time)")
+        self._closed = True  # until the session exists: a failed start leaves nothing to close
         plant.claim(self)  # one MjData per plant: a second run on it would step the first one's
-        self.model, self.data = plant.at_rest(setup, start_m)
-        self.setup, self.plant = setup, plant
-        engine = pick(plant.engine)
-        self.engine = engine.name
+        try:
+            self.model, self.data = plant.at_rest(setup, start_m)
+            self.setup, self.plant = setup, plant
+            engine = pick(plant.engine)
+            self.engine = engine.name
+            self._session = engine.session(self.model, self.data, setup)
+        except BaseException:
+            plant.release(self)
+            raise
         self._closed = False
-        self._session = engine.session(self.model, self.data, setup)
 
     @property
     def samples_done(self) -> int:

@@ -32,7 +32,7 @@ from xytable.core import interrupts
 from xytable.core.atomic import atomic_path
 from xytable.core.budget import check_workers
 from xytable.core.progress import bar
-from xytable.core.validate import InputError
+from xytable.core.validate import InputError, MachineError
 from xytable.report.output import check_output_file
 from xytable.sim.laws import weights_for
 from xytable.sim.run import RunResult, run
@@ -40,6 +40,10 @@ from xytable.sim.scenario import Scenario
 
 BACKENDS = ("osmesa", "egl")
 FORMATS = (".mp4", ".gif")
+
+
+class RenderError(MachineError):
+    """Rendering failed while it ran: a render worker died, or ffmpeg did."""
 
 
 class VideoError(InputError, RuntimeError):
@@ -181,9 +185,9 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
             try:
                 message = conn.recv_bytes()
             except EOFError:
-                raise VideoError(f"a render worker stopped at frame {i}") from None
+                raise RenderError(f"a render worker stopped at frame {i}") from None
             if len(message) != int(np.prod(shape)):
-                raise VideoError(f"rendering failed: {message.decode(errors='replace').strip()}")
+                raise RenderError(f"rendering failed: {message.decode(errors='replace').strip()}")
             yield np.frombuffer(message, dtype=np.uint8).reshape(shape)
             received += 1
     finally:
@@ -235,7 +239,7 @@ def _mp4(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, size: tuple
             proc.kill()
         proc.wait()  # ffmpeg has finished with the file before it is renamed or removed
     if proc.returncode != 0:
-        raise VideoError(f"ffmpeg failed with status {proc.returncode} writing {tmp.name} (its message is above)")
+        raise RenderError(f"ffmpeg failed with status {proc.returncode} writing {tmp.name} (its message is above)")
 
 
 def _gif(frame_iter: Iterator[np.ndarray], tmp: Path, *, fps: float, progress: Any) -> None:
