@@ -46,15 +46,16 @@ def _inputs(d):
 
 OUT = ["--out", "out"]
 CASES = [  # (row of the table, argv, status, message)
-    ("work", ["sweep", "grid.toml", *OUT], 2, r"the sweep \(10 x 10 x 10 x 10 x 10 x 10 x 10 points x 1 repeats\) is "
-     r"10,000,000 runs, more than the limit of 10,000; give --max-runs 10000000 if it is meant"),
+    ("work", ["sweep", "grid.toml", *OUT], 2, r"the sweep \(10 x 10 x 10 x 10 x 10 x 10 x 10 points x 1 repeats in "
+     r"all\) is 10,000,000 runs, more than the limit of 10,000; give --max-runs 10000000 if it is meant"),
     ("work", ["sweep", "random.toml", *OUT], 2, r"1,000,000,000 runs, more than the limit of 10,000"),
     ("work", ["video", "circle", "--workers", "1000", "--out", "v.mp4"], 2, r"--workers 1000 is more than \d+ "
      r"\(4 per core"),
     ("work", ["video", "circle", "--workers", "100000", "--out", "v.mp4"], 2, r"--workers 100000 is more than"),
     ("work", ["bench", "--rounds", "1000000000"], 2, r"--rounds must be at most 100, got 1000000000"),
-    ("work", ["compare", "--repeats", "1000", "--duration", "60", *OUT], 2, r"7000 runs of 1,680,000,000 samples "
-     r"would hold about 313 GiB at once, more than [\d.]+ GiB \(50% of this machine's"),
+    ("work", ["compare", "--repeats", "1000", "--duration", "60", *OUT], 2, r"the comparison \(1 circle\(s\) x 7 "
+     r"rows x 1000 repeats\): 7,000 runs, 1,680,000,000 samples in all, would hold about 313 GiB at once, more "
+     r"than [\d.]+ GiB \(50% of this machine's"),
     ("work", ["compare", "--repeats", "20", "--duration", "6", "--max-runs", "10", *OUT], 2, r"the comparison "
      r"\(1 circle\(s\) x 7 rows x 20 repeats\) is 140 runs, more than the limit of 10; give --max-runs 140"),
     ("files", ["run", "circle", "--config", "/dev/zero", *OUT], 2, r"scenario file /dev/zero is a character device"),
@@ -290,12 +291,22 @@ def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig
     assert sorted(p.name for p in tmp_path.iterdir()) == [argv[-1]]
 
 
-@pytest.mark.parametrize("delay_s", [0.3, 0.8, 1.5])
-def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, delay_s):
-    """Past the interpreter's own start (about 0.1 s, before xytable's code runs), during the imports."""
+def _cpu_s(pid: int) -> float:
+    """CPU seconds the process has used (Linux /proc): a clock that a loaded machine does not shift."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@pytest.mark.parametrize("cpu_s", [0.3, 0.8, 1.5])
+def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
+    """Past the interpreter's own start (about 0.05 s of CPU, before xytable's code runs), during the imports
+    (about 2 s of CPU: numpy, MuJoCo, numba)."""
     proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "run", "circle", "--out", "o", "--quiet"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True, **INTERRUPTIBLE)  # fmt: skip
-    time.sleep(delay_s)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline and _cpu_s(proc.pid) < cpu_s:
+        time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err

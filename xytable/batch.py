@@ -69,6 +69,13 @@ def default_workers() -> int:
     return cores()
 
 
+def check_kept(runs: int, samples: int, what: str = "") -> None:
+    """Refuse ``runs`` whose traces (``samples`` in all) would not fit in memory at once, before any runs."""
+    advice = "run fewer or shorter runs, or stream each to disk (record_to=, xytable run --stream)"
+    check_memory(samples * TRACE_BYTES_PER_SAMPLE, what=f"{what or 'the batch'}: {runs:,} runs, {samples:,} samples "
+                 "in all,", advice=advice)  # fmt: skip
+
+
 def check_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs: int | None = None) -> int:
     """The workers a batch of ``specs`` runs on, after its bounds: at most ``max_runs`` runs
     (:data:`~xytable.core.budget.MAX_RUNS` by default), their kept traces within the machine's memory, and
@@ -81,9 +88,7 @@ def check_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_ru
         raise InputError(f"workers must be a positive integer, got {workers!r}")
     check_workers(n, option="workers (--workers)")
     check_runs(len(specs), what="the batch", max_runs=max_runs, option="max_runs (--max-runs)")
-    samples = sum(resolved(s)[2] for s in specs)
-    advice = "run fewer or shorter runs, or stream each to disk (record_to=, xytable run --stream)"
-    check_memory(samples * TRACE_BYTES_PER_SAMPLE, what=f"{len(specs)} runs of {samples:,} samples", advice=advice)
+    check_kept(len(specs), sum(resolved(s)[2] for s in specs))
     return min(n, len(specs)) or 1
 
 
@@ -108,8 +113,12 @@ def run_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs
         pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
     with pool, bar(total=len(specs), desc="runs", unit="run") as progress:
         futures = [pool.submit(_run_spec, item) for item in enumerate(specs)]
-        for _ in as_completed(futures):
-            progress.update(1)
+        try:
+            for _ in as_completed(futures):
+                progress.update(1)
+        except BaseException:  # Ctrl-C, SIGTERM: the runs not started are dropped, not waited for
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
         return [f.result() for f in futures]  # in the order given; the first failing run in that order raises
 
 

@@ -243,9 +243,14 @@ def load_identified(path: str, axis: str) -> dict[str, float]:
     params = entry.get("karnopp") if isinstance(entry, dict) else None
     if not isinstance(params, dict):
         raise InputError(f"{path}: axis {axis!r} has no karnopp parameters")
-    known = [f.name for f in dataclasses.fields(FrictionParams)]
-    wrong = [k for k in params if k not in known] + [k for k in known if k not in params]
-    if wrong:
-        raise InputError(f"{path}: axis {axis!r}: karnopp.{wrong[0]} is not one of its parameters "
-                         f"({', '.join(known)}), or is missing")  # fmt: skip
+    fields = dataclasses.fields(FrictionParams)
+    known = [f.name for f in fields]
+    unknown = [k for k in params if k not in known]
+    if unknown:
+        raise InputError(
+            f"{path}: axis {axis!r}: karnopp.{unknown[0]} is not one of its parameters ({', '.join(known)})"
+        )
+    missing = [f.name for f in fields if f.name not in params and f.default is dataclasses.MISSING]
+    if missing:
+        raise InputError(f"{path}: axis {axis!r}: karnopp.{missing[0]} is missing")
     return params

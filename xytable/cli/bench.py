@@ -22,9 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "bench", help="the loop's cost against bare mj_step and hand-written peers", formatter_class=Formatter
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--duration", type=finite_float("duration"), default=10.0, help="simulated s per run")
-    p.add_argument("--rounds", type=whole_number("--rounds", least=1, most=MAX_ROUNDS), default=5,
-                   help="interleaved rounds; the median is reported")  # fmt: skip
+    p.add_argument("--duration", type=finite_float("duration"), help="simulated s per run (default: 10)")
+    p.add_argument("--rounds", type=whole_number("--rounds", least=1, most=MAX_ROUNDS),
+                   help="interleaved rounds; the median is reported (default: 5)")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
     p.add_argument("--sweep", action="store_true", help="also time 64 sweep runs: serial, local backend, Ray")
@@ -37,6 +37,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    given = [f"--{k}" for k in ("duration", "rounds") if getattr(args, k) is not None]
+    if args.quick and given:
+        raise UsageError(f"--quick sets the duration and the rounds itself: do not give {given[0]} with it")
+    args.duration = 10.0 if args.duration is None else args.duration
+    args.rounds = 5 if args.rounds is None else args.rounds
     try:  # a run the bench can hold, before any is timed
         n_samples(args.duration, ControllerParams().sample_s)
     except InputError as exc:

@@ -8,7 +8,7 @@ import json
 import sys
 from typing import Any
 
-from xytable.batch import repeat_specs
+from xytable.batch import check_kept, repeat_specs
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -30,6 +30,7 @@ from xytable.report import require
 from xytable.report.compare import DEFAULT_REPEATS, compare, learning_lines, markdown, public, specs
 from xytable.report.output import staged_output
 from xytable.sim.scenario import Scenario, ScenarioError
+from xytable.sim.scenario_checks import resolved
 from xytable.sim.scenario_keys import KEYS
 
 
@@ -93,8 +94,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError(f"--feed-sweep: {exc}") from None
     repeat_specs(specs(["none"], setting)[0])  # the ensemble itself: its start phase
     rows = len({"none", *names}) + 1  # and the frictionless reference
-    check_runs((1 + len(points)) * rows * repeats, what=f"the comparison ({1 + len(points)} circle(s) x {rows} rows x "
-               f"{repeats} repeats)", max_runs=args.max_runs)  # fmt: skip
+    runs = (1 + len(points)) * rows * repeats
+    what = f"the comparison ({1 + len(points)} circle(s) x {rows} rows x {repeats} repeats)"
+    check_runs(runs, what=what, max_runs=args.max_runs)
+    check_kept(runs, runs * resolved(setting)[2], what)  # each circle's runs are kept until its table is made
     claim_out(args)
     doc = compare(names, setting, nominal_friction=nominal, workers=args.workers, max_runs=args.max_runs)
     swept = [sweep_point(names, s, f, args.workers, nominal, args.max_runs) for s, f in zip(points, sweep, strict=True)]

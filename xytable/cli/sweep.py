@@ -136,11 +136,17 @@ def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | No
 
 
 def check_size(grid: dict[str, list], rand: dict[str, Any], values: dict[str, Any], max_runs: int) -> None:
-    """Refuse, before a point is made, a sweep of more runs than ``max_runs`` (at the most repeats a point has)."""
-    swept = [*grid.get("run.repeats", []), *rand.get("keys", {}).get("run.repeats", [])]
-    repeats = max([values.get("run.repeats", 1), *swept])
-    sizes = [len(v) for v in grid.values()] + ([rand["n"]] if rand else [])
-    what = f"the sweep ({' x '.join(map(str, sizes))} points x {repeats} repeats)"
+    """Refuse, before a point is made, a sweep of more runs than ``max_runs``: its points times their repeats
+    (a grid's repeats axis summed over; a random one at its largest), and repeats out of range."""
+    on_grid, at_random = grid.get("run.repeats", []), rand.get("keys", {}).get("run.repeats", [])
+    for where, v in [*(("sweep", v) for v in on_grid), *(("sweep.random", v) for v in at_random)]:
+        try:
+            check_repeats(v)
+        except InputError as exc:
+            raise UsageError(f"{where}.run.repeats: {exc}") from None
+    sizes = [len(v) for k, v in grid.items() if k != "run.repeats"] + ([rand["n"]] if rand else [])
+    repeats = (sum(on_grid) if on_grid else values.get("run.repeats", 1)) * max(at_random or [1])
+    what = f"the sweep ({' x '.join(map(str, sizes)) or 1} points x {repeats} repeats in all)"
     check_runs(math.prod(sizes) * repeats, what=what, max_runs=max_runs)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from xytable.core.law import Registry
@@ -21,7 +22,7 @@ for _cls in (Circle, Steps, Square, Diamond, Eight):
 def make_path(name: str, **params: Any) -> Path:
     """A path by name with some parameters set (``None`` keeps the default); bad names and values are refused."""
     cls = PATHS.get(name)
-    known = {f for f in cls.__dataclass_fields__}
+    known = {f.name for f in dataclasses.fields(cls) if f.init}  # what the constructor takes
     unknown = [k for k, v in params.items() if v is not None and k not in known]
     if unknown:
         raise InputError(f"{unknown[0]} does not apply to the {name} path (it takes {', '.join(sorted(known))})")

@@ -122,6 +122,8 @@ def run(
     s = as_scenario(scenario, names, streamed=record_to is not None)
     if s.repeats != 1:
         raise InputError(f"the scenario has {s.repeats} repeats: run_ensemble(scenario) runs them; run() runs one")
+    if between is not None and not callable(between):
+        raise InputTypeError(f"between must be a function of (model, data), got {type(between).__name__}")
     job = prepare(s)
     if record_to is not None:
         return _streamed(job, pathlib.Path(record_to), between, s.metrics)

@@ -122,7 +122,7 @@ class Simulation:
     def advance(self, k: int) -> int:
         """As :meth:`step_samples`, returning how many samples ran rather than the state."""
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-            raise InputError(f"step_samples needs a positive number of samples, got {k!r}")
+            raise InputError(f"the number of samples must be a whole number of at least 1, got {k!r}")
         if self.done:
             raise RuntimeError(f"the run is over: all {self.n_samples} samples have run")
         return self._stepper.advance(int(k))
