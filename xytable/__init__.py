@@ -33,6 +33,9 @@ _EXPORTS = {
     "run": "xytable.sim.run",
     "Scenario": "xytable.sim.scenario",
     "Simulation": "xytable.sim.simulation",
+    "InputError": "xytable.core.validate",
+    "InputTypeError": "xytable.core.validate",
+    "MachineError": "xytable.core.validate",
 }
 
 
@@ -44,7 +47,10 @@ __all__ = [
     "ControllerParams",
     "FrictionLaw",
     "FrictionParams",
+    "InputError",
+    "InputTypeError",
     "LuGreParams",
+    "MachineError",
     "MotorParams",
     "Params",
     "RunResult",
@@ -78,6 +84,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # what type checkers and editors see
     from xytable.control.compensators import COMPENSATORS
     from xytable.core.law import CompensatorLaw, FrictionLaw, offsets
+    from xytable.core.validate import InputError, InputTypeError, MachineError
     from xytable.core.version import __version__
     from xytable.paths import PATHS
     from xytable.physics.friction import FRICTION_LAWS
