@@ -88,6 +88,8 @@ CASES = [  # (row of the table, argv, status, message)
      r"be in \[0, 30\]"),
     ("blame", ["run", "circle", "--compensator", "nn", "--weights", "w300.json", *OUT], 2, r"w300\.json: W2\[0, 0\] "
      r"is 1e\+300"),
+    ("blame", ["run", "circle", "--kp", "1e-300", *OUT], 2, r"--kp 1e-300: .*raise kp or kv: gains this small"),
+    ("blame", ["run", "circle", "--kv-x", "1e-12", *OUT], 2, r"--kv-x 1e-12: .*raise kp or kv"),
     ("statuses", ["sweep", "refused.toml", *OUT], 2, r"every one of the 2 points is refused; the first, "
      r"\{'controller.kv_rad_s': 5000\}: .*unstable"),
     ("statuses", ["identify", "--from-csv", ".", *OUT], 2, r"the log \. is a directory"),

@@ -70,6 +70,18 @@ def _longest_filter_s(c: ControllerParams, mass_kg: float) -> float:
     return lo
 
 
+def _advice(c: ControllerParams, mass_kg: float, radius: float) -> str:
+    """Which way the gains should go: up where they are too small to hold the axis (a pole left on the unit
+    circle, or stable with larger gains), else down."""
+
+    def scaled(k: float) -> ControllerParams:
+        return replace(c, kp_per_s=c.kp_per_s * k, kv_rad_s=c.kv_rad_s * k)
+
+    if not _stable(scaled(0.5), mass_kg) and (abs(radius - 1.0) < 1e-6 or _stable(scaled(100.0), mass_kg)):
+        return "raise kp or kv: gains this small leave the loop without a hold on the axis"
+    return "lower kv or kp, or raise ti"
+
+
 def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
@@ -86,6 +98,6 @@ def check_stable(params: Params) -> None:
             raise UnstableLoopError(
                 axis,
                 f"the servo loop of {'XY'[axis]} is unstable with kp {c.kp_per_s:g}/s, kv {c.kv_rad_s:g} rad/s, "
-                f"ti {c.ti_s:g} s: a closed-loop pole at |z| = {radius:.6g} (>= 1); lower kv or kp, or raise ti "
+                f"ti {c.ti_s:g} s: a closed-loop pole at |z| = {radius:.6g} (>= 1); {_advice(c, m, radius)} "
                 "(xytable loop shows the margins)",
             )

@@ -131,7 +131,8 @@ def _blame(exc: ScenarioError, cli: dict[str, Any], from_file: dict[str, Any], f
         if exc.reason.startswith(("does ", "applies ")):  # of the option, whatever its value
             return UsageError(f"--{key.option} {exc.reason}")
         return UsageError(f"--{key.option} {_shown(cli[exc.key])}: {exc.reason}")
-    section = [k for k in cli if k.startswith(f"{exc.key}.") and KEYS[k].option]  # a table's check, "controller"
+    tables = (f"{exc.key}.", "controller_x.") if exc.key == "controller" else (f"{exc.key}.",)  # X's own is its
+    section = [k for k in cli if k.startswith(tables) and KEYS[k].option]  # a table's check, "controller"
     if section and not any(k.startswith(f"{exc.key}.") for k in from_file):
         return UsageError(", ".join(f"--{KEYS[k].option} {_shown(cli[k])}" for k in section) + f": {exc.reason}")
     if file is not None and (exc.key in from_file or exc.key.split(".")[0] in {k.split(".")[0] for k in from_file}):
