@@ -97,7 +97,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     runs = (1 + len(points)) * rows * repeats
     what = f"the comparison ({1 + len(points)} circle(s) x {rows} rows x {repeats} repeats)"
     check_runs(runs, what=what, max_runs=args.max_runs)
-    check_kept(runs, runs * resolved(setting)[2], what)  # each circle's runs are kept until its table is made
+    kept = rows * repeats  # one circle's runs are kept until its table is made, then the next circle's
+    check_kept(kept, kept * max(resolved(s)[2] for s in [setting, *points]), what)
     claim_out(args)
     doc = compare(names, setting, nominal_friction=nominal, workers=args.workers, max_runs=args.max_runs)
     swept = [sweep_point(names, s, f, args.workers, nominal, args.max_runs) for s, f in zip(points, sweep, strict=True)]
