@@ -66,8 +66,8 @@ def test_state_reports_the_last_sample():
 @pytest.mark.parametrize(
     ("call", "message"),
     [
-        (lambda s: s.step_samples(0), "positive number of samples"),
-        (lambda s: s.step_samples(True), "positive number of samples"),
+        (lambda s: s.step_samples(0), "whole number of at least 1"),
+        (lambda s: s.step_samples(True), "whole number of at least 1"),
         (lambda s: s.step((1.0, 2.0, 3.0)), r"shape \(2,\)"),
         (lambda s: s.step((np.nan, 0.0)), "finite"),
     ],
