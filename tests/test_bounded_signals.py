@@ -4,13 +4,13 @@ The commands run as processes here, as a terminal runs them (SIGINT at its defau
 arrives as a user's or a supervisor's would.
 """
 
-import os
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
+from test_interrupts import _alive, _cpu_s, _descendants  # tests/ is on the path: the helpers are that file's
 
 from xytable.cli import main
 
@@ -50,13 +50,6 @@ def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig
     assert sorted(p.name for p in tmp_path.iterdir()) == [argv[-1]]
 
 
-def _cpu_s(pid: int) -> float:
-    """CPU seconds the process has used (Linux /proc): a clock that a loaded machine does not shift."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 @pytest.mark.parametrize("cpu_s", [0.3, 0.8, 1.5])
 def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
     """Past the interpreter's own start (about 0.05 s of CPU, before xytable's code runs), during the imports
@@ -73,34 +66,13 @@ def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
     assert list(tmp_path.iterdir()) == []
 
 
-def _children(pid: int) -> set[int]:
-    out = set()
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as f:
-                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        out.add(int(entry))
-            except OSError:
-                continue
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     """As the OOM killer does: no handler runs, so the children must watch their parent themselves."""
     proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--out",
                              "v.mp4", "--quiet"], cwd=tmp_path, stderr=subprocess.DEVNULL, **INTERRUPTIBLE)  # fmt: skip
     deadline, children = time.monotonic() + 180, set()
     while time.monotonic() < deadline and proc.poll() is None and len(children) < 3:
-        children = _children(proc.pid)  # two render workers and ffmpeg
+        children = _descendants(proc.pid)  # two render workers and ffmpeg
         time.sleep(0.05)
     assert len(children) >= 3, "the video never started its workers and ffmpeg"
     proc.kill()

@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from xytable.cli import main
+from test_fuzz import _status  # tests/ is on the path: the runner is that file's
 
 FAST = settings(max_examples=40, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
@@ -23,17 +22,6 @@ ACCEPTED = 99
 
 def _accepted(*_a, **_k):
     raise SystemExit(ACCEPTED)  # past every up-front check: the work would start here
-
-
-def _status(argv, cwd):
-    old = os.getcwd()
-    os.chdir(cwd)
-    try:
-        return main(argv)
-    except SystemExit as exc:
-        return exc.code
-    finally:
-        os.chdir(old)
 
 
 def _toml(value):
