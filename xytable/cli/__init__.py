@@ -35,7 +35,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"xytable: {what}; nothing was written", file=sys.stderr)
         return status
     interrupts.install_sigterm()  # SIGTERM unwinds like Ctrl-C: staged outputs vanish, workers stop
-    return dispatch(argv)
+    status = dispatch(argv)
+    if argv is None:  # the program itself, about to exit: a signal now would only print a shutdown traceback
+        for s in STATUS:
+            signal.signal(s, signal.SIG_IGN)
+    return status
 
 
 def __getattr__(name: str) -> object:

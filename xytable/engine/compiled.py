@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from xytable.control import servo
-from xytable.core import law, signals
+from xytable.core import interrupts, law, signals
 from xytable.engine import callback, kernels, layout, twin
 from xytable.engine import step as _step
 from xytable.engine.context import EngineUnavailable, Setup
@@ -74,7 +74,10 @@ def compiled() -> Compiled:
         need = (len(kernels.kernels(kernels.FRICTION)), len(kernels.kernels(kernels.COMPENSATOR)))
         if not _built or _built[-1].kernels != need:
             try:
-                _built.append(_compile(need))
+                # A signal while numba loads and compiles waits for it: a KeyboardInterrupt in the middle of
+                # llvmlite's import left a process that then died of SIGINT after its own clean exit 130.
+                with interrupts.deferred():
+                    _built.append(_compile(need))
             except Exception as exc:  # a numba that cannot compile this is a reason to fall back, not to crash
                 error = (
                     exc
