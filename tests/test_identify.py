@@ -54,17 +54,20 @@ def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run,
     direct = karnopp_params(identify_axis(tr.t, tr.pos_meas[:, 0], tr.force[:, 0], params.axis_mass_kg[0]))
     for k, v in direct.items():
         assert doc["axes"]["x"]["karnopp"][k] == pytest.approx(v, rel=1e-6)
-    assert doc["provenance"]["log"] == str(log) and len(doc["provenance"]["sha256"]) == 64
-    assert {"identified.json", "stribeck.png"} <= {p.name for p in out.iterdir()}
+    (read,) = doc["provenance"]["logs"]
+    assert read["log"] == str(log) and len(read["sha256"]) == 64 and read["sample_s"] == pytest.approx(250e-6)
+    assert {"identified.json", "stribeck.png", "plateaus.csv"} <= {p.name for p in out.iterdir()}
 
 
 @pytest.mark.parametrize(
     ("text", "message"),
     [("t,x,force\n0,0,x\n", r"line 2, column 'force': 'x' is not a number"),
-     ("t,x\n0,0\n", r"line 1: x has no force or current column"),
-     ("t,x,current\n0,0,1\n", r"current is a current: give --kt"),
-     ("s,x,force\n0,0,0\n", r"line 1: missing column 't'"),
+     ("t,x\n0,0\n0.001,1\n", r"line 1: x has no force or current column"),
+     ("t,x,current\n0,0,1\n0.001,1,1\n", r"column 'current': current in A needs --kt"),
+     ("s,x,force\n0,0,0\n0.001,0,0\n", r"line 1: no time column 't'"),
      ("t,x,force\n0,0\n", r"line 2: 2 fields, the header has 3"),
+     ("t,x,force\n0,0,0,0\n", r"line 2: 4 fields, the header has 3"),
+     ("t,x,force\n0,0,0\n0.001,1,0\n0.0005,2,0\n", r"line 4: time goes backwards"),
      ("t,x,force\n" + "".join(f"{i * 1e-3},0,0\n" for i in range(200)), r"the position never changes")],
 )  # fmt: skip
 def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text, message):
@@ -77,19 +80,23 @@ def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text,
 
 
 def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys):
+    import re
+
     """Their 1 cm/s velocity code makes the axis stick and slip on the slow plateaus: the points do not
     determine the law, and the refusal says which parameters and how loosely, with nothing written."""
     out = tmp_path / "id"
-    assert main(["identify", "--experiment", "stribeck", "--out", str(out), "--quiet"]) == 2
+    assert main(["identify", "--experiment", "stribeck", "--sensors", "paper", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "plateaus do not determine the slip law" in err and "95%" in err
+    assert re.search(r"The cause is the paper's sensors: .* off the true law by up to [0-9.]+ N", err)
+    assert "identify with --sensors encoder" in err
     assert not out.exists()
 
 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [(["--from-csv", "log.csv", "--kp", "8"], r"--kp does not apply to a log"),
-     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt applies to current columns"),
+     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt converts a column in counts, rev, rpm, A"),
      (["--experiment", "stribeck", "--kt", "0.5"], r"--kt applies to a log's current columns"),
      (["--from-csv", "log.csv", "--export-reference", "ref.csv"], r"--export-reference applies to --experiment")],
 )  # fmt: skip
@@ -97,7 +104,7 @@ def test_options_that_do_not_apply_are_refused(tmp_path, monkeypatch, capsys, ar
     import re
 
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "log.csv").write_text("t,x,force\n0,0,0\n")
+    (tmp_path / "log.csv").write_text("t,x,force\n0,0,0\n0.001,0,0\n")
     assert main(["identify", *argv, "--out", "o"]) == 2
     assert re.search(message, capsys.readouterr().err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
@@ -123,3 +130,19 @@ def test_the_network_trains_on_the_identified_law(encoder_run, tmp_path, capsys)
     assert main(["train", "--quick", f"--friction={tmp_path / 'bad.json'}", f"--out={tmp_path / 'w.json'}"]) == 2
     assert "not an identified.json" in capsys.readouterr().err
     assert not (tmp_path / "w.json").exists()
+
+
+def test_the_default_experiment_runs_with_an_encoder_and_succeeds(tmp_path, capsys):
+    """``identify --experiment stribeck`` as a user first types it: an encoder unless --sensors says otherwise,
+    the report says which, and Table 1's law comes back (Fs, dF within 3%, x_cr within 10%)."""
+    out = tmp_path / "id"
+    assert main(["identify", "--experiment", "stribeck", "--out", str(out), "--quiet"]) == 0
+    assert "sensors: encoder" in capsys.readouterr().out
+    doc = json.loads((out / "identified.json").read_text())
+    assert doc["provenance"]["sensors"] == "encoder"
+    truth = FrictionParams()
+    for axis in doc["axes"].values():
+        for key, tol in (("static", 0.03), ("drop", 0.03), ("stribeck", 0.10)):
+            for d in ("pos", "neg"):
+                name = next(n for n in axis["karnopp"] if n.startswith(f"{key}_{d}"))
+                assert axis["karnopp"][name] == pytest.approx(getattr(truth, name), rel=tol), name

@@ -1,22 +1,26 @@
 """Friction identified from a log of constant-velocity plateaus: the slip law per axis and direction, with CIs.
 
 At steady sliding the applied force balances friction, so each plateau
-gives one point (v, F) of the Stribeck curve: v the travel over the time of
-the plateau's cruise, F the mean force over it less the inertia's share (the
-mass times the change of velocity between the cruise's ends, over its time).
-Plateaus are found without knowing the reference: a plateau is a stretch of
-motion in one direction between two reversals (the experiment,
-:mod:`xytable.sim.experiment`, comes back after each), and its cruise is
-where the local velocity stays within 2% (plus the sensor's resolution) of
-the stretch's central speed; the first :data:`SETTLE_FRACTION` of a cruise is
-left out.  The slip law of Eqs. 4-6 is then fitted per direction by
-``scipy.optimize.curve_fit``, whose covariance gives 95% intervals:
+gives one point (v, F) of the Stribeck curve.  The plateaus are found by
+their level (:mod:`xytable.analysis.plateaus`): staircases, out-and-back
+runs and mixtures alike, in one log or several.  On a plateau's interior
+the velocity is constant within the quantization, so the inertia's share
+``M a`` is near zero by construction; it is taken out with the interior's
+mean acceleration (a quadratic's curvature, with its standard error), and
+M is the one given or, from a log, bounded by the impulses of the ramps
+between plateaus (:func:`mass_from_impulses`), never by a velocity
+differenced at a ramp's end.  The slip law of Eqs. 4-6 is then fitted per
+direction by ``scipy.optimize.curve_fit``, each point weighted by its
+standard error, whose covariance gives 95% intervals:
 
     F(v) = Fs - dF (1 - exp(-|v| / x_cr)) + B |v|      (magnitudes, each direction its own)
 
-scipy's least squares is used rather than ``mujoco.sysid``: the points are
-already steady-state, so the fit is a four-parameter curve, not a
-simulation.  A fit whose intervals exceed half of Fs, dF or x_cr is refused.
+The covariance is the larger of the points' own errors' and the residual's
+(``chi2 / dof`` above one): a law that does not fit the points widens its
+intervals.  scipy's least squares is used rather than ``mujoco.sysid``: the
+points are already steady-state, so the fit is a four-parameter curve, not
+a simulation.  A fit whose intervals exceed half of Fs, dF or x_cr is
+refused, naming them.
 """
 
 from __future__ import annotations
@@ -27,14 +31,18 @@ from typing import Any
 
 import numpy as np
 
+from xytable.analysis import plateaus as plateau_finder
 from xytable.core.files import NOMINAL_MAX_BYTES, read_text
 from xytable.core.validate import InputError
 from xytable.physics.params import FrictionParams
 
-SETTLE_FRACTION = 0.1
-MIN_TRAVEL_M = 2e-3  # a stretch shorter than this is jitter about a stop, not a plateau
 MIN_POINTS = 5  # per direction: the four parameters and one more
 NAMES = ("static_n", "drop_n", "stribeck_m_s", "viscous_n_s_per_m")
+FRICTION_MARGIN = 0.1  # of the larger plateau force: friction along a ramp between two plateaus' forces, widened
+BREAKAWAY = 1.25  # from rest, friction is at most this times the direction's largest plateau force
+# A plateau's mean force is not known better than this fraction of it: a stick band at the slowest speeds, or
+# a loop hunting about it, biases the mean by as much, which no signal noise shows.
+FORCE_FLOOR = 0.001
 
 
 def slip(v: np.ndarray, fs: float, df: float, xcr: float, b: float) -> np.ndarray:
@@ -43,162 +51,161 @@ def slip(v: np.ndarray, fs: float, df: float, xcr: float, b: float) -> np.ndarra
     return fs - df * (1.0 - np.exp(-v / xcr)) + b * v
 
 
-def _runs(x: np.ndarray) -> list[slice]:
-    """Stretches of motion in one direction: split where the position turns back by more than jitter."""
-    out, start, extreme, sense = [], 0, 0, 0
-    for i in range(1, len(x)):
-        if sense == 0:
-            if abs(x[i] - x[start]) >= MIN_TRAVEL_M / 4:
-                sense, extreme = (1 if x[i] > x[start] else -1), i
-            continue
-        if sense * (x[i] - x[extreme]) >= 0:
-            extreme = i
-        elif sense * (x[extreme] - x[i]) >= MIN_TRAVEL_M / 4:  # turned back
-            out.append(slice(start, extreme + 1))
-            start, extreme, sense = extreme, i, -sense
-    out.append(slice(start, len(x)))
-    return [s for s in out if abs(x[s.stop - 1] - x[s.start]) >= MIN_TRAVEL_M]
+Piece = tuple[np.ndarray, np.ndarray, np.ndarray]  # t (n,) s, x (n,) m, force (n,) N: one gap-free stretch of a log
 
 
-def plateaus(t: np.ndarray, x: np.ndarray, force: np.ndarray) -> list[dict[str, Any]]:
-    """The (v, F) points of one axis' log: t (n,) s, x (n,) m, force (n,) N.
-
-    A point's speed is the cruise's travel over its time; its mean acceleration is the change of velocity
-    (a straight line's over a window at each end) over the time, so that the inertia's share of the mean force can be
-    taken out in the fit, whatever the shape of the settling.  A point
-    is flagged ``steady: False`` when the position strays from a straight line by more than the sensor's
-    quantization explains (twice q / sqrt(12), rms) plus 0.1% of the travel: the axis was not sliding
-    steadily (stick-slip under a coarse velocity sensor), so the mean force is not the slip law at the
-    mean speed.
-    """
-    points, q, dt = [], _resolution(x), float(np.median(np.diff(t)))
-    for run in _runs(x):
-        tt, xx, ff = t[run], x[run], force[run]
-        cruise = _cruise(tt, xx, q, dt)
-        if cruise is None:
-            continue
-        w = _window(xx[cruise], tt[cruise], q, dt)
-        if cruise.stop - cruise.start < 4 * w:
-            continue
-        # the velocity a window's length inside each end of the cruise; between those instants the mean
-        # acceleration is exactly their difference over the time, whatever the settling's shape
-        inner = slice(cruise.start + w, cruise.stop - w)
-        v_start = np.polyfit(tt[cruise.start : inner.start + w], xx[cruise.start : inner.start + w], 1)[0]
-        v_end = np.polyfit(tt[inner.stop - w : cruise.stop], xx[inner.stop - w : cruise.stop], 1)[0]
-        tc, xc = tt[inner], xx[inner]
-        slope, icpt = np.polyfit(tc, xc, 1)
-        wander = float(np.sqrt(np.mean((xc - (slope * tc + icpt)) ** 2)))
-        travel = abs(float(xc[-1] - xc[0]))
-        points.append({"v_m_s": float((xc[-1] - xc[0]) / (tc[-1] - tc[0])),
-                       "a_m_s2": float((v_end - v_start) / (tc[-1] - tc[0])), "force_n": float(np.mean(ff[inner])),
-                       "t0_s": float(tc[0]), "duration_s": float(tc[-1] - tc[0]), "wander_m": wander,
-                       "steady": wander <= 2 * q / math.sqrt(12) + 1e-3 * travel})  # fmt: skip
-    return points
+def find_plateaus(pieces: list[Piece]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Every piece's plateaus (each with its ``piece`` index) and the runs that never settled."""
+    points, unsettled = [], []
+    for k, (t, x, f) in enumerate(pieces):
+        pts, uns = plateau_finder.find(t, x, f)
+        offset = len(points)
+        for p in pts:
+            p["piece"] = k
+            if isinstance(p["after"], int):
+                p["after"] += offset
+        points += pts
+        unsettled += [{**u, "piece": k} for u in uns]
+    return points, unsettled
 
 
-def _cruise(tt: np.ndarray, xx: np.ndarray, q: float, dt: float) -> slice | None:
-    """The cruise of a stretch: the longest run where the local velocity stays within 2% of the velocity
-    over the stretch's middle half in time, less its first :data:`SETTLE_FRACTION`.
-
-    The local velocity is a centred difference over a window long enough for ten position codes (and at
-    least 10 ms), so that the sensor's resolution is under 10% of it; the run is shrunk by a window at each
-    end, so no sample of the ramps, where the force also accelerates the carriage, is averaged.
-    """
-    n = len(tt)
-    mid = slice(n // 4, 3 * n // 4)
-    if mid.stop - mid.start < 4:
+def _impulse_bounds(p: dict[str, Any], points: list[dict[str, Any]], piece: Piece) -> tuple[float, float] | None:
+    """The masses the momentum between ``p`` and what it came from allows: M dv = the force's impulse less
+    friction's, with friction between the two plateaus' forces (or, from rest, between none and breakaway)."""
+    t, x, f = piece
+    sign = float(np.sign(p["v_m_s"]))
+    if isinstance(p["after"], int):
+        q = points[p["after"]]
+        i0, v0, dv0 = q["rows"][1], q["v_m_s"], q["v_band_m_s"]
+        if not _monotone(t, x, i0, p["rows"][0], min(abs(v0), abs(p["v_m_s"]))):
+            return None
+        margin = FRICTION_MARGIN * max(abs(q["force_n"]), abs(p["force_n"]))
+        lo, hi = min(q["force_n"], p["force_n"]) - margin, max(q["force_n"], p["force_n"]) + margin
+    elif p["after"] == "stop":
+        i0, v0, dv0 = p["stop_row"], 0.0, 0.0
+        top = BREAKAWAY * max(abs(o["force_n"]) for o in points if np.sign(o["v_m_s"]) == sign)
+        lo, hi = min(0.0, sign * top), max(0.0, sign * top)
+    else:
         return None
-    v_mid = float(np.median(np.diff(xx[mid]) / np.diff(tt[mid]))) if q < 1e-6 else float(
-        (xx[mid.stop - 1] - xx[mid.start]) / (tt[mid.stop - 1] - tt[mid.start]))  # fmt: skip
-    if v_mid == 0.0:
+    i1 = p["rows"][0]
+    if i1 - i0 < 2:
         return None
-    w = _window_for(v_mid, q, dt)
-    if n <= 4 * w + 8:
+    impulse, span = float(np.trapezoid(f[i0 : i1 + 1], t[i0 : i1 + 1])), float(t[i1] - t[i0])
+    dv, slack = p["v_m_s"] - v0, dv0 + p["v_band_m_s"]
+    if abs(dv) <= slack:
         return None
-    v_loc = (xx[2 * w :] - xx[: -2 * w]) / (tt[2 * w :] - tt[: -2 * w])
-    resolution = q / (2 * w * dt)  # of v_loc: one position code over the window
-    steady = np.concatenate([[False], np.abs(v_loc - v_mid) <= 0.02 * abs(v_mid) + resolution, [False]])
-    edges = np.flatnonzero(np.diff(steady.astype(int)))
-    if len(edges) < 2:
+    corners = [(impulse - fr * span) / d for fr in (lo, hi) for d in (dv - slack, dv + slack)]
+    return min(corners), max(corners)
+
+
+def _monotone(t: np.ndarray, x: np.ndarray, i0: int, i1: int, v_slow: float) -> bool:
+    """Whether the axis kept moving at least at about ``v_slow`` from ``i0`` to ``i1``: over every window of two
+    position codes' travel at that speed (at least 10 samples) it went further than half of it, less a code.
+    A stop between two plateaus (a dwell the velocity's long windows did not see) fails it, and friction at rest
+    is no longer between the plateaus' forces."""
+    q = plateau_finder.resolution_m(x[i0 : i1 + 1])
+    dt = float(np.median(np.diff(t[i0 : i1 + 1]))) if i1 > i0 else 0.0
+    k = max(10, math.ceil(2 * q / (v_slow * dt))) if dt > 0 and v_slow > 0 else 0
+    if k == 0 or i1 - i0 <= k:
+        return k > 0
+    travel = np.abs(x[i0 + k : i1 + 1] - x[i0 : i1 + 1 - k])
+    return bool(np.all(travel > 0.5 * v_slow * k * dt - q))
+
+
+def mass_from_impulses(points: list[dict[str, Any]], pieces: list[Piece]) -> tuple[float, float] | None:
+    """(low, high) of the mass every ramp into a plateau allows: the intersection of each ramp's bounds, each
+    of which holds whatever the quantization; None where no ramp bounds it."""
+    bounds = [b for p in points if (b := _impulse_bounds(p, points, pieces[p["piece"]])) is not None]
+    if not bounds:
         return None
-    starts, stops = edges[::2], edges[1::2]
-    k = int(np.argmax(stops - starts))
-    first, last = starts[k] + 2 * w, stops[k] - 1  # indices into the stretch, shrunk by a window each side
-    first += int(SETTLE_FRACTION * (last - first))
-    return slice(first, last + 1) if last - first >= 4 else None
+    lo, hi = max(b[0] for b in bounds), min(b[1] for b in bounds)
+    if lo > hi:  # bounds that do not meet: a ramp the assumptions do not describe; the hull still holds
+        lo, hi = min(b[0] for b in bounds), max(b[1] for b in bounds)
+    return max(lo, 0.0), hi
 
 
-def _window_for(v: float, q: float, dt: float) -> int:
-    """Half-window (samples) of a velocity estimate: ten position codes at ``v``, and at least 10 ms."""
-    return max(math.ceil(5 * q / (abs(v) * dt)), int(0.01 / dt), 1)
+def correct_inertia(points: list[dict[str, Any]], mass: tuple[float, float]) -> None:
+    """Each point's friction (its force less M a) and standard error, for M within ``mass`` (low, high)."""
+    m_mid, m_half = (mass[0] + mass[1]) / 2, (mass[1] - mass[0]) / 2
+    for p in points:
+        p["friction_n"] = p["force_n"] - m_mid * p["a_m_s2"]
+        inertia = m_half * abs(p["a_m_s2"]) + mass[1] * p["a_se_m_s2"]
+        p["friction_se_n"] = math.hypot(p["force_se_n"], inertia)
 
 
-def _window(xx: np.ndarray, tt: np.ndarray, q: float, dt: float) -> int:
-    v = (xx[-1] - xx[0]) / (tt[-1] - tt[0])
-    return _window_for(v, q, dt) if v else 1
+def _speeds(points: list[dict[str, Any]]) -> str:
+    return ", ".join(f"{abs(p['v_m_s']) * 1e3:.3g}" for p in sorted(points, key=lambda p: abs(p["v_m_s"]))) or "none"
 
 
-def _resolution(x: np.ndarray) -> float:
-    """The log's position resolution: its smallest step (the sensor's code), at least 1 nm."""
-    steps = np.abs(np.diff(x))
-    steps = steps[steps > 1e-12]
-    return max(float(np.min(steps)) if len(steps) else 1e-9, 1e-9)
+def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = True) -> dict[str, Any]:
+    """The slip law fitted to one direction's steady points (their ``friction_n``), with 95% intervals.
 
-
-def fit_direction(points: list[dict[str, Any]], sign: float, mass_kg: float | None, *,
-                  strict: bool = True) -> dict[str, Any]:  # fmt: skip
-    """The slip law fitted to one direction's steady points, with 95% intervals and the residual.
-
-    A point's force is the slip law plus the inertia's share M a; with ``mass_kg`` None, M is fitted too.
     ``strict=False`` (a start for the loop fit, not a result) takes every point where too few are steady and
     lets a loose fit through.
     """
     from scipy.optimize import curve_fit  # imported here: only identification needs it
 
-    pts = [p for p in points if np.sign(p["v_m_s"]) == sign and p["steady"]]
+    side = "+" if sign > 0 else "-"
+    mine = [p for p in points if np.sign(p["v_m_s"]) == sign]
+    pts = [p for p in mine if p["steady"]]
     if not strict and len(pts) < MIN_POINTS:
-        pts = [p for p in points if np.sign(p["v_m_s"]) == sign]
+        pts = mine
     if len(pts) < MIN_POINTS:
-        raise InputError(f"{len(pts)} steady plateaus in the {'+' if sign > 0 else '-'} direction; the fit needs "
-                         f"{MIN_POINTS}: log more constant-velocity plateaus")  # fmt: skip
-    va = np.array([[abs(p["v_m_s"]), sign * p["a_m_s2"]] for p in pts]).T
-    f = np.array([sign * p["force_n"] for p in pts])
-    fixed = mass_kg is not None
-
-    def model(v_a: np.ndarray, fs: float, df: float, xcr: float, b: float, m: float = 0.0) -> np.ndarray:
-        return slip(v_a[0], fs, df, xcr, b) + (mass_kg if fixed else m) * v_a[1]
-
-    p0 = [float(f[np.argmin(va[0])]), max(float(f.max() - f.min()), 1e-3), float(np.median(va[0])), 0.0]
-    lo, hi = [0, 0, 1e-5, 0], [np.inf, np.inf, 10.0, np.inf]
-    if not fixed:
-        p0, lo, hi = [*p0, 1.0], [*lo, 0.0], [*hi, np.inf]
+        unsteady = [p for p in mine if not p["steady"]]
+        raise InputError(f"{len(pts)} steady plateaus in the {side} direction, at {_speeds(pts)} mm/s"
+                         + (f" ({len(unsteady)} more not sliding steadily, at {_speeds(unsteady)} mm/s)"
+                            if unsteady else "")
+                         + f"; the fit needs {MIN_POINTS}, from below the Stribeck velocity to several times it: "
+                         "log more constant-velocity plateaus (a staircase from about 1 mm/s to 0.3 m/s)")  # fmt: skip
+    v = np.array([abs(p["v_m_s"]) for p in pts])
+    f = np.array([sign * p["friction_n"] for p in pts])
+    se = np.array([math.hypot(p["friction_se_n"], FORCE_FLOOR * abs(p["friction_n"])) + 1e-12 for p in pts])
+    p0 = [float(f[np.argmin(v)]), max(float(f.max() - f.min()), 1e-3), float(np.median(v)), 0.0]
     try:
-        popt, pcov = curve_fit(model, va, f, p0=p0, bounds=(lo, hi), maxfev=20000)
+        popt, pcov = curve_fit(slip, v, f, p0=p0, sigma=se, absolute_sigma=True,
+                               bounds=([0, 0, 1e-5, 0], [np.inf, np.inf, 10.0, np.inf]), maxfev=20000)  # fmt: skip
     except (ValueError, RuntimeError) as exc:  # scipy's: a start outside the bounds, no convergence
-        raise InputError(f"the {'+' if sign > 0 else '-'} direction's plateaus cannot be fitted ({exc}): the "
+        raise InputError(f"the {side} direction's plateaus cannot be fitted ({exc}): the "
                          "forces or speeds of the log do not fit a slip law") from None  # fmt: skip
-    err = 1.96 * np.sqrt(np.maximum(np.diag(pcov), 0.0))
-    names = NAMES if fixed else (*NAMES, "mass_kg")
-    loose = [f"{n} {v:.3g} +- {e:.2g}" for n, v, e in zip(names[:3], popt, err, strict=False) if not e <= 0.5 * v]
+    resid = slip(v, *popt) - f
+    chi2_dof = float(np.sum((resid / se) ** 2)) / max(len(v) - len(popt), 1)
+    err = 1.96 * np.sqrt(np.maximum(np.diag(pcov) * max(chi2_dof, 1.0), 0.0))
+    loose = [f"{n} {x:.3g} +- {e:.2g}" for n, x, e in zip(NAMES[:3], popt, err, strict=False) if not e <= 0.5 * x]
     if loose and strict:  # never a plausible-looking law the data do not determine
-        raise InputError(f"the {'+' if sign > 0 else '-'} direction's plateaus do not determine the slip law "
-                         f"({'; '.join(loose)}, 95%): the axis did not slide steadily, or the plateaus do not "
-                         "span the Stribeck velocity")  # fmt: skip
+        raise InputError(f"the {side} direction's plateaus do not determine the slip law ({'; '.join(loose)}, 95%) "
+                         f"from {len(pts)} plateaus at {_speeds(pts)} mm/s: the axis did not slide steadily, or "
+                         "the plateaus do not span the Stribeck velocity")  # fmt: skip
     return {
-        **{n: float(x) for n, x in zip(names, popt, strict=True)},
-        "ci95": {n: float(e) for n, e in zip(names, err, strict=True)},
-        "residual_rms_n": float(np.sqrt(np.mean((model(va, *popt) - f) ** 2))),
+        **{n: float(x) for n, x in zip(NAMES, popt, strict=True)},
+        "ci95": {n: float(e) for n, e in zip(NAMES, err, strict=True)},
+        "residual_rms_n": float(np.sqrt(np.mean(resid**2))),
         "plateaus": len(pts),
-        "speed_range_m_s": [float(va[0].min()), float(va[0].max())],
-        "mass_kg": float(mass_kg if fixed else popt[-1]),
+        "speed_range_m_s": [float(v.min()), float(v.max())],
     }
 
 
+def identify_pieces(pieces: list[Piece], mass_kg: float | None = None) -> dict[str, Any]:
+    """Both directions of one axis from the pieces of its log(s): the fits, the mass, and every point."""
+    points, unsettled = find_plateaus(pieces)
+    if mass_kg is not None:
+        mass, how = (mass_kg, mass_kg), "given"
+    else:
+        bounds = mass_from_impulses(points, pieces)
+        if bounds is None:
+            raise InputError("the log has no ramp into a plateau (from rest, or from another plateau) to bound the "
+                             "moving mass by: give --mass-kg")  # fmt: skip
+        mass, how = bounds, "impulses of the ramps into the plateaus"
+    correct_inertia(points, mass)
+    out = {d: fit_direction(points, s) for d, s in (("positive", 1.0), ("negative", -1.0))}
+    m = {"mass_kg": (mass[0] + mass[1]) / 2, "range_kg": list(mass), "from": how}
+    for d in ("positive", "negative"):
+        out[d]["mass_kg"] = m["mass_kg"]
+    return {**out, "mass": m, "points": points, "unsettled": unsettled}
+
+
 def identify_axis(t: np.ndarray, x: np.ndarray, force: np.ndarray, mass_kg: float | None = None) -> dict[str, Any]:
-    """Both directions of one axis: the fits, and every point they were fitted to."""
-    points = plateaus(t, x, force)
-    return {"positive": fit_direction(points, 1.0, mass_kg), "negative": fit_direction(points, -1.0, mass_kg),
-            "points": points}  # fmt: skip
+    """Both directions of one axis from one log: t (n,) s, x (n,) m, force (n,) N."""
+    return identify_pieces([(t, x, force)], mass_kg)
 
 
 def karnopp_params(axis: dict[str, Any]) -> dict[str, float]:

@@ -4,18 +4,36 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import hashlib
 import json
+import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from xytable.analysis import identify
-from xytable.analysis.ballbar_export import read_rows
-from xytable.analysis.csv_log import numeric_columns
+from xytable.analysis import drive_log, identify
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
-from xytable.cli.identify_loop import FIT_LAWS, axis_document, check_args, fit_logged, loop_log, start_laws
+from xytable.cli.identify_log import (
+    LOOP_ROLES,
+    add_log_options,
+    check_log_args,
+    locate,
+    pieces_of,
+    plateau_logs,
+    spec_from,
+    summary,
+    write_plateaus,
+)
+from xytable.cli.identify_loop import (
+    FIT_LAWS,
+    at_sample,
+    axis_document,
+    check_args,
+    fit_logged,
+    loop_log,
+    start_laws,
+)
 from xytable.cli.plant_options import (
     add_plant_options,
     gains_from,
@@ -24,7 +42,7 @@ from xytable.cli.plant_options import (
     plant_from,
 )
 from xytable.core.atomic import atomic_path
-from xytable.core.files import LOG_MAX_BYTES, read_bytes
+from xytable.core.validate import InputError
 from xytable.core.version import __version__
 from xytable.report.output import check_output_file, staged_output
 from xytable.sim.experiment import EXPERIMENTS
@@ -35,15 +53,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "identify", help="friction from constant-velocity plateaus: the experiment, or your own log",
         formatter_class=Formatter,
         description="Writes identified.json (the slip law per axis and direction, 95%% intervals, the residual "
-        "and where the data came from), stribeck.png and, for the experiment, log.csv.  The log's header is "
-        "t (s), x (m) and force (N), or x_x, x_y, force_x, force_y for two axes; current_* (A) with --kt.",
+        "and where the data came from), plateaus.csv (every plateau: its file and lines, speed, force), "
+        "stribeck.png and, for the experiment, log.csv.  A log's columns are t, x (or v) and force (or current), "
+        "with _x and _y for two axes, in SI unless --units says otherwise; --columns maps your header's names.  "
+        "The experiment runs with an encoder unless --sensors says otherwise.",
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--experiment", choices=tuple(EXPERIMENTS),
                      help="run the experiment on the simulated table: the plateaus, or a circle of 0.14 m at "
                      "0.8 Hz (0.70 m/s: a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
-    src.add_argument("--from-csv", type=Path, help="a log: plateaus out and back (t, x, force), or for --fit loop "
-                     "any closed-loop log of both axes (t, x_x, x_y, ref_x, ref_y)")  # fmt: skip
+    src.add_argument("--from-csv", type=Path, nargs="+", metavar="LOG",
+                     help="one log or several of one machine, fitted together: constant-velocity plateaus (t, x or v, "
+                     "force or current: staircases, out and back, or both), or for --fit loop one closed-loop log of "
+                     "both axes (t, x_x, x_y, ref_x, ref_y)")  # fmt: skip
     p.add_argument(
         "--fit",
         choices=("plateaus", "loop"),
@@ -59,17 +81,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument(
         "--mass-kg", type=masses_kg,
-        help="the moving mass in kg, M for every axis or MX,MY, to take the inertia out of settling plateaus "
-        "(default: the table's for the experiment; fitted for a log)",
+        help="the moving mass in kg, M for every axis or MX,MY, to take the inertia out of the plateaus "
+        "(default: the table's for the experiment; for a log, bounded by the ramps' impulses)",
     )  # fmt: skip
-    p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read current_* columns as forces")
+    p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read a current column (in A) as a force")
     p.add_argument(
         "--export-reference", type=Path,
         help="write the experiment's reference to this CSV (t, x, v in s, m, m/s), to run it on a real machine",
     )  # fmt: skip
+    add_log_options(p)
     add_plant_options(p, beliefs=False)  # identify runs no compensator
     add_out_option(p, "out/identify")
     p.set_defaults(func=cmd_identify)
+
+
+EXPERIMENT_LOG_HEADER = "t,x_x,x_y,force_x,force_y,ref_x,ref_y"
 
 
 def masses_kg(text: str) -> dict[str, float]:
@@ -81,137 +107,159 @@ def masses_kg(text: str) -> dict[str, float]:
     return {"x": parts[0], "y": parts[-1]}
 
 
-def _columns(path: Path) -> dict[str, np.ndarray]:
-    """A log's columns by header name; problems name the line and column."""
-    rows = read_rows(path)
-    header = [h.strip() for h in rows[0]]
-    return dict(zip(header, _numbers(path, rows, header).T, strict=True))
-
-
-def _log_columns(path: Path, kt: float | None) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """t and, per axis found, (x, force) from a log; problems name the line and column."""
-    col = _columns(path)
-    header = list(col)
-    if "t" not in col:
-        raise UsageError(f"{path}: line 1: missing column 't' (header is {','.join(header)})")
-    axes = {}
-    for suffix, name in (("", "x"), ("_x", "x"), ("_y", "y")):
-        if f"x{suffix}" not in col:
-            continue
-        force = col.get(f"force{suffix}")
-        if force is not None and kt is not None:
-            raise UsageError(f"{path}: --kt applies to current columns, and force{suffix} is a force")
-        if force is None and f"current{suffix}" in col:
-            if kt is None:
-                raise UsageError(f"{path}: column current{suffix} is a current: give --kt (N per A)")
-            force = kt * col[f"current{suffix}"]
-        if force is None:
-            raise UsageError(f"{path}: line 1: x{suffix} has no force{suffix} or current{suffix} column")
-        axes[name] = (col[f"x{suffix}"], force)
-    if not axes:
-        raise UsageError(f"{path}: line 1: no position column x, x_x or x_y (header is {','.join(header)})")
-    return col["t"], axes
-
-
-def _numbers(path: Path, rows: list[list[str]], header: list[str]) -> np.ndarray:
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise UsageError(f"{path}: line {line}: {len(row)} fields, the header has {len(header)}")
-    return numeric_columns(path, rows, tuple(header))
-
-
 def cmd_identify(args: argparse.Namespace) -> int:
     claim_out(args)
     plateaus = args.experiment is None or EXPERIMENTS[args.experiment].plateaus
     args.fit = args.fit or ("plateaus" if plateaus else "loop")
     check_args(args)
-    if args.experiment is not None and args.kt is not None:
-        raise UsageError("--kt applies to a log's current columns (--from-csv)")
+    check_log_args(args)
     if args.export_reference is not None:
         if args.experiment is None:
             raise UsageError("--export-reference applies to --experiment")
         check_output_file(args.export_reference, option="--export-reference")
     if args.from_csv is not None:
-        t, axes, masses, source, log, reference, loop = _from_log(args)
+        src = _loop_log(args) if args.fit == "loop" else _plateau_logs(args)
     else:
-        t, axes, masses, source, log, reference, loop = _experiment(args)
-    for name, (x, force) in axes.items():
-        identify.check_log(t, {f"x_{name}": x, f"force_{name}": force}, source.get("log", "the experiment"))
+        src = _experiment(args)
     if args.fit == "loop":
-        results = _fit_loop(args, axes, t, masses, loop)
+        results = _fit_loop(args, src)
     else:
-        results = {name: identify.identify_axis(t, x, f, masses[name]) for name, (x, f) in axes.items()}
-    doc = _document(results, source, args)
+        results = {name: _identified(args, src, name) for name in src.pieces}
+    doc = _document(results, src.source, args)
     with staged_output(args.out, replace=args.force) as tmp:
         (tmp / "identified.json").write_text(json.dumps(doc, indent=2) + "\n")
+        if args.fit == "plateaus":
+            write_plateaus(tmp / "plateaus.csv", results)
         from xytable.report.identify_figures import stribeck_figure
 
         stribeck_figure(results, tmp / "stribeck.png")
-        if log is not None:
-            np.savetxt(tmp / "log.csv", log, delimiter=",", header="t,x_x,x_y,force_x,force_y,ref_x,ref_y",
-                       comments="")  # fmt: skip
-
+        if src.log is not None:
+            np.savetxt(tmp / "log.csv", src.log, delimiter=",", header=EXPERIMENT_LOG_HEADER, comments="")
     if args.export_reference is not None:
         with atomic_path(args.export_reference, output=True) as tmp_ref:
-            np.savetxt(tmp_ref, reference, delimiter=",", header="t,x,v", comments="")
+            np.savetxt(tmp_ref, src.reference, delimiter=",", header="t,x,v", comments="")
         print(f"wrote {args.export_reference}")
-    for name, axis in doc["axes"].items():
-        print(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis[doc["law"]].items()))
+    for line in summary(doc):
+        print(line)
     print(f"wrote {args.out}")
     return 0
 
 
-def _experiment(args: argparse.Namespace) -> tuple[Any, ...]:
-    """The experiment run on the simulated table: its log, and for the loop fit the path and servo it ran."""
+@dataclass
+class Source:
+    """What is identified: per axis the gap-free pieces (t, x, force), the masses, and where they came from."""
+
+    pieces: dict[str, list[tuple[np.ndarray, ...]]]
+    masses: dict[str, float | None]
+    source: dict[str, Any]
+    log: np.ndarray | None = None  # the experiment's, written as log.csv
+    reference: np.ndarray | None = None
+    loop: tuple[Any, Any] | None = None  # the loop fit's path and servo
+    locate: Any = None  # fills each point's file and lines
+    laws: tuple[Any, ...] = ()  # the experiment's true friction
+
+
+def _identified(args: argparse.Namespace, src: Source, name: str) -> dict[str, Any]:
+    """One axis' plateau fit; with the paper's sensors in the experiment, a refusal names them as the cause."""
+    try:
+        res = identify.identify_pieces(src.pieces[name], src.masses[name])
+    except InputError as exc:
+        if args.experiment is None or src.source.get("sensors") != "paper":
+            raise
+        raise InputError(f"{name.upper()}: {exc}.  {paper_sensor_cause(src, name)}") from None
+    if src.locate is not None:
+        src.locate(res["points"], name)
+    return res
+
+
+def paper_sensor_cause(src: Source, name: str) -> str:
+    """The measured reason the paper's sensors fail the experiment: the plateaus' forces against the true law."""
+    t, x, f = src.pieces[name][0]
+    law = src.laws["xy".index(name)]
+    points, _ = identify.find_plateaus([(t, x, f)])
+    moving = [p for p in points if abs(p["v_m_s"]) > 0]
+    if not moving or law.steady_state is None:
+        return "The cause is the paper's sensors (a 1 cm/s velocity code): identify with --sensors encoder"
+    v = np.array([p["v_m_s"] for p in moving])
+    err = np.abs(np.array([p["force_n"] for p in moving]) - law.steady_state(v, law.params))
+    worst = int(np.argmax(err))
+    return (f"The cause is the paper's sensors: their 1 cm/s velocity code makes the axis stick and slip, so the "
+            f"plateaus' mean forces are off the true law by up to {err[worst]:.2g} N ({abs(v[worst]) * 1e3:.3g} mm/s; "
+            f"median {np.median(err):.2g} N over {len(moving)} plateaus): identify with --sensors encoder")  # fmt: skip
+
+
+def _experiment(args: argparse.Namespace) -> Source:
+    """The experiment on the simulated table (with an encoder unless --sensors says otherwise): its log, and for
+    the loop fit the path and servo it ran."""
     plant = plant_from(args)
-    path, params, tr = EXPERIMENTS[args.experiment].run(plant.params, plant.friction)
-    axes = {name: (tr.pos_meas[:, i], tr.force[:, i]) for i, name in enumerate("xy")}
-    masses = args.mass_kg or dict(zip("xy", plant.params.axis_mass_kg, strict=True))
-    source = {"experiment": path.describe(), "sensors": plant.params.controller.sensors,
+    params = plant.params
+    if "--sensors" not in given_plant_options(args) and args.experiment == "stribeck":
+        params = params.with_changes(controller={"sensors": "encoder"})
+        if params.controller_y is not None:
+            params = params.with_changes(controller_y={"sensors": "encoder"})
+    path, ran, tr = EXPERIMENTS[args.experiment].run(params, plant.friction)
+    masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
+    source = {"experiment": path.describe(), "sensors": params.controller.sensors,
               "friction": [law.name for law in plant.friction]}  # fmt: skip
-    log = np.column_stack([tr.t, tr.pos_meas, tr.force, tr.ref])
-    return tr.t, axes, masses, source, log, np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]]), (path, params)
+    return Source(pieces={name: [(tr.t, tr.pos_meas[:, i], tr.force[:, i])] for i, name in enumerate("xy")},
+                  masses=masses, source=source, log=np.column_stack([tr.t, tr.pos_meas, tr.force, tr.ref]),
+                  reference=np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]]), loop=(path, ran),
+                  laws=tuple(plant.friction))  # fmt: skip
 
 
-def _from_log(args: argparse.Namespace) -> tuple[Any, ...]:
-    """A user's log: the plateau fit takes no plant option; the loop fit takes the servo's (the log's loop)."""
-    given = given_plant_options(args)
+def _no_plant_options(args: argparse.Namespace) -> None:
+    """A log's plateau fit takes no plant option; its loop fit takes the servo's (the log's loop)."""
     servo = set(given_servo_options(args)) if args.fit == "loop" else set()
-    wrong = [g for g in given if g not in servo]
+    wrong = [g for g in given_plant_options(args) if g not in servo]
     if wrong:
         raise UsageError(
             f"{wrong[0]} does not apply to a log (--from-csv): it is the simulated table's"
             + (" friction; the log's loop takes only the servo options" if args.fit == "loop" else "")
         )
-    source = {
-        "log": str(args.from_csv),
-        "sha256": hashlib.sha256(read_bytes(args.from_csv, what="the log", max_bytes=LOG_MAX_BYTES)).hexdigest(),
-    }
-    if args.fit != "loop":
-        t, axes = _log_columns(args.from_csv, args.kt)
-        return t, axes, {a: args.mass_kg[a] if args.mass_kg else None for a in axes}, source, None, None, None
+
+
+def _plateau_logs(args: argparse.Namespace) -> Source:
+    _no_plant_options(args)
+    logs, where = plateau_logs(args)
+    source = {"logs": [log.report for log in logs]}
+    return Source(pieces={name: pieces_of(logs, name, w) for name, w in where.items()},
+                  masses={a: args.mass_kg[a] if args.mass_kg else None for a in where}, source=source,
+                  locate=lambda points, name: locate(points, logs, where[name]))  # fmt: skip
+
+
+def _loop_log(args: argparse.Namespace) -> Source:
+    """One closed-loop log of both axes, simulated at its own sample."""
+    _no_plant_options(args)
+    if len(args.from_csv) > 1:
+        raise UsageError(f"--fit loop reads one log; {len(args.from_csv)} were given")
     from xytable.paths.logged import Logged
 
+    log = drive_log.read_logs(args.from_csv, spec_from(args), LOOP_ROLES)[0]
     params = gains_from(args)
-    t, x, ref = loop_log(args.from_csv, _columns(args.from_csv), params)
-    identify.check_log(t, {"x_x": x[:, 0], "x_y": x[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1]}, str(args.from_csv))
-    axes = {name: (x[:, i], np.zeros(len(t))) for i, name in enumerate("xy")}
+    if not math.isclose(log.sample_s, params.controller.sample_s, rel_tol=1e-6):
+        params = at_sample(params, log.sample_s, log.path)
+    t, x, ref = loop_log(log, params)
+    identify.check_log(t, {"x_x": x[:, 0], "x_y": x[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1]}, log.path)
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     path = Logged(x_m=ref, sample_s=params.controller.sample_s)
-    return t, axes, masses, {**source, "sensors": params.controller.sensors}, None, None, (path, params)
+    return Source(pieces={name: [(t, x[:, i], np.zeros(len(t)))] for i, name in enumerate("xy")}, masses=masses,
+                  source={"logs": [log.report], "sensors": params.controller.sensors}, loop=(path, params))  # fmt: skip
 
 
-def _fit_loop(args: argparse.Namespace, axes: dict[str, Any], t: np.ndarray, masses: dict[str, float],
-              loop: tuple[Any, Any]) -> dict[str, Any]:  # fmt: skip
+def _fit_loop(args: argparse.Namespace, src: Source) -> dict[str, Any]:
     """Per axis, the loop fit's result as identified.json holds it, started from the plateaus where there are."""
-    path, params = loop
-    points = {name: identify.plateaus(t, x, f) for name, (x, f) in axes.items()} if args.experiment == "stribeck" \
-        else {name: [] for name in axes}  # fmt: skip
-    start = start_laws(args.law, points, masses)
-    x_log = np.column_stack([axes["x"][0], axes["y"][0]])
+    path, params = src.loop  # type: ignore[misc]
+    masses = {a: m if m is not None else 0.0 for a, m in src.masses.items()}
+    points = {}
+    for name, pieces in src.pieces.items():
+        points[name] = identify.find_plateaus(pieces)[0] if args.experiment == "stribeck" else []
+        identify.correct_inertia(points[name], (masses[name], masses[name]))
+    start = start_laws(args.law, points)
+    x_log = np.column_stack([src.pieces["x"][0][1], src.pieces["y"][0][1]])
     fitted = fit_logged(path, x_log, params, args.law, start)
-    v_max = float(np.max(np.abs(path.sample(np.arange(len(t)) * params.controller.sample_s)[1])))
-    return {name: axis_document(fitted[name], points[name], masses[name], v_max) for name in axes}
+    n = len(src.pieces["x"][0][0])
+    v_max = float(np.max(np.abs(path.sample(np.arange(n) * params.controller.sample_s)[1])))
+    return {name: axis_document(fitted[name], points[name], masses[name], v_max) for name in src.pieces}
 
 
 def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
@@ -221,6 +269,7 @@ def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: 
             axes[name] = res
             continue
         axes[name] = {"karnopp": identify.karnopp_params(res), "positive": res["positive"],
-                      "negative": res["negative"], "points": res["points"]}  # fmt: skip
+                      "negative": res["negative"], "mass": res["mass"], "points": res["points"],
+                      "unsettled": res["unsettled"]}  # fmt: skip
     return {"law": args.law, "method": args.fit, "axes": axes, "provenance": {**source, "xytable": __version__,
             "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}}  # fmt: skip

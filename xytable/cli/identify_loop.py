@@ -6,7 +6,6 @@ import argparse
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,20 +21,35 @@ JITTER = 0.01  # of the sample time: a time column printed to the microsecond st
 DECIMATE_SAMPLES = 12_000  # residual samples per axis: a long log is compared every k-th sample
 
 
-def loop_log(path: Path, col: dict[str, np.ndarray], params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """t, the logged positions (n, 2) and the reference (n, 2) of a two-axis log, at the servo's sample."""
-    missing = [c for c in LOG_COLUMNS if c not in col]
+def loop_log(log: Any, params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """t, the logged positions (n, 2) and the reference (n, 2) of a two-axis log (a
+    :class:`~xytable.analysis.drive_log.Log`), one row per servo sample."""
+    missing = [c for c in LOG_COLUMNS if c not in log.data]
     if missing:
-        raise UsageError(f"{path}: line 1: --fit loop needs the columns {','.join(LOG_COLUMNS)} (both axes and "
-                         f"their reference); missing {','.join(missing)}")  # fmt: skip
-    t = col["t"]
+        raise UsageError(f"{log.path}: line {log.report['header_line']}: --fit loop needs the columns "
+                         f"{','.join(LOG_COLUMNS)} (both axes and their reference); missing "
+                         f"{','.join(missing)}")  # fmt: skip
+    t = log.data["t"]
     dt = params.controller.sample_s
     steps = np.diff(t)
     if not np.allclose(steps, dt, rtol=JITTER, atol=0):
-        row = int(np.argmax(~np.isclose(steps, dt, rtol=JITTER, atol=0))) + 3
-        raise UsageError(f"{path}: line {row}: the loop fit needs one row per servo sample ({dt * 1e6:g} us); "
-                         f"this step is {steps[row - 3] * 1e6:.6g} us")  # fmt: skip
-    return t, np.column_stack([col["x_x"], col["x_y"]]), np.column_stack([col["ref_x"], col["ref_y"]])
+        i = int(np.argmax(~np.isclose(steps, dt, rtol=JITTER, atol=0)))
+        raise UsageError(f"{log.path}: line {log.lines[i + 1]}: the loop fit needs one row per servo sample "
+                         f"({dt * 1e6:g} us); this step is {steps[i] * 1e6:.6g} us")  # fmt: skip
+    d = log.data
+    return t, np.column_stack([d["x_x"], d["x_y"]]), np.column_stack([d["ref_x"], d["ref_y"]])
+
+
+def at_sample(params: Params, sample_s: float, source: str) -> Params:
+    """The servo at a log's own sample: the twin steps at it, and MuJoCo's timestep divides it (the model is
+    edited through MjSpec where the file's does not).  The sensors' velocity code is one position code per
+    sample, so it changes with the sample, as a drive's differenced velocity does."""
+    changes = {"sample_s": sample_s}
+    try:
+        p = params.with_changes(controller=changes)
+        return p if p.controller_y is None else p.with_changes(controller_y=changes)
+    except InputError as exc:
+        raise UsageError(f"{source}: the servo cannot run at the log's {sample_s * 1e6:.4g} us sample: {exc}") from None
 
 
 def _lugre_steady(p: dict[str, float]) -> dict[str, float]:
@@ -61,14 +75,14 @@ class FitLaw:
 FIT_LAWS = {f.name: f for f in (FitLaw("karnopp", True, dict), FitLaw("lugre", False, _lugre_steady))}
 
 
-def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None, masses: dict[str, float]) -> tuple | None:
+def start_laws(law: str, points: dict[str, list[dict[str, Any]]] | None) -> tuple | None:
     """Where the fit starts: the plateau fit where there are plateaus (loose or not), else the law's defaults."""
     if not FIT_LAWS[law].plateau_fit or not points:
         return None
     out = []
     for name in ("x", "y"):
         try:
-            dirs = [identify.fit_direction(points[name], s, masses[name], strict=False) for s in (1.0, -1.0)]
+            dirs = [identify.fit_direction(points[name], s, strict=False) for s in (1.0, -1.0)]
         except (InputError, RuntimeError):
             return None
         fields = identify.karnopp_params({"positive": dirs[0], "negative": dirs[1]})

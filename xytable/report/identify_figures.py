@@ -25,7 +25,7 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             steady = [p for p in pts if p["steady"]]
             other = [p for p in pts if not p["steady"]]
             fit = res[direction]
-            corr = [sign * (p["force_n"] - fit["mass_kg"] * p["a_m_s2"]) for p in steady]
+            corr = [sign * p.get("friction_n", p["force_n"]) for p in steady]  # the force less M a
             if steady:
                 ax.semilogx([abs(p["v_m_s"]) for p in steady], corr, "o", color=colour, ms=4,
                             label=f"{direction} plateaus")  # fmt: skip

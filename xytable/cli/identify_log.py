@@ -1,0 +1,205 @@
+"""``xytable identify --from-csv``'s logs: the options that say how a drive wrote them, and the pieces per axis."""
+
+from __future__ import annotations
+
+import argparse
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xytable.analysis import drive_log, identify, log_units
+from xytable.cli.common import UsageError, finite_float
+from xytable.core.files import SCENARIO_MAX_BYTES, read_text
+
+AXES = (("", "x"), ("_x", "x"), ("_y", "y"))  # a role's suffix, and the axis it is
+PLATEAU_ROLES = ("t", *(f"{r}{s}" for s, _ in AXES for r in ("x", "v", "force", "current")))
+LOOP_ROLES = ("t", "x_x", "x_y", "ref_x", "ref_y")
+KNOWN = set(PLATEAU_ROLES) | set(LOOP_ROLES) | set(drive_log.ROLES)
+CONSTANTS = (("counts-per-m", "counts per metre of a position in counts"),
+             ("counts-per-rev", "counts per revolution (with --lead-m)"),
+             ("lead-m", "the screw's travel per revolution, in m: for rev, rpm, a torque or %%"),
+             ("rated-torque-n-m", "the motor's rated torque in N*m: for a torque in %% (with --lead-m)"))  # fmt: skip
+
+
+def add_log_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("the log's own names, units and machine (--from-csv)")
+    g.add_argument("--columns", type=pairs("columns"), metavar="ROLE=NAME,...",
+                   help="the header's names of the roles t, x, v, force, current (each with _x/_y for two axes) "
+                   "and ref_x, ref_y: t=Time,x=PosAct,force=TorqueAct")  # fmt: skip
+    g.add_argument("--units", type=pairs("units"), metavar="ROLE=UNIT,...",
+                   help="each role's unit (x=mm applies to x_x and x_y too): s or ms; m, mm, um, counts or rev; "
+                   "m/s, mm/s or rpm; N, A, N*m or %%.  Default: the file's units row, else SI")  # fmt: skip
+    for name, text in CONSTANTS:
+        g.add_argument(f"--{name}", type=finite_float(name), help=text)
+    g.add_argument(
+        "--log-format",
+        type=Path,
+        metavar="FILE.toml",
+        help="a TOML file whose [log] table holds columns, units and the constants (the options win)",
+    )
+
+
+def pairs(option: str) -> Any:
+    def parse(text: str) -> dict[str, str]:
+        out = {}
+        for item in text.split(","):
+            role, eq, value = item.partition("=")
+            role = role.strip()
+            if not eq or not role or not value.strip():
+                raise argparse.ArgumentTypeError(f"--{option} takes ROLE=VALUE pairs, got {item!r}")
+            if role not in KNOWN:
+                raise argparse.ArgumentTypeError(
+                    f"--{option}: unknown role {role!r} (roles: {', '.join(sorted(KNOWN))})"
+                )
+            out[role] = value.strip()
+        return out
+
+    return parse
+
+
+def _format_file(path: Path) -> dict[str, Any]:
+    text = read_text(path, what="--log-format", max_bytes=SCENARIO_MAX_BYTES)
+    try:
+        table = tomllib.loads(text).get("log")
+    except tomllib.TOMLDecodeError as exc:
+        raise UsageError(f"{path}: not TOML ({exc})") from None
+    if not isinstance(table, dict):
+        raise UsageError(f"{path}: no [log] table")
+    known = {"columns", "units", *(n.replace("-", "_") for n, _ in CONSTANTS), "kt"}
+    unknown = [k for k in table if k not in known]
+    if unknown:
+        raise UsageError(f"{path}: [log] {unknown[0]} is not one of {', '.join(sorted(known))}")
+    for key in ("columns", "units"):
+        value = table.get(key, {})
+        if not isinstance(value, dict) or not all(isinstance(v, str) for v in value.values()):
+            raise UsageError(f"{path}: [log] {key} must be a table of strings")
+        bad = [r for r in value if r not in KNOWN]
+        if bad:
+            raise UsageError(f"{path}: [log] {key}: unknown role {bad[0]!r}")
+    return table
+
+
+def spec_from(args: argparse.Namespace) -> drive_log.LogSpec:
+    """The logs' description from the options, over a --log-format file's [log] table."""
+    table = _format_file(args.log_format) if args.log_format is not None else {}
+    const: dict[str, float | None] = {}
+    for name, _ in CONSTANTS:
+        key = name.replace("-", "_")
+        value = getattr(args, key)
+        const[key] = value if value is not None else table.get(key)
+    kt = args.kt if args.kt is not None else table.get("kt")
+    for key, value in [*const.items(), ("kt", kt)]:
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
+            raise UsageError(f"--{key.replace('_', '-')} must be a positive number, got {value!r}")
+    machine = log_units.Machine(**const, kt_n_per_a=kt)  # type: ignore[arg-type]
+    units = {**table.get("units", {}), **(args.units or {})}
+    for role, unit in units.items():
+        log_units.parse(unit, f"--units {role}={unit}")  # an unknown unit, before any file is read
+    return drive_log.LogSpec(columns={**table.get("columns", {}), **(args.columns or {})}, units=units,
+                             machine=machine)  # fmt: skip
+
+
+def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[str, list[tuple[int, slice]]]]:
+    """The logs, and per axis found the (log index, rows) of each gap-free piece; problems name the line."""
+    logs = drive_log.read_logs(args.from_csv, spec_from(args), PLATEAU_ROLES)
+    axes: dict[str, list[tuple[int, slice]]] = {}
+    for k, log in enumerate(logs):
+        found = []
+        for suffix, name in AXES:
+            pos, vel = f"x{suffix}", f"v{suffix}"
+            if pos not in log.data and vel not in log.data:
+                continue
+            if pos not in log.data:  # a velocity-and-torque trace: the position is its integral
+                v, t = log.data[vel], log.data["t"]
+                log.data[pos] = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+            if f"force{suffix}" not in log.data:
+                if f"current{suffix}" not in log.data:
+                    raise UsageError(f"{log.path}: line {log.report['header_line']}: {pos} has no force{suffix} "
+                                     f"or current{suffix} column")  # fmt: skip
+                log.data[f"force{suffix}"] = log.data[f"current{suffix}"]
+            identify.check_log(log.data["t"], {pos: log.data[pos], f"force{suffix}": log.data[f"force{suffix}"]},
+                               log.path)  # fmt: skip
+            found.append(name)
+            axes.setdefault(name, []).extend((k, s) for s in log.pieces)
+        if not found:
+            raise UsageError(f"{log.path}: line {log.report['header_line']}: no position column x, x_x or x_y, or "
+                             "velocity v, v_x or v_y (name yours with --columns)")  # fmt: skip
+    counts = {name: len({k for k, _ in pieces}) for name, pieces in axes.items()}
+    short = [name for name, c in counts.items() if c < len(logs)]
+    if short:
+        raise UsageError(
+            f"axis {short[0]} is in {counts[short[0]]} of the {len(logs)} logs: give logs of the same axes"
+        )
+    return logs, axes
+
+
+def pieces_of(logs: list[drive_log.Log], axis: str, where: list[tuple[int, slice]]) -> list[tuple[np.ndarray, ...]]:
+    suffix = "" if f"x_{axis}" not in logs[where[0][0]].data else f"_{axis}"
+    return [(logs[k].data["t"][s], logs[k].data[f"x{suffix}"][s], logs[k].data[f"force{suffix}"][s]) for k, s in where]
+
+
+def locate(points: list[dict[str, Any]], logs: list[drive_log.Log], where: list[tuple[int, slice]]) -> None:
+    """Each point's file and first and last line, for the table of plateaus."""
+    for p in points:
+        k, s = where[p["piece"]]
+        p["file"] = logs[k].path
+        p["lines"] = [int(logs[k].lines[s.start + p["rows"][0]]), int(logs[k].lines[s.start + p["rows"][1]])]
+
+
+def check_log_args(args: argparse.Namespace) -> None:
+    """The log's options, refused for the experiment (which has no log to describe)."""
+    if args.experiment is None:
+        return
+    if args.kt is not None:
+        raise UsageError("--kt applies to a log's current columns (--from-csv)")
+    for name in ("columns", "units", "log_format", *(n.replace("-", "_") for n, _ in CONSTANTS)):
+        if getattr(args, name) is not None:
+            raise UsageError(f"--{name.replace('_', '-')} describes a log: it applies to --from-csv")
+
+
+PLATEAU_COLUMNS = ("axis", "file", "first_line", "last_line", "t0_s", "duration_s", "v_m_s", "force_n", "friction_n",
+                   "friction_se_n", "a_m_s2", "a_se_m_s2", "steady")  # fmt: skip
+
+
+def write_plateaus(path: Path, results: dict[str, dict[str, Any]]) -> None:
+    """One table of every axis' plateaus, in the order found."""
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(PLATEAU_COLUMNS)
+        for name, res in results.items():
+            for p in res["points"]:
+                lines = p.get("lines", [p["rows"][0] + 1, p["rows"][1] + 1])
+                out.writerow([name, p.get("file", ""), *lines, *(f"{p[k]:.9g}" for k in PLATEAU_COLUMNS[4:12]),
+                              int(p["steady"])])  # fmt: skip
+
+
+def summary(doc: dict[str, Any]) -> list[str]:
+    """What the terminal shows: per axis the law, and for the plateau fit what it was fitted to."""
+    lines = []
+    sensors = doc["provenance"].get("sensors")
+    if sensors is not None:
+        lines.append(f"sensors: {sensors}")
+    for name, axis in doc["axes"].items():
+        lines.append(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis[doc["law"]].items()))
+        if "mass" in axis:
+            pts = axis["points"]
+            steady = [abs(p["v_m_s"]) for p in pts if p["steady"]]
+            m = axis["mass"]
+            lines.append(f"   {len(pts)} plateaus ({len(steady)} steady, {min(steady) * 1e3:.3g} to "
+                         f"{max(steady) * 1e3:.3g} mm/s); mass {m['mass_kg']:.3g} kg "
+                         f"[{m['range_kg'][0]:.3g}, {m['range_kg'][1]:.3g}], {m['from']}")  # fmt: skip
+            if axis["unsettled"]:
+                lines.append(f"   {len(axis['unsettled'])} runs never settled to a constant velocity")
+    for log in doc["provenance"].get("logs", []):
+        notes = [f"{len(log['duplicated_rows'])} duplicated rows dropped (line {log['duplicated_rows'][0]}...)"
+                 if log.get("duplicated_rows") else "",
+                 f"{len(log['gaps'])} gaps (line {log['gaps'][0]['line']}...)" if log["gaps"] else "",
+                 f"jitter {log['jitter_pct']:.2g}% of the sample" if log["jitter_pct"] > 1 else ""]  # fmt: skip
+        notes = [n for n in notes if n]
+        lines.append(f"{log['log']}: {log['rows']} rows at {log['sample_s'] * 1e6:.4g} us" +
+                     (f"; {'; '.join(notes)}" if notes else ""))  # fmt: skip
+    return lines
