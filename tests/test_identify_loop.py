@@ -17,8 +17,9 @@ from xytable.paths import make_path
 from xytable.paths.logged import Logged
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.lugre import LUGRE, LuGreParams
+from xytable.physics.model import load_model, substeps_per_sample
 from xytable.sim.experiment import IDENTIFY_CIRCLE
-from xytable.sim.fit_loop import fit_loop
+from xytable.sim.fit_loop import fit_loop, twin
 from xytable.sim.run import run
 
 ENCODER = Params().with_changes(controller={"sensors": "encoder"})
@@ -100,6 +101,30 @@ def test_a_users_log_with_its_reference_gives_what_the_experiment_gives(tmp_path
     bad.write_text("t,x_x,x_y\n" + "".join(f"{i * 250e-6},0,0\n" for i in range(200)))
     assert main(["identify", "--from-csv", str(bad), "--fit", "loop", "--out", str(tmp_path / "bad")]) == 2
     assert "missing ref_x,ref_y" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("sample_s", [1e-3, 3e-4], ids=["1 ms", "0.3 ms"])
+def test_a_log_at_its_own_sample_is_fitted_at_it(tmp_path, capsys, sample_s):
+    """A drive whose servo samples at 1 ms, or at 0.3 ms: the loop fit simulates the log at its own sample
+    (time in ms here), its physics stepped at 250 us or finer (:func:`~xytable.sim.fit_loop.twin`), as the
+    machine here is.  MuJoCo, whose 0.25 ms step does not divide 0.3 ms, is stepped at 0.15 ms through
+    MjSpec."""
+    params = ENCODER.with_changes(controller={"sample_s": sample_s})
+    path = make_path("circle", **IDENTIFY_CIRCLE)
+    machine = twin(params)
+    tr = run(path, params=params, friction=PLANT, plant=machine, duration_s=3 * path.period_s, metrics=False).trace
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([tr.t * 1e3, tr.pos_meas, tr.ref]), delimiter=",",
+               header="t,x_x,x_y,ref_x,ref_y", comments="")  # fmt: skip
+    argv = ["identify", "--from-csv", str(log), "--fit", "loop", "--sensors", "encoder", "--units", "t=ms"]
+    assert main([*argv, "--out", str(tmp_path / "id")]) == 0
+    doc = json.loads((tmp_path / "id" / "identified.json").read_text())
+    assert doc["provenance"]["logs"][0]["sample_s"] == pytest.approx(sample_s)
+    for axis, truth in zip("xy", TRUTH, strict=True):
+        for name, value in doc["axes"][axis]["karnopp"].items():
+            assert value == pytest.approx(getattr(truth, name), rel=0.03 if "stribeck" not in name else 0.1), name
+    model = load_model(params)
+    assert model.opt.timestep * substeps_per_sample(model, sample_s) == pytest.approx(sample_s)
 
 
 def test_a_logged_reference_is_the_paths_own():
@@ -189,10 +214,10 @@ def test_identify_lists_no_option_of_a_compensator_it_does_not_run(capsys):
 @pytest.mark.parametrize(
     ("text", "extra", "message"),
     [
-        (
-            _loop_log(200, dt=1e-3),
+        (  # a row missing: the loop fit needs every sample
+            "".join(line for i, line in enumerate(_loop_log(200).splitlines(keepends=True)) if i != 9),
             [],
-            r"line 3: the loop fit needs one row per servo sample \(250 us\); this step is 1000",
+            r"line 10: the loop fit needs one row per servo sample \(250 us\); this step is 500",
         ),
         (_loop_log(50), [], "time must increase over at least 100 samples"),
         (_loop_log(200, header="t,x_x,x_y,ref_x,ref_q"), [], "missing ref_y"),

@@ -111,17 +111,31 @@ def load_model(
     """
     spec = mujoco.MjSpec.from_file(str(model_path(scene)))
     spec.nuserdata = nuserdata
+    file_step = spec.option.timestep
+    if params is not None:
+        spec.option.timestep = timestep_for(params.controller.sample_s, file_step)
     edited = []
     for joint, law in zip(JOINTS, native, strict=False):
         if law is not None and law.mujoco_edit is not None:
             law.mujoco_edit(spec, joint, law.params)
             edited.append(joint)
     model = spec.compile()
-    check_model(model, Params(), native=edited)
+    sampled = Params() if params is None else Params().with_changes(controller={"sample_s": params.controller.sample_s})
+    check_model(model, sampled, native=edited)
     if params is not None and params != Params():
         apply_params(model, params)
         check_model(model, params, native=edited)
     return model
+
+
+def timestep_for(sample_s: float, file_step_s: float) -> float:
+    """The physics timestep for a control sample: the file's where it divides the sample, else the longest step
+    no longer than the file's that does (a log's own sample, 0.3 ms, is stepped at 0.15 ms), set through
+    MjSpec so that the model says what it runs."""
+    n = sample_s / file_step_s
+    if abs(n - round(n)) <= 1e-9 * max(round(n), 1) and round(n) >= 1:
+        return file_step_s
+    return sample_s / math.ceil(n)
 
 
 def substeps_per_sample(model: mujoco.MjModel, sample_s: float) -> int:

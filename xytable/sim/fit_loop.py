@@ -45,9 +45,10 @@ from typing import Any
 import numpy as np
 
 from xytable.core.validate import InputError
+from xytable.engine.plants import AnalyticPlant
 from xytable.paths.base import Path
 from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.params import Params
+from xytable.physics.params import ControllerParams, Params
 from xytable.sim.run import run
 
 STEP = 1e-2  # finite difference in the fitted (log) coordinates: 1%, wider than the stick band's roughness
@@ -68,6 +69,14 @@ UNKNOWNS: dict[str, tuple[tuple[str, str | None], ...]] = {
 }  # fmt: skip
 # Determined within half of themselves, or the fit is refused (the others are reported with their interval).
 REQUIRED = {"karnopp": ("static", "drop", "stribeck"), "lugre": ("static", "coulomb", "stribeck", "stiffness")}
+
+
+def twin(params: Params) -> AnalyticPlant:
+    """The analytic twin at a log's sample, its physics stepped at the table's 250 us or finer: one step a sample
+    at the default (where it equals MuJoCo's), four at a 1 ms drive's, so that a slow sample's log is not fitted
+    with a coarser integration than the table's own."""
+    fine = max(1, math.ceil(params.controller.sample_s / ControllerParams().sample_s - 1e-9))
+    return AnalyticPlant(params, fine_substeps=fine)
 
 
 def _theta(params: Any, law: str) -> np.ndarray:
@@ -106,7 +115,7 @@ class _Loop:
         base = FRICTION_LAWS.get(self.law)
         laws = tuple(base.with_params(_params(th, s, self.law)) for th, s in zip(np.split(theta, 2), self.start,
                                                                                      strict=True))  # fmt: skip
-        tr = run(self.path, params=self.params, friction=laws, plant="analytic", duration_s=self.duration_s,
+        tr = run(self.path, params=self.params, friction=laws, plant=twin(self.params), duration_s=self.duration_s,
                  metrics=False).trace  # fmt: skip
         return ((tr.pos[:: self.decimate] - self.logged_m) * 1e6).T.ravel()
 
