@@ -27,8 +27,10 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             fit = res[direction]
             corr = [sign * p.get("friction_n", p["force_n"]) for p in steady]  # the force less M a
             if steady:
-                ax.semilogx([abs(p["v_m_s"]) for p in steady], corr, "o", color=colour, ms=4,
-                            label=f"{direction} plateaus")  # fmt: skip
+                err = [1.96 * p.get("friction_se_n", 0.0) for p in steady]  # 95%, as the fit's intervals
+                ax.errorbar([abs(p["v_m_s"]) for p in steady], corr, yerr=err, fmt="o", color=colour, ms=4,
+                            capsize=2, label=f"{direction} plateaus (95%)")  # fmt: skip
+                ax.set_xscale("log")
             if other:
                 ax.semilogx([abs(p["v_m_s"]) for p in other], [sign * p["force_n"] for p in other], "x",
                             color=colour, ms=5, label=f"{direction}: not steady, left out")  # fmt: skip
@@ -41,5 +43,5 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
         how = "fitted to the loop's simulation error" if "fit" in res else "through the plateaus"
         ax.set_title(f"{name.upper()} axis: friction at steady sliding, {how}", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=7, loc="best", framealpha=0.8)
     return finish(fig, path)
