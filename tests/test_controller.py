@@ -21,7 +21,7 @@ LIMIT = Params().force_limit_n
 def axis(**kw):
     """One axis' servo gains and converters, as the step hands them to the kernels; mass 10 kg."""
     words = servo_words(ControllerParams(**kw), mass_kg=10.0, force_limit_n=LIMIT, screw_lead_m=0.02)
-    return servo_constants(words, 0)
+    return servo_constants(words, 0)[:2]
 
 
 def read(x, v, s, ctx=None):

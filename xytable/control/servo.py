@@ -18,6 +18,12 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from xytable.control.estimator import (
+    ESTIMATOR_WORDS,
+    EstimatorConstants,
+    controller_estimator_words,
+    estimator_constants,
+)
 from xytable.core.law import Block, Words
 from xytable.physics.params import ControllerParams
 
@@ -40,10 +46,11 @@ SERVO_WORDS = Block(
     "encoder_last_m",  # state: the encoder's previous reading
     "encoder_velocity_m_s",  # state: the filtered encoder velocity
     "encoder_primed",  # state: 1 once the encoder has a previous reading
+    ("estimator", len(ESTIMATOR_WORDS)),  # the velocity estimator's block (xytable.control.estimator)
 )
 (
     KP, GAIN, TI, SAMPLE, VEL_FF, FORCE_LIMIT, RES_X, RES_V, CODE_LO, CODE_HI, SENSOR, ENC_STEP, VEL_ALPHA,
-    GRID_OFFSET, INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED,
+    GRID_OFFSET, INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED, ESTIMATOR,
 ) = SERVO_WORDS  # fmt: skip
 SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
 SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
@@ -60,6 +67,7 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
         sensor=SENSOR_CODES[c.sensors], encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
         velocity_alpha=alpha, grid_offset_codes=c.grid_offset, integral_m=0.0, encoder_last_m=0.0,
         encoder_velocity_m_s=0.0, encoder_primed=0.0,
+        estimator=controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=screw_lead_m),
     )  # fmt: skip
 
 
@@ -88,14 +96,14 @@ class Converters(NamedTuple):
     grid_offset_codes: float
 
 
-def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters]:
+def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters, EstimatorConstants]:
     """The servo's constant words of axis ``a``, read once per run for the kernels below."""
     gains = Gains(ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
     dt = ctx[a + SAMPLE]
     converters = Converters(ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
                             ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0,
                             ctx[a + GRID_OFFSET])  # fmt: skip
-    return gains, converters
+    return gains, converters, estimator_constants(ctx, a + ESTIMATOR, dt)
 
 
 def measure(ctx: Words, a: int, x: float, v: float, converters: Converters) -> tuple[float, float]:

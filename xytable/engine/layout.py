@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from xytable.control.estimator import EstimatorConstants
 from xytable.control.servo import SERVO_WORDS, Converters, Gains, servo_constants
 from xytable.core.law import Block, Words
 from xytable.core.signals import SIGNALS, U_C_PREV, U_PREV, U_R_PREV
@@ -72,10 +73,10 @@ IN_X, IN_Y, IN_VX, IN_VY, IN_AX, IN_AY = INPUTS
 IN_WIDTH = len(INPUTS)
 
 # One recorded row per sample: t, then X and Y of each field.
-ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "u_r", "u_c", "force", "friction", "friction_state")
+ROW_FIELDS = ("pos", "vel", "pos_meas", "vel_meas", "vel_est", "u_r", "u_c", "force", "friction", "friction_state")
 ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
 (
-    R_T, R_POS_X, R_POS_Y, R_VEL_X, R_VEL_Y, R_XM_X, R_XM_Y, R_VM_X, R_VM_Y,
+    R_T, R_POS_X, R_POS_Y, R_VEL_X, R_VEL_Y, R_XM_X, R_XM_Y, R_VM_X, R_VM_Y, R_VE_X, R_VE_Y,
     R_UR_X, R_UR_Y, R_UC_X, R_UC_Y, R_F_X, R_F_Y, R_FR_X, R_FR_Y, R_FZ_X, R_FZ_Y,
 ) = ROW  # fmt: skip
 ROW_WIDTH = len(ROW)
@@ -93,6 +94,7 @@ class AxisLayout(NamedTuple):
     state_word: int  # the friction state word the record keeps, -1: none
     gains: Gains
     converters: Converters
+    estimator: EstimatorConstants
 
 
 class RunLayout(NamedTuple):
@@ -105,9 +107,9 @@ class RunLayout(NamedTuple):
 
 
 def axis_layout(ctx: Words, a: int) -> AxisLayout:
-    gains, converters = servo_constants(ctx, a)
+    gains, converters, estimator = servo_constants(ctx, a)
     return AxisLayout(a, int(ctx[a + FP]), int(ctx[a + FS]), int(ctx[a + CP]), int(ctx[a + CS]), int(ctx[a + VARY]),
-                      int(ctx[a + FZ]), gains, converters)  # fmt: skip
+                      int(ctx[a + FZ]), gains, converters, estimator)  # fmt: skip
 
 
 def run_offsets(ctx: Words) -> RunLayout:

@@ -32,9 +32,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from xytable.control.servo import INTEGRAL, measure, servo_law
+from xytable.control.estimator import estimate
+from xytable.control.servo import ESTIMATOR, INTEGRAL, measure, servo_law
 from xytable.core.law import Words
-from xytable.core.signals import A_REF, T_S, V_MEAS, V_REF, X_MEAS, X_REF, K
+from xytable.core.signals import A_REF, T_S, V_MEAS, V_RAW, V_REF, X_MEAS, X_REF, K
 from xytable.engine.layout import (
     ACTION,
     ALL_SIGNALS,
@@ -77,6 +78,8 @@ from xytable.engine.layout import (
     R_UC_Y,
     R_UR_X,
     R_UR_Y,
+    R_VE_X,
+    R_VE_Y,
     R_VEL_X,
     R_VEL_Y,
     R_VM_X,
@@ -131,7 +134,13 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     col = k * IN_WIDTH
     xm0, vm0 = measure(ctx, ax, q0, v0, conv0)
     xm1, vm1 = measure(ctx, ay, q1, v1, conv1)
-    ctx[gx + X_MEAS], ctx[gx + V_MEAS], ctx[gy + X_MEAS], ctx[gy + V_MEAS] = xm0, vm0, xm1, vm1
+    # The velocity the loop reads: the converter's, or an estimator's from it, the position code and the force
+    # applied over the sample now starting (held from the last sample's command).
+    est0, est1 = x.estimator, y.estimator
+    ve0 = estimate(ctx, ax + ESTIMATOR, xm0, vm0, ctx[F_X], est0) if est0.kind != 0.0 else vm0
+    ve1 = estimate(ctx, ay + ESTIMATOR, xm1, vm1, ctx[F_Y], est1) if est1.kind != 0.0 else vm1
+    ctx[gx + X_MEAS], ctx[gx + V_MEAS], ctx[gy + X_MEAS], ctx[gy + V_MEAS] = xm0, ve0, xm1, ve1
+    ctx[gx + V_RAW], ctx[gy + V_RAW] = vm0, vm1
     if ctx[ALL_SIGNALS] != 0.0:
         ctx[gx + X_REF], ctx[gx + V_REF], ctx[gx + A_REF] = inp[col + IN_X], inp[col + IN_VX], inp[col + IN_AX]
         ctx[gy + X_REF], ctx[gy + V_REF], ctx[gy + A_REF] = inp[col + IN_Y], inp[col + IN_VY], inp[col + IN_AY]
@@ -142,13 +151,14 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     if not (-INF < uc0 + uc1 < INF):  # NaN fails too: a learning law diverged; stop before it reaches the plant
         ctx[STATUS], ctx[STATUS_AT] = STATUS_COMPENSATOR, k + 0.0
         uc0 = uc1 = 0.0
-    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], inp[col + IN_VX], xm0, vm0, uc0, ctx[ax + INTEGRAL],
+    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], inp[col + IN_VX], xm0, ve0, uc0, ctx[ax + INTEGRAL],
                                             gains0)  # fmt: skip
-    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], inp[col + IN_VY], xm1, vm1, uc1, ctx[ay + INTEGRAL],
+    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], inp[col + IN_VY], xm1, ve1, uc1, ctx[ay + INTEGRAL],
                                             gains1)  # fmt: skip
     ctx[ax + HELD], ctx[ax + U_R], ctx[ax + U_C] = u0, ur0, uc0
     ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
+    rec[r + R_VE_X], rec[r + R_VE_Y] = ve0, ve1
     rec[r + R_UR_X], rec[r + R_UR_Y], rec[r + R_UC_X], rec[r + R_UC_Y] = ur0, ur1, uc0, uc1
     # A stable loop saturates the amplifier only briefly (a step's first tens of ms), in one direction.
     lim0, lim1 = gains0.force_limit_n, gains1.force_limit_n

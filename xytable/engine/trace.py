@@ -19,6 +19,7 @@ UNITS = {
     "vel": "_m_s",
     "pos_meas": "_m",
     "vel_meas": "_m_s",
+    "vel_est": "_m_s",
     "u_r": "_n",
     "u_c": "_n",
     "force": "_n",
@@ -38,7 +39,8 @@ class Trace:
     """``t_s`` is (n,), every other field (n, 2) with columns X, Y.  Samples never reached are NaN.
 
     ``ref_m``/``ref_vel_m_s``/``ref_acc_m_s2``: the reference (NaN on an open-loop run); ``pos_m``,
-    ``vel_m_s`` the true state and ``pos_meas_m``, ``vel_meas_m_s`` what the converters read; ``u_r_n`` the
+    ``vel_m_s`` the true state and ``pos_meas_m``, ``vel_meas_m_s`` what the converters read; ``vel_est_m_s`` the
+    velocity the loop read (the converter's, or the velocity estimator's where the run has one); ``u_r_n`` the
     feedback and ``u_c_n`` the compensator's part of the command; ``force_n`` the force applied over the
     sample and ``friction_n`` the friction acting against it; forces at the carriage.  ``friction_state``
     is the friction law's first state word after the sample's step (z in m for LuGre), NaN for a law
@@ -54,6 +56,7 @@ class Trace:
     vel_m_s: np.ndarray
     pos_meas_m: np.ndarray
     vel_meas_m_s: np.ndarray
+    vel_est_m_s: np.ndarray
     u_r_n: np.ndarray
     u_c_n: np.ndarray
     force_n: np.ndarray
@@ -74,7 +77,9 @@ class Trace:
     def load(cls, file: Any) -> Trace:
         """A ``trace.npz`` (its arrays by name, with units or, from before they were in the names, without)."""
         with np.load(file) as data:
-            return cls(**{OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files})
+            arrays = {OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files}
+        arrays.setdefault("vel_est_m_s", arrays["vel_meas_m_s"])  # written before the estimators: the loop read that
+        return cls(**arrays)
 
     def columns(self) -> dict[str, np.ndarray]:
         """One unit-suffixed column per axis and field: ``t_s``, ``x_ref_m``, ..., ``y_friction_state``."""

@@ -91,6 +91,11 @@ class FrictionParams(PositiveFields):
 
 
 SENSORS = ("paper", "encoder", "ideal")
+ESTIMATORS = ("measured", "observer", "kalman")  # what the PI law reads as velocity (xytable.control.estimator)
+# The observer's bandwidth where none is given, per sensor model: above the velocity loop's 40 rad/s (6.4 Hz)
+# by a decade and more, and, under the paper's 0.25 mm code, low enough that one code's jump moves the
+# velocity estimate by less than the 1 cm/s code it replaces.
+DEFAULT_BANDWIDTH_HZ = {"paper": 25.0, "encoder": 400.0, "ideal": 400.0}
 
 
 @dataclass(frozen=True)
@@ -117,10 +122,16 @@ class ControllerParams:
     # Where the table's zero sits on the position converter's grid (the ADC's or the encoder's), in codes,
     # 0 <= f < 1: what no real test controls, so an ensemble draws it per repeat and axis.  0 in the paper.
     grid_offset: float = 0.0
+    # What the PI law (and every compensator) reads as the velocity: the converter's (the paper), or an
+    # observer's or a Kalman filter's estimate from the position code and the force (xytable.control.estimator).
+    velocity_estimator: str = "measured"
+    estimator_bandwidth_hz: float = 0.0  # the observer's poles; 0: DEFAULT_BANDWIDTH_HZ of the sensors
+    estimator_disturbance: bool = False  # estimate a constant disturbance (the friction) as a state too
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name not in ("sensors", "velocity_filter_s", "velocity_ff", "grid_offset"):
+            if f.name not in ("sensors", "velocity_filter_s", "velocity_ff", "grid_offset", "velocity_estimator",
+                              "estimator_bandwidth_hz", "estimator_disturbance"):  # fmt: skip
                 check_number(type(self).__name__, f.name, getattr(self, f.name), positive=True, allow_zero=False)
         check_number("ControllerParams", "velocity_filter_s", self.velocity_filter_s, positive=True)
         check_number("ControllerParams", "velocity_ff", self.velocity_ff)
@@ -136,6 +147,26 @@ class ControllerParams:
         check_number("ControllerParams", "grid_offset", self.grid_offset)
         if not 0.0 <= self.grid_offset < 1.0:
             raise InputError(f"ControllerParams.grid_offset must be in [0, 1) of a code, got {self.grid_offset}")
+        self._check_estimator()
+
+    def _check_estimator(self) -> None:
+        if self.velocity_estimator not in ESTIMATORS:
+            raise InputError(f"unknown velocity estimator {self.velocity_estimator!r}: choose one of "
+                             f"{', '.join(ESTIMATORS)}")  # fmt: skip
+        check_number("ControllerParams", "estimator_bandwidth_hz", self.estimator_bandwidth_hz, positive=True)
+        nyquist = 0.5 / self.sample_s
+        if not self.estimator_bandwidth_hz < nyquist:
+            raise InputError(f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz is not "
+                             f"below the {nyquist:g} Hz Nyquist rate of the {self.sample_s * 1e6:g} us "
+                             "sample")  # fmt: skip
+        if not isinstance(self.estimator_disturbance, bool):
+            raise InputError(f"ControllerParams.estimator_disturbance must be true or false, got "
+                             f"{self.estimator_disturbance!r}")  # fmt: skip
+
+    @property
+    def observer_bandwidth_hz(self) -> float:
+        """The observer's bandwidth: the one given, else the sensor model's default."""
+        return self.estimator_bandwidth_hz or DEFAULT_BANDWIDTH_HZ[self.sensors]
 
     def position_code_m(self, screw_lead_m: float) -> float:
         """The step of the position the servo reads: the converter's code, the encoder's count on the screw

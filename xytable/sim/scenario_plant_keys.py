@@ -9,7 +9,7 @@ from typing import Any
 
 from xytable.core.validate import InputError
 from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.params import SENSORS, SERVO_GAINS, ControllerParams, Params
+from xytable.physics.params import DEFAULT_BANDWIDTH_HZ, ESTIMATORS, SENSORS, SERVO_GAINS, ControllerParams, Params
 from xytable.physics.variation import DRIFT_SHAPES, Variation
 from xytable.sim.scenario_key import MISSING, PLANTS, Draft, Key
 
@@ -116,7 +116,17 @@ SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
     "velocity_filter_s": ("velocity-filter-s", "float", "time constant of the encoder velocity's first-order "
                           "filter, s (default 0: none)"),
     "velocity_ff": ("velocity-ff", "float", "velocity feedforward gain 0..1 (the CNC standard; the paper: 0)"),
+    "velocity_estimator": ("velocity-estimator", "str", "the velocity the loop reads: "
+                           f"{', '.join(ESTIMATORS)} (an observer or a Kalman filter on the position code and the "
+                           "force; default measured, the converter's)"),
+    "estimator_bandwidth_hz": ("estimator-bandwidth-hz", "float", "the observer's bandwidth in Hz (default: "
+                               + ", ".join(f"{v:g} for {k}" for k, v in DEFAULT_BANDWIDTH_HZ.items()) + " sensors)"),
+    "estimator_disturbance": ("estimator-disturbance", "bool", "the estimator also estimates a constant "
+                              "disturbance (the friction) as a state"),
 }  # fmt: skip
+
+
+CHOICES = {"sensors": SENSORS, "velocity_estimator": ESTIMATORS}
 
 
 def _set_servo(name: str, axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
@@ -146,7 +156,7 @@ def controller_keys() -> list[Key]:
     for name, (option, kind, text) in SERVO_OPTIONS.items():
         keys.append(Key(f"controller.{name}", kind, text, lambda s, n=name: getattr(s.params.controller, n),
                         _set_servo(name, (0, 1)), option=option, positive=name == "encoder_counts_per_rev",
-                        choices=SENSORS if name == "sensors" else ()))  # fmt: skip
+                        choices=CHOICES.get(name, ())))  # fmt: skip
     for axis, i in (("x", 0), ("y", 1)):
         for name, (short, _) in GAIN_HELP.items():
             keys.append(Key(f"controller_{axis}.{name}", "float", f"{short} of {axis.upper()}",

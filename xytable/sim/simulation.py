@@ -40,6 +40,7 @@ class State:
     vel_m_s: np.ndarray
     pos_meas_m: np.ndarray
     vel_meas_m_s: np.ndarray
+    vel_est_m_s: np.ndarray  # the velocity the loop read: the converter's, or its estimator's
     ref_m: np.ndarray
     ref_vel_m_s: np.ndarray
     command_n: np.ndarray
@@ -136,7 +137,7 @@ class Simulation:
         pair = lambda c: np.array([row[c], row[c + 1]])  # noqa: E731
         return State(
             t_s=float(row[L.R_T]), pos_m=pair(L.R_POS_X), vel_m_s=pair(L.R_VEL_X), pos_meas_m=pair(L.R_XM_X),
-            vel_meas_m_s=pair(L.R_VM_X), ref_m=np.array([ref[L.IN_X], ref[L.IN_Y]]),
+            vel_meas_m_s=pair(L.R_VM_X), vel_est_m_s=pair(L.R_VE_X), ref_m=np.array([ref[L.IN_X], ref[L.IN_Y]]),
             ref_vel_m_s=np.array([ref[L.IN_VX], ref[L.IN_VY]]),
             command_n=np.array([ctx[a + L.HELD] for a in self._axes]),
             action_n=np.array([ctx[w] for w in self._action_words]), sample=k,

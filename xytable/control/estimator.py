@@ -1,0 +1,176 @@
+"""Velocity estimators: a model of the axis, driven by the force it is given and corrected by the converters,
+whose velocity is finer than the converters' code (Lorenz and Van Patten's observer for all-digital drives).
+
+Per axis and sample T, with the nominal mass M and the force f applied over the last sample (the command the
+drive gave, through the amplifier), the model is the engine's own semi-implicit Euler step of a mass, with an
+optional constant disturbance d (the friction, then estimated as a state):
+
+    predict:  v- = v + (T/M)(f - d),  x- = x + T v-,  d- = d
+    correct:  [x, v, d] = [x-, v-, d-] + L_x (x_meas - x-) + L_v (v_meas - v-)
+
+``observer`` (Luenberger): L_v = 0, and L_x places every pole of the error's dynamics at
+exp(-2 pi f_bw T), from the one bandwidth ``estimator_bandwidth_hz`` (the sensor model's
+:data:`~xytable.physics.params.DEFAULT_BANDWIDTH_HZ` where it is 0).  ``kalman``: the steady-state
+Kalman gain of the same model (``scipy.linalg.solve_discrete_are``, once at set-up), with the converters'
+codes as measurement noise (q^2/12 each: the position's, and the velocity's where it is a converter of its
+own, the paper's) and as process noise a white force of :data:`FORCE_NOISE_N` a sample (the friction the
+model does not know).  ``measured`` runs none of
+this: the PI law reads the converter, bit for bit the loop without an estimator.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from xytable.core.law import Block, Words
+from xytable.core.validate import InputError
+from xytable.physics.params import ESTIMATORS, ControllerParams
+
+ESTIMATOR_CODES = {name: float(i) for i, name in enumerate(ESTIMATORS)}
+FORCE_NOISE_N = 3.8  # the Kalman filter's process noise a sample: Table 1's static friction, the force unknown
+DISTURBANCE_TIME_S = 0.01  # and the time in which friction swings by as much (a reversal's, on the circle)
+
+ESTIMATOR_WORDS = Block(
+    "est_kind",  # 0 measured, 1 observer, 2 kalman
+    "est_t_per_kg",  # T / M
+    "est_dist",  # 1: the disturbance state is estimated
+    "est_lx_x", "est_lx_v", "est_lx_d",  # the position innovation's gains
+    "est_lv_x", "est_lv_v", "est_lv_d",  # the velocity innovation's gains
+    "est_x", "est_v", "est_d", "est_f",  # state: the estimate, and the force applied over the coming sample
+    "est_primed",  # state: 1 once started
+)  # fmt: skip
+
+
+(
+    KIND,
+    T_PER_KG,
+    DIST,
+    LX_X,
+    LX_V,
+    LX_D,
+    LV_X,
+    LV_V,
+    LV_D,
+    EX,
+    EV,
+    ED,
+    EF,
+    PRIMED,
+) = ESTIMATOR_WORDS  # fmt: skip  (relative to the estimator's block)
+
+
+def estimator_constants(ctx: Words, b: int, sample_s: float) -> EstimatorConstants:
+    """The constant words of the estimator block at ``b``, read once per run."""
+    return EstimatorConstants(ctx[b + KIND], ctx[b + T_PER_KG], sample_s, ctx[b + LX_X], ctx[b + LX_V],
+                              ctx[b + LX_D], ctx[b + LV_X], ctx[b + LV_V], ctx[b + LV_D])  # fmt: skip
+
+
+class EstimatorConstants(NamedTuple):
+    """The estimator's constant words, read once per run for the kernel."""
+
+    kind: float
+    t_per_kg: float
+    t_s: float
+    lx_x: float
+    lx_v: float
+    lx_d: float
+    lv_x: float
+    lv_v: float
+    lv_d: float
+
+
+def _model(sample_s: float, mass_kg: float, disturbance: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The semi-implicit Euler step as x_(k+1) = A x_k + B f_k, state (x, v[, d])."""
+    h = sample_s / mass_kg
+    a = np.array([[1.0, sample_s, -sample_s * h], [0.0, 1.0, -h], [0.0, 0.0, 1.0]])
+    b = np.array([sample_s * h, h, 0.0])
+    n = 3 if disturbance else 2
+    return a[:n, :n], b[:n]
+
+
+def observer_gain(sample_s: float, mass_kg: float, bandwidth_hz: float, disturbance: bool) -> np.ndarray:
+    """L_x of the current-form observer with every error pole at exp(-2 pi f T).
+
+    The error obeys e+ = (A - L h) e with h = C A, C = (1, 0[, 0]); det(zI - A + L h) is
+    det(zI - A) (1 + h (zI - A)^-1 L), affine in L, so matching the wanted polynomial at n points that are
+    not A's eigenvalues (all 1) solves for L, repeated poles included."""
+    a, _ = _model(sample_s, mass_kg, disturbance)
+    n = len(a)
+    h = a[0]
+    pole = math.exp(-2 * math.pi * bandwidth_hz * sample_s)
+    zs = [-1.0 - k for k in range(n)]  # far from z = 1
+    rows, rhs = [], []
+    for z in zs:
+        resolvent = np.linalg.inv(z * np.eye(n) - a)
+        rows.append(h @ resolvent)
+        rhs.append((z - pole) ** n / np.linalg.det(z * np.eye(n) - a) - 1.0)
+    return np.linalg.solve(np.array(rows), np.array(rhs))
+
+
+def kalman_gains(sample_s: float, mass_kg: float, disturbance: bool, position_code_m: float,
+                 velocity_code_m_s: float | None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(L_x, L_v) of the steady-state Kalman filter in current form: K = P C' (C P C' + R)^-1."""
+    from scipy.linalg import solve_discrete_are  # imported here: only a Kalman set-up needs it
+
+    a, b = _model(sample_s, mass_kg, disturbance)
+    n = len(a)
+    c = np.eye(n)[:2] if velocity_code_m_s else np.eye(n)[:1]
+    codes = [position_code_m, velocity_code_m_s] if velocity_code_m_s else [position_code_m]
+    r = np.diag([max(q, 1e-12) ** 2 / 12 for q in codes])
+    q = np.outer(b, b) * FORCE_NOISE_N**2
+    if disturbance:  # the friction as a random walk that can swing by its size within DISTURBANCE_TIME_S
+        q[2, 2] += FORCE_NOISE_N**2 * sample_s / DISTURBANCE_TIME_S
+    q += np.eye(n) * 1e-30  # the Riccati solver needs Q > 0 where the noise reaches no state directly
+    p = solve_discrete_are(a.T, c.T, q, r)
+    k = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
+    lx = k[:, 0]
+    lv = k[:, 1] if k.shape[1] > 1 else np.zeros(n)
+    return lx, lv
+
+
+def controller_estimator_words(c: ControllerParams, *, mass_kg: float, screw_lead_m: float) -> list[float]:
+    """The estimator words of a controller: its model's mass is the servo's, its codes the sensors'."""
+    return estimator_words(c.velocity_estimator, sample_s=c.sample_s, mass_kg=mass_kg,
+                           bandwidth_hz=c.observer_bandwidth_hz, disturbance=c.estimator_disturbance,
+                           position_code_m=c.position_code_m(screw_lead_m),
+                           velocity_code_m_s=c.velocity_resolution_m_s if c.sensors == "paper" else None)  # fmt: skip
+
+
+def estimator_words(kind: str, *, sample_s: float, mass_kg: float, bandwidth_hz: float, disturbance: bool,
+                    position_code_m: float, velocity_code_m_s: float | None) -> list[float]:  # fmt: skip
+    """One axis' estimator words, in the order of :data:`ESTIMATOR_WORDS`, at rest."""
+    lx, lv = np.zeros(3), np.zeros(3)
+    if kind == "observer":
+        lx[: 3 if disturbance else 2] = observer_gain(sample_s, mass_kg, bandwidth_hz, disturbance)
+    elif kind == "kalman":
+        gx, gv = kalman_gains(sample_s, mass_kg, disturbance, position_code_m, velocity_code_m_s)
+        lx[: len(gx)], lv[: len(gv)] = gx, gv
+    elif kind != "measured":
+        raise InputError(f"unknown velocity estimator {kind!r}: choose one of {', '.join(ESTIMATORS)}")
+    return ESTIMATOR_WORDS.pack(
+        est_kind=ESTIMATOR_CODES[kind], est_t_per_kg=sample_s / mass_kg if mass_kg > 0 else 0.0,
+        est_dist=1.0 if disturbance else 0.0, est_lx_x=lx[0], est_lx_v=lx[1], est_lx_d=lx[2], est_lv_x=lv[0],
+        est_lv_v=lv[1], est_lv_d=lv[2], est_x=0.0, est_v=0.0, est_d=0.0, est_f=0.0, est_primed=0.0,
+    )  # fmt: skip
+
+
+def estimate(ctx: Words, a: int, xm: float, vm: float, f_next: float, e: EstimatorConstants) -> float:
+    """Kernel: the estimate (words from ``a``, the estimator's block) one sample on, from the converters' readings
+    and the force applied over the sample just ended (kept from the last call); ``f_next`` is the force over the
+    coming one.  Returns the velocity (m/s)."""
+    if ctx[a + PRIMED] == 0.0:  # the table starts at rest where the converter reads it
+        ctx[a + PRIMED], ctx[a + EX], ctx[a + EV], ctx[a + ED], ctx[a + EF] = 1.0, xm, 0.0, 0.0, f_next
+        return 0.0
+    d = ctx[a + ED]
+    vp = ctx[a + EV] + e.t_per_kg * (ctx[a + EF] - d)
+    xp = ctx[a + EX] + e.t_s * vp
+    ex, ev = xm - xp, vm - vp
+    ctx[a + EX] = xp + e.lx_x * ex + e.lv_x * ev
+    v = vp + e.lx_v * ex + e.lv_v * ev
+    ctx[a + EV] = v
+    ctx[a + ED] = d + e.lx_d * ex + e.lv_d * ev
+    ctx[a + EF] = f_next
+    return v
