@@ -96,7 +96,7 @@ def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys
 @pytest.mark.parametrize(
     ("argv", "message"),
     [(["--from-csv", "log.csv", "--kp", "8"], r"--kp does not apply to a log"),
-     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt converts a column in counts, rev, rpm, A"),
+     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt converts a current in A; no column read is in one"),
      (["--experiment", "stribeck", "--kt", "0.5"], r"--kt applies to a log's current columns"),
      (["--from-csv", "log.csv", "--export-reference", "ref.csv"], r"--export-reference applies to --experiment")],
 )  # fmt: skip

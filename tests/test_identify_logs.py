@@ -130,7 +130,7 @@ def _export_copy(tmp_path, edit=None):
         (["--units", "x=furlong_per_fortnight"], None, r"--units x=furlong_per_fortnight: unknown unit"),
         (["--columns", "t=Time,x=PosActual,force=TorqueAct"], None,
          r"scope.csv: line 7: --columns x=PosActual: no such column \(header is Time;PosAct;VelAct;TorqueAct\)"),
-        (["--counts-per-m", "1e6"], None, r"--counts-per-m converts a column in counts, rev, rpm, A, N\*m or %"),
+        (["--counts-per-m", "1e6"], None, r"--counts-per-m converts a position in counts; no column read is in one"),
         ([], lambda s: s.replace("[mm]", "[mmm]"), r"scope.csv: line 8, column 'PosAct': unknown unit '\[mmm\]'"),
         ([], lambda s: s.replace("\n20;", "\n2;"), r"scope.csv: line 29: time goes backwards"),
     ],
@@ -157,3 +157,57 @@ def test_logs_of_different_sample_rates_are_refused_naming_both(tmp_path, capsys
     err = capsys.readouterr().err
     assert re.search(r"b.csv: sampled at 2000 us, .*a.csv at 1000 us: fit logs of one sample rate together", err)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_slow_drift_is_no_plateau():
+    """A creep whose speed falls by 45% over 0.5 s stays within 2% of its own running mean at every sample;
+    its range does not, so it is not a plateau (it was, in a log that began inside it)."""
+    from xytable.analysis.plateaus import find
+
+    t = np.arange(0, 0.5, 250e-6)
+    v = 0.17e-3 * np.exp(-t / 0.84)  # 0.17 to 0.094 mm/s
+    x = np.cumsum(v) * 250e-6
+    points, _ = find(t, x, 28.0 - 16.0 * t)
+    assert points == []
+
+
+def test_interleaved_levels_bound_the_mass_through_their_reversals(tmp_path):
+    """+v, -v, +2v, -2v, ... with no stop: each ramp runs from one plateau through a reversal to the next."""
+    hold = lambda v: 1.0 + 0.004 / v  # noqa: E731
+    pieces = [(0.0, 0.3)] + [(s * v, hold(v)) for v in dl.EXPORT_LEVELS_M_S for s in (1.0, -1.0)] + [(0.0, 0.3)]
+    t, x, _, f = dl.simulate(pieces)
+    res = identify_axis(t, x, f)
+    lo, hi = res["mass"]["range_kg"]
+    assert lo <= dl.MASS_KG <= hi and hi < 10 * dl.MASS_KG
+    _check(res, "interleaved")
+
+
+@pytest.mark.parametrize(
+    ("edit", "argv", "message"),
+    [
+        (lambda cols: {**cols, "force": -cols["force"]}, [],
+         r"median force of -[0-9.]+ N, against their motion: the force column's sign is the opposite"),
+        (lambda cols: {**cols, "v": cols["v"] * 1e3}, [],
+         r"the position's slope is 0.001 times the velocity column 'v': their units"),
+    ],
+)  # fmt: skip
+def test_a_log_whose_columns_contradict_each_other_is_refused(tmp_path, capsys, logs, edit, argv, message):
+    t, x, v, f = logs["staircase"]
+    cols = edit({"t": t, "x": x, "v": v, "force": f})
+    np.savetxt(tmp_path / "log.csv", np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
+               comments="")  # fmt: skip
+    assert main(["identify", "--from-csv", str(tmp_path / "log.csv"), *argv, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_same_log_twice_is_refused_and_a_wrong_unit_is_noted(tmp_path, capsys, logs):
+    t, x, _, f = logs["staircase"]
+    _si_csv(tmp_path / "a.csv", t, x, f)
+    shutil.copy(tmp_path / "a.csv", tmp_path / "b.csv")
+    assert main(["identify", "--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out",
+                 str(tmp_path / "o")]) == 2  # fmt: skip
+    assert "b.csv is the same log as" in capsys.readouterr().err
+    doc = _identify(["--from-csv", str(tmp_path / "a.csv"), "--units", "x=mm"], tmp_path / "mm")
+    assert any("are the position's and the force's units right" in n for n in doc["axes"]["x"]["notes"])
+    assert "note: a moving mass of" in capsys.readouterr().out

@@ -43,6 +43,11 @@ ROLES = ("t", "x", "v", "force", "current", "ref")
 _NUMBER = re.compile(r"^\s*[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?\s*$")
 
 
+CONVERTS = {"counts_per_m": "a position in counts", "counts_per_rev": "a position in counts",
+            "lead_m": "a position in rev, a velocity in rpm, or a force as N*m or %", "kt_n_per_a": "a current in A",
+            "rated_torque_n_m": "a force in % of the rated torque"}  # fmt: skip
+
+
 class LogError(InputError):
     """A log that cannot be read as the options describe it; the message names the file and line."""
 
@@ -169,6 +174,8 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
     except UnicodeDecodeError:
         text = raw.decode("latin-1")  # a Windows trace tool's export: µ and ° as single bytes
     head = text.splitlines()[:LAYOUT_LINES]
+    if not any(line.strip() for line in head):
+        raise LogError(f"{path}: empty file")
     sep, dec, h, u, start = layout(path, head)
     header = _fields(head[h], sep)
     file_units = dict(zip(header, _fields(head[u], sep), strict=False)) if u is not None else {}
@@ -233,8 +240,14 @@ def read_logs(paths: list[Path], spec: LogSpec, roles: tuple[str, ...]) -> list[
     unused = log_units.unused(used, spec.machine)
     if unused:
         read = ", ".join(sorted(f"{r} in {u}" for r, u in used))
-        raise LogError(f"--{log_units.OPTIONS[unused[0]]} converts a column in counts, rev, rpm, A, N*m or %; no "
-                       f"column read is in one ({read})")  # fmt: skip
+        raise LogError(f"--{log_units.OPTIONS[unused[0]]} converts {CONVERTS[unused[0]]}; no column read is in one "
+                       f"({read})")  # fmt: skip
+    seen: dict[str, str] = {}
+    for log in logs:
+        if log.report["sha256"] in seen:  # its plateaus twice would halve every interval's variance
+            raise LogError(f"{log.path} is the same log as {seen[log.report['sha256']]} (their SHA-256 agree): give "
+                           "each run once")  # fmt: skip
+        seen[log.report["sha256"]] = log.path
     first = logs[0]
     for log in logs[1:]:
         if abs(log.sample_s / first.sample_s - 1) > 0.01:

@@ -64,6 +64,8 @@ def find_plateaus(pieces: list[Piece]) -> tuple[list[dict[str, Any]], list[dict[
             p["piece"] = k
             if isinstance(p["after"], int):
                 p["after"] += offset
+            elif isinstance(p["after"], tuple):
+                p["after"] = ["reversal", p["after"][1] + offset]
         points += pts
         unsettled += [{**u, "piece": k} for u in uns]
     return points, unsettled
@@ -85,6 +87,11 @@ def _impulse_bounds(p: dict[str, Any], points: list[dict[str, Any]], piece: Piec
         i0, v0, dv0 = p["stop_row"], 0.0, 0.0
         top = BREAKAWAY * max(abs(o["force_n"]) for o in points if np.sign(o["v_m_s"]) == sign)
         lo, hi = min(0.0, sign * top), max(0.0, sign * top)
+    elif isinstance(p["after"], list | tuple):  # through a reversal: friction anywhere within breakaway either way
+        q = points[p["after"][1]]
+        i0, v0, dv0 = q["rows"][1], q["v_m_s"], q["v_band_m_s"]
+        top = BREAKAWAY * max(abs(o["force_n"]) for o in points)
+        lo, hi = -top, top
     else:
         return None
     i1 = p["rows"][0]
@@ -134,7 +141,9 @@ def correct_inertia(points: list[dict[str, Any]], mass: tuple[float, float]) -> 
 
 
 def _speeds(points: list[dict[str, Any]]) -> str:
-    return ", ".join(f"{abs(p['v_m_s']) * 1e3:.3g}" for p in sorted(points, key=lambda p: abs(p["v_m_s"]))) or "none"
+    """ "at 2, 4.5 mm/s", or "at no speed"."""
+    speeds = ", ".join(f"{abs(p['v_m_s']) * 1e3:.3g}" for p in sorted(points, key=lambda p: abs(p["v_m_s"])))
+    return f"at {speeds} mm/s" if speeds else "at no speed"
 
 
 def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = True) -> dict[str, Any]:
@@ -152,13 +161,17 @@ def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = T
         pts = mine
     if len(pts) < MIN_POINTS:
         unsteady = [p for p in mine if not p["steady"]]
-        raise InputError(f"{len(pts)} steady plateaus in the {side} direction, at {_speeds(pts)} mm/s"
-                         + (f" ({len(unsteady)} more not sliding steadily, at {_speeds(unsteady)} mm/s)"
+        raise InputError(f"{len(pts)} steady plateaus in the {side} direction, {_speeds(pts)}"
+                         + (f" ({len(unsteady)} more not sliding steadily, {_speeds(unsteady)})"
                             if unsteady else "")
                          + f"; the fit needs {MIN_POINTS}, from below the Stribeck velocity to several times it: "
                          "log more constant-velocity plateaus (a staircase from about 1 mm/s to 0.3 m/s)")  # fmt: skip
     v = np.array([abs(p["v_m_s"]) for p in pts])
     f = np.array([sign * p["friction_n"] for p in pts])
+    if np.median(f) <= 0:  # friction opposes motion, so the force that holds a plateau pushes along it
+        raise InputError(f"the {side} direction's plateaus have a median force of {sign * np.median(f):.3g} N, "
+                         "against their motion: the force column's sign is the opposite of the position's (negate "
+                         "one of them), or the two columns are not of one axis")  # fmt: skip
     se = np.array([math.hypot(p["friction_se_n"], FORCE_FLOOR * abs(p["friction_n"])) + 1e-12 for p in pts])
     p0 = [float(f[np.argmin(v)]), max(float(f.max() - f.min()), 1e-3), float(np.median(v)), 0.0]
     try:
@@ -173,7 +186,7 @@ def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = T
     loose = [f"{n} {x:.3g} +- {e:.2g}" for n, x, e in zip(NAMES[:3], popt, err, strict=False) if not e <= 0.5 * x]
     if loose and strict:  # never a plausible-looking law the data do not determine
         raise InputError(f"the {side} direction's plateaus do not determine the slip law ({'; '.join(loose)}, 95%) "
-                         f"from {len(pts)} plateaus at {_speeds(pts)} mm/s: the axis did not slide steadily, or "
+                         f"from {len(pts)} plateaus {_speeds(pts)}: the axis did not slide steadily, or "
                          "the plateaus do not span the Stribeck velocity")  # fmt: skip
     return {
         **{n: float(x) for n, x in zip(NAMES, popt, strict=True)},
@@ -200,7 +213,26 @@ def identify_pieces(pieces: list[Piece], mass_kg: float | None = None) -> dict[s
     m = {"mass_kg": (mass[0] + mass[1]) / 2, "range_kg": list(mass), "from": how}
     for d in ("positive", "negative"):
         out[d]["mass_kg"] = m["mass_kg"]
-    return {**out, "mass": m, "points": points, "unsettled": unsettled}
+    return {**out, "mass": m, "points": points, "unsettled": unsettled, "notes": plausibility(points, mass)}
+
+
+PLAUSIBLE = {"mass_kg": (0.05, 5000.0), "speed_m_s": 20.0, "force_n": 2e4}  # beyond: a unit is likely wrong
+
+
+def plausibility(points: list[dict[str, Any]], mass: tuple[float, float]) -> list[str]:
+    """What in the fit no machine tool's axis would show: a sign that a column's unit is wrong."""
+    notes = []
+    lo, hi = PLAUSIBLE["mass_kg"]
+    if mass[0] > hi or mass[1] < lo:
+        notes.append(f"a moving mass of {mass[0]:.3g} to {mass[1]:.3g} kg: are the position's and the force's units "
+                     "right (--units)?")  # fmt: skip
+    fastest = max((abs(p["v_m_s"]) for p in points), default=0.0)
+    if fastest > PLAUSIBLE["speed_m_s"]:
+        notes.append(f"a plateau at {fastest:.3g} m/s: is the position's unit right (--units x=...)?")
+    largest = max((abs(p["force_n"]) for p in points), default=0.0)
+    if largest > PLAUSIBLE["force_n"]:
+        notes.append(f"a plateau force of {largest:.3g} N: is the force's unit right (--units force=...)?")
+    return notes
 
 
 def identify_axis(t: np.ndarray, x: np.ndarray, force: np.ndarray, mass_kg: float | None = None) -> dict[str, Any]:

@@ -68,19 +68,22 @@ def velocity(t: np.ndarray, x: np.ndarray, q: float) -> tuple[np.ndarray, np.nda
 
 
 def stretches(v: np.ndarray, r: np.ndarray, step: int) -> list[tuple[int, int, float]]:
-    """(start, stop, mean velocity) of each stretch of ``v`` (sampled every ``step``) within the band."""
-    out, start, total, count = [], -1, 0.0, 0
+    """(start, stop, mean velocity) of each stretch of ``v`` (sampled every ``step``) within the band: each
+    sample within the band about the stretch's mean, and the stretch's whole range within twice it, so that a
+    slow drift (a creep, a settling) is not one plateau however gently it goes."""
+    out, start, total, count, lo, hi = [], -1, 0.0, 0, 0.0, 0.0
     for i in range(0, len(v), step):
         vi = v[i]
         if start >= 0:
             m = total / count
-            if math.isfinite(vi) and vi * m > 0 and abs(vi - m) <= BAND * abs(m) + r[i]:
-                total, count = total + vi, count + 1
+            band = BAND * abs(m) + r[i]
+            if math.isfinite(vi) and vi * m > 0 and abs(vi - m) <= band and max(hi, vi) - min(lo, vi) <= 2 * band:
+                total, count, lo, hi = total + vi, count + 1, min(lo, vi), max(hi, vi)
                 continue
             out.append((start, i, m))
             start = -1
         if math.isfinite(vi) and abs(vi) > r[i]:
-            start, total, count = i, vi, 1
+            start, total, count, lo, hi = i, vi, 1, vi, vi
         elif math.isfinite(vi):
             out.append((i, i + step, 0.0))  # at rest within the resolution: a stop, an anchor for the mass
     if start >= 0:
@@ -198,7 +201,8 @@ def find(t: np.ndarray, x: np.ndarray, f: np.ndarray) -> tuple[list[dict[str, An
     """The plateaus of one gap-free piece of a log (t s, x m, f N, each (n,)), and the runs of motion (between
     stops and reversals) that never settled.  A plateau's ``rows`` are its interior's first and last index;
     ``after`` is where its approach began: the previous plateau's index (the same direction, no stop between),
-    "stop", or None (a reversal, or the log's start), which the mass's impulses read."""
+    "stop", ("reversal", index) (the previous plateau, the other way), or None (the log's start), which the
+    mass's impulses read."""
     q = resolution_m(x)
     v, r, w_of = velocity(t, x, q)
     step = max(1, int(np.min(w_of[w_of > 0])) // 2) if np.any(w_of > 0) else 1
@@ -222,9 +226,9 @@ def find(t: np.ndarray, x: np.ndarray, f: np.ndarray) -> tuple[list[dict[str, An
             end_run()
             before, stop_row = "stop", b - 1
             continue
-        if run and run[-1][2] * m < 0:  # a reversal
+        if run and run[-1][2] * m < 0:  # a reversal: the next plateau's ramp starts at the last one, through it
             end_run()
-            before = None
+            before = ("reversal", before) if isinstance(before, int) else None
         w = int(np.max(w_of[a:b]))
         first, last = a + w, b - w
         first += int(SETTLE_FRACTION * max(last - first, 0))

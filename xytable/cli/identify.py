@@ -52,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser(
         "identify", help="friction from constant-velocity plateaus: the experiment, or your own log",
         formatter_class=Formatter,
-        description="Writes identified.json (the slip law per axis and direction, 95%% intervals, the residual "
+        description="Writes identified.json (the slip law per axis and direction, 95% intervals, the residual "
         "and where the data came from), plateaus.csv (every plateau: its file and lines, speed, force), "
         "stribeck.png and, for the experiment, log.csv.  A log's columns are t, x (or v) and force (or current), "
         "with _x and _y for two axes, in SI unless --units says otherwise; --columns maps your header's names.  "
@@ -60,8 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--experiment", choices=tuple(EXPERIMENTS),
-                     help="run the experiment on the simulated table: the plateaus, or a circle of 0.14 m at "
-                     "0.8 Hz (0.70 m/s: a closed-loop log with no plateaus, for --fit loop)")  # fmt: skip
+                     help="run the experiment on the simulated table: the plateaus (with an encoder unless "
+                     "--sensors is given), or a circle of 0.14 m at 0.8 Hz (0.70 m/s: a closed-loop log with no "
+                     "plateaus, for --fit loop)")  # fmt: skip
     src.add_argument("--from-csv", type=Path, nargs="+", metavar="LOG",
                      help="one log or several of one machine, fitted together: constant-velocity plateaus (t, x or v, "
                      "force or current: staircases, out and back, or both), or for --fit loop one closed-loop log of "
@@ -269,7 +270,7 @@ def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: 
             axes[name] = res
             continue
         axes[name] = {"karnopp": identify.karnopp_params(res), "positive": res["positive"],
-                      "negative": res["negative"], "mass": res["mass"], "points": res["points"],
-                      "unsettled": res["unsettled"]}  # fmt: skip
+                      "negative": res["negative"], "mass": res["mass"], "notes": res["notes"],
+                      "points": res["points"], "unsettled": res["unsettled"]}  # fmt: skip
     return {"law": args.law, "method": args.fit, "axes": axes, "provenance": {**source, "xytable": __version__,
             "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}}  # fmt: skip

@@ -114,6 +114,10 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
             if pos not in log.data:  # a velocity-and-torque trace: the position is its integral
                 v, t = log.data[vel], log.data["t"]
                 log.data[pos] = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+                log.report["speed_from"] = vel
+            elif vel in log.data:
+                check_agree(log, pos, vel)
+                log.report["speed_from"] = pos
             if f"force{suffix}" not in log.data:
                 if f"current{suffix}" not in log.data:
                     raise UsageError(f"{log.path}: line {log.report['header_line']}: {pos} has no force{suffix} "
@@ -133,6 +137,29 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
             f"axis {short[0]} is in {counts[short[0]]} of the {len(logs)} logs: give logs of the same axes"
         )
     return logs, axes
+
+
+AGREE = (0.8, 1.25)  # a velocity column and the position's slope agree within this ratio, or a unit is wrong
+
+
+def check_agree(log: drive_log.Log, pos: str, vel: str) -> None:
+    """Refuse a velocity column that is not the position's slope (a unit off by 1000, a sign): the fit reads
+    the position, and a column that disagrees says the log is not what the options describe."""
+    t, x, v = log.data["t"], log.data[pos], log.data[vel]
+    k = max(1, round(0.02 / log.sample_s))  # 20 ms windows: a code's noise averages out
+    if len(t) <= 2 * k:
+        return
+    slope = (x[k:] - x[:-k]) / (t[k:] - t[:-k])
+    c = np.concatenate([[0.0], np.cumsum(v)])
+    mean_v = (c[k + 1 :] - c[1:-k]) / k
+    moving = np.abs(mean_v) >= 0.2 * np.percentile(np.abs(mean_v), 95)
+    if not np.any(moving & (mean_v != 0)):
+        return
+    ratio = float(np.median(slope[moving] / mean_v[moving]))
+    if not AGREE[0] <= ratio <= AGREE[1]:
+        raise UsageError(f"{log.path}: the position's slope is {ratio:.3g} times the velocity column "
+                         f"{log.report['columns'][vel]!r}: their units (--units x=..., v=...) or signs "
+                         "disagree")  # fmt: skip
 
 
 def pieces_of(logs: list[drive_log.Log], axis: str, where: list[tuple[int, slice]]) -> list[tuple[np.ndarray, ...]]:
@@ -194,6 +221,8 @@ def summary(doc: dict[str, Any]) -> list[str]:
                          f"[{m['range_kg'][0]:.3g}, {m['range_kg'][1]:.3g}], {m['from']}")  # fmt: skip
             if axis["unsettled"]:
                 lines.append(f"   {len(axis['unsettled'])} runs never settled to a constant velocity")
+        for note in axis.get("notes", []):
+            lines.append(f"   note: {note}")
     for log in doc["provenance"].get("logs", []):
         notes = [f"{len(log['duplicated_rows'])} duplicated rows dropped (line {log['duplicated_rows'][0]}...)"
                  if log.get("duplicated_rows") else "",

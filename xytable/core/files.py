@@ -35,7 +35,7 @@ def check_input(path: str | Path, *, what: str, max_bytes: int) -> int:
     try:
         st = os.stat(path)
     except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the name
-        raise InputError(f"cannot read {what} {path!r}: {getattr(exc, 'strerror', None) or exc}") from None
+        raise InputError(f"cannot read {what} {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
     for is_kind, kind in _KINDS.items():
         if is_kind(st.st_mode):
             raise InputError(f"{what} {path} is {kind}: give a regular file")
