@@ -39,7 +39,9 @@ def _control() -> Any:
 
 @dataclass(frozen=True)
 class AxisLoop:
-    """One axis' cascade as python-control transfer functions (``control.TransferFunction``, dt = T)."""
+    """One axis' cascade as python-control transfer functions (``control.TransferFunction``, dt = T); with a
+    velocity estimator, state-space systems (``control.StateSpace``) of the sampled map, as many states as
+    the estimator adds make a polynomial form lose digits near z = 1."""
 
     axis: str
     controller: ControllerParams
@@ -59,6 +61,8 @@ def axis_loop(params: Params, axis: int) -> AxisLoop:
     c = params.axis_controllers[axis]
     m = params.axis_mass_kg[axis]
     t = c.sample_s
+    if c.velocity_estimator != "measured":
+        return _estimated_loop(c, m, axis)
     a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     plant_v = ct.tf([t / m], [1.0, -1.0], t)
     delay = ct.tf([1.0], [1.0, 0.0], t)
@@ -73,11 +77,33 @@ def axis_loop(params: Params, axis: int) -> AxisLoop:
     return AxisLoop("xy"[axis], c, m, velocity_open, position_open, position_closed)
 
 
+def _estimated_loop(c: ControllerParams, m: float, axis: int) -> AxisLoop:
+    """The loops with a velocity estimator, from the sampled state map (:func:`~xytable.analysis.stability
+    .estimated_system`): the velocity loop broken where the PI law reads the estimate (the position loop
+    open), the position loop broken where the controller reads the position, and the closed loop.  Each
+    open loop is negated: python-control's margins take negative feedback, and the map's sign is inside it."""
+    from xytable.analysis.stability import estimated_system
+
+    ct = _control()
+    t = c.sample_s
+
+    def tf(broken: str, sign: float) -> Any:  # state space: a 9-state polynomial loses digits near z = 1
+        a, b, cc = estimated_system(c, m, broken)
+        return ct.ss(a, sign * b, cc, np.zeros((1, 1)), t)
+
+    return AxisLoop("xy"[axis], c, m, tf("velocity", -1.0), tf("position", -1.0), tf("closed", 1.0))
+
+
 def _margins(loop: Any) -> dict[str, float | None]:
     """Gain margin (dB), phase margin (deg) and their frequencies (rad/s); None where a curve never crosses."""
     # "frd": from the frequency response.  The polynomial method loses the position loop's crossover to
-    # rounding (5.72 rad/s against the true 6.23), with poles this close to z = 1.
-    gm, pm, _sm, w_pc, w_gc, _wms = _control().stability_margins(loop, method="frd")
+    # rounding (5.72 rad/s against the true 6.23), with poles this close to z = 1.  An estimator's state-space
+    # loop is read on a grid from 0.1 rad/s to Nyquist: nearer DC its double integrator's phase sits on -180
+    # degrees, and rounding makes crossings of nothing there.
+    ct = _control()
+    if not hasattr(loop, "num"):
+        loop = ct.frd(loop, np.geomspace(0.1, math.pi / loop.dt, 4000))
+    gm, pm, _sm, w_pc, w_gc, _wms = ct.stability_margins(loop, method="frd" if hasattr(loop, "num") else "best")
 
     def finite(x: float) -> float | None:
         return float(x) if x is not None and math.isfinite(x) else None
@@ -127,12 +153,15 @@ def analyse(params: Params) -> dict[str, Any]:
             "stable": radius < 1.0,
             "largest_pole_radius": radius,
             "step": step_info(loop) if radius < 1.0 else None,
-            "position_closed": {
-                "num": np.asarray(loop.position_closed.num[0][0]).tolist(),
-                "den": np.asarray(loop.position_closed.den[0][0]).tolist(),
-            },
+            "position_closed": _coefficients(loop.position_closed),
         }
     return out
+
+
+def _coefficients(system: Any) -> dict[str, list[float]]:
+    """A discrete system's numerator and denominator (a state-space one converted)."""
+    tf = system if hasattr(system, "num") else _control().ss2tf(system)
+    return {"num": np.asarray(tf.num[0][0]).tolist(), "den": np.asarray(tf.den[0][0]).tolist()}
 
 
 def cascade_margins(params: Params, axis: int = 0) -> dict[str, float | None]:

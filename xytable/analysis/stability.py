@@ -23,7 +23,9 @@ from dataclasses import replace
 import numpy as np
 
 from xytable.core.validate import InputError
-from xytable.physics.params import ControllerParams, Params
+from xytable.physics.params import ControllerParams, Params, TableParams
+
+SCREW_LEAD_M = TableParams().screw_lead_m  # the encoder's code, for a Kalman filter's noise (the table's lead)
 
 STABLE_RADIUS = 1.0 - 1e-9  # a pole on the unit circle is not stable
 
@@ -47,14 +49,87 @@ def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, 
     return np.array([x + t * v_next, v_next, integral_k, u, vm])
 
 
-@functools.lru_cache(maxsize=256)
-def pole_radius(c: ControllerParams, mass_kg: float) -> float:
-    """The largest |eigenvalue| of one axis' closed-loop map (< 1: stable)."""
+def _step_estimated(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float,
+                    g: np.ndarray, inputs: tuple[float, float, float] | None = None) -> np.ndarray:  # fmt: skip
+    """The same sample with the velocity estimator (:func:`xytable.control.estimator.estimate`, its gains
+    ``g`` = t/M, then L_x and L_v for x, v, d) between the converters and the PI law; the state gains the
+    estimate (x, v, d) and the force it predicts with.  ``inputs`` (x_ref, and what the controller reads as
+    the position and as the velocity in place of the loop's own, each NaN for the loop's own) opens the loop
+    where :mod:`xytable.analysis.loop` breaks it."""
+    x, v, integral, held, vm_prev, xe, ve, de, f_prev = s
+    x_ref, x_read, v_read = inputs if inputs is not None else (0.0, math.nan, math.nan)
+    xm = x if math.isnan(x_read) else x_read
+    vm = (1.0 - a) * vm_prev + a * v
+    h, lxx, lxv, lxd, lvx, lvv, lvd = g
+    vp = ve + h * (f_prev - de)
+    xp = xe + t * vp
+    ex, ev = xm - xp, vm - vp
+    xe, v_est, de = xp + lxx * ex + lvx * ev, vp + lxv * ex + lvv * ev, de + lxd * ex + lvd * ev
+    e = kp * (x_ref - xm) - (v_est if math.isnan(v_read) else v_read)
+    integral_k = integral + t * e
+    u = gain * (e + integral_k / ti)
+    v_next = v + (t / m) * held
+    return np.array([x + t * v_next, v_next, integral_k, u, vm, xe, v_est, de, held])
+
+
+def _estimate_at(s: np.ndarray, t: float, a: float, g: np.ndarray) -> float:
+    """The velocity estimate at a sample, from the state before it (as :func:`_step_estimated` computes it)."""
+    x, v, _, _, vm_prev, xe, ve, de, f_prev = s
+    h, _, lxv, _, _, lvv, _ = g
+    vp = ve + h * (f_prev - de)
+    return float(vp + lxv * (x - (xe + t * vp)) + lvv * ((1.0 - a) * vm_prev + a * v - vp))
+
+
+def estimated_system(c: ControllerParams, mass_kg: float, broken: str) -> tuple[np.ndarray, ...]:
+    """(A, B, C) of the sampled loop with its estimator, from the input to the output of ``broken``: "closed"
+    (x_ref to x), "position" (the position the controller reads to x, the loop open there) or "velocity" (the
+    velocity the PI law reads to the estimate, the position loop open: kp = 0)."""
+    t = c.sample_s
+    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    kp = 0.0 if broken == "velocity" else c.kp_per_s
+    args = (kp, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a, estimator_gains(c, mass_kg))
+    nan = math.nan
+    zero = {"closed": (0.0, nan, nan), "position": (0.0, 0.0, nan), "velocity": (0.0, nan, 0.0)}[broken]
+    unit = {"closed": (1.0, nan, nan), "position": (0.0, 1.0, nan), "velocity": (0.0, nan, 1.0)}[broken]
+    big_a = np.column_stack([_step_estimated(e, *args, zero) for e in np.eye(9)])
+    big_b = _step_estimated(np.zeros(9), *args, unit)[:, None]
+    if broken == "velocity":  # the estimate the PI law would read at the sample: a function of the state then
+        big_c = np.array([[_estimate_at(e, t, a, args[-1]) for e in np.eye(9)]])
+    else:
+        big_c = np.eye(9)[0][None, :]
+    keep = list(range(9)) if c.estimator_disturbance else [0, 1, 2, 3, 4, 5, 6, 8]
+    return big_a[np.ix_(keep, keep)], big_b[keep], big_c[:, keep]
+
+
+def loop_matrix(c: ControllerParams, mass_kg: float) -> np.ndarray:
+    """One axis' closed-loop map over a sample (5 states, or 9 with a velocity estimator)."""
     t = c.sample_s
     a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
-    matrix = np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
-    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+    if c.velocity_estimator == "measured":
+        return np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
+    g = estimator_gains(c, mass_kg)
+    matrix = np.column_stack([_step_estimated(e, *args, g) for e in np.eye(9)])
+    if not c.estimator_disturbance:  # no disturbance state: its word stays 0, a mode at z = 1 of nothing
+        keep = [0, 1, 2, 3, 4, 5, 6, 8]
+        matrix = matrix[np.ix_(keep, keep)]
+    return matrix
+
+
+def estimator_gains(c: ControllerParams, mass_kg: float) -> np.ndarray:
+    """(T/M, L_x of x, v, d, L_v of x, v, d) of the run's estimator, from the words the engine gets."""
+    from xytable.control.estimator import ESTIMATOR_WORDS, controller_estimator_words
+
+    w = controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=SCREW_LEAD_M)
+    i = ESTIMATOR_WORDS.index
+    names = ("est_t_per_kg", "est_lx_x", "est_lx_v", "est_lx_d", "est_lv_x", "est_lv_v", "est_lv_d")
+    return np.array([w[i[n]] for n in names])
+
+
+@functools.lru_cache(maxsize=256)
+def pole_radius(c: ControllerParams, mass_kg: float) -> float:
+    """The largest |eigenvalue| of one axis' closed-loop map (< 1: stable)."""
+    return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(c, mass_kg)))))
 
 
 def _stable(c: ControllerParams, mass_kg: float) -> bool:
@@ -86,6 +161,18 @@ def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
         radius = pole_radius(c, m)
+        plain = replace(c, velocity_estimator="measured")
+        if not radius < STABLE_RADIUS and c.velocity_estimator != "measured" and _stable(plain, m):
+            bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
+            raise UnstableLoopError(
+                axis,
+                f"the servo loop of {'XY'[axis]} is unstable with its {c.velocity_estimator} velocity "
+                f"estimator{bw} (a closed-loop pole at |z| = {radius:.6g}), and stable with the measured "
+                "velocity: the estimator's dynamics do it; "
+                + ("raise or lower its bandwidth (xytable loop shows the margins)" if bw else
+                   "give --velocity-estimator observer, or measured"),
+                element="velocity_estimator",
+            )  # fmt: skip
         if not radius < STABLE_RADIUS and c.velocity_filter_s > 0 and _stable(replace(c, velocity_filter_s=0.0), m):
             raise UnstableLoopError(
                 axis,

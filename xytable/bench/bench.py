@@ -92,6 +92,16 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
                 "circle", compensator="nn", friction="lugre", plant=p, duration_s=duration_s, metrics=False
             ),
         )
+    # the velocity estimators in the step: what they add to the loop without one (mujoco_fast_none)
+    for est in ("observer", "kalman"):
+        est_params = params.with_changes(controller={"velocity_estimator": est, "estimator_disturbance": True})
+        est_plant = MujocoPlant(est_params, engine="fast")
+        out[f"mujoco_fast_none_{est}"] = (
+            duration_s,
+            lambda p=est_plant, q=est_params: run(
+                "circle", compensator="none", plant=p, params=q, duration_s=duration_s, metrics=False
+            ),
+        )
     # the heaviest compensator: the network learning every sample (36 weights, forward and backward)
     fast = MujocoPlant(params, engine="fast")
     out["mujoco_fast_nn_online"] = (
@@ -246,6 +256,10 @@ def bench(
             "simulated_s": sim_s,
         }
     report["env"] = env_summary(report["methods"])
+    ratio = {k: v["ratio_to_bare"] for k, v in report["methods"].items()}
+    report["estimator_extra_to_bare"] = {
+        est: ratio[f"mujoco_fast_none_{est}"] - ratio["mujoco_fast_none"] for est in ("observer", "kalman")
+    }
     report["fast_vs_python_max_deviation_m"] = max_deviation({"engine": "fast"}, {"engine": "python"})
     report["analytic_fast_vs_mujoco_max_deviation_m"] = max_deviation(
         {"plant": AnalyticPlant(Params(), engine="fast")}, {"plant": MujocoPlant(Params(), engine="fast")}
@@ -284,6 +298,9 @@ def format_report(report: dict[str, Any]) -> str:
             f"video: {v['clip_s']:g} s clip at {v['fps']:g} fps, {v['size']}: {v['wall_s']:.1f} s wall, "
             f"{v['ms_per_frame']:.1f} ms per frame{target}"
         )
+    if "estimator_extra_to_bare" in report:
+        lines.append("velocity estimators, what each adds to mujoco_fast_none, x bare: " + ", ".join(
+            f"{k} {v:+.3f}" for k, v in report["estimator_extra_to_bare"].items()))  # fmt: skip
     if "env" in report:
         lines += ["", *format_env(report["env"])]
     if "sweep" in report:

@@ -27,6 +27,10 @@ def _caption(fig: plt.Figure, params: Params) -> None:
     c = params.controller
     text = f"Kp {c.kp_per_s:g}/s, Kv {c.kv_rad_s:g} rad/s, Ti {c.ti_s:g} s, T {c.sample_s * 1e6:g} µs, "
     text += f"{c.sensors} sensors"
+    if c.velocity_estimator != "measured":
+        bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
+        text += f", velocity from the {c.velocity_estimator}{bw}" + (" with a disturbance state" if
+                                                                     c.estimator_disturbance else "")  # fmt: skip
     if params.controller_y is not None:
         y = params.controller_y
         text += f"; Y: Kp {y.kp_per_s:g}, Kv {y.kv_rad_s:g}, Ti {y.ti_s:g}"

@@ -129,6 +129,16 @@ SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
 CHOICES = {"sensors": SENSORS, "velocity_estimator": ESTIMATORS}
 
 
+def _servo_value(name: str) -> Callable[[Any], Any]:
+    """A servo field's value; the estimator's bandwidth 0 (the sensors' default) is not written."""
+
+    def get(s: Any) -> Any:
+        value = getattr(s.params.controller, name)
+        return MISSING if name == "estimator_bandwidth_hz" and value == 0.0 else value
+
+    return get
+
+
 def _set_servo(name: str, axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
     def set_(d: Draft, value: Any) -> None:
         p: Params = d["params"]
@@ -154,8 +164,8 @@ def controller_keys() -> list[Key]:
         keys.append(Key(f"controller.{name}", "float", text, lambda s, n=name: getattr(s.params.controller, n),
                         _set_servo(name, (0, 1)), option=short))  # fmt: skip
     for name, (option, kind, text) in SERVO_OPTIONS.items():
-        keys.append(Key(f"controller.{name}", kind, text, lambda s, n=name: getattr(s.params.controller, n),
-                        _set_servo(name, (0, 1)), option=option, positive=name == "encoder_counts_per_rev",
+        keys.append(Key(f"controller.{name}", kind, text, _servo_value(name), _set_servo(name, (0, 1)),
+                        option=option, positive=name in ("encoder_counts_per_rev", "estimator_bandwidth_hz"),
                         choices=CHOICES.get(name, ())))  # fmt: skip
     for axis, i in (("x", 0), ("y", 1)):
         for name, (short, _) in GAIN_HELP.items():

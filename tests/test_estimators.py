@@ -1,0 +1,153 @@
+"""Velocity estimators in the loop: the engines agree on them bit for bit, the gains meet their independent
+references (pole placement's separation principle, python-control's Kalman design), and what they do to the
+table is measured, where it helps and where it does not."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from xytable import Params, run
+from xytable.analysis.stability import loop_matrix
+from xytable.cli import main
+from xytable.control.estimator import _model, kalman_gains
+from xytable.engine.plants import AnalyticPlant, MujocoPlant
+from xytable.paths import make_path
+
+OBSERVER = {"velocity_estimator": "observer"}
+KALMAN_D = {"velocity_estimator": "kalman", "estimator_disturbance": True}
+
+
+def _params(servo, grid=(0.0, 0.0)):
+    return Params().with_changes(controller={**servo, "grid_offset": grid[0]}).with_changes(
+        controller_y={**servo, "grid_offset": grid[1]})  # fmt: skip
+
+
+@pytest.mark.parametrize("servo", [OBSERVER, {**OBSERVER, "estimator_disturbance": True}, KALMAN_D],
+                         ids=["observer", "observer+d", "kalman+d"])  # fmt: skip
+def test_the_engines_agree_bit_for_bit_with_an_estimator(servo):
+    p = _params(servo)
+    for plant in (lambda e: MujocoPlant(p, engine=e), lambda e: AnalyticPlant(p, engine=e)):
+        a, b = (run("circle", params=p, plant=plant(e), friction="karnopp", compensator="feedforward",
+                    duration_s=1.5, metrics=False).trace for e in ("python", "fast"))  # fmt: skip
+        assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel_est, b.vel_est)
+        assert not np.array_equal(a.vel_est, a.vel_meas)  # the loop read the estimate, not the converter
+
+
+def test_measured_reads_the_converter():
+    tr = run("circle", duration_s=1.0, metrics=False).trace
+    assert np.array_equal(tr.vel_est, tr.vel_meas, equal_nan=True)
+
+
+@pytest.mark.parametrize("bandwidth_hz", [0.5, 25.0, 400.0, 1999.0])
+@pytest.mark.parametrize("disturbance", [False, True])
+def test_the_closed_loop_keeps_the_servos_poles_and_adds_the_observers(bandwidth_hz, disturbance):
+    """The separation principle, on the sampled map the stability check builds: with the observer's model
+    exact, the loop's eigenvalues are the servo's (the loop on the true velocity) and the observer's, all at
+    exp(-2 pi f T).  So no bandwidth below Nyquist can destabilise a loop that is stable without it."""
+    c = dataclasses.replace(Params().controller, sensors="ideal")
+    m = Params().axis_mass_kg[0]
+    servo = np.linalg.eigvals(loop_matrix(c, m))
+    est = dataclasses.replace(c, velocity_estimator="observer", estimator_bandwidth_hz=bandwidth_hz,
+                              estimator_disturbance=disturbance)  # fmt: skip
+    both = np.linalg.eigvals(loop_matrix(est, m))
+    n = 3 if disturbance else 2
+    pole = np.exp(-2 * np.pi * bandwidth_hz * c.sample_s)
+    expected = np.concatenate([servo, np.full(n, pole), [0.0]])  # and the force word, a pure delay
+    for z in expected:  # a pole of multiplicity n moves by eps^(1/n) under rounding
+        assert np.min(np.abs(both - z)) < 1e-4, (z, both)
+    assert max(abs(both)) < 1
+
+
+def test_the_kalman_gain_is_python_controls():
+    """An independent design: ``control.dlqe`` gives the predictor gain A K of the current-form K used here."""
+    import control
+
+    t, m = 250e-6, 16.9
+    for disturbance in (False, True):
+        a, b = _model(t, m, disturbance)
+        lx, lv = kalman_gains(t, m, disturbance, 0.25e-3, 0.01)
+        k = np.column_stack([lx, lv])
+        n = len(a)
+        c = np.eye(n)[:2]
+        q = np.outer(b, b) * 3.8**2
+        if disturbance:
+            q[2, 2] += 3.8**2 * t / 0.01
+        r = np.diag([0.25e-3**2 / 12, 0.01**2 / 12])
+        predictor, _, _ = control.dlqe(a, np.eye(n), c, q + np.eye(n) * 1e-30, r)
+        assert np.allclose(predictor, a @ k, rtol=1e-6, atol=1e-9), disturbance
+
+
+def _g(servo, radius_m, frequency_hz, friction="frictionless", compensator="none", repeats=2):
+    """Mean G (um) over repeats that vary the start phase and each axis' grid offset."""
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(repeats):
+        path = make_path("circle", radius_m=radius_m, frequency_hz=frequency_hz, start_phase=float(rng.random()))
+        res = run(path, params=_params(servo, tuple(rng.random(2))), friction=friction, compensator=compensator)
+        out.append(res.metrics["circular_deviation_m"] * 1e6)
+    return float(np.mean(out))
+
+
+CIRCLES = [(0.1, 0.5), (0.15, 0.2), (0.02, 1.0)]
+
+
+def test_the_estimate_is_finer_than_the_velocity_code():
+    """Frictionless default circle, the paper's sensors: the estimate's rms error against the true velocity is
+    0.34 (observer) and 0.35 (Kalman) of the 1 cm/s converter's; with the disturbance state, 0.90 and 0.72."""
+    for servo in (OBSERVER, {"velocity_estimator": "kalman"}):
+        tr = run("circle", params=_params(servo), friction="frictionless", metrics=False).trace
+        late = tr.t > 3.0
+        err_est = np.sqrt(np.mean((tr.vel_est[late] - tr.vel[late]) ** 2))
+        err_meas = np.sqrt(np.mean((tr.vel_meas[late] - tr.vel[late]) ** 2))
+        assert err_est < 0.4 * err_meas, (servo, err_est, err_meas)
+
+
+@pytest.mark.parametrize(("radius_m", "frequency_hz"), CIRCLES)
+def test_the_frictionless_reference_falls_with_an_estimator(radius_m, frequency_hz):
+    """Measured: the Kalman filter takes the frictionless G to 0.5-0.76 of the measured velocity's, and a
+    3 Hz observer to 0.13-0.23 (the README's table).  Not halved everywhere by the default estimators: a
+    finding."""
+    measured = _g({}, radius_m, frequency_hz)
+    assert _g({"velocity_estimator": "kalman"}, radius_m, frequency_hz) < 0.85 * measured
+    assert _g({**OBSERVER, "estimator_bandwidth_hz": 3.0}, radius_m, frequency_hz) < 0.35 * measured
+
+
+def test_with_friction_an_estimator_without_its_disturbance_is_worse():
+    """The finding the README reports: on the Karnopp plant the model without friction misreads stiction,
+    and G with no compensation doubles; the disturbance state brings it back near the measured velocity's."""
+    measured = _g({}, 0.1, 0.5, "karnopp")
+    assert _g({"velocity_estimator": "kalman"}, 0.1, 0.5, "karnopp") > 1.5 * measured
+    assert _g(KALMAN_D, 0.1, 0.5, "karnopp") < 1.25 * measured
+    # and with feedforward it goes below the measured velocity's frictionless reference
+    assert _g(KALMAN_D, 0.1, 0.5, "karnopp", "feedforward") < 0.85 * _g({}, 0.1, 0.5)
+
+
+def test_with_an_encoder_the_kalman_filter_does_no_harm():
+    servo = {"sensors": "encoder"}
+    measured = _g(servo, 0.1, 0.5, "karnopp", repeats=1)
+    assert _g({**servo, **KALMAN_D}, 0.1, 0.5, "karnopp", repeats=1) <= 1.05 * measured
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--velocity-estimator", "bogus"], r"unknown velocity_estimator 'bogus': choose one of measured"),
+        (["--estimator-bandwidth-hz", "2000"], r"2000 Hz is not below the 2000 Hz Nyquist rate"),
+    ],
+)
+def test_a_bad_estimator_is_refused_before_any_run(tmp_path, capsys, argv, message):
+    import re
+
+    assert main(["run", "circle", *argv, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "nan"])
+def test_a_bandwidth_that_is_not_positive_is_refused(tmp_path, capsys, value):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "circle", "--estimator-bandwidth-hz", value, "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2
+    assert f"--estimator-bandwidth-hz must be a positive finite number, got {value}" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
