@@ -151,3 +151,12 @@ def test_a_bandwidth_that_is_not_positive_is_refused(tmp_path, capsys, value):
     assert exc.value.code == 2
     assert f"--estimator-bandwidth-hz must be a positive finite number, got {value}" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_figures_draw(tmp_path):
+    from xytable.report.estimator_figures import polar_figure, reversal_figure
+
+    r = run("circle", params=_params(OBSERVER), friction="frictionless")
+    polar_figure([("observer", r)], tmp_path / "polar.png", "t")
+    reversal_figure(r, tmp_path / "reversal.png", "t")
+    assert (tmp_path / "polar.png").stat().st_size > 10_000 and (tmp_path / "reversal.png").stat().st_size > 10_000
