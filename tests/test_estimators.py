@@ -160,3 +160,33 @@ def test_the_figures_draw(tmp_path):
     polar_figure([("observer", r)], tmp_path / "polar.png", "t")
     reversal_figure(r, tmp_path / "reversal.png", "t")
     assert (tmp_path / "polar.png").stat().st_size > 10_000 and (tmp_path / "reversal.png").stat().st_size > 10_000
+
+
+def test_the_networks_data_are_what_the_estimator_reads():
+    """Training data for an estimator: the estimate of a run's own estimator kernel, to rounding, on a history
+    the run also makes (the kernel and the vectorised replay are two implementations of one filter)."""
+    from xytable.control.nn_data import estimated
+    from xytable.physics.friction import FRICTION_LAWS
+
+    p = _params(KALMAN_D)
+    tr = run("circle", params=p, friction="frictionless", duration_s=1.0, metrics=False).trace
+    law = FRICTION_LAWS.get("frictionless")
+    v = tr.vel[:, 0]
+    replay = estimated(v[None, :], p.controller, law, Params().axis_mass_kg[0])[0]
+    # the replay rebuilds the positions and the force from the velocity (the circle starts 0.1 m out, 400 whole
+    # codes, which the estimator's start at the first reading takes up): 6e-16 m/s apart when measured
+    assert np.max(np.abs(replay - tr.vel_est[:, 0])) < 1e-12
+
+
+def test_train_learns_from_the_estimators_output(tmp_path):
+    import json
+
+    out = tmp_path / "nn.json"
+    argv = ["train", "--quick", "--quiet", "--velocity_estimator=kalman", "--estimator_disturbance", f"--out={out}"]
+    assert main(argv) == 0
+    data = json.loads(out.read_text())["data"]
+    assert data["velocity_estimator"] == "kalman" and data["estimator_disturbance"] is True
+    assert data["inputs"].startswith("the kalman's estimate of")
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--quick", "--velocity_estimator=bogus", f"--out={tmp_path / 'b.json'}"])
+    assert exc.value.code == 2 and not (tmp_path / "b.json").exists()

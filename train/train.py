@@ -37,7 +37,7 @@ from xytable.core.law import FrictionLaw
 from xytable.core.validate import InputError
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import ControllerParams, FrictionParams
+from xytable.physics.params import ControllerParams, FrictionParams, Params
 from xytable.report.output import check_output_file
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
@@ -58,6 +58,8 @@ class Config:
     # identified.json of xytable identify (its friction_axis)
     friction_axis: str = "x"
     friction_scale: float = 1.0  # its force levels times this: train on friction the plant does not have
+    velocity_estimator: str = "measured"  # what the loop reads as velocity: measured, observer or kalman
+    estimator_disturbance: bool = False  # the estimator's disturbance state (--estimator-disturbance in a run)
     input_scale_m_s: float = 0.1
     output_scale_n: float = 3.8  # Fs: targets of order one
     threads: int = 2
@@ -92,6 +94,16 @@ class Config:
         if not (math.isfinite(self.lr_final_fraction) and 0 <= self.lr_final_fraction <= 1):
             raise InputError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
         self.layers()  # validates --hidden
+        self.controller()  # validates the estimator
+
+    def controller(self) -> ControllerParams:
+        """The servo whose velocity the network reads: the paper's, with this estimator."""
+        return ControllerParams(velocity_estimator=self.velocity_estimator,
+                                estimator_disturbance=self.estimator_disturbance)  # fmt: skip
+
+    def mass_kg(self) -> float:
+        """The trained axis' mass, which an estimator's model of it uses."""
+        return Params().axis_mass_kg["xy".index(self.friction_axis)]
 
     def layers(self) -> list[int]:
         try:
@@ -118,6 +130,9 @@ HELP = {  # every option's help text; Config's comments say the same, for reader
     + ", or an identified.json of xytable identify",
     "friction_axis": "with an identified.json: the axis whose identified law to train on, x or y",
     "friction_scale": "its force levels times this: train on friction the plant does not have",
+    "velocity_estimator": "what the network reads, as the run's loop does: measured (the 1 cm/s converter), or an "
+    "observer's or a Kalman filter's estimate (its default bandwidth), whose output the data then are",
+    "estimator_disturbance": "the estimator has its disturbance state, as a run's --estimator-disturbance",
     "input_scale_m_s": "velocities are divided by this before the first layer, m/s",
     "output_scale_n": "the output is multiplied by this, N (Fs: targets of order one)",
     "threads": "torch threads",
@@ -160,9 +175,8 @@ def parse_config(argv: list[str]) -> Config:
 
 def make_data(cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams) -> tuple[Any, Any]:
     """Quantized velocity windows -> slip friction at the true velocity, scaled to order one."""
-    x_np, y_np, _ = dataset(
-        seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, friction=friction, controller=controller
-    )
+    x_np, y_np, _ = dataset(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, friction=friction,
+                            controller=controller, mass_kg=cfg.mass_kg())  # fmt: skip
     x = torch.tensor(x_np / cfg.input_scale_m_s, dtype=torch.float64)
     y = torch.tensor(y_np / cfg.output_scale_n, dtype=torch.float64)[:, None]
     print(f"data: {len(x)} windows from {cfg.n_profiles} histories")
@@ -319,7 +333,7 @@ def main(argv: list[str] | None = None) -> NNWeights:
 
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    friction, controller = target_law(cfg).scaled(cfg.friction_scale), ControllerParams()
+    friction, controller = target_law(cfg).scaled(cfg.friction_scale), cfg.controller()
     t0 = time.perf_counter()
     x, y = make_data(cfg, torch, friction, controller)
     model = make_model(cfg, torch)
@@ -331,7 +345,7 @@ def main(argv: list[str] | None = None) -> NNWeights:
     elapsed = time.perf_counter() - t0
     print(f"loss {losses[0]:.3e} -> {losses[1]:.3e} in {elapsed:.1f} s")
     weights = to_weights(cfg, model, describe(cfg, torch, friction, controller, losses, elapsed))
-    fit_now = fit_report(weights, friction=friction, controller=controller)
+    fit_now = fit_report(weights, friction=friction, controller=controller, mass_kg=cfg.mass_kg())
     weights = dataclasses.replace(weights, meta={**weights.meta, "fit": fit_now})
     assert weights.to_dict()["format"] == FORMAT and weights.to_dict()["version"] == VERSION
     out = Path(cfg.out)

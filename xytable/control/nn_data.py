@@ -19,11 +19,12 @@ from xytable.control.nn_weights import NNWeights
 from xytable.core.law import FrictionLaw
 from xytable.core.validate import InputError
 from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import ControllerParams, FrictionParams
+from xytable.physics.params import ControllerParams, FrictionParams, TableParams
 
 Friction = FrictionParams | FrictionLaw  # the paper's parameters, or any law with a steady-state curve
 
 N_INPUTS = 5  # the paper's window: v(t), ..., v(t-4)
+SCREW_LEAD_M = TableParams().screw_lead_m  # the encoder's code
 
 V_MAX_M_S = 0.5  # above the 0.31 m/s of the default circle
 FIT_SPEED_M_S = 0.02  # the fit is judged at |v| >= 2 cm/s; below, direction is hidden by quantization
@@ -51,9 +52,47 @@ def quantize(v: np.ndarray, c: ControllerParams) -> np.ndarray:
     return np.clip(np.floor(v / c.velocity_resolution_m_s + 0.5), -half, half - 1) * c.velocity_resolution_m_s
 
 
-def windows(v_true: np.ndarray, c: ControllerParams, n_inputs: int = N_INPUTS) -> tuple[np.ndarray, np.ndarray]:
-    """Network inputs (n, n_inputs), newest first, quantized; and the true velocity of the newest sample (n,)."""
-    vq = quantize(v_true, c)
+def estimated(v_true: np.ndarray, c: ControllerParams, law: FrictionLaw, mass_kg: float) -> np.ndarray:
+    """What the controller's velocity estimator reads for these histories (profiles, samples), vectorised over
+    the profiles: the axis' positions and force (M dv/dt plus the law's steady friction, the force that moves a
+    mass so on the engine's Euler step) through the converters, then :func:`~xytable.control.estimator.estimate`'s
+    equations, with its gains for this controller."""
+    from xytable.control.estimator import ESTIMATOR_WORDS, controller_estimator_words
+
+    t = c.sample_s
+    w = controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=SCREW_LEAD_M)
+    g = {n: w[i] for n, i in ESTIMATOR_WORDS.index.items()}
+    x = np.cumsum(v_true, axis=-1) * t
+    force = np.empty_like(v_true)
+    force[..., :-1] = mass_kg * np.diff(v_true, axis=-1) / t + law.steady_state(v_true[..., :-1], law.params)
+    force[..., -1] = force[..., -2]
+    pos_code = c.position_code_m(SCREW_LEAD_M)
+    xm = np.round(x / pos_code) * pos_code if pos_code > 0 else x
+    vm = quantize(v_true, c) if c.sensors == "paper" else v_true
+    out = np.zeros_like(v_true)
+    xe, ve, de, fe = xm[..., 0], np.zeros(v_true.shape[:-1]), np.zeros(v_true.shape[:-1]), force[..., 0]
+    for k in range(1, v_true.shape[-1]):
+        vp = ve + g["est_t_per_kg"] * (fe - de)
+        xp = xe + t * vp
+        ex, ev = xm[..., k] - xp, vm[..., k] - vp
+        xe = xp + g["est_lx_x"] * ex + g["est_lv_x"] * ev
+        ve = vp + g["est_lx_v"] * ex + g["est_lv_v"] * ev
+        de = de + g["est_lx_d"] * ex + g["est_lv_d"] * ev
+        fe = force[..., k]
+        out[..., k] = ve
+    return out
+
+
+def windows(v_true: np.ndarray, c: ControllerParams, n_inputs: int = N_INPUTS, *, law: FrictionLaw | None = None,
+            mass_kg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Network inputs (n, n_inputs), newest first, as the controller reads the velocity (the converter's code,
+    or with an estimator and its ``law`` and ``mass_kg``, the estimate); and the newest true velocity (n,)."""
+    if c.velocity_estimator != "measured":
+        if law is None or not mass_kg > 0:
+            raise InputError("a velocity estimator's training data need the friction law and the axis' mass")
+        vq = estimated(v_true, c, law, mass_kg)
+    else:
+        vq = quantize(v_true, c)
     n = v_true.shape[-1] - (n_inputs - 1)
     x = np.stack([vq[..., n_inputs - 1 - i : n_inputs - 1 - i + n] for i in range(n_inputs)], axis=-1)
     return x.reshape(-1, n_inputs), v_true[..., n_inputs - 1 :].reshape(-1)
@@ -67,12 +106,14 @@ def dataset(
     friction: Friction,
     controller: ControllerParams,
     n_inputs: int = N_INPUTS,
+    mass_kg: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inputs (n, n_inputs) in m/s, targets F_slip (n,) in N, and true velocities (n,)."""
+    """Inputs (n, n_inputs) in m/s, targets F_slip (n,) in N, and true velocities (n,); ``mass_kg`` (the axis')
+    where the controller estimates its velocity."""
     rng = np.random.default_rng(seed)
     v = velocity_profiles(rng, n_profiles=n_profiles, samples=samples, sample_s=controller.sample_s)
-    x, v_now = windows(v, controller, n_inputs)
     law = as_law(friction)
+    x, v_now = windows(v, controller, n_inputs, law=law, mass_kg=mass_kg)
     return x, law.steady_state(v_now, law.params), v_now
 
 
@@ -99,8 +140,15 @@ def describe_data(*, seed: int, n_profiles: int, samples: int, controller: Contr
         "samples_per_profile": samples,
         "sample_s": controller.sample_s,
         "velocity_resolution_m_s": controller.velocity_resolution_m_s,
+        "velocity_estimator": controller.velocity_estimator,
+        "estimator_disturbance": controller.estimator_disturbance,
         "target": "the friction law's steady sliding force at v_true(t) (Karnopp: F_slip, Eqs. 4-6)",
-        "inputs": "quantized v(t), v(t-1), ..., v(t-4) in m/s, newest first",
+        "inputs": (
+            "quantized"
+            if controller.velocity_estimator == "measured"
+            else f"the {controller.velocity_estimator}'s estimate of"
+        )
+        + " v(t), v(t-1), ..., v(t-4) in m/s, newest first",
     }
 
 
@@ -110,13 +158,13 @@ def fit_report(
     friction: Friction | None = None,
     controller: ControllerParams | None = None,
     seed: int = 12345,
+    mass_kg: float = 0.0,
 ) -> dict[str, float]:
     """RMS error of the network against the true slip friction on a fixed velocity set (not the training one)."""
     friction = friction or FrictionParams()
     controller = controller or ControllerParams()
-    x, target, v = dataset(
-        seed=seed, n_profiles=64, samples=4000, friction=friction, controller=controller, n_inputs=weights.sizes[0]
-    )
+    x, target, v = dataset(seed=seed, n_profiles=64, samples=4000, friction=friction, controller=controller,
+                           n_inputs=weights.sizes[0], mass_kg=mass_kg)  # fmt: skip
     err = weights.forward(x) - target
     fast = np.abs(v) >= FIT_SPEED_M_S
     slow = ~fast & (np.abs(v) > 0)
