@@ -81,6 +81,8 @@ def test_bench_reports_every_method():
         "bare_mj_step",
         *(f"mujoco_{e}_{c}" for e in ("python", "fast") for c in ("nn", "none", "model", "lugre")),
         "mujoco_fast_nn_online",
+        "mujoco_fast_none_observer",
+        "mujoco_fast_none_kalman",
         "analytic_python_nn",
         "analytic_fast_nn",
         "peer_numpy_euler",
@@ -102,6 +104,7 @@ def test_bench_reports_every_method():
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         assert report[key]["workers"] >= 1 and report[key]["speedup"] > 0
     assert report["parallel_ceiling"]["speedup"] > 0
+    assert set(report["estimator_extra_to_bare"]) == {"observer", "kalman"}
     assert set(report["targets"]) == {
         "mujoco_fast_nn",
         "mujoco_python_nn",

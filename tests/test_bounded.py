@@ -52,7 +52,7 @@ CASES = [  # (row of the table, argv, status, message)
     ("work", ["video", "circle", "--workers", "100000", "--out", "v.mp4"], 2, r"--workers 100000 is more than"),
     ("work", ["bench", "--rounds", "1000000000"], 2, r"--rounds must be at most 100, got 1000000000"),
     ("work", ["compare", "--repeats", "1000", "--duration", "60", *OUT], 2, r"the comparison \(1 circle\(s\) x 7 "
-     r"rows x 1000 repeats\): 7,000 runs, 1,680,000,000 samples in all, would hold about 313 GiB at once, more "
+     r"rows x 1000 repeats\): 7,000 runs, 1,680,000,000 samples in all, would hold about 338 GiB at once, more "
      r"than [\d.]+ GiB \(50% of this machine's"),
     ("work", ["compare", "--repeats", "20", "--duration", "6", "--max-runs", "10", *OUT], 2, r"the comparison "
      r"\(1 circle\(s\) x 7 rows x 20 repeats\) is 140 runs, more than the limit of 10; give --max-runs 140"),
@@ -255,13 +255,15 @@ def test_help_lists_only_what_the_command_takes(capsys):
     assert "--weights" not in capsys.readouterr().out
 
 
-def test_the_clis_marginal_peak_is_at_most_250_bytes_a_sample():
+def test_the_clis_marginal_peak_is_at_most_50_bytes_a_sample_over_what_the_run_holds():
     """xytable run with metrics, figures and trace.npz, 40 s against 160 s: 530-570 B a recorded sample before
     the figures drew envelopes one at a time, the metrics summed their fits a block at a time and the npz was
-    written in blocks; 238-240 B since, over the 200 B the run holds (its record and reference)."""
+    written in blocks; 238-240 B since, over the 200 B the run then held (its record and reference).  The
+    record gained the estimated velocity (16 B): the run holds 216 B, and the CLI peaks at 256."""
     from xytable.bench.memory_bench import cli_marginal
+    from xytable.engine.trace import BYTES_PER_SAMPLE
 
-    assert cli_marginal(160.0) <= 250.0
+    assert cli_marginal(160.0) <= BYTES_PER_SAMPLE + 50.0
 
 
 def test_an_identified_law_with_an_unknown_key_and_a_nul_in_a_name_are_bad_input(tmp_path, monkeypatch, capsys):

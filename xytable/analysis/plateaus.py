@@ -6,19 +6,22 @@
    fast one a short one, so that the quantization is a tenth of the speed.
 2. **Change points.**  Walking the velocity, a stretch ends where the
    velocity leaves the band about the stretch's mean (:data:`BAND` of it
-   plus the window's resolution) or changes sign.  A staircase is cut at
-   every level, an out-and-back run at every reversal and stop.
+   plus the window's resolution), where the stretch's whole range exceeds
+   twice the band (a creep or a slow settling stays near its own running
+   mean), or where it changes sign.  A staircase is cut at every level, an
+   out-and-back run at every reversal and stop.
 3. **Interior.**  A stretch less a window at each end (so that no sample of
-   a ramp enters any window of it), less its first :data:`SETTLE_FRACTION`.
-   There the velocity is constant within the quantization, so the inertia's
-   share of the force is near zero by construction.
+   a ramp enters any window of it), less its first :data:`SETTLE_FRACTION`,
+   less the ends where the force has left its level (it leads the velocity
+   into a ramp).  There the velocity is constant within the quantization,
+   so the inertia's share of the force is near zero by construction.
 4. **Point.**  The speed is a line's slope through the interior; the force
-   is its mean.  The mean acceleration is a quadratic's curvature, with its
-   standard error: ``M a`` is then taken out with an interval that is honest
-   about the quantization, and no velocity is differenced at a ramp's end.
-   Standard errors count the samples' correlation (the residual's
-   correlation length), since 10,000 correlated samples are not 10,000
-   independent ones.
+   is its mean.  The mean acceleration is the more precise of a quadratic's
+   curvature and the change between lines at the two ends, with its
+   standard error (:func:`mean_acceleration`): ``M a`` is then taken out
+   with an interval that is honest about the quantization.  Standard errors
+   count the samples' correlation (the residual's correlation length),
+   since 10,000 correlated samples are not 10,000 independent ones.
 """
 
 from __future__ import annotations

@@ -13,13 +13,14 @@ import sys
 import tempfile
 from typing import Any
 
+from xytable.engine.trace import BYTES_PER_SAMPLE
 from xytable.physics.params import ControllerParams
 from xytable.sim import stream
 
 SAMPLE_S = ControllerParams().sample_s
 
 STREAM_PEAK_TARGET_MB = 1024.0  # a 1-hour streamed run's whole-process peak
-HELD_TARGET_B = 200.0  # what a finished in-memory run holds per sample
+HELD_TARGET_B = float(BYTES_PER_SAMPLE)  # what a finished in-memory run should hold per sample: its trace
 
 _CHILD = """
 import json, resource, sys

@@ -31,7 +31,7 @@ CHUNK_SAMPLES = 1 << 18  # the reference is sampled 262144 samples (65.5 s) at a
 RELEASE_SAMPLES = 1 << 16  # pages behind the written rows are released every 65536 samples (16 s)
 MAX_STREAM_SAMPLES = 345_600_000  # 24 h at 250 us: about 69 GB of files
 WINDOW_S = 60.0  # a streamed run's path metrics and figures cover its last whole periods within this
-BYTES_PER_SAMPLE = 8 * (IN_WIDTH + ROW_WIDTH)  # on disk: the reference and the record, 200 bytes
+BYTES_PER_SAMPLE = 8 * (IN_WIDTH + ROW_WIDTH)  # on disk: the reference and the record, 216 bytes
 
 
 def columns() -> dict[str, list[str]]:
