@@ -10,7 +10,7 @@ import pytest
 from xytable import Params, run
 from xytable.analysis.stability import loop_matrix
 from xytable.cli import main
-from xytable.control.estimator import _model, kalman_gains
+from xytable.control.estimator import DISTURBANCE_TIME_S, FORCE_NOISE_N, _model, kalman_gains
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import make_path
 
@@ -70,9 +70,9 @@ def test_the_kalman_gain_is_python_controls():
         k = np.column_stack([lx, lv])
         n = len(a)
         c = np.eye(n)[:2]
-        q = np.outer(b, b) * 3.8**2
+        q = np.outer(b, b) * FORCE_NOISE_N**2
         if disturbance:
-            q[2, 2] += 3.8**2 * t / 0.01
+            q[2, 2] += FORCE_NOISE_N**2 * t / DISTURBANCE_TIME_S
         r = np.diag([0.25e-3**2 / 12, 0.01**2 / 12])
         predictor, _, _ = control.dlqe(a, np.eye(n), c, q + np.eye(n) * 1e-30, r)
         assert np.allclose(predictor, a @ k, rtol=1e-6, atol=1e-9), disturbance
@@ -94,7 +94,7 @@ CIRCLES = [(0.1, 0.5), (0.15, 0.2), (0.02, 1.0)]
 
 def test_the_estimate_is_finer_than_the_velocity_code():
     """Frictionless default circle, the paper's sensors: the estimate's rms error against the true velocity is
-    0.34 (observer) and 0.35 (Kalman) of the 1 cm/s converter's; with the disturbance state, 0.90 and 0.72."""
+    0.34 (observer) and 0.11 (Kalman) of the 1 cm/s converter's; with the disturbance state, 0.90 and 0.48."""
     for servo in (OBSERVER, {"velocity_estimator": "kalman"}):
         tr = run("circle", params=_params(servo), friction="frictionless", metrics=False).trace
         late = tr.t > 3.0
@@ -105,22 +105,21 @@ def test_the_estimate_is_finer_than_the_velocity_code():
 
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), CIRCLES)
 def test_the_frictionless_reference_falls_with_an_estimator(radius_m, frequency_hz):
-    """Measured: the Kalman filter takes the frictionless G to 0.5-0.76 of the measured velocity's, and a
-    3 Hz observer to 0.13-0.23 (the README's table).  Not halved everywhere by the default estimators: a
-    finding."""
+    """Measured: the Kalman filter takes the frictionless G to 0.26-0.36 of the measured velocity's, and a
+    3 Hz observer to 0.13-0.23 (the README's table): below half on every circle."""
     measured = _g({}, radius_m, frequency_hz)
-    assert _g({"velocity_estimator": "kalman"}, radius_m, frequency_hz) < 0.85 * measured
+    assert _g({"velocity_estimator": "kalman"}, radius_m, frequency_hz) < 0.5 * measured
     assert _g({**OBSERVER, "estimator_bandwidth_hz": 3.0}, radius_m, frequency_hz) < 0.35 * measured
 
 
 def test_with_friction_an_estimator_without_its_disturbance_is_worse():
     """The finding the README reports: on the Karnopp plant the model without friction misreads stiction,
-    and G with no compensation doubles; the disturbance state brings it back near the measured velocity's."""
+    and G with no compensation is several times the measured velocity's; the disturbance state brings it to
+    1.3 times, and with feedforward below the measured velocity's frictionless reference (0.53)."""
     measured = _g({}, 0.1, 0.5, "karnopp")
-    assert _g({"velocity_estimator": "kalman"}, 0.1, 0.5, "karnopp") > 1.5 * measured
-    assert _g(KALMAN_D, 0.1, 0.5, "karnopp") < 1.25 * measured
-    # and with feedforward it goes below the measured velocity's frictionless reference
-    assert _g(KALMAN_D, 0.1, 0.5, "karnopp", "feedforward") < 0.85 * _g({}, 0.1, 0.5)
+    assert _g({"velocity_estimator": "kalman"}, 0.1, 0.5, "karnopp") > 2.0 * measured
+    assert _g(KALMAN_D, 0.1, 0.5, "karnopp") < 1.5 * measured
+    assert _g(KALMAN_D, 0.1, 0.5, "karnopp", "feedforward") < 0.65 * _g({}, 0.1, 0.5)
 
 
 def test_with_an_encoder_the_kalman_filter_does_no_harm():
@@ -190,3 +189,25 @@ def test_train_learns_from_the_estimators_output(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["train", "--quick", "--velocity_estimator=bogus", f"--out={tmp_path / 'b.json'}"])
     assert exc.value.code == 2 and not (tmp_path / "b.json").exists()
+
+
+def test_the_network_retrained_for_the_estimate_closes_the_gap(tmp_path):
+    """`xytable train --velocity_estimator kalman --estimator_disturbance` (the default training): under that
+    filter the network closes at least 90% of the gap between none and the frictionless reference on the
+    default circle and the slow 0.15 m one (measured: 110% and 115%, 4 repeats)."""
+    from xytable.control.nn_weights import load_weights
+
+    out = tmp_path / "nn.json"
+    argv = ["train", "--quiet", "--velocity_estimator=kalman", "--estimator_disturbance", f"--out={out}"]
+    assert main(argv) == 0
+    weights = load_weights(out)
+    for r, f in ((0.1, 0.5), (0.15, 0.2)):
+        none, floor = _g(KALMAN_D, r, f, "karnopp"), _g(KALMAN_D, r, f)
+        rng = np.random.default_rng(7)
+        got = []
+        for _ in range(2):
+            path = make_path("circle", radius_m=r, frequency_hz=f, start_phase=float(rng.random()))
+            res = run(path, params=_params(KALMAN_D, tuple(rng.random(2))), friction="karnopp", compensator="nn",
+                      weights=weights)  # fmt: skip
+            got.append(res.metrics["circular_deviation_m"] * 1e6)
+        assert (none - np.mean(got)) >= 0.9 * (none - floor), (r, f, none, np.mean(got), floor)

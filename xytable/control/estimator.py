@@ -13,7 +13,7 @@ exp(-2 pi f_bw T), from the one bandwidth ``estimator_bandwidth_hz`` (the sensor
 :data:`~xytable.physics.params.DEFAULT_BANDWIDTH_HZ` where it is 0).  ``kalman``: the steady-state
 Kalman gain of the same model (``scipy.linalg.solve_discrete_are``, once at set-up), with the converters'
 codes as measurement noise (q^2/12 each: the position's, and the velocity's where it is a converter of its
-own, the paper's) and as process noise a white force of :data:`FORCE_NOISE_N` a sample (the friction the
+own, the paper's) and as process noise a white force of :data:`FORCE_NOISE_N` a sample (the force the
 model does not know).  ``measured`` runs none of
 this: the PI law reads the converter, bit for bit the loop without an estimator.
 """
@@ -30,8 +30,12 @@ from xytable.core.validate import InputError
 from xytable.physics.params import ESTIMATORS, ControllerParams
 
 ESTIMATOR_CODES = {name: float(i) for i, name in enumerate(ESTIMATORS)}
-FORCE_NOISE_N = 3.8  # the Kalman filter's process noise a sample: Table 1's static friction, the force unknown
-DISTURBANCE_TIME_S = 0.01  # and the time in which friction swings by as much (a reversal's, on the circle)
+# The Kalman filter's process noise: a white force of FORCE_NOISE_N a sample (the force the model does not
+# know), and with the disturbance state a friction that can swing by as much within DISTURBANCE_TIME_S.  Both
+# from a measured scan (0.3-15 N, 3-100 ms; feedforward on the Karnopp plant, three circles): 1 N and 30 ms
+# gave the lowest G on the three together, against 3.8 N (Table 1's static level) and 10 ms first tried.
+FORCE_NOISE_N = 1.0
+DISTURBANCE_TIME_S = 0.03
 
 ESTIMATOR_WORDS = Block(
     "est_kind",  # 0 measured, 1 observer, 2 kalman
