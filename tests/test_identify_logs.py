@@ -1,6 +1,7 @@
 """Identification from logs xytable did not make: staircases and out-and-back runs from an independent drive
 simulation (tests/drive_logs.py), clean and quantized, in SI and in two trace tools' own formats and units."""
 
+import itertools
 import json
 import re
 import shutil
@@ -211,3 +212,32 @@ def test_the_same_log_twice_is_refused_and_a_wrong_unit_is_noted(tmp_path, capsy
     doc = _identify(["--from-csv", str(tmp_path / "a.csv"), "--units", "x=mm"], tmp_path / "mm")
     assert any("are the position's and the force's units right" in n for n in doc["axes"]["x"]["notes"])
     assert "note: a moving mass of" in capsys.readouterr().out
+
+
+def test_logs_as_trace_tools_leave_them_are_read(tmp_path, capsys):
+    """A status column of words, a trailing separator on every line and a final blank line, and two logs that
+    name the axis differently (x and x_x): read, not refused."""
+    t, x, _, f = dl.export_run()
+    rows = [f"{a:.6f};{b:.9f};{c:.6f};OK;" for a, b, c in zip(t, x, f, strict=True)]
+    (tmp_path / "a.csv").write_text("t;x;force;state;\n" + "\n".join(rows[: len(rows) // 2]) + "\n\n")
+    (tmp_path / "b.csv").write_text("t;x_x;force_x;state;\n" + "\n".join(rows[len(rows) // 2 :]) + "\n")
+    doc = _identify(["--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv")], tmp_path / "o")
+    assert doc["axes"]["x"]["karnopp"]["static_pos_n"] == pytest.approx(dl.TRUTH["positive"][0], rel=0.03)
+    text = "t;x;x_x;force\n" + "".join(f"{i * 1e-3};0;0;0\n" for i in range(200))
+    (tmp_path / "c.csv").write_text(text)
+    assert main(["identify", "--from-csv", str(tmp_path / "c.csv"), "--out", str(tmp_path / "c")]) == 2
+    assert "columns x and x_x are both X's" in capsys.readouterr().err
+
+
+def test_one_level_is_one_point():
+    """The experiment's levels, each cut by its settling into pieces, count once each: no two steady points of
+    one direction lie within the band of each other's speed (they would weigh that level twice)."""
+    from xytable import Params
+    from xytable.sim.experiment import run_stribeck
+
+    tr = run_stribeck(params=Params().with_changes(controller={"sensors": "encoder"})).trace
+    for ax in (0, 1):
+        res = identify_axis(tr.t, tr.pos_meas[:, ax], tr.force[:, ax], Params().axis_mass_kg[ax])
+        for sign in (1.0, -1.0):
+            speeds = sorted(abs(p["v_m_s"]) for p in res["points"] if p["steady"] and np.sign(p["v_m_s"]) == sign)
+            assert all(b > 1.02 * a for a, b in itertools.pairwise(speeds)), (ax, sign, speeds)

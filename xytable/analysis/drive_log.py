@@ -108,10 +108,13 @@ def layout(path: Path, head: list[str]) -> tuple[str, str, int, int | None, int]
                 header, units = above[-2], above[-1]
             comma = sep != "," and any("," in c for c in rows[i])
             return sep, "," if comma else ".", header, units, i
-    first = next((i for i, line in enumerate(head) if line.strip()), None)
-    for sep in (";", "\t", ","):  # a plain CSV whose first rows are bad: read from line 2, to name the bad cell
-        if first is not None and len(_fields(head[first], sep)) >= 2 and not _numeric(_fields(head[first], sep)):
-            return sep, ".", first, None, first + 1
+    for sep in (";", "\t", ","):  # fewer than three good rows: the header above the first row of numbers, if
+        rows = [_fields(line, sep) for line in head]  # any, else the first line, so that a bad cell is named
+        numeric = [i for i, row in enumerate(rows) if _numeric(row)]
+        above = [j for j in range(numeric[0] if numeric else len(rows)) if any(rows[j]) and len(rows[j]) >= 2]
+        if above and not _numeric(rows[above[-1]]):
+            header = above[-1] if numeric else above[0]
+            return sep, ".", header, None, header + 1
     raise LogError(f"{path}: no header followed by rows of numbers (separated by ';', tab or ',') in its first "
                    f"{LAYOUT_LINES} lines")  # fmt: skip
 
@@ -132,13 +135,20 @@ def _units_row(cells: list[str]) -> bool:
     return True
 
 
-def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[str]) -> np.ndarray:
-    """The rows from line index ``start`` as floats (n, len(names)); a bad cell is named by line and column."""
+def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[str], used: list[str]) -> np.ndarray:
+    """The ``used`` columns of the rows from line index ``start`` as floats (n, len(used)); a bad cell of one is
+    named by line and column (the others, a status word or a trailing separator's empty field, are not read)."""
     import pandas as pd  # imported here: only reading a log needs it
 
-    for i, line in enumerate(text.splitlines()[start:], start=start + 1):  # pandas would shift a long row's fields
-        if line.strip() and line.count(sep) != len(names) - 1:
+    lines = text.splitlines()
+    while lines and not lines[-1].strip():  # a final newline or two: nothing
+        lines.pop()
+    for i, line in enumerate(lines[start:], start=start + 1):  # pandas would shift a long row's fields
+        if not line.strip():
+            raise LogError(f"{path}: line {i}: an empty line among the rows")
+        if line.count(sep) != len(names) - 1:
             raise LogError(f"{path}: line {i}: {line.count(sep) + 1} fields, the header has {len(names)}")
+    text = "\n".join(lines)
 
     kw: dict[str, Any] = {"sep": sep, "decimal": dec, "header": None, "skiprows": start, "names": names,
                           "skip_blank_lines": False, "engine": "c", "nrows": MAX_LOG_ROWS + 1}  # fmt: skip
@@ -150,8 +160,8 @@ def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[st
         raise LogError(f"{path}: {where}, the header has {len(names)}") from None
     if len(frame) > MAX_LOG_ROWS:
         raise LogError(f"{path}: more than {MAX_LOG_ROWS:,} rows: split the log, or resample it")
-    out = np.empty((len(frame), len(names)))
-    for j, name in enumerate(names):
+    out = np.empty((len(frame), len(used)))
+    for j, name in enumerate(used):
         col = frame[name].str.strip()
         if dec == ",":
             col = col.str.replace(",", ".", regex=False)
@@ -186,14 +196,15 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
         raise LogError(f"{path}: line {h + 1}: --columns {r}={spec.columns[r]}: no such column "
                        f"(header is {sep.join(header)})")  # fmt: skip
     names = [n if n else f"_{i}" for i, n in enumerate(header)]
-    values = _parse(path, text, sep, dec, start, names)
+    used = list(dict.fromkeys(present.values()))
+    values = _parse(path, text, sep, dec, start, names, used)
     data, units = {}, {}
     for role, name in present.items():
         unit = spec.unit_of(role, file_units)
         units[role] = unit
         given = role in spec.units or role.split("_")[0] in spec.units
         what = f"{path}: line {u + 1}, column {name!r}" if u is not None and not given else f"{path}: column {name!r}"
-        data[role] = log_units.to_si(values[:, header.index(name)], role.split("_")[0], unit, spec.machine, what)
+        data[role] = log_units.to_si(values[:, used.index(name)], role.split("_")[0], unit, spec.machine, what)
     lines = np.arange(len(values)) + start + 1
     report = {"log": str(path), "sha256": hashlib.sha256(raw).hexdigest(), "rows": len(values),
               "separator": sep, "decimal": dec, "preamble_lines": h, "units": units,

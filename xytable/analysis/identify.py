@@ -258,7 +258,7 @@ def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> Non
     for name, col in columns.items():
         if not np.all(np.isfinite(col)):
             raise InputError(
-                f"{source}: column {name!r} has a non-finite value at row {int(np.argmin(np.isfinite(col))) + 2}"
+                f"{source}: column {name!r} has a non-finite value at sample {int(np.argmin(np.isfinite(col)))}"
             )
     if math.isclose(float(np.ptp(next(iter(columns.values())))), 0.0):
         raise InputError(f"{source}: the position never changes")

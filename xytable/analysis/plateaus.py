@@ -160,7 +160,7 @@ def mean_acceleration(t: np.ndarray, x: np.ndarray, q: float, w: int) -> tuple[f
     w = min(max(w, 2), n // 4)
     v0, s0, _ = _line(tau[: 2 * w], x[: 2 * w], q)
     v1, s1, _ = _line(tau[-2 * w :], x[-2 * w :], q)
-    span = float(t[-w] - t[w - 1])
+    span = float(t[-w - 1] - t[w - 1])  # between the two windows' centres, n - 2w samples apart
     a_ends, se_ends = (v1 - v0) / span, math.hypot(s0, s1) / span
     if se_ends <= se_quad:
         return a_ends, se_ends
@@ -240,8 +240,22 @@ def find(t: np.ndarray, x: np.ndarray, f: np.ndarray) -> tuple[list[dict[str, An
             run.append((a, b, m, False))
             continue
         p = point(t[first:last], x[first:last], f[first:last], q, w)
+        band = BAND * abs(m) + float(np.max(r[first:last]))
+        if isinstance(before, int) and run and abs(p["v_m_s"] - points[before]["v_m_s"]) <= band:
+            # the same level, cut in two by a settling wobble: one plateau, the longer piece (two points of one
+            # level would count it twice, the floor of their errors weighing a fragment like the whole)
+            if p["duration_s"] <= points[before]["duration_s"]:
+                run.append((a, b, m, True))
+                continue
+            p["after"] = points[before]["after"]
+            if "stop_row" in points[before]:
+                p["stop_row"] = points[before]["stop_row"]
+            p["rows"], p["v_band_m_s"] = [first, last - 1], band
+            points[before] = p
+            run.append((a, b, m, True))
+            continue
         p["rows"], p["after"] = [first, last - 1], before
-        p["v_band_m_s"] = BAND * abs(m) + float(np.max(r[first:last]))  # the instantaneous velocity's bound
+        p["v_band_m_s"] = band  # the instantaneous velocity's bound
         if before == "stop":
             p["stop_row"] = stop_row
         before = len(points)

@@ -107,6 +107,10 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
     axes: dict[str, list[tuple[int, slice]]] = {}
     for k, log in enumerate(logs):
         found = []
+        both = [r for r in ("x", "v") if r in log.data and f"{r}_x" in log.data]
+        if both:
+            raise UsageError(f"{log.path}: line {log.report['header_line']}: columns {both[0]} and {both[0]}_x are "
+                             "both X's: give one")  # fmt: skip
         for suffix, name in AXES:
             pos, vel = f"x{suffix}", f"v{suffix}"
             if pos not in log.data and vel not in log.data:
@@ -163,8 +167,13 @@ def check_agree(log: drive_log.Log, pos: str, vel: str) -> None:
 
 
 def pieces_of(logs: list[drive_log.Log], axis: str, where: list[tuple[int, slice]]) -> list[tuple[np.ndarray, ...]]:
-    suffix = "" if f"x_{axis}" not in logs[where[0][0]].data else f"_{axis}"
-    return [(logs[k].data["t"][s], logs[k].data[f"x{suffix}"][s], logs[k].data[f"force{suffix}"][s]) for k, s in where]
+    """The (t, x, force) of each piece of ``axis``, each log read by its own names (x, or x_x)."""
+    out = []
+    for k, s in where:
+        d = logs[k].data
+        suffix = f"_{axis}" if f"x_{axis}" in d else ""
+        out.append((d["t"][s], d[f"x{suffix}"][s], d[f"force{suffix}"][s]))
+    return out
 
 
 def locate(points: list[dict[str, Any]], logs: list[drive_log.Log], where: list[tuple[int, slice]]) -> None:
