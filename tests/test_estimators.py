@@ -132,9 +132,13 @@ def test_with_an_encoder_the_kalman_filter_does_no_harm():
     ("argv", "message"),
     [
         (["--velocity-estimator", "bogus"], r"unknown velocity_estimator 'bogus': choose one of measured"),
-        (["--estimator-bandwidth-hz", "2000"], r"2000 Hz is not below the 2000 Hz Nyquist rate"),
+        (["--velocity-estimator", "observer", "--estimator-bandwidth-hz", "2000"],
+         r"2000 Hz is not below the 2000 Hz Nyquist rate"),
+        (["--velocity-estimator", "kalman", "--estimator-bandwidth-hz", "5"],
+         r"5 Hz sets the observer's poles; the kalman velocity has none"),
+        (["--estimator-disturbance"], r"estimator_disturbance is a velocity estimator's state; the measured"),
     ],
-)
+)  # fmt: skip
 def test_a_bad_estimator_is_refused_before_any_run(tmp_path, capsys, argv, message):
     import re
 

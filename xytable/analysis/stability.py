@@ -122,7 +122,7 @@ def estimator_gains(c: ControllerParams, mass_kg: float) -> np.ndarray:
 
     w = controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=SCREW_LEAD_M)
     i = ESTIMATOR_WORDS.index
-    names = ("est_t_per_kg", "est_lx_x", "est_lx_v", "est_lx_d", "est_lv_x", "est_lv_v", "est_lv_d")
+    names = ("est_t_per_kg", "est_lx_x", "est_lx_v", "est_lx_d", "est_lv_x", "est_lv_v", "est_lv_d")  # one step
     return np.array([w[i[n]] for n in names])
 
 
@@ -161,7 +161,7 @@ def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
         radius = pole_radius(c, m)
-        plain = replace(c, velocity_estimator="measured")
+        plain = replace(c, velocity_estimator="measured", estimator_bandwidth_hz=0.0, estimator_disturbance=False)
         if not radius < STABLE_RADIUS and c.velocity_estimator != "measured" and _stable(plain, m):
             bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
             raise UnstableLoopError(

@@ -5,7 +5,8 @@ Per axis and sample T, with the nominal mass M and the force f applied over the 
 drive gave, through the amplifier), the model is the engine's own semi-implicit Euler step of a mass, with an
 optional constant disturbance d (the friction, then estimated as a state):
 
-    predict:  v- = v + (T/M)(f - d),  x- = x + T v-,  d- = d
+    predict:  v- = v + (T/M)(f - d),  x- = x + T v-,  d- = d     (one physics step a sample; over n of
+              T/n, MuJoCo's substeps, x- = x + T v + (n + 1)/2n T^2 (f - d)/M)
     correct:  [x, v, d] = [x-, v-, d-] + L_x (x_meas - x-) + L_v (v_meas - v-)
 
 ``observer`` (Luenberger): L_v = 0, and L_x places every pole of the error's dynamics at
@@ -40,6 +41,7 @@ DISTURBANCE_TIME_S = 0.03
 ESTIMATOR_WORDS = Block(
     "est_kind",  # 0 measured, 1 observer, 2 kalman
     "est_t_per_kg",  # T / M
+    "est_x_fraction",  # (n + 1) / 2n: the share of T^2 f/M the position takes over n physics steps a sample
     "est_dist",  # 1: the disturbance state is estimated
     "est_lx_x", "est_lx_v", "est_lx_d",  # the position innovation's gains
     "est_lv_x", "est_lv_v", "est_lv_d",  # the velocity innovation's gains
@@ -51,6 +53,7 @@ ESTIMATOR_WORDS = Block(
 (
     KIND,
     T_PER_KG,
+    X_FRACTION,
     DIST,
     LX_X,
     LX_V,
@@ -68,8 +71,8 @@ ESTIMATOR_WORDS = Block(
 
 def estimator_constants(ctx: Words, b: int, sample_s: float) -> EstimatorConstants:
     """The constant words of the estimator block at ``b``, read once per run."""
-    return EstimatorConstants(ctx[b + KIND], ctx[b + T_PER_KG], sample_s, ctx[b + LX_X], ctx[b + LX_V],
-                              ctx[b + LX_D], ctx[b + LV_X], ctx[b + LV_V], ctx[b + LV_D])  # fmt: skip
+    return EstimatorConstants(ctx[b + KIND], ctx[b + T_PER_KG], ctx[b + X_FRACTION], sample_s, ctx[b + LX_X],
+                              ctx[b + LX_V], ctx[b + LX_D], ctx[b + LV_X], ctx[b + LV_V], ctx[b + LV_D])  # fmt: skip
 
 
 class EstimatorConstants(NamedTuple):
@@ -77,6 +80,7 @@ class EstimatorConstants(NamedTuple):
 
     kind: float
     t_per_kg: float
+    x_fraction: float
     t_s: float
     lx_x: float
     lx_v: float
@@ -135,16 +139,19 @@ def kalman_gains(sample_s: float, mass_kg: float, disturbance: bool, position_co
     return lx, lv
 
 
-def controller_estimator_words(c: ControllerParams, *, mass_kg: float, screw_lead_m: float) -> list[float]:
-    """The estimator words of a controller: its model's mass is the servo's, its codes the sensors'."""
-    return estimator_words(c.velocity_estimator, sample_s=c.sample_s, mass_kg=mass_kg,
+def controller_estimator_words(c: ControllerParams, *, mass_kg: float, screw_lead_m: float,
+                               substeps: int = 1) -> list[float]:  # fmt: skip
+    """The estimator words of a controller: its model's mass is the servo's, its codes the sensors', its step the
+    plant's (``substeps`` physics steps a sample)."""
+    return estimator_words(c.velocity_estimator, sample_s=c.sample_s, mass_kg=mass_kg, substeps=substeps,
                            bandwidth_hz=c.observer_bandwidth_hz, disturbance=c.estimator_disturbance,
                            position_code_m=c.position_code_m(screw_lead_m),
                            velocity_code_m_s=c.velocity_resolution_m_s if c.sensors == "paper" else None)  # fmt: skip
 
 
 def estimator_words(kind: str, *, sample_s: float, mass_kg: float, bandwidth_hz: float, disturbance: bool,
-                    position_code_m: float, velocity_code_m_s: float | None) -> list[float]:  # fmt: skip
+                    position_code_m: float, velocity_code_m_s: float | None,
+                    substeps: int = 1) -> list[float]:  # fmt: skip
     """One axis' estimator words, in the order of :data:`ESTIMATOR_WORDS`, at rest."""
     lx, lv = np.zeros(3), np.zeros(3)
     if kind == "observer":
@@ -156,6 +163,7 @@ def estimator_words(kind: str, *, sample_s: float, mass_kg: float, bandwidth_hz:
         raise InputError(f"unknown velocity estimator {kind!r}: choose one of {', '.join(ESTIMATORS)}")
     return ESTIMATOR_WORDS.pack(
         est_kind=ESTIMATOR_CODES[kind], est_t_per_kg=sample_s / mass_kg if mass_kg > 0 else 0.0,
+        est_x_fraction=(substeps + 1) / (2 * substeps),
         est_dist=1.0 if disturbance else 0.0, est_lx_x=lx[0], est_lx_v=lx[1], est_lx_d=lx[2], est_lv_x=lv[0],
         est_lv_v=lv[1], est_lv_d=lv[2], est_x=0.0, est_v=0.0, est_d=0.0, est_f=0.0, est_primed=0.0,
     )  # fmt: skip
@@ -168,9 +176,10 @@ def estimate(ctx: Words, a: int, xm: float, vm: float, f_next: float, e: Estimat
     if ctx[a + PRIMED] == 0.0:  # the table starts at rest where the converter reads it
         ctx[a + PRIMED], ctx[a + EX], ctx[a + EV], ctx[a + ED], ctx[a + EF] = 1.0, xm, 0.0, 0.0, f_next
         return 0.0
-    d = ctx[a + ED]
-    vp = ctx[a + EV] + e.t_per_kg * (ctx[a + EF] - d)
-    xp = ctx[a + EX] + e.t_s * vp
+    d, ve = ctx[a + ED], ctx[a + EV]
+    vp = ve + e.t_per_kg * (ctx[a + EF] - d)
+    # one physics step a sample: x+ = x + T v+; n steps of T/n: x+ = x + T v + (n + 1)/2n T^2 f/M
+    xp = ctx[a + EX] + e.t_s * vp if e.x_fraction == 1.0 else ctx[a + EX] + e.t_s * (ve + e.x_fraction * (vp - ve))
     ex, ev = xm - xp, vm - vp
     ctx[a + EX] = xp + e.lx_x * ex + e.lv_x * ev
     v = vp + e.lx_v * ex + e.lv_v * ev

@@ -56,8 +56,10 @@ SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
 SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
 
 
-def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, screw_lead_m: float) -> list[float]:
-    """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest."""
+def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, screw_lead_m: float,
+                substeps: int = 1) -> list[float]:  # fmt: skip
+    """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest;
+    ``substeps``, the plant's physics steps a sample, for the velocity estimator's model."""
     half = 2 ** (c.adc_bits - 1)
     alpha = 1.0 - math.exp(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     return SERVO_WORDS.pack(
@@ -67,7 +69,7 @@ def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, sc
         sensor=SENSOR_CODES[c.sensors], encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
         velocity_alpha=alpha, grid_offset_codes=c.grid_offset, integral_m=0.0, encoder_last_m=0.0,
         encoder_velocity_m_s=0.0, encoder_primed=0.0,
-        estimator=controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=screw_lead_m),
+        estimator=controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=screw_lead_m, substeps=substeps),
     )  # fmt: skip
 
 

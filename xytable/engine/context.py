@@ -103,11 +103,11 @@ def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
     return [float(kernel_id(kind, law.kernel)), *law.param_words()], law.state_words()
 
 
-def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float) -> list[float]:
+def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float, substeps: int) -> list[float]:
     """The axis block starting at context word ``at``."""
     if axis.controller is not None:
         servo = servo_words(axis.controller, mass_kg=axis.servo_mass_kg, force_limit_n=axis.force_limit_n,
-                            screw_lead_m=screw_lead_m)  # fmt: skip
+                            screw_lead_m=screw_lead_m, substeps=substeps)  # fmt: skip
     else:
         servo = [0.0] * len(SERVO_WORDS)
     fp, fs = _law_block(FRICTION, axis.friction)
@@ -163,8 +163,8 @@ def pack(
     header = [0.0] * len(L.HEADER)
     ax = len(header)
     lead = 2.0 * math.pi / gear_rad_per_m  # the encoder sits on the screw
-    x_words = _axis_words(axes[0], ax, lead)
-    y_words = _axis_words(axes[1], ax + len(x_words), lead)
+    x_words = _axis_words(axes[0], ax, lead, substeps)
+    y_words = _axis_words(axes[1], ax + len(x_words), lead, substeps)
     ctx = np.array(header + x_words + y_words)
     # its pages are touched by the step; finish() fills what it did not reach.  A streamed run's is a file's map.
     rec = np.empty((n, L.ROW_WIDTH)) if record is None else record

@@ -162,6 +162,15 @@ class ControllerParams:
         if not isinstance(self.estimator_disturbance, bool):
             raise InputError(f"ControllerParams.estimator_disturbance must be true or false, got "
                              f"{self.estimator_disturbance!r}")  # fmt: skip
+        if self.estimator_bandwidth_hz and self.velocity_estimator != "observer":
+            raise InputError(f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz sets the "
+                             f"observer's poles; the {self.velocity_estimator} velocity has none: give "
+                             "velocity_estimator observer, or no bandwidth")  # fmt: skip
+        if self.estimator_disturbance and self.velocity_estimator == "measured":
+            raise InputError(
+                "ControllerParams.estimator_disturbance is a velocity estimator's state; the measured "
+                "velocity has none: give velocity_estimator observer or kalman"
+            )
 
     @property
     def observer_bandwidth_hz(self) -> float:
