@@ -78,7 +78,7 @@ def test_lugre_presliding_stiffness_and_damping_are_recovered():
 def test_the_papers_sensors_are_refused_not_fitted(tmp_path, capsys):
     """With 0.25 mm and 1 cm/s codes in the loop, the log is set by the quantizers' switching: refused, exit 2."""
     out = tmp_path / "id"
-    assert main(["identify", "--experiment", "circle", "--out", str(out)]) == 2
+    assert main(["identify", "--experiment", "circle", "--sensors", "paper", "--out", str(out)]) == 2
     assert "does not respond smoothly" in capsys.readouterr().err
     assert not out.exists()
 

@@ -60,8 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--experiment", choices=tuple(EXPERIMENTS),
-                     help="run the experiment on the simulated table: the plateaus (with an encoder unless "
-                     "--sensors is given), or a circle of 0.14 m at 0.8 Hz (0.70 m/s: a closed-loop log with no "
+                     help="run the experiment on the simulated table, with an encoder unless --sensors is given: "
+                     "the plateaus, or a circle of 0.14 m at 0.8 Hz (0.70 m/s: a closed-loop log with no "
                      "plateaus, for --fit loop)")  # fmt: skip
     src.add_argument("--from-csv", type=Path, nargs="+", metavar="LOG",
                      help="one log or several of one machine, fitted together: constant-velocity plateaus (t, x or v, "
@@ -194,7 +194,7 @@ def _experiment(args: argparse.Namespace) -> Source:
     the loop fit the path and servo it ran."""
     plant = plant_from(args)
     params = plant.params
-    if "--sensors" not in given_plant_options(args) and args.experiment == "stribeck":
+    if "--sensors" not in given_plant_options(args):  # the paper's converters defeat either fit (README)
         params = params.with_changes(controller={"sensors": "encoder"})
         if params.controller_y is not None:
             params = params.with_changes(controller_y={"sensors": "encoder"})
