@@ -215,3 +215,13 @@ def test_the_network_retrained_for_the_estimate_closes_the_gap(tmp_path):
                       weights=weights)  # fmt: skip
             got.append(res.metrics["circular_deviation_m"] * 1e6)
         assert (none - np.mean(got)) >= 0.9 * (none - floor), (r, f, none, np.mean(got), floor)
+
+
+def test_a_trace_written_before_the_estimators_loads(tmp_path):
+    from xytable.engine.trace import Trace
+
+    tr = run("circle", duration_s=0.5, metrics=False).trace
+    old = {k: v for k, v in tr.as_dict().items() if k != "vel_est_m_s"}
+    np.savez(tmp_path / "trace.npz", **old)
+    back = Trace.load(tmp_path / "trace.npz")
+    assert np.array_equal(back.vel_est, tr.vel_meas, equal_nan=True)
