@@ -6,7 +6,8 @@ their level (:mod:`xytable.analysis.plateaus`): staircases, out-and-back
 runs and mixtures alike, in one log or several.  On a plateau's interior
 the velocity is constant within the quantization, so the inertia's share
 ``M a`` is near zero by construction; it is taken out with the interior's
-mean acceleration (a quadratic's curvature, with its standard error), and
+mean acceleration and its standard error (:func:`~xytable.analysis.plateaus
+.mean_acceleration`), and
 M is the one given or, from a log, bounded by the impulses of the ramps
 between plateaus (:func:`mass_from_impulses`), never by a velocity
 differenced at a ramp's end.  The slip law of Eqs. 4-6 is then fitted per
