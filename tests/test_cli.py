@@ -11,6 +11,7 @@ from xytable.cli import main
 from xytable.engine.trace import OLD_NAMES, Trace
 
 
+@pytest.mark.slow
 def test_run_writes_trace_metrics_and_figures(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "circle", "--compensator", "model", "--duration", "5.5", "--out", str(out)]) == 0
@@ -21,7 +22,7 @@ def test_run_writes_trace_metrics_and_figures(tmp_path):
     assert n == 22000
     for f in ("ref_m", "pos_m", "vel_m_s", "pos_meas_m", "vel_meas_m_s", "u_r_n", "u_c_n", "friction_n"):
         assert tr[f].shape == (n, 2)
-    assert set(OLD_NAMES.values()) == set(tr.files)  # units in the names
+    assert set(OLD_NAMES.values()) == set(tr.files) - {"provenance"}  # units in the names; and what wrote it
     old = tmp_path / "old.npz"  # a trace.npz written before the units were in the names reads the same
     np.savez(old, **{k: tr[v] for k, v in OLD_NAMES.items()})
     assert np.array_equal(Trace.load(old).pos_m, tr["pos_m"]) and np.array_equal(Trace.load(old).pos, tr["pos_m"])
@@ -117,16 +118,19 @@ def test_a_failure_while_writing_leaves_nothing(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [".xytable", "metrics.json"]  # the marker --force reads
 
 
+@pytest.mark.slow
 def test_both_engines_write_the_same_trace(tmp_path, capsys):
     for engine in ("fast", "python"):
         argv = ["run", "steps", "--compensator", "nn", "--duration", "1", "--engine", engine]
         assert main([*argv, "--out", str(tmp_path / engine)]) == 0
         assert f"({engine} engine)" in capsys.readouterr().out
     a, b = (np.load(tmp_path / e / "trace.npz") for e in ("fast", "python"))
-    for f in a.files:
+    assert a.files == b.files
+    for f in set(a.files) - {"provenance"}:  # which says the engine: another scenario digest
         np.testing.assert_array_equal(a[f], b[f], err_msg=f)
 
 
+@pytest.mark.slow
 def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
     out = tmp_path / "run"
     argv = ["run", "circle", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y", "7",
@@ -150,11 +154,13 @@ def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
         assert exc.value.code == 2 and "not a directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_robustness_writes_its_table_and_figure(tmp_path, capsys):
     out = tmp_path / "rob"
     assert main(["robustness", "--cases", "karnopp,lugre", "--out", str(out)]) == 0
     assert {p.name for p in out.iterdir()} == {".xytable", "robustness.json", "robustness.md", "robustness.png"}
     doc = json.loads((out / "robustness.json").read_text())
+    assert doc["schema_version"] == 1 and doc["provenance"]["xytable"] == doc["xytable"] == xytable.__version__
     rows = {(r["plant"], r["compensator"]): r for r in doc["rows"]}
     assert len(rows) == 6
     for r in rows.values():

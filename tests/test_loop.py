@@ -30,11 +30,12 @@ def _params(sensors: str, gains: dict, gains_y: dict | None = None) -> Params:
 
 @pytest.mark.parametrize("gains", GAINS)
 @pytest.mark.parametrize("sensors", ["ideal", "encoder"])
+@pytest.mark.slow
 def test_the_margins_predict_the_simulated_step_within_ten_percent(sensors, gains):
     """Overshoot and settling time of the closed loop's step, from the transfer function, against the table's.
 
     The transfer function is the exact discrete loop, so on the frictionless table with unquantized
-    (ideal) or finely quantized (encoder) sensors the two agree far inside the 10% the issue asks.
+    (ideal) or finely quantized (encoder) sensors the two agree far inside 10%.
     """
     report = loop_report(_params(sensors, gains), simulated_steps(_params(sensors, gains)))
     for name in "xy":
@@ -52,6 +53,7 @@ def test_per_axis_gains_give_each_axis_its_own_loop():
     assert y["simulated_step"]["overshoot_pct"] == pytest.approx(y["step"]["overshoot_pct"], rel=0.01)
 
 
+@pytest.mark.slow
 def test_the_paper_sensors_limit_cycle_where_the_linear_loop_settles():
     """A finding, not a tolerance: the 0.25 mm position converter makes the frictionless table hunt by about
     one code around a step; the linear model, which has no quantizer, settles in 0.66 s."""
@@ -68,6 +70,7 @@ def _crossing(tf, lo, hi):
 
 
 @pytest.mark.parametrize("gains", GAINS)
+@pytest.mark.slow
 def test_python_controls_margins_agree_with_a_root_found_crossover(gains):
     """python-control's margins against |L(e^{jwT})| = 1 solved by bracketing, and the phase read there."""
     tf = loop.axis_loop(_params("ideal", gains), 0)
@@ -96,6 +99,7 @@ def test_measured_step_info_reads_a_known_response():
     assert 0.6 < info["settling_time_s"] < 0.9  # 4 / (zeta wn) = 0.8 s is the envelope's estimate
 
 
+@pytest.mark.slow
 def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kp-y", "20", "--sensors", "encoder", "--out", str(out)]) == 0
@@ -104,9 +108,11 @@ def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     doc = json.loads((out / "loop.json").read_text())
     assert doc["axes"]["x"]["velocity_loop"]["phase_margin_deg"] == pytest.approx(60.41, abs=0.01)
     assert doc["axes"]["y"]["kp_per_s"] == 20.0
+    assert doc["schema_version"] == 1 and doc["provenance"]["sample_s"] == 250e-6
     assert "stable" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_loop_command_reports_an_unstable_loop_without_simulating_it(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kv", "5000", "--out", str(out)]) == 0

@@ -34,6 +34,7 @@ from xytable.core import progress
 from xytable.core.atomic import atomic_path, write_text
 from xytable.core.budget import WORKERS_PER_CORE, max_workers
 from xytable.core.law import FrictionLaw
+from xytable.core.provenance import stamp
 from xytable.core.validate import InputError
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
@@ -308,6 +309,7 @@ def describe(
         "train_seconds": round(seconds, 2),
         "data": describe_data(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, controller=controller),
         "torch_version": torch.__version__,
+        **stamp(sample_s=controller.sample_s),  # what trained it (the weights' own format is "version")
     }
 
 

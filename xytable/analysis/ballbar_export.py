@@ -21,7 +21,7 @@ NOMINAL_FEED_M_S = 1.0  # the time axis of an export read without --feed: a plac
 
 
 def read_rows(path: Path) -> csv_log.Rows:
-    return csv_log.read_rows(path, expected=f"{' or '.join(FORMATS)}, or t,x,y")
+    return csv_log.read_rows(path, expected=f"{' or '.join(FORMATS)}, or {','.join(csv_log.PATH_COLUMNS)}")
 
 
 def is_export(header: list[str]) -> bool:
@@ -36,7 +36,8 @@ def read_export(
     value = next((c for c in ("radius_mm", "deviation_um") if c in header), None)
     if value is None:
         raise CsvError(f"{path}: line 1: an export needs a radius_mm or deviation_um column beside angle_deg "
-                       f"(header is {','.join(header)}; formats read: {' or '.join(FORMATS)}, or t,x,y)")  # fmt: skip
+                       f"(header is {','.join(header)}; formats read: {' or '.join(FORMATS)}, or "
+                       f"{','.join(csv_log.PATH_COLUMNS)})")  # fmt: skip
     data = _numbers(path, rows, ("angle_deg", value))
     angle = np.unwrap(np.radians(data[:, 0]))
     r = data[:, 1] * 1e-3 if value == "radius_mm" else radius_m + data[:, 1] * 1e-6

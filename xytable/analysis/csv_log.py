@@ -17,6 +17,8 @@ from xytable.core.validate import InputError
 MAX_LOG_ROWS = 2_400_000  # 10 min at 4 kHz, as many samples as a run may hold
 MAX_COORDINATE_M = 1e3  # a kilometre: past any machine tool's travel, so a coordinate past it is not in m
 MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample: the fewest a measured revolution may have
+PATH_COLUMNS = ("t_s", "x_m", "y_m")  # a measured path's names, units in them, as xy.csv has them
+OLD_PATH_COLUMNS = ("t", "x", "y")  # as xytable wrote them before, and as a ballbar's tools often do
 
 
 class CsvError(InputError):
@@ -106,19 +108,29 @@ def _is_number(cell: str) -> bool:
     return True
 
 
+def path_columns(path: Path, header: list[str]) -> tuple[str, str, str]:
+    """The path's three names in ``header``: those with units if it has them all, else those without; a
+    missing one is named from the set the header comes closest to (the units' on a tie)."""
+    for names in (PATH_COLUMNS, OLD_PATH_COLUMNS):
+        if all(n in header for n in names):
+            return names
+    names = max((PATH_COLUMNS, OLD_PATH_COLUMNS), key=lambda ns: sum(n in header for n in ns))
+    col = next(n for n in names if n not in header)
+    raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)}; a path's columns are "
+                   f"{','.join(PATH_COLUMNS)} or {','.join(OLD_PATH_COLUMNS)})")  # fmt: skip
+
+
 def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``t,x,y`` (s, m) with a header; every problem names the line and column."""
-    rows = read_rows(path, expected="t,x,y")
-    header = rows.header
-    for col in ("t", "x", "y"):
-        if col not in header:
-            raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)})")
-    data = numeric_columns(path, rows, ("t", "x", "y"))
+    """Read ``t_s,x_m,y_m`` (or, as xytable wrote it before, ``t,x,y``; s, m) with a header; every problem names
+    the line and column."""
+    rows = read_rows(path, expected=",".join(PATH_COLUMNS))
+    cols = path_columns(path, rows.header)
+    data = numeric_columns(path, rows, cols)
     if len(data) < MIN_SAMPLES_PER_REV:
         raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
     if np.any(np.diff(data[:, 0]) <= 0):
         bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + 3
-        raise CsvError(f"{path}: line {bad}, column 't': time does not increase")
+        raise CsvError(f"{path}: line {bad}, column {cols[0]!r}: time does not increase")
     check_encloses(data[:, 1:], str(path))
     return data[:, 0], data[:, 1:]
 

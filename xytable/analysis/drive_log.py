@@ -12,11 +12,13 @@ number is refused with its line and column.
 
 ``columns`` maps each role (``t``, ``x``, ``v``, ``force``, ``current``, each
 with ``_x``/``_y`` for two axes, and ``ref_x``/``ref_y``) to the header's
-name; ``units`` gives each role's unit (a family's, ``x=mm``, applies to
-``x_x`` and ``x_y``), else the units row's, else SI.  Time must increase:
-a row repeating the previous row's time is dropped and named; a step over
-:data:`GAP` samples splits the log into pieces, named; the jitter is
-reported.  The sample must lie within :data:`SAMPLE_RANGE_S`.
+name; unmapped, a role is read from the name xytable writes it under
+(``t_s``, ``x_pos_meas_m``, ``x_force_n``, ``x_ref_m``: :data:`WRITTEN`), else
+from its own (``t``, ``x_x``: xytable's logs before); ``units`` gives each
+role's unit (a family's, ``x=mm``, applies to ``x_x`` and ``x_y``), else the
+units row's, else SI.  Time must increase: a row repeating the previous row's
+time is dropped and named; a step over :data:`GAP` samples splits the log
+into pieces, named; the jitter is reported.  The sample must lie within :data:`SAMPLE_RANGE_S`.
 """
 
 from __future__ import annotations
@@ -43,6 +45,12 @@ ROLES = ("t", "x", "v", "force", "current", "ref")
 _NUMBER = re.compile(r"^\s*[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?\s*$")
 
 
+# the names xytable writes a role under (trace.csv's, identify's log.csv: units in them), read before the role's
+# own name (as xytable's logs had it before, and hand-written logs have it); --columns names a log's own instead
+WRITTEN = {"t": ("t_s",), **{f"{role}_{a}": tuple(f"{a}_{n}" for n in names) for a in "xy" for role, names in
+           (("x", ("pos_meas_m", "pos_m")), ("v", ("vel_meas_m_s", "vel_m_s")), ("force", ("force_n",)),
+            ("ref", ("ref_m",)))}}  # fmt: skip
+
 CONVERTS = {"counts_per_m": "a position in counts", "counts_per_rev": "a position in counts",
             "lead_m": "a position in rev, a velocity in rpm, or a force as N*m or %", "kt_n_per_a": "a current in A",
             "rated_torque_n_m": "a force in % of the rated torque"}  # fmt: skip
@@ -60,15 +68,21 @@ class LogSpec:
     units: dict[str, str] = field(default_factory=dict)
     machine: log_units.Machine = field(default_factory=log_units.Machine)
 
-    def header_of(self, role: str) -> str:
-        return self.columns.get(role, role)
+    def names_of(self, role: str) -> tuple[str, ...]:
+        """The header names that may hold ``role``, the first one present read: the one ``columns`` maps it to,
+        else xytable's (:data:`WRITTEN`), then the role's own."""
+        return (self.columns[role],) if role in self.columns else (*WRITTEN.get(role, ()), role)
 
-    def unit_of(self, role: str, file_units: dict[str, str]) -> str:
+    def header_in(self, role: str, header: list[str]) -> str | None:
+        return next((n for n in self.names_of(role) if n in header), None)
+
+    def unit_of(self, role: str, name: str, file_units: dict[str, str]) -> str:
+        """The unit of ``role``, read from the column ``name``: the option's, the units row's, else SI."""
         family = role.split("_")[0]
         for key in (role, family):
             if key in self.units:
                 return self.units[key]
-        return file_units.get(self.header_of(role)) or log_units.ROLE_UNITS[family]
+        return file_units.get(name) or log_units.ROLE_UNITS[family]
 
 
 @dataclass
@@ -189,7 +203,8 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
     sep, dec, h, u, start = layout(path, head)
     header = _fields(head[h], sep)
     file_units = dict(zip(header, _fields(head[u], sep), strict=False)) if u is not None else {}
-    present = {r: spec.header_of(r) for r in roles if spec.header_of(r) in header}
+    found = {r: spec.header_in(r, header) for r in roles}
+    present = {r: name for r, name in found.items() if name is not None}
     mapped = [r for r in spec.columns if r in roles and r not in present]
     if mapped:
         r = mapped[0]
@@ -200,7 +215,7 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
     values = _parse(path, text, sep, dec, start, names, used)
     data, units = {}, {}
     for role, name in present.items():
-        unit = spec.unit_of(role, file_units)
+        unit = spec.unit_of(role, name, file_units)
         units[role] = unit
         given = role in spec.units or role.split("_")[0] in spec.units
         what = f"{path}: line {u + 1}, column {name!r}" if u is not None and not given else f"{path}: column {name!r}"
@@ -210,7 +225,8 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
               "separator": sep, "decimal": dec, "preamble_lines": h, "units": units,
               "columns": {r: n for r, n in present.items()}, "header_line": h + 1}  # fmt: skip
     if "t" not in data:
-        raise LogError(f"{path}: line {h + 1}: no time column {spec.header_of('t')!r} (header is {sep.join(header)})")
+        names = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
+        raise LogError(f"{path}: line {h + 1}: no time column {names} (header is {sep.join(header)})")
     return _timed(path, data, lines, report)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 
 def cell_by_cell(path: Path) -> np.ndarray:
-    """``t,x,y`` by the standard library: csv.reader, then float() and a finiteness check per cell."""
+    """``t_s,x_m,y_m`` by the standard library: csv.reader, then float() and a finiteness check per cell."""
     with path.open(newline="") as f:
         rows = list(csv.reader(f))
     data = np.empty((len(rows) - 1, 3))
@@ -38,7 +38,7 @@ def csv_bench(*, rows: int, rounds: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "log.csv"
         with path.open("w") as f:
-            f.write("t,x,y\n")
+            f.write("t_s,x_m,y_m\n")
             np.savetxt(f, np.column_stack([t, xy]), delimiter=",", fmt="%.10g")
         ours = read_path_csv(path)  # warm: pandas imported once, as in any session that reads logs
         assert np.array_equal(np.column_stack(ours), cell_by_cell(path)), "the readers disagree"
@@ -53,5 +53,5 @@ def csv_bench(*, rows: int, rounds: int) -> dict[str, Any]:
 
 
 def format_csv(r: dict[str, Any]) -> str:
-    return (f"csv read: a {r['rows']:,}-row t,x,y log in {r['reader_s']:.3f} s, against {r['cell_by_cell_s']:.3f} s "
-            f"cell by cell: x{r['speedup']:.1f}")  # fmt: skip
+    return (f"csv read: a {r['rows']:,}-row t_s,x_m,y_m log in {r['reader_s']:.3f} s, against "
+            f"{r['cell_by_cell_s']:.3f} s cell by cell: x{r['speedup']:.1f}")  # fmt: skip

@@ -13,6 +13,7 @@ from xytable.bench.sweep_bench import sweep_bench
 from xytable.bench.video_bench import video_bench
 from xytable.cli.common import Formatter, UsageError, finite_float, out_file, whole_number, write_json
 from xytable.core.budget import MAX_ROUNDS
+from xytable.core.provenance import stamped
 from xytable.core.validate import InputError
 from xytable.physics.params import ControllerParams
 from xytable.sim.bounds import MAX_SAMPLES, n_samples
@@ -60,6 +61,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         report["sweep"] = sweep_bench(runs=8, duration_s=0.5, rounds=1) if args.quick else sweep_bench()
     if args.memory:
         report["memory"] = memory_bench(duration_s=8.0, hour_s=30.0, cli_s=16.0) if args.quick else memory_bench()
+    report = stamped(report)  # its times are this machine's: the one output that differs run to run
     print(json.dumps(report, indent=2) if args.json else format_report(report))
     if args.out is not None:
         write_json(args.out, report)

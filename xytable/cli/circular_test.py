@@ -22,6 +22,7 @@ from xytable.cli.common import (
 from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
 from xytable.cli.scenario_options import add_ensemble_options, add_weights_option
 from xytable.core.budget import check_runs
+from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths import Circle
 from xytable.report import circular_markdown
@@ -52,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument(
         "--from-csv", type=Path,
-        help="a measured path, header t,x,y in s and m; or a ballbar export, angle_deg,radius_mm or "
+        help="a measured path, header t_s,x_m,y_m (or t,x,y) in s and m; or a ballbar export, angle_deg,radius_mm or "
         "angle_deg,deviation_um (one pass, or two where the angle turns back)",
     )  # fmt: skip
     p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
@@ -132,8 +133,8 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
                                       timed=args.feed is not None)  # fmt: skip
     else:
         if args.feed is not None or args.direction is not None:
-            raise UsageError(f"--{'feed' if args.feed is not None else 'direction'} does not apply to a t,x,y path "
-                             "(its time and direction are in the data)")  # fmt: skip
+            raise UsageError(f"--{'feed' if args.feed is not None else 'direction'} does not apply to a path of "
+                             "t_s,x_m,y_m (its time and direction are in the data)")  # fmt: skip
         t, xy = csv_log.read_path_csv(args.from_csv)
         rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
     rep["conditions"].update({"source": str(args.from_csv), "compensator": None,
@@ -184,8 +185,10 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
     if len(reports) > 1:
         main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
     out = Path(args.out)
+    # a measured path was not sampled by xytable; the simulated passes are runs of several scenarios (no one digest)
+    made = stamp(sample_s=None if args.from_csv is not None else plant_from(args).params.controller.sample_s)
     with staged_output(out, replace=args.force) as tmp_dir:
-        (tmp_dir / "report.json").write_text(json.dumps(main_report, indent=2) + "\n")
+        (tmp_dir / "report.json").write_text(json.dumps(stamped(main_report, made), indent=2) + "\n")
         (tmp_dir / "report.md").write_text(circular_markdown.markdown(reports))
         fig_polar(reports, tmp_dir / "polar.png")
         write_html(reports, tmp_dir / "polar.png", tmp_dir / "report.html")

@@ -23,6 +23,7 @@ from xytable.cli.plant_options import add_plant_options, nominal_from, plant_fro
 from xytable.cli.scenario_options import add_ensemble_options, add_option, add_scenario_options
 from xytable.control.compensators import COMPENSATORS
 from xytable.core.budget import check_runs
+from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths.families import CircleFamily
 from xytable.report import compare_figures as figures
@@ -104,15 +105,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     swept = [sweep_point(names, s, f, args.workers, nominal, args.max_runs) for s, f in zip(points, sweep, strict=True)]
     failed = [line for req in requirements for line in req.failures(doc["rows"])]
     doc["required"] = [{"require": req.text, "failures": req.failures(doc["rows"])} for req in requirements]
+    made = stamp(scenario_digest=setting.digest(), sample_s=setting.params.controller.sample_s)  # the rows' base
     with staged_output(args.out, replace=args.force) as tmp:
-        (tmp / "compare.json").write_text(json.dumps(public(doc), indent=2) + "\n")
+        (tmp / "compare.json").write_text(json.dumps(stamped(public(doc), made), indent=2) + "\n")
         (tmp / "compare.md").write_text(markdown(doc) + "\n" + "\n".join(learning_lines(doc)) + "\n")
         figures.bars(doc, tmp / "bars.png")
         if doc["_results"]["none"].path.family(CircleFamily) is not None:
             figures.polar_overlay(doc, tmp / "polar.png")
             figures.learning_curves(doc, tmp / "learning.png")
         if swept:
-            (tmp / "feed_sweep.json").write_text(json.dumps(swept, indent=2) + "\n")
+            (tmp / "feed_sweep.json").write_text(json.dumps(stamped({"feeds": swept}, made), indent=2) + "\n")
             figures.feed_sweep(swept, tmp / "feed_sweep.png")
     print(markdown(doc), end="")
     for line in learning_lines(doc):

@@ -7,6 +7,8 @@ import json
 import sys
 
 from xytable.cli.common import Formatter, finite_float, positive_int
+from xytable.core.provenance import stamped
+from xytable.physics.params import ControllerParams
 from xytable.sim.twin import compare_plants
 
 
@@ -24,6 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def cmd_compare_plants(args: argparse.Namespace) -> int:
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
-    print(json.dumps(report, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in report.items()))
+    text = json.dumps(stamped(report, sample_s=ControllerParams().sample_s), indent=2) if args.json else \
+        "\n".join(f"{k}: {v}" for k, v in report.items())  # fmt: skip
+    print(text)
     print("the report is on stdout (nothing written to disk)", file=sys.stderr)  # stdout: the report alone
     return 0

@@ -42,8 +42,8 @@ from xytable.cli.plant_options import (
     plant_from,
 )
 from xytable.core.atomic import atomic_path
+from xytable.core.provenance import SCHEMA_VERSION, provenance
 from xytable.core.validate import InputError
-from xytable.core.version import __version__
 from xytable.physics.continuous import FIT_SPEEDS_M_S, simscape_terms
 from xytable.physics.params import FrictionParams
 from xytable.report.output import check_output_file, staged_output
@@ -57,7 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         description="Writes identified.json (the slip law per axis and direction, 95% intervals, the residual "
         "and where the data came from), plateaus.csv (every plateau: its file and lines, speed, force), "
         "stribeck.png and, for the experiment, log.csv.  A log's columns are t, x (or v) and force (or current), "
-        "with _x and _y for two axes, in SI unless --units says otherwise; --columns maps your header's names.  "
+        "with _x and _y for two axes, in SI unless --units says otherwise; --columns maps your header's names, "
+        "and the names xytable writes (log.csv's and trace.csv's: t_s, x_pos_meas_m, x_force_n, x_ref_m, ...) are "
+        "read as they are.  "
         "The experiment runs with an encoder unless --sensors says otherwise.",
     )  # fmt: skip
     src = p.add_mutually_exclusive_group(required=True)
@@ -90,7 +92,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read a current column (in A) as a force")
     p.add_argument(
         "--export-reference", type=Path,
-        help="write the experiment's reference to this CSV (t, x, v in s, m, m/s), to run it on a real machine",
+        help=f"write the experiment's reference to this CSV ({REFERENCE_HEADER}), to run it on a real machine",
     )  # fmt: skip
     add_log_options(p)
     add_plant_options(p, beliefs=False)  # identify runs no compensator
@@ -98,7 +100,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=cmd_identify)
 
 
-EXPERIMENT_LOG_HEADER = "t,x_x,x_y,force_x,force_y,ref_x,ref_y"
+# trace.csv's names for the same quantities (the converter's position, the applied force, the reference), which
+# identify --from-csv reads before the names without units it wrote before (t,x_x,x_y,force_x,force_y,ref_x,ref_y)
+EXPERIMENT_LOG_HEADER = "t_s,x_pos_meas_m,y_pos_meas_m,x_force_n,y_force_n,x_ref_m,y_ref_m"
+REFERENCE_HEADER = "t_s,x_ref_m,x_ref_vel_m_s"  # --export-reference: X's reference, to run on a machine
 
 
 def masses_kg(text: str) -> dict[str, float]:
@@ -128,7 +133,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         results = _fit_loop(args, src)
     else:
         results = {name: _identified(args, src, name) for name in src.pieces}
-    doc = _document(results, src.source, args)
+    doc = _document(results, src, args)
     with staged_output(args.out, replace=args.force) as tmp:
         (tmp / "identified.json").write_text(json.dumps(doc, indent=2) + "\n")
         if args.fit == "plateaus":
@@ -140,7 +145,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             np.savetxt(tmp / "log.csv", src.log, delimiter=",", header=EXPERIMENT_LOG_HEADER, comments="")
     if args.export_reference is not None:
         with atomic_path(args.export_reference, output=True) as tmp_ref:
-            np.savetxt(tmp_ref, src.reference, delimiter=",", header="t,x,v", comments="")
+            np.savetxt(tmp_ref, src.reference, delimiter=",", header=REFERENCE_HEADER, comments="")
         print(f"wrote {args.export_reference}")
     for line in summary(doc):
         print(line)
@@ -160,6 +165,7 @@ class Source:
     loop: tuple[Any, Any] | None = None  # the loop fit's path and servo
     locate: Any = None  # fills each point's file and lines
     laws: tuple[Any, ...] = ()  # the experiment's true friction
+    sample_s: float | None = None  # the experiment's, or the logs'
 
 
 def _identified(args: argparse.Namespace, src: Source, name: str) -> dict[str, Any]:
@@ -204,10 +210,10 @@ def _experiment(args: argparse.Namespace) -> Source:
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     source = {"experiment": path.describe(), "sensors": params.controller.sensors,
               "friction": [law.name for law in plant.friction]}  # fmt: skip
-    return Source(pieces={name: [(tr.t, tr.pos_meas[:, i], tr.force[:, i])] for i, name in enumerate("xy")},
-                  masses=masses, source=source, log=np.column_stack([tr.t, tr.pos_meas, tr.force, tr.ref]),
-                  reference=np.column_stack([tr.t, tr.ref[:, 0], tr.ref_vel[:, 0]]), loop=(path, ran),
-                  laws=tuple(plant.friction))  # fmt: skip
+    return Source(pieces={name: [(tr.t_s, tr.pos_meas_m[:, i], tr.force_n[:, i])] for i, name in enumerate("xy")},
+                  masses=masses, source=source, log=np.column_stack([tr.t_s, tr.pos_meas_m, tr.force_n, tr.ref_m]),
+                  reference=np.column_stack([tr.t_s, tr.ref_m[:, 0], tr.ref_vel_m_s[:, 0]]), loop=(path, ran),
+                  laws=tuple(plant.friction), sample_s=params.controller.sample_s)  # fmt: skip
 
 
 def _no_plant_options(args: argparse.Namespace) -> None:
@@ -227,7 +233,7 @@ def _plateau_logs(args: argparse.Namespace) -> Source:
     source = {"logs": [log.report for log in logs]}
     return Source(pieces={name: pieces_of(logs, name, w) for name, w in where.items()},
                   masses={a: args.mass_kg[a] if args.mass_kg else None for a in where}, source=source,
-                  locate=lambda points, name: locate(points, logs, where[name]))  # fmt: skip
+                  locate=lambda points, name: locate(points, logs, where[name]), sample_s=logs[0].sample_s)  # fmt: skip
 
 
 def _loop_log(args: argparse.Namespace) -> Source:
@@ -246,7 +252,8 @@ def _loop_log(args: argparse.Namespace) -> Source:
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     path = Logged(x_m=ref, sample_s=params.controller.sample_s)
     return Source(pieces={name: [(t, x[:, i], np.zeros(len(t)))] for i, name in enumerate("xy")}, masses=masses,
-                  source={"logs": [log.report], "sensors": params.controller.sensors}, loop=(path, params))  # fmt: skip
+                  source={"logs": [log.report], "sensors": params.controller.sensors}, loop=(path, params),
+                  sample_s=params.controller.sample_s)  # fmt: skip
 
 
 def _fit_loop(args: argparse.Namespace, src: Source) -> dict[str, Any]:
@@ -275,7 +282,7 @@ def _simscape(karnopp: dict[str, float], points: list[dict[str, Any]]) -> dict[s
         return {"note": f"not in the block's terms: {exc}"}
 
 
-def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+def _document(results: dict[str, dict[str, Any]], src: Source, args: argparse.Namespace) -> dict[str, Any]:
     axes = {}
     for name, res in results.items():
         if args.fit == "loop":  # already in the document's form
@@ -285,5 +292,9 @@ def _document(results: dict[str, dict[str, Any]], source: dict[str, Any], args: 
         axes[name] = {"karnopp": karnopp, "simscape": _simscape(karnopp, res["points"]),
                       "positive": res["positive"], "negative": res["negative"], "mass": res["mass"],
                       "notes": res["notes"], "points": res["points"], "unsettled": res["unsettled"]}  # fmt: skip
-    return {"law": args.law, "method": args.fit, "axes": axes, "provenance": {**source, "xytable": __version__,
-            "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}}  # fmt: skip
+    made = {
+        **provenance(sample_s=src.sample_s),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+    return {"schema_version": SCHEMA_VERSION, "law": args.law, "method": args.fit, "axes": axes,
+            "provenance": {**src.source, **made}}  # fmt: skip

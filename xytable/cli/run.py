@@ -70,16 +70,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     if streamed:  # the record is written into the staging directory as the run goes
         with staged_output(args.out, replace=args.force) as tmp:
             result = run(s, record_to=tmp / "trace")
-            write_run(result, tmp, formats=(), scenario_toml=s.to_toml())
+            write_run(result, tmp, formats=(), scenario_toml=s.to_toml(), scenario_file=args.config)
     elif s.repeats > 1:
         ensemble = run_ensemble(s)
         result = ensemble.results[0]
         result.metrics["ensemble"] = {"repeats": s.repeats, "seed": s.seed, "varied": ensemble.varied,
                                       "metrics": ensemble.summary(), "runs": ensemble.describe()}  # fmt: skip
-        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force)
+        result.scenario_digest = s.digest()  # the outputs are the ensemble's, not only its first repeat's
+        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force,
+                 scenario_file=args.config)  # fmt: skip
     else:
         result = run(s)
-        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force)
+        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force,
+                 scenario_file=args.config)  # fmt: skip
     report(result, args.out)
     return 0
 

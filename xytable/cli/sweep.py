@@ -33,6 +33,7 @@ from typing import Any
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
 from xytable.cli.scenario_options import add_ensemble_options, read_file
 from xytable.core.budget import check_runs, check_workers
+from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
@@ -174,14 +175,26 @@ def point_of(i: int, values: dict[str, Any], base: dict[str, Any]) -> Point:
         return Point(i, values, content_key({"values": values, "base": base, "error": str(exc)}), None, str(exc))
 
 
-def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, counts: dict, out: Path) -> list[str]:
+def _stamp(spec: Path, values: dict[str, Any]) -> dict[str, Any]:
+    """What the sweep's outputs say wrote them: the spec's own scenario, the points' base, where it builds alone
+    (one that only its axes complete has no digest; each point's is in its cache entry)."""
+    try:
+        s = _base().replace(**values)
+    except InputError:
+        return stamp(scenario_file=spec)
+    return stamp(scenario_digest=s.digest(), scenario_file=spec, sample_s=s.params.controller.sample_s)
+
+
+def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, counts: dict, out: Path,
+           values: dict[str, Any]) -> list[str]:  # fmt: skip
     from xytable.report.sweep_figures import figures
     from xytable.sweep import table
 
+    made = _stamp(args.spec, values)
     frame = table.frame([p.values for p in points], keys, rows)
-    names = table.write(frame, out)
+    names = table.write(frame, out, made)
     names += figures(frame, keys, out)
-    summary = {"spec": str(args.spec), "backend": args.backend, "keys": keys, **counts}
+    summary = stamped({"spec": str(args.spec), "backend": args.backend, "keys": keys, **counts}, made)
     (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
     return names
 
@@ -226,7 +239,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         cache = tmp / "cache" if fresh else args.out / "cache"
         rows, counts = run_points(points, cache_dir=cache, backend=args.backend, workers=args.workers,
                                   address=args.address)  # fmt: skip
-        names = _write(args, points, keys, rows, counts, tmp)
+        names = _write(args, points, keys, rows, counts, tmp, values)
         if not fresh:
             shutil.move(cache, tmp / "cache")
     print(f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "

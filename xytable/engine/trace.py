@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.provenance import NPZ_KEY
 from xytable.engine.layout import IN_AX, IN_VX, IN_X, ROW_FIELDS
 
 TRACE_FIELDS = ("ref", "ref_vel", "ref_acc", *ROW_FIELDS)
@@ -25,7 +26,7 @@ UNITS = {
     "force": "_n",
     "friction": "_n",
     "friction_state": "",
-}  # fmt: skip  (the friction law's own state: z in m for LuGre)
+}  # fmt: skip  (no unit in the name: the plant law's own state word, in the law's unit; z in m for LuGre)
 assert set(UNITS) == set(TRACE_FIELDS)
 
 
@@ -43,9 +44,11 @@ class Trace:
     velocity the loop read (the converter's, or the velocity estimator's where the run has one); ``u_r_n`` the
     feedback and ``u_c_n`` the compensator's part of the command; ``force_n`` the force applied over the
     sample and ``friction_n`` the friction acting against it; forces at the carriage.  ``friction_state``
-    is the friction law's first state word after the sample's step (z in m for LuGre), NaN for a law
-    without state or one that MuJoCo computes.  The names without units (``pos``, ``t``, ...) read the
-    same arrays, as code and ``trace.npz`` files written before the units were in the names use them.
+    is the plant friction law's first state word after the sample's step, in the law's own unit, so its name
+    has none: LuGre's bristle deflection z in m; NaN for a law without state (Karnopp, the continuous law,
+    frictionless) or one that MuJoCo computes; a law of the user's own says what its state is.  The names
+    without units (``pos``, ``t``, ...) read the same arrays, as code and ``trace.npz`` files written before
+    the units were in the names use them.
     """
 
     t_s: np.ndarray
@@ -76,8 +79,8 @@ class Trace:
     @classmethod
     def load(cls, file: Any) -> Trace:
         """A ``trace.npz`` (its arrays by name, with units or, from before they were in the names, without)."""
-        with np.load(file) as data:
-            arrays = {OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files}
+        with np.load(file) as data:  # its provenance is what wrote it, not a field of the trace
+            arrays = {OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files if k != NPZ_KEY}
         arrays.setdefault("vel_est_m_s", arrays["vel_meas_m_s"])  # written before the estimators: the loop read that
         return cls(**arrays)
 
@@ -98,6 +101,8 @@ def _alias(name: str) -> property:
     return property(lambda self: getattr(self, name), doc=f"``{name}``, by its name without units")
 
 
+# The names without units, for code written before them: made at run time and so not seen by type checkers,
+# which steer new code (and this package's, which uses only the unit names) to the canonical ones.
 for _old, _new in OLD_NAMES.items():
     if _old != _new:
         setattr(Trace, _old, _alias(_new))

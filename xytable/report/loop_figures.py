@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from xytable.analysis import loop
+from xytable.core.provenance import stamped
 from xytable.physics.params import Params
 from xytable.report.loop import STEP_WINDOW_S, Steps, loop_report, simulated_steps
 
@@ -185,5 +186,6 @@ def write(params: Params, out_dir: Path) -> list[str]:
     stable = all(np.max(np.abs(loop.closed_loop_poles(loop.axis_loop(params, a)))) < 1.0 for a in (0, 1))
     steps = simulated_steps(params) if stable else None
     report = loop_report(params, steps)
-    (out_dir / "loop.json").write_text(json.dumps(report, indent=2) + "\n")
+    made = stamped(report, sample_s=params.controller.sample_s)  # the servo's loop: no scenario, no run
+    (out_dir / "loop.json").write_text(json.dumps(made, indent=2) + "\n")
     return ["loop.json", *draw(params, report, steps, out_dir)]

@@ -8,6 +8,7 @@ from typing import Any
 
 from xytable.control.nn_data import fit_report
 from xytable.control.nn_weights import NNWeights, load_weights
+from xytable.core.provenance import stamped
 from xytable.physics.params import Params
 from xytable.report.output import check_output_dir, staged_output
 from xytable.report.plots import run_figures
@@ -25,7 +26,7 @@ METRIC_COLUMNS = (
 
 
 def claims(summary: dict[str, Any]) -> dict[str, bool]:
-    """The paper's claims and the project's targets, checked on the numbers."""
+    """The paper's claims, checked on the numbers."""
     c, s = summary["circle"], summary["steps"]
     out: dict[str, bool] = {}
     if c["none"].get("max_reversal_spike_m") is not None:
@@ -108,6 +109,7 @@ def reproduce(
             # without and with the network, as the paper's figures; the oracle and the floor join the trajectory
             run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case],
                         extra=[runs["model"], floors[case]])  # fmt: skip
-        (tmp_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        made = stamped(summary, sample_s=params.controller.sample_s)  # every case's runs: no one scenario digest
+        (tmp_dir / "summary.json").write_text(json.dumps(made, indent=2) + "\n")
         (tmp_dir / "summary.md").write_text(summary_markdown(summary))
     return summary

@@ -27,6 +27,7 @@ import numpy as np
 
 from xytable.analysis.spread import summary
 from xytable.batch import repeat_specs, run_batch
+from xytable.core.provenance import stamped
 from xytable.core.version import __version__
 from xytable.physics.karnopp import KARNOPP
 from xytable.sim.scenario import Scenario
@@ -157,7 +158,9 @@ def write(rows: Sequence[dict], out_dir: Path, cases: Sequence[Case] = CASES) ->
            "compensators": {k: getattr(v, "name", v) for k, v in COMPENSATORS.items()}, "cases": described,
            "rows": list(rows)}  # fmt: skip
     paths = [out_dir / "robustness.json", out_dir / "robustness.md", out_dir / "robustness.png"]
-    paths[0].write_text(json.dumps(doc, indent=2) + "\n")
+    # many scenarios (cases x compensators x repeats), no one digest; no scenario key changes the sample
+    made = stamped(doc, sample_s=Scenario().params.controller.sample_s)
+    paths[0].write_text(json.dumps(made, indent=2) + "\n")
     paths[1].write_text(markdown(rows))
     figure(rows, paths[2])
     return paths

@@ -10,6 +10,7 @@ import numpy as np
 
 from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
+from xytable.core import provenance
 from xytable.core.validate import InputError
 from xytable.engine.trace import Trace
 from xytable.paths import Path
@@ -37,6 +38,7 @@ class RunResult:
     compensator_states: tuple[np.ndarray, np.ndarray] | None = None  # its state words at the end (learnt weights)
     variation: Variation | None = None
     window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
+    scenario_digest: str = ""  # the digest of the Scenario it ran (Scenario.digest), as its outputs name it
 
     @property
     def run_in(self) -> RunIn:
@@ -53,6 +55,12 @@ class RunResult:
         import pandas as pd
 
         return pd.DataFrame(self.trace.columns())
+
+    def stamp(self, scenario_file: Any = None) -> dict[str, Any]:
+        """The ``schema_version`` and ``provenance`` its outputs carry: the versions, the scenario's digest,
+        ``scenario_file`` (where the scenario was read from, if it was) and the sample time."""
+        return provenance.stamp(scenario_digest=self.scenario_digest, scenario_file=scenario_file,
+                                sample_s=self.params.controller.sample_s)  # fmt: skip
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -75,32 +83,35 @@ def evaluate(result: RunResult) -> dict[str, Any]:
     """The metrics of a run: each family its path names; the others listed under ``skipped`` with why."""
     tr, path = result.trace, result.path
     settle = result.run_in
-    out: dict[str, Any] = tracking_metrics(tr.t, tr.ref, tr.pos)
-    out["steady"] = tracking_metrics(tr.t, tr.ref, tr.pos, from_s=settle.s) if tr.t[-1] >= settle.s else None
+    out: dict[str, Any] = tracking_metrics(tr.t_s, tr.ref_m, tr.pos_m)
+    out["steady"] = tracking_metrics(tr.t_s, tr.ref_m, tr.pos_m, from_s=settle.s) if tr.t_s[-1] >= settle.s else None
     out["run_in"] = settle.describe()
     skipped: dict[str, str] = {}
     try:
-        kw = {
-            "from_s": settle.s,
-            "period_s": path.period_s,
-            "corners": path.corners(),
-            "distance": path.distance_m,
-        }
-        out.update(contour_metrics(tr.t, tr.ref, tr.pos, **kw))
+        contour = contour_metrics(
+            tr.t_s,
+            tr.ref_m,
+            tr.pos_m,
+            from_s=settle.s,
+            period_s=path.period_s,
+            corners=path.corners(),
+            distance=path.distance_m,
+        )
+        out.update(contour)
     except InputError as exc:
         skipped["contour"] = str(exc)
     circle, steps = path.family(CircleFamily), path.family(StepsFamily)
     if circle is not None:
         try:
-            kw = {"period_s": circle.period_s, "settle_s": settle.s, "nominal_radius_m": circle.nominal_radius_m}
-            out.update(circle_metrics(tr.t, tr.pos, **kw))
+            circle_kw = {"period_s": circle.period_s, "settle_s": settle.s, "nominal_radius_m": circle.nominal_radius_m}
+            out.update(circle_metrics(tr.t_s, tr.pos_m, **circle_kw))
         except InputError as exc:  # too short: say so in the metrics rather than drop the keys
             out.update({"circular_deviation_m": None, "max_reversal_spike_m": None, "circle_metrics_note": str(exc)})
     else:
         skipped["circle"] = f"circular deviation and reversal spikes apply to the circle path, not {path.name}"
     if steps is not None:
         try:
-            out.update(step_metrics(tr.t, tr.ref, tr.pos, interval_s=steps.interval_s))
+            out.update(step_metrics(tr.t_s, tr.ref_m, tr.pos_m, interval_s=steps.interval_s))
         except InputError as exc:  # a step-wise run stopped early: say so, as for the circle
             out.update({"step_settling_error_m": None, "steps_metrics_note": str(exc)})
     else:

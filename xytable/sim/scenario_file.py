@@ -12,6 +12,10 @@ from xytable.sim.scenario_checks import ScenarioError, error_of
 from xytable.sim.scenario_key import convert
 from xytable.sim.scenario_keys import KEYS, TABLES
 
+# The scenario file's layout, its top-level schema_version; a file without one is of 1, as files before it was
+# written are.  Its own number, not the outputs' (xytable.core.provenance): a new output layout leaves files readable.
+SCENARIO_SCHEMA_VERSION = 1
+
 
 def check_recorded(s: Any, values: dict[str, Any], where: tuple[str, str] | None = None) -> None:
     """Refuse a scenario whose recorded network or nominal-law digest (``compensator.*_digest``) is not what
@@ -63,6 +67,7 @@ def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
+    check_schema_version(doc.pop("schema_version", SCENARIO_SCHEMA_VERSION), (file, text))
     out: dict[str, Any] = {}
     for table, body in doc.items():
         if table in extra:
@@ -82,6 +87,14 @@ def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...
     return out
 
 
+def check_schema_version(value: Any, where: tuple[str, str]) -> None:
+    """Refuse a scenario file of a layout this xytable does not read (a bool is not a version, though True == 1)."""
+    if type(value) is not int or value != SCENARIO_SCHEMA_VERSION:
+        shown = str(value).lower() if isinstance(value, bool) else repr(value)  # as TOML writes it
+        raise at(where, "schema_version", f"{shown} is not supported: this xytable reads schema_version "
+                 f"{SCENARIO_SCHEMA_VERSION} (a file without the key is {SCENARIO_SCHEMA_VERSION})")  # fmt: skip
+
+
 def _flat(dotted: str, value: Any) -> str:
     """The first leaf under an unknown table (``controler.kp_per_s``), as the error names it."""
     while isinstance(value, dict) and value and dotted not in KEYS:
@@ -99,7 +112,7 @@ def at(where: tuple[str, str] | None, key: str, message: str, *, like: Exception
     """A refusal of ``key`` (of the kind of ``like``), as ``file:line: key`` when it came from a file's text."""
     kind = type(error_of(key, like)) if like is not None else ScenarioError
     if where is None:
-        return kind(key, message)  # type: ignore[no-any-return]
+        return kind(key, message)
     file, text = where
     line = line_of(text, key)
     err = kind(f"{file}:{line}: {key}" if line else f"{file}: {key}", message)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.provenance import stamped
 from xytable.core.validate import InputError
 from xytable.engine.layout import IN_WIDTH, ROW_FIELDS, ROW_WIDTH
 from xytable.engine.trace import UNITS
@@ -83,7 +84,7 @@ class DiskArray:
 class DiskRecord:
     """A run's ``reference.npy`` (n, IN_WIDTH) and ``record.npy`` (n, ROW_WIDTH) in ``directory``."""
 
-    def __init__(self, directory: FsPath | str, n: int) -> None:
+    def __init__(self, directory: FsPath | str, n: int, *, stamp: dict[str, Any] | None = None) -> None:
         self.directory = FsPath(directory)
         need = n * BYTES_PER_SAMPLE
         taken = [f for f in ("reference.npy", "record.npy", "columns.json") if (self.directory / f).exists()]
@@ -99,7 +100,8 @@ class DiskRecord:
             )
         self.reference = DiskArray(self.directory / "reference.npy", (n, IN_WIDTH))
         self.record = DiskArray(self.directory / "record.npy", (n, ROW_WIDTH))
-        (self.directory / "columns.json").write_text(json.dumps(columns(), indent=2) + "\n")
+        doc = stamped(columns(), stamp)  # the names, and what wrote them
+        (self.directory / "columns.json").write_text(json.dumps(doc, indent=2) + "\n")
 
     def sample(self, path: Path, sample_s: float, check: Callable[[Path, np.ndarray], None]) -> np.ndarray:
         """Fill the reference a chunk at a time (each chunk ``check``-ed), releasing it as it goes."""

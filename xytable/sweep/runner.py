@@ -36,6 +36,7 @@ from xytable.batch import (
 from xytable.core.atomic import write_text
 from xytable.core.extras import require
 from xytable.core.progress import bar
+from xytable.core.provenance import stamped
 from xytable.core.validate import InputError
 from xytable.engine.engines import runs_on_threads
 from xytable.sim.run import run
@@ -115,8 +116,9 @@ def run_points(
     stream = _ray(todo, workers, address) if backend == "ray" else _local(todo, workers)
     with bar(total=len(todo), desc="sweep", unit="run") as progress:
         for point, row in stream:
-            _write_entry(cache_dir / f"{point.key}.json", {"row": row, "values": point.values,
-                                                           "scenario": point.scenario})  # fmt: skip
+            sample_s = None if point.spec is None else point.spec.params.controller.sample_s
+            entry = {"row": row, "values": point.values, "scenario": point.scenario}
+            _write_entry(cache_dir / f"{point.key}.json", stamped(entry, scenario_digest=point.key, sample_s=sample_s))
             rows[point.index] = row
             counts["ran"] += 1
             counts["failed"] += row["status"] != "ok"

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from xytable.core import provenance
 from xytable.core.atomic import atomic_path
 
 METRICS_FIRST = ("circular_deviation_m", "max_reversal_spike_m", "rms_contour_error_m", "max_contour_error_m",
@@ -27,11 +28,12 @@ def frame(values: Sequence[dict[str, Any]], keys: Sequence[str], rows: Sequence[
     return table[[c for c in ordered if c in table]]
 
 
-def write(table: Any, out_dir: Path) -> list[str]:
-    """results.parquet (pyarrow) and results.csv, each through a temporary file renamed into place."""
+def write(table: Any, out_dir: Path, stamp: dict[str, Any] | None = None) -> list[str]:
+    """results.parquet (pyarrow; ``stamp``, default the versions alone, in its schema metadata) and results.csv,
+    each through a temporary file renamed into place."""
     names = []
     for name, save in (
-        ("results.parquet", lambda p: table.to_parquet(p, index=False)),
+        ("results.parquet", lambda p: provenance.write_parquet(table, p, stamp or provenance.stamp())),
         ("results.csv", lambda p: table.to_csv(p, index=False)),
     ):  # fmt: skip  (shortest exact floats)
         with atomic_path(out_dir / name) as tmp:
