@@ -90,6 +90,8 @@ def test_csv_with_both_directions_matches_independent_least_squares(tmp_path):
     assert main(["circular-test", "--from-csv", str(csv_path), "--radius", str(R), "--out", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert {"cw", "ccw", "bidirectional_deviation_m", "hysteresis_m", "mean_radial_deviation_m"} <= set(rep)
+    assert rep["schema_version"] == 1 and "numpy" in rep["provenance"]  # no sample: xytable did not measure it
+    assert "sample_s" not in rep["provenance"]
     assert (out / "polar.png").stat().st_size > 10000
 
     ccw_xy = xy[: len(t1)]  # independent: scipy's geometric fit over the first whole revolution
@@ -129,6 +131,7 @@ def test_radius_that_does_not_fit_is_refused(tmp_path, capsys):
     assert code == 2 and "radius 100" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_simulated_circular_test_reports_both_directions(tmp_path):
     out = tmp_path / "ct"
     assert main(["circular-test", "--compensator", "none,model", "--out", str(out)]) == 0
@@ -141,6 +144,7 @@ def test_simulated_circular_test_reports_both_directions(tmp_path):
     assert rep["hysteresis_m"] > 0
 
 
+@pytest.mark.slow
 def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(tmp_path):
     from xytable.report.polar_plot import sheet_table
 
@@ -152,6 +156,7 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     assert rep["conditions"]["test"] == {"machine": "XY #1", "operator": "A. Tester"}
     assert rep["mean_radial_deviation_20c_m"] is None  # a simulation: no thermal growth to correct
     assert rep["conditions"]["sample_rate_hz"] == 4000.0 and rep["conditions"]["run_out_deg"] == 45.0
+    assert rep["schema_version"] == 1 and rep["provenance"]["sample_s"] == 250e-6
     ranked = rep["diagnostics"]["contributions"]
     assert ranked[0]["pv_m"] >= ranked[-1]["pv_m"] and {"backlash X+", "lateral play Y"} <= {c["cause"] for c in ranked}
     reports = {"none": rep, "feedforward": rep["compared"]["feedforward"]}
@@ -216,3 +221,13 @@ def test_a_path_that_does_not_split_into_whole_passes_is_refused(tmp_path, capsy
     out = tmp_path / "o"
     assert main(["circular-test", "--from-csv", str(tmp_path / "p.csv"), "--radius", str(R), "--out", str(out)]) == 2
     assert message in capsys.readouterr().err and not out.exists()
+
+
+@pytest.mark.parametrize("bad", [{"feed_m_s": 0.0}, {"radius_m": 0.0}, {"feed_m_s": float("nan")}, {"radius_m": True}])
+def test_the_apis_circular_test_refuses_a_zero_or_non_number_radius_and_feed(bad):
+    from xytable.core.validate import InputError
+    from xytable.sim.circular_test import simulate
+
+    kw = {"compensator": "none", "radius_m": 0.1, "feed_m_s": 0.3, **bad}
+    with pytest.raises(InputError, match=next(iter(bad))):
+        simulate(**kw)

@@ -96,9 +96,48 @@ def run_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs
     """Run the scenarios ``specs`` on ``workers`` threads or processes (default: one per core); results in the
     order given.
 
-    ``workers=1`` runs them here, one after the other.  The first failing run
-    raises its own exception, with a note naming the run.  The batch's bounds
-    (:func:`check_batch`) are checked before any run starts.
+    ``workers=1`` runs them here, one after the other.  Runs on the compiled engine go to threads (it holds no
+    GIL), runs on the Python engine to worker processes; either way each is the :func:`xytable.run` call it
+    would be serially, so the results equal serial ones.  The first failing run in the order given raises its
+    own exception, with a note naming the run.  The batch's bounds (:func:`check_batch`) are checked before any
+    run starts.
+
+    Parameters
+    ----------
+    specs : sequence of Scenario
+        The runs, each of one repeat (an ensemble's repeats: :func:`run_ensemble`).
+    workers : int, optional
+        Threads or processes to run them on; default one per core, at most the number of runs.
+    max_runs : int, optional
+        Bound on the number of runs; default :data:`~xytable.core.budget.MAX_RUNS` (10,000).
+
+    Returns
+    -------
+    list of RunResult
+        One per scenario, in the order given.
+
+    Raises
+    ------
+    InputTypeError
+        An item of ``specs`` that is not a Scenario.
+    InputError
+        ``workers`` not a positive integer or more than the cores can use, more runs than ``max_runs``, their
+        traces beyond the machine's memory, or a run that fails (its own error, as :func:`xytable.run` raises
+        it).
+
+    Examples
+    --------
+    >>> import xytable
+    >>> from xytable.batch import run_batch
+    >>> specs = [xytable.Scenario.from_names("circle", plant="analytic", duration_s=0.2, metrics=False, radius_m=r)
+    ...          for r in (0.02, 0.05)]                        # two radii (m)
+    >>> results = run_batch(specs, workers=2)
+    >>> [r.path.radius_m for r in results], [r.trace.t_s.shape for r in results]
+    ([0.02, 0.05], [(800,), (800,)])
+    >>> run_batch(["circle"])
+    Traceback (most recent call last):
+    ...
+    xytable.core.validate.InputTypeError: run_batch takes Scenarios; item 0 is a str
     """
     specs = list(specs)
     n = check_batch(specs, workers=workers, max_runs=max_runs)

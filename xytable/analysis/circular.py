@@ -193,7 +193,8 @@ def diagnostics(
     pitch_m: float,
 ) -> dict[str, Any]:  # fmt: skip
     """The ballbar's diagnosis of the passes, about ``reference`` or else the common least-squares centre."""
-    c = tuple(reference) if reference is not None else tuple(report["common_centre_m"])
+    cx, cy = reference if reference is not None else report["common_centre_m"]
+    c = (float(cx), float(cy))
     passes, speeds = {}, []
     for key, d in dirs.items():
         theta, r = polar(d["_xy"], c)

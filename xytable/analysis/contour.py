@@ -107,7 +107,7 @@ def distance_function(
     ``probe``, a point or a few, tells whether the path's closed form applies."""
     distance = geometry["distance"]
     if distance is not None and distance(probe) is not None:
-        return distance  # type: ignore[no-any-return]
+        return distance
     corners = geometry["corners"]
     one = ref[t < t[0] + geometry["period_s"]] if corners is None else corners
     polyline = densify(np.vstack([one, one[:1]]))

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -57,7 +57,8 @@ Piece = tuple[np.ndarray, np.ndarray, np.ndarray]  # t (n,) s, x (n,) m, force (
 
 def find_plateaus(pieces: list[Piece]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Every piece's plateaus (each with its ``piece`` index) and the runs that never settled."""
-    points, unsettled = [], []
+    points: list[dict[str, Any]] = []
+    unsettled: list[dict[str, Any]] = []
     for k, (t, x, f) in enumerate(pieces):
         pts, uns = plateau_finder.find(t, x, f)
         offset = len(points)
@@ -199,7 +200,42 @@ def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = T
 
 
 def identify_pieces(pieces: list[Piece], mass_kg: float | None = None) -> dict[str, Any]:
-    """Both directions of one axis from the pieces of its log(s): the fits, the mass, and every point."""
+    """Both directions of one axis from the pieces of its log(s): the fits, the mass, and every point.
+
+    What ``xytable identify`` runs per axis: :func:`identify_axis` of a log in several gap-free pieces, whose
+    plateaus are pooled (a plateau's ramp is read within its own piece).
+
+    Parameters
+    ----------
+    pieces : list of tuple of numpy.ndarray
+        Each piece ``(t, x, force)``: time (s), measured position (m) and applied force (N), each of shape (n,).
+    mass_kg : float, optional
+        The moving mass (kg); default bounded from the impulses of the ramps into the plateaus.
+
+    Returns
+    -------
+    dict
+        As :func:`identify_axis` returns; each point's ``piece`` is the index of the piece it is in.
+
+    Raises
+    ------
+    InputError
+        As :func:`identify_axis`: too few steady plateaus in a direction, a fit the points do not determine, or
+        no ramp to bound the mass by.
+
+    Examples
+    --------
+    A log of one ramp has no plateau to fit:
+
+    >>> import numpy as np
+    >>> from xytable.analysis.identify import identify_pieces
+    >>> t = np.arange(4000) * 250e-6                               # s
+    >>> ramp = (t, 0.05 * t**2, np.full(4000, 2.0))                # m, N
+    >>> identify_pieces([ramp], mass_kg=20.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    xytable.core.validate.InputError: 0 steady plateaus in the + direction, at no speed; the fit needs 5, ...
+    """
     points, unsettled = find_plateaus(pieces)
     if mass_kg is not None:
         mass, how = (mass_kg, mass_kg), "given"
@@ -217,7 +253,15 @@ def identify_pieces(pieces: list[Piece], mass_kg: float | None = None) -> dict[s
     return {**out, "mass": m, "points": points, "unsettled": unsettled, "notes": plausibility(points, mass)}
 
 
-PLAUSIBLE = {"mass_kg": (0.05, 5000.0), "speed_m_s": 20.0, "force_n": 2e4}  # beyond: a unit is likely wrong
+class Plausible(TypedDict):
+    """The ranges of a machine tool's axis: beyond them, a unit is likely wrong."""
+
+    mass_kg: tuple[float, float]
+    speed_m_s: float
+    force_n: float
+
+
+PLAUSIBLE: Plausible = {"mass_kg": (0.05, 5000.0), "speed_m_s": 20.0, "force_n": 2e4}  # beyond: a unit is likely wrong
 
 
 def plausibility(points: list[dict[str, Any]], mass: tuple[float, float]) -> list[str]:
@@ -237,12 +281,94 @@ def plausibility(points: list[dict[str, Any]], mass: tuple[float, float]) -> lis
 
 
 def identify_axis(t: np.ndarray, x: np.ndarray, force: np.ndarray, mass_kg: float | None = None) -> dict[str, Any]:
-    """Both directions of one axis from one log: t (n,) s, x (n,) m, force (n,) N."""
+    """The slip law of both directions of one axis, fitted to one log's constant-velocity plateaus, with 95% CIs.
+
+    The plateaus are found by their level, each gives one steady point (v, F) less the inertia's share, and the
+    law of Eqs. 4-6 is fitted per direction by ``scipy.optimize.curve_fit`` (see the module docstring).  The
+    arrays are not checked here: :func:`check_log` refuses a log the fit cannot use.  A log in several pieces
+    (gaps, or several files) is :func:`identify_pieces`'.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Time (s), shape (n,), increasing.
+    x : numpy.ndarray
+        The axis' measured position (m), shape (n,).
+    force : numpy.ndarray
+        The force applied to the axis (N), shape (n,), of the position's sign.
+    mass_kg : float, optional
+        The moving mass (kg); default bounded from the impulses of the ramps into the plateaus.
+
+    Returns
+    -------
+    dict
+        ``positive`` and ``negative``: the fit (``static_n``, ``drop_n`` in N, ``stribeck_m_s`` in m/s,
+        ``viscous_n_s_per_m`` in N s/m), their ``ci95`` half-widths, ``residual_rms_n`` (N), the number of
+        ``plateaus``, ``speed_range_m_s`` and ``mass_kg``; ``mass`` (``mass_kg``, ``range_kg``, ``from``);
+        every plateau under ``points``; the runs that never settled under ``unsettled``; and ``notes`` on
+        implausible figures (a unit likely wrong).  :func:`karnopp_params` turns it into FrictionParams fields.
+
+    Raises
+    ------
+    InputError
+        Fewer than 5 steady plateaus in a direction, forces against the motion (a sign convention), a fit that
+        fails or whose intervals exceed half of Fs, dF or x_cr, or with no ``mass_kg`` no ramp to bound it by.
+
+    Examples
+    --------
+    A noiseless staircase of plateaus from 1 mm/s to 0.2 m/s each way, on a 20 kg axis whose friction is
+    Fs = 3 N, dF = 1.5 N, x_cr = 20 mm/s, B = 2 N s/m:
+
+    >>> import numpy as np
+    >>> from xytable.analysis.identify import identify_axis, karnopp_params
+    >>> dt, mass = 250e-6, 20.0                                       # s, kg
+    >>> speeds = [0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2]    # m/s
+    >>> pieces, before = [np.zeros(2000)], 0.0
+    >>> for v_m_s in [*speeds, 0.0, *(-s for s in speeds), 0.0]:    # a ramp, then 0.4 s at the speed
+    ...     pieces += [np.linspace(before, v_m_s, 200), np.full(1600, v_m_s)]
+    ...     before = v_m_s
+    >>> v = np.concatenate(pieces)                                     # m/s
+    >>> t, x = np.arange(len(v)) * dt, np.cumsum(v) * dt              # s, m
+    >>> slip = np.sign(v) * (3.0 - 1.5 * (1 - np.exp(-abs(v) / 0.02)) + 2.0 * abs(v))  # N
+    >>> fit = identify_axis(t, x, mass * np.gradient(v, dt) + slip, mass_kg=mass)
+    >>> fit["positive"]["plateaus"], round(fit["positive"]["static_n"], 2), round(fit["negative"]["stribeck_m_s"], 3)
+    (8, 3.0, 0.02)
+    """
     return identify_pieces([(t, x, force)], mass_kg)
 
 
 def karnopp_params(axis: dict[str, Any]) -> dict[str, float]:
-    """The fit as :class:`~xytable.physics.params.FrictionParams` fields (the stick band left at its default)."""
+    """The fit as :class:`~xytable.physics.params.FrictionParams` fields (the stick band left at its default).
+
+    Each direction's drop is limited to its static level, so the slip law's force never changes sign.
+
+    Parameters
+    ----------
+    axis : dict
+        An axis' fit as :func:`identify_axis` returns it: ``positive`` and ``negative``, each with
+        ``static_n``, ``drop_n`` (N), ``stribeck_m_s`` (m/s) and ``viscous_n_s_per_m`` (N s/m).
+
+    Returns
+    -------
+    dict
+        ``static_pos_n``, ``static_neg_n``, ``drop_pos_n``, ``drop_neg_n`` (N), ``stribeck_pos_m_s``,
+        ``stribeck_neg_m_s`` (m/s), ``viscous_pos_n_s_per_m`` and ``viscous_neg_n_s_per_m`` (N s/m).
+
+    Raises
+    ------
+    KeyError
+        A direction or a figure missing from ``axis``.
+
+    Examples
+    --------
+    >>> from xytable import FrictionParams
+    >>> from xytable.analysis.identify import karnopp_params
+    >>> fit = {"positive": {"static_n": 3.8, "drop_n": 2.1, "stribeck_m_s": 0.2, "viscous_n_s_per_m": 0.4},
+    ...        "negative": {"static_n": 3.2, "drop_n": 3.5, "stribeck_m_s": 0.1, "viscous_n_s_per_m": 0.7}}
+    >>> p = FrictionParams(**karnopp_params(fit))
+    >>> p.static_neg_n, p.drop_neg_n, p.alpha_m_s           # N, N (limited to Fs), m/s (the default band)
+    (3.2, 3.2, 0.001)
+    """
     pos, neg = axis["positive"], axis["negative"]
     return {
         "static_pos_n": pos["static_n"], "static_neg_n": neg["static_n"],
@@ -267,7 +393,45 @@ def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> Non
 
 def load_identified(path: str, axis: str) -> dict[str, float]:
     """The Karnopp parameters of ``axis`` ("x" or "y") from an ``identified.json`` (of a LuGre fit: its steady
-    curve's); refused naming the file."""
+    curve's); refused naming the file.
+
+    Parameters
+    ----------
+    path : str
+        An ``identified.json`` written by ``xytable identify`` (law ``karnopp`` or ``lugre``); its size is
+        bounded.
+    axis : {"x", "y"}
+        The axis whose parameters to read.
+
+    Returns
+    -------
+    dict
+        The axis' ``karnopp`` table: FrictionParams fields (levels in N, speeds in m/s, viscous in N s/m),
+        ``FrictionParams(**...)`` ready.
+
+    Raises
+    ------
+    InputError
+        A file that cannot be read, is too large, is not JSON or not an identified.json, lacks the axis or its
+        karnopp parameters, or names a parameter FrictionParams has not.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> from xytable import FrictionParams
+    >>> from xytable.analysis.identify import load_identified
+    >>> doc = {"law": "karnopp", "axes": {"x": {"karnopp": {"static_pos_n": 3.1, "static_neg_n": 2.9}}}}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     file = pathlib.Path(tmp, "identified.json")
+    ...     _ = file.write_text(json.dumps(doc))
+    ...     fields = load_identified(str(file), "x")
+    ...     load_identified(str(file), "y")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    xytable.core.validate.InputError: .../identified.json: holds axes x, not 'y'
+    >>> FrictionParams(**fields).static_pos_n                  # N
+    3.1
+    """
     import json
 
     text = read_text(path, what="file", max_bytes=NOMINAL_MAX_BYTES)

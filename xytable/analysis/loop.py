@@ -174,9 +174,10 @@ def _margins(loop: Any) -> dict[str, float | None]:
     }
 
 
-def step_info(loop: AxisLoop, duration_s: float = 2.0) -> dict[str, float]:
+def step_info(loop: AxisLoop, duration_s: float = 2.0) -> dict[str, float | None]:
     """python-control's ``step_info`` of the closed position loop's unit step (2% settling band), every figure
-    it gives in its own names, with overshoot (%) and settling time (s) also under this package's."""
+    it gives in its own names, with overshoot (%) and settling time (s) also under this package's; None where a
+    figure is not finite (JSON has no NaN)."""
     n = round(duration_s / loop.sample_s)
     t = np.arange(n) * loop.sample_s
     info = _control().step_info(loop.position_closed, T=t, SettlingTimeThreshold=SETTLING_BAND)
@@ -233,7 +234,40 @@ def closed_loop_poles(loop: AxisLoop) -> np.ndarray:
 
 
 def analyse(params: Params) -> dict[str, Any]:
-    """Margins, crossovers, closed-loop poles and step figures of both axes."""
+    """Margins, crossovers, the largest closed-loop pole and step figures of both axes (``xytable loop``'s).
+
+    Each axis' cascade is the sampled loop of the module docstring (its exact one-sample delay; quantization
+    and the amplifier limit left out), from python-control.  An axis whose closed loop has a pole on or outside
+    the unit circle is reported ``stable: False``, its step, sensitivity and disturbance figures None; nothing
+    is refused.
+
+    Parameters
+    ----------
+    params : Params
+        The servo (``kp_per_s`` in 1/s, ``kv_rad_s`` in rad/s, ``ti_s`` in s, the 250 us sample, the sensors'
+        velocity filter or estimator) and the axes' masses (kg); ``controller_y`` where the Y axis has its own.
+
+    Returns
+    -------
+    dict
+        ``sample_s`` (s) and ``axes``: for ``x`` and ``y``, the gains and ``mass_kg``; ``velocity_loop`` and
+        ``position_loop`` margins (``gain_margin_db``, ``phase_margin_deg``, ``crossover_rad_s``,
+        ``phase_crossover_rad_s``; None where a curve never crosses); ``stable`` and ``largest_pole_radius``;
+        ``step`` (``overshoot_pct``, ``settling_time_s`` to 2%, and python-control's ``step_info``);
+        ``sensitivity`` (Ms, Mt, disk margin, bandwidth in rad/s); ``disturbance`` (compliance peak in m/N);
+        and the loops' coefficients (``position_closed``, ``velocity_open``, ``position_open``,
+        ``disturbance_to_position``), as lists.
+
+    Examples
+    --------
+    >>> from xytable import Params
+    >>> from xytable.analysis.loop import analyse
+    >>> x = analyse(Params())["axes"]["x"]
+    >>> x["stable"], round(x["velocity_loop"]["phase_margin_deg"]), round(x["position_loop"]["crossover_rad_s"], 1)
+    (True, 60, 6.2)
+    >>> 0 < x["step"]["settling_time_s"] < 1.0            # s
+    True
+    """
     out: dict[str, Any] = {"sample_s": params.controller.sample_s, "axes": {}}
     for axis in (0, 1):
         loop = axis_loop(params, axis)

@@ -204,9 +204,9 @@ def circle_metrics(
     t: np.ndarray, pos: np.ndarray, *, period_s: float, settle_s: float, nominal_radius_m: float
 ) -> dict[str, Any]:
     """Circular deviation and reversal spikes of the actual path over whole steady revolutions."""
-    sel = steady_revolutions(t, period_s, settle_s=settle_s)
-    i0 = int(np.argmax(sel))  # the whole revolutions are one stretch: a view, not a copy
-    sel = slice(i0, i0 + int(np.count_nonzero(sel)))
+    steady = steady_revolutions(t, period_s, settle_s=settle_s)
+    i0 = int(np.argmax(steady))  # the whole revolutions are one stretch: a view, not a copy
+    sel = slice(i0, i0 + int(np.count_nonzero(steady)))
     xy = pos[sel]
     cx, cy, radius = fit_circle(xy)
     spikes = spikes_of(lambda s: polar(xy[s], (cx, cy)), t[sel])  # the angles and radii a block at a time

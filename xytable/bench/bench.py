@@ -148,7 +148,7 @@ def max_deviation(a: dict[str, Any], b: dict[str, Any], duration_s: float = 4.0)
             out = []
             for kw in (a, b):
                 try:
-                    out.append(run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos)
+                    out.append(run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos_m)
                 except DivergenceError as exc:  # nn-online's limit cycle on the steps: both must stop alike
                     out.append(str(exc))
             if isinstance(out[0], str) or isinstance(out[1], str):
@@ -164,7 +164,7 @@ def peer_deviation(methods: dict[str, tuple[float, Callable[[], Any]]]) -> dict[
     for name in ("peer_numpy_euler", "peer_solve_ivp"):
         if name in methods:
             sim_s, fn = methods[name]
-            ours = run("circle", compensator="nn", duration_s=sim_s, metrics=False).trace.pos
+            ours = run("circle", compensator="nn", duration_s=sim_s, metrics=False).trace.pos_m
             out[name] = float(np.max(np.abs(fn() - ours)))
     return out
 

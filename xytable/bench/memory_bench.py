@@ -37,7 +37,7 @@ duration, metrics, record_to = float(sys.argv[1]), sys.argv[2] == "1", sys.argv[
 r = xytable.run("circle", duration_s=duration, metrics=metrics, record_to=record_to)
 peak = status("VmHWM")
 held = sum(a.nbytes for a in r.trace.as_dict().values()) if record_to is None else 0
-print(json.dumps({"base_b": base, "peak_b": peak, "held_b": held, "samples": len(r.trace.t),
+print(json.dumps({"base_b": base, "peak_b": peak, "held_b": held, "samples": len(r.trace.t_s),
                   "process_peak_b": max(process_peak_b, peak)}))
 """
 

@@ -17,6 +17,9 @@ import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
+from types import FrameType
+
+Handler = Callable[[int, FrameType | None], object] | int | None  # what signal.signal() takes and returns
 
 
 class Terminated(BaseException):
@@ -35,7 +38,7 @@ def _raise_terminated(signum: int, _frame: object) -> None:
 
 _written: list[str] = []  # the command's outputs in place: from the first, the command has succeeded
 _late: list[int] = []  # signals that arrived after it
-_before: dict[int, object] = {}  # the handlers before the first output was in place
+_before: dict[signal.Signals, Handler] = {}  # the handlers before the first output was in place
 _command: list[bool] = []  # set while the command line runs a command: it alone ends at the output
 
 
@@ -92,7 +95,7 @@ def command() -> Iterator[None]:
 def finish() -> None:
     """The command has ended: the handlers of before its first output, and nothing noted."""
     for s, handler in _before.items():
-        signal.signal(s, handler)  # type: ignore[arg-type]
+        signal.signal(s, handler)
     _before.clear()
     _written.clear()
     _late.clear()
@@ -105,7 +108,7 @@ def _prctl() -> Callable[..., int] | None:
     try:
         import ctypes
 
-        return ctypes.CDLL(None, use_errno=True).prctl  # type: ignore[no-any-return]
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):  # not Linux
         return None
 

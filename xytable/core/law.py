@@ -195,14 +195,66 @@ class Law:
 class FrictionLaw(Law):
     """A plant friction law, per axis: it reads the true velocity, the applied force, the position and its state.
 
-    ``levels`` names the parameter fields that are friction force levels (N):
-    a scale, drift or ripple (:mod:`xytable.physics.variation`) multiplies
-    these and nothing else.  ``check_step(params, mass_kg, dt_s)`` refuses
-    parameters whose discrete law would be unstable on an axis of that
-    inertia at that step.  ``steady_state(v, params)`` is the law's force at
-    steady sliding (numpy, any shape), for training and plots.  A law that
-    MuJoCo computes itself has ``mujoco_edit(spec, joint_name, params)``,
-    which adds it to the model; its kernel then contributes nothing.
+    The kernel, ``kernel(ctx, p, s, v_m_s, f_applied_n, x_m, mass_kg, dt_s) -> F (N)``, is called once per
+    physics step and indexes the context word by word (see :mod:`xytable.core.law`), so that CPython runs it
+    as it is and numba compiles it unchanged.  The registered laws are in :data:`xytable.FRICTION_LAWS`.
+
+    Parameters
+    ----------
+    name : str
+        The law's name (a registry's key).
+    kernel : callable
+        The friction force (N) over the coming step, opposing motion; a stateful law advances its state words
+        (at ``ctx[s:]``) in place.
+    params : dataclass instance
+        Its parameters, with units in the field names (``static_pos_n``, ``stribeck_pos_m_s``, ...).
+    doc : str, default ""
+        One line on what it is.
+    pack : callable, default every field in order
+        ``pack(params) -> sequence of float``: the parameter words the kernel reads at ``ctx[p:]``.
+    state_size : callable, default no state
+        ``state_size(params) -> int``: the words of per-axis state (:class:`Fixed` for a constant).
+    initial_state : callable, optional
+        ``initial_state(params) -> sequence of float``; default zeros.
+    python_bindings : callable, optional
+        For the Python engine only: globals of the kernel to rebind for one run (a memoized pure helper).
+    levels : tuple of str, default ()
+        The parameter fields that are friction force levels (N): a scale, drift or ripple
+        (:mod:`xytable.physics.variation`) multiplies these and nothing else.
+    level_offsets : tuple of int, optional
+        Where each level sits among the packed words; required with a ``pack`` of the law's own.
+    check_step : callable, optional
+        ``check_step(params, mass_kg, dt_s)`` refuses parameters whose discrete law would be unstable on an
+        axis of that inertia (kg) at that step (s).
+    steady_state : callable, optional
+        ``steady_state(v_m_s, params)``: the force (N) at steady sliding (numpy, any shape), for training and
+        plots.
+    mujoco_edit : callable, optional
+        ``mujoco_edit(spec, joint_name, params)`` for a law MuJoCo computes itself: it adds the law to the
+        model, and the kernel then contributes nothing (:attr:`native`).
+
+    Raises
+    ------
+    InputTypeError
+        ``params`` not a dataclass instance, or ``kernel`` not callable.
+    InputError
+        ``levels`` that are not fields of ``params``, or a ``pack`` of its own without matching
+        ``level_offsets``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from xytable import FRICTION_LAWS
+    >>> karnopp = FRICTION_LAWS.get("karnopp")
+    >>> karnopp.levels
+    ('static_pos_n', 'static_neg_n', 'drop_pos_n', 'drop_neg_n')
+    >>> karnopp.scaled(2.0).params.static_pos_n        # N: Table 1's 3.8 N doubled
+    7.6
+    >>> f = karnopp.steady_state(np.array([-0.1, 0.0, 0.1]), karnopp.params)   # at -0.1, 0, 0.1 m/s
+    >>> np.round(f, 2).tolist()                        # N, opposing the motion
+    [-3.01, 0.0, 3.01]
+    >>> karnopp.native, FRICTION_LAWS.get("frictionloss").native
+    (False, True)
     """
 
     levels: tuple[str, ...] = ()
@@ -252,11 +304,76 @@ class FrictionLaw(Law):
 class CompensatorLaw(Law):
     """u_c of Eq. 10, per axis.  ``reads`` names the signals of :mod:`xytable.core.signals` that it uses.
 
-    ``for_run(law, run)``, if given, adapts a law chosen *by name* to the run
-    it joins (``run`` has ``params``, ``axis`` (0 or 1), ``servo`` and
-    ``mass_kg`` of that axis, ``plant_friction`` and ``path``): the servo's
-    gains, the axis mass, the path's period.  A
-    law given as an object is used as it is.
+    The kernel, ``kernel(ctx, p, s, sig) -> u_c (N)``, is called once per control sample, with ``sig`` the
+    offset of this axis' signal words; it indexes the context word by word (see :mod:`xytable.core.law`).
+    ``for_run(law, run)``, if given, adapts a law chosen *by name* to the run it joins (``run`` has ``params``,
+    ``axis`` (0 or 1), ``servo`` and ``mass_kg`` of that axis, ``plant_friction`` and ``path``): the servo's
+    gains, the axis mass, the path's period.  A law given as an object is used as it is.  The registered laws
+    are in :data:`xytable.COMPENSATORS`.
+
+    Parameters
+    ----------
+    name : str
+        The law's name (a registry's key).
+    kernel : callable
+        u_c (N) of this sample, added to the feedback u_r; state words at ``ctx[s:]`` are updated in place.
+    params : dataclass instance
+        Its parameters, with units in the field names.
+    doc, pack, state_size, initial_state, python_bindings
+        As for :class:`FrictionLaw`: a line of doc, the parameter words, the per-axis state's size and start,
+        and the Python engine's rebindings.
+    reads : tuple of str, default ()
+        The signals the kernel reads (``v_meas`` in m/s, ``x_ref`` in m, ``u_r_prev`` in N, ...); one it names
+        without declaring it is refused.
+    for_run : callable, optional
+        ``for_run(law, run) -> CompensatorLaw``: the law adapted to the run, when chosen by name.
+    takes_nominal : bool, default False
+        By name, it believes a nominal friction (FrictionParams) a user may give.
+    with_weights : callable, optional
+        ``with_weights(law, weights)``: the law running other network weights.
+    uses_network : bool, default False
+        It runs the 5-5-1 network (the run records the network's digest).
+    oracle : bool, default False
+        By name, it knows the plant's own friction.
+    learns : bool, default False
+        It adapts during the run (compare draws its learning curve).
+    parts : tuple of str, default ()
+        A sum's parts, by name; () for a law of its own.
+
+    Raises
+    ------
+    InputTypeError
+        ``params`` not a dataclass instance, or ``kernel`` not callable.
+    InputError
+        ``reads`` naming an unknown signal, or a kernel reading a signal it does not declare.
+
+    Examples
+    --------
+    A viscous compensator, u_c = B v_meas; ``xytable.run(compensator=law)`` runs it (the compiled engine
+    compiles a new law once per process, the Python engine runs it as it is):
+
+    >>> from dataclasses import dataclass
+    >>> from xytable import CompensatorLaw, offsets
+    >>> from xytable.core.signals import V_MEAS
+    >>> @dataclass(frozen=True)
+    ... class Viscous:
+    ...     gain_n_s_per_m: float = 0.4
+    >>> (GAIN,) = offsets(Viscous, "gain_n_s_per_m")
+    >>> def viscous(ctx, p, s, sig):
+    ...     return ctx[p + GAIN] * ctx[sig + V_MEAS]
+    >>> law = CompensatorLaw(name="viscous", kernel=viscous, params=Viscous(), reads=("v_meas",))
+    >>> law.with_params(gain_n_s_per_m=0.8).params
+    Viscous(gain_n_s_per_m=0.8)
+    >>> CompensatorLaw(name="viscous", kernel=viscous, params=Viscous())
+    Traceback (most recent call last):
+    ...
+    xytable.core.validate.InputError: compensator 'viscous' reads ['v_meas'] without declaring them in reads=
+
+    The registered laws carry what callers read of them:
+
+    >>> from xytable import COMPENSATORS
+    >>> COMPENSATORS.get("nn").reads, COMPENSATORS.get("nn").uses_network, COMPENSATORS.get("model").oracle
+    (('v_meas',), True, True)
     """
 
     reads: tuple[str, ...] = ()

@@ -195,8 +195,9 @@ def _compile(need: tuple[int, int]) -> Compiled:
         "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
     }
     cache = _writable(directory)
-    old = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = str(directory)  # read when each cache is set up, just below
+    config: Any = numba.config  # its settings are made from the environment at import (globals()): checkers see none
+    old = config.CACHE_DIR
+    config.CACHE_DIR = str(directory)  # read when each cache is set up, just below
     try:
         try:
             cfunc, twins = _build(numba, nt, ns, cache)
@@ -208,7 +209,7 @@ def _compile(need: tuple[int, int]) -> Compiled:
             cache = False
             cfunc, twins = _build(numba, nt, ns, cache)
     finally:
-        numba.config.CACHE_DIR = old
+        config.CACHE_DIR = old
     return Compiled(cfunc.ctypes, bool(cache and cfunc.cache_hits), need, *twins)
 
 

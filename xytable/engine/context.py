@@ -177,5 +177,7 @@ def pack(
     ctx[L.INP_ADDR], ctx[L.REC_ADDR] = inp.ctypes.data, rec.ctypes.data  # exact: addresses are < 2^53
     ctx[L.AXIS_X], ctx[L.AXIS_Y] = ax, ax + len(x_words)
     ctx[L.CALL_STEP] = ctx[L.CMD_STEP] = -1.0
-    ctx[L.ALL_SIGNALS] = servo and any(not set(a.compensator.reads) <= set(ALWAYS_WRITTEN) for a in axes)
+    ctx[L.ALL_SIGNALS] = servo and any(
+        a.compensator is not None and not set(a.compensator.reads) <= set(ALWAYS_WRITTEN) for a in axes
+    )
     return Setup(ctx=ctx, inp=inp, rec=rec, axes=axes, timestep_s=timestep_s, substeps=substeps)

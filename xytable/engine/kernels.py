@@ -115,10 +115,10 @@ def _closure(fn: Callable[..., Any]) -> list[types.FunctionType]:
     return out
 
 
-_jitted: dict[tuple[types.FunctionType, Any], Any] = {}
+_jitted: dict[tuple[Callable[..., Any], Callable[..., Any]], Any] = {}
 
 
-def jit(fn: types.FunctionType, njit: Callable[..., Any], names: dict[str, Any] | None = None) -> Any:
+def jit(fn: Callable[..., Any], njit: Callable[..., Any], names: dict[str, Any] | None = None) -> Any:
     """numba-compile ``fn`` and, recursively, every plain Python function it calls through its globals.
 
     ``names`` binds some of its globals first (the step's placeholders); without them the result is kept

@@ -12,6 +12,7 @@ import contextlib
 import threading
 import weakref
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -30,7 +31,15 @@ CHECK_STEPS = 4000  # a callback's error or a divergence stops the run within 1 
 
 
 _log_lock = threading.Lock()
-_log_users = [0, None]  # runs inside quiet_mujoco_log, and the log config they found
+
+
+@dataclass
+class _LogUsers:
+    count: int = 0  # runs inside quiet_mujoco_log
+    found: tuple[int, int] = (1, 1)  # the log config they found: (logto_file, logto_console)
+
+
+_log_users = _LogUsers()
 
 
 @contextlib.contextmanager
@@ -41,20 +50,20 @@ def quiet_mujoco_log() -> Iterator[None]:
     instead.  Counted, so that runs on threads overlap safely; the config is restored after the last.
     """
     with _log_lock:
-        if _log_users[0] == 0:
+        if _log_users.count == 0:
             config = mujoco.MjLogConfig.get()
-            _log_users[1] = (config.logto_file, config.logto_console)
+            _log_users.found = (config.logto_file, config.logto_console)
             config.logto_file, config.logto_console = 0, 0
             config.set()
-        _log_users[0] += 1
+        _log_users.count += 1
     try:
         yield
     finally:
         with _log_lock:
-            _log_users[0] -= 1
-            if _log_users[0] == 0:
+            _log_users.count -= 1
+            if _log_users.count == 0:
                 config = mujoco.MjLogConfig.get()
-                config.logto_file, config.logto_console = _log_users[1]
+                config.logto_file, config.logto_console = _log_users.found
                 config.set()
 
 

@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from xytable.core import interrupts
 from xytable.engine import layout as L
@@ -64,15 +65,24 @@ def step_in_chunks(
                 between(m, d)
 
 
-def _views(setup: Setup) -> tuple[list[float], memoryview, memoryview, tuple[int, ...], Any]:
-    ctx = setup.ctx.tolist()
+def _views(
+    setup: Setup,
+) -> tuple[
+    list[float], memoryview[float], memoryview[float], L.RunLayout, Callable[..., tuple[float, float, float, float]]
+]:
+    ctx: list[float] = setup.ctx.tolist()
     return (
         ctx,
-        memoryview(setup.inp.reshape(-1)),
-        memoryview(setup.rec.reshape(-1)),
+        _doubles(setup.inp),
+        _doubles(setup.rec),
         L.run_offsets(ctx),
         python_step(*setup.python_kernels()),
     )
+
+
+def _doubles(a: np.ndarray) -> memoryview[float]:
+    """A float64 array as a flat memoryview of its doubles, without a copy (bytes first: a view casts only so)."""
+    return a.reshape(-1).data.cast("B").cast("d")
 
 
 def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], list[BaseException]]:
@@ -82,7 +92,7 @@ def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], l
     """
     ctx, inp, rec, lay, step_fn = _views(setup)
     # memoryviews: element access costs a tenth of numpy's in the per-step callback
-    qpos, qvel, ctrl, qfrc = (memoryview(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
+    qpos, qvel, ctrl, qfrc = (_doubles(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
     clock = memoryview((ctypes.c_double * 1).from_address(d._address + struct_layout().time)).cast("B").cast("d")
     dt = setup.timestep_s
     inv_dt = 1.0 / dt

@@ -57,7 +57,81 @@ __all__ = ["OBSERVATION", "XYTableEnv"]
 
 
 class XYTableEnv(gymnasium.Env):
-    """See the module docstring; the constructor's arguments are the scenario and its randomisation."""
+    """The X-Y table as a Gymnasium environment: the agent adds a compensating force to the servo's command.
+
+    An action is the force (N) per axis added to the command, held for ``action_repeat`` 250 us samples; the
+    observation is the 10 values of :data:`OBSERVATION` (measured position and velocity, reference position
+    and velocity, last command, each X and Y, SI units); the reward is minus the mean contour error in um over
+    the step's samples.  An episode runs the path for ``duration_s`` and is truncated at its end, terminated
+    with a penalty of the whole travel if the loop diverges.  See the module docstring for the details.
+    ``gymnasium.make("xytable/XYTable-v0", ...)`` makes one.
+
+    Parameters
+    ----------
+    path : str, default "circle"
+        A registered path name.
+    path_params : dict, optional
+        The path's fields (``radius_m`` in m, ``frequency_hz`` in Hz, ...).
+    duration_s : float or None, default 1.0
+        The episode's simulated time (s); None: the path's own.
+    friction : str or FrictionLaw or tuple, default "karnopp"
+        The plant's friction law per axis, as :func:`xytable.run` takes it.
+    sensors : {"paper", "encoder", "ideal"}, default "paper"
+        What the servo reads: the paper's converters (0.25 mm and 1 cm/s codes), an encoder on the screw (19 nm
+        counts), or exact values.
+    compensator : str or CompensatorLaw or tuple, default "none"
+        A compensator the agent's force is added to.
+    friction_scale_range : tuple of float, default (1.0, 1.0)
+        (lo, hi) of the factor on the friction levels each reset draws, 0 < lo <= hi.
+    friction_spread_pct : float, default 0.0
+        1-sigma random change (%) of the levels per axis, drawn at each reset.
+    action_repeat : int, default 1
+        Samples each action is held for.
+    params : Params, optional
+        The machine and the servo (kg, m, 1/s, rad/s, s); its sensors are replaced by ``sensors``.
+    plant : {"mujoco", "analytic"}, default "mujoco"
+        The MJCF table or its analytic twin (loaded once, for every episode).
+    engine : {"auto", "fast", "python"}, default "auto"
+        The engine that steps the loop.
+    reward_scale_per_m : float, default 1e6
+        The reward per m of error (1e6: in um).
+    dtype : {"float64", "float32"}, default "float64"
+        The spaces' dtype.
+    normalize : bool, default False
+        Actions as fractions of the amplifier's limit (142 N), observations divided by the travel (m), 1 m/s
+        and that limit.
+    render_mode : {"rgb_array"}, optional
+        Draw the table at the last sample offscreen.
+    render_size : tuple of int, default (480, 640)
+        (height, width) of a frame in pixels, each 16..4096.
+    warmup_s : float, default 0.0
+        Time (s) the loop runs with no action at each reset, so that the start-up transient is not rewarded.
+    reward : {"contour", "ideal"}, default "contour"
+        Minus the contour error, or minus the distance from where the ideal loop (frictionless, exact sensors)
+        would have the table: the error that friction and the converters add.
+
+    Raises
+    ------
+    InputError
+        A bad value (an unknown render mode, reward or dtype, a render size out of bounds, a randomisation out
+        of range, a ``warmup_s`` that leaves no episode, a path field given in ``path_params`` that is the env's
+        own argument), or a scenario that cannot run, at either end of the randomisation.
+    InputTypeError
+        A value of the wrong type.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from xytable.envs import XYTableEnv
+    >>> env = XYTableEnv("circle", duration_s=0.2, plant="analytic", action_repeat=4)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, env.action_space.shape, sorted(info)[:3]
+    ((10,), (2,), ['contour_error_m', 'friction_n', 'friction_scale'])
+    >>> obs, reward, terminated, truncated, info = env.step(np.array([1.0, -1.0]))   # N
+    >>> bool(reward <= 0.0), terminated, truncated, info["t_s"]                     # s
+    (True, False, False, 0.001)
+    >>> env.close()
+    """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 50}  # noqa: RUF012
 

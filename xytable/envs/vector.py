@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -31,6 +32,7 @@ from xytable.engine import compiled
 from xytable.engine import layout as L
 from xytable.engine.engines import pick
 from xytable.engine.errors import status_error
+from xytable.engine.plants import AnalyticPlant
 from xytable.engine.twin import constants
 from xytable.envs.episode import Episode
 from xytable.sim.run import prepare, servo_setup
@@ -76,7 +78,7 @@ def _mode(mode: Any) -> AutoresetMode:
     if mode not in _MODES:
         names = ", ".join(m.value for m in _MODES)
         raise InputError(f"autoreset_mode must be one of {names}, got {mode!r}")
-    return mode  # type: ignore[no-any-return]
+    return mode
 
 
 def _masked(out: dict[str, Any], values: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
@@ -99,11 +101,49 @@ def _masked(out: dict[str, Any], values: dict[str, np.ndarray], mask: np.ndarray
 class XYTableVectorEnv(VectorEnv):
     """``num_envs`` tables of :class:`~xytable.envs.table.XYTableEnv` (on the twin); see the module docstring.
 
-    ``max_episode_steps`` truncates as Gymnasium's ``TimeLimit`` does on the
-    serial environment (:func:`gymnasium.make_vec` passes the
-    registration's, which no episode reaches); ``workers`` threads split a
-    call of at least :data:`THREAD_MIN_SAMPLES` samples (default 1).  Bounded: ``num_envs`` in 1..4096, and their
-    records within the machine's memory.
+    Every :meth:`step` runs all the tables' samples in one compiled call that holds no GIL, and a
+    sub-environment gives what :class:`gymnasium.vector.SyncVectorEnv` over the serial environment gives, bit
+    for bit, on the same seeds.  ``gymnasium.make_vec("xytable/XYTable-v0", num_envs=...,
+    vectorization_mode="vector_entry_point")`` makes one.
+
+    Parameters
+    ----------
+    num_envs : int, default 1
+        The number of tables, 1..4096; their records must fit in the machine's memory.
+    max_episode_steps : int, optional
+        Truncate each table's episode after this many steps, as Gymnasium's ``TimeLimit`` does on the serial
+        environment (:func:`gymnasium.make_vec` passes the registration's, which no episode reaches).
+    autoreset_mode : gymnasium.vector.AutoresetMode or str, default NEXT_STEP
+        ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP``.
+    workers : int, optional
+        Threads a call of at least :data:`THREAD_MIN_SAMPLES` samples is split over, up to the cores; default 1.
+    render_mode : None
+        The batched environment does not render (render one table with ``XYTableEnv``).
+    plant : {"analytic"}, default "analytic"
+        The compiled analytic twin, the only plant it runs.
+    **names
+        :class:`~xytable.envs.table.XYTableEnv`'s other arguments (``path``, ``duration_s`` in s,
+        ``friction_scale_range``, ``action_repeat``, ``warmup_s`` in s, ...), with its defaults.
+
+    Raises
+    ------
+    InputError
+        ``num_envs``, ``max_episode_steps``, ``autoreset_mode`` or ``workers`` out of range, a ``render_mode``,
+        a plant other than the twin, an engine that is not the compiled one (numba missing), records beyond the
+        machine's memory, an argument ``XYTableEnv`` does not take, or one it refuses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from xytable.envs import XYTableVectorEnv
+    >>> envs = XYTableVectorEnv(4, duration_s=0.2, friction_scale_range=(0.8, 1.2))
+    >>> obs, info = envs.reset(seed=0)                   # table i seeded with 0 + i
+    >>> obs.shape, bool(np.all((0.8 <= info["friction_scale"]) & (info["friction_scale"] <= 1.2)))
+    ((4, 10), True)
+    >>> obs, rewards, terminated, truncated, info = envs.step(np.zeros((4, 2)))   # N per table and axis
+    >>> rewards.shape, terminated.tolist(), truncated.tolist()
+    ((4,), [False, False, False, False], [False, False, False, False])
+    >>> envs.close()
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
@@ -151,12 +191,13 @@ class XYTableVectorEnv(VectorEnv):
         self._flat = self._recs.reshape(n, -1)
         self._states = np.zeros((n, 4))
         self._lay = L.run_offsets(first.ctx)
+        assert isinstance(ep.plant, AnalyticPlant)  # __init__ made the episode's plant the twin
         self._constants = constants(first, ep.plant.fine_substeps)
         axes = (int(first.ctx[L.AXIS_X]), int(first.ctx[L.AXIS_Y]))
         self._held = [axes[0] + L.HELD, axes[1] + L.HELD]
         self._action = (axes[0] + L.ACTION, axes[1] + L.ACTION)
         self._batch: Any = None
-        self._entry: Any = None  # the batch without numba's dispatch, once it has run
+        self._entry: Callable[..., object] | None = None  # the batch without numba's dispatch, once it has run
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._drawn = np.zeros(n), np.zeros(n, dtype=np.int64)
         self._ended = np.zeros(n, dtype=bool)
@@ -244,7 +285,7 @@ class XYTableVectorEnv(VectorEnv):
         forces = ep.forces(actions, (n, 2))
         resetting = self._ended if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=bool)
         for j in np.flatnonzero(resetting):
-            self._new_episode(j)
+            self._new_episode(int(j))
         ctxs = self._ctxs
         ctxs[:, self._action[0]] = np.where(resetting, 0.0, forces[:, 0])
         ctxs[:, self._action[1]] = np.where(resetting, 0.0, forces[:, 1])
@@ -289,7 +330,7 @@ class XYTableVectorEnv(VectorEnv):
         for key in [k for k in info if not k.startswith("_")]:
             _masked(final_info, {key: info[key]}, ended & info[f"_{key}"])
         for j in np.flatnonzero(ended):
-            self._new_episode(j)
+            self._new_episode(int(j))
         self._run(ended.astype(np.int64) * self.episode.reset_samples)
         self._warmed(ended)
         _, contour = self._last_contour()

@@ -124,7 +124,7 @@ class Path:
         return {"name": self.name, **dataclasses.asdict(self)}
 
 
-def polygon_path(vertices: np.ndarray, feed_m_s: float, t: np.ndarray) -> tuple[np.ndarray, ...]:
+def polygon_path(vertices: np.ndarray, feed_m_s: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A closed polygon traversed at constant feed from its first vertex: position, velocity, acceleration.
 
     The velocity jumps at each corner, where one direction of travel ends and

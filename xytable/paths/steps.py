@@ -29,7 +29,7 @@ class Steps(Path):
     # varies the converters' grid only
 
     amplitude_m: float = param(0.010, "step height in m")
-    period_s: float = param(2.0, "time between repeats in s")  # type: ignore[assignment]
+    period_s: float = param(2.0, "time between repeats in s")
 
     def families(self) -> tuple[Family, ...]:
         return (*super().families(), StepsFamily(interval_s=self.step_interval_s))

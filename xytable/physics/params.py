@@ -198,8 +198,8 @@ class ControllerParams:
 
     def without_estimator(self) -> ControllerParams:
         """This servo reading the converter's velocity: every estimator field at its default."""
-        defaults = {f.name: f.default for f in fields(self) if f.name in ESTIMATOR_FIELDS}
-        return replace(self, **defaults)
+        default = ControllerParams()
+        return replace(self, **{name: getattr(default, name) for name in ESTIMATOR_FIELDS})
 
     @property
     def kalman_force_noise_n(self) -> float:
@@ -299,7 +299,7 @@ class Params:
         """Peak carriage force: the amplifier's torque limit through the screw."""
         return self.motor.torque_limit_n_m * self.table.gear_rad_per_m
 
-    def with_changes(self, **groups: dict[str, float]) -> Params:
+    def with_changes(self, **groups: dict[str, Any]) -> Params:  # a field's value: its group checks it
         """Copy with some fields changed, e.g. ``with_changes(controller={"kp_per_s": 20})``; an unknown group or
         field is refused by name, with the ones there are."""
         new: dict[str, Any] = {}

@@ -98,7 +98,7 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
              else {"value": None, "lo": None, "hi": None})  # fmt: skip
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
     if results[0].path.family(CircleFamily) is not None:
-        curves = [deviation_per_revolution(r.trace.t, r.trace.pos, period_s=r.path.period_s, from_s=r.run_in.s)
+        curves = [deviation_per_revolution(r.trace.t_s, r.trace.pos_m, period_s=r.path.period_s, from_s=r.run_in.s)
                   for r in results]  # fmt: skip
         n = min(len(c) for c in curves)
         row["G_per_revolution_m"] = [float(v) for v in np.mean([c[:n] for c in curves], axis=0)] if n else []

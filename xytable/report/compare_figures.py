@@ -62,8 +62,8 @@ def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
     curves = []
     for name, result in doc["_results"].items():
         tr, p = result.trace, result.path
-        sel = steady_revolutions(tr.t, p.period_s, settle_s=result.run_in.s)
-        theta, r = polar(tr.pos[sel], fit_circle(tr.pos[sel])[:2])
+        sel = steady_revolutions(tr.t_s, p.period_s, settle_s=result.run_in.s)
+        theta, r = polar(tr.pos_m[sel], fit_circle(tr.pos_m[sel])[:2])
         curves.append((name, theta, (r - r.mean()) * 1e6))
     span = max(float(np.max(np.abs(c[2]))) for c in curves) or 1.0
     ring = next(

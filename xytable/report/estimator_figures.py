@@ -26,8 +26,8 @@ def polar_figure(runs: Sequence[tuple[str, RunResult]], path: Path, title: str) 
     ax = fig.add_subplot(projection="polar")
     for (name, r), colour in zip(runs, ("tab:red", "tab:blue", "tab:green", "0.4"), strict=False):
         m, tr = r.metrics, r.trace
-        i0 = int(np.searchsorted(tr.t, m["evaluated_from_s"]))
-        theta, rad = polar(tr.pos[i0:], tuple(m["fitted_centre_m"]))
+        i0 = int(np.searchsorted(tr.t_s, m["evaluated_from_s"]))
+        theta, rad = polar(tr.pos_m[i0:], tuple(m["fitted_centre_m"]))
         err_um = (rad - m["fitted_radius_m"]) * 1e6
         ax.plot(np.radians(theta), 100.0 + MAGNIFY_UM * err_um, ".", ms=0.6, color=colour,
                 label=f"{name}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
@@ -44,15 +44,17 @@ def reversal_figure(run: RunResult, path: Path, title: str, half_s: float = 0.06
     axis', not the reference's: the position loop lags it by about 1/Kp)."""
     tr = run.trace
     m = run.metrics
-    late = np.flatnonzero(tr.t >= m["evaluated_from_s"])
-    v = tr.vel[late, 0]
+    late = np.flatnonzero(tr.t_s >= m["evaluated_from_s"])
+    v = tr.vel_m_s[late, 0]
     flips = late[np.flatnonzero(np.sign(v[1:]) != np.sign(v[:-1]))]
-    t0 = float(tr.t[flips[0]]) if len(flips) else float(tr.t[late[0]])
-    s = (tr.t > t0 - half_s) & (tr.t < t0 + half_s)
+    t0 = float(tr.t_s[flips[0]]) if len(flips) else float(tr.t_s[late[0]])
+    s = (tr.t_s > t0 - half_s) & (tr.t_s < t0 + half_s)
     fig, ax = plt.subplots(figsize=(7, 3.8))
-    ax.step(tr.t[s] - t0, tr.vel_meas[s, 0] * 1e3, where="post", color="0.6", lw=0.8, label="converter (1 cm/s code)")
-    ax.plot(tr.t[s] - t0, tr.vel[s, 0] * 1e3, color="k", lw=1.2, label="true velocity")
-    ax.plot(tr.t[s] - t0, tr.vel_est[s, 0] * 1e3, color="tab:blue", lw=1, label="estimate the loop read")
+    ax.step(
+        tr.t_s[s] - t0, tr.vel_meas_m_s[s, 0] * 1e3, where="post", color="0.6", lw=0.8, label="converter (1 cm/s code)"
+    )
+    ax.plot(tr.t_s[s] - t0, tr.vel_m_s[s, 0] * 1e3, color="k", lw=1.2, label="true velocity")
+    ax.plot(tr.t_s[s] - t0, tr.vel_est_m_s[s, 0] * 1e3, color="tab:blue", lw=1, label="estimate the loop read")
     ax.set_xlabel("time from X's reversal [s]")
     ax.set_ylabel("X velocity [mm/s]")
     ax.set_title(title, fontsize=10)

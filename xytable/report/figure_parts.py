@@ -76,10 +76,10 @@ def caption(fig: plt.Figure, runs: Sequence[RunResult]) -> None:
 
 def skipped_note(ax: plt.Axes, runs: Sequence[RunResult], family: str) -> None:
     """Say on the axes that a metric family was skipped for these runs, and why."""
-    notes = {r.metrics.get("skipped", {}).get(family) or r.metrics.get(f"{family}_metrics_note") for r in runs}
-    notes.discard(None)
+    found = (r.metrics.get("skipped", {}).get(family) or r.metrics.get(f"{family}_metrics_note") for r in runs)
+    notes = sorted({str(n) for n in found if n is not None})
     if notes:
-        ax.text(0.02, 0.02, f"{family} metrics skipped: {sorted(notes)[0]}", transform=ax.transAxes, fontsize=7,
+        ax.text(0.02, 0.02, f"{family} metrics skipped: {notes[0]}", transform=ax.transAxes, fontsize=7,
                 color="tab:red", va="bottom")  # fmt: skip
 
 
@@ -87,14 +87,15 @@ def reversal_time(r: RunResult, axis: int = 0, after_s: float | None = None) -> 
     """The first time after the run-in (or ``after_s``) at which the axis itself reverses (its true velocity
     changes sign, where friction flips: on a lagging circle well after the reference does); None if never."""
     tr = r.trace
-    v = tr.vel[:, axis]
-    after = tr.t[1:] >= (r.run_in.s if after_s is None else after_s)
+    v = tr.vel_m_s[:, axis]
+    after = tr.t_s[1:] >= (r.run_in.s if after_s is None else after_s)
     flips = np.flatnonzero(after & (np.sign(v[1:]) != np.sign(v[:-1])) & (v[:-1] != 0) & np.isfinite(v[1:]))
-    return float(tr.t[flips[0] + 1]) if len(flips) else None
+    return float(tr.t_s[flips[0] + 1]) if len(flips) else None
 
 
 def zoom_inset(ax: plt.Axes, lines: Sequence[tuple[np.ndarray, np.ndarray, dict]], t0: float, half_s: float,
-               *, bounds: Sequence[float] = (0.58, 0.08, 0.38, 0.38), title: str = "") -> plt.Axes | None:  # fmt: skip
+               *, bounds: tuple[float, float, float, float] = (0.58, 0.08, 0.38, 0.38),
+               title: str = "") -> plt.Axes | None:  # fmt: skip
     """An inset of ``lines`` ((x, y, style) each) over t0 +- half_s, linked to ``ax`` by a zoom box."""
     ins = ax.inset_axes(bounds)
     ys = []

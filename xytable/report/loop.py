@@ -35,8 +35,8 @@ def simulated_steps(params: Params) -> Steps:
     out = []
     for axis in (0, 1):
         start = axis * STEP_WINDOW_S
-        sel = (tr.t >= start - 1e-12) & (tr.t < start + STEP_WINDOW_S - 1e-12)
-        out.append((tr.t[sel] - start, tr.pos[sel, axis] / step_m))
+        sel = (tr.t_s >= start - 1e-12) & (tr.t_s < start + STEP_WINDOW_S - 1e-12)
+        out.append((tr.t_s[sel] - start, tr.pos_m[sel, axis] / step_m))
     return out
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -48,8 +48,8 @@ def _settling_inset(ax: plt.Axes, runs: Sequence[RunResult], scale: float) -> No
     """On the steps: the end of the first X step's interval, where each run has stuck with its settling error."""
     r = runs[0]
     t_end = 0.5 * r.path.period_s
-    lines = [(x.trace.t, x.trace.pos[:, 0] * scale, {"color": colour(x), "lw": 1, "ls": style(x)}) for x in runs]
-    lines.append((r.trace.t, r.trace.ref[:, 0] * scale, {"color": "k", "lw": 0.8, "ls": "--"}))
+    lines = [(x.trace.t_s, x.trace.pos_m[:, 0] * scale, {"color": colour(x), "lw": 1, "ls": style(x)}) for x in runs]
+    lines.append((r.trace.t_s, r.trace.ref_m[:, 0] * scale, {"color": "k", "lw": 0.8, "ls": "--"}))
     zoom_inset(ax, lines, 0.75 * t_end, 0.24 * t_end, bounds=(0.55, 0.25, 0.4, 0.4), title="settled: µm apart")
 
 
@@ -58,21 +58,21 @@ def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | No
     adds (each run's position against the frictionless ``floor``'s), or the X error if there is no floor."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
-    ax.plot(*envelope(ref.t, lambda s: ref.ref[s, 0] * 1e3), "k--", lw=1, label="reference")
+    ax.plot(*envelope(ref.t_s, lambda s: ref.ref_m[s, 0] * 1e3), "k--", lw=1, label="reference")
     for r in runs:
         tr = r.trace
-        ax.plot(*envelope(tr.t, lambda s, tr=tr: tr.pos[s, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2,
+        ax.plot(*envelope(tr.t_s, lambda s, tr=tr: tr.pos_m[s, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2,
                 label=label(r))  # fmt: skip
-        base = floor.trace.pos[:, 0] if floor is not None else tr.ref[:, 0]
-        error = lambda s, tr=tr, base=base: (base[s] - tr.pos[s, 0]) * 1e6  # noqa: E731
-        ax_err.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=1)
+        base = floor.trace.pos_m[:, 0] if floor is not None else tr.ref_m[:, 0]
+        error = lambda s, tr=tr, base=base: (base[s] - tr.pos_m[s, 0]) * 1e6  # noqa: E731
+        ax_err.plot(*envelope(tr.t_s, error), color=colour(r), ls=style(r), lw=1)
     if _is_steps(runs):
         _settling_inset(ax, runs, 1e3)
         ax_err.set_yscale("symlog", linthresh=10.0)  # the edges' millimetres and the settled micrometres
     else:
         t0 = reversal_time(runs[0])
         if t0 is not None:
-            lines = [(r.trace.t, r.trace.pos[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
+            lines = [(r.trace.t_s, r.trace.pos_m[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
             zoom_inset(ax, lines, t0, INSET_HALF_S, bounds=(0.62, 0.55, 0.34, 0.4), title="X reversal [mm]")
     ax.set_ylabel("x position [mm]")
     ax.set_title(title)
@@ -115,8 +115,8 @@ def _radial_cells(pos: np.ndarray, centre: tuple[float, float]) -> tuple[np.ndar
 def _radial_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
     for r in runs:  # radial error about the fitted centre, the steady revolutions
         m, tr = r.metrics, r.trace
-        i0 = int(np.searchsorted(tr.t, m["evaluated_from_s"]))
-        theta, rad = _radial_cells(tr.pos[i0:], tuple(m["fitted_centre_m"]))
+        i0 = int(np.searchsorted(tr.t_s, m["evaluated_from_s"]))
+        theta, rad = _radial_cells(tr.pos_m[i0:], tuple(m["fitted_centre_m"]))
         ax.plot(theta, (rad - m["fitted_radius_m"]) * 1e6, ".", ms=1, color=colour(r),
                 label=f"{label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
     for a in (90, 180, 270):
@@ -132,9 +132,9 @@ def _contour_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
     for r in runs:
         tr, p = r.trace, r.path
         geometry = {"period_s": p.period_s, "corners": p.corners(), "distance": p.distance_m}
-        measure = distance_function(tr.pos[:1], tr.t, tr.ref, **geometry)
-        error = lambda s, tr=tr, measure=measure: measure(tr.pos[s]) * 1e6  # noqa: E731
-        ax.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=1, label=label(r))
+        measure = distance_function(tr.pos_m[:1], tr.t_s, tr.ref_m, **geometry)
+        error = lambda s, tr=tr, measure=measure: measure(tr.pos_m[s]) * 1e6  # noqa: E731
+        ax.plot(*envelope(tr.t_s, error), color=colour(r), ls=style(r), lw=1, label=label(r))
     if runs[0].run_in.s > 0:
         ax.axvspan(0.0, runs[0].run_in.s, color="0.9", lw=0, label="run-in (not in the metrics)")
     if _is_steps(runs):
@@ -150,11 +150,13 @@ def trajectory_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     (every run, the oracle and the floor among them), contour error against time elsewhere."""
     fig, (ax, ax_err) = plt.subplots(1, 2, figsize=(11, 5.6))
     ref = runs[0].trace
-    k = stride(len(ref.t))
-    ax.plot(ref.ref[k, 0] * 1e3, ref.ref[k, 1] * 1e3, "k--", lw=1, label="reference")
+    k = stride(len(ref.t_s))
+    ax.plot(ref.ref_m[k, 0] * 1e3, ref.ref_m[k, 1] * 1e3, "k--", lw=1, label="reference")
     for r in runs:
-        k = stride(len(r.trace.t))
-        ax.plot(r.trace.pos[k, 0] * 1e3, r.trace.pos[k, 1] * 1e3, color=colour(r), ls=style(r), lw=1.1, label=label(r))
+        k = stride(len(r.trace.t_s))
+        ax.plot(
+            r.trace.pos_m[k, 0] * 1e3, r.trace.pos_m[k, 1] * 1e3, color=colour(r), ls=style(r), lw=1.1, label=label(r)
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")
@@ -176,15 +178,15 @@ def velocity_figure(runs: Sequence[RunResult], title: str) -> plt.Figure:
     """X velocity against time with the reference velocity and a reversal inset; the deviation below."""
     fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(2, 1.2))
     ref = runs[0].trace
-    ax.plot(*envelope(ref.t, ref.ref_vel[:, 0]), "k--", lw=1, label="ref. velocity")
+    ax.plot(*envelope(ref.t_s, ref.ref_vel_m_s[:, 0]), "k--", lw=1, label="ref. velocity")
     for r in runs:
         tr = r.trace
-        ax.plot(*envelope(tr.t, tr.vel[:, 0]), color=colour(r), ls=style(r), lw=1, label=label(r))
-        error = lambda s, tr=tr: (tr.ref_vel[s, 0] - tr.vel[s, 0]) * 1e3  # noqa: E731
-        ax_err.plot(*envelope(tr.t, error), color=colour(r), ls=style(r), lw=0.8)
+        ax.plot(*envelope(tr.t_s, tr.vel_m_s[:, 0]), color=colour(r), ls=style(r), lw=1, label=label(r))
+        error = lambda s, tr=tr: (tr.ref_vel_m_s[s, 0] - tr.vel_m_s[s, 0]) * 1e3  # noqa: E731
+        ax_err.plot(*envelope(tr.t_s, error), color=colour(r), ls=style(r), lw=0.8)
     t0 = reversal_time(runs[0])
     if t0 is not None:
-        lines = [(r.trace.t, r.trace.vel[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
+        lines = [(r.trace.t_s, r.trace.vel_m_s[:, 0] * 1e3, {"color": colour(r), "lw": 1}) for r in runs]
         zoom_inset(ax, lines, t0, INSET_HALF_S, bounds=(0.62, 0.55, 0.34, 0.4), title="at the reversal [mm/s]")
     ax.set_ylabel("x velocity [m/s]")
     ax.set_title(title)
@@ -201,12 +203,15 @@ def friction_figure(run: RunResult, title: str) -> plt.Figure:
     """The friction acting on the X axis against the compensator's output u_c, with a reversal inset."""
     tr = run.trace
     fig, ax = plt.subplots(figsize=(7, 4.4))
-    ax.plot(*envelope(tr.t, tr.friction[:, 0]), color="k", lw=1.2, label="simulated friction F")
-    ax.plot(*envelope(tr.t, tr.u_c[:, 0]), color=colour(run), lw=0.9, alpha=0.8, label=f"{label(run)} output u_c")
+    ax.plot(*envelope(tr.t_s, tr.friction_n[:, 0]), color="k", lw=1.2, label="simulated friction F")
+    ax.plot(*envelope(tr.t_s, tr.u_c_n[:, 0]), color=colour(run), lw=0.9, alpha=0.8, label=f"{label(run)} output u_c")
     steps = _is_steps([run])  # on the steps: the return stroke's reversal, where the network holds the axis
     t0 = reversal_time(run, after_s=0.5 * run.path.period_s if steps else None)
     if t0 is not None:
-        lines = [(tr.t, tr.friction[:, 0], {"color": "k", "lw": 1}), (tr.t, tr.u_c[:, 0], {"color": colour(run)})]
+        lines: list[tuple[np.ndarray, np.ndarray, dict[str, Any]]] = [
+            (tr.t_s, tr.friction_n[:, 0], {"color": "k", "lw": 1}),
+            (tr.t_s, tr.u_c_n[:, 0], {"color": colour(run)}),
+        ]
         half = 4 * INSET_HALF_S if steps else INSET_HALF_S / 2
         zoom_inset(ax, lines, t0 + (half if steps else 0.0), half, bounds=(0.6, 0.1, 0.36, 0.36), title="at a reversal")
     ax.set_xlabel("time [s]")

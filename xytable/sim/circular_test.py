@@ -11,7 +11,9 @@ from typing import Any
 from xytable.analysis.circular import evaluate_paths
 from xytable.analysis.spread import summary
 from xytable.control.nn_weights import load_weights
+from xytable.core.validate import InputError
 from xytable.paths import Circle
+from xytable.paths.families import CircleFamily
 from xytable.physics.params import Params
 from xytable.sim.ensemble import offset_params, variants
 from xytable.sim.result import RunResult
@@ -40,6 +42,9 @@ def pass_runs(
     circle's first revolution is not measured.  ``start_phase`` (of a revolution)
     is where both passes start, as an ensemble varies it.
     """
+    for name, value in (("radius_m", radius_m), ("feed_m_s", feed_m_s)):  # the API as strict as the CLI
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise InputError(f"the circular test's {name} must be a finite number > 0, got {value!r}")
     period = 2 * math.pi * radius_m / feed_m_s
     out = []
     for clockwise in (False, True):
@@ -56,10 +61,13 @@ def report_of(results: list[RunResult], *, feed_m_s: float, weights: Any = None,
     paths = []
     for r in results:
         feed_in = r.run_in.s
-        sel = (r.trace.t >= feed_in) & (r.trace.t <= feed_in + r.path.period_s)  # the evaluated 360 degrees
-        paths.append((r.trace.t[sel], r.trace.pos[sel]))
+        sel = (r.trace.t_s >= feed_in) & (r.trace.t_s <= feed_in + r.path.period_s)  # the evaluated 360 degrees
+        paths.append((r.trace.t_s[sel], r.trace.pos_m[sel]))
     first, p = results[0], results[0].params
-    report = evaluate_paths(paths, nominal_radius_m=first.path.radius_m, reference_centre=(0.0, 0.0),
+    circle = first.path.family(CircleFamily)
+    if circle is None:  # a run_all of the caller's own, or runs of another path: no circle to evaluate about
+        raise InputError(f"the circular test evaluates circle passes, not a {first.path.name} run")
+    report = evaluate_paths(paths, nominal_radius_m=circle.nominal_radius_m, reference_centre=(0.0, 0.0),
                             pitch_m=p.table.screw_lead_m)  # fmt: skip
     compensator = first.compensator
     uses_nn = weights is not None or any(law.uses_network for law in first.compensator_laws or ())
@@ -83,7 +91,50 @@ def report_of(results: list[RunResult], *, feed_m_s: float, weights: Any = None,
 
 
 def simulate(*, run_all: RunAll = _serially, **kw: Any) -> dict[str, Any]:
-    """Run the table ccw and cw on the circle (:func:`pass_runs`' keywords) and evaluate it as ISO 230-4 asks."""
+    """Run the table ccw and cw on the circle (:func:`pass_runs`' keywords) and evaluate it as ISO 230-4 asks.
+
+    Each pass is a feed-in arc (the loop's run-in: at least a revolution), the measured revolution and a
+    45-degree run-out, on the MuJoCo plant; each direction is evaluated over its measured 360 degrees about
+    its least-squares centre.  :func:`simulate_repeats` is the same as an ensemble (``xytable circular-test``).
+
+    Parameters
+    ----------
+    run_all : callable, optional
+        ``run_all(calls) -> list of RunResult``: runs :func:`xytable.run` keyword sets, results in order;
+        default one after the other here (``xytable.batch.run_batch`` runs them on all cores).
+    **kw
+        :func:`pass_runs`' keywords: ``compensator`` (a name), ``radius_m`` (nominal radius, m) and
+        ``feed_m_s`` (feed, m/s), all required; ``params``, ``weights``, ``friction``, ``variation``,
+        ``nominal_friction`` as :func:`xytable.run` takes them; ``start_phase`` (of a revolution).
+
+    Returns
+    -------
+    dict
+        ``ccw`` and ``cw`` (each ``centre_m``, ``fitted_radius_m``, ``circular_deviation_m`` G,
+        ``radial_deviation_max_m`` and ``_min_m``, ``reversal_spikes`` with heights in m and widths in degrees
+        and s, ``samples``), ``bidirectional_deviation_m``, ``mean_radial_deviation_m``, ``common_centre_m``,
+        ``hysteresis_m``, ``diagnostics``, and ``conditions`` (feed, compensator, friction, sensors, sample rate,
+        run-in and run-out in degrees, the date).  Keys starting with ``_`` hold the evaluated arrays.
+
+    Raises
+    ------
+    InputError
+        A pass :func:`xytable.run` refuses (a circle outside the travel, a bad value), or a measured circle
+        whose least-squares radius is more than 25% off the nominal.
+    TypeError
+        ``compensator``, ``radius_m`` or ``feed_m_s`` not given.
+
+    Examples
+    --------
+    >>> from xytable.sim.circular_test import simulate
+    >>> report = simulate(compensator="none", radius_m=0.05, feed_m_s=0.1)   # m, m/s
+    >>> report["conditions"]["run_out_deg"], report["ccw"]["samples"] > 10_000
+    (45.0, True)
+    >>> 0 < report["bidirectional_deviation_m"] < 1e-3                       # m
+    True
+    >>> 0.04 < report["ccw"]["fitted_radius_m"] < 0.05                        # m: the loop's lag draws it small
+    True
+    """
     results = run_all(pass_runs(**kw))
     return report_of(results, feed_m_s=kw["feed_m_s"], weights=kw.get("weights"),
                      nominal_friction=kw.get("nominal_friction"))  # fmt: skip

@@ -26,10 +26,11 @@ def _whole(name: str, value: Any, least: int, most: int | None = None) -> int:
     """A whole number (numpy's too) in ``least``..``most``: TypeError for another type, ValueError out of range."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InputTypeError(f"{name} must be a whole number, got {value!r}")
-    if value < least or (most is not None and value > most):
+    n = int(value)
+    if n < least or (most is not None and n > most):
         span = f"from {least} to {most}" if most is not None else f">= {least}"
         raise InputError(f"{name} must be a whole number {span}, got {value!r}")
-    return int(value)
+    return n
 
 
 def check_repeats(repeats: Any) -> int:

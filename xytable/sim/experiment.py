@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from xytable.core.validate import InputError
+from xytable.engine.trace import Trace
 from xytable.paths import make_path
 from xytable.paths.base import Path, param
 from xytable.physics.params import Params
@@ -128,15 +129,15 @@ class Experiment:
 
     name: str
     plateaus: bool
-    run: Callable[[Params, Any], tuple[Path, Params, Any]]  # (servo, friction) -> the path, the servo it ran, trace
+    run: Callable[[Params, Any], tuple[Path, Params, Trace]]  # (servo, friction) -> the path, the servo it ran, trace
 
 
-def _stribeck(params: Params, friction: Any) -> tuple[Path, Params, Any]:
+def _stribeck(params: Params, friction: Any) -> tuple[Path, Params, Trace]:
     path = Stribeck()
     return path, experiment_params(params), run_stribeck(path, params=params, friction=friction).trace
 
 
-def _circle(params: Params, friction: Any) -> tuple[Path, Params, Any]:
+def _circle(params: Params, friction: Any) -> tuple[Path, Params, Trace]:
     path = make_path("circle", **IDENTIFY_CIRCLE)
     return path, params, run(path, params=params, friction=friction, metrics=False).trace
 

@@ -117,7 +117,7 @@ class _Loop:
                                                                                      strict=True))  # fmt: skip
         tr = run(self.path, params=self.params, friction=laws, plant=twin(self.params), duration_s=self.duration_s,
                  metrics=False).trace  # fmt: skip
-        return ((tr.pos[:: self.decimate] - self.logged_m) * 1e6).T.ravel()
+        return ((tr.pos_m[:: self.decimate] - self.logged_m) * 1e6).T.ravel()
 
     def jacobian(self, theta: np.ndarray, step: float = STEP) -> np.ndarray:
         """Forward differences; parameter j of both axes moves in one simulation (the axes do not interact)."""

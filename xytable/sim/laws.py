@@ -8,7 +8,7 @@ from typing import Any
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import compose_all, split_sum
 from xytable.control.nn_weights import NNWeights
-from xytable.core.law import CompensatorLaw, FrictionLaw, resolve
+from xytable.core.law import CompensatorLaw, FrictionLaw, Law, resolve
 from xytable.core.validate import InputError, InputTypeError
 from xytable.paths import Path
 from xytable.physics.friction import FRICTION_LAWS
@@ -105,7 +105,7 @@ def compensator_laws(
         out.append(law)
     if weights is not None and not any(c.with_weights is not None for c in out):
         names = [c.name for c in COMPENSATORS if c.with_weights is not None]
-        raise InputError(f"weights apply to {' and '.join(names)} only, not {law_name(tuple(out))}")
+        raise InputError(f"weights apply to {' and '.join(names)} only, not {law_name((out[0], out[1]))}")
     return out[0], out[1]
 
 
@@ -158,5 +158,5 @@ def _by_name(name: str, run: LawRun, weights: NNWeights | None) -> CompensatorLa
     return law
 
 
-def law_name(laws: tuple[Any, Any]) -> str:
+def law_name(laws: tuple[Law, Law]) -> str:
     return laws[0].name if laws[0].name == laws[1].name else f"{laws[0].name}/{laws[1].name}"

@@ -36,7 +36,7 @@ def run_open_loop(
         raise InputError("force_n contains NaN or infinite values")
     plant_obj = make_plant(plant, params, engine=engine) if isinstance(plant, str) else plant
     fric = plant_friction(friction, params, variation)
-    axes = tuple(AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i], variation=variation) for i in range(2))
-    setup = _pack(plant_obj, axes, force_n)
+    x, y = (AxisSetup(mass_kg=plant_obj.mass_kg[i], friction=fric[i], variation=variation) for i in range(2))
+    setup = _pack(plant_obj, (x, y), force_n)
     plant_obj.run(setup, start_m)
     return Trace.from_record(setup.rec, setup.inp, servo=False)

@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from xytable.core.law import CompensatorLaw, FrictionLaw
+from xytable.core.provenance import stamp
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.layout import IN_WIDTH
@@ -57,7 +59,8 @@ def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
 
 
 def servo_setup(
-    plant: Plant, path: Path, n: int, friction: tuple, compensator: tuple, variation: Variation | None = None,
+    plant: Plant, path: Path, n: int, friction: tuple[FrictionLaw, FrictionLaw],
+    compensator: tuple[CompensatorLaw, CompensatorLaw], variation: Variation | None = None,
     *, inputs: np.ndarray | None = None, record: np.ndarray | None = None,
 ) -> Setup:  # fmt: skip
     """The closed-loop run of ``path`` for ``n`` samples on ``plant``; a streamed run brings its own arrays."""
@@ -65,20 +68,22 @@ def servo_setup(
     if inputs is None:
         inputs = reference(path, n, p.controller.sample_s)
         check_travel(path, inputs, p.table.travel_m)
-    axes = tuple(
+    x, y = (
         AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=p.axis_controllers[i],
                   servo_mass_kg=p.axis_mass_kg[i], force_limit_n=p.force_limit_n, compensator=compensator[i],
                   variation=variation)
         for i in range(2)
     )  # fmt: skip
-    return _pack(plant, axes, inputs, record)
+    return _pack(plant, (x, y), inputs, record)
 
 
-def _pack(plant: Plant, axes: tuple, inputs: np.ndarray, record: np.ndarray | None = None) -> Setup:
+def _pack(
+    plant: Plant, axes: tuple[AxisSetup, AxisSetup], inputs: np.ndarray, record: np.ndarray | None = None
+) -> Setup:
     p = plant.params
     return pack(
         record=record,
-        axes=axes,  # type: ignore[arg-type]
+        axes=axes,
         inputs=inputs,
         timestep_s=plant.timestep_s,
         substeps=plant.substeps,
@@ -97,27 +102,98 @@ def run(
 ) -> RunResult:
     """Run one closed loop and return its trace and metrics.
 
-    ``scenario`` is a :class:`~xytable.sim.scenario.Scenario`, or a path (a registered name, ``circle``,
-    ``steps``, ``square``, ``diamond``, ``eight``, or a path object) with ``names``, the keywords of
-    :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`: ``compensator`` and ``friction``
-    (names, law objects, or (X, Y) pairs of them), ``plant`` (``mujoco``, ``analytic``), ``duration_s``
-    (default: the path's own), ``params``, ``weights``, ``engine`` (``auto``, ``fast``, ``python``),
-    ``variation`` (:class:`~xytable.physics.variation.Variation`: the plant's friction levels scaled, spread,
-    drifting or rippling; the compensator is not told), ``max_samples``, ``nominal_friction`` (what the
-    compensators by name that take a nominal law believe; ``load_identified`` reads one), ``metrics``, and the
-    path's own fields (``radius_m``, ``frequency_hz``, ...).
-
-    Refused when the Scenario is built, before anything runs: gains whose sampled cascade is unstable
+    The run is described by a :class:`~xytable.sim.scenario.Scenario`, or by a path and the keywords of
+    :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>` (listed under Other Parameters).
+    It is refused when the Scenario is built, before anything runs: gains whose sampled cascade is unstable
     (:mod:`xytable.analysis.stability`), a path repeating in under 20 samples, a reference outside the travel,
-    a run of more than ``max_samples`` (default :data:`xytable.sim.bounds.MAX_SAMPLES`, 10 min) or under 4
-    samples, and with metrics one too short for a settled period.  A scenario of several repeats is an
-    ensemble: :func:`xytable.batch.run_ensemble` runs it.
+    a run of more than ``max_samples`` or under 4 samples, and, with metrics, one too short for a settled
+    period.  A scenario of several repeats is an ensemble: :func:`xytable.batch.run_ensemble` runs it.
 
-    ``between(model, data)``, on the MuJoCo plant, is called every 0.1 s of simulated time with the callback
-    installed, so it may call ``mj_forward`` (to read a site, render, or log) without changing the run.
-    ``record_to`` (a directory) streams the run: its reference and record are written to ``reference.npy`` and
-    ``record.npy`` there as it runs, so memory stays bounded (:mod:`xytable.sim.stream`); a run by keywords
-    then has ``max_samples`` 24 h by default.
+    Parameters
+    ----------
+    scenario : Scenario or str or xytable.paths.Path, default "circle"
+        The run, or its path: a registered name (``circle``, ``steps``, ``square``, ``diamond``, ``eight``) or a
+        path object, with ``names`` describing the rest.  ``path=`` among ``names`` gives the path instead.
+    between : callable, optional
+        ``between(model, data)``, on the MuJoCo plant only: called every 0.1 s of simulated time with the
+        callback installed, so it may call ``mj_forward`` (to read a site, render, or log) without changing the
+        run.
+    record_to : str or os.PathLike, optional
+        A directory to stream the run to: its reference and record are written to ``reference.npy`` and
+        ``record.npy`` there as it runs, so memory stays bounded (:mod:`xytable.sim.stream`).  MuJoCo plant
+        only, and no friction law that MuJoCo computes; a run by keywords then has ``max_samples`` 24 h by
+        default, and its metrics cover the last whole periods (``whole_run`` has the tracking error of all).
+    **names
+        The keywords of :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`, below; refused
+        with a Scenario (``scenario.replace(**{"dotted.key": value})`` changes one).
+
+    Other Parameters
+    ----------------
+    compensator : str or CompensatorLaw or tuple, default "none"
+        u_c (N) of each axis: a name of :data:`xytable.COMPENSATORS` (``a+b`` a sum), a law object, or an
+        (X, Y) pair of them.
+    friction : str or FrictionLaw or tuple, default "karnopp"
+        The plant's friction force (N) per axis: a name of :data:`xytable.FRICTION_LAWS`, a law object, or an
+        (X, Y) pair.
+    plant : {"mujoco", "analytic"} or plant object, default "mujoco"
+        The MJCF table, its analytic twin, or a plant object to reuse (its model loaded once).
+    duration_s : float, optional
+        Simulated time (s); default the path's own, long enough for its settled periods.
+    params : Params, optional
+        The machine and the servo (masses in kg, gains in 1/s, rad/s and s); default Table 1's.
+    weights : xytable.control.nn_weights.NNWeights, optional
+        The 5-5-1 network of ``nn`` and ``nn-online``; default the shipped one.
+    engine : {"auto", "fast", "python"}, default "auto"
+        The compiled engine (``fast``, numba), the Python one, or ``auto``: the compiled one where numba is.
+    variation : Variation, optional
+        The plant's friction levels scaled, spread (%), drifting (% over s) or rippling (% over m); the
+        compensator is not told.
+    max_samples : int, optional
+        Bound on the run's length in 250 us samples; default :data:`xytable.sim.bounds.MAX_SAMPLES` (10 min).
+    nominal_friction : FrictionParams or tuple of FrictionParams, optional
+        What the compensators by name that take a nominal law believe (levels in N, speeds in m/s);
+        :func:`~xytable.analysis.identify.load_identified` reads one.
+    metrics : bool, default True
+        Whether to evaluate the metrics (errors in m); False allows a run too short for them.
+    radius_m, frequency_hz, amplitude_m, period_s, side_m, feed_m_s, start_phase : float, optional
+        The path's own fields, as the path has them (m, Hz, m, s, m, m/s, fraction of its period), with a path
+        name.
+    clockwise : bool, optional
+        The circle's direction.
+
+    Returns
+    -------
+    RunResult
+        The path, laws and parameters as they ran, the per-sample ``trace`` (SI units, (n, 2) arrays of X and
+        Y) and ``metrics`` (a dict of unit-suffixed figures; empty with ``metrics=False``).
+
+    Raises
+    ------
+    InputError
+        A scenario that cannot run, as :class:`~xytable.sim.scenario_checks.ScenarioError` naming its dotted key
+        (an unstable loop, a reference outside the travel, a bad duration, ...); a scenario of several repeats;
+        ``between`` on the analytic plant; a streamed run on the analytic plant or with a law MuJoCo computes.
+    InputTypeError
+        A value of the wrong type, a Scenario given with keywords, the path given twice, or a ``between`` that
+        is not callable.
+    xytable.engine.errors.DivergenceError
+        The loop diverged during the run (left the travel, saturated the amplifier, or a compensator's output
+        became non-finite); an InputError and a RuntimeError.
+
+    Examples
+    --------
+    >>> import xytable
+    >>> r = xytable.run("circle", plant="analytic", compensator="nn", duration_s=0.2, metrics=False)
+    >>> r.trace.pos_m.shape                      # 0.2 s of 250 us samples, (X, Y) in m
+    (800, 2)
+    >>> bool(abs(r.trace.pos_m).max() <= r.params.table.travel_m)
+    True
+
+    A run long enough for its metrics (the steps path's own duration):
+
+    >>> r = xytable.run("steps", plant="analytic")
+    >>> r.duration_s, 0 < r.metrics["rms_tracking_error_m"] < 0.01
+    (4.0, True)
     """
     s = as_scenario(scenario, names, streamed=record_to is not None)
     if s.repeats != 1:
@@ -161,8 +237,8 @@ class Job:
 
     path: Path
     plant: Plant
-    friction: tuple[Any, Any]
-    compensator: tuple[Any, Any]
+    friction: tuple[FrictionLaw, FrictionLaw]
+    compensator: tuple[CompensatorLaw, CompensatorLaw]
     params: Params
     n_samples: int
     variation: Variation | None
@@ -183,7 +259,8 @@ def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metric
     native = [law.name for law in job.friction if law.native]
     if native:
         raise InputError(f"a streamed run cannot take friction law {native[0]!r}, which MuJoCo computes")
-    disk = stream.DiskRecord(directory, job.n_samples)
+    disk = stream.DiskRecord(directory, job.n_samples, stamp=stamp(scenario_digest=job.scenario.digest(),
+                             sample_s=job.params.controller.sample_s))  # fmt: skip
     try:
         travel = job.params.table.travel_m
         inputs = disk.sample(job.path, job.params.controller.sample_s, lambda p, c: check_travel(p, c, travel))
@@ -206,18 +283,18 @@ def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metric
 def _streamed_metrics(result: RunResult, disk: stream.DiskRecord) -> dict[str, Any]:
     """The path's metrics over the last whole periods (in memory), and the tracking error over the whole run."""
     tr = result.trace
-    start = stream.window_start(len(tr.t), result.params.controller.sample_s, result.path, result.run_in.s)
+    start = stream.window_start(len(tr.t_s), result.params.controller.sample_s, result.path, result.run_in.s)
     window = Trace(**{k: np.array(v[start:]) for k, v in tr.as_dict().items()})
-    result.window = dataclasses.replace(result, trace=window, duration_s=len(window.t) * (tr.t[1] - tr.t[0]))
+    result.window = dataclasses.replace(result, trace=window, duration_s=len(window.t_s) * (tr.t_s[1] - tr.t_s[0]))
     disk.rewind()
-    disk.release(len(tr.t))  # the window is copied: its file pages go back
+    disk.release(len(tr.t_s))  # the window is copied: its file pages go back
     result.window.metrics = evaluate(result.window)
     out = dict(result.window.metrics)
     disk.rewind()
-    out["whole_run"] = stream.chunked_tracking(tr.t, tr.ref, tr.pos, done=disk.release)
+    out["whole_run"] = stream.chunked_tracking(tr.t_s, tr.ref_m, tr.pos_m, done=disk.release)
     out["window"] = {
-        "from_s": float(window.t[0]),
-        "to_s": float(window.t[-1]),
+        "from_s": float(window.t_s[0]),
+        "to_s": float(window.t_s[-1]),
         "note": f"a streamed run: the path's metrics cover its last whole periods within {stream.WINDOW_S:g} s; "
         "whole_run has the tracking error over all of it",
     }
@@ -240,6 +317,7 @@ def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metr
         variation=job.variation,
         compensator_laws=job.compensator,
         compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
+        scenario_digest=job.scenario.digest(),
     )
     if metrics:
         result.metrics = evaluate(result)

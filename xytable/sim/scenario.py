@@ -36,7 +36,7 @@ from xytable.sim import scenario_checks
 from xytable.sim.laws import pair as _pair
 from xytable.sim.laws import parts, plant_laws
 from xytable.sim.scenario_checks import ScenarioError
-from xytable.sim.scenario_file import at, check_recorded, hint, values_of_toml
+from xytable.sim.scenario_file import SCENARIO_SCHEMA_VERSION, at, check_recorded, hint, values_of_toml
 from xytable.sim.scenario_key import MISSING, convert
 from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, ORDER, feed_sets_frequency
 
@@ -50,9 +50,71 @@ class Scenario:
     """Everything that defines a run: what :func:`xytable.run`, :func:`xytable.batch.run_batch`,
     :class:`xytable.Simulation`, sweeps, compare and robustness take.
 
-    ``friction`` and ``compensator`` are per axis (X, Y): laws, or for the compensator names (``a+b`` a sum),
-    which adapt to the run when it is prepared.  ``params`` is the machine and the servo; the plant's friction
-    is only in ``friction``.  Build one with :meth:`from_names`, :meth:`from_toml` or :meth:`replace`.
+    A frozen dataclass, checked whole when it is built (nothing runs, nothing is allocated).  ``friction`` and
+    ``compensator`` are per axis (X, Y): laws, or for the compensator names (``a+b`` a sum), which adapt to the
+    run when it is prepared.  ``params`` is the machine and the servo; the plant's friction is only in
+    ``friction``.  Build one with :meth:`from_names`, :meth:`from_toml` or :meth:`replace` rather than field by
+    field.
+
+    Parameters
+    ----------
+    path : xytable.paths.Path, default Circle()
+        The reference (positions in m, its own period in s).
+    friction : tuple of FrictionLaw, default (KARNOPP, KARNOPP)
+        The plant's friction law per axis (forces in N).
+    compensator : tuple of (str or CompensatorLaw), default ("none", "none")
+        u_c (N) per axis, by name or as a law object (used as it is).
+    params : Params, default Params()
+        The machine (masses in kg, travel in m) and the servo (gains in 1/s, rad/s and s); its ``friction``
+        must be Table 1's (the levels live in ``friction``).
+    variation : Variation, optional
+        The plant's friction levels scaled, spread (%), drifting or rippling; the compensator is not told.
+    plant : {"mujoco", "analytic"} or plant object, default "mujoco"
+        The MJCF table, its analytic twin, or a plant object to reuse (made with these ``params``).
+    engine : {"auto", "fast", "python"}, default "auto"
+        The engine that steps the loop.
+    duration_s : float, optional
+        Simulated time (s); None: the path's default for this loop (:attr:`duration`).
+    max_samples : int, optional
+        Bound on the run's 250 us samples; None: :data:`xytable.sim.bounds.MAX_SAMPLES` (10 min).
+    weights : xytable.control.nn_weights.NNWeights, optional
+        The network of ``nn`` and ``nn-online``; None: the shipped one.
+    nominal_friction : tuple of FrictionParams, optional
+        What the model-based compensators by name believe, per axis (N, m/s, N s/m).
+    model_params : {"plant", "nominal"}, default "plant"
+        ``nominal``: an oracle compensator believes Table 1, not the plant.
+    repeats : int, default 1
+        Seeded repeats (:func:`xytable.batch.run_ensemble`); :func:`xytable.run` takes one.
+    seed : int, default 0
+        The ensemble's seed.
+    metrics : bool, default True
+        Whether the run evaluates its metrics (and so must be long enough for a settled period).
+    weights_file, nominal_file : str, default ""
+        Where ``weights`` and ``nominal_friction`` were read from ("": not from a file).
+    out_dir : str, default "out/run"
+        Where the CLI writes; not part of what the run is.
+    formats : tuple of str, default ("npz",)
+        The CLI's output formats.
+
+    Raises
+    ------
+    xytable.sim.scenario_checks.ScenarioError
+        An InputError naming the dotted key at fault (``path.radius_m``, ``run.duration_s``, ...): a reference
+        outside the travel, a path repeating in under 20 samples, unstable gains, a duration out of bounds or
+        too short for the metrics, a plant friction the amplifier cannot break away, ...
+    xytable.sim.scenario_checks.ScenarioTypeError
+        A field of the wrong type (also an InputTypeError).
+
+    Examples
+    --------
+    >>> from xytable import Scenario
+    >>> s = Scenario.from_names("circle", compensator="nn", plant="analytic", radius_m=0.05)
+    >>> s.path.radius_m, s.compensator, s.friction[0].name
+    (0.05, ('nn', 'nn'), 'karnopp')
+    >>> s.duration > s.path.period_s            # the default: the run-in, then a settled period (s)
+    True
+    >>> len(s.digest())                          # a sweep's cache key: what the run is
+    24
     """
 
     path: Path = field(default_factory=_circle)
@@ -94,9 +156,71 @@ class Scenario:
                    weights: NNWeights | None = None, metrics: bool = True, engine: str = "auto",
                    variation: Variation | None = None, max_samples: int | None = None, nominal_friction: Any = None,
                    repeats: int = 1, seed: int = 0, **path_params: Any) -> Scenario:  # fmt: skip
-        """The Scenario of :func:`xytable.run`'s keywords; ``path_params`` set the path's fields.  A plant object
-        brings its own params (``params`` must then be the same); ``params.friction``, where it is not Table 1's,
-        becomes the Karnopp law's parameters."""
+        """The Scenario of :func:`xytable.run`'s keywords.
+
+        A plant object brings its own params (``params`` must then be the same); ``params.friction``, where it
+        is not Table 1's, becomes the Karnopp law's parameters (refused with another law by name).
+
+        Parameters
+        ----------
+        path : str or xytable.paths.Path, default "circle"
+            A registered path name (``circle``, ``steps``, ``square``, ``diamond``, ``eight``) or a path object.
+        compensator : str or CompensatorLaw or tuple, default "none"
+            u_c (N) per axis: a name (``a+b`` a sum), a law object, or an (X, Y) pair of them.
+        friction : str or FrictionLaw or tuple, default "karnopp"
+            The plant's friction law (N) per axis: a name, a law object, or an (X, Y) pair.
+        plant : {"mujoco", "analytic"} or plant object, default "mujoco"
+            The MJCF table, its analytic twin, or a plant object to reuse.
+        duration_s : float, optional
+            Simulated time (s); default the path's own, long enough for its settled periods.
+        params : Params, optional
+            The machine and the servo (kg, m, 1/s, rad/s, s); default the plant object's, else Table 1's.
+        weights : xytable.control.nn_weights.NNWeights, optional
+            The network of ``nn`` and ``nn-online``; default the shipped one.
+        metrics : bool, default True
+            Whether the run evaluates its metrics; False allows a run too short for them.
+        engine : {"auto", "fast", "python"}, default "auto"
+            The engine that steps the loop.
+        variation : Variation, optional
+            The plant's friction levels scaled, spread (%), drifting or rippling.
+        max_samples : int, optional
+            Bound on the run's 250 us samples; default :data:`xytable.sim.bounds.MAX_SAMPLES` (10 min).
+        nominal_friction : FrictionParams or tuple of FrictionParams, optional
+            What the model-based compensators by name believe (N, m/s, N s/m), for both axes or per axis.
+        repeats : int, default 1
+            Seeded repeats of an ensemble (:func:`xytable.batch.run_ensemble`).
+        seed : int, default 0
+            The ensemble's seed.
+        **path_params
+            The path's fields, with a path name: ``radius_m`` (m), ``frequency_hz`` (Hz), ``feed_m_s`` (m/s),
+            ``amplitude_m`` (m), ``period_s`` (s), ``side_m`` (m), ``start_phase``, ``clockwise``, as the path has.
+
+        Returns
+        -------
+        Scenario
+            The checked scenario.
+
+        Raises
+        ------
+        InputTypeError
+            ``params`` not a Params, ``path`` neither a name nor a Path, path fields given with a path object, or
+            a law of the wrong kind.
+        InputError
+            An unknown name or path field, a bad value, or a scenario that cannot run
+            (:class:`~xytable.sim.scenario_checks.ScenarioError`, naming its key).
+
+        Examples
+        --------
+        >>> from xytable import Scenario
+        >>> s = Scenario.from_names("square", compensator=("nn", "none"), plant="analytic", duration_s=0.5,
+        ...                         metrics=False)
+        >>> s.path.name, s.compensator, s.duration
+        ('square', ('nn', 'none'), 0.5)
+        >>> Scenario.from_names("circle", radius_m=5.0)  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        xytable.sim.scenario_checks.ScenarioError: path.radius_m: ...
+        """
         if params is None:
             params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()
         if not isinstance(params, Params):
@@ -116,16 +240,90 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, text: str, *, file: str = "<scenario>") -> Scenario:
-        """The Scenario of a scenario file's text; a bad key or value is refused as ``file:line: key``.  A
-        recorded digest of the network or the nominal law that the files no longer give is refused: the run
-        would not be the recorded one."""
+        """The Scenario of a scenario file's text.
+
+        The keys are the dotted names of :mod:`xytable.sim.scenario_keys` (``[path] radius_m = 0.05``); a key
+        not given keeps :class:`Scenario`'s default.  A recorded digest of the network or the nominal law that
+        the files no longer give is refused: the run would not be the recorded one.
+
+        Parameters
+        ----------
+        text : str
+            The TOML text of a scenario file (lengths in m, times in s, forces in N, as the keys name them).
+        file : str, default "<scenario>"
+            The file's name, for the refusals.
+
+        Returns
+        -------
+        Scenario
+            The checked scenario.
+
+        Raises
+        ------
+        InputError
+            Text that is not TOML; otherwise a :class:`~xytable.sim.scenario_checks.ScenarioError` as
+            ``file:line: key``: a ``schema_version`` this xytable does not read, an unknown key, a bad value, a
+            scenario that cannot run, or a recorded
+            ``compensator.weights_digest`` or ``compensator.nominal_digest`` its file no longer gives.
+
+        Examples
+        --------
+        >>> from xytable import Scenario
+        >>> text = '''
+        ... [path]
+        ... name = "circle"
+        ... radius_m = 0.05
+        ... [plant]
+        ... model = "analytic"
+        ... '''
+        >>> s = Scenario.from_toml(text, file="s.toml")
+        >>> s.path.radius_m, s.plant
+        (0.05, 'analytic')
+        >>> Scenario.from_toml(text.replace("0.05", "5.0"), file="s.toml")  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        xytable.sim.scenario_checks.ScenarioError: s.toml:4: path.radius_m: the circle reference reaches 5 m ...
+        """
         values = values_of_toml(text, file=file)
         s = cls().replace(**values, _where=(file, text))
         check_recorded(s, values, (file, text))
         return s
 
     def replace(self, _where: tuple[str, str] | None = None, **dotted: Any) -> Scenario:
-        """A copy with some dotted keys changed (``**{"path.radius_m": 0.05}``), checked as a whole."""
+        """A copy with some dotted keys changed, checked as a whole.
+
+        Parameters
+        ----------
+        _where : tuple of (str, str), optional
+            Internal: the file name and text the values came from, for ``file:line`` refusals.
+        **dotted
+            Scenario-file keys and their values (``**{"path.radius_m": 0.05}``), in the keys' units (m, s, N,
+            Hz, ...); see :mod:`xytable.sim.scenario_keys`.  Another ``path.name`` starts from that path's
+            defaults.
+
+        Returns
+        -------
+        Scenario
+            The changed, checked copy; this one is unchanged (it is frozen).
+
+        Raises
+        ------
+        xytable.sim.scenario_checks.ScenarioError
+            An unknown key, a bad value, both a circle's feed and its frequency, or a changed scenario that
+            cannot run, each naming its key (an InputError; a ScenarioTypeError for a wrong type).
+
+        Examples
+        --------
+        >>> from xytable import Scenario
+        >>> s = Scenario.from_names("circle", compensator="nn", plant="analytic")
+        >>> t = s.replace(**{"path.radius_m": 0.02, "compensator.name": "none"})
+        >>> t.path.radius_m, t.compensator, s.path.radius_m
+        (0.02, ('none', 'none'), 0.1)
+        >>> s.replace(**{"path.radus_m": 0.02})
+        Traceback (most recent call last):
+        ...
+        xytable.sim.scenario_checks.ScenarioError: path.radus_m: unknown key; did you mean path.radius_m?
+        """
         draft = self.draft(_where, **dotted)
         try:
             return type(self)(**draft)
@@ -176,16 +374,44 @@ class Scenario:
     def to_toml(self) -> str:
         """The complete scenario file (tomli-w: the maintained writer of the format the standard library reads).
 
-        A scenario the file cannot describe is refused rather than written as another run: a compensator given
-        as a law object with parameters of its own, a law or path of the user's own, network weights or a
-        nominal friction not read from a file, a plant object, or a machine other than Table 1's.
+        Every key is written, defaults included, so that :meth:`from_toml` reads the same run back (``metrics``
+        excepted: the file has no key for it, and a scenario read back evaluates its metrics).  A scenario
+        the file cannot describe is refused rather than written as another run: a compensator given as a law
+        object with parameters of its own, a law or path of the user's own, network weights or a nominal
+        friction not read from a file, a plant object, or a machine other than Table 1's.
+
+        Returns
+        -------
+        str
+            The TOML text: the top-level ``schema_version``, then one table per section (``[path]``,
+            ``[plant]``, ``[controller]``, ``[run]``, ...), in the keys' units (m, s, N, Hz).
+
+        Raises
+        ------
+        InputError
+            The scenario holds something the file cannot describe (named in the message).
+
+        Examples
+        --------
+        >>> from xytable import Scenario
+        >>> s = Scenario.from_names("circle", compensator="nn", plant="analytic", radius_m=0.05)
+        >>> text = s.to_toml()
+        >>> print(text[text.index("[path]") : text.index("[plant]")].strip())
+        [path]
+        name = "circle"
+        start_phase = 0.0
+        radius_m = 0.05
+        frequency_hz = 0.5
+        clockwise = false
+        >>> Scenario.from_toml(text).digest() == s.digest()     # the same run
+        True
         """
         import tomli_w
 
         unsaid = _not_in_file(self)
         if unsaid:
             raise InputError(f"a scenario file cannot describe {unsaid[0]}: the file would be another run")
-        return tomli_w.dumps(self.to_dict())
+        return tomli_w.dumps({"schema_version": SCENARIO_SCHEMA_VERSION, **self.to_dict()})
 
     def digest(self) -> str:
         """The first 24 hex digits of a SHA-256 of what the run is (not where it writes, nor its bound): a

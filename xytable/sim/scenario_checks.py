@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import math
 import re
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -48,20 +47,29 @@ class ScenarioTypeError(ScenarioError, TypeError):
     """A value of the wrong type: a TypeError, as Python's own checks raise."""
 
 
-@functools.cache
-def _kind(original: type) -> type:
-    """A ScenarioError that is also the refusal's own kind (an UnstableLoopError stays one)."""
+_kinds: dict[type[Exception], type[ScenarioError]] = {}  # one class per kind of refusal, made once
+
+
+def _kind(original: type[Exception]) -> type[ScenarioError]:
+    """A ScenarioError that is also the refusal's own kind (an UnstableLoopError stays one).  Memoized by
+    hand: mypy takes a class for unhashable in a functools.cache call (python/mypy#11470)."""
+    if original in _kinds:
+        return _kinds[original]
     base = ScenarioTypeError if issubclass(original, TypeError) else ScenarioError
     if issubclass(original, ScenarioError):
-        return original
-    if issubclass(base, original):
-        return base
-    return type(f"Scenario{original.__name__}", (base, original), {"__module__": __name__})
+        kind = original
+    elif issubclass(base, original):
+        kind = base
+    else:  # made at run time: its bases are the check's
+        kind = cast(
+            type[ScenarioError], type(f"Scenario{original.__name__}", (base, original), {"__module__": __name__})
+        )
+    return _kinds.setdefault(original, kind)
 
 
 def error_of(key: str, exc: Exception) -> ScenarioError:
     """``exc`` as a refusal of ``key``, of its own kind still."""
-    return _kind(type(exc))(key, str(exc))  # type: ignore[no-any-return]
+    return _kind(type(exc))(key, str(exc))
 
 
 @contextlib.contextmanager
@@ -209,6 +217,6 @@ def uses_network(s: Any) -> bool:
     return any(law.uses_network for law in resolved(s)[1])
 
 
-def resolved(s: Any) -> tuple[tuple[Any, Any], tuple[Any, Any], int]:
+def resolved(s: Any) -> tuple[tuple[FrictionLaw, FrictionLaw], tuple[CompensatorLaw, CompensatorLaw], int]:
     """The plant's laws (varied), the compensator's laws, and the run's samples, as the check resolved them."""
-    return s._resolved  # type: ignore[no-any-return]
+    return s._resolved

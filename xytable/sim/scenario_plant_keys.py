@@ -4,6 +4,8 @@ variation, the gains per axis, the sensors."""
 from __future__ import annotations
 
 import dataclasses
+import functools
+import operator
 from collections.abc import Callable
 from typing import Any
 
@@ -105,7 +107,7 @@ def plant_keys() -> list[Key]:
         which = f" of {suffix[1:].upper()}" if suffix else "s"
         keys.append(Key(f"plant.friction_params{suffix}", "params",
                         f"a parameter of the friction law{which}, repeatable: e.g. static_neg_n=3.2 (asymmetric "
-                        "levels), stiffness_n_per_m=3e5", lambda s, a=axis: _law_params(s, a),
+                        "levels), stiffness_n_per_m=3e5", functools.partial(_law_params, axis=axis),
                         _set_law_params(axes), option=f"friction-param{suffix.replace('_', '-')}"))  # fmt: skip
     for f in dataclasses.fields(Variation):
         keys.append(_variation_key(f, *VARIATION_OPTIONS[f.name]))
@@ -175,7 +177,7 @@ def _y_gain(name: str) -> Callable[[Any], Any]:
 def controller_keys() -> list[Key]:
     keys = []
     for name, (short, text) in GAIN_HELP.items():
-        keys.append(Key(f"controller.{name}", "float", text, lambda s, n=name: getattr(s.params.controller, n),
+        keys.append(Key(f"controller.{name}", "float", text, operator.attrgetter(f"params.controller.{name}"),
                         _set_servo(name, (0, 1)), option=short))  # fmt: skip
     for name, (option, kind, text) in SERVO_OPTIONS.items():
         keys.append(Key(f"controller.{name}", kind, text, _servo_value(name), _set_servo(name, (0, 1)),

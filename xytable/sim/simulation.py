@@ -53,7 +53,50 @@ class Simulation:
     """A run that Python advances: a :class:`~xytable.sim.scenario.Scenario`, or :func:`xytable.run`'s
     arguments (the MuJoCo plant or the analytic twin).
 
-    A ``MujocoPlant`` given as ``plant`` is reused (its model is loaded once): one run at a time on it.
+    Each :meth:`step` runs one 250 us sample with a force per axis added to the compensator's output; with a
+    zero force every sample is bit for bit the whole run's.  A ``MujocoPlant`` given as ``plant`` is reused
+    (its model is loaded once): one run at a time on it.  Close the simulation (or use it as a context manager)
+    to free its engine.
+
+    Parameters
+    ----------
+    scenario : Scenario or str or xytable.paths.Path, default "circle"
+        The run, or its path with ``names`` describing the rest, as :func:`xytable.run` takes them.
+    **names
+        The keywords of :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>` (``compensator``,
+        ``plant``, ``duration_s`` in s, ...), refused with a Scenario.  Unless given, ``metrics`` is False: a
+        step-wise run may stop at any length, and :meth:`result` evaluates what has run.
+
+    Attributes
+    ----------
+    setup : xytable.engine.context.Setup
+        The run's arrays: its context (``ctx``), record (``rec``) and reference (``inp``).
+    force_limit_n : float
+        The amplifier's force limit at the carriage (N).
+    sample_s : float
+        The sample time (s).
+
+    Raises
+    ------
+    InputError
+        A plant other than the MuJoCo table or the twin, a scenario of several repeats, or a scenario that cannot
+        run (as :func:`xytable.run` refuses it).
+    InputTypeError
+        A Scenario given with keywords, or a value of the wrong type.
+
+    Examples
+    --------
+    >>> import xytable
+    >>> with xytable.Simulation("circle", plant="analytic", duration_s=0.2) as sim:
+    ...     first = sim.step((0.5, -0.2))             # one sample with u_c += (0.5, -0.2) N
+    ...     last = sim.step_samples(400)              # 400 more, the force held
+    ...     result = sim.result()
+    >>> first.action_n.tolist(), first.t_s
+    ([0.5, -0.2], 0.0)
+    >>> last.sample, last.t_s, sim.n_samples
+    (400, 0.1, 800)
+    >>> result.trace.pos_m.shape, "rms_tracking_error_m" in result.metrics
+    ((401, 2), True)
     """
 
     def __init__(self, scenario: Scenario | Any = "circle", **names: Any) -> None:
@@ -113,12 +156,52 @@ class Simulation:
         self._stepper.write(self._action_words[1], fy)
 
     def step(self, force_n: Any = (0.0, 0.0)) -> State:
-        """One sample with ``force_n`` added to the command; returns its state."""
+        """One sample with ``force_n`` added to the command; returns its state.
+
+        Parameters
+        ----------
+        force_n : sequence of 2 floats, default (0.0, 0.0)
+            The force (N) per axis (X, Y) added to the compensator's output, held until set again.
+
+        Returns
+        -------
+        State
+            The sample's time (s), positions (m), velocities (m/s), reference and command (N).
+
+        Raises
+        ------
+        InputError
+            A force not of shape (2,) or not finite.
+        InputTypeError
+            A force that is not numbers.
+        RuntimeError
+            The run is over (all its samples have run).
+        xytable.engine.errors.DivergenceError
+            The loop diverged; the run is then over.
+        """
         self.set_action(force_n)
         return self.step_samples(1)
 
     def step_samples(self, k: int) -> State:
-        """``k`` samples with the force last set held (fewer at the run's end); returns the last one's state."""
+        """``k`` samples with the force last set held (fewer at the run's end); returns the last one's state.
+
+        Parameters
+        ----------
+        k : int
+            Samples (250 us each) to run, at least 1.
+
+        Returns
+        -------
+        State
+            The last sample's state.
+
+        Raises
+        ------
+        InputError
+            ``k`` not a whole number of at least 1.
+        RuntimeError
+            The run is over.
+        """
         self.advance(k)
         return self.state
 
@@ -146,7 +229,24 @@ class Simulation:
         )  # fmt: skip
 
     def result(self, *, metrics: bool = True) -> RunResult:
-        """The samples run so far as a :class:`~xytable.sim.run.RunResult` (copies: the run may go on)."""
+        """The samples run so far as a :class:`~xytable.sim.run.RunResult` (copies: the run may go on).
+
+        Parameters
+        ----------
+        metrics : bool, default True
+            Whether to evaluate the metrics over the samples run (a family the run is too short for is listed
+            under ``skipped``).
+
+        Returns
+        -------
+        RunResult
+            The trace of the samples run so far, and their metrics.
+
+        Raises
+        ------
+        RuntimeError
+            No sample has run yet.
+        """
         n = self.samples_done
         if n == 0:
             raise RuntimeError("no sample has run yet: call step() or step_samples() before result()")

@@ -31,8 +31,8 @@ def compare_plants(*, duration_s: float = 2.0, fine_substeps: int = 25, params: 
     for key, plant in (("same_step", AnalyticPlant(params)), ("fine_step", fine)):
         tw = run("circle", plant=plant, **kw).trace
         dev = {
-            "max_position_deviation_m": float(np.max(np.abs(mj.pos - tw.pos))),
-            "max_velocity_deviation_m_s": float(np.max(np.abs(mj.vel - tw.vel))),
+            "max_position_deviation_m": float(np.max(np.abs(mj.pos_m - tw.pos_m))),
+            "max_velocity_deviation_m_s": float(np.max(np.abs(mj.vel_m_s - tw.vel_m_s))),
         }
         if key == "same_step":
             out.update(dev)
@@ -47,5 +47,5 @@ def compiled_twin_deviation(duration_s: float) -> dict[str, Any]:
     twin, mj = AnalyticPlant(Params(), engine="fast"), MujocoPlant(Params(), engine="fast")
     for path in PATHS.names():
         a, b = (run(path, compensator="nn", plant=p, duration_s=duration_s, metrics=False) for p in (twin, mj))
-        worst = max(worst, float(np.max(np.abs(a.trace.pos - b.trace.pos))))
+        worst = max(worst, float(np.max(np.abs(a.trace.pos_m - b.trace.pos_m))))
     return {"max_position_deviation_m": worst, "compensator": "nn", "paths": list(PATHS.names()), "engine": a.engine}

@@ -62,8 +62,8 @@ def steady_circle(result: RunResult) -> tuple[float, float, float, int]:
     """
     dt = result.params.controller.sample_s
     period = round(result.path.period_s / dt)
-    first = min(period, len(result.trace.t) // 4)
-    cx, cy, radius = fit_circle(result.trace.pos[first:])
+    first = min(period, len(result.trace.t_s) // 4)
+    cx, cy, radius = fit_circle(result.trace.pos_m[first:])
     return cx, cy, radius, first
 
 
@@ -78,7 +78,7 @@ def nice_magnification(deviation_m: float, radius_m: float) -> int:
 def radial_deviation(result: RunResult, fit: tuple[float, float, float, int]) -> np.ndarray:
     """Distance from the fitted circle (m), per sample from the fit's first (n - first,)."""
     cx, cy, radius, first = fit
-    pos = result.trace.pos[first:]
+    pos = result.trace.pos_m[first:]
     return np.hypot(pos[:, 0] - cx, pos[:, 1] - cy) - radius
 
 
@@ -119,9 +119,9 @@ class FrameRenderer:
     def _panel(self, panel: Panel, t_s: float) -> np.ndarray:
         tr = panel.result.trace
         dt = panel.result.params.controller.sample_s
-        k = min(len(tr.t) - 1, max(0, round(t_s / dt)))
+        k = min(len(tr.t_s) - 1, max(0, round(t_s / dt)))
         m, d = self.model, self.data
-        d.qpos[:] = tr.pos[k]
+        d.qpos[:] = tr.pos_m[k]
         mujoco.mj_kinematics(m, d)
         mujoco.mj_camlight(m, d)
         r = self._renderer
@@ -132,10 +132,10 @@ class FrameRenderer:
         self._polyline(scene, self._commanded(panel), PATH_RGBA, 1.5)
         # The trace of the last period: a whole revolution (or square), drawn over itself after the first.
         lo = max(0, k - round(panel.result.path.period_s / panel.result.params.controller.sample_s))
-        self._polyline(scene, tr.pos[lo : k + 1 : self._stride(panel)], TRACE_RGBA, 3.0)
+        self._polyline(scene, tr.pos_m[lo : k + 1 : self._stride(panel)], TRACE_RGBA, 3.0)
         image = Image.fromarray(r.render())
         draw = ImageDraw.Draw(image, "RGBA")
-        draw.text((10, 8), f"t = {tr.t[k]:5.2f} s", fill=(255, 255, 255), font=self._font)
+        draw.text((10, 8), f"t = {tr.t_s[k]:5.2f} s", fill=(255, 255, 255), font=self._font)
         draw.text((10, 8 + self._font.size + 4), panel.label, fill=(255, 255, 255), font=self._font)
         if panel.circle_fit is not None:
             self._polar_inset(draw, panel, k)
@@ -144,7 +144,7 @@ class FrameRenderer:
         return np.asarray(image)
 
     def _commanded(self, panel: Panel) -> np.ndarray:
-        ref = panel.result.trace.ref
+        ref = panel.result.trace.ref_m
         period = panel.result.path.period_s
         n = min(len(ref), round(period / panel.result.params.controller.sample_s) + 1)
         return ref[: n : max(1, n // PATH_SEGMENTS)]
@@ -184,7 +184,7 @@ class FrameRenderer:
             if 1 < rr < s / 2:
                 draw.ellipse((cx - rr, cy - rr, cx + rr, cy + rr), outline=colour)
         draw.text((x0 + 6, y0 + s - 16), "rings: +-100 um", fill=(200, 200, 200), font=self._small)
-        pos = panel.result.trace.pos[first : k + 1]
+        pos = panel.result.trace.pos_m[first : k + 1]
         if len(pos) < 2:
             return
         pos = pos[:: max(1, len(pos) // 1500)]
@@ -201,7 +201,7 @@ class FrameRenderer:
         tr, dt = panel.result.trace, panel.result.params.controller.sample_s
         window = round(2.0 / dt)
         lo = max(0, k + 1 - window)
-        err = tr.ref[lo : k + 1] - tr.pos[lo : k + 1]
+        err = tr.ref_m[lo : k + 1] - tr.pos_m[lo : k + 1]
         top, bottom = y0 + 22, y0 + s - 6
         mid = (top + bottom) / 2
         draw.line((x0 + 4, mid, x0 + s - 4, mid), fill=(120, 120, 120))
@@ -239,14 +239,14 @@ def inset_scale(results: list[RunResult]) -> float:
     # steps: a full scale twice the error the axes settle to, in round um; an axis has settled in the
     # second half of its dwell (a quarter period), as step_metrics measures it
     dwell_s = 0.25 * results[0].path.period_s
-    settled = np.concatenate([np.abs(r.trace.ref - r.trace.pos)[_at_rest(r, dwell_s)] for r in results])
+    settled = np.concatenate([np.abs(r.trace.ref_m - r.trace.pos_m)[_at_rest(r, dwell_s)] for r in results])
     typical_um = 2e6 * float(np.percentile(settled, 90)) if settled.size else 100.0
     return 1e-6 * min([n for n in NICE if n >= typical_um] or [NICE[-1]])
 
 
 def _at_rest(result: RunResult, after_s: float) -> np.ndarray:
     """(n, 2) mask: the axis' reference has not changed for ``after_s``."""
-    ref = result.trace.ref
+    ref = result.trace.ref_m
     n = len(ref)
     since = np.zeros((n, 2))
     for axis in (0, 1):
