@@ -26,6 +26,7 @@ def _divergence(**kw) -> str:
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
 @pytest.mark.parametrize("compensator", xytable.COMPENSATORS.names())
+@pytest.mark.slow
 def test_fast_and_python_engines_agree(scenario, compensator):
     kw = {"compensator": compensator, "duration_s": 2.5, "metrics": False}  # the metrics: see the next test
     runs = {e: xytable.run(scenario, engine=e, **kw) for e in ("fast", "python")}
@@ -37,6 +38,7 @@ def test_fast_and_python_engines_agree(scenario, compensator):
 
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
+@pytest.mark.slow
 def test_fast_and_python_engines_give_the_same_metrics(scenario):
     a, b = (xytable.run(scenario, compensator="feedforward-adaptive", engine=e) for e in ("fast", "python"))
     assert a.metrics == b.metrics
@@ -57,6 +59,7 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
 
 @pytest.mark.parametrize("sensors", ["encoder", "ideal"])
 @pytest.mark.parametrize("compensator", ["nn-online", "feedforward+dob", "repetitive", "reversal-pulse-learn"])
+@pytest.mark.slow
 def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, compensator):
     p = Params().with_changes(controller={"sensors": sensors, "velocity_filter_s": 1e-3, "velocity_ff": 0.5})
     a, b = (
@@ -129,6 +132,7 @@ def test_struct_layout_reads_the_real_fields():
     assert ctypes.c_int64.from_address(m._address + lay.nuserdata).value == m.nuserdata == 2
 
 
+@pytest.mark.slow
 def test_compiled_code_is_cached_on_disk(tmp_path):
     """A fresh process finds the compiled callback in the cache instead of compiling again."""
     import os
@@ -160,6 +164,7 @@ def test_cache_key_changes_with_every_file_the_step_calls_into(module, monkeypat
     assert compiled._cache_key(compiled._offsets(), fns) != before
 
 
+@pytest.mark.slow
 def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
     """torch is for training only; the second process loads the compiled engine instead of compiling it."""
     import os

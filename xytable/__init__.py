@@ -1,14 +1,6 @@
 """xytable: a MuJoCo X-Y table for studying friction and friction compensation on servo axes."""
 
-import os as _os
-
 TYPE_CHECKING = False  # typing's own costs the command line's first instant; type checkers read the name
-
-# MuJoCo picks its GL backend when it is imported.  Without a display, default
-# to OSMesa (software, always available from Debian's libosmesa6); a user's
-# MUJOCO_GL (egl, glfw, ...) is left as it is.
-if not (_os.environ.get("MUJOCO_GL") or _os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
-    _os.environ["MUJOCO_GL"] = "osmesa"
 
 # The names below are imported when first used (PEP 562), so that `import xytable` and the command
 # line's first instant are light: a Ctrl-C while MuJoCo and numba load is caught by the CLI's handler.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -169,8 +170,22 @@ _gl_contexts = [0]  # GL contexts this process has made (a renderer's): a fork o
 def renderer(model: mujoco.MjModel, height: int, width: int, **kw: Any) -> mujoco.Renderer:
     """MuJoCo's offscreen renderer, counted: OSMesa's state does not survive a fork, so a process that has
     rendered makes its render workers by spawning (a forked one hangs in its first GL call)."""
+    headless_default()
     _gl_contexts[0] += 1
     return mujoco.Renderer(model, height, width, **kw)
+
+
+def headless_default() -> None:
+    """Where rendering starts, and only if ``MUJOCO_GL`` is unset: OSMesa when there is no display (software,
+    from Debian's libosmesa6, on every machine).  MuJoCo chose its GL context class from ``MUJOCO_GL`` when it
+    was imported, so the choice is handed to it too; a user's ``MUJOCO_GL`` (egl, glfw, ...) is left alone."""
+    if os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    os.environ["MUJOCO_GL"] = "osmesa"
+    from mujoco.osmesa import GLContext  # sets PyOpenGL's platform to OSMesa, as MuJoCo's own import would
+    from mujoco.rendering.classic import gl_context
+
+    gl_context.GLContext = GLContext  # what mujoco.Renderer reads when it makes its context
 
 
 def has_rendered() -> bool:
