@@ -1,5 +1,6 @@
-"""Record a log of a machine whose friction is not Table 1's, identify its friction from the log, and
-compensate with the result: feedforward told the identified law, against feedforward told Table 1.
+"""Record a log of a machine whose friction is not Table 1's (a Stribeck staircase), identify its friction
+from the log's plateaus, and compensate with the result: feedforward told the identified law, against
+feedforward told Table 1.
 
     python examples/identify_and_compensate.py --out out/example-identify [--quick]
 """
@@ -20,10 +21,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     p.add_argument("--quick", action="store_true", help="the twin plant, for a test")
     args = p.parse_args(argv)
     machine = [f"--friction-param={k}={v}" for k, v in MACHINE.items()]
-    # 1. the log: the machine runs the identification circle (an encoder); 2. the loop fit reads it back
-    status = xytable_cli(["identify", "--experiment", "circle", *machine, "--out", str(args.out / "machine")])
-    status = status or xytable_cli(["identify", "--from-csv", str(args.out / "machine" / "log.csv"), "--fit",
-                                    "loop", "--sensors", "encoder", "--out", str(args.out / "id")])  # fmt: skip
+    # 1. the log: the machine runs the Stribeck experiment (an encoder); 2. its plateaus give the law
+    status = xytable_cli(["identify", "--experiment", "stribeck", *machine, "--out", str(args.out / "machine")])
+    status = status or xytable_cli(["identify", "--from-csv", str(args.out / "machine" / "log.csv"), "--mass-kg",
+                                    "16.9,14.9", "--out", str(args.out / "id")])  # fmt: skip
     if status:
         raise SystemExit(status)
     identified = args.out / "id" / "identified.json"
