@@ -1,3 +1,57 @@
+import contextlib
+import io
 import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+# A fresh interpreter's command line: sys.argv[1:] is the CLI's argv.
+_CLI_MAIN = "import sys\nfrom xytable.cli import main\nsys.exit(main(sys.argv[1:]))\n"
+
+
+def run_cli(
+    argv: Sequence[str | os.PathLike[str]],
+    *,
+    cwd: str | os.PathLike[str] | None = None,
+    in_process: bool = True,
+    setup: str = "",
+    timeout: float = 300.0,
+) -> tuple[int, str, str]:
+    """Run ``xytable argv`` as the user would type it; returns (exit status, stdout, stderr).
+
+    In process (the default): through ``xytable.cli.main(argv)``, its output captured, in ``cwd`` if given; a
+    ``SystemExit`` (argparse's own refusals, ``--help``) gives the status as the interpreter would.  A test may
+    monkeypatch the modules the command uses.  With ``in_process=False``: in a fresh interpreter that first runs
+    ``setup`` (Python source: what must happen before the command, in that process only, e.g. registering a law),
+    killed after ``timeout`` s.
+    """
+    argv = [str(a) for a in argv]
+    if not in_process:
+        proc = subprocess.run([sys.executable, "-c", setup + "\n" + _CLI_MAIN, *argv], cwd=cwd, capture_output=True,
+                              text=True, timeout=timeout)  # fmt: skip
+        return proc.returncode, proc.stdout, proc.stderr
+    if setup:
+        raise ValueError("run_cli: setup= is run in a fresh interpreter only (in_process=False)")
+    from xytable.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = Path.cwd()
+    if cwd is not None:
+        os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as exc:
+                if exc.code is None or isinstance(exc.code, int):
+                    code = exc.code or 0
+                else:  # sys.exit("message"): the interpreter prints it and exits 1
+                    print(exc.code, file=sys.stderr)
+                    code = 1
+    finally:
+        if cwd is not None:
+            os.chdir(old)
+    return code, out.getvalue(), err.getvalue()

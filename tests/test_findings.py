@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import xytable
 from xytable import FrictionLaw, offsets
-from xytable.cli import main
 from xytable.control.nn_weights import default_weights_path
 from xytable.core.law import Words
 from xytable.engine.errors import MujocoWarningError
@@ -106,26 +106,23 @@ CASES = [
 
 @pytest.mark.parametrize(("finding", "argv", "message"), CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)])
 def test_each_finding_is_refused_with_status_2_by_name_and_writes_nothing(
-    tmp_path, monkeypatch, capsys, finding, argv, message
+    tmp_path, monkeypatch, finding, argv, message
 ):
     monkeypatch.chdir(tmp_path)
     _files(tmp_path)
     before = sorted(p.name for p in tmp_path.iterdir())
-    try:
-        status = main(argv)
-    except SystemExit as exc:  # argparse's own refusals
-        status = exc.code
-    err = capsys.readouterr().err
+    status, _, err = run_cli(argv)  # argparse's own refusals too (SystemExit)
     assert status == 2, err
     assert re.search(message, err), err
     assert "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing new: no output, log or staging
 
 
-def test_a_bom_csv_is_read(tmp_path, capsys):
+def test_a_bom_csv_is_read(tmp_path):
     (tmp_path / "bom.csv").write_text(CIRCLE_CSV, encoding="utf-8-sig")
     out = tmp_path / "out"
-    assert main(["circular-test", "--from-csv", str(tmp_path / "bom.csv"), "--radius", "0.1", "--out", str(out)]) == 0
+    code, _, err = run_cli(["circular-test", "--from-csv", tmp_path / "bom.csv", "--radius", "0.1", "--out", out])
+    assert code == 0, err
     assert json.loads((out / "report.json").read_text())["conditions"]["source"].endswith("bom.csv")
 
 
@@ -154,15 +151,16 @@ def test_numpy_numbers_are_real_numbers():
 
 
 @pytest.mark.slow
-def test_reproduce_exits_1_when_a_claim_fails(tmp_path, capsys):
+def test_reproduce_exits_1_when_a_claim_fails(tmp_path):
     """A network with its output layer zeroed compensates nothing: the paper's claims about it fail."""
     doc = json.loads(default_weights_path().read_text())
     doc["W2"] = np.zeros_like(np.asarray(doc["W2"])).tolist()
     doc["b2"] = np.zeros_like(np.asarray(doc["b2"])).tolist()
     (tmp_path / "zero.json").write_text(json.dumps(doc))
     argv = ["reproduce", "--weights", str(tmp_path / "zero.json"), "--circle-duration", "6", "--steps-duration", "4"]
-    assert main([*argv, "--out", str(tmp_path / "out"), "--quiet"]) == 1
-    assert "claims that do not hold:" in capsys.readouterr().err
+    code, _, err = run_cli([*argv, "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 1
+    assert "claims that do not hold:" in err
 
 
 @dataclass(frozen=True)

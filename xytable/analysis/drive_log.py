@@ -182,10 +182,10 @@ def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[st
         values = pd.to_numeric(col, errors="coerce").to_numpy(dtype=float)
         bad = np.flatnonzero(~np.isfinite(values))
         if len(bad):
-            cell, line = frame[name].iloc[bad[0]], start + int(bad[0]) + 1
+            cell, row = frame[name].iloc[bad[0]], start + int(bad[0]) + 1
             if not isinstance(cell, str):  # pandas' NaN for a field the row does not have
-                raise LogError(f"{path}: line {line}: fewer fields than the header's {len(names)}")
-            raise LogError(f"{path}: line {line}, column {name!r}: {cell!r} is not a number")
+                raise LogError(f"{path}: line {row}: fewer fields than the header's {len(names)}")
+            raise LogError(f"{path}: line {row}, column {name!r}: {cell!r} is not a number")
         out[:, j] = values
     return out
 
@@ -225,8 +225,8 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
               "separator": sep, "decimal": dec, "preamble_lines": h, "units": units,
               "columns": {r: n for r, n in present.items()}, "header_line": h + 1}  # fmt: skip
     if "t" not in data:
-        names = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
-        raise LogError(f"{path}: line {h + 1}: no time column {names} (header is {sep.join(header)})")
+        wanted = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
+        raise LogError(f"{path}: line {h + 1}: no time column {wanted} (header is {sep.join(header)})")
     return _timed(path, data, lines, report)
 
 

@@ -20,11 +20,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from xytable.core.validate import InputError
+
+if TYPE_CHECKING:
+    import pint
 
 ROLE_UNITS = {"t": "s", "x": "m", "ref": "m", "v": "m/s", "force": "N", "current": "A"}  # the SI defaults
 OPTIONS = {"counts_per_m": "counts-per-m", "counts_per_rev": "counts-per-rev", "lead_m": "lead-m",
@@ -33,10 +36,11 @@ KINDS = {"t": "time", "x": "position", "ref": "position", "v": "velocity", "forc
 
 
 @functools.cache
-def registry() -> Any:
+def registry() -> pint.UnitRegistry[float]:
     import pint  # imported here: only reading a log needs it
 
-    ureg = pint.UnitRegistry(on_redefinition="ignore")  # pint reads "Nm" as something other than N*m
+    # on_redefinition: pint reads "Nm" as something other than N*m; float: every quantity here is made of one
+    ureg: pint.UnitRegistry[float] = pint.UnitRegistry(on_redefinition="ignore")
     ureg.define("encoder_count = [encoder_count] = count_ = counts = cts = cnt = inc = increments")
     ureg.define("@alias revolution = rev")
     ureg.define("newton_metre = newton * meter = Nm")

@@ -238,7 +238,8 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, interval_s:
     spacing of an axis' edges), or where that is not given, than the median
     of the others.
     """
-    steps = []
+    steps: list[dict[str, str | float]] = []
+    settling: list[float] = []  # each step's settling error, as steps holds it
     for i, axis in enumerate("xy"):
         edges = (np.flatnonzero(np.diff(ref[:, i]) != 0) + 1).tolist()
         if ref[0, i] != pos[0, i]:
@@ -254,19 +255,20 @@ def step_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, interval_s:
         for start, stop in itertools.pairwise(bounds):
             lo = start + (stop - start) // 2
             err = ref[lo:stop, i] - pos[lo:stop, i]
+            settling.append(float(np.mean(np.abs(err))))
             steps.append(
                 {
                     "axis": axis,
                     "t_s": float(t[start]),
-                    "settling_error_m": float(np.mean(np.abs(err))),
+                    "settling_error_m": settling[-1],
                     "final_error_m": float(err[-1]),
                 }
             )
     if not steps:
         raise InputError(f"a run of {t[-1] + (t[1] - t[0]):.3g} s holds no whole interval between an axis' steps")
     return {
-        "step_settling_error_m": float(np.mean([s["settling_error_m"] for s in steps])),
-        "max_step_settling_error_m": float(np.max([s["settling_error_m"] for s in steps])),
+        "step_settling_error_m": float(np.mean(settling)),
+        "max_step_settling_error_m": float(np.max(settling)),
         "steps": steps,
     }
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import statistics
 from typing import Any
 
@@ -21,7 +22,7 @@ def video_bench(*, duration_s: float = 10.0, fps: float = 30.0, rounds: int = 1)
     walls = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(rounds):
-            walls.append(timer(lambda i=i: make_video(spec, Path(tmp) / f"bench{i}.mp4")))
+            walls.append(timer(functools.partial(make_video, spec, Path(tmp) / f"bench{i}.mp4")))
     wall = statistics.median(walls)
     return {
         "clip_s": duration_s,

@@ -38,7 +38,7 @@ from xytable.sim.scenario import Scenario
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "circular-test", help="ISO 230-4 circular test: simulated cw+ccw, or a measured CSV", formatter_class=Formatter
     )

@@ -35,7 +35,7 @@ from xytable.sim.scenario_checks import resolved
 from xytable.sim.scenario_keys import KEYS
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "compare",
         help="compensators side by side as ensembles: ratios to none, the frictionless reference, "

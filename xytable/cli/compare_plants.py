@@ -12,7 +12,7 @@ from xytable.physics.params import ControllerParams
 from xytable.sim.twin import compare_plants
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "compare-plants", help="MuJoCo plant against the analytic twin, unquantized circle", formatter_class=Formatter
     )

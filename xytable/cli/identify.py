@@ -50,7 +50,7 @@ from xytable.report.output import check_output_file, staged_output
 from xytable.sim.experiment import EXPERIMENTS
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "identify", help="friction from constant-velocity plateaus: the experiment, or your own log",
         formatter_class=Formatter,
@@ -144,6 +144,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
         if src.log is not None:
             np.savetxt(tmp / "log.csv", src.log, delimiter=",", header=EXPERIMENT_LOG_HEADER, comments="")
     if args.export_reference is not None:
+        if src.reference is None:  # not reached: --export-reference is refused above without --experiment
+            raise RuntimeError("--export-reference: the experiment gave no reference")
         with atomic_path(args.export_reference, output=True) as tmp_ref:
             np.savetxt(tmp_ref, src.reference, delimiter=",", header=REFERENCE_HEADER, comments="")
         print(f"wrote {args.export_reference}")
@@ -157,7 +159,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 class Source:
     """What is identified: per axis the gap-free pieces (t, x, force), the masses, and where they came from."""
 
-    pieces: dict[str, list[tuple[np.ndarray, ...]]]
+    pieces: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
     masses: dict[str, float | None]
     source: dict[str, Any]
     log: np.ndarray | None = None  # the experiment's, written as log.csv

@@ -93,7 +93,7 @@ def spec_from(args: argparse.Namespace) -> drive_log.LogSpec:
     for key, value in [*const.items(), ("kt", kt)]:
         if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
             raise UsageError(f"--{key.replace('_', '-')} must be a positive number, got {value!r}")
-    machine = log_units.Machine(**const, kt_n_per_a=kt)  # type: ignore[arg-type]
+    machine = log_units.Machine(**const, kt_n_per_a=kt)
     units = {**table.get("units", {}), **(args.units or {})}
     for role, unit in units.items():
         log_units.parse(unit, f"--units {role}={unit}")  # an unknown unit, before any file is read
@@ -166,7 +166,9 @@ def check_agree(log: drive_log.Log, pos: str, vel: str) -> None:
                          "disagree")  # fmt: skip
 
 
-def pieces_of(logs: list[drive_log.Log], axis: str, where: list[tuple[int, slice]]) -> list[tuple[np.ndarray, ...]]:
+def pieces_of(
+    logs: list[drive_log.Log], axis: str, where: list[tuple[int, slice]]
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The (t, x, force) of each piece of ``axis``, each log read by its own names (x, or x_x)."""
     out = []
     for k, s in where:

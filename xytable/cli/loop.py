@@ -9,7 +9,7 @@ from xytable.cli.plant_options import add_servo_options, gains_from
 from xytable.report.output import staged_output
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "loop",
         help="the servo loop's margins, Bode, Nyquist and step response, beside the simulated step",

@@ -40,7 +40,7 @@ def gains_from(args: argparse.Namespace) -> Params:
     """The servo the options describe, each value checked but the loop not (``xytable loop`` shows any)."""
     servo = {k: v for k, v in given(args).items() if KEYS[k].section in SERVO_SECTIONS}
     try:
-        return Scenario().draft(**servo)["params"]  # type: ignore[no-any-return]
+        return Scenario().draft(**servo)["params"]
     except ScenarioError as exc:
         option = KEYS[exc.key].option
         raise UsageError(f"--{option} {exc.reason}" if option else str(exc)) from None
@@ -76,7 +76,7 @@ def nominal_from(args: argparse.Namespace, names: list[str], *,
         draft = Scenario().draft(**{"compensator.nominal": values["compensator.nominal"]})
     except ScenarioError as exc:
         raise UsageError(f"--nominal {exc.reason}") from None
-    return draft["nominal_friction"]  # type: ignore[no-any-return]
+    return draft["nominal_friction"]
 
 
 def model_params(args: argparse.Namespace) -> Any:

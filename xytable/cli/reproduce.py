@@ -12,7 +12,7 @@ from xytable.control.nn_weights import load_weights
 from xytable.report.reproduce import reproduce
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "reproduce", help="the paper's Section IV: both cases, none/model/nn, Figs. 6-13", formatter_class=Formatter
     )

@@ -14,11 +14,11 @@ from xytable.cli.common import (
 )
 from xytable.cli.scenario_options import add_ensemble_options, add_option, scenario_from
 from xytable.report.output import staged_output
-from xytable.report.robustness import CASES, DEFAULT_REPEATS, markdown, robustness, write
+from xytable.report.robustness import CASES, DEFAULT_REPEATS, Case, markdown, robustness, write
 from xytable.sim.scenario_keys import KEYS
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "robustness",
         help="none, the network and the nominal model on LuGre, MuJoCo's LuGre, +-20%%, drift, ripple, mismatch",
@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    cases = CASES
+    cases: tuple[Case, ...] = CASES
     if args.cases is not None:
         names = split_names(args.cases)
         known = {c.name: c for c in CASES}

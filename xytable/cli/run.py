@@ -19,7 +19,7 @@ from xytable.sim.scenario import Scenario
 from xytable.sim.stream import MAX_STREAM_SAMPLES
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "run", help="run one path and write trace.npz, metrics.json and figures", formatter_class=Formatter,
         description="A run's options may come from a scenario file (--config s.toml; see xytable.sim.scenario); "

@@ -60,7 +60,10 @@ def _defaults() -> dict[str, Any]:
 def add_option(p: Any, key: Key) -> None:
     """``key``'s option on ``p``; its value lands under the dotted key, None when not given.  The help shows
     the default Scenario's value."""
-    flag, dest = f"--{key.option}", key.dotted
+    option = key.option
+    if option is None:
+        raise ValueError(f"{key.dotted} is a key of the scenario file that no command-line option sets")
+    flag, dest = f"--{option}", key.dotted
     default = _defaults().get(key.dotted)
     shown = (
         default not in (None, "") and key.kind not in ("bool", "params") and key.show_default and key.section != "path"
@@ -70,11 +73,11 @@ def add_option(p: Any, key: Key) -> None:
     if key.kind == "bool":
         p.add_argument(flag, dest=dest, action="store_true", default=None, help=text)
     elif key.kind == "params":
-        p.add_argument(flag, dest=dest, action="append", type=_params(key.option), metavar="NAME=VALUE", help=text)
+        p.add_argument(flag, dest=dest, action="append", type=_params(option), metavar="NAME=VALUE", help=text)
     else:
         kind: Any = {"float": finite_float(flag, positive=key.positive), "int": _int(flag), "str": str,
                      "list": _list}[key.kind]  # fmt: skip
-        metavar = "{" + ",".join(key.choices) + "}" if key.choices else key.option.upper().replace("-", "_")
+        metavar = "{" + ",".join(key.choices) + "}" if key.choices else option.upper().replace("-", "_")
         p.add_argument(flag, dest=dest, type=kind, default=None, help=text, metavar=metavar)
 
 

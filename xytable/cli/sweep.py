@@ -51,7 +51,7 @@ def _base() -> Scenario:
     return Scenario(max_samples=MAX_STREAM_SAMPLES)
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys: one table",
                        formatter_class=Formatter, description=__doc__)  # fmt: skip
     p.add_argument("spec", type=Path, metavar="SPEC.toml", help="a scenario file, with or without a [sweep] table")

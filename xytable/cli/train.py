@@ -42,7 +42,7 @@ def load_training() -> ModuleType:
     return module
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "train", help="train the friction network (train/train.py); 'xytable train --help' for its options"
     )

@@ -21,7 +21,7 @@ from xytable.sim.scenario_keys import KEYS
 from xytable.video.video import VideoSpec, make_video, parse_compensators, parse_size
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "video", help="render a run to an H.264 MP4 or a GIF, offscreen (OSMesa or EGL)", formatter_class=Formatter
     )

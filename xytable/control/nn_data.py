@@ -11,6 +11,7 @@ ripple that quantized feedback leaves on the axis.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -64,7 +65,8 @@ def estimated(v_true: np.ndarray, c: ControllerParams, law: FrictionLaw, mass_kg
     g = {n: w[i] for n, i in ESTIMATOR_WORDS.index.items()}
     x = np.cumsum(v_true, axis=-1) * t
     force = np.empty_like(v_true)
-    force[..., :-1] = mass_kg * np.diff(v_true, axis=-1) / t + law.steady_state(v_true[..., :-1], law.params)
+    steady = steady_state_of(law)
+    force[..., :-1] = mass_kg * np.diff(v_true, axis=-1) / t + steady(v_true[..., :-1], law.params)
     force[..., -1] = force[..., -2]
     pos_code = c.position_code_m(SCREW_LEAD_M)
     xm = np.round(x / pos_code) * pos_code if pos_code > 0 else x
@@ -125,7 +127,7 @@ def dataset(
     v = velocity_profiles(rng, n_profiles=n_profiles, samples=samples, sample_s=controller.sample_s)
     law = as_law(friction)
     x, v_now = windows(v, controller, n_inputs, law=law, mass_kg=mass_kg)
-    return x, law.steady_state(v_now, law.params), v_now
+    return x, steady_state_of(law)(v_now, law.params), v_now
 
 
 def as_law(friction: Friction) -> FrictionLaw:
@@ -133,13 +135,21 @@ def as_law(friction: Friction) -> FrictionLaw:
     law = KARNOPP.with_params(friction) if isinstance(friction, FrictionParams) else friction
     if not isinstance(law, FrictionLaw) or law.steady_state is None:
         raise InputError(f"the network's target needs a friction law with a steady-state curve, got {friction!r}")
-    return law  # type: ignore[return-value]
+    return law
+
+
+def steady_state_of(law: FrictionLaw) -> Callable[[Any, Any], Any]:
+    """The law's ``steady_state(v_m_s, params)`` curve; refused by name where the law has none."""
+    if law.steady_state is None:
+        raise InputError(f"the friction law {law.name!r} has no steady-state curve (steady_state=), which the "
+                         "network's training data need")  # fmt: skip
+    return law.steady_state
 
 
 def static_level_n(friction: Friction) -> float:
     """The curve's value just above zero velocity: the level the fit error is judged against."""
     law = as_law(friction)
-    return float(law.steady_state(np.array([1e-12]), law.params)[0])
+    return float(steady_state_of(law)(np.array([1e-12]), law.params)[0])
 
 
 def describe_data(*, seed: int, n_profiles: int, samples: int, controller: ControllerParams) -> dict[str, Any]:

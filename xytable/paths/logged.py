@@ -31,6 +31,7 @@ class Logged(Path):
     x_m: np.ndarray = field(repr=False)
     sample_s: float = 250e-6
     v_m_s: np.ndarray | None = field(default=None, repr=False)
+    _a_m_s2: np.ndarray = field(init=False, repr=False, compare=False)  # set by __post_init__
 
     def families(self) -> tuple[Family, ...]:
         return (Tracking(),)
@@ -53,7 +54,10 @@ class Logged(Path):
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The logged rows at the sample times ``t`` (the last row held after the log ends)."""
         k = np.clip(np.rint(np.asarray(t, dtype=float) / self.sample_s).astype(int), 0, len(self.x_m) - 1)
-        return self.x_m[k], self.v_m_s[k], self._a_m_s2[k]  # type: ignore[index]
+        v = self.v_m_s
+        if v is None:  # __post_init__ always sets it: only a Logged made around its constructor lacks it
+            raise RuntimeError("a Logged reference without its velocity: make it through Logged(...)")
+        return self.x_m[k], v[k], self._a_m_s2[k]
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "samples": len(self.x_m), "sample_s": self.sample_s}

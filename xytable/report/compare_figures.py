@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
+from matplotlib.projections.polar import PolarAxes
 
 from xytable.analysis.metrics import fit_circle, polar, steady_revolutions
 from xytable.report.compare import REFERENCE, learns
@@ -55,10 +56,17 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
     return _save(fig, path)
 
 
+def _style(name: str, i: int) -> tuple[str | None, str]:
+    """The line style (None: matplotlib's default) and colour of the ``i``-th run: the reference dashed black."""
+    return ("--", "k") if name == REFERENCE else (None, f"C{i}")
+
+
 def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
     """The radial error of the last revolutions about each run's own centre, magnified, one line each."""
     fig = plt.figure(figsize=(6.5, 6.5))
     ax = fig.add_subplot(projection="polar")
+    if not isinstance(ax, PolarAxes):
+        raise TypeError(f"a polar subplot is a PolarAxes, got {type(ax).__name__}")
     curves = []
     for name, result in doc["_results"].items():
         tr, p = result.trace, result.path
@@ -71,8 +79,8 @@ def polar_overlay(doc: dict[str, Any], path: Path) -> Path:
     )
     for i, (name, theta, err) in enumerate(curves):
         o = np.argsort(theta)
-        style = {"ls": "--", "color": "k"} if name == REFERENCE else {"color": f"C{i}"}
-        ax.plot(np.radians(theta[o]), 2 * ring + err[o], lw=1, label=name, **style)
+        ls, color = _style(name, i)
+        ax.plot(np.radians(theta[o]), 2 * ring + err[o], lw=1, label=name, ls=ls, color=color)
     ax.set_rlim(0, 3 * ring)
     ax.set_rticks([ring, 2 * ring, 3 * ring])
     ax.set_yticklabels([f"-{ring:g} µm", "mean", f"+{ring:g} µm"], fontsize=7)
@@ -111,11 +119,11 @@ def feed_sweep(sweep: Sequence[dict[str, Any]], path: Path) -> Path:
     for i, name in enumerate(names):
         rows = [next(r for r in d["rows"] if r["compensator"] == name) for d in sweep]
         ys = np.array([np.nan if r["G_ratio"] is None else r["G_ratio"] for r in rows])
-        style = {"ls": "--", "color": "k"} if name == REFERENCE else {"color": f"C{i}"}
-        ax.plot(feeds, ys, marker="o", label=name, **style)
+        ls, color = _style(name, i)
+        ax.plot(feeds, ys, marker="o", label=name, ls=ls, color=color)
         lo = [r["G_ratio_lo"] for r in rows]
         if all(v is not None for v in lo):
-            ax.fill_between(feeds, lo, [r["G_ratio_hi"] for r in rows], alpha=0.15, **{"color": style["color"]})
+            ax.fill_between(feeds, lo, [r["G_ratio_hi"] for r in rows], alpha=0.15, color=color)
     ax.axhline(1.0, color="0.5", lw=1)
     ax.set_xscale("log")
     ax.set_xticks(feeds, [f"{f:g}" for f in feeds])

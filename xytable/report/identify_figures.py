@@ -34,7 +34,8 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             if other:
                 ax.semilogx([abs(p["v_m_s"]) for p in other], [sign * p["force_n"] for p in other], "x",
                             color=colour, ms=5, label=f"{direction}: not steady, left out")  # fmt: skip
-            v = np.geomspace(*fit["speed_range_m_s"], 200)
+            v_lo, v_hi = fit["speed_range_m_s"]
+            v = np.geomspace(v_lo, v_hi, 200)
             law = (fit["static_n"], fit["drop_n"], fit["stribeck_m_s"], fit["viscous_n_s_per_m"])
             text = f"fit: Fs {law[0]:.3f} N, dF {law[1]:.3f} N, x_cr {law[2] * 1e3:.0f} mm/s, B {law[3]:.2f} N s/m"
             ax.semilogx(v, slip(v, *law), "-", color=colour, lw=1, label=text)

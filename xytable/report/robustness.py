@@ -97,7 +97,8 @@ def robustness(
         for column, (metric_path, key) in METRICS.items():
             if metric_path == path:
                 values = [r.metrics.get(key) for r in group]
-                s = None if any(v is None for v in values) else summary([float(v) * 1e6 for v in values])
+                given = [float(v) * 1e6 for v in values if v is not None]
+                s = summary(given) if len(given) == len(values) else None
                 row[column] = None if s is None else round(s["mean"], 2)
                 row[f"{column}_ci"] = None if s is None or s["hi"] is None else round(s["hi"] - s["mean"], 2)
     return list(rows.values())
@@ -112,7 +113,7 @@ def markdown(rows: Sequence[dict]) -> str:
     for plant in dict.fromkeys(r["plant"] for r in rows):
         cells = [" / ".join(_fmt(by[plant, c].get(m)) for c in comps) for m in METRICS]
         lines.append(f"| {plant} | " + " | ".join(cells) + " |")
-    spread = [r.get(f"{m}_ci") for r in rows for m in METRICS if r.get(f"{m}_ci") is not None]
+    spread = [ci for r in rows for m in METRICS if (ci := r.get(f"{m}_ci")) is not None]
     if spread:
         n = rows[0]["repeats"]
         lines += ["", f"Means over {n} seeded repeats (start phase, grid offsets); their 95% half-intervals are "

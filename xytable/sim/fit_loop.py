@@ -38,6 +38,7 @@ without the last two, intervals were 5 to 50 times narrower than the error.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -148,8 +149,7 @@ def fit_loop(
     fits = _two_fits(loop, np.concatenate([_theta(s, law) for s in start]))
     # the axes do not interact: each takes the better of the two fits on its own residual
     k, half = len(fits[0].x) // 2, len(fits[0].fun) // 2
-    best = [min(fits, key=lambda f, i=i: float(f.fun[i * half : (i + 1) * half] @ f.fun[i * half : (i + 1) * half]))
-            for i in range(2)]  # fmt: skip
+    best = [min(fits, key=functools.partial(_axis_cost, axis=i, half=half)) for i in range(2)]
     theta = np.concatenate([best[0].x[:k], best[1].x[k:]])
     fine, coarse, r = loop.jacobian(theta), loop.jacobian(theta, 4 * STEP), loop.residual_um(theta)
     floor = _cost_floor(loop.residual_um, theta, r)
@@ -161,6 +161,12 @@ def fit_loop(
                                  floor[i], start[i], law)  # fmt: skip
         out[axis]["evaluations"] = sum(f.nfev for f in fits)
     return out
+
+
+def _axis_cost(fit: Any, *, axis: int, half: int) -> float:
+    """A fit's squared residual over one axis' half of the residuals (X first, then Y)."""
+    part = fit.fun[axis * half : (axis + 1) * half]
+    return float(part @ part)
 
 
 def _two_fits(loop: _Loop, theta0: np.ndarray) -> list[Any]:
@@ -199,7 +205,7 @@ def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r
                  floor: float, template: Any, law: str) -> dict[str, Any]:  # fmt: skip
     """One axis' parameters and intervals, or a ValueError if the loop or the log does not determine them."""
     k = len(theta)
-    rough = float(np.linalg.norm(jf - jc) / max(np.linalg.norm(jc), 1e-300))
+    rough = float(np.linalg.norm(jf - jc) / max(float(np.linalg.norm(jc)), 1e-300))
     if not rough <= ROUGH:
         raise InputError(f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
                          f"two steps differs by {rough:.0%}): discrete events, the quantizers' codes or the stops in "

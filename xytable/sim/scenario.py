@@ -19,6 +19,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -285,17 +286,15 @@ class Scenario:
         xytable.sim.scenario_checks.ScenarioError: s.toml:4: path.radius_m: the circle reference reaches 5 m ...
         """
         values = values_of_toml(text, file=file)
-        s = cls().replace(**values, _where=(file, text))
+        s = cls()._replaced(values, where=(file, text))
         check_recorded(s, values, (file, text))
         return s
 
-    def replace(self, _where: tuple[str, str] | None = None, **dotted: Any) -> Scenario:
+    def replace(self, **dotted: Any) -> Scenario:
         """A copy with some dotted keys changed, checked as a whole.
 
         Parameters
         ----------
-        _where : tuple of (str, str), optional
-            Internal: the file name and text the values came from, for ``file:line`` refusals.
         **dotted
             Scenario-file keys and their values (``**{"path.radius_m": 0.05}``), in the keys' units (m, s, N,
             Hz, ...); see :mod:`xytable.sim.scenario_keys`.  Another ``path.name`` starts from that path's
@@ -324,21 +323,29 @@ class Scenario:
         ...
         xytable.sim.scenario_checks.ScenarioError: path.radus_m: unknown key; did you mean path.radius_m?
         """
-        draft = self.draft(_where, **dotted)
+        return self._replaced(dotted)
+
+    def _replaced(self, dotted: Mapping[str, Any], *, where: tuple[str, str] | None = None) -> Scenario:
+        """:meth:`replace`; ``where``, the file name and text the values came from, for ``file:line`` refusals."""
+        draft = self._draft(dotted, where=where)
         try:
             return type(self)(**draft)
         except ScenarioError as exc:
-            raise at(_where, exc.key, exc.reason, like=exc) from None
+            raise at(where, exc.key, exc.reason, like=exc) from None
 
-    def draft(self, _where: tuple[str, str] | None = None, **dotted: Any) -> dict[str, Any]:
+    def draft(self, **dotted: Any) -> dict[str, Any]:
         """The fields :meth:`replace` would build a Scenario of, each value checked by what it builds, the
         whole not yet checked: for a command that takes part of a run (``xytable loop`` analyses any gains)."""
+        return self._draft(dotted)
+
+    def _draft(self, dotted: Mapping[str, Any], *, where: tuple[str, str] | None = None) -> dict[str, Any]:
+        """:meth:`draft`; ``where`` as for :meth:`_replaced`."""
         unknown = [k for k in dotted if k not in KEYS]
         if unknown:
-            raise at(_where, unknown[0], "unknown key" + hint(unknown[0]))
+            raise at(where, unknown[0], "unknown key" + hint(unknown[0]))
         target = PATHS.get(dotted["path.name"]) if "path.name" in dotted else self.path
         if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and feed_sets_frequency(target):
-            raise at(_where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
+            raise at(where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
         draft = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         draft["friction"], draft["compensator"] = list(self.friction), list(self.compensator)
         for key in sorted(dotted, key=ORDER.__getitem__):
@@ -348,7 +355,7 @@ class Scenario:
                 if k.set is not None:
                     k.set(draft, value)
             except InputError as exc:
-                raise at(_where, key, str(exc), like=exc) from None
+                raise at(where, key, str(exc), like=exc) from None
         draft["friction"], draft["compensator"] = tuple(draft["friction"]), tuple(draft["compensator"])
         return draft
 

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from xytable.engine.plants import AnalyticPlant, MujocoPlant
+from xytable.engine.plants import AnalyticPlant, MujocoPlant, Plant
 from xytable.paths import PATHS
 from xytable.physics.params import Params
 from xytable.sim.run import run
+
+if TYPE_CHECKING:
+    from xytable.engine.trace import Trace
 
 
 def compare_plants(*, duration_s: float = 2.0, fine_substeps: int = 25, params: Params | None = None) -> dict[str, Any]:
@@ -24,12 +27,15 @@ def compare_plants(*, duration_s: float = 2.0, fine_substeps: int = 25, params: 
     """
     params = (params or Params()).with_changes(controller={"sensors": "ideal"})
     fine = AnalyticPlant(params, fine_substeps=fine_substeps)  # refuses a bad count before anything runs
-    kw = {"compensator": "none", "duration_s": duration_s, "params": params, "metrics": False}
-    mj = run("circle", plant=MujocoPlant(params), **kw).trace
+
+    def trace(plant: Plant) -> Trace:
+        return run("circle", plant=plant, compensator="none", duration_s=duration_s, params=params, metrics=False).trace
+
+    mj = trace(MujocoPlant(params))
     out: dict[str, Any] = {"duration_s": duration_s, "scenario": "circle", "quantized": False}
     out["compiled"] = compiled_twin_deviation(duration_s)
     for key, plant in (("same_step", AnalyticPlant(params)), ("fine_step", fine)):
-        tw = run("circle", plant=plant, **kw).trace
+        tw = trace(plant)
         dev = {
             "max_position_deviation_m": float(np.max(np.abs(mj.pos_m - tw.pos_m))),
             "max_velocity_deviation_m_s": float(np.max(np.abs(mj.vel_m_s - tw.vel_m_s))),

@@ -96,7 +96,9 @@ class FrameRenderer:
             round(p.result.path.period_s / p.result.params.controller.sample_s) // self._stride(p) + 400 for p in panels
         )
         self._renderer = renderer(self.model, height, width, max_geom=self.model.ngeom + n_points)
-        self._font = ImageFont.load_default(size=max(12, height // 30))
+        # the size asked, which a FreeTypeFont has as .size and the bitmap fallback (no FreeType) has not
+        self._font_px = max(12, height // 30)
+        self._font = ImageFont.load_default(size=self._font_px)
         self._small = ImageFont.load_default(size=max(10, height // 42))
 
     def __enter__(self) -> FrameRenderer:
@@ -136,7 +138,7 @@ class FrameRenderer:
         image = Image.fromarray(r.render())
         draw = ImageDraw.Draw(image, "RGBA")
         draw.text((10, 8), f"t = {tr.t_s[k]:5.2f} s", fill=(255, 255, 255), font=self._font)
-        draw.text((10, 8 + self._font.size + 4), panel.label, fill=(255, 255, 255), font=self._font)
+        draw.text((10, 8 + self._font_px + 4), panel.label, fill=(255, 255, 255), font=self._font)
         if panel.circle_fit is not None:
             self._polar_inset(draw, panel, k)
         else:
