@@ -12,6 +12,7 @@ from numpy.testing import assert_array_equal
 from xytable.batch import run_batch
 from xytable.control.none import NONE
 from xytable.core.law import CompensatorLaw
+from xytable.engine.faults import LawError
 from xytable.physics.params import Params
 from xytable.sim.run import run
 from xytable.sim.scenario import Scenario
@@ -62,7 +63,7 @@ def test_batch_failure_names_the_run():
         Scenario.from_names("circle", duration_s=1.0, params=Params().with_changes(controller={"kp_per_s": 4000.0}))
     law = CompensatorLaw(name="failing", kernel=_failing, params=NONE.params)
     bad = Scenario.from_names("circle", compensator=law, duration_s=1.0, metrics=False, engine="python")
-    with pytest.raises(ZeroDivisionError) as info:  # one that gets past the checks and fails in the run
+    with pytest.raises(LawError, match="'failing' on X raised ZeroDivisionError") as info:  # it fails in the run
         run_batch([SPECS[1], bad], workers=2)
     assert any("batch run 1" in note for note in getattr(info.value, "__notes__", []))
 

@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import xytable
 from xytable.cli import main
@@ -98,16 +99,12 @@ CASES = [  # (row of the table, argv, status, message)
 
 @pytest.mark.parametrize(("row", "argv", "status", "message"), CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)])
 def test_each_finding_ends_with_its_status_naming_the_value_and_leaves_nothing(
-    tmp_path, monkeypatch, capsys, row, argv, status, message
+    tmp_path, monkeypatch, row, argv, status, message
 ):
     monkeypatch.chdir(tmp_path)
     _inputs(tmp_path)
     before = sorted(p.name for p in tmp_path.iterdir())
-    try:
-        got = main(argv)
-    except SystemExit as exc:  # argparse's own refusals
-        got = exc.code
-    err = capsys.readouterr().err
+    got, _, err = run_cli(argv)  # argparse's own refusals too (SystemExit)
     assert got == status, err
     assert re.search(message, err), err
     assert "Traceback" not in err
@@ -128,20 +125,22 @@ def test_train_threads_are_bounded_by_the_cores(tmp_path, monkeypatch, capsys):
     assert exc.value.code == 2 and "board exists and is not a directory" in capsys.readouterr().err
 
 
-def test_a_sweep_whose_every_run_fails_exits_1_with_the_table(tmp_path, monkeypatch, capsys):
+def test_a_sweep_whose_every_run_fails_exits_1_with_the_table(tmp_path, monkeypatch):
     """Points that build but whose runs fail: the table says why, and the status says none ran."""
     monkeypatch.chdir(tmp_path)
     (tmp_path / "s.toml").write_text('[run]\nduration_s = 6.0\n[sweep]\n"controller.kv_rad_s" = [2000, 2500]\n')
-    assert main(["sweep", "s.toml", "--out", "out", "--quiet"]) == 1
-    assert "every one of the 2 runs failed" in capsys.readouterr().err
+    code, _, err = run_cli(["sweep", "s.toml", "--out", "out", "--quiet"])
+    assert code == 1
+    assert "every one of the 2 runs failed" in err
     assert (tmp_path / "out" / "results.csv").is_file()
 
 
 @pytest.mark.slow
-def test_a_loop_with_no_crossover_is_analysed_not_an_error(tmp_path, capsys):
+def test_a_loop_with_no_crossover_is_analysed_not_an_error(tmp_path):
     """`loop --kv 1e9` was an internal error shown as bad input; the loop is unstable, and the report says so."""
-    assert main(["loop", "--kv", "1e9", "--out", str(tmp_path / "l")]) == 0
-    assert "UNSTABLE" in capsys.readouterr().out
+    code, out, _ = run_cli(["loop", "--kv", "1e9", "--out", str(tmp_path / "l")])
+    assert code == 0
+    assert "UNSTABLE" in out
     assert (tmp_path / "l" / "nyquist.png").is_file()
 
 
@@ -154,7 +153,7 @@ def test_a_streamed_run_too_short_leaves_no_directory(tmp_path):
 # ---------------------------------------------------------------- internal errors are bugs: status 1
 
 
-def test_a_bug_inside_a_run_exits_1_with_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys):
+def test_a_bug_inside_a_run_exits_1_with_one_line_and_writes_nothing(tmp_path, monkeypatch):
     """A deliberately broken law: its ValueError is xytable's bug, not the input's, so it is not status 2."""
     from xytable.sim import result
 
@@ -163,45 +162,45 @@ def test_a_bug_inside_a_run_exits_1_with_one_line_and_writes_nothing(tmp_path, m
 
     monkeypatch.setattr(result, "tracking_metrics", broken)
     monkeypatch.chdir(tmp_path)
-    assert main(["run", "circle", "--duration", "6", "--out", "out", "--quiet"]) == 1
-    err = capsys.readouterr().err
+    code, _, err = run_cli(["run", "circle", "--duration", "6", "--out", "out", "--quiet"])
+    assert code == 1
     assert re.search(r"xytable: internal error at test_bounded\.py:\d+: ValueError: a broken law's own ValueError", err)
     assert "XYTABLE_DEBUG=1" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
     monkeypatch.setenv("XYTABLE_DEBUG", "1")
-    assert main(["run", "circle", "--duration", "6", "--out", "out", "--quiet"]) == 1
-    assert "Traceback" in capsys.readouterr().err
+    code, _, err = run_cli(["run", "circle", "--duration", "6", "--out", "out", "--quiet"])
+    assert code == 1
+    assert "Traceback" in err
     assert list(tmp_path.iterdir()) == []
 
 
 BROKEN_LAW = """
-import sys
 import xytable
-from xytable.cli import main
 from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.karnopp import KARNOPP
+from xytable.physics.karnopp import KARNOPP, karnopp_force
 
 def kernel(ctx, p, s, v, f, x, m, dt):
     if abs(v) > 0.01:
         raise ValueError("the kernel's own bug")
-    return KARNOPP.kernel(ctx, p, s, v, f, x, m, dt)
+    return karnopp_force(ctx, p, s, v, f, x, m, dt)
 
 FRICTION_LAWS.add(xytable.FrictionLaw(name="broken", kernel=kernel, params=KARNOPP.params,
                                       level_offsets=KARNOPP.level_offsets))
-sys.exit(main(["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", "--out", "o",
-               "--quiet"]))
 """
+BROKEN_LAW_RUN = ["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", "--out", "o",
+                  "--quiet"]  # fmt: skip
 
 
 @pytest.mark.slow
-def test_a_broken_friction_law_is_a_bug_of_status_1(tmp_path):
-    """A user's law whose kernel raises ValueError inside the run (Python engine): status 1, not 2.  In its own
-    process: a kernel numba cannot compile would leave this one's compiled engine to fall back."""
-    proc = subprocess.run([sys.executable, "-c", BROKEN_LAW], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=300)  # fmt: skip
-    assert proc.returncode == 1, proc.stderr
-    assert "internal error" in proc.stderr and "ValueError: the kernel's own bug" in proc.stderr
-    assert "Traceback" not in proc.stderr
+@pytest.mark.parametrize("engine", ["python", "fast"])
+def test_a_broken_friction_law_is_its_own_fault_of_status_1(tmp_path, engine):
+    """A user's law whose kernel raises ValueError inside the run: status 1, not 2, and not xytable's bug; the
+    message names the law and its line, the same on both engines."""
+    argv = [e if e != "python" else engine for e in BROKEN_LAW_RUN]
+    code, _, err = run_cli(argv, cwd=tmp_path, in_process=False, setup=BROKEN_LAW, timeout=300)
+    assert code == 1, err
+    assert "the friction law 'broken' on " in err and "raised ValueError: the kernel's own bug at <string>:" in err
+    assert "internal error" not in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
 
 
@@ -270,27 +269,28 @@ def test_the_clis_marginal_peak_is_at_most_50_bytes_a_sample_over_what_the_run_h
     assert cli_marginal(160.0) <= BYTES_PER_SAMPLE + 50.0
 
 
-def test_an_identified_law_with_an_unknown_key_and_a_nul_in_a_name_are_bad_input(tmp_path, monkeypatch, capsys):
+def test_an_identified_law_with_an_unknown_key_and_a_nul_in_a_name_are_bad_input(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     doc = {"law": "karnopp", "axes": {"x": {"karnopp": {"bogus": 1.0}}, "y": {"karnopp": {"bogus": 1.0}}}}
     (tmp_path / "id.json").write_text(json.dumps(doc))
-    assert main(["run", "circle", "--compensator", "model", "--nominal", "id.json", *OUT]) == 2
-    assert "karnopp.bogus is not one of its parameters" in capsys.readouterr().err
+    code, _, err = run_cli(["run", "circle", "--compensator", "model", "--nominal", "id.json", *OUT])
+    assert code == 2
+    assert "karnopp.bogus is not one of its parameters" in err
     (tmp_path / "s.toml").write_text('[path]\nname = "circle"\n[compensator]\nname = "nn"\nweights = "a\\u0000b"\n')
-    assert main(["run", "--config", "s.toml", *OUT]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    code, _, err = run_cli(["run", "--config", "s.toml", *OUT])
+    assert code == 2
+    assert "cannot read" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["id.json", "s.toml"]
 
 
-def test_a_tool_that_fails_while_rendering_is_status_1_not_bad_input(tmp_path, monkeypatch, capsys):
+def test_a_tool_that_fails_while_rendering_is_status_1_not_bad_input(tmp_path, monkeypatch):
     """ffmpeg ending with an error is the machine's, not the input's (2) and not xytable's bug."""
     from xytable.video import video
 
     monkeypatch.setattr(video, "_ffmpeg", lambda tmp, **_: subprocess.Popen(
         ["sh", "-c", "cat > /dev/null; exit 3"], stdin=subprocess.PIPE))  # fmt: skip
     monkeypatch.chdir(tmp_path)
-    status = main(["video", "steps", "--duration", "0.3", "--fps", "10", "--out", "v.mp4", "--quiet"])
-    err = capsys.readouterr().err
+    status, _, err = run_cli(["video", "steps", "--duration", "0.3", "--fps", "10", "--out", "v.mp4", "--quiet"])
     assert status == 1, err
     assert "xytable: error: ffmpeg failed with status 3" in err and "internal error" not in err
     assert list(tmp_path.iterdir()) == []

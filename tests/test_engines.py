@@ -154,14 +154,11 @@ def test_cache_key_changes_with_every_file_the_step_calls_into(module, monkeypat
     import importlib
     from pathlib import Path
 
-    from xytable.engine import kernels
-
-    fns = kernels.kernels(kernels.FRICTION) + kernels.kernels(kernels.COMPENSATOR)
-    before = compiled._cache_key(compiled._offsets(), fns)
+    before = compiled.step_key(compiled._offsets())
     edited = importlib.import_module(module).__file__
     read = Path.read_bytes
     monkeypatch.setattr(Path, "read_bytes", lambda p: read(p) + (b"#" if str(p) == edited else b""))
-    assert compiled._cache_key(compiled._offsets(), fns) != before
+    assert compiled.step_key(compiled._offsets()) != before
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ import xytable
 from xytable.core.law import CompensatorLaw, Words
 from xytable.engine.context import AxisSetup
 from xytable.engine.errors import MujocoWarningError
+from xytable.engine.faults import LawError
 from xytable.engine.layout import USERDATA_WORDS
 from xytable.engine.plants import MujocoPlant
 from xytable.paths import Steps
@@ -135,8 +136,9 @@ def _state_offset(setup):
 def test_callback_exception_reaches_caller_and_callbacks_are_removed():
     plant = MujocoPlant(Params(), engine="python")
     setup = _setup(plant, counter(fail_at=10), 20)
-    with pytest.raises(ZeroDivisionError):
+    with pytest.raises(LawError, match="'counting' on X raised ZeroDivisionError") as info:
         plant.run(setup, (0.0, 0.0), chunk_steps=5)
+    assert isinstance(info.value.__cause__, ZeroDivisionError)
     assert mujoco.get_mjcb_control() is None and mujoco.get_mjcb_passive() is None
     assert plant.data.time == pytest.approx(15 * 250e-6)  # stopped at the end of the chunk where it failed
     assert np.count_nonzero(~np.isnan(setup.rec[:, 0])) == 10

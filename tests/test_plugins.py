@@ -217,10 +217,9 @@ def test_a_law_that_would_fail_inside_a_run_is_refused_before_it(tmp_path, capsy
 
 @pytest.mark.slow
 def test_installed_plugins_do_not_count_as_the_compiled_engines_built_in_laws(installed, tmp_path):
-    """The compiled engine's built-in kernels are the package's: a plugin numba cannot compile must fail alone,
-    not count among the laws whose failure turns the compiled engine off for every run."""
-    code = "from xytable.engine import kernels; print(kernels.BUILT_IN)"
-    plain = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    """Each law is compiled on its own: installed plugins, whatever numba makes of them, leave the built-in
+    laws' runs on the compiled engine."""
+    code = "import xytable; print(xytable.run('circle', duration_s=0.2, metrics=False).engine)"
     with_plugins = subprocess.run([sys.executable, "-c", code], env=installed, capture_output=True, text=True,
                                   check=True, timeout=120)  # fmt: skip
-    assert with_plugins.stdout == plain.stdout
+    assert with_plugins.stdout.strip() == "fast"

@@ -25,6 +25,7 @@ import xytable.cli.video as video
 from xytable.core import interrupts, progress
 from xytable.core.validate import InputError, MachineError
 from xytable.core.version import __version__
+from xytable.engine.faults import LawError
 
 DESCRIPTION = "The xytable command line.  Bad input exits with status 2 and writes nothing; a bug exits 1."
 
@@ -53,6 +54,9 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         except InputError as exc:
             print(f"xytable: error: {exc}{_kept('')}", file=sys.stderr)
             return 2
+        except LawError as exc:  # a law's kernel (a user's own, most likely) raised: named, with its line
+            print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
+            return 1
         except MachineError as exc:  # a tool's (ffmpeg, a render process): neither the input's nor a bug
             print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
             return 1

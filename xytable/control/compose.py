@@ -1,23 +1,25 @@
 """Two compensators added: ``feedforward+nn-online`` is u_c = u_c(feedforward) + u_c(nn-online).
 
-The sum is a law of its own: its parameter words are the first law's then
-the second's, its state likewise, and its kernel calls the two kernels at
-their offsets.  The kernel is generated once per pair of kernels and offset
-layout, so the compiled engine compiles it like any law and a sweep reuses
-it.
+The sum is a law of its own, with one kernel for every sum: its parameter
+words are where its second part starts (two offsets), then each part's
+block as a law of its own has it (its kernel's id, then its words); its
+state is the first part's then the second's.  The kernel calls each part
+through :func:`~xytable.core.kernel_ids.call_compensator` by the id before
+its block, so no code is generated per pair or per layout, and the compiled
+engine compiles a sum once, whatever its parts.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import threading
 from dataclasses import dataclass
 from typing import Any
 
-from xytable.core.law import CompensatorLaw
+from xytable.core.kernel_ids import COMPENSATOR, call_compensator, kernel_id
+from xytable.core.law import Block, CompensatorLaw, Words
 
-_kernels: dict[tuple[Any, Any, int, int], Any] = {}
-_lock = threading.Lock()
+SECOND_P, SECOND_S = Block("second_params", "second_state")  # the second part's block and state, from p and s
+FIRST = len(Block("second_params", "second_state", "first_id"))  # the first part's block, from p
 
 
 @dataclass(frozen=True)
@@ -28,27 +30,22 @@ class Sum:
     second: CompensatorLaw
 
 
+def compensate_sum(ctx: Words, p: int, s: int, sig: int) -> float:
+    """Kernel: the first part at (p + FIRST, s) plus the second at the offsets its words hold."""
+    first = call_compensator(ctx, p + FIRST, s, sig)
+    return first + call_compensator(ctx, p + int(ctx[p + SECOND_P]), s + int(ctx[p + SECOND_S]), sig)
+
+
 @dataclass(frozen=True)
 class SumLaw(CompensatorLaw):
-    """A sum's law.  Its kernel is generated, so it pickles as the sum of its parts (to a worker process)."""
+    """A sum's law.  It pickles as the sum of its parts (to a worker process), whose kernel ids are this
+    process's own."""
 
     def __reduce__(self) -> tuple[Any, tuple[CompensatorLaw, CompensatorLaw]]:
         return compose, (self.params.first, self.params.second)
 
-
-def _sum_kernel(ka: Any, kb: Any, p_off: int, s_off: int) -> Any:
-    """``ka`` at (p, s) plus ``kb`` at (p + p_off, s + s_off): one function object per layout."""
-    key = (ka, kb, p_off, s_off)
-    with _lock:
-        if key not in _kernels:
-            source = (
-                "def compensate_sum(ctx, p, s, sig):\n"
-                f"    return first(ctx, p, s, sig) + second(ctx, p + {p_off}, s + {s_off}, sig)\n"
-            )
-            names: dict[str, Any] = {"first": ka, "second": kb}
-            exec(compile(source, f"<xytable sum of {ka.__name__} and {kb.__name__}>", "exec"), names)
-            _kernels[key] = names["compensate_sum"]
-        return _kernels[key]
+    def kernels(self) -> tuple[Any, ...]:
+        return (self.kernel, *self.params.first.kernels(), *self.params.second.kernels())
 
 
 def split_sum(name: str) -> list[str]:
@@ -68,11 +65,9 @@ def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
     """The law whose output is ``first``'s plus ``second``'s, each with its own parameters and state."""
     if first.python_bindings is not None or second.python_bindings is not None:
         first, second = _plain(first), _plain(second)
-    p_off = len(first.param_words())
-    s_off = len(first.state_words())
     return SumLaw(
         name=f"{first.name}+{second.name}",
-        kernel=_sum_kernel(first.kernel, second.kernel, p_off, s_off),
+        kernel=compensate_sum,
         params=Sum(first, second),
         doc=f"{first.name} plus {second.name}",
         pack=_pack,
@@ -88,7 +83,9 @@ def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
 
 
 def _pack(p: Sum) -> list[float]:
-    return [*p.first.param_words(), *p.second.param_words()]
+    first, second = p.first.param_words(), p.second.param_words()
+    ids = [float(kernel_id(COMPENSATOR, part.kernel)) for part in (p.first, p.second)]
+    return [FIRST + len(first) + 1, len(p.first.state_words()), ids[0], *first, ids[1], *second]
 
 
 def _state_size(p: Sum) -> int:

@@ -160,6 +160,10 @@ class Law:
             raise InputTypeError(f"law {self.name!r} takes {type(self.params).__name__}, got {type(new).__name__}")
         return dataclasses.replace(self, params=new)
 
+    def kernels(self) -> tuple[Callable[..., float], ...]:
+        """Every kernel a run of this law calls through the law table: its own (a sum adds its parts')."""
+        return (self.kernel,)
+
     def python_kernel(self) -> Callable[..., float]:
         """The kernel as the Python engine runs it for one run (with ``python_bindings`` applied)."""
         if self.python_bindings is None:

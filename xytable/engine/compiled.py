@@ -1,33 +1,30 @@
-"""The compiled engine: the step of :mod:`.step`, compiled by numba into one ``cfunc`` for ``mjcb_control``.
+"""The compiled engine: the step of :mod:`.step`, compiled by numba once per machine, for ``mjcb_control``.
 
 It runs without the GIL and without Python per step.  Each run has its own
 context and record (its input is read-only, and runs of one path may share
-it); the context's address goes into the
-MjData's ``userdata`` next to a magic word, so the process-global callback
-finds each run's state from the ``mjData*`` it is called with, ignores any
-other MjData, and several runs can step at once on different threads.  The
-callback calls each law through a dispatcher over every kernel this process
-has seen (:mod:`.kernels`); a law never seen before (a user's own) makes a
-new callback, which replaces the installed one even while other runs use it,
-since it serves their kernels too.  The analytic twin's integrator is
-compiled around the same step (:func:`run_twin`): no MuJoCo call at all.
+it); the context's address goes into the MjData's ``userdata`` next to a
+magic word, so the process-global callback finds each run's state from the
+``mjData*`` it is called with, ignores any other MjData, and several runs
+can step at once on different threads.  The step calls each law through
+the law table (:mod:`.table`): each law is compiled on its own, so a new law
+(a user's own, a sum) compiles itself alone and the step is never rebuilt.
+The analytic twin's integrator is compiled around the same step
+(:func:`run_twin`): no MuJoCo call at all.
 
-The compiled code is cached on disk (``$XYTABLE_CACHE_DIR``, default
-``~/.cache/xytable``) under a key of the engine's sources, the kernels', the
-struct layout and the numba and MuJoCo versions, so only the first run on a
-machine compiles.
+The step and each law's entry are cached on disk (:mod:`.diskcache`, under
+``$XYTABLE_CACHE_DIR``, default ``~/.cache/xytable``), each under the key of
+what its compiled code is (:mod:`.codekey`); ``docs/design.md`` has the
+compile model and what it costs.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
-import math
-import os
 import pickle
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -35,71 +32,55 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from xytable.control import servo
-from xytable.core import interrupts, law, signals
-from xytable.engine import callback, kernels, layout, twin
+from xytable.control import estimator, servo
+from xytable.core import interrupts, kernel_ids, law, signals
+from xytable.engine import callback, diskcache, entries, kernels, layout, table, twin
 from xytable.engine import step as _step
+from xytable.engine.codekey import code_key, files_of
 from xytable.engine.context import EngineUnavailable, Setup
 from xytable.engine.mjlayout import struct_layout
 from xytable.engine.python_engine import Between, step_in_chunks
 
-_SOURCES = (servo, law, signals, layout, kernels, _step, twin, callback, sys.modules[__name__])
+# The package's files the step is compiled from, hashed whole besides the code itself: a NamedTuple's fields
+# or a class the code builds are read by name, which the code's own digest would not show.
+_SOURCES = (servo, estimator, law, signals, layout, kernels, _step, twin, callback, entries, table,
+            sys.modules[__name__])  # fmt: skip
 _STEP_ROOTS = (_step.step, _step.servo_sample, twin.integrate, twin.advance, twin.advance_batch, callback.control,
-               layout.run_offsets)  # fmt: skip
-
-
-def cache_dir() -> Path:
-    """``$XYTABLE_CACHE_DIR``, else ``xytable`` in the user's cache directory."""
-    if os.environ.get("XYTABLE_CACHE_DIR"):
-        return Path(os.environ["XYTABLE_CACHE_DIR"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "xytable"
+               layout.run_offsets, entries.table_friction, entries.table_compensator)  # fmt: skip
+cache_dir = diskcache.cache_dir
 
 
 class Compiled(NamedTuple):
     pointer: Any  # the ctypes function pointer to install
     cached: bool  # loaded from the disk cache rather than compiled now
-    kernels: tuple[int, int]  # how many friction and compensator kernels it dispatches
+    cpu_s: float  # the CPU time its build or load took in this process
     twin: Any  # the analytic twin's integrator, compiled around the same step (GIL released)
     twin_advance: Any  # the same, from a state and a step on: a step-wise run
     twin_batch: Any  # the same over a batch of runs of one layout: a vector environment
 
 
 _lock = threading.RLock()
-_built: list[Compiled] = []  # every callback made, kept alive: a replaced one may still be running
 _failure: list[EngineUnavailable] = []
 _installed = 0
 
 
 def compiled() -> Compiled:
-    """A callback that serves every kernel seen so far, from the disk cache if it is there."""
+    """The step's callback and twin integrators, compiled (or loaded from the disk cache) once per process."""
+    if _compiled.cache_info().currsize:  # built: the common case, every run
+        return _compiled()
     with _lock:
         if _failure:
             raise _failure[0]
-        need = (len(kernels.kernels(kernels.FRICTION)), len(kernels.kernels(kernels.COMPENSATOR)))
-        if not _built or _built[-1].kernels != need:
-            try:
-                # A signal while numba loads and compiles waits for it: a KeyboardInterrupt in the middle of
-                # llvmlite's import left a process that then died of SIGINT after its own clean exit 130.
-                with interrupts.deferred():
-                    _built.append(_compile(need))
-            except Exception as exc:  # a numba that cannot compile this is a reason to fall back, not to crash
-                error = (
-                    exc
-                    if isinstance(exc, EngineUnavailable)
-                    else EngineUnavailable(
-                        f"the compiled engine failed to compile ({type(exc).__name__}: {str(exc)[:500]})"
-                    )
-                )
-                good = _built[-1].kernels if _built else kernels.BUILT_IN
-                if need == kernels.BUILT_IN or need == good:  # the built-in laws themselves fail to compile
-                    _failure.append(error)
-                    raise error from exc
-                # a new law numba cannot compile: forget its kernels, so the other laws keep running compiled
-                kernels.forget_beyond(*good)
-                raise error from exc
-            if _installed:
-                mujoco.set_mjcb_control(_built[-1].pointer)
-        return _built[-1]
+        try:
+            # A signal while numba loads and compiles waits for it: a KeyboardInterrupt in the middle of
+            # llvmlite's import left a process that then died of SIGINT after its own clean exit 130.
+            with interrupts.deferred():
+                return _compiled()
+        except Exception as exc:  # a numba that cannot compile the step is a reason to fall back, not to crash
+            why = f"the compiled engine failed to compile ({type(exc).__name__}: {str(exc)[:500]})"
+            error = exc if isinstance(exc, EngineUnavailable) else EngineUnavailable(why)
+            _failure.append(error)
+            raise error from exc
 
 
 def _offsets() -> dict[str, int]:
@@ -117,100 +98,42 @@ def _offsets() -> dict[str, int]:
     return words
 
 
-def _cache_key(offsets: dict[str, int], fns: tuple[Any, ...]) -> str:
-    import numba
-
-    h = hashlib.sha256()
-    for mod in _SOURCES:
-        h.update(Path(mod.__file__).read_bytes())  # type: ignore[arg-type]
-    # The step's own callees (the estimator, the servo law...) as well as the laws': an edit of any file
-    # the compiled code comes from must miss the cache, or word offsets compiled in go stale (a segfault).
-    h.update(kernels.source_digest(fns + _STEP_ROOTS).encode())
-    h.update(repr((sorted(offsets.items()), numba.__version__, mujoco.__version__, sys.version)).encode())
-    return h.hexdigest()[:16]
-
-
-def _pointer_casts() -> tuple[Any, Any]:
-    from numba import types as nt
-    from numba.extending import intrinsic
-
-    def cast(target: Any) -> Any:
-        @intrinsic
-        def to_pointer(typingctx: Any, addr: Any) -> Any:
-            sig = nt.CPointer(target)(nt.int64)
-
-            def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-                return builder.inttoptr(args[0], context.get_value_type(nt.CPointer(target)))
-
-            return sig, codegen
-
-        return to_pointer
-
-    return cast(nt.float64), cast(nt.int64)
-
-
-def _dispatcher(kind: str, njit: Any) -> Any:
-    """Friction laws, small and called every physics step, are inlined into the step.  Compensators are
-    compiled each on its own and kept, so that a new law compiles itself and the dispatcher, not every law
-    again: with all twelve inlined one build took a minute, now 12-18 s, for 0-3% of a step."""
-    import numba
-
-    flavour = njit if kind == kernels.FRICTION else numba.njit
-    jitted = {f"k{i}": kernels.jit(f, flavour) for i, f in enumerate(kernels.kernels(kind))}
-    ns: dict[str, Any] = {"math": math, **jitted}
-    exec(kernels.dispatcher_source(kind, len(jitted)), ns)  # generated: one branch per kernel id
-    return njit(ns[f"dispatch_{kind}"])
+def step_key(offsets: dict[str, int]) -> str:
+    """The step's disk-cache key: its code and everything it calls, the engine's files, the struct offsets."""
+    paths = sorted({str(mod.__file__) for mod in _SOURCES} | set(files_of(_STEP_ROOTS)))
+    files = [Path(path).read_bytes() for path in paths]
+    return code_key(_STEP_ROOTS, files, sorted(offsets.items()), layout.USERDATA_WORDS, table.layout_words(),
+                    diskcache.versions())  # fmt: skip
 
 
 @functools.cache
-def _inline_njit() -> Any:
-    """numba's njit, inlining at numba's IR level, for the step and the friction laws: LLVM does not inline
-    calls between separately compiled functions, and the step is a few hundred cycles."""
-    import numba
-
-    return functools.partial(numba.njit, inline="always")
-
-
-def _compile(need: tuple[int, int]) -> Compiled:
+def _compiled() -> Compiled:
     try:
         import numba
         from numba import types as nt
     except ImportError as exc:
         raise EngineUnavailable(f"the compiled engine needs numba ({exc}); pip install numba") from None
+    t0 = time.process_time()
     offsets = _offsets()
-    fns = kernels.kernels(kernels.FRICTION) + kernels.kernels(kernels.COMPENSATOR)
-    directory = cache_dir() / f"numba-{_cache_key(offsets, fns)}"
-    inline = _inline_njit()
-    fric, comp = _dispatcher(kernels.FRICTION, inline), _dispatcher(kernels.COMPENSATOR, inline)
+    key = step_key(offsets)
+    head = diskcache.header("step", key, {"mjdata_words": offsets, "context_header": layout.HEADER.index})
+    inline = functools.partial(numba.njit, inline="always")  # LLVM does not inline across numba's modules
+    fric, comp = table.table_calls()
     names = {"friction_x": fric, "friction_y": fric, "compensate_x": comp, "compensate_y": comp}
-    names["servo_sample"] = kernels.jit(_step.servo_sample, inline, names)
-    as_f64, as_i64 = _pointer_casts()
-    ns = {
-        **offsets,
-        "USERDATA_WORDS": layout.USERDATA_WORDS,
-        "carray": numba.carray,
-        "as_f64": as_f64,
-        "as_i64": as_i64,
-        "step": kernels.jit(_step.step, inline, names),
-        "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
-    }
-    cache = _writable(directory)
-    config: Any = numba.config  # its settings are made from the environment at import (globals()): checkers see none
-    old = config.CACHE_DIR
-    config.CACHE_DIR = str(directory)  # read when each cache is set up, just below
-    try:
+    names["servo_sample"] = kernels.jit(_step.servo_sample, inline, names=names)
+    as_f64, as_i64 = table.pointer_casts()
+    ns = {**offsets, "USERDATA_WORDS": layout.USERDATA_WORDS, "carray": numba.carray, "as_f64": as_f64,
+          "as_i64": as_i64, "step": kernels.jit(_step.step, inline, names=names),
+          "run_offsets": kernels.jit(layout.run_offsets, numba.njit)}  # fmt: skip
+    with diskcache.numba_cache("step", key, head) as directory:
         try:
-            cfunc, twins = _build(numba, nt, ns, cache)
+            cfunc, twins = _build(numba, nt, ns, directory is not None)
         except (ModuleNotFoundError, pickle.PicklingError):
-            if not cache:
+            if directory is None:
                 raise
-            # A law of the user's own, defined after the first run of the process (or in exec'd code), can
-            # make numba's cache fail to pickle the build ("No module named '<dynamic>'"): build it uncached.
-            cache = False
-            cfunc, twins = _build(numba, nt, ns, cache)
-    finally:
-        config.CACHE_DIR = old
-    return Compiled(cfunc.ctypes, bool(cache and cfunc.cache_hits), need, *twins)
+            cfunc, twins = _build(numba, nt, ns, False)
+    cached = bool(directory is not None and cfunc.cache_hits)
+    return Compiled(cfunc.ctypes, cached, time.process_time() - t0, *twins)
 
 
 def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, tuple[Any, Any, Any]]:
@@ -220,14 +143,6 @@ def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, t
     integrate = jit(kernels.rebind(twin.integrate, {"advance": advance}))
     batch = jit(kernels.rebind(twin.advance_batch, {"advance": advance}))
     return cfunc, (integrate, advance, batch)
-
-
-def _writable(directory: Path) -> bool:
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        return os.access(directory, os.W_OK)
-    except OSError:
-        return False
 
 
 @contextlib.contextmanager
@@ -251,12 +166,12 @@ def installed() -> Iterator[None]:
 
 
 def served(setup: Setup) -> Compiled:
-    """The callback, after checking that it serves this run's kernels under the ids their blocks carry."""
+    """The step, after each of this run's laws has its entry in the table; the run's context gets the tables."""
     built = compiled()
-    for kind, fn, kid in setup.law_kernels():
-        known = kernels.kernels(kind)
-        if kid >= len(known) or known[kid] is not fn:  # a law another thread's failed compile dropped
-            raise EngineUnavailable(f"the compiled engine no longer serves the {kind} kernel {fn.__name__}; rerun")
+    for kind, fn in setup.law_kernels():
+        table.ensure(kind, fn)
+    setup.ctx[layout.FRICTION_TABLE] = table.address(kernel_ids.FRICTION)
+    setup.ctx[layout.COMPENSATOR_TABLE] = table.address(kernel_ids.COMPENSATOR)
     return built
 
 

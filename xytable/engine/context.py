@@ -3,8 +3,8 @@
 :class:`Setup` is what both engines execute: the context (:mod:`.layout`),
 the driver's input columns, the record they fill, and the axes' laws, whose
 kernels the step's placeholders stand for.  Each law block is preceded by one word, its
-kernel's id (:func:`~xytable.engine.kernels.kernel_id`), for the compiled
-engine's dispatchers.
+kernel's id (:func:`~xytable.core.kernel_ids.kernel_id`), by which each
+engine finds the law's kernel (the compiled one, in its law table).
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 
 from xytable.control.servo import SERVO_WORDS, servo_words
+from xytable.core.kernel_ids import COMPENSATOR, FRICTION, kernel_id
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.signals import ALWAYS_WRITTEN
 from xytable.core.validate import InputError
 from xytable.engine import layout as L
-from xytable.engine.kernels import COMPENSATOR, FRICTION, kernel_id
 from xytable.physics.params import ControllerParams
 from xytable.physics.variation import Variation
 
@@ -72,14 +72,13 @@ class Setup:
         cx, cy = (a.compensator.python_kernel() if a.compensator is not None else None for a in self.axes)
         return fx, fy, cx, cy
 
-    def law_kernels(self) -> list[tuple[str, Any, int]]:
-        """(kind, kernel, the id its block carries) for each law of the run."""
-        out = []
-        for axis, key in zip(self.axes, (L.AXIS_X, L.AXIS_Y), strict=True):
-            a = int(self.ctx[key])
-            out.append((FRICTION, axis.friction.kernel, int(self.ctx[int(self.ctx[a + L.FP]) - 1])))
+    def law_kernels(self) -> list[tuple[str, Any]]:
+        """(kind, kernel) for each kernel the run calls through the law table: its laws', a sum's parts too."""
+        out: list[tuple[str, Any]] = []
+        for axis in self.axes:
+            out += [(FRICTION, fn) for fn in axis.friction.kernels()]
             if axis.compensator is not None:
-                out.append((COMPENSATOR, axis.compensator.kernel, int(self.ctx[int(self.ctx[a + L.CP]) - 1])))
+                out += [(COMPENSATOR, fn) for fn in axis.compensator.kernels()]
         return out
 
     def compensator_state(self, axis: int) -> np.ndarray:

@@ -57,20 +57,28 @@ def check_engine(name: str) -> str:
     return name
 
 
-def pick(name: str) -> Engine:
-    """The engine ``name`` means here: ``auto`` is the compiled one where it runs, else Python with a warning;
-    the compiled one asked for by name and not available raises."""
+def pick(name: str, setup: Any = None) -> Engine:
+    """The engine ``name`` means here: ``auto`` is the compiled one where it runs (its step, and with ``setup``
+    each of the run's laws: a law numba cannot compile runs on Python), else Python with a warning; the
+    compiled one asked for by name and not available raises."""
     if name != AUTO:
         engine = ENGINES[check_engine(name)]
         if engine.releases_gil:
-            compiled.compiled()  # EngineUnavailable, with the reason
+            _compile(setup)  # EngineUnavailable, with the reason
         return engine
     try:
-        compiled.compiled()
+        _compile(setup)
     except EngineUnavailable as exc:
         warnings.warn(f"xytable: {exc}; running the Python engine", RuntimeWarning, stacklevel=3)
         return PYTHON
     return FAST
+
+
+def _compile(setup: Any) -> None:
+    if setup is None:
+        compiled.compiled()
+    else:
+        compiled.served(setup)
 
 
 def runs_on_threads(names: list[str]) -> bool:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from xytable.core.validate import InputError
+from xytable.engine import faults
 from xytable.engine import layout as L
 
 
@@ -16,9 +19,12 @@ class MujocoWarningError(InputError, RuntimeError):
     """MuJoCo raised a warning (bad qacc, bad ctrl, ...) during a run."""
 
 
-def status_error(ctx: np.ndarray) -> DivergenceError | None:
-    """The error a run's status word stands for, worded the same whichever engine set it."""
+def status_error(ctx: np.ndarray, setup: Any = None) -> DivergenceError | faults.LawError | None:
+    """The error a run's status word stands for, worded the same whichever engine set it (``setup``, the run's,
+    names a failed law)."""
     status = ctx[L.STATUS]
+    if status == L.STATUS_LAW:
+        return faults.from_context(ctx, setup)
     if status == L.STATUS_TRAVEL:
         what, hint = ("the loop diverged", "check the gains") if ctx[L.SERVO] else ("the axis ran off", "less force")
         return DivergenceError(

@@ -36,6 +36,11 @@ HEADER = Block(
     # the limit-cycle watch: moving averages of "saturated" and of "flipped from one limit to the other",
     # and each axis' last limit (+1, -1, or 0 when not saturated)
     "sat_avg", "flip_avg", "last_lim_x", "last_lim_y",
+    # the compiled engine's law tables (addresses of int64 arrays of entry points; 0 on the Python engine)
+    "friction_table", "compensator_table",
+    # a law kernel that raised (or a friction law's non-finite output): which kind, its id and words, the
+    # physics step, and the call's arguments, so that the error can name the law and replay the call
+    "fault", "fault_id", "fault_p", "fault_s", "fault_step", ("fault_args", 5),
 )  # fmt: skip
 (
     SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, TRAVEL, GEAR, T_LIM, SERVO, MAX_SAT,
@@ -43,8 +48,12 @@ HEADER = Block(
     CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
     SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y, ROWS,
     SAT_AVG, FLIP_AVG, LAST_LIM_X, LAST_LIM_Y,
+    FRICTION_TABLE, COMPENSATOR_TABLE,
+    FAULT, FAULT_ID, FAULT_P, FAULT_S, FAULT_STEP, FAULT_ARGS,
 ) = HEADER  # fmt: skip
 STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR, STATUS_LIMIT_CYCLE = 1.0, 2.0, 3.0, 4.0  # 0: the run is fine
+STATUS_LAW = 5.0  # a law's kernel raised, or a friction law's output was not finite: FAULT says which
+FAULT_FRICTION_RAISED, FAULT_COMPENSATOR_RAISED, FAULT_FRICTION_NONFINITE = 1.0, 2.0, 3.0
 # A limit cycle of saturation: over about WATCH_SAMPLES (0.1 s) the amplifier is saturated on more than
 # LIMIT_CYCLE_SAT of the samples and jumps from one limit to the other more than LIMIT_CYCLE_FLIPS_PER_S
 # times a second.  A stable loop saturates in one direction for tens of ms after a step, and never flips.

@@ -89,7 +89,7 @@ def finished(setup: Setup, runner: Any, *args: Any, **kwargs: Any) -> None:
         runner(*args, **kwargs)
     finally:
         setup.finish()
-    error = status_error(setup.ctx)
+    error = status_error(setup.ctx, setup)
     if error is not None:
         raise error
 
@@ -159,7 +159,7 @@ class MujocoPlant:
             raise InputError(f"chunk_steps must be a positive number of steps, got {chunk_steps!r}")
         self.claim(None)  # a whole run resets the data an open step-wise run holds: refused while one does
         m, d = self.at_rest(setup, start_m)
-        engine = pick(self.engine)
+        engine = pick(self.engine, setup)
         self.engine_used = engine.name
         with quiet_mujoco_log():
             try:
@@ -233,7 +233,7 @@ class AnalyticPlant:
 
     def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
         self.check_laws(a.friction for a in setup.axes)
-        engine = pick(self.engine)
+        engine = pick(self.engine, setup)
         self.engine_used = engine.name
         finished(setup, engine.run_twin, setup, start_m, fine_substeps=self.fine_substeps)
 

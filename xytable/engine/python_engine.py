@@ -17,8 +17,8 @@ import mujoco
 import numpy as np
 
 from xytable.core import interrupts
+from xytable.engine import faults, twin
 from xytable.engine import layout as L
-from xytable.engine import twin
 from xytable.engine.context import Setup
 from xytable.engine.kernels import python_step, rebind
 from xytable.engine.mjlayout import struct_layout
@@ -130,7 +130,7 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
     finally:
         setup.ctx[:] = ctx
     if failure:
-        raise failure[0]
+        raise faults.from_exception(failure[0], setup)
 
 
 def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
@@ -140,6 +140,9 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
     fine, m0, m1, gear, h = twin.constants(setup, fine_substeps)
     try:
         integrate(ctx, inp, rec, lay, setup.n_steps, fine, *map(float, start_m), m0, m1, gear, h)
+    except Exception as exc:
+        setup.ctx[:] = ctx
+        faults.reraise(exc, setup)
     finally:
         setup.ctx[:] = ctx
 
@@ -161,6 +164,9 @@ class TwinSession:
         with interrupts.deferred():
             try:
                 self._advance(ctx, *self._arrays, self.state, int(ctx[L.ROWS]), n, *self._constants)
+            except Exception as exc:
+                self.setup.ctx[:] = ctx
+                faults.reraise(exc, self.setup)
             finally:
                 self.setup.ctx[:] = ctx
 
@@ -185,7 +191,7 @@ class Session:
             finally:
                 self.setup.ctx[:] = self.ctx
         if self._failure:
-            raise self._failure[0]
+            raise faults.from_exception(self._failure[0], self.setup)
 
     def detach(self) -> None:
         """Nothing holds the context but this session."""

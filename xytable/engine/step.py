@@ -46,6 +46,13 @@ from xytable.engine.layout import (
     CMD_STEP,
     F_X,
     F_Y,
+    FAULT,
+    FAULT_ARGS,
+    FAULT_FRICTION_NONFINITE,
+    FAULT_ID,
+    FAULT_P,
+    FAULT_S,
+    FAULT_STEP,
     FLIP_AVG,
     FR_X,
     FR_Y,
@@ -95,6 +102,7 @@ from xytable.engine.layout import (
     STATUS,
     STATUS_AT,
     STATUS_COMPENSATOR,
+    STATUS_LAW,
     STATUS_LIMIT_CYCLE,
     STATUS_Q_X,
     STATUS_Q_Y,
@@ -115,6 +123,17 @@ friction_x: Any = None  # bound by each engine to the run's kernels
 friction_y: Any = None
 compensate_x: Any = None
 compensate_y: Any = None
+
+
+def fault(ctx: Words, code: float, p: int, s: int, a0: float, a1: float, a2: float, a3: float, a4: float) -> None:
+    """Record the run's first law fault (a later one in the same step is its consequence) and stop the run:
+    the law's id, its block, the step, and the call's arguments, for the engine to name it and replay it."""
+    if ctx[FAULT] != 0.0:
+        return
+    ctx[FAULT], ctx[FAULT_ID], ctx[FAULT_P], ctx[FAULT_S], ctx[FAULT_STEP] = code, ctx[p - 1], p, s, ctx[CALL_STEP]
+    ctx[FAULT_ARGS], ctx[FAULT_ARGS + 1], ctx[FAULT_ARGS + 2] = a0, a1, a2
+    ctx[FAULT_ARGS + 3], ctx[FAULT_ARGS + 4] = a3, a4
+    ctx[STATUS] = STATUS_LAW
 
 
 def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float, q0: float, q1: float,
@@ -220,6 +239,13 @@ def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: flo
         vary_levels(ctx, vy, fpy, i * ctx[T_STEP], q1)
     fr0 = friction_x(ctx, fpx, fsx, v0, f0, q0, ctx[ax + MASS], dt)
     fr1 = friction_y(ctx, fpy, fsy, v1, f1, q1, ctx[ay + MASS], dt)
+    if not (-INF < fr0 + fr1 < INF):  # NaN fails too: the law's fault when what it was given was finite
+        if not (-INF < fr0 < INF) and -INF < v0 + f0 + q0 < INF:
+            fault(ctx, FAULT_FRICTION_NONFINITE, fpx, fsx, v0, f0, q0, fr0, dt)
+        elif not (-INF < fr1 < INF) and -INF < v1 + f1 + q1 < INF:
+            fault(ctx, FAULT_FRICTION_NONFINITE, fpy, fsy, v1, f1, q1, fr1, dt)
+    if ctx[STATUS] != 0.0:  # a law's kernel failed in this step
+        return 0.0, 0.0, 0.0, 0.0
     ctx[FR_X] = fr0
     ctx[FR_Y] = fr1
     k = i // substeps

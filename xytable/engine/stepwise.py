@@ -29,7 +29,7 @@ class Stepper:
             raise InputError("a step-wise run needs one physics step per sample (timestep = sample time)")
         self._closed = True  # until the session exists: a failed start leaves nothing to close
         self.setup, self.plant, self.data = setup, plant, None
-        engine = pick(plant.engine)
+        engine = pick(plant.engine, setup)
         self.engine = engine.name
         if isinstance(plant, AnalyticPlant):
             plant.check_laws(a.friction for a in setup.axes)
@@ -73,7 +73,7 @@ class Stepper:
             except Exception:
                 self.close()
                 raise
-        error = status_error(self.setup.ctx)
+        error = status_error(self.setup.ctx, self.setup)
         if error is not None:
             self.close()
             if self.data is not None:
