@@ -18,7 +18,7 @@ from xytable.analysis.contour import PathDistance
 from xytable.control import loop_model
 from xytable.control.loop_model import LoopModel
 from xytable.core.validate import InputError, InputTypeError, check_number
-from xytable.engine import layout as L
+from xytable.engine import words as W
 from xytable.engine.plants import AnalyticPlant, make_plant
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
@@ -45,7 +45,7 @@ def ideal_positions(params: Params, inp: np.ndarray) -> np.ndarray:
         model = LoopModel(c.kp_per_s, c.kv_rad_s, c.ti_s, c.sample_s, c.velocity_ff, c.velocity_filter_s, mass)
         words = [*model.words(), *[0.0] * len(loop_model.STATE)]
         q, m = 0, len(loop_model.WORDS)
-        x_ref, v_ref = inp[:, L.IN_X + axis].tolist(), inp[:, L.IN_VX + axis].tolist()
+        x_ref, v_ref = inp[:, W.input_column("ref", axis)].tolist(), inp[:, W.input_column("ref_vel", axis)].tolist()
         col = out[:, axis]
         for k in range(len(inp)):
             col[k] = words[m + loop_model.X] if words[m + loop_model.PRIMED] else x_ref[0]
@@ -204,15 +204,16 @@ class Episode:
                 contour_m: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:  # fmt: skip
         """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`), and
         the info arrays: time (s), contour error (m), friction (N) and reference (m) there, sample time (s)."""
-        k = ctxs[:, L.ROWS].astype(np.intp) - 1
-        rows = recs.reshape(-1, L.ROW_WIDTH)[k + self._offsets(len(k), recs.shape[1])]
+        k = W.samples_done(ctxs) - 1
+        rows = recs.reshape(-1, W.RECORD_WIDTH)[k + self._offsets(len(k), recs.shape[1])]
         refs = inp[k]
-        obs = np.concatenate((rows[:, L.R_XM_X : L.R_VM_Y + 1], refs[:, L.IN_X : L.IN_VY + 1], ctxs[:, held]), axis=1)
-        friction = rows[:, L.R_FR_X : L.R_FR_Y + 1]
+        obs = np.concatenate((rows[:, W.record_columns("meas")], refs[:, W.input_columns("ref_state")], ctxs[:, held]),
+                             axis=1)  # fmt: skip
+        friction = rows[:, W.record_columns("friction")]
         if self.native_friction:  # MuJoCo's own friction: not known sample by sample
             friction = np.full_like(friction, np.nan)
-        info = {"t_s": rows[:, L.R_T], "contour_error_m": contour_m, "friction_n": friction,
-                "ref_m": refs[:, L.IN_X : L.IN_Y + 1], "sample_s": np.full(len(k), self.sample_s)}  # fmt: skip
+        info = {"t_s": rows[:, W.record_columns("t")][:, 0], "contour_error_m": contour_m, "friction_n": friction,
+                "ref_m": refs[:, W.input_columns("ref")], "sample_s": np.full(len(k), self.sample_s)}  # fmt: skip
         if self.obs_scale is not None:
             obs /= self.obs_scale
         return obs.astype(self.dtype, copy=False), info
@@ -222,9 +223,9 @@ class Episode:
         ``first[j] + ran[j] - 1`` (at least one), and the contour error (m) at the last of them.  The error is
         the contour error, or with ``reward="ideal"`` the distance from where the ideal loop would be."""
         n, width = len(first), int(ran.max(initial=1))
-        flat = recs.reshape(-1, L.ROW_WIDTH)
+        flat = recs.reshape(-1, W.RECORD_WIDTH)
         if width == 1:  # one sample a step: no window to gather
-            pos = flat[first + self._offsets(n, recs.shape[1]), L.R_POS_X : L.R_POS_Y + 1]
+            pos = flat[first + self._offsets(n, recs.shape[1]), W.record_columns("pos")]
             contour = self.distance(pos)
             if self.ideal is None:
                 return -contour * self.reward_scale_per_m, contour
@@ -232,7 +233,7 @@ class Episode:
             return -np.hypot(gap[:, 0], gap[:, 1]) * self.reward_scale_per_m, contour
         ran = np.maximum(ran, 1)
         rows = first[:, None] + np.minimum(np.arange(width)[None, :], ran[:, None] - 1)  # (n, width) in each run
-        pos = flat[(rows + self._offsets(n, recs.shape[1])[:, None]).reshape(-1), L.R_POS_X : L.R_POS_Y + 1]
+        pos = flat[(rows + self._offsets(n, recs.shape[1])[:, None]).reshape(-1), W.record_columns("pos")]
         if self.ideal is None:
             d = self.distance(pos).reshape(n, width)
             contour = d[np.arange(n), ran - 1]

@@ -47,7 +47,7 @@ import gymnasium
 import numpy as np
 
 from xytable.core.validate import InputError
-from xytable.engine import layout as L
+from xytable.engine import words as W
 from xytable.engine.errors import DivergenceError
 from xytable.envs.episode import OBSERVATION, RENDER_MODES, Episode, check_render_mode
 from xytable.physics.params import Params
@@ -177,8 +177,7 @@ class XYTableEnv(gymnasium.Env):
         if self.sim is not None:
             self.sim.close()
         self.sim = Simulation(self.episode.scenario(variation))
-        ctx = self.sim.setup.ctx
-        self._held = [int(ctx[L.AXIS_X]) + L.HELD, int(ctx[L.AXIS_Y]) + L.HELD]  # the commands' words
+        self._held = list(W.axis_words(self.sim.setup.ctx, "held"))  # the commands' words
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         setup = self.sim.setup  # type: ignore[union-attr]
@@ -222,7 +221,7 @@ class XYTableEnv(gymnasium.Env):
         if self._view is None or self.sim is None or self.sim.samples_done == 0:
             return None
         k = self.sim.samples_done - 1
-        return self._view.frame(self.sim.setup.rec[k, L.R_POS_X : L.R_POS_Y + 1], self.episode.path.camera)
+        return self._view.frame(self.sim.setup.rec[k, W.record_columns("pos")], self.episode.path.camera)
 
     def close(self) -> None:
         if self.sim is not None:

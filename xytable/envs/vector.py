@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from xytable.core.budget import check_memory, cores
 from xytable.core.validate import InputError
 from xytable.engine import compiled
-from xytable.engine import layout as L
+from xytable.engine import words as W
 from xytable.engine.engines import pick
 from xytable.engine.errors import status_error
 from xytable.engine.plants import AnalyticPlant
@@ -169,7 +169,7 @@ class XYTableVectorEnv(VectorEnv):
                 max_episode_steps, int | np.integer) or max_episode_steps < 1):  # fmt: skip
             raise InputError(f"max_episode_steps must be a positive whole number, got {max_episode_steps!r}")
         self.max_episode_steps = max_episode_steps  # as Gymnasium's TimeLimit: truncated after this many steps
-        check_memory(n * ep.n_samples * L.ROW_WIDTH * 8, what=f"num_envs {n}: the tables' records",
+        check_memory(n * ep.n_samples * W.RECORD_WIDTH * 8, what=f"num_envs {n}: the tables' records",
                      advice="use fewer tables or shorter episodes")  # fmt: skip
         self.num_envs, self.render_mode = n, None
         self.single_action_space, self.single_observation_space = ep.spaces()
@@ -187,15 +187,14 @@ class XYTableVectorEnv(VectorEnv):
         self._inp = first.inp
         self._inp_flat = first.inp.reshape(-1)
         self._ctxs = np.zeros((n, len(first.ctx)))
-        self._recs = np.full((n, ep.n_samples, L.ROW_WIDTH), np.nan)
+        self._recs = np.full((n, ep.n_samples, W.RECORD_WIDTH), np.nan)
         self._flat = self._recs.reshape(n, -1)
         self._states = np.zeros((n, 4))
-        self._lay = L.run_offsets(first.ctx)
+        self._lay = W.run_layout(first.ctx)
         assert isinstance(ep.plant, AnalyticPlant)  # __init__ made the episode's plant the twin
         self._constants = constants(first, ep.plant.fine_substeps)
-        axes = (int(first.ctx[L.AXIS_X]), int(first.ctx[L.AXIS_Y]))
-        self._held = [axes[0] + L.HELD, axes[1] + L.HELD]
-        self._action = (axes[0] + L.ACTION, axes[1] + L.ACTION)
+        self._held = list(W.axis_words(first.ctx, "held"))
+        self._action = W.axis_words(first.ctx, "action")
         self._batch: Any = None
         self._entry: Callable[..., object] | None = None  # the batch without numba's dispatch, once it has run
         self._rngs: list[np.random.Generator | None] = [None] * n
@@ -214,7 +213,7 @@ class XYTableVectorEnv(VectorEnv):
         job = prepare(self.episode.scenario(variation))
         setup = servo_setup(job.plant, job.path, len(self._inp), job.friction, job.compensator, variation,
                             inputs=self._inp, record=self._recs[j])  # fmt: skip
-        if len(setup.ctx) != self._ctxs.shape[1] or L.run_offsets(setup.ctx) != self._lay:
+        if len(setup.ctx) != self._ctxs.shape[1] or W.run_layout(setup.ctx) != self._lay:
             raise RuntimeError("a reset changed the run's layout")  # the laws are the same each episode
         batch = compiled.served(setup).twin_batch  # a law new to the process may have rebuilt it
         if batch is not self._batch:
@@ -260,7 +259,7 @@ class XYTableVectorEnv(VectorEnv):
 
     def _last_contour(self) -> tuple[np.ndarray, np.ndarray]:
         """The contour error at each table's last sample (what a reset's info reports)."""
-        last = self._ctxs[:, L.ROWS].astype(np.intp) - 1
+        last = W.samples_done(self._ctxs) - 1
         return self.episode.rewards(self._recs, last, np.ones(self.num_envs, np.intp))
 
     def _warmed(self, tables: np.ndarray) -> None:
@@ -289,13 +288,13 @@ class XYTableVectorEnv(VectorEnv):
         ctxs = self._ctxs
         ctxs[:, self._action[0]] = np.where(resetting, 0.0, forces[:, 0])
         ctxs[:, self._action[1]] = np.where(resetting, 0.0, forces[:, 1])
-        first = ctxs[:, L.ROWS].astype(np.intp)
+        first = W.samples_done(ctxs)
         counts = np.where(resetting, ep.reset_samples, np.minimum(ep.action_repeat, ep.n_samples - first))
         counts = counts.astype(np.int64)
         self._run(counts)
         self._warmed(resetting)
-        done = ctxs[:, L.ROWS].astype(np.intp)
-        diverged = (ctxs[:, L.STATUS] != 0.0) & ~resetting
+        done = W.samples_done(ctxs)
+        diverged = W.stopped(ctxs) & ~resetting
         self._steps = np.where(resetting, 0, self._steps + 1)
         truncated = (done == ep.n_samples) & ~diverged & ~resetting
         if self.max_episode_steps is not None:

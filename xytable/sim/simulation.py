@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from xytable.core.validate import InputError, InputTypeError
-from xytable.engine import layout as L
+from xytable.engine import words as W
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.engine.stepwise import Stepper
 from xytable.sim.run import RunResult, as_scenario, evaluate, finish, prepare, servo_setup
@@ -112,9 +112,8 @@ class Simulation:
         self._job = job
         self.setup = servo_setup(job.plant, job.path, job.n_samples, job.friction, job.compensator, variation)
         self._stepper = Stepper(job.plant, self.setup, job.path.start_m)
-        ctx = self.setup.ctx
-        self._axes = (int(ctx[L.AXIS_X]), int(ctx[L.AXIS_Y]))
-        self._action_words = tuple(a + L.ACTION for a in self._axes)
+        self._held_words = W.axis_words(self.setup.ctx, "held")
+        self._action_words = W.axis_words(self.setup.ctx, "action")
         self.force_limit_n = job.params.force_limit_n
         self.sample_s = job.params.controller.sample_s
 
@@ -219,12 +218,12 @@ class Simulation:
         if k < 0:
             raise RuntimeError("no sample has run yet: call step() or step_samples() first")
         row, ref, ctx = self.setup.rec[k], self.setup.inp[k], self.setup.ctx
-        pair = lambda c: np.array([row[c], row[c + 1]])  # noqa: E731
+        pair = lambda field: row[W.record_columns(field)].copy()  # noqa: E731
         return State(
-            t_s=float(row[L.R_T]), pos_m=pair(L.R_POS_X), vel_m_s=pair(L.R_VEL_X), pos_meas_m=pair(L.R_XM_X),
-            vel_meas_m_s=pair(L.R_VM_X), vel_est_m_s=pair(L.R_VE_X), ref_m=np.array([ref[L.IN_X], ref[L.IN_Y]]),
-            ref_vel_m_s=np.array([ref[L.IN_VX], ref[L.IN_VY]]),
-            command_n=np.array([ctx[a + L.HELD] for a in self._axes]),
+            t_s=float(row[W.record_columns("t")][0]), pos_m=pair("pos"), vel_m_s=pair("vel"),
+            pos_meas_m=pair("pos_meas"), vel_meas_m_s=pair("vel_meas"), vel_est_m_s=pair("vel_est"),
+            ref_m=ref[W.input_columns("ref")].copy(), ref_vel_m_s=ref[W.input_columns("ref_vel")].copy(),
+            command_n=np.array([ctx[w] for w in self._held_words]),
             action_n=np.array([ctx[w] for w in self._action_words]), sample=k,
         )  # fmt: skip
 
