@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Set up (idempotent), lint, type-check, build the docs site, then the test suite.
+# Set up (idempotent: exactly requirements/lock.txt), lint, type-check, build the docs site, then the test suite.
 #   --fast: the tests not marked slow (pytest -m "not slow"), and no site build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,12 +12,18 @@ for arg in "$@"; do
 done
 bash scripts/setup.sh
 export MUJOCO_GL=osmesa
+echo "locked: $(.tools/bin/uv pip list --python .venv/bin/python --format freeze 2>/dev/null \
+  | grep -iE '^(mujoco|numpy|numba|torch|scipy|pandas|gymnasium|mypy|ruff|pytest)==' | tr '\n' ' ')"
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-.venv/bin/mypy  # its files and settings: [tool.mypy] in pyproject.toml
+.venv/bin/mypy  # every module of the package: [tool.mypy] in pyproject.toml
+# The compiled step once, before the workers start, so that they load it rather than each compile it.
+.venv/bin/python -c "from xytable.engine import compiled; c = compiled.compiled(); \
+print(f'compiled engine: {\"loaded\" if c.cached else \"compiled\"} in {c.cpu_s:.1f} s of CPU')"
 if [ "$fast" = 1 ]; then
   .venv/bin/python -m pytest -q -n auto --dist worksteal -m "not slow"
 else
   NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true .venv/bin/mkdocs build --strict --quiet
-  .venv/bin/python -m pytest -q -n auto --dist worksteal  # one worker per core; a test stays whole on one
+  # one worker per core; a test stays whole on one; the 15 slowest items are listed at the end
+  .venv/bin/python -m pytest -q -n auto --dist worksteal --durations=15
 fi

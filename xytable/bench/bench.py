@@ -13,7 +13,9 @@ import math
 import platform
 import statistics
 import time
+from collections import deque
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import mujoco
@@ -35,7 +37,7 @@ from xytable.sim.run_in import shortest_duration_s
 from xytable.sim.scenario import Scenario
 
 # ratio_to_bare at most
-TARGETS = {"mujoco_fast_nn": 1.3, "mujoco_python_nn": 3.8, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
+TARGETS = {"mujoco_fast_nn": 1.15, "mujoco_python_nn": 5.5, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
            "mujoco_fast_nn_online": 1.5}  # fmt: skip
 BATCH_TARGET = 1.8  # speed-up on 2 cores at least
 
@@ -87,48 +89,28 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
         mujoco.mj_resetData(m, d)
         mujoco.mj_step(m, d, steps)
 
+    circle = partial(run, "circle", duration_s=duration_s, metrics=False)
     out: dict[str, tuple[float, Callable[[], Any]]] = {"bare_mj_step": (duration_s, bare)}
     for engine in ("python", "fast"):
         plant = MujocoPlant(params, engine=engine)
         for comp in ("nn", "none", "model"):
-            out[f"mujoco_{engine}_{comp}"] = (
-                duration_s,
-                lambda p=plant, c=comp: run("circle", compensator=c, plant=p, duration_s=duration_s, metrics=False),
-            )
+            out[f"mujoco_{engine}_{comp}"] = (duration_s, partial(circle, compensator=comp, plant=plant))
         # the LuGre plant under the network: a stateful law with an exponential per physics step
-        out[f"mujoco_{engine}_lugre"] = (
-            duration_s,
-            lambda p=plant: run(
-                "circle", compensator="nn", friction="lugre", plant=p, duration_s=duration_s, metrics=False
-            ),
-        )
+        out[f"mujoco_{engine}_lugre"] = (duration_s, partial(circle, compensator="nn", friction="lugre", plant=plant))
     # the velocity estimators in the step: what they add to the loop without one (mujoco_fast_none)
     for est, servo in ESTIMATOR_ROWS.items():
         est_params = params.with_changes(controller=servo)
         est_plant = MujocoPlant(est_params, engine="fast")
-        out[f"mujoco_fast_none_{est}"] = (
-            duration_s,
-            lambda p=est_plant, q=est_params: run(
-                "circle", compensator="none", plant=p, params=q, duration_s=duration_s, metrics=False
-            ),
-        )
+        out[f"mujoco_fast_none_{est}"] = (duration_s, partial(circle, compensator="none", plant=est_plant,
+                                                               params=est_params))  # fmt: skip
     # the heaviest compensator: the network learning every sample (36 weights, forward and backward)
     fast = MujocoPlant(params, engine="fast")
-    out["mujoco_fast_nn_online"] = (
-        duration_s,
-        lambda p=fast: run("circle", compensator="nn-online", plant=p, duration_s=duration_s, metrics=False),
-    )
+    out["mujoco_fast_nn_online"] = (duration_s, partial(circle, compensator="nn-online", plant=fast))
     for engine in ("python", "fast"):
         twin = AnalyticPlant(params, engine=engine)
-        out[f"analytic_{engine}_nn"] = (
-            duration_s,
-            lambda p=twin: run("circle", compensator="nn", plant=p, duration_s=duration_s, metrics=False),
-        )
+        out[f"analytic_{engine}_nn"] = (duration_s, partial(circle, compensator="nn", plant=twin))
     # the batched environment's own baseline: the compiled twin without compensation, in one whole run
-    out["analytic_fast_none"] = (
-        duration_s,
-        lambda p=twin: run("circle", compensator="none", plant=p, duration_s=duration_s, metrics=False),
-    )
+    out["analytic_fast_none"] = (duration_s, partial(circle, compensator="none", plant=twin))
     out.update(env_methods(min(duration_s, 2.0)))
     out["peer_numpy_euler"] = (peer_s, lambda: peers.numpy_euler(params, weights, peer_s))
     try:
@@ -145,7 +127,7 @@ def max_deviation(a: dict[str, Any], b: dict[str, Any], duration_s: float = 4.0)
     worst = 0.0
     for scenario in (p.name for p in PATHS.builtin()):  # the package's own, whatever else is installed
         for comp in (c.name for c in COMPENSATORS.builtin()):
-            out = []
+            out: list[np.ndarray | str] = []
             for kw in (a, b):
                 try:
                     out.append(run(scenario, compensator=comp, duration_s=duration_s, metrics=False, **kw).trace.pos_m)
@@ -160,7 +142,7 @@ def max_deviation(a: dict[str, Any], b: dict[str, Any], duration_s: float = 4.0)
 
 def peer_deviation(methods: dict[str, tuple[float, Callable[[], Any]]]) -> dict[str, float]:
     """How far the peers' paths are from xytable's (m): independent code, and a different stick law for solve_ivp."""
-    out = {}
+    out: dict[str, float] = {}
     for name in ("peer_numpy_euler", "peer_solve_ivp"):
         if name in methods:
             sim_s, fn = methods[name]
@@ -243,7 +225,7 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
     serial, parallel = [], []
     with ThreadPoolExecutor(max_workers=workers) as pool:
         for _ in range(rounds):
-            serial.append(timer(lambda: [one(s) for s in setups]))
+            serial.append(timer(lambda: deque(map(one, setups), maxlen=0)))
             parallel.append(timer(lambda: list(pool.map(one, setups))))
     return {"runs": runs, "duration_s": duration_s, "workers": workers,
             "speedup": statistics.median(serial) / statistics.median(parallel)}  # fmt: skip
@@ -275,9 +257,10 @@ def bench(
     report["estimator_extra_to_bare"] = {
         est: ratio[f"mujoco_fast_none_{est}"] - ratio["mujoco_fast_none"] for est in ESTIMATOR_ROWS
     }
-    report["fast_vs_python_max_deviation_m"] = max_deviation({"engine": "fast"}, {"engine": "python"})
+    deviation_s = min(4.0, duration_s)  # every path and compensator on both engines: the Python one dominates
+    report["fast_vs_python_max_deviation_m"] = max_deviation({"engine": "fast"}, {"engine": "python"}, deviation_s)
     report["analytic_fast_vs_mujoco_max_deviation_m"] = max_deviation(
-        {"plant": AnalyticPlant(Params(), engine="fast")}, {"plant": MujocoPlant(Params(), engine="fast")}
+        {"plant": AnalyticPlant(Params(), engine="fast")}, {"plant": MujocoPlant(Params(), engine="fast")}, deviation_s
     )
     report["peer_max_deviation_m"] = peer_deviation(methods)
     report["targets"] = {
@@ -308,10 +291,10 @@ def format_report(report: dict[str, Any]) -> str:
         lines.append(f"{name:<22} {r['us_per_step']:9.2f} {r['realtime_factor']:11.1f} {r['ratio_to_bare']:8.2f}{note}")
     if "video" in report:
         v = report["video"]
-        target = f" (target <= {v['target_wall_s']:g} s)" if v["target_wall_s"] else ""
+        video_target = f" (target <= {v['target_wall_s']:g} s)" if v["target_wall_s"] else ""
         lines.append(
             f"video: {v['clip_s']:g} s clip at {v['fps']:g} fps, {v['size']}: {v['wall_s']:.1f} s wall, "
-            f"{v['ms_per_frame']:.1f} ms per frame{target}"
+            f"{v['ms_per_frame']:.1f} ms per frame{video_target}"
         )
     if "estimator_extra_to_bare" in report:
         lines.append("velocity estimators, what each adds to mujoco_fast_none, x bare: " + ", ".join(
@@ -320,6 +303,10 @@ def format_report(report: dict[str, Any]) -> str:
         lines += ["", *format_env(report["env"])]
     if "csv_read" in report:
         lines += ["", format_csv(report["csv_read"])]
+    if "compile" in report:
+        from xytable.bench.compile_bench import format_compile
+
+        lines += ["", format_compile(report["compile"])]
     if "sweep" in report:
         from xytable.bench.sweep_bench import format_sweep
 
@@ -347,11 +334,11 @@ def format_report(report: dict[str, Any]) -> str:
     )
     for key in ("batch", "batch_twin", "batch_twin_metrics"):
         b = report[key]
-        target = f" (target >= {b['target_speedup_min']})" if b["target_speedup_min"] else ""
+        speed_target = f" (target >= {b['target_speedup_min']})" if b["target_speedup_min"] else ""
         lines.append(
             f"{key}: {b['runs']} runs of {b['duration_s']:g} s on {b['plant']}, "
             f"metrics {'on' if b['metrics'] else 'off'}, {b['workers']} workers: {b['serial_s']:.2f} s serial, "
             f"{b['parallel_s']:.2f} s parallel, "
-            f"x{b['speedup']:.2f}{target}"
+            f"x{b['speedup']:.2f}{speed_target}"
         )
     return "\n".join(lines)

@@ -7,6 +7,7 @@ import json
 import sys
 
 from xytable.bench.bench import bench, format_report
+from xytable.bench.compile_bench import compile_cost
 from xytable.bench.csv_bench import csv_bench
 from xytable.bench.memory_bench import memory_bench
 from xytable.bench.sweep_bench import sweep_bench
@@ -19,7 +20,7 @@ from xytable.physics.params import ControllerParams
 from xytable.sim.bounds import MAX_SAMPLES, n_samples
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "bench", help="the loop's cost against bare mj_step and hand-written peers", formatter_class=Formatter
     )
@@ -54,6 +55,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
     else:
         report = bench(duration_s=args.duration, rounds=args.rounds)
+    if not args.quick:  # three fresh processes, one of them compiling the step from nothing
+        report["compile"] = compile_cost()
     report["csv_read"] = csv_bench(rows=200_000 if args.quick else 1_000_000, rounds=2 if args.quick else 3)
     if args.video:
         report["video"] = video_bench(duration_s=1.0, rounds=1) if args.quick else video_bench(rounds=3)
