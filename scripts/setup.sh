@@ -12,8 +12,10 @@ if ! ldconfig -p 2>/dev/null | grep -q libOSMesa; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libosmesa6 >/dev/null
 fi
+fresh=0
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
+  fresh=1
 fi
 # uv lives beside the venv, not in it: the lock does not name it, so a sync would remove it.
 if [ "$(.tools/bin/uv --version 2>/dev/null | cut -d' ' -f2)" != "$UV_VERSION" ]; then
@@ -26,8 +28,10 @@ py=(--python .venv/bin/python)
 links=()
 if [ -d /opt/wheels ]; then links=(--find-links /opt/wheels); fi
 plan=$("${uv[@]}" sync "${py[@]}" --dry-run --require-hashes "${links[@]}" "$LOCK" 2>&1 | grep -E '^ [-+~] ' | grep -v ' xytable' || true)
-if [ -n "$plan" ]; then
-  echo "setup: the venv differs from $LOCK; syncing it ($(grep -c . <<<"$plan") changes):"
+if [ "$fresh" = 1 ]; then
+  echo "setup: a new .venv: installing the $(grep -c '^ +' <<<"$plan" || true) packages of $LOCK"
+elif [ -n "$plan" ]; then
+  echo "setup: the venv had drifted from $LOCK; syncing it ($(grep -c . <<<"$plan") changes):"
   head -n 20 <<<"$plan"
 fi
 "${uv[@]}" sync -q "${py[@]}" --require-hashes "${links[@]}" "$LOCK"

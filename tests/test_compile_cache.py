@@ -251,3 +251,27 @@ def test_a_friction_law_returning_nan_is_blamed_not_the_gains():
             xytable.run("circle", friction=law, engine=engine, duration_s=2.0, metrics=False)
         msgs.append(str(info.value))
     assert msgs[0] == msgs[1] and "returned nan N" in msgs[0] and "'nan'" in msgs[0]
+
+
+def test_a_context_the_engine_did_not_serve_faults_instead_of_calling_address_0():
+    """The compiled step reads the law table's address from the context: one left at 0 (a caller that skipped
+    served()) must stop the run as xytable's own error, never jump to address 0 (a segfault before)."""
+    from xytable.engine import compiled, layout
+    from xytable.engine.errors import status_error
+    from xytable.engine.plants import AnalyticPlant
+    from xytable.paths import Circle
+    from xytable.physics.params import Params
+    from xytable.sim.laws import compensator_laws, plant_friction
+    from xytable.sim.run import servo_setup
+
+    params = Params()
+    friction = plant_friction("karnopp", params)
+    setup = servo_setup(AnalyticPlant(params, engine="fast"), Circle(), 40, friction,
+                        compensator_laws("nn", friction, None))  # fmt: skip
+    integrate = compiled.compiled().twin
+    constants = (*params.axis_mass_kg, params.table.gear_rad_per_m, params.controller.sample_s)
+    integrate(setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), layout.run_offsets(setup.ctx), 40, 1,
+              *Circle().start_m, *constants)  # fmt: skip
+    assert setup.ctx[layout.FAULT] == layout.FAULT_UNSERVED
+    with pytest.raises(RuntimeError, match="without this process's law tables"):
+        status_error(setup.ctx, setup)

@@ -132,21 +132,6 @@ def test_struct_layout_reads_the_real_fields():
     assert ctypes.c_int64.from_address(m._address + lay.nuserdata).value == m.nuserdata == 2
 
 
-@pytest.mark.slow
-def test_compiled_code_is_cached_on_disk(tmp_path):
-    """A fresh process finds the compiled callback in the cache instead of compiling again."""
-    import os
-    import subprocess
-    import sys
-
-    env = {**os.environ, "XYTABLE_CACHE_DIR": str(tmp_path)}
-    code = "from xytable.engine import compiled; print(compiled.compiled().cached)"
-    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert (first.stdout.strip(), second.stdout.strip()) == ("False", "True")
-    assert any(tmp_path.rglob("*.nbi"))
-
-
 @pytest.mark.parametrize("module", ["xytable.control.estimator", "xytable.physics.variation"])
 def test_cache_key_changes_with_every_file_the_step_calls_into(module, monkeypatch):
     """An edit of a file the step calls (the estimator's word block, say) must miss the disk cache: a stale
@@ -163,7 +148,8 @@ def test_cache_key_changes_with_every_file_the_step_calls_into(module, monkeypat
 
 @pytest.mark.slow
 def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
-    """torch is for training only; the second process loads the compiled engine instead of compiling it."""
+    """torch is for training only; a fresh process compiles the step into the disk cache, and the next one
+    loads it instead of compiling it."""
     import os
     import subprocess
     import sys
@@ -178,7 +164,8 @@ def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
         subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
         for _ in range(2)
     ]
-    assert outs == ["False fast False\n", "False fast True\n"]
+    assert outs == ["False fast False\n", "False fast True\n"]  # compiled, then loaded from the disk cache
+    assert any(tmp_path.rglob("*.nbi")) and any(tmp_path.glob("step-*/header.json"))
 
 
 LAWS = [("karnopp", name) for name in xytable.COMPENSATORS.names()]

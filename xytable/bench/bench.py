@@ -214,7 +214,9 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
     setups = [servo_setup(plant, Circle(), n, friction, laws) for _ in range(runs)]
     for setup in setups:
         setup.rec[:] = 0.0  # touch every page now, not in the timed loop
-    integrate, masses = compiled.compiled().twin, params.axis_mass_kg
+    integrate, masses = compiled.served(setups[0]).twin, params.axis_mass_kg
+    for setup in setups[1:]:
+        compiled.served(setup)  # each context gets this process's law tables
 
     def one(setup: Any) -> None:
         setup.ctx[layout.CALL_STEP] = -1.0

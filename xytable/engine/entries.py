@@ -15,7 +15,13 @@ from __future__ import annotations
 from typing import Any
 
 from xytable.core.law import Words
-from xytable.engine.layout import COMPENSATOR_TABLE, FAULT_COMPENSATOR_RAISED, FAULT_FRICTION_RAISED, FRICTION_TABLE
+from xytable.engine.layout import (
+    COMPENSATOR_TABLE,
+    FAULT_COMPENSATOR_RAISED,
+    FAULT_FRICTION_RAISED,
+    FAULT_UNSERVED,
+    FRICTION_TABLE,
+)
 from xytable.engine.step import fault
 
 # bound when compiled (:mod:`.table`): numba's carray, pointer casts, the table calls, the law's kernel
@@ -47,10 +53,19 @@ def compensator_entry(ptr: Any, n: int, p: int, s: int, sig: int) -> float:
 
 def table_friction(ctx: Words, p: int, s: int, v: float, f: float, x: float, m: float, dt: float) -> float:
     """The friction law whose block starts at ``p``, through this process's table."""
-    return call_friction(carray(as_i64(int(ctx[FRICTION_TABLE])), (CAPACITY,))[int(ctx[p - 1])], ctx, p, s, v, f, x,
-                         m, dt)  # fmt: skip
+    table = int(ctx[FRICTION_TABLE])
+    entry = carray(as_i64(table), (CAPACITY,))[int(ctx[p - 1])] if table != 0 else 0
+    if entry == 0:  # a context the engine did not serve: a fault, never a call to address 0
+        fault(ctx, FAULT_UNSERVED, p, s, v, f, x, m, dt)
+        return 0.0
+    return call_friction(entry, ctx, p, s, v, f, x, m, dt)
 
 
 def table_compensator(ctx: Words, p: int, s: int, sig: int) -> float:
     """The compensator whose block starts at ``p``, through this process's table."""
-    return call_compensator(carray(as_i64(int(ctx[COMPENSATOR_TABLE])), (CAPACITY,))[int(ctx[p - 1])], ctx, p, s, sig)
+    table = int(ctx[COMPENSATOR_TABLE])
+    entry = carray(as_i64(table), (CAPACITY,))[int(ctx[p - 1])] if table != 0 else 0
+    if entry == 0:
+        fault(ctx, FAULT_UNSERVED, p, s, sig + 0.0, 0.0, 0.0, 0.0, 0.0)
+        return 0.0
+    return call_compensator(entry, ctx, p, s, sig)

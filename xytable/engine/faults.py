@@ -99,6 +99,8 @@ def reraise(exc: BaseException, setup: Any) -> NoReturn:
 def from_context(ctx: np.ndarray, setup: Any | None) -> LawError:
     """The compiled engine's: the law the fault words name, its exception recovered by a replay in Python."""
     code, kid, p, s = float(ctx[L.FAULT]), int(ctx[L.FAULT_ID]), int(ctx[L.FAULT_P]), int(ctx[L.FAULT_S])
+    if code == L.FAULT_UNSERVED:
+        raise RuntimeError("the compiled step was given a context without this process's law tables (served())")
     kind = COMPENSATOR if code == L.FAULT_COMPENSATOR_RAISED else FRICTION
     args = [float(a) for a in ctx[L.FAULT_ARGS : L.FAULT_ARGS + 5]]
     kernel = kernel_ids.kernel_at(kind, kid)

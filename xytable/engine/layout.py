@@ -54,6 +54,7 @@ HEADER = Block(
 STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR, STATUS_LIMIT_CYCLE = 1.0, 2.0, 3.0, 4.0  # 0: the run is fine
 STATUS_LAW = 5.0  # a law's kernel raised, or a friction law's output was not finite: FAULT says which
 FAULT_FRICTION_RAISED, FAULT_COMPENSATOR_RAISED, FAULT_FRICTION_NONFINITE = 1.0, 2.0, 3.0
+FAULT_UNSERVED = 4.0  # the compiled step met a context without its law tables: xytable's own bug
 # A limit cycle of saturation: over about WATCH_SAMPLES (0.1 s) the amplifier is saturated on more than
 # LIMIT_CYCLE_SAT of the samples and jumps from one limit to the other more than LIMIT_CYCLE_FLIPS_PER_S
 # times a second.  A stable loop saturates in one direction for tens of ms after a step, and never flips.
