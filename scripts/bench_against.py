@@ -26,6 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 # Public API only (the same in every revision since the engines were named): one process, one measurement.
+# The twin runs 10x longer than the others, to time a comparable wall time (it is ten times as fast).
 PROBE = r"""
 import json, sys, time
 import mujoco
@@ -48,7 +49,7 @@ def bare():
     mujoco.mj_resetData(m, d); mujoco.mj_step(m, d, steps)
 out = {"bare_mj_step": timed(bare, steps)}
 cases = (("mujoco_fast_nn", fast, "nn", duration), ("mujoco_fast_none", fast, "none", duration),
-         ("analytic_fast_nn", twin, "nn", duration), ("mujoco_python_nn", python, "nn", duration / 5))
+         ("analytic_fast_nn", twin, "nn", 10 * duration), ("mujoco_python_nn", python, "nn", duration / 5))
 for name, plant, comp, sim in cases:
     call = lambda p=plant, c=comp, s=sim: run("circle", compensator=c, plant=p, duration_s=s, metrics=False)
     out[name] = timed(call, round(sim / m.opt.timestep))

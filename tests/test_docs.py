@@ -50,8 +50,29 @@ def needs_shell(line: str) -> bool:
     return any(set(tok) <= set("();<>|&") for tok in tokens) or any(c in line for c in "$`*?~")
 
 
+# Heavy commands get quick settings here; what they do at full size has tests of its own (a full training:
+# tests/test_estimators.py, test_nn.py; a Ray cluster: tests/test_sweep.py::test_ray_gives_the_local_backends_table).
+QUICK = {("xytable", "train"): ("--quick",), ("xytable", "sweep"): ()}
+QUICK_SWAPS = {("--backend", "ray"): ("--backend", "local")}
+TRAIN_SIZES = ("--quick", "--steps", "--samples", "--n_profiles")
+
+
+def quick(words: list[str]) -> list[str]:
+    """The command with the quick settings of :data:`QUICK` (a training's --quick, Ray's work done locally)."""
+    extra = QUICK.get(tuple(words[:2]), ())
+    if extra and any(w.split("=")[0] in TRAIN_SIZES for w in words):
+        extra = ()
+    out: list[str] = []
+    for w in words:
+        if out and (out[-1], w) in QUICK_SWAPS:
+            out[-1:] = QUICK_SWAPS[out[-1], w]
+        else:
+            out.append(w)
+    return [*out, *extra]
+
+
 def run_line(line: str) -> tuple[int, str]:
-    words = shlex.split(line, comments=True)
+    words = quick(shlex.split(line, comments=True))
     if words[0] == "xytable" and not needs_shell(line):
         err = io.StringIO()
         with contextlib.redirect_stderr(err):

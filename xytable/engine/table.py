@@ -170,10 +170,11 @@ def table_calls() -> tuple[Any, Any]:
     call_friction, call_compensator = _callers()
     ns = {"carray": numba.carray, "as_i64": as_i64, "CAPACITY": CAPACITY, "call_friction": call_friction,
           "call_compensator": call_compensator}  # fmt: skip
+    # The calls are inlined where the step makes them; the fault they record on a bad context is not (it is
+    # never taken, and inlined into the step's four copies it cost 5 s of the step's compile).
     inline = functools.partial(numba.njit, inline="always")
-    return inline(kernels.with_callees(entries.table_friction, inline, names=ns)), inline(
-        kernels.with_callees(entries.table_compensator, inline, names=ns)
-    )
+    friction = inline(kernels.with_callees(entries.table_friction, numba.njit, names=ns))
+    return friction, inline(kernels.with_callees(entries.table_compensator, numba.njit, names=ns))
 
 
 def swaps() -> dict[Any, Any]:
