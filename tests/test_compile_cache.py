@@ -280,3 +280,73 @@ def test_a_context_the_engine_did_not_serve_faults_instead_of_calling_address_0(
     assert setup.ctx[layout.FAULT] == layout.FAULT_UNSERVED
     with pytest.raises(RuntimeError, match="without this process's law tables"):
         status_error(setup.ctx, setup)
+
+
+def _kernel(source: str, **globals_) -> object:
+    ns: dict = dict(globals_)
+    exec(source, ns)
+    return ns["k"]
+
+
+def test_constants_that_print_alike_side_by_side_have_different_keys():
+    """1.5, 23.0 and 1.52, 3.0 read '1.523.0' when concatenated: each constant is typed and delimited."""
+    a = _kernel("def k(ctx, p, s, sig):\n    return ctx[p] * 1.5 + 23.0\n")
+    b = _kernel("def k(ctx, p, s, sig):\n    return ctx[p] * 1.52 + 3.0\n")
+    assert codekey.code_key([a]) != codekey.code_key([b])
+
+
+def test_an_enum_members_value_and_a_submodules_attribute_are_in_the_key():
+    import enum
+    import types
+
+    keys = set()
+    for gain in (3, 5):
+        members = enum.IntEnum("K", {"GAIN": gain})
+        keys.add(codekey.code_key([_kernel("def k(ctx, p, s, sig):\n    return ctx[p] * K.GAIN\n", K=members)]))
+    for gain in (2.0, 7.0):
+        pkg, sub = types.ModuleType("hpkg"), types.ModuleType("hpkg.sub")
+        sub.GAIN, pkg.sub = gain, sub
+        keys.add(codekey.code_key([_kernel("def k(ctx, p, s, sig):\n    return ctx[p] * hpkg.sub.GAIN\n", hpkg=pkg)]))
+    assert len(keys) == 4
+
+
+def test_a_sums_key_is_the_same_in_every_process():
+    """The sum's kernel calls its parts through the table: the Python engine's lookup (a dict of this
+    process's kernels) is swapped out when compiled, so it must not be in the key, or no process loads it."""
+    code = ("from xytable.engine import table; from xytable.engine.codekey import code_key; "
+            "from xytable.control.compose import compensate_sum; from xytable.core import kernel_ids; "
+            "from xytable.physics.karnopp import karnopp_force; kernel_ids.kernel_id('friction', karnopp_force); "
+            "print(code_key([compensate_sum], swapped=table.swaps()))")  # fmt: skip
+    keys = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)}  # fmt: skip
+    from xytable.control.compose import compensate_sum
+    from xytable.engine import table
+
+    assert keys == {codekey.code_key([compensate_sum], swapped=table.swaps()) + "\n"}
+
+
+# On the circle from (R, 0) anticlockwise, Y passes 0.05-0.06 m (rising, ~0.1 s) before X does (falling, ~0.16 s).
+Y_FIRST = "def k(ctx, p, s, sig):\n    if 0.05 < ctx[sig + X_MEAS] < 0.06:\n        raise ValueError('y went bad')\n" \
+          "    return 0.0\n"  # fmt: skip
+
+
+@pytest.mark.parametrize("engine", ["fast", "python"])
+def test_one_law_on_both_axes_is_named_by_the_axis_that_raised(engine):
+    """The same kernel serves both axes (and two laws may share one): the failing law is found by its block,
+    so both engines name the axis and the law that raised, a sum's part included."""
+    from dataclasses import dataclass
+
+    import xytable
+    from xytable import COMPENSATORS
+    from xytable.control.compose import compose
+    from xytable.core.signals import X_MEAS
+    from xytable.engine.faults import LawError
+
+    @dataclass(frozen=True)
+    class P:
+        unused: float = 0.0
+
+    law = xytable.CompensatorLaw(name="y-raises", kernel=_kernel(Y_FIRST, X_MEAS=X_MEAS), params=P(), reads=("x_meas",))
+    for comp in (law, compose(COMPENSATORS.get("feedforward"), law)):
+        with pytest.raises(LawError, match=r"law 'y-raises' on Y raised ValueError: y went bad"):
+            xytable.run("circle", engine=engine, duration_s=2.0, metrics=False, compensator=comp)

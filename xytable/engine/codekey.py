@@ -12,8 +12,10 @@ hashed by its type and ``repr``.
 
 from __future__ import annotations
 
+import enum
 import hashlib
 import math
+import re
 import types
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -21,10 +23,11 @@ from typing import Any
 import numpy as np
 
 
-def code_key(fns: Iterable[Callable[..., Any]], *extra: object) -> str:
-    """The sha256 (hex) of ``fns``, everything they read and call, and ``extra`` (versions, offsets)."""
+def code_key(fns: Iterable[Callable[..., Any]], *extra: object, swapped: Iterable[Any] = ()) -> str:
+    """The sha256 (hex) of ``fns``, everything they read and call, and ``extra`` (versions, offsets).
+    ``swapped`` are functions the compiled build replaces (the Python engine's table lookup): named, not read."""
     h = hashlib.sha256()
-    seen: set[int] = set()
+    seen: set[int] = {id(f) for f in swapped}
     for fn in fns:
         _value(h, fn, seen)
     h.update(repr(extra).encode())
@@ -49,30 +52,41 @@ def _code(h: Any, code: types.CodeType, globals_: dict[str, Any], seen: set[int]
         if isinstance(const, types.CodeType):  # a nested function or comprehension: its code too
             _code(h, const, globals_, seen)
         else:
-            h.update(repr(const).encode())
-    for name in code.co_names:  # globals, and attributes of modules the code reads (helper.GAINS)
+            _value(h, const, seen)  # typed and delimited: 1.5, 23.0 and 1.52, 3.0 must differ
+    for name in code.co_names:  # globals, and attributes of modules or classes the code reads (helper.GAINS)
         if name in globals_:
             value = globals_[name]
             h.update(f"global {name}".encode())
-            if isinstance(value, types.ModuleType):
-                _module_attributes(h, value, code.co_names, seen)
+            if isinstance(value, types.ModuleType | type):
+                _attributes(h, value, code.co_names, seen)
             else:
                 _value(h, value, seen)
 
 
 _LIBRARIES = {"numpy", "numba", "math", "cmath", "scipy"}  # hashed by name and version, not read through
+# What numba freezes in from a class attribute (an enum's member, a constant): hashed by value.
+_FROZEN = (bool, int, float, complex, str, bytes, tuple, np.ndarray, np.generic, enum.Enum)
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")  # in a repr: not what the object is, and not the same twice
 
 
-def _module_attributes(h: Any, module: types.ModuleType, names: tuple[str, ...], seen: set[int]) -> None:
-    h.update(f"module {module.__name__}".encode())
-    if module.__name__.partition(".")[0] in _LIBRARIES:
-        h.update(repr(getattr(module, "__version__", "")).encode())
+def _attributes(h: Any, owner: types.ModuleType | type, names: tuple[str, ...], seen: set[int]) -> None:
+    """The attributes named in ``names`` of a module or a class (an enum's members), and of the submodules and
+    nested classes among them (``pkg.sub.GAIN``)."""
+    h.update(f"{type(owner).__name__} {owner.__module__ if isinstance(owner, type) else ''}.{owner.__name__}".encode())
+    if isinstance(owner, types.ModuleType) and owner.__name__.partition(".")[0] in _LIBRARIES:
+        h.update(repr(getattr(owner, "__version__", "")).encode())
         return
+    if id(owner) in seen:
+        return
+    seen.add(id(owner))
+    space = vars(owner)
     for name in names:
-        if name in vars(module):
+        if name in space:
             h.update(f"attr {name}".encode())
-            value = vars(module)[name]
-            if not isinstance(value, types.ModuleType):
+            value = space[name]
+            if isinstance(value, types.ModuleType | type):
+                _attributes(h, value, names, seen)
+            elif not isinstance(owner, type) or isinstance(value, _FROZEN):  # a class's methods: by name
                 _value(h, value, seen)
 
 
@@ -104,7 +118,7 @@ def _value(h: Any, value: Any, seen: set[int]) -> None:
     elif isinstance(value, types.ModuleType | types.BuiltinFunctionType):
         h.update(f"{type(value).__name__} {getattr(value, '__module__', '')}.{value.__name__}".encode())
     else:
-        h.update(f"{type(value).__module__}.{type(value).__qualname__} {value!r}".encode())
+        h.update(f"{type(value).__module__}.{type(value).__qualname__} {_ADDRESS.sub('', repr(value))}".encode())
 
 
 def files_of(fns: Iterable[Callable[..., Any]]) -> list[str]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import pickle
 import sys
 import threading
 import time
@@ -128,9 +127,13 @@ def _compiled() -> Compiled:
     with diskcache.numba_cache("step", key, head) as directory:
         try:
             cfunc, twins = _build(numba, nt, ns, directory is not None)
-        except (ModuleNotFoundError, pickle.PicklingError):
+        except Exception:
             if directory is None:
                 raise
+            # A build that would not pickle, or a damaged file under a good header (truncated, emptied): build
+            # it here without the cache, and set the directory aside so that the next process rebuilds it.
+            diskcache.set_aside(directory)
+            directory = None
             cfunc, twins = _build(numba, nt, ns, False)
     cached = bool(directory is not None and cfunc.cache_hits)
     return Compiled(cfunc.ctypes, cached, time.process_time() - t0, *twins)

@@ -80,7 +80,7 @@ def _usable(directory: Path, head: dict[str, Any]) -> bool:
     """The directory exists, is writable and is this build's (a stranger's is set aside first)."""
     found = read_header(directory)
     if found is not None and found != head:
-        _set_aside(directory)
+        set_aside(directory)
     # Without a header, another process is building it (or died doing so): numba's own files are each whole or
     # absent, and the directory's name is the full key of their code, so what is there is this build's.
     try:
@@ -90,7 +90,7 @@ def _usable(directory: Path, head: dict[str, Any]) -> bool:
     return os.access(directory, os.W_OK)
 
 
-def _set_aside(directory: Path) -> None:
+def set_aside(directory: Path) -> None:
     """Move a directory whose header does not match out of the way (atomic), then remove it."""
     stale = directory.with_name(f".stale-{directory.name}-{uuid.uuid4().hex[:8]}")
     with contextlib.suppress(OSError):

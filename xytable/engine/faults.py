@@ -16,6 +16,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from xytable.control.compose import FIRST, SECOND_P, SumLaw
 from xytable.core import kernel_ids
 from xytable.core.kernel_ids import COMPENSATOR, FRICTION
 from xytable.engine import layout as L
@@ -25,35 +26,24 @@ class LawError(RuntimeError):
     """A law's kernel raised, or a friction law returned a non-finite force: the law's fault, named."""
 
 
-def _laws(setup: Any) -> list[tuple[str, Any, str]]:
-    """(kind, law, axis) for every law of the run, the parts of a sum included."""
-    out: list[tuple[str, Any, str]] = []
+def _blocks(setup: Any) -> dict[int, tuple[str, Any, str]]:
+    """(kind, law, axis) by the offset of its block in the context: every law of the run, a sum's parts too.
+    The offset names a law where its kernel would not (one kernel may serve both axes, or two laws)."""
+    ctx = setup.ctx
+    out: dict[int, tuple[str, Any, str]] = {}
 
-    def add(kind: str, law: Any, axis: str) -> None:
-        out.append((kind, law, axis))
-        for part in ("first", "second"):
-            if kind == COMPENSATOR and len(law.kernels()) > 1 and hasattr(law.params, part):
-                add(kind, getattr(law.params, part), axis)
+    def add(p: int, kind: str, law: Any, axis: str) -> None:
+        out[p] = (kind, law, axis)
+        if isinstance(law, SumLaw):
+            add(p + FIRST, kind, law.params.first, axis)
+            add(p + int(ctx[p + SECOND_P]), kind, law.params.second, axis)
 
-    for axis, a in zip("XY", setup.axes, strict=True):
-        add(FRICTION, a.friction, axis)
+    for axis, a, key in zip("XY", setup.axes, (L.AXIS_X, L.AXIS_Y), strict=True):
+        block = int(ctx[key])
+        add(int(ctx[block + L.FP]), FRICTION, a.friction, axis)
         if a.compensator is not None:
-            add(COMPENSATOR, a.compensator, axis)
+            add(int(ctx[block + L.CP]), COMPENSATOR, a.compensator, axis)
     return out
-
-
-def _functions(fn: Any) -> list[types.CodeType]:
-    """The code objects of ``fn`` and of the plain functions it calls through its globals."""
-    found: list[types.CodeType] = []
-
-    def visit(f: Any) -> None:
-        if isinstance(f, types.FunctionType) and f.__code__ not in found:
-            found.append(f.__code__)
-            for name in f.__code__.co_names:
-                visit(f.__globals__.get(name))
-
-    visit(fn)
-    return found
 
 
 def _where(exc: BaseException) -> str:
@@ -71,20 +61,21 @@ def _message(kind: str, law: Any, axis: str, what: str, ctx: Any, step: float) -
 
 
 def from_exception(exc: BaseException, setup: Any) -> BaseException:
-    """The Python engine's: a :class:`LawError` for the law whose kernel the traceback passes through (the
-    outermost such frame), else ``exc`` itself (the fault is xytable's own)."""
+    """The Python engine's: a :class:`LawError` for the law whose kernel raised (the innermost law kernel on
+    the traceback, by its block's offset), else ``exc`` itself (the fault is xytable's own)."""
     if not isinstance(exc, Exception):
         return exc
-    codes: dict[types.CodeType, tuple[str, Any, str]] = {}
-    for kind, law, axis in _laws(setup):
-        for code in _functions(law.kernel):
-            codes.setdefault(code, (kind, law, axis))
+    blocks = _blocks(setup)
+    kernels = {law.kernel.__code__ for _, law, _ in blocks.values()}
+    found = None
     tb = exc.__traceback__
-    while tb is not None and tb.tb_frame.f_code not in codes:
+    while tb is not None:
+        if tb.tb_frame.f_code in kernels and tb.tb_frame.f_locals.get("p") in blocks:
+            found = blocks[tb.tb_frame.f_locals["p"]]
         tb = tb.tb_next
-    if tb is None:
+    if found is None:
         return exc
-    kind, law, axis = codes[tb.tb_frame.f_code]
+    kind, law, axis = found
     what = f"raised {type(exc).__name__}: {str(exc)[:300]}{_where(exc)}"
     error = LawError(_message(kind, law, axis, what, setup.ctx, float(setup.ctx[L.CALL_STEP])))
     error.__cause__ = exc
@@ -105,8 +96,8 @@ def from_context(ctx: np.ndarray, setup: Any | None) -> LawError:
     args = [float(a) for a in ctx[L.FAULT_ARGS : L.FAULT_ARGS + 5]]
     kernel = kernel_ids.kernel_at(kind, kid)
     axis = "X" if p < int(ctx[L.AXIS_Y]) else "Y"
-    found = [law for k, law, a in _laws(setup) if k == kind and law.kernel is kernel] if setup is not None else []
-    law = found[0] if found else types.SimpleNamespace(name=f"{kernel.__module__}.{kernel.__qualname__}")
+    block = _blocks(setup).get(p) if setup is not None else None
+    law = block[1] if block is not None else types.SimpleNamespace(name=f"{kernel.__module__}.{kernel.__qualname__}")
     if code == L.FAULT_FRICTION_NONFINITE:
         v, f, x, out = args[:4]
         what = f"returned {out!r} N (v = {v:.6g} m/s, applied force {f:.6g} N, x = {x:.6g} m)"

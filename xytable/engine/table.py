@@ -12,9 +12,11 @@ a new law is added.  The step is bound to :func:`table_calls`.
 from __future__ import annotations
 
 import functools
+import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -25,6 +27,7 @@ from xytable.engine import diskcache, entries, kernels
 from xytable.engine import layout as L
 from xytable.engine.codekey import code_key
 from xytable.engine.context import EngineUnavailable
+from xytable.engine.diskcache import read_header
 
 # The entries' C signatures: the context (its data and length), the block's offsets, then the kernel's own.
 SIGNATURES = {
@@ -81,24 +84,28 @@ def layout_words() -> dict[str, Any]:
 
 
 def _build(kind: str, fn: Callable[..., float]) -> Any:
-    import pickle
-
     import numba
 
     t0 = time.process_time()
     template = entries.friction_entry if kind == FRICTION else entries.compensator_entry
-    key = code_key(
-        [template, entries.table_compensator, fn], kind, SIGNATURES[kind], layout_words(), diskcache.versions()
-    )
+    # The engine's own files the entry is made of (the table call's intrinsics are here, not in the code).
+    files = [Path(str(mod.__file__)).read_bytes() for mod in (entries, sys.modules[__name__])]
+    key = code_key([template, entries.table_compensator, fn], kind, SIGNATURES[kind], layout_words(), files,
+                   diskcache.versions(), swapped=swaps())  # fmt: skip
     head = diskcache.header(kind, key, layout_words())
     with diskcache.numba_cache(kind, key, head) as directory:
         names = {"kernel": kernels.jit(fn, numba.njit, swaps()), "carray": numba.carray}
         source = kernels.with_callees(template, numba.njit, names=names)
         try:
             entry = numba.cfunc(SIGNATURES[kind], cache=directory is not None)(source)
-        except (ModuleNotFoundError, pickle.PicklingError, RuntimeError):
+        except Exception:
+            if directory is None:
+                raise
             # A kernel defined in exec'd code may not pickle into numba's cache ("No module named '<dynamic>'"),
-            # or have no file to locate it by: it is built again in each process, never loaded stale.
+            # or have no file to locate it by; or a cached file is damaged: built here without the cache (a
+            # damaged directory is set aside, for the next process to rebuild), never loaded stale.
+            if read_header(directory) is not None:
+                diskcache.set_aside(directory)
             entry = numba.cfunc(SIGNATURES[kind], cache=False)(source)
     hits = getattr(entry, "cache_hits", 0)
     cached = (sum(hits.values()) if hasattr(hits, "values") else int(hits)) > 0
