@@ -66,12 +66,14 @@ def from_exception(exc: BaseException, setup: Any) -> BaseException:
     if not isinstance(exc, Exception):
         return exc
     blocks = _blocks(setup)
-    kernels = {law.kernel.__code__ for _, law, _ in blocks.values()}
+    kernels = {law.kernel.__code__: block for block in blocks.values() for law in [block[1]]}
     found = None
     tb = exc.__traceback__
-    while tb is not None:
-        if tb.tb_frame.f_code in kernels and tb.tb_frame.f_locals.get("p") in blocks:
-            found = blocks[tb.tb_frame.f_locals["p"]]
+    while tb is not None:  # the innermost law kernel: a sum's part rather than the sum
+        code = tb.tb_frame.f_code
+        if code in kernels:
+            p = tb.tb_frame.f_locals.get(code.co_varnames[1]) if code.co_argcount > 1 else None  # (ctx, p, ...)
+            found = blocks.get(p, kernels[code]) if isinstance(p, int) else kernels[code]
         tb = tb.tb_next
     if found is None:
         return exc
