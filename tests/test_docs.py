@@ -51,9 +51,9 @@ def needs_shell(line: str) -> bool:
 
 
 # Heavy commands get quick settings here; what they do at full size has tests of its own (a full training:
-# tests/test_estimators.py, test_nn.py; a Ray cluster: tests/test_sweep.py::test_ray_gives_the_local_backends_table).
-QUICK = {("xytable", "train"): ("--quick",), ("xytable", "sweep"): ()}
-QUICK_SWAPS = {("--backend", "ray"): ("--backend", "local")}
+# tests/test_estimators.py, test_nn.py).
+QUICK = {("xytable", "train"): ("--quick",)}
+QUICK_SWAPS: dict[tuple[str, str], tuple[str, str]] = {}
 TRAIN_SIZES = ("--quick", "--steps", "--samples", "--n_profiles")
 
 

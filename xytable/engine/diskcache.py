@@ -17,6 +17,7 @@ import json
 import os
 import shutil
 import sys
+import threading
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -47,10 +48,19 @@ def header(kind: str, key: str, layout: dict[str, Any]) -> dict[str, Any]:
     return {"kind": kind, "key": key, "layout": layout, **versions()}
 
 
+_lock = threading.RLock()  # numba's CACHE_DIR is process-global: one build points it at its directory at a time
+
+
 @contextlib.contextmanager
 def numba_cache(kind: str, key: str, head: dict[str, Any]) -> Iterator[Path | None]:
     """numba's cache pointed at this build's directory while the build is made or loaded; yields the directory
     (None: no writable cache, so build without one).  The header is written once the build is whole."""
+    with _lock, _pointed(kind, key, head) as directory:
+        yield directory
+
+
+@contextlib.contextmanager
+def _pointed(kind: str, key: str, head: dict[str, Any]) -> Iterator[Path | None]:
     import numba
 
     directory: Path | None = cache_dir() / f"{kind}-{key}"
