@@ -190,8 +190,7 @@ def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
         radius = pole_radius(c, m)
-        plain = c.without_estimator()
-        if not radius < STABLE_RADIUS and c.velocity_estimator != "measured" and _stable(plain, m):
+        if not radius < STABLE_RADIUS and c.velocity_estimator != "measured" and _stable(c.without_estimator(), m):
             bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
             raise UnstableLoopError(
                 axis,

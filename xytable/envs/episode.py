@@ -22,7 +22,7 @@ from xytable.engine import words as W
 from xytable.engine.plants import AnalyticPlant, make_plant
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
-from xytable.sim.run import reference
+from xytable.sim.reference import reference
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import functools
 import os
 import pathlib
 from dataclasses import dataclass
@@ -15,7 +14,6 @@ from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.provenance import stamp
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine.context import AxisSetup, Setup, pack
-from xytable.engine.layout import IN_WIDTH
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
 from xytable.engine.python_engine import Between
 from xytable.engine.trace import Trace
@@ -25,37 +23,12 @@ from xytable.physics.variation import Variation
 from xytable.sim import stream
 from xytable.sim.bounds import check_travel
 from xytable.sim.laws import law_name
+from xytable.sim.reference import reference
 from xytable.sim.result import RunResult, evaluate
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
-REFERENCE_CACHE_WORDS = 1 << 22  # references up to 32 MiB are kept for the next run of the same path
-
-
-@functools.lru_cache(maxsize=8)
-def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
-    """The reference of ``n`` samples as the step reads it, (n, IN_WIDTH), read-only.
-
-    Kept for the runs that follow (a sweep runs one path many times), so that a
-    short compiled run is not dominated by sampling it again with the GIL held.
-    """
-    inputs = np.empty((n, IN_WIDTH))  # sampled into place a block at a time: no (n, 2) temporaries
-    for b in range(0, n, 1 << 16):
-        pos, vel, acc = path.reference(np.arange(b, min(n, b + (1 << 16))) * sample_s)
-        rows = inputs[b : b + len(pos)]
-        rows[:, 0:2], rows[:, 2:4], rows[:, 4:6] = pos, vel, acc
-    inputs.flags.writeable = False
-    return inputs
-
-
-def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
-    if n * IN_WIDTH <= REFERENCE_CACHE_WORDS:
-        try:
-            return _reference(path, n, sample_s)
-        except TypeError:  # a path of the user's own that cannot be hashed: sample it afresh
-            pass
-    return _reference.__wrapped__(path, n, sample_s)
 
 
 def servo_setup(

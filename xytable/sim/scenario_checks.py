@@ -10,8 +10,6 @@ import re
 from collections.abc import Iterator
 from typing import Any, cast
 
-import numpy as np
-
 from xytable.analysis.stability import UnstableLoopError, check_stable
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.nn_weights import NNWeights
@@ -25,6 +23,7 @@ from xytable.physics.variation import Variation
 from xytable.sim.bounds import MIN_SAMPLES, check_period, check_travel, n_samples
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
+from xytable.sim.reference import reference
 from xytable.sim.run_in import check_settles, default_duration_s
 from xytable.sim.scenario_key import ENGINES, FORMATS, PLANTS
 
@@ -91,8 +90,7 @@ def check(s: Any) -> None:
         check_period(s.path, sample_s)
     with blamed(_reach_key(s.path)):
         n = min(TRAVEL_CHECK_SAMPLES, max(2, math.ceil(min(s.path.period_s, 3600.0) / sample_s)))
-        check_travel(s.path, np.concatenate(s.path.reference(np.arange(n) * sample_s)[:1], axis=1),
-                     s.params.table.travel_m)  # fmt: skip
+        check_travel(s.path, reference(s.path, n, sample_s), s.params.table.travel_m)  # kept: a sweep's next run
     try:
         check_stable(s.params)
     except UnstableLoopError as exc:  # the axis' own table when it has one, or the element that is the cause
