@@ -24,6 +24,7 @@ if [ "$fast" = 1 ]; then
   .venv/bin/python -m pytest -q -n auto --dist worksteal -m "not slow"
 else
   NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true .venv/bin/mkdocs build --strict --quiet
-  # one worker per core; a test stays whole on one; the 15 slowest items are listed at the end
-  .venv/bin/python -m pytest -q -n auto --dist worksteal --durations=15
+  # one worker per core; a test stays whole on one; the 15 slowest items are listed at the end, and every
+  # item's time goes into tests/durations.json, from which the `slow` marker is derived (tests/conftest.py)
+  .venv/bin/python -m pytest -q -n auto --dist worksteal --durations=15 --record-durations
 fi

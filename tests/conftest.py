@@ -1,12 +1,49 @@
 import contextlib
 import io
+import json
 import os
 import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import pytest
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+# The durations record: each item's time (setup, call and teardown, s) in the last run that recorded it, on
+# the CI machine's class (2 cores, both workers busy).  The `slow` marker is derived from it, not kept by hand:
+# an item at or over SLOW_S is slow.  `bash scripts/test.sh` records every whole run; commit the record when
+# `git diff tests/durations.json` shows a test crossing the line.  An item not in the record is not slow.
+DURATIONS = Path(__file__).with_name("durations.json")
+SLOW_S = 1.5
+_measured: dict[str, float] = {}
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    help = f"write each item's time into {DURATIONS.name} (merged: the items not run keep theirs)"
+    parser.addoption("--record-durations", action="store_true", help=help)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    record = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    for item in items:
+        if record.get(item.nodeid, 0.0) >= SLOW_S:
+            item.add_marker(pytest.mark.slow)
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    _measured[report.nodeid] = _measured.get(report.nodeid, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    # Under xdist the controller gets every worker's reports and writes; a worker writes nothing.
+    if not session.config.getoption("--record-durations") or hasattr(session.config, "workerinput") or not _measured:
+        return
+    record = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    record.update({k: round(v, 2) for k, v in _measured.items()})
+    DURATIONS.write_text(json.dumps(dict(sorted(record.items())), indent=0) + "\n")
+
 
 # A fresh interpreter's command line: sys.argv[1:] is the CLI's argv.
 _CLI_MAIN = "import sys\nfrom xytable.cli import main\nsys.exit(main(sys.argv[1:]))\n"

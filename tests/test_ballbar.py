@@ -139,7 +139,6 @@ def test_one_direction_cannot_tell_squareness_from_servo_mismatch():
     [("frictionless", 6.3, 0.314, 0.1), ("frictionless", 5.5, 0.1, 0.05), ("karnopp", 6.3, 0.314, 0.1),
      ("karnopp", 5.5, 0.314, 0.1), ("karnopp", 6.3, 0.1, 0.05)],
 )  # fmt: skip
-@pytest.mark.slow
 def test_a_kp_mismatch_on_the_simulated_table_is_a_servo_mismatch_of_the_loops_lag(friction, kp_y, feed, radius):
     """The analytic reference is each axis' closed position loop (python-control, exact discrete) at the
     circle's frequency: its lag difference is the servo mismatch, its gain difference a scale mismatch.  With
@@ -174,7 +173,6 @@ def _export(path, causes, unit="deviation_um"):
 
 
 @pytest.mark.parametrize("unit", ["deviation_um", "radius_mm"])
-@pytest.mark.slow
 def test_a_ballbar_export_is_diagnosed_like_a_path(tmp_path, unit):
     from xytable.cli import main
 

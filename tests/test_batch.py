@@ -40,7 +40,6 @@ def test_twin_batch_equals_serial():
 
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
-@pytest.mark.slow
 def test_batch_equals_serial(engine):
     specs = [dataclasses.replace(s, engine=engine) for s in SPECS]
     serial = [run(s) for s in specs]
@@ -74,7 +73,6 @@ def test_bad_worker_count_is_refused(workers):
         run_batch(SPECS, workers=workers)
 
 
-@pytest.mark.slow
 def test_bench_reports_every_method():
     out = subprocess.run(
         [sys.executable, "-m", "xytable.cli", "bench", "--quick", "--json"], capture_output=True, text=True, check=True

@@ -135,7 +135,6 @@ def test_a_sweep_whose_every_run_fails_exits_1_with_the_table(tmp_path, monkeypa
     assert (tmp_path / "out" / "results.csv").is_file()
 
 
-@pytest.mark.slow
 def test_a_loop_with_no_crossover_is_analysed_not_an_error(tmp_path):
     """`loop --kv 1e9` was an internal error shown as bad input; the loop is unstable, and the report says so."""
     code, out, _ = run_cli(["loop", "--kv", "1e9", "--out", str(tmp_path / "l")])
@@ -191,7 +190,6 @@ BROKEN_LAW_RUN = ["run", "circle", "--friction", "broken", "--engine", "python",
                   "--quiet"]  # fmt: skip
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["python", "fast"])
 def test_a_broken_friction_law_is_its_own_fault_of_status_1(tmp_path, engine):
     """A user's law whose kernel raises ValueError inside the run: status 1, not 2, and not xytable's bug; the
@@ -224,7 +222,6 @@ def test_two_simulations_cannot_share_one_plant():
             s2.step((1.0, True))
 
 
-@pytest.mark.slow
 def test_an_unclosed_simulation_is_silent_at_exit():
     code = "import xytable\ns = xytable.Simulation('circle', duration_s=2.0)\ns.step_samples(5)\n"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -257,7 +254,6 @@ def test_help_lists_only_what_the_command_takes(capsys):
     assert "--weights" not in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_the_clis_marginal_peak_is_at_most_50_bytes_a_sample_over_what_the_run_holds():
     """xytable run with metrics, figures and trace.npz, 40 s against 160 s: 530-570 B a recorded sample before
     the figures drew envelopes one at a time, the metrics summed their fits a block at a time and the npz was

@@ -39,7 +39,6 @@ sys.exit(main(sys.argv[2:]))
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("argv", [["run", "circle", "--duration", "6", "--out", "o"],
                                   ["video", "circle", "--duration", "0.5", "--out", "o.mp4"]])  # fmt: skip
-@pytest.mark.slow
 def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig, argv):
     proc = subprocess.run([sys.executable, "-c", AFTER_RENAME, sig, *argv, "--quiet"], cwd=tmp_path, text=True,
                           capture_output=True, timeout=300, **INTERRUPTIBLE)  # fmt: skip
@@ -52,7 +51,6 @@ def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig
 
 
 @pytest.mark.parametrize("cpu_s", [0.3, 0.8, 1.5])
-@pytest.mark.slow
 def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
     """Past the interpreter's own start (about 0.05 s of CPU, before xytable's code runs), during the imports
     (about 2 s of CPU: numpy, MuJoCo, numba)."""
@@ -68,7 +66,6 @@ def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.slow
 def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     """As the OOM killer does: no handler runs, so the children must watch their parent themselves."""
     proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--out",
@@ -86,7 +83,6 @@ def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     assert not [p for p in children if _alive(p)], "processes left behind"
 
 
-@pytest.mark.slow
 def test_a_command_in_process_leaves_the_signal_handlers_as_it_found_them(tmp_path):
     """Once an output is in place the command only notes signals; after it, the handlers are those the command
     line keeps (SIGTERM raising, from the first command on), not its noting ones."""

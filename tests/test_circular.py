@@ -131,7 +131,6 @@ def test_radius_that_does_not_fit_is_refused(tmp_path, capsys):
     assert code == 2 and "radius 100" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_simulated_circular_test_reports_both_directions(tmp_path):
     out = tmp_path / "ct"
     assert main(["circular-test", "--compensator", "none,model", "--out", str(out)]) == 0
@@ -144,7 +143,6 @@ def test_simulated_circular_test_reports_both_directions(tmp_path):
     assert rep["hysteresis_m"] > 0
 
 
-@pytest.mark.slow
 def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(tmp_path):
     from xytable.report.polar_plot import sheet_table
 

@@ -11,7 +11,6 @@ from xytable.cli import main
 from xytable.engine.trace import OLD_NAMES, Trace
 
 
-@pytest.mark.slow
 def test_run_writes_trace_metrics_and_figures(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "circle", "--compensator", "model", "--duration", "5.5", "--out", str(out)]) == 0
@@ -118,7 +117,6 @@ def test_a_failure_while_writing_leaves_nothing(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [".xytable", "metrics.json"]  # the marker --force reads
 
 
-@pytest.mark.slow
 def test_both_engines_write_the_same_trace(tmp_path, capsys):
     for engine in ("fast", "python"):
         argv = ["run", "steps", "--compensator", "nn", "--duration", "1", "--engine", engine]
@@ -130,7 +128,6 @@ def test_both_engines_write_the_same_trace(tmp_path, capsys):
         np.testing.assert_array_equal(a[f], b[f], err_msg=f)
 
 
-@pytest.mark.slow
 def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
     out = tmp_path / "run"
     argv = ["run", "circle", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y", "7",
@@ -154,7 +151,6 @@ def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
         assert exc.value.code == 2 and "not a directory" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_robustness_writes_its_table_and_figure(tmp_path, capsys):
     out = tmp_path / "rob"
     assert main(["robustness", "--cases", "karnopp,lugre", "--out", str(out)]) == 0

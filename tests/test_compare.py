@@ -45,7 +45,6 @@ def test_with_an_encoder_the_recommended_set_cuts_g_and_the_spike_by_80_percent(
 
 @pytest.mark.parametrize("plant", list(PLANTS))
 @pytest.mark.parametrize(("radius_m", "feed_m_s"), CIRCLES)
-@pytest.mark.slow
 def test_with_the_paper_sensors_the_recommended_set_does_no_more_harm_than_removing_friction(radius_m, feed_m_s, plant):
     """Never worse than none by more than 5% (upper 95% bound), except where the frictionless loop itself
     is worse than none: with 12-bit sensors friction damps the quantized loop's hunting, and a compensator
@@ -66,7 +65,6 @@ GAP_FINDINGS = {(0.02, 0.126, "drift"): 0.8}
 
 @pytest.mark.parametrize("plant", ["karnopp", "drift"])
 @pytest.mark.parametrize(("radius_m", "feed_m_s"), CIRCLES)
-@pytest.mark.slow
 def test_with_the_paper_sensors_the_recommended_set_closes_the_gap_on_karnopp_and_drift(radius_m, feed_m_s, plant):
     """Where friction adds to what the loop does without it, feedforward-adaptive closes >= 90% of the G gap
     and >= 80% of the spike gap (measured 0.95-1.02 on Karnopp), but for the finding above."""
@@ -78,7 +76,6 @@ def test_with_the_paper_sensors_the_recommended_set_closes_the_gap_on_karnopp_an
         assert r["closure_spike"] >= 0.8, markdown(doc)
 
 
-@pytest.mark.slow
 def test_no_closure_where_friction_helps_the_quantized_loop():
     """0.09 m at 0.25 Hz with the paper's sensors: none (G 245-272 um) is below the frictionless reference
     (352 um), so there is no gap; no closure is computed or printed, and every friction compensator shows its
@@ -109,7 +106,6 @@ SLOW = [(0.05, 0.094), (0.1, 0.126), (0.02, 0.031), (0.12, 0.113)]  # where nn-o
 
 
 @pytest.mark.parametrize(("radius_m", "feed_m_s"), SLOW)
-@pytest.mark.slow
 def test_no_learner_drives_the_paper_sensor_loop_into_a_limit_cycle(radius_m, feed_m_s):
     """Every learner bounded by twice the nominal static friction: the runs finish (a limit cycle of
     saturation would raise), and nn-online, blind below the 1 cm/s code, adds nothing."""
@@ -119,7 +115,6 @@ def test_no_learner_drives_the_paper_sensor_loop_into_a_limit_cycle(radius_m, fe
     assert max(abs(float(x)) for res in doc["_ensembles"]["repetitive"] for x in res.trace.u_c.ravel()) <= 7.6
 
 
-@pytest.mark.slow
 def test_compare_cli_writes_ensembles_references_and_gates_on_require(tmp_path, capsys):
     out = tmp_path / "c"
     argv = ["compare", "--compensator", "none,feedforward", "--plant", "analytic", "--repeats", "3",
@@ -140,7 +135,6 @@ def test_compare_cli_writes_ensembles_references_and_gates_on_require(tmp_path, 
     assert (tmp_path / "d" / "compare.json").exists()  # the measurements are written either way
 
 
-@pytest.mark.slow
 def test_steps_settle_better_on_paper_sensors_and_friction_is_not_what_is_left_with_an_encoder():
     """Paper sensors: the network cuts the settling error by 42% (95%: 35-50%, over 8 grid offsets; one run
     without an offset read 54%).  Encoder: the steps' settling error is the loop's own slow approach
@@ -156,7 +150,6 @@ def test_steps_settle_better_on_paper_sensors_and_friction_is_not_what_is_left_w
 
 
 @pytest.mark.parametrize("plant", list(PLANTS))
-@pytest.mark.slow
 def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plant):
     """20 revolutions of the default circle (18 whole ones after the 3.1 s run-in), encoder: within 1.2x of the
     offline network's G by then (and still there at the end) on the paper's plant; better than it at the end on
@@ -186,7 +179,6 @@ def test_nn_online_reaches_the_offline_network_on_circles_nobody_tuned_for(radiu
 
 @pytest.mark.parametrize("plant", ["karnopp", "lugre"])
 @pytest.mark.parametrize(("radius_m", "feed_m_s"), CIRCLES)
-@pytest.mark.slow
 def test_with_the_paper_sensors_no_learner_does_more_harm_than_removing_friction(radius_m, feed_m_s, plant):
     """Each learner alone: G within 1.10 of none's (upper 95% bound), or within 10% of the frictionless
     reference's own ratio where that is above 1 (where friction damps the quantized loop, removing it is what

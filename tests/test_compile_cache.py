@@ -75,7 +75,6 @@ def net(hidden, seed):
 """
 
 
-@pytest.mark.slow  # fresh processes
 def test_three_sum_layouts_in_two_processes_over_one_cache(law_cache):
     """The old collision: the same pair of kernels at three layouts (DOB's words at three offsets) shared one
     key, and the second process ran the first one's build.  A sum now compiles no offset in (they are words
@@ -95,7 +94,6 @@ def test_three_sum_layouts_in_two_processes_over_one_cache(law_cache):
     assert first[SECOND_P] == len(shipped_network().param_words()) + 4  # the layout is data, read at run time
 
 
-@pytest.mark.slow  # fresh processes
 def test_four_cold_processes_at_once_over_one_empty_cache(tmp_path):
     """Each builds (or loads what another finished); every file is written under a temporary name and renamed,
     so none reads a half-written entry: the four traces are bit-identical and every entry is whole."""
@@ -121,7 +119,6 @@ LAW_{i} = xytable.CompensatorLaw(name="exec{i}", kernel=ns["{name}"], params=P()
 """
 
 
-@pytest.mark.slow  # fresh processes
 def test_execd_kernels_of_one_name_with_different_bodies(law_cache):
     """Two processes over one cache, each defining two exec'd laws of one name that differ by a constant: the
     second process must run its own code, not the first one's build (a silent wrong result before)."""
@@ -178,7 +175,6 @@ LAWS = [("helped", LAW)]
 """
 
 
-@pytest.mark.slow  # fresh processes
 def test_an_edited_helper_module_changes_the_build(tmp_path, law_cache):
     """A tuple and a numpy array read from a helper module are frozen in by numba: an edit of the helper
     between two runs must show its new values on the compiled engine (it gave the old trace bit for bit)."""
@@ -194,7 +190,6 @@ def test_an_edited_helper_module_changes_the_build(tmp_path, law_cache):
     assert len({end for _, end in runs}) == 3
 
 
-@pytest.mark.slow  # fresh processes
 def test_a_repetitive_dob_frequency_sweep_then_a_second_grid(law_cache):
     """One sum per frequency; a later grid with the same first frequency and count got the first grid's key.
     Each point must equal the Python engine, in a second process over the same cache."""

@@ -70,7 +70,6 @@ def test_coulomb_above_breakaway_is_refused():
         ContinuousParams(coulomb_n=4.0)
 
 
-@pytest.mark.slow
 def test_the_identified_law_is_written_in_the_blocks_terms(tmp_path):
     assert main(["identify", "--experiment", "stribeck", "--out", str(tmp_path / "id"), "--quiet"]) == 0
     doc = json.loads((tmp_path / "id" / "identified.json").read_text())
@@ -85,7 +84,6 @@ def test_the_identified_law_is_written_in_the_blocks_terms(tmp_path):
 
 @pytest.mark.parametrize(("radius_m", "frequency_hz", "worse"), [(0.1, 0.5, True), (0.02, 1.0, True),
                                                                  (0.12, 0.9, False)])  # fmt: skip
-@pytest.mark.slow
 def test_on_the_continuous_plant_the_papers_compensation_helps_only_on_quick_reversals(radius_m, frequency_hz,
                                                                                          worse):  # fmt: skip
     """The README's robustness row: G with nn (and the nominal model) is 1.25-2.0 times none's on circles whose

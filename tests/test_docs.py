@@ -120,7 +120,6 @@ def scratch(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize("page", PAGES)
-@pytest.mark.slow
 def test_every_block_of_the_page_runs(page, tmp_path, monkeypatch):
     monkeypatch.chdir(scratch(tmp_path))
     document = SYBIL.parse(ROOT / page)

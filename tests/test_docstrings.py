@@ -75,7 +75,6 @@ def test_the_docstring_has_its_sections(dotted: str) -> None:
 
 
 @pytest.mark.parametrize("dotted", OBJECTS)
-@pytest.mark.slow
 def test_the_examples_run(dotted: str) -> None:
     obj, module = _resolve(dotted)
     tests = doctest.DocTestFinder(recurse=False).find(obj, dotted, module=module, globs={})
@@ -96,7 +95,6 @@ def package() -> Any:
 
 
 @pytest.mark.parametrize("dotted", OBJECTS)
-@pytest.mark.slow
 def test_mkdocstrings_reads_the_sections_without_a_warning(
     dotted: str, package: Any, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -26,7 +26,6 @@ def _divergence(**kw) -> str:
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
 @pytest.mark.parametrize("compensator", xytable.COMPENSATORS.names())
-@pytest.mark.slow
 def test_fast_and_python_engines_agree(scenario, compensator):
     kw = {"compensator": compensator, "duration_s": 2.5, "metrics": False}  # the metrics: see the next test
     runs = {e: xytable.run(scenario, engine=e, **kw) for e in ("fast", "python")}
@@ -38,7 +37,6 @@ def test_fast_and_python_engines_agree(scenario, compensator):
 
 
 @pytest.mark.parametrize("scenario", xytable.PATHS.names())
-@pytest.mark.slow
 def test_fast_and_python_engines_give_the_same_metrics(scenario):
     a, b = (xytable.run(scenario, compensator="feedforward-adaptive", engine=e) for e in ("fast", "python"))
     assert a.metrics == b.metrics
@@ -59,7 +57,6 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
 
 @pytest.mark.parametrize("sensors", ["encoder", "ideal"])
 @pytest.mark.parametrize("compensator", ["nn-online", "feedforward+dob", "repetitive", "reversal-pulse-learn"])
-@pytest.mark.slow
 def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, compensator):
     p = Params().with_changes(controller={"sensors": sensors, "velocity_filter_s": 1e-3, "velocity_ff": 0.5})
     a, b = (
@@ -146,7 +143,6 @@ def test_cache_key_changes_with_every_file_the_step_calls_into(module, monkeypat
     assert compiled.step_key(compiled._offsets()) != before
 
 
-@pytest.mark.slow
 def test_a_run_imports_neither_torch_nor_compiles_twice(tmp_path):
     """torch is for training only; a fresh process compiles the step into the disk cache, and the next one
     loads it instead of compiling it."""

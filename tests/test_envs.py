@@ -178,7 +178,6 @@ def test_bad_env_arguments_are_refused_by_name():
     [[], ["--radius_m=0.02", "--frequency_hz=1", "--duration_s=4.5"]],
     ids=["paper-circle", "small-fast-circle"],
 )
-@pytest.mark.slow
 def test_the_linear_policy_example_reduces_g(argv):
     sys.path.insert(0, str(ROOT / "train"))
     try:
@@ -190,7 +189,6 @@ def test_the_linear_policy_example_reduces_g(argv):
     assert 1.0 < out["coulomb_x_n"] < 3.8  # between the Coulomb level Fc and the static level Fs
 
 
-@pytest.mark.slow
 def test_the_ppo_example_trains_on_the_batched_env_and_evaluates_g():
     pytest.importorskip("stable_baselines3")
     sys.path.insert(0, str(ROOT / "train"))

@@ -137,7 +137,6 @@ def test_bad_actions_are_refused_by_table():
         envs.step(np.zeros((2, 2)))
 
 
-@pytest.mark.slow
 def test_the_serial_env_renders_rgb_array_frames_for_record_video(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
@@ -212,7 +211,6 @@ def test_bad_serial_env_arguments_are_refused_by_name(kw, message):
         XYTableEnv(duration_s=0.01, **kw)
 
 
-@pytest.mark.slow
 def test_the_ideal_reward_is_the_error_friction_and_the_converters_add():
     def mean_error_um(**kw):
         env = XYTableEnv(duration_s=1.0, reward="ideal", **kw)

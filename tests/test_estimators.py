@@ -98,7 +98,6 @@ CIRCLES = [(0.1, 0.5), (0.15, 0.2), (0.02, 1.0)]
 UNTUNED = [(0.05, 0.7), (0.12, 0.9), (0.03, 1.5), (0.02, 0.03 / (2 * np.pi * 0.02))]
 
 
-@pytest.mark.slow
 def test_the_estimate_is_finer_than_the_velocity_code():
     """Frictionless default circle, the paper's sensors: the estimate's rms error against the true velocity is
     0.34 (observer) and 0.11 (Kalman) of the 1 cm/s converter's; with the disturbance state, 0.90 and 0.48."""
@@ -111,7 +110,6 @@ def test_the_estimate_is_finer_than_the_velocity_code():
 
 
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), CIRCLES)
-@pytest.mark.slow
 def test_the_frictionless_reference_falls_with_an_estimator(radius_m, frequency_hz):
     """Measured: the Kalman filter takes the frictionless G to 0.26-0.36 of the measured velocity's, and a
     3 Hz observer to 0.13-0.23 (the README's table): below half on every circle."""
@@ -120,7 +118,6 @@ def test_the_frictionless_reference_falls_with_an_estimator(radius_m, frequency_
     assert _g({**OBSERVER, "estimator_bandwidth_hz": 3.0}, radius_m, frequency_hz) < 0.35 * measured
 
 
-@pytest.mark.slow
 def test_with_friction_an_estimator_without_its_disturbance_is_worse():
     """The finding the README reports: on the Karnopp plant the model without friction misreads stiction,
     and G with no compensation is several times the measured velocity's; the disturbance state brings it to
@@ -132,7 +129,6 @@ def test_with_friction_an_estimator_without_its_disturbance_is_worse():
 
 
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), CIRCLES + UNTUNED)
-@pytest.mark.slow
 def test_a_kalman_filter_that_trusts_its_model_halves_the_floor_and_compensates_below_it(radius_m, frequency_hz):
     """On the twin, Karnopp plant: with 0.1 N of process noise the frictionless G is 0.09-0.36 of the measured
     velocity's on these circles (1 N leaves the fast 0.12 m circle at 0.61), and with Table 1's friction in
@@ -244,7 +240,6 @@ def test_the_networks_data_are_what_the_estimator_reads():
         assert np.max(np.abs(replay - tr.vel_est[:, 0])) < 1e-12, servo
 
 
-@pytest.mark.slow
 def test_train_learns_from_the_estimators_output(tmp_path):
     import json
 
@@ -259,7 +254,6 @@ def test_train_learns_from_the_estimators_output(tmp_path):
     assert exc.value.code == 2 and not (tmp_path / "b.json").exists()
 
 
-@pytest.mark.slow
 def test_the_network_retrained_for_the_estimate_closes_the_gap(tmp_path):
     """`xytable train --velocity_estimator kalman --estimator_disturbance` (the default training): under that
     filter the network closes at least 90% of the gap between none and the frictionless reference on the

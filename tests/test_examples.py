@@ -16,7 +16,6 @@ def test_the_examples_are_there():
 
 
 @pytest.mark.parametrize("script", SCRIPTS)
-@pytest.mark.slow
 def test_example_runs(script, tmp_path):
     env = dict(os.environ, MUJOCO_GL="osmesa")
     args = [sys.executable, str(EXAMPLES / script), "--quick"]

@@ -150,7 +150,6 @@ def test_numpy_numbers_are_real_numbers():
     assert xytable.run("circle", params=p, duration_s=0.5, metrics=False).trace.t.shape == (2000,)
 
 
-@pytest.mark.slow
 def test_reproduce_exits_1_when_a_claim_fails(tmp_path):
     """A network with its output layer zeroed compensates nothing: the paper's claims about it fail."""
     doc = json.loads(default_weights_path().read_text())
@@ -177,7 +176,6 @@ def absurd_friction(ctx: Words, p: int, s: int, v: float, f: float, x: float, m:
 
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
-@pytest.mark.slow
 def test_a_mujoco_warning_is_an_error_with_mujocos_text_and_no_log_file(tmp_path, monkeypatch, engine):
     """Finding 9: MuJoCo's default handler wrote MUJOCO_LOG.TXT into the working directory."""
     monkeypatch.chdir(tmp_path)

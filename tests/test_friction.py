@@ -83,7 +83,6 @@ def test_bad_friction_parameters_are_refused_by_name(bad):
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "analytic"])
-@pytest.mark.slow
 def test_stick_holds_below_and_breaks_away_above_static_level(plant):
     n = 4000  # 1 s
     below = run_open_loop(np.full((n, 2), 0.9 * P.static_pos_n), plant=plant)

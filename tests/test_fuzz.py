@@ -53,7 +53,6 @@ def _status(argv, cwd):
 
 @FAST
 @given(option=st.sampled_from(NUMBER_OPTIONS), value=BAD_NUMBERS)
-@pytest.mark.slow
 def test_a_bad_number_is_refused_naming_the_option_and_nothing_is_written(option, value, capsys):
     with tempfile.TemporaryDirectory() as tmp:
         status = _status(["run", "circle", f"{option}={value}", "--out", "out", "--quiet"], tmp)
@@ -68,7 +67,6 @@ def test_a_bad_number_is_refused_naming_the_option_and_nothing_is_written(option
     option=st.sampled_from(["--compensator", "--friction", "--sensors", "--engine", "--plant", "--format"]),
     value=st.text(min_size=1, max_size=12).filter(lambda s: s.strip() and not s.startswith("-")),
 )
-@pytest.mark.slow
 def test_a_bad_name_is_refused_with_the_valid_choices(option, value, capsys):
     known = {*COMPENSATORS.names(), *FRICTION_LAWS.names(), *SENSORS, *ENGINES, "mujoco", "analytic", *FORMATS}
     if value.strip() in known or "," in value or "+" in value:

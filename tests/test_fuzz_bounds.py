@@ -80,7 +80,6 @@ VIDEO_OPTIONS = {
 @FAST
 @given(options=st.dictionaries(st.sampled_from(sorted(VIDEO_OPTIONS)), st.just(None), max_size=4).flatmap(
     lambda keys: st.fixed_dictionaries({k: VIDEO_OPTIONS[k] for k in keys})))  # fmt: skip
-@pytest.mark.slow
 def test_video_options_are_refused_by_name_before_any_run(options, monkeypatch, capsys):
     from xytable.video import video
 

@@ -5,8 +5,6 @@ import os
 import subprocess
 import sys
 
-import pytest
-
 CHECK = """
 import os, sys
 before = dict(os.environ)
@@ -31,14 +29,12 @@ def _run(**env_changes: str | None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", CHECK], env=env, capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.slow
 def test_import_sets_nothing_and_rendering_picks_osmesa_headless():
     done = _run()
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["(48,", "64,", "3)", "1", "osmesa"]
 
 
-@pytest.mark.slow
 def test_a_users_backend_is_kept():
     done = _run(MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa")
     assert done.returncode == 0, done.stderr[-2000:]

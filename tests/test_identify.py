@@ -25,7 +25,6 @@ def encoder_run():
     return params, run_stribeck(params=params, friction=tuple(KARNOPP.with_params(p) for p in TRUTH)).trace
 
 
-@pytest.mark.slow
 def test_the_slip_law_is_recovered_per_axis_and_direction(encoder_run):
     """Fs and dF within 3%, x_cr within 10%.  The viscous B is not (a finding): the 0.35 m/s plateaus that
     carry it settle within the stroke only just, so their forces are good to ~0.02 N, on a B v of 0.1-0.3 N;
@@ -43,7 +42,6 @@ def test_the_slip_law_is_recovered_per_axis_and_direction(encoder_run):
             assert abs(b - getattr(truth, f"viscous_{d}_n_s_per_m")) <= ci, ("xy"[ax], d, b, ci)
 
 
-@pytest.mark.slow
 def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run, tmp_path, capsys):
     params, tr = encoder_run
     log = tmp_path / "log.csv"
@@ -81,7 +79,6 @@ def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
 
 
-@pytest.mark.slow
 def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys):
     import re
 
@@ -113,7 +110,6 @@ def test_options_that_do_not_apply_are_refused(tmp_path, monkeypatch, capsys, ar
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
 
 
-@pytest.mark.slow
 def test_the_network_trains_on_the_identified_law(encoder_run, tmp_path, capsys):
     """`xytable train --friction identified.json`: the weights file records the identified law it learnt."""
     params, tr = encoder_run
@@ -136,7 +132,6 @@ def test_the_network_trains_on_the_identified_law(encoder_run, tmp_path, capsys)
     assert not (tmp_path / "w.json").exists()
 
 
-@pytest.mark.slow
 def test_the_default_experiment_runs_with_an_encoder_and_succeeds(tmp_path, capsys):
     """``identify --experiment stribeck`` as a user first types it: an encoder unless --sensors says otherwise,
     the report says which, and Table 1's law comes back (Fs, dF within 3%, x_cr within 10%)."""

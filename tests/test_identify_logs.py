@@ -37,7 +37,6 @@ def _check(res, case):
 @pytest.mark.parametrize("case", ["staircase", "mixed", "hunting drive"])
 @pytest.mark.parametrize("quantize", [False, True], ids=["clean", "0.25 mm"])
 @pytest.mark.parametrize("mass_kg", [None, dl.MASS_KG], ids=["mass bounded", "mass given"])
-@pytest.mark.slow
 def test_staircases_and_mixtures_are_identified_clean_and_quantized(logs, case, quantize, mass_kg):
     t, x, _, f = logs[case]
     res = identify_axis(t, dl.quantized(x, CODE_M) if quantize else x, f, mass_kg)
@@ -48,7 +47,6 @@ def test_staircases_and_mixtures_are_identified_clean_and_quantized(logs, case, 
     assert len(res["points"]) >= expected - 3  # every level found, give or take a slow one under the code
 
 
-@pytest.mark.slow
 def test_a_drive_that_hunts_on_a_coarse_code_is_refused_by_name():
     """Its velocity is the 0.25 mm code's difference over 2 ms: a 0.125 m/s step, so the slow levels stick and
     slip.  The fit names what it cannot resolve rather than guess."""
@@ -73,7 +71,6 @@ SINAMICS = ["--columns", "t=Time [ms],x=r0482 Encoder position actual value [cou
 
 
 @pytest.mark.parametrize(("name", "argv"), [("twincat_style.csv", TWINCAT), ("sinamics_style.csv", SINAMICS)])
-@pytest.mark.slow
 def test_a_trace_tools_export_gives_its_si_twins_law(tmp_path, capsys, name, argv):
     """mm, rpm and % of rated torque at 1 ms, with a preamble, a units row and decimal commas (TwinCAT-style);
     counts and N*m at 4 ms, with quoted names (SINAMICS-style): the law of the same run in SI, within 0.5%."""
@@ -92,7 +89,6 @@ def test_a_trace_tools_export_gives_its_si_twins_law(tmp_path, capsys, name, arg
     assert table[0].startswith("axis,file,first_line,last_line") and len(table) == 1 + len(got["axes"]["x"]["points"])
 
 
-@pytest.mark.slow
 def test_several_files_give_the_law_of_their_concatenation(tmp_path, logs):
     t, x, v, f = logs["mixed"]
     rest = np.flatnonzero(np.abs(v) < 1e-4)
@@ -109,7 +105,6 @@ def test_several_files_give_the_law_of_their_concatenation(tmp_path, logs):
     assert {p["file"] for p in parts["axes"]["x"]["points"]} == {str(tmp_path / "a.csv"), str(tmp_path / "b.csv")}
 
 
-@pytest.mark.slow
 def test_duplicated_rows_and_gaps_are_dropped_and_named(tmp_path, capsys, logs):
     t, x, _, f = logs["staircase"]
     rows = np.column_stack([t, x, f])
@@ -197,7 +192,6 @@ def test_interleaved_levels_bound_the_mass_through_their_reversals(tmp_path):
          r"the position's slope is 0.001 times the velocity column 'v': their units"),
     ],
 )  # fmt: skip
-@pytest.mark.slow
 def test_a_log_whose_columns_contradict_each_other_is_refused(tmp_path, capsys, logs, edit, argv, message):
     t, x, v, f = logs["staircase"]
     cols = edit({"t": t, "x": x, "v": v, "force": f})
@@ -208,7 +202,6 @@ def test_a_log_whose_columns_contradict_each_other_is_refused(tmp_path, capsys, 
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.slow
 def test_the_same_log_twice_is_refused_and_a_wrong_unit_is_noted(tmp_path, capsys, logs):
     t, x, _, f = logs["staircase"]
     _si_csv(tmp_path / "a.csv", t, x, f)
@@ -221,7 +214,6 @@ def test_the_same_log_twice_is_refused_and_a_wrong_unit_is_noted(tmp_path, capsy
     assert "note: a moving mass of" in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_logs_as_trace_tools_leave_them_are_read(tmp_path, capsys):
     """A status column of words, a trailing separator on every line and a final blank line, and two logs that
     name the axis differently (x and x_x): read, not refused."""
@@ -237,7 +229,6 @@ def test_logs_as_trace_tools_leave_them_are_read(tmp_path, capsys):
     assert "columns x and x_x are both X's" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_one_level_is_one_point():
     """The experiment's levels, each cut by its settling into pieces, count once each: no two steady points of
     one direction lie within the band of each other's speed (they would weigh that level twice)."""

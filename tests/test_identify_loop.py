@@ -45,7 +45,6 @@ def karnopp_fit():
     return _circle_fit(TRUTH)
 
 
-@pytest.mark.slow
 def test_the_loop_fit_recovers_each_axis_and_direction_from_a_circle(karnopp_fit):
     """From Table 1's law, on the identification circle's encoder log: Fs, dF and B within 3%, x_cr within 10%."""
     for axis, truth in zip("xy", TRUTH, strict=True):
@@ -57,7 +56,6 @@ def test_the_loop_fit_recovers_each_axis_and_direction_from_a_circle(karnopp_fit
         assert fit["roughness"] < 0.25 and fit["residual_rms_m"] < 20e-9  # the encoder's 19 nm code
 
 
-@pytest.mark.slow
 def test_where_the_circle_is_too_slow_for_b_the_interval_says_so():
     """On the paper's circle (0.31 m/s) Y-'s exponential (x_cr 0.25 m/s) has not died out, B trades against it and
     comes out up to ~3% off; on a 0.3 Hz one (0.19 m/s) up to ~10%.  The intervals widen to cover the truth."""
@@ -68,7 +66,6 @@ def test_where_the_circle_is_too_slow_for_b_the_interval_says_so():
                 assert abs(value - getattr(truth, name)) <= fits[axis]["ci95"][name], (hz, axis, name, value)
 
 
-@pytest.mark.slow
 def test_lugre_presliding_stiffness_and_damping_are_recovered():
     """sigma0 and sigma1 from the bristles' presliding at the circle's reversals, with the rest of the law."""
     fits = _circle_fit(LUGRE_TRUTH, "lugre")
@@ -79,7 +76,6 @@ def test_lugre_presliding_stiffness_and_damping_are_recovered():
             assert abs(value - getattr(truth, name)) <= fits[axis]["ci95"][name], (axis, name, value)
 
 
-@pytest.mark.slow
 def test_the_papers_sensors_are_refused_not_fitted(tmp_path, capsys):
     """With 0.25 mm and 1 cm/s codes in the loop, the log is set by the quantizers' switching: refused, exit 2."""
     out = tmp_path / "id"
@@ -88,7 +84,6 @@ def test_the_papers_sensors_are_refused_not_fitted(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_a_users_log_with_its_reference_gives_what_the_experiment_gives(tmp_path, capsys):
     """The experiment's log.csv, read back with the log's servo options, fits the same law as the experiment."""
     common = ["--sensors", "encoder"]
@@ -111,7 +106,6 @@ def test_a_users_log_with_its_reference_gives_what_the_experiment_gives(tmp_path
 
 
 @pytest.mark.parametrize("sample_s", [1e-3, 3e-4], ids=["1 ms", "0.3 ms"])
-@pytest.mark.slow
 def test_a_log_at_its_own_sample_is_fitted_at_it(tmp_path, capsys, sample_s):
     """A drive whose servo samples at 1 ms, or at 0.3 ms: the loop fit simulates the log at its own sample
     (time in ms here), its physics stepped at 250 us or finer (:func:`~xytable.sim.fit_loop.twin`), as the
@@ -153,7 +147,6 @@ def _as_identified(params: tuple, path) -> str:
     return str(path)
 
 
-@pytest.mark.slow
 def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, tmp_path, capsys):
     """feedforward set on the identified law, and the network trained on it, within 10% of G on the true law's;
     on the default circle and on two nobody tuned for, with both sensor models for feedforward."""

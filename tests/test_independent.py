@@ -19,7 +19,6 @@ FRICTIONLESS = {k: 1e-9 for k in ("static_pos_n", "static_neg_n", "drop_pos_n", 
 
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
-@pytest.mark.slow
 def test_an_independent_numpy_loop_follows_the_same_path(engine):
     params, weights = Params(), load_weights()
     ours = xytable.run("circle", compensator="nn", duration_s=2.0, engine=engine, metrics=False).trace.pos

@@ -39,7 +39,6 @@ CASES = [  # each signal on each engine, at two moments (CPU seconds used) on th
 
 
 @pytest.mark.parametrize(("engine", "sig", "status", "delay_s"), CASES)
-@pytest.mark.slow
 def test_a_signal_stops_a_run_with_its_status_and_writes_nothing(tmp_path, engine, sig, status, delay_s):
     out = tmp_path / "out"
     proc = subprocess.Popen([*RUN, "--engine", engine, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
@@ -67,7 +66,6 @@ print("same" if np.array_equal(a.pos, b.pos) and np.isfinite(a.pos).all() else "
 """
 
 
-@pytest.mark.slow
 def test_ctrl_c_in_the_api_raises_and_leaves_the_process_able_to_run_again():
     """The interrupt arrives while the Python engine's callback runs; it is raised after the chunk, the
     callback is uninstalled, and the next runs are whole and equal on both engines."""
@@ -103,7 +101,6 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-@pytest.mark.slow
 def test_a_signal_during_a_video_leaves_no_process_and_no_file(tmp_path, sig):
     """Finding 4: SIGTERM used to orphan ffmpeg and both render workers, holding 640 MB, and a .partial.mp4."""
     out = tmp_path / "clip.mp4"
@@ -141,7 +138,6 @@ print("finished", len(r.trace.t))
 
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
-@pytest.mark.slow
 def test_a_process_that_ignores_sigint_keeps_ignoring_it_while_stepping(engine):
     """nohup-style immunity is the shell's to give: the engines' deferral does not take it away."""
     proc = subprocess.run([sys.executable, "-c", IGNORED, engine], capture_output=True, text=True, timeout=300)
@@ -187,7 +183,6 @@ print("left", len(multiprocessing.active_children()))
 """
 
 
-@pytest.mark.slow
 def test_a_signal_while_the_render_workers_start_leaves_none_of_them():
     """A SIGTERM raised inside a worker's start() used to leave that worker unjoined, blocked on its pipe with the
     command's stdout held, so the command never ended (CI caught it once in about forty runs)."""
@@ -229,7 +224,6 @@ except interrupts.Terminated:
 """
 
 
-@pytest.mark.slow
 def test_a_signal_between_frames_ends_the_workers_before_waiting_for_ffmpeg(tmp_path):
     """Forked after ffmpeg, the workers hold its stdin: they must end before ffmpeg is waited for, or all three wait
     on each other (a SIGTERM between frames left the command, ffmpeg and both workers asleep)."""

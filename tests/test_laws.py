@@ -136,7 +136,6 @@ def test_unknown_or_wrong_laws_are_refused_with_the_valid_names(kwargs, named):
         assert "choose one of" in str(info.value)
 
 
-@pytest.mark.slow
 def test_a_law_numba_cannot_compile_runs_in_python_and_leaves_the_others_compiled():
     table = {"gain": 2.0}  # a dict: CPython runs this kernel, numba cannot compile it
 

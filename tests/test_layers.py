@@ -7,8 +7,6 @@ in every module, at any depth (imports inside functions count too).
 import ast
 from pathlib import Path
 
-import pytest
-
 import xytable
 
 PACKAGE = Path(xytable.__file__).parent
@@ -47,12 +45,10 @@ def graph() -> dict[str, set[str]]:
     return {name: {i for i in imports(p) if i in modules and i != name} for name, p in modules.items()}
 
 
-@pytest.mark.slow
 def test_every_module_is_in_a_layer():
     assert [m for m in graph() if m != "xytable" and layer(m) is None] == []
 
 
-@pytest.mark.slow
 def test_layers_import_only_downwards():
     upward = [
         f"{m} ({LAYERS[layer(m)]}) imports {i}"

@@ -30,7 +30,6 @@ def _params(sensors: str, gains: dict, gains_y: dict | None = None) -> Params:
 
 @pytest.mark.parametrize("gains", GAINS)
 @pytest.mark.parametrize("sensors", ["ideal", "encoder"])
-@pytest.mark.slow
 def test_the_margins_predict_the_simulated_step_within_ten_percent(sensors, gains):
     """Overshoot and settling time of the closed loop's step, from the transfer function, against the table's.
 
@@ -53,7 +52,6 @@ def test_per_axis_gains_give_each_axis_its_own_loop():
     assert y["simulated_step"]["overshoot_pct"] == pytest.approx(y["step"]["overshoot_pct"], rel=0.01)
 
 
-@pytest.mark.slow
 def test_the_paper_sensors_limit_cycle_where_the_linear_loop_settles():
     """A finding, not a tolerance: the 0.25 mm position converter makes the frictionless table hunt by about
     one code around a step; the linear model, which has no quantizer, settles in 0.66 s."""
@@ -70,7 +68,6 @@ def _crossing(tf, lo, hi):
 
 
 @pytest.mark.parametrize("gains", GAINS)
-@pytest.mark.slow
 def test_python_controls_margins_agree_with_a_root_found_crossover(gains):
     """python-control's margins against |L(e^{jwT})| = 1 solved by bracketing, and the phase read there."""
     tf = loop.axis_loop(_params("ideal", gains), 0)
@@ -99,7 +96,6 @@ def test_measured_step_info_reads_a_known_response():
     assert 0.6 < info["settling_time_s"] < 0.9  # 4 / (zeta wn) = 0.8 s is the envelope's estimate
 
 
-@pytest.mark.slow
 def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kp-y", "20", "--sensors", "encoder", "--out", str(out)]) == 0
@@ -112,7 +108,6 @@ def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     assert "stable" in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_loop_command_reports_an_unstable_loop_without_simulating_it(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kv", "5000", "--out", str(out)]) == 0

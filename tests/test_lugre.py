@@ -54,7 +54,6 @@ def ramp_hold(peak_n, n_ramp, n_hold):
 
 
 @pytest.mark.parametrize("fraction", [0.1, 0.3])
-@pytest.mark.slow
 def test_presliding_is_elastic_about_f_over_sigma0_and_returns(fraction):
     """Quasi-static presliding: dz/dx = 1 - sigma0 z / Fs, so under F the axis moves
     x = -(Fs/sigma0) ln(1 - F/Fs), F/sigma0 for small F; unloading leaves -(Fs/sigma0) ln(1 - (F/Fs)^2)."""
@@ -120,7 +119,6 @@ def peak_friction(rate_n_per_s, law=LUGRE):
     return float(np.nanmax(tr.friction[:, 0]))
 
 
-@pytest.mark.slow
 def test_breakaway_force_rises_as_the_force_rate_falls():
     """0.1, 1 and 10 N/s: the slower the force rises, the more the contact holds, towards Fs = 3.8 N.
 

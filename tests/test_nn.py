@@ -40,7 +40,6 @@ def kernel_outputs(weights, windows):
     return out
 
 
-@pytest.mark.slow
 def test_training_without_torch_says_what_to_install(tmp_path):
     """torch is an extra: a run never needs it, and xytable train without it names the install."""
     import subprocess
@@ -56,7 +55,6 @@ def test_training_without_torch_says_what_to_install(tmp_path):
     assert not (tmp_path / "w.json").exists()
 
 
-@pytest.mark.slow
 def test_reproduce_runs_without_torch(tmp_path):
     import subprocess
     import sys
@@ -78,7 +76,6 @@ def test_training_refuses_to_write_into_the_package(capsys):
     assert "inside the xytable package" in capsys.readouterr().err
 
 
-@pytest.mark.slow
 def test_training_logs_its_loss_beside_the_weights_and_to_tensorboard(quick_weights):
     path, w = quick_weights
     rows = (path.parent / "quick.loss.csv").read_text().splitlines()
@@ -104,7 +101,6 @@ def test_quick_training_lowers_the_loss_and_writes_a_valid_file(quick_weights):
     assert_allclose(again.layers[0][0], w.layers[0][0], rtol=0, atol=0)
 
 
-@pytest.mark.slow
 def test_training_is_reproducible(quick_weights, tmp_path):
     w = load_training().main(["--quick", "--seed=3", f"--out={tmp_path / 'b.json'}"])
     assert_allclose(w.layers[0][0], quick_weights[1].layers[0][0], rtol=0, atol=0)
@@ -148,7 +144,6 @@ def test_shipped_network_gives_the_floats_of_the_original_5_5_1_kernel():
 
 
 @pytest.mark.parametrize("hidden", ["10", "8,8"])
-@pytest.mark.slow
 def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
     path = tmp_path / "w.json"
     load_training().main(["--quick", f"--hidden={hidden}", f"--out={path}"])
@@ -162,7 +157,6 @@ def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
     assert np.any(runs[0].trace.u_c != 0.0)
 
 
-@pytest.mark.slow
 def test_training_on_another_law_fits_that_law_and_says_so(tmp_path):
     """The network can learn a friction the plant does not have: LuGre's curve at 80% of its levels."""
     path = tmp_path / "w.json"
@@ -232,7 +226,6 @@ def test_shipped_weights_fit_within_3_percent_of_fs():
     assert fit["rms_slip_error_near_zero_n"] > fit["rms_slip_error_n"]  # reported, not hidden
 
 
-@pytest.mark.slow
 def test_reproduce_short_has_every_key(tmp_path):
     summary = reproduce(tmp_path / "rep", durations_s={"circle": 5.5, "steps": 2.0}, plant="analytic")
     names = {p.name for p in (tmp_path / "rep").iterdir()}
@@ -249,7 +242,6 @@ def test_reproduce_short_has_every_key(tmp_path):
     assert written["provenance"]["sample_s"] == 250e-6 and "mujoco" in written["provenance"]
 
 
-@pytest.mark.slow
 def test_paper_claims_hold_on_the_default_scenarios(tmp_path):
     summary = reproduce(tmp_path / "rep")
     failed = [k for k, ok in summary["claims"].items() if not ok]

@@ -56,7 +56,6 @@ def _keywords() -> Scenario:
                                frequency_hz=0.8)  # fmt: skip
 
 
-@pytest.mark.slow
 def test_keywords_a_file_and_the_command_line_are_one_scenario_and_one_trace(tmp_path):
     (tmp_path / "s.toml").write_text(FILE)
     by_keywords = _keywords()
@@ -74,7 +73,6 @@ def test_keywords_a_file_and_the_command_line_are_one_scenario_and_one_trace(tmp
     assert again.digest() == by_file.digest()
 
 
-@pytest.mark.slow
 def test_a_sweep_is_a_grid_of_replace_and_equals_the_command_line_sweep(tmp_path):
     base = Scenario.from_toml(FILE)
     grid = [base.replace(**{"path.radius_m": r, "compensator.name": c}) for r in (0.02, 0.05) for c in ("none", "nn")]
@@ -160,7 +158,6 @@ def _level_first(params):
     return [params.level_n, params.spare]
 
 
-@pytest.mark.slow  # its law reaches the compiled dispatcher: the next compiled run in the process recompiles
 def test_a_law_that_packs_its_own_words_declares_where_its_levels_are():
     from xytable.core.law import FrictionLaw
 

@@ -27,7 +27,6 @@ def _cli(argv, cwd):
     return subprocess.run([*CLI, *argv], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
-@pytest.mark.slow
 def test_an_earlier_run_is_refused_then_replaced_as_a_whole_with_force(tmp_path):
     out = tmp_path / "out"
     assert _cli(["run", "circle", "--compensator", "nn", *SHORT, "--out", str(out)], tmp_path).returncode == 0
@@ -50,7 +49,6 @@ def test_an_earlier_run_is_refused_then_replaced_as_a_whole_with_force(tmp_path)
      ["compare", "--compensator", "none", "--duration", "5.5"],
      ["robustness", "--cases", "karnopp"]],
 )  # fmt: skip
-@pytest.mark.slow
 def test_every_directory_command_refuses_a_non_empty_out_before_any_work(tmp_path, command):
     out = tmp_path / "out"
     out.mkdir()
@@ -64,7 +62,6 @@ def test_every_directory_command_refuses_a_non_empty_out_before_any_work(tmp_pat
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
 
 
-@pytest.mark.slow
 def test_force_replaces_only_what_xytable_wrote(tmp_path, monkeypatch):
     mine = tmp_path / "mine"
     mine.mkdir()
@@ -81,7 +78,6 @@ def test_force_replaces_only_what_xytable_wrote(tmp_path, monkeypatch):
     assert sorted(p.name for p in work.iterdir()) == [".xytable", "sub"]
 
 
-@pytest.mark.slow
 def test_a_file_output_is_refused_when_it_exists(tmp_path):
     weights = tmp_path / "nn.json"
     weights.write_text("{}")
@@ -146,7 +142,6 @@ def _umask():
     return mask
 
 
-@pytest.mark.slow
 def test_a_sweep_resumes_its_own_directory_but_not_another(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('path.name = "circle"\nrun.duration_s = 5.5\n[sweep]\n"path.radius_m" = [0.05, 0.1]\n')
@@ -162,7 +157,6 @@ def test_a_sweep_resumes_its_own_directory_but_not_another(tmp_path):
     assert refused.returncode == 2 and "already holds 1 entry" in refused.stderr
 
 
-@pytest.mark.slow
 def test_sigterm_while_staging_a_streamed_run_leaves_nothing(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen([*CLI, "run", "circle", "--duration", "400", "--stream", "--out", str(out)],

@@ -85,7 +85,6 @@ def test_closed_forms_agree_with_the_polyline_search(name):
 
 
 @pytest.mark.parametrize("name", ["square", "diamond", "eight"])
-@pytest.mark.slow
 def test_run_writes_contour_metrics_and_figures(tmp_path, name):
     out = tmp_path / name
     assert main(["run", name, "--out", str(out)]) == 0

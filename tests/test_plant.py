@@ -107,7 +107,6 @@ def _setup(plant, comp, n):
 
 
 @pytest.mark.parametrize("engine", ["python", "fast"])
-@pytest.mark.slow
 def test_controller_runs_once_per_sample_even_with_extra_forward_calls(engine):
     def forward_twice(m, d):  # as a renderer or a user would, with the callback installed
         mujoco.mj_forward(m, d)

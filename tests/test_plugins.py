@@ -50,7 +50,6 @@ def _cli(argv, env, cwd):
 
 
 @pytest.mark.parametrize("ref", [f"{FILE}:DEMO_COULOMB", "xytable_demo_plugin:DEMO_COULOMB"], ids=["file", "module"])
-@pytest.mark.slow
 def test_a_law_by_reference_runs_on_both_engines_bit_for_bit(ref, monkeypatch):
     monkeypatch.syspath_prepend(str(PLUGINS))
     friction = ref.replace("DEMO_COULOMB", "DEMO_FRICTION")
@@ -97,7 +96,6 @@ def test_an_edit_of_the_users_law_is_another_run_for_the_cache(tmp_path):
     assert xytable.Scenario.from_names("circle", compensator=f"{edited / 'mine.py'}:DEMO_COULOMB").digest() != first
 
 
-@pytest.mark.slow
 def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path):
     metrics = []
     for engine in ("python", "fast"):
@@ -110,7 +108,6 @@ def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path):
     assert metrics[0]["circular_deviation_m"] == metrics[1]["circular_deviation_m"]
 
 
-@pytest.mark.slow
 def test_a_sweep_runs_plugins_and_references_side_by_side(installed, tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text(f'path.name = "circle"\nplant.friction = "demo-coulomb-viscous"\nrun.duration_s = 5.5\n'
@@ -124,7 +121,6 @@ def test_a_sweep_runs_plugins_and_references_side_by_side(installed, tmp_path):
     assert g["demo-coulomb"] == g[f"{FILE}:DEMO_COULOMB"] != g["none"]  # one law, by either name
 
 
-@pytest.mark.slow
 def test_a_broken_plugin_is_named_and_the_others_work(installed, tmp_path):
     r = _cli(["run", "circle", "--compensator", "broken", "--out", str(tmp_path / "b")], installed, tmp_path)
     assert r.returncode == 2 and "Traceback" not in r.stderr
@@ -215,7 +211,6 @@ def test_a_law_that_would_fail_inside_a_run_is_refused_before_it(tmp_path, capsy
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.slow
 def test_installed_plugins_do_not_count_as_the_compiled_engines_built_in_laws(installed, tmp_path):
     """Each law is compiled on its own: installed plugins, whatever numba makes of them, leave the built-in
     laws' runs on the compiled engine."""

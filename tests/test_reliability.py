@@ -106,7 +106,6 @@ def test_max_samples_raises_the_limit_knowingly():
         ["run", "circle", "--duration", "700", "--max-samples", "1000"],
     ],
 )
-@pytest.mark.slow
 def test_the_cli_refuses_them_with_status_2_and_writes_nothing(argv, tmp_path):
     argv = argv if "--out" in argv else [*argv, "--out", str(tmp_path / "out")]
     proc = subprocess.run([sys.executable, "-m", "xytable.cli", *argv], capture_output=True, text=True,

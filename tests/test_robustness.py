@@ -32,7 +32,6 @@ def deviations(case_names, **path_params):
 FRICTION_PLANTS = ["karnopp", "lugre", "mujoco-lugre", "friction +20%", "friction -20%", "drift", "ripple"]
 
 
-@pytest.mark.slow
 def test_on_the_default_circle_the_network_is_the_nominal_model_and_helps_least_on_less_friction():
     g = deviations(FRICTION_PLANTS)
     cut = {p: 1 - g[p, "nn"] / g[p, "none"] for p in FRICTION_PLANTS}
@@ -44,7 +43,6 @@ def test_on_the_default_circle_the_network_is_the_nominal_model_and_helps_least_
 
 
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), [(0.05, 0.8), (0.02, 1.0)])
-@pytest.mark.slow
 def test_on_faster_circles_it_helps_except_with_less_friction(radius_m, frequency_hz):
     g = deviations(FRICTION_PLANTS, radius_m=radius_m, frequency_hz=frequency_hz)
     for p in FRICTION_PLANTS:
@@ -54,7 +52,6 @@ def test_on_faster_circles_it_helps_except_with_less_friction(radius_m, frequenc
             assert g[p, "nn"] < 0.85 * g[p, "none"]  # drift on the small circle: 230 -> 190 um
 
 
-@pytest.mark.slow
 def test_on_a_slow_circle_it_makes_things_worse_unless_the_friction_is_heavier():
     g = deviations(FRICTION_PLANTS, radius_m=0.15, frequency_hz=0.2)
     for p in FRICTION_PLANTS:

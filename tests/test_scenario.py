@@ -37,7 +37,6 @@ def _cli(*argv, cwd):
                           timeout=300)  # fmt: skip
 
 
-@pytest.mark.slow
 def test_a_run_from_a_file_equals_the_same_run_from_options(tmp_path):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--out", str(tmp_path / "a"), "--quiet"]) == 0
@@ -49,7 +48,6 @@ def test_a_run_from_a_file_equals_the_same_run_from_options(tmp_path):
     assert a == b  # the scenario's digest included
 
 
-@pytest.mark.slow
 def test_the_command_line_overrides_the_file_and_the_output_records_the_scenario(tmp_path):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--kp", "6", "--out", str(tmp_path / "o")]) == 0
@@ -91,7 +89,6 @@ BAD = [
 
 
 @pytest.mark.parametrize(("text", "message"), BAD)
-@pytest.mark.slow
 def test_a_bad_scenario_is_refused_with_file_key_and_line(tmp_path, text, message):
     (tmp_path / "s.toml").write_text(text)
     proc = _cli("run", "--config", "s.toml", "--out", "out", cwd=tmp_path)
@@ -107,7 +104,6 @@ def test_every_key_has_an_option_and_a_line():
     assert line_of(text, "plant.friction_params") == 1 and line_of(text, "plant.friction") == 4
 
 
-@pytest.mark.slow
 def test_the_trace_as_a_dataframe_and_the_csv_that_circular_test_reads_back(tmp_path):
     r = xytable.run("circle", compensator="nn", duration_s=6.0)
     frame = r.to_dataframe()

@@ -21,7 +21,6 @@ def small_chunks(monkeypatch):
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
 @pytest.mark.parametrize(("path", "compensator"), [("circle", "nn"), ("steps", "nn"), ("eight", "feedforward")])
-@pytest.mark.slow
 def test_a_streamed_trace_is_the_in_memory_trace_bit_for_bit(tmp_path, small_chunks, engine, path, compensator):
     kw = {"duration_s": 12.0, "compensator": compensator, "engine": engine}
     memory = xytable.run(path, **kw)
@@ -64,7 +63,6 @@ def test_a_failed_streamed_run_leaves_no_file(tmp_path):
         xytable.run("circle", duration_s=0.5, record_to=tmp_path / "d", metrics=False)
 
 
-@pytest.mark.slow
 def test_the_cli_streams_long_runs_and_refuses_formats_that_do_not_apply(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", "circle", "--duration", "6", "--stream", "--out", str(out), "--quiet"]) == 0
@@ -95,7 +93,6 @@ def _growth(duration_s: float, directory) -> int:
     return int(proc.stdout)
 
 
-@pytest.mark.slow
 def test_a_streamed_runs_memory_does_not_grow_with_its_length(tmp_path):
     """2 and 8 minutes streamed: what the run holds is its 60 s window and metrics, whatever its length.  In
     memory the 6 minutes between them would be 1.44 million samples, 288 MB of record and reference."""

@@ -45,7 +45,6 @@ def grid(tmp_path_factory):
     return spec, out, pd.read_parquet(out / "results.parquet")
 
 
-@pytest.mark.slow
 def test_a_feed_by_compensator_by_radius_sweep_writes_its_table_and_figures(grid):
     _, out, table = grid
     assert len(table) == 32 and (table["status"] == "ok").all()
@@ -73,7 +72,6 @@ def test_a_second_sweep_runs_nothing_again(grid, capsys):
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), table)
 
 
-@pytest.mark.slow
 def test_a_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_run(grid, tmp_path):
     spec, _, table = grid
     out = tmp_path / "killed"
@@ -95,7 +93,6 @@ def test_a_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_run(gri
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), table)
 
 
-@pytest.mark.slow
 def test_ray_gives_the_local_backends_table(grid, tmp_path):
     pytest.importorskip("ray")
     spec = _spec(tmp_path, feeds=[0.1, 0.3])
@@ -107,7 +104,6 @@ def test_ray_gives_the_local_backends_table(grid, tmp_path):
     assert json.loads((ray / "sweep.json").read_text())["backend"] == "ray"
 
 
-@pytest.mark.slow
 def test_a_failing_run_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path, capsys):
     spec = _spec(tmp_path, feeds=[0.1], extra='"path.radius_m" = [0.05, 0.3]\n')
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--quiet"]) == 0
@@ -119,7 +115,6 @@ def test_a_failing_run_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path, c
     assert "4 runs: 0 from the cache, 2 run now, 2 failed" in capsys.readouterr().out  # refused before running
 
 
-@pytest.mark.slow
 def test_random_samples_are_seeded(tmp_path):
     extra = '[sweep.random]\nn = 3\nseed = 7\n"plant.scale" = [0.8, 1.2]\n'
     spec = _spec(tmp_path, feeds=[0.2], extra=extra)
@@ -140,7 +135,6 @@ def test_random_samples_are_seeded(tmp_path):
         ("", ["--sweep", "controller.kp_per_s=four"], "--sweep controller.kp_per_s: 'four' is not a float"),
     ],
 )
-@pytest.mark.slow
 def test_a_bad_sweep_is_refused_with_status_2_and_nothing_written(tmp_path, extra, argv, message):
     spec = _spec(tmp_path, feeds=[0.1], extra=extra)
     proc = _sweep(str(spec), *argv, "--out", "out", cwd=tmp_path)

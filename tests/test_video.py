@@ -34,7 +34,6 @@ def clip(tmp_path_factory):
     return out
 
 
-@pytest.mark.slow
 def test_clip_is_h264_with_duration_times_fps_frames(clip):
     meta, frames = _decode(clip)
     assert meta["codec"] == "h264"
@@ -51,7 +50,6 @@ def test_frames_are_not_blank_and_the_trace_grows(clip):
     assert first < 50 < pixels_near(middle, TRACE_RGB) < last  # the yellow trace appears and grows
 
 
-@pytest.mark.slow
 def test_video_runs_are_the_runs_without_video(tmp_path):
     spec = video.VideoSpec("steps", ("none", "nn"), duration_s=0.5, fps=10, width=320, height=240)
     filmed = video.make_video(spec, tmp_path / "s.mp4")
@@ -62,7 +60,6 @@ def test_video_runs_are_the_runs_without_video(tmp_path):
     assert meta["size"] == (640, 240) and len(frames) == 5  # two panels side by side
 
 
-@pytest.mark.slow
 def test_gif_output(tmp_path):
     spec = video.VideoSpec("circle", ("model",), duration_s=0.4, fps=10, width=160, height=120, workers=1)
     video.make_video(spec, tmp_path / "c.gif")
@@ -114,7 +111,6 @@ def test_a_failing_render_leaves_no_partial_file(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(video.ctypes.util.find_library("EGL") is None, reason="no libEGL on this machine")
-@pytest.mark.slow
 def test_egl_on_request(tmp_path):
     """--gl egl renders in spawned workers with MuJoCo on EGL, whatever this process uses."""
     out = tmp_path / "egl.mp4"
@@ -124,7 +120,6 @@ def test_egl_on_request(tmp_path):
     assert frames[-1].std() > 20
 
 
-@pytest.mark.slow
 def test_a_video_after_rendering_in_process_does_not_hang(tmp_path):
     """A GL context does not survive a fork: after the env has rendered here, the render workers are spawned
     (forked ones hung in their first GL call, and the suite with them)."""

@@ -31,7 +31,6 @@ FRICTIONLESS_GRID = [(0.15, 0.77), (0.02, 0.28), (0.02, 0.126), (0.09, 0.141), (
 
 
 @pytest.mark.parametrize(("radius_m", "feed_m_s"), FRICTIONLESS_GRID)
-@pytest.mark.slow
 def test_frictionless_encoder_circle_is_under_a_micrometre_and_does_not_depend_on_the_duration(radius_m, feed_m_s):
     """With the run-in derived from the loop, G on a frictionless table is the loop's steady state alone
     (measured 0.002-0.06 um); it was 9 um on 0.15 m at 0.8 Hz with one period of run-in."""
@@ -253,7 +252,6 @@ def test_compare_on_a_square_gives_the_contour_ratio(tmp_path):
     assert "contour/none" in text and "gap in contour" in text
 
 
-@pytest.mark.slow
 def test_a_one_run_interval_gate_says_why_it_fails(tmp_path, capsys):
     from xytable.cli import main
 
