@@ -36,8 +36,10 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
         ens = run_ensemble(base.replace(**{"compensator.name": name}), repeats, seed=0)
         g = ens.summary()["circular_deviation_m"]
         table[name] = g
-        print(f"{name:>4}: G {g['mean'] * 1e6:6.1f} µm, 95% interval {g['lo'] * 1e6:.1f} to {g['hi'] * 1e6:.1f} µm "
-              f"({g['n']} repeats)")  # fmt: skip
+        print(
+            f"{name:>4}: G {g['mean'] * 1e6:6.1f} µm, 95% interval {g['lo'] * 1e6:.1f} to {g['hi'] * 1e6:.1f} µm "
+            f"({g['n']} repeats)"
+        )
     return table
 
 

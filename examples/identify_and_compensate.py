@@ -23,8 +23,17 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     machine = [f"--friction-param={k}={v}" for k, v in MACHINE.items()]
     # 1. the log: the machine runs the Stribeck experiment (an encoder); 2. its plateaus give the law
     status = xytable_cli(["identify", "--experiment", "stribeck", *machine, "--out", str(args.out / "machine")])
-    status = status or xytable_cli(["identify", "--from-csv", str(args.out / "machine" / "log.csv"), "--mass-kg",
-                                    "16.9,14.9", "--out", str(args.out / "id")])  # fmt: skip
+    status = status or xytable_cli(
+        [
+            "identify",
+            "--from-csv",
+            str(args.out / "machine" / "log.csv"),
+            "--mass-kg",
+            "16.9,14.9",
+            "--out",
+            str(args.out / "id"),
+        ]
+    )
     if status:
         raise SystemExit(status)
     identified = args.out / "id" / "identified.json"

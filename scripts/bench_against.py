@@ -70,8 +70,9 @@ def export(rev: str, into: Path) -> Path:
 
 def probe(tree: Path, cache: Path, duration_s: float) -> dict[str, float]:
     env = {**os.environ, "PYTHONPATH": str(tree), "XYTABLE_CACHE_DIR": str(cache), "MUJOCO_GL": "osmesa"}
-    done = subprocess.run([sys.executable, "-c", PROBE, str(duration_s)], cwd=tree, env=env, capture_output=True,
-                          text=True, check=False)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, str(duration_s)], cwd=tree, env=env, capture_output=True, text=True, check=False
+    )
     if done.returncode != 0:
         sys.exit(f"bench_against: the probe failed in {tree}:\n{done.stderr[-2000:]}")
     us = json.loads(done.stdout.strip().splitlines()[-1])

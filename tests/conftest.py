@@ -67,8 +67,13 @@ def run_cli(
     """
     argv = [str(a) for a in argv]
     if not in_process:
-        proc = subprocess.run([sys.executable, "-c", setup + "\n" + _CLI_MAIN, *argv], cwd=cwd, capture_output=True,
-                              text=True, timeout=timeout)  # fmt: skip
+        proc = subprocess.run(
+            [sys.executable, "-c", setup + "\n" + _CLI_MAIN, *argv],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         return proc.returncode, proc.stdout, proc.stderr
     if setup:
         raise ValueError("run_cli: setup= is run in a fresh interpreter only (in_process=False)")

@@ -16,11 +16,20 @@ from xytable.analysis.ballbar import diagnose
 R, FEED, PITCH = 0.1, 0.314, 0.02
 OMEGA = FEED / R
 SIZES = {  # each about 5 um of radial error, as a worn machine shows
-    "centre_offset_x_m": 5e-6, "centre_offset_y_m": -4e-6, "scale_mismatch_um_per_m": 100.0,
-    "squareness_um_per_m": -100.0, "servo_mismatch_ms": 0.05, "backlash_x_m": 6e-6, "backlash_y_m": 4e-6,
-    "cyclic_x_m": 2e-6, "cyclic_y_m": 1.5e-6, "lateral_play_x_m": 3e-6, "lateral_play_y_m": -2.5e-6,
-    "straightness_x_m": 4e-6, "straightness_y_m": -3e-6,
-}  # fmt: skip
+    "centre_offset_x_m": 5e-6,
+    "centre_offset_y_m": -4e-6,
+    "scale_mismatch_um_per_m": 100.0,
+    "squareness_um_per_m": -100.0,
+    "servo_mismatch_ms": 0.05,
+    "backlash_x_m": 6e-6,
+    "backlash_y_m": 4e-6,
+    "cyclic_x_m": 2e-6,
+    "cyclic_y_m": 1.5e-6,
+    "lateral_play_x_m": 3e-6,
+    "lateral_play_y_m": -2.5e-6,
+    "straightness_x_m": 4e-6,
+    "straightness_y_m": -3e-6,
+}
 ENDS = {"backlash_x_pos_m": 7e-6, "backlash_x_neg_m": 2e-6, "backlash_y_pos_m": 1e-6, "backlash_y_neg_m": 5e-6}
 
 
@@ -94,10 +103,12 @@ def test_each_end_of_each_axis_has_its_own_backlash():
 
 @pytest.mark.parametrize(
     ("causes", "first"),
-    [({"backlash_x_pos_m": 9e-6, "squareness_um_per_m": 20.0}, "backlash X+"),
-     ({"straightness_y_m": 8e-6, "scale_mismatch_um_per_m": 30.0}, "straightness Y"),
-     ({"lateral_play_x_m": 8e-6, "cyclic_y_m": 0.5e-6}, "lateral play X")],
-)  # fmt: skip
+    [
+        ({"backlash_x_pos_m": 9e-6, "squareness_um_per_m": 20.0}, "backlash X+"),
+        ({"straightness_y_m": 8e-6, "scale_mismatch_um_per_m": 30.0}, "straightness Y"),
+        ({"lateral_play_x_m": 8e-6, "cyclic_y_m": 0.5e-6}, "lateral play X"),
+    ],
+)
 def test_the_causes_are_ranked_by_their_share_of_the_circularity(causes, first):
     ranked = _diagnose(causes)["contributions"]
     assert ranked[0]["cause"] == first and ranked[0]["percent_of_circularity"] > 70.0
@@ -136,9 +147,14 @@ def test_one_direction_cannot_tell_squareness_from_servo_mismatch():
 
 @pytest.mark.parametrize(
     ("friction", "kp_y", "feed", "radius"),
-    [("frictionless", 6.3, 0.314, 0.1), ("frictionless", 5.5, 0.1, 0.05), ("karnopp", 6.3, 0.314, 0.1),
-     ("karnopp", 5.5, 0.314, 0.1), ("karnopp", 6.3, 0.1, 0.05)],
-)  # fmt: skip
+    [
+        ("frictionless", 6.3, 0.314, 0.1),
+        ("frictionless", 5.5, 0.1, 0.05),
+        ("karnopp", 6.3, 0.314, 0.1),
+        ("karnopp", 5.5, 0.314, 0.1),
+        ("karnopp", 6.3, 0.1, 0.05),
+    ],
+)
 def test_a_kp_mismatch_on_the_simulated_table_is_a_servo_mismatch_of_the_loops_lag(friction, kp_y, feed, radius):
     """The analytic reference is each axis' closed position loop (python-control, exact discrete) at the
     circle's frequency: its lag difference is the servo mismatch, its gain difference a scale mismatch.  With
@@ -191,15 +207,21 @@ def test_a_ballbar_export_is_diagnosed_like_a_path(tmp_path, unit):
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("angle_deg,radius\n1,2\n", r"line 1: an export needs a radius_mm or deviation_um column"),
-     ("angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in range(100)) + "101,x\n",
-      r"line 102, column 'deviation_um': 'x' is not a number"),
-     ("angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in [*range(100), 99]), r"line 102, column 'angle_deg'"),
-     ("angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in [*range(100), *range(98, 50, -1), *range(52, 90)]),
-      r"turns back 2 times"),
-     ("angle_deg,radius_mm\n" + "".join(f"{a},-1\n" for a in range(100)), r"line 2, column 'radius_mm': the radius"),
-     ("t,x,z\n0,0,0\n", r"line 1: missing column 'y'")],
-)  # fmt: skip
+    [
+        ("angle_deg,radius\n1,2\n", r"line 1: an export needs a radius_mm or deviation_um column"),
+        (
+            "angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in range(100)) + "101,x\n",
+            r"line 102, column 'deviation_um': 'x' is not a number",
+        ),
+        ("angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in [*range(100), 99]), r"line 102, column 'angle_deg'"),
+        (
+            "angle_deg,deviation_um\n" + "".join(f"{a},0\n" for a in [*range(100), *range(98, 50, -1), *range(52, 90)]),
+            r"turns back 2 times",
+        ),
+        ("angle_deg,radius_mm\n" + "".join(f"{a},-1\n" for a in range(100)), r"line 2, column 'radius_mm': the radius"),
+        ("t,x,z\n0,0,0\n", r"line 1: missing column 'y'"),
+    ],
+)
 def test_a_malformed_export_is_refused_with_line_and_column(tmp_path, capsys, text, message):
     from xytable.cli import main
 

@@ -21,8 +21,15 @@ from xytable.control.nn_weights import default_weights_path
 from xytable.core.budget import cores
 from xytable.engine.plants import MujocoPlant
 
-SEVEN_KEYS = ["path.radius_m", "path.frequency_hz", "plant.scale", "run.seed", "controller.kp_per_s",
-              "controller.kv_rad_s", "controller.ti_s"]  # fmt: skip
+SEVEN_KEYS = [
+    "path.radius_m",
+    "path.frequency_hz",
+    "plant.scale",
+    "run.seed",
+    "controller.kp_per_s",
+    "controller.kv_rad_s",
+    "controller.ti_s",
+]
 
 
 def _inputs(d):
@@ -45,56 +52,136 @@ def _inputs(d):
 
 OUT = ["--out", "out"]
 CASES = [  # (row of the table, argv, status, message)
-    ("work", ["sweep", "grid.toml", *OUT], 2, r"the sweep \(10 x 10 x 10 x 10 x 10 x 10 x 10 points x 1 repeats in "
-     r"all\) is 10,000,000 runs, more than the limit of 10,000; give --max-runs 10000000 if it is meant"),
+    (
+        "work",
+        ["sweep", "grid.toml", *OUT],
+        2,
+        r"the sweep \(10 x 10 x 10 x 10 x 10 x 10 x 10 points x 1 repeats in "
+        r"all\) is 10,000,000 runs, more than the limit of 10,000; give --max-runs 10000000 if it is meant",
+    ),
     ("work", ["sweep", "random.toml", *OUT], 2, r"1,000,000,000 runs, more than the limit of 10,000"),
-    ("work", ["video", "circle", "--workers", "1000", "--out", "v.mp4"], 2, r"--workers 1000 is more than \d+ "
-     r"\(4 per core"),
+    (
+        "work",
+        ["video", "circle", "--workers", "1000", "--out", "v.mp4"],
+        2,
+        r"--workers 1000 is more than \d+ "
+        r"\(4 per core",
+    ),
     ("work", ["video", "circle", "--workers", "100000", "--out", "v.mp4"], 2, r"--workers 100000 is more than"),
     ("work", ["bench", "--rounds", "1000000000"], 2, r"--rounds must be at most 100, got 1000000000"),
-    ("work", ["compare", "--repeats", "1000", "--duration", "60", *OUT], 2, r"the comparison \(1 circle\(s\) x 7 "
-     r"rows x 1000 repeats\): 7,000 runs, 1,680,000,000 samples in all, would hold about 338 GiB at once, more "
-     r"than [\d.]+ GiB \(50% of this machine's"),
-    ("work", ["compare", "--repeats", "20", "--duration", "6", "--max-runs", "10", *OUT], 2, r"the comparison "
-     r"\(1 circle\(s\) x 7 rows x 20 repeats\) is 140 runs, more than the limit of 10; give --max-runs 140"),
+    (
+        "work",
+        ["compare", "--repeats", "1000", "--duration", "60", *OUT],
+        2,
+        r"the comparison \(1 circle\(s\) x 7 "
+        r"rows x 1000 repeats\): 7,000 runs, 1,680,000,000 samples in all, would hold about 338 GiB at once, more "
+        r"than [\d.]+ GiB \(50% of this machine's",
+    ),
+    (
+        "work",
+        ["compare", "--repeats", "20", "--duration", "6", "--max-runs", "10", *OUT],
+        2,
+        r"the comparison "
+        r"\(1 circle\(s\) x 7 rows x 20 repeats\) is 140 runs, more than the limit of 10; give --max-runs 140",
+    ),
     ("files", ["run", "circle", "--config", "/dev/zero", *OUT], 2, r"scenario file /dev/zero is a character device"),
     ("files", ["sweep", "/dev/zero", *OUT], 2, r"/dev/zero is a character device"),
-    ("files", ["compare", "--compensator", "feedforward", "--nominal", "/dev/zero", *OUT], 2, r"--nominal.*/dev/zero "
-     r"is a character device"),
+    (
+        "files",
+        ["compare", "--compensator", "feedforward", "--nominal", "/dev/zero", *OUT],
+        2,
+        r"--nominal.*/dev/zero "
+        r"is a character device",
+    ),
     ("files", ["identify", "--from-csv", "/dev/zero", *OUT], 2, r"the log /dev/zero is a character device"),
     ("files", ["circular-test", "--from-csv", "/dev/zero", "--radius", "0.1", *OUT], 2, r"/dev/zero is a character"),
-    ("files", ["circular-test", "--from-csv", "sparse.csv", "--radius", "0.1", *OUT], 2, r"sparse\.csv is 3072 MiB, "
-     r"more than the 512 MiB allowed"),
+    (
+        "files",
+        ["circular-test", "--from-csv", "sparse.csv", "--radius", "0.1", *OUT],
+        2,
+        r"sparse\.csv is 3072 MiB, "
+        r"more than the 512 MiB allowed",
+    ),
     ("files", ["run", "circle", "--config", "fifo", *OUT], 2, r"fifo is a FIFO \(named pipe\)"),
     ("files", ["identify", "--from-csv", "fifo", *OUT], 2, r"the log fifo is a FIFO"),
     ("files", ["run", "circle", "--compensator", "nn", "--weights", "fifo", *OUT], 2, r"--weights fifo: .*is a FIFO"),
     ("files", ["run", "circle", "--config", ".", *OUT], 2, r"the scenario file \. is a directory"),
-    ("short", ["run", "circle", "--stream", "--duration", "1.5", *OUT], 2, r"--duration 1\.5: .*the shortest "
-     r"duration that works is 5\.09\d* s"),
-    ("breakaway", ["run", "circle", "--drift-pct", "1e9", "--duration", "6", *OUT], 2, r"--drift-pct 1000000000\.0: "
-     r".*could never break away"),
-    ("breakaway", ["run", "circle", "--drift-pct", "5000", "--drift-t0-s", "1e6", *OUT], 2, r"--drift-pct 5000\.0, "
-     r"--drift-t0-s 1000000\.0: .*never break away"),
-    ("breakaway", ["run", "circle", "--ripple-pct", "99", "--friction-scale", "20", *OUT], 2, r"--friction-scale "
-     r"20\.0, --ripple-pct 99\.0: .*never break away"),
+    (
+        "short",
+        ["run", "circle", "--stream", "--duration", "1.5", *OUT],
+        2,
+        r"--duration 1\.5: .*the shortest "
+        r"duration that works is 5\.09\d* s",
+    ),
+    (
+        "breakaway",
+        ["run", "circle", "--drift-pct", "1e9", "--duration", "6", *OUT],
+        2,
+        r"--drift-pct 1000000000\.0: "
+        r".*could never break away",
+    ),
+    (
+        "breakaway",
+        ["run", "circle", "--drift-pct", "5000", "--drift-t0-s", "1e6", *OUT],
+        2,
+        r"--drift-pct 5000\.0, "
+        r"--drift-t0-s 1000000\.0: .*never break away",
+    ),
+    (
+        "breakaway",
+        ["run", "circle", "--ripple-pct", "99", "--friction-scale", "20", *OUT],
+        2,
+        r"--friction-scale "
+        r"20\.0, --ripple-pct 99\.0: .*never break away",
+    ),
     ("internal", ["compare", "--duration", "0.5", *OUT], 2, r"--duration 0\.5: .*shortest duration that works"),
     ("internal", ["bench", "--duration", "1e9"], 2, r"--duration 1e\+09: a bench run is held in memory: at most 600 s"),
-    ("internal", ["circular-test", "--from-csv", "huge.csv", "--radius", "0.1", *OUT], 2, r"huge\.csv: a coordinate "
-     r"of 1e\+300 m"),
-    ("blame", ["run", "circle", "--velocity-filter-s", "0.05", "--sensors", "encoder", *OUT], 2, r"--velocity-filter-s "
-     r"0\.05: .*velocity filter .* stable without it.*longest filter these gains take is about 0\.0\d+ s"),
-    ("blame", ["run", "circle", "--friction-param", "static_pos_n=1", *OUT], 2, r"drop_pos_n 2\.1 N is above "
-     r"static_pos_n 1 N"),
-    ("blame", ["run", "circle", "--friction-spread-pct", "1e9", *OUT], 2, r"--friction-spread-pct 1000000000\.0: must "
-     r"be in \[0, 30\]"),
-    ("blame", ["run", "circle", "--compensator", "nn", "--weights", "w300.json", *OUT], 2, r"w300\.json: W2\[0, 0\] "
-     r"is 1e\+300"),
+    (
+        "internal",
+        ["circular-test", "--from-csv", "huge.csv", "--radius", "0.1", *OUT],
+        2,
+        r"huge\.csv: a coordinate "
+        r"of 1e\+300 m",
+    ),
+    (
+        "blame",
+        ["run", "circle", "--velocity-filter-s", "0.05", "--sensors", "encoder", *OUT],
+        2,
+        r"--velocity-filter-s "
+        r"0\.05: .*velocity filter .* stable without it.*longest filter these gains take is about 0\.0\d+ s",
+    ),
+    (
+        "blame",
+        ["run", "circle", "--friction-param", "static_pos_n=1", *OUT],
+        2,
+        r"drop_pos_n 2\.1 N is above "
+        r"static_pos_n 1 N",
+    ),
+    (
+        "blame",
+        ["run", "circle", "--friction-spread-pct", "1e9", *OUT],
+        2,
+        r"--friction-spread-pct 1000000000\.0: must "
+        r"be in \[0, 30\]",
+    ),
+    (
+        "blame",
+        ["run", "circle", "--compensator", "nn", "--weights", "w300.json", *OUT],
+        2,
+        r"w300\.json: W2\[0, 0\] "
+        r"is 1e\+300",
+    ),
     ("blame", ["run", "circle", "--kp", "1e-300", *OUT], 2, r"--kp 1e-300: .*raise kp or kv: gains this small"),
     ("blame", ["run", "circle", "--kv-x", "1e-12", *OUT], 2, r"--kv-x 1e-12: .*raise kp or kv"),
-    ("statuses", ["sweep", "refused.toml", *OUT], 2, r"every one of the 2 points is refused; the first, "
-     r"\{'controller.kv_rad_s': 5000\}: .*unstable"),
+    (
+        "statuses",
+        ["sweep", "refused.toml", *OUT],
+        2,
+        r"every one of the 2 points is refused; the first, "
+        r"\{'controller.kv_rad_s': 5000\}: .*unstable",
+    ),
     ("statuses", ["identify", "--from-csv", ".", *OUT], 2, r"the log \. is a directory"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("row", "argv", "status", "message"), CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)])
@@ -186,8 +273,19 @@ def kernel(ctx, p, s, v, f, x, m, dt):
 FRICTION_LAWS.add(xytable.FrictionLaw(name="broken", kernel=kernel, params=KARNOPP.params,
                                       level_offsets=KARNOPP.level_offsets))
 """
-BROKEN_LAW_RUN = ["run", "circle", "--friction", "broken", "--engine", "python", "--duration", "6", "--out", "o",
-                  "--quiet"]  # fmt: skip
+BROKEN_LAW_RUN = [
+    "run",
+    "circle",
+    "--friction",
+    "broken",
+    "--engine",
+    "python",
+    "--duration",
+    "6",
+    "--out",
+    "o",
+    "--quiet",
+]
 
 
 @pytest.mark.parametrize("engine", ["python", "fast"])
@@ -283,8 +381,11 @@ def test_a_tool_that_fails_while_rendering_is_status_1_not_bad_input(tmp_path, m
     """ffmpeg ending with an error is the machine's, not the input's (2) and not xytable's bug."""
     from xytable.video import video
 
-    monkeypatch.setattr(video, "_ffmpeg", lambda tmp, **_: subprocess.Popen(
-        ["sh", "-c", "cat > /dev/null; exit 3"], stdin=subprocess.PIPE))  # fmt: skip
+    monkeypatch.setattr(
+        video,
+        "_ffmpeg",
+        lambda tmp, **_: subprocess.Popen(["sh", "-c", "cat > /dev/null; exit 3"], stdin=subprocess.PIPE),
+    )
     monkeypatch.chdir(tmp_path)
     status, _, err = run_cli(["video", "steps", "--duration", "0.3", "--fps", "10", "--out", "v.mp4", "--quiet"])
     assert status == 1, err

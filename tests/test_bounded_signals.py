@@ -37,11 +37,19 @@ sys.exit(main(sys.argv[2:]))
 
 
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
-@pytest.mark.parametrize("argv", [["run", "circle", "--duration", "6", "--out", "o"],
-                                  ["video", "circle", "--duration", "0.5", "--out", "o.mp4"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "argv",
+    [["run", "circle", "--duration", "6", "--out", "o"], ["video", "circle", "--duration", "0.5", "--out", "o.mp4"]],
+)
 def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig, argv):
-    proc = subprocess.run([sys.executable, "-c", AFTER_RENAME, sig, *argv, "--quiet"], cwd=tmp_path, text=True,
-                          capture_output=True, timeout=300, **INTERRUPTIBLE)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", AFTER_RENAME, sig, *argv, "--quiet"],
+        cwd=tmp_path,
+        text=True,
+        capture_output=True,
+        timeout=300,
+        **INTERRUPTIBLE,
+    )
     assert proc.returncode == 0, proc.stderr
     assert f"{sig} arrived after" in proc.stderr and "it is complete" in proc.stderr
     assert "nothing was written" not in proc.stderr
@@ -54,8 +62,13 @@ def test_a_signal_once_the_output_is_in_place_exits_0_and_keeps_it(tmp_path, sig
 def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
     """Past the interpreter's own start (about 0.05 s of CPU, before xytable's code runs), during the imports
     (about 2 s of CPU: numpy, MuJoCo, numba)."""
-    proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "run", "circle", "--out", "o", "--quiet"],
-                            cwd=tmp_path, stderr=subprocess.PIPE, text=True, **INTERRUPTIBLE)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "xytable.cli", "run", "circle", "--out", "o", "--quiet"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        **INTERRUPTIBLE,
+    )
     deadline = time.monotonic() + 60
     while proc.poll() is None and time.monotonic() < deadline and _cpu_s(proc.pid) < cpu_s:
         time.sleep(0.01)
@@ -68,8 +81,12 @@ def test_ctrl_c_while_the_command_imports_exits_130_quietly(tmp_path, cpu_s):
 
 def test_sigkill_of_video_takes_its_render_workers_and_ffmpeg_with_it(tmp_path):
     """As the OOM killer does: no handler runs, so the children must watch their parent themselves."""
-    proc = subprocess.Popen([sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--out",
-                             "v.mp4", "--quiet"], cwd=tmp_path, stderr=subprocess.DEVNULL, **INTERRUPTIBLE)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "xytable.cli", "video", "circle", "--duration", "20", "--out", "v.mp4", "--quiet"],
+        cwd=tmp_path,
+        stderr=subprocess.DEVNULL,
+        **INTERRUPTIBLE,
+    )
     deadline, children = time.monotonic() + 180, set()
     while time.monotonic() < deadline and proc.poll() is None and len(children) < 3:
         children = _descendants(proc.pid)  # two render workers and ffmpeg

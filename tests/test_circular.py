@@ -147,8 +147,17 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     from xytable.report.polar_plot import sheet_table
 
     out = tmp_path / "ct"
-    argv = ["circular-test", "--compensator", "none,feedforward", "--machine", "XY #1", "--operator", "A. Tester",
-            "--out", str(out)]  # fmt: skip
+    argv = [
+        "circular-test",
+        "--compensator",
+        "none,feedforward",
+        "--machine",
+        "XY #1",
+        "--operator",
+        "A. Tester",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["conditions"]["test"] == {"machine": "XY #1", "operator": "A. Tester"}
@@ -159,9 +168,18 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     assert ranked[0]["pv_m"] >= ranked[-1]["pv_m"] and {"backlash X+", "lateral play Y"} <= {c["cause"] for c in ranked}
     reports = {"none": rep, "feedforward": rep["compared"]["feedforward"]}
     labels, columns = sheet_table(reports)
-    for label in ("machine", "operator", "temperature machine / air", "expansion coefficient", "sample rate",
-                  "capture / overshoot arc", "bar length (radius)", "backlash X+ / X-", "lateral play X / Y",
-                  "straightness X / Y"):  # fmt: skip
+    for label in (
+        "machine",
+        "operator",
+        "temperature machine / air",
+        "expansion coefficient",
+        "sample rate",
+        "capture / overshoot arc",
+        "bar length (radius)",
+        "backlash X+ / X-",
+        "lateral play X / Y",
+        "straightness X / Y",
+    ):
         assert label in labels, label
     g = labels.index("G(b)")
     assert [c[g] for c in columns] == [f"{r['bidirectional_deviation_m'] * 1e6:.1f} µm" for r in reports.values()]
@@ -174,8 +192,21 @@ def test_a_measured_test_at_a_temperature_gives_d_at_20_c(tmp_path):
     t, xy = path(revs=1.1)
     _write(tmp_path / "p.csv", t, xy)
     out = tmp_path / "ct"
-    argv = ["circular-test", "--from-csv", str(tmp_path / "p.csv"), "--radius", str(R), "--machine-temp", "23.5",
-            "--air-temp", "22", "--expansion", "11.5", "--out", str(out)]  # fmt: skip
+    argv = [
+        "circular-test",
+        "--from-csv",
+        str(tmp_path / "p.csv"),
+        "--radius",
+        str(R),
+        "--machine-temp",
+        "23.5",
+        "--air-temp",
+        "22",
+        "--expansion",
+        "11.5",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["conditions"]["test"] == {"machine_temp_c": 23.5, "air_temp_c": 22.0, "expansion_um_per_m_c": 11.5}
@@ -204,10 +235,12 @@ def test_bad_test_conditions_exit_2_before_any_run(tmp_path, capsys, extra, mess
 
 @pytest.mark.parametrize(
     ("passes", "message"),
-    [((1.1, -0.95), "then sweeps 342 degrees, less than a revolution"),
-     ((1.05, -1.05, 1.05), "turns back more than once")],
+    [
+        ((1.1, -0.95), "then sweeps 342 degrees, less than a revolution"),
+        ((1.05, -1.05, 1.05), "turns back more than once"),
+    ],
     ids=["partial-return", "three-passes"],
-)  # fmt: skip
+)
 def test_a_path_that_does_not_split_into_whole_passes_is_refused(tmp_path, capsys, passes, message):
     """A return pass short of a revolution, or a third pass, would be evaluated inside another pass."""
     th = np.zeros(1)

@@ -130,8 +130,24 @@ def test_both_engines_write_the_same_trace(tmp_path, capsys):
 
 def test_run_with_another_plant_records_its_friction_and_gains(tmp_path):
     out = tmp_path / "run"
-    argv = ["run", "circle", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y", "7",
-            "--drift-pct", "-10", "--drift-tau-s", "2", "--duration", "5.5", "--out", str(out)]  # fmt: skip
+    argv = [
+        "run",
+        "circle",
+        "--friction-x",
+        "lugre",
+        "--friction-param-y",
+        "static_neg_n=3.0",
+        "--kp-y",
+        "7",
+        "--drift-pct",
+        "-10",
+        "--drift-tau-s",
+        "2",
+        "--duration",
+        "5.5",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     meta = json.loads((out / "metrics.json").read_text())
     run = meta.get("run", meta)

@@ -117,8 +117,21 @@ def test_no_learner_drives_the_paper_sensor_loop_into_a_limit_cycle(radius_m, fe
 
 def test_compare_cli_writes_ensembles_references_and_gates_on_require(tmp_path, capsys):
     out = tmp_path / "c"
-    argv = ["compare", "--compensator", "none,feedforward", "--plant", "analytic", "--repeats", "3",
-            "--out", str(out), "--require", "G_ratio_hi<=0.9", "--require", "feedforward:closure_G>=0.5"]  # fmt: skip
+    argv = [
+        "compare",
+        "--compensator",
+        "none,feedforward",
+        "--plant",
+        "analytic",
+        "--repeats",
+        "3",
+        "--out",
+        str(out),
+        "--require",
+        "G_ratio_hi<=0.9",
+        "--require",
+        "feedforward:closure_G>=0.5",
+    ]
     assert main(argv) == 0
     doc = json.loads((out / "compare.json").read_text())
     assert doc["schema_version"] == 1 and len(doc["provenance"]["scenario_digest"]) == 24  # the rows' base
@@ -128,8 +141,19 @@ def test_compare_cli_writes_ensembles_references_and_gates_on_require(tmp_path, 
     assert [r["failures"] for r in doc["required"]] == [[], []]
     text = capsys.readouterr().out
     assert "frictionless (reference)" in text and "require G_ratio_hi<=0.9: met" in text
-    fail = ["compare", "--compensator", "none,feedforward", "--plant", "analytic", "--repeats", "2", "--out",
-            str(tmp_path / "d"), "--require", "G_ratio<=0.01"]  # fmt: skip
+    fail = [
+        "compare",
+        "--compensator",
+        "none,feedforward",
+        "--plant",
+        "analytic",
+        "--repeats",
+        "2",
+        "--out",
+        str(tmp_path / "d"),
+        "--require",
+        "G_ratio<=0.01",
+    ]
     assert main(fail) == 1
     assert "feedforward has G_ratio" in capsys.readouterr().err
     assert (tmp_path / "d" / "compare.json").exists()  # the measurements are written either way
@@ -171,8 +195,9 @@ def test_nn_online_from_scratch_reaches_the_offline_network_with_an_encoder(plan
 @pytest.mark.parametrize(("radius_m", "frequency_hz"), [(0.02, 1.0), (0.12, 0.9)])
 def test_nn_online_reaches_the_offline_network_on_circles_nobody_tuned_for(radius_m, frequency_hz):
     """Beyond the default circle: over 20 revolutions, encoder, it ends within 1.2x of the offline network's G."""
-    s = scenario(sensors="encoder", duration_s=20 / frequency_hz, plant="analytic", radius_m=radius_m,
-                 frequency_hz=frequency_hz)  # fmt: skip
+    s = scenario(
+        sensors="encoder", duration_s=20 / frequency_hz, plant="analytic", radius_m=radius_m, frequency_hz=frequency_hz
+    )
     by = rows(compare(["none", "nn", "nn-online"], s))
     assert by["nn-online"]["G_per_revolution_m"][-1] <= 1.2 * by["nn"]["G_m"]
 

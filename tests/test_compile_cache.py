@@ -53,8 +53,9 @@ def law_cache(tmp_path: Path) -> Path:
 def run_case(code: str, cache: Path, cwd: Path | None = None, kw: str = "dict(compensator=law)") -> dict:
     source = textwrap.dedent(code) + f"\nKW = lambda law: {kw}\n" + RUNNER
     env = {**os.environ, "XYTABLE_CACHE_DIR": str(cache), "MUJOCO_GL": "osmesa"}
-    done = subprocess.run([sys.executable, "-c", source], env=env, cwd=cwd, capture_output=True, text=True,
-                          timeout=600, check=False)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", source], env=env, cwd=cwd, capture_output=True, text=True, timeout=600, check=False
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -79,10 +80,12 @@ def test_three_sum_layouts_in_two_processes_over_one_cache(law_cache):
     """The old collision: the same pair of kernels at three layouts (DOB's words at three offsets) shared one
     key, and the second process ran the first one's build.  A sum now compiles no offset in (they are words
     of its block), so each layout runs what it is, in each process, equal to the Python engine."""
-    a = run_case(SUMS + "LAWS = [('shipped', compose(shipped_network(), DOB)), ('5-10-1', compose(net(10, 1), DOB))]",
-                 law_cache)  # fmt: skip
-    b = run_case(SUMS + "LAWS = [('shipped', compose(shipped_network(), DOB)), ('5-7-1', compose(net(7, 2), DOB))]",
-                 law_cache)  # fmt: skip
+    a = run_case(
+        SUMS + "LAWS = [('shipped', compose(shipped_network(), DOB)), ('5-10-1', compose(net(10, 1), DOB))]", law_cache
+    )
+    b = run_case(
+        SUMS + "LAWS = [('shipped', compose(shipped_network(), DOB)), ('5-7-1', compose(net(7, 2), DOB))]", law_cache
+    )
     assert all(same for same, _ in [*a.values(), *b.values()]), (a, b)
     assert a["shipped"] == b["shipped"]  # the second process loaded what the first built, and it is the same run
     assert len({a["5-10-1"][1], b["5-7-1"][1], a["shipped"][1]}) == 3  # three laws, three trajectories
@@ -208,8 +211,18 @@ def test_a_kernel_that_raises_at_one_rare_state_stops_its_run(tmp_path, engine, 
     from xytable.cli import main
 
     (tmp_path / "rare.py").write_text(RARE)
-    argv = ["run", "circle", "--friction", f"{tmp_path / 'rare.py'}:RARE", "--engine", engine, "--duration", "6",
-            "--out", str(tmp_path / "o")]  # fmt: skip
+    argv = [
+        "run",
+        "circle",
+        "--friction",
+        f"{tmp_path / 'rare.py'}:RARE",
+        "--engine",
+        engine,
+        "--duration",
+        "6",
+        "--out",
+        str(tmp_path / "o"),
+    ]
     assert main(argv) == 1
     err = capfd.readouterr().err
     assert "the friction law" in err and "raised ValueError: rare position" in err
@@ -266,12 +279,21 @@ def test_a_context_the_engine_did_not_serve_faults_instead_of_calling_address_0(
 
     params = Params()
     friction = plant_friction("karnopp", params)
-    setup = servo_setup(AnalyticPlant(params, engine="fast"), Circle(), 40, friction,
-                        compensator_laws("nn", friction, None))  # fmt: skip
+    setup = servo_setup(
+        AnalyticPlant(params, engine="fast"), Circle(), 40, friction, compensator_laws("nn", friction, None)
+    )
     integrate = compiled.compiled().twin
     constants = (*params.axis_mass_kg, params.table.gear_rad_per_m, params.controller.sample_s)
-    integrate(setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), layout.run_offsets(setup.ctx), 40, 1,
-              *Circle().start_m, *constants)  # fmt: skip
+    integrate(
+        setup.ctx,
+        setup.inp.reshape(-1),
+        setup.rec.reshape(-1),
+        layout.run_offsets(setup.ctx),
+        40,
+        1,
+        *Circle().start_m,
+        *constants,
+    )
     assert setup.ctx[layout.FAULT] == layout.FAULT_UNSERVED
     with pytest.raises(RuntimeError, match="without this process's law tables"):
         status_error(setup.ctx, setup)
@@ -308,12 +330,16 @@ def test_an_enum_members_value_and_a_submodules_attribute_are_in_the_key():
 def test_a_sums_key_is_the_same_in_every_process():
     """The sum's kernel calls its parts through the table: the Python engine's lookup (a dict of this
     process's kernels) is swapped out when compiled, so it must not be in the key, or no process loads it."""
-    code = ("from xytable.engine import table; from xytable.engine.codekey import code_key; "
-            "from xytable.control.compose import compensate_sum; from xytable.core import kernel_ids; "
-            "from xytable.physics.karnopp import karnopp_force; kernel_ids.kernel_id('friction', karnopp_force); "
-            "print(code_key([compensate_sum], swapped=table.swaps()))")  # fmt: skip
-    keys = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-            for _ in range(2)}  # fmt: skip
+    code = (
+        "from xytable.engine import table; from xytable.engine.codekey import code_key; "
+        "from xytable.control.compose import compensate_sum; from xytable.core import kernel_ids; "
+        "from xytable.physics.karnopp import karnopp_force; kernel_ids.kernel_id('friction', karnopp_force); "
+        "print(code_key([compensate_sum], swapped=table.swaps()))"
+    )
+    keys = {
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        for _ in range(2)
+    }
     from xytable.control.compose import compensate_sum
     from xytable.engine import table
 
@@ -321,8 +347,10 @@ def test_a_sums_key_is_the_same_in_every_process():
 
 
 # On the circle from (R, 0) anticlockwise, Y passes 0.05-0.06 m (rising, ~0.1 s) before X does (falling, ~0.16 s).
-Y_FIRST = "def k(ctx, p, s, sig):\n    if 0.05 < ctx[sig + X_MEAS] < 0.06:\n        raise ValueError('y went bad')\n" \
-          "    return 0.0\n"  # fmt: skip
+Y_FIRST = (
+    "def k(ctx, p, s, sig):\n    if 0.05 < ctx[sig + X_MEAS] < 0.06:\n        raise ValueError('y went bad')\n"
+    "    return 0.0\n"
+)
 
 
 @pytest.mark.parametrize("engine", ["fast", "python"])

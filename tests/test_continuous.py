@@ -17,18 +17,23 @@ from xytable.physics.params import FrictionParams
 def simscape(v, f_brk, v_brk, f_c, f_v):
     """The block's equation as its reference page gives it (v_St = sqrt(2) v_brk, v_Coul = v_brk / 10)."""
     v_st, v_coul = math.sqrt(2) * v_brk, v_brk / 10
-    return (math.sqrt(2 * math.e) * (f_brk - f_c) * math.exp(-((v / v_st) ** 2)) * v / v_st
-            + f_c * math.tanh(v / v_coul) + f_v * v)  # fmt: skip
+    return (
+        math.sqrt(2 * math.e) * (f_brk - f_c) * math.exp(-((v / v_st) ** 2)) * v / v_st
+        + f_c * math.tanh(v / v_coul)
+        + f_v * v
+    )
 
 
 @pytest.mark.parametrize("v", [-1.0, -0.05, -0.0081, -1e-4, 0.0, 3e-4, 0.0081, 0.02, 0.3, 2.0])
 def test_the_kernel_is_the_blocks_equation(v):
     p = ContinuousParams(breakaway_n=5.0, breakaway_velocity_m_s=0.01, coulomb_n=2.0, viscous_n_s_per_m=1.5)
     ctx = np.array([p.breakaway_n, p.breakaway_velocity_m_s, p.coulomb_n, p.viscous_n_s_per_m])
-    assert continuous_force(ctx, 0, 0, v, 0.0, 0.0, 10.0, 250e-6) == pytest.approx(simscape(v, 5.0, 0.01, 2.0, 1.5),
-                                                                                   rel=1e-14, abs=1e-15)  # fmt: skip
-    assert CONTINUOUS.steady_state(np.array([v]), p)[0] == pytest.approx(simscape(v, 5.0, 0.01, 2.0, 1.5), rel=1e-14,
-                                                                         abs=1e-15)  # fmt: skip
+    assert continuous_force(ctx, 0, 0, v, 0.0, 0.0, 10.0, 250e-6) == pytest.approx(
+        simscape(v, 5.0, 0.01, 2.0, 1.5), rel=1e-14, abs=1e-15
+    )
+    assert CONTINUOUS.steady_state(np.array([v]), p)[0] == pytest.approx(
+        simscape(v, 5.0, 0.01, 2.0, 1.5), rel=1e-14, abs=1e-15
+    )
 
 
 def test_breakaway_is_the_peak_at_the_breakaway_velocity():
@@ -50,8 +55,10 @@ def test_the_default_maps_table_1():
 
 
 def test_both_engines_run_it_bit_for_bit_and_the_twin_follows_mujoco():
-    a, b = (xytable.run("circle", friction="continuous", engine=e, duration_s=1.0, metrics=False).trace
-            for e in ("python", "fast"))  # fmt: skip
+    a, b = (
+        xytable.run("circle", friction="continuous", engine=e, duration_s=1.0, metrics=False).trace
+        for e in ("python", "fast")
+    )
     assert np.array_equal(a.pos, b.pos) and np.any(a.friction != 0)
     twin = xytable.run("circle", friction="continuous", plant="analytic", duration_s=1.0, metrics=False).trace
     assert np.max(np.abs(twin.pos - b.pos)) < 1e-9
@@ -82,10 +89,10 @@ def test_the_identified_law_is_written_in_the_blocks_terms(tmp_path):
             assert s[side]["breakaway_velocity_m_s"] == pytest.approx(0.0081, rel=0.05)
 
 
-@pytest.mark.parametrize(("radius_m", "frequency_hz", "worse"), [(0.1, 0.5, True), (0.02, 1.0, True),
-                                                                 (0.12, 0.9, False)])  # fmt: skip
-def test_on_the_continuous_plant_the_papers_compensation_helps_only_on_quick_reversals(radius_m, frequency_hz,
-                                                                                         worse):  # fmt: skip
+@pytest.mark.parametrize(
+    ("radius_m", "frequency_hz", "worse"), [(0.1, 0.5, True), (0.02, 1.0, True), (0.12, 0.9, False)]
+)
+def test_on_the_continuous_plant_the_papers_compensation_helps_only_on_quick_reversals(radius_m, frequency_hz, worse):
     """The README's robustness row: G with nn (and the nominal model) is 1.25-2.0 times none's on circles whose
     v^2/R is at most 1 m/s^2, and 0.63-0.71 times on those of 1.26 m/s^2 and more (8 repeats, six circles)."""
     from test_robustness import deviations

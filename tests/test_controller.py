@@ -170,9 +170,14 @@ def test_margins_hold_on_the_simulated_loop(gains):
 
 @pytest.mark.parametrize(
     ("bad", "error"),
-    [({"kp_per_s": math.nan}, ValueError), ({"ti_s": -1.0}, ValueError), ({"adc_bits": 0}, ValueError),
-     ({"kv_rad_s": True}, TypeError), ({"kp_per_s": "6"}, TypeError)],
-)  # fmt: skip
+    [
+        ({"kp_per_s": math.nan}, ValueError),
+        ({"ti_s": -1.0}, ValueError),
+        ({"adc_bits": 0}, ValueError),
+        ({"kv_rad_s": True}, TypeError),
+        ({"kp_per_s": "6"}, TypeError),
+    ],
+)
 def test_bad_controller_parameters_are_refused_by_name(bad, error):
     with pytest.raises(error, match=next(iter(bad))):
         ControllerParams(**bad)

@@ -53,8 +53,11 @@ def _resolve(dotted: str) -> tuple[Any, Any]:
 
 def _sections(doc: str) -> set[str]:
     """The numpydoc section headers of a docstring: a title line underlined by dashes of its length."""
-    return {a.strip() for a, b in itertools.pairwise(doc.splitlines())
-            if a.strip() and re.fullmatch(r"-+", b.strip()) and len(b.strip()) == len(a.strip())}  # fmt: skip
+    return {
+        a.strip()
+        for a, b in itertools.pairwise(doc.splitlines())
+        if a.strip() and re.fullmatch(r"-+", b.strip()) and len(b.strip()) == len(a.strip())
+    }
 
 
 def _takes_arguments(obj: Any) -> bool:

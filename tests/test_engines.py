@@ -49,8 +49,12 @@ def test_fast_and_python_engines_agree_on_every_plant_law(friction, scenario):
     law = xytable.FRICTION_LAWS.get(friction)
     varies = law.levels and not law.native  # drift and ripple need levels, and a law xytable computes
     var = xytable.Variation(drift_pct=-20.0, drift_tau_s=1.0, ripple_pct=5.0) if varies else None
-    runs = [xytable.run(scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5,
-                        metrics=False) for e in ("fast", "python")]  # fmt: skip
+    runs = [
+        xytable.run(
+            scenario, compensator="nn", friction=friction, variation=var, engine=e, duration_s=2.5, metrics=False
+        )
+        for e in ("fast", "python")
+    ]
     for f in FIELDS:
         assert_array_equal(getattr(runs[0].trace, f), getattr(runs[1].trace, f), err_msg=f)
 
@@ -70,8 +74,10 @@ def test_engines_agree_with_other_sensors_and_learning_compensators(sensors, com
 
 def test_engines_agree_unquantized_and_with_other_gains():
     p = Params().with_changes(controller={"sensors": "ideal", "kp_per_s": 15.0, "ti_s": 0.02})
-    a, b = (xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p, metrics=False)
-            for e in ("fast", "python"))  # fmt: skip
+    a, b = (
+        xytable.run("circle", compensator="nn", engine=e, duration_s=1.0, params=p, metrics=False)
+        for e in ("fast", "python")
+    )
     assert_array_equal(a.trace.pos, b.trace.pos)
     assert a.trace.vel_meas[100, 0] != round(a.trace.vel_meas[100, 0], 2)  # really unquantized
 
@@ -185,10 +191,15 @@ def test_compiled_twin_equals_the_python_twin_bit_for_bit(fine_substeps):
     from xytable.engine.plants import AnalyticPlant
 
     runs = [
-        xytable.run("circle", compensator="nn", plant=AnalyticPlant(Params(), fine_substeps=fine_substeps, engine=e),
-                    duration_s=1.0, metrics=False)
+        xytable.run(
+            "circle",
+            compensator="nn",
+            plant=AnalyticPlant(Params(), fine_substeps=fine_substeps, engine=e),
+            duration_s=1.0,
+            metrics=False,
+        )
         for e in ("fast", "python")
-    ]  # fmt: skip
+    ]
     assert [r.engine for r in runs] == ["fast", "python"]
     for field in FIELDS:
         assert_array_equal(getattr(runs[0].trace, field), getattr(runs[1].trace, field), err_msg=field)

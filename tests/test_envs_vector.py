@@ -17,29 +17,43 @@ DIVERGING = xytable.Params().with_changes(controller={"kv_rad_s": 2000.0})  # a 
 
 def _pair(n, mode, **kw):
     vec = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kw)
-    sync = gymnasium.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode},
-                              plant="analytic", **kw)  # fmt: skip
+    sync = gymnasium.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, plant="analytic", **kw
+    )
     return vec, sync
 
 
 @pytest.mark.parametrize(
     ("mode", "kw", "steps"),
     [
-        (AutoresetMode.NEXT_STEP, {"duration_s": 0.05, "friction_scale_range": (0.7, 1.3),
-                                   "friction_spread_pct": 10.0}, 450),
+        (
+            AutoresetMode.NEXT_STEP,
+            {"duration_s": 0.05, "friction_scale_range": (0.7, 1.3), "friction_spread_pct": 10.0},
+            450,
+        ),
         (AutoresetMode.SAME_STEP, {"duration_s": 0.05, "action_repeat": 7, "friction_scale_range": (0.7, 1.3)}, 80),
-        (AutoresetMode.NEXT_STEP, {"duration_s": 0.06, "warmup_s": 0.03, "action_repeat": 3,
-                                   "reward": "ideal"}, 120),
+        (AutoresetMode.NEXT_STEP, {"duration_s": 0.06, "warmup_s": 0.03, "action_repeat": 3, "reward": "ideal"}, 120),
         (AutoresetMode.SAME_STEP, {"duration_s": 0.06, "warmup_s": 0.03, "action_repeat": 3}, 120),
         (AutoresetMode.NEXT_STEP, {"duration_s": 0.05, "action_repeat": 7, "dtype": "float32", "normalize": True}, 80),
-        (AutoresetMode.NEXT_STEP, {"duration_s": 0.05, "path": "steps", "friction": "lugre",
-                                   "compensator": "feedforward"}, 450),
+        (
+            AutoresetMode.NEXT_STEP,
+            {"duration_s": 0.05, "path": "steps", "friction": "lugre", "compensator": "feedforward"},
+            450,
+        ),
         (AutoresetMode.NEXT_STEP, {"duration_s": 0.3, "params": DIVERGING}, 400),
         (AutoresetMode.SAME_STEP, {"duration_s": 0.3, "params": DIVERGING}, 400),
     ],
-    ids=["next-step", "same-step-x7", "warmup", "warmup-same", "float32-normalised", "steps-lugre-feedforward",
-         "diverging", "diverging-same"],
-)  # fmt: skip
+    ids=[
+        "next-step",
+        "same-step-x7",
+        "warmup",
+        "warmup-same",
+        "float32-normalised",
+        "steps-lugre-feedforward",
+        "diverging",
+        "diverging-same",
+    ],
+)
 def test_the_batched_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, steps):
     vec, sync = _pair(3, mode, **kw)
     assert isinstance(vec.unwrapped, XYTableVectorEnv) and vec.metadata["autoreset_mode"] == mode
@@ -147,8 +161,12 @@ def test_the_serial_env_renders_rgb_array_frames_for_record_video(tmp_path):
     assert frame.shape == (96, 128, 3) and frame.dtype == np.uint8 and frame.std() > 5  # a picture, not blank
     env.close()
     pytest.importorskip("moviepy")
-    env = RecordVideo(gymnasium.make(ENV_ID, duration_s=0.01, render_mode="rgb_array", render_size=(96, 128)),
-                      str(tmp_path / "videos"), episode_trigger=lambda _: True, disable_logger=True)  # fmt: skip
+    env = RecordVideo(
+        gymnasium.make(ENV_ID, duration_s=0.01, render_mode="rgb_array", render_size=(96, 128)),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda _: True,
+        disable_logger=True,
+    )
     env.reset(seed=0)
     done = False
     while not done:

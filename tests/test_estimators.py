@@ -21,17 +21,33 @@ KALMAN_F = {"velocity_estimator": "kalman", "estimator_friction": True, "estimat
 
 
 def _params(servo, grid=(0.0, 0.0)):
-    return Params().with_changes(controller={**servo, "grid_offset": grid[0]}).with_changes(
-        controller_y={**servo, "grid_offset": grid[1]})  # fmt: skip
+    return (
+        Params()
+        .with_changes(controller={**servo, "grid_offset": grid[0]})
+        .with_changes(controller_y={**servo, "grid_offset": grid[1]})
+    )
 
 
-@pytest.mark.parametrize("servo", [OBSERVER, {**OBSERVER, "estimator_disturbance": True}, KALMAN_D, KALMAN_F],
-                         ids=["observer", "observer+d", "kalman+d", "kalman+friction"])  # fmt: skip
+@pytest.mark.parametrize(
+    "servo",
+    [OBSERVER, {**OBSERVER, "estimator_disturbance": True}, KALMAN_D, KALMAN_F],
+    ids=["observer", "observer+d", "kalman+d", "kalman+friction"],
+)
 def test_the_engines_agree_bit_for_bit_with_an_estimator(servo):
     p = _params(servo)
     for plant in (lambda e: MujocoPlant(p, engine=e), lambda e: AnalyticPlant(p, engine=e)):
-        a, b = (run("circle", params=p, plant=plant(e), friction="karnopp", compensator="feedforward",
-                    duration_s=1.5, metrics=False).trace for e in ("python", "fast"))  # fmt: skip
+        a, b = (
+            run(
+                "circle",
+                params=p,
+                plant=plant(e),
+                friction="karnopp",
+                compensator="feedforward",
+                duration_s=1.5,
+                metrics=False,
+            ).trace
+            for e in ("python", "fast")
+        )
         assert np.array_equal(a.pos, b.pos) and np.array_equal(a.vel_est, b.vel_est)
         assert not np.array_equal(a.vel_est, a.vel_meas)  # the loop read the estimate, not the converter
 
@@ -50,8 +66,9 @@ def test_the_closed_loop_keeps_the_servos_poles_and_adds_the_observers(bandwidth
     c = dataclasses.replace(Params().controller, sensors="ideal")
     m = Params().axis_mass_kg[0]
     servo = np.linalg.eigvals(loop_matrix(c, m))
-    est = dataclasses.replace(c, velocity_estimator="observer", estimator_bandwidth_hz=bandwidth_hz,
-                              estimator_disturbance=disturbance)  # fmt: skip
+    est = dataclasses.replace(
+        c, velocity_estimator="observer", estimator_bandwidth_hz=bandwidth_hz, estimator_disturbance=disturbance
+    )
     both = np.linalg.eigvals(loop_matrix(est, m))
     n = 3 if disturbance else 2
     pole = np.exp(-2 * np.pi * bandwidth_hz * c.sample_s)
@@ -86,8 +103,9 @@ def _g(servo, radius_m, frequency_hz, friction="frictionless", compensator="none
     out = []
     for _ in range(repeats):
         path = make_path("circle", radius_m=radius_m, frequency_hz=frequency_hz, start_phase=float(rng.random()))
-        res = run(path, params=_params(servo, tuple(rng.random(2))), friction=friction, compensator=compensator,
-                  **names)  # fmt: skip
+        res = run(
+            path, params=_params(servo, tuple(rng.random(2))), friction=friction, compensator=compensator, **names
+        )
         out.append(res.metrics["circular_deviation_m"] * 1e6)
     return float(np.mean(out))
 
@@ -157,8 +175,13 @@ def test_the_model_that_knows_the_friction_fails_when_the_friction_changes(scale
 
 def _settling_um(servo, friction):
     rng = np.random.default_rng(3)
-    out = [run("steps", params=_params(servo, tuple(rng.random(2))), friction=friction, plant="analytic")
-           .metrics["step_settling_error_m"] * 1e6 for _ in range(2)]  # fmt: skip
+    out = [
+        run("steps", params=_params(servo, tuple(rng.random(2))), friction=friction, plant="analytic").metrics[
+            "step_settling_error_m"
+        ]
+        * 1e6
+        for _ in range(2)
+    ]
     return float(np.mean(out))
 
 
@@ -186,16 +209,22 @@ def test_with_an_encoder_the_kalman_filter_does_no_harm():
     ("argv", "message"),
     [
         (["--velocity-estimator", "bogus"], r"unknown velocity_estimator 'bogus': choose one of measured"),
-        (["--velocity-estimator", "observer", "--estimator-bandwidth-hz", "2000"],
-         r"2000 Hz is not below the 2000 Hz Nyquist rate"),
-        (["--velocity-estimator", "kalman", "--estimator-bandwidth-hz", "5"],
-         r"5 Hz sets the observer's poles; the kalman velocity has none"),
+        (
+            ["--velocity-estimator", "observer", "--estimator-bandwidth-hz", "2000"],
+            r"2000 Hz is not below the 2000 Hz Nyquist rate",
+        ),
+        (
+            ["--velocity-estimator", "kalman", "--estimator-bandwidth-hz", "5"],
+            r"5 Hz sets the observer's poles; the kalman velocity has none",
+        ),
         (["--estimator-disturbance"], r"estimator_disturbance is a velocity estimator's state; the measured"),
         (["--estimator-friction"], r"estimator_friction is a velocity estimator's model; the measured"),
-        (["--velocity-estimator", "observer", "--estimator-force-noise-n", "0.1"],
-         r"0.1 N is the Kalman filter's process noise; the observer velocity has none"),
+        (
+            ["--velocity-estimator", "observer", "--estimator-force-noise-n", "0.1"],
+            r"0.1 N is the Kalman filter's process noise; the observer velocity has none",
+        ),
     ],
-)  # fmt: skip
+)
 def test_a_bad_estimator_is_refused_before_any_run(tmp_path, capsys, argv, message):
     import re
 
@@ -270,8 +299,13 @@ def test_the_network_retrained_for_the_estimate_closes_the_gap(tmp_path):
         got = []
         for _ in range(2):
             path = make_path("circle", radius_m=r, frequency_hz=f, start_phase=float(rng.random()))
-            res = run(path, params=_params(KALMAN_D, tuple(rng.random(2))), friction="karnopp", compensator="nn",
-                      weights=weights)  # fmt: skip
+            res = run(
+                path,
+                params=_params(KALMAN_D, tuple(rng.random(2))),
+                friction="karnopp",
+                compensator="nn",
+                weights=weights,
+            )
             got.append(res.metrics["circular_deviation_m"] * 1e6)
         assert (none - np.mean(got)) >= 0.9 * (none - floor), (r, f, none, np.mean(got), floor)
 

@@ -78,12 +78,19 @@ CASES = [
     (8, ["train", "--quick", "--out", str(default_weights_path())], r"inside the xytable package"),
     # 9: what MuJoCo would have warned about, named up front; no MUJOCO_LOG.TXT (checked for every case)
     (9, ["run", "circle", "--friction-param", "viscous_pos_n_s_per_m=1e300", *OUT], r"viscous_pos_n_s_per_m = 1e\+300"),
-    (9, ["run", "circle", "--friction-param", "static_pos_n=1e300", "--friction-param", "drop_pos_n=1", *OUT],
-     r"static_pos_n = 1e\+300 N is at or above the amplifier's"),
+    (
+        9,
+        ["run", "circle", "--friction-param", "static_pos_n=1e300", "--friction-param", "drop_pos_n=1", *OUT],
+        r"static_pos_n = 1e\+300 N is at or above the amplifier's",
+    ),
     (9, ["run", "circle", "--friction-scale", "40", *OUT], r"could never break away"),
     # 10: weights files
-    (10, ["run", "circle", "--compensator", "nn", "--weights", "huge.json", *OUT], r"huge\.json is 100 MiB, more "
-     r"than the 16 MiB allowed"),
+    (
+        10,
+        ["run", "circle", "--compensator", "nn", "--weights", "huge.json", *OUT],
+        r"huge\.json is 100 MiB, more "
+        r"than the 16 MiB allowed",
+    ),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "/dev/zero", *OUT], r"/dev/zero is a character device"),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "deep.json", *OUT], r"deep\.json: JSON nested too"),
     (10, ["run", "circle", "--compensator", "nn", "--weights", "latin1.json", *OUT], r"latin1\.json: not UTF-8"),
@@ -92,16 +99,22 @@ CASES = [
     # 11: options that do not apply, and degenerate CSVs
     (11, ["circular-test", "--centre", "0,0", *OUT], r"--centre applies to a measured path only"),
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--feed", "0.1", *OUT], r"--feed does not"),
-    (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--compensator", "nn", *OUT],
-     r"--compensator does not apply"),
+    (
+        11,
+        ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--compensator", "nn", *OUT],
+        r"--compensator does not apply",
+    ),
     (11, ["run", "circle", "--weights", "vtrue.json", *OUT], r"--weights vtrue.json: weights are only used with nn"),
     (11, ["circular-test", "--from-csv", "zero.csv", "--radius", "0.1", *OUT], r"zero\.csv: every point is at"),
-    (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--centre", "nan,nan", *OUT],
-     r"--centre must be finite, got 'nan,nan'"),
+    (
+        11,
+        ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--centre", "nan,nan", *OUT],
+        r"--centre must be finite, got 'nan,nan'",
+    ),
     (11, ["run", "circle", "--stream", "--format", "csv", *OUT], r"a streamed run writes its trace as"),
     (11, ["circular-test", "--direction", "cw", *OUT], r"--direction applies to a ballbar export"),
     (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--kp", "8", *OUT], r"--kp does not apply"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("finding", "argv", "message"), CASES, ids=[f"{c[0]}-{i}" for i, c in enumerate(CASES)])
@@ -129,10 +142,17 @@ def test_a_bom_csv_is_read(tmp_path):
 @pytest.mark.parametrize("engine", ["fast", "python"])
 @pytest.mark.parametrize(
     ("kw", "named"),
-    [({"params": xytable.Params}, "params"), ({"params": "paper"}, "params"), ({"weights": "nn.json"}, "weights"),
-     ({"compensator": object()}, "compensator"), ({"radius_m": "0.1"}, "radius_m"), ({"radius_m": True}, "radius_m"),
-     ({"duration_s": True}, "duration_s"), ({"duration_s": "3"}, "duration_s")],
-)  # fmt: skip
+    [
+        ({"params": xytable.Params}, "params"),
+        ({"params": "paper"}, "params"),
+        ({"weights": "nn.json"}, "weights"),
+        ({"compensator": object()}, "compensator"),
+        ({"radius_m": "0.1"}, "radius_m"),
+        ({"radius_m": True}, "radius_m"),
+        ({"duration_s": True}, "duration_s"),
+        ({"duration_s": "3"}, "duration_s"),
+    ],
+)
 def test_wrong_types_are_type_errors_naming_the_argument_on_both_engines(engine, kw, named):
     with pytest.raises(TypeError, match=named):
         xytable.run("circle", engine=engine, **kw)

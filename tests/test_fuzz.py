@@ -28,8 +28,9 @@ from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_key import FORMATS
 
 # capsys is read (and so emptied) by every example
-FAST = settings(max_examples=60, deadline=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
+FAST = settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 
 # values a number option must refuse: not numbers, not finite, not positive
 BAD_NUMBERS = st.one_of(
@@ -97,8 +98,11 @@ def test_run_arguments_are_refused_by_name_or_accepted_sound(duration, radius, f
     given_names = ("duration_s", "radius_m", "frequency_hz", "kp_per_s", "kv_rad_s", "ti_s")
     try:
         params = Params().with_changes(controller={"kp_per_s": kp, "kv_rad_s": kv, "ti_s": ti})
-        job = prepare(Scenario.from_names("circle", duration_s=duration, params=params, metrics=False,
-                                          radius_m=radius, frequency_hz=frequency))  # fmt: skip
+        job = prepare(
+            Scenario.from_names(
+                "circle", duration_s=duration, params=params, metrics=False, radius_m=radius, frequency_hz=frequency
+            )
+        )
     except (ValueError, TypeError) as exc:
         text = str(exc)
         assert any(n in text for n in given_names) or "unstable" in text, text

@@ -15,8 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_fuzz import _status  # tests/ is on the path: the runner is that file's
 
-FAST = settings(max_examples=40, deadline=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])  # fmt: skip
+FAST = settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 ACCEPTED = 99
 
 
@@ -36,11 +37,25 @@ def _toml(value):
     return repr(value)
 
 
-SWEPT = ["path.radius_m", "path.frequency_hz", "plant.scale", "controller.kp_per_s", "controller.sensors",
-         "compensator.name", "run.seed", "path.clockwise", "plant.drift_pct", "nonsense.key",
-         "path.radius"]  # fmt: skip
-VALUE = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64), st.integers(-(10**12), 10**12),
-                  st.booleans(), st.sampled_from(["paper", "encoder", "none", "nn", "bogus", ""]))  # fmt: skip
+SWEPT = [
+    "path.radius_m",
+    "path.frequency_hz",
+    "plant.scale",
+    "controller.kp_per_s",
+    "controller.sensors",
+    "compensator.name",
+    "run.seed",
+    "path.clockwise",
+    "plant.drift_pct",
+    "nonsense.key",
+    "path.radius",
+]
+VALUE = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.integers(-(10**12), 10**12),
+    st.booleans(),
+    st.sampled_from(["paper", "encoder", "none", "nn", "bogus", ""]),
+)
 
 
 @FAST
@@ -78,8 +93,11 @@ VIDEO_OPTIONS = {
 
 
 @FAST
-@given(options=st.dictionaries(st.sampled_from(sorted(VIDEO_OPTIONS)), st.just(None), max_size=4).flatmap(
-    lambda keys: st.fixed_dictionaries({k: VIDEO_OPTIONS[k] for k in keys})))  # fmt: skip
+@given(
+    options=st.dictionaries(st.sampled_from(sorted(VIDEO_OPTIONS)), st.just(None), max_size=4).flatmap(
+        lambda keys: st.fixed_dictionaries({k: VIDEO_OPTIONS[k] for k in keys})
+    )
+)
 def test_video_options_are_refused_by_name_before_any_run(options, monkeypatch, capsys):
     from xytable.video import video
 
@@ -112,8 +130,11 @@ ENV_ARGS = {
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
 @FAST
-@given(kwargs=st.dictionaries(st.sampled_from(sorted(ENV_ARGS)), st.just(None), max_size=3).flatmap(
-    lambda keys: st.fixed_dictionaries({k: ENV_ARGS[k] for k in keys})))  # fmt: skip
+@given(
+    kwargs=st.dictionaries(st.sampled_from(sorted(ENV_ARGS)), st.just(None), max_size=3).flatmap(
+        lambda keys: st.fixed_dictionaries({k: ENV_ARGS[k] for k in keys})
+    )
+)
 def test_the_env_constructor_refuses_by_name_or_gives_finite_steps(kwargs):
     from xytable.envs.table import XYTableEnv
 

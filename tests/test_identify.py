@@ -12,11 +12,27 @@ from xytable.physics.karnopp import KARNOPP
 from xytable.sim.experiment import run_stribeck
 
 TRUTH = (  # X and Y differ, and so do their directions
-    FrictionParams(static_pos_n=3.8, static_neg_n=3.2, drop_pos_n=2.1, drop_neg_n=1.6, stribeck_pos_m_s=0.2,
-                   stribeck_neg_m_s=0.12, viscous_pos_n_s_per_m=0.4, viscous_neg_n_s_per_m=0.7),
-    FrictionParams(static_pos_n=2.9, static_neg_n=3.4, drop_pos_n=1.2, drop_neg_n=1.9, stribeck_pos_m_s=0.08,
-                   stribeck_neg_m_s=0.25, viscous_pos_n_s_per_m=0.9, viscous_neg_n_s_per_m=0.3),
-)  # fmt: skip
+    FrictionParams(
+        static_pos_n=3.8,
+        static_neg_n=3.2,
+        drop_pos_n=2.1,
+        drop_neg_n=1.6,
+        stribeck_pos_m_s=0.2,
+        stribeck_neg_m_s=0.12,
+        viscous_pos_n_s_per_m=0.4,
+        viscous_neg_n_s_per_m=0.7,
+    ),
+    FrictionParams(
+        static_pos_n=2.9,
+        static_neg_n=3.4,
+        drop_pos_n=1.2,
+        drop_neg_n=1.9,
+        stribeck_pos_m_s=0.08,
+        stribeck_neg_m_s=0.25,
+        viscous_pos_n_s_per_m=0.9,
+        viscous_neg_n_s_per_m=0.3,
+    ),
+)
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +61,13 @@ def test_the_slip_law_is_recovered_per_axis_and_direction(encoder_run):
 def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run, tmp_path, capsys):
     params, tr = encoder_run
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([tr.t, tr.pos_meas, tr.force]), delimiter=",",
-               header="t,x_x,x_y,force_x,force_y", comments="")  # fmt: skip
+    np.savetxt(
+        log,
+        np.column_stack([tr.t, tr.pos_meas, tr.force]),
+        delimiter=",",
+        header="t,x_x,x_y,force_x,force_y",
+        comments="",
+    )
     out = tmp_path / "id"
     mass = ",".join(str(m) for m in params.axis_mass_kg)
     assert main(["identify", "--from-csv", str(log), "--mass-kg", mass, "--out", str(out)]) == 0
@@ -61,15 +82,17 @@ def test_a_log_gives_what_the_experiment_gives_and_names_its_faults(encoder_run,
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("t,x,force\n0,0,x\n", r"line 2, column 'force': 'x' is not a number"),
-     ("t,x\n0,0\n0.001,1\n", r"line 1: x has no force or current column"),
-     ("t,x,current\n0,0,1\n0.001,1,1\n", r"column 'current': current in A needs --kt"),
-     ("s,x,force\n0,0,0\n0.001,0,0\n", r"line 1: no time column 't'"),
-     ("t,x,force\n0,0\n", r"line 2: 2 fields, the header has 3"),
-     ("t,x,force\n0,0,0,0\n", r"line 2: 4 fields, the header has 3"),
-     ("t,x,force\n0,0,0\n0.001,1,0\n0.0005,2,0\n", r"line 4: time goes backwards"),
-     ("t,x,force\n" + "".join(f"{i * 1e-3},0,0\n" for i in range(200)), r"the position never changes")],
-)  # fmt: skip
+    [
+        ("t,x,force\n0,0,x\n", r"line 2, column 'force': 'x' is not a number"),
+        ("t,x\n0,0\n0.001,1\n", r"line 1: x has no force or current column"),
+        ("t,x,current\n0,0,1\n0.001,1,1\n", r"column 'current': current in A needs --kt"),
+        ("s,x,force\n0,0,0\n0.001,0,0\n", r"line 1: no time column 't'"),
+        ("t,x,force\n0,0\n", r"line 2: 2 fields, the header has 3"),
+        ("t,x,force\n0,0,0,0\n", r"line 2: 4 fields, the header has 3"),
+        ("t,x,force\n0,0,0\n0.001,1,0\n0.0005,2,0\n", r"line 4: time goes backwards"),
+        ("t,x,force\n" + "".join(f"{i * 1e-3},0,0\n" for i in range(200)), r"the position never changes"),
+    ],
+)
 def test_a_malformed_log_is_refused_with_line_and_column(tmp_path, capsys, text, message):
     import re
 
@@ -95,11 +118,13 @@ def test_with_the_papers_sensors_the_law_is_refused_not_guessed(tmp_path, capsys
 
 @pytest.mark.parametrize(
     ("argv", "message"),
-    [(["--from-csv", "log.csv", "--kp", "8"], r"--kp does not apply to a log"),
-     (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt converts a current in A; no column read is in one"),
-     (["--experiment", "stribeck", "--kt", "0.5"], r"--kt applies to a log's current columns"),
-     (["--from-csv", "log.csv", "--export-reference", "ref.csv"], r"--export-reference applies to --experiment")],
-)  # fmt: skip
+    [
+        (["--from-csv", "log.csv", "--kp", "8"], r"--kp does not apply to a log"),
+        (["--from-csv", "log.csv", "--kt", "0.5"], r"--kt converts a current in A; no column read is in one"),
+        (["--experiment", "stribeck", "--kt", "0.5"], r"--kt applies to a log's current columns"),
+        (["--from-csv", "log.csv", "--export-reference", "ref.csv"], r"--export-reference applies to --experiment"),
+    ],
+)
 def test_options_that_do_not_apply_are_refused(tmp_path, monkeypatch, capsys, argv, message):
     import re
 
@@ -114,8 +139,13 @@ def test_the_network_trains_on_the_identified_law(encoder_run, tmp_path, capsys)
     """`xytable train --friction identified.json`: the weights file records the identified law it learnt."""
     params, tr = encoder_run
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([tr.t, tr.pos_meas, tr.force]), delimiter=",",
-               header="t,x_x,x_y,force_x,force_y", comments="")  # fmt: skip
+    np.savetxt(
+        log,
+        np.column_stack([tr.t, tr.pos_meas, tr.force]),
+        delimiter=",",
+        header="t,x_x,x_y,force_x,force_y",
+        comments="",
+    )
     mass = ",".join(str(m) for m in params.axis_mass_kg)
     assert main(["identify", "--from-csv", str(log), "--mass-kg", mass, "--out", str(tmp_path / "id")]) == 0
     identified = tmp_path / "id" / "identified.json"

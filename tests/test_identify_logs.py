@@ -21,8 +21,11 @@ TOLERANCE = {"static_n": 0.03, "drop_n": 0.03, "stribeck_m_s": 0.10, "viscous_n_
 
 @pytest.fixture(scope="module")
 def logs():
-    return {"staircase": dl.staircase(), "mixed": dl.staircase(mixed=True),
-            "hunting drive": dl.staircase(mixed=True, code_m=1e-6)}  # fmt: skip
+    return {
+        "staircase": dl.staircase(),
+        "mixed": dl.staircase(mixed=True),
+        "hunting drive": dl.staircase(mixed=True, code_m=1e-6),
+    }
 
 
 def _check(res, case):
@@ -65,9 +68,16 @@ def _identify(argv, out):
 
 
 TWINCAT = ["--columns", "t=Time,x=PosAct,v=VelAct,force=TorqueAct", "--lead-m", "0.01", "--rated-torque-n-m", "1.27"]
-SINAMICS = ["--columns", "t=Time [ms],x=r0482 Encoder position actual value [counts],"
-            "force=r0080 Torque actual value [Nm]", "--units", "t=ms,x=counts,force=N*m",
-            "--counts-per-rev", "131072", "--lead-m", "0.01"]  # fmt: skip
+SINAMICS = [
+    "--columns",
+    "t=Time [ms],x=r0482 Encoder position actual value [counts],force=r0080 Torque actual value [Nm]",
+    "--units",
+    "t=ms,x=counts,force=N*m",
+    "--counts-per-rev",
+    "131072",
+    "--lead-m",
+    "0.01",
+]
 
 
 @pytest.mark.parametrize(("name", "argv"), [("twincat_style.csv", TWINCAT), ("sinamics_style.csv", SINAMICS)])
@@ -97,8 +107,9 @@ def test_several_files_give_the_law_of_their_concatenation(tmp_path, logs):
     _si_csv(tmp_path / "a.csv", t[:cut], x[:cut], f[:cut])
     _si_csv(tmp_path / "b.csv", t[cut:], x[cut:], f[cut:])
     whole = _identify(["--from-csv", str(tmp_path / "all.csv"), "--mass-kg", "15"], tmp_path / "o1")
-    parts = _identify(["--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--mass-kg", "15"],
-                      tmp_path / "o2")  # fmt: skip
+    parts = _identify(
+        ["--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--mass-kg", "15"], tmp_path / "o2"
+    )
     for key, value in whole["axes"]["x"]["karnopp"].items():
         # each file's own resolution (its smallest step) sets its windows: the same to 1e-5
         assert parts["axes"]["x"]["karnopp"][key] == pytest.approx(value, rel=1e-4), key
@@ -129,13 +140,16 @@ def _export_copy(tmp_path, edit=None):
     ("argv", "edit", "message"),
     [
         (["--units", "x=furlong_per_fortnight"], None, r"--units x=furlong_per_fortnight: unknown unit"),
-        (["--columns", "t=Time,x=PosActual,force=TorqueAct"], None,
-         r"scope.csv: line 7: --columns x=PosActual: no such column \(header is Time;PosAct;VelAct;TorqueAct\)"),
+        (
+            ["--columns", "t=Time,x=PosActual,force=TorqueAct"],
+            None,
+            r"scope.csv: line 7: --columns x=PosActual: no such column \(header is Time;PosAct;VelAct;TorqueAct\)",
+        ),
         (["--counts-per-m", "1e6"], None, r"--counts-per-m converts a position in counts; no column read is in one"),
         ([], lambda s: s.replace("[mm]", "[mmm]"), r"scope.csv: line 8, column 'PosAct': unknown unit '\[mmm\]'"),
         ([], lambda s: s.replace("\n20;", "\n2;"), r"scope.csv: line 29: time goes backwards"),
     ],
-)  # fmt: skip
+)
 def test_a_log_described_wrongly_is_refused_naming_the_file_and_line(tmp_path, capsys, argv, edit, message):
     path = _export_copy(tmp_path, edit)
     base = {"--columns": "t=Time,x=PosAct,v=VelAct,force=TorqueAct", "--lead-m": "0.01", "--rated-torque-n-m": "1.27"}
@@ -152,8 +166,15 @@ def test_logs_of_different_sample_rates_are_refused_naming_both(tmp_path, capsys
     text = (DATA / "twincat_style.csv").read_text().splitlines()
     rows = text[:8] + [line for i, line in enumerate(text[8:]) if i % 2 == 0]  # every other row: 2 ms
     (tmp_path / "b.csv").write_text("\n".join(rows) + "\n")
-    argv = ["identify", "--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), *TWINCAT, "--out",
-            str(tmp_path / "o")]  # fmt: skip
+    argv = [
+        "identify",
+        "--from-csv",
+        str(tmp_path / "a.csv"),
+        str(tmp_path / "b.csv"),
+        *TWINCAT,
+        "--out",
+        str(tmp_path / "o"),
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert re.search(r"b.csv: sampled at 2000 us, .*a.csv at 1000 us: fit logs of one sample rate together", err)
@@ -186,17 +207,24 @@ def test_interleaved_levels_bound_the_mass_through_their_reversals(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "argv", "message"),
     [
-        (lambda cols: {**cols, "force": -cols["force"]}, [],
-         r"median force of -[0-9.]+ N, against their motion: the force column's sign is the opposite"),
-        (lambda cols: {**cols, "v": cols["v"] * 1e3}, [],
-         r"the position's slope is 0.001 times the velocity column 'v': their units"),
+        (
+            lambda cols: {**cols, "force": -cols["force"]},
+            [],
+            r"median force of -[0-9.]+ N, against their motion: the force column's sign is the opposite",
+        ),
+        (
+            lambda cols: {**cols, "v": cols["v"] * 1e3},
+            [],
+            r"the position's slope is 0.001 times the velocity column 'v': their units",
+        ),
     ],
-)  # fmt: skip
+)
 def test_a_log_whose_columns_contradict_each_other_is_refused(tmp_path, capsys, logs, edit, argv, message):
     t, x, v, f = logs["staircase"]
     cols = edit({"t": t, "x": x, "v": v, "force": f})
-    np.savetxt(tmp_path / "log.csv", np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
-               comments="")  # fmt: skip
+    np.savetxt(
+        tmp_path / "log.csv", np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments=""
+    )
     assert main(["identify", "--from-csv", str(tmp_path / "log.csv"), *argv, "--out", str(tmp_path / "o")]) == 2
     assert re.search(message, capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
@@ -206,8 +234,10 @@ def test_the_same_log_twice_is_refused_and_a_wrong_unit_is_noted(tmp_path, capsy
     t, x, _, f = logs["staircase"]
     _si_csv(tmp_path / "a.csv", t, x, f)
     shutil.copy(tmp_path / "a.csv", tmp_path / "b.csv")
-    assert main(["identify", "--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out",
-                 str(tmp_path / "o")]) == 2  # fmt: skip
+    assert (
+        main(["identify", "--from-csv", str(tmp_path / "a.csv"), str(tmp_path / "b.csv"), "--out", str(tmp_path / "o")])
+        == 2
+    )
     assert "b.csv is the same log as" in capsys.readouterr().err
     doc = _identify(["--from-csv", str(tmp_path / "a.csv"), "--units", "x=mm"], tmp_path / "mm")
     assert any("are the position's and the force's units right" in n for n in doc["axes"]["x"]["notes"])

@@ -26,11 +26,23 @@ from xytable.sim.run import run
 ENCODER = Params().with_changes(controller={"sensors": "encoder"})
 PLANT = tuple(KARNOPP.with_params(p) for p in TRUTH)
 LUGRE_TRUTH = (  # neither is the law's default, from which the fit starts
-    LuGreParams(static_n=3.5, coulomb_n=1.5, stribeck_m_s=0.1, stiffness_n_per_m=2e5, damping_n_s_per_m=1500,
-                viscous_n_s_per_m=0.5),
-    LuGreParams(static_n=3.0, coulomb_n=1.8, stribeck_m_s=0.05, stiffness_n_per_m=5e4, damping_n_s_per_m=1000,
-                viscous_n_s_per_m=0.3),
-)  # fmt: skip
+    LuGreParams(
+        static_n=3.5,
+        coulomb_n=1.5,
+        stribeck_m_s=0.1,
+        stiffness_n_per_m=2e5,
+        damping_n_s_per_m=1500,
+        viscous_n_s_per_m=0.5,
+    ),
+    LuGreParams(
+        static_n=3.0,
+        coulomb_n=1.8,
+        stribeck_m_s=0.05,
+        stiffness_n_per_m=5e4,
+        damping_n_s_per_m=1000,
+        viscous_n_s_per_m=0.3,
+    ),
+)
 
 
 def _circle_fit(truth: tuple, law: str = "karnopp", **circle: float) -> dict:
@@ -91,8 +103,23 @@ def test_a_users_log_with_its_reference_gives_what_the_experiment_gives(tmp_path
     assert main([*argv, "--out", str(tmp_path / "exp")]) == 0
     log = tmp_path / "exp" / "log.csv"
     assert log.read_text().startswith("t_s,x_pos_meas_m,y_pos_meas_m,x_force_n,y_force_n,x_ref_m,y_ref_m\n")
-    assert main(["identify", "--from-csv", str(log), "--fit", "loop", "--law", "lugre", *common,
-                 "--out", str(tmp_path / "log")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "identify",
+                "--from-csv",
+                str(log),
+                "--fit",
+                "loop",
+                "--law",
+                "lugre",
+                *common,
+                "--out",
+                str(tmp_path / "log"),
+            ]
+        )
+        == 0
+    )
     a, b = (json.loads((tmp_path / d / "identified.json").read_text()) for d in ("exp", "log"))
     assert a["method"] == b["method"] == "loop" and b["law"] == "lugre"
     for axis in "xy":
@@ -116,8 +143,13 @@ def test_a_log_at_its_own_sample_is_fitted_at_it(tmp_path, capsys, sample_s):
     machine = twin(params)
     tr = run(path, params=params, friction=PLANT, plant=machine, duration_s=3 * path.period_s, metrics=False).trace
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([tr.t * 1e3, tr.pos_meas, tr.ref]), delimiter=",",
-               header="t,x_x,x_y,ref_x,ref_y", comments="")  # fmt: skip
+    np.savetxt(
+        log,
+        np.column_stack([tr.t * 1e3, tr.pos_meas, tr.ref]),
+        delimiter=",",
+        header="t,x_x,x_y,ref_x,ref_y",
+        comments="",
+    )
     argv = ["identify", "--from-csv", str(log), "--fit", "loop", "--sensors", "encoder", "--units", "t=ms"]
     assert main([*argv, "--out", str(tmp_path / "id")]) == 0
     doc = json.loads((tmp_path / "id" / "identified.json").read_text())
@@ -169,13 +201,20 @@ def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, t
                 ).metrics["circular_deviation_m"]
                 for nominal in (TRUTH, fitted)
             ]
-            assert abs(g[1] / g[0] - 1) <= 0.10, (sensors, radius, hz, g)  # fmt: skip
+            assert abs(g[1] / g[0] - 1) <= 0.10, (sensors, radius, hz, g)
     nets = {}
     for name, source in (("truth", truth), ("identified", identified)):
         for axis in "xy":
             out = tmp_path / f"{name}_{axis}.json"
-            argv = ["train", "--quiet", "--steps=600", "--n_profiles=32", f"--friction={source}",
-                    f"--friction_axis={axis}", f"--out={out}"]  # fmt: skip
+            argv = [
+                "train",
+                "--quiet",
+                "--steps=600",
+                "--n_profiles=32",
+                f"--friction={source}",
+                f"--friction_axis={axis}",
+                f"--out={out}",
+            ]
             assert main(argv) == 0
             nets[name, axis] = network_law(load_weights(out))
     for radius, hz in circles:
@@ -190,13 +229,29 @@ def test_compensators_on_the_identified_law_reach_the_true_laws_g(karnopp_fit, t
             ).metrics["circular_deviation_m"]
             for name in ("truth", "identified")
         ]
-        assert abs(g[1] / g[0] - 1) <= 0.10, (radius, hz, g)  # fmt: skip
+        assert abs(g[1] / g[0] - 1) <= 0.10, (radius, hz, g)
     capsys.readouterr()
-    assert main(["run", "circle", "--compensator", "feedforward", "--nominal", identified,
-                 "--out", str(tmp_path / "run")]) == 0  # fmt: skip
+    assert (
+        main(["run", "circle", "--compensator", "feedforward", "--nominal", identified, "--out", str(tmp_path / "run")])
+        == 0
+    )
     ct = tmp_path / "ct"
-    assert main(["circular-test", "--compensator", "none,feedforward", "--nominal", identified, "--sensors", "encoder",
-                 "--out", str(ct)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "circular-test",
+                "--compensator",
+                "none,feedforward",
+                "--nominal",
+                identified,
+                "--sensors",
+                "encoder",
+                "--out",
+                str(ct),
+            ]
+        )
+        == 0
+    )
     told = json.loads((ct / "report.json").read_text())["compared"]["feedforward"]["conditions"]["nominal_friction"]
     assert told["y"]["static_neg_n"] == pytest.approx(fitted[1].static_neg_n)
     assert main(["run", "circle", "--compensator", "nn", "--nominal", identified, "--out", str(tmp_path / "r2")]) == 2

@@ -32,17 +32,26 @@ def _after_cpu(proc: subprocess.Popen, cpu_s: float, timeout_s: float = 120.0) -
 
 
 CASES = [  # each signal on each engine, at two moments (CPU seconds used) on the Python engine
-    ("fast", signal.SIGINT, 130, 4.0), ("fast", signal.SIGTERM, 143, 5.0),
-    ("python", signal.SIGINT, 130, 4.0), ("python", signal.SIGINT, 130, 6.0),
-    ("python", signal.SIGTERM, 143, 4.0), ("python", signal.SIGTERM, 143, 6.0),
-]  # fmt: skip
+    ("fast", signal.SIGINT, 130, 4.0),
+    ("fast", signal.SIGTERM, 143, 5.0),
+    ("python", signal.SIGINT, 130, 4.0),
+    ("python", signal.SIGINT, 130, 6.0),
+    ("python", signal.SIGTERM, 143, 4.0),
+    ("python", signal.SIGTERM, 143, 6.0),
+]
 
 
 @pytest.mark.parametrize(("engine", "sig", "status", "delay_s"), CASES)
 def test_a_signal_stops_a_run_with_its_status_and_writes_nothing(tmp_path, engine, sig, status, delay_s):
     out = tmp_path / "out"
-    proc = subprocess.Popen([*RUN, "--engine", engine, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_interruptible)  # fmt: skip
+    proc = subprocess.Popen(
+        [*RUN, "--engine", engine, "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_interruptible,
+    )
     _after_cpu(proc, delay_s)  # while stepping, at several moments
     assert proc.poll() is None, "the run ended before the signal"
     proc.send_signal(sig)
@@ -69,8 +78,9 @@ print("same" if np.array_equal(a.pos, b.pos) and np.isfinite(a.pos).all() else "
 def test_ctrl_c_in_the_api_raises_and_leaves_the_process_able_to_run_again():
     """The interrupt arrives while the Python engine's callback runs; it is raised after the chunk, the
     callback is uninstalled, and the next runs are whole and equal on both engines."""
-    proc = subprocess.run([sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300,
-                          preexec_fn=_interruptible)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", SHIFT_CHECK], capture_output=True, text=True, timeout=300, preexec_fn=_interruptible
+    )
     assert proc.stdout.split() == ["interrupted", "same"], proc.stderr
     assert "Exception ignored" not in proc.stderr
 
@@ -104,9 +114,15 @@ def _alive(pid: int) -> bool:
 def test_a_signal_during_a_video_leaves_no_process_and_no_file(tmp_path, sig):
     """Finding 4: SIGTERM used to orphan ffmpeg and both render workers, holding 640 MB, and a .partial.mp4."""
     out = tmp_path / "clip.mp4"
-    proc = subprocess.Popen([*CLI_VIDEO, "--out", str(out)], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "osmesa"},
-                            preexec_fn=_interruptible)  # fmt: skip
+    proc = subprocess.Popen(
+        [*CLI_VIDEO, "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "MUJOCO_GL": "osmesa"},
+        preexec_fn=_interruptible,
+    )
     deadline, children = time.monotonic() + 180, set()
     while time.monotonic() < deadline and proc.poll() is None:
         children = _descendants(proc.pid)
@@ -228,7 +244,12 @@ def test_a_signal_between_frames_ends_the_workers_before_waiting_for_ffmpeg(tmp_
     """Forked after ffmpeg, the workers hold its stdin: they must end before ffmpeg is waited for, or all three wait
     on each other (a SIGTERM between frames left the command, ffmpeg and both workers asleep)."""
     out = tmp_path / "clip.mp4"
-    proc = subprocess.run([sys.executable, "-c", SIGNAL_BETWEEN_FRAMES, str(out)], capture_output=True, text=True,
-                          timeout=120, cwd=tmp_path)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", SIGNAL_BETWEEN_FRAMES, str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.stdout.split() == ["terminated", "False"], proc.stderr
     assert list(tmp_path.iterdir()) == []

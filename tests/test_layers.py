@@ -12,10 +12,21 @@ import xytable
 PACKAGE = Path(xytable.__file__).parent
 # lowest first; a module may import its own layer and those before it
 LAYERS = (
-    "core", "physics", "control", "paths", "engine", "analysis", "sim", "envs", "batch", "sweep", "report", "video",
+    "core",
+    "physics",
+    "control",
+    "paths",
+    "engine",
+    "analysis",
+    "sim",
+    "envs",
+    "batch",
+    "sweep",
+    "report",
+    "video",
     "bench",
     "cli",
-)  # fmt: skip
+)
 
 
 def module_name(path: Path) -> str:

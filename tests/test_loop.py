@@ -99,8 +99,14 @@ def test_measured_step_info_reads_a_known_response():
 def test_loop_command_writes_its_margins_and_figures(tmp_path, capsys):
     out = tmp_path / "loop"
     assert main(["loop", "--kp-y", "20", "--sensors", "encoder", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [".xytable", "bode.png", "disturbance.png", "loop.json",
-                                                     "nyquist.png", "step.png"]  # fmt: skip
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".xytable",
+        "bode.png",
+        "disturbance.png",
+        "loop.json",
+        "nyquist.png",
+        "step.png",
+    ]
     doc = json.loads((out / "loop.json").read_text())
     assert doc["axes"]["x"]["velocity_loop"]["phase_margin_deg"] == pytest.approx(60.41, abs=0.01)
     assert doc["axes"]["y"]["kp_per_s"] == 20.0
@@ -139,8 +145,9 @@ FORCE_STEP = FrictionLaw(name="force-step", kernel=force_step, params=ForceStep(
 
 
 @pytest.mark.parametrize("plant", ["analytic", "mujoco"])
-@pytest.mark.parametrize("servo", [{}, {"velocity_estimator": "kalman", "estimator_disturbance": True}],
-                         ids=["measured", "kalman+d"])  # fmt: skip
+@pytest.mark.parametrize(
+    "servo", [{}, {"velocity_estimator": "kalman", "estimator_disturbance": True}], ids=["measured", "kalman+d"]
+)
 def test_the_disturbance_response_is_the_simulated_tables_under_a_force_step(plant, servo):
     """python-control's f_dist -> x against the table itself: a 1 N force on X from sample 400 on, the
     reference held at zero, ideal sensors, no friction.  The two are one sampled model, so they agree to

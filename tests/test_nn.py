@@ -149,8 +149,10 @@ def test_other_architectures_train_and_run_on_both_engines(tmp_path, hidden):
     load_training().main(["--quick", f"--hidden={hidden}", f"--out={path}"])
     w = load_weights(path)
     assert w.sizes == [5, *map(int, hidden.split(",")), 1]
-    runs = [xytable.run("circle", compensator="nn", weights=w, engine=e, duration_s=1.0, metrics=False)
-            for e in ("fast", "python")]  # fmt: skip
+    runs = [
+        xytable.run("circle", compensator="nn", weights=w, engine=e, duration_s=1.0, metrics=False)
+        for e in ("fast", "python")
+    ]
     assert [r.engine for r in runs] == ["fast", "python"]
     np.testing.assert_array_equal(runs[0].trace.pos, runs[1].trace.pos)
     np.testing.assert_array_equal(runs[0].trace.u_c, runs[1].trace.u_c)

@@ -44,16 +44,44 @@ name = "feedforward+dob"
 [run]
 duration_s = 5.5
 """
-ARGV = ["circle", "--radius", "0.05", "--frequency", "0.8", "--plant", "analytic", "--friction", "lugre",
-        "--friction-scale", "1.1", "--kp", "8", "--kv", "50", "--kp-y", "7.5", "--compensator", "feedforward+dob",
-        "--duration", "5.5"]  # fmt: skip
+ARGV = [
+    "circle",
+    "--radius",
+    "0.05",
+    "--frequency",
+    "0.8",
+    "--plant",
+    "analytic",
+    "--friction",
+    "lugre",
+    "--friction-scale",
+    "1.1",
+    "--kp",
+    "8",
+    "--kv",
+    "50",
+    "--kp-y",
+    "7.5",
+    "--compensator",
+    "feedforward+dob",
+    "--duration",
+    "5.5",
+]
 
 
 def _keywords() -> Scenario:
     params = Params().with_changes(controller={"kp_per_s": 8.0, "kv_rad_s": 50.0}, controller_y={"kp_per_s": 7.5})
-    return Scenario.from_names("circle", compensator="feedforward+dob", friction="lugre", plant="analytic",
-                               params=params, variation=xytable.Variation(scale=1.1), duration_s=5.5, radius_m=0.05,
-                               frequency_hz=0.8)  # fmt: skip
+    return Scenario.from_names(
+        "circle",
+        compensator="feedforward+dob",
+        friction="lugre",
+        plant="analytic",
+        params=params,
+        variation=xytable.Variation(scale=1.1),
+        duration_s=5.5,
+        radius_m=0.05,
+        frequency_hz=0.8,
+    )
 
 
 def test_keywords_a_file_and_the_command_line_are_one_scenario_and_one_trace(tmp_path):
@@ -127,8 +155,12 @@ def test_a_run_option_is_one_key_and_its_check():
 
 def test_no_name_is_matched_where_a_capability_is_declared():
     pattern = re.compile(r'== "(nn|nn-online|model|circle|steps|fast|python|karnopp|lugre)"')
-    hits = [f"{p.relative_to(PACKAGE)}:{n}" for p in PACKAGE.rglob("*.py")
-            for n, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]  # fmt: skip
+    hits = [
+        f"{p.relative_to(PACKAGE)}:{n}"
+        for p in PACKAGE.rglob("*.py")
+        for n, line in enumerate(p.read_text().splitlines(), 1)
+        if pattern.search(line)
+    ]
     assert hits == []
     sums = [str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py") if 'split("+")' in p.read_text()]
     assert sums == ["control/compose.py"]  # the one module that composes reads a+b
@@ -162,13 +194,19 @@ def test_a_law_that_packs_its_own_words_declares_where_its_levels_are():
     from xytable.core.law import FrictionLaw
 
     with pytest.raises(ValueError, match="packs its own words: declare level_offsets"):
-        FrictionLaw(name="smooth", kernel=_smooth_force, params=SmoothParams(), pack=_level_first,
-                    levels=("level_n",))  # fmt: skip
-    law = FrictionLaw(name="smooth", kernel=_smooth_force, params=SmoothParams(), pack=_level_first,
-                      levels=("level_n",), level_offsets=(0,))  # fmt: skip
+        FrictionLaw(name="smooth", kernel=_smooth_force, params=SmoothParams(), pack=_level_first, levels=("level_n",))
+    law = FrictionLaw(
+        name="smooth",
+        kernel=_smooth_force,
+        params=SmoothParams(),
+        pack=_level_first,
+        levels=("level_n",),
+        level_offsets=(0,),
+    )
     warm = xytable.Variation(drift_pct=-50.0, drift_tau_s=1.0, drift_t0_s=1e6)  # fully warm: half the level
-    r = xytable.run("circle", friction=law, variation=warm, plant="analytic", engine="python", duration_s=1.0,
-                    metrics=False)  # fmt: skip
+    r = xytable.run(
+        "circle", friction=law, variation=warm, plant="analytic", engine="python", duration_s=1.0, metrics=False
+    )
     tr = r.trace
     expected = 0.5 * 3.0 * np.tanh(tr.vel / 1e-3)
     assert np.allclose(tr.friction[1:], expected[1:], rtol=1e-9, atol=1e-9)
@@ -193,8 +231,9 @@ def test_objects_the_file_cannot_name_change_the_digest_and_are_not_written_as_a
 def test_an_option_over_a_file_replaces_what_it_overrides(tmp_path):
     recorded = Scenario.from_toml(FILE.replace('name = "feedforward+dob"', 'name = "nn"')).to_toml()
     (tmp_path / "d.toml").write_text(recorded)  # a complete file: frequency, per-axis gains, LuGre
-    args = build_parser().parse_args(["run", "--config", str(tmp_path / "d.toml"), "--feed", "0.2", "--kp", "7",
-                                      "--friction", "karnopp"])  # fmt: skip
+    args = build_parser().parse_args(
+        ["run", "--config", str(tmp_path / "d.toml"), "--feed", "0.2", "--kp", "7", "--friction", "karnopp"]
+    )
     s = scenario_of(args)
     assert s.path.frequency_hz == pytest.approx(0.2 / (2 * math.pi * 0.05))
     assert [c.kp_per_s for c in s.params.axis_controllers] == [7.0, 7.0]

@@ -45,10 +45,14 @@ def test_an_earlier_run_is_refused_then_replaced_as_a_whole_with_force(tmp_path)
 
 @pytest.mark.parametrize(
     "command",
-    [["loop"], ["circular-test", "--radius", "0.1"], ["reproduce", "--circle-duration", "5.5"],
-     ["compare", "--compensator", "none", "--duration", "5.5"],
-     ["robustness", "--cases", "karnopp"]],
-)  # fmt: skip
+    [
+        ["loop"],
+        ["circular-test", "--radius", "0.1"],
+        ["reproduce", "--circle-duration", "5.5"],
+        ["compare", "--compensator", "none", "--duration", "5.5"],
+        ["robustness", "--cases", "karnopp"],
+    ],
+)
 def test_every_directory_command_refuses_a_non_empty_out_before_any_work(tmp_path, command):
     out = tmp_path / "out"
     out.mkdir()
@@ -159,8 +163,13 @@ def test_a_sweep_resumes_its_own_directory_but_not_another(tmp_path):
 
 def test_sigterm_while_staging_a_streamed_run_leaves_nothing(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([*CLI, "run", "circle", "--duration", "400", "--stream", "--out", str(out)],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [*CLI, "run", "circle", "--duration", "400", "--stream", "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not any(p.name.startswith(".out.") for p in tmp_path.iterdir()):
         time.sleep(0.05)

@@ -45,16 +45,19 @@ def installed(tmp_path):
 
 
 def _cli(argv, env, cwd):
-    return subprocess.run([sys.executable, "-m", "xytable.cli", *argv], env=env, cwd=cwd, capture_output=True,
-                          text=True, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "xytable.cli", *argv], env=env, cwd=cwd, capture_output=True, text=True, timeout=600
+    )
 
 
 @pytest.mark.parametrize("ref", [f"{FILE}:DEMO_COULOMB", "xytable_demo_plugin:DEMO_COULOMB"], ids=["file", "module"])
 def test_a_law_by_reference_runs_on_both_engines_bit_for_bit(ref, monkeypatch):
     monkeypatch.syspath_prepend(str(PLUGINS))
     friction = ref.replace("DEMO_COULOMB", "DEMO_FRICTION")
-    a, b = (xytable.run("circle", compensator=ref, friction=friction, engine=e, duration_s=1.0, metrics=False)
-            for e in ("python", "fast"))  # fmt: skip
+    a, b = (
+        xytable.run("circle", compensator=ref, friction=friction, engine=e, duration_s=1.0, metrics=False)
+        for e in ("python", "fast")
+    )
     assert b.engine == "fast" and np.array_equal(a.trace.pos, b.trace.pos)
     assert np.any(a.trace.u_c != 0) and np.any(a.trace.friction != 0)  # the user's law ran, and the plant's
     none = xytable.run("circle", friction=friction, duration_s=1.0, metrics=False)
@@ -80,8 +83,9 @@ def test_a_law_from_a_file_pickles_to_a_process_that_never_loaded_it(tmp_path):
     law = COMPENSATORS.get(f"{FILE}:DEMO_COULOMB").with_params(level_n=3.0)
     (tmp_path / "law.pkl").write_bytes(pickle.dumps(law))
     code = "import pickle, sys; law = pickle.loads(open(sys.argv[1], 'rb').read()); print(law.name, law.params)"
-    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "law.pkl")], capture_output=True, text=True,
-                         check=True, timeout=120)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "law.pkl")], capture_output=True, text=True, check=True, timeout=120
+    )
     assert out.stdout.strip() == f"{FILE}:DEMO_COULOMB Coulomb(level_n=3.0)"
 
 
@@ -110,8 +114,10 @@ def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path):
 
 def test_a_sweep_runs_plugins_and_references_side_by_side(installed, tmp_path):
     spec = tmp_path / "s.toml"
-    spec.write_text(f'path.name = "circle"\nplant.friction = "demo-coulomb-viscous"\nrun.duration_s = 5.5\n'
-                    f'[sweep]\n"compensator.name" = ["none", "demo-coulomb", "{FILE}:DEMO_COULOMB"]\n')  # fmt: skip
+    spec.write_text(
+        f'path.name = "circle"\nplant.friction = "demo-coulomb-viscous"\nrun.duration_s = 5.5\n'
+        f'[sweep]\n"compensator.name" = ["none", "demo-coulomb", "{FILE}:DEMO_COULOMB"]\n'
+    )
     r = _cli(["sweep", str(spec), "--out", str(tmp_path / "out"), "--quiet"], installed, tmp_path)
     assert r.returncode == 0 and "0 failed" in r.stdout, r.stdout + r.stderr
     import pandas as pd
@@ -124,11 +130,16 @@ def test_a_sweep_runs_plugins_and_references_side_by_side(installed, tmp_path):
 def test_a_broken_plugin_is_named_and_the_others_work(installed, tmp_path):
     r = _cli(["run", "circle", "--compensator", "broken", "--out", str(tmp_path / "b")], installed, tmp_path)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert ("compensator plugin 'broken' failed to load: importing xytable_broken_plugin:LAW raised RuntimeError: "
-            "this plugin is broken on purpose") in r.stderr  # fmt: skip
+    assert (
+        "compensator plugin 'broken' failed to load: importing xytable_broken_plugin:LAW raised RuntimeError: "
+        "this plugin is broken on purpose"
+    ) in r.stderr
     assert not (tmp_path / "b").exists()
-    ok = _cli(["run", "circle", "--compensator", "demo-coulomb", "--duration", "6", "--out", str(tmp_path / "o"),
-               "--quiet"], installed, tmp_path)  # fmt: skip
+    ok = _cli(
+        ["run", "circle", "--compensator", "demo-coulomb", "--duration", "6", "--out", str(tmp_path / "o"), "--quiet"],
+        installed,
+        tmp_path,
+    )
     assert ok.returncode == 0, ok.stderr
 
 
@@ -142,7 +153,7 @@ def test_a_broken_plugin_is_named_and_the_others_work(installed, tmp_path):
         ("missing.py:LAW", "compensator 'missing.py:LAW': no file 'missing.py' in "),
         (f"{PLUGINS / 'xytable_broken_plugin.py'}:LAW", "raised RuntimeError: this plugin is broken on purpose"),
     ],
-)  # fmt: skip
+)
 def test_a_reference_that_is_not_a_law_is_refused_by_name(tmp_path, capsys, value, message):
     assert main(["run", "circle", "--compensator", value, "--out", str(tmp_path / "o")]) == 2
     assert message in capsys.readouterr().err
@@ -190,8 +201,14 @@ def test_a_relative_reference_pickles_to_a_process_in_another_directory(tmp_path
     blob = pickle.dumps(COMPENSATORS.get("mine.py:DEMO_COULOMB"))
     (tmp_path / "law.pkl").write_bytes(blob)
     code = "import pickle, sys; law = pickle.loads(open(sys.argv[1], 'rb').read()); print(law.name, law.params)"
-    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "law.pkl")], capture_output=True, text=True,
-                         check=True, timeout=120, cwd="/")  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "law.pkl")],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+        cwd="/",
+    )
     assert out.stdout.strip() == "mine.py:DEMO_COULOMB Coulomb(level_n=2.0)"
 
 
@@ -215,6 +232,7 @@ def test_installed_plugins_do_not_count_as_the_compiled_engines_built_in_laws(in
     """Each law is compiled on its own: installed plugins, whatever numba makes of them, leave the built-in
     laws' runs on the compiled engine."""
     code = "import xytable; print(xytable.run('circle', duration_s=0.2, metrics=False).engine)"
-    with_plugins = subprocess.run([sys.executable, "-c", code], env=installed, capture_output=True, text=True,
-                                  check=True, timeout=120)  # fmt: skip
+    with_plugins = subprocess.run(
+        [sys.executable, "-c", code], env=installed, capture_output=True, text=True, check=True, timeout=120
+    )
     assert with_plugins.stdout.strip() == "fast"

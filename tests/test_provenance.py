@@ -106,12 +106,16 @@ def test_identifys_log_reads_by_trace_names_and_by_its_old_ones(tmp_path):
     rows = [np.arange(400) * SAMPLE_S, *np.random.default_rng(0).normal(size=(6, 400))]
     roles = ("t", "x_x", "x_y", "force_x", "force_y", "ref_x", "ref_y")
     new = drive_log.read_log(_csv(tmp_path / "new.csv", EXPERIMENT_LOG_HEADER, rows), drive_log.LogSpec(), roles)
-    old = drive_log.read_log(_csv(tmp_path / "old.csv", "t,x_x,x_y,force_x,force_y,ref_x,ref_y", rows),
-                             drive_log.LogSpec(), roles)  # fmt: skip
+    old = drive_log.read_log(
+        _csv(tmp_path / "old.csv", "t,x_x,x_y,force_x,force_y,ref_x,ref_y", rows), drive_log.LogSpec(), roles
+    )
     assert new.report["columns"] == dict(zip(roles, EXPERIMENT_LOG_HEADER.split(","), strict=True))
     assert all(np.array_equal(new.data[r], old.data[r]) for r in roles)
-    both = drive_log.read_log(_csv(tmp_path / "both.csv", "t,x_x," + EXPERIMENT_LOG_HEADER, [rows[0], rows[1], *rows]),
-                              drive_log.LogSpec(), roles)  # fmt: skip
+    both = drive_log.read_log(
+        _csv(tmp_path / "both.csv", "t,x_x," + EXPERIMENT_LOG_HEADER, [rows[0], rows[1], *rows]),
+        drive_log.LogSpec(),
+        roles,
+    )
     assert both.report["columns"]["x_x"] == "x_pos_meas_m"
     mapped = drive_log.LogSpec(columns={"x_x": "x_x"})  # --columns wins over xytable's names
     assert drive_log.read_log(tmp_path / "both.csv", mapped, roles).report["columns"]["x_x"] == "x_x"

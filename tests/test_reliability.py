@@ -20,9 +20,16 @@ def _params(**gains):
 
 @pytest.mark.parametrize(
     "gains",
-    [{"kv_rad_s": 5000.0}, {"kv_rad_s": 10000.0}, {"ti_s": 1e-4}, {"ti_s": 1e-6}, {"kp_per_s": 3200.0},
-     {"kp_per_s": 2000.0, "kv_rad_s": 30.0}, {"kp_per_s": 50.0, "ti_s": 0.002}],
-)  # fmt: skip
+    [
+        {"kv_rad_s": 5000.0},
+        {"kv_rad_s": 10000.0},
+        {"ti_s": 1e-4},
+        {"ti_s": 1e-6},
+        {"kp_per_s": 3200.0},
+        {"kp_per_s": 2000.0, "kv_rad_s": 30.0},
+        {"kp_per_s": 50.0, "ti_s": 0.002},
+    ],
+)
 def test_unstable_gains_are_refused_before_the_run(gains):
     t0 = time.perf_counter()
     with pytest.raises(UnstableLoopError, match=r"unstable with kp .* a closed-loop pole at \|z\| = 1\.\d"):
@@ -33,8 +40,11 @@ def test_unstable_gains_are_refused_before_the_run(gains):
 def test_the_stability_check_agrees_with_python_control():
     rng = np.random.default_rng(1)
     for _ in range(40):  # gains nobody picked: stable and unstable ones
-        gains = {"kp_per_s": float(10 ** rng.uniform(0, 3.5)), "kv_rad_s": float(10 ** rng.uniform(1, 4)),
-                 "ti_s": float(10 ** rng.uniform(-5, -0.5))}  # fmt: skip
+        gains = {
+            "kp_per_s": float(10 ** rng.uniform(0, 3.5)),
+            "kv_rad_s": float(10 ** rng.uniform(1, 4)),
+            "ti_s": float(10 ** rng.uniform(-5, -0.5)),
+        }
         p = _params(**gains)
         ours = pole_radius(p.controller, p.axis_mass_kg[0])
         theirs = float(np.max(np.abs(loop.closed_loop_poles(loop.axis_loop(p, 0)))))
@@ -108,8 +118,9 @@ def test_max_samples_raises_the_limit_knowingly():
 )
 def test_the_cli_refuses_them_with_status_2_and_writes_nothing(argv, tmp_path):
     argv = argv if "--out" in argv else [*argv, "--out", str(tmp_path / "out")]
-    proc = subprocess.run([sys.executable, "-m", "xytable.cli", *argv], capture_output=True, text=True,
-                          cwd=tmp_path, timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "xytable.cli", *argv], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("usage:") or proc.stderr.startswith("xytable: error: ")
     assert "Traceback" not in proc.stderr

@@ -33,15 +33,30 @@ duration_s = 4.5
 
 
 def _cli(*argv, cwd):
-    return subprocess.run([sys.executable, "-m", "xytable.cli", *argv], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "xytable.cli", *argv], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 def test_a_run_from_a_file_equals_the_same_run_from_options(tmp_path):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--out", str(tmp_path / "a"), "--quiet"]) == 0
-    argv = ["run", "circle", "--radius", "0.05", "--frequency", "1", "--kp", "8", "--compensator", "nn",
-            "--duration", "4.5", "--out", str(tmp_path / "b")]  # fmt: skip
+    argv = [
+        "run",
+        "circle",
+        "--radius",
+        "0.05",
+        "--frequency",
+        "1",
+        "--kp",
+        "8",
+        "--compensator",
+        "nn",
+        "--duration",
+        "4.5",
+        "--out",
+        str(tmp_path / "b"),
+    ]
     assert main(argv) == 0
     a, b = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
     assert a["provenance"].pop("scenario_file") == str(tmp_path / "s.toml")  # the one difference: where from
@@ -66,8 +81,16 @@ def test_dump_config_prints_the_complete_file_with_defaults(tmp_path, capsys):
     (tmp_path / "s.toml").write_text(BASE)
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--dump-config"]) == 0
     text = capsys.readouterr().out
-    for key in ("kv_rad_s = 40.0", "ti_s = 0.04", 'sensors = "paper"', 'engine = "auto"', "duration_s = 4.5",
-                "clockwise = false", 'format = [', 'friction = "karnopp"'):  # fmt: skip
+    for key in (
+        "kv_rad_s = 40.0",
+        "ti_s = 0.04",
+        'sensors = "paper"',
+        'engine = "auto"',
+        "duration_s = 4.5",
+        "clockwise = false",
+        "format = [",
+        'friction = "karnopp"',
+    ):
         assert key in text
     (tmp_path / "d.toml").write_text(text)
     assert main(["run", "--config", str(tmp_path / "d.toml"), "--dump-config"]) == 0
@@ -112,8 +135,23 @@ def test_the_trace_as_a_dataframe_and_the_csv_that_circular_test_reads_back(tmp_
         assert col in frame.columns
     assert np.array_equal(frame["y_friction_n"].to_numpy(), r.trace.friction[:, 1], equal_nan=True)
     out = tmp_path / "o"
-    assert main(["run", "circle", "--compensator", "nn", "--duration", "6", "--format", "npz,csv,parquet",
-                 "--out", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "run",
+                "circle",
+                "--compensator",
+                "nn",
+                "--duration",
+                "6",
+                "--format",
+                "npz,csv,parquet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert {"trace.npz", "trace.csv", "trace.parquet", "xy.csv", "scenario.toml"} <= {p.name for p in out.iterdir()}
     assert pd.read_parquet(out / "trace.parquet").equals(pd.read_csv(out / "trace.csv"))
     t, xy = read_path_csv(out / "xy.csv")

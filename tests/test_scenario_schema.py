@@ -42,9 +42,26 @@ def test_the_shipped_scenario_files_validate(validator, path):
 
 DUMPS = [
     ["circle"],
-    ["square", "--compensator", "nn", "--friction-x", "lugre", "--friction-param-y", "static_neg_n=3.0", "--kp-y",
-     "7", "--drift-pct", "-10", "--sensors", "encoder", "--velocity-estimator", "kalman", "--format", "npz,csv"],
-]  # fmt: skip
+    [
+        "square",
+        "--compensator",
+        "nn",
+        "--friction-x",
+        "lugre",
+        "--friction-param-y",
+        "static_neg_n=3.0",
+        "--kp-y",
+        "7",
+        "--drift-pct",
+        "-10",
+        "--sensors",
+        "encoder",
+        "--velocity-estimator",
+        "kalman",
+        "--format",
+        "npz,csv",
+    ],
+]
 
 
 @pytest.mark.parametrize("argv", DUMPS, ids=["defaults", "many keys"])
@@ -57,9 +74,15 @@ def test_a_dumped_config_validates_and_states_its_layout(validator, argv, capsys
 
 @pytest.mark.parametrize(
     "text",
-    ['schema_version = 2\n[path]\nname = "circle"\n', '[path]\nradius = 0.1\n', '[path]\nname = "spiral"\n',
-     '[controller]\nkp_per_s = "6"\n', '[outputs]\nformat = ["npz", "hdf5"]\n', '[sweep]\n"path.radius_m" = []\n'],
-)  # fmt: skip
+    [
+        'schema_version = 2\n[path]\nname = "circle"\n',
+        "[path]\nradius = 0.1\n",
+        '[path]\nname = "spiral"\n',
+        '[controller]\nkp_per_s = "6"\n',
+        '[outputs]\nformat = ["npz", "hdf5"]\n',
+        '[sweep]\n"path.radius_m" = []\n',
+    ],
+)
 def test_the_schema_refuses_what_the_reader_refuses(validator, text):
     assert not validator.is_valid(tomllib.loads(text))
 
@@ -68,8 +91,11 @@ def test_a_file_without_a_schema_version_is_of_1_and_another_is_refused(tmp_path
     assert values_of_toml('[path]\nname = "steps"\n') == values_of_toml('schema_version = 1\n[path]\nname = "steps"\n')
     assert values_of_toml('schema_version = 1\n[sweep]\n"path.radius_m" = [0.1]\n', extra=("sweep",)) == {}
     for value, shown in (("2", "2"), ("true", "true"), ('"1"', "'1'")):
-        with pytest.raises(InputError, match=rf"s\.toml:1: schema_version: {shown} is not supported: this xytable "
-                           "reads schema_version 1"):  # fmt: skip
+        with pytest.raises(
+            InputError,
+            match=rf"s\.toml:1: schema_version: {shown} is not supported: this xytable "
+            "reads schema_version 1",
+        ):
             Scenario.from_toml(f'schema_version = {value}\n[path]\nname = "steps"\n', file="s.toml")
     (tmp_path / "s.toml").write_text('[path]\nname = "steps"\n\nschema_version = 3\n')  # inside [path]: a key
     assert main(["run", "--config", str(tmp_path / "s.toml"), "--dump-config"]) == 2

@@ -88,8 +88,13 @@ print(status("VmHWM") - base)
 
 
 def _growth(duration_s: float, directory) -> int:
-    proc = subprocess.run([sys.executable, "-c", PEAK, str(duration_s), str(directory)], capture_output=True,
-                          text=True, check=True, timeout=600)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", PEAK, str(duration_s), str(directory)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
     return int(proc.stdout)
 
 

@@ -31,8 +31,9 @@ def _spec(tmp_path, feeds=FEEDS, extra=""):
 
 
 def _sweep(*argv, cwd):
-    return subprocess.run([sys.executable, "-m", "xytable.cli", "sweep", *argv], capture_output=True, text=True,
-                          cwd=cwd, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "xytable.cli", "sweep", *argv], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +76,19 @@ def test_a_second_sweep_runs_nothing_again(grid, capsys):
 def test_a_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_run(grid, tmp_path):
     spec, _, table = grid
     out = tmp_path / "killed"
-    argv = [sys.executable, "-m", "xytable.cli", "sweep", str(spec), "--sweep", "path.radius_m=0.02,0.05",
-            "--workers", "1", "--out", str(out)]  # fmt: skip
+    argv = [
+        sys.executable,
+        "-m",
+        "xytable.cli",
+        "sweep",
+        str(spec),
+        "--sweep",
+        "path.radius_m=0.02,0.05",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     cache = out / "cache"
     deadline = time.monotonic() + 120

@@ -99,8 +99,18 @@ def test_drift_works_on_the_lugre_law_too_and_both_engines_agree():
     assert np.array_equal(runs[0].trace.friction_state, runs[1].trace.friction_state, equal_nan=True)
 
 
-@pytest.mark.parametrize("bad", [{"drift_pct": -100.0}, {"ripple_pct": 100.0}, {"scale": 0.0}, {"drift_shape": "sine"},
-                                 {"seed": -1}, {"spread_pct": 50.0}, {"drift_tau_s": float("nan")}])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"drift_pct": -100.0},
+        {"ripple_pct": 100.0},
+        {"scale": 0.0},
+        {"drift_shape": "sine"},
+        {"seed": -1},
+        {"spread_pct": 50.0},
+        {"drift_tau_s": float("nan")},
+    ],
+)
 def test_bad_variations_are_refused_with_their_names(bad):
     name = next(iter(bad))
     with pytest.raises(ValueError, match=rf"Variation\.{name}"):

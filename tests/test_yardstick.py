@@ -37,10 +37,11 @@ def test_frictionless_encoder_circle_is_under_a_micrometre_and_does_not_depend_o
     kw = circle(radius_m, feed_m_s)
     shortest = shortest_duration_s(make_path("circle", **kw), ENCODER)
     g = [
-        xytable.run("circle", friction="frictionless", params=ENCODER, plant="analytic", duration_s=k * shortest,
-                    **kw).metrics["circular_deviation_m"]
+        xytable.run(
+            "circle", friction="frictionless", params=ENCODER, plant="analytic", duration_s=k * shortest, **kw
+        ).metrics["circular_deviation_m"]
         for k in (2, 4)
-    ]  # fmt: skip
+    ]
     assert max(g) < 1e-6
     assert abs(g[1] - g[0]) <= max(0.02 * g[0], 0.05e-6)
 
@@ -53,8 +54,10 @@ def test_the_run_in_is_the_loop_s_settling_and_at_least_a_period():
     assert r.s == pytest.approx(r.loop_settle_s, abs=250e-6) and r.s > 2 * fast.period_s  # the loop rules
     assert round(r.s / 250e-6) * 250e-6 == r.s  # on the sample grid
     # |z|^k from the start's following error down to 1 nm, checked against the sampled loop's own poles
-    worst = max(np.max(np.abs(np.linalg.eigvals(_loop_matrix(c, m)))) for c, m in
-                zip(p.axis_controllers, p.axis_mass_kg, strict=True))  # fmt: skip
+    worst = max(
+        np.max(np.abs(np.linalg.eigvals(_loop_matrix(c, m))))
+        for c, m in zip(p.axis_controllers, p.axis_mass_kg, strict=True)
+    )
     lag = 2 * math.pi * 0.02 * 2.0 / 6.0
     assert r.loop_settle_s == pytest.approx(math.log(1e-9 / lag) / math.log(worst) * 250e-6, rel=1e-9)
     assert run_in(make_path("steps"), p).s == 0.0  # per-step metrics have no run-in
@@ -146,12 +149,25 @@ def test_the_adaptive_level_converges_to_the_plant_s_on_every_sensor_model(senso
     """theta -> 0 on a frictionless plant, 1 on the nominal one, the plant's level at +-20% (measured within
     0.04; with the first-order predictor and u_r untouched, 0.35-0.54 on the frictionless plant)."""
     p = Params().with_changes(controller={"sensors": sensors})
-    plants = {0.0: ("frictionless", None), 1.0: ("karnopp", None), 0.8: ("karnopp", xytable.Variation(scale=0.8)),
-              1.2: ("karnopp", xytable.Variation(scale=1.2))}  # fmt: skip
+    plants = {
+        0.0: ("frictionless", None),
+        1.0: ("karnopp", None),
+        0.8: ("karnopp", xytable.Variation(scale=0.8)),
+        1.2: ("karnopp", xytable.Variation(scale=1.2)),
+    }
     for level, (friction, variation) in plants.items():
-        r = xytable.run("circle", compensator="feedforward-adaptive", friction=friction, variation=variation,
-                        params=p, duration_s=20.0, plant="analytic", radius_m=radius_m, frequency_hz=frequency_hz,
-                        metrics=False)  # fmt: skip
+        r = xytable.run(
+            "circle",
+            compensator="feedforward-adaptive",
+            friction=friction,
+            variation=variation,
+            params=p,
+            duration_s=20.0,
+            plant="analytic",
+            radius_m=radius_m,
+            frequency_hz=frequency_hz,
+            metrics=False,
+        )
         theta = [state[6] for state in r.compensator_states]
         assert theta == pytest.approx([level, level], abs=0.05 if level == 0.0 else 0.05 * level), (level, theta)
 
@@ -246,8 +262,25 @@ def test_an_ensemble_refuses_a_start_phase_of_its_own_and_takes_numpy_integers()
 def test_compare_on_a_square_gives_the_contour_ratio(tmp_path):
     from xytable.cli import main
 
-    assert main(["compare", "--path", "square", "--plant", "analytic", "--repeats", "2", "--compensator",
-                 "none,feedforward", "--out", str(tmp_path / "c"), "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "compare",
+                "--path",
+                "square",
+                "--plant",
+                "analytic",
+                "--repeats",
+                "2",
+                "--compensator",
+                "none,feedforward",
+                "--out",
+                str(tmp_path / "c"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     text = (tmp_path / "c" / "compare.md").read_text()
     assert "contour/none" in text and "gap in contour" in text
 
@@ -255,8 +288,19 @@ def test_compare_on_a_square_gives_the_contour_ratio(tmp_path):
 def test_a_one_run_interval_gate_says_why_it_fails(tmp_path, capsys):
     from xytable.cli import main
 
-    argv = ["compare", "--sensors", "encoder", "--plant", "analytic", "--compensator", "none,feedforward",
-            "--require", "G_ratio_hi<=1.05", "--out", str(tmp_path / "c")]  # fmt: skip
+    argv = [
+        "compare",
+        "--sensors",
+        "encoder",
+        "--plant",
+        "analytic",
+        "--compensator",
+        "none,feedforward",
+        "--require",
+        "G_ratio_hi<=1.05",
+        "--out",
+        str(tmp_path / "c"),
+    ]
     assert main(argv) == 1
     assert "one run has no spread (--repeats 2 or more gives one)" in capsys.readouterr().err
 
@@ -265,7 +309,9 @@ def test_a_sweep_file_s_bad_ensemble_is_refused_before_any_run(tmp_path, capsys)
     from xytable.cli import main
 
     spec = tmp_path / "s.toml"
-    spec.write_text('[path]\nname = "circle"\n[plant]\nmodel = "analytic"\n[run]\nseed = -1\n'
-                    '[sweep]\n"path.radius_m" = [0.04, 0.08]\n')  # fmt: skip
+    spec.write_text(
+        '[path]\nname = "circle"\n[plant]\nmodel = "analytic"\n[run]\nseed = -1\n'
+        '[sweep]\n"path.radius_m" = [0.04, 0.08]\n'
+    )
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
     assert "s.toml:6: run.seed" in capsys.readouterr().err and not (tmp_path / "o").exists()

@@ -107,15 +107,32 @@ def train(cfg: Config) -> tuple[PPO, VecNormalize]:
     # compensation removes them: in the rewards they drown the friction's um.  Each episode starts after the
     # transient, and its reward is the distance from the ideal loop's position (reward="ideal").
     warmup = run_in(Circle(), Params()).s
-    envs = XYTableVectorEnv(cfg.num_envs, duration_s=warmup + cfg.revolutions * Circle().period_s,
-                            warmup_s=warmup, action_repeat=cfg.action_repeat, dtype="float32", normalize=True,
-                            reward=cfg.reward, autoreset_mode="SameStep")  # fmt: skip
+    envs = XYTableVectorEnv(
+        cfg.num_envs,
+        duration_s=warmup + cfg.revolutions * Circle().period_s,
+        warmup_s=warmup,
+        action_repeat=cfg.action_repeat,
+        dtype="float32",
+        normalize=True,
+        reward=cfg.reward,
+        autoreset_mode="SameStep",
+    )
     venv = VecNormalize(SB3Adapter(envs, cfg.action_limit_n), norm_obs=cfg.norm_obs, norm_reward=True)
     venv.seed(cfg.seed)
     batch = min(2048, cfg.n_steps * cfg.num_envs)
-    model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=batch, n_epochs=5, learning_rate=3e-4, gamma=0.98,
-                seed=cfg.seed, device="cpu", verbose=0,
-                policy_kwargs={"log_std_init": -1.0})  # explore a few N, not the whole action range  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=cfg.n_steps,
+        batch_size=batch,
+        n_epochs=5,
+        learning_rate=3e-4,
+        gamma=0.98,
+        seed=cfg.seed,
+        device="cpu",
+        verbose=0,
+        policy_kwargs={"log_std_init": -1.0},
+    )  # explore a few N, not the whole action range
     model.learn(total_timesteps=cfg.total_steps)
     return model, venv
 
@@ -126,8 +143,14 @@ def evaluate(policy: Any, cfg: Config, compensator: str = "none", venv: VecNorma
     statistics, frozen)."""
     duration = default_duration_s(Circle(), Params())
     warmup = run_in(Circle(), Params()).s
-    env = XYTableEnv("circle", duration_s=duration, compensator=compensator, action_repeat=cfg.action_repeat,
-                     dtype="float32", normalize=True)  # fmt: skip
+    env = XYTableEnv(
+        "circle",
+        duration_s=duration,
+        compensator=compensator,
+        action_repeat=cfg.action_repeat,
+        dtype="float32",
+        normalize=True,
+    )
     obs, _ = env.reset(seed=cfg.seed)
     scale = cfg.action_limit_n / env.episode.force_limit_n
     done, k = False, 0
@@ -160,9 +183,12 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     model, venv = train(cfg)
     if cfg.save:
         model.save(cfg.save)
-    out = {"total_steps": cfg.total_steps, "g_none_m": evaluate(None, cfg),
-           "g_feedforward_m": evaluate(None, cfg, "feedforward"),
-           "g_ppo_m": evaluate(model, cfg, venv=venv)}  # fmt: skip
+    out = {
+        "total_steps": cfg.total_steps,
+        "g_none_m": evaluate(None, cfg),
+        "g_feedforward_m": evaluate(None, cfg, "feedforward"),
+        "g_ppo_m": evaluate(model, cfg, venv=venv),
+    }
     venv.close()
     print(json.dumps({k: v if k == "total_steps" else round(v * 1e6, 2) for k, v in out.items()}))
     return out

@@ -79,15 +79,19 @@ class Config:
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.threads > max_workers():
-            raise InputError(f"threads {self.threads} is more than {max_workers()}, {WORKERS_PER_CORE} per core of "
-                             "this machine's: more threads than that only contend for the cores")  # fmt: skip
+            raise InputError(
+                f"threads {self.threads} is more than {max_workers()}, {WORKERS_PER_CORE} per core of "
+                "this machine's: more threads than that only contend for the cores"
+            )
         if self.tensorboard and Path(self.tensorboard).exists() and not Path(self.tensorboard).is_dir():
             raise InputError(f"tensorboard {self.tensorboard} exists and is not a directory: give a log directory")
         if self.samples < N_INPUTS + 1:
             raise InputError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
         if self.friction not in FRICTION_LAWS and not self.friction.endswith(".json"):
-            raise InputError(f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
-                             f"got {self.friction!r}")  # fmt: skip
+            raise InputError(
+                f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
+                f"got {self.friction!r}"
+            )
         if self.friction_axis not in ("x", "y"):
             raise InputError(f"friction_axis must be x or y, got {self.friction_axis!r}")
         for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
@@ -101,10 +105,12 @@ class Config:
 
     def controller(self) -> ControllerParams:
         """The servo whose velocity the network reads: the paper's, with this estimator."""
-        return ControllerParams(velocity_estimator=self.velocity_estimator,
-                                estimator_disturbance=self.estimator_disturbance,
-                                estimator_friction=self.estimator_friction,
-                                estimator_force_noise_n=self.estimator_force_noise_n)  # fmt: skip
+        return ControllerParams(
+            velocity_estimator=self.velocity_estimator,
+            estimator_disturbance=self.estimator_disturbance,
+            estimator_friction=self.estimator_friction,
+            estimator_force_noise_n=self.estimator_force_noise_n,
+        )
 
     def mass_kg(self) -> float:
         """The trained axis' mass, which an estimator's model of it uses."""
@@ -183,8 +189,14 @@ def parse_config(argv: list[str]) -> Config:
 
 def make_data(cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams) -> tuple[Any, Any]:
     """Quantized velocity windows -> slip friction at the true velocity, scaled to order one."""
-    x_np, y_np, _ = dataset(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, friction=friction,
-                            controller=controller, mass_kg=cfg.mass_kg())  # fmt: skip
+    x_np, y_np, _ = dataset(
+        seed=cfg.seed,
+        n_profiles=cfg.n_profiles,
+        samples=cfg.samples,
+        friction=friction,
+        controller=controller,
+        mass_kg=cfg.mass_kg(),
+    )
     x = torch.tensor(x_np / cfg.input_scale_m_s, dtype=torch.float64)
     y = torch.tensor(y_np / cfg.output_scale_n, dtype=torch.float64)[:, None]
     print(f"data: {len(x)} windows from {cfg.n_profiles} histories")

@@ -39,11 +39,14 @@ def variant(s: Scenario, start_phase: float, grid_offset: tuple[float, float]) -
     start), with each axis' position grid offset: one repeat.  A scenario that sets its own start phase is
     refused: the ensemble draws it."""
     if s.path.start_phase:
-        raise InputError(f"start_phase {s.path.start_phase:g} is set, but an ensemble draws the start phase itself: "
-                         "give one or the other (--start-phase or --repeats)")  # fmt: skip
+        raise InputError(
+            f"start_phase {s.path.start_phase:g} is set, but an ensemble draws the start phase itself: "
+            "give one or the other (--start-phase or --repeats)"
+        )
     phase = start_phase if s.path.start_anywhere else 0.0
-    return dataclasses.replace(s, path=dataclasses.replace(s.path, start_phase=phase), repeats=1,
-                               params=offset_params(s.params, grid_offset))  # fmt: skip
+    return dataclasses.replace(
+        s, path=dataclasses.replace(s.path, start_phase=phase), repeats=1, params=offset_params(s.params, grid_offset)
+    )
 
 
 def repeat_specs(s: Scenario, repeats: int | None = None, seed: int | None = None) -> list[Scenario]:
@@ -72,8 +75,11 @@ def default_workers() -> int:
 def check_kept(runs: int, samples: int, what: str = "") -> None:
     """Refuse ``runs`` whose traces (``samples`` in all) would not fit in memory at once, before any runs."""
     advice = "run fewer or shorter runs, or stream each to disk (record_to=, xytable run --stream)"
-    check_memory(samples * TRACE_BYTES_PER_SAMPLE, what=f"{what or 'the batch'}: {runs:,} runs, {samples:,} samples "
-                 "in all,", advice=advice)  # fmt: skip
+    check_memory(
+        samples * TRACE_BYTES_PER_SAMPLE,
+        what=f"{what or 'the batch'}: {runs:,} runs, {samples:,} samples in all,",
+        advice=advice,
+    )
 
 
 def check_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs: int | None = None) -> int:
@@ -202,8 +208,14 @@ class Ensemble:
         return out
 
 
-def run_ensemble(spec: Scenario, repeats: int | None = None, *, seed: int | None = None,
-                 workers: int | None = None, max_runs: int | None = None) -> Ensemble:  # fmt: skip
+def run_ensemble(
+    spec: Scenario,
+    repeats: int | None = None,
+    *,
+    seed: int | None = None,
+    workers: int | None = None,
+    max_runs: int | None = None,
+) -> Ensemble:
     """``repeats`` seeded variants of ``spec`` (:func:`variants`) on all cores (:func:`run_batch`); ``repeats``
     and ``seed`` default to the scenario's own.
 

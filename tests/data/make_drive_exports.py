@@ -34,9 +34,16 @@ def twincat(path: Path) -> None:
     t, x, v, f = export_run()
     rpm = v / LEAD_M * 60
     pct = torque_n_m(f) / RATED_TORQUE_N_M * 100
-    lines = ["Name;Stribeck staircase (synthetic)", "Source;xytable tests/data/make_drive_exports.py",
-             "StartTime;18.12.2026 07:30:00", "SampleTime;1 ms", "Channels;4", "",
-             "Time;PosAct;VelAct;TorqueAct", "[ms];[mm];[rpm];[%]"]  # fmt: skip
+    lines = [
+        "Name;Stribeck staircase (synthetic)",
+        "Source;xytable tests/data/make_drive_exports.py",
+        "StartTime;18.12.2026 07:30:00",
+        "SampleTime;1 ms",
+        "Channels;4",
+        "",
+        "Time;PosAct;VelAct;TorqueAct",
+        "[ms];[mm];[rpm];[%]",
+    ]
     comma = lambda value, digits: f"{value:.{digits}f}".replace(".", ",")  # noqa: E731
     for row in zip(t * 1e3, x * 1e3, rpm, pct, strict=True):
         lines.append(";".join((comma(row[0], 0), comma(row[1], 5), comma(row[2], 3), comma(row[3], 4))))
@@ -47,9 +54,14 @@ def sinamics(path: Path) -> None:
     t, x, _, f = export_run()
     t, x, f = t[::4], x[::4], f[::4]
     counts = x / LEAD_M * COUNTS_PER_REV
-    lines = ['"Trace: Stribeck staircase (synthetic)"', '"Device: drive_1"', '"Recording: 18.12.2026 07:30"',
-             '"Trace clock: 4 ms"', "",
-             '"Time [ms]","r0482 Encoder position actual value [counts]","r0080 Torque actual value [Nm]"']  # fmt: skip
+    lines = [
+        '"Trace: Stribeck staircase (synthetic)"',
+        '"Device: drive_1"',
+        '"Recording: 18.12.2026 07:30"',
+        '"Trace clock: 4 ms"',
+        "",
+        '"Time [ms]","r0482 Encoder position actual value [counts]","r0080 Torque actual value [Nm]"',
+    ]
     for row in zip(t * 1e3, counts, torque_n_m(f), strict=True):
         lines.append(f"{row[0]:.0f},{row[1]:.0f},{row[2]:.6f}")
     path.write_text("\n".join(lines) + "\n")

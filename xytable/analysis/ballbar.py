@@ -52,18 +52,44 @@ import numpy as np
 EXCLUDE_DEG = 8.0  # half-width left out of the fit around each reversal
 SPIKE_DEG = 20.0  # half-width searched for a spike in the fit's residual
 REVERSALS = ((0.0, "x"), (90.0, "y"), (180.0, "x"), (270.0, "y"))
-TERMS = ("offset_x", "offset_y", "radius", "scale", "squareness", "servo", "backlash_x_pos", "backlash_x_neg",
-         "backlash_y_pos", "backlash_y_neg", "lateral_x", "lateral_y", "straightness_x", "straightness_y",
-         "cyclic_x_sin", "cyclic_x_cos", "cyclic_y_sin", "cyclic_y_cos")  # fmt: skip
+TERMS = (
+    "offset_x",
+    "offset_y",
+    "radius",
+    "scale",
+    "squareness",
+    "servo",
+    "backlash_x_pos",
+    "backlash_x_neg",
+    "backlash_y_pos",
+    "backlash_y_neg",
+    "lateral_x",
+    "lateral_y",
+    "straightness_x",
+    "straightness_y",
+    "cyclic_x_sin",
+    "cyclic_x_cos",
+    "cyclic_y_sin",
+    "cyclic_y_cos",
+)
 BOTH_DIRECTIONS = ("servo", "lateral_x", "lateral_y")  # terms one direction cannot tell from others
 # The causes ranked by their share of the circularity, each the terms that make it up (the centre offset
 # and the mean radius do not change G, which is about the least-squares circle).
-CAUSES = {"scale mismatch": ("scale",), "squareness": ("squareness",), "servo mismatch": ("servo",),
-          "backlash X+": ("backlash_x_pos",), "backlash X-": ("backlash_x_neg",),
-          "backlash Y+": ("backlash_y_pos",), "backlash Y-": ("backlash_y_neg",), "lateral play X": ("lateral_x",),
-          "lateral play Y": ("lateral_y",), "straightness X": ("straightness_x",),
-          "straightness Y": ("straightness_y",), "cyclic X": ("cyclic_x_sin", "cyclic_x_cos"),
-          "cyclic Y": ("cyclic_y_sin", "cyclic_y_cos")}  # fmt: skip
+CAUSES = {
+    "scale mismatch": ("scale",),
+    "squareness": ("squareness",),
+    "servo mismatch": ("servo",),
+    "backlash X+": ("backlash_x_pos",),
+    "backlash X-": ("backlash_x_neg",),
+    "backlash Y+": ("backlash_y_pos",),
+    "backlash Y-": ("backlash_y_neg",),
+    "lateral play X": ("lateral_x",),
+    "lateral play Y": ("lateral_y",),
+    "straightness X": ("straightness_x",),
+    "straightness Y": ("straightness_y",),
+    "cyclic X": ("cyclic_x_sin", "cyclic_x_cos"),
+    "cyclic Y": ("cyclic_y_sin", "cyclic_y_cos"),
+}
 
 
 def _columns(th: np.ndarray, s: np.ndarray, radius_m: float, feed_m_s: float, pitch_m: float) -> np.ndarray:
@@ -72,12 +98,28 @@ def _columns(th: np.ndarray, s: np.ndarray, radius_m: float, feed_m_s: float, pi
     vx, vy = -s * si, s * c  # the directions of the axes' velocities
     kx, ky = 2 * math.pi * radius_m * c / pitch_m, 2 * math.pi * radius_m * si / pitch_m
     bx, by = -np.sign(vx) * c / 2, -np.sign(vy) * si / 2
-    return np.column_stack([
-        c, si, np.ones_like(th), radius_m / 2 * np.cos(2 * th), radius_m / 2 * np.sin(2 * th),
-        s * feed_m_s / 2 * np.sin(2 * th), bx * (c > 0), bx * (c < 0), by * (si > 0), by * (si < 0),
-        -np.sign(vx) * si / 2, -np.sign(vy) * c / 2, si**3, c**3,
-        np.sin(kx) * c, np.cos(kx) * c, np.sin(ky) * si, np.cos(ky) * si,
-    ])  # fmt: skip
+    return np.column_stack(
+        [
+            c,
+            si,
+            np.ones_like(th),
+            radius_m / 2 * np.cos(2 * th),
+            radius_m / 2 * np.sin(2 * th),
+            s * feed_m_s / 2 * np.sin(2 * th),
+            bx * (c > 0),
+            bx * (c < 0),
+            by * (si > 0),
+            by * (si < 0),
+            -np.sign(vx) * si / 2,
+            -np.sign(vy) * c / 2,
+            si**3,
+            c**3,
+            np.sin(kx) * c,
+            np.cos(kx) * c,
+            np.sin(ky) * si,
+            np.cos(ky) * si,
+        ]
+    )
 
 
 def _near_reversal(theta_deg: np.ndarray, half_deg: float) -> np.ndarray:
@@ -86,9 +128,13 @@ def _near_reversal(theta_deg: np.ndarray, half_deg: float) -> np.ndarray:
 
 
 def diagnose(
-    passes: dict[str, tuple[np.ndarray, np.ndarray]], *, radius_m: float, feed_m_s: float, pitch_m: float,
+    passes: dict[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    radius_m: float,
+    feed_m_s: float,
+    pitch_m: float,
     centre_m: tuple[float, float],
-) -> dict[str, Any]:  # fmt: skip
+) -> dict[str, Any]:
     """The diagnostic terms of ``passes`` ({"ccw"|"cw": (theta_deg (n,), dr_m (n,))}) about ``centre_m``.
 
     With one direction only, squareness and servo mismatch (both sin 2theta) cannot be told apart: their
@@ -108,8 +154,12 @@ def diagnose(
     residual = dr - a @ coef
     out = _terms(fit, radius_m, feed_m_s, pitch_m, both=len(passes) == 2)
     out["residual_rms_m"] = float(np.sqrt(np.mean(residual[keep] ** 2)))
-    out["contributions"] = _contributions(a, coef, names, dr - a[:, names.index("offset_x")] * fit["offset_x"]
-                                          - a[:, names.index("offset_y")] * fit["offset_y"])  # fmt: skip
+    out["contributions"] = _contributions(
+        a,
+        coef,
+        names,
+        dr - a[:, names.index("offset_x")] * fit["offset_x"] - a[:, names.index("offset_y")] * fit["offset_y"],
+    )
     out["reversal_spikes"] = _spikes(passes, residual)
     out["centre_m"] = list(centre_m)
     return out
@@ -144,8 +194,12 @@ def _terms(fit: dict[str, float], radius_m: float, feed_m_s: float, pitch_m: flo
             "servo_mismatch_ms": fit["servo"] * 1e3,  # X lags Y by this much when positive
         }
     else:
-        out |= {"squareness_um_per_m": None, "squareness_arcsec": None, "servo_mismatch_ms": None,
-                "squareness_or_servo_m": sq * radius_m / 2}  # fmt: skip
+        out |= {
+            "squareness_um_per_m": None,
+            "squareness_arcsec": None,
+            "servo_mismatch_ms": None,
+            "squareness_or_servo_m": sq * radius_m / 2,
+        }
     return out
 
 
@@ -191,6 +245,13 @@ def _spikes(passes: dict[str, tuple[np.ndarray, np.ndarray]], residual: np.ndarr
             i = int(np.argmax(np.abs(rr)))
             height = float(rr[i])
             wide = dd[np.abs(rr) >= abs(height) / 2]
-            out.append({"direction": direction, "axis": axis, "angle_deg": angle, "height_m": height,
-                        "width_deg": float(wide.max() - wide.min()) if len(wide) else 0.0})  # fmt: skip
+            out.append(
+                {
+                    "direction": direction,
+                    "axis": axis,
+                    "angle_deg": angle,
+                    "height_m": height,
+                    "width_deg": float(wide.max() - wide.min()) if len(wide) else 0.0,
+                }
+            )
     return out

@@ -35,9 +35,11 @@ def read_export(
     header = rows.header
     value = next((c for c in ("radius_mm", "deviation_um") if c in header), None)
     if value is None:
-        raise CsvError(f"{path}: line 1: an export needs a radius_mm or deviation_um column beside angle_deg "
-                       f"(header is {','.join(header)}; formats read: {' or '.join(FORMATS)}, or "
-                       f"{','.join(csv_log.PATH_COLUMNS)})")  # fmt: skip
+        raise CsvError(
+            f"{path}: line 1: an export needs a radius_mm or deviation_um column beside angle_deg "
+            f"(header is {','.join(header)}; formats read: {' or '.join(FORMATS)}, or "
+            f"{','.join(csv_log.PATH_COLUMNS)})"
+        )
     data = _numbers(path, rows, ("angle_deg", value))
     angle = np.unwrap(np.radians(data[:, 0]))
     r = data[:, 1] * 1e-3 if value == "radius_mm" else radius_m + data[:, 1] * 1e-6
@@ -72,6 +74,8 @@ def _split(path: Path, angle: np.ndarray, direction: str | None) -> list[slice]:
     if direction is not None:
         sense = "ccw" if step[0] > 0 else "cw"
         if len(passes) > 1 or sense != direction:
-            raise CsvError(f"{path}: --direction {direction}, but the angle runs {sense} first"
-                           f"{' and then back' if len(passes) > 1 else ''}")  # fmt: skip
+            raise CsvError(
+                f"{path}: --direction {direction}, but the angle runs {sense} first"
+                f"{' and then back' if len(passes) > 1 else ''}"
+            )
     return passes

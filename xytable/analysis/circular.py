@@ -134,23 +134,33 @@ def split_directions(t: np.ndarray, xy: np.ndarray) -> list[tuple[np.ndarray, np
     if back <= math.radians(TURN_BACK_DEG):
         passes = [(t, xy, theta)]
     elif back < 2 * math.pi * 0.99:
-        raise InputError(f"the path turns back at t = {t[k]:g} s and then sweeps {math.degrees(back):.0f} degrees, "
-                         "less than a revolution: give whole passes (one, or one each way)")  # fmt: skip
+        raise InputError(
+            f"the path turns back at t = {t[k]:g} s and then sweeps {math.degrees(back):.0f} degrees, "
+            "less than a revolution: give whole passes (one, or one each way)"
+        )
     elif k < MIN_SAMPLES_PER_REV:
-        raise InputError(f"the path turns back at t = {t[k]:g} s after {k + 1} samples, too few for a revolution "
-                         f"(need {MIN_SAMPLES_PER_REV}): give whole passes (one, or one each way)")  # fmt: skip
+        raise InputError(
+            f"the path turns back at t = {t[k]:g} s after {k + 1} samples, too few for a revolution "
+            f"(need {MIN_SAMPLES_PER_REV}): give whole passes (one, or one each way)"
+        )
     for tt, _, th in passes:
         at = _turned_back_at(th)
         if at is not None:
-            raise InputError(f"the path turns back more than once (again at t = {tt[at]:g} s): give one pass, "
-                             "or one pass each way")  # fmt: skip
+            raise InputError(
+                f"the path turns back more than once (again at t = {tt[at]:g} s): give one pass, or one pass each way"
+            )
     return [(tt, pp) for tt, pp, _ in passes]
 
 
 def evaluate_paths(
-    paths: list[tuple[np.ndarray, np.ndarray]], *, nominal_radius_m: float, centre: tuple[float, float] | None = None,
-    reference_centre: tuple[float, float] | None = None, pitch_m: float = DEFAULT_PITCH_M, timed: bool = True,
-) -> dict[str, Any]:  # fmt: skip
+    paths: list[tuple[np.ndarray, np.ndarray]],
+    *,
+    nominal_radius_m: float,
+    centre: tuple[float, float] | None = None,
+    reference_centre: tuple[float, float] | None = None,
+    pitch_m: float = DEFAULT_PITCH_M,
+    timed: bool = True,
+) -> dict[str, Any]:
     """The report for one or two directions' paths [(t (n,), xy (n, 2)), ...].
 
     ``centre`` fixes the centre of the ISO figures (default: least squares).  The diagnostics
@@ -189,9 +199,12 @@ def evaluate_paths(
 
 
 def diagnostics(
-    dirs: dict[str, dict[str, Any]], radius_m: float, reference: tuple[float, float] | None, report: dict[str, Any],
+    dirs: dict[str, dict[str, Any]],
+    radius_m: float,
+    reference: tuple[float, float] | None,
+    report: dict[str, Any],
     pitch_m: float,
-) -> dict[str, Any]:  # fmt: skip
+) -> dict[str, Any]:
     """The ballbar's diagnosis of the passes, about ``reference`` or else the common least-squares centre."""
     cx, cy = reference if reference is not None else report["common_centre_m"]
     c = (float(cx), float(cy))
@@ -203,9 +216,10 @@ def diagnostics(
         speeds.append(abs(swept[-1] - swept[0]) / (d["_t"][-1] - d["_t"][0]) * float(np.mean(r)))
     out = diagnose(passes, radius_m=radius_m, feed_m_s=float(np.mean(speeds)), pitch_m=pitch_m, centre_m=c)
     out["centring"] = (
-        "about the reference centre" if reference is not None
+        "about the reference centre"
+        if reference is not None
         else "about the least-squares centre: the centre offset is not measured (give the centre)"
-    )  # fmt: skip
+    )
     return out
 
 

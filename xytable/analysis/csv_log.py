@@ -64,9 +64,18 @@ def numeric_columns(path: Path, rows: Rows, cols: tuple[str, ...]) -> np.ndarray
 
     h = rows.header  # a name used twice is read where it first appears (pandas wants names unique)
     names = [name if name in cols and h.index(name) == i else f"\0{i}" for i, name in enumerate(h)]
-    kw: dict[str, Any] = {"encoding": "utf-8-sig", "header": None, "skiprows": 1, "names": names,
-                          "usecols": list(cols), "keep_default_na": False, "skip_blank_lines": False, "engine": "c",
-                          "skipinitialspace": True, "nrows": MAX_LOG_ROWS + 1}  # fmt: skip
+    kw: dict[str, Any] = {
+        "encoding": "utf-8-sig",
+        "header": None,
+        "skiprows": 1,
+        "names": names,
+        "usecols": list(cols),
+        "keep_default_na": False,
+        "skip_blank_lines": False,
+        "engine": "c",
+        "skipinitialspace": True,
+        "nrows": MAX_LOG_ROWS + 1,
+    }
     try:
         try:  # numbers straight to floats: 40x faster than cell by cell; any other cell is found below
             frame = pd.read_csv(path, dtype=float, **kw)
@@ -81,8 +90,10 @@ def numeric_columns(path: Path, rows: Rows, cols: tuple[str, ...]) -> np.ndarray
         where = f"line {int(found.group(1)) + 1}: {found.group(2)} fields" if found else str(exc)
         raise CsvError(f"{path}: {where}, the header has {len(rows.header)}") from None
     if len(frame) > MAX_LOG_ROWS:
-        raise CsvError(f"{path}: more than {MAX_LOG_ROWS:,} rows ({MAX_LOG_ROWS / 4000 / 60:g} min at 4 kHz): "
-                       "split the log, or resample it")  # fmt: skip
+        raise CsvError(
+            f"{path}: more than {MAX_LOG_ROWS:,} rows ({MAX_LOG_ROWS / 4000 / 60:g} min at 4 kHz): "
+            "split the log, or resample it"
+        )
     data = np.empty((len(frame), len(cols)))
     for j, col in enumerate(cols):
         cells = frame[col]
@@ -116,8 +127,10 @@ def path_columns(path: Path, header: list[str]) -> tuple[str, str, str]:
             return names
     names = max((PATH_COLUMNS, OLD_PATH_COLUMNS), key=lambda ns: sum(n in header for n in ns))
     col = next(n for n in names if n not in header)
-    raise CsvError(f"{path}: line 1: missing column {col!r} (header is {','.join(header)}; a path's columns are "
-                   f"{','.join(PATH_COLUMNS)} or {','.join(OLD_PATH_COLUMNS)})")  # fmt: skip
+    raise CsvError(
+        f"{path}: line 1: missing column {col!r} (header is {','.join(header)}; a path's columns are "
+        f"{','.join(PATH_COLUMNS)} or {','.join(OLD_PATH_COLUMNS)})"
+    )
 
 
 def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -140,8 +153,10 @@ def check_encloses(xy: np.ndarray, source: str) -> None:
     beyond any machine's travel (which would overflow the fit)."""
     far = float(np.max(np.abs(xy)))
     if not far <= MAX_COORDINATE_M:
-        raise CsvError(f"{source}: a coordinate of {far:.3g} m, beyond the {MAX_COORDINATE_M:g} m any machine's travel "
-                       "is: the columns are x and y in m")  # fmt: skip
+        raise CsvError(
+            f"{source}: a coordinate of {far:.3g} m, beyond the {MAX_COORDINATE_M:g} m any machine's travel "
+            "is: the columns are x and y in m"
+        )
     spread = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False) / math.sqrt(len(xy))
     if not spread[0] > 0:
         raise CsvError(f"{source}: every point is at ({xy[0, 0]:g}, {xy[0, 1]:g}) m: the path does not move")

@@ -47,13 +47,27 @@ _NUMBER = re.compile(r"^\s*[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?\s*$")
 
 # the names xytable writes a role under (trace.csv's, identify's log.csv: units in them), read before the role's
 # own name (as xytable's logs had it before, and hand-written logs have it); --columns names a log's own instead
-WRITTEN = {"t": ("t_s",), **{f"{role}_{a}": tuple(f"{a}_{n}" for n in names) for a in "xy" for role, names in
-           (("x", ("pos_meas_m", "pos_m")), ("v", ("vel_meas_m_s", "vel_m_s")), ("force", ("force_n",)),
-            ("ref", ("ref_m",)))}}  # fmt: skip
+WRITTEN = {
+    "t": ("t_s",),
+    **{
+        f"{role}_{a}": tuple(f"{a}_{n}" for n in names)
+        for a in "xy"
+        for role, names in (
+            ("x", ("pos_meas_m", "pos_m")),
+            ("v", ("vel_meas_m_s", "vel_m_s")),
+            ("force", ("force_n",)),
+            ("ref", ("ref_m",)),
+        )
+    },
+}
 
-CONVERTS = {"counts_per_m": "a position in counts", "counts_per_rev": "a position in counts",
-            "lead_m": "a position in rev, a velocity in rpm, or a force as N*m or %", "kt_n_per_a": "a current in A",
-            "rated_torque_n_m": "a force in % of the rated torque"}  # fmt: skip
+CONVERTS = {
+    "counts_per_m": "a position in counts",
+    "counts_per_rev": "a position in counts",
+    "lead_m": "a position in rev, a velocity in rpm, or a force as N*m or %",
+    "kt_n_per_a": "a current in A",
+    "rated_torque_n_m": "a force in % of the rated torque",
+}
 
 
 class LogError(InputError):
@@ -129,8 +143,10 @@ def layout(path: Path, head: list[str]) -> tuple[str, str, int, int | None, int]
         if above and not _numeric(rows[above[-1]]):
             header = above[-1] if numeric else above[0]
             return sep, ".", header, None, header + 1
-    raise LogError(f"{path}: no header followed by rows of numbers (separated by ';', tab or ',') in its first "
-                   f"{LAYOUT_LINES} lines")  # fmt: skip
+    raise LogError(
+        f"{path}: no header followed by rows of numbers (separated by ';', tab or ',') in its first "
+        f"{LAYOUT_LINES} lines"
+    )
 
 
 def _units_row(cells: list[str]) -> bool:
@@ -164,8 +180,16 @@ def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[st
             raise LogError(f"{path}: line {i}: {line.count(sep) + 1} fields, the header has {len(names)}")
     text = "\n".join(lines)
 
-    kw: dict[str, Any] = {"sep": sep, "decimal": dec, "header": None, "skiprows": start, "names": names,
-                          "skip_blank_lines": False, "engine": "c", "nrows": MAX_LOG_ROWS + 1}  # fmt: skip
+    kw: dict[str, Any] = {
+        "sep": sep,
+        "decimal": dec,
+        "header": None,
+        "skiprows": start,
+        "names": names,
+        "skip_blank_lines": False,
+        "engine": "c",
+        "nrows": MAX_LOG_ROWS + 1,
+    }
     try:
         frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, **kw)
     except pd.errors.ParserError as exc:
@@ -208,8 +232,9 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
     mapped = [r for r in spec.columns if r in roles and r not in present]
     if mapped:
         r = mapped[0]
-        raise LogError(f"{path}: line {h + 1}: --columns {r}={spec.columns[r]}: no such column "
-                       f"(header is {sep.join(header)})")  # fmt: skip
+        raise LogError(
+            f"{path}: line {h + 1}: --columns {r}={spec.columns[r]}: no such column (header is {sep.join(header)})"
+        )
     names = [n if n else f"_{i}" for i, n in enumerate(header)]
     used = list(dict.fromkeys(present.values()))
     values = _parse(path, text, sep, dec, start, names, used)
@@ -221,9 +246,17 @@ def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
         what = f"{path}: line {u + 1}, column {name!r}" if u is not None and not given else f"{path}: column {name!r}"
         data[role] = log_units.to_si(values[:, used.index(name)], role.split("_")[0], unit, spec.machine, what)
     lines = np.arange(len(values)) + start + 1
-    report = {"log": str(path), "sha256": hashlib.sha256(raw).hexdigest(), "rows": len(values),
-              "separator": sep, "decimal": dec, "preamble_lines": h, "units": units,
-              "columns": {r: n for r, n in present.items()}, "header_line": h + 1}  # fmt: skip
+    report = {
+        "log": str(path),
+        "sha256": hashlib.sha256(raw).hexdigest(),
+        "rows": len(values),
+        "separator": sep,
+        "decimal": dec,
+        "preamble_lines": h,
+        "units": units,
+        "columns": {r: n for r, n in present.items()},
+        "header_line": h + 1,
+    }
     if "t" not in data:
         wanted = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
         raise LogError(f"{path}: line {h + 1}: no time column {wanted} (header is {sep.join(header)})")
@@ -249,14 +282,21 @@ def _timed(path: Path, data: dict[str, np.ndarray], lines: np.ndarray, report: d
     dt = float(np.median(steps))
     lo, hi = SAMPLE_RANGE_S
     if not lo <= dt <= hi:
-        raise LogError(f"{path}: a sample of {dt * 1e6:.4g} us, outside the {lo * 1e6:g} us to {hi * 1e3:g} ms the "
-                       "fit reads: is the time column's unit right (--units t=ms)?")  # fmt: skip
+        raise LogError(
+            f"{path}: a sample of {dt * 1e6:.4g} us, outside the {lo * 1e6:g} us to {hi * 1e3:g} ms the "
+            "fit reads: is the time column's unit right (--units t=ms)?"
+        )
     gaps = np.flatnonzero(steps > GAP * dt) + 1
     cuts = [0, *gaps.tolist(), len(t)]
     pieces = [slice(a, b) for a, b in itertools.pairwise(cuts) if b - a >= 2]
     inside = steps[steps <= GAP * dt]
-    report.update({"sample_s": dt, "jitter_pct": float(np.max(np.abs(inside - dt)) / dt * 100) if len(inside) else 0.0,
-                   "gaps": [{"line": int(lines[g]), "s": float(steps[g - 1])} for g in gaps]})  # fmt: skip
+    report.update(
+        {
+            "sample_s": dt,
+            "jitter_pct": float(np.max(np.abs(inside - dt)) / dt * 100) if len(inside) else 0.0,
+            "gaps": [{"line": int(lines[g]), "s": float(steps[g - 1])} for g in gaps],
+        }
+    )
     return Log(str(path), data, lines, dt, pieces, report)
 
 
@@ -267,17 +307,21 @@ def read_logs(paths: list[Path], spec: LogSpec, roles: tuple[str, ...]) -> list[
     unused = log_units.unused(used, spec.machine)
     if unused:
         read = ", ".join(sorted(f"{r} in {u}" for r, u in used))
-        raise LogError(f"--{log_units.OPTIONS[unused[0]]} converts {CONVERTS[unused[0]]}; no column read is in one "
-                       f"({read})")  # fmt: skip
+        raise LogError(
+            f"--{log_units.OPTIONS[unused[0]]} converts {CONVERTS[unused[0]]}; no column read is in one ({read})"
+        )
     seen: dict[str, str] = {}
     for log in logs:
         if log.report["sha256"] in seen:  # its plateaus twice would halve every interval's variance
-            raise LogError(f"{log.path} is the same log as {seen[log.report['sha256']]} (their SHA-256 agree): give "
-                           "each run once")  # fmt: skip
+            raise LogError(
+                f"{log.path} is the same log as {seen[log.report['sha256']]} (their SHA-256 agree): give each run once"
+            )
         seen[log.report["sha256"]] = log.path
     first = logs[0]
     for log in logs[1:]:
         if abs(log.sample_s / first.sample_s - 1) > 0.01:
-            raise LogError(f"{log.path}: sampled at {log.sample_s * 1e6:.4g} us, {first.path} at "
-                           f"{first.sample_s * 1e6:.4g} us: fit logs of one sample rate together")  # fmt: skip
+            raise LogError(
+                f"{log.path}: sampled at {log.sample_s * 1e6:.4g} us, {first.path} at "
+                f"{first.sample_s * 1e6:.4g} us: fit logs of one sample rate together"
+            )
     return logs

@@ -163,33 +163,48 @@ def fit_direction(points: list[dict[str, Any]], sign: float, *, strict: bool = T
         pts = mine
     if len(pts) < MIN_POINTS:
         unsteady = [p for p in mine if not p["steady"]]
-        raise InputError(f"{len(pts)} steady plateaus in the {side} direction, {_speeds(pts)}"
-                         + (f" ({len(unsteady)} more not sliding steadily, {_speeds(unsteady)})"
-                            if unsteady else "")
-                         + f"; the fit needs {MIN_POINTS}, from below the Stribeck velocity to several times it: "
-                         "log more constant-velocity plateaus (a staircase from about 1 mm/s to 0.3 m/s)")  # fmt: skip
+        raise InputError(
+            f"{len(pts)} steady plateaus in the {side} direction, {_speeds(pts)}"
+            + (f" ({len(unsteady)} more not sliding steadily, {_speeds(unsteady)})" if unsteady else "")
+            + f"; the fit needs {MIN_POINTS}, from below the Stribeck velocity to several times it: "
+            "log more constant-velocity plateaus (a staircase from about 1 mm/s to 0.3 m/s)"
+        )
     v = np.array([abs(p["v_m_s"]) for p in pts])
     f = np.array([sign * p["friction_n"] for p in pts])
     if np.median(f) <= 0:  # friction opposes motion, so the force that holds a plateau pushes along it
-        raise InputError(f"the {side} direction's plateaus have a median force of {sign * np.median(f):.3g} N, "
-                         "against their motion: the force column's sign is the opposite of the position's (negate "
-                         "one of them), or the two columns are not of one axis")  # fmt: skip
+        raise InputError(
+            f"the {side} direction's plateaus have a median force of {sign * np.median(f):.3g} N, "
+            "against their motion: the force column's sign is the opposite of the position's (negate "
+            "one of them), or the two columns are not of one axis"
+        )
     se = np.array([math.hypot(p["friction_se_n"], FORCE_FLOOR * abs(p["friction_n"])) + 1e-12 for p in pts])
     p0 = [float(f[np.argmin(v)]), max(float(f.max() - f.min()), 1e-3), float(np.median(v)), 0.0]
     try:
-        popt, pcov = curve_fit(slip, v, f, p0=p0, sigma=se, absolute_sigma=True,
-                               bounds=([0, 0, 1e-5, 0], [np.inf, np.inf, 10.0, np.inf]), maxfev=20000)  # fmt: skip
+        popt, pcov = curve_fit(
+            slip,
+            v,
+            f,
+            p0=p0,
+            sigma=se,
+            absolute_sigma=True,
+            bounds=([0, 0, 1e-5, 0], [np.inf, np.inf, 10.0, np.inf]),
+            maxfev=20000,
+        )
     except (ValueError, RuntimeError) as exc:  # scipy's: a start outside the bounds, no convergence
-        raise InputError(f"the {side} direction's plateaus cannot be fitted ({exc}): the "
-                         "forces or speeds of the log do not fit a slip law") from None  # fmt: skip
+        raise InputError(
+            f"the {side} direction's plateaus cannot be fitted ({exc}): the "
+            "forces or speeds of the log do not fit a slip law"
+        ) from None
     resid = slip(v, *popt) - f
     chi2_dof = float(np.sum((resid / se) ** 2)) / max(len(v) - len(popt), 1)
     err = 1.96 * np.sqrt(np.maximum(np.diag(pcov) * max(chi2_dof, 1.0), 0.0))
     loose = [f"{n} {x:.3g} +- {e:.2g}" for n, x, e in zip(NAMES[:3], popt, err, strict=False) if not e <= 0.5 * x]
     if loose and strict:  # never a plausible-looking law the data do not determine
-        raise InputError(f"the {side} direction's plateaus do not determine the slip law ({'; '.join(loose)}, 95%) "
-                         f"from {len(pts)} plateaus {_speeds(pts)}: the axis did not slide steadily, or "
-                         "the plateaus do not span the Stribeck velocity")  # fmt: skip
+        raise InputError(
+            f"the {side} direction's plateaus do not determine the slip law ({'; '.join(loose)}, 95%) "
+            f"from {len(pts)} plateaus {_speeds(pts)}: the axis did not slide steadily, or "
+            "the plateaus do not span the Stribeck velocity"
+        )
     return {
         **{n: float(x) for n, x in zip(NAMES, popt, strict=True)},
         "ci95": {n: float(e) for n, e in zip(NAMES, err, strict=True)},
@@ -242,8 +257,10 @@ def identify_pieces(pieces: list[Piece], mass_kg: float | None = None) -> dict[s
     else:
         bounds = mass_from_impulses(points, pieces)
         if bounds is None:
-            raise InputError("the log has no ramp into a plateau (from rest, or from another plateau) to bound the "
-                             "moving mass by: give --mass-kg")  # fmt: skip
+            raise InputError(
+                "the log has no ramp into a plateau (from rest, or from another plateau) to bound the "
+                "moving mass by: give --mass-kg"
+            )
         mass, how = bounds, "impulses of the ramps into the plateaus"
     correct_inertia(points, mass)
     out = {d: fit_direction(points, s) for d, s in (("positive", 1.0), ("negative", -1.0))}
@@ -269,8 +286,10 @@ def plausibility(points: list[dict[str, Any]], mass: tuple[float, float]) -> lis
     notes = []
     lo, hi = PLAUSIBLE["mass_kg"]
     if mass[0] > hi or mass[1] < lo:
-        notes.append(f"a moving mass of {mass[0]:.3g} to {mass[1]:.3g} kg: are the position's and the force's units "
-                     "right (--units)?")  # fmt: skip
+        notes.append(
+            f"a moving mass of {mass[0]:.3g} to {mass[1]:.3g} kg: are the position's and the force's units "
+            "right (--units)?"
+        )
     fastest = max((abs(p["v_m_s"]) for p in points), default=0.0)
     if fastest > PLAUSIBLE["speed_m_s"]:
         notes.append(f"a plateau at {fastest:.3g} m/s: is the position's unit right (--units x=...)?")
@@ -371,11 +390,15 @@ def karnopp_params(axis: dict[str, Any]) -> dict[str, float]:
     """
     pos, neg = axis["positive"], axis["negative"]
     return {
-        "static_pos_n": pos["static_n"], "static_neg_n": neg["static_n"],
-        "drop_pos_n": min(pos["drop_n"], pos["static_n"]), "drop_neg_n": min(neg["drop_n"], neg["static_n"]),
-        "stribeck_pos_m_s": pos["stribeck_m_s"], "stribeck_neg_m_s": neg["stribeck_m_s"],
-        "viscous_pos_n_s_per_m": pos["viscous_n_s_per_m"], "viscous_neg_n_s_per_m": neg["viscous_n_s_per_m"],
-    }  # fmt: skip
+        "static_pos_n": pos["static_n"],
+        "static_neg_n": neg["static_n"],
+        "drop_pos_n": min(pos["drop_n"], pos["static_n"]),
+        "drop_neg_n": min(neg["drop_n"], neg["static_n"]),
+        "stribeck_pos_m_s": pos["stribeck_m_s"],
+        "stribeck_neg_m_s": neg["stribeck_m_s"],
+        "viscous_pos_n_s_per_m": pos["viscous_n_s_per_m"],
+        "viscous_neg_n_s_per_m": neg["viscous_n_s_per_m"],
+    }
 
 
 def check_log(t: np.ndarray, columns: dict[str, np.ndarray], source: str) -> None:

@@ -30,8 +30,13 @@ if TYPE_CHECKING:
     import pint
 
 ROLE_UNITS = {"t": "s", "x": "m", "ref": "m", "v": "m/s", "force": "N", "current": "A"}  # the SI defaults
-OPTIONS = {"counts_per_m": "counts-per-m", "counts_per_rev": "counts-per-rev", "lead_m": "lead-m",
-           "kt_n_per_a": "kt", "rated_torque_n_m": "rated-torque-n-m"}  # fmt: skip
+OPTIONS = {
+    "counts_per_m": "counts-per-m",
+    "counts_per_rev": "counts-per-rev",
+    "lead_m": "lead-m",
+    "kt_n_per_a": "kt",
+    "rated_torque_n_m": "rated-torque-n-m",
+}
 KINDS = {"t": "time", "x": "position", "ref": "position", "v": "velocity", "force": "force", "current": "force"}
 
 

@@ -115,9 +115,15 @@ def axis_loop(params: Params, axis: int | str) -> AxisLoop:
     position_open = c.kp_per_s * velocity_closed * integrator_x  # no minreal: it would cancel a slow pole
     position_closed = ct.feedback(position_open, 1)
     name = "xy"[axis]
-    return AxisLoop(name, c, m, _named(velocity_open, "v_err", "v_read", f"L_v_{name}"),
-                    _named(position_open, "x_err", "x", f"L_x_{name}"),
-                    _named(position_closed, "x_ref", "x", f"closed_{name}"), _closed(c, m, name))  # fmt: skip
+    return AxisLoop(
+        name,
+        c,
+        m,
+        _named(velocity_open, "v_err", "v_read", f"L_v_{name}"),
+        _named(position_open, "x_err", "x", f"L_x_{name}"),
+        _named(position_closed, "x_ref", "x", f"closed_{name}"),
+        _closed(c, m, name),
+    )
 
 
 def _closed(c: ControllerParams, m: float, name: str) -> Any:
@@ -125,8 +131,9 @@ def _closed(c: ControllerParams, m: float, name: str) -> Any:
     from xytable.analysis.stability import closed_map
 
     a, b, cc = closed_map(c, m)
-    return _control().ss(a, b, cc, np.zeros((3, 2)), c.sample_s, inputs=["x_ref", "f_dist"],
-                          outputs=["x", "v", "u"], name=f"axis_{name}")  # fmt: skip
+    return _control().ss(
+        a, b, cc, np.zeros((3, 2)), c.sample_s, inputs=["x_ref", "f_dist"], outputs=["x", "v", "u"], name=f"axis_{name}"
+    )
 
 
 def _estimated_loop(c: ControllerParams, m: float, axis: int) -> AxisLoop:
@@ -140,8 +147,11 @@ def _estimated_loop(c: ControllerParams, m: float, axis: int) -> AxisLoop:
     t = c.sample_s
 
     name = "xy"[axis]
-    signals = {"velocity": ("v_err", "v_read", "L_v"), "position": ("x_err", "x", "L_x"),
-               "closed": ("x_ref", "x", "closed")}  # fmt: skip
+    signals = {
+        "velocity": ("v_err", "v_read", "L_v"),
+        "position": ("x_err", "x", "L_x"),
+        "closed": ("x_ref", "x", "closed"),
+    }
 
     def tf(broken: str, sign: float) -> Any:  # state space: a 9-state polynomial loses digits near z = 1
         a, b, cc = estimated_system(c, m, broken)
@@ -198,12 +208,16 @@ def sensitivity_margins(loop: AxisLoop) -> dict[str, float | None]:
     tt = np.abs(frequency_response(loop.complementary, w))
     dm, dgm, dpm = _control().disk_margins(loop.position_open, w)
     below = np.flatnonzero(tt < 1.0 / math.sqrt(2.0))
-    return {"ms": float(s.max()), "ms_rad_s": float(w[s.argmax()]), "mt": float(tt.max()),
-            "mt_rad_s": float(w[tt.argmax()]) if 0 < tt.argmax() < len(w) - 1 else None,  # None: no peak
-            "disk_margin": float(dm),
-            "disk_gain_margin_db": float(dgm) if math.isfinite(dgm) else None,
-            "disk_phase_margin_deg": float(dpm) if math.isfinite(dpm) else None,
-            "bandwidth_rad_s": float(w[below[0]]) if len(below) else None}  # fmt: skip
+    return {
+        "ms": float(s.max()),
+        "ms_rad_s": float(w[s.argmax()]),
+        "mt": float(tt.max()),
+        "mt_rad_s": float(w[tt.argmax()]) if 0 < tt.argmax() < len(w) - 1 else None,  # None: no peak
+        "disk_margin": float(dm),
+        "disk_gain_margin_db": float(dgm) if math.isfinite(dgm) else None,
+        "disk_phase_margin_deg": float(dpm) if math.isfinite(dpm) else None,
+        "bandwidth_rad_s": float(w[below[0]]) if len(below) else None,
+    }
 
 
 def compliance(loop: AxisLoop) -> dict[str, float]:
@@ -211,8 +225,12 @@ def compliance(loop: AxisLoop) -> dict[str, float]:
     w = _grid(loop)
     mag = np.abs(frequency_response(loop.disturbance, w))
     t, x = disturbance_step(loop, 2.0)
-    return {"peak_m_per_n": float(mag.max()), "peak_rad_s": float(w[mag.argmax()]),
-            "step_peak_m_per_n": float(np.max(np.abs(x))), "step_peak_s": float(t[np.argmax(np.abs(x))])}  # fmt: skip
+    return {
+        "peak_m_per_n": float(mag.max()),
+        "peak_rad_s": float(w[mag.argmax()]),
+        "step_peak_m_per_n": float(np.max(np.abs(x))),
+        "step_peak_s": float(t[np.argmax(np.abs(x))]),
+    }
 
 
 def disturbance_step(loop: AxisLoop, duration_s: float) -> tuple[np.ndarray, np.ndarray]:

@@ -44,8 +44,7 @@ def tracking_metrics(t: np.ndarray, ref: np.ndarray, pos: np.ndarray, *, from_s:
         name: {"rms_tracking_error_m": float(np.sqrt(sq[i] / m)), "max_tracking_error_m": float(mx[i])}
         for i, name in enumerate("xy")
     }
-    return {"rms_tracking_error_m": float(np.sqrt(nsq / m)), "max_tracking_error_m": float(np.sqrt(nmx)),
-            "axes": axes}  # fmt: skip
+    return {"rms_tracking_error_m": float(np.sqrt(nsq / m)), "max_tracking_error_m": float(np.sqrt(nmx)), "axes": axes}
 
 
 def fit_circle(xy: np.ndarray, iterations: int = 20) -> tuple[float, float, float]:
@@ -154,8 +153,9 @@ def reversal_spikes(
     return spikes_of(lambda sel: (theta_deg[sel], r[sel]), t, window_deg=window_deg, order=order)
 
 
-def spikes_of(polar_at: PolarAt, t: np.ndarray, *, window_deg: float = SPIKE_WINDOW_DEG,
-              order: int = BASELINE_ORDER) -> list[dict[str, Any]]:  # fmt: skip
+def spikes_of(
+    polar_at: PolarAt, t: np.ndarray, *, window_deg: float = SPIKE_WINDOW_DEG, order: int = BASELINE_ORDER
+) -> list[dict[str, Any]]:
     """:func:`reversal_spikes` of the samples ``polar_at`` gives (their angles and radii, computed a block
     at a time where they are not kept), with the residual computed inside the windows only."""
     coef, windows = _baseline(polar_at, len(t), window_deg, order)
@@ -181,8 +181,16 @@ def spikes_of(polar_at: PolarAt, t: np.ndarray, *, window_deg: float = SPIKE_WIN
         while hi < len(rel) - 1 and big[hi + 1]:
             hi += 1
         width_deg = float(rel[hi] - rel[lo])
-        spikes.append({"axis": axis, "angle_deg": angle, "peak_angle_deg": float(theta[at_peak]),
-                       "height_m": height, "width_deg": width_deg, "width_s": width_deg / deg_per_s})  # fmt: skip
+        spikes.append(
+            {
+                "axis": axis,
+                "angle_deg": angle,
+                "peak_angle_deg": float(theta[at_peak]),
+                "height_m": height,
+                "width_deg": width_deg,
+                "width_s": width_deg / deg_per_s,
+            }
+        )
     return spikes
 
 

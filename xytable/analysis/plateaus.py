@@ -219,8 +219,14 @@ def find(t: np.ndarray, x: np.ndarray, f: np.ndarray) -> tuple[list[dict[str, An
         long = t[run[-1][1] - 1] - t[run[0][0]] >= MIN_UNSETTLED_S if run else False
         if long and not any(s[3] for s in run) and abs(x[run[-1][1] - 1] - x[run[0][0]]) >= MIN_TRAVEL_M:
             speeds = [abs(s[2]) for s in run]
-            unsettled.append({"t0_s": float(t[run[0][0]]), "duration_s": float(t[run[-1][1] - 1] - t[run[0][0]]),
-                              "sign": float(np.sign(run[0][2])), "speed_m_s": [min(speeds), max(speeds)]})  # fmt: skip
+            unsettled.append(
+                {
+                    "t0_s": float(t[run[0][0]]),
+                    "duration_s": float(t[run[-1][1] - 1] - t[run[0][0]]),
+                    "sign": float(np.sign(run[0][2])),
+                    "speed_m_s": [min(speeds), max(speeds)],
+                }
+            )
         run.clear()
 
     for a, b, m in stretches(v, r, step):

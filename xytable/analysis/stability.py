@@ -39,8 +39,17 @@ class UnstableLoopError(InputError):
         self.axis, self.element = axis, element
 
 
-def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float, x_ref: float = 0.0,
-          f_dist: float = 0.0) -> np.ndarray:  # fmt: skip
+def _step(
+    s: np.ndarray,
+    kp: float,
+    gain: float,
+    ti: float,
+    t: float,
+    m: float,
+    a: float,
+    x_ref: float = 0.0,
+    f_dist: float = 0.0,
+) -> np.ndarray:
     """One sample of the loop; ``x_ref`` the reference, ``f_dist`` a force on the axis over the step (N, along
     +x: the friction F enters as -F)."""
     x, v, integral, held, vm_prev = s
@@ -52,8 +61,17 @@ def _step(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, 
     return np.array([x + t * v_next, v_next, integral_k, u, vm])
 
 
-def _step_estimated(s: np.ndarray, kp: float, gain: float, ti: float, t: float, m: float, a: float,
-                    g: np.ndarray, inputs: tuple[float, ...] | None = None) -> np.ndarray:  # fmt: skip
+def _step_estimated(
+    s: np.ndarray,
+    kp: float,
+    gain: float,
+    ti: float,
+    t: float,
+    m: float,
+    a: float,
+    g: np.ndarray,
+    inputs: tuple[float, ...] | None = None,
+) -> np.ndarray:
     """The same sample with the velocity estimator (:func:`xytable.control.estimator.estimate`, its gains
     ``g`` = t/M, then L_x and L_v for x, v, d) between the converters and the PI law; the state gains the
     estimate (x, v, d) and the force it predicts with.  ``inputs`` (x_ref, and what the controller reads as
@@ -197,10 +215,13 @@ def check_stable(params: Params) -> None:
                 f"the servo loop of {'XY'[axis]} is unstable with its {c.velocity_estimator} velocity "
                 f"estimator{bw} (a closed-loop pole at |z| = {radius:.6g}), and stable with the measured "
                 "velocity: the estimator's dynamics do it; "
-                + ("raise or lower its bandwidth (xytable loop shows the margins)" if bw else
-                   "give --velocity-estimator observer, or measured"),
+                + (
+                    "raise or lower its bandwidth (xytable loop shows the margins)"
+                    if bw
+                    else "give --velocity-estimator observer, or measured"
+                ),
                 element="velocity_estimator",
-            )  # fmt: skip
+            )
         if not radius < STABLE_RADIUS and c.velocity_filter_s > 0 and _stable(replace(c, velocity_filter_s=0.0), m):
             raise UnstableLoopError(
                 axis,

@@ -37,8 +37,13 @@ from xytable.sim.run_in import shortest_duration_s
 from xytable.sim.scenario import Scenario
 
 # ratio_to_bare at most
-TARGETS = {"mujoco_fast_nn": 1.15, "mujoco_python_nn": 5.5, "analytic_fast_nn": 0.15, "mujoco_fast_lugre": 1.4,
-           "mujoco_fast_nn_online": 1.5}  # fmt: skip
+TARGETS = {
+    "mujoco_fast_nn": 1.15,
+    "mujoco_python_nn": 5.5,
+    "analytic_fast_nn": 0.15,
+    "mujoco_fast_lugre": 1.4,
+    "mujoco_fast_nn_online": 1.5,
+}
 BATCH_TARGET = 1.8  # speed-up on 2 cores at least
 
 
@@ -101,8 +106,10 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
     for est, servo in ESTIMATOR_ROWS.items():
         est_params = params.with_changes(controller=servo)
         est_plant = MujocoPlant(est_params, engine="fast")
-        out[f"mujoco_fast_none_{est}"] = (duration_s, partial(circle, compensator="none", plant=est_plant,
-                                                               params=est_params))  # fmt: skip
+        out[f"mujoco_fast_none_{est}"] = (
+            duration_s,
+            partial(circle, compensator="none", plant=est_plant, params=est_params),
+        )
     # the heaviest compensator: the network learning every sample (36 weights, forward and backward)
     fast = MujocoPlant(params, engine="fast")
     out["mujoco_fast_nn_online"] = (duration_s, partial(circle, compensator="nn-online", plant=fast))
@@ -220,8 +227,18 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
 
     def one(setup: Any) -> None:
         setup.ctx[layout.CALL_STEP] = -1.0
-        integrate(setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), layout.run_offsets(setup.ctx), n, 1,
-                  *Circle().start_m, *masses, params.table.gear_rad_per_m, params.controller.sample_s)  # fmt: skip
+        integrate(
+            setup.ctx,
+            setup.inp.reshape(-1),
+            setup.rec.reshape(-1),
+            layout.run_offsets(setup.ctx),
+            n,
+            1,
+            *Circle().start_m,
+            *masses,
+            params.table.gear_rad_per_m,
+            params.controller.sample_s,
+        )
 
     workers = default_workers()
     serial, parallel = [], []
@@ -229,8 +246,12 @@ def parallel_ceiling(*, runs: int, duration_s: float, rounds: int) -> dict[str, 
         for _ in range(rounds):
             serial.append(timer(lambda: deque(map(one, setups), maxlen=0)))
             parallel.append(timer(lambda: list(pool.map(one, setups))))
-    return {"runs": runs, "duration_s": duration_s, "workers": workers,
-            "speedup": statistics.median(serial) / statistics.median(parallel)}  # fmt: skip
+    return {
+        "runs": runs,
+        "duration_s": duration_s,
+        "workers": workers,
+        "speedup": statistics.median(serial) / statistics.median(parallel),
+    }
 
 
 def bench(
@@ -299,8 +320,10 @@ def format_report(report: dict[str, Any]) -> str:
             f"{v['ms_per_frame']:.1f} ms per frame{video_target}"
         )
     if "estimator_extra_to_bare" in report:
-        lines.append("velocity estimators, what each adds to mujoco_fast_none, x bare: " + ", ".join(
-            f"{k} {v:+.3f}" for k, v in report["estimator_extra_to_bare"].items()))  # fmt: skip
+        lines.append(
+            "velocity estimators, what each adds to mujoco_fast_none, x bare: "
+            + ", ".join(f"{k} {v:+.3f}" for k, v in report["estimator_extra_to_bare"].items())
+        )
     if "env" in report:
         lines += ["", *format_env(report["env"])]
     if "csv_read" in report:

@@ -46,8 +46,15 @@ print(json.dumps({"import_s": t1 - t0, "total_s": time.process_time() - t0, "ste
 
 def _probe(cache: Path, compensator: str, cwd: Path) -> dict[str, Any]:
     env = {**os.environ, "XYTABLE_CACHE_DIR": str(cache)}
-    done = subprocess.run([sys.executable, "-c", PROBE, compensator], env=env, cwd=cwd, capture_output=True,
-                          text=True, timeout=600, check=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, compensator],
+        env=env,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
     out: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     return out
 

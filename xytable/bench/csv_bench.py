@@ -53,5 +53,7 @@ def csv_bench(*, rows: int, rounds: int) -> dict[str, Any]:
 
 
 def format_csv(r: dict[str, Any]) -> str:
-    return (f"csv read: a {r['rows']:,}-row t_s,x_m,y_m log in {r['reader_s']:.3f} s, against "
-            f"{r['cell_by_cell_s']:.3f} s cell by cell: x{r['speedup']:.1f}")  # fmt: skip
+    return (
+        f"csv read: a {r['rows']:,}-row t_s,x_m,y_m log in {r['reader_s']:.3f} s, against "
+        f"{r['cell_by_cell_s']:.3f} s cell by cell: x{r['speedup']:.1f}"
+    )

@@ -50,9 +50,13 @@ def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]
         return go
 
     total_s = VECTOR_TABLES * duration_s
-    return {"gym_env_step": (duration_s, episode(1)), "gym_env_step_x10": (duration_s, episode(10)),
-            "simulation_step": (duration_s, stepped), "vector_env_64": (total_s, batched(1)),
-            "vector_env_64_x10": (total_s, batched(10))}  # fmt: skip
+    return {
+        "gym_env_step": (duration_s, episode(1)),
+        "gym_env_step_x10": (duration_s, episode(10)),
+        "simulation_step": (duration_s, stepped),
+        "vector_env_64": (total_s, batched(1)),
+        "vector_env_64_x10": (total_s, batched(10)),
+    }
 
 
 def env_summary(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -62,21 +66,32 @@ def env_summary(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {"fast_engine_steps_per_s": fast, "fast_twin_steps_per_s": twin}
     for name, repeat in REPEATS.items():
         samples_per_s = 1e6 / methods[name]["us_per_step"]
-        out[name] = {"action_repeat": repeat, "env_steps_per_s": samples_per_s / repeat,
-                     "samples_per_s": samples_per_s, "ratio_to_fast_engine": samples_per_s / fast}  # fmt: skip
+        out[name] = {
+            "action_repeat": repeat,
+            "env_steps_per_s": samples_per_s / repeat,
+            "samples_per_s": samples_per_s,
+            "ratio_to_fast_engine": samples_per_s / fast,
+        }
         if name.startswith("vector"):  # it runs the twin: its own engine's rate is the fair baseline too
             out[name]["ratio_to_fast_twin"] = samples_per_s / twin
     return out
 
 
 def format_env(summary: dict[str, Any]) -> list[str]:
-    lines = [f"step-wise (a 250 µs sample per step unless repeated), against the fast engine's "
-             f"{summary['fast_engine_steps_per_s']:,.0f} samples/s in one call:"]  # fmt: skip
+    lines = [
+        f"step-wise (a 250 µs sample per step unless repeated), against the fast engine's "
+        f"{summary['fast_engine_steps_per_s']:,.0f} samples/s in one call:"
+    ]
     for name in ENV_METHODS:
         s = summary[name]
-        twin = (f", {s['ratio_to_fast_twin']:.3f} of the compiled twin's ({summary['fast_twin_steps_per_s']:,.0f})"
-                if "ratio_to_fast_twin" in s else "")  # fmt: skip
-        lines.append(f"  {name:<18} {s['env_steps_per_s']:10,.0f} steps/s (action_repeat {s['action_repeat']}): "
-                     f"{s['ratio_to_fast_engine']:.3f} of the fast engine's sample rate{twin}")  # fmt: skip
+        twin = (
+            f", {s['ratio_to_fast_twin']:.3f} of the compiled twin's ({summary['fast_twin_steps_per_s']:,.0f})"
+            if "ratio_to_fast_twin" in s
+            else ""
+        )
+        lines.append(
+            f"  {name:<18} {s['env_steps_per_s']:10,.0f} steps/s (action_repeat {s['action_repeat']}): "
+            f"{s['ratio_to_fast_engine']:.3f} of the fast engine's sample rate{twin}"
+        )
     lines.append(f"  (the batched env's steps are counted per table: {VECTOR_TABLES} a call)")
     return lines

@@ -60,15 +60,20 @@ def cli_marginal(duration_s: float) -> float:
     peaks = []
     for d in durations:
         with tempfile.TemporaryDirectory(prefix="xytable-bench-") as tmp:
-            proc = subprocess.run([sys.executable, "-c", _CLI_CHILD, f"{d:g}", f"{tmp}/out"], capture_output=True,
-                                  text=True, check=True)  # fmt: skip
+            proc = subprocess.run(
+                [sys.executable, "-c", _CLI_CHILD, f"{d:g}", f"{tmp}/out"], capture_output=True, text=True, check=True
+            )
         peaks.append(json.loads(proc.stdout.strip().splitlines()[-1])["peak_b"])
     return (peaks[1] - peaks[0]) / ((durations[1] - durations[0]) / SAMPLE_S)
 
 
 def _child(duration_s: float, *, metrics: bool, record_to: str = "") -> dict[str, Any]:
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(duration_s), "1" if metrics else "0", record_to],
-                          capture_output=True, text=True, check=True)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(duration_s), "1" if metrics else "0", record_to],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 

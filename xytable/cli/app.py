@@ -29,8 +29,20 @@ from xytable.engine.faults import LawError
 
 DESCRIPTION = "The xytable command line.  Bad input exits with status 2 and writes nothing; a bug exits 1."
 
-COMMANDS = (run, sweep, compare, compare_plants, reproduce, circular_test, identify, robustness, loop, video, bench,
-            train)  # fmt: skip
+COMMANDS = (
+    run,
+    sweep,
+    compare,
+    compare_plants,
+    reproduce,
+    circular_test,
+    identify,
+    robustness,
+    loop,
+    video,
+    bench,
+    train,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,6 +124,8 @@ def internal_error(exc: BaseException) -> int:
     at = f" at {Path(where.filename).name}:{where.lineno}" if where else ""
     print(f"xytable: internal error{at}: {type(exc).__name__}: {first}", file=sys.stderr)
     if os.environ.get("XYTABLE_DEBUG", "") in ("", "0"):
-        print("xytable: this is a bug in xytable, not in the input; XYTABLE_DEBUG=1 shows the traceback"
-              f"{_kept()}", file=sys.stderr)  # fmt: skip
+        print(
+            f"xytable: this is a bug in xytable, not in the input; XYTABLE_DEBUG=1 shows the traceback{_kept()}",
+            file=sys.stderr,
+        )
     return 1

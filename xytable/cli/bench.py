@@ -26,15 +26,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--duration", type=finite_float("duration"), help="simulated s per run (default: 10)")
-    p.add_argument("--rounds", type=whole_number("--rounds", least=1, most=MAX_ROUNDS),
-                   help="interleaved rounds; the median is reported (default: 5)")  # fmt: skip
+    p.add_argument(
+        "--rounds",
+        type=whole_number("--rounds", least=1, most=MAX_ROUNDS),
+        help="interleaved rounds; the median is reported (default: 5)",
+    )
     p.add_argument("--quick", action="store_true", help="a short smoke run: 1 s, 2 rounds")
     p.add_argument("--video", action="store_true", help="also time xytable video on a 10 s clip at 30 fps")
     p.add_argument("--sweep", action="store_true", help="also time 64 sweep runs: serial, local backend, Ray")
     p.add_argument(
-        "--memory", action="store_true",
+        "--memory",
+        action="store_true",
         help="also measure memory: bytes a sample in memory, and a streamed 1-hour run's peak (about 3 min)",
-    )  # fmt: skip
+    )
     p.add_argument("--out", type=out_file, help="also write the report as JSON to this file (default: stdout only)")
     p.set_defaults(func=cmd_bench)
 

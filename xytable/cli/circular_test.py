@@ -18,7 +18,7 @@ from xytable.cli.common import (
     compensator_names,
     finite_float,
     weights_for,
-)  # fmt: skip
+)
 from xytable.cli.plant_options import add_plant_options, given_plant_options, model_params, nominal_from, plant_from
 from xytable.cli.scenario_options import add_ensemble_options, add_weights_option
 from xytable.core.budget import check_runs
@@ -52,10 +52,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "export's, which has no time (without it, no servo mismatch)",
     )
     p.add_argument(
-        "--from-csv", type=Path,
+        "--from-csv",
+        type=Path,
         help="a measured path, header t_s,x_m,y_m (or t,x,y) in s and m; or a ballbar export, angle_deg,radius_mm or "
         "angle_deg,deviation_um (one pass, or two where the angle turns back)",
-    )  # fmt: skip
+    )
     p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
     add_plant_options(p)
@@ -83,8 +84,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def _test_conditions(args: argparse.Namespace) -> dict:
-    given = {"machine": args.machine, "operator": args.operator, "machine_temp_c": args.machine_temp,
-             "air_temp_c": args.air_temp, "expansion_um_per_m_c": args.expansion}  # fmt: skip
+    given = {
+        "machine": args.machine,
+        "operator": args.operator,
+        "machine_temp_c": args.machine_temp,
+        "air_temp_c": args.air_temp,
+        "expansion_um_per_m_c": args.expansion,
+    }
     try:
         return conditions.checked(given)
     except InputError as exc:
@@ -118,27 +124,39 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
     if args.radius is None:
         raise UsageError("--from-csv needs --radius, the nominal radius in m")
     given = [o for o in ("weights",) if getattr(args, o) is not None] + [
-        o.lstrip("-") for o in given_plant_options(args)]  # fmt: skip
+        o.lstrip("-") for o in given_plant_options(args)
+    ]
     if given or args.compensator != "none":
         raise UsageError(f"--{(given or ['compensator'])[0]} does not apply to a measured path (--from-csv)")
     if args.repeats != 1:
-        raise UsageError(f"--repeats {args.repeats}: a measured path is one run (--from-csv); repeat the test "
-                         "on the machine and read each pass")  # fmt: skip
+        raise UsageError(
+            f"--repeats {args.repeats}: a measured path is one run (--from-csv); repeat the test "
+            "on the machine and read each pass"
+        )
     rows = ballbar_export.read_rows(args.from_csv)
     centre = _centre(args.centre)
     if ballbar_export.is_export(rows.header):  # radius against angle, about the bar's pivot
-        passes = ballbar_export.read_export(args.from_csv, rows, radius_m=args.radius, feed_m_s=args.feed,
-                                            direction=args.direction)  # fmt: skip
-        rep = circular.evaluate_paths(passes, nominal_radius_m=args.radius, centre=centre, reference_centre=(0, 0),
-                                      timed=args.feed is not None)  # fmt: skip
+        passes = ballbar_export.read_export(
+            args.from_csv, rows, radius_m=args.radius, feed_m_s=args.feed, direction=args.direction
+        )
+        rep = circular.evaluate_paths(
+            passes, nominal_radius_m=args.radius, centre=centre, reference_centre=(0, 0), timed=args.feed is not None
+        )
     else:
         if args.feed is not None or args.direction is not None:
-            raise UsageError(f"--{'feed' if args.feed is not None else 'direction'} does not apply to a path of "
-                             "t_s,x_m,y_m (its time and direction are in the data)")  # fmt: skip
+            raise UsageError(
+                f"--{'feed' if args.feed is not None else 'direction'} does not apply to a path of "
+                "t_s,x_m,y_m (its time and direction are in the data)"
+            )
         t, xy = csv_log.read_path_csv(args.from_csv)
         rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
-    rep["conditions"].update({"source": str(args.from_csv), "compensator": None,
-                              "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")})  # fmt: skip
+    rep["conditions"].update(
+        {
+            "source": str(args.from_csv),
+            "compensator": None,
+            "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        }
+    )
     return {"measured": rep}
 
 
@@ -149,20 +167,32 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         raise UsageError("--direction applies to a ballbar export (--from-csv); the simulated test runs both")
     names = compensator_names(args.compensator)
     weights = weights_for(args, names)
-    check_runs(len(names) * check_repeats(args.repeats) * 2, what="the test (compensators x repeats x 2 directions)",
-               max_runs=args.max_runs)  # fmt: skip
+    check_runs(
+        len(names) * check_repeats(args.repeats) * 2,
+        what="the test (compensators x repeats x 2 directions)",
+        max_runs=args.max_runs,
+    )
     if model_params(args) != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
     plant = plant_from(args)
     nominal = nominal_from(args, names, any_of=True)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     return {
-        name: simulate_repeats(compensator=name, radius_m=radius, feed_m_s=feed,
-                               weights=weights_for_law(name, weights), params=plant.params, friction=plant.friction,
-                               variation=plant.variation, nominal_friction=nominal_for(name, nominal),
-                               repeats=check_repeats(args.repeats), seed=args.seed, run_all=_on_all_cores)
+        name: simulate_repeats(
+            compensator=name,
+            radius_m=radius,
+            feed_m_s=feed,
+            weights=weights_for_law(name, weights),
+            params=plant.params,
+            friction=plant.friction,
+            variation=plant.variation,
+            nominal_friction=nominal_for(name, nominal),
+            repeats=check_repeats(args.repeats),
+            seed=args.seed,
+            run_all=_on_all_cores,
+        )
         for name in names
-    }  # fmt: skip
+    }
 
 
 def _on_all_cores(calls: list[dict]) -> list:
@@ -172,11 +202,20 @@ def _on_all_cores(calls: list[dict]) -> list:
 
 def cmd_circular_test(args: argparse.Namespace) -> int:
     test = _test_conditions(args)
-    thermal = [o for o, k in (("--machine-temp", "machine_temp_c"), ("--air-temp", "air_temp_c"),
-                              ("--expansion", "expansion_um_per_m_c")) if k in test]  # fmt: skip
+    thermal = [
+        o
+        for o, k in (
+            ("--machine-temp", "machine_temp_c"),
+            ("--air-temp", "air_temp_c"),
+            ("--expansion", "expansion_um_per_m_c"),
+        )
+        if k in test
+    ]
     if thermal and args.from_csv is None:
-        raise UsageError(f"{thermal[0]} applies to a measured path (--from-csv): the simulated table has no "
-                         "thermal growth to correct")  # fmt: skip
+        raise UsageError(
+            f"{thermal[0]} applies to a measured path (--from-csv): the simulated table has no "
+            "thermal growth to correct"
+        )
     claim_out(args)
     reports = _measured(args) if args.from_csv is not None else _simulated(args)
     for rep in reports.values():

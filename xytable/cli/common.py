@@ -68,10 +68,11 @@ def add_out_option(p: argparse.ArgumentParser, default: str, help: str = "output
     """``--out DIR`` and ``--force``: a directory that holds files is replaced only when asked."""
     p.add_argument("--out", type=out_dir, default=Path(default), help=help)
     p.add_argument(
-        "--force", action="store_true",
+        "--force",
+        action="store_true",
         help="replace an --out that already holds files, as a whole: the old directory is removed only once the "
         "new one is in place",
-    )  # fmt: skip
+    )
 
 
 def claim_out(args: argparse.Namespace) -> Path:

@@ -42,17 +42,25 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "gap closures where a gap exists",
         formatter_class=Formatter,
     )
-    p.add_argument("--compensator", default="none,nn,feedforward,feedforward-adaptive,dob,feedforward+dob",
-                   help=f"a comma list; a+b adds two: {', '.join(COMPENSATORS.names())}")  # fmt: skip
+    p.add_argument(
+        "--compensator",
+        default="none,nn,feedforward,feedforward-adaptive,dob,feedforward+dob",
+        help=f"a comma list; a+b adds two: {', '.join(COMPENSATORS.names())}",
+    )
     p.add_argument("--feed-sweep", help="circle feeds in m/s, comma list: also writes feed_sweep.png/json")
     add_scenario_options(p, ("path",))
     for key in ("run.duration_s", "run.engine", "plant.model"):
         add_option(p, KEYS[key])
     add_plant_options(p)
     add_ensemble_options(p, "auto: " + ", ".join(f"{n} with {s} sensors" for s, n in DEFAULT_REPEATS.items()))
-    p.add_argument("--require", action="append", default=[], metavar="EXPR",
-                   help="a bound on the measurements, [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05'; "
-                   "exit 1 if it fails (repeatable; keys: see xytable.report.require)")  # fmt: skip
+    p.add_argument(
+        "--require",
+        action="append",
+        default=[],
+        metavar="EXPR",
+        help="a bound on the measurements, [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05'; "
+        "exit 1 if it fails (repeatable; keys: see xytable.report.require)",
+    )
     p.add_argument("--workers", type=workers_arg, help="parallel runs (default: one per core)")
     add_out_option(p, "out/compare")
     p.set_defaults(func=cmd_compare)
@@ -87,8 +95,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     radius = setting.path.family(CircleFamily).nominal_radius_m if sweep else 0.0  # type: ignore[union-attr]
     for f in sweep:
         if f * f / radius > reach:
-            raise UsageError(f"--feed-sweep {f:g} m/s on a {radius:g} m circle needs {f * f / radius:.3g} m/s^2, "
-                             f"more than the amplifier's {reach:.3g} m/s^2")  # fmt: skip
+            raise UsageError(
+                f"--feed-sweep {f:g} m/s on a {radius:g} m circle needs {f * f / radius:.3g} m/s^2, "
+                f"more than the amplifier's {reach:.3g} m/s^2"
+            )
     try:  # every path and duration is checked before any run
         points = [setting.replace(**{"path.feed_m_s": f}) for f in sweep]
     except ScenarioError as exc:
@@ -127,11 +137,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def sweep_point(names: list[str], point: Scenario, feed_m_s: float, workers: int | None, nominal: Any,
-                max_runs: int) -> dict:  # fmt: skip
+def sweep_point(
+    names: list[str], point: Scenario, feed_m_s: float, workers: int | None, nominal: Any, max_runs: int
+) -> dict:
     """The comparison at one feed of the sweep."""
     doc = public(compare(names, point, nominal_friction=nominal, workers=workers, max_runs=max_runs))
     circle = point.path.family(CircleFamily)
-    return {"feed_m_s": feed_m_s, "radius_m": circle.nominal_radius_m,  # type: ignore[union-attr]
-            "sensors": point.params.controller.sensors, "frequency_hz": 1.0 / circle.period_s,  # type: ignore[union-attr]
-            "rows": doc["rows"], "gaps": doc["gaps"]}  # fmt: skip
+    return {
+        "feed_m_s": feed_m_s,
+        "radius_m": circle.nominal_radius_m,  # type: ignore[union-attr]
+        "sensors": point.params.controller.sensors,
+        "frequency_hz": 1.0 / circle.period_s,  # type: ignore[union-attr]
+        "rows": doc["rows"],
+        "gaps": doc["gaps"],
+    }

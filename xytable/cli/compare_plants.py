@@ -26,8 +26,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def cmd_compare_plants(args: argparse.Namespace) -> int:
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
-    text = json.dumps(stamped(report, sample_s=ControllerParams().sample_s), indent=2) if args.json else \
-        "\n".join(f"{k}: {v}" for k, v in report.items())  # fmt: skip
+    text = (
+        json.dumps(stamped(report, sample_s=ControllerParams().sample_s), indent=2)
+        if args.json
+        else "\n".join(f"{k}: {v}" for k, v in report.items())
+    )
     print(text)
     print("the report is on stdout (nothing written to disk)", file=sys.stderr)  # stdout: the report alone
     return 0

@@ -52,7 +52,8 @@ from xytable.sim.experiment import EXPERIMENTS
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
-        "identify", help="friction from constant-velocity plateaus: the experiment, or your own log",
+        "identify",
+        help="friction from constant-velocity plateaus: the experiment, or your own log",
         formatter_class=Formatter,
         description="Writes identified.json (the slip law per axis and direction, 95% intervals, the residual "
         "and where the data came from), plateaus.csv (every plateau: its file and lines, speed, force), "
@@ -61,16 +62,24 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "and the names xytable writes (log.csv's and trace.csv's: t_s, x_pos_meas_m, x_force_n, x_ref_m, ...) are "
         "read as they are.  "
         "The experiment runs with an encoder unless --sensors says otherwise.",
-    )  # fmt: skip
+    )
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--experiment", choices=tuple(EXPERIMENTS),
-                     help="run the experiment on the simulated table, with an encoder unless --sensors is given: "
-                     "the plateaus, or a circle of 0.14 m at 0.8 Hz (0.70 m/s: a closed-loop log with no "
-                     "plateaus, for --fit loop)")  # fmt: skip
-    src.add_argument("--from-csv", type=Path, nargs="+", metavar="LOG",
-                     help="one log or several of one machine, fitted together: constant-velocity plateaus (t, x or v, "
-                     "force or current: staircases, out and back, or both), or for --fit loop one closed-loop log of "
-                     "both axes (t, x_x, x_y, ref_x, ref_y)")  # fmt: skip
+    src.add_argument(
+        "--experiment",
+        choices=tuple(EXPERIMENTS),
+        help="run the experiment on the simulated table, with an encoder unless --sensors is given: "
+        "the plateaus, or a circle of 0.14 m at 0.8 Hz (0.70 m/s: a closed-loop log with no "
+        "plateaus, for --fit loop)",
+    )
+    src.add_argument(
+        "--from-csv",
+        type=Path,
+        nargs="+",
+        metavar="LOG",
+        help="one log or several of one machine, fitted together: constant-velocity plateaus (t, x or v, "
+        "force or current: staircases, out and back, or both), or for --fit loop one closed-loop log of "
+        "both axes (t, x_x, x_y, ref_x, ref_y)",
+    )
     p.add_argument(
         "--fit",
         choices=("plateaus", "loop"),
@@ -85,15 +94,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="the law fitted: lugre (with its presliding stiffness and damping) needs --fit loop",
     )
     p.add_argument(
-        "--mass-kg", type=masses_kg,
+        "--mass-kg",
+        type=masses_kg,
         help="the moving mass in kg, M for every axis or MX,MY, to take the inertia out of the plateaus "
         "(default: the table's for the experiment; for a log, bounded by the ramps' impulses)",
-    )  # fmt: skip
+    )
     p.add_argument("--kt", type=finite_float("kt"), help="N per A, to read a current column (in A) as a force")
     p.add_argument(
-        "--export-reference", type=Path,
+        "--export-reference",
+        type=Path,
         help=f"write the experiment's reference to this CSV ({REFERENCE_HEADER}), to run it on a real machine",
-    )  # fmt: skip
+    )
     add_log_options(p)
     add_plant_options(p, beliefs=False)  # identify runs no compensator
     add_out_option(p, "out/identify")
@@ -194,9 +205,11 @@ def paper_sensor_cause(src: Source, name: str) -> str:
     v = np.array([p["v_m_s"] for p in moving])
     err = np.abs(np.array([p["force_n"] for p in moving]) - law.steady_state(v, law.params))
     worst = int(np.argmax(err))
-    return (f"The cause is the paper's sensors: their 1 cm/s velocity code makes the axis stick and slip, so the "
-            f"plateaus' mean forces are off the true law by up to {err[worst]:.2g} N ({abs(v[worst]) * 1e3:.3g} mm/s; "
-            f"median {np.median(err):.2g} N over {len(moving)} plateaus): identify with --sensors encoder")  # fmt: skip
+    return (
+        f"The cause is the paper's sensors: their 1 cm/s velocity code makes the axis stick and slip, so the "
+        f"plateaus' mean forces are off the true law by up to {err[worst]:.2g} N ({abs(v[worst]) * 1e3:.3g} mm/s; "
+        f"median {np.median(err):.2g} N over {len(moving)} plateaus): identify with --sensors encoder"
+    )
 
 
 def _experiment(args: argparse.Namespace) -> Source:
@@ -210,12 +223,21 @@ def _experiment(args: argparse.Namespace) -> Source:
             params = params.with_changes(controller_y={"sensors": "encoder"})
     path, ran, tr = EXPERIMENTS[args.experiment].run(params, plant.friction)
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
-    source = {"experiment": path.describe(), "sensors": params.controller.sensors,
-              "friction": [law.name for law in plant.friction]}  # fmt: skip
-    return Source(pieces={name: [(tr.t_s, tr.pos_meas_m[:, i], tr.force_n[:, i])] for i, name in enumerate("xy")},
-                  masses=masses, source=source, log=np.column_stack([tr.t_s, tr.pos_meas_m, tr.force_n, tr.ref_m]),
-                  reference=np.column_stack([tr.t_s, tr.ref_m[:, 0], tr.ref_vel_m_s[:, 0]]), loop=(path, ran),
-                  laws=tuple(plant.friction), sample_s=params.controller.sample_s)  # fmt: skip
+    source = {
+        "experiment": path.describe(),
+        "sensors": params.controller.sensors,
+        "friction": [law.name for law in plant.friction],
+    }
+    return Source(
+        pieces={name: [(tr.t_s, tr.pos_meas_m[:, i], tr.force_n[:, i])] for i, name in enumerate("xy")},
+        masses=masses,
+        source=source,
+        log=np.column_stack([tr.t_s, tr.pos_meas_m, tr.force_n, tr.ref_m]),
+        reference=np.column_stack([tr.t_s, tr.ref_m[:, 0], tr.ref_vel_m_s[:, 0]]),
+        loop=(path, ran),
+        laws=tuple(plant.friction),
+        sample_s=params.controller.sample_s,
+    )
 
 
 def _no_plant_options(args: argparse.Namespace) -> None:
@@ -233,9 +255,13 @@ def _plateau_logs(args: argparse.Namespace) -> Source:
     _no_plant_options(args)
     logs, where = plateau_logs(args)
     source = {"logs": [log.report for log in logs]}
-    return Source(pieces={name: pieces_of(logs, name, w) for name, w in where.items()},
-                  masses={a: args.mass_kg[a] if args.mass_kg else None for a in where}, source=source,
-                  locate=lambda points, name: locate(points, logs, where[name]), sample_s=logs[0].sample_s)  # fmt: skip
+    return Source(
+        pieces={name: pieces_of(logs, name, w) for name, w in where.items()},
+        masses={a: args.mass_kg[a] if args.mass_kg else None for a in where},
+        source=source,
+        locate=lambda points, name: locate(points, logs, where[name]),
+        sample_s=logs[0].sample_s,
+    )
 
 
 def _loop_log(args: argparse.Namespace) -> Source:
@@ -253,9 +279,13 @@ def _loop_log(args: argparse.Namespace) -> Source:
     identify.check_log(t, {"x_x": x[:, 0], "x_y": x[:, 1], "ref_x": ref[:, 0], "ref_y": ref[:, 1]}, log.path)
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     path = Logged(x_m=ref, sample_s=params.controller.sample_s)
-    return Source(pieces={name: [(t, x[:, i], np.zeros(len(t)))] for i, name in enumerate("xy")}, masses=masses,
-                  source={"logs": [log.report], "sensors": params.controller.sensors}, loop=(path, params),
-                  sample_s=params.controller.sample_s)  # fmt: skip
+    return Source(
+        pieces={name: [(t, x[:, i], np.zeros(len(t)))] for i, name in enumerate("xy")},
+        masses=masses,
+        source={"logs": [log.report], "sensors": params.controller.sensors},
+        loop=(path, params),
+        sample_s=params.controller.sample_s,
+    )
 
 
 def _fit_loop(args: argparse.Namespace, src: Source) -> dict[str, Any]:
@@ -291,12 +321,24 @@ def _document(results: dict[str, dict[str, Any]], src: Source, args: argparse.Na
             axes[name] = res
             continue
         karnopp = identify.karnopp_params(res)
-        axes[name] = {"karnopp": karnopp, "simscape": _simscape(karnopp, res["points"]),
-                      "positive": res["positive"], "negative": res["negative"], "mass": res["mass"],
-                      "notes": res["notes"], "points": res["points"], "unsettled": res["unsettled"]}  # fmt: skip
+        axes[name] = {
+            "karnopp": karnopp,
+            "simscape": _simscape(karnopp, res["points"]),
+            "positive": res["positive"],
+            "negative": res["negative"],
+            "mass": res["mass"],
+            "notes": res["notes"],
+            "points": res["points"],
+            "unsettled": res["unsettled"],
+        }
     made = {
         **provenance(sample_s=src.sample_s),
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
-    return {"schema_version": SCHEMA_VERSION, "law": args.law, "method": args.fit, "axes": axes,
-            "provenance": {**src.source, **made}}  # fmt: skip
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "law": args.law,
+        "method": args.fit,
+        "axes": axes,
+        "provenance": {**src.source, **made},
+    }

@@ -17,20 +17,30 @@ AXES = (("", "x"), ("_x", "x"), ("_y", "y"))  # a role's suffix, and the axis it
 PLATEAU_ROLES = ("t", *(f"{r}{s}" for s, _ in AXES for r in ("x", "v", "force", "current")))
 LOOP_ROLES = ("t", "x_x", "x_y", "ref_x", "ref_y")
 KNOWN = set(PLATEAU_ROLES) | set(LOOP_ROLES) | set(drive_log.ROLES)
-CONSTANTS = (("counts-per-m", "counts per metre of a position in counts"),
-             ("counts-per-rev", "counts per revolution (with --lead-m)"),
-             ("lead-m", "the screw's travel per revolution, in m: for rev, rpm, a torque or %%"),
-             ("rated-torque-n-m", "the motor's rated torque in N*m: for a torque in %% (with --lead-m)"))  # fmt: skip
+CONSTANTS = (
+    ("counts-per-m", "counts per metre of a position in counts"),
+    ("counts-per-rev", "counts per revolution (with --lead-m)"),
+    ("lead-m", "the screw's travel per revolution, in m: for rev, rpm, a torque or %%"),
+    ("rated-torque-n-m", "the motor's rated torque in N*m: for a torque in %% (with --lead-m)"),
+)
 
 
 def add_log_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("the log's own names, units and machine (--from-csv)")
-    g.add_argument("--columns", type=pairs("columns"), metavar="ROLE=NAME,...",
-                   help="the header's names of the roles t, x, v, force, current (each with _x/_y for two axes) "
-                   "and ref_x, ref_y: t=Time,x=PosAct,force=TorqueAct")  # fmt: skip
-    g.add_argument("--units", type=pairs("units"), metavar="ROLE=UNIT,...",
-                   help="each role's unit (x=mm applies to x_x and x_y too): s or ms; m, mm, um, counts or rev; "
-                   "m/s, mm/s or rpm; N, A, N*m or %%.  Default: the file's units row, else SI")  # fmt: skip
+    g.add_argument(
+        "--columns",
+        type=pairs("columns"),
+        metavar="ROLE=NAME,...",
+        help="the header's names of the roles t, x, v, force, current (each with _x/_y for two axes) "
+        "and ref_x, ref_y: t=Time,x=PosAct,force=TorqueAct",
+    )
+    g.add_argument(
+        "--units",
+        type=pairs("units"),
+        metavar="ROLE=UNIT,...",
+        help="each role's unit (x=mm applies to x_x and x_y too): s or ms; m, mm, um, counts or rev; "
+        "m/s, mm/s or rpm; N, A, N*m or %%.  Default: the file's units row, else SI",
+    )
     for name, text in CONSTANTS:
         g.add_argument(f"--{name}", type=finite_float(name), help=text)
     g.add_argument(
@@ -97,8 +107,7 @@ def spec_from(args: argparse.Namespace) -> drive_log.LogSpec:
     units = {**table.get("units", {}), **(args.units or {})}
     for role, unit in units.items():
         log_units.parse(unit, f"--units {role}={unit}")  # an unknown unit, before any file is read
-    return drive_log.LogSpec(columns={**table.get("columns", {}), **(args.columns or {})}, units=units,
-                             machine=machine)  # fmt: skip
+    return drive_log.LogSpec(columns={**table.get("columns", {}), **(args.columns or {})}, units=units, machine=machine)
 
 
 def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[str, list[tuple[int, slice]]]]:
@@ -109,8 +118,10 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
         found = []
         both = [r for r in ("x", "v") if r in log.data and f"{r}_x" in log.data]
         if both:
-            raise UsageError(f"{log.path}: line {log.report['header_line']}: columns {both[0]} and {both[0]}_x are "
-                             "both X's: give one")  # fmt: skip
+            raise UsageError(
+                f"{log.path}: line {log.report['header_line']}: columns {both[0]} and {both[0]}_x are "
+                "both X's: give one"
+            )
         for suffix, name in AXES:
             pos, vel = f"x{suffix}", f"v{suffix}"
             if pos not in log.data and vel not in log.data:
@@ -124,16 +135,21 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
                 log.report["speed_from"] = pos
             if f"force{suffix}" not in log.data:
                 if f"current{suffix}" not in log.data:
-                    raise UsageError(f"{log.path}: line {log.report['header_line']}: {pos} has no force{suffix} "
-                                     f"or current{suffix} column")  # fmt: skip
+                    raise UsageError(
+                        f"{log.path}: line {log.report['header_line']}: {pos} has no force{suffix} "
+                        f"or current{suffix} column"
+                    )
                 log.data[f"force{suffix}"] = log.data[f"current{suffix}"]
-            identify.check_log(log.data["t"], {pos: log.data[pos], f"force{suffix}": log.data[f"force{suffix}"]},
-                               log.path)  # fmt: skip
+            identify.check_log(
+                log.data["t"], {pos: log.data[pos], f"force{suffix}": log.data[f"force{suffix}"]}, log.path
+            )
             found.append(name)
             axes.setdefault(name, []).extend((k, s) for s in log.pieces)
         if not found:
-            raise UsageError(f"{log.path}: line {log.report['header_line']}: no position column x, x_x or x_y, or "
-                             "velocity v, v_x or v_y (name yours with --columns)")  # fmt: skip
+            raise UsageError(
+                f"{log.path}: line {log.report['header_line']}: no position column x, x_x or x_y, or "
+                "velocity v, v_x or v_y (name yours with --columns)"
+            )
     counts = {name: len({k for k, _ in pieces}) for name, pieces in axes.items()}
     short = [name for name, c in counts.items() if c < len(logs)]
     if short:
@@ -161,9 +177,11 @@ def check_agree(log: drive_log.Log, pos: str, vel: str) -> None:
         return
     ratio = float(np.median(slope[moving] / mean_v[moving]))
     if not AGREE[0] <= ratio <= AGREE[1]:
-        raise UsageError(f"{log.path}: the position's slope is {ratio:.3g} times the velocity column "
-                         f"{log.report['columns'][vel]!r}: their units (--units x=..., v=...) or signs "
-                         "disagree")  # fmt: skip
+        raise UsageError(
+            f"{log.path}: the position's slope is {ratio:.3g} times the velocity column "
+            f"{log.report['columns'][vel]!r}: their units (--units x=..., v=...) or signs "
+            "disagree"
+        )
 
 
 def pieces_of(
@@ -197,8 +215,21 @@ def check_log_args(args: argparse.Namespace) -> None:
             raise UsageError(f"--{name.replace('_', '-')} describes a log: it applies to --from-csv")
 
 
-PLATEAU_COLUMNS = ("axis", "file", "first_line", "last_line", "t0_s", "duration_s", "v_m_s", "force_n", "friction_n",
-                   "friction_se_n", "a_m_s2", "a_se_m_s2", "steady")  # fmt: skip
+PLATEAU_COLUMNS = (
+    "axis",
+    "file",
+    "first_line",
+    "last_line",
+    "t0_s",
+    "duration_s",
+    "v_m_s",
+    "force_n",
+    "friction_n",
+    "friction_se_n",
+    "a_m_s2",
+    "a_se_m_s2",
+    "steady",
+)
 
 
 def write_plateaus(path: Path, results: dict[str, dict[str, Any]]) -> None:
@@ -211,8 +242,9 @@ def write_plateaus(path: Path, results: dict[str, dict[str, Any]]) -> None:
         for name, res in results.items():
             for p in res["points"]:
                 lines = p.get("lines", [p["rows"][0] + 1, p["rows"][1] + 1])
-                out.writerow([name, p.get("file", ""), *lines, *(f"{p[k]:.9g}" for k in PLATEAU_COLUMNS[4:12]),
-                              int(p["steady"])])  # fmt: skip
+                out.writerow(
+                    [name, p.get("file", ""), *lines, *(f"{p[k]:.9g}" for k in PLATEAU_COLUMNS[4:12]), int(p["steady"])]
+                )
 
 
 def summary(doc: dict[str, Any]) -> list[str]:
@@ -227,19 +259,26 @@ def summary(doc: dict[str, Any]) -> list[str]:
             pts = axis["points"]
             steady = [abs(p["v_m_s"]) for p in pts if p["steady"]]
             m = axis["mass"]
-            lines.append(f"   {len(pts)} plateaus ({len(steady)} steady, {min(steady) * 1e3:.3g} to "
-                         f"{max(steady) * 1e3:.3g} mm/s); mass {m['mass_kg']:.3g} kg "
-                         f"[{m['range_kg'][0]:.3g}, {m['range_kg'][1]:.3g}], {m['from']}")  # fmt: skip
+            lines.append(
+                f"   {len(pts)} plateaus ({len(steady)} steady, {min(steady) * 1e3:.3g} to "
+                f"{max(steady) * 1e3:.3g} mm/s); mass {m['mass_kg']:.3g} kg "
+                f"[{m['range_kg'][0]:.3g}, {m['range_kg'][1]:.3g}], {m['from']}"
+            )
             if axis["unsettled"]:
                 lines.append(f"   {len(axis['unsettled'])} runs never settled to a constant velocity")
         for note in axis.get("notes", []):
             lines.append(f"   note: {note}")
     for log in doc["provenance"].get("logs", []):
-        notes = [f"{len(log['duplicated_rows'])} duplicated rows dropped (line {log['duplicated_rows'][0]}...)"
-                 if log.get("duplicated_rows") else "",
-                 f"{len(log['gaps'])} gaps (line {log['gaps'][0]['line']}...)" if log["gaps"] else "",
-                 f"jitter {log['jitter_pct']:.2g}% of the sample" if log["jitter_pct"] > 1 else ""]  # fmt: skip
+        notes = [
+            f"{len(log['duplicated_rows'])} duplicated rows dropped (line {log['duplicated_rows'][0]}...)"
+            if log.get("duplicated_rows")
+            else "",
+            f"{len(log['gaps'])} gaps (line {log['gaps'][0]['line']}...)" if log["gaps"] else "",
+            f"jitter {log['jitter_pct']:.2g}% of the sample" if log["jitter_pct"] > 1 else "",
+        ]
         notes = [n for n in notes if n]
-        lines.append(f"{log['log']}: {log['rows']} rows at {log['sample_s'] * 1e6:.4g} us" +
-                     (f"; {'; '.join(notes)}" if notes else ""))  # fmt: skip
+        lines.append(
+            f"{log['log']}: {log['rows']} rows at {log['sample_s'] * 1e6:.4g} us"
+            + (f"; {'; '.join(notes)}" if notes else "")
+        )
     return lines

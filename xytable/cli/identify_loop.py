@@ -26,16 +26,20 @@ def loop_log(log: Any, params: Params) -> tuple[np.ndarray, np.ndarray, np.ndarr
     :class:`~xytable.analysis.drive_log.Log`), one row per servo sample."""
     missing = [c for c in LOG_COLUMNS if c not in log.data]
     if missing:
-        raise UsageError(f"{log.path}: line {log.report['header_line']}: --fit loop needs the columns "
-                         f"{','.join(LOG_COLUMNS)} (both axes and their reference); missing "
-                         f"{','.join(missing)}")  # fmt: skip
+        raise UsageError(
+            f"{log.path}: line {log.report['header_line']}: --fit loop needs the columns "
+            f"{','.join(LOG_COLUMNS)} (both axes and their reference); missing "
+            f"{','.join(missing)}"
+        )
     t = log.data["t"]
     dt = params.controller.sample_s
     steps = np.diff(t)
     if not np.allclose(steps, dt, rtol=JITTER, atol=0):
         i = int(np.argmax(~np.isclose(steps, dt, rtol=JITTER, atol=0)))
-        raise UsageError(f"{log.path}: line {log.lines[i + 1]}: the loop fit needs one row per servo sample "
-                         f"({dt * 1e6:g} us); this step is {steps[i] * 1e6:.6g} us")  # fmt: skip
+        raise UsageError(
+            f"{log.path}: line {log.lines[i + 1]}: the loop fit needs one row per servo sample "
+            f"({dt * 1e6:g} us); this step is {steps[i] * 1e6:.6g} us"
+        )
     d = log.data
     return t, np.column_stack([d["x_x"], d["x_y"]]), np.column_stack([d["ref_x"], d["ref_y"]])
 
@@ -55,8 +59,11 @@ def at_sample(params: Params, sample_s: float, source: str) -> Params:
 def _lugre_steady(p: dict[str, float]) -> dict[str, float]:
     """LuGre's steady curve as the slip law's: x_cr = vs and B = sigma2 (delta = 1), symmetric."""
     one = {"static": "static_n", "stribeck": "stribeck_m_s", "viscous": "viscous_n_s_per_m"}
-    karnopp = {f"{k}_{s}_{u}": p[v] for s in ("pos", "neg") for (k, v), u in
-               zip(one.items(), ("n", "m_s", "n_s_per_m"), strict=True)}  # fmt: skip
+    karnopp = {
+        f"{k}_{s}_{u}": p[v]
+        for s in ("pos", "neg")
+        for (k, v), u in zip(one.items(), ("n", "m_s", "n_s_per_m"), strict=True)
+    }
     for s in ("pos", "neg"):
         karnopp[f"drop_{s}_n"] = p["static_n"] - p["coulomb_n"]
     return karnopp
@@ -101,8 +108,9 @@ def fit_logged(path_obj: Any, x_log: np.ndarray, params: Params, law: str, start
     return fit_loop(path_obj, x_log, params=params, law=law, start=start, decimate=decimate)
 
 
-def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: float,
-                  v_max_m_s: float) -> dict[str, Any]:  # fmt: skip
+def axis_document(
+    res: dict[str, Any], points: list[dict[str, Any]], mass_kg: float, v_max_m_s: float
+) -> dict[str, Any]:
     """One axis of identified.json: the law's parameters, their Karnopp (steady-curve) form, and each direction
     as the plateau fit writes it, so that ``train``, ``--nominal`` and the figure read either fit alike."""
     p, ci = res["params"], res["ci95"]
@@ -111,13 +119,21 @@ def axis_document(res: dict[str, Any], points: list[dict[str, Any]], mass_kg: fl
     directions = {}
     for direction, s in (("positive", "pos"), ("negative", "neg")):
         directions[direction] = {
-            "static_n": karnopp[f"static_{s}_n"], "drop_n": karnopp[f"drop_{s}_n"],
-            "stribeck_m_s": karnopp[f"stribeck_{s}_m_s"], "viscous_n_s_per_m": karnopp[f"viscous_{s}_n_s_per_m"],
-            "mass_kg": mass_kg, "speed_range_m_s": [min(speeds), max(speeds)],
-        }  # fmt: skip
+            "static_n": karnopp[f"static_{s}_n"],
+            "drop_n": karnopp[f"drop_{s}_n"],
+            "stribeck_m_s": karnopp[f"stribeck_{s}_m_s"],
+            "viscous_n_s_per_m": karnopp[f"viscous_{s}_n_s_per_m"],
+            "mass_kg": mass_kg,
+            "speed_range_m_s": [min(speeds), max(speeds)],
+        }
     fit_info = {k: v for k, v in res.items() if k not in ("params", "law")}
-    return {"karnopp": karnopp, res["law"]: p, "fit": {"method": "loop", **fit_info, "ci95": ci}, **directions,
-            "points": points}  # fmt: skip
+    return {
+        "karnopp": karnopp,
+        res["law"]: p,
+        "fit": {"method": "loop", **fit_info, "ci95": ci},
+        **directions,
+        "points": points,
+    }
 
 
 def check_args(args: argparse.Namespace) -> None:

@@ -23,8 +23,9 @@ def add_plant_options(p: argparse.ArgumentParser, *, beliefs: bool = True) -> No
     believe."""
     add_scenario_options(p, PLANT_SECTIONS, skip=("plant.model",))
     if beliefs:
-        add_scenario_options(p, ("compensator",), skip=[k for k in KEYS if k.startswith("compensator.")
-                                                        and k not in BELIEFS])  # fmt: skip
+        add_scenario_options(
+            p, ("compensator",), skip=[k for k in KEYS if k.startswith("compensator.") and k not in BELIEFS]
+        )
 
 
 def add_servo_options(p: argparse.ArgumentParser) -> None:
@@ -59,8 +60,9 @@ def given_servo_options(args: argparse.Namespace) -> list[str]:
     return _options(args, SERVO_SECTIONS)
 
 
-def nominal_from(args: argparse.Namespace, names: list[str], *,
-                 any_of: bool = False) -> tuple[FrictionParams, FrictionParams] | None:  # fmt: skip
+def nominal_from(
+    args: argparse.Namespace, names: list[str], *, any_of: bool = False
+) -> tuple[FrictionParams, FrictionParams] | None:
     """--nominal's identified law per axis, refused up front for a compensator that has no nominal friction
     (with ``any_of``, as compare lists several, only if none of them has)."""
     values = given(args)

@@ -49,8 +49,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     claim_out(args)
     repeats = DEFAULT_REPEATS if args.repeats is None else args.repeats
     base = scenario_from(args)
-    rows = robustness(cases, base=base, workers=args.workers, repeats=repeats, seed=args.seed,
-                      max_runs=args.max_runs)  # fmt: skip
+    rows = robustness(cases, base=base, workers=args.workers, repeats=repeats, seed=args.seed, max_runs=args.max_runs)
     with staged_output(args.out, replace=args.force) as tmp:
         write(rows, tmp, cases)
     print(markdown(rows), end="")

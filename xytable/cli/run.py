@@ -21,10 +21,12 @@ from xytable.sim.stream import MAX_STREAM_SAMPLES
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
-        "run", help="run one path and write trace.npz, metrics.json and figures", formatter_class=Formatter,
+        "run",
+        help="run one path and write trace.npz, metrics.json and figures",
+        formatter_class=Formatter,
         description="A run's options may come from a scenario file (--config s.toml; see xytable.sim.scenario); "
         "any option given here overrides the file, and --dump-config prints the complete file of the run.",
-    )  # fmt: skip
+    )
     p.add_argument("path.name", metavar="PATH", nargs="?", help=f"the reference path: {', '.join(PATHS.names())}")
     p.add_argument("--config", type=Path, help="a scenario file (TOML) whose keys set the options' defaults")
     p.add_argument("--dump-config", action="store_true", help="print the run's complete scenario file and stop")
@@ -61,11 +63,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     args.out = Path(s.out_dir)
     streamed = args.stream or s.duration / s.params.controller.sample_s > MAX_SAMPLES
     if streamed and s.formats != ("npz",):
-        raise UsageError(f"--format {','.join(s.formats)}: a streamed run writes its trace as trace/record.npy and "
-                         "trace/reference.npy (trace/columns.json names their columns)")  # fmt: skip
+        raise UsageError(
+            f"--format {','.join(s.formats)}: a streamed run writes its trace as trace/record.npy and "
+            "trace/reference.npy (trace/columns.json names their columns)"
+        )
     if streamed and s.repeats > 1:
-        raise UsageError(f"--repeats {s.repeats}: a streamed run is one run; run the repeats unstreamed, or as a "
-                         "sweep")  # fmt: skip
+        raise UsageError(f"--repeats {s.repeats}: a streamed run is one run; run the repeats unstreamed, or as a sweep")
     claim_out(args)
     if streamed:  # the record is written into the staging directory as the run goes
         with staged_output(args.out, replace=args.force) as tmp:
@@ -74,15 +77,32 @@ def cmd_run(args: argparse.Namespace) -> int:
     elif s.repeats > 1:
         ensemble = run_ensemble(s)
         result = ensemble.results[0]
-        result.metrics["ensemble"] = {"repeats": s.repeats, "seed": s.seed, "varied": ensemble.varied,
-                                      "metrics": ensemble.summary(), "runs": ensemble.describe()}  # fmt: skip
+        result.metrics["ensemble"] = {
+            "repeats": s.repeats,
+            "seed": s.seed,
+            "varied": ensemble.varied,
+            "metrics": ensemble.summary(),
+            "runs": ensemble.describe(),
+        }
         result.scenario_digest = s.digest()  # the outputs are the ensemble's, not only its first repeat's
-        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force,
-                 scenario_file=args.config)  # fmt: skip
+        save_run(
+            result,
+            args.out,
+            formats=list(s.formats),
+            scenario_toml=s.to_toml(),
+            replace=args.force,
+            scenario_file=args.config,
+        )
     else:
         result = run(s)
-        save_run(result, args.out, formats=list(s.formats), scenario_toml=s.to_toml(), replace=args.force,
-                 scenario_file=args.config)  # fmt: skip
+        save_run(
+            result,
+            args.out,
+            formats=list(s.formats),
+            scenario_toml=s.to_toml(),
+            replace=args.force,
+            scenario_file=args.config,
+        )
     report(result, args.out)
     return 0
 
@@ -95,13 +115,17 @@ def report(result: RunResult, out: Path) -> None:
     )
     if "ensemble" in m:
         e = m["ensemble"]
-        print(f"  {e['repeats']} seeded repeats (seed {e['seed']}; varied: {e['varied']}): mean ± 95% half-interval; "
-              "the trace and figures are the first repeat's")  # fmt: skip
+        print(
+            f"  {e['repeats']} seeded repeats (seed {e['seed']}; varied: {e['varied']}): mean ± 95% half-interval; "
+            "the trace and figures are the first repeat's"
+        )
         for key in ("circular_deviation_m", "max_reversal_spike_m", "max_contour_error_m", "step_settling_error_m"):
             if key in e["metrics"]:
                 s = e["metrics"][key]
-                print(f"  {key.removesuffix('_m').replace('_', ' ')} {s['mean'] * 1e6:.1f} ± "
-                      f"{(s['hi'] - s['mean']) * 1e6:.1f} µm (sd {s['std'] * 1e6:.1f})")  # fmt: skip
+                print(
+                    f"  {key.removesuffix('_m').replace('_', ' ')} {s['mean'] * 1e6:.1f} ± "
+                    f"{(s['hi'] - s['mean']) * 1e6:.1f} µm (sd {s['std'] * 1e6:.1f})"
+                )
         print(f"wrote {out}")
         return
     print(

@@ -75,14 +75,16 @@ def add_option(p: Any, key: Key) -> None:
     elif key.kind == "params":
         p.add_argument(flag, dest=dest, action="append", type=_params(option), metavar="NAME=VALUE", help=text)
     else:
-        kind: Any = {"float": finite_float(flag, positive=key.positive), "int": _int(flag), "str": str,
-                     "list": _list}[key.kind]  # fmt: skip
+        kind: Any = {"float": finite_float(flag, positive=key.positive), "int": _int(flag), "str": str, "list": _list}[
+            key.kind
+        ]
         metavar = "{" + ",".join(key.choices) + "}" if key.choices else option.upper().replace("-", "_")
         p.add_argument(flag, dest=dest, type=kind, default=None, help=text, metavar=metavar)
 
 
-def add_scenario_options(p: argparse.ArgumentParser, sections: Iterable[str] | None = None, *,
-                         skip: Iterable[str] = ()) -> None:  # fmt: skip
+def add_scenario_options(
+    p: argparse.ArgumentParser, sections: Iterable[str] | None = None, *, skip: Iterable[str] = ()
+) -> None:
     """The keys' options (those of ``sections``, default all), grouped by table, but those in ``skip``."""
     wanted = None if sections is None else set(sections)
     groups: dict[str, Any] = {}
@@ -109,8 +111,13 @@ def read_file(file: Path, *, extra: tuple[str, ...] = ()) -> tuple[dict[str, Any
     return values_of_toml(text, file=str(file), extra=extra), text
 
 
-def scenario_from(args: argparse.Namespace, *, file: tuple[Path, dict[str, Any], str] | None = None,
-                  base: Scenario | None = None, drop: Iterable[str] = ()) -> Scenario:  # fmt: skip
+def scenario_from(
+    args: argparse.Namespace,
+    *,
+    file: tuple[Path, dict[str, Any], str] | None = None,
+    base: Scenario | None = None,
+    drop: Iterable[str] = (),
+) -> Scenario:
     """The Scenario of ``base`` (default: the defaults), ``file``'s values, then the options given on top.
 
     ``drop`` leaves keys out (a command that sets them itself).
@@ -162,9 +169,23 @@ def add_ensemble_options(p: argparse.ArgumentParser, auto: str | None = None, *,
     defaults are a scenario file's (None here)."""
     repeats, seed = KEYS["run.repeats"], KEYS["run.seed"]
     extra = f" ({auto})" if auto else " (default: the file's, else 1)" if file else ""
-    p.add_argument(f"--{repeats.option}", dest="repeats", type=repeats_arg(auto=auto is not None),
-                   default=None if file else "auto" if auto else "1", help=repeats.help + extra)  # fmt: skip
-    p.add_argument(f"--{seed.option}", dest="seed", type=seed_arg, default=None if file else 0,
-                   help=seed.help + (" (default: the file's, else 0)" if file else ""))  # fmt: skip
-    p.add_argument("--max-runs", type=positive_int("--max-runs"), default=MAX_RUNS,
-                   help="refuse, before any run, a command of more runs than this")  # fmt: skip
+    p.add_argument(
+        f"--{repeats.option}",
+        dest="repeats",
+        type=repeats_arg(auto=auto is not None),
+        default=None if file else "auto" if auto else "1",
+        help=repeats.help + extra,
+    )
+    p.add_argument(
+        f"--{seed.option}",
+        dest="seed",
+        type=seed_arg,
+        default=None if file else 0,
+        help=seed.help + (" (default: the file's, else 0)" if file else ""),
+    )
+    p.add_argument(
+        "--max-runs",
+        type=positive_int("--max-runs"),
+        default=MAX_RUNS,
+        help="refuse, before any run, a command of more runs than this",
+    )

@@ -52,11 +52,20 @@ def _base() -> Scenario:
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys: one table",
-                       formatter_class=Formatter, description=__doc__)  # fmt: skip
+    p = sub.add_parser(
+        "sweep",
+        help="run a scenario over a grid or random samples of its keys: one table",
+        formatter_class=Formatter,
+        description=__doc__,
+    )
     p.add_argument("spec", type=Path, metavar="SPEC.toml", help="a scenario file, with or without a [sweep] table")
-    p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="an axis of the grid, a dotted scenario key: path.radius_m=0.05,0.1 (repeatable)")  # fmt: skip
+    p.add_argument(
+        "--sweep",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="an axis of the grid, a dotted scenario key: path.radius_m=0.05,0.1 (repeatable)",
+    )
     p.add_argument("--backend", default="local", choices=BACKENDS, help="local cores, or Ray tasks")
     p.add_argument("--address", help="a Ray cluster's address (default: start Ray on this machine)")
     p.add_argument("--workers", type=positive_int("workers"), help="parallel runs (default: one per core)")
@@ -185,8 +194,9 @@ def _stamp(spec: Path, values: dict[str, Any]) -> dict[str, Any]:
     return stamp(scenario_digest=s.digest(), scenario_file=spec, sample_s=s.params.controller.sample_s)
 
 
-def _write(args: argparse.Namespace, points: list, keys: list[str], rows: list, counts: dict, out: Path,
-           values: dict[str, Any]) -> list[str]:  # fmt: skip
+def _write(
+    args: argparse.Namespace, points: list, keys: list[str], rows: list, counts: dict, out: Path, values: dict[str, Any]
+) -> list[str]:
     from xytable.report.sweep_figures import figures
     from xytable.sweep import table
 
@@ -219,8 +229,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     combos = combinations(grid, rand)
     points = [point_of(i, c, values) for i, c in enumerate(combos)]
     if all(p.error for p in points):  # nothing would run: bad input, said before anything is written
-        raise UsageError(f"{args.spec}: every one of the {len(points)} points is refused; the first, "
-                         f"{points[0].values}: {points[0].error}")  # fmt: skip
+        raise UsageError(
+            f"{args.spec}: every one of the {len(points)} points is refused; the first, "
+            f"{points[0].values}: {points[0].error}"
+        )
     keys = [*grid, *rand.get("keys", {})]
     if args.workers is not None and args.backend == "local":  # a Ray cluster's cores are its own
         check_workers(args.workers)
@@ -237,16 +249,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         (args.out / MARKER).write_text("a sweep's cache, written by xytable\n")
     with staged_output(args.out, replace=True) as tmp:  # the tables and figures are all new
         cache = tmp / "cache" if fresh else args.out / "cache"
-        rows, counts = run_points(points, cache_dir=cache, backend=args.backend, workers=args.workers,
-                                  address=args.address)  # fmt: skip
+        rows, counts = run_points(
+            points, cache_dir=cache, backend=args.backend, workers=args.workers, address=args.address
+        )
         names = _write(args, points, keys, rows, counts, tmp, values)
         if not fresh:
             shutil.move(cache, tmp / "cache")
-    print(f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "
-          f"{counts['failed_total']} failed")  # fmt: skip
+    print(
+        f"{counts['points']} runs: {counts['cached']} from the cache, {counts['ran']} run now, "
+        f"{counts['failed_total']} failed"
+    )
     print(f"wrote {', '.join(str(args.out / n) for n in [*names, 'sweep.json'])}")
     if counts["failed_total"] == counts["points"]:  # the table says why each failed; the status says none ran
-        print(f"xytable: every one of the {counts['points']} runs failed (the table's status column says why)",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"xytable: every one of the {counts['points']} runs failed (the table's status column says why)",
+            file=sys.stderr,
+        )
         return 1
     return 0

@@ -18,9 +18,13 @@ def _is_compensator(obj: object) -> bool:
     return isinstance(obj, CompensatorLaw)
 
 
-COMPENSATORS: Registry[CompensatorLaw] = Registry("compensator", group="xytable.compensators",
-                                                  accepts=_is_compensator, arity=4,
-                                                  expected="a compensator law (xytable.CompensatorLaw)")  # fmt: skip
+COMPENSATORS: Registry[CompensatorLaw] = Registry(
+    "compensator",
+    group="xytable.compensators",
+    accepts=_is_compensator,
+    arity=4,
+    expected="a compensator law (xytable.CompensatorLaw)",
+)
 COMPENSATORS.add(NONE)
 COMPENSATORS.add(MODEL)
 COMPENSATORS.add(shipped_network())

@@ -78,9 +78,19 @@ ESTIMATOR_WORDS = Block(
 
 def estimator_constants(ctx: Words, b: int, sample_s: float) -> EstimatorConstants:
     """The constant words of the estimator block at ``b``, read once per run."""
-    return EstimatorConstants(ctx[b + KIND], ctx[b + T_PER_KG], ctx[b + X_FRACTION], sample_s, ctx[b + FRICTION],
-                              ctx[b + LX_X], ctx[b + LX_V], ctx[b + LX_D], ctx[b + LV_X], ctx[b + LV_V],
-                              ctx[b + LV_D])  # fmt: skip
+    return EstimatorConstants(
+        ctx[b + KIND],
+        ctx[b + T_PER_KG],
+        ctx[b + X_FRACTION],
+        sample_s,
+        ctx[b + FRICTION],
+        ctx[b + LX_X],
+        ctx[b + LX_V],
+        ctx[b + LX_D],
+        ctx[b + LV_X],
+        ctx[b + LV_V],
+        ctx[b + LV_D],
+    )
 
 
 class EstimatorConstants(NamedTuple):
@@ -127,9 +137,14 @@ def observer_gain(sample_s: float, mass_kg: float, bandwidth_hz: float, disturba
     return np.linalg.solve(np.array(rows), np.array(rhs))
 
 
-def kalman_gains(sample_s: float, mass_kg: float, disturbance: bool, position_code_m: float,
-                 velocity_code_m_s: float | None, force_noise_n: float = DEFAULT_FORCE_NOISE_N,
-                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def kalman_gains(
+    sample_s: float,
+    mass_kg: float,
+    disturbance: bool,
+    position_code_m: float,
+    velocity_code_m_s: float | None,
+    force_noise_n: float = DEFAULT_FORCE_NOISE_N,
+) -> tuple[np.ndarray, np.ndarray]:
     """(L_x, L_v) of the steady-state Kalman filter in current form: K = P C' (C P C' + R)^-1, with a white
     force of ``force_noise_n`` a sample as the process noise."""
     from scipy.linalg import solve_discrete_are  # imported here: only a Kalman set-up needs it
@@ -150,21 +165,38 @@ def kalman_gains(sample_s: float, mass_kg: float, disturbance: bool, position_co
     return lx, lv
 
 
-def controller_estimator_words(c: ControllerParams, *, mass_kg: float, screw_lead_m: float,
-                               substeps: int = 1) -> list[float]:  # fmt: skip
+def controller_estimator_words(
+    c: ControllerParams, *, mass_kg: float, screw_lead_m: float, substeps: int = 1
+) -> list[float]:
     """The estimator words of a controller: its model's mass is the servo's, its codes the sensors', its step the
     plant's (``substeps`` physics steps a sample)."""
-    return estimator_words(c.velocity_estimator, sample_s=c.sample_s, mass_kg=mass_kg, substeps=substeps,
-                           bandwidth_hz=c.observer_bandwidth_hz, disturbance=c.estimator_disturbance,
-                           friction=FrictionParams() if c.estimator_friction else None,
-                           force_noise_n=c.kalman_force_noise_n,
-                           position_code_m=c.position_code_m(screw_lead_m),
-                           velocity_code_m_s=c.velocity_resolution_m_s if c.sensors == "paper" else None)  # fmt: skip
+    return estimator_words(
+        c.velocity_estimator,
+        sample_s=c.sample_s,
+        mass_kg=mass_kg,
+        substeps=substeps,
+        bandwidth_hz=c.observer_bandwidth_hz,
+        disturbance=c.estimator_disturbance,
+        friction=FrictionParams() if c.estimator_friction else None,
+        force_noise_n=c.kalman_force_noise_n,
+        position_code_m=c.position_code_m(screw_lead_m),
+        velocity_code_m_s=c.velocity_resolution_m_s if c.sensors == "paper" else None,
+    )
 
 
-def estimator_words(kind: str, *, sample_s: float, mass_kg: float, bandwidth_hz: float, disturbance: bool,
-                    position_code_m: float, velocity_code_m_s: float | None, friction: FrictionParams | None = None,
-                    force_noise_n: float = DEFAULT_FORCE_NOISE_N, substeps: int = 1) -> list[float]:  # fmt: skip
+def estimator_words(
+    kind: str,
+    *,
+    sample_s: float,
+    mass_kg: float,
+    bandwidth_hz: float,
+    disturbance: bool,
+    position_code_m: float,
+    velocity_code_m_s: float | None,
+    friction: FrictionParams | None = None,
+    force_noise_n: float = DEFAULT_FORCE_NOISE_N,
+    substeps: int = 1,
+) -> list[float]:
     """One axis' estimator words, in the order of :data:`ESTIMATOR_WORDS`, at rest; ``friction``, the law's
     parameters the model includes (None: a model without friction)."""
     lx, lv = np.zeros(3), np.zeros(3)
@@ -176,12 +208,23 @@ def estimator_words(kind: str, *, sample_s: float, mass_kg: float, bandwidth_hz:
     elif kind != "measured":
         raise InputError(f"unknown velocity estimator {kind!r}: choose one of {', '.join(ESTIMATORS)}")
     return ESTIMATOR_WORDS.pack(
-        est_kind=ESTIMATOR_CODES[kind], est_t_per_kg=sample_s / mass_kg if mass_kg > 0 else 0.0,
-        est_x_fraction=(substeps + 1) / (2 * substeps), est_friction=0.0 if friction is None else 1.0,
-        est_friction_params=pack_fields(friction or FrictionParams()), est_lx_x=lx[0], est_lx_v=lx[1],
-        est_lx_d=lx[2], est_lv_x=lv[0], est_lv_v=lv[1], est_lv_d=lv[2],
-        est_x=0.0, est_v=0.0, est_d=0.0, est_f=0.0, est_primed=0.0,
-    )  # fmt: skip
+        est_kind=ESTIMATOR_CODES[kind],
+        est_t_per_kg=sample_s / mass_kg if mass_kg > 0 else 0.0,
+        est_x_fraction=(substeps + 1) / (2 * substeps),
+        est_friction=0.0 if friction is None else 1.0,
+        est_friction_params=pack_fields(friction or FrictionParams()),
+        est_lx_x=lx[0],
+        est_lx_v=lx[1],
+        est_lx_d=lx[2],
+        est_lv_x=lv[0],
+        est_lv_v=lv[1],
+        est_lv_d=lv[2],
+        est_x=0.0,
+        est_v=0.0,
+        est_d=0.0,
+        est_f=0.0,
+        est_primed=0.0,
+    )
 
 
 def estimate(ctx: Words, a: int, xm: float, vm: float, f_next: float, e: EstimatorConstants) -> float:

@@ -96,8 +96,14 @@ def _karnopp_step(v: np.ndarray, f: np.ndarray, p: FrictionParams, mass_kg: floa
     return np.where(np.abs(v) > p.alpha_m_s, slip_force_array(v, p), stick)
 
 
-def windows(v_true: np.ndarray, c: ControllerParams, n_inputs: int = N_INPUTS, *, law: FrictionLaw | None = None,
-            mass_kg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def windows(
+    v_true: np.ndarray,
+    c: ControllerParams,
+    n_inputs: int = N_INPUTS,
+    *,
+    law: FrictionLaw | None = None,
+    mass_kg: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Network inputs (n, n_inputs), newest first, as the controller reads the velocity (the converter's code,
     or with an estimator and its ``law`` and ``mass_kg``, the estimate); and the newest true velocity (n,)."""
     if c.velocity_estimator != "measured":
@@ -141,8 +147,10 @@ def as_law(friction: Friction) -> FrictionLaw:
 def steady_state_of(law: FrictionLaw) -> Callable[[Any, Any], Any]:
     """The law's ``steady_state(v_m_s, params)`` curve; refused by name where the law has none."""
     if law.steady_state is None:
-        raise InputError(f"the friction law {law.name!r} has no steady-state curve (steady_state=), which the "
-                         "network's training data need")  # fmt: skip
+        raise InputError(
+            f"the friction law {law.name!r} has no steady-state curve (steady_state=), which the "
+            "network's training data need"
+        )
     return law.steady_state
 
 
@@ -186,8 +194,15 @@ def fit_report(
     """RMS error of the network against the true slip friction on a fixed velocity set (not the training one)."""
     friction = friction or FrictionParams()
     controller = controller or ControllerParams()
-    x, target, v = dataset(seed=seed, n_profiles=64, samples=4000, friction=friction, controller=controller,
-                           n_inputs=weights.sizes[0], mass_kg=mass_kg)  # fmt: skip
+    x, target, v = dataset(
+        seed=seed,
+        n_profiles=64,
+        samples=4000,
+        friction=friction,
+        controller=controller,
+        n_inputs=weights.sizes[0],
+        mass_kg=mass_kg,
+    )
     err = weights.forward(x) - target
     fast = np.abs(v) >= FIT_SPEED_M_S
     slow = ~fast & (np.abs(v) > 0)

@@ -140,8 +140,14 @@ def initial_weights(p: NNOnlineParams) -> list[float]:
 
 
 def initial_state(p: NNOnlineParams) -> list[float]:
-    return STATE.pack(net=HEADER, weights=initial_weights(p), window=[0.0] * N_IN, scratch=[0.0] * (2 * N_HID),
-                      count=0.0, model=[0.0] * len(loop_model.STATE))  # fmt: skip
+    return STATE.pack(
+        net=HEADER,
+        weights=initial_weights(p),
+        window=[0.0] * N_IN,
+        scratch=[0.0] * (2 * N_HID),
+        count=0.0,
+        model=[0.0] * len(loop_model.STATE),
+    )
 
 
 def _clip(w: float, bound: float) -> float:
@@ -183,8 +189,11 @@ def online_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the axis' nominal mass and its servo, for the teacher's inertia; the bound on what it adds from
     the run's nominal friction (Table 1's unless identified)."""
-    return law.with_params(loop=LoopModel.of_run(run), max_output_n=learner_bound_n(run),  # type: ignore[return-value]
-                           velocity_code_m_s=run.servo.velocity_code_m_s(run.params.table.screw_lead_m))  # fmt: skip
+    return law.with_params(
+        loop=LoopModel.of_run(run),
+        max_output_n=learner_bound_n(run),  # type: ignore[return-value]
+        velocity_code_m_s=run.servo.velocity_code_m_s(run.params.table.screw_lead_m),
+    )
 
 
 def with_weights(law: CompensatorLaw, weights: Any) -> CompensatorLaw:

@@ -123,8 +123,10 @@ def _array(doc: dict[str, Any], key: str, shape: tuple[int, ...], where: str) ->
     big = np.abs(a) > MAX_ABS_WEIGHT
     if np.any(big):
         at = tuple(int(i) for i in np.unravel_index(int(np.argmax(big)), a.shape))
-        raise WeightsError(f"{where}: {key}{list(at)} is {a[at]:g}, beyond the {MAX_ABS_WEIGHT:g} a trained network's "
-                           "weight reaches (inputs and output are scaled to order one): a corrupt file?")  # fmt: skip
+        raise WeightsError(
+            f"{where}: {key}{list(at)} is {a[at]:g}, beyond the {MAX_ABS_WEIGHT:g} a trained network's "
+            "weight reaches (inputs and output are scaled to order one): a corrupt file?"
+        )
     return a
 
 

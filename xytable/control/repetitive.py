@@ -78,9 +78,15 @@ BUFFER = len(STATE)
 
 
 def pack(p: RepetitiveParams) -> list[float]:
-    return WORDS.pack(n=round(p.period_s / p.sample_s), gain=p.gain, lead=round(p.lead_s / p.sample_s), q=p.q,
-                      alpha=1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s), max=p.max_n,
-                      loop=p.loop.words())  # fmt: skip
+    return WORDS.pack(
+        n=round(p.period_s / p.sample_s),
+        gain=p.gain,
+        lead=round(p.lead_s / p.sample_s),
+        q=p.q,
+        alpha=1.0 - math.exp(-2.0 * math.pi * p.cutoff_hz * p.sample_s),
+        max=p.max_n,
+        loop=p.loop.words(),
+    )
 
 
 def repetitive_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
@@ -108,8 +114,12 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
         period = math.nan
     if not math.isfinite(period) or period <= 0:
         raise InputError(f"repetitive control needs a periodic path; {getattr(run.path, 'name', run.path)!r} has none")
-    return law.with_params(period_s=period, sample_s=run.servo.sample_s, max_n=learner_bound_n(run),  # type: ignore[return-value]
-                           loop=LoopModel.of_run(run))  # fmt: skip
+    return law.with_params(
+        period_s=period,
+        sample_s=run.servo.sample_s,
+        max_n=learner_bound_n(run),  # type: ignore[return-value]
+        loop=LoopModel.of_run(run),
+    )
 
 
 def state_size(p: RepetitiveParams) -> int:

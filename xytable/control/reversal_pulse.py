@@ -73,9 +73,15 @@ DIRECTION, PULSE, SINCE, LAG_SUM, LEARNED, MODEL_AT = STATE
 def pack(p: PulseParams) -> list[float]:
     t = p.loop.sample_s
     learn = p.learn_gain if p.position_code_m <= LEARNABLE_CODE_M else 0.0
-    return WORDS.pack(amplitude=p.amplitude_n, decay=exp(-t / p.tau_s), accel_gain=p.accel_gain_n_s2_per_m,
-                      learn_gain=learn, window=round(p.window_s / t), max_amplitude=p.max_amplitude_n,
-                      loop=p.loop.words())  # fmt: skip
+    return WORDS.pack(
+        amplitude=p.amplitude_n,
+        decay=exp(-t / p.tau_s),
+        accel_gain=p.accel_gain_n_s2_per_m,
+        learn_gain=learn,
+        window=round(p.window_s / t),
+        max_amplitude=p.max_amplitude_n,
+        loop=p.loop.words(),
+    )
 
 
 def pulse_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
@@ -113,8 +119,11 @@ def initial_state(p: PulseParams) -> list[float]:
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     """By name: the run's servo and axis for the prediction and the inertia, and the bound from its nominal
     friction."""
-    return law.with_params(loop=LoopModel.of_run(run), max_amplitude_n=learner_bound_n(run),  # type: ignore[return-value]
-                           position_code_m=run.servo.position_code_m(run.params.table.screw_lead_m))  # fmt: skip
+    return law.with_params(
+        loop=LoopModel.of_run(run),
+        max_amplitude_n=learner_bound_n(run),  # type: ignore[return-value]
+        position_code_m=run.servo.position_code_m(run.params.table.screw_lead_m),
+    )
 
 
 REVERSAL_PULSE = CompensatorLaw(

@@ -56,21 +56,34 @@ SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
 SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
 
 
-def servo_words(c: ControllerParams, *, mass_kg: float, force_limit_n: float, screw_lead_m: float,
-                substeps: int = 1) -> list[float]:  # fmt: skip
+def servo_words(
+    c: ControllerParams, *, mass_kg: float, force_limit_n: float, screw_lead_m: float, substeps: int = 1
+) -> list[float]:
     """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest;
     ``substeps``, the plant's physics steps a sample, for the velocity estimator's model."""
     half = 2 ** (c.adc_bits - 1)
     alpha = 1.0 - math.exp(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     return SERVO_WORDS.pack(
-        kp_per_s=c.kp_per_s, gain_n_s_per_m=mass_kg * c.kv_rad_s, ti_s=c.ti_s, sample_s=c.sample_s,
-        velocity_ff=c.velocity_ff, force_limit_n=force_limit_n, position_resolution_m=c.position_resolution_m,
-        velocity_resolution_m_s=c.velocity_resolution_m_s, code_lo=-half, code_hi=half - 1,
-        sensor=SENSOR_CODES[c.sensors], encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
-        velocity_alpha=alpha, grid_offset_codes=c.grid_offset, integral_m=0.0, encoder_last_m=0.0,
-        encoder_velocity_m_s=0.0, encoder_primed=0.0,
+        kp_per_s=c.kp_per_s,
+        gain_n_s_per_m=mass_kg * c.kv_rad_s,
+        ti_s=c.ti_s,
+        sample_s=c.sample_s,
+        velocity_ff=c.velocity_ff,
+        force_limit_n=force_limit_n,
+        position_resolution_m=c.position_resolution_m,
+        velocity_resolution_m_s=c.velocity_resolution_m_s,
+        code_lo=-half,
+        code_hi=half - 1,
+        sensor=SENSOR_CODES[c.sensors],
+        encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
+        velocity_alpha=alpha,
+        grid_offset_codes=c.grid_offset,
+        integral_m=0.0,
+        encoder_last_m=0.0,
+        encoder_velocity_m_s=0.0,
+        encoder_primed=0.0,
         estimator=controller_estimator_words(c, mass_kg=mass_kg, screw_lead_m=screw_lead_m, substeps=substeps),
-    )  # fmt: skip
+    )
 
 
 class Gains(NamedTuple):
@@ -102,9 +115,17 @@ def servo_constants(ctx: Words, a: int) -> tuple[Gains, Converters, EstimatorCon
     """The servo's constant words of axis ``a``, read once per run for the kernels below."""
     gains = Gains(ctx[a + KP], ctx[a + GAIN], ctx[a + TI], ctx[a + SAMPLE], ctx[a + VEL_FF], ctx[a + FORCE_LIMIT])
     dt = ctx[a + SAMPLE]
-    converters = Converters(ctx[a + RES_X], ctx[a + RES_V], ctx[a + CODE_LO], ctx[a + CODE_HI], ctx[a + SENSOR],
-                            ctx[a + ENC_STEP], ctx[a + VEL_ALPHA], 1.0 / dt if dt > 0.0 else 0.0,
-                            ctx[a + GRID_OFFSET])  # fmt: skip
+    converters = Converters(
+        ctx[a + RES_X],
+        ctx[a + RES_V],
+        ctx[a + CODE_LO],
+        ctx[a + CODE_HI],
+        ctx[a + SENSOR],
+        ctx[a + ENC_STEP],
+        ctx[a + VEL_ALPHA],
+        1.0 / dt if dt > 0.0 else 0.0,
+        ctx[a + GRID_OFFSET],
+    )
     return gains, converters, estimator_constants(ctx, a + ESTIMATOR, dt)
 
 

@@ -276,11 +276,14 @@ class FrictionLaw(Law):
         if unknown:
             raise InputError(f"friction law {self.name!r}: levels {unknown} are not fields of its parameters")
         if self.levels and self.pack is not pack_fields and self.level_offsets is None:
-            raise InputError(f"friction law {self.name!r} packs its own words: declare level_offsets, where each of "
-                             f"its levels {self.levels} is among them")  # fmt: skip
+            raise InputError(
+                f"friction law {self.name!r} packs its own words: declare level_offsets, where each of "
+                f"its levels {self.levels} is among them"
+            )
         if self.level_offsets is not None and len(self.level_offsets) != len(self.levels):
-            raise InputError(f"friction law {self.name!r}: {len(self.level_offsets)} level_offsets for "
-                             f"{len(self.levels)} levels")  # fmt: skip
+            raise InputError(
+                f"friction law {self.name!r}: {len(self.level_offsets)} level_offsets for {len(self.levels)} levels"
+            )
 
     def level_words(self) -> tuple[int, ...]:
         """Each level's offset among the law's packed parameter words."""

@@ -49,8 +49,11 @@ def provenance(
     """The versions, and what is known of the run or scenario an output belongs to: its
     :meth:`~xytable.sim.scenario.Scenario.digest`, the scenario file as it was given, the sample time in s."""
     out: dict[str, Any] = dict(versions())
-    known = {"scenario_digest": scenario_digest, "scenario_file": None if scenario_file is None else str(scenario_file),
-             "sample_s": None if sample_s is None else float(sample_s)}  # fmt: skip
+    known = {
+        "scenario_digest": scenario_digest,
+        "scenario_file": None if scenario_file is None else str(scenario_file),
+        "sample_s": None if sample_s is None else float(sample_s),
+    }
     out.update({k: v for k, v in known.items() if v not in (None, "")})
     return out
 

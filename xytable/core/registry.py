@@ -120,8 +120,10 @@ class Registry(Generic[L]):
     def _import(self, ref: str) -> Any:
         where, _, attr = ref.rpartition(":")
         if not where or not attr.isidentifier():
-            raise InputError(f"unknown {self.kind} {ref!r}: choose one of {', '.join(self.items)}, or give "
-                             "module:NAME or path/to/file.py:NAME")  # fmt: skip
+            raise InputError(
+                f"unknown {self.kind} {ref!r}: choose one of {', '.join(self.items)}, or give "
+                "module:NAME or path/to/file.py:NAME"
+            )
         return _attribute(where, attr, f"{self.kind} {ref!r}")
 
     def _register(self, name: str, obj: Any, *, replace: bool = False) -> L:
@@ -145,8 +147,10 @@ class Registry(Generic[L]):
             return  # a compiled or built-in callable: nothing to read
         positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
         if len(positional) != self.arity:
-            raise InputError(f"{self.kind} {name!r}: its kernel {obj.kernel.__name__} takes {len(positional)} "
-                             f"arguments, not the {self.arity} a {self.kind} kernel is called with")  # fmt: skip
+            raise InputError(
+                f"{self.kind} {name!r}: its kernel {obj.kernel.__name__} takes {len(positional)} "
+                f"arguments, not the {self.arity} a {self.kind} kernel is called with"
+            )
 
     def _load_plugins(self) -> None:
         if self._plugins_loaded or not self.group:
@@ -160,8 +164,10 @@ class Registry(Generic[L]):
 
     def _load_plugin(self, ep: Any) -> None:
         if ep.name in self.items:
-            warnings.warn(f"the {self.kind} plugin {ep.name} = {ep.value} shadows the package's {ep.name!r}, "
-                          "which stays", stacklevel=3)  # fmt: skip
+            warnings.warn(
+                f"the {self.kind} plugin {ep.name} = {ep.value} shadows the package's {ep.name!r}, which stays",
+                stacklevel=3,
+            )
             return
         try:
             obj = ep.load()

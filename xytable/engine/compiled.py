@@ -42,10 +42,31 @@ from xytable.engine.python_engine import Between, step_in_chunks
 
 # The package's files the step is compiled from, hashed whole besides the code itself: a NamedTuple's fields
 # or a class the code builds are read by name, which the code's own digest would not show.
-_SOURCES = (servo, estimator, law, signals, layout, kernels, _step, twin, callback, entries, table,
-            sys.modules[__name__])  # fmt: skip
-_STEP_ROOTS = (_step.step, _step.servo_sample, twin.integrate, twin.advance, twin.advance_batch, callback.control,
-               layout.run_offsets, entries.table_friction, entries.table_compensator)  # fmt: skip
+_SOURCES = (
+    servo,
+    estimator,
+    law,
+    signals,
+    layout,
+    kernels,
+    _step,
+    twin,
+    callback,
+    entries,
+    table,
+    sys.modules[__name__],
+)
+_STEP_ROOTS = (
+    _step.step,
+    _step.servo_sample,
+    twin.integrate,
+    twin.advance,
+    twin.advance_batch,
+    callback.control,
+    layout.run_offsets,
+    entries.table_friction,
+    entries.table_compensator,
+)
 cache_dir = diskcache.cache_dir
 
 
@@ -101,8 +122,9 @@ def step_key(offsets: dict[str, int]) -> str:
     """The step's disk-cache key: its code and everything it calls, the engine's files, the struct offsets."""
     paths = sorted({str(mod.__file__) for mod in _SOURCES} | set(files_of(_STEP_ROOTS)))
     files = [Path(path).read_bytes() for path in paths]
-    return code_key(_STEP_ROOTS, files, sorted(offsets.items()), layout.USERDATA_WORDS, table.layout_words(),
-                    diskcache.versions())  # fmt: skip
+    return code_key(
+        _STEP_ROOTS, files, sorted(offsets.items()), layout.USERDATA_WORDS, table.layout_words(), diskcache.versions()
+    )
 
 
 @functools.cache
@@ -121,9 +143,15 @@ def _compiled() -> Compiled:
     names = {"friction_x": fric, "friction_y": fric, "compensate_x": comp, "compensate_y": comp}
     names["servo_sample"] = kernels.jit(_step.servo_sample, inline, names=names)
     as_f64, as_i64 = table.pointer_casts()
-    ns = {**offsets, "USERDATA_WORDS": layout.USERDATA_WORDS, "carray": numba.carray, "as_f64": as_f64,
-          "as_i64": as_i64, "step": kernels.jit(_step.step, inline, names=names),
-          "run_offsets": kernels.jit(layout.run_offsets, numba.njit)}  # fmt: skip
+    ns = {
+        **offsets,
+        "USERDATA_WORDS": layout.USERDATA_WORDS,
+        "carray": numba.carray,
+        "as_f64": as_f64,
+        "as_i64": as_i64,
+        "step": kernels.jit(_step.step, inline, names=names),
+        "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
+    }
     with diskcache.numba_cache("step", key, head) as directory:
         try:
             cfunc, twins = _build(numba, nt, ns, directory is not None)
@@ -192,8 +220,20 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
     integrate = served(setup).twin
     fine, m0, m1, gear, h = twin.constants(setup, fine_substeps)
     q0, q1 = (float(c) for c in start_m)
-    integrate(setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), layout.run_offsets(setup.ctx),
-              setup.n_steps, fine, q0, q1, m0, m1, gear, h)  # fmt: skip
+    integrate(
+        setup.ctx,
+        setup.inp.reshape(-1),
+        setup.rec.reshape(-1),
+        layout.run_offsets(setup.ctx),
+        setup.n_steps,
+        fine,
+        q0,
+        q1,
+        m0,
+        m1,
+        gear,
+        h,
+    )
 
 
 class TwinSession:

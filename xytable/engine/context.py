@@ -105,8 +105,13 @@ def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
 def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float, substeps: int) -> list[float]:
     """The axis block starting at context word ``at``."""
     if axis.controller is not None:
-        servo = servo_words(axis.controller, mass_kg=axis.servo_mass_kg, force_limit_n=axis.force_limit_n,
-                            screw_lead_m=screw_lead_m, substeps=substeps)  # fmt: skip
+        servo = servo_words(
+            axis.controller,
+            mass_kg=axis.servo_mass_kg,
+            force_limit_n=axis.force_limit_n,
+            screw_lead_m=screw_lead_m,
+            substeps=substeps,
+        )
     else:
         servo = [0.0] * len(SERVO_WORDS)
     fp, fs = _law_block(FRICTION, axis.friction)
@@ -114,8 +119,16 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float, substeps: int) ->
     vary = axis.variation.words(axis.friction) if axis.variation is not None else []
     fixed = L.AXIS_FIXED
     starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp), len(cs)])
-    own = [axis.mass_kg, starts[0] + 1, starts[1], starts[2] + 1, starts[3], starts[4] if vary else 0,
-           starts[1] if fs else -1, 0.0]  # fmt: skip
+    own = [
+        axis.mass_kg,
+        starts[0] + 1,
+        starts[1],
+        starts[2] + 1,
+        starts[3],
+        starts[4] if vary else 0,
+        starts[1] if fs else -1,
+        0.0,
+    ]
     signals = [0.0] * (fixed - len(servo) - len(own))
     return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
 

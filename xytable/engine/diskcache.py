@@ -40,8 +40,13 @@ def versions() -> dict[str, str]:
     import llvmlite
     import numba
 
-    return {"numba": numba.__version__, "llvmlite": llvmlite.__version__, "mujoco": mujoco.__version__,
-            "python": sys.version, "format": str(FORMAT)}  # fmt: skip
+    return {
+        "numba": numba.__version__,
+        "llvmlite": llvmlite.__version__,
+        "mujoco": mujoco.__version__,
+        "python": sys.version,
+        "format": str(FORMAT),
+    }
 
 
 def header(kind: str, key: str, layout: dict[str, Any]) -> dict[str, Any]:

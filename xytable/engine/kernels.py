@@ -24,8 +24,9 @@ def rebind(fn: Callable[..., Any], names: dict[str, Any]) -> types.FunctionType:
     return clone
 
 
-def python_step(fx: Callable[..., float], fy: Callable[..., float], cx: Callable[..., float],
-                cy: Callable[..., float]) -> Callable[..., tuple[float, float, float, float]]:  # fmt: skip
+def python_step(
+    fx: Callable[..., float], fy: Callable[..., float], cx: Callable[..., float], cy: Callable[..., float]
+) -> Callable[..., tuple[float, float, float, float]]:
     """The step with its law placeholders bound to these Python kernels (the servo sample goes with it)."""
     names = {"friction_x": fx, "friction_y": fy, "compensate_x": cx, "compensate_y": cy}
     names["servo_sample"] = rebind(_step.servo_sample, names)
@@ -35,8 +36,12 @@ def python_step(fx: Callable[..., float], fy: Callable[..., float], cx: Callable
 _jitted: dict[tuple[Callable[..., Any], Callable[..., Any]], Any] = {}
 
 
-def jit(fn: Callable[..., Any], njit: Callable[..., Any], swaps: dict[Any, Any] | None = None,
-        names: dict[str, Any] | None = None) -> Any:  # fmt: skip
+def jit(
+    fn: Callable[..., Any],
+    njit: Callable[..., Any],
+    swaps: dict[Any, Any] | None = None,
+    names: dict[str, Any] | None = None,
+) -> Any:
     """numba-compile ``fn`` and, recursively, every plain Python function it calls through its globals.
 
     ``swaps`` maps a function to what compiled code calls instead (the Python engine's table lookup to the
@@ -54,8 +59,12 @@ def jit(fn: Callable[..., Any], njit: Callable[..., Any], swaps: dict[Any, Any] 
     return compiled
 
 
-def with_callees(fn: Callable[..., Any], njit: Callable[..., Any], swaps: dict[Any, Any] | None = None,
-                 names: dict[str, Any] | None = None) -> types.FunctionType:  # fmt: skip
+def with_callees(
+    fn: Callable[..., Any],
+    njit: Callable[..., Any],
+    swaps: dict[Any, Any] | None = None,
+    names: dict[str, Any] | None = None,
+) -> types.FunctionType:
     """``fn`` rebound to compiled versions of the plain functions it calls (and to ``names``), for numba to
     compile as it is (a ``cfunc``)."""
     bound: dict[str, Any] = dict(names or {})

@@ -118,11 +118,22 @@ class RunLayout(NamedTuple):
 
 def axis_layout(ctx: Words, a: int) -> AxisLayout:
     gains, converters, estimator = servo_constants(ctx, a)
-    return AxisLayout(a, int(ctx[a + FP]), int(ctx[a + FS]), int(ctx[a + CP]), int(ctx[a + CS]), int(ctx[a + VARY]),
-                      int(ctx[a + FZ]), gains, converters, estimator)  # fmt: skip
+    return AxisLayout(
+        a,
+        int(ctx[a + FP]),
+        int(ctx[a + FS]),
+        int(ctx[a + CP]),
+        int(ctx[a + CS]),
+        int(ctx[a + VARY]),
+        int(ctx[a + FZ]),
+        gains,
+        converters,
+        estimator,
+    )
 
 
 def run_offsets(ctx: Words) -> RunLayout:
     """The run's constants, read once."""
-    return RunLayout(axis_layout(ctx, int(ctx[AXIS_X])), axis_layout(ctx, int(ctx[AXIS_Y])), int(ctx[SUBSTEPS]),
-                     int(ctx[N_STEPS]))  # fmt: skip
+    return RunLayout(
+        axis_layout(ctx, int(ctx[AXIS_X])), axis_layout(ctx, int(ctx[AXIS_Y])), int(ctx[SUBSTEPS]), int(ctx[N_STEPS])
+    )

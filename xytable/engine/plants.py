@@ -123,8 +123,10 @@ class MujocoPlant:
         """``stepper`` (an open step-wise run) now owns this plant's data: refused while another one does."""
         owner = self._stepper() if self._stepper is not None else None
         if owner is not None and owner is not stepper and not getattr(owner, "_closed", True):
-            raise InputError("this MujocoPlant is stepped by another open Simulation, whose state is its data: "
-                             "close() that one first, or give each Simulation a plant of its own")  # fmt: skip
+            raise InputError(
+                "this MujocoPlant is stepped by another open Simulation, whose state is its data: "
+                "close() that one first, or give each Simulation a plant of its own"
+            )
         if stepper is not None:
             self._stepper = weakref.ref(stepper)
 
@@ -144,9 +146,13 @@ class MujocoPlant:
         self.model, self.data = self._models[native]
 
     def run(
-        self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int | None = None,
+        self,
+        setup: Setup,
+        start_m: tuple[float, float],
+        *,
+        chunk_steps: int | None = None,
         between: Between | None = None,
-    ) -> None:  # fmt: skip
+    ) -> None:
         """Run ``setup`` from rest at ``start_m``.
 
         In ``mj_step(model, data, n)`` calls of ``chunk_steps`` steps (default

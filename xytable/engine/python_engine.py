@@ -44,9 +44,14 @@ def installed_callback(control: Any) -> Iterator[None]:
 
 
 def step_in_chunks(
-    m: mujoco.MjModel, d: mujoco.MjData, n_steps: int, chunk_steps: int, between: Between | None, *,
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    n_steps: int,
+    chunk_steps: int,
+    between: Between | None,
+    *,
     stop: Callable[[], bool],
-) -> None:  # fmt: skip
+) -> None:
     """``mj_step(m, d, n)`` for ``n_steps`` in chunks, with ``between`` after each, until ``stop()``.
 
     Ctrl-C and SIGTERM are raised between chunks (:mod:`xytable.core.interrupts`), never inside the

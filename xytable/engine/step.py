@@ -114,7 +114,7 @@ from xytable.engine.layout import (
     U_C,
     U_R,
     WATCH_SAMPLES,
-)  # fmt: skip
+)
 from xytable.physics.variation import vary_levels
 
 INF = math.inf
@@ -136,8 +136,9 @@ def fault(ctx: Words, code: float, p: int, s: int, a0: float, a1: float, a2: flo
     ctx[STATUS] = STATUS_LAW
 
 
-def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float, q0: float, q1: float,
-                 v0: float, v1: float, r: int) -> None:  # fmt: skip
+def servo_sample(
+    ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float, q0: float, q1: float, v0: float, v1: float, r: int
+) -> None:
     """Both axes' sample k: converters, signals, compensators, PI laws; the command is held for the next sample.
 
     Each axis' signal block gets the sample's measurements, and the
@@ -170,10 +171,12 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
     if not (-INF < uc0 + uc1 < INF):  # NaN fails too: a learning law diverged; stop before it reaches the plant
         ctx[STATUS], ctx[STATUS_AT] = STATUS_COMPENSATOR, k + 0.0
         uc0 = uc1 = 0.0
-    ur0, u0, ctx[ax + INTEGRAL] = servo_law(inp[col + IN_X], inp[col + IN_VX], xm0, ve0, uc0, ctx[ax + INTEGRAL],
-                                            gains0)  # fmt: skip
-    ur1, u1, ctx[ay + INTEGRAL] = servo_law(inp[col + IN_Y], inp[col + IN_VY], xm1, ve1, uc1, ctx[ay + INTEGRAL],
-                                            gains1)  # fmt: skip
+    ur0, u0, ctx[ax + INTEGRAL] = servo_law(
+        inp[col + IN_X], inp[col + IN_VX], xm0, ve0, uc0, ctx[ax + INTEGRAL], gains0
+    )
+    ur1, u1, ctx[ay + INTEGRAL] = servo_law(
+        inp[col + IN_Y], inp[col + IN_VY], xm1, ve1, uc1, ctx[ay + INTEGRAL], gains1
+    )
     ctx[ax + HELD], ctx[ax + U_R], ctx[ax + U_C] = u0, ur0, uc0
     ctx[ay + HELD], ctx[ay + U_R], ctx[ay + U_C] = u1, ur1, uc1
     rec[r + R_XM_X], rec[r + R_XM_Y], rec[r + R_VM_X], rec[r + R_VM_Y] = xm0, xm1, vm0, vm1
@@ -201,8 +204,19 @@ def servo_sample(ctx: Words, inp: Words, rec: Words, lay: Any, k: int, t: float,
         ctx[STATUS], ctx[STATUS_AT] = STATUS_LIMIT_CYCLE, k + 0.0
 
 
-def step(ctx: Words, inp: Words, rec: Words, lay: Any, i: int, sub: int, q0: float, q1: float, v0: float,
-         v1: float, dt: float) -> tuple[float, float, float, float]:  # fmt: skip
+def step(
+    ctx: Words,
+    inp: Words,
+    rec: Words,
+    lay: Any,
+    i: int,
+    sub: int,
+    q0: float,
+    q1: float,
+    v0: float,
+    v1: float,
+    dt: float,
+) -> tuple[float, float, float, float]:
     """Physics step ``i`` (substep ``sub``) from the state (m, m/s) at its start, over ``dt`` s.
 
     ``lay`` is :func:`~xytable.engine.layout.run_offsets` of ``ctx``.  Returns

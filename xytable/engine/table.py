@@ -71,8 +71,10 @@ def ensure(kind: str, fn: Callable[..., float]) -> None:
             raise
         except Exception as exc:  # a law numba cannot compile: this law runs on the Python engine only
             name = f"{fn.__module__}.{fn.__qualname__}"
-            _failed[kind, kid] = EngineUnavailable(f"the compiled engine failed to compile the {kind} kernel {name} "
-                                                   f"({type(exc).__name__}: {str(exc)[:500]})")  # fmt: skip
+            _failed[kind, kid] = EngineUnavailable(
+                f"the compiled engine failed to compile the {kind} kernel {name} "
+                f"({type(exc).__name__}: {str(exc)[:500]})"
+            )
             raise _failed[kind, kid] from exc
         _entries[kind, kid] = entry
         _tables[kind][kid] = entry.address
@@ -90,8 +92,15 @@ def _build(kind: str, fn: Callable[..., float]) -> Any:
     template = entries.friction_entry if kind == FRICTION else entries.compensator_entry
     # The engine's own files the entry is made of (the table call's intrinsics are here, not in the code).
     files = [Path(str(mod.__file__)).read_bytes() for mod in (entries, sys.modules[__name__])]
-    key = code_key([template, entries.table_compensator, fn], kind, SIGNATURES[kind], layout_words(), files,
-                   diskcache.versions(), swapped=swaps())  # fmt: skip
+    key = code_key(
+        [template, entries.table_compensator, fn],
+        kind,
+        SIGNATURES[kind],
+        layout_words(),
+        files,
+        diskcache.versions(),
+        swapped=swaps(),
+    )
     head = diskcache.header(kind, key, layout_words())
     with diskcache.numba_cache(kind, key, head) as directory:
         names = {"kernel": kernels.jit(fn, numba.njit, swaps()), "carray": numba.carray}
@@ -157,8 +166,9 @@ def _callers() -> tuple[Any, Any]:
     i64, f64 = nt.int64, nt.float64
 
     @intrinsic
-    def call_friction(typingctx: Any, addr: Any, ctx: Any, p: Any, s: Any, v: Any, f: Any, x: Any, m: Any,
-                      dt: Any) -> Any:  # fmt: skip
+    def call_friction(
+        typingctx: Any, addr: Any, ctx: Any, p: Any, s: Any, v: Any, f: Any, x: Any, m: Any, dt: Any
+    ) -> Any:
         return f64(i64, ctx, i64, i64, f64, f64, f64, f64, f64), _codegen(2, 5)
 
     @intrinsic
@@ -175,8 +185,13 @@ def table_calls() -> tuple[Any, Any]:
 
     as_i64 = pointer_casts()[1]
     call_friction, call_compensator = _callers()
-    ns = {"carray": numba.carray, "as_i64": as_i64, "CAPACITY": CAPACITY, "call_friction": call_friction,
-          "call_compensator": call_compensator}  # fmt: skip
+    ns = {
+        "carray": numba.carray,
+        "as_i64": as_i64,
+        "CAPACITY": CAPACITY,
+        "call_friction": call_friction,
+        "call_compensator": call_compensator,
+    }
     # The calls are inlined where the step makes them; the fault they record on a bad context is not (it is
     # never taken, and inlined into the step's four copies it cost 5 s of the step's compile).
     inline = functools.partial(numba.njit, inline="always")

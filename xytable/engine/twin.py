@@ -21,8 +21,20 @@ from xytable.engine.layout import GEAR, ROWS, STATUS
 step: Any = None  # bound by each engine
 
 
-def advance(ctx: Words, inp: Words, rec: Words, lay: Any, state: Any, first: int, n_steps: int,
-            fine_substeps: int, m0: float, m1: float, gear: float, h: float) -> None:  # fmt: skip
+def advance(
+    ctx: Words,
+    inp: Words,
+    rec: Words,
+    lay: Any,
+    state: Any,
+    first: int,
+    n_steps: int,
+    fine_substeps: int,
+    m0: float,
+    m1: float,
+    gear: float,
+    h: float,
+) -> None:
     """Physics steps ``first`` .. ``first + n_steps - 1`` from ``state`` = (q0, q1, v0, v1) (m, m/s) at the
     start of step ``first``, substeps of ``h`` s; ``state`` is left at the end.  Stops once STATUS is set."""
     q0, q1, v0, v1 = float(state[0]), float(state[1]), float(state[2]), float(state[3])
@@ -39,8 +51,20 @@ def advance(ctx: Words, inp: Words, rec: Words, lay: Any, state: Any, first: int
     state[0], state[1], state[2], state[3] = q0, q1, v0, v1
 
 
-def integrate(ctx: Words, inp: Words, rec: Words, lay: Any, n_steps: int, fine_substeps: int, q0: float,
-              q1: float, m0: float, m1: float, gear: float, h: float) -> None:  # fmt: skip
+def integrate(
+    ctx: Words,
+    inp: Words,
+    rec: Words,
+    lay: Any,
+    n_steps: int,
+    fine_substeps: int,
+    q0: float,
+    q1: float,
+    m0: float,
+    m1: float,
+    gear: float,
+    h: float,
+) -> None:
     """Run ``n_steps`` physics steps from rest at (q0, q1), substeps of ``h`` s; stops once STATUS is set."""
     state = np.zeros(4)
     state[0], state[1] = q0, q1
@@ -53,8 +77,21 @@ def constants(setup: Any, fine_substeps: int) -> tuple[int, float, float, float,
     return fine_substeps, m0, m1, float(setup.ctx[GEAR]), setup.timestep_s / fine_substeps
 
 
-def advance_batch(ctxs: Any, inp: Words, recs: Any, lay: Any, states: Any, counts: Any, lo: int, hi: int,
-                  fine_substeps: int, m0: float, m1: float, gear: float, h: float) -> None:  # fmt: skip
+def advance_batch(
+    ctxs: Any,
+    inp: Words,
+    recs: Any,
+    lay: Any,
+    states: Any,
+    counts: Any,
+    lo: int,
+    hi: int,
+    fine_substeps: int,
+    m0: float,
+    m1: float,
+    gear: float,
+    h: float,
+) -> None:
     """Runs ``lo`` .. ``hi - 1`` of a batch of one layout and one input: run ``j`` (its context
     ``ctxs[j]``, record ``recs[j]`` and state ``states[j]``) takes ``counts[j]`` steps on from the sample its
     record has reached (one physics step per sample)."""

@@ -19,9 +19,16 @@ from xytable.engine import layout as L
 # a force (N) added to the compensator's output, written between samples by a step-wise caller.
 _AXIS_WORDS = {"held": L.HELD, "action": L.ACTION}
 # The record's columns by field: X then Y (t alone); the same names as a trace's arrays without units.
-_RECORD = {"t": (L.R_T, 1), "pos": (L.R_POS_X, 2), "vel": (L.R_VEL_X, 2), "pos_meas": (L.R_XM_X, 2),
-           "vel_meas": (L.R_VM_X, 2), "vel_est": (L.R_VE_X, 2), "friction": (L.R_FR_X, 2),
-           "meas": (L.R_XM_X, 4)}  # fmt: skip
+_RECORD = {
+    "t": (L.R_T, 1),
+    "pos": (L.R_POS_X, 2),
+    "vel": (L.R_VEL_X, 2),
+    "pos_meas": (L.R_XM_X, 2),
+    "vel_meas": (L.R_VM_X, 2),
+    "vel_est": (L.R_VE_X, 2),
+    "friction": (L.R_FR_X, 2),
+    "meas": (L.R_XM_X, 4),
+}
 # The input's columns: the reference's position, velocity and acceleration, X then Y; "ref_state", x, y, vx, vy
 _INPUT = {"ref": (L.IN_X, 2), "ref_vel": (L.IN_VX, 2), "ref_acc": (L.IN_AX, 2), "ref_state": (L.IN_X, 4)}
 RECORD_WIDTH = L.ROW_WIDTH  # floats per recorded sample

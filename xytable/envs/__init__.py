@@ -14,9 +14,12 @@ ENV_ID = "xytable/XYTable-v0"
 MAX_EPISODE_STEPS = MAX_SAMPLES - 1
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="xytable.envs.table:XYTableEnv",
-                       vector_entry_point="xytable.envs.vector:XYTableVectorEnv",
-                       max_episode_steps=MAX_EPISODE_STEPS)  # fmt: skip
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="xytable.envs.table:XYTableEnv",
+        vector_entry_point="xytable.envs.vector:XYTableVectorEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
+    )
 
 from xytable.envs.table import OBSERVATION, XYTableEnv  # noqa: E402
 from xytable.envs.vector import XYTableVectorEnv  # noqa: E402

@@ -26,8 +26,18 @@ from xytable.sim.reference import reference
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
 
-OBSERVATION = ("x_meas_m", "y_meas_m", "x_vel_meas_m_s", "y_vel_meas_m_s", "x_ref_m", "y_ref_m",
-               "x_ref_vel_m_s", "y_ref_vel_m_s", "x_command_n", "y_command_n")  # fmt: skip
+OBSERVATION = (
+    "x_meas_m",
+    "y_meas_m",
+    "x_vel_meas_m_s",
+    "y_vel_meas_m_s",
+    "x_ref_m",
+    "y_ref_m",
+    "x_ref_vel_m_s",
+    "y_ref_vel_m_s",
+    "x_command_n",
+    "y_command_n",
+)
 VELOCITY_SCALE_M_S = 1.0  # a normalised velocity's unit: the fastest feed of the circle grid (1 m/s)
 DTYPES = {"float64": np.float64, "float32": np.float32}
 REWARDS = ("contour", "ideal")
@@ -87,11 +97,27 @@ class Episode:
     """One episode's definition, checked when made (not at the first reset): the scenario, its randomisation,
     the spaces, and how an action becomes a force and a sample becomes an observation."""
 
-    def __init__(self, path: str, *, path_params: dict[str, float] | None, duration_s: float | None, friction: Any,
-                 sensors: str, compensator: Any, friction_scale_range: tuple[float, float],
-                 friction_spread_pct: float, action_repeat: int, params: Params | None, plant: str, engine: str,
-                 reward_scale_per_m: float, dtype: Any, normalize: bool, warmup_s: float,
-                 reward: str = "contour") -> None:  # fmt: skip
+    def __init__(
+        self,
+        path: str,
+        *,
+        path_params: dict[str, float] | None,
+        duration_s: float | None,
+        friction: Any,
+        sensors: str,
+        compensator: Any,
+        friction_scale_range: tuple[float, float],
+        friction_spread_pct: float,
+        action_repeat: int,
+        params: Params | None,
+        plant: str,
+        engine: str,
+        reward_scale_per_m: float,
+        dtype: Any,
+        normalize: bool,
+        warmup_s: float,
+        reward: str = "contour",
+    ) -> None:
         _check_randomisation(action_repeat, friction_scale_range, friction_spread_pct, reward_scale_per_m)
         if not isinstance(normalize, bool):
             raise InputTypeError(f"normalize must be True or False, got {normalize!r}")
@@ -111,8 +137,15 @@ class Episode:
         if not isinstance(plant, str):
             raise InputTypeError(f"plant must be a name (mujoco or analytic), got {plant!r}")
         self.plant = make_plant(plant, self.params, engine=engine)  # one plant for every episode: loaded once
-        self.names = {"path": path, "duration_s": duration_s, "friction": friction, "compensator": compensator,
-                      "plant": self.plant, "engine": engine, **(path_params or {})}  # fmt: skip
+        self.names = {
+            "path": path,
+            "duration_s": duration_s,
+            "friction": friction,
+            "compensator": compensator,
+            "plant": self.plant,
+            "engine": engine,
+            **(path_params or {}),
+        }
         self.scale_range = (float(friction_scale_range[0]), float(friction_scale_range[1]))
         self.spread_pct = float(friction_spread_pct)
         self.action_repeat, self.reward_scale_per_m = int(action_repeat), float(reward_scale_per_m)
@@ -139,14 +172,19 @@ class Episode:
         if reward not in REWARDS:
             raise InputError(f"unknown reward {reward!r}: choose one of {', '.join(REWARDS)}")
         self.reward = reward
-        self.ideal = ideal_positions(self.params, reference(self.path, self.n_samples, self.sample_s)) if (
-            reward == "ideal") else None  # fmt: skip
+        self.ideal = (
+            ideal_positions(self.params, reference(self.path, self.n_samples, self.sample_s))
+            if (reward == "ideal")
+            else None
+        )
         check_number("XYTableEnv", "warmup_s", warmup_s, positive=True)
         self.reset_samples = 1 + round(float(warmup_s) / self.sample_s)  # the samples a reset runs, no action
         if self.reset_samples >= self.n_samples:
             run_s = self.n_samples * self.sample_s
-            raise InputError(f"warmup_s {warmup_s:g} leaves no episode: the run is {self.n_samples} samples "
-                             f"({run_s:g} s); make duration_s longer than the warm-up")  # fmt: skip
+            raise InputError(
+                f"warmup_s {warmup_s:g} leaves no episode: the run is {self.n_samples} samples "
+                f"({run_s:g} s); make duration_s longer than the warm-up"
+            )
 
     def scenario(self, variation: Variation) -> Scenario:
         return Scenario.from_names(metrics=False, params=self.params, variation=variation, **self.names)
@@ -200,20 +238,27 @@ class Episode:
             self._offset_cache = {key: np.arange(n, dtype=np.intp) * rows}  # one batch size at a time
         return self._offset_cache[key]
 
-    def observe(self, ctxs: np.ndarray, recs: np.ndarray, inp: np.ndarray, held: list[int],
-                contour_m: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:  # fmt: skip
+    def observe(
+        self, ctxs: np.ndarray, recs: np.ndarray, inp: np.ndarray, held: list[int], contour_m: np.ndarray
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`), and
         the info arrays: time (s), contour error (m), friction (N) and reference (m) there, sample time (s)."""
         k = W.samples_done(ctxs) - 1
         rows = recs.reshape(-1, W.RECORD_WIDTH)[k + self._offsets(len(k), recs.shape[1])]
         refs = inp[k]
-        obs = np.concatenate((rows[:, W.record_columns("meas")], refs[:, W.input_columns("ref_state")], ctxs[:, held]),
-                             axis=1)  # fmt: skip
+        obs = np.concatenate(
+            (rows[:, W.record_columns("meas")], refs[:, W.input_columns("ref_state")], ctxs[:, held]), axis=1
+        )
         friction = rows[:, W.record_columns("friction")]
         if self.native_friction:  # MuJoCo's own friction: not known sample by sample
             friction = np.full_like(friction, np.nan)
-        info = {"t_s": rows[:, W.record_columns("t")][:, 0], "contour_error_m": contour_m, "friction_n": friction,
-                "ref_m": refs[:, W.input_columns("ref")], "sample_s": np.full(len(k), self.sample_s)}  # fmt: skip
+        info = {
+            "t_s": rows[:, W.record_columns("t")][:, 0],
+            "contour_error_m": contour_m,
+            "friction_n": friction,
+            "ref_m": refs[:, W.input_columns("ref")],
+            "sample_s": np.full(len(k), self.sample_s),
+        }
         if self.obs_scale is not None:
             obs /= self.obs_scale
         return obs.astype(self.dtype, copy=False), info

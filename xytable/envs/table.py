@@ -159,11 +159,25 @@ class XYTableEnv(gymnasium.Env):
         reward: str = "contour",
     ) -> None:
         self.render_mode = check_render_mode(render_mode)
-        self.episode = Episode(path, path_params=path_params, duration_s=duration_s, friction=friction,
-                               sensors=sensors, compensator=compensator, friction_scale_range=friction_scale_range,
-                               friction_spread_pct=friction_spread_pct, action_repeat=action_repeat, params=params,
-                               plant=plant, engine=engine, reward_scale_per_m=reward_scale_per_m, dtype=dtype,
-                               normalize=normalize, warmup_s=warmup_s, reward=reward)  # fmt: skip
+        self.episode = Episode(
+            path,
+            path_params=path_params,
+            duration_s=duration_s,
+            friction=friction,
+            sensors=sensors,
+            compensator=compensator,
+            friction_scale_range=friction_scale_range,
+            friction_spread_pct=friction_spread_pct,
+            action_repeat=action_repeat,
+            params=params,
+            plant=plant,
+            engine=engine,
+            reward_scale_per_m=reward_scale_per_m,
+            dtype=dtype,
+            normalize=normalize,
+            warmup_s=warmup_s,
+            reward=reward,
+        )
         view = _View.checked(render_size)  # checked whether it renders or not: a bad size is a bad argument
         self._view = view if render_mode else None
         ep = self.episode

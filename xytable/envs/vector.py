@@ -148,13 +148,23 @@ class XYTableVectorEnv(VectorEnv):
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012
 
-    def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None,
-                 autoreset_mode: Any = AutoresetMode.NEXT_STEP, workers: int | None = None,
-                 render_mode: str | None = None, plant: str = "analytic", **names: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        max_episode_steps: int | None = None,
+        autoreset_mode: Any = AutoresetMode.NEXT_STEP,
+        workers: int | None = None,
+        render_mode: str | None = None,
+        plant: str = "analytic",
+        **names: Any,
+    ) -> None:
         n = _check_count(num_envs)
         if render_mode is not None:
-            raise InputError(f"render_mode {render_mode!r}: the batched environment does not render; render one "
-                             "table with XYTableEnv(render_mode='rgb_array')")  # fmt: skip
+            raise InputError(
+                f"render_mode {render_mode!r}: the batched environment does not render; render one "
+                "table with XYTableEnv(render_mode='rgb_array')"
+            )
         if plant != "analytic":
             raise InputError(f"plant {plant!r}: the batched environment runs the analytic twin (plant='analytic')")
         self.autoreset_mode = _mode(autoreset_mode)
@@ -162,15 +172,23 @@ class XYTableVectorEnv(VectorEnv):
         self.episode = ep = Episode(plant="analytic", **_defaults(names))
         engine = pick(ep.plant.engine)
         if not engine.releases_gil:
-            raise InputError(f"the batched environment runs the compiled twin, and engine {ep.plant.engine!r} gives "
-                             f"the {engine.name} engine here, which holds the GIL (if you asked for 'auto', the "
-                             "compiled one is unavailable: pip install numba)")  # fmt: skip
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(
-                max_episode_steps, int | np.integer) or max_episode_steps < 1):  # fmt: skip
+            raise InputError(
+                f"the batched environment runs the compiled twin, and engine {ep.plant.engine!r} gives "
+                f"the {engine.name} engine here, which holds the GIL (if you asked for 'auto', the "
+                "compiled one is unavailable: pip install numba)"
+            )
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int | np.integer)
+            or max_episode_steps < 1
+        ):
             raise InputError(f"max_episode_steps must be a positive whole number, got {max_episode_steps!r}")
         self.max_episode_steps = max_episode_steps  # as Gymnasium's TimeLimit: truncated after this many steps
-        check_memory(n * ep.n_samples * W.RECORD_WIDTH * 8, what=f"num_envs {n}: the tables' records",
-                     advice="use fewer tables or shorter episodes")  # fmt: skip
+        check_memory(
+            n * ep.n_samples * W.RECORD_WIDTH * 8,
+            what=f"num_envs {n}: the tables' records",
+            advice="use fewer tables or shorter episodes",
+        )
         self.num_envs, self.render_mode = n, None
         self.single_action_space, self.single_observation_space = ep.spaces()
         self.action_space = batch_space(self.single_action_space, n)
@@ -211,8 +229,16 @@ class XYTableVectorEnv(VectorEnv):
         variation, drawn = self.episode.draw(rng)
         self._drawn[0][j], self._drawn[1][j] = drawn["friction_scale"], drawn["friction_seed"]
         job = prepare(self.episode.scenario(variation))
-        setup = servo_setup(job.plant, job.path, len(self._inp), job.friction, job.compensator, variation,
-                            inputs=self._inp, record=self._recs[j])  # fmt: skip
+        setup = servo_setup(
+            job.plant,
+            job.path,
+            len(self._inp),
+            job.friction,
+            job.compensator,
+            variation,
+            inputs=self._inp,
+            record=self._recs[j],
+        )
         if len(setup.ctx) != self._ctxs.shape[1] or W.run_layout(setup.ctx) != self._lay:
             raise RuntimeError("a reset changed the run's layout")  # the laws are the same each episode
         batch = compiled.served(setup).twin_batch  # a law new to the process may have rebuilt it
@@ -239,8 +265,9 @@ class XYTableVectorEnv(VectorEnv):
         for job in jobs:
             job.result()
 
-    def reset(self, *, seed: int | list[int | None] | None = None,
-              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:  # fmt: skip
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
         seeds = _seeds(seed, n)
         for j, s in enumerate(seeds):
@@ -334,8 +361,12 @@ class XYTableVectorEnv(VectorEnv):
         self._warmed(ended)
         _, contour = self._last_contour()
         fresh_obs, fresh = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour)
-        out = {"final_obs": final_obs, "_final_obs": ended.copy(), "final_info": final_info,
-               "_final_info": ended.copy()}  # fmt: skip
+        out = {
+            "final_obs": final_obs,
+            "_final_obs": ended.copy(),
+            "final_info": final_info,
+            "_final_info": ended.copy(),
+        }
         for key, value in fresh.items():
             mixed = np.where(ended.reshape(-1, *[1] * (value.ndim - 1)), value, info[key])
             _masked(out, {key: mixed}, np.ones(n, dtype=bool))

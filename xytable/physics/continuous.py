@@ -46,9 +46,11 @@ class ContinuousParams(PositiveFields):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.coulomb_n > self.breakaway_n:
-            raise InputError(f"continuous coulomb_n {self.coulomb_n:g} N is above breakaway_n "
-                             f"{self.breakaway_n:g} N: Simscape's breakaway friction is the Coulomb friction plus "
-                             "the Stribeck peak")  # fmt: skip
+            raise InputError(
+                f"continuous coulomb_n {self.coulomb_n:g} N is above breakaway_n "
+                f"{self.breakaway_n:g} N: Simscape's breakaway friction is the Coulomb friction plus "
+                "the Stribeck peak"
+            )
 
     @property
     def zero_slope_n_s_per_m(self) -> float:
@@ -57,8 +59,9 @@ class ContinuousParams(PositiveFields):
         return SQRT_2E * (self.breakaway_n - self.coulomb_n) / v_st + self.coulomb_n / v_coul + self.viscous_n_s_per_m
 
 
-FBRK, VBRK, FC, FV = offsets(ContinuousParams, "breakaway_n", "breakaway_velocity_m_s", "coulomb_n",
-                             "viscous_n_s_per_m")  # fmt: skip
+FBRK, VBRK, FC, FV = offsets(
+    ContinuousParams, "breakaway_n", "breakaway_velocity_m_s", "coulomb_n", "viscous_n_s_per_m"
+)
 
 
 def continuous_force(
@@ -75,8 +78,11 @@ def continuous_force_array(v: np.ndarray, p: ContinuousParams) -> np.ndarray:
     """The law, vectorised (training, plots, fits); any shape."""
     v = np.asarray(v, dtype=float)
     r = v / (math.sqrt(2.0) * p.breakaway_velocity_m_s)
-    return (SQRT_2E * (p.breakaway_n - p.coulomb_n) * np.exp(-r * r) * r
-            + p.coulomb_n * np.tanh(10.0 * v / p.breakaway_velocity_m_s) + p.viscous_n_s_per_m * v)  # fmt: skip
+    return (
+        SQRT_2E * (p.breakaway_n - p.coulomb_n) * np.exp(-r * r) * r
+        + p.coulomb_n * np.tanh(10.0 * v / p.breakaway_velocity_m_s)
+        + p.viscous_n_s_per_m * v
+    )
 
 
 def check_continuous_step(p: ContinuousParams, mass_kg: float, dt_s: float) -> None:
@@ -90,8 +96,9 @@ def check_continuous_step(p: ContinuousParams, mass_kg: float, dt_s: float) -> N
         )
 
 
-def fit_breakaway_velocity(fp: FrictionParams, direction: str = "pos",
-                           speeds_m_s: tuple[float, float] = FIT_SPEEDS_M_S) -> dict[str, float]:  # fmt: skip
+def fit_breakaway_velocity(
+    fp: FrictionParams, direction: str = "pos", speeds_m_s: tuple[float, float] = FIT_SPEEDS_M_S
+) -> dict[str, float]:
     """The block's parameters for one direction of a Karnopp law (Table 1's, or an identified one): F_brk = Fs,
     F_C = Fs - dF, f = B, and v_brk by least squares of the two slip curves on 200 log-spaced speeds; with
     the fit's rms and largest error (N), since the shapes differ."""
@@ -106,12 +113,19 @@ def fit_breakaway_velocity(fp: FrictionParams, direction: str = "pos",
     def err(v_brk: float) -> np.ndarray:
         return continuous_force_array(v, ContinuousParams(fs, v_brk, fc, max(b, 1e-12))) - karnopp
 
-    best = minimize_scalar(lambda vb: float(np.mean(err(vb) ** 2)), bounds=(1e-5, 10.0), method="bounded",
-                           options={"xatol": 1e-9})  # fmt: skip
+    best = minimize_scalar(
+        lambda vb: float(np.mean(err(vb) ** 2)), bounds=(1e-5, 10.0), method="bounded", options={"xatol": 1e-9}
+    )
     e = err(best.x)
-    out = {"breakaway_n": fs, "breakaway_velocity_m_s": float(best.x), "coulomb_n": round(fs - df, 12),
-           "viscous_n_s_per_m": b, "fit_rms_n": float(np.sqrt(np.mean(e**2))),
-           "fit_max_n": float(np.max(np.abs(e))), "fit_speeds_m_s": list(speeds_m_s)}  # fmt: skip
+    out = {
+        "breakaway_n": fs,
+        "breakaway_velocity_m_s": float(best.x),
+        "coulomb_n": round(fs - df, 12),
+        "viscous_n_s_per_m": b,
+        "fit_rms_n": float(np.sqrt(np.mean(e**2))),
+        "fit_max_n": float(np.max(np.abs(e))),
+        "fit_speeds_m_s": list(speeds_m_s),
+    }
     if not (fs - df > 0 and b > 0):  # the block (and the continuous law) takes neither as zero
         out["note"] = "a Coulomb level or viscous coefficient of zero: the block needs both positive"
     return out
@@ -120,12 +134,14 @@ def fit_breakaway_velocity(fp: FrictionParams, direction: str = "pos",
 def simscape_terms(fp: FrictionParams, speeds_m_s: tuple[float, float] = FIT_SPEEDS_M_S) -> dict[str, object]:
     """A Karnopp law as the Translational Friction block's parameters, per direction (the block is symmetric:
     give it one direction's, or the two's mean where they agree), each fitted over ``speeds_m_s``."""
-    return {"block": "Simscape Foundation Library, Translational Friction",
-            "positive": fit_breakaway_velocity(fp, "pos", speeds_m_s),
-            "negative": fit_breakaway_velocity(fp, "neg", speeds_m_s),
-            "note": "F_brk = Fs, F_C = Fs - dF, f = B; v_brk fitted by least squares to the slip law on log-spaced "
-                    "speeds: the block's Gaussian Stribeck term and tanh Coulomb term differ in shape from the "
-                    "exponential law, by fit_rms_n"}  # fmt: skip
+    return {
+        "block": "Simscape Foundation Library, Translational Friction",
+        "positive": fit_breakaway_velocity(fp, "pos", speeds_m_s),
+        "negative": fit_breakaway_velocity(fp, "neg", speeds_m_s),
+        "note": "F_brk = Fs, F_C = Fs - dF, f = B; v_brk fitted by least squares to the slip law on log-spaced "
+        "speeds: the block's Gaussian Stribeck term and tanh Coulomb term differ in shape from the "
+        "exponential law, by fit_rms_n",
+    }
 
 
 CONTINUOUS = FrictionLaw(

@@ -15,7 +15,12 @@ def _is_friction_law(obj: object) -> bool:
     return isinstance(obj, FrictionLaw)
 
 
-FRICTION_LAWS: Registry[FrictionLaw] = Registry("friction law", group="xytable.friction", accepts=_is_friction_law,
-                                                arity=8, expected="a friction law (xytable.FrictionLaw)")  # fmt: skip
+FRICTION_LAWS: Registry[FrictionLaw] = Registry(
+    "friction law",
+    group="xytable.friction",
+    accepts=_is_friction_law,
+    arity=8,
+    expected="a friction law (xytable.FrictionLaw)",
+)
 for _law in (KARNOPP, LUGRE, CONTINUOUS, MUJOCO_LUGRE, FRICTIONLOSS, FRICTIONLESS):
     FRICTION_LAWS.add(_law)

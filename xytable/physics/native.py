@@ -59,8 +59,9 @@ class FrictionlossParams(PositiveFields):
     viscous_n_s_per_m: float = LuGreParams.viscous_n_s_per_m
 
 
-def computed_by_mujoco(ctx: Words, p: int, s: int, v: float, f_applied: float, x: float, mass_kg: float,
-                       dt_s: float) -> float:  # fmt: skip
+def computed_by_mujoco(
+    ctx: Words, p: int, s: int, v: float, f_applied: float, x: float, mass_kg: float, dt_s: float
+) -> float:
     """Kernel: nothing; MuJoCo's own model makes this friction."""
     return 0.0
 

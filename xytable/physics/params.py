@@ -166,30 +166,39 @@ class ControllerParams:
 
     def _check_estimator(self) -> None:
         if self.velocity_estimator not in ESTIMATORS:
-            raise InputError(f"unknown velocity estimator {self.velocity_estimator!r}: choose one of "
-                             f"{', '.join(ESTIMATORS)}")  # fmt: skip
+            raise InputError(
+                f"unknown velocity estimator {self.velocity_estimator!r}: choose one of {', '.join(ESTIMATORS)}"
+            )
         check_number("ControllerParams", "estimator_bandwidth_hz", self.estimator_bandwidth_hz, positive=True)
         nyquist = 0.5 / self.sample_s
         if not self.estimator_bandwidth_hz < nyquist:
-            raise InputError(f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz is not "
-                             f"below the {nyquist:g} Hz Nyquist rate of the {self.sample_s * 1e6:g} us "
-                             "sample")  # fmt: skip
+            raise InputError(
+                f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz is not "
+                f"below the {nyquist:g} Hz Nyquist rate of the {self.sample_s * 1e6:g} us "
+                "sample"
+            )
         check_number("ControllerParams", "estimator_force_noise_n", self.estimator_force_noise_n, positive=True)
         if self.estimator_force_noise_n and self.velocity_estimator != "kalman":
-            raise InputError(f"ControllerParams.estimator_force_noise_n {self.estimator_force_noise_n:g} N is the "
-                             f"Kalman filter's process noise; the {self.velocity_estimator} velocity has none: give "
-                             "velocity_estimator kalman, or no process noise")  # fmt: skip
+            raise InputError(
+                f"ControllerParams.estimator_force_noise_n {self.estimator_force_noise_n:g} N is the "
+                f"Kalman filter's process noise; the {self.velocity_estimator} velocity has none: give "
+                "velocity_estimator kalman, or no process noise"
+            )
         for flag in ("estimator_disturbance", "estimator_friction"):
             if not isinstance(getattr(self, flag), bool):
                 raise InputError(f"ControllerParams.{flag} must be true or false, got {getattr(self, flag)!r}")
         if self.estimator_bandwidth_hz and self.velocity_estimator != "observer":
-            raise InputError(f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz sets the "
-                             f"observer's poles; the {self.velocity_estimator} velocity has none: give "
-                             "velocity_estimator observer, or no bandwidth")  # fmt: skip
+            raise InputError(
+                f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz sets the "
+                f"observer's poles; the {self.velocity_estimator} velocity has none: give "
+                "velocity_estimator observer, or no bandwidth"
+            )
         for flag, what in (("estimator_disturbance", "state"), ("estimator_friction", "model")):
             if getattr(self, flag) and self.velocity_estimator == "measured":
-                raise InputError(f"ControllerParams.{flag} is a velocity estimator's {what}; the measured "
-                                 "velocity has none: give velocity_estimator observer or kalman")  # fmt: skip
+                raise InputError(
+                    f"ControllerParams.{flag} is a velocity estimator's {what}; the measured "
+                    "velocity has none: give velocity_estimator observer or kalman"
+                )
 
     @property
     def observer_bandwidth_hz(self) -> float:

@@ -34,16 +34,23 @@ def markdown(reports: dict[str, dict[str, Any]]) -> str:
 def conditions_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
     """The test's conditions (the first run's: every overlaid run shares them) and D at 20 °C per run."""
     first = next(iter(reports.values()))
-    lines = ["| condition | value |", "|---|---|", *(f"| {k} | {v} |" for k, v in condition_lines(first)
-                                                    if k not in ("compensator", "weights"))]  # fmt: skip
+    lines = [
+        "| condition | value |",
+        "|---|---|",
+        *(f"| {k} | {v} |" for k, v in condition_lines(first) if k not in ("compensator", "weights")),
+    ]
     d20 = {label: rep.get("mean_radial_deviation_20c_m") for label, rep in reports.items()}
     if any(v is not None for v in d20.values()):
         lines += ["", "| run | D at 20 °C [µm] |", "|---|---|", *(f"| {k} | {_um(v)} |" for k, v in d20.items())]
     return lines
 
 
-ENSEMBLE_FIGURES = {"ccw.circular_deviation_m": "G ccw", "cw.circular_deviation_m": "G cw",
-                    "bidirectional_deviation_m": "G(b)", "hysteresis_m": "H"}  # fmt: skip
+ENSEMBLE_FIGURES = {
+    "ccw.circular_deviation_m": "G ccw",
+    "cw.circular_deviation_m": "G cw",
+    "bidirectional_deviation_m": "G(b)",
+    "hysteresis_m": "H",
+}
 
 
 def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
@@ -51,23 +58,32 @@ def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
     runs = {label: rep["ensemble"] for label, rep in reports.items() if "ensemble" in rep}
     if not runs:
         return []
-    lines = ["", "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
-             "|---|---|" + "---|" * len(ENSEMBLE_FIGURES)]  # fmt: skip
+    lines = [
+        "",
+        "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
+        "|---|---|" + "---|" * len(ENSEMBLE_FIGURES),
+    ]
     for label, e in runs.items():
         cells = []
         for key in ENSEMBLE_FIGURES:
             s = e["figures"].get(key)
             cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
         lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
-    lines += ["", "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
-              "above and the sheet are the first repeat's."]  # fmt: skip
+    lines += [
+        "",
+        "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
+        "above and the sheet are the first repeat's.",
+    ]
     return lines
 
 
 def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
     """The ballbar diagnosis, one row per run."""
-    lines = ["| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
-             "| cyclic X / Y [µm] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
+        "| cyclic X / Y [µm] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for label, rep in reports.items():
         d = rep.get("diagnostics")
         if not d:
@@ -76,8 +92,10 @@ def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
         pair = {k: f"{d[k + '_x_m'] * 1e6:.1f} / {d[k + '_y_m'] * 1e6:.1f}" for k in keys}
         sq = "-" if d["squareness_um_per_m"] is None else f"{d['squareness_um_per_m']:.1f}"
         servo = "-" if d["servo_mismatch_ms"] is None else f"{d['servo_mismatch_ms']:.3f}"
-        lines.append(f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
-                     f"{pair['backlash']} | {pair['cyclic']} |")  # fmt: skip
+        lines.append(
+            f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
+            f"{pair['backlash']} | {pair['cyclic']} |"
+        )
     return [*lines, "", *_more_diagnosis(reports)]
 
 
@@ -87,15 +105,24 @@ def _um(v: float | None) -> str:
 
 def _more_diagnosis(reports: dict[str, dict[str, Any]]) -> list[str]:
     """Backlash at each end of each axis, lateral play, straightness, and the largest cause of the circularity."""
-    lines = ["| run | backlash X+ / X- [µm] | backlash Y+ / Y- [µm] | lateral play X / Y [µm] | straightness X / Y "
-             "[µm] | largest cause (% of circularity) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| run | backlash X+ / X- [µm] | backlash Y+ / Y- [µm] | lateral play X / Y [µm] | straightness X / Y "
+        "[µm] | largest cause (% of circularity) |",
+        "|---|---|---|---|---|---|",
+    ]
     for label, rep in reports.items():
         d = rep.get("diagnostics")
         if not d:
             continue
-        pairs = [f"{_um(d[a])} / {_um(d[b])}" for a, b in (
-            ("backlash_x_pos_m", "backlash_x_neg_m"), ("backlash_y_pos_m", "backlash_y_neg_m"),
-            ("lateral_play_x_m", "lateral_play_y_m"), ("straightness_x_m", "straightness_y_m"))]  # fmt: skip
+        pairs = [
+            f"{_um(d[a])} / {_um(d[b])}"
+            for a, b in (
+                ("backlash_x_pos_m", "backlash_x_neg_m"),
+                ("backlash_y_pos_m", "backlash_y_neg_m"),
+                ("lateral_play_x_m", "lateral_play_y_m"),
+                ("straightness_x_m", "straightness_y_m"),
+            )
+        ]
         top = (d.get("contributions") or [None])[0]
         cause = "-" if top is None else f"{top['cause']} ({top['percent_of_circularity'] or 0:.0f}%)"
         lines.append(f"| {label} | " + " | ".join(pairs) + f" | {cause} |")

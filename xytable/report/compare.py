@@ -49,8 +49,9 @@ GAPPED = {"G": "G_m", "spike": "spike_m", "settle": "settle_m", "contour": "max_
 RESOLUTION_M = SETTLE_RESIDUAL_M  # none's metric must exceed this for a ratio to it: what the run-in leaves
 
 
-def scenario(path: str | Path = "circle", *, sensors: str = "paper", repeats: int | None = None,
-             **names: Any) -> Scenario:  # fmt: skip
+def scenario(
+    path: str | Path = "circle", *, sensors: str = "paper", repeats: int | None = None, **names: Any
+) -> Scenario:
     """What every row of a comparison shares, as a Scenario of :meth:`Scenario.from_names`'s keywords, with the
     servo's ``sensors`` and ``repeats`` (None: :data:`DEFAULT_REPEATS` for the sensors)."""
     params = names.pop("params", None) or Params()
@@ -70,10 +71,20 @@ def is_oracle(compensator: str, nominal: Any = None) -> bool:
 
 def specs(compensators: Sequence[str], s: Scenario, nominal_friction: Any = None) -> list[Scenario]:
     """One scenario per compensator, then the reference: ``none`` on the frictionless plant."""
-    out = [dataclasses.replace(s, compensator=(c, c), nominal_friction=nominal_for(c, nominal_friction))
-           for c in compensators]  # fmt: skip
-    out.append(dataclasses.replace(s, compensator=("none", "none"), friction=(FRICTIONLESS, FRICTIONLESS),
-                                   variation=None, nominal_friction=None, model_params="plant"))  # fmt: skip
+    out = [
+        dataclasses.replace(s, compensator=(c, c), nominal_friction=nominal_for(c, nominal_friction))
+        for c in compensators
+    ]
+    out.append(
+        dataclasses.replace(
+            s,
+            compensator=("none", "none"),
+            friction=(FRICTIONLESS, FRICTIONLESS),
+            variation=None,
+            nominal_friction=None,
+            model_params="plant",
+        )
+    )
     return out
 
 
@@ -84,8 +95,11 @@ def _values(results: Sequence[RunResult], metric: str) -> list[float] | None:
 
 def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], nominal: Any = None) -> dict:
     """A compensator's ensemble: each metric's mean, spread and interval, and its ratio to none's."""
-    row: dict[str, Any] = {"compensator": name, "oracle": is_oracle(name, nominal_for(name, nominal)),
-                           "repeats": len(results)}  # fmt: skip
+    row: dict[str, Any] = {
+        "compensator": name,
+        "oracle": is_oracle(name, nominal_for(name, nominal)),
+        "repeats": len(results),
+    }
     for key, metric in COLUMNS.items():
         values = _values(results, metric)
         s = None if values is None else summary(values)
@@ -94,19 +108,30 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
             row[f"{key}_{part}"] = None if s is None else s[part]
     for short, key in GAPPED.items():
         mine, base = _values(results, COLUMNS[key]), _values(none, COLUMNS[key])
-        r = (ratio(mine, base, least=RESOLUTION_M) if mine is not None and base is not None
-             else {"value": None, "lo": None, "hi": None})  # fmt: skip
+        r = (
+            ratio(mine, base, least=RESOLUTION_M)
+            if mine is not None and base is not None
+            else {"value": None, "lo": None, "hi": None}
+        )
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
     if results[0].path.family(CircleFamily) is not None:
-        curves = [deviation_per_revolution(r.trace.t_s, r.trace.pos_m, period_s=r.path.period_s, from_s=r.run_in.s)
-                  for r in results]  # fmt: skip
+        curves = [
+            deviation_per_revolution(r.trace.t_s, r.trace.pos_m, period_s=r.path.period_s, from_s=r.run_in.s)
+            for r in results
+        ]
         n = min(len(c) for c in curves)
         row["G_per_revolution_m"] = [float(v) for v in np.mean([c[:n] for c in curves], axis=0)] if n else []
     return row
 
 
-def compare(compensators: Sequence[str], setting: Scenario, *, nominal_friction: Any = None,
-            workers: int | None = None, max_runs: int | None = None) -> dict[str, Any]:  # fmt: skip
+def compare(
+    compensators: Sequence[str],
+    setting: Scenario,
+    *,
+    nominal_friction: Any = None,
+    workers: int | None = None,
+    max_runs: int | None = None,
+) -> dict[str, Any]:
     """Each compensator's and the reference's ensemble of ``setting.repeats`` (:func:`scenario` makes one), with
     ratios to none and, where a gap exists, closures.  ``nominal_friction`` is what the compensators that take a
     nominal law believe (the others run without it)."""
@@ -126,8 +151,11 @@ def compare(compensators: Sequence[str], setting: Scenario, *, nominal_friction:
         for r in rows:
             r[f"closure_{short}"] = (by["none"][key] - r[key]) / g["size"] if g["exists"] else None
     first = results[0]
-    varied = "start phase on the path, and each axis' grid offset" if first.path.start_anywhere else (
-        "each axis' grid offset (this path starts where it is defined to)")  # fmt: skip
+    varied = (
+        "start phase on the path, and each axis' grid offset"
+        if first.path.start_anywhere
+        else ("each axis' grid offset (this path starts where it is defined to)")
+    )
     return {
         "setting": {
             "path": setting.path.describe(),
@@ -197,13 +225,17 @@ def markdown(doc: dict[str, Any]) -> str:
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     s = doc["setting"]
     lines.append("")
-    lines.append(f"{s['repeats']} repeat(s) per row (seed {s['seed']}; varied: {s['varied']}); metrics after a "
-                 f"{s['run_in']['s']:.3g} s run-in.")  # fmt: skip
+    lines.append(
+        f"{s['repeats']} repeat(s) per row (seed {s['seed']}; varied: {s['varied']}); metrics after a "
+        f"{s['run_in']['s']:.3g} s run-in."
+    )
     for short, g in doc["gaps"].items():
         if short not in shorts:
             continue
-        lines.append(f"gap in {short}: none - {REFERENCE} = {_um(g['size'])} µm (least {_um(g['least'])} µm): "
-                     f"{'a gap' if g['exists'] else 'no gap'}, {g['why']}")  # fmt: skip
+        lines.append(
+            f"gap in {short}: none - {REFERENCE} = {_um(g['size'])} µm (least {_um(g['least'])} µm): "
+            f"{'a gap' if g['exists'] else 'no gap'}, {g['why']}"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -215,8 +247,10 @@ def learning_lines(doc: dict[str, Any]) -> list[str]:
         curve = r.get("G_per_revolution_m") or []
         if curve and learns(name):
             offline = f"; nn {by['nn']['G_m'] * 1e6:.1f} µm" if "nn" in by and by["nn"]["G_m"] is not None else ""
-            out.append(f"{name}: G per revolution after the run-in {curve[0] * 1e6:.1f} µm in the first, "
-                       f"{curve[-1] * 1e6:.1f} µm in revolution {len(curve)}{offline}")  # fmt: skip
+            out.append(
+                f"{name}: G per revolution after the run-in {curve[0] * 1e6:.1f} µm in the first, "
+                f"{curve[-1] * 1e6:.1f} µm in revolution {len(curve)}{offline}"
+            )
     return out
 
 

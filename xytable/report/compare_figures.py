@@ -32,8 +32,12 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
     rows = [r for r in doc["rows"] if r["compensator"] != REFERENCE]
     ref = next(r for r in doc["rows"] if r["compensator"] == REFERENCE)
     keys = [k for k in ("G_m", "spike_m", "settle_m") if ref.get(k) is not None] or ["max_contour_m"]
-    titles = {"G_m": "circular deviation G", "spike_m": "largest reversal spike", "settle_m": "mean settling error",
-              "max_contour_m": "largest contour error"}  # fmt: skip
+    titles = {
+        "G_m": "circular deviation G",
+        "spike_m": "largest reversal spike",
+        "settle_m": "mean settling error",
+        "max_contour_m": "largest contour error",
+    }
     fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.2), squeeze=False)
     for ax, key in zip(axes[0], keys, strict=True):
         names = [r["compensator"] for r in rows]
@@ -42,8 +46,10 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
             "0.55" if n == "none" else "tab:green" if r["oracle"] else "tab:blue"
             for n, r in zip(names, rows, strict=True)
         ]
-        spread = [[(r[key] - r[f"{key}_lo"]) * 1e6 if r[f"{key}_lo"] is not None else 0.0 for r in rows],
-                  [(r[f"{key}_hi"] - r[key]) * 1e6 if r[f"{key}_hi"] is not None else 0.0 for r in rows]]  # fmt: skip
+        spread = [
+            [(r[key] - r[f"{key}_lo"]) * 1e6 if r[f"{key}_lo"] is not None else 0.0 for r in rows],
+            [(r[f"{key}_hi"] - r[key]) * 1e6 if r[f"{key}_hi"] is not None else 0.0 for r in rows],
+        ]
         ax.bar(range(len(rows)), values, color=colours, yerr=spread, capsize=3, ecolor="k")
         ax.axhline(ref[key] * 1e6, ls="--", color="k", lw=1, label=f"{REFERENCE} {ref[key] * 1e6:.1f} µm")
         ax.set_xticks(range(len(rows)), names, rotation=35, ha="right", fontsize=8)
@@ -51,8 +57,11 @@ def bars(doc: dict[str, Any], path: Path) -> Path:
         ax.set_title(titles[key], fontsize=10)
         ax.legend(fontsize=8)
     s = doc["setting"]
-    fig.suptitle(f"{s['path']['name']}, {s['sensors']} sensors, {s['friction']} plant, {s['repeats']} repeat(s), "
-                 "95% intervals (green: oracle)", fontsize=10)  # fmt: skip
+    fig.suptitle(
+        f"{s['path']['name']}, {s['sensors']} sensors, {s['friction']} plant, {s['repeats']} repeat(s), "
+        "95% intervals (green: oracle)",
+        fontsize=10,
+    )
     return _save(fig, path)
 
 

@@ -29,8 +29,14 @@ def polar_figure(runs: Sequence[tuple[str, RunResult]], path: Path, title: str) 
         i0 = int(np.searchsorted(tr.t_s, m["evaluated_from_s"]))
         theta, rad = polar(tr.pos_m[i0:], tuple(m["fitted_centre_m"]))
         err_um = (rad - m["fitted_radius_m"]) * 1e6
-        ax.plot(np.radians(theta), 100.0 + MAGNIFY_UM * err_um, ".", ms=0.6, color=colour,
-                label=f"{name}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
+        ax.plot(
+            np.radians(theta),
+            100.0 + MAGNIFY_UM * err_um,
+            ".",
+            ms=0.6,
+            color=colour,
+            label=f"{name}: G = {m['circular_deviation_m'] * 1e6:.0f} µm",
+        )
     ax.set_ylim(0, 100.0 + MAGNIFY_UM * 400)
     ticks = [-200, 0, 200, 400]
     ax.set_yticks([100.0 + MAGNIFY_UM * t for t in ticks], [f"{t:+d} µm" for t in ticks], fontsize=7)

@@ -19,8 +19,12 @@ if TYPE_CHECKING:
     from xytable.sim.run import RunResult
 
 COLOURS = {"none": "tab:red", "model": "tab:green", "nn": "tab:blue", "floor": "0.45"}
-LABELS = {"none": "w/o compensator", "model": "model (oracle)", "nn": "w/ NN compensator",
-          "floor": "floor: no friction"}  # fmt: skip
+LABELS = {
+    "none": "w/o compensator",
+    "model": "model (oracle)",
+    "nn": "w/ NN compensator",
+    "floor": "floor: no friction",
+}
 ORACLE_STYLE = {"model": "--", "floor": ":"}
 
 
@@ -66,8 +70,10 @@ def caption_text(runs: Sequence[RunResult]) -> str:
     c = r.params.controller
     digests = sorted({d for run in runs for d in weights_digests(run)})
     weights = f"weights {', '.join(digests)}" if digests else "no network"
-    return (f"{r.path.name} ({fields}); {r.friction} friction on {r.plant}, {c.sensors} sensors, Kp {c.kp_per_s:g}, "
-            f"Kv {c.kv_rad_s:g}, Ti {c.ti_s:g}; {r.engine} engine; {weights}")  # fmt: skip
+    return (
+        f"{r.path.name} ({fields}); {r.friction} friction on {r.plant}, {c.sensors} sensors, Kp {c.kp_per_s:g}, "
+        f"Kv {c.kv_rad_s:g}, Ti {c.ti_s:g}; {r.engine} engine; {weights}"
+    )
 
 
 def caption(fig: plt.Figure, runs: Sequence[RunResult]) -> None:
@@ -79,8 +85,15 @@ def skipped_note(ax: plt.Axes, runs: Sequence[RunResult], family: str) -> None:
     found = (r.metrics.get("skipped", {}).get(family) or r.metrics.get(f"{family}_metrics_note") for r in runs)
     notes = sorted({str(n) for n in found if n is not None})
     if notes:
-        ax.text(0.02, 0.02, f"{family} metrics skipped: {notes[0]}", transform=ax.transAxes, fontsize=7,
-                color="tab:red", va="bottom")  # fmt: skip
+        ax.text(
+            0.02,
+            0.02,
+            f"{family} metrics skipped: {notes[0]}",
+            transform=ax.transAxes,
+            fontsize=7,
+            color="tab:red",
+            va="bottom",
+        )
 
 
 def reversal_time(r: RunResult, axis: int = 0, after_s: float | None = None) -> float | None:
@@ -93,9 +106,15 @@ def reversal_time(r: RunResult, axis: int = 0, after_s: float | None = None) -> 
     return float(tr.t_s[flips[0] + 1]) if len(flips) else None
 
 
-def zoom_inset(ax: plt.Axes, lines: Sequence[tuple[np.ndarray, np.ndarray, dict]], t0: float, half_s: float,
-               *, bounds: tuple[float, float, float, float] = (0.58, 0.08, 0.38, 0.38),
-               title: str = "") -> plt.Axes | None:  # fmt: skip
+def zoom_inset(
+    ax: plt.Axes,
+    lines: Sequence[tuple[np.ndarray, np.ndarray, dict]],
+    t0: float,
+    half_s: float,
+    *,
+    bounds: tuple[float, float, float, float] = (0.58, 0.08, 0.38, 0.38),
+    title: str = "",
+) -> plt.Axes | None:
     """An inset of ``lines`` ((x, y, style) each) over t0 +- half_s, linked to ``ax`` by a zoom box."""
     ins = ax.inset_axes(bounds)
     ys = []

@@ -28,12 +28,26 @@ def stribeck_figure(axes: dict[str, dict[str, Any]], path: Path) -> str:
             corr = [sign * p.get("friction_n", p["force_n"]) for p in steady]  # the force less M a
             if steady:
                 err = [1.96 * p.get("friction_se_n", 0.0) for p in steady]  # 95%, as the fit's intervals
-                ax.errorbar([abs(p["v_m_s"]) for p in steady], corr, yerr=err, fmt="o", color=colour, ms=4,
-                            capsize=2, label=f"{direction} plateaus (95%)")  # fmt: skip
+                ax.errorbar(
+                    [abs(p["v_m_s"]) for p in steady],
+                    corr,
+                    yerr=err,
+                    fmt="o",
+                    color=colour,
+                    ms=4,
+                    capsize=2,
+                    label=f"{direction} plateaus (95%)",
+                )
                 ax.set_xscale("log")
             if other:
-                ax.semilogx([abs(p["v_m_s"]) for p in other], [sign * p["force_n"] for p in other], "x",
-                            color=colour, ms=5, label=f"{direction}: not steady, left out")  # fmt: skip
+                ax.semilogx(
+                    [abs(p["v_m_s"]) for p in other],
+                    [sign * p["force_n"] for p in other],
+                    "x",
+                    color=colour,
+                    ms=5,
+                    label=f"{direction}: not steady, left out",
+                )
             v_lo, v_hi = fit["speed_range_m_s"]
             v = np.geomspace(v_lo, v_hi, 200)
             law = (fit["static_n"], fit["drop_n"], fit["stribeck_m_s"], fit["viscous_n_s_per_m"])

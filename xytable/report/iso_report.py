@@ -17,10 +17,13 @@ th{background:#f3f3f3}img{max-width:100%}h2{margin-top:1.5em}"""
 def _table(rows: list[tuple[str, str]], head: tuple[str, str] | None = None) -> str:
     top = f"<tr><th>{html.escape(head[0])}</th><th>{html.escape(head[1])}</th></tr>" if head else ""
     body = "".join(
-        f"<tr><th colspan=2>{html.escape(k)}</th></tr>" if k and not v else
-        f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" if k else ""
+        f"<tr><th colspan=2>{html.escape(k)}</th></tr>"
+        if k and not v
+        else f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>"
+        if k
+        else ""
         for k, v in rows
-    )  # fmt: skip
+    )
     return f"<table>{top}{body}</table>"
 
 
@@ -36,9 +39,13 @@ def write_html(reports: dict[str, dict[str, Any]], sheet_png: Path, path: Path) 
         parts.append(f"<h2>{html.escape(label)}</h2>")
         parts.append(_table(sheet_lines(rep)))
         if rep.get("diagnostics"):
-            spikes = [(f"{s['direction']} {s['axis'].upper()} at {s['angle_deg']:g}°",
-                       f"{s['height_m'] * 1e6:+.1f} µm, {s['width_deg']:.1f}° wide")
-                      for s in rep["diagnostics"]["reversal_spikes"]]  # fmt: skip
+            spikes = [
+                (
+                    f"{s['direction']} {s['axis'].upper()} at {s['angle_deg']:g}°",
+                    f"{s['height_m'] * 1e6:+.1f} µm, {s['width_deg']:.1f}° wide",
+                )
+                for s in rep["diagnostics"]["reversal_spikes"]
+            ]
             parts.append(_table(spikes, ("reversal spike (above the diagnosis)", "height, width")))
     parts.append("<p>Diagnosis terms: see <code>xytable/analysis/ballbar.py</code> for each cause's model.</p>")
     path.write_text("\n".join(parts) + "\n")

@@ -29,8 +29,15 @@ def simulated_steps(params: Params) -> Steps:
     """Per axis, (t in s, x / x_ref) of its first step on the frictionless table (the steps path)."""
     step_m = step_size_m(params)
     period_s = 4 * STEP_WINDOW_S  # X steps up at 0 and Y at a quarter period: each holds a whole window
-    result = run("steps", friction="frictionless", params=params, amplitude_m=step_m, period_s=period_s,
-                 duration_s=2 * STEP_WINDOW_S, metrics=False)  # fmt: skip
+    result = run(
+        "steps",
+        friction="frictionless",
+        params=params,
+        amplitude_m=step_m,
+        period_s=period_s,
+        duration_s=2 * STEP_WINDOW_S,
+        metrics=False,
+    )
     tr = result.trace
     out = []
     for axis in (0, 1):
@@ -61,6 +68,8 @@ def loop_report(params: Params, steps: Steps | None) -> dict[str, Any]:
             continue
         t, y = steps[axis]
         out["axes"][name]["simulated_step"] = {
-            **measured_step_info(t, y), "step_m": step_size_m(params), "sensors": params.axis_controllers[0].sensors,
-        }  # fmt: skip
+            **measured_step_info(t, y),
+            "step_m": step_size_m(params),
+            "sensors": params.axis_controllers[0].sensors,
+        }
     return out

@@ -30,8 +30,9 @@ def _caption(fig: plt.Figure, params: Params) -> None:
     text += f"{c.sensors} sensors"
     if c.velocity_estimator != "measured":
         bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
-        text += f", velocity from the {c.velocity_estimator}{bw}" + (" with a disturbance state" if
-                                                                     c.estimator_disturbance else "")  # fmt: skip
+        text += f", velocity from the {c.velocity_estimator}{bw}" + (
+            " with a disturbance state" if c.estimator_disturbance else ""
+        )
         text += " and Table 1's friction in its model (not in these linear margins)" if c.estimator_friction else ""
     if params.controller_y is not None:
         y = params.controller_y
@@ -120,8 +121,9 @@ def step(params: Params, report: dict[str, Any], steps: Steps | None, path: Path
         ax.set_title(
             f"{name.upper()}: overshoot {_fig(info['overshoot_pct'], 1, '.1f')}% / {sim['overshoot_pct']:.1f}%, "
             f"settling {_fig(info['settling_time_s'], 1e3, '.0f')} / {sim['settling_time_s'] * 1e3:.0f} ms "
-            "(model / simulated)", fontsize=9,
-        )  # fmt: skip
+            "(model / simulated)",
+            fontsize=9,
+        )
         ax.set_xlabel(f"time after the {sim['step_m'] * 1e3:.2f} mm step [s]")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("x / x_ref")
@@ -144,12 +146,20 @@ def disturbance(params: Params, report: dict[str, Any], path: Path) -> str:
         peak = entry["disturbance"]["step_peak_m_per_n"] * 1e6
         ax_d.plot(t, x * 1e6, style, color="tab:red", lw=1.2, label=f"{name.upper()}: peak {peak:.1f} µm/N")
         w = _omega(lp.sample_s)
-        for system, label, colour, key in ((lp.sensitivity, "|S|", "tab:blue", "ms"),
-                                           (lp.complementary, "|T|", "tab:green", "mt")):  # fmt: skip
+        for system, label, colour, key in (
+            (lp.sensitivity, "|S|", "tab:blue", "ms"),
+            (lp.complementary, "|T|", "tab:green", "mt"),
+        ):
             h = np.abs(loop.frequency_response(system, w))
             m = entry["sensitivity"][key]
-            ax_s.semilogx(w, 20 * np.log10(h), style, color=colour, lw=1.2,
-                          label=f"{label}, {name.upper()}: max {m:.3f} ({20 * np.log10(m):+.2f} dB)")  # fmt: skip
+            ax_s.semilogx(
+                w,
+                20 * np.log10(h),
+                style,
+                color=colour,
+                lw=1.2,
+                label=f"{label}, {name.upper()}: max {m:.3f} ({20 * np.log10(m):+.2f} dB)",
+            )
     ax_d.set_xlabel("time after a 1 N step of the force on the axis [s]")
     ax_d.set_ylabel("x [µm]")
     ax_d.set_title("Disturbance to position (f_dist to x; friction enters as -F)", fontsize=9)

@@ -61,8 +61,13 @@ def position_figure(runs: Sequence[RunResult], title: str, floor: RunResult | No
     ax.plot(*envelope(ref.t_s, lambda s: ref.ref_m[s, 0] * 1e3), "k--", lw=1, label="reference")
     for r in runs:
         tr = r.trace
-        ax.plot(*envelope(tr.t_s, lambda s, tr=tr: tr.pos_m[s, 0] * 1e3), color=colour(r), ls=style(r), lw=1.2,
-                label=label(r))  # fmt: skip
+        ax.plot(
+            *envelope(tr.t_s, lambda s, tr=tr: tr.pos_m[s, 0] * 1e3),
+            color=colour(r),
+            ls=style(r),
+            lw=1.2,
+            label=label(r),
+        )
         base = floor.trace.pos_m[:, 0] if floor is not None else tr.ref_m[:, 0]
         error = lambda s, tr=tr, base=base: (base[s] - tr.pos_m[s, 0]) * 1e6  # noqa: E731
         ax_err.plot(*envelope(tr.t_s, error), color=colour(r), ls=style(r), lw=1)
@@ -117,8 +122,14 @@ def _radial_panel(ax: plt.Axes, runs: Sequence[RunResult]) -> None:
         m, tr = r.metrics, r.trace
         i0 = int(np.searchsorted(tr.t_s, m["evaluated_from_s"]))
         theta, rad = _radial_cells(tr.pos_m[i0:], tuple(m["fitted_centre_m"]))
-        ax.plot(theta, (rad - m["fitted_radius_m"]) * 1e6, ".", ms=1, color=colour(r),
-                label=f"{label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm")  # fmt: skip
+        ax.plot(
+            theta,
+            (rad - m["fitted_radius_m"]) * 1e6,
+            ".",
+            ms=1,
+            color=colour(r),
+            label=f"{label(r)}: G = {m['circular_deviation_m'] * 1e6:.0f} µm",
+        )
     for a in (90, 180, 270):
         ax.axvline(a, color="k", lw=0.5, alpha=0.4)
     ax.set_xlabel("angle on the circle [deg] (axis reversals at 0, 90, 180, 270)")
@@ -237,10 +248,12 @@ def run_figures(
     case = {"circle": "case (a)", "steps": "case (b)"}.get(runs[0].scenario, runs[0].scenario)
     figures = [  # built, saved and closed one at a time: one figure's memory at once
         (f"fig{first:02d}_x_position.png", lambda: position_figure(runs, f"X-position time response, {case}", floor)),
-        (f"fig{first + 1:02d}_xy_trajectory.png",
-         lambda: trajectory_figure([*runs, *extra], f"Position trajectory, {case}")),
+        (
+            f"fig{first + 1:02d}_xy_trajectory.png",
+            lambda: trajectory_figure([*runs, *extra], f"Position trajectory, {case}"),
+        ),
         (f"fig{first + 2:02d}_x_velocity.png", lambda: velocity_figure(runs, f"Velocity time response (X), {case}")),
-    ]  # fmt: skip
+    ]
     compensated = [r for r in runs if r.compensator != "none"]
     if compensated:
         r = next(

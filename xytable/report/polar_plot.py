@@ -24,8 +24,12 @@ def _um(v: float | None, digits: int = 1) -> str:
 
 def _ring(reports: dict[str, dict]) -> float:
     """The ring spacing in µm: a 1-2-5 step above the largest excursion from the mean radius."""
-    errs = [polar(d["_xy"], tuple(rep["common_centre_m"]))[1] for rep in reports.values()
-            for key, d in rep.items() if key in STYLES]  # fmt: skip
+    errs = [
+        polar(d["_xy"], tuple(rep["common_centre_m"]))[1]
+        for rep in reports.values()
+        for key, d in rep.items()
+        if key in STYLES
+    ]
     span = max(float(np.max(np.abs(e - np.mean(e)))) for e in errs) or 1e-9
     decade = 10 ** math.floor(math.log10(span * 1e6))
     return next(m * decade for m in (1, 2, 5, 10) if m * decade >= span * 1e6)
@@ -42,15 +46,27 @@ def draw_polar(ax: Any, reports: dict[str, dict]) -> None:
             d = rep[key]
             theta, r = polar(d["_xy"], tuple(rep["common_centre_m"]))
             o = np.argsort(theta)
-            ax.plot(np.radians(theta[o]), 2 * ring + (r[o] - np.mean(r)) * 1e6, STYLES[key], color=colour, lw=1,
-                    label=f"{label} {key}")  # fmt: skip
+            ax.plot(
+                np.radians(theta[o]),
+                2 * ring + (r[o] - np.mean(r)) * 1e6,
+                STYLES[key],
+                color=colour,
+                lw=1,
+                label=f"{label} {key}",
+            )
             for s in d["reversal_spikes"]:
                 at = math.radians(s.get("peak_angle_deg", s["angle_deg"]))
                 ax.plot(at, 2 * ring + s["height_m"] * 1e6, "o", color=colour, ms=4)
                 if i == 0:  # the first report's spikes labelled where they are
                     where = (at, 2 * ring + s["height_m"] * 1e6)
-                    ax.annotate(f"{s['axis'].upper()} {s['height_m'] * 1e6:+.0f} µm", where, fontsize=6,
-                                color=colour, xytext=(3, 3), textcoords="offset points")  # fmt: skip
+                    ax.annotate(
+                        f"{s['axis'].upper()} {s['height_m'] * 1e6:+.0f} µm",
+                        where,
+                        fontsize=6,
+                        color=colour,
+                        xytext=(3, 3),
+                        textcoords="offset points",
+                    )
     ax.set_rlim(0, 3 * ring)
     ax.set_rticks([ring, 2 * ring, 3 * ring])
     ax.set_yticklabels([f"-{ring:g} µm", "mean", f"+{ring:g} µm"], fontsize=7)
@@ -66,8 +82,11 @@ def sheet_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
             rows.append((f"G {key}", _um(d["circular_deviation_m"])))
             rows.append((f"F {key} max / min", _pair(d["radial_deviation_max_m"], d["radial_deviation_min_m"])))
     both = all(k in rep for k in STYLES)  # G(b) and H compare the two directions
-    rows += [("G(b)", _um(rep["bidirectional_deviation_m"] if both else None)), ("H", _um(rep["hysteresis_m"])),
-             ("D", _um(rep["mean_radial_deviation_m"]))]  # fmt: skip
+    rows += [
+        ("G(b)", _um(rep["bidirectional_deviation_m"] if both else None)),
+        ("H", _um(rep["hysteresis_m"])),
+        ("D", _um(rep["mean_radial_deviation_m"])),
+    ]
     if rep.get("mean_radial_deviation_20c_m") is not None:
         rows.append(("D at 20 °C", _um(rep["mean_radial_deviation_20c_m"])))
     dg = rep.get("diagnostics")
@@ -84,17 +103,26 @@ def condition_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
     rate, capture, overshoot = c.get("sample_rate_hz"), c.get("run_in_deg"), c.get("run_out_deg")
     temps = [test.get(k) for k in ("machine_temp_c", "air_temp_c")]
     expansion = test.get("expansion_um_per_m_c")
-    return [(k, str(v)) for k, v in (
-        ("machine", test.get("machine", "-")), ("operator", test.get("operator", "-")), ("date", c.get("date", "-")),
-        ("temperature machine / air", " / ".join("-" if t is None else f"{t:g} °C" for t in temps)),
-        ("expansion coefficient", "-" if expansion is None else f"{expansion:g} µm/m/°C"),
-        ("bar length (radius)", f"{c['nominal_radius_m'] * 1e3:g} mm"), ("feed", _feed(rep)),
-        ("sample rate", "-" if rate is None else f"{rate:.0f} Hz"),
-        ("capture / overshoot arc", "-" if capture is None else f"{capture:.0f}° / {overshoot:.0f}°"),
-        ("directions", ", ".join(c["directions"])), ("sensors", c.get("sensors", "-")),
-        ("compensator", c.get("compensator") or "-"), ("weights", c.get("weights_digest") or "-"),
-        ("source", c.get("source", "-")), ("centring", c["centring"]),
-    )]  # fmt: skip
+    return [
+        (k, str(v))
+        for k, v in (
+            ("machine", test.get("machine", "-")),
+            ("operator", test.get("operator", "-")),
+            ("date", c.get("date", "-")),
+            ("temperature machine / air", " / ".join("-" if t is None else f"{t:g} °C" for t in temps)),
+            ("expansion coefficient", "-" if expansion is None else f"{expansion:g} µm/m/°C"),
+            ("bar length (radius)", f"{c['nominal_radius_m'] * 1e3:g} mm"),
+            ("feed", _feed(rep)),
+            ("sample rate", "-" if rate is None else f"{rate:.0f} Hz"),
+            ("capture / overshoot arc", "-" if capture is None else f"{capture:.0f}° / {overshoot:.0f}°"),
+            ("directions", ", ".join(c["directions"])),
+            ("sensors", c.get("sensors", "-")),
+            ("compensator", c.get("compensator") or "-"),
+            ("weights", c.get("weights_digest") or "-"),
+            ("source", c.get("source", "-")),
+            ("centring", c["centring"]),
+        )
+    ]
 
 
 def cause_lines(dg: dict[str, Any], top: int = 5) -> list[tuple[str, str]]:

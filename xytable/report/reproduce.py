@@ -107,8 +107,9 @@ def reproduce(
     with staged_output(out_dir, replace=replace) as tmp_dir:
         for case, runs in results.items():
             # without and with the network, as the paper's figures; the oracle and the floor join the trajectory
-            run_figures([runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case],
-                        extra=[runs["model"], floors[case]])  # fmt: skip
+            run_figures(
+                [runs["none"], runs["nn"]], tmp_dir, first=FIRST_FIGURE[case], extra=[runs["model"], floors[case]]
+            )
         made = stamped(summary, sample_s=params.controller.sample_s)  # every case's runs: no one scenario digest
         (tmp_dir / "summary.json").write_text(json.dumps(made, indent=2) + "\n")
         (tmp_dir / "summary.md").write_text(summary_markdown(summary))

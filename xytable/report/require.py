@@ -21,8 +21,12 @@ from typing import Any
 from xytable.core.validate import InputError
 from xytable.report.compare import COLUMNS, GAPPED, REFERENCE
 
-OPS: dict[str, Callable[[float, float], bool]] = {"<=": operator.le, ">=": operator.ge, "<": operator.lt,
-                                                  ">": operator.gt}  # fmt: skip
+OPS: dict[str, Callable[[float, float], bool]] = {
+    "<=": operator.le,
+    ">=": operator.ge,
+    "<": operator.lt,
+    ">": operator.gt,
+}
 KEYS = (
     *(f"{k}{p}" for k in COLUMNS for p in ("", "_std", "_lo", "_hi")),
     *(f"{s}_ratio{p}" for s in GAPPED for p in ("", "_lo", "_hi")),
@@ -42,16 +46,21 @@ class Requirement:
 
     def failures(self, rows: Sequence[dict[str, Any]]) -> list[str]:
         """What in ``rows`` breaks this bound, one line each; empty if it holds."""
-        chosen = [r for r in rows if r["compensator"] == self.compensator] if self.compensator else [
-            r for r in rows if r["compensator"] not in ("none", REFERENCE)]  # fmt: skip
+        chosen = (
+            [r for r in rows if r["compensator"] == self.compensator]
+            if self.compensator
+            else [r for r in rows if r["compensator"] not in ("none", REFERENCE)]
+        )
         if self.compensator and not chosen:
             return [f"{self.text}: no row {self.compensator!r} in the comparison"]
         out = []
         for r in chosen:
             value = r.get(self.key)
             if value is None and r["repeats"] == 1 and self.key.endswith(SPREAD_SUFFIXES):
-                out.append(f"{self.text}: {r['compensator']} has no {self.key}: one run has no spread "
-                           "(--repeats 2 or more gives one)")  # fmt: skip
+                out.append(
+                    f"{self.text}: {r['compensator']} has no {self.key}: one run has no spread "
+                    "(--repeats 2 or more gives one)"
+                )
             elif value is None:
                 out.append(f"{self.text}: {r['compensator']} has no {self.key} here (not measured)")
             elif not OPS[self.op](value, self.bound):
@@ -63,8 +72,10 @@ def parse(text: str, compensators: Sequence[str] = ()) -> Requirement:
     """A requirement, or ValueError naming what is wrong with ``text``."""
     m = _FORM.match(text)
     if m is None:
-        raise InputError(f"--require {text!r}: write [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05' "
-                         f"(OP one of {', '.join(OPS)})")  # fmt: skip
+        raise InputError(
+            f"--require {text!r}: write [COMPENSATOR:]KEY OP NUMBER, e.g. 'G_ratio_hi<=1.05' "
+            f"(OP one of {', '.join(OPS)})"
+        )
     name, key, op, number = m.groups()
     if key not in KEYS:
         raise InputError(f"--require {text!r}: unknown metric {key!r}; choose from {', '.join(KEYS)}")

@@ -47,16 +47,25 @@ CASES = (
     Case("karnopp", "the paper's plant: Table 1's Karnopp friction"),
     Case("lugre", "LuGre with the same steady-state curve", {"plant.friction": "lugre"}),
     Case("mujoco-lugre", "MuJoCo's dcmotor LuGre: Gaussian Stribeck curve", {"plant.friction": "mujoco-lugre"}),
-    Case("continuous", "Simscape's Translational Friction mapped from Table 1: no stick, tanh Coulomb, Gaussian "
-         "Stribeck", {"plant.friction": "continuous"}),
+    Case(
+        "continuous",
+        "Simscape's Translational Friction mapped from Table 1: no stick, tanh Coulomb, Gaussian Stribeck",
+        {"plant.friction": "continuous"},
+    ),
     Case("friction +20%", "every Karnopp level 20% higher", {"plant.scale": 1.2}),
     Case("friction -20%", "every Karnopp level 20% lower", {"plant.scale": 0.8}),
-    Case("drift", "5 min into a -20% warm-up with tau = 5 min (levels -12.6% .. -12.7%)",
-         {"plant.drift_pct": -20.0, "plant.drift_tau_s": 300.0, "plant.drift_t0_s": 300.0}),
+    Case(
+        "drift",
+        "5 min into a -20% warm-up with tau = 5 min (levels -12.6% .. -12.7%)",
+        {"plant.drift_pct": -20.0, "plant.drift_tau_s": 300.0, "plant.drift_t0_s": 300.0},
+    ),
     Case("ripple", "levels +-10% along the travel, one period per 20 mm screw turn", {"plant.ripple_pct": 10.0}),
-    Case("mismatch", "Y: levels +20% and Kp 6.3/s against X's 6/s (5% servo mismatch)",
-         {"plant.friction_params_y": _LEVELS_Y, "controller_y.kp_per_s": 6.3}),
-)  # fmt: skip
+    Case(
+        "mismatch",
+        "Y: levels +20% and Kp 6.3/s against X's 6/s (5% servo mismatch)",
+        {"plant.friction_params_y": _LEVELS_Y, "controller_y.kp_per_s": 6.3},
+    ),
+)
 COMPENSATORS = {  # the model: the nominal slip law, never the plant's own
     "none": {"compensator.name": "none"},
     "nn": {"compensator.name": "nn"},
@@ -73,27 +82,38 @@ METRICS = {  # column: (path, metric key)
 def specs(cases: Sequence[Case] = CASES, base: Scenario | None = None) -> list[tuple[Case, str, str, Scenario]]:
     """Each case, compensator and path as a scenario: ``base`` (default: the defaults) with their changes."""
     base = base or Scenario()
-    return [(case, comp, path, base.replace(**{"path.name": path, **case.changes, **changes}))
-            for case in cases for comp, changes in COMPENSATORS.items() for path in PATHS]  # fmt: skip
+    return [
+        (case, comp, path, base.replace(**{"path.name": path, **case.changes, **changes}))
+        for case in cases
+        for comp, changes in COMPENSATORS.items()
+        for path in PATHS
+    ]
 
 
 DEFAULT_REPEATS = 8
 
 
 def robustness(
-    cases: Sequence[Case] = CASES, *, base: Scenario | None = None, workers: int | None = None,
-    repeats: int = DEFAULT_REPEATS, seed: int = 0, max_runs: int | None = None,
-) -> list[dict]:  # fmt: skip
+    cases: Sequence[Case] = CASES,
+    *,
+    base: Scenario | None = None,
+    workers: int | None = None,
+    repeats: int = DEFAULT_REPEATS,
+    seed: int = 0,
+    max_runs: int | None = None,
+) -> list[dict]:
     """One row per plant case and compensator: G, the largest reversal spike and the settling error, in um,
     each the mean over ``repeats`` seeded repeats with its 95% half-interval (``<column>_ci``; None for one)."""
     planned = specs(cases, base)
-    results = run_batch([v for *_, s in planned for v in repeat_specs(s, repeats, seed)],
-                        workers=workers, max_runs=max_runs)  # fmt: skip
+    results = run_batch(
+        [v for *_, s in planned for v in repeat_specs(s, repeats, seed)], workers=workers, max_runs=max_runs
+    )
     rows: dict[tuple[str, str], dict] = {}
     for i, (case, comp, path, _) in enumerate(planned):
         group = results[i * repeats : (i + 1) * repeats]
-        row = rows.setdefault((case.name, comp), {"plant": case.name, "compensator": comp, "about": case.about,
-                                                  "repeats": repeats})  # fmt: skip
+        row = rows.setdefault(
+            (case.name, comp), {"plant": case.name, "compensator": comp, "about": case.about, "repeats": repeats}
+        )
         for column, (metric_path, key) in METRICS.items():
             if metric_path == path:
                 values = [r.metrics.get(key) for r in group]
@@ -116,8 +136,11 @@ def markdown(rows: Sequence[dict]) -> str:
     spread = [ci for r in rows for m in METRICS if (ci := r.get(f"{m}_ci")) is not None]
     if spread:
         n = rows[0]["repeats"]
-        lines += ["", f"Means over {n} seeded repeats (start phase, grid offsets); their 95% half-intervals are "
-                  f"{min(spread):.1f}-{max(spread):.1f} µm (robustness.json has each)."]  # fmt: skip
+        lines += [
+            "",
+            f"Means over {n} seeded repeats (start phase, grid offsets); their 95% half-intervals are "
+            f"{min(spread):.1f}-{max(spread):.1f} µm (robustness.json has each).",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -132,8 +155,11 @@ def figure(rows: Sequence[dict], path: Path) -> None:
     fig, axes = plt.subplots(len(METRICS), 1, figsize=(10, 8.5), sharex=True)
     x = np.arange(len(plants))
     width = 0.8 / len(COMPENSATORS)
-    titles = {"G_um": "circular deviation G (circle)", "spike_um": "largest reversal spike (circle)",
-              "settle_um": "mean step settling error (steps)"}  # fmt: skip
+    titles = {
+        "G_um": "circular deviation G (circle)",
+        "spike_um": "largest reversal spike (circle)",
+        "settle_um": "mean step settling error (steps)",
+    }
     for ax, metric in zip(axes, METRICS, strict=True):
         for j, (comp, colour) in enumerate(zip(COMPENSATORS, ("0.55", "tab:blue", "tab:green"), strict=True)):
             values = [by[p, comp].get(metric) or np.nan for p in plants]
@@ -155,9 +181,14 @@ def figure(rows: Sequence[dict], path: Path) -> None:
 def write(rows: Sequence[dict], out_dir: Path, cases: Sequence[Case] = CASES) -> list[Path]:
     """robustness.json, robustness.md and robustness.png in ``out_dir``."""
     described = [{"name": c.name, "about": c.about, "changes": c.changes} for c in cases]
-    doc = {"xytable": __version__, "units": "um", "metrics": {k: list(v) for k, v in METRICS.items()},
-           "compensators": {k: getattr(v, "name", v) for k, v in COMPENSATORS.items()}, "cases": described,
-           "rows": list(rows)}  # fmt: skip
+    doc = {
+        "xytable": __version__,
+        "units": "um",
+        "metrics": {k: list(v) for k, v in METRICS.items()},
+        "compensators": {k: getattr(v, "name", v) for k, v in COMPENSATORS.items()},
+        "cases": described,
+        "rows": list(rows),
+    }
     paths = [out_dir / "robustness.json", out_dir / "robustness.md", out_dir / "robustness.png"]
     # many scenarios (cases x compensators x repeats), no one digest; no scenario key changes the sample
     made = stamped(doc, sample_s=Scenario().params.controller.sample_s)

@@ -38,9 +38,15 @@ def metrics_document(result: RunResult, scenario_file: str | Path | None = None)
 
 
 def save_run(
-    result: RunResult, out_dir: Path | str, *, figures: bool = True, formats: Sequence[str] = ("npz",),
-    scenario_toml: str | None = None, replace: bool = False, scenario_file: str | Path | None = None,
-) -> Path:  # fmt: skip
+    result: RunResult,
+    out_dir: Path | str,
+    *,
+    figures: bool = True,
+    formats: Sequence[str] = ("npz",),
+    scenario_toml: str | None = None,
+    replace: bool = False,
+    scenario_file: str | Path | None = None,
+) -> Path:
     """Write the trace (``formats``: npz, csv, parquet), metrics.json, the scenario file and figures, all or
     nothing.  ``csv`` also writes ``xy.csv`` (``t_s,x_m,y_m`` after the run-in), which ``xytable circular-test
     --from-csv`` reads.  Each file says what wrote it (:mod:`xytable.core.provenance`): metrics.json by its
@@ -49,15 +55,21 @@ def save_run(
     be new or empty, unless ``replace``: then it is replaced as a whole."""
     out = Path(out_dir)
     with staged_output(out, replace=replace) as tmp_dir:
-        write_run(result, tmp_dir, figures=figures, formats=formats, scenario_toml=scenario_toml,
-                  scenario_file=scenario_file)  # fmt: skip
+        write_run(
+            result, tmp_dir, figures=figures, formats=formats, scenario_toml=scenario_toml, scenario_file=scenario_file
+        )
     return out
 
 
 def write_run(
-    result: RunResult, tmp_dir: Path, *, figures: bool = True, formats: Sequence[str] = ("npz",),
-    scenario_toml: str | None = None, scenario_file: str | Path | None = None,
-) -> None:  # fmt: skip
+    result: RunResult,
+    tmp_dir: Path,
+    *,
+    figures: bool = True,
+    formats: Sequence[str] = ("npz",),
+    scenario_toml: str | None = None,
+    scenario_file: str | Path | None = None,
+) -> None:
     """:func:`save_run`'s files, into a staging directory.  A streamed run's trace is already in ``trace/``
     (``formats`` must then be empty), and its figures show the window its path metrics cover."""
     if result.window is not None and formats:

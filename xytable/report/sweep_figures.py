@@ -60,12 +60,19 @@ def _lines(frame: Any, x: str, others: list[str], metric: str, out_dir: Path) ->
         text = ", ".join(_key_label(k, v) for k, v in zip(others, label, strict=True)) or _name(metric)
         (line,) = ax.plot(g[x], g[metric] * scale, "o-", ms=3, lw=1.2, label=text)
         if f"{metric}_lo" in g and g[f"{metric}_lo"].notna().all():  # an ensemble's 95% interval
-            ax.fill_between(g[x], g[f"{metric}_lo"] * scale, g[f"{metric}_hi"] * scale, color=line.get_color(),
-                            alpha=0.2, lw=0)  # fmt: skip
+            ax.fill_between(
+                g[x], g[f"{metric}_lo"] * scale, g[f"{metric}_hi"] * scale, color=line.get_color(), alpha=0.2, lw=0
+            )
     failed = frame[frame["status"] != "ok"]
     if len(failed):
-        ax.text(0.01, 0.01, f"{len(failed)} runs failed (results.csv says why)", transform=ax.transAxes,
-                fontsize=7, color="tab:red")  # fmt: skip
+        ax.text(
+            0.01,
+            0.01,
+            f"{len(failed)} runs failed (results.csv says why)",
+            transform=ax.transAxes,
+            fontsize=7,
+            color="tab:red",
+        )
     ax.set_xlabel(x)
     ax.set_ylabel(f"{_name(metric)} [{unit}]" if unit else _name(metric))
     ax.set_title(f"{_name(metric)} against {x} ({len(frame)} runs)")

@@ -36,8 +36,11 @@ def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) 
 
 
 def _fields(path: Path) -> str:
-    given = {k: v for k, v in path.describe().items()
-             if isinstance(v, int | float) and not isinstance(v, bool) and (k != "start_phase" or v)}  # fmt: skip
+    given = {
+        k: v
+        for k, v in path.describe().items()
+        if isinstance(v, int | float) and not isinstance(v, bool) and (k != "start_phase" or v)
+    }
     return ", ".join(f"{k} = {v:g}" for k, v in given.items())
 
 

@@ -31,9 +31,17 @@ def _serially(calls: list[dict[str, Any]]) -> list[RunResult]:
 
 
 def pass_runs(
-    *, compensator: str, radius_m: float, feed_m_s: float, params: Any = None, weights: Any = None,
-    friction: Any = "karnopp", variation: Any = None, nominal_friction: Any = None, start_phase: float = 0.0,
-) -> list[dict[str, Any]]:  # fmt: skip
+    *,
+    compensator: str,
+    radius_m: float,
+    feed_m_s: float,
+    params: Any = None,
+    weights: Any = None,
+    friction: Any = "karnopp",
+    variation: Any = None,
+    nominal_friction: Any = None,
+    start_phase: float = 0.0,
+) -> list[dict[str, Any]]:
     """The two passes, ccw then cw, as :func:`xytable.sim.run.run` keywords: each a feed-in arc, the measured
     revolution and a 45-degree run-out.
 
@@ -50,9 +58,19 @@ def pass_runs(
     for clockwise in (False, True):
         traj = Circle(radius_m=radius_m, frequency_hz=1.0 / period, clockwise=clockwise, start_phase=start_phase)
         feed_in = run_in(traj, params or Params()).s
-        out.append({"path": traj, "compensator": compensator, "duration_s": feed_in + period * (1 + RUN_OUT_DEG / 360),
-                    "params": params, "weights": weights, "friction": friction, "variation": variation,
-                    "nominal_friction": nominal_friction, "metrics": False})  # fmt: skip
+        out.append(
+            {
+                "path": traj,
+                "compensator": compensator,
+                "duration_s": feed_in + period * (1 + RUN_OUT_DEG / 360),
+                "params": params,
+                "weights": weights,
+                "friction": friction,
+                "variation": variation,
+                "nominal_friction": nominal_friction,
+                "metrics": False,
+            }
+        )
     return out
 
 
@@ -67,8 +85,9 @@ def report_of(results: list[RunResult], *, feed_m_s: float, weights: Any = None,
     circle = first.path.family(CircleFamily)
     if circle is None:  # a run_all of the caller's own, or runs of another path: no circle to evaluate about
         raise InputError(f"the circular test evaluates circle passes, not a {first.path.name} run")
-    report = evaluate_paths(paths, nominal_radius_m=circle.nominal_radius_m, reference_centre=(0.0, 0.0),
-                            pitch_m=p.table.screw_lead_m)  # fmt: skip
+    report = evaluate_paths(
+        paths, nominal_radius_m=circle.nominal_radius_m, reference_centre=(0.0, 0.0), pitch_m=p.table.screw_lead_m
+    )
     compensator = first.compensator
     uses_nn = weights is not None or any(law.uses_network for law in first.compensator_laws or ())
     report["conditions"].update(
@@ -136,8 +155,9 @@ def simulate(*, run_all: RunAll = _serially, **kw: Any) -> dict[str, Any]:
     True
     """
     results = run_all(pass_runs(**kw))
-    return report_of(results, feed_m_s=kw["feed_m_s"], weights=kw.get("weights"),
-                     nominal_friction=kw.get("nominal_friction"))  # fmt: skip
+    return report_of(
+        results, feed_m_s=kw["feed_m_s"], weights=kw.get("weights"), nominal_friction=kw.get("nominal_friction")
+    )
 
 
 def _nominal_record(nominal: Any) -> Any:
@@ -159,21 +179,37 @@ def _figures(report: dict[str, Any], prefix: str = "") -> dict[str, float]:
     return out
 
 
-def simulate_repeats(*, repeats: int, seed: int = 0, params: Any = None, run_all: RunAll = _serially,
-                     **kw: Any) -> dict[str, Any]:  # fmt: skip
+def simulate_repeats(
+    *, repeats: int, seed: int = 0, params: Any = None, run_all: RunAll = _serially, **kw: Any
+) -> dict[str, Any]:
     """:func:`simulate` as an ensemble: the first repeat's report, with ``ensemble`` holding each figure's
     mean, spread and 95% interval over the seeded repeats (:mod:`xytable.sim.ensemble`).  ``run_all`` runs
     every pass of every repeat at once (``xytable.batch`` runs them on all cores)."""
     draws = variants(repeats, seed)
-    calls = [pass_runs(params=params, **kw) if v is None else
-             pass_runs(params=offset_params(params, v[1]), start_phase=v[0], **kw) for v in draws]  # fmt: skip
+    calls = [
+        pass_runs(params=params, **kw)
+        if v is None
+        else pass_runs(params=offset_params(params, v[1]), start_phase=v[0], **kw)
+        for v in draws
+    ]
     results = run_all([c for pair in calls for c in pair])
-    reports = [report_of(results[2 * i : 2 * i + 2], feed_m_s=kw["feed_m_s"], weights=kw.get("weights"),
-                         nominal_friction=kw.get("nominal_friction")) for i in range(len(draws))]  # fmt: skip
+    reports = [
+        report_of(
+            results[2 * i : 2 * i + 2],
+            feed_m_s=kw["feed_m_s"],
+            weights=kw.get("weights"),
+            nominal_friction=kw.get("nominal_friction"),
+        )
+        for i in range(len(draws))
+    ]
     report = reports[0]
     if repeats > 1:
         per = [_figures(r) for r in reports]
         keys = [k for k in per[0] if all(k in p for p in per)]
-        report["ensemble"] = {"repeats": repeats, "seed": seed, "varied": "start phase, grid offsets",
-                              "figures": {k: summary([p[k] for p in per]) for k in keys}}  # fmt: skip
+        report["ensemble"] = {
+            "repeats": repeats,
+            "seed": seed,
+            "varied": "start phase, grid offsets",
+            "figures": {k: summary([p[k] for p in per]) for k in keys},
+        }
     return report

@@ -48,11 +48,14 @@ class Stribeck(Path):
     def __post_init__(self) -> None:
         super().__post_init__()
         if not self.v_min_m_s < self.v_max_m_s or self.levels < 2 or self.levels != int(self.levels):
-            raise InputError(f"stribeck: need v_min < v_max and levels >= 2, got {self.v_min_m_s}, "
-                             f"{self.v_max_m_s}, {self.levels}")  # fmt: skip
+            raise InputError(
+                f"stribeck: need v_min < v_max and levels >= 2, got {self.v_min_m_s}, {self.v_max_m_s}, {self.levels}"
+            )
         if self.v_max_m_s**2 * math.pi / (2 * ACCEL_M_S2) >= self.stroke_m:
-            raise InputError(f"stribeck: {self.v_max_m_s} m/s needs more than the {self.stroke_m} m stroke "
-                             f"to reach and leave at {ACCEL_M_S2} m/s^2")  # fmt: skip
+            raise InputError(
+                f"stribeck: {self.v_max_m_s} m/s needs more than the {self.stroke_m} m stroke "
+                f"to reach and leave at {ACCEL_M_S2} m/s^2"
+            )
 
     def speeds(self) -> np.ndarray:
         return np.geomspace(self.v_min_m_s, self.v_max_m_s, int(self.levels))
@@ -113,8 +116,9 @@ def experiment_params(params: Params | None = None) -> Params:
     return p if p.controller_y is None else p.with_changes(controller_y={"velocity_ff": 1.0})
 
 
-def run_stribeck(path: Stribeck | None = None, *, params: Params | None = None, friction: Any = "karnopp",
-                 engine: str = "auto") -> RunResult:  # fmt: skip
+def run_stribeck(
+    path: Stribeck | None = None, *, params: Params | None = None, friction: Any = "karnopp", engine: str = "auto"
+) -> RunResult:
     """The experiment on the simulated table, with :func:`experiment_params`' servo."""
     path = path or Stribeck()
     p = experiment_params(params)

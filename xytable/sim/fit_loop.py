@@ -59,15 +59,23 @@ DISPLACE = 0.1  # the second fit's start: each parameter 10% off, alternately up
 SPAN = math.log(20.0)  # a parameter stays within a factor 20 of its start
 
 # What is fitted, per law: (field, None) in logarithm, (field, of) as a logistic fraction of field ``of``.
-_KARNOPP_DIRECTION = (("static_{}_n", None), ("drop_{}_n", "static_{}_n"), ("stribeck_{}_m_s", None),
-                      ("viscous_{}_n_s_per_m", None))  # fmt: skip
+_KARNOPP_DIRECTION = (
+    ("static_{}_n", None),
+    ("drop_{}_n", "static_{}_n"),
+    ("stribeck_{}_m_s", None),
+    ("viscous_{}_n_s_per_m", None),
+)
 UNKNOWNS: dict[str, tuple[tuple[str, str | None], ...]] = {
-    "karnopp": tuple(
-        (name.format(s), of and of.format(s)) for s in ("pos", "neg") for name, of in _KARNOPP_DIRECTION
+    "karnopp": tuple((name.format(s), of and of.format(s)) for s in ("pos", "neg") for name, of in _KARNOPP_DIRECTION),
+    "lugre": (
+        ("static_n", None),
+        ("coulomb_n", "static_n"),
+        ("stribeck_m_s", None),
+        ("stiffness_n_per_m", None),
+        ("damping_n_s_per_m", None),
+        ("viscous_n_s_per_m", None),
     ),
-    "lugre": (("static_n", None), ("coulomb_n", "static_n"), ("stribeck_m_s", None), ("stiffness_n_per_m", None),
-              ("damping_n_s_per_m", None), ("viscous_n_s_per_m", None)),
-}  # fmt: skip
+}
 # Determined within half of themselves, or the fit is refused (the others are reported with their interval).
 REQUIRED = {"karnopp": ("static", "drop", "stribeck"), "lugre": ("static", "coulomb", "stribeck", "stiffness")}
 
@@ -114,10 +122,17 @@ class _Loop:
     def residual_um(self, theta: np.ndarray) -> np.ndarray:
         """Simulated true positions less logged ones, um: X's samples, then Y's."""
         base = FRICTION_LAWS.get(self.law)
-        laws = tuple(base.with_params(_params(th, s, self.law)) for th, s in zip(np.split(theta, 2), self.start,
-                                                                                     strict=True))  # fmt: skip
-        tr = run(self.path, params=self.params, friction=laws, plant=twin(self.params), duration_s=self.duration_s,
-                 metrics=False).trace  # fmt: skip
+        laws = tuple(
+            base.with_params(_params(th, s, self.law)) for th, s in zip(np.split(theta, 2), self.start, strict=True)
+        )
+        tr = run(
+            self.path,
+            params=self.params,
+            friction=laws,
+            plant=twin(self.params),
+            duration_s=self.duration_s,
+            metrics=False,
+        ).trace
         return ((tr.pos_m[:: self.decimate] - self.logged_m) * 1e6).T.ravel()
 
     def jacobian(self, theta: np.ndarray, step: float = STEP) -> np.ndarray:
@@ -134,9 +149,14 @@ class _Loop:
 
 
 def fit_loop(
-    path: Path, x_log_m: np.ndarray, *, params: Params, law: str = "karnopp", start: tuple[Any, Any] | None = None,
+    path: Path,
+    x_log_m: np.ndarray,
+    *,
+    params: Params,
+    law: str = "karnopp",
+    start: tuple[Any, Any] | None = None,
     decimate: int = 10,
-) -> dict[str, dict[str, Any]]:  # fmt: skip
+) -> dict[str, dict[str, Any]]:
     """Fit ``law`` per axis so that the loop simulated on ``path`` meets ``x_log_m`` (n, 2), m.
 
     ``start`` is each axis' starting parameters (default: the law's own, Table 1's curve).  Returns, per axis
@@ -144,8 +164,15 @@ def fit_loop(
     log that does not determine the law raises ValueError naming why.
     """
     start = start or (FRICTION_LAWS.get(law).params,) * 2
-    loop = _Loop(path, params, law, start, np.asarray(x_log_m, dtype=float)[::decimate], decimate,
-                 len(x_log_m) * params.controller.sample_s)  # fmt: skip
+    loop = _Loop(
+        path,
+        params,
+        law,
+        start,
+        np.asarray(x_log_m, dtype=float)[::decimate],
+        decimate,
+        len(x_log_m) * params.controller.sample_s,
+    )
     fits = _two_fits(loop, np.concatenate([_theta(s, law) for s in start]))
     # the axes do not interact: each takes the better of the two fits on its own residual
     k, half = len(fits[0].x) // 2, len(fits[0].fun) // 2
@@ -157,8 +184,9 @@ def fit_loop(
     out = {}
     for i, axis in enumerate("xy"):
         rows, cols = slice(i * half, (i + 1) * half), slice(i * k, (i + 1) * k)
-        out[axis] = _axis_result(axis, theta[cols], fine[rows, cols], coarse[rows, cols], r[rows], spread[cols],
-                                 floor[i], start[i], law)  # fmt: skip
+        out[axis] = _axis_result(
+            axis, theta[cols], fine[rows, cols], coarse[rows, cols], r[rows], spread[cols], floor[i], start[i], law
+        )
         out[axis]["evaluations"] = sum(f.nfev for f in fits)
     return out
 
@@ -177,8 +205,19 @@ def _two_fits(loop: _Loop, theta0: np.ndarray) -> list[Any]:
     bounds = (theta0 - SPAN, theta0 + SPAN)
     other = np.clip(theta0 + DISPLACE * (-1.0) ** np.arange(len(theta0)), *bounds)
     try:
-        return [least_squares(loop.residual_um, t0, jac=loop.jacobian, bounds=bounds, x_scale="jac", ftol=1e-12,
-                              xtol=1e-10, gtol=1e-12) for t0 in (theta0, other)]  # fmt: skip
+        return [
+            least_squares(
+                loop.residual_um,
+                t0,
+                jac=loop.jacobian,
+                bounds=bounds,
+                x_scale="jac",
+                ftol=1e-12,
+                xtol=1e-10,
+                gtol=1e-12,
+            )
+            for t0 in (theta0, other)
+        ]
     except ValueError as exc:  # scipy's: residuals that are not finite, from a log the loop cannot follow
         raise InputError(f"the loop fit cannot follow the log ({exc}): is it the servo's own loop?") from None
 
@@ -201,21 +240,39 @@ def _cost_floor(residual_um: Any, theta: np.ndarray, r0: np.ndarray) -> tuple[fl
     return floor[0], floor[1]
 
 
-def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r: np.ndarray, spread: np.ndarray,
-                 floor: float, template: Any, law: str) -> dict[str, Any]:  # fmt: skip
+def _axis_result(
+    axis: str,
+    theta: np.ndarray,
+    jf: np.ndarray,
+    jc: np.ndarray,
+    r: np.ndarray,
+    spread: np.ndarray,
+    floor: float,
+    template: Any,
+    law: str,
+) -> dict[str, Any]:
     """One axis' parameters and intervals, or a ValueError if the loop or the log does not determine them."""
     k = len(theta)
     rough = float(np.linalg.norm(jf - jc) / max(float(np.linalg.norm(jc)), 1e-300))
     if not rough <= ROUGH:
-        raise InputError(f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
-                         f"two steps differs by {rough:.0%}): discrete events, the quantizers' codes or the stops in "
-                         "the stick band, set what the log shows, so a simulation-error fit cannot determine the "
-                         "law; an encoder's log that keeps moving (a circle, not slow plateaus) can")  # fmt: skip
+        raise InputError(
+            f"the {axis.upper()} loop does not respond smoothly to its friction (the Jacobian over "
+            f"two steps differs by {rough:.0%}): discrete events, the quantizers' codes or the stops in "
+            "the stick band, set what the log shows, so a simulation-error fit cannot determine the "
+            "law; an encoder's log that keeps moving (a circle, not slow plateaus) can"
+        )
     values = _params(theta, template, law)
     cov_theta = _covariance(jf, r, k)
     names = [name for name, _ in UNKNOWNS[law]]
-    grad = np.array([[(getattr(_params(theta + STEP * np.eye(k)[j], template, law), n) - getattr(values, n)) / STEP
-                      for j in range(k)] for n in names])  # fmt: skip
+    grad = np.array(
+        [
+            [
+                (getattr(_params(theta + STEP * np.eye(k)[j], template, law), n) - getattr(values, n)) / STEP
+                for j in range(k)
+            ]
+            for n in names
+        ]
+    )
     # The widest of: the statistical interval; the parameter's change that raises the cost (each other
     # parameter refitted) by the roughness floor, 0.5 dp^2 / (J'J)^-1_pp = floor; the two fits' spread.
     cov_floor = 2.0 * floor * np.linalg.pinv(jf.T @ jf)
@@ -227,11 +284,16 @@ def _axis_result(axis: str, theta: np.ndarray, jf: np.ndarray, jc: np.ndarray, r
         ]
     )
     out = {n: float(getattr(values, n)) for n in names}
-    loose = [f"{n} {out[n]:.3g} +- {e:.2g}" for n, e in zip(names, ci, strict=True)
-             if n.startswith(REQUIRED[law]) and not e <= 0.5 * out[n]]  # fmt: skip
+    loose = [
+        f"{n} {out[n]:.3g} +- {e:.2g}"
+        for n, e in zip(names, ci, strict=True)
+        if n.startswith(REQUIRED[law]) and not e <= 0.5 * out[n]
+    ]
     if loose:
-        raise InputError(f"the {axis.upper()} log does not determine the {law} law ({'; '.join(loose)}, 95%): "
-                         "it does not excite what those parameters do")  # fmt: skip
+        raise InputError(
+            f"the {axis.upper()} log does not determine the {law} law ({'; '.join(loose)}, 95%): "
+            "it does not excite what those parameters do"
+        )
     return {
         "law": law,
         "params": out,

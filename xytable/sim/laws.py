@@ -35,8 +35,10 @@ def plant_laws(friction: PerAxis, params: Params) -> tuple[FrictionLaw, Friction
         law = resolve(FRICTION_LAWS, value, FrictionLaw)
         if params.friction != FrictionParams():
             if not (isinstance(value, str) and law is KARNOPP):
-                raise InputError(f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
-                                 "give the law its parameters (law.with_params(...)) instead")  # fmt: skip
+                raise InputError(
+                    f"params.friction sets Karnopp's levels, but the plant's friction is {law.name!r}: "
+                    "give the law its parameters (law.with_params(...)) instead"
+                )
             law = KARNOPP.with_params(params.friction)
         out.append(law)
     return out[0], out[1]

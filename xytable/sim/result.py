@@ -59,8 +59,9 @@ class RunResult:
     def stamp(self, scenario_file: Any = None) -> dict[str, Any]:
         """The ``schema_version`` and ``provenance`` its outputs carry: the versions, the scenario's digest,
         ``scenario_file`` (where the scenario was read from, if it was) and the sample time."""
-        return provenance.stamp(scenario_digest=self.scenario_digest, scenario_file=scenario_file,
-                                sample_s=self.params.controller.sample_s)  # fmt: skip
+        return provenance.stamp(
+            scenario_digest=self.scenario_digest, scenario_file=scenario_file, sample_s=self.params.controller.sample_s
+        )
 
     def describe(self) -> dict[str, Any]:
         return {

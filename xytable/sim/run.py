@@ -32,21 +32,33 @@ BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 
 
 def servo_setup(
-    plant: Plant, path: Path, n: int, friction: tuple[FrictionLaw, FrictionLaw],
-    compensator: tuple[CompensatorLaw, CompensatorLaw], variation: Variation | None = None,
-    *, inputs: np.ndarray | None = None, record: np.ndarray | None = None,
-) -> Setup:  # fmt: skip
+    plant: Plant,
+    path: Path,
+    n: int,
+    friction: tuple[FrictionLaw, FrictionLaw],
+    compensator: tuple[CompensatorLaw, CompensatorLaw],
+    variation: Variation | None = None,
+    *,
+    inputs: np.ndarray | None = None,
+    record: np.ndarray | None = None,
+) -> Setup:
     """The closed-loop run of ``path`` for ``n`` samples on ``plant``; a streamed run brings its own arrays."""
     p = plant.params
     if inputs is None:
         inputs = reference(path, n, p.controller.sample_s)
         check_travel(path, inputs, p.table.travel_m)
     x, y = (
-        AxisSetup(mass_kg=plant.mass_kg[i], friction=friction[i], controller=p.axis_controllers[i],
-                  servo_mass_kg=p.axis_mass_kg[i], force_limit_n=p.force_limit_n, compensator=compensator[i],
-                  variation=variation)
+        AxisSetup(
+            mass_kg=plant.mass_kg[i],
+            friction=friction[i],
+            controller=p.axis_controllers[i],
+            servo_mass_kg=p.axis_mass_kg[i],
+            force_limit_n=p.force_limit_n,
+            compensator=compensator[i],
+            variation=variation,
+        )
         for i in range(2)
-    )  # fmt: skip
+    )
     return _pack(plant, (x, y), inputs, record)
 
 
@@ -196,8 +208,10 @@ def as_scenario(scenario: Any, names: dict[str, Any], *, streamed: bool = False)
         scenario = names.pop("path")
     if isinstance(scenario, Scenario):
         if names:
-            raise InputTypeError(f"a Scenario comes with no other arguments ({', '.join(names)}): "
-                            "scenario.replace(**{'dotted.key': value}) changes one")  # fmt: skip
+            raise InputTypeError(
+                f"a Scenario comes with no other arguments ({', '.join(names)}): "
+                "scenario.replace(**{'dotted.key': value}) changes one"
+            )
         return scenario
     if streamed and names.get("max_samples") is None:
         names = {**names, "max_samples": stream.MAX_STREAM_SAMPLES}
@@ -232,13 +246,24 @@ def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metric
     native = [law.name for law in job.friction if law.native]
     if native:
         raise InputError(f"a streamed run cannot take friction law {native[0]!r}, which MuJoCo computes")
-    disk = stream.DiskRecord(directory, job.n_samples, stamp=stamp(scenario_digest=job.scenario.digest(),
-                             sample_s=job.params.controller.sample_s))  # fmt: skip
+    disk = stream.DiskRecord(
+        directory,
+        job.n_samples,
+        stamp=stamp(scenario_digest=job.scenario.digest(), sample_s=job.params.controller.sample_s),
+    )
     try:
         travel = job.params.table.travel_m
         inputs = disk.sample(job.path, job.params.controller.sample_s, lambda p, c: check_travel(p, c, travel))
-        setup = servo_setup(plant, job.path, job.n_samples, job.friction, job.compensator, job.variation,
-                            inputs=inputs, record=disk.record.array)  # fmt: skip
+        setup = servo_setup(
+            plant,
+            job.path,
+            job.n_samples,
+            job.friction,
+            job.compensator,
+            job.variation,
+            inputs=inputs,
+            record=disk.record.array,
+        )
         setup.mark_unreached = False
         chunk = BETWEEN_STEPS if between is not None else stream.RELEASE_SAMPLES * plant.substeps
         plant.run(setup, job.path.start_m, chunk_steps=chunk, between=disk.between(1 / plant.substeps, between))

@@ -49,14 +49,22 @@ class RunIn:
         if self.s == 0.0:
             return "this path's metrics are per event (each step's own settling), so nothing is left out"
         ruled = "the loop's settling" if self.loop_settle_s >= self.period_s else "one period"
-        return (f"the longer of one period ({self.period_s:.4g} s) and the slowest closed-loop pole's decay from "
-                f"the {self.start_lag_m * 1e3:.3g} mm following error to {SETTLE_RESIDUAL_M * 1e9:g} nm and to "
-                f"{SETTLE_DECAY:g} of it ({self.loop_settle_s:.4g} s): {ruled}")  # fmt: skip
+        return (
+            f"the longer of one period ({self.period_s:.4g} s) and the slowest closed-loop pole's decay from "
+            f"the {self.start_lag_m * 1e3:.3g} mm following error to {SETTLE_RESIDUAL_M * 1e9:g} nm and to "
+            f"{SETTLE_DECAY:g} of it ({self.loop_settle_s:.4g} s): {ruled}"
+        )
 
     def describe(self) -> dict[str, Any]:
-        return {"s": self.s, "period_s": self.period_s, "loop_settle_s": self.loop_settle_s,
-                "start_lag_m": self.start_lag_m, "decay": SETTLE_DECAY, "residual_m": SETTLE_RESIDUAL_M,
-                "why": self.why}  # fmt: skip
+        return {
+            "s": self.s,
+            "period_s": self.period_s,
+            "loop_settle_s": self.loop_settle_s,
+            "start_lag_m": self.start_lag_m,
+            "decay": SETTLE_DECAY,
+            "residual_m": SETTLE_RESIDUAL_M,
+            "why": self.why,
+        }
 
 
 def loop_settle_s(params: Params, start_lag_m: float = 0.0) -> float:

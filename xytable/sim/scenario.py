@@ -152,11 +152,25 @@ class Scenario:
     # -- building ------------------------------------------------------------------------------------------------
 
     @classmethod
-    def from_names(cls, path: str | Path = "circle", *, compensator: Any = "none", friction: Any = "karnopp",
-                   plant: Any = "mujoco", duration_s: float | None = None, params: Params | None = None,
-                   weights: NNWeights | None = None, metrics: bool = True, engine: str = "auto",
-                   variation: Variation | None = None, max_samples: int | None = None, nominal_friction: Any = None,
-                   repeats: int = 1, seed: int = 0, **path_params: Any) -> Scenario:  # fmt: skip
+    def from_names(
+        cls,
+        path: str | Path = "circle",
+        *,
+        compensator: Any = "none",
+        friction: Any = "karnopp",
+        plant: Any = "mujoco",
+        duration_s: float | None = None,
+        params: Params | None = None,
+        weights: NNWeights | None = None,
+        metrics: bool = True,
+        engine: str = "auto",
+        variation: Variation | None = None,
+        max_samples: int | None = None,
+        nominal_friction: Any = None,
+        repeats: int = 1,
+        seed: int = 0,
+        **path_params: Any,
+    ) -> Scenario:
         """The Scenario of :func:`xytable.run`'s keywords.
 
         A plant object brings its own params (``params`` must then be the same); ``params.friction``, where it
@@ -234,10 +248,22 @@ class Scenario:
         laws = plant_laws(friction, params)
         if isinstance(params, Params) and params.friction != FrictionParams():
             params = dataclasses.replace(params, friction=FrictionParams())  # the law holds them now
-        return cls(path=traj, friction=laws, compensator=_pair(compensator), params=params,
-                   variation=variation, plant=plant, engine=engine, duration_s=duration_s, max_samples=max_samples,
-                   weights=weights, nominal_friction=None if nominal_friction is None else _pair(nominal_friction),
-                   repeats=repeats, seed=seed, metrics=metrics)  # fmt: skip
+        return cls(
+            path=traj,
+            friction=laws,
+            compensator=_pair(compensator),
+            params=params,
+            variation=variation,
+            plant=plant,
+            engine=engine,
+            duration_s=duration_s,
+            max_samples=max_samples,
+            weights=weights,
+            nominal_friction=None if nominal_friction is None else _pair(nominal_friction),
+            repeats=repeats,
+            seed=seed,
+            metrics=metrics,
+        )
 
     @classmethod
     def from_toml(cls, text: str, *, file: str = "<scenario>") -> Scenario:
@@ -424,11 +450,16 @@ class Scenario:
         """The first 24 hex digits of a SHA-256 of what the run is (not where it writes, nor its bound): a
         sweep's cache key.  Objects the file cannot name (law objects, a plant object) enter by what they are."""
         described = {k: v for k, v in self.values().items() if not k.startswith(DIGEST_FREE)}
-        rest = {"params": dataclasses.asdict(self.params), "metrics": self.metrics,
-                "objects": [_identity(o) for o in (*self.friction, *self.compensator, self.path, self.plant)
-                            if not _expressible(o)],
-                "nominal": None if self.nominal_friction is None else [dataclasses.asdict(n) for n in
-                                                                       self.nominal_friction]}  # fmt: skip
+        rest = {
+            "params": dataclasses.asdict(self.params),
+            "metrics": self.metrics,
+            "objects": [
+                _identity(o) for o in (*self.friction, *self.compensator, self.path, self.plant) if not _expressible(o)
+            ],
+            "nominal": None
+            if self.nominal_friction is None
+            else [dataclasses.asdict(n) for n in self.nominal_friction],
+        }
         user_code = self._user_code()
         if user_code:  # only then: a scenario of the package's laws is keyed by its keys and params alone
             rest["user_code"] = user_code
@@ -496,9 +527,12 @@ def _identity(obj: Any) -> Any:
 
 def _not_in_file(s: Scenario) -> list[str]:
     """What of ``s`` a scenario file cannot say."""
-    out = [f"the {what} {o if isinstance(o, str) else o.name!r} given as an object of its own" for what, objs in
-           (("friction law", s.friction), ("compensator", s.compensator), ("path", (s.path,)))
-           for o in objs if not _expressible(o)]  # fmt: skip
+    out = [
+        f"the {what} {o if isinstance(o, str) else o.name!r} given as an object of its own"
+        for what, objs in (("friction law", s.friction), ("compensator", s.compensator), ("path", (s.path,)))
+        for o in objs
+        if not _expressible(o)
+    ]
     if not isinstance(s.plant, str):
         out.append("a plant object (the file names the plant: mujoco or analytic)")
     if s.weights is not None and not s.weights_file:

@@ -141,23 +141,32 @@ def _reach_key(path: Path) -> str:
 
 
 def _types(s: Any) -> None:
-    expect: dict[str, Any] = {"path": Path, "params": Params, "variation": Variation | None,
-                              "weights": NNWeights | None, "metrics": bool}  # fmt: skip
+    expect: dict[str, Any] = {
+        "path": Path,
+        "params": Params,
+        "variation": Variation | None,
+        "weights": NNWeights | None,
+        "metrics": bool,
+    }
     for name, kind in expect.items():
         if not isinstance(getattr(s, name), kind):
             raise ScenarioTypeError(name, f"must be {kind}, got {type(getattr(s, name)).__name__}")
     for name in ("friction", "compensator"):
         value = getattr(s, name)
         if not isinstance(value, tuple) or len(value) != 2:
-            raise ScenarioTypeError(name, f"must be an (X, Y) pair, got {value!r} (Scenario.from_names takes one "
-                                    "for both axes)")  # fmt: skip
+            raise ScenarioTypeError(
+                name, f"must be an (X, Y) pair, got {value!r} (Scenario.from_names takes one for both axes)"
+            )
     for name in ("weights_file", "nominal_file", "out_dir", "model_params", "engine"):
         if not isinstance(getattr(s, name), str):
             raise ScenarioTypeError(name, f"must be a string, got {getattr(s, name)!r}")
     if s.params.friction != FrictionParams():
-        raise ScenarioError("params", "params.friction is Karnopp's levels, which a Scenario holds in its friction "
-                            "law only: Scenario.from_names(params=...) moves them there, or give the law its "
-                            "parameters")  # fmt: skip
+        raise ScenarioError(
+            "params",
+            "params.friction is Karnopp's levels, which a Scenario holds in its friction "
+            "law only: Scenario.from_names(params=...) moves them there, or give the law its "
+            "parameters",
+        )
     for i, law in enumerate(s.friction):
         if not isinstance(law, FrictionLaw):
             raise ScenarioTypeError("plant.friction", f"must be a FrictionLaw on {'XY'[i]}, got {type(law).__name__}")
@@ -169,9 +178,12 @@ def _types(s: Any) -> None:
     if not isinstance(s.plant, str | MujocoPlant | AnalyticPlant):
         raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
     if not isinstance(s.plant, str) and s.plant.params != s.params:
-        raise ScenarioError("plant.model", "the plant object was made with other params than the scenario's: the "
-                            "servo would run on the plant's, the checks and records on the scenario's; make the "
-                            "plant with the scenario's params")  # fmt: skip
+        raise ScenarioError(
+            "plant.model",
+            "the plant object was made with other params than the scenario's: the "
+            "servo would run on the plant's, the checks and records on the scenario's; make the "
+            "plant with the scenario's params",
+        )
     if s.engine not in ENGINES:
         raise ScenarioError("run.engine", f"must be one of {', '.join(ENGINES)}, got {s.engine!r}")
     if s.nominal_friction is not None and not all(isinstance(n, FrictionParams) for n in s.nominal_friction):
@@ -181,8 +193,10 @@ def _types(s: Any) -> None:
     with blamed("run.repeats"):
         check_repeats(s.repeats)
         if s.repeats > 1 and s.path.start_phase:
-            raise InputError(f"{s.repeats} repeats draw the start phase themselves, but path.start_phase is "
-                             f"{s.path.start_phase:g}: give one or the other")  # fmt: skip
+            raise InputError(
+                f"{s.repeats} repeats draw the start phase themselves, but path.start_phase is "
+                f"{s.path.start_phase:g}: give one or the other"
+            )
     with blamed("run.seed"):
         check_seed(s.seed)
 
@@ -203,8 +217,9 @@ def _check_model_params(s: Any) -> None:
         if not any(isinstance(c, str) and c in COMPENSATORS and COMPENSATORS.get(c).oracle for c in s.compensator):
             raise InputError(f"nominal applies to an oracle compensator alone ({oracles}), not {s.compensator_name}")
         if s.nominal_friction is not None:
-            raise InputError("nominal and a nominal friction (compensator.nominal) both set the model's "
-                             "parameters: give one")  # fmt: skip
+            raise InputError(
+                "nominal and a nominal friction (compensator.nominal) both set the model's parameters: give one"
+            )
     if s.nominal_friction is not None and not any(takes_nominal(c) for c in s.compensator):
         takers = ", ".join(c.name for c in COMPENSATORS if c.takes_nominal)
         raise ScenarioError("compensator.nominal", f"applies to {takers} (alone or in a sum), not {s.compensator_name}")

@@ -20,12 +20,18 @@ SCENARIO_SCHEMA_VERSION = 1
 def check_recorded(s: Any, values: dict[str, Any], where: tuple[str, str] | None = None) -> None:
     """Refuse a scenario whose recorded network or nominal-law digest (``compensator.*_digest``) is not what
     its files now give."""
-    for key, now in (("compensator.weights_digest", s.weights_digest), ("compensator.nominal_digest",
-                                                                          s.nominal_digest)):  # fmt: skip
+    for key, now in (
+        ("compensator.weights_digest", s.weights_digest),
+        ("compensator.nominal_digest", s.nominal_digest),
+    ):
         recorded = values.get(key, "")
         if recorded and recorded != now:
-            raise at(where, key, f"recorded {recorded}, but the run's file now gives {now or 'none'}: the file "
-                      "changed since; remove the line to run it as it is now")  # fmt: skip
+            raise at(
+                where,
+                key,
+                f"recorded {recorded}, but the run's file now gives {now or 'none'}: the file "
+                "changed since; remove the line to run it as it is now",
+            )
 
 
 def overlay(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
@@ -48,8 +54,11 @@ def _replaced_by(key: str, value: Any, base: dict[str, Any]) -> list[str]:
         return ["path.frequency_hz" if key == "path.feed_m_s" else "path.feed_m_s"]
     if key == "plant.friction":
         same = value == base.get(key, "karnopp")
-        return ["plant.friction_x", "plant.friction_y", *([] if same else [k for k in base if
-                                                           k.startswith("plant.friction_params")])]  # fmt: skip
+        return [
+            "plant.friction_x",
+            "plant.friction_y",
+            *([] if same else [k for k in base if k.startswith("plant.friction_params")]),
+        ]
     if key in ("plant.friction_x", "plant.friction_y"):
         return [f"plant.friction_params_{key[-1]}"]
     if key == "compensator.name":
@@ -91,8 +100,12 @@ def check_schema_version(value: Any, where: tuple[str, str]) -> None:
     """Refuse a scenario file of a layout this xytable does not read (a bool is not a version, though True == 1)."""
     if type(value) is not int or value != SCENARIO_SCHEMA_VERSION:
         shown = str(value).lower() if isinstance(value, bool) else repr(value)  # as TOML writes it
-        raise at(where, "schema_version", f"{shown} is not supported: this xytable reads schema_version "
-                 f"{SCENARIO_SCHEMA_VERSION} (a file without the key is {SCENARIO_SCHEMA_VERSION})")  # fmt: skip
+        raise at(
+            where,
+            "schema_version",
+            f"{shown} is not supported: this xytable reads schema_version "
+            f"{SCENARIO_SCHEMA_VERSION} (a file without the key is {SCENARIO_SCHEMA_VERSION})",
+        )
 
 
 def _flat(dotted: str, value: Any) -> str:

@@ -68,8 +68,7 @@ def convert(key: Key, value: Any) -> Any:
         return list(value)
     if not isinstance(value, dict):  # params: NAME = VALUE of the friction law
         raise InputTypeError(f"must be a table of NAME = number, got {value!r}")
-    bad = [k for k, v in value.items() if isinstance(v, bool) or not isinstance(v, int | float) or
-           not math.isfinite(v)]  # fmt: skip
+    bad = [k for k, v in value.items() if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)]
     if bad:
         raise InputTypeError(f"{bad[0]} must be a finite number, got {value[bad[0]]!r}")
     return dict(value)

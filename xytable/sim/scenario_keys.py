@@ -62,8 +62,17 @@ def _set_feed(d: Draft, feed_m_s: float) -> None:
 
 
 def _path_keys() -> list[Key]:
-    keys = [Key("path.name", "str", f"the reference path: {', '.join(PATHS.names())}",
-                lambda s: s.path.name, _set_path_name, option="path", choices=PATHS.names())]  # fmt: skip
+    keys = [
+        Key(
+            "path.name",
+            "str",
+            f"the reference path: {', '.join(PATHS.names())}",
+            lambda s: s.path.name,
+            _set_path_name,
+            option="path",
+            choices=PATHS.names(),
+        )
+    ]
     seen: dict[str, list[tuple[str, Any]]] = {}
     for cls in PATHS:
         for f in dataclasses.fields(cls):
@@ -76,11 +85,28 @@ def _path_keys() -> list[Key]:
         text = "; ".join(f"{', '.join(paths)}: {h}, default {d}" for (h, d), paths in said.items())
         get, set_ = _path_field(name)
         kind = "bool" if f0.type in ("bool", bool) else "float"
-        keys.append(Key(f"path.{name}", kind, text, get, set_, option=option_name(name),
-                        positive=f0.metadata.get("positive", True)))  # fmt: skip
+        keys.append(
+            Key(
+                f"path.{name}",
+                kind,
+                text,
+                get,
+                set_,
+                option=option_name(name),
+                positive=f0.metadata.get("positive", True),
+            )
+        )
     if "feed_m_s" not in seen:
-        keys.append(Key("path.feed_m_s", "float", "circle: the feed in m/s, instead of its frequency",
-                        lambda s: MISSING, _set_feed, option="feed"))  # fmt: skip
+        keys.append(
+            Key(
+                "path.feed_m_s",
+                "float",
+                "circle: the feed in m/s, instead of its frequency",
+                lambda s: MISSING,
+                _set_feed,
+                option="feed",
+            )
+        )
     else:  # the polygons' own feed; the circle's is its frequency by another name
         keys = [k if k.dotted != "path.feed_m_s" else dataclasses.replace(k, set=_feed_or_own(k.set)) for k in keys]
     return keys
@@ -119,8 +145,13 @@ def _name(c: Any) -> str:
 def _set_weights(d: Draft, file: Any) -> None:
     from xytable.sim.laws import parts
 
-    if file and not any(COMPENSATORS.get(p).with_weights for c in d["compensator"] if isinstance(c, str)
-                        for p in parts(c) if p in COMPENSATORS):  # fmt: skip
+    if file and not any(
+        COMPENSATORS.get(p).with_weights
+        for c in d["compensator"]
+        if isinstance(c, str)
+        for p in parts(c)
+        if p in COMPENSATORS
+    ):
         takers = " and ".join(c.name for c in COMPENSATORS if c.with_weights is not None)
         raise InputError(f"weights are only used with {takers}, which start from them")
     d["weights"] = load_weights(file) if file else None
@@ -131,8 +162,7 @@ def _set_nominal(d: Draft, file: Any) -> None:
     from xytable.analysis.identify import load_identified
     from xytable.physics.params import FrictionParams
 
-    d["nominal_friction"] = (tuple(FrictionParams(**load_identified(file, a)) for a in "xy") if file
-                             else None)  # fmt: skip
+    d["nominal_friction"] = tuple(FrictionParams(**load_identified(file, a)) for a in "xy") if file else None
     d["nominal_file"] = file
 
 
@@ -144,39 +174,108 @@ def _other_keys() -> list[Key]:
     from xytable.sim.bounds import MAX_SAMPLES
 
     return [
-        Key("compensator.name", "str", "compensator name (see xytable.COMPENSATORS), or your own "
-            "(module:NAME, file.py:NAME); a+b for a sum",
-            lambda s: _name(s.compensator[0]), _set_compensator((0, 1)), option="compensator"),
-        Key("compensator.name_y", "str", "the Y axis' compensator (default: --compensator)",
+        Key(
+            "compensator.name",
+            "str",
+            "compensator name (see xytable.COMPENSATORS), or your own (module:NAME, file.py:NAME); a+b for a sum",
+            lambda s: _name(s.compensator[0]),
+            _set_compensator((0, 1)),
+            option="compensator",
+        ),
+        Key(
+            "compensator.name_y",
+            "str",
+            "the Y axis' compensator (default: --compensator)",
             lambda s: _name(s.compensator[1]) if _name(s.compensator[1]) != _name(s.compensator[0]) else MISSING,
-            _set_compensator((1,)), option="compensator-y"),
-        Key("compensator.weights", "str", "network weights file for nn (default: the shipped 5-5-1 network)",
-            lambda s: s.weights_file, _set_weights, option="weights"),
+            _set_compensator((1,)),
+            option="compensator-y",
+        ),
+        Key(
+            "compensator.weights",
+            "str",
+            "network weights file for nn (default: the shipped 5-5-1 network)",
+            lambda s: s.weights_file,
+            _set_weights,
+            option="weights",
+        ),
         Key("compensator.weights_digest", "str", "the network's digest, recorded", lambda s: s.weights_digest, None),
-        Key("compensator.model_params", "str", "the model compensator's friction: the plant's own Karnopp "
-            "parameters (an oracle) or the nominal Table 1 ones, whatever the plant has", *_field("model_params"),
-            option="model-params", choices=("plant", "nominal")),
-        Key("compensator.nominal", "str", "the friction that the compensators that take a nominal law believe: an "
+        Key(
+            "compensator.model_params",
+            "str",
+            "the model compensator's friction: the plant's own Karnopp "
+            "parameters (an oracle) or the nominal Table 1 ones, whatever the plant has",
+            *_field("model_params"),
+            option="model-params",
+            choices=("plant", "nominal"),
+        ),
+        Key(
+            "compensator.nominal",
+            "str",
+            "the friction that the compensators that take a nominal law believe: an "
             "identified.json of xytable identify, each axis its own (default: Table 1's; the plant's own for model)",
-            lambda s: s.nominal_file, _set_nominal, option="nominal"),
-        Key("compensator.nominal_digest", "str", "the nominal file's SHA-256, recorded", lambda s: s.nominal_digest,
-            None),
-        Key("run.duration_s", "float", "simulated time in s (default: the path's own)",
-            lambda s: s.duration, *_field("duration_s")[1:], option="duration", show_default=False),
-        Key("run.engine", "str", "fast (compiled), python (reference), auto (fast where it runs)",
-            *_field("engine"), option="engine", choices=ENGINES),
-        Key("run.max_samples", "int", f"refuse runs longer than this many 250 µs samples (default {MAX_SAMPLES}: "
-            "10 min; the CLI's is 24 h, the disk bound): raise it knowingly", *_field("max_samples"),
-            option="max-samples"),
-        Key("run.repeats", "int", f"seeded repeats that differ only in the start phase and the converters' grid "
-            f"offsets, 1 to {MAX_REPEATS}", lambda s: s.repeats, lambda d, v: d.__setitem__("repeats",
-            check_repeats(v)), option="repeats"),
-        Key("run.seed", "int", "the repeats' draws", lambda s: s.seed,
-            lambda d, v: d.__setitem__("seed", check_seed(v)), option="seed", positive=False),
+            lambda s: s.nominal_file,
+            _set_nominal,
+            option="nominal",
+        ),
+        Key(
+            "compensator.nominal_digest",
+            "str",
+            "the nominal file's SHA-256, recorded",
+            lambda s: s.nominal_digest,
+            None,
+        ),
+        Key(
+            "run.duration_s",
+            "float",
+            "simulated time in s (default: the path's own)",
+            lambda s: s.duration,
+            *_field("duration_s")[1:],
+            option="duration",
+            show_default=False,
+        ),
+        Key(
+            "run.engine",
+            "str",
+            "fast (compiled), python (reference), auto (fast where it runs)",
+            *_field("engine"),
+            option="engine",
+            choices=ENGINES,
+        ),
+        Key(
+            "run.max_samples",
+            "int",
+            f"refuse runs longer than this many 250 µs samples (default {MAX_SAMPLES}: "
+            "10 min; the CLI's is 24 h, the disk bound): raise it knowingly",
+            *_field("max_samples"),
+            option="max-samples",
+        ),
+        Key(
+            "run.repeats",
+            "int",
+            f"seeded repeats that differ only in the start phase and the converters' grid offsets, 1 to {MAX_REPEATS}",
+            lambda s: s.repeats,
+            lambda d, v: d.__setitem__("repeats", check_repeats(v)),
+            option="repeats",
+        ),
+        Key(
+            "run.seed",
+            "int",
+            "the repeats' draws",
+            lambda s: s.seed,
+            lambda d, v: d.__setitem__("seed", check_seed(v)),
+            option="seed",
+            positive=False,
+        ),
         Key("outputs.dir", "str", "output directory", *_field("out_dir")),
-        Key("outputs.format", "list", f"trace formats, a comma list of {', '.join(FORMATS)}",
-            lambda s: list(s.formats), lambda d, v: d.__setitem__("formats", tuple(v)), option="format"),
-    ]  # fmt: skip
+        Key(
+            "outputs.format",
+            "list",
+            f"trace formats, a comma list of {', '.join(FORMATS)}",
+            lambda s: list(s.formats),
+            lambda d, v: d.__setitem__("formats", tuple(v)),
+            option="format",
+        ),
+    ]
 
 
 KEYS: dict[str, Key] = {k.dotted: k for k in [*_path_keys(), *plant_keys(), *controller_keys(), *_other_keys()]}

@@ -30,8 +30,9 @@ def _set_law(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
     def set_(d: Draft, name: Any) -> None:
         for i in axes:
             old = d["friction"][i]
-            d["friction"][i] = old if getattr(old, "name", None) == name and name not in FRICTION_LAWS else \
-                FRICTION_LAWS.get(name)  # fmt: skip
+            d["friction"][i] = (
+                old if getattr(old, "name", None) == name and name not in FRICTION_LAWS else FRICTION_LAWS.get(name)
+            )
 
     return set_
 
@@ -54,8 +55,13 @@ def _law_params(s: Any, axis: int | None) -> Any:
     diffs = []
     for law in s.friction:
         base = FRICTION_LAWS.get(law.name).params if law.name in FRICTION_LAWS else law.params
-        diffs.append({f.name: getattr(law.params, f.name) for f in dataclasses.fields(law.params)
-                      if getattr(law.params, f.name) != getattr(base, f.name)})  # fmt: skip
+        diffs.append(
+            {
+                f.name: getattr(law.params, f.name)
+                for f in dataclasses.fields(law.params)
+                if getattr(law.params, f.name) != getattr(base, f.name)
+            }
+        )
     same = s.friction[0].name == s.friction[1].name
     common = {k: v for k, v in diffs[0].items() if same and diffs[1].get(k) == v}
     out = common if axis is None else {k: v for k, v in diffs[axis].items() if k not in common}
@@ -70,14 +76,24 @@ def _variation_key(f: dataclasses.Field, option: str, text: str) -> Key:
         d["variation"] = dataclasses.replace(d["variation"] or Variation(), **{f.name: value})
 
     kind = "str" if f.name == "drift_shape" else "int" if f.name == "seed" else "float"
-    return Key(f"plant.{f.name}", kind, text, get, set_, option=option, positive=False,
-               choices=DRIFT_SHAPES if f.name == "drift_shape" else ())  # fmt: skip
+    return Key(
+        f"plant.{f.name}",
+        kind,
+        text,
+        get,
+        set_,
+        option=option,
+        positive=False,
+        choices=DRIFT_SHAPES if f.name == "drift_shape" else (),
+    )
 
 
 VARIATION_OPTIONS = {  # Variation's fields as options: (option, help)
     "scale": ("friction-scale", "factor on every friction level of the plant (1.2: 20% more)"),
-    "spread_pct": ("friction-spread-pct", "1-sigma random change of the levels per axis, %, drawn from "
-                   "--friction-seed"),
+    "spread_pct": (
+        "friction-spread-pct",
+        "1-sigma random change of the levels per axis, %, drawn from --friction-seed",
+    ),
     "seed": ("friction-seed", "seed of --friction-spread-pct: the same seed gives the same run"),
     "drift_pct": ("drift-pct", "change of the levels once warm, % (-20: 20% less friction)"),
     "drift_tau_s": ("drift-tau-s", "warm-up time constant (exp) or duration (ramp), s"),
@@ -85,30 +101,60 @@ VARIATION_OPTIONS = {  # Variation's fields as options: (option, help)
     "drift_t0_s": ("drift-t0-s", "time since warm-up began at the run's start, s"),
     "ripple_pct": ("ripple-pct", "amplitude of the levels' ripple along the travel, %"),
     "ripple_wavelength_m": ("ripple-wavelength-m", "ripple wavelength, m (default: the 20 mm screw lead)"),
-}  # fmt: skip
+}
 assert set(VARIATION_OPTIONS) == {f.name for f in dataclasses.fields(Variation)}
 
 
 def plant_keys() -> list[Key]:
     names = ", ".join(FRICTION_LAWS.names())
     keys = [
-        Key("plant.model", "str", "MuJoCo or the analytic twin", lambda s: getattr(s.plant, "name", s.plant),
-            lambda d, v: d.__setitem__("plant", v), option="plant", choices=PLANTS),
-        Key("plant.friction", "str", f"plant friction law of both axes: {names}, or your own "
-            "(module:NAME, file.py:NAME)", lambda s: s.friction[0].name,
-            _set_law((0, 1)), option="friction"),
-        Key("plant.friction_x", "str", "the X axis' law (default: --friction)", lambda s: MISSING,
-            _set_law((0,)), option="friction-x"),
-        Key("plant.friction_y", "str", "the Y axis' law (default: --friction)",
+        Key(
+            "plant.model",
+            "str",
+            "MuJoCo or the analytic twin",
+            lambda s: getattr(s.plant, "name", s.plant),
+            lambda d, v: d.__setitem__("plant", v),
+            option="plant",
+            choices=PLANTS,
+        ),
+        Key(
+            "plant.friction",
+            "str",
+            f"plant friction law of both axes: {names}, or your own (module:NAME, file.py:NAME)",
+            lambda s: s.friction[0].name,
+            _set_law((0, 1)),
+            option="friction",
+        ),
+        Key(
+            "plant.friction_x",
+            "str",
+            "the X axis' law (default: --friction)",
+            lambda s: MISSING,
+            _set_law((0,)),
+            option="friction-x",
+        ),
+        Key(
+            "plant.friction_y",
+            "str",
+            "the Y axis' law (default: --friction)",
             lambda s: s.friction[1].name if s.friction[1].name != s.friction[0].name else MISSING,
-            _set_law((1,)), option="friction-y"),
-    ]  # fmt: skip
+            _set_law((1,)),
+            option="friction-y",
+        ),
+    ]
     for suffix, axes, axis in (("", (0, 1), None), ("_x", (0,), 0), ("_y", (1,), 1)):
         which = f" of {suffix[1:].upper()}" if suffix else "s"
-        keys.append(Key(f"plant.friction_params{suffix}", "params",
-                        f"a parameter of the friction law{which}, repeatable: e.g. static_neg_n=3.2 (asymmetric "
-                        "levels), stiffness_n_per_m=3e5", functools.partial(_law_params, axis=axis),
-                        _set_law_params(axes), option=f"friction-param{suffix.replace('_', '-')}"))  # fmt: skip
+        keys.append(
+            Key(
+                f"plant.friction_params{suffix}",
+                "params",
+                f"a parameter of the friction law{which}, repeatable: e.g. static_neg_n=3.2 (asymmetric "
+                "levels), stiffness_n_per_m=3e5",
+                functools.partial(_law_params, axis=axis),
+                _set_law_params(axes),
+                option=f"friction-param{suffix.replace('_', '-')}",
+            )
+        )
     for f in dataclasses.fields(Variation):
         keys.append(_variation_key(f, *VARIATION_OPTIONS[f.name]))
     return keys
@@ -116,30 +162,57 @@ def plant_keys() -> list[Key]:
 
 # -- controller ----------------------------------------------------------------------------------------------------
 
-GAIN_HELP = {"kp_per_s": ("kp", "position-loop gain in 1/s (paper: 6)"),
-             "kv_rad_s": ("kv", "velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)"),
-             "ti_s": ("ti", "velocity-loop integral time in s (paper: 0.04)")}  # fmt: skip
+GAIN_HELP = {
+    "kp_per_s": ("kp", "position-loop gain in 1/s (paper: 6)"),
+    "kv_rad_s": ("kv", "velocity-loop gain in rad/s (paper: 40; 251 reads it as Hz)"),
+    "ti_s": ("ti", "velocity-loop integral time in s (paper: 0.04)"),
+}
 assert tuple(GAIN_HELP) == SERVO_GAINS
 SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
     "sensors": ("sensors", "str", f"what the servo reads: {', '.join(SENSORS)}"),
-    "encoder_counts_per_rev": ("encoder-counts", "int", "encoder counts per screw turn "
-                               f"(default {ControllerParams().encoder_counts_per_rev}: 19 nm on the 20 mm lead)"),
-    "velocity_filter_s": ("velocity-filter-s", "float", "time constant of the encoder velocity's first-order "
-                          "filter, s (default 0: none)"),
+    "encoder_counts_per_rev": (
+        "encoder-counts",
+        "int",
+        f"encoder counts per screw turn (default {ControllerParams().encoder_counts_per_rev}: 19 nm on the 20 mm lead)",
+    ),
+    "velocity_filter_s": (
+        "velocity-filter-s",
+        "float",
+        "time constant of the encoder velocity's first-order filter, s (default 0: none)",
+    ),
     "velocity_ff": ("velocity-ff", "float", "velocity feedforward gain 0..1 (the CNC standard; the paper: 0)"),
-    "velocity_estimator": ("velocity-estimator", "str", "the velocity the loop reads: "
-                           f"{', '.join(ESTIMATORS)} (an observer or a Kalman filter on the position code and the "
-                           "force; default measured, the converter's)"),
-    "estimator_bandwidth_hz": ("estimator-bandwidth-hz", "float", "the observer's bandwidth in Hz (default: "
-                               + ", ".join(f"{v:g} for {k}" for k, v in DEFAULT_BANDWIDTH_HZ.items()) + " sensors)"),
-    "estimator_disturbance": ("estimator-disturbance", "bool", "the estimator also estimates a constant "
-                              "disturbance (the friction) as a state"),
-    "estimator_friction": ("estimator-friction", "bool", "the estimator's model includes Table 1's Karnopp "
-                           "friction, stick included"),
-    "estimator_force_noise_n": ("estimator-force-noise-n", "float", "the Kalman filter's process noise, a white "
-                                f"force in N a sample (default {DEFAULT_FORCE_NOISE_N:g}; less trusts the model "
-                                "more)"),
-}  # fmt: skip
+    "velocity_estimator": (
+        "velocity-estimator",
+        "str",
+        "the velocity the loop reads: "
+        f"{', '.join(ESTIMATORS)} (an observer or a Kalman filter on the position code and the "
+        "force; default measured, the converter's)",
+    ),
+    "estimator_bandwidth_hz": (
+        "estimator-bandwidth-hz",
+        "float",
+        "the observer's bandwidth in Hz (default: "
+        + ", ".join(f"{v:g} for {k}" for k, v in DEFAULT_BANDWIDTH_HZ.items())
+        + " sensors)",
+    ),
+    "estimator_disturbance": (
+        "estimator-disturbance",
+        "bool",
+        "the estimator also estimates a constant disturbance (the friction) as a state",
+    ),
+    "estimator_friction": (
+        "estimator-friction",
+        "bool",
+        "the estimator's model includes Table 1's Karnopp friction, stick included",
+    ),
+    "estimator_force_noise_n": (
+        "estimator-force-noise-n",
+        "float",
+        "the Kalman filter's process noise, a white "
+        f"force in N a sample (default {DEFAULT_FORCE_NOISE_N:g}; less trusts the model "
+        "more)",
+    ),
+}
 
 
 CHOICES = {"sensors": SENSORS, "velocity_estimator": ESTIMATORS}
@@ -177,24 +250,62 @@ def _y_gain(name: str) -> Callable[[Any], Any]:
 def controller_keys() -> list[Key]:
     keys = []
     for name, (short, text) in GAIN_HELP.items():
-        keys.append(Key(f"controller.{name}", "float", text, operator.attrgetter(f"params.controller.{name}"),
-                        _set_servo(name, (0, 1)), option=short))  # fmt: skip
+        keys.append(
+            Key(
+                f"controller.{name}",
+                "float",
+                text,
+                operator.attrgetter(f"params.controller.{name}"),
+                _set_servo(name, (0, 1)),
+                option=short,
+            )
+        )
     for name, (option, kind, text) in SERVO_OPTIONS.items():
-        keys.append(Key(f"controller.{name}", kind, text, _servo_value(name), _set_servo(name, (0, 1)),
-                        option=option, positive=name in ("encoder_counts_per_rev", "estimator_bandwidth_hz",
-                                                               "estimator_force_noise_n"),
-                        choices=CHOICES.get(name, ())))  # fmt: skip
+        keys.append(
+            Key(
+                f"controller.{name}",
+                kind,
+                text,
+                _servo_value(name),
+                _set_servo(name, (0, 1)),
+                option=option,
+                positive=name in ("encoder_counts_per_rev", "estimator_bandwidth_hz", "estimator_force_noise_n"),
+                choices=CHOICES.get(name, ()),
+            )
+        )
     for axis, i in (("x", 0), ("y", 1)):
         for name, (short, _) in GAIN_HELP.items():
-            keys.append(Key(f"controller_{axis}.{name}", "float", f"{short} of {axis.upper()}",
-                            (lambda s: MISSING) if i == 0 else _y_gain(name), _set_servo(name, (i,)),
-                            option=f"{short}-{axis}"))  # fmt: skip
-        keys.append(Key(f"controller_{axis}.velocity_ff", "float", f"velocity feedforward of {axis.upper()}",
-                        (lambda s: MISSING) if i == 0 else _y_gain("velocity_ff"), _set_servo("velocity_ff", (i,)),
-                        positive=False))  # fmt: skip
-        keys.append(Key(f"controller_{axis}.grid_offset", "float", f"where {axis.upper()}'s zero sits on the position "
-                        "converter's grid, a fraction of a code (what an ensemble's repeats vary)", _grid(i),
-                        _set_servo("grid_offset", (i,)), positive=False))  # fmt: skip
+            keys.append(
+                Key(
+                    f"controller_{axis}.{name}",
+                    "float",
+                    f"{short} of {axis.upper()}",
+                    (lambda s: MISSING) if i == 0 else _y_gain(name),
+                    _set_servo(name, (i,)),
+                    option=f"{short}-{axis}",
+                )
+            )
+        keys.append(
+            Key(
+                f"controller_{axis}.velocity_ff",
+                "float",
+                f"velocity feedforward of {axis.upper()}",
+                (lambda s: MISSING) if i == 0 else _y_gain("velocity_ff"),
+                _set_servo("velocity_ff", (i,)),
+                positive=False,
+            )
+        )
+        keys.append(
+            Key(
+                f"controller_{axis}.grid_offset",
+                "float",
+                f"where {axis.upper()}'s zero sits on the position "
+                "converter's grid, a fraction of a code (what an ensemble's repeats vary)",
+                _grid(i),
+                _set_servo("grid_offset", (i,)),
+                positive=False,
+            )
+        )
     return keys
 
 

@@ -58,10 +58,13 @@ def _tables(value: Any) -> dict[str, Any]:
     """The file's tables, each key's value ``value(dotted)``."""
     leaves = {t: {k.dotted.partition(".")[2]: k.dotted for k in KEYS.values() if k.section == t} for t in TABLES}
     return {
-        table: {"type": "object", "additionalProperties": False,
-                "properties": {leaf: value(dotted) for leaf, dotted in keys.items()}}
+        table: {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {leaf: value(dotted) for leaf, dotted in keys.items()},
+        }
         for table, keys in leaves.items()
-    }  # fmt: skip
+    }
 
 
 def _axes() -> dict[str, Any]:
@@ -74,19 +77,31 @@ def _axes() -> dict[str, Any]:
 
 
 def sweep_schema() -> dict[str, Any]:
-    random = {"type": "object", "additionalProperties": False, "description": "seeded random samples: a [lo, hi] "
-              "pair of numbers is a uniform range, another list a choice",
-              "properties": {"n": {"type": "integer", "minimum": 1, "description": "samples"},
-                             "seed": {"type": "integer", "description": "the draws' seed"}, **_axes()}}  # fmt: skip
-    return {"type": "object", "additionalProperties": False, "description": "xytable sweep: the grid's axes, "
-            "every combination of these lists", "properties": {**_axes(), "random": random}}  # fmt: skip
+    random = {
+        "type": "object",
+        "additionalProperties": False,
+        "description": "seeded random samples: a [lo, hi] pair of numbers is a uniform range, another list a choice",
+        "properties": {
+            "n": {"type": "integer", "minimum": 1, "description": "samples"},
+            "seed": {"type": "integer", "description": "the draws' seed"},
+            **_axes(),
+        },
+    }
+    return {
+        "type": "object",
+        "additionalProperties": False,
+        "description": "xytable sweep: the grid's axes, every combination of these lists",
+        "properties": {**_axes(), "random": random},
+    }
 
 
 def scenario_schema() -> dict[str, Any]:
     """The JSON Schema of a scenario file (and a sweep spec), from :data:`KEYS`."""
     defaults = _defaults()
-    version = {"const": SCENARIO_SCHEMA_VERSION, "description": "the file's layout; a file without it is of "
-               f"{SCENARIO_SCHEMA_VERSION}"}  # fmt: skip
+    version = {
+        "const": SCENARIO_SCHEMA_VERSION,
+        "description": f"the file's layout; a file without it is of {SCENARIO_SCHEMA_VERSION}",
+    }
     return {
         "$schema": DIALECT,
         "title": "xytable scenario file",

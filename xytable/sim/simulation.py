@@ -103,8 +103,10 @@ class Simulation:
         # metrics are result()'s, over what has run: a step-wise run may be of any length
         s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
         if not (s.plant in ("mujoco", "analytic") or isinstance(s.plant, MujocoPlant | AnalyticPlant)):
-            raise InputError(f'Simulation steps the MuJoCo plant or the twin ("mujoco", "analytic" or a plant '
-                             f"object), got {s.plant!r}")  # fmt: skip
+            raise InputError(
+                f'Simulation steps the MuJoCo plant or the twin ("mujoco", "analytic" or a plant '
+                f"object), got {s.plant!r}"
+            )
         if s.repeats != 1:
             raise InputError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
         job = prepare(s)
@@ -220,12 +222,18 @@ class Simulation:
         row, ref, ctx = self.setup.rec[k], self.setup.inp[k], self.setup.ctx
         pair = lambda field: row[W.record_columns(field)].copy()  # noqa: E731
         return State(
-            t_s=float(row[W.record_columns("t")][0]), pos_m=pair("pos"), vel_m_s=pair("vel"),
-            pos_meas_m=pair("pos_meas"), vel_meas_m_s=pair("vel_meas"), vel_est_m_s=pair("vel_est"),
-            ref_m=ref[W.input_columns("ref")].copy(), ref_vel_m_s=ref[W.input_columns("ref_vel")].copy(),
+            t_s=float(row[W.record_columns("t")][0]),
+            pos_m=pair("pos"),
+            vel_m_s=pair("vel"),
+            pos_meas_m=pair("pos_meas"),
+            vel_meas_m_s=pair("vel_meas"),
+            vel_est_m_s=pair("vel_est"),
+            ref_m=ref[W.input_columns("ref")].copy(),
+            ref_vel_m_s=ref[W.input_columns("ref_vel")].copy(),
             command_n=np.array([ctx[w] for w in self._held_words]),
-            action_n=np.array([ctx[w] for w in self._action_words]), sample=k,
-        )  # fmt: skip
+            action_n=np.array([ctx[w] for w in self._action_words]),
+            sample=k,
+        )
 
     def result(self, *, metrics: bool = True) -> RunResult:
         """The samples run so far as a :class:`~xytable.sim.run.RunResult` (copies: the run may go on).

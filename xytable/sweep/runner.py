@@ -94,9 +94,13 @@ def cached(cache_dir: Path, key: str) -> dict[str, Any] | None:
 
 
 def run_points(
-    points: Sequence[Point], *, cache_dir: Path, backend: str = "local", workers: int | None = None,
+    points: Sequence[Point],
+    *,
+    cache_dir: Path,
+    backend: str = "local",
+    workers: int | None = None,
     address: str | None = None,
-) -> tuple[list[dict[str, Any]], dict[str, int]]:  # fmt: skip
+) -> tuple[list[dict[str, Any]], dict[str, int]]:
     """Every point's row, in order, running only those without a cache entry; and counts of what ran."""
     if backend not in BACKENDS:
         raise InputError(f"unknown backend {backend!r}: choose one of {', '.join(BACKENDS)}")

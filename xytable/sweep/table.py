@@ -9,8 +9,14 @@ from typing import Any
 from xytable.core import provenance
 from xytable.core.atomic import atomic_path
 
-METRICS_FIRST = ("circular_deviation_m", "max_reversal_spike_m", "rms_contour_error_m", "max_contour_error_m",
-                 "step_settling_error_m", "rms_tracking_error_m")  # fmt: skip
+METRICS_FIRST = (
+    "circular_deviation_m",
+    "max_reversal_spike_m",
+    "rms_contour_error_m",
+    "max_contour_error_m",
+    "step_settling_error_m",
+    "rms_tracking_error_m",
+)
 
 
 def frame(values: Sequence[dict[str, Any]], keys: Sequence[str], rows: Sequence[dict[str, Any]]) -> Any:

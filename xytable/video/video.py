@@ -107,8 +107,10 @@ def base_scenario(spec: VideoSpec) -> Scenario:
 def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResult]:
     """The runs to film, one per compensator: the same runs, and so the same traces, as ``xytable run``."""
     base = base_scenario(spec)
-    panels = [dataclasses.replace(base, compensator=(c, c), weights=weights_for(c, weights), metrics=False)
-              for c in spec.compensators]  # fmt: skip
+    panels = [
+        dataclasses.replace(base, compensator=(c, c), weights=weights_for(c, weights), metrics=False)
+        for c in spec.compensators
+    ]
     return [run(s) for s in panels]
 
 
@@ -178,8 +180,9 @@ def frames(results: list[RunResult], spec: VideoSpec) -> Iterator[np.ndarray]:
             for w in range(n_workers):  # worker w renders frames w, w + n, ...: the parent reads them in order
                 parent, child = ctx.Pipe(duplex=False)
                 pipes.append(parent)
-                proc = ctx.Process(target=_render_worker, args=(child, panels, spec, times[w::n_workers], os.getpid()),
-                                   daemon=True)  # fmt: skip
+                proc = ctx.Process(
+                    target=_render_worker, args=(child, panels, spec, times[w::n_workers], os.getpid()), daemon=True
+                )
                 proc.start()
                 procs.append(proc)
                 child.close()
@@ -212,10 +215,36 @@ def _ffmpeg(tmp: Path, *, fps: float, size: tuple[int, int]) -> subprocess.Popen
     import imageio_ffmpeg
 
     parent = os.getpid()
-    cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-vcodec", "rawvideo",
-           "-s", f"{size[0]}x{size[1]}", "-pix_fmt", "rgb24", "-r", str(Fraction(fps).limit_denominator()),
-           "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-preset", "veryfast", "-crf", "20",
-           "-movflags", "+faststart", str(tmp)]  # fmt: skip
+    cmd = [
+        imageio_ffmpeg.get_ffmpeg_exe(),
+        "-y",
+        "-v",
+        "error",
+        "-f",
+        "rawvideo",
+        "-vcodec",
+        "rawvideo",
+        "-s",
+        f"{size[0]}x{size[1]}",
+        "-pix_fmt",
+        "rgb24",
+        "-r",
+        str(Fraction(fps).limit_denominator()),
+        "-i",
+        "-",
+        "-an",
+        "-vcodec",
+        "libx264",
+        "-pix_fmt",
+        "yuv420p",
+        "-preset",
+        "veryfast",
+        "-crf",
+        "20",
+        "-movflags",
+        "+faststart",
+        str(tmp),
+    ]
 
     def child() -> None:
         os.setpgrp()
@@ -294,8 +323,10 @@ def parse_size(text: str) -> tuple[int, int]:
     except ValueError:
         raise VideoError(f"size must be WIDTHxHEIGHT in pixels, e.g. 640x480, got {text!r}") from None
     if not (64 <= w <= 1920 and 64 <= h <= 1080 and w % 2 == h % 2 == 0):
-        raise VideoError(f"size {text}: width and height must be even numbers of pixels (H.264 needs even), the width "
-                         "in 64..1920 and the height in 64..1080 (the scene's offscreen buffer)")  # fmt: skip
+        raise VideoError(
+            f"size {text}: width and height must be even numbers of pixels (H.264 needs even), the width "
+            "in 64..1920 and the height in 64..1080 (the scene's offscreen buffer)"
+        )
     return w, h
 
 
