@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -56,8 +57,12 @@ def check_period(path: Path, sample_s: float) -> None:
 
 
 def check_travel(path: Path, inputs: np.ndarray, travel_m: float) -> None:
-    """Refuse a reference that leaves the travel before the run, naming the path's parameters."""
-    reach = np.max(np.abs(inputs[:, :2]), axis=0)
+    """Refuse a reference (rows of x, y, ...) that leaves the travel before the run, naming the path's parameters."""
+    check_reach(path, tuple(np.max(np.abs(inputs[:, :2]), axis=0)), travel_m)
+
+
+def check_reach(path: Path, reach: Sequence[float], travel_m: float) -> None:
+    """Refuse a path whose largest |x| or |y| (m) is outside the travel, naming the path's parameters."""
     for axis in (0, 1):
         if not reach[axis] <= travel_m:
             raise InputError(

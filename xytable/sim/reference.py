@@ -1,4 +1,5 @@
-"""A path's reference as the step reads it, sampled once and kept for the runs that follow."""
+"""A path's reference as the step reads it, sampled once and kept for the runs that follow; and its reach,
+kept apart (two numbers), for the scenario's travel check."""
 
 from __future__ import annotations
 
@@ -28,11 +29,36 @@ def _reference(path: Path, n: int, sample_s: float) -> np.ndarray:
     return inputs
 
 
+def cacheable(path: Path) -> bool:
+    """Whether ``path``'s hash covers what it is: its own class a frozen dataclass (a subclass that adds
+    attributes without being one inherits a hash that cannot see them), and hashable."""
+    params = vars(type(path)).get("__dataclass_params__")
+    if params is None or not params.frozen:
+        return False
+    try:
+        hash(path)
+    except TypeError:  # a field that cannot be hashed (a list)
+        return False
+    return True
+
+
 def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
     """The first ``n`` samples of ``path``'s reference: (n, IN_WIDTH) positions, velocities, accelerations."""
-    if n * IN_WIDTH <= REFERENCE_CACHE_WORDS:
-        try:
-            return _reference(path, n, sample_s)
-        except TypeError:  # a path of the user's own that cannot be hashed: sample it afresh
-            pass
+    if n * IN_WIDTH <= REFERENCE_CACHE_WORDS and cacheable(path):
+        return _reference(path, n, sample_s)
     return _reference.__wrapped__(path, n, sample_s)
+
+
+@functools.lru_cache(maxsize=64)
+def _reach(path: Path, n: int, sample_s: float) -> tuple[float, float]:
+    """The largest |x| and |y| (m) over the first ``n`` samples, a block at a time: no reference is kept."""
+    reach = np.zeros(2)
+    for b in range(0, n, 1 << 16):
+        pos = path.reference(np.arange(b, min(n, b + (1 << 16))) * sample_s)[0]
+        reach = np.maximum(reach, np.max(np.abs(pos), axis=0))
+    return float(reach[0]), float(reach[1])
+
+
+def reach(path: Path, n: int, sample_s: float) -> tuple[float, float]:
+    """The largest |x| and |y| (m) of ``path``'s first ``n`` samples, kept for the next check of the same path."""
+    return _reach(path, n, sample_s) if cacheable(path) else _reach.__wrapped__(path, n, sample_s)

@@ -20,10 +20,10 @@ from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import Path
 from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
-from xytable.sim.bounds import MIN_SAMPLES, check_period, check_travel, n_samples
+from xytable.sim.bounds import MIN_SAMPLES, check_period, check_reach, n_samples
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
-from xytable.sim.reference import reference
+from xytable.sim.reference import reach
 from xytable.sim.run_in import check_settles, default_duration_s
 from xytable.sim.scenario_key import ENGINES, FORMATS, PLANTS
 
@@ -90,7 +90,7 @@ def check(s: Any) -> None:
         check_period(s.path, sample_s)
     with blamed(_reach_key(s.path)):
         n = min(TRAVEL_CHECK_SAMPLES, max(2, math.ceil(min(s.path.period_s, 3600.0) / sample_s)))
-        check_travel(s.path, reference(s.path, n, sample_s), s.params.table.travel_m)  # kept: a sweep's next run
+        check_reach(s.path, reach(s.path, n, sample_s), s.params.table.travel_m)  # kept for the path's next check
     try:
         check_stable(s.params)
     except UnstableLoopError as exc:  # the axis' own table when it has one, or the element that is the cause
