@@ -11,38 +11,72 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
-# The durations record: each item's time (setup, call and teardown, s) in the last run that recorded it, on
-# the CI machine's class (2 cores, both workers busy).  The `slow` marker is derived from it, not kept by hand:
-# an item at or over SLOW_S is slow.  `bash scripts/test.sh` records every whole run; commit the record when
-# `git diff tests/durations.json` shows a test crossing the line.  An item not in the record is not slow.
+# The durations record: each item's time (setup, call and teardown, s) in the last run that recorded it
+# passing, on the CI machine's class (2 cores, both workers busy).  The `slow` marker is derived from it, not
+# kept by hand: an item at or over SLOW_S is slow, an item not in the record is not.  `bash scripts/test.sh`
+# records every whole run and names the items that crossed the line; commit the record when it does.  A
+# fixture shared by several items is charged to the first that sets it up.
 DURATIONS = Path(__file__).with_name("durations.json")
 SLOW_S = 1.5
 _measured: dict[str, float] = {}
+_unsound: set[str] = set()  # failed or skipped: its time says nothing of a passing run's
+
+
+def _record() -> dict[str, float]:
+    try:
+        return json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    except (OSError, ValueError) as exc:  # a merge conflict, a half-written file: no item is slow, the run goes on
+        print(f"conftest: {DURATIONS.name} unreadable ({exc}); no item is marked slow", file=sys.stderr)
+        return {}
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    help = f"write each item's time into {DURATIONS.name} (merged: the items not run keep theirs)"
+    help = f"write each passing item's time into {DURATIONS.name}"
     parser.addoption("--record-durations", action="store_true", help=help)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    record = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+    record = _record()
     for item in items:
         if record.get(item.nodeid, 0.0) >= SLOW_S:
             item.add_marker(pytest.mark.slow)
 
 
 def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.failed or report.skipped:
+        _unsound.add(report.nodeid)
     _measured[report.nodeid] = _measured.get(report.nodeid, 0.0) + report.duration
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    # Under xdist the controller gets every worker's reports and writes; a worker writes nothing.
-    if not session.config.getoption("--record-durations") or hasattr(session.config, "workerinput") or not _measured:
+    """Under xdist the controller gets every worker's reports and writes; a worker writes nothing, and neither
+    does an interrupted run.  A whole run (the test paths, no -m or -k) drops the items that no longer exist."""
+    config = session.config
+    if not config.getoption("--record-durations") or hasattr(config, "workerinput"):
         return
-    record = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
-    record.update({k: round(v, 2) for k, v in _measured.items()})
-    DURATIONS.write_text(json.dumps(dict(sorted(record.items())), indent=0) + "\n")
+    if exitstatus not in (pytest.ExitCode.OK, pytest.ExitCode.TESTS_FAILED):
+        return
+    old = _record()
+    whole = config.args_source == pytest.Config.ArgsSource.TESTPATHS and not (
+        config.option.markexpr or config.option.keyword
+    )
+    kept = {k: v for k, v in old.items() if k in _measured or not whole}
+    record = kept | {k: round(v, 1) for k, v in _measured.items() if k not in _unsound}
+    crossed = sorted(k for k in record if (record[k] >= SLOW_S) != (old.get(k, 0.0) >= SLOW_S))
+    say = config.pluginmanager.get_plugin("terminalreporter")
+    if say is not None:
+        say.ensure_newline()
+    try:
+        tmp = DURATIONS.with_name(DURATIONS.name + ".tmp")
+        tmp.write_text(json.dumps(dict(sorted(record.items())), indent=0) + "\n")
+        os.replace(tmp, DURATIONS)
+    except OSError as exc:
+        if say is not None:
+            say.write_line(f"durations: not recorded ({exc})")
+        return
+    if say is not None and crossed:
+        names = ", ".join(crossed[:10]) + (" ..." if len(crossed) > 10 else "")
+        say.write_line(f"durations: {len(crossed)} item(s) crossed {SLOW_S:g} s; commit {DURATIONS.name}: {names}")
 
 
 # A fresh interpreter's command line: sys.argv[1:] is the CLI's argv.
