@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from xytable.batch import repeat_specs, run_batch
-from xytable.physics.friction import FRICTION_LAWS
 from xytable.report.robustness import CASES, COMPENSATORS
 from xytable.sim.scenario import Scenario
 
@@ -16,12 +15,11 @@ BY_NAME = {c.name: c for c in CASES}
 REPEATS = 8
 
 
-def on_twin(changes):
+def on_twin(spec):
     """The claims are the compensator's, so they run on the analytic twin: the same loop (`xytable bench`: within
     3e-16 m of MuJoCo over 4 s; on the slow circle its 21 means equal MuJoCo's to 0.1 um) in two thirds of the
-    time.  A law that MuJoCo computes itself stays on MuJoCo."""
-    law = changes.get("plant.friction")
-    return {} if law is not None and FRICTION_LAWS.get(law).native else {"plant.model": "analytic"}
+    time.  A law that MuJoCo computes itself, on either axis, stays on MuJoCo."""
+    return spec if any(law.native for law in spec.friction) else spec.replace(**{"plant.model": "analytic"})
 
 
 def deviations(case_names, **path_params):
@@ -32,7 +30,7 @@ def deviations(case_names, **path_params):
         for comp_name, comp in COMPENSATORS.items():
             keys.append((name, comp_name))
             path = {f"path.{k}": v for k, v in path_params.items()}
-            spec = Scenario().replace(**c.changes, **on_twin(c.changes), **comp, **path)
+            spec = on_twin(Scenario().replace(**c.changes, **comp, **path))
             specs += repeat_specs(spec, REPEATS)
     g = [r.metrics["circular_deviation_m"] * 1e6 for r in run_batch(specs)]
     return {k: float(np.mean(g[i * REPEATS : (i + 1) * REPEATS])) for i, k in enumerate(keys)}
