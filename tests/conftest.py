@@ -63,20 +63,18 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     kept = {k: v for k, v in old.items() if k in _measured or not whole}
     record = kept | {k: round(v, 1) for k, v in _measured.items() if k not in _unsound}
     crossed = sorted(k for k in record if (record[k] >= SLOW_S) != (old.get(k, 0.0) >= SLOW_S))
-    say = config.pluginmanager.get_plugin("terminalreporter")
-    if say is not None:
-        say.ensure_newline()
     try:
         tmp = DURATIONS.with_name(DURATIONS.name + ".tmp")
         tmp.write_text(json.dumps(dict(sorted(record.items())), indent=0) + "\n")
         os.replace(tmp, DURATIONS)
-    except OSError as exc:
-        if say is not None:
-            say.write_line(f"durations: not recorded ({exc})")
-        return
-    if say is not None and crossed:
         names = ", ".join(crossed[:10]) + (" ..." if len(crossed) > 10 else "")
-        say.write_line(f"durations: {len(crossed)} item(s) crossed {SLOW_S:g} s; commit {DURATIONS.name}: {names}")
+        said = f"{len(crossed)} item(s) crossed {SLOW_S:g} s; commit {DURATIONS.name}: {names}" if crossed else ""
+    except OSError as exc:
+        said = f"not recorded ({exc})"
+    say = config.pluginmanager.get_plugin("terminalreporter")
+    if say is not None and said:
+        say.write("\n")  # after xdist's progress line, which leaves the cursor at its end
+        say.write_line(f"durations: {said}")
 
 
 # A fresh interpreter's command line: sys.argv[1:] is the CLI's argv.
