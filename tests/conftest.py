@@ -14,8 +14,8 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 # The durations record: each item's time (setup, call and teardown, s) in the last run that recorded it
 # passing, on the CI machine's class (2 cores, both workers busy).  The `slow` marker is derived from it, not
 # kept by hand: an item at or over SLOW_S is slow, an item not in the record is not.  `bash scripts/test.sh`
-# records every whole run and names the items that crossed the line; commit the record when it does.  A
-# fixture shared by several items is charged to the first that sets it up.
+# records every whole run, but rewrites the file only when an item crossed the line (it names them) or came
+# or went: commit it then.  A fixture shared by several items is charged to the first that sets it up.
 DURATIONS = Path(__file__).with_name("durations.json")
 SLOW_S = 1.5
 _measured: dict[str, float] = {}
@@ -63,6 +63,8 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     kept = {k: v for k, v in old.items() if k in _measured or not whole}
     record = kept | {k: round(v, 1) for k, v in _measured.items() if k not in _unsound}
     crossed = sorted(k for k in record if (record[k] >= SLOW_S) != (old.get(k, 0.0) >= SLOW_S))
+    if not crossed and record.keys() == old.keys():  # nothing the marker reads changed: no diff to commit
+        return
     try:
         tmp = DURATIONS.with_name(DURATIONS.name + ".tmp")
         tmp.write_text(json.dumps(dict(sorted(record.items())), indent=0) + "\n")
