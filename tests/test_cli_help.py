@@ -23,8 +23,11 @@ def _subparsers():
 
 
 def test_version(capsys):
+    """``--version`` alone is answered before the parser is built; the parser's own says the same."""
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"xytable {xytable.__version__}"
     with pytest.raises(SystemExit) as exc:
-        main(["--version"])
+        main(["--version", "run"])  # not alone: the parser answers
     assert exc.value.code == 0
     assert capsys.readouterr().out.strip() == f"xytable {xytable.__version__}"
 

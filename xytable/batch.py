@@ -26,10 +26,9 @@ from xytable.analysis.spread import summary
 from xytable.core.budget import check_memory, check_runs, check_workers, cores
 from xytable.core.progress import bar, track
 from xytable.core.validate import InputError, InputTypeError
-from xytable.engine.engines import runs_on_threads
 from xytable.engine.trace import BYTES_PER_SAMPLE as TRACE_BYTES_PER_SAMPLE
 from xytable.sim.ensemble import Variant, offset_params, variants
-from xytable.sim.run import RunResult, run
+from xytable.sim.result import RunResult
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
 
@@ -60,6 +59,8 @@ def _varied(s: Scenario, draws: Sequence[Variant | None]) -> list[Scenario]:
 
 
 def _run_spec(indexed: tuple[int, Scenario]) -> RunResult:
+    from xytable.sim.run import run  # imported by run_batch before a pool forks
+
     i, s = indexed
     try:
         return run(s)
@@ -145,6 +146,9 @@ def run_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs
     ...
     xytable.core.validate.InputTypeError: run_batch takes Scenarios; item 0 is a str
     """
+    import xytable.sim.run  # noqa: F401  (before a pool forks, so that workers inherit it)
+    from xytable.engine.engines import runs_on_threads  # the engines load with the first batch, not with the API
+
     specs = list(specs)
     n = check_batch(specs, workers=workers, max_runs=max_runs)
     if n == 1:

@@ -1,9 +1,12 @@
 """The ``xytable`` command line.  Bad input exits with status 2 and writes nothing; a bug exits 1.
 
 This module is light on purpose: it imports only ``signal`` and ``sys``, and
-notes SIGINT and SIGTERM before the commands (and numpy, MuJoCo, numba,
-matplotlib) are imported, so a Ctrl-C in the first seconds exits 130 quietly
-rather than with an import's traceback.
+notes SIGINT and SIGTERM before the commands are imported, so a Ctrl-C in the
+first second exits 130 quietly rather than with an import's traceback.  The
+command modules are light too: each imports its work (the engines, MuJoCo,
+numba, matplotlib) inside its command function, after its options have been
+read and checked, so that ``--help`` and every refusal of bad input answer at
+once (tests/test_cli_imports.py counts what they import).
 """
 
 from __future__ import annotations
@@ -16,6 +19,11 @@ STATUS = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:  # at once: no command module is needed
+        from xytable.core.version import __version__
+
+        print(f"xytable {__version__}")
+        return 0
     pending: list[int] = []
     old = {}
     for s in STATUS:  # a signal the process ignores (a shell's background job) stays ignored

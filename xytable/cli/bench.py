@@ -6,12 +6,6 @@ import argparse
 import json
 import sys
 
-from xytable.bench.bench import bench, format_report
-from xytable.bench.compile_bench import compile_cost
-from xytable.bench.csv_bench import csv_bench
-from xytable.bench.memory_bench import memory_bench
-from xytable.bench.sweep_bench import sweep_bench
-from xytable.bench.video_bench import video_bench
 from xytable.cli.common import Formatter, UsageError, finite_float, out_file, whole_number, write_json
 from xytable.core.budget import MAX_ROUNDS
 from xytable.core.provenance import stamped
@@ -55,6 +49,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         limit = MAX_SAMPLES * ControllerParams().sample_s
         why = f"a bench run is held in memory: at most {limit:g} s ({MAX_SAMPLES:,} samples)"
         raise UsageError(f"--duration {args.duration:g}: {why if args.duration > limit else exc}") from None
+    from xytable.bench.bench import bench, format_report  # the engines: once the options are read
+    from xytable.bench.compile_bench import compile_cost
+    from xytable.bench.csv_bench import csv_bench
+    from xytable.bench.memory_bench import memory_bench
+    from xytable.bench.sweep_bench import sweep_bench
+    from xytable.bench.video_bench import video_bench
+
     if args.quick:
         report = bench(duration_s=1.0, rounds=2, peer_s=0.1, ivp_s=0.02, batch_runs=4)
     else:

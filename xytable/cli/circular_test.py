@@ -9,7 +9,6 @@ import math
 from pathlib import Path
 
 from xytable.analysis import ballbar_export, circular, conditions, csv_log
-from xytable.batch import run_batch
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -25,11 +24,7 @@ from xytable.core.budget import check_runs
 from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths import Circle
-from xytable.report import circular_markdown
-from xytable.report.iso_report import write_html
 from xytable.report.output import staged_output
-from xytable.report.polar_plot import fig_polar
-from xytable.sim.circular_test import simulate_repeats
 from xytable.sim.ensemble import check_repeats
 from xytable.sim.laws import nominal_for
 from xytable.sim.laws import weights_for as weights_for_law
@@ -177,6 +172,8 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     plant = plant_from(args)
     nominal = nominal_from(args, names, any_of=True)
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
+    from xytable.sim.circular_test import simulate_repeats  # the engines: once the command line has been read
+
     return {
         name: simulate_repeats(
             compensator=name,
@@ -197,6 +194,8 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
 
 def _on_all_cores(calls: list[dict]) -> list:
     """Every pass of every repeat through the batch runner."""
+    from xytable.batch import run_batch
+
     return run_batch([Scenario.from_names(**c) for c in calls])
 
 
@@ -226,6 +225,10 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
     out = Path(args.out)
     # a measured path was not sampled by xytable; the simulated passes are runs of several scenarios (no one digest)
     made = stamp(sample_s=None if args.from_csv is not None else plant_from(args).params.controller.sample_s)
+    from xytable.report import circular_markdown  # matplotlib: only for a report that will be written
+    from xytable.report.iso_report import write_html
+    from xytable.report.polar_plot import fig_polar
+
     with staged_output(out, replace=args.force) as tmp_dir:
         (tmp_dir / "report.json").write_text(json.dumps(stamped(main_report, made), indent=2) + "\n")
         (tmp_dir / "report.md").write_text(circular_markdown.markdown(reports))

@@ -26,7 +26,6 @@ from xytable.core.budget import check_runs
 from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths.families import CircleFamily
-from xytable.report import compare_figures as figures
 from xytable.report import require
 from xytable.report.compare import DEFAULT_REPEATS, compare, learning_lines, markdown, public, specs
 from xytable.report.output import staged_output
@@ -119,6 +118,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with staged_output(args.out, replace=args.force) as tmp:
         (tmp / "compare.json").write_text(json.dumps(stamped(public(doc), made), indent=2) + "\n")
         (tmp / "compare.md").write_text(markdown(doc) + "\n" + "\n".join(learning_lines(doc)) + "\n")
+        from xytable.report import compare_figures as figures  # matplotlib: once there is something to draw
+
         figures.bars(doc, tmp / "bars.png")
         if doc["_results"]["none"].path.family(CircleFamily) is not None:
             figures.polar_overlay(doc, tmp / "polar.png")

@@ -9,7 +9,6 @@ import sys
 from xytable.cli.common import Formatter, finite_float, positive_int
 from xytable.core.provenance import stamped
 from xytable.physics.params import ControllerParams
-from xytable.sim.twin import compare_plants
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -25,6 +24,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def cmd_compare_plants(args: argparse.Namespace) -> int:
+    from xytable.sim.twin import compare_plants  # the engines: once the options are read
+
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)
     text = (
         json.dumps(stamped(report, sample_s=ControllerParams().sample_s), indent=2)

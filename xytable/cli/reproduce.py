@@ -9,7 +9,6 @@ from pathlib import Path
 from xytable.cli.common import Formatter, add_out_option, claim_out, finite_float
 from xytable.cli.scenario_options import add_weights_option
 from xytable.control.nn_weights import load_weights
-from xytable.report.reproduce import reproduce
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -27,6 +26,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     durations = {k: v for k, v in (("circle", args.circle_duration), ("steps", args.steps_duration)) if v is not None}
     weights = load_weights(args.weights)
     claim_out(args)
+    from xytable.report.reproduce import reproduce  # the engines and matplotlib: once the options are read
+
     summary = reproduce(args.out, weights=weights, durations_s=durations, replace=args.force)
     print((Path(args.out) / "summary.md").read_text())
     failed = [k for k, ok in summary["claims"].items() if not ok]

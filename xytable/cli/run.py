@@ -6,15 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from xytable.batch import run_ensemble
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out
 from xytable.cli.scenario_options import add_scenario_options, given, read_file, scenario_from
 from xytable.paths import PATHS
 from xytable.report.output import staged_output
-from xytable.report.save import save_run, write_run
 from xytable.sim.bounds import MAX_SAMPLES
 from xytable.sim.result import RunResult
-from xytable.sim.run import run
 from xytable.sim.scenario import Scenario
 from xytable.sim.stream import MAX_STREAM_SAMPLES
 
@@ -70,6 +67,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if streamed and s.repeats > 1:
         raise UsageError(f"--repeats {s.repeats}: a streamed run is one run; run the repeats unstreamed, or as a sweep")
     claim_out(args)
+    from xytable.batch import run_ensemble  # the engines: once the command line has been read and checked
+    from xytable.report.save import save_run, write_run
+    from xytable.sim.run import run
+
     if streamed:  # the record is written into the staging directory as the run goes
         with staged_output(args.out, replace=args.force) as tmp:
             result = run(s, record_to=tmp / "trace")

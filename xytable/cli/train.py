@@ -29,10 +29,8 @@ def script_path() -> Path:
 
 def load_training() -> ModuleType:
     """The training script as a module (``main``, ``Config``); refuses with the install hint without torch."""
-    try:
-        import torch  # noqa: F401  (only checked here: the script imports it where it trains)
-    except ImportError:
-        raise UsageError(TRAIN_HINT) from None
+    if importlib.util.find_spec("torch") is None:  # found, not imported: a refusal of the options stays quick
+        raise UsageError(TRAIN_HINT)
     if "xytable_train" in sys.modules:
         return sys.modules["xytable_train"]
     spec = importlib.util.spec_from_file_location("xytable_train", script_path())

@@ -22,14 +22,16 @@ level; ``tests/test_native.py`` measures how fast.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 
 from xytable.core.law import FrictionLaw, Words
 from xytable.core.validate import InputError, PositiveFields
 from xytable.physics.lugre import LuGreParams
+
+if TYPE_CHECKING:  # mujoco is imported where a model is built, so the CLI's parser stays light
+    import mujoco
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,8 @@ def computed_by_mujoco(
 
 
 def add_dcmotor_lugre(spec: mujoco.MjSpec, joint: str, p: MujocoLuGreParams) -> None:
+    import mujoco
+
     act = spec.add_actuator(name=f"{joint}_lugre", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
     lugre = [p.stiffness_n_per_m, p.damping_n_s_per_m, p.coulomb_n, p.static_n, p.stribeck_m_s]
     act.set_to_dcmotor(

@@ -32,7 +32,7 @@ from xytable.paths.families import CircleFamily
 from xytable.physics.frictionless import FRICTIONLESS
 from xytable.physics.params import Params
 from xytable.sim.laws import nominal_for, pair, parts
-from xytable.sim.run import RunResult
+from xytable.sim.result import RunResult
 from xytable.sim.run_in import SETTLE_RESIDUAL_M
 from xytable.sim.scenario import Scenario
 

@@ -19,10 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from xytable.analysis.spread import summary
@@ -150,6 +146,11 @@ def _fmt(value: float | None) -> str:
 
 def figure(rows: Sequence[dict], path: Path) -> None:
     """One panel per metric: the three compensators side by side on every plant."""
+    import matplotlib  # here, so that the command's parser does not load it
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     plants = list(dict.fromkeys(r["plant"] for r in rows))
     by = {(r["plant"], r["compensator"]): r for r in rows}
     fig, axes = plt.subplots(len(METRICS), 1, figsize=(10, 8.5), sharex=True)

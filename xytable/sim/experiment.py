@@ -23,7 +23,7 @@ from xytable.engine.trace import Trace
 from xytable.paths import make_path
 from xytable.paths.base import Path, param
 from xytable.physics.params import Params
-from xytable.sim.run import RunResult, run
+from xytable.sim.result import RunResult
 
 ACCEL_M_S2 = 5.0  # 85 N on the heavier axis, within the amplifier's 142 N with friction
 SETTLE_S = 0.5  # the cruise before the measured 20 mm: the loops settle from the ramp (1/Kp = 0.17 s)
@@ -120,6 +120,8 @@ def run_stribeck(
     path: Stribeck | None = None, *, params: Params | None = None, friction: Any = "karnopp", engine: str = "auto"
 ) -> RunResult:
     """The experiment on the simulated table, with :func:`experiment_params`' servo."""
+    from xytable.sim.run import run  # the engines: for a run, not for the list of experiments
+
     path = path or Stribeck()
     p = experiment_params(params)
     duration = math.floor(path.period_s / p.controller.sample_s) * p.controller.sample_s
@@ -142,6 +144,8 @@ def _stribeck(params: Params, friction: Any) -> tuple[Path, Params, Trace]:
 
 
 def _circle(params: Params, friction: Any) -> tuple[Path, Params, Trace]:
+    from xytable.sim.run import run
+
     path = make_path("circle", **IDENTIFY_CIRCLE)
     return path, params, run(path, params=params, friction=friction, metrics=False).trace
 

@@ -16,7 +16,6 @@ from xytable.control.nn_weights import NNWeights
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.validate import InputError
 from xytable.engine.context import check_breakaway
-from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import Path
 from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
@@ -175,8 +174,11 @@ def _types(s: Any) -> None:
             raise ScenarioTypeError("compensator.name", f"must be a name or a CompensatorLaw, got {type(c).__name__}")
     if isinstance(s.plant, str) and s.plant not in PLANTS:
         raise ScenarioError("plant.model", f"must be one of {', '.join(PLANTS)} (or a plant object), got {s.plant!r}")
-    if not isinstance(s.plant, str | MujocoPlant | AnalyticPlant):
-        raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
+    if not isinstance(s.plant, str):
+        from xytable.engine.plants import AnalyticPlant, MujocoPlant  # a plant object: MuJoCo is loaded already
+
+        if not isinstance(s.plant, MujocoPlant | AnalyticPlant):
+            raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
     if not isinstance(s.plant, str) and s.plant.params != s.params:
         raise ScenarioError(
             "plant.model",

@@ -38,8 +38,6 @@ from xytable.core.extras import require
 from xytable.core.progress import bar
 from xytable.core.provenance import stamped
 from xytable.core.validate import InputError
-from xytable.engine.engines import runs_on_threads
-from xytable.sim.run import run
 from xytable.sim.scenario import Scenario
 
 BACKENDS = ("local", "ray")
@@ -65,6 +63,8 @@ def content_key(scenario: dict[str, Any]) -> str:
 def row_of(spec: Scenario, repeats: int | None = None, seed: int | None = None) -> dict[str, Any]:
     """The run's scalar metrics (unit-suffixed names), or its error.  With ``repeats``, each metric is the
     mean over the seeded repeats, with ``<metric>_std``, ``_lo`` and ``_hi`` (its 95% interval) beside it."""
+    from xytable.sim.run import run  # the engines: with the first point, not with the parser
+
     try:
         results = [run(s) for s in repeat_specs(spec, repeats, seed)]
     except Exception as exc:  # a failing run is a row, not the end of the sweep
@@ -138,6 +138,9 @@ def _local(todo: Sequence[Point], workers: int | None) -> Iterator[tuple[Point, 
         for p in todo:
             yield p, row_of(p.spec)  # type: ignore[arg-type]
         return
+    import xytable.sim.run  # noqa: F401  (before a pool forks, so that workers inherit it)
+    from xytable.engine.engines import runs_on_threads
+
     if runs_on_threads([p.spec.engine for p in todo]):  # type: ignore[union-attr]
         # The compiled engine releases the GIL: threads share this process's engine and reference cache.
         with ThreadPoolExecutor(max_workers=n, thread_name_prefix="xytable-sweep") as pool:

@@ -33,10 +33,9 @@ from xytable.core.atomic import atomic_path
 from xytable.core.budget import check_workers
 from xytable.core.progress import bar
 from xytable.core.validate import InputError, MachineError
-from xytable.physics.model import has_rendered
 from xytable.report.output import check_output_file
 from xytable.sim.laws import weights_for
-from xytable.sim.run import RunResult, run
+from xytable.sim.result import RunResult
 from xytable.sim.scenario import Scenario
 
 BACKENDS = ("osmesa", "egl")
@@ -106,6 +105,8 @@ def base_scenario(spec: VideoSpec) -> Scenario:
 
 def simulate(spec: VideoSpec, weights: NNWeights | None = None) -> list[RunResult]:
     """The runs to film, one per compensator: the same runs, and so the same traces, as ``xytable run``."""
+    from xytable.sim.run import run  # the engines: once the command line has been read
+
     base = base_scenario(spec)
     panels = [
         dataclasses.replace(base, compensator=(c, c), weights=weights_for(c, weights), metrics=False)
@@ -142,6 +143,8 @@ def _render_worker(conn: Any, panels: list[Any], spec: VideoSpec, times: list[fl
 def _context(backend: str) -> Any:
     """Fork where this process already has MuJoCo on ``backend`` and has not rendered itself (a GL context does
     not survive a fork: the child hangs in its first GL call); otherwise spawn with it selected."""
+    from xytable.physics.model import has_rendered
+
     forkable = "fork" in multiprocessing.get_all_start_methods() and not has_rendered()
     if forkable and os.environ.get("MUJOCO_GL", "") == backend:
         return multiprocessing.get_context("fork")
