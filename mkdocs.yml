@@ -2,9 +2,13 @@ site_name: xytable
 site_description: A MuJoCo X-Y positioning table for studying friction and friction compensation on servo axes
 docs_dir: docs
 site_dir: site
+# Where the site is served: its canonical links and sitemap.  The default is `mkdocs serve`'s address; a
+# deployment under another host or a sub-path sets XYTABLE_SITE_URL (the pages' own links are relative).
+site_url: !ENV [XYTABLE_SITE_URL, "http://127.0.0.1:8000/"]
 strict: true
 theme:
   name: material
+  font: false  # the system's fonts: nothing fetched from Google Fonts, so the site works offline
   features: [navigation.sections, navigation.top, search.highlight, content.code.copy]
 validation:  # a broken page or anchor link fails `mkdocs build --strict`
   links: {not_found: warn, anchors: warn, absolute_links: warn, unrecognized_links: warn}

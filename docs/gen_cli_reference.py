@@ -8,7 +8,23 @@ import mkdocs_gen_files
 from xytable.cli import build_parser
 from xytable.cli.train import load_training
 
-os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: a fixed width for a stable page
+os.environ["COLUMNS"] = "100"  # wider than the help's own 88 columns (HELP_WIDTH): a stable page
+
+PAGES = {  # each command's page, where its lines run (relative to reference/)
+    "xytable": ("Command line, by example", "../cli.md"),
+    "run": ("Command line, by example", "../cli.md"),
+    "sweep": ("Scenario files and sweeps", "../scenarios.md"),
+    "compare": ("The compensator lab", "../compensators.md"),
+    "compare-plants": ("Plants and friction laws", "../plants.md"),
+    "reproduce": ("Reproducing the paper", "../paper.md"),
+    "circular-test": ("The circular test", "../circular-test.md"),
+    "identify": ("Identification from logs", "../identification.md"),
+    "robustness": ("Plants and friction laws", "../plants.md"),
+    "loop": ("Servo loop analysis", "../loop.md"),
+    "video": ("Videos", "../videos.md"),
+    "bench": ("Performance", "../performance.md"),
+    "train": ("Reproducing the paper: the network", "../paper.md#the-network"),
+}
 
 
 def commands() -> dict[str, argparse.ArgumentParser]:
@@ -24,7 +40,8 @@ def page() -> str:
     for name, parser in commands().items():
         title = name if name == "xytable" else f"xytable {name}"
         parser.prog = title
-        parts.append(f"## `{title}`\n\n```text\n{parser.format_help().rstrip()}\n```\n")
+        page_title, link = PAGES[name]
+        parts.append(f"## `{title}`\n\nSee [{page_title}]({link}).\n\n```text\n{parser.format_help().rstrip()}\n```\n")
     return "\n".join(parts)
 
 

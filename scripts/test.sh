@@ -24,6 +24,10 @@ if [ "$fast" = 1 ]; then
   .venv/bin/python -m pytest -q -n auto --dist worksteal -m "not slow"
 else
   NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true .venv/bin/mkdocs build --strict --quiet
+  # the site works offline: no page loads a script, a style sheet or a font from another host
+  fetched=$(grep -rhoE '<(script|link)[^>]*>' site --include='*.html' | grep -E '(src|href)="https?://' \
+    | grep -v 'rel="canonical"' | sort -u || true)
+  if [ -n "$fetched" ]; then echo "scripts/test.sh: the site fetches from other hosts: $fetched" >&2; exit 1; fi
   # one worker per core; a test stays whole on one; the 15 slowest items are listed at the end, and every
   # item's time goes into tests/durations.json, from which the `slow` marker is derived (tests/conftest.py)
   .venv/bin/python -m pytest -q -n auto --dist worksteal --durations=15 --record-durations

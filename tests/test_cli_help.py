@@ -9,6 +9,7 @@ import pytest
 import xytable
 from xytable.batch import run_batch
 from xytable.cli import build_parser, main
+from xytable.cli.common import HELP_WIDTH
 from xytable.cli.train import load_training
 from xytable.core import progress
 from xytable.sim.scenario import Scenario
@@ -51,6 +52,23 @@ def test_a_command_help_shows_the_defaults():
     assert "(default: none)" in text and "(default: out/run)" in text
 
 
+@pytest.mark.parametrize("name", ["xytable", *sorted(_subparsers())])
+def test_help_fits_88_columns_and_says_each_default_once(name, monkeypatch):
+    """However wide the terminal (or the docs' page), no help line is wider than 88 columns; a default that
+    the help gives in its own words is not repeated, and a list default reads as the option would take it."""
+    monkeypatch.setenv("COLUMNS", "250")
+    parser = build_parser() if name == "xytable" else _subparsers()[name]
+    text = parser.format_help()
+    too_long = [line for line in text.splitlines() if len(line) > HELP_WIDTH]
+    assert too_long == []
+    for action in parser._actions:
+        raw = action.help or ""
+        help_text = parser._get_formatter()._expand_help(action) if raw else ""
+        added = help_text.count("(default:") - raw.count("(default:")
+        assert added <= (0 if "default" in raw else 1), help_text
+        assert "(default: [" not in help_text and "(default: (" not in help_text, help_text
+
+
 def test_progress_is_quiet_off_a_terminal_and_with_quiet(capsys, monkeypatch):
     monkeypatch.delenv(progress.QUIET_ENV, raising=False)
     run_batch([Scenario.from_names(duration_s=0.01, metrics=False)] * 2, workers=1)
@@ -64,3 +82,35 @@ def test_progress_is_quiet_off_a_terminal_and_with_quiet(capsys, monkeypatch):
             assert b.disable
     finally:
         progress.set_quiet(False)
+
+
+def test_the_cli_reference_page_fits_and_links_each_command_to_its_page(tmp_path, monkeypatch):
+    """docs/gen_cli_reference.py as the site build runs it: no line over 88 columns, and every command's
+    section links to a page that exists."""
+    import runpy
+    import types
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    written: dict[str, str] = {}
+
+    class Sink:
+        def __init__(self, name: str) -> None:
+            self.name = name
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def write(self, text: str) -> None:
+            written[self.name] = text
+
+    monkeypatch.setitem(sys.modules, "mkdocs_gen_files", types.SimpleNamespace(open=lambda name, mode: Sink(name)))
+    runpy.run_path(str(docs / "gen_cli_reference.py"))
+    page = written["reference/cli.md"]
+    assert [line for line in page.splitlines() if len(line) > HELP_WIDTH] == []
+    sections = re.findall(r"^## `([^`]+)`\n\nSee \[[^]]+\]\(\.\./([^)#]+)", page, flags=re.M)
+    assert [name for name, _ in sections] == ["xytable", *(f"xytable {n}" for n in _subparsers())]
+    assert all((docs / target).is_file() for _, target in sections)

@@ -6,7 +6,7 @@ Override any field of :class:`Config` from the command line:
     xytable train --steps=500 --optimizer=sgd --lr=0.05 --out=nn.json
     xytable train --hidden=10            # 5-10-1; --hidden=8,8 for 5-8-8-1
     xytable train --quick                # a few seconds, for tests
-    xytable train --friction=lugre --friction_scale=0.8   # on a law and levels the plant need not have
+    xytable train --friction=lugre --friction_scale=0.8  # a law and levels of any plant
 
 The default optimizer is Adam (faster and steadier than plain gradient
 descent); ``--optimizer=sgd`` is Eq. 16's w(k+1) = w(k) - eta dE/dw on the
@@ -28,6 +28,7 @@ from typing import Any
 
 import xytable
 from xytable.analysis.identify import load_identified
+from xytable.cli.common import Formatter
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
@@ -160,14 +161,13 @@ HELP = {  # every option's help text; Config's comments say the same, for reader
 
 def make_parser() -> argparse.ArgumentParser:
     """An option per field of :class:`Config`, with its help from :data:`HELP`."""
-    p = argparse.ArgumentParser(
-        prog="xytable train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    p = argparse.ArgumentParser(prog="xytable train", description=__doc__, formatter_class=Formatter)
     for f in dataclasses.fields(Config):
-        text = f"{HELP[f.name]} (default: {f.default!r})"
         if f.type in ("bool", bool):
-            p.add_argument(f"--{f.name}", action="store_true", help=text)
+            p.add_argument(f"--{f.name}", action="store_true", help=HELP[f.name])
         else:
+            shown = str(f.default).replace("%", "%%")  # argparse formats help with %
+            text = HELP[f.name] if f.default in (None, "") else f"{HELP[f.name]} (default: {shown})"
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
             p.add_argument(f"--{f.name}", type=kind, default=None, help=text)
     return p

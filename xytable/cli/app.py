@@ -22,6 +22,7 @@ import xytable.cli.run as run
 import xytable.cli.sweep as sweep
 import xytable.cli.train as train
 import xytable.cli.video as video
+from xytable.cli.common import Formatter
 from xytable.core import interrupts, progress
 from xytable.core.validate import InputError, MachineError
 from xytable.core.version import __version__
@@ -46,7 +47,7 @@ COMMANDS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="xytable", description=DESCRIPTION)
+    parser = argparse.ArgumentParser(prog="xytable", description=DESCRIPTION, formatter_class=Formatter)
     parser.add_argument("--version", action="version", version=f"xytable {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:

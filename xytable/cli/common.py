@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -23,18 +25,39 @@ class UsageError(InputError):
     """Bad input from the command line."""
 
 
-class Formatter(argparse.RawDescriptionHelpFormatter):
-    """Every option's default in its help (where it has one of its own), and descriptions kept as written."""
+HELP_WIDTH = 88  # columns: a terminal's help and the docs' CLI page alike (a narrower terminal wraps narrower)
+
+
+class Formatter(argparse.HelpFormatter):
+    """Help wrapped at :data:`HELP_WIDTH`; a description keeps its paragraphs and its indented lines (examples);
+    each option's default shown once, in the option's own words where its help already gives it."""
+
+    def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24, width: int | None = None):
+        if width is None:
+            width = min(shutil.get_terminal_size().columns - 2, HELP_WIDTH)
+        super().__init__(prog, indent_increment, max_help_position, width)
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        out = []
+        for paragraph in textwrap.dedent(text).strip("\n").split("\n\n"):
+            lines = paragraph.splitlines()
+            if any(line[:1].isspace() for line in lines):  # an example or a table: as written
+                out.append("\n".join(indent + line for line in lines))
+            else:
+                out.append(textwrap.fill(" ".join(lines), width, initial_indent=indent, subsequent_indent=indent))
+        return "\n\n".join(out)
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if (
-            action.default not in (None, False, argparse.SUPPRESS)
-            and "%(default)" not in text
-            and action.option_strings
-        ):
-            text += " (default: %(default)s)"
-        return text
+        default = action.default
+        if "default" in text or not action.option_strings or default in (None, False, argparse.SUPPRESS):
+            return text
+        return f"{text} (default: {shown_default(default).replace('%', '%%')})"
+
+
+def shown_default(value: Any) -> str:
+    """A default as the option would take it: a list as its comma list, not as Python writes it."""
+    return ",".join(map(str, value)) if isinstance(value, list | tuple) else str(value)
 
 
 def finite_float(name: str, *, positive: bool = True) -> Callable[[str], float]:

@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from xytable.cli.common import UsageError, finite_float, positive_int, repeats_arg, seed_arg
+from xytable.cli.common import UsageError, finite_float, positive_int, repeats_arg, seed_arg, shown_default
 from xytable.core.budget import MAX_RUNS
 from xytable.core.files import SCENARIO_MAX_BYTES, read_text
 from xytable.sim.scenario import Scenario, ScenarioError
@@ -66,9 +66,13 @@ def add_option(p: Any, key: Key) -> None:
     flag, dest = f"--{option}", key.dotted
     default = _defaults().get(key.dotted)
     shown = (
-        default not in (None, "") and key.kind not in ("bool", "params") and key.show_default and key.section != "path"
-    )  # fmt: skip  (a path's
-    text = f"{key.help} (default: {default})" if shown else key.help  # own help gives its defaults per path)
+        default not in (None, "")
+        and key.kind not in ("bool", "params")
+        and key.show_default
+        and key.section != "path"  # a path's own help gives its defaults per path
+        and "default" not in key.help  # a help that says its default in its own words
+    )
+    text = f"{key.help} (default: {shown_default(default)})" if shown else key.help
     text = text.replace("%", "%%")  # argparse formats help with %
     if key.kind == "bool":
         p.add_argument(flag, dest=dest, action="store_true", default=None, help=text)

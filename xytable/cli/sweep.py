@@ -3,8 +3,8 @@
     [sweep]                      # a grid: every combination of these lists
     "path.feed_m_s" = [0.05, 0.1, 0.2, 0.3]
     "compensator.name" = ["none", "nn"]
-    [sweep.random]               # and/or seeded random samples: [lo, hi] is a uniform range, else a choice
-    n = 16
+    [sweep.random]               # and/or seeded random samples:
+    n = 16                       #   [lo, hi] is a uniform range, else a choice
     seed = 0
     "plant.scale" = [0.8, 1.2]
 
