@@ -20,6 +20,9 @@ _EXPORTS = {
     "TableParams": "xytable.physics.params",
     "Variation": "xytable.physics.variation",
     "save_run": "xytable.report.save",
+    "load_run": "xytable.report.load",
+    "load_sweep": "xytable.report.load",
+    "SavedRun": "xytable.report.load",
     "run_open_loop": "xytable.sim.open_loop",
     "RunResult": "xytable.sim.run",
     "run": "xytable.sim.run",
@@ -46,11 +49,14 @@ __all__ = [
     "MotorParams",
     "Params",
     "RunResult",
+    "SavedRun",
     "Scenario",
     "Simulation",
     "TableParams",
     "Variation",
     "__version__",
+    "load_run",
+    "load_sweep",
     "offsets",
     "run",
     "run_open_loop",
@@ -83,6 +89,7 @@ if TYPE_CHECKING:  # what type checkers and editors see
     from xytable.physics.lugre import LuGreParams
     from xytable.physics.params import ControllerParams, FrictionParams, MotorParams, Params, TableParams
     from xytable.physics.variation import Variation
+    from xytable.report.load import SavedRun, load_run, load_sweep
     from xytable.report.save import save_run
     from xytable.sim.open_loop import run_open_loop
     from xytable.sim.run import RunResult, run

@@ -18,6 +18,7 @@ MiB = 2**20
 SCENARIO_MAX_BYTES = 1 * MiB  # a scenario or sweep file: a few kB of TOML
 NOMINAL_MAX_BYTES = 1 * MiB  # an identified.json: a few kB
 WEIGHTS_MAX_BYTES = 16 * MiB  # a network's JSON: a 5-5-1 file is 20 kB; this admits about a million weights
+METRICS_MAX_BYTES = 64 * MiB  # a run's metrics.json: a few kB, an ensemble's runs a few MB
 LOG_MAX_BYTES = 512 * MiB  # a CSV log: 10 min at 4 kHz with a dozen columns is about 300 MiB
 CHUNK_BYTES = 1 * MiB
 

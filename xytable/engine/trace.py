@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from xytable.core.provenance import NPZ_KEY
+from xytable.core.validate import InputError
 from xytable.engine.layout import IN_AX, IN_VX, IN_X, ROW_FIELDS
 
 TRACE_FIELDS = ("ref", "ref_vel", "ref_acc", *ROW_FIELDS)
@@ -78,11 +80,49 @@ class Trace:
 
     @classmethod
     def load(cls, file: Any) -> Trace:
-        """A ``trace.npz`` (its arrays by name, with units or, from before they were in the names, without)."""
+        """A ``trace.npz``: its arrays by name, with units or, as xytable 0.2 wrote them, without (with a
+        :class:`DeprecationWarning` that names the renames)."""
         with np.load(file) as data:  # its provenance is what wrote it, not a field of the trace
-            arrays = {OLD_NAMES.get(k, k): np.array(data[k]) for k in data.files if k != NPZ_KEY}
-        arrays.setdefault("vel_est_m_s", arrays["vel_meas_m_s"])  # written before the estimators: the loop read that
-        return cls(**arrays)
+            arrays = {k: np.array(data[k]) for k in data.files if k != NPZ_KEY}
+        return cls.from_arrays(arrays, what=f"trace {file}")
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], *, what: str = "the trace") -> Trace:
+        """The trace of ``arrays`` by name.  Older layouts read too: names without units (xytable 0.2) are
+        mapped to today's with a :class:`DeprecationWarning`; a trace from before the velocity estimators has
+        ``vel_est_m_s = vel_meas_m_s`` (what the loop read), and one from before stateful friction laws a
+        NaN ``friction_state``.  A missing array is refused by name."""
+        old = sorted(k for k in arrays if k in OLD_NAMES and OLD_NAMES[k] != k)
+        if old:
+            warnings.warn(
+                f"{what} names its arrays without units, as xytable 0.2 wrote them; read as "
+                f"{', '.join(f'{k} -> {OLD_NAMES[k]}' for k in old)}.  Save it again to write today's names "
+                "(a later version may stop reading the old ones)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+        arrays = {OLD_NAMES.get(k, k): v for k, v in arrays.items()}
+        if "vel_meas_m_s" in arrays:
+            arrays.setdefault("vel_est_m_s", arrays["vel_meas_m_s"])
+        if "pos_m" in arrays:
+            arrays.setdefault("friction_state", np.full_like(arrays["pos_m"], np.nan))
+        names = [f.name for f in dataclasses.fields(cls)]
+        missing = [n for n in names if n not in arrays]
+        if missing:
+            raise InputError(f"{what} has no {missing[0]} array (it holds {', '.join(sorted(arrays)) or 'none'})")
+        return cls(**{n: arrays[n] for n in names})
+
+    @classmethod
+    def from_columns(cls, columns: dict[str, np.ndarray], *, what: str = "the trace") -> Trace:
+        """The trace of a table whose columns :meth:`columns` names (trace.csv, trace.parquet)."""
+        arrays: dict[str, np.ndarray] = {}
+        if "t_s" in columns:
+            arrays["t_s"] = np.asarray(columns["t_s"], dtype=float)
+        for name in OLD_NAMES.values():
+            pair = [columns.get(f"{axis}_{name}") for axis in "xy"]
+            if pair[0] is not None and pair[1] is not None:
+                arrays[name] = np.column_stack([np.asarray(c, dtype=float) for c in pair])
+        return cls.from_arrays(arrays, what=what)
 
     def columns(self) -> dict[str, np.ndarray]:
         """One unit-suffixed column per axis and field: ``t_s``, ``x_ref_m``, ..., ``y_friction_state``."""
