@@ -1,5 +1,6 @@
 """The step-wise API and the Gymnasium environment: the same engine as a whole run, bit for bit."""
 
+import json
 import sys
 import warnings
 from pathlib import Path
@@ -189,14 +190,54 @@ def test_the_linear_policy_example_reduces_g(argv):
     assert 1.0 < out["coulomb_x_n"] < 3.8  # between the Coulomb level Fc and the static level Fs
 
 
-def test_the_ppo_example_trains_on_the_batched_env_and_evaluates_g():
+def _ppo_policy():
     pytest.importorskip("stable_baselines3")
     sys.path.insert(0, str(ROOT / "train"))
     try:
         import ppo_policy
     finally:
         sys.path.pop(0)
-    out = ppo_policy.main(["--total_steps=1024", "--num_envs=8", "--n_steps=64"])  # a smoke run: a few updates
-    assert out["total_steps"] == 1024
+    return ppo_policy
+
+
+def test_the_ppo_options_have_help_dashes_and_read_the_old_spellings(capsys):
+    ppo = _ppo_policy()
+    p = ppo.parser()
+    options = [a for a in p._actions if a.option_strings and a.dest != "help"]
+    assert all(a.help and a.option_strings[0] == "--" + a.dest.replace("_", "-") for a in options)
+    assert ppo.dashed(["--total_steps=5", "--num_envs", "3", "--seed=1"]) == [
+        "--total-steps=5",
+        "--num-envs",
+        "3",
+        "--seed=1",
+    ]
+    assert "--total_steps is spelt --total-steps" in capsys.readouterr().err
+    for bad in (["--threads", "0"], ["--reward", "g"], ["--norm-obs", "maybe"], ["--verbose", "3"]):
+        with pytest.raises(SystemExit) as exc:
+            ppo.main(bad)
+        assert exc.value.code == 2
+        assert bad[0] in capsys.readouterr().err
+
+
+def test_the_ppo_example_trains_on_the_batched_env_and_evaluates_g(tmp_path, capsys):
+    checkpoints = tmp_path / "ckpt"
+    argv = [
+        "--total-steps=1024",
+        "--num-envs=8",
+        "--n-steps=64",
+        "--checkpoint-every=512",
+        f"--checkpoint-dir={checkpoints}",
+    ]
+    out = _ppo_policy().main(argv)  # a smoke run: a few updates
+    printed = capsys.readouterr()
+    assert json.loads(printed.out.strip().splitlines()[-1])["g_none_um"] == round(out["g_none_m"] * 1e6, 2)
+    assert "total_timesteps" in printed.err  # stable-baselines3's statistics, on stderr
+    assert sorted(p.name for p in checkpoints.iterdir()) == [
+        "ppo_1024_steps.zip",
+        "ppo_512_steps.zip",
+        "ppo_vecnormalize_1024_steps.pkl",
+        "ppo_vecnormalize_512_steps.pkl",
+    ]
+    assert out["total_steps"] == 1024 and out["threads"] == 1
     assert 250e-6 < out["g_none_m"] < 400e-6 and out["g_feedforward_m"] < 0.5 * out["g_none_m"]  # the paper's circle
     assert 0 < out["g_ppo_m"] < 5e-3

@@ -14,9 +14,15 @@ amplifier's ±142 N would spend its first million steps unlearning it.
 
     pip install 'xytable[rl]'                       # after torch==2.13.0, the CPU wheel
     python train/ppo_policy.py                       # 1M steps, about a minute on 2 cores
-    python train/ppo_policy.py --total_steps=10000000
-    python train/ppo_policy.py --total_steps=2000000 --norm_obs=false --reward=contour
-    python train/ppo_policy.py --total_steps=4096    # a smoke run
+    python train/ppo_policy.py --total-steps 10000000 --checkpoint-every 1000000
+    python train/ppo_policy.py --total-steps 2000000 --norm-obs false --reward contour
+    python train/ppo_policy.py --total-steps 4096    # a smoke run
+
+On a terminal it shows stable-baselines3's progress bar, and with ``--verbose
+1`` (the default) its table of rollout and training statistics after each
+update, on stderr; the result is one JSON line on stdout.  torch uses
+``--threads`` threads (default 1): on a shared 2-core machine more threads
+made the same run 6 times slower, and the thread count changes the result.
 """
 
 from __future__ import annotations
@@ -26,12 +32,16 @@ import dataclasses
 import json
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 try:
+    import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger
     from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 except ImportError:
     print(
@@ -40,24 +50,36 @@ except ImportError:
     )
     sys.exit(2)
 
+from xytable.cli.common import Formatter
+from xytable.core.validate import InputError
 from xytable.envs import XYTableEnv, XYTableVectorEnv
 from xytable.paths import Circle
 from xytable.physics.params import Params
+from xytable.report.output import check_output_file
 from xytable.sim.run_in import default_duration_s, run_in
+
+
+def _opt(default: Any, help: str) -> Any:
+    """A field of :class:`Config` with its option's help beside it: the one place that says what it is."""
+    return dataclasses.field(default=default, metadata={"help": help})
 
 
 @dataclass
 class Config:
-    total_steps: int = 1_000_000  # env steps over all tables
-    num_envs: int = 64
-    action_repeat: int = 10  # 2.5 ms an action
-    action_limit_n: float = 10.0
-    revolutions: float = 1.0  # an episode's rewarded part, after the loop's run-in (the warm-up, unrewarded)
-    n_steps: int = 128  # per table and rollout
-    reward: str = "ideal"  # or "contour": the contour error, most of it the loop's own 11 mm lag
-    norm_obs: bool = True  # VecNormalize's running statistics on the observations
-    seed: int = 0
-    save: str = ""  # a path for the trained model (.zip), or nothing
+    total_steps: int = _opt(1_000_000, "env steps to train, over all tables")
+    num_envs: int = _opt(64, "tables stepped together in the batched environment")
+    action_repeat: int = _opt(10, "samples an action is held (10: 2.5 ms)")
+    action_limit_n: float = _opt(10.0, "the policy's force bound per axis in N (the friction is a few N)")
+    revolutions: float = _opt(1.0, "an episode's rewarded revolutions, after the loop's run-in (unrewarded)")
+    n_steps: int = _opt(128, "steps per table and rollout")
+    reward: str = _opt("ideal", "ideal: distance from the ideal loop's position; contour: the contour error")
+    norm_obs: bool = _opt(True, "normalise observations by VecNormalize's running statistics (true or false)")
+    seed: int = _opt(0, "the seed of the tables, the policy and PPO")
+    threads: int = _opt(1, "torch's threads (torch.set_num_threads)")
+    verbose: int = _opt(1, "0: quiet; 1: stable-baselines3's statistics after each update, on stderr; 2: more")
+    checkpoint_every: int = _opt(0, "save the model and its VecNormalize every this many steps (0: never)")
+    checkpoint_dir: str = _opt("checkpoints/ppo", "where the checkpoints go")
+    save: str = _opt("", "a path for the trained model (.zip), or nothing")
 
 
 class SB3Adapter(VecEnv):
@@ -117,6 +139,7 @@ def train(cfg: Config) -> tuple[PPO, VecNormalize]:
         reward=cfg.reward,
         autoreset_mode="SameStep",
     )
+    torch.set_num_threads(cfg.threads)
     venv = VecNormalize(SB3Adapter(envs, cfg.action_limit_n), norm_obs=cfg.norm_obs, norm_reward=True)
     venv.seed(cfg.seed)
     batch = min(2048, cfg.n_steps * cfg.num_envs)
@@ -130,11 +153,22 @@ def train(cfg: Config) -> tuple[PPO, VecNormalize]:
         gamma=0.98,
         seed=cfg.seed,
         device="cpu",
-        verbose=0,
+        verbose=0,  # its "Using cpu device" would go to stdout
         policy_kwargs={"log_std_init": -1.0},
     )  # explore a few N, not the whole action range
-    model.learn(total_timesteps=cfg.total_steps)
+    model.verbose = cfg.verbose
+    # stable-baselines3's own statistics table, on stderr: stdout is for the result's JSON line
+    model.set_logger(Logger(None, [HumanOutputFormat(sys.stderr)] if cfg.verbose else []))
+    callbacks = []
+    if cfg.checkpoint_every:  # the callback counts calls, one per step of all tables
+        every = max(1, cfg.checkpoint_every // cfg.num_envs)
+        callbacks.append(CheckpointCallback(every, cfg.checkpoint_dir, name_prefix="ppo", save_vecnormalize=True))
+    model.learn(total_timesteps=cfg.total_steps, callback=callbacks, progress_bar=cfg.verbose > 0 and _tty())
     return model, venv
+
+
+def _tty() -> bool:
+    return sys.stdout.isatty()  # stable-baselines3's bar (rich) draws on stdout
 
 
 def evaluate(policy: Any, cfg: Config, compensator: str = "none", venv: VecNormalize | None = None) -> float:
@@ -174,23 +208,77 @@ def _flag(text: str) -> bool:
     return text.lower() == "true"
 
 
-def main(argv: list[str] | None = None) -> dict[str, float]:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _least(least: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"a whole number, got {text!r}") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"at least {least}, got {value}")
+        return value
+
+    return parse
+
+
+KINDS = {"reward": lambda t: t if t in ("ideal", "contour") else _bad(f"ideal or contour, got {t!r}")}
+LEAST = {"checkpoint_every": 0, "seed": 0, "verbose": 0}  # the other whole numbers are at least 1
+
+
+def _bad(message: str) -> Any:
+    raise argparse.ArgumentTypeError(message)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=Formatter)
     for f in dataclasses.fields(Config):
-        kind = _flag if isinstance(f.default, bool) else type(f.default)
-        p.add_argument(f"--{f.name}", type=kind, default=f.default, help=f"(default: {f.default})")
-    cfg = Config(**vars(p.parse_args(argv)))
+        kind = KINDS.get(f.name) or (_flag if isinstance(f.default, bool) else type(f.default))
+        if kind is int:
+            kind = _least(LEAST.get(f.name, 1))
+        flag = "--" + f.name.replace("_", "-")
+        p.add_argument(flag, dest=f.name, type=kind, default=f.default, help=f.metadata["help"])
+    return p
+
+
+def dashed(argv: list[str]) -> list[str]:
+    """The options as the other commands spell them: ``--total_steps`` still reads, with a warning."""
+    out = []
+    for arg in argv:
+        name, sep, value = arg.partition("=")
+        if name.startswith("--") and "_" in name and name[2:] in {f.name for f in dataclasses.fields(Config)}:
+            new = name.replace("_", "-")
+            print(f"train/ppo_policy.py: {name} is spelt {new} now; the old spelling will go", file=sys.stderr)
+            arg = new + sep + value
+        out.append(arg)
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict[str, float]:
+    p = parser()
+    cfg = Config(**vars(p.parse_args(dashed(sys.argv[1:] if argv is None else argv))))
+    if cfg.verbose > 2:
+        p.error(f"--verbose {cfg.verbose}: 0, 1 or 2")
+    first = Path(cfg.checkpoint_dir) / f"ppo_{cfg.checkpoint_every}_steps.zip"  # writable, before any training
+    for option, target in (("--checkpoint-dir", first if cfg.checkpoint_every else None), ("--save", cfg.save)):
+        try:
+            if target:
+                check_output_file(target, option=option, replace=True)  # as stable-baselines3 does, replaced
+        except InputError as exc:
+            p.error(str(exc))
     model, venv = train(cfg)
     if cfg.save:
         model.save(cfg.save)
     out = {
         "total_steps": cfg.total_steps,
+        "seed": cfg.seed,
+        "threads": cfg.threads,
         "g_none_m": evaluate(None, cfg),
         "g_feedforward_m": evaluate(None, cfg, "feedforward"),
         "g_ppo_m": evaluate(model, cfg, venv=venv),
     }
     venv.close()
-    print(json.dumps({k: v if k == "total_steps" else round(v * 1e6, 2) for k, v in out.items()}))
+    shown = {k.removesuffix("_m") + "_um" if k.endswith("_m") else k: v for k, v in out.items()}
+    print(json.dumps({k: round(v * 1e6, 2) if k.endswith("_um") else v for k, v in shown.items()}))  # G in um
     return out
 
 
