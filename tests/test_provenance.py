@@ -98,7 +98,7 @@ def test_a_path_reads_by_its_names_with_units_first_and_by_those_without(tmp_pat
     zeros = np.zeros((len(CIRCLE_T), 3))
     both = read_path_csv(_csv(tmp_path / "both.csv", "t,x,y,t_s,x_m,y_m", [zeros, CIRCLE_T, CIRCLE]))
     assert np.array_equal(both[1], CIRCLE)  # the names with units win
-    with pytest.raises(ValueError, match=r"missing column 'y_m' .*t_s,x_m,y_m or t,x,y"):
+    with pytest.raises(ValueError, match=r"missing column 'y_m' .*t_s,x_m,y_m, or t \(or time\), x, y"):
         read_path_csv(_csv(tmp_path / "short.csv", "t_s,x_m,z", [CIRCLE_T, CIRCLE]))
 
 

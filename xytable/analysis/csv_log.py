@@ -1,148 +1,70 @@
-"""Measured logs as CSV: the rows of a file and its numeric columns, every problem named by line and column."""
+"""A measured path (t, x, y) from a table file, and the checks a circle fit needs of it."""
 
 from __future__ import annotations
 
-import csv
 import math
-import re
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from xytable.core.files import LOG_MAX_BYTES, check_input
-from xytable.core.validate import InputError
+from xytable.analysis import log_units
+from xytable.analysis.table_file import Table, TableError, read_table
 
-MAX_LOG_ROWS = 2_400_000  # 10 min at 4 kHz, as many samples as a run may hold
 MAX_COORDINATE_M = 1e3  # a kilometre: past any machine tool's travel, so a coordinate past it is not in m
 MIN_SAMPLES_PER_REV = 72  # 5 degrees a sample: the fewest a measured revolution may have
 PATH_COLUMNS = ("t_s", "x_m", "y_m")  # a measured path's names, units in them, as xy.csv has them
 OLD_PATH_COLUMNS = ("t", "x", "y")  # as xytable wrote them before, and as a ballbar's tools often do
 
 
-class CsvError(InputError):
+class CsvError(TableError):
     """A measured-path file that cannot be evaluated; the message names the line and column."""
 
 
-HEADER_MAX_CHARS = 65536  # a header line longer than this is not a log's
-
-
-@dataclass(frozen=True)
-class Rows:
-    """A CSV file checked for reading (a regular file within the size bound), and its header's names, stripped;
-    :func:`numeric_columns` parses the rows."""
-
-    path: Path
-    header: list[str]
-
-
-def read_rows(path: Path, *, expected: str) -> Rows:
-    """A CSV file's header; a spreadsheet's byte-order mark is not part of the first name, and a file that is
-    not a regular file within the bound, not UTF-8, or empty, is refused naming it (``expected`` says what its
-    header should be)."""
-    try:
-        check_input(path, what="the log", max_bytes=LOG_MAX_BYTES)
-        with open(path, encoding="utf-8-sig", newline="") as f:
-            line = f.readline(HEADER_MAX_CHARS)
-    except InputError as exc:
-        raise CsvError(str(exc)) from None
-    except UnicodeDecodeError as exc:
-        raise CsvError(f"the log {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise CsvError(f"cannot read the log {path}: {exc.strerror}") from None
-    first = next(csv.reader([line]), None) if line.strip() else None
-    if not first:
-        raise CsvError(f"{path}: empty file, expected a header {expected}")
-    return Rows(Path(path), [h.strip() for h in first])
-
-
-def numeric_columns(path: Path, rows: Rows, cols: tuple[str, ...]) -> np.ndarray:
-    """Columns ``cols`` of the rows after the header, (n, len(cols)), parsed by pandas' C reader; a cell that is
-    not a finite number is refused with its line and column, a row beyond :data:`MAX_LOG_ROWS` by the bound."""
-    import pandas as pd  # imported here: only reading a log needs it
-
-    h = rows.header  # a name used twice is read where it first appears (pandas wants names unique)
-    names = [name if name in cols and h.index(name) == i else f"\0{i}" for i, name in enumerate(h)]
-    kw: dict[str, Any] = {
-        "encoding": "utf-8-sig",
-        "header": None,
-        "skiprows": 1,
-        "names": names,
-        "usecols": list(cols),
-        "keep_default_na": False,
-        "skip_blank_lines": False,
-        "engine": "c",
-        "skipinitialspace": True,
-        "nrows": MAX_LOG_ROWS + 1,
-    }
-    try:
-        try:  # numbers straight to floats: 40x faster than cell by cell; any other cell is found below
-            frame = pd.read_csv(path, dtype=float, **kw)
-        except ValueError:
-            frame = pd.read_csv(path, dtype=str, **kw)
-    except pd.errors.EmptyDataError:
-        frame = pd.DataFrame({c: pd.Series(dtype=float) for c in cols})
-    except UnicodeDecodeError as exc:
-        raise CsvError(f"the log {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except pd.errors.ParserError as exc:
-        found = re.search(r"line (\d+), saw (\d+)", str(exc))
-        where = f"line {int(found.group(1)) + 1}: {found.group(2)} fields" if found else str(exc)
-        raise CsvError(f"{path}: {where}, the header has {len(rows.header)}") from None
-    if len(frame) > MAX_LOG_ROWS:
-        raise CsvError(
-            f"{path}: more than {MAX_LOG_ROWS:,} rows ({MAX_LOG_ROWS / 4000 / 60:g} min at 4 kHz): "
-            "split the log, or resample it"
-        )
-    data = np.empty((len(frame), len(cols)))
-    for j, col in enumerate(cols):
-        cells = frame[col]
-        text = not pd.api.types.is_float_dtype(cells.dtype)
-        values = (pd.to_numeric(cells.str.strip(), errors="coerce") if text else cells).to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if len(bad):
-            cell, line = cells.iloc[bad[0]], int(bad[0]) + 2
-            if not text:  # parsed as a float: nan or inf
-                cell = str(values[bad[0]])
-            cell = cell.strip() if isinstance(cell, str) else ""  # not text: a row short of this field
-            why = "is not finite" if _is_number(cell) else "is not a number"
-            raise CsvError(f"{path}: line {line}, column {col!r}: {cell!r} {why}")
-        data[:, j] = values
-    return data
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
-
-
-def path_columns(path: Path, header: list[str]) -> tuple[str, str, str]:
-    """The path's three names in ``header``: those with units if it has them all, else those without; a
-    missing one is named from the set the header comes closest to (the units' on a tie)."""
-    for names in (PATH_COLUMNS, OLD_PATH_COLUMNS):
-        if all(n in header for n in names):
-            return names
-    names = max((PATH_COLUMNS, OLD_PATH_COLUMNS), key=lambda ns: sum(n in header for n in ns))
-    col = next(n for n in names if n not in header)
+def path_columns(table: Table) -> tuple[tuple[str, str, str], tuple[str, str, str]]:
+    """The path's three names in ``table`` and their units: ``t_s,x_m,y_m`` (the units in the names), else
+    ``t`` (or ``time``), ``x``, ``y`` in any case with the file's units (``Time [ms]``, a units row) or SI.  A
+    missing one is named from the set the header comes closest to."""
+    if all(n in table.names for n in PATH_COLUMNS):
+        return PATH_COLUMNS, ("s", "m", "m")
+    folded = {n.casefold(): n for n in reversed(table.names)}
+    found = [next((folded[a] for a in alias if a in folded), "") for alias in (("t", "time"), ("x",), ("y",))]
+    t, x, y = found
+    if t and x and y:
+        return (t, x, y), (table.units.get(t, "s"), table.units.get(x, "m"), table.units.get(y, "m"))
+    units_named = sum(n in table.names for n in PATH_COLUMNS)
+    col = next(n for n in PATH_COLUMNS if n not in table.names) if units_named else "txy"[found.index("")]
     raise CsvError(
-        f"{path}: line 1: missing column {col!r} (header is {','.join(header)}; a path's columns are "
-        f"{','.join(PATH_COLUMNS)} or {','.join(OLD_PATH_COLUMNS)})"
+        f"{table.path}: line {table.header_line + 1}: missing column {col!r} (header is {table.shown_header()}; a "
+        f"path's columns are {','.join(PATH_COLUMNS)}, or t (or time), x, y with their units in the header, "
+        "as in 'Time [ms]', or in SI)"
     )
 
 
-def read_path_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``t_s,x_m,y_m`` (or, as xytable wrote it before, ``t,x,y``; s, m) with a header; every problem names
-    the line and column."""
-    rows = read_rows(path, expected=",".join(PATH_COLUMNS))
-    cols = path_columns(path, rows.header)
-    data = numeric_columns(path, rows, cols)
+def read_path_csv(path: Path, table: Table | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A measured path, (t (n,), xy (n, 2)) in s and m, from any table :mod:`.table_file` reads (a preamble,
+    ``;`` and decimal commas, units in the header or a units row); every problem names the line and column."""
+    try:  # the table's own errors are this path's
+        table = table or read_table(path, what="the path")
+        cols, units = path_columns(table)
+        raw = table.values(list(cols))
+    except TableError as exc:
+        raise exc if isinstance(exc, CsvError) else CsvError(str(exc)) from None
+    machine = log_units.Machine()
+    where = f"{path}: line {table.header_line + 1}"
+    data = (
+        np.column_stack(
+            [
+                log_units.to_si(raw[:, j], role, unit, machine, f"{where}, column {col!r}")
+                for j, (col, role, unit) in enumerate(zip(cols, ("t", "x", "x"), units, strict=True))
+            ]
+        )
+        if len(raw)
+        else raw
+    )
     if len(data) < MIN_SAMPLES_PER_REV:
         raise CsvError(f"{path}: too few samples for a revolution: {len(data)} (need {MIN_SAMPLES_PER_REV})")
     if np.any(np.diff(data[:, 0]) <= 0):
-        bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + 3
+        bad = int(np.flatnonzero(np.diff(data[:, 0]) <= 0)[0]) + table.start + 2
         raise CsvError(f"{path}: line {bad}, column {cols[0]!r}: time does not increase")
     check_encloses(data[:, 1:], str(path))
     return data[:, 0], data[:, 1:]

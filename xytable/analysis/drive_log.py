@@ -1,32 +1,23 @@
-"""A drive's log as its trace tool writes it: a metadata preamble, its own separators, decimal commas, column
-names and units, its own sample rate, and rows that jitter, repeat or leave gaps.
-
-The layout is read from the file's first lines: the separator (``;``, tab
-or ``,``) whose rows are numbers with the same count of fields for a few
-lines running; the header, the line above them with that count (any lines
-before it are the preamble); a units row between the two (``[ms];[mm]``),
-if there is one; and decimal commas where the separator is not a comma.
-The rows are then parsed by ``pandas.read_csv`` (its C parser, about 20
-times faster than a Python loop over the cells), and a cell that is not a
-number is refused with its line and column.
+"""A drive's log as its trace tool writes it: its own column names and units, its own sample rate, and rows that
+jitter, repeat or leave gaps.  The file's layout (a preamble, separators, decimal commas, a units row or units
+in the header) is :mod:`xytable.analysis.table_file`'s to read, as for every table a command takes.
 
 ``columns`` maps each role (``t``, ``x``, ``v``, ``force``, ``current``, each
 with ``_x``/``_y`` for two axes, and ``ref_x``/``ref_y``) to the header's
 name; unmapped, a role is read from the name xytable writes it under
 (``t_s``, ``x_pos_meas_m``, ``x_force_n``, ``x_ref_m``: :data:`WRITTEN`), else
-from its own (``t``, ``x_x``: xytable's logs before); ``units`` gives each
-role's unit (a family's, ``x=mm``, applies to ``x_x`` and ``x_y``), else the
-units row's, else SI.  Time must increase: a row repeating the previous row's
-time is dropped and named; a step over :data:`GAP` samples splits the log
-into pieces, named; the jitter is reported.  The sample must lie within :data:`SAMPLE_RANGE_S`.
+from its own (``t``, ``x_x``: xytable's logs before; ``Time`` for ``t``), in
+any case; ``units`` gives each role's unit (a family's, ``x=mm``, applies to
+``x_x`` and ``x_y``), else the file's (its header's or units row's), else SI.
+Time must increase: a row repeating the previous row's time is dropped and
+named; a step over :data:`GAP` samples splits the log into pieces, named; the
+jitter is reported.  The sample must lie within :data:`SAMPLE_RANGE_S`.
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import itertools
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,15 +25,11 @@ from typing import Any
 import numpy as np
 
 from xytable.analysis import log_units
-from xytable.analysis.csv_log import MAX_LOG_ROWS
-from xytable.core.files import LOG_MAX_BYTES, read_bytes
-from xytable.core.validate import InputError
+from xytable.analysis.table_file import Table, TableError, read_table
 
 SAMPLE_RANGE_S = (10e-6, 10e-3)
 GAP = 1.5  # a step longer than this many samples is a gap: the log is split there
-LAYOUT_LINES = 400  # the preamble, header and units row are within the file's first lines
 ROLES = ("t", "x", "v", "force", "current", "ref")
-_NUMBER = re.compile(r"^\s*[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?\s*$")
 
 
 # the names xytable writes a role under (trace.csv's, identify's log.csv: units in them), read before the role's
@@ -70,7 +57,7 @@ CONVERTS = {
 }
 
 
-class LogError(InputError):
+class LogError(TableError):
     """A log that cannot be read as the options describe it; the message names the file and line."""
 
 
@@ -87,8 +74,18 @@ class LogSpec:
         else xytable's (:data:`WRITTEN`), then the role's own."""
         return (self.columns[role],) if role in self.columns else (*WRITTEN.get(role, ()), role)
 
-    def header_in(self, role: str, header: list[str]) -> str | None:
-        return next((n for n in self.names_of(role) if n in header), None)
+    def header_in(self, role: str, table: Table) -> str | None:
+        """The table's column for ``role``: the one ``columns`` names (by its name or as the header writes it,
+        unit and all), else as :meth:`names_of` spells it, in any case, and ``Time`` for ``t``."""
+        if role in self.columns:
+            return table.name_of(self.columns[role])
+        header = table.names
+        exact = next((n for n in self.names_of(role) if n in header), None)
+        if exact is not None:
+            return exact
+        folded = {n.casefold(): n for n in reversed(header)}  # the first of names equal but for case
+        wanted = (*self.names_of(role), *(("time",) if role == "t" else ()))
+        return next((folded[n.casefold()] for n in wanted if n.casefold() in folded), None)
 
     def unit_of(self, role: str, name: str, file_units: dict[str, str]) -> str:
         """The unit of ``role``, read from the column ``name``: the option's, the units row's, else SI."""
@@ -111,156 +108,49 @@ class Log:
     report: dict[str, Any]
 
 
-def _fields(line: str, sep: str) -> list[str]:
-    return [c.strip().strip('"') for c in line.rstrip("\r\n").split(sep)]
-
-
-def _numeric(cells: list[str]) -> bool:
-    cells = [c for c in cells if c != ""]
-    return len(cells) >= 2 and all(_NUMBER.match(c) for c in cells)
-
-
-def layout(path: Path, head: list[str]) -> tuple[str, str, int, int | None, int]:
-    """(separator, decimal, header line index, units line index or None, first data line index) of a file."""
-    for sep in (";", "\t", ","):
-        rows = [_fields(line, sep) for line in head]
-        for i in range(len(rows) - 2):
-            k = len(rows[i])
-            if k < 2 or not all(len(rows[j]) == k and _numeric(rows[j]) for j in (i, i + 1, i + 2)):
-                continue
-            above = [j for j in range(i) if any(rows[j])]  # the non-blank lines before the rows
-            if not above or len(rows[above[-1]]) != k:
-                break
-            header, units = above[-1], None
-            if len(above) > 1 and len(rows[above[-2]]) == k and _units_row(rows[header]):
-                header, units = above[-2], above[-1]
-            comma = sep != "," and any("," in c for c in rows[i])
-            return sep, "," if comma else ".", header, units, i
-    for sep in (";", "\t", ","):  # fewer than three good rows: the header above the first row of numbers, if
-        rows = [_fields(line, sep) for line in head]  # any, else the first line, so that a bad cell is named
-        numeric = [i for i, row in enumerate(rows) if _numeric(row)]
-        above = [j for j in range(numeric[0] if numeric else len(rows)) if any(rows[j]) and len(rows[j]) >= 2]
-        if above and not _numeric(rows[above[-1]]):
-            header = above[-1] if numeric else above[0]
-            return sep, ".", header, None, header + 1
-    raise LogError(
-        f"{path}: no header followed by rows of numbers (separated by ';', tab or ',') in its first "
-        f"{LAYOUT_LINES} lines"
-    )
-
-
-def _units_row(cells: list[str]) -> bool:
-    """A row of units under the header: every cell empty or bracketed (``[ms]``, which is then read as a unit
-    and refused by its line if pint does not know it), or every cell a unit pint knows (``mm``, ``%``)."""
-    if not any(cells) or _numeric(cells):
-        return False
-    if all(c == "" or (c.startswith("[") and c.endswith("]")) for c in cells):
-        return True
-    try:
-        for c in cells:
-            if c:
-                log_units.parse(c, "")
-    except InputError:
-        return False
-    return True
-
-
-def _parse(path: Path, text: str, sep: str, dec: str, start: int, names: list[str], used: list[str]) -> np.ndarray:
-    """The ``used`` columns of the rows from line index ``start`` as floats (n, len(used)); a bad cell of one is
-    named by line and column (the others, a status word or a trailing separator's empty field, are not read)."""
-    import pandas as pd  # imported here: only reading a log needs it
-
-    lines = text.splitlines()
-    while lines and not lines[-1].strip():  # a final newline or two: nothing
-        lines.pop()
-    for i, line in enumerate(lines[start:], start=start + 1):  # pandas would shift a long row's fields
-        if not line.strip():
-            raise LogError(f"{path}: line {i}: an empty line among the rows")
-        if line.count(sep) != len(names) - 1:
-            raise LogError(f"{path}: line {i}: {line.count(sep) + 1} fields, the header has {len(names)}")
-    text = "\n".join(lines)
-
-    kw: dict[str, Any] = {
-        "sep": sep,
-        "decimal": dec,
-        "header": None,
-        "skiprows": start,
-        "names": names,
-        "skip_blank_lines": False,
-        "engine": "c",
-        "nrows": MAX_LOG_ROWS + 1,
-    }
-    try:
-        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False, **kw)
-    except pd.errors.ParserError as exc:
-        found = re.search(r"line (\d+), saw (\d+)", str(exc))
-        where = f"line {start + int(found.group(1))}: {found.group(2)} fields" if found else str(exc)
-        raise LogError(f"{path}: {where}, the header has {len(names)}") from None
-    if len(frame) > MAX_LOG_ROWS:
-        raise LogError(f"{path}: more than {MAX_LOG_ROWS:,} rows: split the log, or resample it")
-    out = np.empty((len(frame), len(used)))
-    for j, name in enumerate(used):
-        col = frame[name].str.strip()
-        if dec == ",":
-            col = col.str.replace(",", ".", regex=False)
-        values = pd.to_numeric(col, errors="coerce").to_numpy(dtype=float)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if len(bad):
-            cell, row = frame[name].iloc[bad[0]], start + int(bad[0]) + 1
-            if not isinstance(cell, str):  # pandas' NaN for a field the row does not have
-                raise LogError(f"{path}: line {row}: fewer fields than the header's {len(names)}")
-            raise LogError(f"{path}: line {row}, column {name!r}: {cell!r} is not a number")
-        out[:, j] = values
-    return out
-
-
 def read_log(path: Path, spec: LogSpec, roles: tuple[str, ...]) -> Log:
     """The ``roles`` (those the file has, of the ones asked) of one log, in SI; problems name the line."""
-    raw = read_bytes(path, what="the log", max_bytes=LOG_MAX_BYTES)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")  # a Windows trace tool's export: µ and ° as single bytes
-    head = text.splitlines()[:LAYOUT_LINES]
-    if not any(line.strip() for line in head):
-        raise LogError(f"{path}: empty file")
-    sep, dec, h, u, start = layout(path, head)
-    header = _fields(head[h], sep)
-    file_units = dict(zip(header, _fields(head[u], sep), strict=False)) if u is not None else {}
-    found = {r: spec.header_in(r, header) for r in roles}
+    table = read_table(path)
+    h = table.header_line
+    found = {r: spec.header_in(r, table) for r in roles}
     present = {r: name for r, name in found.items() if name is not None}
     mapped = [r for r in spec.columns if r in roles and r not in present]
     if mapped:
         r = mapped[0]
         raise LogError(
-            f"{path}: line {h + 1}: --columns {r}={spec.columns[r]}: no such column (header is {sep.join(header)})"
+            f"{path}: line {h + 1}: --columns {r}={spec.columns[r]}: no such column (header is {table.shown_header()})"
         )
-    names = [n if n else f"_{i}" for i, n in enumerate(header)]
+    if "t" not in present:
+        wanted = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
+        raise LogError(f"{path}: line {h + 1}: no time column {wanted} (header is {table.shown_header()})")
     used = list(dict.fromkeys(present.values()))
-    values = _parse(path, text, sep, dec, start, names, used)
+    values = table.values(used)
     data, units = {}, {}
     for role, name in present.items():
-        unit = spec.unit_of(role, name, file_units)
+        unit = spec.unit_of(role, name, table.units)
         units[role] = unit
         given = role in spec.units or role.split("_")[0] in spec.units
-        what = f"{path}: line {u + 1}, column {name!r}" if u is not None and not given else f"{path}: column {name!r}"
+        what = _where(table, name, given)
         data[role] = log_units.to_si(values[:, used.index(name)], role.split("_")[0], unit, spec.machine, what)
-    lines = np.arange(len(values)) + start + 1
+    lines = np.arange(len(values)) + table.start + 1
     report = {
         "log": str(path),
-        "sha256": hashlib.sha256(raw).hexdigest(),
+        "sha256": hashlib.sha256(table.raw).hexdigest(),
         "rows": len(values),
-        "separator": sep,
-        "decimal": dec,
-        "preamble_lines": h,
+        **table.describe(),
         "units": units,
         "columns": {r: n for r, n in present.items()},
         "header_line": h + 1,
     }
-    if "t" not in data:
-        wanted = " or ".join(map(repr, sorted(spec.names_of("t"), key=len)))
-        raise LogError(f"{path}: line {h + 1}: no time column {wanted} (header is {sep.join(header)})")
     return _timed(path, data, lines, report)
+
+
+def _where(table: Table, name: str, given: bool) -> str:
+    """Where a column's unit came from, for a message about it: the option, the units row or the header."""
+    if given or name not in table.units:
+        return f"{table.path}: column {name!r}"
+    line = table.units_line if table.units_line is not None else table.header_line
+    return f"{table.path}: line {line + 1}, column {name!r}"
 
 
 def _timed(path: Path, data: dict[str, np.ndarray], lines: np.ndarray, report: dict[str, Any]) -> Log:

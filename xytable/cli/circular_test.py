@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 from xytable.analysis import ballbar_export, circular, conditions, csv_log
+from xytable.analysis.table_file import read_table
 from xytable.cli.common import (
     Formatter,
     UsageError,
@@ -128,11 +129,11 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
             f"--repeats {args.repeats}: a measured path is one run (--from-csv); repeat the test "
             "on the machine and read each pass"
         )
-    rows = ballbar_export.read_rows(args.from_csv)
+    table = read_table(args.from_csv, what="the path")
     centre = _centre(args.centre)
-    if ballbar_export.is_export(rows.header):  # radius against angle, about the bar's pivot
+    if ballbar_export.is_export(table):  # radius against angle, about the bar's pivot
         passes = ballbar_export.read_export(
-            args.from_csv, rows, radius_m=args.radius, feed_m_s=args.feed, direction=args.direction
+            args.from_csv, table, radius_m=args.radius, feed_m_s=args.feed, direction=args.direction
         )
         rep = circular.evaluate_paths(
             passes, nominal_radius_m=args.radius, centre=centre, reference_centre=(0, 0), timed=args.feed is not None
@@ -140,10 +141,11 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
     else:
         if args.feed is not None or args.direction is not None:
             raise UsageError(
-                f"--{'feed' if args.feed is not None else 'direction'} does not apply to a path of "
-                "t_s,x_m,y_m (its time and direction are in the data)"
+                f"--{'feed' if args.feed is not None else 'direction'} applies to a ballbar export (angle and "
+                f"radius); {args.from_csv} is a timed path ({table.shown_header()}), whose time and direction "
+                "are in the data"
             )
-        t, xy = csv_log.read_path_csv(args.from_csv)
+        t, xy = csv_log.read_path_csv(args.from_csv, table)
         rep = circular.evaluate_paths(circular.split_directions(t, xy), nominal_radius_m=args.radius, centre=centre)
     rep["conditions"].update(
         {
