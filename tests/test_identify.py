@@ -1,6 +1,7 @@
 """Friction identified from the Stribeck experiment and from logs, against the truth it was simulated with."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -167,7 +168,13 @@ def test_the_default_experiment_runs_with_an_encoder_and_succeeds(tmp_path, caps
     the report says which, and Table 1's law comes back (Fs, dF within 3%, x_cr within 10%)."""
     out = tmp_path / "id"
     assert main(["identify", "--experiment", "stribeck", "--out", str(out), "--quiet"]) == 0
-    assert "sensors: encoder" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "sensors: encoder" in printed
+    # B is not pinned down by plateaus to 0.35 m/s (see above): the console says so, by name, with the interval
+    for line in (ln for ln in printed.splitlines() if "viscous_" in ln):
+        value, ci = (float(w) for w in re.findall(r"(\d+\.\d+) ± (\d+\.?\d*)", line)[0])
+        assert "N s/m" in line and "not pinned down" in line and abs(value - 0.4) <= ci
+    assert re.search(r"static_pos_n +3\.8\d* ± 0\.00\d+ N\n", printed)  # Fs is, to 0.1%
     doc = json.loads((out / "identified.json").read_text())
     assert doc["provenance"]["sensors"] == "encoder"
     truth = FrictionParams()
@@ -176,3 +183,17 @@ def test_the_default_experiment_runs_with_an_encoder_and_succeeds(tmp_path, caps
             for d in ("pos", "neg"):
                 name = next(n for n in axis["karnopp"] if n.startswith(f"{key}_{d}"))
                 assert axis["karnopp"][name] == pytest.approx(getattr(truth, name), rel=tol), name
+
+
+def test_the_circle_experiment_recovers_table_1_with_an_encoder(tmp_path, capsys):
+    """The loop fit at 0.70 m/s, where the slip law's exponential has died out: Fs, dF and B within 3%, x_cr
+    within 10%, and every value pinned down (its 95% interval within 10% of it)."""
+    out = tmp_path / "id"
+    assert main(["identify", "--experiment", "circle", "--sensors", "encoder", "--out", str(out), "--quiet"]) == 0
+    assert "not pinned down" not in capsys.readouterr().out
+    doc = json.loads((out / "identified.json").read_text())
+    truth = FrictionParams()
+    for axis in doc["axes"].values():
+        for name, value in axis["karnopp"].items():
+            tol = 0.10 if name.startswith("stribeck") else 0.03
+            assert value == pytest.approx(getattr(truth, name), rel=tol), name

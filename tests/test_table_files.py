@@ -98,3 +98,19 @@ def test_each_command_reads_the_other_s_file_and_names_what_it_lacks(tmp_path, c
     assert main(argv) == 2
     assert re.search(message, capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("column", "scale"), [("x", 1e3), ("v", 1e3)], ids=["x in mm", "v in mm/s"])
+def test_a_column_in_the_wrong_unit_is_named_as_a_likely_unit_error(tmp_path, capsys, column, scale):
+    """Positions in mm (or speeds in mm/s) read as SI: named with the unit they were read in, not left to the
+    fit's own failure."""
+    t, x, v, f = dl.export_run()
+    data = {"x": x, "v": v}
+    data[column] = data[column] * scale
+    table = np.column_stack([t, data[column], f])
+    np.savetxt(tmp_path / "log.csv", table, delimiter=",", header=f"t,{column},force", comments="")
+    argv = ["identify", "--from-csv", str(tmp_path / "log.csv"), "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"column '{column}', read in " in err and "likely unit error" in err and "--units" in err
+    assert not (tmp_path / "o").exists()

@@ -28,6 +28,7 @@ from xytable.analysis import log_units
 from xytable.analysis.table_file import Table, TableError, read_table
 
 SAMPLE_RANGE_S = (10e-6, 10e-3)
+MAX_SPEED_M_S = 20.0  # past any feed drive's rapid traverse (a linear motor's is about 5 m/s): a unit's error
 GAP = 1.5  # a step longer than this many samples is a gap: the log is split there
 ROLES = ("t", "x", "v", "force", "current", "ref")
 
@@ -188,6 +189,23 @@ def _timed(path: Path, data: dict[str, np.ndarray], lines: np.ndarray, report: d
         }
     )
     return Log(str(path), data, lines, dt, pieces, report)
+
+
+def check_speed(log: Log, role: str) -> None:
+    """A position or velocity column past any feed drive's speed was read in the wrong unit: said so, naming the
+    column and the unit it was read in, whatever a fit would have made of it."""
+    values, family = log.data[role], role.split("_")[0]
+    if len(values) < 2:
+        return
+    speed = np.abs(values) if family == "v" else np.abs(np.diff(values)) / log.sample_s
+    fastest = float(np.percentile(speed, 99))  # a glitch of a sample or two is not the column's unit
+    if fastest > MAX_SPEED_M_S:
+        name, unit = log.report["columns"][role], log.report["units"][role]
+        raise LogError(
+            f"{log.path}: column {name!r}, read in {unit}, moves at {fastest:.3g} m/s, past any feed drive's "
+            f"{MAX_SPEED_M_S:g} m/s: a likely unit error; give its unit (--units {family}=mm, or "
+            f"'{name} [mm]' in the header)"
+        )
 
 
 def read_logs(paths: list[Path], spec: LogSpec, roles: tuple[str, ...]) -> list[Log]:

@@ -272,6 +272,9 @@ def _loop_log(args: argparse.Namespace) -> Source:
     from xytable.paths.logged import Logged
 
     log = drive_log.read_logs(args.from_csv, spec_from(args), LOOP_ROLES)[0]
+    for role in log.report["columns"]:
+        if role.split("_")[0] in ("x", "ref", "v"):
+            drive_log.check_speed(log, role)
     params = gains_from(args)
     if not math.isclose(log.sample_s, params.controller.sample_s, rel_tol=1e-6):
         params = at_sample(params, log.sample_s, log.path)

@@ -140,6 +140,7 @@ def plateau_logs(args: argparse.Namespace) -> tuple[list[drive_log.Log], dict[st
                         f"or current{suffix} column"
                     )
                 log.data[f"force{suffix}"] = log.data[f"current{suffix}"]
+            drive_log.check_speed(log, vel if log.report.get("speed_from") == vel else pos)  # the column given
             identify.check_log(
                 log.data["t"], {pos: log.data[pos], f"force{suffix}": log.data[f"force{suffix}"]}, log.path
             )
@@ -247,22 +248,57 @@ def write_plateaus(path: Path, results: dict[str, dict[str, Any]]) -> None:
                 )
 
 
+UNITS = (("_n_s_per_m", "N s/m"), ("_n_per_m", "N/m"), ("_m_s", "m/s"), ("_n", "N"), ("_m", "m"), ("_s", "s"))
+PINNED_PCT = 10.0  # a value whose 95% half-interval is wider than this share of it is not pinned down
+
+
+def _interval(axis: dict[str, Any], key: str) -> float | None:
+    """The 95% half-interval of the law's ``key`` (static_pos_n): the loop fit's, or its direction's plateau fit's."""
+    if "fit" in axis and key in axis["fit"].get("ci95", {}):
+        return float(axis["fit"]["ci95"][key])
+    for word, side in (("_pos", "positive"), ("_neg", "negative")):
+        if word in key and side in axis:
+            return axis[side].get("ci95", {}).get(key.replace(word, "", 1))
+    return None
+
+
+def law_lines(name: str, axis: dict[str, Any], law: str) -> list[str]:
+    """One line per value of the fitted law: value, 95% interval and unit, and whether the log pinned it down."""
+    lines, loose = [f"{name.upper()} ({law}; value ± 95% interval):"], []
+    for key, value in axis[law].items():
+        unit = next((u for suffix, u in UNITS if key.endswith(suffix)), "")
+        ci = _interval(axis, key)
+        shown = f"{value:.4g} ± {ci:.2g}" if ci is not None else f"{value:.4g} (no interval)"
+        wide = ci is not None and ci > PINNED_PCT / 100 * abs(value)
+        if wide:
+            loose.append(key)
+        note = f"   not pinned down: ±{100 * ci / abs(value):.0f}%" if wide and value else ""
+        lines.append(f"   {key:24s} {shown} {unit}{note}")
+    if loose:
+        lines += [
+            f"   {len(loose)} value(s) not pinned down by this log: a 95% interval over {PINNED_PCT:g}% of the value;",
+            "   plateaus past about 3 x_cr (where the slip law's exponential has died out) would pin them",
+        ]
+    return lines
+
+
 def summary(doc: dict[str, Any]) -> list[str]:
-    """What the terminal shows: per axis the law, and for the plateau fit what it was fitted to."""
+    """What the terminal shows: per axis the law with its intervals and units, and what it was fitted to."""
     lines = []
     sensors = doc["provenance"].get("sensors")
     if sensors is not None:
         lines.append(f"sensors: {sensors}")
     for name, axis in doc["axes"].items():
-        lines.append(f"{name.upper()}: " + ", ".join(f"{k} {v:.4g}" for k, v in axis[doc["law"]].items()))
+        lines += law_lines(name, axis, doc["law"])
         if "mass" in axis:
             pts = axis["points"]
             steady = [abs(p["v_m_s"]) for p in pts if p["steady"]]
             m = axis["mass"]
+            lo, hi = m["range_kg"]
+            bound = f", between {lo:.3g} and {hi:.3g} kg" if lo != hi else ""
             lines.append(
                 f"   {len(pts)} plateaus ({len(steady)} steady, {min(steady) * 1e3:.3g} to "
-                f"{max(steady) * 1e3:.3g} mm/s); mass {m['mass_kg']:.3g} kg "
-                f"[{m['range_kg'][0]:.3g}, {m['range_kg'][1]:.3g}], {m['from']}"
+                f"{max(steady) * 1e3:.3g} mm/s); mass {m['mass_kg']:.3g} kg ({m['from']}{bound})"
             )
             if axis["unsettled"]:
                 lines.append(f"   {len(axis['unsettled'])} runs never settled to a constant velocity")
