@@ -155,7 +155,10 @@ def test_the_serial_env_renders_rgb_array_frames_for_record_video(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = gymnasium.make(ENV_ID, duration_s=0.01, render_mode="rgb_array", render_size=(96, 128), action_repeat=4)
-    assert env.metadata["render_fps"] == 1000  # a frame per step, in real time
+    assert env.metadata["render_fps"] == 50 and env.metadata["render_slow_motion"] == 20  # 1000 steps/s, played at 50
+    fast = gymnasium.make(ENV_ID, duration_s=0.01, render_mode="rgb_array", action_repeat=80)  # 50 steps/s
+    assert fast.metadata["render_fps"] == 50 and fast.metadata["render_slow_motion"] == 1  # real time
+    fast.close()
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (96, 128, 3) and frame.dtype == np.uint8 and frame.std() > 5  # a picture, not blank
@@ -173,7 +176,13 @@ def test_the_serial_env_renders_rgb_array_frames_for_record_video(tmp_path):
         *_, terminated, truncated, _ = env.step(np.zeros(2))
         done = terminated or truncated
     env.close()
-    assert [p.suffix for p in (tmp_path / "videos").iterdir()] == [".mp4"]
+    (video,) = (tmp_path / "videos").iterdir()
+    assert video.suffix == ".mp4"
+    import imageio_ffmpeg
+
+    frames = imageio_ffmpeg.read_frames(str(video))
+    assert next(frames)["fps"] == 50  # a rate players take: 4000 steps/s in slow motion by 80, as stated
+    frames.close()
 
 
 def test_info_carries_the_contour_error_friction_reference_and_sample_time():

@@ -161,3 +161,14 @@ def test_the_trace_as_a_dataframe_and_the_csv_that_circular_test_reads_back(tmp_
     assert main(argv) == 0
     report = json.loads((tmp_path / "c" / "report.json").read_text())
     assert report["ccw"]["circular_deviation_m"] == pytest.approx(r.metrics["circular_deviation_m"], rel=0.05)
+
+
+@pytest.mark.parametrize("text", ["", "# only a comment\n\n"], ids=["empty", "comments"])
+def test_an_empty_scenario_file_is_refused_naming_it(tmp_path, capsys, text):
+    """A refused ``--dump-config > s.toml`` leaves an empty file, which would otherwise run the default scenario."""
+    (tmp_path / "s.toml").write_text(text)
+    assert main(["run", "--config", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert f"{tmp_path / 's.toml'}: the scenario file is empty" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(xytable.InputError, match=r"s\.toml: the scenario file is empty"):
+        xytable.Scenario.from_toml(text, file="s.toml")

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import ppo_policy  # noqa: E402  (beside this script, not a package)
+import ppo_policy  # beside this script, not a package
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "ppo_table.json"
 LONGEST = ["--total-steps", "10000000"]

@@ -269,10 +269,10 @@ def law_lines(name: str, axis: dict[str, Any], law: str) -> list[str]:
         unit = next((u for suffix, u in UNITS if key.endswith(suffix)), "")
         ci = _interval(axis, key)
         shown = f"{value:.4g} ± {ci:.2g}" if ci is not None else f"{value:.4g} (no interval)"
-        wide = ci is not None and ci > PINNED_PCT / 100 * abs(value)
-        if wide:
+        note = ""
+        if ci is not None and ci > PINNED_PCT / 100 * abs(value):
             loose.append(key)
-        note = f"   not pinned down: ±{100 * ci / abs(value):.0f}%" if wide and value else ""
+            note = f"   not pinned down: ±{100 * ci / abs(value):.0f}%" if value else "   not pinned down"
         lines.append(f"   {key:24s} {shown} {unit}{note}")
     if loose:
         lines += [

@@ -132,9 +132,9 @@ def report(result: RunResult, out: Path) -> None:
     print(
         f"  rms tracking error {m['rms_tracking_error_m'] * 1e3:.3f} mm, max {m['max_tracking_error_m'] * 1e3:.3f} mm"
     )
-    if "max_contour_error_m" in m:
+    if "max_contour_error_m" in m:  # mm, as the tracking error: both are mostly the P loop's lag
         print(
-            f"  contour error rms {m['rms_contour_error_m'] * 1e6:.1f} µm, max {m['max_contour_error_m'] * 1e6:.1f} µm"
+            f"  rms contour error {m['rms_contour_error_m'] * 1e3:.3f} mm, max {m['max_contour_error_m'] * 1e3:.3f} mm"
         )
     if m.get("circular_deviation_m") is not None:
         print(

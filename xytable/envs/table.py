@@ -55,6 +55,8 @@ from xytable.sim.simulation import Simulation
 
 __all__ = ["OBSERVATION", "XYTableEnv"]
 
+PLAYBACK_FPS = 50.0  # frames per second a recorded video plays at, at most: what every player takes
+
 
 class XYTableEnv(gymnasium.Env):
     """The X-Y table as a Gymnasium environment: the agent adds a compensating force to the servo's command.
@@ -182,8 +184,12 @@ class XYTableEnv(gymnasium.Env):
         self._view = view if render_mode else None
         ep = self.episode
         self.params, self.action_repeat = ep.params, ep.action_repeat
-        # a frame per step in real time, as RecordVideo plays it (4000/s at one sample a step)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / (ep.sample_s * ep.action_repeat))}
+        # RecordVideo keeps a frame per step and plays them at render_fps: the steps' own rate is real time, but
+        # 4000/s (one sample a step) is a rate players refuse, so past PLAYBACK_FPS the video is slow motion,
+        # by the factor the metadata states
+        steps_per_s = 1.0 / (ep.sample_s * ep.action_repeat)
+        fps = min(steps_per_s, PLAYBACK_FPS)
+        self.metadata = {**self.metadata, "render_fps": fps, "render_slow_motion": steps_per_s / fps}
         self.action_space, self.observation_space = ep.spaces()
         self.sim: Simulation | None = None
 

@@ -21,14 +21,14 @@ import hashlib
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.core import registry
 from xytable.core.files import WEIGHTS_MAX_BYTES, read_bytes
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.validate import InputError, InputTypeError
-from xytable.paths import PATHS, Path, make_path
+from xytable.paths import PATHS, Circle, Path, make_path
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import FrictionParams, Params
@@ -41,9 +41,8 @@ from xytable.sim.scenario_file import SCENARIO_SCHEMA_VERSION, at, check_recorde
 from xytable.sim.scenario_key import MISSING, convert
 from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, ORDER, feed_sets_frequency
 
-
-def _circle() -> Path:
-    return make_path("circle")
+if TYPE_CHECKING:  # the engines load with a run, not with a scenario
+    from xytable.engine.plants import Plant
 
 
 @dataclass(frozen=True)
@@ -118,12 +117,12 @@ class Scenario:
     24
     """
 
-    path: Path = field(default_factory=_circle)
+    path: Path = field(default_factory=Circle)
     friction: tuple[FrictionLaw, FrictionLaw] = (KARNOPP, KARNOPP)
-    compensator: tuple[Any, Any] = ("none", "none")
+    compensator: tuple[str | CompensatorLaw, str | CompensatorLaw] = ("none", "none")
     params: Params = field(default_factory=Params)
     variation: Variation | None = None
-    plant: Any = "mujoco"  # "mujoco", "analytic", or a plant object to reuse (its model loaded once)
+    plant: str | Plant = "mujoco"  # "mujoco", "analytic", or a plant object to reuse (its model loaded once)
     engine: str = "auto"
     duration_s: float | None = None  # None: the path's own, long enough for its settled periods
     max_samples: int | None = None  # None: xytable.sim.bounds.MAX_SAMPLES (10 min)

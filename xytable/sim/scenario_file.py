@@ -76,6 +76,8 @@ def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
+    if not doc:  # a refused --dump-config > s.toml leaves one; it would run the default scenario unasked
+        raise InputError(f"{file}: the scenario file is empty (no keys); write one with xytable run --dump-config")
     check_schema_version(doc.pop("schema_version", SCENARIO_SCHEMA_VERSION), (file, text))
     out: dict[str, Any] = {}
     for table, body in doc.items():
