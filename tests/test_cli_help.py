@@ -114,3 +114,22 @@ def test_the_cli_reference_page_fits_and_links_each_command_to_its_page(tmp_path
     sections = re.findall(r"^## `([^`]+)`\n\nSee \[[^]]+\]\(\.\./([^)#]+)", page, flags=re.M)
     assert [name for name, _ in sections] == ["xytable", *(f"xytable {n}" for n in _subparsers())]
     assert all((docs / target).is_file() for _, target in sections)
+
+
+@pytest.mark.parametrize("shell", ["bash", "zsh"])
+def test_shell_completion_comes_from_the_parser_itself(shell, capsys):
+    """shtab writes the script from the parser: every command and a run option are in it."""
+    with pytest.raises(SystemExit) as exc:
+        main(["--print-completion", shell])
+    assert exc.value.code == 0
+    script = capsys.readouterr().out
+    assert all(name in script for name in _subparsers()) and "--velocity-estimator" in script
+
+
+def test_a_reader_that_leaves_early_ends_the_command_quietly():
+    """``xytable --help | head -1``: a broken pipe is the reader's choice, not an error to report."""
+    import subprocess
+
+    shell = f"{sys.executable} -m xytable.cli --print-completion bash | head -1"
+    out = subprocess.run(["bash", "-o", "pipefail", "-c", shell], capture_output=True, text=True, timeout=60)
+    assert out.stdout.startswith("#") and "error" not in out.stderr and out.returncode in (0, 141)

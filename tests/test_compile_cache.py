@@ -373,3 +373,38 @@ def test_one_law_on_both_axes_is_named_by_the_axis_that_raised(engine):
     for comp in (law, compose(COMPENSATORS.get("feedforward"), law)):
         with pytest.raises(LawError, match=r"law 'y-raises' on Y raised ValueError: y went bad"):
             xytable.run("circle", engine=engine, duration_s=2.0, metrics=False, compensator=comp)
+
+
+def test_a_compile_says_so_first_on_a_terminal_and_only_then(law_cache, tmp_path, monkeypatch, capsys):
+    """A law's first compile prints one line before it starts (on a terminal, unless quiet), so that a user
+    does not take the pause for a hang; the same law again, or with --quiet, prints nothing."""
+    from dataclasses import dataclass
+
+    import xytable
+    from xytable.core import progress
+
+    @dataclass(frozen=True)
+    class P:
+        gain: float = 1.0
+
+    ns: dict = {}
+    constant = int.from_bytes(str(tmp_path).encode()[-6:], "big") % 997 / 1e6  # a law no cache holds yet
+    exec(f"def noticed(ctx, p, s, sig):\n    return {constant!r} * ctx[sig + 1]\n", ns)
+    law = xytable.CompensatorLaw(name="noticed", kernel=ns["noticed"], params=P())
+    monkeypatch.setenv("XYTABLE_CACHE_DIR", str(law_cache))
+    monkeypatch.delenv(progress.QUIET_ENV, raising=False)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    for _ in range(2):
+        xytable.run("circle", compensator=law, duration_s=0.05, metrics=False, engine="fast")
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if "compiling" in ln]
+    assert [ln for ln in lines if "noticed" in ln] == [
+        "xytable: compiling the compensator kernel noticed (once per machine and law: a few seconds)..."
+    ]  # once: the second run found it built (the cache's karnopp entry is compiled too, and says so)
+    progress.set_quiet(True)
+    try:
+        exec(f"def quiet(ctx, p, s, sig):\n    return {constant + 1e-7!r} * ctx[sig + 1]\n", ns)
+        quiet = xytable.CompensatorLaw(name="quiet", kernel=ns["quiet"], params=P())
+        xytable.run("circle", compensator=quiet, duration_s=0.05, metrics=False, engine="fast")
+    finally:
+        progress.set_quiet(False)
+    assert "compiling" not in capsys.readouterr().err

@@ -49,6 +49,9 @@ COMMANDS = (
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xytable", description=DESCRIPTION, formatter_class=Formatter)
     parser.add_argument("--version", action="version", version=f"xytable {__version__}")
+    import shtab  # completion from this parser itself, so it never falls behind an option (README: why shtab)
+
+    shtab.add_argument_to(parser, ["--print-completion"], help="print a shell's completion script (bash, zsh, tcsh)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub)
@@ -73,6 +76,9 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         except MachineError as exc:  # a tool's (ffmpeg, a render process): neither the input's nor a bug
             print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
             return 1
+        except BrokenPipeError:  # the reader went away (xytable ... | head): nothing to report to it
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush is quiet
+            return 141  # 128 + SIGPIPE, as a shell's own tools end
         except OSError as exc:  # the machine's, not the input's: a full disk, a file removed underneath
             target = exc.filename or getattr(exc, "out", None)
             where = f": {target}" if target else ""

@@ -26,6 +26,14 @@ def set_quiet(value: bool) -> None:
         os.environ.pop(QUIET_ENV, None)
 
 
+def notice(text: str) -> None:
+    """One line on stderr before long work that shows no bar (a compile), on a terminal and unless quiet."""
+    import sys
+
+    if not quiet() and sys.stderr.isatty():
+        print(f"xytable: {text}", file=sys.stderr, flush=True)
+
+
 def bar(total: int | None = None, desc: str = "", unit: str = "it", **kwargs: Any) -> Any:
     """A tqdm bar to ``update()`` by hand (``with bar(...) as b:``)."""
     from tqdm.auto import tqdm

@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from xytable.control import estimator, servo
-from xytable.core import interrupts, kernel_ids, law, signals
+from xytable.core import interrupts, kernel_ids, law, progress, signals
 from xytable.engine import callback, diskcache, entries, kernels, layout, table, twin
 from xytable.engine import step as _step
 from xytable.engine.codekey import code_key, files_of
@@ -153,6 +153,9 @@ def _compiled() -> Compiled:
         "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
     }
     with diskcache.numba_cache("step", key, head) as directory:
+        if not diskcache.holds_build(directory):
+            where = f"; then it loads from {directory.parent}" if directory is not None else " (no writable cache)"
+            progress.notice(f"compiling the engine's step (once per machine: about a minute of CPU{where})...")
         try:
             cfunc, twins = _build(numba, nt, ns, directory is not None)
         except Exception:

@@ -83,6 +83,11 @@ def _pointed(kind: str, key: str, head: dict[str, Any]) -> Iterator[Path | None]
         _write_atomic(directory / "header.json", json.dumps(head, indent=1, sort_keys=True))
 
 
+def holds_build(directory: Path | None) -> bool:
+    """Whether numba's index of a build is in ``directory``: a load, not a compile, is to come."""
+    return directory is not None and any(directory.rglob("*.nbi"))
+
+
 def read_header(directory: Path) -> dict[str, Any] | None:
     try:
         found = json.loads((directory / "header.json").read_text())

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from xytable.core import kernel_ids
+from xytable.core import kernel_ids, progress
 from xytable.core.kernel_ids import CAPACITY, COMPENSATOR, FRICTION, KINDS
 from xytable.engine import diskcache, entries, kernels
 from xytable.engine import layout as L
@@ -103,6 +103,9 @@ def _build(kind: str, fn: Callable[..., float]) -> Any:
     )
     head = diskcache.header(kind, key, layout_words())
     with diskcache.numba_cache(kind, key, head) as directory:
+        if not diskcache.holds_build(directory):
+            name = f"{fn.__module__}.{fn.__qualname__}" if fn.__module__ else fn.__qualname__
+            progress.notice(f"compiling the {kind} kernel {name} (once per machine and law: a few seconds)...")
         names = {"kernel": kernels.jit(fn, numba.njit, swaps()), "carray": numba.carray}
         source = kernels.with_callees(template, numba.njit, names=names)
         try:
