@@ -24,7 +24,9 @@ def test_run_writes_trace_metrics_and_figures(tmp_path):
     assert set(OLD_NAMES.values()) == set(tr.files) - {"provenance"}  # units in the names; and what wrote it
     old = tmp_path / "old.npz"  # a trace.npz written before the units were in the names reads the same
     np.savez(old, **{k: tr[v] for k, v in OLD_NAMES.items()})
-    assert np.array_equal(Trace.load(old).pos_m, tr["pos_m"]) and np.array_equal(Trace.load(old).pos, tr["pos_m"])
+    with pytest.warns(DeprecationWarning, match="without units"):
+        back = Trace.load(old)
+    assert np.array_equal(back.pos_m, tr["pos_m"]) and np.array_equal(back.pos, tr["pos_m"])
     m = json.loads((out / "metrics.json").read_text())
     for key in ("rms_tracking_error_m", "max_tracking_error_m", "circular_deviation_m", "max_reversal_spike_m"):
         assert math.isfinite(m[key]) and m[key] > 0

@@ -98,7 +98,7 @@ CASES = [
     (10, ["run", "circle", "--compensator", "nn", "--weights", "arch.json", *OUT], r"arch\.json: .*layers"),
     # 11: options that do not apply, and degenerate CSVs
     (11, ["circular-test", "--centre", "0,0", *OUT], r"--centre applies to a measured path only"),
-    (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--feed", "0.1", *OUT], r"--feed does not"),
+    (11, ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--feed", "0.1", *OUT], r"--feed applies to a"),
     (
         11,
         ["circular-test", "--from-csv", "bom.csv", "--radius", "0.1", "--compensator", "nn", *OUT],
