@@ -114,3 +114,11 @@ def test_a_column_in_the_wrong_unit_is_named_as_a_likely_unit_error(tmp_path, ca
     err = capsys.readouterr().err
     assert f"column '{column}', read in " in err and "likely unit error" in err and "--units" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_name_used_twice_is_read_where_it_first_appears(tmp_path):
+    (tmp_path / "t.csv").write_text("t;t;x [mm]\n" + "".join(f"{k};{-k};{2 * k},5\n" for k in range(5)))
+    table = read_table(tmp_path / "t.csv")
+    assert table.names == ["t", "t (column 2)", "x"] and table.shown_header() == "t;t;x [mm]"
+    np.testing.assert_array_equal(table.values(["t", "x"])[:, 0], np.arange(5.0))
+    np.testing.assert_array_equal(table.values(["x"])[:, 0], 2 * np.arange(5.0) + 0.5)

@@ -91,6 +91,8 @@ def read_table(path: Path, *, what: str = "the log") -> Table:
     for i, cell in enumerate(cells):
         name, unit = _split_unit(cell)
         name = name or f"_{i}"  # a trailing separator's empty name
+        if name in names:  # a name used twice is read where it first appears (pandas wants names unique)
+            name = f"{name} (column {i + 1})"
         names.append(name)
         if unit:
             units[name] = unit
@@ -173,6 +175,8 @@ def _parse(table: Table, used: list[str]) -> np.ndarray:
 
     path, start, names = table.path, table.start, table.names
     body = table.raw[_offset(table.raw, start) :].rstrip(b"\r\n \t")  # without the blank lines that end it
+    if not body:  # a header and no rows: the caller says how many it needs
+        return np.empty((0, len(used)))
     rows = body.count(b"\n") + 1
     if rows > MAX_LOG_ROWS:
         raise TableError(f"{path}: more than {MAX_LOG_ROWS:,} rows (10 min at 4 kHz): split the log, or resample it")
