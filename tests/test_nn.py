@@ -2,6 +2,8 @@
 
 import json
 import math
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -248,3 +250,37 @@ def test_paper_claims_hold_on_the_default_scenarios(tmp_path):
     summary = reproduce(tmp_path / "rep")
     failed = [k for k, ok in summary["claims"].items() if not ok]
     assert failed == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--n_profiles=50000000", "--steps=10"], r"n_profiles 50000000 x samples 2000 would hold about 7\.45e\+03"),
+        (["--samples=300000000"], r"would hold about .* GiB at once"),
+        (["--quick", "--batch=40000"], r"batch 40000 is more than the 31,872 windows of the data"),
+        (["--steps=2000000"], r"steps 2000000 is more than 1,000,000"),
+        (["--seed=-2"], r"seed must be >= 0"),
+    ],
+)
+def test_training_is_bounded_before_any_data_are_made(tmp_path, capsys, argv, message):
+    """Each axis of the work (profiles, samples, batch, steps) against the data and memory it implies: refused
+    by name, status 2, before a sample is simulated (these would have taken hours or all the memory)."""
+    from xytable.cli import main
+
+    with pytest.raises(SystemExit) as exc:  # train/train.py's own parser refuses
+        main(["train", *argv, f"--out={tmp_path / 'w.json'}"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert "data:" not in err and not (tmp_path / "w.json").exists()
+
+
+def test_tensorboard_without_its_package_is_refused_before_the_data(tmp_path, capsys, monkeypatch):
+    from xytable.cli import main
+
+    monkeypatch.setitem(sys.modules, "tensorboard", None)
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--quick", f"--tensorboard={tmp_path / 'tb'}", f"--out={tmp_path / 'w.json'}"])
+    assert exc.value.code == 2
+    captured = capsys.readouterr()
+    assert "xytable[train]" in captured.err and "data:" not in captured.out + captured.err

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import itertools
 import math
 import sys
@@ -33,7 +34,7 @@ from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
 from xytable.core.atomic import atomic_path, write_text
-from xytable.core.budget import WORKERS_PER_CORE, max_workers
+from xytable.core.budget import WORKERS_PER_CORE, check_memory, max_workers
 from xytable.core.law import FrictionLaw
 from xytable.core.provenance import stamp
 from xytable.core.validate import InputError
@@ -43,6 +44,10 @@ from xytable.physics.params import ControllerParams, FrictionParams, Params
 from xytable.report.output import check_output_file
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
+MAX_STEPS = 1_000_000  # optimizer steps: the default's 6000 take about a minute; a million, hours
+# Peak memory per sample of the data (histories, windows, targets and torch's copies): max RSS grew 71.5 MB
+# from 32 to 1024 profiles of 1000 samples (10 steps), 72 B a sample; a little more, for the estimators' states
+BYTES_PER_SAMPLE = 80
 
 
 @dataclass
@@ -79,6 +84,10 @@ class Config:
         for name in ("n_profiles", "steps", "batch", "threads"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.seed < 0:
+            raise InputError(f"seed must be >= 0 (numpy's and torch's seeds are), got {self.seed}")
+        if self.steps > MAX_STEPS:
+            raise InputError(f"steps {self.steps} is more than {MAX_STEPS:,}: the default's 6000 take about a minute")
         if self.threads > max_workers():
             raise InputError(
                 f"threads {self.threads} is more than {max_workers()}, {WORKERS_PER_CORE} per core of "
@@ -88,6 +97,19 @@ class Config:
             raise InputError(f"tensorboard {self.tensorboard} exists and is not a directory: give a log directory")
         if self.samples < N_INPUTS + 1:
             raise InputError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
+        windows = self.n_profiles * (self.samples - N_INPUTS + 1)
+        check_memory(
+            self.n_profiles * self.samples * BYTES_PER_SAMPLE,
+            what=f"the data of n_profiles {self.n_profiles} x samples {self.samples}",
+            advice="fewer profiles or shorter ones",
+        )
+        if self.optimizer == "adam" and self.batch > windows:
+            raise InputError(
+                f"batch {self.batch} is more than the {windows:,} windows of the data "
+                f"(n_profiles {self.n_profiles} x samples {self.samples}): at most that"
+            )
+        if self.tensorboard and importlib.util.find_spec("tensorboard") is None:
+            raise InputError("tensorboard needs the tensorboard package: pip install 'xytable[train]'")
         if self.friction not in FRICTION_LAWS and not self.friction.endswith(".json"):
             raise InputError(
                 f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
