@@ -122,3 +122,13 @@ def test_a_name_used_twice_is_read_where_it_first_appears(tmp_path):
     assert table.names == ["t", "t (column 2)", "x"] and table.shown_header() == "t;t;x [mm]"
     np.testing.assert_array_equal(table.values(["t", "x"])[:, 0], np.arange(5.0))
     np.testing.assert_array_equal(table.values(["x"])[:, 0], 2 * np.arange(5.0) + 0.5)
+
+
+@pytest.mark.parametrize("command", ["circular-test", "identify"])
+def test_a_unit_no_one_knows_is_named_with_its_column(tmp_path, capsys, command):
+    rows = "".join(f"{k};{k / 10:.2f};{k / 20:.2f}\n".replace(".", ",") for k in range(100))
+    header = "Time [ms];X [blorp];Y [mm]" if command == "circular-test" else "Time [ms];x [blorp];Force [N]"
+    (tmp_path / "log.csv").write_text(PREAMBLE + header + "\n" + rows)
+    extra = ["--radius", str(R)] if command == "circular-test" else []
+    assert main([command, "--from-csv", str(tmp_path / "log.csv"), *extra, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(r"line 5, column '[Xx]': unknown unit 'blorp'", capsys.readouterr().err)

@@ -77,7 +77,7 @@ def check_encloses(xy: np.ndarray, source: str) -> None:
     if not far <= MAX_COORDINATE_M:
         raise CsvError(
             f"{source}: a coordinate of {far:.3g} m, beyond the {MAX_COORDINATE_M:g} m any machine's travel "
-            "is: the columns are x and y in m"
+            "is: are x and y in the unit the header gives (or m, if it gives none)?"
         )
     spread = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False) / math.sqrt(len(xy))
     if not spread[0] > 0:

@@ -104,16 +104,18 @@ def read_table(path: Path, *, what: str = "the log") -> Table:
 
 
 def _split_unit(cell: str) -> tuple[str, str | None]:
-    """``Time [ms]`` -> (``Time``, ``ms``), where pint knows the bracketed unit; any other name is whole."""
+    """``Time [ms]`` -> (``Time``, ``ms``): square brackets hold a unit (one pint does not know is refused where
+    the column is read, by its line); parentheses one only where pint knows it (``Force (axis 1)`` is a name)."""
     m = _UNIT_IN_NAME.match(cell)
     if not m or not m.group("name"):
         return cell, None
-    unit = m.group("b") or m.group("p")
+    if m.group("b"):
+        return m.group("name"), m.group("b")
     try:
-        log_units.parse(unit, "")
+        log_units.parse(m.group("p"), "")
     except InputError:
-        return cell, None  # "Force (axis 1)": a name, not a unit
-    return m.group("name"), unit
+        return cell, None
+    return m.group("name"), m.group("p")
 
 
 def _fields(line: str, sep: str) -> list[str]:

@@ -51,7 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"xytable {__version__}")
     import shtab  # completion from this parser itself, so it never falls behind an option (README: why shtab)
 
-    shtab.add_argument_to(parser, ["--print-completion"], help="print a shell's completion script (bash, zsh, tcsh)")
+    shtab.add_argument_to(
+        parser, ["--print-completion"], help="print the completion script of the shell named (bash, zsh, ...)"
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.register(sub)

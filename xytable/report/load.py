@@ -98,6 +98,8 @@ def _directory(directory: str | Path, what: str, *needs: str) -> Path:
     if not isinstance(directory, str | Path):
         raise InputError(f"load_{what} takes a directory (str or Path), got {type(directory).__name__}")
     d = Path(directory)
+    if not d.exists():
+        raise InputError(f"{d} does not exist: give the {what}'s output directory")
     if not d.is_dir():
         raise InputError(f"{d} is not a directory: give the {what}'s output directory")
     if not any((d / name).is_file() for name in needs):
