@@ -181,3 +181,31 @@ def test_margins_hold_on_the_simulated_loop(gains):
 def test_bad_controller_parameters_are_refused_by_name(bad, error):
     with pytest.raises(error, match=next(iter(bad))):
         ControllerParams(**bad)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "circle", "--kp", "1e300"],
+        ["run", "circle", "--kv-y", "7e305"],
+        ["run", "circle", "--ti", "3e-309"],
+        ["compare", "--kv", "1e299"],
+        ["circular-test", "--kp", "9e301"],
+        ["video", "circle", "--ti", "1e-200"],
+        ["loop", "--kp", "1e303"],
+        ["run", "circle", "--velocity-estimator", "kalman", "--estimator-force-noise-n", "3e33"],
+        ["run", "circle", "--velocity-estimator", "kalman", "--estimator-force-noise-n", "2e-31"],
+    ],
+    ids=" ".join,
+)
+def test_gains_and_noise_near_the_float_limits_are_bad_input_named_by_option(tmp_path, capsys, argv):
+    """Not "a bug in xytable" (LinAlgError, OverflowError) nor NaN in loop.json: refused, status 2, the option
+    named, before any work, on every command that takes them."""
+    from xytable.cli import main
+
+    out = tmp_path / ("o.mp4" if argv[0] == "video" else "o")
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    option = next(a for a in argv[1:] if a.startswith("--") and a != "--velocity-estimator")
+    assert f"{option} " in err and "bug" not in err and "Traceback" not in err, err
+    assert not out.exists()

@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from xytable.core.validate import InputError
-from xytable.physics.params import ControllerParams, Params, TableParams
+from xytable.physics.params import GAIN_SAMPLE_LIMIT, ControllerParams, Params, TableParams
 
 SCREW_LEAD_M = TableParams().screw_lead_m  # the encoder's code, for a Kalman filter's noise (the table's lead)
 
@@ -199,7 +199,9 @@ def _advice(c: ControllerParams, mass_kg: float, radius: float) -> str:
     def scaled(k: float) -> ControllerParams:
         return replace(c, kp_per_s=c.kp_per_s * k, kv_rad_s=c.kv_rad_s * k)
 
-    if not _stable(scaled(0.5), mass_kg) and (abs(radius - 1.0) < 1e-6 or _stable(scaled(100.0), mass_kg)):
+    up = min(100.0, 0.99 * GAIN_SAMPLE_LIMIT / c.sample_s / max(c.kp_per_s, c.kv_rad_s))  # within the gains' range
+    larger_holds = up > 1.0 and _stable(scaled(up), mass_kg)
+    if not _stable(scaled(0.5), mass_kg) and (abs(radius - 1.0) < 1e-6 or larger_holds):
         return "raise kp or kv: gains this small leave the loop without a hold on the axis"
     return "lower kv or kp, or raise ti"
 

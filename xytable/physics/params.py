@@ -103,6 +103,9 @@ DEFAULT_BANDWIDTH_HZ = {"paper": 25.0, "encoder": 400.0, "ideal": 400.0}
 # knows more (frictionless, or Table 1's friction on its own plant) wants less: 0.1 N halves the floor on the
 # fast 0.12 m circle where 1 N does not (README, "Seeing below the converters' step").
 DEFAULT_FORCE_NOISE_N = 1.0
+GAIN_SAMPLE_LIMIT = 10.0  # a gain times the sample past this: far beyond the ~2 any sampled loop is stable below
+MAX_TI_S = 1e6  # an integral time of 11.6 days: an integrator that never acts
+MIN_FORCE_NOISE_N, MAX_FORCE_NOISE_N = 1e-6, 1e6  # the Kalman filter's process noise, N a sample
 ESTIMATOR_FIELDS = (
     "velocity_estimator",
     "estimator_bandwidth_hz",
@@ -162,7 +165,32 @@ class ControllerParams:
         check_number("ControllerParams", "grid_offset", self.grid_offset)
         if not 0.0 <= self.grid_offset < 1.0:
             raise InputError(f"ControllerParams.grid_offset must be in [0, 1) of a code, got {self.grid_offset}")
+        self._check_gain_range()
         self._check_estimator()
+
+    def _check_gain_range(self) -> None:
+        """Gains within what a loop sampled at ``sample_s`` can be: a sampled loop is stable only for a gain times
+        the sample below about 2, so past GAIN_SAMPLE_LIMIT / sample_s none is, and near the float limits the
+        loop's matrices would overflow before the stability check could say why."""
+        limit = GAIN_SAMPLE_LIMIT / self.sample_s
+        for name, unit in (("kp_per_s", "/s"), ("kv_rad_s", "rad/s")):
+            value = getattr(self, name)
+            if value > limit:
+                raise InputError(
+                    f"ControllerParams.{name} {value:g} {unit} is past {limit:g} {unit} ({GAIN_SAMPLE_LIMIT:g} / the "
+                    f"{self.sample_s * 1e6:g} us sample): no loop sampled at that rate is stable there"
+                )
+        if not self.sample_s / GAIN_SAMPLE_LIMIT <= self.ti_s <= MAX_TI_S:
+            raise InputError(
+                f"ControllerParams.ti_s {self.ti_s:g} s is outside {self.sample_s / GAIN_SAMPLE_LIMIT:g} s (a tenth "
+                f"of the sample) to {MAX_TI_S:g} s"
+            )
+        noise = self.estimator_force_noise_n
+        if noise and not MIN_FORCE_NOISE_N <= noise <= MAX_FORCE_NOISE_N:
+            raise InputError(
+                f"ControllerParams.estimator_force_noise_n {noise:g} N is outside {MIN_FORCE_NOISE_N:g} to "
+                f"{MAX_FORCE_NOISE_N:g} N a sample: its gains are not computable far past them"
+            )
 
     def _check_estimator(self) -> None:
         if self.velocity_estimator not in ESTIMATORS:
