@@ -204,6 +204,13 @@ def test_weights_round_trip(tmp_path):
         (lambda d: d["architecture"].update(layers=[5, 6, 1]), "W1 has shape"),
         (lambda d: d["architecture"].update(layers=[5, 5, 2]), "end in 1"),
         (lambda d: d["architecture"].update(layers=[5, True, 1]), "architecture.layers"),
+        # every key is used or refused: an activation the engines do not compute, weights that are not numbers
+        (lambda d: d["architecture"].update(hidden_activation="softsign"), r"hidden_activation is 'softsign'"),
+        (lambda d: d["architecture"].update(output_activation="sigmoid"), r"output_activation is 'sigmoid'"),
+        (lambda d: d["W2"][0].__setitem__(3, False), r"W2\[0\]\[3\] is False, not a number"),
+        (lambda d: d["b1"].__setitem__(4, "-0.25"), r"b1\[4\] is '-0.25', not a number"),
+        (lambda d: d["W1"][2].__setitem__(1, -(7**500)), r"W1\[2\]\[1\] is an integer of 423 digits"),
+        (lambda d: d.update(input_scale_m_s=3**900), "input_scale_m_s must be a positive number up to 1e6"),
     ],
 )
 def test_bad_weights_are_refused(mutate, message):

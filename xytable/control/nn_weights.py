@@ -103,15 +103,34 @@ def _sizes(doc: dict[str, Any], where: str) -> list[int]:
             raise WeightsError(f"{where}: architecture.layers has {n!r}; sizes are integers in 1..{MAX_WIDTH}")
     if sizes[-1] != 1:
         raise WeightsError(f"{where}: architecture.layers must end in 1 output (a force), got {sizes}")
+    for key, runs in ACTIVATIONS.items():  # the only ones the engines compute: another would run as these
+        given = arch.get(key, runs) if isinstance(arch, dict) else runs
+        if given != runs:
+            raise WeightsError(f"{where}: architecture.{key} is {given!r}; xytable's network computes {runs!r}")
     return sizes
+
+
+ACTIVATIONS = {"hidden_activation": "tanh", "output_activation": "linear"}
 
 
 MAX_ABS_WEIGHT = 1e4  # the shipped network's largest is 4.1; inputs and target are scaled to order one
 
 
+def _number(value: Any, what: str) -> None:
+    """A JSON number: not true or false, not a string, and (an integer) not past what a float holds."""
+    if isinstance(value, list):
+        for i, item in enumerate(value):
+            _number(item, f"{what}[{i}]")
+    elif isinstance(value, bool) or not isinstance(value, int | float):
+        raise WeightsError(f"{what} is {value!r}, not a number")
+    elif isinstance(value, int) and abs(value) > MAX_ABS_WEIGHT:
+        raise WeightsError(f"{what} is an integer of {len(str(abs(value)))} digits, beyond any weight")
+
+
 def _array(doc: dict[str, Any], key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
     if key not in doc:
         raise WeightsError(f"{where}: missing key {key} (architecture.layers asks for it)")
+    _number(doc[key], f"{where}: {key}")
     try:
         a = np.asarray(doc[key], dtype=float)
     except (TypeError, ValueError) as exc:
@@ -144,6 +163,8 @@ def weights_from_dict(doc: Any, where: str = "weights") -> NNWeights:
     scales = {}
     for key in SCALE_KEYS:
         value = doc[key]
+        if isinstance(value, int) and not isinstance(value, bool) and not 0 < value <= 1e6:
+            raise WeightsError(f"{where}: {key} must be a positive number up to 1e6, got an integer of that size")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise WeightsError(f"{where}: {key} must be a positive number, got {value!r}")
         scales[key] = float(value)
