@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -160,3 +161,27 @@ def test_ray_missing_names_the_extra_and_exits_2(tmp_path, monkeypatch, capsys):
     assert main(["sweep", str(_spec(tmp_path)), "--backend", "ray", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "--backend ray needs ray, which is not installed: pip install 'xytable[ray]'" in err and not out.exists()
+
+
+BASE = 'path.name = "steps"\nrun.duration_s = 4.0\nplant.model = "analytic"\n'
+
+
+@pytest.mark.parametrize(
+    ("spec", "extra", "message"),
+    [
+        ('[sweep]\n"compensator.name" = ["none", "dob", "nosuchlaw"]\n', [], r":5: sweep\.compensator\.name: unknown"),
+        ('[sweep]\n"plant.friction" = ["karnopp", "sticky"]\n', [], r"sweep\.plant\.friction: unknown friction law"),
+        ('[sweep.random]\nn = 3\nseed = 2.5\n"path.amplitude_m" = [0.005, 0.01]\n', [], r"sweep\.random\.seed: seed"),
+        ('[sweep.random]\nn = 3\nseed = -4\n"path.amplitude_m" = [0.005, 0.01]\n', [], r"sweep\.random\.seed: seed"),
+        ("", ["--sweep", "path.amplitude_m=0.004,0.006,"], r"item 3 is empty"),
+        ("", ["--sweep", "path.amplitude_m=0.004,0.006", "--address", "10.0.0.9:6379"], r"--address .* --backend ray"),
+    ],
+    ids=["unknown compensator", "unknown friction", "seed 2.5", "seed -4", "empty item", "address without ray"],
+)
+def test_a_sweep_uses_or_refuses_every_value_before_any_point_runs(tmp_path, capsys, spec, extra, message):
+    """Values that no point could use are bad input, named by the file's line, status 2, nothing written: not a
+    row of errors among the points that ran, nor an item or option dropped without a word."""
+    (tmp_path / "s.toml").write_text(BASE + spec)
+    assert main(["sweep", str(tmp_path / "s.toml"), *extra, "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()

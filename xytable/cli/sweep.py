@@ -37,7 +37,7 @@ from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.report.output import MARKER, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
-from xytable.sim.scenario import Scenario
+from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_file import line_of, overlay
 from xytable.sim.scenario_key import convert
 from xytable.sim.scenario_keys import KEYS
@@ -114,10 +114,17 @@ def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tu
         if not sep or not rest.strip():
             raise UsageError(f"--sweep {item!r}: write KEY=V1,V2,...")
         _known(dotted, "--sweep")
-        grid[dotted] = _check_axis(dotted, [_value(dotted, v.strip()) for v in rest.split(",") if v.strip()], file, "")
+        items = [v.strip() for v in rest.split(",")]
+        if "" in items:  # a doubled or trailing comma: a value left out, not a value to drop unsaid
+            raise UsageError(f"--sweep {item!r}: item {items.index('') + 1} is empty")
+        grid[dotted] = _check_axis(dotted, [_value(dotted, v) for v in items], file, "")
     n, seed = rand.pop("n", 0), rand.pop("seed", 0)
     if rand and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
         raise UsageError(f"{file}: sweep.random.n must be a positive number of samples, got {n!r}")
+    try:
+        check_seed(seed)
+    except InputError as exc:
+        raise UsageError(f"{file}:{line_of(text, 'sweep.random.seed') or '?'}: sweep.random.seed: {exc}") from None
     for dotted, values in rand.items():
         _check_axis(dotted, values, file, text, where=f"sweep.random.{dotted}")
     return grid, ({"n": n, "seed": seed, "keys": rand} if rand else {})
@@ -142,7 +149,22 @@ def _check_axis(dotted: str, values: Any, file: Path, text: str, where: str | No
             convert(KEYS[dotted], v)
         except InputError as exc:
             raise UsageError(f"{at}: {where} {exc}") from None
+        _check_name(dotted, v, f"{at}: {where}")
     return values
+
+
+def _check_name(dotted: str, value: Any, where: str) -> None:
+    """A law's or a path's name that no catalogue (nor a module) holds is bad input whatever the other axes
+    are: refused before any point runs (an unknown sensor is refused by its choices in the same way)."""
+    if KEYS[dotted].kind != "str" or KEYS[dotted].choices:
+        return
+    try:
+        _base().replace(**{dotted: value})
+    except ScenarioError as exc:
+        if exc.key == dotted and exc.reason.startswith("unknown "):
+            raise UsageError(f"{where}: {exc.reason}") from None
+    except InputError:
+        pass  # a value that depends on the other axes, or the file's: the point says so
 
 
 def check_size(grid: dict[str, list], rand: dict[str, Any], values: dict[str, Any], max_runs: int) -> None:
@@ -210,6 +232,8 @@ def _write(
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    if args.address is not None and args.backend != "ray":
+        raise UsageError(f"--address {args.address} is a Ray cluster's: give --backend ray with it")
     values, text = read_file(args.spec, extra=("sweep",))
     table = tomllib.loads(text).get("sweep", {})
     if not isinstance(table, dict):
