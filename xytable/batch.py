@@ -87,6 +87,12 @@ def check_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_ru
     """The workers a batch of ``specs`` runs on, after its bounds: at most ``max_runs`` runs
     (:data:`~xytable.core.budget.MAX_RUNS` by default), their kept traces within the machine's memory, and
     no more workers than the cores can use.  Raised before anything runs."""
+    if isinstance(specs, Scenario) or not isinstance(specs, Sequence):
+        what = type(specs).__name__
+        raise InputTypeError(
+            f"run_batch takes a list of Scenarios, got a {what}"
+            + (": give [scenario]" if isinstance(specs, Scenario) else "")
+        )
     wrong = [i for i, x in enumerate(specs) if not isinstance(x, Scenario)]
     if wrong:
         raise InputTypeError(f"run_batch takes Scenarios; item {wrong[0]} is a {type(specs[wrong[0]]).__name__}")
@@ -149,8 +155,8 @@ def run_batch(specs: Sequence[Scenario], *, workers: int | None = None, max_runs
     import xytable.sim.run  # noqa: F401  (before a pool forks, so that workers inherit it)
     from xytable.engine.engines import runs_on_threads  # the engines load with the first batch, not with the API
 
-    specs = list(specs)
     n = check_batch(specs, workers=workers, max_runs=max_runs)
+    specs = list(specs)
     if n == 1:
         return [_run_spec(item) for item in track(enumerate(specs), total=len(specs), desc="runs", unit="run")]
     pool: Executor

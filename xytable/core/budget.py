@@ -49,6 +49,8 @@ def check_runs(runs: int, *, what: str, max_runs: int | None = None, option: str
     """Refuse a set of more than ``max_runs`` runs (default :data:`MAX_RUNS`), saying what it is and how to
     ask for it."""
     limit = MAX_RUNS if max_runs is None else max_runs
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        raise InputError(f"{option} must be a positive whole number of runs, got {max_runs!r}")
     if runs > limit:
         raise InputError(
             f"{what} is {runs:,} runs, more than the limit of {limit:,}; give {option} {runs} if it is meant"

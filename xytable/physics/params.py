@@ -104,7 +104,7 @@ DEFAULT_BANDWIDTH_HZ = {"paper": 25.0, "encoder": 400.0, "ideal": 400.0}
 # fast 0.12 m circle where 1 N does not (README, "Seeing below the converters' step").
 DEFAULT_FORCE_NOISE_N = 1.0
 GAIN_SAMPLE_LIMIT = 10.0  # a gain times the sample past this: far beyond the ~2 any sampled loop is stable below
-MAX_TI_S = 1e6  # an integral time of 11.6 days: an integrator that never acts
+MIN_TI_S, MAX_TI_S = 1e-9, 1e6  # integral times: far below any stable one, and 11.6 days (one that never acts)
 MIN_FORCE_NOISE_N, MAX_FORCE_NOISE_N = 1e-6, 1e6  # the Kalman filter's process noise, N a sample
 ESTIMATOR_FIELDS = (
     "velocity_estimator",
@@ -180,11 +180,8 @@ class ControllerParams:
                     f"ControllerParams.{name} {value:g} {unit} is past {limit:g} {unit} ({GAIN_SAMPLE_LIMIT:g} / the "
                     f"{self.sample_s * 1e6:g} us sample): no loop sampled at that rate is stable there"
                 )
-        if not self.sample_s / GAIN_SAMPLE_LIMIT <= self.ti_s <= MAX_TI_S:
-            raise InputError(
-                f"ControllerParams.ti_s {self.ti_s:g} s is outside {self.sample_s / GAIN_SAMPLE_LIMIT:g} s (a tenth "
-                f"of the sample) to {MAX_TI_S:g} s"
-            )
+        if not MIN_TI_S <= self.ti_s <= MAX_TI_S:
+            raise InputError(f"ControllerParams.ti_s {self.ti_s:g} s is outside {MIN_TI_S:g} to {MAX_TI_S:g} s")
         noise = self.estimator_force_noise_n
         if noise and not MIN_FORCE_NOISE_N <= noise <= MAX_FORCE_NOISE_N:
             raise InputError(

@@ -5,14 +5,16 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from xytable.analysis.csv_log import PATH_COLUMNS
 from xytable.core.provenance import NPZ_KEY, npz_entry, stamped, write_parquet
-from xytable.core.validate import InputError
+from xytable.core.validate import InputError, InputTypeError
 from xytable.report.output import staged_output
-from xytable.sim.run import RunResult
+from xytable.sim.result import RunResult
+from xytable.sim.scenario_key import FORMATS
 
 
 def savez_blocks(path: Path, arrays: dict, rows: int = 1 << 16) -> None:
@@ -53,12 +55,22 @@ def save_run(
     ``schema_version`` and ``provenance`` keys, trace.npz by its ``provenance`` array, trace.parquet by its
     schema metadata; ``scenario_file`` is named there as where the scenario was read from.  ``out_dir`` must
     be new or empty, unless ``replace``: then it is replaced as a whole."""
+    formats = _checked_formats(formats)  # before anything is staged: a bad one would leave part of the run
     out = Path(out_dir)
     with staged_output(out, replace=replace) as tmp_dir:
         write_run(
             result, tmp_dir, figures=figures, formats=formats, scenario_toml=scenario_toml, scenario_file=scenario_file
         )
     return out
+
+
+def _checked_formats(formats: Any) -> tuple[str, ...]:
+    if isinstance(formats, str) or not isinstance(formats, Sequence):
+        raise InputTypeError(f"formats must be a list of {', '.join(FORMATS)}, got {formats!r}")
+    unknown = [f for f in formats if f not in FORMATS]
+    if unknown:
+        raise InputError(f"formats: unknown format {unknown[0]!r}: choose from {', '.join(FORMATS)}")
+    return tuple(formats)
 
 
 def write_run(

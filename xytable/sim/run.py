@@ -79,7 +79,7 @@ def _pack(
 
 
 def run(
-    scenario: Scenario | str | Path = "circle",
+    scenario: Scenario | str | Path | None = None,
     *,
     between: Between | None = None,
     record_to: str | os.PathLike | None = None,
@@ -96,9 +96,10 @@ def run(
 
     Parameters
     ----------
-    scenario : Scenario or str or xytable.paths.Path, default "circle"
+    scenario : Scenario or str or xytable.paths.Path, optional
         The run, or its path: a registered name (``circle``, ``steps``, ``square``, ``diamond``, ``eight``) or a
-        path object, with ``names`` describing the rest.  ``path=`` among ``names`` gives the path instead.
+        path object, with ``names`` describing the rest (default: the circle).  ``path=`` among ``names``
+        gives the path instead.
     between : callable, optional
         ``between(model, data)``, on the MuJoCo plant only: called every 0.1 s of simulated time with the
         callback installed, so it may call ``mj_forward`` (to read a site, render, or log) without changing the
@@ -180,6 +181,8 @@ def run(
     >>> r.duration_s, 0 < r.metrics["rms_tracking_error_m"] < 0.01
     (4.0, True)
     """
+    if record_to is not None:
+        record_to = _record_dir(record_to)
     s = as_scenario(scenario, names, streamed=record_to is not None)
     if s.repeats != 1:
         raise InputError(f"the scenario has {s.repeats} repeats: run_ensemble(scenario) runs them; run() runs one")
@@ -199,13 +202,29 @@ def run(
     return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics)
 
 
+def _record_dir(record_to: Any) -> pathlib.Path:
+    """A streamed run's directory: new, or empty (its files are not mixed among others); never ``""``."""
+    if not isinstance(record_to, str | os.PathLike):
+        raise InputTypeError(f"record_to must be a directory's path, got {type(record_to).__name__}")
+    if not str(record_to).strip():
+        raise InputError("record_to '' is empty: give a directory (it would stream into the current one)")
+    d = pathlib.Path(record_to)
+    if d.exists() and not d.is_dir():
+        raise InputError(f"record_to {d} is not a directory")
+    held = sorted(d.iterdir(), key=lambda f: (*stream.FILES, f.name).index(f.name)) if d.exists() else []
+    if held:  # an earlier record first: it is never overwritten, nor another's files mixed in
+        raise InputError(f"record_to {d} already holds {held[0].name}: give a new or empty directory")
+    return d
+
+
 def as_scenario(scenario: Any, names: dict[str, Any], *, streamed: bool = False) -> Scenario:
     """A Scenario as given, or built from a path and keywords; the two together are refused."""
     names = dict(names)
     if "path" in names:  # run(path=...), as the keywords of a pass or a spec name it
-        if scenario != "circle":
-            raise InputTypeError("give the path once: run(path) or run(path=...)")
+        if scenario is not None:
+            raise InputTypeError(f"give the path once: run({scenario!r}) or run(path={names['path']!r}), not both")
         scenario = names.pop("path")
+    scenario = "circle" if scenario is None else scenario
     if isinstance(scenario, Scenario):
         if names:
             raise InputTypeError(

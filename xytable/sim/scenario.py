@@ -310,6 +310,12 @@ class Scenario:
         ...
         xytable.sim.scenario_checks.ScenarioError: s.toml:4: path.radius_m: the circle reference reaches 5 m ...
         """
+        if not isinstance(text, str):
+            hint = ": decode it (.decode('utf-8'))" if isinstance(text, bytes | bytearray) else ""
+            raise InputTypeError(
+                f"Scenario.from_toml takes a scenario file's text (str), got {type(text).__name__}{hint}; "
+                "pathlib.Path(file).read_text() reads one"
+            )
         values = values_of_toml(text, file=file)
         s = cls()._replaced(values, where=(file, text))
         check_recorded(s, values, (file, text))

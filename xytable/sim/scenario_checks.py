@@ -149,7 +149,8 @@ def _types(s: Any) -> None:
     }
     for name, kind in expect.items():
         if not isinstance(getattr(s, name), kind):
-            raise ScenarioTypeError(name, f"must be {kind}, got {type(getattr(s, name)).__name__}")
+            shown = " or ".join(t.__name__ for t in getattr(kind, "__args__", (kind,))).replace("NoneType", "None")
+            raise ScenarioTypeError(name, f"must be {shown}, got {type(getattr(s, name)).__name__}")
     for name in ("friction", "compensator"):
         value = getattr(s, name)
         if not isinstance(value, tuple) or len(value) != 2:

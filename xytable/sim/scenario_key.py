@@ -7,6 +7,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from xytable.core.validate import InputTypeError
 
 KINDS = ("float", "int", "str", "bool", "list", "params")
@@ -40,6 +42,8 @@ class Key:
 def convert(key: Key, value: Any) -> Any:
     """A file's (or a sweep's) value of ``key`` as the key takes it, or a TypeError saying what was expected."""
     kind = key.kind
+    if isinstance(value, np.generic) and value.ndim == 0:  # np.float32(0.05), np.int64(3), np.True_: as Python's
+        value = value.item()
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise InputTypeError(f"must be a finite number, got {value!r}")

@@ -99,7 +99,7 @@ class Simulation:
     ((401, 2), True)
     """
 
-    def __init__(self, scenario: Scenario | Any = "circle", **names: Any) -> None:
+    def __init__(self, scenario: Scenario | Any = None, **names: Any) -> None:
         # metrics are result()'s, over what has run: a step-wise run may be of any length
         s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
         if not (s.plant in ("mujoco", "analytic") or isinstance(s.plant, MujocoPlant | AnalyticPlant)):

@@ -33,6 +33,7 @@ RELEASE_SAMPLES = 1 << 16  # pages behind the written rows are released every 65
 MAX_STREAM_SAMPLES = 345_600_000  # 24 h at 250 us: about 69 GB of files
 WINDOW_S = 60.0  # a streamed run's path metrics and figures cover its last whole periods within this
 BYTES_PER_SAMPLE = 8 * (IN_WIDTH + ROW_WIDTH)  # on disk: the reference and the record, 216 bytes
+FILES = ("reference.npy", "record.npy", "columns.json")  # what a streamed run writes into its directory
 
 
 def columns() -> dict[str, list[str]]:
@@ -87,7 +88,7 @@ class DiskRecord:
     def __init__(self, directory: FsPath | str, n: int, *, stamp: dict[str, Any] | None = None) -> None:
         self.directory = FsPath(directory)
         need = n * BYTES_PER_SAMPLE
-        taken = [f for f in ("reference.npy", "record.npy", "columns.json") if (self.directory / f).exists()]
+        taken = [f for f in FILES if (self.directory / f).exists()]
         if taken:
             raise InputError(f"record_to {self.directory} already holds {taken[0]}: give a new directory")
         self._made = not self.directory.exists()
