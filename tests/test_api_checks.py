@@ -62,3 +62,38 @@ def test_run_batch_names_a_scenario_given_alone_and_a_bad_bound():
     for bound in (-1, 0, True, 2.5):
         with pytest.raises(InputError, match=r"max_runs \(--max-runs\) must be a positive whole number"):
             run_batch([s], max_runs=bound)
+
+
+def test_a_kernel_the_engines_cannot_call_is_refused_where_the_law_is_made():
+    """Not after 14 s of compiling, inside the engine: its arity against what the engines pass."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class P:
+        gain: float = 1.0
+
+    with pytest.raises(InputTypeError, match=r"takes \(ctx, p\); the engines call it as kernel\(ctx, p, s, sig\)"):
+        xytable.CompensatorLaw(name="two", kernel=lambda ctx, p: 0.0, params=P())
+    with pytest.raises(InputTypeError, match=r"kernel\(ctx, p, s, v_m_s, f_applied_n, x_m, mass_kg, dt_s\)"):
+        xytable.FrictionLaw(name="short", kernel=lambda ctx, p, s, v: 0.0, params=P())
+    ok = xytable.CompensatorLaw(name="any", kernel=lambda ctx, *rest: 0.0, params=P())  # *args takes them all
+    assert ok.name == "any"
+
+
+def test_result_takes_a_bool_for_its_metrics():
+    sim = xytable.Simulation(**SHORT)
+    sim.step_samples(10)
+    with pytest.raises(InputTypeError, match=r"result\(metrics=...\) must be True or False, got 'no'"):
+        sim.result(metrics="no")
+    sim.close()
+
+
+def test_a_user_module_that_raises_anything_at_import_is_bad_input(tmp_path, monkeypatch, capsys):
+    """GeneratorExit too (it is a BaseException): a one-line refusal, status 2, not a traceback."""
+    from xytable.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "odd.py").write_text("raise GeneratorExit('from the module')\n")
+    assert main(["run", "circle", "--compensator", "odd.py:LAW", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "importing odd.py raised GeneratorExit: from the module" in err and "Traceback" not in err

@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import math
 import sys
 import types
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 from xytable.core import registry
 from xytable.core import signals as signal_words
@@ -133,6 +134,26 @@ class Law:
             raise InputTypeError(f"law {self.name!r}: params must be a dataclass instance, got {self.params!r}")
         if not callable(self.kernel):
             raise InputTypeError(f"law {self.name!r}: kernel must be a function")
+        self._check_arity()
+
+    KERNEL_ARGS: ClassVar[tuple[str, ...]] = ()  # what the engines call the kernel with, in order
+
+    def _check_arity(self) -> None:
+        """A kernel the engines cannot call is refused where the law is made, not in the step's first call."""
+        if not self.KERNEL_ARGS:
+            return
+        fn = getattr(self.kernel, "py_func", self.kernel)  # a numba dispatcher's own function
+        try:
+            signature = inspect.signature(fn)
+        except (TypeError, ValueError):  # a callable with no signature to read: the engines will say
+            return
+        try:
+            signature.bind(*self.KERNEL_ARGS)
+        except TypeError:
+            raise InputTypeError(
+                f"law {self.name!r}: its kernel takes ({', '.join(signature.parameters)}); the engines call it "
+                f"as kernel({', '.join(self.KERNEL_ARGS)})"
+            ) from None
 
     def __reduce_ex__(self, protocol: Any) -> Any:
         """A law from a file of the user's (not importable by name in another process) pickles as its name and
@@ -261,6 +282,8 @@ class FrictionLaw(Law):
     (False, True)
     """
 
+    KERNEL_ARGS: ClassVar[tuple[str, ...]] = ("ctx", "p", "s", "v_m_s", "f_applied_n", "x_m", "mass_kg", "dt_s")
+
     levels: tuple[str, ...] = ()
     # Where each level sits among the packed words; None: the dataclass field's index, which is where the
     # default pack puts it.  A law with a pack of its own must give it (a variation rewrites those words).
@@ -382,6 +405,8 @@ class CompensatorLaw(Law):
     >>> COMPENSATORS.get("nn").reads, COMPENSATORS.get("nn").uses_network, COMPENSATORS.get("model").oracle
     (('v_meas',), True, True)
     """
+
+    KERNEL_ARGS: ClassVar[tuple[str, ...]] = ("ctx", "p", "s", "sig")
 
     reads: tuple[str, ...] = ()
     for_run: Callable[[Any, Any], Any] | None = None

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
+from xytable.core import interrupts
 from xytable.core.validate import InputError, InputTypeError
 
 L = TypeVar("L")
@@ -245,7 +246,9 @@ def _module(where: str, what: str) -> Any:
             return module
         except InputError:
             raise
-        except (Exception, SystemExit) as exc:  # the user's code: an ImportError, or whatever its import raises
+        except (KeyboardInterrupt, interrupts.Terminated):  # a signal while it imports: the user stopping us
+            raise
+        except BaseException as exc:  # the user's code: an ImportError, or whatever its import raises
             raise InputError(f"{what}: importing {where} raised {type(exc).__name__}: {exc}") from None
 
 

@@ -253,7 +253,11 @@ class Simulation:
         ------
         RuntimeError
             No sample has run yet.
+        InputTypeError
+            ``metrics`` that is not a bool (``"no"`` is true).
         """
+        if not isinstance(metrics, bool):
+            raise InputTypeError(f"result(metrics=...) must be True or False, got {metrics!r}")
         n = self.samples_done
         if n == 0:
             raise RuntimeError("no sample has run yet: call step() or step_samples() before result()")
