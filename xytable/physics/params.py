@@ -103,7 +103,7 @@ DEFAULT_BANDWIDTH_HZ = {"paper": 25.0, "encoder": 400.0, "ideal": 400.0}
 # knows more (frictionless, or Table 1's friction on its own plant) wants less: 0.1 N halves the floor on the
 # fast 0.12 m circle where 1 N does not (README, "Seeing below the converters' step").
 DEFAULT_FORCE_NOISE_N = 1.0
-GAIN_SAMPLE_LIMIT = 10.0  # a gain times the sample past this: far beyond the ~2 any sampled loop is stable below
+GAIN_SAMPLE_LIMIT = 1e6  # a gain times the sample past this: a million times the ~2 any sampled loop is stable below
 MIN_TI_S, MAX_TI_S = 1e-9, 1e6  # integral times: far below any stable one, and 11.6 days (one that never acts)
 MIN_FORCE_NOISE_N, MAX_FORCE_NOISE_N = 1e-6, 1e6  # the Kalman filter's process noise, N a sample
 ESTIMATOR_FIELDS = (
