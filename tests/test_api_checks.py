@@ -72,7 +72,7 @@ def test_a_kernel_the_engines_cannot_call_is_refused_where_the_law_is_made():
     class P:
         gain: float = 1.0
 
-    with pytest.raises(InputTypeError, match=r"takes \(ctx, p\); the engines call it as kernel\(ctx, p, s, sig\)"):
+    with pytest.raises(InputTypeError, match=r"takes 2 arguments, not the 4 a compensator kernel is called with"):
         xytable.CompensatorLaw(name="two", kernel=lambda ctx, p: 0.0, params=P())
     with pytest.raises(InputTypeError, match=r"kernel\(ctx, p, s, v_m_s, f_applied_n, x_m, mass_kg, dt_s\)"):
         xytable.FrictionLaw(name="short", kernel=lambda ctx, p, s, v: 0.0, params=P())

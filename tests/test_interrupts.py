@@ -253,3 +253,26 @@ def test_a_signal_between_frames_ends_the_workers_before_waiting_for_ffmpeg(tmp_
     )
     assert proc.stdout.split() == ["terminated", "False"], proc.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("name", "status"), [("KeyboardInterrupt", 130), ("Terminated", 143)])
+def test_a_signal_inside_a_c_extensions_import_is_still_the_signal(monkeypatch, capsys, name, status):
+    """pybind11 (MuJoCo's) turns a Ctrl-C during its module's init into "ImportError: initialization failed"
+    raised from it: the command ends as interrupted, not as a bug (a fresh-clone run caught this at 0.8 s)."""
+    from xytable.cli import app
+    from xytable.core import interrupts
+
+    signalled = KeyboardInterrupt if name == "KeyboardInterrupt" else interrupts.Terminated
+
+    def importing(argv):
+        try:
+            raise signalled()
+        except BaseException as exc:
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(app, "_run", importing)
+    assert app.dispatch(["run", "circle"]) == status
+    assert capsys.readouterr().err.strip() in (
+        "xytable: interrupted; nothing was written",
+        "xytable: terminated; nothing was written",
+    )

@@ -93,6 +93,13 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
             print(f"xytable: terminated{_kept()}", file=sys.stderr)
             return 143
         except Exception as exc:
+            signalled = _signal_under(exc)
+            if signalled is not None:  # a C extension's import (MuJoCo's) turns a Ctrl-C into an ImportError
+                what, status = (
+                    ("terminated", 143) if isinstance(signalled, interrupts.Terminated) else ("interrupted", 130)
+                )
+                print(f"xytable: {what}{_kept()}", file=sys.stderr)
+                return status
             return internal_error(exc)
 
 
@@ -115,6 +122,18 @@ def _run(argv: list[str]) -> int:
         name = signal.Signals(signals[0]).name
         print(f"xytable: {name} arrived after {', '.join(written)} was in place; it is complete", file=sys.stderr)
     return status
+
+
+def _signal_under(exc: BaseException) -> BaseException | None:
+    """The Ctrl-C or SIGTERM an exception was raised from (its cause or context), if any."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt | interrupts.Terminated):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
 
 
 def _kept(nothing: str = "; nothing was written") -> str:

@@ -137,6 +137,7 @@ class Law:
         self._check_arity()
 
     KERNEL_ARGS: ClassVar[tuple[str, ...]] = ()  # what the engines call the kernel with, in order
+    KIND: ClassVar[str] = "law"
 
     def _check_arity(self) -> None:
         """A kernel the engines cannot call is refused where the law is made, not in the step's first call."""
@@ -150,9 +151,13 @@ class Law:
         try:
             signature.bind(*self.KERNEL_ARGS)
         except TypeError:
-            raise InputTypeError(
-                f"law {self.name!r}: its kernel takes ({', '.join(signature.parameters)}); the engines call it "
-                f"as kernel({', '.join(self.KERNEL_ARGS)})"
+            n = len(
+                [p for p in signature.parameters.values() if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+            )
+            called = f"kernel({', '.join(self.KERNEL_ARGS)})"
+            raise InputTypeError(  # as the registry words it for a law it is given by name
+                f"{self.KIND} {self.name!r}: its kernel {getattr(fn, '__name__', 'kernel')} takes {n} arguments, not "
+                f"the {len(self.KERNEL_ARGS)} a {self.KIND} kernel is called with: {called}"
             ) from None
 
     def __reduce_ex__(self, protocol: Any) -> Any:
@@ -283,6 +288,7 @@ class FrictionLaw(Law):
     """
 
     KERNEL_ARGS: ClassVar[tuple[str, ...]] = ("ctx", "p", "s", "v_m_s", "f_applied_n", "x_m", "mass_kg", "dt_s")
+    KIND: ClassVar[str] = "friction law"
 
     levels: tuple[str, ...] = ()
     # Where each level sits among the packed words; None: the dataclass field's index, which is where the
@@ -407,6 +413,7 @@ class CompensatorLaw(Law):
     """
 
     KERNEL_ARGS: ClassVar[tuple[str, ...]] = ("ctx", "p", "s", "sig")
+    KIND: ClassVar[str] = "compensator"
 
     reads: tuple[str, ...] = ()
     for_run: Callable[[Any, Any], Any] | None = None
