@@ -1,6 +1,6 @@
 """The ``xytable`` command line.  Bad input exits with status 2 and writes nothing; a bug exits 1.
 
-This module is light on purpose: it imports only ``signal`` and ``sys``, and
+This module is light on purpose: it imports only ``os``, ``signal`` and ``sys``, and
 notes SIGINT and SIGTERM before the commands are imported, so a Ctrl-C in the
 first second exits 130 quietly rather than with an import's traceback.  The
 command modules are light too: each imports its work (the engines, MuJoCo,
@@ -11,6 +11,7 @@ once (tests/test_cli_imports.py counts what they import).
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -47,6 +48,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv is None:  # the program itself, about to exit: a signal now would only print a shutdown traceback
         for s in STATUS:
             signal.signal(s, signal.SIG_IGN)
+        from xytable.cli.app import EXIT_AT_ONCE
+
+        if EXIT_AT_ONCE:  # a Ctrl-C inside a C extension's init, which ran code under it: CPython would end the
+            sys.stdout.flush()  # process by SIGINT after this clean exit (its "unhandled KeyboardInterrupt" mark)
+            sys.stderr.flush()
+            os._exit(EXIT_AT_ONCE[0])
     return status
 
 

@@ -28,6 +28,7 @@ from xytable.core.validate import InputError, MachineError
 from xytable.core.version import __version__
 from xytable.engine.faults import LawError
 
+EXIT_AT_ONCE: list[int] = []  # a status the program must end with now, not through the interpreter's own exit
 DESCRIPTION = "The xytable command line.  Bad input exits with status 2 and writes nothing; a bug exits 1."
 
 COMMANDS = (
@@ -99,6 +100,7 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
                     ("terminated", 143) if isinstance(signalled, interrupts.Terminated) else ("interrupted", 130)
                 )
                 print(f"xytable: {what}{_kept()}", file=sys.stderr)
+                EXIT_AT_ONCE.append(status)  # CPython may have marked the Ctrl-C unhandled inside that import
                 return status
             return internal_error(exc)
 
