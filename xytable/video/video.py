@@ -30,7 +30,7 @@ from xytable.batch import default_workers
 from xytable.control.nn_weights import NNWeights
 from xytable.core import interrupts
 from xytable.core.atomic import atomic_path
-from xytable.core.budget import check_workers
+from xytable.core.budget import check_memory, check_workers
 from xytable.core.progress import bar
 from xytable.core.validate import InputError, MachineError
 from xytable.report.output import check_output_file
@@ -40,6 +40,9 @@ from xytable.sim.scenario import Scenario
 
 BACKENDS = ("osmesa", "egl")
 FORMATS = (".mp4", ".gif")
+# Pillow keeps every frame of a GIF until the file is written: 1 B a pixel quantized, and as much again while it
+# writes (measured: 1.94 B a pixel at the peak, 150 frames of 1280x480).  An MP4 is streamed to ffmpeg instead.
+GIF_BYTES_PER_PIXEL = 2.0
 
 
 class RenderError(MachineError):
@@ -92,6 +95,19 @@ def _check(spec: VideoSpec, out: Path) -> None:
     if spec.height > 1080:
         raise VideoError(f"height must be at most 1080 (the scene's offscreen buffer), got {spec.height}")
     check_backend(spec.backend)
+    if out.suffix.lower() == ".gif":
+        _check_gif_memory(spec)
+
+
+def _check_gif_memory(spec: VideoSpec) -> None:
+    """Refuse a GIF whose frames would not fit in memory, before anything is simulated."""
+    n_frames = max(1, round(base_scenario(spec).duration * spec.fps))
+    width = spec.width * len(spec.compensators)
+    check_memory(
+        n_frames * width * spec.height * GIF_BYTES_PER_PIXEL,
+        what=f"a GIF of {n_frames:,} frames of {width}x{spec.height} pixels (Pillow holds every frame until it writes)",
+        advice="write an .mp4, which is streamed, or shorten the clip, lower --fps or --size",
+    )
 
 
 def base_scenario(spec: VideoSpec) -> Scenario:
