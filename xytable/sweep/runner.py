@@ -19,6 +19,7 @@ import atexit
 import hashlib
 import json
 import multiprocessing
+import socket
 import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
@@ -169,12 +170,34 @@ def worker_pool(n: int) -> Executor:
     return _pools[n]
 
 
+RAY_CONNECT_TIMEOUT_S = 10.0  # Ray itself retries an unreachable address for minutes, saying nothing
+
+
+def check_ray_address(address: str) -> None:
+    """Refuse a cluster address that is malformed or that no server answers within
+    :data:`RAY_CONNECT_TIMEOUT_S`, before Ray is asked to connect.  ``auto`` is left to Ray."""
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"--address {address!r}: give HOST:PORT (or ray://HOST:PORT, or auto)")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else exc.strerror or type(exc).__name__
+        raise InputError(
+            f"--address {address}: cannot reach {host}:{port} within {RAY_CONNECT_TIMEOUT_S:g} s ({why})"
+        ) from None
+
+
 def ray_start(workers: int | None, address: str | None) -> float:
     """Connect to Ray (a cluster at ``address``, else a local one for this process); returns the seconds."""
     ray = require("ray", "ray", "--backend ray")
 
     t0 = time.perf_counter()
     if not ray.is_initialized():
+        if address:
+            check_ray_address(address)
         try:
             if address:
                 ray.init(address=address, log_to_driver=False)
