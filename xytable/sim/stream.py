@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import mmap
 import os
+import resource
 import shutil
 from collections.abc import Callable
 from pathlib import Path as FsPath
@@ -42,6 +43,25 @@ def columns() -> dict[str, list[str]]:
     reference = [f"{axis}_{f}{UNITS[f]}" for f in ("ref", "ref_vel", "ref_acc") for axis in "xy"]
     assert len(record) == ROW_WIDTH and len(reference) == IN_WIDTH
     return {"record.npy": record, "reference.npy": reference}
+
+
+def check_address_space(n: int, need: int) -> None:
+    """Refuse a streamed run whose maps would not fit in this process's address-space limit (``ulimit -v``):
+    the files are mapped whole, so each sample costs its bytes of address space though few are resident."""
+    limit, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if limit == resource.RLIM_INFINITY:
+        return
+    try:
+        with open("/proc/self/statm") as f:  # the address space already in use, in pages
+            used = int(f.read().split()[0]) * mmap.PAGESIZE
+    except OSError:  # not Linux: the maps alone
+        used = 0
+    if used + need > limit:
+        raise InputError(
+            f"a streamed run of {n:,} samples maps {need / 1e9:.3g} GB of files, and this process's address "
+            f"space is limited to {limit / 1e9:.3g} GB (ulimit -v), {used / 1e9:.3g} GB of it in use: "
+            "shorten the run or raise the limit"
+        )
 
 
 class DiskArray:
@@ -91,6 +111,7 @@ class DiskRecord:
         taken = [f for f in FILES if (self.directory / f).exists()]
         if taken:
             raise InputError(f"record_to {self.directory} already holds {taken[0]}: give a new directory")
+        check_address_space(n, need)
         self._made = not self.directory.exists()
         self.directory.mkdir(parents=True, exist_ok=True)
         free = shutil.disk_usage(self.directory).free
