@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +10,7 @@ import numpy as np
 
 from xytable.analysis import drive_log, identify, log_units
 from xytable.cli.common import UsageError, finite_float
-from xytable.core.files import SCENARIO_MAX_BYTES, read_text
+from xytable.core.files import SCENARIO_MAX_BYTES, parse_toml, read_text
 
 AXES = (("", "x"), ("_x", "x"), ("_y", "y"))  # a role's suffix, and the axis it is
 PLATEAU_ROLES = ("t", *(f"{r}{s}" for s, _ in AXES for r in ("x", "v", "force", "current")))
@@ -71,10 +70,7 @@ def pairs(option: str) -> Any:
 
 def _format_file(path: Path) -> dict[str, Any]:
     text = read_text(path, what="--log-format", max_bytes=SCENARIO_MAX_BYTES)
-    try:
-        table = tomllib.loads(text).get("log")
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{path}: not TOML ({exc})") from None
+    table = parse_toml(text, what=str(path)).get("log")
     if not isinstance(table, dict):
         raise UsageError(f"{path}: no [log] table")
     known = {"columns", "units", *(n.replace("-", "_") for n, _ in CONSTANTS), "kt"}
@@ -101,8 +97,14 @@ def spec_from(args: argparse.Namespace) -> drive_log.LogSpec:
         const[key] = value if value is not None else table.get(key)
     kt = args.kt if args.kt is not None else table.get("kt")
     for key, value in [*const.items(), ("kt", kt)]:
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
-            raise UsageError(f"--{key.replace('_', '-')} must be a positive number, got {value!r}")
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < 1e308
+        ):
+            # named as the user gave it: the option, else the file's key
+            where = (
+                f"--{key.replace('_', '-')}" if getattr(args, key) is not None else f"{args.log_format}: [log] {key}"
+            )
+            raise UsageError(f"{where} must be a positive finite number, got {value!r}")
     machine = log_units.Machine(**const, kt_n_per_a=kt)
     units = {**table.get("units", {}), **(args.units or {})}
     for role, unit in units.items():

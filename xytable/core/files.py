@@ -72,3 +72,16 @@ def read_text(path: str | Path, *, what: str, max_bytes: int) -> str:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(f"{what} {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+def parse_toml(text: str, *, what: str) -> dict:
+    """TOML ``text`` as a dict; a syntax error, or nesting deeper than the parser's recursion, is bad input
+    naming ``what``."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{what}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{what}: TOML nested too deeply (arrays or tables inside each other)") from None

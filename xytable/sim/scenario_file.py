@@ -4,9 +4,9 @@ keys overrides another (an option over a file, a sweep's point over its file).""
 from __future__ import annotations
 
 import difflib
-import tomllib
 from typing import Any
 
+from xytable.core.files import parse_toml
 from xytable.core.validate import InputError
 from xytable.sim.scenario_checks import ScenarioError, error_of
 from xytable.sim.scenario_key import convert
@@ -72,10 +72,7 @@ def _replaced_by(key: str, value: Any, base: dict[str, Any]) -> list[str]:
 
 def values_of_toml(text: str, *, file: str = "<scenario>", extra: tuple[str, ...] = ()) -> dict[str, Any]:
     """A scenario file's dotted keys and values, names and types checked (``extra`` tables are kept apart)."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{file}: not valid TOML: {exc}") from None
+    doc = parse_toml(text, what=file)
     if not doc:  # a refused --dump-config > s.toml leaves one; it would run the default scenario unasked
         raise InputError(f"{file}: the scenario file is empty (no keys); write one with xytable run --dump-config")
     check_schema_version(doc.pop("schema_version", SCENARIO_SCHEMA_VERSION), (file, text))

@@ -45,12 +45,18 @@ def convert(key: Key, value: Any) -> Any:
     if isinstance(value, np.generic) and value.ndim == 0:  # np.float32(0.05), np.int64(3), np.True_: as Python's
         value = value.item()
     if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputTypeError(f"must be a finite number, got {value!r}")
+        if isinstance(value, int) and abs(value) >= 2**1023:  # past the largest float
+            raise InputTypeError(f"must be a finite number, got an integer of {len(str(abs(value)))} digits")
+        if not math.isfinite(value):
             raise InputTypeError(f"must be a finite number, got {value!r}")
         return float(value)
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputTypeError(f"must be an integer, got {value!r}")
+        if not -(2**63) <= value < 2**63:  # what numpy's integers and the files' readers hold
+            raise InputTypeError(f"must be an integer of 64 bits at most, got one of {len(str(abs(value)))} digits")
         return value
     if kind == "bool":
         if not isinstance(value, bool):
