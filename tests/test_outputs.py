@@ -101,7 +101,7 @@ def test_a_file_output_is_refused_when_it_exists(tmp_path):
         (lambda d: (d / "f").write_text(""), "f", "exists and is not a directory"),
         (lambda d: (d / "f").write_text(""), "f/sub", "cannot create or write in"),
         (lambda d: os.symlink(d / "nowhere", d / "link"), "link", "is a dangling symbolic link"),
-        (lambda d: None, "a" * 300, "longer than the filesystem takes"),
+        (lambda d: None, "a" * 300, "more than the filesystem's 255"),
         (lambda d: None, "", "is empty"),
     ],
 )

@@ -99,10 +99,12 @@ def test_a_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_run(gri
     proc.wait()
     done_before = len(list(cache.glob("*.json")))
     assert 6 <= done_before < 32, "killed part-way"
+    assert list(tmp_path.glob(".killed.xytable-*")), "the killed run's staging is left beside --out"
     resumed = _sweep(str(spec), "--sweep", "path.radius_m=0.02,0.05", "--out", str(out), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert f"32 runs: {done_before} from the cache, {32 - done_before} run now" in resumed.stdout
     assert len(list(cache.glob("*.json"))) == 32 and not list(cache.glob(".*.tmp"))
+    assert not list(tmp_path.glob(".killed.*")), "the resumed run removes the staging it took over"
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), table)
 
 

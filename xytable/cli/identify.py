@@ -126,6 +126,14 @@ def masses_kg(text: str) -> dict[str, float]:
     return {"x": parts[0], "y": parts[-1]}
 
 
+def _export_reference(path: Path, reference: np.ndarray | None) -> None:
+    if reference is None:  # not reached: --export-reference is refused above without --experiment
+        raise RuntimeError("--export-reference: the experiment gave no reference")
+    path.parent.mkdir(parents=True, exist_ok=True)  # as --out's own parents are made
+    with atomic_path(path, output=True) as tmp_ref:
+        np.savetxt(tmp_ref, reference, delimiter=",", header=REFERENCE_HEADER, comments="")
+
+
 def cmd_identify(args: argparse.Namespace) -> int:
     claim_out(args)
     plateaus = args.experiment is None or EXPERIMENTS[args.experiment].plateaus
@@ -154,11 +162,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
         stribeck_figure(results, tmp / "stribeck.png")
         if src.log is not None:
             np.savetxt(tmp / "log.csv", src.log, delimiter=",", header=EXPERIMENT_LOG_HEADER, comments="")
+        if args.export_reference is not None:  # inside the staging: if it fails, --out is not put in place
+            _export_reference(Path(args.export_reference), src.reference)
     if args.export_reference is not None:
-        if src.reference is None:  # not reached: --export-reference is refused above without --experiment
-            raise RuntimeError("--export-reference: the experiment gave no reference")
-        with atomic_path(args.export_reference, output=True) as tmp_ref:
-            np.savetxt(tmp_ref, src.reference, delimiter=",", header=REFERENCE_HEADER, comments="")
         print(f"wrote {args.export_reference}")
     for line in summary(doc):
         print(line)

@@ -26,16 +26,16 @@ import math
 import random
 import shutil
 import sys
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, positive_int
 from xytable.cli.scenario_options import add_ensemble_options, read_file
 from xytable.core.budget import check_runs, check_workers
+from xytable.core.files import parse_toml
 from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
-from xytable.report.output import MARKER, staged_output
+from xytable.report.output import MARKER, remove_stale_staging, staged_output
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_file import line_of, overlay
@@ -235,7 +235,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.address is not None and args.backend != "ray":
         raise UsageError(f"--address {args.address} is a Ray cluster's: give --backend ray with it")
     values, text = read_file(args.spec, extra=("sweep",))
-    table = tomllib.loads(text).get("sweep", {})
+    table = parse_toml(text, what=str(args.spec)).get("sweep", {})
     if not isinstance(table, dict):
         raise UsageError(f"{args.spec}:{line_of(text, 'sweep')}: sweep must be a table")
     grid, rand = axes_of(_flat(table), args.sweep, args.spec, text)
@@ -265,7 +265,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     # the cache lives in DIR/cache from the first run, so that a sweep killed even by SIGKILL resumes; a sweep's
     # own directory is resumed, another's refused unless --force, which starts afresh and replaces it at the end
     resume = (args.out / "cache").is_dir() and not args.force
-    if not resume:
+    if resume:  # the run taken over may have been killed while it staged its tables
+        remove_stale_staging(args.out)
+    else:
         claim_out(args)
     fresh = args.force and args.out.exists()
     if not fresh:  # a sweep's own directory from its first run on, so that a killed one is resumed and replaced

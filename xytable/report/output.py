@@ -10,6 +10,7 @@ removed, so at no moment is there a mix of the two runs' files.
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -33,12 +34,26 @@ def _umask() -> int:
     return mask
 
 
-def _check_name_lengths(out: Path, option: str) -> None:
-    """Before any stat of ``out``, which would raise on a component too long for the filesystem."""
-    limit = os.pathconf("/", "PC_NAME_MAX") - 16  # room for a staging or temporary suffix
+# What staging adds to the output's own name: a directory is staged as ".NAME.xytable-XXXXXXXX" (18 bytes
+# more), a file as ".STEM.PID-THREAD.tmp.SUFFIX" (at most 32 more: a 7-digit pid and a 20-digit thread id).
+STAGED_DIR_EXTRA = 18
+STAGED_FILE_EXTRA = 32
+
+
+def _check_name_lengths(out: Path, option: str, *, extra: int) -> None:
+    """Before any stat of ``out``, which would raise on a component too long for the filesystem; the last
+    component must leave room for what staging adds (``extra`` bytes)."""
+    most = os.pathconf("/", "PC_NAME_MAX")
     for part in out.parts:
-        if len(part.encode()) > limit:
-            raise InputError(f"{option} {out}: the name {part[:20]}... is longer than the filesystem takes")
+        n = len(part.encode())
+        if n > most:
+            raise InputError(f"{option} {out}: the name {part[:20]}... is {n} bytes, more than the filesystem's {most}")
+    n = len(out.name.encode())
+    if n + extra > most:
+        raise InputError(
+            f"{option} {out}: the name {out.name[:20]}... is {n} bytes; xytable writes it under a staging name "
+            f"{extra} bytes longer, past the filesystem's {most}: give a name of at most {most - extra} bytes"
+        )
 
 
 def _check_writable(parent: Path, out: Path, option: str) -> None:
@@ -59,7 +74,7 @@ def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "-
     """Refuse, before any work, an output directory that cannot be written, or (``contents``) holds files,
     unless ``replace`` and xytable wrote them."""
     out = Path(out)
-    _check_name_lengths(out, option)
+    _check_name_lengths(out, option, extra=STAGED_DIR_EXTRA)
     if str(out).strip() in ("", "."):
         raise InputError(f"{option} {str(out)!r} would write into the current directory: give a directory")
     if out.is_symlink() and not out.exists():
@@ -98,10 +113,12 @@ def staged_output(out_dir: Path | str, *, replace: bool = False) -> Iterator[Pat
     directory is replaced as a whole.  On an exception nothing reaches ``out_dir``.
     """
     out = check_output_dir(out_dir, replace=replace).absolute()
+    if out.is_symlink():  # a link to a directory: the directory it names is the output, the link stays
+        out = out.resolve()
     anchor = out.parent if out.parent.exists() else _nearest_existing(out)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.xytable-", dir=anchor))  # same filesystem: renames
     try:
-        (staging / MARKER).write_text(f"written by xytable {__version__}\n")
+        (staging / MARKER).write_text(f"written by xytable {__version__}\npid {os.getpid()}\n")
         yield staging
         os.chmod(staging, 0o777 & ~_umask())  # as mkdir would have made it
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -110,6 +127,32 @@ def staged_output(out_dir: Path | str, *, replace: bool = False) -> Iterator[Pat
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+
+
+def remove_stale_staging(out: Path) -> list[Path]:
+    """Remove the staging directories that a command killed outright (SIGKILL, a power cut) left beside
+    ``out``: those whose writing process is gone.  Returns what was removed."""
+    out = Path(out).absolute()
+    removed = []
+    for staging in out.parent.glob(f".{glob.escape(out.name)}.xytable-*"):
+        try:
+            pid = int((staging / MARKER).read_text().split("pid ")[1].split()[0])
+        except (OSError, IndexError, ValueError):
+            continue  # not one of ours, or one being made this moment
+        if not _alive(pid):
+            shutil.rmtree(staging, ignore_errors=True)
+            removed.append(staging)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def _swap_in(staging: Path, out: Path, *, replace: bool) -> None:
@@ -136,7 +179,7 @@ def _swap_in(staging: Path, out: Path, *, replace: bool) -> None:
 def check_output_file(out: Path | str, *, replace: bool = False, option: str = "--out") -> Path:
     """Refuse, before any work, an output file that cannot be written, or exists (unless ``replace``)."""
     out = Path(out)
-    _check_name_lengths(out, option)
+    _check_name_lengths(out, option, extra=STAGED_FILE_EXTRA)
     if not out.name or out.is_dir():
         raise InputError(f"{option} {str(out)!r} must be a file name, not a directory")
     if out.is_symlink() and not out.exists():
