@@ -215,7 +215,7 @@ def test_train_threads_are_bounded_by_the_cores(tmp_path, monkeypatch, capsys):
 def test_a_sweep_whose_every_run_fails_exits_1_with_the_table(tmp_path, monkeypatch):
     """Points that build but whose runs fail: the table says why, and the status says none ran."""
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "s.toml").write_text('[run]\nduration_s = 6.0\n[sweep]\n"controller.kv_rad_s" = [2000, 2500]\n')
+    (tmp_path / "s.toml").write_text('[run]\nduration_s = 6.0\n[sweep]\n"controller.kv_rad_s" = [1400, 1600]\n')
     code, _, err = run_cli(["sweep", "s.toml", "--out", "out", "--quiet"])
     assert code == 1
     assert "every one of the 2 runs failed" in err

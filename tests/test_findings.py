@@ -46,12 +46,13 @@ CASES = [
     # 1: unstable loops refused up front, limit cycles caught at run time
     (1, ["run", "circle", "--kv", "5000", "--duration", "4.5", *OUT], r"unstable with kp 6/s, kv 5000 rad/s"),
     (1, ["run", "circle", "--ti", "1e-4", *OUT], r"unstable .*ti 0\.0001"),
-    (1, ["run", "circle", "--kv", "2000", "--duration", "6", *OUT], r"limit cycle of saturation"),
+    (1, ["run", "circle", "--kv", "1400", "--duration", "6", *OUT], r"limit cycle of saturation"),
+    (1, ["run", "circle", "--kv", "2000", "--duration", "6", *OUT], r"--kv 2000\.0: on X, one code .* 338\.3 N"),
     # 3: outputs that cannot be, refused before the run
     (3, ["run", "circle", "--out", ""], r"--out '' is empty"),
     (3, ["run", "circle", "--out", "bom.csv"], r"--out bom\.csv exists and is not a directory"),
     (3, ["run", "circle", "--out", "bom.csv/x"], r"--out bom\.csv/x: cannot create or write in"),
-    (3, ["circular-test", "--out", "x" * 300], r"longer than the filesystem takes"),
+    (3, ["circular-test", "--out", "x" * 300], r"more than the filesystem's 255"),
     (3, ["video", "circle", "--out", "clip.txt"], r"must end in \.mp4 or \.gif"),
     # 5: bounds before allocation
     (5, ["run", "circle", "--duration", "1e308", *OUT], r"duration_s 1e\+308 s is inf samples"),

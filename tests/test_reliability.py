@@ -51,7 +51,7 @@ def test_the_stability_check_agrees_with_python_control():
         assert ours == pytest.approx(theirs, rel=1e-6), gains
 
 
-@pytest.mark.parametrize("kv", [1500.0, 2000.0, 3000.0])
+@pytest.mark.parametrize("kv", [1400.0, 1500.0, 1600.0])  # from 1681 it is refused before the run
 def test_a_limit_cycle_of_saturation_is_a_divergence(kv):
     """Linearly stable, or nearly, but one 1 cm/s velocity code times M Kv is over the amplifier's limit:
     the paper's sensors make the loop chatter between the limits.  Before, it reported a better G."""

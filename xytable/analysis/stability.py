@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from xytable.core.validate import InputError
-from xytable.physics.params import GAIN_SAMPLE_LIMIT, ControllerParams, Params, TableParams
+from xytable.physics.params import ESTIMATORS, GAIN_SAMPLE_LIMIT, ControllerParams, Params, TableParams
 
 SCREW_LEAD_M = TableParams().screw_lead_m  # the encoder's code, for a Kalman filter's noise (the table's lead)
 
@@ -238,4 +238,41 @@ def check_stable(params: Params) -> None:
                 f"the servo loop of {'XY'[axis]} is unstable with kp {c.kp_per_s:g}/s, kv {c.kv_rad_s:g} rad/s, "
                 f"ti {c.ti_s:g} s: a closed-loop pole at |z| = {radius:.6g} (>= 1); {_advice(c, m, radius)} "
                 "(xytable loop shows the margins)",
+            )
+    check_codes(params)
+
+
+def force_per_code_n(c: ControllerParams, mass_kg: float, screw_lead_m: float) -> float:
+    """How far one code of the sensors moves the velocity loop's command at once (N): M Kv times the step that
+    the code makes in the velocity the loop uses (the converter's or one count over a sample, through the
+    velocity filter's first sample; or an estimator's gains on the position and velocity codes)."""
+    if c.velocity_estimator == "measured":
+        alpha = -math.expm1(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+        step = alpha * c.velocity_code_m_s(screw_lead_m)
+    else:
+        g = estimator_gains(c, mass_kg)  # (T/M, L_x of x, v, d, L_v of x, v, d)
+        step = abs(g[2]) * c.position_code_m(screw_lead_m) + abs(g[5]) * c.velocity_code_m_s(screw_lead_m)
+    return mass_kg * c.kv_rad_s * step
+
+
+def check_codes(params: Params) -> None:
+    """Refuse a servo in which one code of its sensors swings the command across the amplifier's whole range
+    (-limit to +limit): the loop can then only chatter between the limits, whatever the gains' margins."""
+    limit = params.force_limit_n
+    for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
+        force = force_per_code_n(c, m, params.table.screw_lead_m)
+        if not force < 2.0 * limit:
+            bw = f" at {c.estimator_bandwidth_hz:g} Hz" if c.estimator_bandwidth_hz else ""
+            via = f"its {c.velocity_estimator} velocity{bw}"
+            raise UnstableLoopError(
+                axis,
+                f"on {'XY'[axis]}, one code of the {c.sensors} sensors (through {via}) moves the velocity loop's "
+                f"command by {force:.4g} N at once, more than the amplifier's whole range of 2 x {limit:.4g} N, so "
+                "the loop can only chatter between its limits: lower kv, or "
+                + (
+                    "use finer sensors (more encoder counts) or a velocity filter"
+                    if c.velocity_estimator == ESTIMATORS[0]
+                    else "the estimator's bandwidth"
+                ),
+                element="velocity_estimator" if c.velocity_estimator != ESTIMATORS[0] else "",
             )

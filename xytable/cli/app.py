@@ -9,6 +9,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import xytable.cli.bench as bench
 import xytable.cli.circular_test as circular_test
@@ -24,7 +25,7 @@ import xytable.cli.train as train
 import xytable.cli.video as video
 from xytable.cli.common import Formatter
 from xytable.core import interrupts, progress
-from xytable.core.validate import InputError, MachineError
+from xytable.core.validate import InputError, MachineError, brief
 from xytable.core.version import __version__
 from xytable.engine.faults import LawError
 
@@ -47,8 +48,15 @@ COMMANDS = (
 )
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, whose refusals (status 2) repeat a long value by its ends only."""
+
+    def error(self, message: str) -> NoReturn:
+        super().error(brief(message))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="xytable", description=DESCRIPTION, formatter_class=Formatter)
+    parser = Parser(prog="xytable", description=DESCRIPTION, formatter_class=Formatter)
     parser.add_argument("--version", action="version", version=f"xytable {__version__}")
     import shtab  # completion from this parser itself, so it never falls behind an option (README: why shtab)
 
@@ -71,13 +79,13 @@ def dispatch(argv: Sequence[str] | None = None) -> int:
         try:
             return _run(argv)
         except InputError as exc:
-            print(f"xytable: error: {exc}{_kept('')}", file=sys.stderr)
+            print(f"xytable: error: {brief(_in_cli_words(str(exc), argv))}{_kept('')}", file=sys.stderr)
             return 2
         except LawError as exc:  # a law's kernel (a user's own, most likely) raised: named, with its line
-            print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
+            print(f"xytable: error: {brief(str(exc))}{_kept()}", file=sys.stderr)
             return 1
         except MachineError as exc:  # a tool's (ffmpeg, a render process): neither the input's nor a bug
-            print(f"xytable: error: {exc}{_kept()}", file=sys.stderr)
+            print(f"xytable: error: {brief(str(exc))}{_kept()}", file=sys.stderr)
             return 1
         except BrokenPipeError:  # the reader went away (xytable ... | head): nothing to report to it
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush is quiet
@@ -124,6 +132,20 @@ def _run(argv: list[str]) -> int:
         name = signal.Signals(signals[0]).name
         print(f"xytable: {name} arrived after {', '.join(written)} was in place; it is complete", file=sys.stderr)
     return status
+
+
+def _in_cli_words(message: str, argv: list[str]) -> str:
+    """An API refusal's advice in the words of the command that met it: its own options, never another's."""
+    from xytable.sim.bounds import LONG_RUN_ADVICE
+
+    command = next((a for a in argv if not a.startswith("-")), "")
+    advice = {
+        "run": "stream it to disk (--stream, which run does by itself beyond 600 s), or raise --max-samples knowingly",
+        "compare": "shorten --duration",
+        "compare-plants": "shorten --duration",
+        "video": "shorten --duration",
+    }.get(command, "shorten the run")
+    return message.replace(LONG_RUN_ADVICE, advice)
 
 
 def _signal_under(exc: BaseException) -> BaseException | None:

@@ -29,7 +29,7 @@ from xytable.report.output import staged_output
 from xytable.sim.ensemble import check_repeats
 from xytable.sim.laws import nominal_for
 from xytable.sim.laws import weights_for as weights_for_law
-from xytable.sim.scenario import Scenario
+from xytable.sim.scenario import Scenario, ScenarioError
 
 DEFAULT_FEED_M_S = 2 * math.pi * Circle().radius_m * Circle().frequency_hz  # the default circle's, 0.314 m/s
 
@@ -176,22 +176,34 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     from xytable.sim.circular_test import simulate_repeats  # the engines: once the command line has been read
 
-    return {
-        name: simulate_repeats(
-            compensator=name,
-            radius_m=radius,
-            feed_m_s=feed,
-            weights=weights_for_law(name, weights),
-            params=plant.params,
-            friction=plant.friction,
-            variation=plant.variation,
-            nominal_friction=nominal_for(name, nominal),
-            repeats=check_repeats(args.repeats),
-            seed=args.seed,
-            run_all=_on_all_cores,
-        )
-        for name in names
-    }
+    try:  # each pass's Scenario is made, and checked, before any pass runs
+        return {
+            name: simulate_repeats(
+                compensator=name,
+                radius_m=radius,
+                feed_m_s=feed,
+                weights=weights_for_law(name, weights),
+                params=plant.params,
+                friction=plant.friction,
+                variation=plant.variation,
+                nominal_friction=nominal_for(name, nominal),
+                repeats=check_repeats(args.repeats),
+                seed=args.seed,
+                run_all=_on_all_cores,
+            )
+            for name in names
+        }
+    except ScenarioError as exc:  # the circle's keys are made from --radius and --feed: blame those
+        raise _blamed_on_circle(exc, args, radius, feed) from None
+
+
+def _blamed_on_circle(exc: ScenarioError, args: argparse.Namespace, radius: float, feed: float) -> Exception:
+    blame = {"path.radius_m": ["radius"], "path.frequency_hz": ["radius", "feed"], "run.duration_s": ["feed"]}
+    if exc.key not in blame:
+        return exc
+    given = [o for o in blame[exc.key] if getattr(args, o) is not None] or blame[exc.key]
+    shown = {"radius": radius, "feed": feed}
+    return UsageError(", ".join(f"--{o} {shown[o]:g}" for o in given) + f": {exc.reason}")
 
 
 def _on_all_cores(calls: list[dict]) -> list:

@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 
-from xytable.cli.common import Formatter, finite_float, positive_int
+from xytable.cli.common import Formatter, UsageError, finite_float, positive_int
 from xytable.core.provenance import stamped
+from xytable.core.validate import InputError
 from xytable.physics.params import ControllerParams
 
 
@@ -24,6 +25,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def cmd_compare_plants(args: argparse.Namespace) -> int:
+    from xytable.sim.bounds import n_samples
+
+    try:  # the bound, by the option's name, before the engines are loaded
+        n_samples(args.duration, ControllerParams().sample_s)
+    except InputError as exc:
+        raise UsageError(f"--duration {args.duration:g}: {exc}") from None
     from xytable.sim.twin import compare_plants  # the engines: once the options are read
 
     report = compare_plants(duration_s=args.duration, fine_substeps=args.fine_substeps)

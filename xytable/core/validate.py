@@ -9,7 +9,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import re
 from typing import Any
+
+LONGEST_WORD = 120  # characters of one word (a value, a path, a header) that a message repeats whole
+LONGEST_MESSAGE = 1500  # characters of a whole message: a few lines, whatever the input was
 
 
 class InputError(ValueError):
@@ -23,6 +27,18 @@ class MachineError(RuntimeError):
 
 class InputTypeError(InputError, TypeError):
     """A value of the wrong type: also a TypeError, as Python's own checks raise."""
+
+
+def brief(message: str) -> str:
+    """``message`` with each over-long word cut to its ends and the whole held to a few lines, so that a
+    400-digit number or a 200 kB header is named, not repeated."""
+
+    def cut(m: re.Match[str]) -> str:
+        word = m.group(0)
+        return f"{word[:40]}...({len(word):,} characters)...{word[-20:]}"
+
+    out = re.sub(rf"\S{{{LONGEST_WORD + 1},}}", cut, message)
+    return out if len(out) <= LONGEST_MESSAGE else f"{out[:LONGEST_MESSAGE]}... ({len(out):,} characters in all)"
 
 
 def check_number(owner: str, name: str, value: Any, *, positive: bool = False, allow_zero: bool = True) -> None:

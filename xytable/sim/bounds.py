@@ -15,21 +15,24 @@ MIN_SAMPLES = 4  # the metrics need a few samples; a shorter run is a typo
 MAX_SAMPLES = 2_400_000  # 10 min at 250 us in memory: about 0.85 GB at the bytes a sample a run peaks at
 MIN_PERIOD_SAMPLES = 20  # a path repeating faster than this is aliased by the 250 us loop
 BYTES_PER_SAMPLE = 360  # measured peak of a 120 s run with metrics, per sample (xytable bench --memory)
+# The API's advice for a run past max_samples; each command gives its own options instead (xytable.cli.app).
+LONG_RUN_ADVICE = "stream it to disk (record_to=), or raise max_samples knowingly"
 
 
-def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None) -> int:
-    """The samples of a run of ``duration_s``, refused before any allocation if out of bounds."""
+def n_samples(duration_s: Any, sample_s: float, max_samples: int | None = None, *, default: bool = False) -> int:
+    """The samples of a run of ``duration_s`` (``default``: the path's own), refused before any allocation if
+    out of bounds."""
     check_number("run", "duration_s", duration_s, positive=True, allow_zero=False)
     limit = MAX_SAMPLES if max_samples is None else max_samples
     if isinstance(limit, bool) or not isinstance(limit, int) or limit < MIN_SAMPLES:
         raise InputError(f"max_samples must be an integer of at least {MIN_SAMPLES}, got {max_samples!r}")
     exact = duration_s / sample_s  # a float: 1e308 s is inf samples, not an OverflowError
     if exact > limit:
+        whose = "the path's default " if default else ""
         raise InputError(
-            f"duration_s {duration_s:g} s is {exact:.3g} samples of {sample_s * 1e6:g} µs, more than the limit of "
-            f"{limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); stream "
-            "it to disk (record_to=, which xytable run does beyond 600 s), or raise max_samples (xytable run "
-            "--max-samples) knowingly"
+            f"{whose}duration_s {duration_s:g} s is {exact:.3g} samples of {sample_s * 1e6:g} µs, more than the "
+            f"limit of {limit} ({limit * sample_s:g} s, about {limit * BYTES_PER_SAMPLE / 2**30:.1f} GiB in memory); "
+            + LONG_RUN_ADVICE
         )
     if exact < MIN_SAMPLES - 0.5:
         raise InputError(f"duration_s {duration_s:g} s is under {MIN_SAMPLES} samples ({MIN_SAMPLES * sample_s:g} s)")
@@ -68,4 +71,17 @@ def check_reach(path: Path, reach: Sequence[float], travel_m: float) -> None:
             raise InputError(
                 f"the {path.name} reference reaches {reach[axis]:.4g} m on {'XY'[axis]}, outside the +-{travel_m:g} m "
                 f"travel: check {_fields(path)}"
+            )
+
+
+def check_force(path: Path, acceleration: Sequence[float], mass_kg: Sequence[float], limit_n: float) -> None:
+    """Refuse a path whose inertia alone, mass times the reference's peak acceleration, is past what the
+    amplifier gives: no gain can follow it, and the run would only saturate and diverge."""
+    for axis in (0, 1):
+        need = mass_kg[axis] * acceleration[axis]
+        if not need <= limit_n:
+            raise InputError(
+                f"the {path.name} reference accelerates at up to {acceleration[axis]:.4g} m/s^2 on {'XY'[axis]}, so "
+                f"its {mass_kg[axis]:.4g} kg need {need:.4g} N, more than the amplifier's {limit_n:.4g} N before any "
+                f"friction: check {_fields(path)}"
             )

@@ -50,15 +50,25 @@ def reference(path: Path, n: int, sample_s: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _reach(path: Path, n: int, sample_s: float) -> tuple[float, float]:
-    """The largest |x| and |y| (m) over the first ``n`` samples, a block at a time: no reference is kept."""
-    reach = np.zeros(2)
+def _extent(path: Path, n: int, sample_s: float) -> tuple[float, float, float, float]:
+    """The largest |x|, |y| (m) and |x''|, |y''| (m/s^2) over the first ``n`` samples, a block at a time: no
+    reference is kept."""
+    extent = np.zeros(4)
     for b in range(0, n, 1 << 16):
-        pos = path.reference(np.arange(b, min(n, b + (1 << 16))) * sample_s)[0]
-        reach = np.maximum(reach, np.max(np.abs(pos), axis=0))
-    return float(reach[0]), float(reach[1])
+        pos, _, acc = path.reference(np.arange(b, min(n, b + (1 << 16))) * sample_s)
+        extent = np.maximum(extent, np.concatenate([np.max(np.abs(pos), axis=0), np.max(np.abs(acc), axis=0)]))
+    return float(extent[0]), float(extent[1]), float(extent[2]), float(extent[3])
+
+
+def _extent_of(path: Path, n: int, sample_s: float) -> tuple[float, float, float, float]:
+    return _extent(path, n, sample_s) if cacheable(path) else _extent.__wrapped__(path, n, sample_s)
 
 
 def reach(path: Path, n: int, sample_s: float) -> tuple[float, float]:
     """The largest |x| and |y| (m) of ``path``'s first ``n`` samples, kept for the next check of the same path."""
-    return _reach(path, n, sample_s) if cacheable(path) else _reach.__wrapped__(path, n, sample_s)
+    return _extent_of(path, n, sample_s)[:2]
+
+
+def peak_acceleration(path: Path, n: int, sample_s: float) -> tuple[float, float]:
+    """The largest |x''| and |y''| (m/s^2) of ``path``'s first ``n`` samples (of the same cached pass)."""
+    return _extent_of(path, n, sample_s)[2:]

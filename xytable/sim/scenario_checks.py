@@ -19,10 +19,10 @@ from xytable.engine.context import check_breakaway
 from xytable.paths import Path
 from xytable.physics.params import FrictionParams, Params
 from xytable.physics.variation import Variation
-from xytable.sim.bounds import MIN_SAMPLES, check_period, check_reach, n_samples
+from xytable.sim.bounds import MIN_SAMPLES, check_force, check_period, check_reach, n_samples
 from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
-from xytable.sim.reference import reach
+from xytable.sim.reference import peak_acceleration, reach
 from xytable.sim.run_in import check_settles, default_duration_s
 from xytable.sim.scenario_key import ENGINES, FORMATS, PLANTS
 
@@ -90,6 +90,8 @@ def check(s: Any) -> None:
     with blamed(_reach_key(s.path)):
         n = min(TRAVEL_CHECK_SAMPLES, max(2, math.ceil(min(s.path.period_s, 3600.0) / sample_s)))
         check_reach(s.path, reach(s.path, n, sample_s), s.params.table.travel_m)  # kept for the path's next check
+    with blamed(_period_key(s.path)):  # the acceleration grows with the square of the path's rate
+        check_force(s.path, peak_acceleration(s.path, n, sample_s), s.params.axis_mass_kg, s.params.force_limit_n)
     try:
         check_stable(s.params)
     except UnstableLoopError as exc:  # the axis' own table when it has one, or the element that is the cause
@@ -98,9 +100,10 @@ def check(s: Any) -> None:
         raise error_of(f"controller.{exc.element}" if exc.element else table, exc) from None
     with blamed("run.max_samples"):
         n_samples(MIN_SAMPLES * sample_s, sample_s, s.max_samples)
-    with blamed("run.duration_s"):
+    # a default duration is the path's (its settled periods): too long, it is the path's rate that is at fault
+    with blamed("run.duration_s" if s.duration_s is not None else _period_key(s.path)):
         duration = default_duration_s(s.path, s.params) if s.duration_s is None else s.duration_s
-        samples = n_samples(duration, sample_s, s.max_samples)
+        samples = n_samples(duration, sample_s, s.max_samples, default=s.duration_s is None)
     with blamed("plant.friction"):
         for i, law in enumerate(s.friction):
             law.check(s.params.axis_mass_kg[i], sample_s)
