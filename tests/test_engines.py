@@ -92,14 +92,14 @@ def test_engines_agree_open_loop():
 
 @pytest.mark.parametrize("engine", ["fast", "python"])
 def test_divergence_is_reported_the_same_way(engine):
-    p = Params().with_changes(controller={"kv_rad_s": 2000.0})  # linearly stable: caught at run time
+    p = Params().with_changes(controller={"kv_rad_s": 1650.0, "kp_per_s": 40.0})  # linearly stable: caught at run time
     with pytest.raises(DivergenceError, match="limit cycle of saturation") as info:
         xytable.run("circle", params=p, engine=engine, duration_s=2.0, metrics=False)
     assert "t = " in str(info.value) and "saturated" in str(info.value)
 
 
 def test_divergence_messages_are_identical():
-    p = Params().with_changes(controller={"kv_rad_s": 2000.0})
+    p = Params().with_changes(controller={"kv_rad_s": 1650.0, "kp_per_s": 40.0})
     msgs = []
     for engine in ("fast", "python"):
         with pytest.raises(DivergenceError) as info:

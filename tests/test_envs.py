@@ -154,7 +154,9 @@ def test_a_vector_env_runs_several_tables():
 
 
 def test_a_diverging_episode_terminates_with_its_reason():
-    env = XYTableEnv(duration_s=1.0, params=xytable.Params().with_changes(controller={"kv_rad_s": 2000.0}))
+    env = XYTableEnv(
+        duration_s=1.0, params=xytable.Params().with_changes(controller={"kv_rad_s": 1650.0, "kp_per_s": 40.0})
+    )
     env.reset(seed=0)
     for _ in range(4000):
         _, r, terminated, truncated, info = env.step(np.zeros(2))

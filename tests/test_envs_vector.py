@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode
 import xytable
 from xytable.envs import ENV_ID, MAX_EPISODE_STEPS, XYTableEnv, XYTableVectorEnv
 
-DIVERGING = xytable.Params().with_changes(controller={"kv_rad_s": 2000.0})  # a limit cycle at 0.05 s
+DIVERGING = xytable.Params().with_changes(controller={"kv_rad_s": 1650.0, "kp_per_s": 20.0})  # a limit cycle at 0.09 s
 
 
 def _pair(n, mode, **kw):

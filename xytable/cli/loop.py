@@ -41,6 +41,11 @@ def cmd_loop(args: argparse.Namespace) -> int:
             f"{_num(x['crossover_rad_s'], 'rad/s')}, PM {_num(x['phase_margin_deg'], '°')}; "
             f"{'stable' if axis['stable'] else 'UNSTABLE: a closed-loop pole lies outside the unit circle'}"
         )
+    from xytable.report.loop import not_simulated
+
+    why = not_simulated(params)
+    if why is not None:
+        print(f"the table's step is not simulated: {why}")
     print(f"wrote {', '.join(str(args.out / n) for n in names)}")
     return 0
 

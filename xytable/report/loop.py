@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from xytable.analysis import loop
+from xytable.analysis.stability import UnstableLoopError, check_codes
 from xytable.physics.params import Params
 from xytable.sim.run import run
 
@@ -23,6 +24,18 @@ def step_size_m(params: Params) -> float:
         for m, c in zip(params.axis_mass_kg, params.axis_controllers, strict=True)
     )
     return min(MAX_STEP_M, 0.5 * largest)
+
+
+def not_simulated(params: Params) -> str | None:
+    """Why the table's step cannot be simulated with ``params``, or None: a loop that is unstable, or one that
+    the run refuses because one sensor code swings its command across the amplifier's range."""
+    if not all(np.max(np.abs(loop.closed_loop_poles(loop.axis_loop(params, a)))) < 1.0 for a in (0, 1)):
+        return "a loop of the cascade is unstable"
+    try:
+        check_codes(params)
+    except UnstableLoopError as exc:
+        return str(exc)
+    return None
 
 
 def simulated_steps(params: Params) -> Steps:
@@ -55,16 +68,16 @@ def measured_step_info(t: np.ndarray, y: np.ndarray) -> dict[str, float]:
     return {"overshoot_pct": max(0.0, 100.0 * (float(np.max(y)) - final) / final), "settling_time_s": float(t[settled])}
 
 
-def loop_report(params: Params, steps: Steps | None) -> dict[str, Any]:
+def loop_report(params: Params, steps: Steps | None, why: str = "a loop of the cascade is unstable") -> dict[str, Any]:
     """:func:`xytable.analysis.loop.analyse` with each axis' simulated step figures beside the model's.
 
-    ``steps`` is None when a loop is unstable: the table is not simulated, and the report says so.
+    ``steps`` is None when the table cannot be simulated (``why``): the report says so.
     """
     out = loop.analyse(params)
     for axis, name in enumerate("xy"):
         if steps is None:
             out["axes"][name]["simulated_step"] = None
-            out["axes"][name]["simulated_step_note"] = "not simulated: a loop of the cascade is unstable"
+            out["axes"][name]["simulated_step_note"] = f"not simulated: {why}"
             continue
         t, y = steps[axis]
         out["axes"][name]["simulated_step"] = {

@@ -15,7 +15,7 @@ import numpy as np
 from xytable.analysis import loop
 from xytable.core.provenance import stamped
 from xytable.physics.params import Params
-from xytable.report.loop import STEP_WINDOW_S, Steps, loop_report, simulated_steps
+from xytable.report.loop import STEP_WINDOW_S, Steps, loop_report, not_simulated, simulated_steps
 
 LOOPS = (("velocity_open", "velocity loop $L_v$", "tab:blue"), ("position_open", "position loop $L_x$", "tab:red"))
 
@@ -193,9 +193,9 @@ def draw(params: Params, report: dict[str, Any], steps: Steps | None, out_dir: P
 
 def write(params: Params, out_dir: Path) -> list[str]:
     """loop.json, bode.png, nyquist.png, step.png and disturbance.png in ``out_dir``; returns their names."""
-    stable = all(np.max(np.abs(loop.closed_loop_poles(loop.axis_loop(params, a)))) < 1.0 for a in (0, 1))
-    steps = simulated_steps(params) if stable else None
-    report = loop_report(params, steps)
+    why = not_simulated(params)
+    steps = simulated_steps(params) if why is None else None
+    report = loop_report(params, steps, *([why] if why else []))
     made = stamped(report, sample_s=params.controller.sample_s)  # the servo's loop: no scenario, no run
     (out_dir / "loop.json").write_text(json.dumps(made, indent=2) + "\n")
     return ["loop.json", *draw(params, report, steps, out_dir)]
