@@ -53,6 +53,8 @@ def _inputs(d):
     doc = json.loads(default_weights_path().read_text())
     (d / "loud.json").write_text(json.dumps({**doc, "output_scale_n": 3e9}))
     (d / "push.py").write_text(COMPENSATOR)
+    columns = [f"c{i}" for i in range(18_000)]
+    (d / "wide.csv").write_text(",".join(columns) + "\n" + ",".join("1" for _ in columns) + "\n")
 
 
 OUT = ["--out", "out"]
@@ -113,6 +115,9 @@ CASES = [  # (finding, argv, message)
     ("words", ["compare", "--duration", "5e6", *OUT], r"shorten --duration$"),
     ("words", ["compare-plants", "--duration", "5e6"], r"^xytable: error: --duration 5e\+06: .*shorten --duration$"),
     ("words", ["run", "circle", "--kp", HUGE, *OUT], r"got 7{40}\.\.\.\(350 characters\)\.\.\.7{20}$"),
+    ("words", ["reproduce", "--circle-duration", "4e6", *OUT], r"^xytable: error: --circle-duration 4e\+06: "),
+    ("words", ["reproduce", "--steps-duration", "0.01", *OUT], r"^xytable: error: --steps-duration 0\.01: .*1 s$"),
+    ("words", ["circular-test", "--from-csv", "wide.csv", "--radius", "0.1", *OUT], r"a header of 114,889 char"),
 ]
 
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from xytable.cli.common import Formatter, add_out_option, claim_out, finite_float
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out, finite_float
 from xytable.cli.scenario_options import add_weights_option
 from xytable.control.nn_weights import load_weights
 
@@ -25,6 +25,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     durations = {k: v for k, v in (("circle", args.circle_duration), ("steps", args.steps_duration)) if v is not None}
     weights = load_weights(args.weights)
+    from xytable.sim.scenario import Scenario, ScenarioError
+
+    for case, duration in durations.items():  # each case's bounds, by its option, before any run
+        try:
+            Scenario.from_names(case, duration_s=duration)
+        except ScenarioError as exc:
+            raise UsageError(f"--{case}-duration {duration:g}: {exc.reason}") from None
     claim_out(args)
     from xytable.report.reproduce import reproduce  # the engines and matplotlib: once the options are read
 
