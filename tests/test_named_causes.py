@@ -53,6 +53,11 @@ def _inputs(d):
     doc = json.loads(default_weights_path().read_text())
     (d / "loud.json").write_text(json.dumps({**doc, "output_scale_n": 3e9}))
     (d / "push.py").write_text(COMPENSATOR)
+    (d / "blank.toml").write_text('[compensator]\nname_y = "  "\n')
+    (d / "w3.json").write_text(json.dumps({**doc, "W3": [[0.5]], "b3": [0.0]}))
+    (d / "twice.json").write_text('{"W1": [[0]], ' + json.dumps(doc)[1:])
+    (d / "random_nothing.toml").write_text('[sweep]\n"path.radius_m" = [0.05]\n[sweep.random]\nn = 3\n')
+    os.symlink("selfloop", d / "selfloop")
     columns = [f"c{i}" for i in range(18_000)]
     (d / "wide.csv").write_text(",".join(columns) + "\n" + ",".join("1" for _ in columns) + "\n")
 
@@ -118,6 +123,36 @@ CASES = [  # (finding, argv, message)
     ("words", ["reproduce", "--circle-duration", "4e6", *OUT], r"^xytable: error: --circle-duration 4e\+06: "),
     ("words", ["reproduce", "--steps-duration", "0.01", *OUT], r"^xytable: error: --steps-duration 0\.01: .*1 s$"),
     ("words", ["circular-test", "--from-csv", "wide.csv", "--radius", "0.1", *OUT], r"a header of 114,889 char"),
+    # found by scripts/fuzz_inputs.py: each with a value of its own
+    (
+        "fuzz",
+        ["run", "circle", "--drift-t0-s", "30", *OUT],
+        r"--drift-t0-s 30\.0 does nothing without a non-zero --drift-pct",
+    ),
+    ("fuzz", ["run", "circle", "--friction-seed", "9", *OUT], r"without a non-zero --friction-spread-pct"),
+    ("fuzz", ["run", "circle", "--velocity-filter-s", "0.002", *OUT], r"does nothing without --sensors encoder"),
+    ("fuzz", ["run", "circle", "--friction-scale", "3e7", *OUT], r"--friction-scale 30000000\.0: must be at most 1e\+06"),
+    ("fuzz", ["run", "circle", "--config", "blank.toml", *OUT], r"compensator\.name_y must be a compensator's name"),
+    ("fuzz", ["run", "circle", "--compensator", "nn", "--weights", "w3.json", *OUT], r"W3 is not a layer of"),
+    ("fuzz", ["run", "circle", "--compensator", "nn", "--weights", "twice.json", *OUT], r"key 'W1' is given twice"),
+    ("fuzz", ["compare", "--compensator", "nn,,none", *OUT], r"--compensator 'nn,,none': item 2 is empty"),
+    ("fuzz", ["video", "circle", "--compare", "nn,", "--out", "v.mp4"], r"--compare 'nn,': item 2 is empty"),
+    ("fuzz", ["sweep", "small.toml", "--sweep", "=0.1,0.2", *OUT], r"--sweep '=0\.1,0\.2': write KEY=V1,V2"),
+    ("fuzz", ["sweep", "small.toml", "--sweep", "outputs.format=npz,csv", *OUT], r"outputs\.format says where"),
+    ("fuzz", ["sweep", "random_nothing.toml", *OUT], r"\[sweep\.random\] gives no key to draw"),
+    ("fuzz", ["circular-test", "--radius", "1e306", *OUT], r"--radius 1e\+306, --feed 0\.314159: the circle's freq"),
+    (
+        "fuzz",
+        ["circular-test", "--from-csv", "nolog.csv", "--radius", "0.1", "--centre", "5e4,0", *OUT],
+        r"--centre 5e4,0",
+    ),
+    ("fuzz", ["identify", "--experiment", "stribeck", "--mass-kg", "3e9", *OUT], r"--mass-kg 3e9: at most 100000 kg"),
+    ("fuzz", ["run", "steps", "--plant", "analytic", "--duration", "700", *OUT], r"--duration 700 \(past 600 s, str"),
+    ("fuzz", ["train", "--quick", "--friction", "frictionless", "--out", "w.json"], r"no slip force to learn"),
+    ("fuzz", ["train", "--quick", "--friction_axis", "y", "--out", "w.json"], r"friction_axis y picks an identified"),
+    ("fuzz", ["train", "--steps", "5", "--samples", HUGE, "--out", "w.json"], r"would hold about inf GiB at once"),
+    ("fuzz", ["train", "--quick", "--out", "selfloop"], r"--out selfloop is a dangling symbolic link"),
+    ("fuzz", ["bench", "--quick", "--out", "selfloop"], r"--out selfloop is a dangling symbolic link"),
 ]
 
 

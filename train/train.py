@@ -29,8 +29,8 @@ from typing import Any
 
 import xytable
 from xytable.analysis.identify import load_identified
-from xytable.cli.common import Formatter
-from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report
+from xytable.cli.common import Formatter, Parser
+from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report, static_level_n
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
 from xytable.core.atomic import atomic_path, write_text
@@ -117,6 +117,10 @@ class Config:
             )
         if self.friction_axis not in ("x", "y"):
             raise InputError(f"friction_axis must be x or y, got {self.friction_axis!r}")
+        if self.friction_axis != "x" and not self.friction.endswith(".json"):
+            raise InputError(f"friction_axis {self.friction_axis} picks an identified.json axis: give one as friction")
+        if self.friction in FRICTION_LAWS and static_level_n(FRICTION_LAWS.get(self.friction)) == 0.0:
+            raise InputError(f"friction {self.friction} has no slip force to learn: the network would fit zero")
         for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 < value <= 1e6):
@@ -183,7 +187,7 @@ HELP = {  # every option's help text; Config's comments say the same, for reader
 
 def make_parser() -> argparse.ArgumentParser:
     """An option per field of :class:`Config`, with its help from :data:`HELP`."""
-    p = argparse.ArgumentParser(prog="xytable train", description=__doc__, formatter_class=Formatter)
+    p = Parser(prog="xytable train", description=__doc__, formatter_class=Formatter)
     for f in dataclasses.fields(Config):
         if f.type in ("bool", bool):
             p.add_argument(f"--{f.name}", action="store_true", help=HELP[f.name])
@@ -351,6 +355,7 @@ def check_out(out: Path, force: bool = False) -> None:
     """Refuse to write into the installed package (its shipped network is what reproduce checks), or over
     an existing file unless ``force``; before any training."""
     package = Path(xytable.__file__).resolve().parent
+    check_output_file(out, replace=force)  # a dangling link or a loop first: resolving one raises
     if package in out.resolve().parents:
         raise InputError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
     check_output_file(out, replace=force)

@@ -9,7 +9,6 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 import xytable.cli.bench as bench
 import xytable.cli.circular_test as circular_test
@@ -23,7 +22,7 @@ import xytable.cli.run as run
 import xytable.cli.sweep as sweep
 import xytable.cli.train as train
 import xytable.cli.video as video
-from xytable.cli.common import Formatter
+from xytable.cli.common import Formatter, Parser
 from xytable.core import interrupts, progress
 from xytable.core.validate import InputError, MachineError, brief
 from xytable.core.version import __version__
@@ -46,13 +45,6 @@ COMMANDS = (
     bench,
     train,
 )
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse's parser, whose refusals (status 2) repeat a long value by its ends only."""
-
-    def error(self, message: str) -> NoReturn:
-        super().error(brief(message))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -104,6 +104,9 @@ def _record(report: dict, test: dict) -> None:
     report["mean_radial_deviation_20c_m"] = d20
 
 
+MAX_CENTRE_M = 1e3  # a machine's working zone is metres; further, the fit of a 0.1 m circle is noise
+
+
 def _centre(text: str | None) -> tuple[float, float] | None:
     if text is None:
         return None
@@ -113,6 +116,8 @@ def _centre(text: str | None) -> tuple[float, float] | None:
         raise UsageError(f"--centre must be X,Y in m, got {text!r}") from None
     if not (math.isfinite(cx) and math.isfinite(cy)):
         raise UsageError(f"--centre must be finite, got {text!r}")
+    if max(abs(cx), abs(cy)) > MAX_CENTRE_M:
+        raise UsageError(f"--centre {text}: a centre within {MAX_CENTRE_M:g} m of the log's origin, in m")
     return cx, cy
 
 
@@ -176,6 +181,11 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     from xytable.sim.circular_test import simulate_repeats  # the engines: once the command line has been read
 
+    frequency_hz = feed / (2.0 * math.pi * radius)
+    if not 1e-300 < frequency_hz < math.inf:  # an underflow (denormal) or overflow of the two: no circle to run
+        raise UsageError(
+            f"--radius {radius:g}, --feed {feed:g}: the circle's frequency feed / (2 pi radius) is {frequency_hz:g} Hz"
+        )
     try:  # each pass's Scenario is made, and checked, before any pass runs
         return {
             name: simulate_repeats(

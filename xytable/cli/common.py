@@ -9,14 +9,14 @@ import shutil
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from xytable.control.compensators import COMPENSATORS
 from xytable.control.compose import split_sum
 from xytable.control.nn_weights import NNWeights, load_weights
 from xytable.core.atomic import write_text
 from xytable.core.budget import check_workers
-from xytable.core.validate import InputError
+from xytable.core.validate import InputError, brief
 from xytable.report.output import check_output_dir
 from xytable.sim.ensemble import check_repeats
 
@@ -26,6 +26,13 @@ class UsageError(InputError):
 
 
 HELP_WIDTH = 88  # columns: a terminal's help and the docs' CLI page alike (a narrower terminal wraps narrower)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, whose refusals (status 2) repeat a long value by its ends only."""
+
+    def error(self, message: str) -> NoReturn:
+        super().error(brief(message))
 
 
 class Formatter(argparse.HelpFormatter):
@@ -108,15 +115,24 @@ def out_file(text: str) -> Path:
     path = Path(text)
     if not text or path.is_dir():
         raise argparse.ArgumentTypeError(f"--out {text!r} must be a file name")
+    if path.is_symlink() and not path.exists():  # dangling, or a loop: writing would replace the link
+        raise argparse.ArgumentTypeError(
+            f"--out {text} is a dangling symbolic link (its target does not exist, or it loops)"
+        )
     parent = path.parent
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
         raise argparse.ArgumentTypeError(f"--out {text}: cannot write in {parent}")
     return path
 
 
-def split_names(text: str) -> list[str]:
-    """A comma list's items, stripped; empty ones dropped."""
-    return [t.strip() for t in text.split(",") if t.strip()]
+def split_names(text: str, option: str = "--compensator") -> list[str]:
+    """A comma list's items, stripped; an empty one (a doubled or trailing comma) is refused, not dropped."""
+    items = [t.strip() for t in text.split(",")]
+    if not any(items):
+        raise UsageError(f"{option} needs at least one name, got {text!r}")
+    if "" in items:
+        raise UsageError(f"{option} {text!r}: item {items.index('') + 1} is empty")
+    return items
 
 
 def whole_number(name: str, *, least: int = 1, most: int | None = None) -> Callable[[str], int]:
@@ -150,16 +166,14 @@ def workers_arg(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def compensator_names(text: str) -> list[str]:
-    names = split_names(text)
+def compensator_names(text: str, option: str = "--compensator") -> list[str]:
+    names = split_names(text, option)
     for name in names:
         for part in split_sum(name):  # a+b: the two added
             try:
                 COMPENSATORS.get(part)  # a name, a plugin's, or the user's module:NAME (imported here)
             except InputError as exc:
                 raise UsageError(str(exc)) from None
-    if not names:
-        raise UsageError("--compensator needs at least one name")
     return names
 
 

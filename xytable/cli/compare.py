@@ -69,7 +69,7 @@ def feeds(text: str | None) -> list[float]:
     if text is None:
         return []
     try:
-        values = [finite_float("--feed-sweep")(t) for t in split_names(text)]
+        values = [finite_float("--feed-sweep")(t) for t in split_names(text, "--feed-sweep")]
     except argparse.ArgumentTypeError as exc:
         raise UsageError(str(exc)) from None
     if not values:

@@ -117,12 +117,17 @@ EXPERIMENT_LOG_HEADER = "t_s,x_pos_meas_m,y_pos_meas_m,x_force_n,y_force_n,x_ref
 REFERENCE_HEADER = "t_s,x_ref_m,x_ref_vel_m_s"  # --export-reference: X's reference, to run on a machine
 
 
+MAX_MASS_KG = 1e5  # 100 t: past any machine axis' moving mass
+
+
 def masses_kg(text: str) -> dict[str, float]:
     """``M`` or ``MX,MY`` as {"x": ..., "y": ...}, each a positive finite number."""
     parse = finite_float("mass-kg")
     parts = [parse(v) for v in text.split(",")]
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--mass-kg takes M or MX,MY, got {text!r}")
+    if max(parts) > MAX_MASS_KG:  # the fit's impulses, M dv, would overflow long before
+        raise argparse.ArgumentTypeError(f"--mass-kg {text}: at most {MAX_MASS_KG:g} kg, an axis' moving mass")
     return {"x": parts[0], "y": parts[-1]}
 
 

@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def cmd_robustness(args: argparse.Namespace) -> int:
     cases: tuple[Case, ...] = CASES
     if args.cases is not None:
-        names = split_names(args.cases)
+        names = split_names(args.cases, "--cases")
         known = {c.name: c for c in CASES}
         unknown = [n for n in names if n not in known]
         if unknown or not names:

@@ -66,6 +66,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     if streamed and s.repeats > 1:
         raise UsageError(f"--repeats {s.repeats}: a streamed run is one run; run the repeats unstreamed, or as a sweep")
+    plant = getattr(s.plant, "name", s.plant)
+    if streamed and plant != "mujoco":
+        why = "--stream" if args.stream else f"--duration {s.duration:g} (past {MAX_SAMPLES / 4000:g} s, streamed)"
+        raise UsageError(f"{why}: a streamed run runs on the mujoco plant, not --plant {plant}")
     claim_out(args)
     from xytable.batch import run_ensemble  # the engines: once the command line has been read and checked
     from xytable.report.save import save_run, write_run

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import functools
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 from xytable.cli.common import UsageError, finite_float, positive_int, repeats_arg, seed_arg, shown_default
 from xytable.core.budget import MAX_RUNS
 from xytable.core.files import SCENARIO_MAX_BYTES, read_text
+from xytable.physics.params import SENSORS
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_file import check_recorded, line_of, overlay, values_of_toml
 from xytable.sim.scenario_key import Key
@@ -132,9 +133,38 @@ def scenario_from(
     try:
         s = (base or Scenario()).replace(**values)
         check_recorded(s, values)
-        return s
     except ScenarioError as exc:
         raise _blame(exc, cli, from_file, file) from None
+    _check_idle(s, cli)
+    return s
+
+
+def _varies(field: str) -> Callable[[Scenario], bool]:
+    return lambda s: s.variation is not None and getattr(s.variation, field) != 0.0
+
+
+def _encoder(s: Scenario) -> bool:
+    return any(c.sensors == SENSORS[1] for c in s.params.axis_controllers)  # the encoder's
+
+
+# An option that changes nothing unless another key is set: given on the command line, it is refused rather
+# than ignored.  A scenario file or a sweep may hold it (a sweep of drift_pct through 0 keeps its tau).
+IDLE_UNLESS: dict[str, tuple[str, Callable[[Scenario], bool]]] = {
+    "plant.drift_tau_s": ("plant.drift_pct", _varies("drift_pct")),
+    "plant.drift_shape": ("plant.drift_pct", _varies("drift_pct")),
+    "plant.drift_t0_s": ("plant.drift_pct", _varies("drift_pct")),
+    "plant.ripple_wavelength_m": ("plant.ripple_pct", _varies("ripple_pct")),
+    "plant.seed": ("plant.spread_pct", _varies("spread_pct")),
+    "controller.encoder_counts_per_rev": ("controller.sensors", _encoder),
+    "controller.velocity_filter_s": ("controller.sensors", _encoder),
+}
+
+
+def _check_idle(s: Scenario, cli: dict[str, Any]) -> None:
+    for key, (needs, active) in IDLE_UNLESS.items():
+        if key in cli and not active(s):
+            what = "--sensors encoder" if needs == "controller.sensors" else f"a non-zero --{KEYS[needs].option}"
+            raise UsageError(f"--{KEYS[key].option} {_shown(cli[key])} does nothing without {what}")
 
 
 def _blame(exc: ScenarioError, cli: dict[str, Any], from_file: dict[str, Any], file: Any) -> UsageError:

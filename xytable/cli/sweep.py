@@ -111,13 +111,15 @@ def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tu
         grid[dotted] = _check_axis(dotted, values, file, text)
     for item in given:
         dotted, sep, rest = item.partition("=")
-        if not sep or not rest.strip():
+        if not sep or not rest.strip() or not dotted.strip():
             raise UsageError(f"--sweep {item!r}: write KEY=V1,V2,...")
         _known(dotted, "--sweep")
         items = [v.strip() for v in rest.split(",")]
         if "" in items:  # a doubled or trailing comma: a value left out, not a value to drop unsaid
             raise UsageError(f"--sweep {item!r}: item {items.index('') + 1} is empty")
         grid[dotted] = _check_axis(dotted, [_value(dotted, v) for v in items], file, "")
+    if rand and not set(rand) - {"n", "seed"}:  # a count of samples of nothing: the grid alone would run
+        raise UsageError(f"{file}: [sweep.random] gives no key to draw ({', '.join(rand)} only)")
     n, seed = rand.pop("n", 0), rand.pop("seed", 0)
     if rand and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
         raise UsageError(f"{file}: sweep.random.n must be a positive number of samples, got {n!r}")
@@ -131,6 +133,8 @@ def axes_of(spec: dict[str, Any], given: list[str], file: Path, text: str) -> tu
 
 
 def _known(dotted: str, where: str) -> None:
+    if dotted.startswith("outputs."):  # where and how a run is written: the same for every point
+        raise UsageError(f"{where}: {dotted} says where the outputs go, not what a run is: it cannot be an axis")
     if dotted not in KEYS:
         close = difflib.get_close_matches(dotted, list(KEYS), n=1, cutoff=0.6)
         raise UsageError(f"{where}: {dotted}: unknown key" + (f"; did you mean {close[0]}?" if close else ""))

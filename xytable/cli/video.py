@@ -45,7 +45,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def cmd_video(args: argparse.Namespace) -> int:
     given = args.compare or args.compensator
-    names = parse_compensators(given, compensator_names(given))  # each a name, a plugin's, or module:NAME
+    option = "--compare" if args.compare else "--compensator"
+    names = parse_compensators(given, compensator_names(given, option))  # each a name, a plugin's, or module:NAME
     width, height = parse_size(args.size)
     base = scenario_from(args, base=Scenario(metrics=False))  # checked whole, before anything renders
     path = base.path.name

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -177,8 +178,24 @@ def weights_from_dict(doc: Any, where: str = "weights") -> NNWeights:
         for i in range(1, len(sizes))
     )
     array_keys = {f"{c}{i}" for i in range(1, len(sizes)) for c in "Wb"}
+    extra = sorted(k for k in doc if re.fullmatch(r"[Wb]\d+", k) and k not in array_keys)
+    if extra:  # a layer the architecture does not have would be dropped without a word
+        raise WeightsError(f"{where}: {extra[0]} is not a layer of architecture.layers {list(sizes)}")
     meta = {k: v for k, v in doc.items() if k not in array_keys and k not in ("format", "version", *SCALE_KEYS)}
     return NNWeights(layers=layers, meta=meta, **scales)
+
+
+class DuplicateKeyError(ValueError):
+    """A JSON object with a key twice."""
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise DuplicateKeyError(repr(key))
+        out[key] = value
+    return out
 
 
 def load_weights(path: Path | str | None = None) -> NNWeights:
@@ -189,7 +206,9 @@ def load_weights(path: Path | str | None = None) -> NNWeights:
     except InputError as exc:
         raise WeightsError(str(exc)) from None
     try:
-        doc = json.loads(raw.decode("utf-8"))
+        doc = json.loads(raw.decode("utf-8"), object_pairs_hook=_unique_keys)
+    except DuplicateKeyError as exc:
+        raise WeightsError(f"{path}: the key {exc} is given twice (JSON would keep the last silently)") from None
     except UnicodeDecodeError as exc:
         raise WeightsError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except json.JSONDecodeError as exc:

@@ -8,6 +8,7 @@ numbers that a user who means more can raise (``--max-runs``).
 
 from __future__ import annotations
 
+import math
 import os
 
 from xytable.core.validate import InputError
@@ -62,7 +63,8 @@ def check_memory(planned_bytes: float, *, what: str, advice: str) -> None:
     """Refuse a plan to hold more than :data:`MEMORY_FRACTION` of the machine's memory at once."""
     limit = MEMORY_FRACTION * memory_bytes()
     if planned_bytes > limit:
+        gib = planned_bytes / 2**30 if planned_bytes < 1e300 else math.inf  # an integer past a float's range
         raise InputError(
-            f"{what} would hold about {planned_bytes / 2**30:.3g} GiB at once, more than {limit / 2**30:.3g} GiB "
+            f"{what} would hold about {gib:.3g} GiB at once, more than {limit / 2**30:.3g} GiB "
             f"({MEMORY_FRACTION:.0%} of this machine's {memory_bytes() / 2**30:.3g} GiB): {advice}"
         )

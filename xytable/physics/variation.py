@@ -31,6 +31,7 @@ DRIFT_SHAPES = ("exp", "ramp")
 # Beyond these a ripple is no ripple of a guideway or a screw: finer, its phase x/lambda outruns the sample
 # (below 1e-300 m it overflows); longer, it is a constant factor, which scale already is.
 RIPPLE_WAVELENGTH_M = (1e-6, 1e3)
+MAX_SCALE = 1e6  # a factor on the friction levels: past it a level is no force an amplifier meets (nor finite)
 
 # The block the step reads: then each level's word offset in the law's parameters, then its base value.
 WORDS = Block("drift", "tau_s", "ramp", "t0_s", "ripple", "wavenumber_rad_per_m", "n_levels")
@@ -72,6 +73,8 @@ class Variation:
             raise InputError(f"Variation.drift_pct must be above -100, got {self.drift_pct}")
         if not abs(self.ripple_pct) < 100.0:
             raise InputError(f"Variation.ripple_pct must be within (-100, 100), got {self.ripple_pct}")
+        if not self.scale <= MAX_SCALE:
+            raise InputError(f"Variation.scale must be at most {MAX_SCALE:g} (a friction factor), got {self.scale:g}")
         if not RIPPLE_WAVELENGTH_M[0] <= self.ripple_wavelength_m <= RIPPLE_WAVELENGTH_M[1]:
             raise InputError(
                 f"Variation.ripple_wavelength_m must be in [{RIPPLE_WAVELENGTH_M[0]:g}, {RIPPLE_WAVELENGTH_M[1]:g}] m "

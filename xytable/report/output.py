@@ -78,7 +78,7 @@ def check_output_dir(out: Path | str, *, replace: bool = False, option: str = "-
     if str(out).strip() in ("", "."):
         raise InputError(f"{option} {str(out)!r} would write into the current directory: give a directory")
     if out.is_symlink() and not out.exists():
-        raise InputError(f"{option} {out} is a dangling symbolic link")
+        raise InputError(f"{option} {out} is a dangling symbolic link (its target does not exist, or it loops)")
     if out.exists() and not out.is_dir():
         raise InputError(f"{option} {out} exists and is not a directory")
     _check_writable(out if out.is_dir() else _nearest_existing(out), out, option)
@@ -183,7 +183,7 @@ def check_output_file(out: Path | str, *, replace: bool = False, option: str = "
     if not out.name or out.is_dir():
         raise InputError(f"{option} {str(out)!r} must be a file name, not a directory")
     if out.is_symlink() and not out.exists():
-        raise InputError(f"{option} {out} is a dangling symbolic link")
+        raise InputError(f"{option} {out} is a dangling symbolic link (its target does not exist, or it loops)")
     _check_writable(out.parent if out.parent.exists() else _nearest_existing(out), out, option)
     if out.exists() and not replace:
         raise OutputExistsError(f"{option} {out} already exists: give --force to replace it, or another name")

@@ -132,8 +132,10 @@ def _set_compensator(axes: tuple[int, ...]) -> Callable[[Draft, Any], None]:
     def set_(d: Draft, name: Any) -> None:
         if "," in name:
             raise InputError(f"one compensator per run, got {name!r} (compare and circular-test take a comma list)")
-        for i in axes:
-            d["compensator"][i] = name
+        if not name.strip():
+            raise InputError(f"must be a compensator's name, got {name!r}")
+        for i in axes:  # as the names are read (a sum's parts are stripped), so the record says what ran
+            d["compensator"][i] = name.strip()
 
     return set_
 
