@@ -355,8 +355,11 @@ def check_out(out: Path, force: bool = False) -> None:
     """Refuse to write into the installed package (its shipped network is what reproduce checks), or over
     an existing file unless ``force``; before any training."""
     package = Path(xytable.__file__).resolve().parent
-    check_output_file(out, replace=force)  # a dangling link or a loop first: resolving one raises
-    if package in out.resolve().parents:
+    try:
+        inside = package in out.resolve().parents
+    except (RuntimeError, OSError):  # a link loop, which check_output_file names
+        inside = False
+    if inside:
         raise InputError(f"--out {out} is inside the xytable package ({package}); write the weights elsewhere")
     check_output_file(out, replace=force)
 
