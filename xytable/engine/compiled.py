@@ -150,7 +150,7 @@ def _compiled() -> Compiled:
         "as_f64": as_f64,
         "as_i64": as_i64,
         "step": kernels.jit(_step.step, inline, names=names),
-        "run_offsets": kernels.jit(layout.run_offsets, numba.njit),
+        "run_offsets": kernels.jit(layout.run_offsets, inline),
     }
     with diskcache.numba_cache("step", key, head) as directory:
         if not diskcache.holds_build(directory):
