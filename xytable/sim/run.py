@@ -193,13 +193,15 @@ def run(
         return _streamed(job, pathlib.Path(record_to), between, s.metrics)
     traj, plant_obj = job.path, job.plant
     setup = servo_setup(plant_obj, traj, job.n_samples, job.friction, job.compensator, job.variation)
+    # Before the steps, while Python's code is in the caches: after 5 s of MuJoCo it took 0.7 ms, not 0.15.
+    digest = s.digest()
     if between is None:
         plant_obj.run(setup, traj.start_m)
     elif isinstance(plant_obj, MujocoPlant):
         plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
     else:
         raise InputError("between= applies to the MuJoCo plant only")
-    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics)
+    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics, digest=digest)
 
 
 def _record_dir(record_to: Any) -> pathlib.Path:
@@ -318,8 +320,10 @@ def _streamed_metrics(result: RunResult, disk: stream.DiskRecord) -> dict[str, A
     return out
 
 
-def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metrics: bool = True) -> RunResult:
-    """The result of the first ``n_done`` samples of ``setup``'s run."""
+def finish(
+    job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metrics: bool = True, digest: str | None = None
+) -> RunResult:
+    """The result of the first ``n_done`` samples of ``setup``'s run; ``digest``, the scenario's if known."""
     trace = Trace.from_record(setup.rec[:n_done], setup.inp[:n_done], servo=True)
     result = RunResult(
         path=job.path,
@@ -334,7 +338,7 @@ def finish(job: Job, setup: Setup, engine_used: str | None, n_done: int, *, metr
         variation=job.variation,
         compensator_laws=job.compensator,
         compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
-        scenario_digest=job.scenario.digest(),
+        scenario_digest=job.scenario.digest() if digest is None else digest,
     )
     if metrics:
         result.metrics = evaluate(result)
