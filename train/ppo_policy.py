@@ -50,7 +50,7 @@ except ImportError:
     )
     sys.exit(2)
 
-from xytable.cli.common import Formatter
+from xytable.cli.common import Formatter, whole_number
 from xytable.core.validate import InputError
 from xytable.envs import XYTableEnv, XYTableVectorEnv
 from xytable.paths import Circle
@@ -208,19 +208,6 @@ def _flag(text: str) -> bool:
     return text.lower() == "true"
 
 
-def _least(least: int) -> Any:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"a whole number, got {text!r}") from None
-        if value < least:
-            raise argparse.ArgumentTypeError(f"at least {least}, got {value}")
-        return value
-
-    return parse
-
-
 KINDS = {"reward": lambda t: t if t in ("ideal", "contour") else _bad(f"ideal or contour, got {t!r}")}
 LEAST = {"checkpoint_every": 0, "seed": 0, "verbose": 0}  # the other whole numbers are at least 1
 
@@ -233,9 +220,9 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=Formatter)
     for f in dataclasses.fields(Config):
         kind = KINDS.get(f.name) or (_flag if isinstance(f.default, bool) else type(f.default))
-        if kind is int:
-            kind = _least(LEAST.get(f.name, 1))
         flag = "--" + f.name.replace("_", "-")
+        if kind is int:
+            kind = whole_number(flag, least=LEAST.get(f.name, 1))
         p.add_argument(flag, dest=f.name, type=kind, default=f.default, help=f.metadata["help"])
     return p
 
