@@ -130,7 +130,7 @@ def closed_map(c: ControllerParams, mass_kg: float) -> tuple[np.ndarray, np.ndar
     t = c.sample_s
     a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
-    if c.velocity_estimator == "measured":
+    if c.velocity_estimator == ESTIMATORS[0]:  # measured
         n = 5
 
         def step(s: np.ndarray, x_ref: float, f: float) -> np.ndarray:
@@ -153,7 +153,7 @@ def loop_matrix(c: ControllerParams, mass_kg: float) -> np.ndarray:
     t = c.sample_s
     a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
-    if c.velocity_estimator == "measured":
+    if c.velocity_estimator == ESTIMATORS[0]:  # measured
         return np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
     g = estimator_gains(c, mass_kg)
     matrix = np.column_stack([_step_estimated(e, *args, g) for e in np.eye(9)])
@@ -246,7 +246,7 @@ def force_per_code_n(c: ControllerParams, mass_kg: float, screw_lead_m: float) -
     """How far one code of the sensors moves the velocity loop's command at once (N): M Kv times the step that
     the code makes in the velocity the loop uses (the converter's or one count over a sample, through the
     velocity filter's first sample; or an estimator's gains on the position and velocity codes)."""
-    if c.velocity_estimator == "measured":
+    if c.velocity_estimator == ESTIMATORS[0]:  # measured
         alpha = -math.expm1(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
         step = alpha * c.velocity_code_m_s(screw_lead_m)
     else:
