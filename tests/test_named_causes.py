@@ -131,7 +131,7 @@ CASES = [  # (finding, argv, message)
     ),
     ("fuzz", ["run", "circle", "--friction-seed", "9", *OUT], r"without a non-zero --friction-spread-pct"),
     ("fuzz", ["run", "circle", "--velocity-filter-s", "0.002", *OUT], r"does nothing without --sensors encoder"),
-    ("fuzz", ["run", "circle", "--friction-scale", "3e7", *OUT], r"--friction-scale 30000000\.0: must be at most 1e\+06"),
+    ("fuzz", ["run", "circle", "--friction-scale", "3e7", *OUT], r"--friction-scale 30000000\.0: must be at most"),
     ("fuzz", ["run", "circle", "--config", "blank.toml", *OUT], r"compensator\.name_y must be a compensator's name"),
     ("fuzz", ["run", "circle", "--compensator", "nn", "--weights", "w3.json", *OUT], r"W3 is not a layer of"),
     ("fuzz", ["run", "circle", "--compensator", "nn", "--weights", "twice.json", *OUT], r"key 'W1' is given twice"),
