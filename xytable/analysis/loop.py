@@ -103,7 +103,7 @@ def axis_loop(params: Params, axis: int | str) -> AxisLoop:
     t = c.sample_s
     if c.velocity_estimator != "measured":
         return _estimated_loop(c, m, axis)
-    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    a = c.velocity_filter_alpha
     plant_v = ct.tf([t / m], [1.0, -1.0], t)
     delay = ct.tf([1.0], [1.0, 0.0], t)
     integrator_x = ct.tf([t, 0.0], [1.0, -1.0], t)

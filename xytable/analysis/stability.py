@@ -107,7 +107,7 @@ def estimated_system(c: ControllerParams, mass_kg: float, broken: str) -> tuple[
     (x_ref to x), "position" (the position the controller reads to x, the loop open there) or "velocity" (the
     velocity the PI law reads to the estimate, the position loop open: kp = 0)."""
     t = c.sample_s
-    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    a = c.velocity_filter_alpha
     kp = 0.0 if broken == "velocity" else c.kp_per_s
     args = (kp, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a, estimator_gains(c, mass_kg))
     nan = math.nan
@@ -128,7 +128,7 @@ def closed_map(c: ControllerParams, mass_kg: float) -> tuple[np.ndarray, np.ndar
     before sample k maps to the one before k + 1, the outputs read from it (u: the command of the sample
     before, the one acting over the step to come)."""
     t = c.sample_s
-    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    a = c.velocity_filter_alpha
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
     if c.velocity_estimator == ESTIMATORS[0]:  # measured
         n = 5
@@ -151,7 +151,7 @@ def closed_map(c: ControllerParams, mass_kg: float) -> tuple[np.ndarray, np.ndar
 def loop_matrix(c: ControllerParams, mass_kg: float) -> np.ndarray:
     """One axis' closed-loop map over a sample (5 states, or 9 with a velocity estimator)."""
     t = c.sample_s
-    a = 1.0 - math.exp(-t / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
+    a = c.velocity_filter_alpha
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
     if c.velocity_estimator == ESTIMATORS[0]:  # measured
         return np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
@@ -247,8 +247,7 @@ def force_per_code_n(c: ControllerParams, mass_kg: float, screw_lead_m: float) -
     the code makes in the velocity the loop uses (the converter's or one count over a sample, through the
     velocity filter's first sample; or an estimator's gains on the position and velocity codes)."""
     if c.velocity_estimator == ESTIMATORS[0]:  # measured
-        alpha = -math.expm1(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
-        step = alpha * c.velocity_code_m_s(screw_lead_m)
+        step = c.velocity_filter_alpha * c.velocity_code_m_s(screw_lead_m)
     else:
         g = estimator_gains(c, mass_kg)  # (T/M, L_x of x, v, d, L_v of x, v, d)
         step = abs(g[2]) * c.position_code_m(screw_lead_m) + abs(g[5]) * c.velocity_code_m_s(screw_lead_m)

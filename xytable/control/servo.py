@@ -15,7 +15,6 @@ once per run (:func:`servo_constants`) and handed to the kernels as tuples.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 from xytable.control.estimator import (
@@ -62,7 +61,6 @@ def servo_words(
     """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest;
     ``substeps``, the plant's physics steps a sample, for the velocity estimator's model."""
     half = 2 ** (c.adc_bits - 1)
-    alpha = 1.0 - math.exp(-c.sample_s / c.velocity_filter_s) if c.velocity_filter_s > 0 else 1.0
     return SERVO_WORDS.pack(
         kp_per_s=c.kp_per_s,
         gain_n_s_per_m=mass_kg * c.kv_rad_s,
@@ -76,7 +74,7 @@ def servo_words(
         code_hi=half - 1,
         sensor=SENSOR_CODES[c.sensors],
         encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
-        velocity_alpha=alpha,
+        velocity_alpha=c.velocity_filter_alpha,
         grid_offset_codes=c.grid_offset,
         integral_m=0.0,
         encoder_last_m=0.0,

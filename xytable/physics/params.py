@@ -247,6 +247,11 @@ class ControllerParams:
             return self.position_resolution_m
         return screw_lead_m / self.encoder_counts_per_rev if self.sensors == "encoder" else 0.0
 
+    @property
+    def velocity_filter_alpha(self) -> float:
+        """The encoder velocity filter's gain a sample, 1 - exp(-T / tau); 1 (no filter) at tau = 0."""
+        return 1.0 - math.exp(-self.sample_s / self.velocity_filter_s) if self.velocity_filter_s > 0 else 1.0
+
     def velocity_code_m_s(self, screw_lead_m: float) -> float:
         """The step of the velocity the servo reads: the converter's code, one encoder count over a sample
         (0.076 mm/s on the 20 mm lead), or 0 for the ideal sensors."""
