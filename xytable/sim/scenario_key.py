@@ -47,11 +47,13 @@ def convert(key: Key, value: Any) -> Any:
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputTypeError(f"must be a finite number, got {value!r}")
-        if isinstance(value, int) and abs(value) >= 2**1023:  # past the largest float
-            raise InputTypeError(f"must be a finite number, got an integer of {len(str(abs(value)))} digits")
-        if not math.isfinite(value):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer past the largest float
+            raise InputTypeError(f"must be a finite number, got an integer of {len(str(abs(value)))} digits") from None
+        if not math.isfinite(number):
             raise InputTypeError(f"must be a finite number, got {value!r}")
-        return float(value)
+        return number
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputTypeError(f"must be an integer, got {value!r}")
