@@ -10,9 +10,10 @@ import pytest
 from xytable import Params, run
 from xytable.analysis.stability import loop_matrix
 from xytable.cli import main
-from xytable.control.estimator import DISTURBANCE_N, DISTURBANCE_TIME_S, _model, kalman_gains
 from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.paths import make_path
+from xytable.physics.estimators import DISTURBANCE_N, DISTURBANCE_TIME_S, kalman_gains
+from xytable.physics.estimators import model as _model
 
 OBSERVER = {"velocity_estimator": "observer"}
 KALMAN_D = {"velocity_estimator": "kalman", "estimator_disturbance": True}
@@ -208,7 +209,7 @@ def test_with_an_encoder_the_kalman_filter_does_no_harm():
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--velocity-estimator", "bogus"], r"unknown velocity_estimator 'bogus': choose one of measured"),
+        (["--velocity-estimator", "bogus"], r"unknown velocity estimator 'bogus': choose one of measured"),
         (
             ["--velocity-estimator", "observer", "--estimator-bandwidth-hz", "2000"],
             r"2000 Hz is not below the 2000 Hz Nyquist rate",

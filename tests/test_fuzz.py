@@ -22,7 +22,7 @@ from xytable.analysis.stability import pole_radius
 from xytable.cli import main
 from xytable.control.nn_weights import WeightsError, default_weights_path, load_weights
 from xytable.engine.engines import NAMES as ENGINES
-from xytable.physics.params import SENSORS
+from xytable.physics.sensors import SENSORS
 from xytable.sim.run import prepare
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_key import FORMATS
@@ -69,7 +69,7 @@ def test_a_bad_number_is_refused_naming_the_option_and_nothing_is_written(option
     value=st.text(min_size=1, max_size=12).filter(lambda s: s.strip() and not s.startswith("-")),
 )
 def test_a_bad_name_is_refused_with_the_valid_choices(option, value, capsys):
-    known = {*COMPENSATORS.names(), *FRICTION_LAWS.names(), *SENSORS, *ENGINES, "mujoco", "analytic", *FORMATS}
+    known = {*COMPENSATORS.names(), *FRICTION_LAWS.names(), *SENSORS.names(), *ENGINES, "mujoco", "analytic", *FORMATS}
     if value.strip() in known or "," in value or "+" in value:
         return  # a valid name, or a list: not this property's
     with tempfile.TemporaryDirectory() as tmp:

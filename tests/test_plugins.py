@@ -29,6 +29,12 @@ demo-coulomb-viscous = xytable_demo_plugin:DEMO_FRICTION
 
 [xytable.paths]
 demo-circle = xytable_demo_plugin:DemoCircle
+
+[xytable.sensors]
+demo-adc16 = xytable_demo_plugin:DEMO_ADC16
+
+[xytable.estimators]
+demo-alpha-beta = xytable_demo_plugin:DEMO_ALPHA_BETA
 """
 
 
@@ -109,6 +115,18 @@ def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path):
         assert r.returncode == 0, r.stderr
         metrics.append(json.loads((out / "metrics.json").read_text()))
         assert 'name = "demo-circle"' in (out / "scenario.toml").read_text()
+    assert metrics[0]["circular_deviation_m"] == metrics[1]["circular_deviation_m"]
+
+
+def test_an_installed_sensor_and_estimator_run_by_name_on_both_engines(installed, tmp_path):
+    metrics = []
+    for engine in ("python", "fast"):
+        out = tmp_path / engine
+        argv = ["run", "circle", "--sensors", "demo-adc16", "--velocity-estimator", "demo-alpha-beta"]
+        r = _cli([*argv, "--engine", engine, "--duration", "6", "--out", str(out), "--quiet"], installed, tmp_path)
+        assert r.returncode == 0, r.stderr
+        metrics.append(json.loads((out / "metrics.json").read_text()))
+        assert 'sensors = "demo-adc16"' in (out / "scenario.toml").read_text()
     assert metrics[0]["circular_deviation_m"] == metrics[1]["circular_deviation_m"]
 
 

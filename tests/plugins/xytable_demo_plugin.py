@@ -1,7 +1,9 @@
-"""A plugin package of laws, as a user would ship one: a compensator, a friction law and a path.
+"""A plugin package of laws, as a user would ship one: a compensator, a friction law, a path, a sensor model
+and a velocity estimator.
 
 The tests install it through a ``dist-info`` with entry points in ``xytable.compensators``,
-``xytable.friction`` and ``xytable.paths``, and name its objects by reference too
+``xytable.friction``, ``xytable.paths``, ``xytable.sensors`` and ``xytable.estimators``, and name its
+objects by reference too
 (``xytable_demo_plugin:DEMO_COULOMB``, ``.../xytable_demo_plugin.py:DEMO_COULOMB``).  Nothing in the package
 knows it.
 """
@@ -9,7 +11,9 @@ knows it.
 from dataclasses import dataclass
 from typing import ClassVar
 
-from xytable import CompensatorLaw, FrictionLaw, offsets
+import numpy as np
+
+from xytable import CompensatorLaw, Estimator, FrictionLaw, Sensor, offsets
 from xytable.core.signals import V_REF
 from xytable.paths import Circle
 
@@ -72,4 +76,31 @@ class DemoCircle(Circle):
     name: ClassVar[str] = "demo-circle"
 
 
+# 16-bit converters on the paper's ranges: 1/16 of the 12-bit codes (15.6 um, 0.625 mm/s)
+DEMO_ADC16 = Sensor(
+    "demo-adc16",
+    Sensor.READ_CONVERTERS,
+    bits=16,
+    observer_bandwidth_hz=100.0,
+    dob_bandwidth_hz=12.0,
+    repeats=8,
+    doc="16-bit converters",
+)
+ALPHA = 0.05  # the share of the position's innovation a sample
+BETA = ALPHA**2 / (2.0 - ALPHA)  # Benedict-Bordner's choice for that alpha
+
+
+def alpha_beta(design):
+    """A fixed-gain alpha-beta tracker on the position code: L_x = (alpha, beta / T), no velocity gains."""
+    return np.array([ALPHA, BETA / design.sample_s]), np.zeros(2)
+
+
+DEMO_ALPHA_BETA = Estimator("demo-alpha-beta", alpha_beta, doc="an alpha-beta tracker")
+
+
+def wrong_gains(design):
+    return np.zeros(5), np.zeros(5)
+
+
+WRONG_GAINS = Estimator("wrong", wrong_gains)
 NOT_A_LAW = 42

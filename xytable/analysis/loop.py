@@ -101,7 +101,7 @@ def axis_loop(params: Params, axis: int | str) -> AxisLoop:
     c = params.axis_controllers[axis]
     m = params.axis_mass_kg[axis]
     t = c.sample_s
-    if c.velocity_estimator != "measured":
+    if c.estimator.models:
         return _estimated_loop(c, m, axis)
     a = c.velocity_filter_alpha
     plant_v = ct.tf([t / m], [1.0, -1.0], t)

@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from xytable.core.validate import InputError
-from xytable.physics.params import ESTIMATORS, GAIN_SAMPLE_LIMIT, ControllerParams, Params, TableParams
+from xytable.physics.params import GAIN_SAMPLE_LIMIT, ControllerParams, Params, TableParams
 
 SCREW_LEAD_M = TableParams().screw_lead_m  # the encoder's code, for a Kalman filter's noise (the table's lead)
 
@@ -130,7 +130,7 @@ def closed_map(c: ControllerParams, mass_kg: float) -> tuple[np.ndarray, np.ndar
     t = c.sample_s
     a = c.velocity_filter_alpha
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
-    if c.velocity_estimator == ESTIMATORS[0]:  # measured
+    if not c.estimator.models:  # the converter's velocity
         n = 5
 
         def step(s: np.ndarray, x_ref: float, f: float) -> np.ndarray:
@@ -153,7 +153,7 @@ def loop_matrix(c: ControllerParams, mass_kg: float) -> np.ndarray:
     t = c.sample_s
     a = c.velocity_filter_alpha
     args = (c.kp_per_s, mass_kg * c.kv_rad_s, c.ti_s, t, mass_kg, a)
-    if c.velocity_estimator == ESTIMATORS[0]:  # measured
+    if not c.estimator.models:  # the converter's velocity
         return np.column_stack([_step(e, *args) for e in np.eye(5)])  # linear: the images of the unit vectors
     g = estimator_gains(c, mass_kg)
     matrix = np.column_stack([_step_estimated(e, *args, g) for e in np.eye(9)])
@@ -210,8 +210,8 @@ def check_stable(params: Params) -> None:
     """Refuse gains whose cascade is unstable on either axis, naming the axis, the gains and the pole."""
     for axis, (c, m) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
         radius = pole_radius(c, m)
-        if not radius < STABLE_RADIUS and c.velocity_estimator != "measured" and _stable(c.without_estimator(), m):
-            bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
+        if not radius < STABLE_RADIUS and c.estimator.models and _stable(c.without_estimator(), m):
+            bw = c.estimator.at(c.observer_bandwidth_hz)
             raise UnstableLoopError(
                 axis,
                 f"the servo loop of {'XY'[axis]} is unstable with its {c.velocity_estimator} velocity "
@@ -246,7 +246,7 @@ def force_per_code_n(c: ControllerParams, mass_kg: float, screw_lead_m: float) -
     """How far one code of the sensors moves the velocity loop's command at once (N): M Kv times the step that
     the code makes in the velocity the loop uses (the converter's or one count over a sample, through the
     velocity filter's first sample; or an estimator's gains on the position and velocity codes)."""
-    if c.velocity_estimator == ESTIMATORS[0]:  # measured
+    if not c.estimator.models:  # the converter's velocity
         step = c.velocity_filter_alpha * c.velocity_code_m_s(screw_lead_m)
     else:
         g = estimator_gains(c, mass_kg)  # (T/M, L_x of x, v, d, L_v of x, v, d)
@@ -270,8 +270,8 @@ def check_codes(params: Params) -> None:
                 "the loop can only chatter between its limits: lower kv, or "
                 + (
                     "use finer sensors (more encoder counts) or a velocity filter"
-                    if c.velocity_estimator == ESTIMATORS[0]
+                    if not c.estimator.models
                     else "the estimator's bandwidth"
                 ),
-                element="velocity_estimator" if c.velocity_estimator != ESTIMATORS[0] else "",
+                element="velocity_estimator" if c.estimator.models else "",
             )

@@ -26,8 +26,9 @@ from xytable.core.budget import check_runs
 from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths.families import CircleFamily
+from xytable.physics.sensors import SENSORS
 from xytable.report import require
-from xytable.report.compare import DEFAULT_REPEATS, compare, learning_lines, markdown, public, specs
+from xytable.report.compare import compare, learning_lines, markdown, public, specs
 from xytable.report.output import staged_output
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_checks import resolved
@@ -51,7 +52,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     for key in ("run.duration_s", "run.engine", "plant.model"):
         add_option(p, KEYS[key])
     add_plant_options(p)
-    add_ensemble_options(p, "auto: " + ", ".join(f"{n} with {s} sensors" for s, n in DEFAULT_REPEATS.items()))
+    add_ensemble_options(p, "auto: " + ", ".join(f"{s.repeats} with {s.name} sensors" for s in SENSORS.builtin()))
     p.add_argument(
         "--require",
         action="append",
@@ -88,7 +89,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     except InputError as exc:
         raise UsageError(str(exc)) from None
     nominal = nominal_from(args, names, any_of=True)
-    repeats = DEFAULT_REPEATS[base.params.controller.sensors] if args.repeats is None else args.repeats
+    repeats = base.params.controller.sensor.repeats if args.repeats is None else args.repeats
     setting = base.replace(**{"run.repeats": repeats, "run.seed": args.seed})
     reach = setting.params.force_limit_n / max(setting.params.axis_mass_kg)  # the amplifier's acceleration, m/s^2
     radius = setting.path.family(CircleFamily).nominal_radius_m if sweep else 0.0  # type: ignore[union-attr]

@@ -46,6 +46,7 @@ from xytable.core.provenance import SCHEMA_VERSION, provenance
 from xytable.core.validate import InputError
 from xytable.physics.continuous import FIT_SPEEDS_M_S, simscape_terms
 from xytable.physics.params import FrictionParams
+from xytable.physics.sensors import ENCODER, PAPER
 from xytable.report.output import check_output_file, staged_output
 from xytable.sim.experiment import EXPERIMENTS
 
@@ -197,7 +198,7 @@ def _identified(args: argparse.Namespace, src: Source, name: str) -> dict[str, A
     try:
         res = identify.identify_pieces(src.pieces[name], src.masses[name])
     except InputError as exc:
-        if args.experiment is None or src.source.get("sensors") != "paper":
+        if args.experiment is None or src.source.get("sensors") != PAPER.name:
             raise
         raise InputError(f"{name.upper()}: {exc}.  {paper_sensor_cause(src, name)}") from None
     if src.locate is not None:
@@ -229,9 +230,9 @@ def _experiment(args: argparse.Namespace) -> Source:
     plant = plant_from(args)
     params = plant.params
     if "--sensors" not in given_plant_options(args):  # the paper's converters defeat either fit (README)
-        params = params.with_changes(controller={"sensors": "encoder"})
+        params = params.with_changes(controller={"sensors": ENCODER.name})
         if params.controller_y is not None:
-            params = params.with_changes(controller_y={"sensors": "encoder"})
+            params = params.with_changes(controller_y={"sensors": ENCODER.name})
     path, ran, tr = EXPERIMENTS[args.experiment].run(params, plant.friction)
     masses = args.mass_kg or dict(zip("xy", params.axis_mass_kg, strict=True))
     source = {

@@ -17,7 +17,6 @@ from typing import Any
 from xytable.cli.common import UsageError, finite_float, positive_int, repeats_arg, seed_arg, shown_default
 from xytable.core.budget import MAX_RUNS
 from xytable.core.files import SCENARIO_MAX_BYTES, read_text
-from xytable.physics.params import SENSORS
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_file import check_recorded, line_of, overlay, values_of_toml
 from xytable.sim.scenario_key import Key
@@ -144,7 +143,7 @@ def _varies(field: str) -> Callable[[Scenario], bool]:
 
 
 def _encoder(s: Scenario) -> bool:
-    return any(c.sensors == SENSORS[1] for c in s.params.axis_controllers)  # the encoder's
+    return any(c.sensor.counts for c in s.params.axis_controllers)  # an encoder's counts
 
 
 # An option that changes nothing unless another key is set: given on the command line, it is refused rather

@@ -30,7 +30,6 @@ from xytable.core.signals import U_R_PREV, V_MEAS
 from xytable.core.validate import InputError, check_number
 
 MAX_BANDWIDTH_SAMPLES = 0.05  # bandwidth x sample time: 200 Hz at 250 us; above, two samples of delay destabilise it
-BANDWIDTH_BY_SENSORS = {"paper": 3.0, "encoder": 100.0, "ideal": 100.0}
 
 
 @dataclass(frozen=True)
@@ -38,7 +37,7 @@ class DobParams:
     """The observer's nominal axis and its Q-filter."""
 
     mass_kg: float = 16.916142205535994  # X's; by name each axis gets its own
-    bandwidth_hz: float | None = None  # None: by the run's sensors (BANDWIDTH_BY_SENSORS), 100 Hz otherwise
+    bandwidth_hz: float | None = None  # None: the run's sensor model's dob_bandwidth_hz, 100 Hz otherwise
     order: int = 2
     sample_s: float = 250e-6
 
@@ -89,7 +88,7 @@ def dob_compensation(ctx: Words, p: int, s: int, sig: int) -> float:
 
 
 def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
-    hz = BANDWIDTH_BY_SENSORS[run.servo.sensors] if law.params.bandwidth_hz is None else law.params.bandwidth_hz
+    hz = run.servo.sensor.dob_bandwidth_hz if law.params.bandwidth_hz is None else law.params.bandwidth_hz
     return law.with_params(mass_kg=run.mass_kg, bandwidth_hz=hz, sample_s=run.servo.sample_s)  # type: ignore[return-value]
 
 

@@ -12,7 +12,7 @@ friction law F (Table 1's Karnopp, Eqs. 2-6, with its stick: an axis at rest und
 
 ``observer`` (Luenberger): L_v = 0, and L_x places every pole of the error's dynamics at
 exp(-2 pi f_bw T), from the one bandwidth ``estimator_bandwidth_hz`` (the sensor model's
-:data:`~xytable.physics.params.DEFAULT_BANDWIDTH_HZ` where it is 0).  ``kalman``: the steady-state
+``observer_bandwidth_hz``, :mod:`xytable.physics.sensors`, where it is 0).  ``kalman``: the steady-state
 Kalman gain of the same model (``scipy.linalg.solve_discrete_are``, once at set-up), with the converters'
 codes as measurement noise (q^2/12 each: the position's, and the velocity's where it is a converter of its
 own, the paper's) and as process noise a white force of ``estimator_force_noise_n`` a sample (the force the
@@ -20,31 +20,24 @@ model does not know; :data:`~xytable.physics.params.DEFAULT_FORCE_NOISE_N` where
 the linear model's: F enters the prediction only, where its stick is what a model without friction gets
 wrong most (it reads a stuck axis under a force as moving).
 ``measured`` runs none of this: the PI law reads the converter, bit for bit the loop without an estimator.
+The gain designs are records of :mod:`xytable.physics.estimators`, where a user's own is one more.
 """
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
 from xytable.core.law import Block, Words, pack_fields
 from xytable.core.validate import InputError
+from xytable.physics.estimators import Design, Estimator
 from xytable.physics.karnopp import karnopp_force
-from xytable.physics.params import DEFAULT_FORCE_NOISE_N, ESTIMATORS, ControllerParams, FrictionParams
-
-ESTIMATOR_CODES = {name: float(i) for i, name in enumerate(ESTIMATORS)}
-# With the disturbance state, the Kalman filter's friction is a random walk that can swing by DISTURBANCE_N
-# within DISTURBANCE_TIME_S.  From a measured scan (3-100 ms; feedforward on the Karnopp plant, three circles):
-# 30 ms gave the lowest G on the three together, against 10 ms first tried.  (The white force a sample, the
-# process noise, is ControllerParams.kalman_force_noise_n.)
-DISTURBANCE_N = 1.0
-DISTURBANCE_TIME_S = 0.03
+from xytable.physics.params import ControllerParams, FrictionParams
 
 N_FRICTION = len(pack_fields(FrictionParams()))
 ESTIMATOR_WORDS = Block(
-    "est_kind",  # 0 measured, 1 observer, 2 kalman
+    "est_kind",  # the estimator record's code: 0 runs no model (measured)
     "est_t_per_kg",  # T / M
     "est_x_fraction",  # (n + 1) / 2n: the share of T^2 f/M the position takes over n physics steps a sample
     "est_friction",  # 1: the model includes the nominal friction law below
@@ -109,107 +102,43 @@ class EstimatorConstants(NamedTuple):
     lv_d: float
 
 
-def _model(sample_s: float, mass_kg: float, disturbance: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The semi-implicit Euler step as x_(k+1) = A x_k + B f_k, state (x, v[, d])."""
-    h = sample_s / mass_kg
-    a = np.array([[1.0, sample_s, -sample_s * h], [0.0, 1.0, -h], [0.0, 0.0, 1.0]])
-    b = np.array([sample_s * h, h, 0.0])
-    n = 3 if disturbance else 2
-    return a[:n, :n], b[:n]
-
-
-def observer_gain(sample_s: float, mass_kg: float, bandwidth_hz: float, disturbance: bool) -> np.ndarray:
-    """L_x of the current-form observer with every error pole at exp(-2 pi f T).
-
-    The error obeys e+ = (A - L h) e with h = C A, C = (1, 0[, 0]); det(zI - A + L h) is
-    det(zI - A) (1 + h (zI - A)^-1 L), affine in L, so matching the wanted polynomial at n points that are
-    not A's eigenvalues (all 1) solves for L, repeated poles included."""
-    a, _ = _model(sample_s, mass_kg, disturbance)
-    n = len(a)
-    h = a[0]
-    pole = math.exp(-2 * math.pi * bandwidth_hz * sample_s)
-    zs = [-1.0 - k for k in range(n)]  # far from z = 1
-    rows, rhs = [], []
-    for z in zs:
-        resolvent = np.linalg.inv(z * np.eye(n) - a)
-        rows.append(h @ resolvent)
-        rhs.append((z - pole) ** n / np.linalg.det(z * np.eye(n) - a) - 1.0)
-    return np.linalg.solve(np.array(rows), np.array(rhs))
-
-
-def kalman_gains(
-    sample_s: float,
-    mass_kg: float,
-    disturbance: bool,
-    position_code_m: float,
-    velocity_code_m_s: float | None,
-    force_noise_n: float = DEFAULT_FORCE_NOISE_N,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(L_x, L_v) of the steady-state Kalman filter in current form: K = P C' (C P C' + R)^-1, with a white
-    force of ``force_noise_n`` a sample as the process noise."""
-    from scipy.linalg import solve_discrete_are  # imported here: only a Kalman set-up needs it
-
-    a, b = _model(sample_s, mass_kg, disturbance)
-    n = len(a)
-    c = np.eye(n)[:2] if velocity_code_m_s else np.eye(n)[:1]
-    codes = [position_code_m, velocity_code_m_s] if velocity_code_m_s else [position_code_m]
-    r = np.diag([max(q, 1e-12) ** 2 / 12 for q in codes])
-    q = np.outer(b, b) * force_noise_n**2
-    if disturbance:  # the friction as a random walk that can swing by DISTURBANCE_N within DISTURBANCE_TIME_S
-        q[2, 2] += DISTURBANCE_N**2 * sample_s / DISTURBANCE_TIME_S
-    q += np.eye(n) * 1e-30  # the Riccati solver needs Q > 0 where the noise reaches no state directly
-    p = solve_discrete_are(a.T, c.T, q, r)
-    k = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
-    lx = k[:, 0]
-    lv = k[:, 1] if k.shape[1] > 1 else np.zeros(n)
-    return lx, lv
-
-
 def controller_estimator_words(
     c: ControllerParams, *, mass_kg: float, screw_lead_m: float, substeps: int = 1
 ) -> list[float]:
     """The estimator words of a controller: its model's mass is the servo's, its codes the sensors', its step the
-    plant's (``substeps`` physics steps a sample)."""
-    return estimator_words(
-        c.velocity_estimator,
+    plant's (``substeps`` physics steps a sample), its gains the estimator record's."""
+    est, sensor = c.estimator, c.sensor
+    design = Design(
         sample_s=c.sample_s,
         mass_kg=mass_kg,
-        substeps=substeps,
-        bandwidth_hz=c.observer_bandwidth_hz,
         disturbance=c.estimator_disturbance,
-        friction=FrictionParams() if c.estimator_friction else None,
-        force_noise_n=c.kalman_force_noise_n,
         position_code_m=c.position_code_m(screw_lead_m),
-        velocity_code_m_s=c.velocity_resolution_m_s if c.sensors == "paper" else None,
+        velocity_code_m_s=sensor.converter_codes(c)[1] if sensor.converters else None,
+        bandwidth_hz=c.observer_bandwidth_hz,
+        force_noise_n=c.kalman_force_noise_n,
     )
+    return estimator_words(est, design, friction=FrictionParams() if c.estimator_friction else None, substeps=substeps)
 
 
 def estimator_words(
-    kind: str,
-    *,
-    sample_s: float,
-    mass_kg: float,
-    bandwidth_hz: float,
-    disturbance: bool,
-    position_code_m: float,
-    velocity_code_m_s: float | None,
-    friction: FrictionParams | None = None,
-    force_noise_n: float = DEFAULT_FORCE_NOISE_N,
-    substeps: int = 1,
+    est: Estimator, design: Design, *, friction: FrictionParams | None = None, substeps: int = 1
 ) -> list[float]:
     """One axis' estimator words, in the order of :data:`ESTIMATOR_WORDS`, at rest; ``friction``, the law's
     parameters the model includes (None: a model without friction)."""
     lx, lv = np.zeros(3), np.zeros(3)
-    if kind == "observer":
-        lx[: 3 if disturbance else 2] = observer_gain(sample_s, mass_kg, bandwidth_hz, disturbance)
-    elif kind == "kalman":
-        gx, gv = kalman_gains(sample_s, mass_kg, disturbance, position_code_m, velocity_code_m_s, force_noise_n)
-        lx[: len(gx)], lv[: len(gv)] = gx, gv
-    elif kind != "measured":
-        raise InputError(f"unknown velocity estimator {kind!r}: choose one of {', '.join(ESTIMATORS)}")
+    if est.gains is not None:
+        gx, gv = (np.asarray(g, dtype=float) for g in est.gains(design))
+        n = 3 if design.disturbance else 2
+        if gx.shape != (n,) or gv.shape != (n,) or not (np.isfinite(gx).all() and np.isfinite(gv).all()):
+            raise InputError(
+                f"velocity estimator {est.name!r}: its gains must be two finite vectors of {n} (the state x, v"
+                f"{', d' if design.disturbance else ''}), got shapes {gx.shape} and {gv.shape}"
+            )
+        lx[:n], lv[:n] = gx, gv
+    mass_kg = design.mass_kg
     return ESTIMATOR_WORDS.pack(
-        est_kind=ESTIMATOR_CODES[kind],
-        est_t_per_kg=sample_s / mass_kg if mass_kg > 0 else 0.0,
+        est_kind=est.code,
+        est_t_per_kg=design.sample_s / mass_kg if mass_kg > 0 else 0.0,
         est_x_fraction=(substeps + 1) / (2 * substeps),
         est_friction=0.0 if friction is None else 1.0,
         est_friction_params=pack_fields(friction or FrictionParams()),

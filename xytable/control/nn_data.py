@@ -49,8 +49,8 @@ def velocity_profiles(rng: np.random.Generator, *, n_profiles: int, samples: int
 
 def quantize(v: np.ndarray, c: ControllerParams) -> np.ndarray:
     """The velocity converter of the controller, vectorised (the levels of :func:`~xytable.control.servo.measure`)."""
-    half = 2 ** (c.adc_bits - 1)
-    return np.clip(np.floor(v / c.velocity_resolution_m_s + 0.5), -half, half - 1) * c.velocity_resolution_m_s
+    (lo, hi), (_, code) = c.sensor.code_range(c), c.sensor.converter_codes(c)
+    return np.clip(np.floor(v / code + 0.5), lo, hi) * code
 
 
 def estimated(v_true: np.ndarray, c: ControllerParams, law: FrictionLaw, mass_kg: float) -> np.ndarray:
@@ -70,7 +70,7 @@ def estimated(v_true: np.ndarray, c: ControllerParams, law: FrictionLaw, mass_kg
     force[..., -1] = force[..., -2]
     pos_code = c.position_code_m(SCREW_LEAD_M)
     xm = np.round(x / pos_code) * pos_code if pos_code > 0 else x
-    vm = quantize(v_true, c) if c.sensors == "paper" else v_true
+    vm = quantize(v_true, c) if c.sensor.converters else v_true
     out = np.zeros_like(v_true)
     xe, ve, de, fe = xm[..., 0], np.zeros(v_true.shape[:-1]), np.zeros(v_true.shape[:-1]), force[..., 0]
     model = FrictionParams() if c.estimator_friction else None
@@ -106,7 +106,7 @@ def windows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Network inputs (n, n_inputs), newest first, as the controller reads the velocity (the converter's code,
     or with an estimator and its ``law`` and ``mass_kg``, the estimate); and the newest true velocity (n,)."""
-    if c.velocity_estimator != "measured":
+    if c.estimator.models:
         if law is None or not mass_kg > 0:
             raise InputError("a velocity estimator's training data need the friction law and the axis' mass")
         vq = estimated(v_true, c, law, mass_kg)
@@ -175,9 +175,7 @@ def describe_data(*, seed: int, n_profiles: int, samples: int, controller: Contr
         "estimator_force_noise_n": controller.estimator_force_noise_n,
         "target": "the friction law's steady sliding force at v_true(t) (Karnopp: F_slip, Eqs. 4-6)",
         "inputs": (
-            "quantized"
-            if controller.velocity_estimator == "measured"
-            else f"the {controller.velocity_estimator}'s estimate of"
+            "quantized" if not controller.estimator.models else f"the {controller.velocity_estimator}'s estimate of"
         )
         + " v(t), v(t-1), ..., v(t-4) in m/s, newest first",
     }

@@ -25,6 +25,7 @@ from xytable.control.estimator import (
 )
 from xytable.core.law import Block, Words
 from xytable.physics.params import ControllerParams
+from xytable.physics.sensors import READ_CONVERTERS, READ_COUNTS, READ_TRUE
 
 SERVO_WORDS = Block(
     "kp_per_s",  # position-loop gain
@@ -37,7 +38,7 @@ SERVO_WORDS = Block(
     "velocity_resolution_m_s",
     "code_lo",  # lowest converter code, -2**(bits-1)
     "code_hi",  # highest, 2**(bits-1) - 1
-    "sensor",  # SENSOR_IDEAL, SENSOR_PAPER or SENSOR_ENCODER
+    "sensor",  # the sensor record's reading: SENSOR_IDEAL, SENSOR_PAPER (converters) or SENSOR_ENCODER
     "encoder_step_m",  # lead / counts per revolution
     "velocity_alpha",  # the encoder velocity filter's coefficient, 1 - exp(-T / tau); 1: no filter
     "grid_offset_codes",  # the table's zero against the position converter's grid, in codes
@@ -51,8 +52,8 @@ SERVO_WORDS = Block(
     KP, GAIN, TI, SAMPLE, VEL_FF, FORCE_LIMIT, RES_X, RES_V, CODE_LO, CODE_HI, SENSOR, ENC_STEP, VEL_ALPHA,
     GRID_OFFSET, INTEGRAL, ENC_LAST, ENC_VEL, ENC_PRIMED, ESTIMATOR,
 ) = SERVO_WORDS  # fmt: skip
-SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = 0.0, 1.0, 2.0
-SENSOR_CODES = {"ideal": SENSOR_IDEAL, "paper": SENSOR_PAPER, "encoder": SENSOR_ENCODER}
+# the kernel's readings, each the sensor record's (xytable.physics.sensors)
+SENSOR_IDEAL, SENSOR_PAPER, SENSOR_ENCODER = READ_TRUE, READ_CONVERTERS, READ_COUNTS
 
 
 def servo_words(
@@ -60,7 +61,8 @@ def servo_words(
 ) -> list[float]:
     """One axis' servo words, in the order of :data:`SERVO_WORDS`, with the integral and encoder at rest;
     ``substeps``, the plant's physics steps a sample, for the velocity estimator's model."""
-    half = 2 ** (c.adc_bits - 1)
+    sensor = c.sensor
+    (lo, hi), (code_x, code_v) = sensor.code_range(c), sensor.converter_codes(c)
     return SERVO_WORDS.pack(
         kp_per_s=c.kp_per_s,
         gain_n_s_per_m=mass_kg * c.kv_rad_s,
@@ -68,12 +70,12 @@ def servo_words(
         sample_s=c.sample_s,
         velocity_ff=c.velocity_ff,
         force_limit_n=force_limit_n,
-        position_resolution_m=c.position_resolution_m,
-        velocity_resolution_m_s=c.velocity_resolution_m_s,
-        code_lo=-half,
-        code_hi=half - 1,
-        sensor=SENSOR_CODES[c.sensors],
-        encoder_step_m=screw_lead_m / c.encoder_counts_per_rev,
+        position_resolution_m=code_x,
+        velocity_resolution_m_s=code_v,
+        code_lo=lo,
+        code_hi=hi,
+        sensor=sensor.reading,
+        encoder_step_m=sensor.encoder_step_m(c, screw_lead_m),
         velocity_alpha=c.velocity_filter_alpha,
         grid_offset_codes=c.grid_offset,
         integral_m=0.0,

@@ -214,9 +214,14 @@ def _attribute(where: str, attr: str, what: str) -> Any:
 
 
 def _stale(item: Any) -> bool:
-    """Whether the file an item of the user's came from has changed since it was loaded."""
+    """Whether the file an item of the user's came from has changed since it was loaded: its kernel's module,
+    or for a record without one (a sensor model), the module its reference names."""
     kernel = getattr(item, "kernel", None)
-    module = sys.modules.get(getattr(kernel, "__module__", None) or "")
+    if kernel is not None:
+        module = sys.modules.get(getattr(kernel, "__module__", None) or "")
+    else:
+        where = str(getattr(item, "name", "")).rpartition(":")[0]
+        module = sys.modules.get(_module_name(where) if where.endswith(".py") else where)
     path = getattr(module, "__file__", None)
     if module is None or path is None or module.__name__ not in _loaded:
         return False

@@ -36,6 +36,8 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from xytable.core.validate import InputError, InputTypeError, PositiveFields, check_number
+from xytable.physics.estimators import ESTIMATORS, OPTIONAL_FIELDS, Estimator
+from xytable.physics.sensors import SENSORS, Sensor
 
 
 @dataclass(frozen=True)
@@ -91,12 +93,6 @@ class FrictionParams(PositiveFields):
             )
 
 
-SENSORS = ("paper", "encoder", "ideal")
-ESTIMATORS = ("measured", "observer", "kalman")  # what the PI law reads as velocity (xytable.control.estimator)
-# The observer's bandwidth where none is given, per sensor model: above the velocity loop's 40 rad/s (6.4 Hz)
-# by a decade and more, and, under the paper's 0.25 mm code, low enough that one code's jump moves the
-# velocity estimate by less than the 1 cm/s code it replaces.
-DEFAULT_BANDWIDTH_HZ = {"paper": 25.0, "encoder": 400.0, "ideal": 400.0}
 # The Kalman filter's process noise where none is given: a white force of this much a sample, the force its
 # model does not know.  From a scan (0.3-15 N, feedforward on the Karnopp plant, three circles, with the
 # disturbance state): 1 N gave the lowest G, against Table 1's 3.8 N static level first tried.  A model that
@@ -106,13 +102,7 @@ DEFAULT_FORCE_NOISE_N = 1.0
 GAIN_SAMPLE_LIMIT = 1e6  # a gain times the sample past this: a million times the ~2 any sampled loop is stable below
 MIN_TI_S, MAX_TI_S = 1e-9, 1e6  # integral times: far below any stable one, and 11.6 days (one that never acts)
 MIN_FORCE_NOISE_N, MAX_FORCE_NOISE_N = 1e-6, 1e6  # the Kalman filter's process noise, N a sample
-ESTIMATOR_FIELDS = (
-    "velocity_estimator",
-    "estimator_bandwidth_hz",
-    "estimator_disturbance",
-    "estimator_friction",
-    "estimator_force_noise_n",
-)  # fmt: skip  (ControllerParams' fields of the velocity estimator)
+ESTIMATOR_FIELDS = ("velocity_estimator", *OPTIONAL_FIELDS)  # ControllerParams' fields of the velocity estimator
 
 
 @dataclass(frozen=True)
@@ -126,7 +116,7 @@ class ControllerParams:
     position_resolution_m: float = 0.25e-3
     velocity_resolution_m_s: float = 0.01
     adc_bits: int = 12
-    # What the servo reads (see xytable.control.servo.measure):
+    # What the servo reads, a sensor model by name (xytable.physics.sensors; xytable.control.servo.measure):
     #   paper:   the 12-bit converters above, position and velocity each quantized;
     #   encoder: a rotary encoder on the screw, position quantized to lead / counts (19 nm at 2^20 counts on
     #            20 mm), velocity the position difference over a sample through a first-order filter;
@@ -139,10 +129,11 @@ class ControllerParams:
     # Where the table's zero sits on the position converter's grid (the ADC's or the encoder's), in codes,
     # 0 <= f < 1: what no real test controls, so an ensemble draws it per repeat and axis.  0 in the paper.
     grid_offset: float = 0.0
-    # What the PI law (and every compensator) reads as the velocity: the converter's (the paper), or an
-    # observer's or a Kalman filter's estimate from the position code and the force (xytable.control.estimator).
+    # What the PI law (and every compensator) reads as the velocity, an estimator by name: the converter's
+    # (the paper), or an observer's or a Kalman filter's estimate from the position code and the force
+    # (xytable.physics.estimators; xytable.control.estimator).
     velocity_estimator: str = "measured"
-    estimator_bandwidth_hz: float = 0.0  # the observer's poles; 0: DEFAULT_BANDWIDTH_HZ of the sensors
+    estimator_bandwidth_hz: float = 0.0  # the observer's poles; 0: the sensor model's observer_bandwidth_hz
     estimator_disturbance: bool = False  # estimate a constant disturbance (the friction) as a state too
     estimator_friction: bool = False  # the estimator's model includes Table 1's Karnopp friction, stick and all
     estimator_force_noise_n: float = 0.0  # the Kalman filter's process noise, N a sample; 0: DEFAULT_FORCE_NOISE_N
@@ -158,8 +149,7 @@ class ControllerParams:
         counts = self.encoder_counts_per_rev
         if isinstance(counts, bool) or not isinstance(counts, int) or not 1 <= counts <= 1 << 40:
             raise InputError(f"ControllerParams.encoder_counts_per_rev must be an integer in 1..2^40, got {counts!r}")
-        if self.sensors not in SENSORS:
-            raise InputError(f"unknown sensors {self.sensors!r}: choose one of {', '.join(SENSORS)}")
+        SENSORS.get(self.sensors)
         if not 0.0 <= self.velocity_ff <= 1.0:
             raise InputError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")
         check_number("ControllerParams", "grid_offset", self.grid_offset)
@@ -190,10 +180,7 @@ class ControllerParams:
             )
 
     def _check_estimator(self) -> None:
-        if self.velocity_estimator not in ESTIMATORS:
-            raise InputError(
-                f"unknown velocity estimator {self.velocity_estimator!r}: choose one of {', '.join(ESTIMATORS)}"
-            )
+        est = ESTIMATORS.get(self.velocity_estimator)
         check_number("ControllerParams", "estimator_bandwidth_hz", self.estimator_bandwidth_hz, positive=True)
         nyquist = 0.5 / self.sample_s
         if not self.estimator_bandwidth_hz < nyquist:
@@ -203,32 +190,33 @@ class ControllerParams:
                 "sample"
             )
         check_number("ControllerParams", "estimator_force_noise_n", self.estimator_force_noise_n, positive=True)
-        if self.estimator_force_noise_n and self.velocity_estimator != "kalman":
-            raise InputError(
-                f"ControllerParams.estimator_force_noise_n {self.estimator_force_noise_n:g} N is the "
-                f"Kalman filter's process noise; the {self.velocity_estimator} velocity has none: give "
-                "velocity_estimator kalman, or no process noise"
-            )
         for flag in ("estimator_disturbance", "estimator_friction"):
             if not isinstance(getattr(self, flag), bool):
                 raise InputError(f"ControllerParams.{flag} must be true or false, got {getattr(self, flag)!r}")
-        if self.estimator_bandwidth_hz and self.velocity_estimator != "observer":
-            raise InputError(
-                f"ControllerParams.estimator_bandwidth_hz {self.estimator_bandwidth_hz:g} Hz sets the "
-                f"observer's poles; the {self.velocity_estimator} velocity has none: give "
-                "velocity_estimator observer, or no bandwidth"
-            )
-        for flag, what in (("estimator_disturbance", "state"), ("estimator_friction", "model")):
-            if getattr(self, flag) and self.velocity_estimator == "measured":
+        for name, what in OPTIONAL_FIELDS.items():
+            value = getattr(self, name)
+            if value and name not in est.fields:
+                takers = " or ".join(e.name for e in ESTIMATORS if name in e.fields)
+                shown = f" {value:g} {'Hz' if name.endswith('_hz') else 'N'}" if not isinstance(value, bool) else ""
                 raise InputError(
-                    f"ControllerParams.{flag} is a velocity estimator's {what}; the measured "
-                    "velocity has none: give velocity_estimator observer or kalman"
+                    f"ControllerParams.{name}{shown} {what}; the {est.name} velocity has none: give "
+                    f"velocity_estimator {takers}, or leave it out"
                 )
+
+    @property
+    def sensor(self) -> Sensor:
+        """The sensor model :attr:`sensors` names."""
+        return SENSORS.get(self.sensors)
+
+    @property
+    def estimator(self) -> Estimator:
+        """The velocity estimator :attr:`velocity_estimator` names."""
+        return ESTIMATORS.get(self.velocity_estimator)
 
     @property
     def observer_bandwidth_hz(self) -> float:
         """The observer's bandwidth: the one given, else the sensor model's default."""
-        return self.estimator_bandwidth_hz or DEFAULT_BANDWIDTH_HZ[self.sensors]
+        return self.estimator_bandwidth_hz or self.sensor.observer_bandwidth_hz
 
     def without_estimator(self) -> ControllerParams:
         """This servo reading the converter's velocity: every estimator field at its default."""
@@ -243,9 +231,7 @@ class ControllerParams:
     def position_code_m(self, screw_lead_m: float) -> float:
         """The step of the position the servo reads: the converter's code, the encoder's count on the screw
         (19 nm on the 20 mm lead), or 0 for the ideal sensors."""
-        if self.sensors == "paper":
-            return self.position_resolution_m
-        return screw_lead_m / self.encoder_counts_per_rev if self.sensors == "encoder" else 0.0
+        return self.sensor.position_code_m(self, screw_lead_m)
 
     @property
     def velocity_filter_alpha(self) -> float:
@@ -255,15 +241,13 @@ class ControllerParams:
     def velocity_code_m_s(self, screw_lead_m: float) -> float:
         """The step of the velocity the servo reads: the converter's code, one encoder count over a sample
         (0.076 mm/s on the 20 mm lead), or 0 for the ideal sensors."""
-        if self.sensors == "paper":
-            return self.velocity_resolution_m_s
-        return self.position_code_m(screw_lead_m) / self.sample_s
+        return self.sensor.velocity_code_m_s(self, screw_lead_m)
 
     @property
     def position_range_m(self) -> tuple[float, float]:
         """Lowest and highest position the converter reports (4096 levels of 0.25 mm: -0.512 .. 0.51175 m)."""
-        half = 2 ** (self.adc_bits - 1)
-        return (-half * self.position_resolution_m, (half - 1) * self.position_resolution_m)
+        (lo, hi), code = self.sensor.code_range(self), self.sensor.converter_codes(self)[0]
+        return lo * code, hi * code
 
 
 @dataclass(frozen=True)

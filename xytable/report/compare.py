@@ -26,7 +26,6 @@ from xytable.analysis.metrics import deviation_per_revolution
 from xytable.analysis.spread import gap, ratio, summary
 from xytable.batch import repeat_specs, run_batch
 from xytable.control.compensators import COMPENSATORS
-from xytable.core.validate import InputError
 from xytable.paths import Path
 from xytable.paths.families import CircleFamily
 from xytable.physics.frictionless import FRICTIONLESS
@@ -37,7 +36,6 @@ from xytable.sim.run_in import SETTLE_RESIDUAL_M
 from xytable.sim.scenario import Scenario
 
 REFERENCE = "frictionless"  # the row of the same loop on a plant without friction
-DEFAULT_REPEATS = {"paper": 8, "encoder": 1, "ideal": 1}  # the quantized loop is chaotic; the others are not
 COLUMNS = {  # row key: metric key of the run
     "G_m": "circular_deviation_m",
     "spike_m": "max_reversal_spike_m",
@@ -53,14 +51,13 @@ def scenario(
     path: str | Path = "circle", *, sensors: str = "paper", repeats: int | None = None, **names: Any
 ) -> Scenario:
     """What every row of a comparison shares, as a Scenario of :meth:`Scenario.from_names`'s keywords, with the
-    servo's ``sensors`` and ``repeats`` (None: :data:`DEFAULT_REPEATS` for the sensors)."""
+    servo's ``sensors`` and ``repeats`` (None: the sensor model's ``repeats``, 8 for the paper's chaotic
+    quantized loop)."""
     params = names.pop("params", None) or Params()
     params = params.with_changes(controller={"sensors": sensors})
     if params.controller_y is not None:
         params = params.with_changes(controller_y={"sensors": sensors})
-    if sensors not in DEFAULT_REPEATS:
-        raise InputError(f"unknown sensors {sensors!r}: choose one of {', '.join(DEFAULT_REPEATS)}")
-    n = DEFAULT_REPEATS[sensors] if repeats is None else repeats
+    n = params.controller.sensor.repeats if repeats is None else repeats
     return Scenario.from_names(path, params=params, repeats=n, **names)
 
 

@@ -28,9 +28,8 @@ def _caption(fig: plt.Figure, params: Params) -> None:
     c = params.controller
     text = f"Kp {c.kp_per_s:g}/s, Kv {c.kv_rad_s:g} rad/s, Ti {c.ti_s:g} s, T {c.sample_s * 1e6:g} µs, "
     text += f"{c.sensors} sensors"
-    if c.velocity_estimator != "measured":
-        bw = f" at {c.observer_bandwidth_hz:g} Hz" if c.velocity_estimator == "observer" else ""
-        text += f", velocity from the {c.velocity_estimator}{bw}" + (
+    if c.estimator.models:
+        text += f", velocity from the {c.velocity_estimator}{c.estimator.at(c.observer_bandwidth_hz)}" + (
             " with a disturbance state" if c.estimator_disturbance else ""
         )
         text += " and Table 1's friction in its model (not in these linear margins)" if c.estimator_friction else ""

@@ -472,10 +472,11 @@ class Scenario:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
     def _user_code(self) -> dict[str, str]:
-        """The source digest of each law named by reference to the user's code: an edit of it is another run
-        (its module's file; a helper module it imports is not read)."""
+        """The source digest of each law, sensor model or estimator named by reference to the user's code: an
+        edit of it is another run (its module's file; a helper module it imports is not read)."""
         names = [getattr(f, "name", "") for f in self.friction]
         names += [p for c in self.compensator for p in parts(c)]
+        names += [n for c in self.params.axis_controllers for n in (c.sensors, c.velocity_estimator)]
         return {n: registry.source_digest(n) for n in names if registry.is_user_name(n)}
 
     @property

@@ -10,16 +10,10 @@ from collections.abc import Callable
 from typing import Any
 
 from xytable.core.validate import InputError
+from xytable.physics.estimators import ESTIMATORS
 from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.params import (
-    DEFAULT_BANDWIDTH_HZ,
-    DEFAULT_FORCE_NOISE_N,
-    ESTIMATORS,
-    SENSORS,
-    SERVO_GAINS,
-    ControllerParams,
-    Params,
-)
+from xytable.physics.params import DEFAULT_FORCE_NOISE_N, SERVO_GAINS, ControllerParams, Params
+from xytable.physics.sensors import SENSORS
 from xytable.physics.variation import DRIFT_SHAPES, Variation
 from xytable.sim.scenario_key import MISSING, PLANTS, Draft, Key
 
@@ -169,7 +163,12 @@ GAIN_HELP = {
 }
 assert tuple(GAIN_HELP) == SERVO_GAINS
 SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
-    "sensors": ("sensors", "str", f"what the servo reads: {', '.join(SENSORS)}"),
+    "sensors": (
+        "sensors",
+        "str",
+        f"what the servo reads: {', '.join(s.name for s in SENSORS.builtin())}, or your own sensor model "
+        "(module:NAME, file.py:NAME)",
+    ),
     "encoder_counts_per_rev": (
         "encoder-counts",
         "int",
@@ -185,14 +184,14 @@ SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
         "velocity-estimator",
         "str",
         "the velocity the loop reads: "
-        f"{', '.join(ESTIMATORS)} (an observer or a Kalman filter on the position code and the "
-        "force; default measured, the converter's)",
+        f"{', '.join(e.name for e in ESTIMATORS.builtin())} (an observer or a Kalman filter on the position code "
+        "and the force; default measured, the converter's), or your own (module:NAME, file.py:NAME)",
     ),
     "estimator_bandwidth_hz": (
         "estimator-bandwidth-hz",
         "float",
         "the observer's bandwidth in Hz (default: "
-        + ", ".join(f"{v:g} for {k}" for k, v in DEFAULT_BANDWIDTH_HZ.items())
+        + ", ".join(f"{s.observer_bandwidth_hz:g} for {s.name}" for s in SENSORS.builtin())
         + " sensors)",
     ),
     "estimator_disturbance": (
@@ -213,9 +212,6 @@ SERVO_OPTIONS = {  # both axes' servo: (option, kind, help)
         "more)",
     ),
 }
-
-
-CHOICES = {"sensors": SENSORS, "velocity_estimator": ESTIMATORS}
 
 
 def _servo_value(name: str) -> Callable[[Any], Any]:
@@ -270,7 +266,6 @@ def controller_keys() -> list[Key]:
                 _set_servo(name, (0, 1)),
                 option=option,
                 positive=name in ("encoder_counts_per_rev", "estimator_bandwidth_hz", "estimator_force_noise_n"),
-                choices=CHOICES.get(name, ()),
             )
         )
     for axis, i in (("x", 0), ("y", 1)):

@@ -9,6 +9,7 @@ import numpy as np
 from xytable.engine.plants import AnalyticPlant, MujocoPlant, Plant
 from xytable.paths import PATHS
 from xytable.physics.params import Params
+from xytable.physics.sensors import IDEAL
 from xytable.sim.run import run
 
 if TYPE_CHECKING:
@@ -25,7 +26,7 @@ def compare_plants(*, duration_s: float = 2.0, fine_substeps: int = 25, params: 
     compiled twin against the compiled MuJoCo engine, on the paper's
     quantized loop with the network, every path.
     """
-    params = (params or Params()).with_changes(controller={"sensors": "ideal"})
+    params = (params or Params()).with_changes(controller={"sensors": IDEAL.name})
     fine = AnalyticPlant(params, fine_substeps=fine_substeps)  # refuses a bad count before anything runs
 
     def trace(plant: Plant) -> Trace:
