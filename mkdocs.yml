@@ -33,6 +33,7 @@ nav:
   - Python API: api.md
   - Reference:
       - API reference: reference/api.md
+      - Scenario keys: reference/keys.md
       - CLI reference: reference/cli.md
       - Command line, by example: cli.md
       - Scenario file schema: reference/scenario-schema.md
@@ -44,7 +45,7 @@ nav:
   - Changelog: changelog.md
 plugins:
   - search
-  - gen-files:  # the CLI reference, from the argparse parsers themselves
+  - gen-files:  # the CLI reference, from the argparse parsers themselves; the Scenario keys, from KEYS
       scripts: [docs/gen_cli_reference.py]
   - mkdocstrings:
       handlers:

@@ -1,4 +1,5 @@
-"""The CLI reference page, written at build time from the parsers themselves (mkdocs-gen-files)."""
+"""The CLI reference page, written at build time from the parsers themselves, and the Scenario keys' page from
+the keys themselves (mkdocs-gen-files)."""
 
 import argparse
 import os
@@ -7,6 +8,7 @@ import mkdocs_gen_files
 
 from xytable.cli import build_parser
 from xytable.cli.train import load_training
+from xytable.sim.scenario_names import names_table
 
 os.environ["COLUMNS"] = "100"  # wider than the help's own 88 columns (HELP_WIDTH): a stable page
 
@@ -47,3 +49,16 @@ def page() -> str:
 
 with mkdocs_gen_files.open("reference/cli.md", "w") as f:
     f.write(page())
+
+
+KEYS_PAGE = """# Scenario keys
+
+The names of a run, generated from `xytable.sim.scenario_keys.KEYS` when the site is built: the scenario
+file's dotted keys, which `Scenario.replace` and a sweep's axes take, and the short aliases that
+`Scenario.from_names`, `xytable.run` and `xytable.Simulation` take as keywords too.  Objects (a `Params`, a
+law, weights, a variation) go by keyword; see `Scenario.from_names`.
+
+"""
+
+with mkdocs_gen_files.open("reference/keys.md", "w") as f:
+    f.write(KEYS_PAGE + names_table())

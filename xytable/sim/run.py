@@ -88,7 +88,7 @@ def run(
     """Run one closed loop and return its trace and metrics.
 
     The run is described by a :class:`~xytable.sim.scenario.Scenario`, or by a path and the keywords of
-    :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>` (listed under Other Parameters).
+    :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`.
     It is refused when the Scenario is built, before anything runs: gains whose sampled cascade is unstable
     (:mod:`xytable.analysis.stability`), a path repeating in under 20 samples, a reference outside the travel,
     a run of more than ``max_samples`` or under 4 samples, and, with metrics, one too short for a settled
@@ -110,42 +110,11 @@ def run(
         only, and no friction law that MuJoCo computes; a run by keywords then has ``max_samples`` 24 h by
         default, and its metrics cover the last whole periods (``whole_run`` has the tracking error of all).
     **names
-        The keywords of :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`, below; refused
-        with a Scenario (``scenario.replace(**{"dotted.key": value})`` changes one).
-
-    Other Parameters
-    ----------------
-    compensator : str or CompensatorLaw or tuple, default "none"
-        u_c (N) of each axis: a name of :data:`xytable.COMPENSATORS` (``a+b`` a sum), a law object, or an
-        (X, Y) pair of them.
-    friction : str or FrictionLaw or tuple, default "karnopp"
-        The plant's friction force (N) per axis: a name of :data:`xytable.FRICTION_LAWS`, a law object, or an
-        (X, Y) pair.
-    plant : {"mujoco", "analytic"} or plant object, default "mujoco"
-        The MJCF table, its analytic twin, or a plant object to reuse (its model loaded once).
-    duration_s : float, optional
-        Simulated time (s); default the path's own, long enough for its settled periods.
-    params : Params, optional
-        The machine and the servo (masses in kg, gains in 1/s, rad/s and s); default Table 1's.
-    weights : xytable.control.nn_weights.NNWeights, optional
-        The 5-5-1 network of ``nn`` and ``nn-online``; default the shipped one.
-    engine : {"auto", "fast", "python"}, default "auto"
-        The compiled engine (``fast``, numba), the Python one, or ``auto``: the compiled one where numba is.
-    variation : Variation, optional
-        The plant's friction levels scaled, spread (%), drifting (% over s) or rippling (% over m); the
-        compensator is not told.
-    max_samples : int, optional
-        Bound on the run's length in 250 us samples; default :data:`xytable.sim.bounds.MAX_SAMPLES` (10 min).
-    nominal_friction : FrictionParams or tuple of FrictionParams, optional
-        What the compensators by name that take a nominal law believe (levels in N, speeds in m/s);
-        :func:`~xytable.analysis.identify.load_identified` reads one.
-    metrics : bool, default True
-        Whether to evaluate the metrics (errors in m); False allows a run too short for them.
-    radius_m, frequency_hz, amplitude_m, period_s, side_m, feed_m_s, start_phase : float, optional
-        The path's own fields, as the path has them (m, Hz, m, s, m, m/s, fraction of its period), with a path
-        name.
-    clockwise : bool, optional
-        The circle's direction.
+        What :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>` takes: its object keywords
+        (``params``, ``weights``, ``variation``, ``nominal_friction``, ``metrics``), and the scenario's dotted
+        keys or their aliases (``compensator``, ``friction``, ``plant``, ``duration_s`` in s, ``radius_m`` in
+        m, ...), whose one table is the API reference's "Scenario keys".  Refused with a Scenario
+        (``scenario.replace(**{"dotted.key": value})`` changes one).
 
     Returns
     -------

@@ -37,9 +37,10 @@ from xytable.sim import scenario_checks
 from xytable.sim.laws import pair as _pair
 from xytable.sim.laws import parts, plant_laws
 from xytable.sim.scenario_checks import ScenarioError
-from xytable.sim.scenario_file import SCENARIO_SCHEMA_VERSION, at, check_recorded, hint, values_of_toml
-from xytable.sim.scenario_key import MISSING, convert
-from xytable.sim.scenario_keys import DIGEST_FREE, KEYS, ORDER, feed_sets_frequency
+from xytable.sim.scenario_file import SCENARIO_SCHEMA_VERSION, at, check_recorded, values_of_toml
+from xytable.sim.scenario_key import MISSING
+from xytable.sim.scenario_keys import DIGEST_FREE, KEYS
+from xytable.sim.scenario_names import apply_keys, dotted_names
 
 if TYPE_CHECKING:  # the engines load with a run, not with a scenario
     from xytable.engine.plants import Plant
@@ -155,59 +156,41 @@ class Scenario:
         cls,
         path: str | Path = "circle",
         *,
-        compensator: Any = "none",
-        friction: Any = "karnopp",
-        plant: Any = "mujoco",
-        duration_s: float | None = None,
         params: Params | None = None,
         weights: NNWeights | None = None,
-        metrics: bool = True,
-        engine: str = "auto",
         variation: Variation | None = None,
-        max_samples: int | None = None,
         nominal_friction: Any = None,
-        repeats: int = 1,
-        seed: int = 0,
-        **path_params: Any,
+        metrics: bool = True,
+        **names: Any,
     ) -> Scenario:
-        """The Scenario of :func:`xytable.run`'s keywords.
+        """The Scenario of :func:`xytable.run`'s keywords: objects by keyword, every other setting by its key.
 
+        ``names`` are the scenario file's dotted keys (``**{"controller.kv_rad_s": 60.0}``) or the short aliases
+        the keys declare (``radius_m``, ``compensator``, ``duration_s``): the one table of them is
+        :func:`xytable.sim.scenario_names.names_table`, in the API reference as "Scenario keys".  A None is the
+        key's default.  ``compensator`` (``compensator.name``), ``friction`` (``plant.friction``) and
+        ``plant`` (``plant.model``) also take objects: a law, an (X, Y) pair of laws or names, a plant object.
         A plant object brings its own params (``params`` must then be the same); ``params.friction``, where it
         is not Table 1's, becomes the Karnopp law's parameters (refused with another law by name).
 
         Parameters
         ----------
         path : str or xytable.paths.Path, default "circle"
-            A registered path name (``circle``, ``steps``, ``square``, ``diamond``, ``eight``) or a path object.
-        compensator : str or CompensatorLaw or tuple, default "none"
-            u_c (N) per axis: a name (``a+b`` a sum), a law object, or an (X, Y) pair of them.
-        friction : str or FrictionLaw or tuple, default "karnopp"
-            The plant's friction law (N) per axis: a name, a law object, or an (X, Y) pair.
-        plant : {"mujoco", "analytic"} or plant object, default "mujoco"
-            The MJCF table, its analytic twin, or a plant object to reuse.
-        duration_s : float, optional
-            Simulated time (s); default the path's own, long enough for its settled periods.
+            A registered path name (``circle``, ``steps``, ``square``, ``diamond``, ``eight``), with its fields
+            among ``names``, or a path object.
         params : Params, optional
-            The machine and the servo (kg, m, 1/s, rad/s, s); default the plant object's, else Table 1's.
+            The machine and the servo (kg, m, 1/s, rad/s, s); default the plant object's, else Table 1's.  The
+            ``controller.*`` keys change it.
         weights : xytable.control.nn_weights.NNWeights, optional
             The network of ``nn`` and ``nn-online``; default the shipped one.
-        metrics : bool, default True
-            Whether the run evaluates its metrics; False allows a run too short for them.
-        engine : {"auto", "fast", "python"}, default "auto"
-            The engine that steps the loop.
         variation : Variation, optional
-            The plant's friction levels scaled, spread (%), drifting or rippling.
-        max_samples : int, optional
-            Bound on the run's 250 us samples; default :data:`xytable.sim.bounds.MAX_SAMPLES` (10 min).
+            The plant's friction levels scaled, spread (%), drifting or rippling; the ``plant.*`` keys change it.
         nominal_friction : FrictionParams or tuple of FrictionParams, optional
             What the model-based compensators by name believe (N, m/s, N s/m), for both axes or per axis.
-        repeats : int, default 1
-            Seeded repeats of an ensemble (:func:`xytable.batch.run_ensemble`).
-        seed : int, default 0
-            The ensemble's seed.
-        **path_params
-            The path's fields, with a path name: ``radius_m`` (m), ``frequency_hz`` (Hz), ``feed_m_s`` (m/s),
-            ``amplitude_m`` (m), ``period_s`` (s), ``side_m`` (m), ``start_phase``, ``clockwise``, as the path has.
+        metrics : bool, default True
+            Whether the run evaluates its metrics; False allows a run too short for them.
+        **names
+            Dotted keys or their aliases, in the keys' units (m, s, N, Hz, ...).
 
         Returns
         -------
@@ -220,49 +203,60 @@ class Scenario:
             ``params`` not a Params, ``path`` neither a name nor a Path, path fields given with a path object, or
             a law of the wrong kind.
         InputError
-            An unknown name or path field, a bad value, or a scenario that cannot run
+            An unknown name or a key given twice, a bad value, or a scenario that cannot run
             (:class:`~xytable.sim.scenario_checks.ScenarioError`, naming its key).
 
         Examples
         --------
-        >>> from xytable import Scenario
+        >>> from xytable import Params, Scenario
         >>> s = Scenario.from_names("square", compensator=("nn", "none"), plant="analytic", duration_s=0.5,
         ...                         metrics=False)
         >>> s.path.name, s.compensator, s.duration
         ('square', ('nn', 'none'), 0.5)
+        >>> t = Scenario.from_names("circle", **{"path.radius_m": 0.05, "controller.sensors": "encoder"})
+        >>> t == Scenario.from_names("circle", radius_m=0.05, params=Params().with_changes(
+        ...     controller={"sensors": "encoder"}))
+        True
         >>> Scenario.from_names("circle", radius_m=5.0)  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
         xytable.sim.scenario_checks.ScenarioError: path.radius_m: ...
         """
+        dotted = dotted_names(names)
+        plant = dotted.pop("plant.model", "mujoco")
         if params is None:
             params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()
         if not isinstance(params, Params):
             raise InputTypeError(f"params must be an xytable.Params, got {type(params).__name__}")
         if not isinstance(path, str | Path):
             raise InputTypeError(f"path must be a path name or an xytable.paths.Path, got {type(path).__name__}")
-        traj = make_path(path, **path_params) if isinstance(path, str) else path
-        if path_params and not isinstance(path, str):
+        if "path.name" in dotted:
+            raise at(None, "path.name", "the path is from_names' first argument")
+        if not isinstance(path, str) and any(k.startswith("path.") for k in dotted):
             raise InputTypeError("path parameters go with a path name; a path object has its own")
-        laws = plant_laws(friction, params)
-        if isinstance(params, Params) and params.friction != FrictionParams():
+        laws = plant_laws(dotted.pop("plant.friction", "karnopp"), params)
+        if params.friction != FrictionParams():
             params = dataclasses.replace(params, friction=FrictionParams())  # the law holds them now
-        return cls(
-            path=traj,
+        fields = dict(
+            path=make_path(path) if isinstance(path, str) else path,
             friction=laws,
-            compensator=_pair(compensator),
+            compensator=_pair(dotted.pop("compensator.name", "none")),
             params=params,
             variation=variation,
             plant=plant,
-            engine=engine,
-            duration_s=duration_s,
-            max_samples=max_samples,
             weights=weights,
             nominal_friction=None if nominal_friction is None else _pair(nominal_friction),
-            repeats=repeats,
-            seed=seed,
             metrics=metrics,
         )
+        defaults = {f.name: f.default for f in dataclasses.fields(cls) if f.name not in fields}
+        return cls._built(apply_keys({**defaults, **fields}, dotted))
+
+    @classmethod
+    def _built(cls, draft: Mapping[str, Any], where: tuple[str, str] | None = None) -> Scenario:
+        try:
+            return cls(**draft)
+        except ScenarioError as exc:
+            raise at(where, exc.key, exc.reason, like=exc) from None
 
     @classmethod
     def from_toml(cls, text: str, *, file: str = "<scenario>") -> Scenario:
@@ -358,11 +352,7 @@ class Scenario:
 
     def _replaced(self, dotted: Mapping[str, Any], *, where: tuple[str, str] | None = None) -> Scenario:
         """:meth:`replace`; ``where``, the file name and text the values came from, for ``file:line`` refusals."""
-        draft = self._draft(dotted, where=where)
-        try:
-            return type(self)(**draft)
-        except ScenarioError as exc:
-            raise at(where, exc.key, exc.reason, like=exc) from None
+        return self._built(self._draft(dotted, where=where), where)
 
     def draft(self, **dotted: Any) -> dict[str, Any]:
         """The fields :meth:`replace` would build a Scenario of, each value checked by what it builds, the
@@ -371,24 +361,7 @@ class Scenario:
 
     def _draft(self, dotted: Mapping[str, Any], *, where: tuple[str, str] | None = None) -> dict[str, Any]:
         """:meth:`draft`; ``where`` as for :meth:`_replaced`."""
-        unknown = [k for k in dotted if k not in KEYS]
-        if unknown:
-            raise at(where, unknown[0], "unknown key" + hint(unknown[0]))
-        target = PATHS.get(dotted["path.name"]) if "path.name" in dotted else self.path
-        if "path.feed_m_s" in dotted and "path.frequency_hz" in dotted and feed_sets_frequency(target):
-            raise at(where, "path.feed_m_s", "give the circle a feed or a frequency, not both")
-        draft = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        draft["friction"], draft["compensator"] = list(self.friction), list(self.compensator)
-        for key in sorted(dotted, key=ORDER.__getitem__):
-            k = KEYS[key]
-            try:
-                value = convert(k, dotted[key])
-                if k.set is not None:
-                    k.set(draft, value)
-            except InputError as exc:
-                raise at(where, key, str(exc), like=exc) from None
-        draft["friction"], draft["compensator"] = tuple(draft["friction"]), tuple(draft["compensator"])
-        return draft
+        return apply_keys({f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, dotted, where=where)
 
     # -- reading ---------------------------------------------------------------------------------------------------
 
@@ -508,7 +481,6 @@ def _expressible(obj: Any) -> bool:
     friction law that is the registry's with other parameters, a compensator that is the registry's own and
     adapts to no run (its name, read back, gives the same law), and a plant by name."""
     from xytable.control.compensators import COMPENSATORS
-    from xytable.paths import PATHS
 
     if isinstance(obj, str):
         return True

@@ -33,6 +33,7 @@ class Key:
     positive: bool = True  # a number's CLI check: > 0 (else any finite number)
     choices: tuple[str, ...] = ()
     show_default: bool = True  # the help shows the default Scenario's value (not where it depends on the path)
+    alias: str = ""  # its short name among Scenario.from_names' keywords (radius_m for path.radius_m), "" none
 
     @property
     def section(self) -> str:

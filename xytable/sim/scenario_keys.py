@@ -94,6 +94,7 @@ def _path_keys() -> list[Key]:
                 set_,
                 option=option_name(name),
                 positive=f0.metadata.get("positive", True),
+                alias=name,
             )
         )
     if "feed_m_s" not in seen:
@@ -105,6 +106,7 @@ def _path_keys() -> list[Key]:
                 lambda s: MISSING,
                 _set_feed,
                 option="feed",
+                alias="feed_m_s",
             )
         )
     else:  # the polygons' own feed; the circle's is its frequency by another name
@@ -183,6 +185,7 @@ def _other_keys() -> list[Key]:
             lambda s: _name(s.compensator[0]),
             _set_compensator((0, 1)),
             option="compensator",
+            alias="compensator",
         ),
         Key(
             "compensator.name_y",
@@ -234,6 +237,7 @@ def _other_keys() -> list[Key]:
             *_field("duration_s")[1:],
             option="duration",
             show_default=False,
+            alias="duration_s",
         ),
         Key(
             "run.engine",
@@ -242,6 +246,7 @@ def _other_keys() -> list[Key]:
             *_field("engine"),
             option="engine",
             choices=ENGINES,
+            alias="engine",
         ),
         Key(
             "run.max_samples",
@@ -250,6 +255,7 @@ def _other_keys() -> list[Key]:
             "10 min; the CLI's is 24 h, the disk bound): raise it knowingly",
             *_field("max_samples"),
             option="max-samples",
+            alias="max_samples",
         ),
         Key(
             "run.repeats",
@@ -258,6 +264,7 @@ def _other_keys() -> list[Key]:
             lambda s: s.repeats,
             lambda d, v: d.__setitem__("repeats", check_repeats(v)),
             option="repeats",
+            alias="repeats",
         ),
         Key(
             "run.seed",
@@ -267,6 +274,7 @@ def _other_keys() -> list[Key]:
             lambda d, v: d.__setitem__("seed", check_seed(v)),
             option="seed",
             positive=False,
+            alias="seed",
         ),
         Key("outputs.dir", "str", "output directory", *_field("out_dir")),
         Key(
@@ -281,6 +289,8 @@ def _other_keys() -> list[Key]:
 
 
 KEYS: dict[str, Key] = {k.dotted: k for k in [*_path_keys(), *plant_keys(), *controller_keys(), *_other_keys()]}
+ALIASES = {k.alias: name for name, k in KEYS.items() if k.alias}  # Scenario.from_names' short names
+assert len(ALIASES) == len([k for k in KEYS.values() if k.alias]), "two keys share an alias"
 ORDER = {name: i for i, name in enumerate(KEYS)}  # the order setters run in: a path's name before its fields
 TABLES = sorted({k.section for k in KEYS.values()})
 DIGEST_FREE = ("outputs.", "run.max_samples")  # where a run writes, and its bound, are not what it is

@@ -110,6 +110,7 @@ def plant_keys() -> list[Key]:
             lambda d, v: d.__setitem__("plant", v),
             option="plant",
             choices=PLANTS,
+            alias="plant",
         ),
         Key(
             "plant.friction",
@@ -118,6 +119,7 @@ def plant_keys() -> list[Key]:
             lambda s: s.friction[0].name,
             _set_law((0, 1)),
             option="friction",
+            alias="friction",
         ),
         Key(
             "plant.friction_x",

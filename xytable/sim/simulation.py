@@ -63,8 +63,9 @@ class Simulation:
     scenario : Scenario or str or xytable.paths.Path, default "circle"
         The run, or its path with ``names`` describing the rest, as :func:`xytable.run` takes them.
     **names
-        The keywords of :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>` (``compensator``,
-        ``plant``, ``duration_s`` in s, ...), refused with a Scenario.  Unless given, ``metrics`` is False: a
+        What :func:`xytable.run` takes: :meth:`Scenario.from_names <xytable.sim.scenario.Scenario.from_names>`'s
+        object keywords, and the dotted keys or their aliases (``compensator``, ``plant``, ``duration_s`` in s,
+        ...; the API reference's "Scenario keys"), refused with a Scenario.  Unless given, ``metrics`` is False: a
         step-wise run may stop at any length, and :meth:`result` evaluates what has run.
 
     Attributes
