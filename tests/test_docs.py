@@ -54,7 +54,7 @@ def needs_shell(line: str) -> bool:
 # tests/test_estimators.py, test_nn.py).
 QUICK = {("xytable", "train"): ("--quick",)}
 QUICK_SWAPS: dict[tuple[str, str], tuple[str, str]] = {}
-TRAIN_SIZES = ("--quick", "--steps", "--samples", "--n_profiles")
+TRAIN_SIZES = ("--quick", "--steps", "--samples", "--n-profiles", "--n_profiles")
 
 
 def quick(words: list[str]) -> list[str]:

@@ -149,7 +149,7 @@ CASES = [  # (finding, argv, message)
     ("fuzz", ["identify", "--experiment", "stribeck", "--mass-kg", "3e9", *OUT], r"--mass-kg 3e9: at most 100000 kg"),
     ("fuzz", ["run", "steps", "--plant", "analytic", "--duration", "700", *OUT], r"--duration 700 \(past 600 s, str"),
     ("fuzz", ["train", "--quick", "--friction", "frictionless", "--out", "w.json"], r"no slip force to learn"),
-    ("fuzz", ["train", "--quick", "--friction_axis", "y", "--out", "w.json"], r"friction_axis y picks an identified"),
+    ("fuzz", ["train", "--quick", "--friction_axis", "y", "--out", "w.json"], r"--friction-axis y gives the data of x"),
     ("fuzz", ["train", "--steps", "5", "--samples", HUGE, "--out", "w.json"], r"would hold about inf GiB at once"),
     ("fuzz", ["train", "--quick", "--out", "selfloop"], r"--out selfloop is a dangling symbolic link"),
     ("fuzz", ["bench", "--quick", "--out", "selfloop"], r"--out selfloop is a dangling symbolic link"),

@@ -1,23 +1,28 @@
 """Train the friction network of Section III.2 offline, by back-propagation on the slip law.
 
 Reads top to bottom: configuration, data, model, training loop, report, save.
-Override any field of :class:`Config` from the command line:
+Override any field of :class:`Config` from the command line; the plant's friction
+and the servo's sensors and velocity estimator are a run's (a scenario file and
+the run's options for those keys):
 
     xytable train --steps=500 --optimizer=sgd --lr=0.05 --out=nn.json
     xytable train --hidden=10            # 5-10-1; --hidden=8,8 for 5-8-8-1
     xytable train --quick                # a few seconds, for tests
-    xytable train --friction=lugre --friction_scale=0.8  # a law and levels of any plant
+    xytable train --friction lugre --friction-scale 0.8   # another law and levels
+    xytable train --scenario train/friction_nn.toml       # the shipped network's
 
 The default optimizer is Adam (faster and steadier than plain gradient
 descent); ``--optimizer=sgd`` is Eq. 16's w(k+1) = w(k) - eta dE/dw on the
 whole batch.  The weights file describes itself: architecture, scaling,
-friction, config, seed, losses, data and fit.
+friction, scenario, config, seed, losses, data (and its digest) and fit.
+Options spelt with underscores (``--n_profiles``) read with a warning, for one
+release.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
+import hashlib
 import importlib.util
 import itertools
 import math
@@ -27,20 +32,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 import xytable
-from xytable.analysis.identify import load_identified
 from xytable.cli.common import Formatter, Parser
+from xytable.cli.train_scenario import Described, Target, add_options, dashed, described, target
 from xytable.control.nn_data import N_INPUTS, dataset, describe_data, fit_report, static_level_n
 from xytable.control.nn_weights import FORMAT, VERSION, NNWeights
 from xytable.core import progress
 from xytable.core.atomic import atomic_path, write_text
 from xytable.core.budget import WORKERS_PER_CORE, check_memory, max_workers
-from xytable.core.law import FrictionLaw
 from xytable.core.provenance import stamp
 from xytable.core.validate import InputError
-from xytable.physics.friction import FRICTION_LAWS
-from xytable.physics.karnopp import KARNOPP
-from xytable.physics.params import ControllerParams, FrictionParams, Params
 from xytable.report.output import check_output_file
 
 QUICK = {"n_profiles": 32, "samples": 1000, "steps": 300}  # what --quick sets
@@ -50,33 +53,35 @@ MAX_STEPS = 1_000_000  # optimizer steps: the default's 6000 take about a minute
 BYTES_PER_SAMPLE = 80
 
 
+def _opt(default: Any, help: str) -> Any:
+    """A field of :class:`Config` with its option's help beside it: the one place that says what it is."""
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
 @dataclass
 class Config:
-    seed: int = 0
-    n_profiles: int = 256  # random velocity histories
-    samples: int = 2000  # per history: 0.5 s at 250 us
-    hidden: str = "5"  # hidden layer widths, comma-separated: the paper's 5-5-1 network
-    steps: int = 6000
-    batch: int = 4096
-    optimizer: str = "adam"  # adam | sgd (Eq. 16, full batch)
-    lr: float = 0.01  # eta
-    lr_final_fraction: float = 0.05  # cosine decay to this fraction of lr
-    friction: str = "karnopp"  # the law whose steady sliding curve is the target: karnopp, lugre, ..., or a
-    # identified.json of xytable identify (its friction_axis)
-    friction_axis: str = "x"
-    friction_scale: float = 1.0  # its force levels times this: train on friction the plant does not have
-    velocity_estimator: str = "measured"  # what the loop reads as velocity: measured, observer or kalman
-    estimator_disturbance: bool = False  # the estimator's disturbance state (--estimator-disturbance in a run)
-    estimator_friction: bool = False  # Table 1's friction in the estimator's model (--estimator-friction in a run)
-    estimator_force_noise_n: float = 0.0  # the Kalman filter's process noise, N; 0: its default
-    input_scale_m_s: float = 0.1
-    output_scale_n: float = 3.8  # Fs: targets of order one
-    threads: int = 2
-    out: str = "friction_nn.json"  # in the current directory; never inside the installed package
-    tensorboard: str = ""  # a TensorBoard log directory; "" for none (the loss CSV and figure are always written)
-    force: bool = False
-    quick: bool = False
-    quiet: bool = False
+    seed: int = _opt(0, "seed of the data and of the initial weights: the same seed gives the same file")
+    n_profiles: int = _opt(256, "random velocity histories in the training set")
+    samples: int = _opt(2000, "samples per history (250 us each: 0.5 s)")
+    hidden: str = _opt("5", "hidden layer widths, comma-separated: 5 is the paper's 5-5-1 network, 8,8 is 5-8-8-1")
+    steps: int = _opt(6000, "optimizer steps")
+    batch: int = _opt(4096, "windows per Adam step (sgd uses the whole set)")
+    optimizer: str = _opt("adam", "adam, or sgd: Eq. 16's plain gradient descent on the whole batch")
+    lr: float = _opt(0.01, "learning rate eta")
+    lr_final_fraction: float = _opt(0.05, "the cosine schedule decays the learning rate to this fraction of lr")
+    friction_axis: str = _opt("x", "the axis trained for, x or y: its friction law and its mass (an estimator's)")
+    input_scale_m_s: float = _opt(0.1, "velocities are divided by this before the first layer, m/s")
+    output_scale_n: float = _opt(3.8, "the output is multiplied by this, N (Fs: targets of order one)")
+    threads: int = _opt(2, "torch threads")
+    out: str = _opt(
+        "friction_nn.json",
+        "the weights file to write, never inside the installed package (its loss log and figure go beside it: "
+        "NAME.loss.csv, NAME.loss.png)",
+    )
+    tensorboard: str = _opt("", "also log the loss to TensorBoard in this directory")
+    force: bool = _opt(False, "replace an existing --out file")
+    quick: bool = _opt(False, f"a few seconds, for tests: sets {', '.join(f'{k}={v}' for k, v in QUICK.items())}")
+    quiet: bool = _opt(False, "no progress bar")
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
@@ -95,6 +100,21 @@ class Config:
             )
         if self.tensorboard and Path(self.tensorboard).exists() and not Path(self.tensorboard).is_dir():
             raise InputError(f"tensorboard {self.tensorboard} exists and is not a directory: give a log directory")
+        if self.tensorboard and importlib.util.find_spec("tensorboard") is None:
+            raise InputError("tensorboard needs the tensorboard package: pip install 'xytable[train]'")
+        if self.friction_axis not in ("x", "y"):
+            raise InputError(f"friction_axis must be x or y, got {self.friction_axis!r}")
+        for name in ("lr", "input_scale_m_s", "output_scale_n"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 < value <= 1e6):
+                raise InputError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
+        if not (math.isfinite(self.lr_final_fraction) and 0 <= self.lr_final_fraction <= 1):
+            raise InputError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
+        self.check_size()
+        self.layers()  # validates --hidden
+
+    def check_size(self) -> None:
+        """The data against the memory, and an Adam batch against the data's windows."""
         if self.samples < N_INPUTS + 1:
             raise InputError(f"samples must be at least {N_INPUTS + 1} (one window and more), got {self.samples}")
         windows = self.n_profiles * (self.samples - N_INPUTS + 1)
@@ -108,40 +128,6 @@ class Config:
                 f"batch {self.batch} is more than the {windows:,} windows of the data "
                 f"(n_profiles {self.n_profiles} x samples {self.samples}): at most that"
             )
-        if self.tensorboard and importlib.util.find_spec("tensorboard") is None:
-            raise InputError("tensorboard needs the tensorboard package: pip install 'xytable[train]'")
-        if self.friction not in FRICTION_LAWS and not self.friction.endswith(".json"):
-            raise InputError(
-                f"friction must be one of {', '.join(FRICTION_LAWS.names())}, or an identified.json, "
-                f"got {self.friction!r}"
-            )
-        if self.friction_axis not in ("x", "y"):
-            raise InputError(f"friction_axis must be x or y, got {self.friction_axis!r}")
-        if self.friction_axis != "x" and not self.friction.endswith(".json"):
-            raise InputError(f"friction_axis {self.friction_axis} picks an identified.json axis: give one as friction")
-        if self.friction in FRICTION_LAWS and static_level_n(FRICTION_LAWS.get(self.friction)) == 0.0:
-            raise InputError(f"friction {self.friction} has no slip force to learn: the network would fit zero")
-        for name in ("lr", "input_scale_m_s", "output_scale_n", "friction_scale"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0 < value <= 1e6):
-                raise InputError(f"{name} must be a positive finite number up to 1e6, got {value!r}")
-        if not (math.isfinite(self.lr_final_fraction) and 0 <= self.lr_final_fraction <= 1):
-            raise InputError(f"lr_final_fraction must be in 0..1, got {self.lr_final_fraction!r}")
-        self.layers()  # validates --hidden
-        self.controller()  # validates the estimator
-
-    def controller(self) -> ControllerParams:
-        """The servo whose velocity the network reads: the paper's, with this estimator."""
-        return ControllerParams(
-            velocity_estimator=self.velocity_estimator,
-            estimator_disturbance=self.estimator_disturbance,
-            estimator_friction=self.estimator_friction,
-            estimator_force_noise_n=self.estimator_force_noise_n,
-        )
-
-    def mass_kg(self) -> float:
-        """The trained axis' mass, which an estimator's model of it uses."""
-        return Params().axis_mass_kg["xy".index(self.friction_axis)]
 
     def layers(self) -> list[int]:
         try:
@@ -153,80 +139,76 @@ class Config:
         return [N_INPUTS, *hidden, 1]
 
 
-HELP = {  # every option's help text; Config's comments say the same, for readers of the dataclass
-    "seed": "seed of the data and of the initial weights: the same seed gives the same file",
-    "n_profiles": "random velocity histories in the training set",
-    "samples": "samples per history (250 us each)",
-    "hidden": "hidden layer widths, comma-separated: 5 is the paper's 5-5-1 network, 8,8 is 5-8-8-1",
-    "steps": "optimizer steps",
-    "batch": "windows per Adam step (sgd uses the whole set)",
-    "optimizer": "adam, or sgd: Eq. 16's plain gradient descent on the whole batch",
-    "lr": "learning rate eta",
-    "lr_final_fraction": "the cosine schedule decays the learning rate to this fraction of lr",
-    "friction": "the friction law whose steady sliding curve is the target: "
-    + ", ".join(FRICTION_LAWS.names())
-    + ", or an identified.json of xytable identify",
-    "friction_axis": "with an identified.json: the axis whose identified law to train on, x or y",
-    "friction_scale": "its force levels times this: train on friction the plant does not have",
-    "velocity_estimator": "what the network reads, as the run's loop does: measured (the 1 cm/s converter), or an "
-    "observer's or a Kalman filter's estimate (its default bandwidth), whose output the data then are",
-    "estimator_disturbance": "the estimator has its disturbance state, as a run's --estimator-disturbance",
-    "estimator_friction": "the estimator's model has Table 1's friction, as a run's --estimator-friction",
-    "estimator_force_noise_n": "the Kalman filter's process noise in N (0: its default), as a run's "
-    "--estimator-force-noise-n",
-    "input_scale_m_s": "velocities are divided by this before the first layer, m/s",
-    "output_scale_n": "the output is multiplied by this, N (Fs: targets of order one)",
-    "threads": "torch threads",
-    "out": "the weights file to write (its loss log and figure go beside it: NAME.loss.csv, NAME.loss.png)",
-    "tensorboard": "also log the loss to TensorBoard in this directory",
-    "force": "replace an existing --out file",
-    "quick": f"a few seconds, for tests: sets {', '.join(f'{k}={v}' for k, v in QUICK.items())}",
-    "quiet": "no progress bar",
-}
-
-
-def make_parser() -> argparse.ArgumentParser:
-    """An option per field of :class:`Config`, with its help from :data:`HELP`."""
+def make_parser() -> Parser:
+    """An option per field of :class:`Config` (its help from the field), then the scenario's."""
     p = Parser(prog="xytable train", description=__doc__, formatter_class=Formatter)
     for f in dataclasses.fields(Config):
+        flag, text = "--" + f.name.replace("_", "-"), f.metadata["help"]
         if f.type in ("bool", bool):
-            p.add_argument(f"--{f.name}", action="store_true", help=HELP[f.name])
+            p.add_argument(flag, dest=f.name, action="store_true", help=text)
         else:
             shown = str(f.default).replace("%", "%%")  # argparse formats help with %
-            text = HELP[f.name] if f.default in (None, "") else f"{HELP[f.name]} (default: {shown})"
+            text = text if f.default in (None, "") else f"{text} (default: {shown})"
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
-            p.add_argument(f"--{f.name}", type=kind, default=None, help=text)
+            p.add_argument(flag, dest=f.name, type=kind, default=None, help=text)
+    add_options(p)
     return p
 
 
-def parse_config(argv: list[str]) -> Config:
+def parse_config(argv: list[str]) -> tuple[Config, Described]:
+    """The config and the scenario of the command line, each checked whole."""
     p = make_parser()
-    given = {k: v for k, v in vars(p.parse_args(argv)).items() if v is not None}
+    args = p.parse_args(dashed(argv, p))
+    fields = {f.name for f in dataclasses.fields(Config)}
+    given = {k: v for k, v in vars(args).items() if k in fields and v is not None}
     if given.get("quick"):
         clash = sorted(set(given) & set(QUICK))
         if clash:
-            p.error(f"--quick sets {', '.join(QUICK)}; do not give --{clash[0]} with it")
+            p.error(f"--quick sets {', '.join(QUICK)}; do not give --{clash[0].replace('_', '-')} with it")
         given.update(QUICK)
     try:
-        return Config(**given)
+        return Config(**given), described(args)
     except InputError as exc:
         p.error(str(exc))
 
 
-def make_data(cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams) -> tuple[Any, Any]:
-    """Quantized velocity windows -> slip friction at the true velocity, scaled to order one."""
-    x_np, y_np, _ = dataset(
+def setup(argv: list[str]) -> tuple[Config, Target]:
+    """Everything checked before torch loads: the options, the output file, the files read, the law."""
+    cfg, scenario = parse_config(argv)
+    check_out(Path(cfg.out), cfg.force)
+    t = target(scenario, cfg.friction_axis)
+    if static_level_n(t.law) == 0.0:
+        raise InputError(f"friction {t.law.name} has no slip force to learn: the network would fit zero")
+    return cfg, t
+
+
+def training_set(cfg: Config, t: Target) -> tuple[np.ndarray, np.ndarray]:
+    """Quantized (or estimated) velocity windows in m/s, and the slip friction at the true velocity in N."""
+    x, y, _ = dataset(
         seed=cfg.seed,
         n_profiles=cfg.n_profiles,
         samples=cfg.samples,
-        friction=friction,
-        controller=controller,
-        mass_kg=cfg.mass_kg(),
+        friction=t.law,
+        controller=t.controller,
+        mass_kg=t.mass_kg,
     )
+    return x, y
+
+
+def data_digest(x: np.ndarray, y: np.ndarray) -> str:
+    """SHA-256 of the inputs' then the targets' float64 bytes: the data, bit for bit."""
+    h = hashlib.sha256(np.ascontiguousarray(x, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(y, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def make_data(cfg: Config, torch: Any, t: Target) -> tuple[Any, Any, str]:
+    """The training set scaled to order one, as torch tensors, and its digest."""
+    x_np, y_np = training_set(cfg, t)
     x = torch.tensor(x_np / cfg.input_scale_m_s, dtype=torch.float64)
     y = torch.tensor(y_np / cfg.output_scale_n, dtype=torch.float64)[:, None]
     print(f"data: {len(x)} windows from {cfg.n_profiles} histories")
-    return x, y
+    return x, y, data_digest(x_np, y_np)
 
 
 def make_model(cfg: Config, torch: Any) -> Any:
@@ -324,9 +306,7 @@ def to_weights(cfg: Config, model: Any, meta: dict) -> NNWeights:
     return NNWeights(layers=layers, input_scale_m_s=cfg.input_scale_m_s, output_scale_n=cfg.output_scale_n, meta=meta)
 
 
-def describe(
-    cfg: Config, torch: Any, friction: FrictionLaw, controller: ControllerParams, losses: tuple, seconds: float
-) -> dict:
+def describe(cfg: Config, torch: Any, t: Target, losses: tuple, seconds: float, digest: str) -> dict:
     """Everything the weights file says about itself besides the arrays."""
     return {
         "architecture": {
@@ -337,7 +317,8 @@ def describe(
             "inputs": "measured velocity v(t), v(t-1), ..., v(t-4) in m/s, newest first",
             "output": "friction compensation force u_c in N",
         },
-        "friction": {"law": friction.name, **dataclasses.asdict(friction.params)},
+        "friction": {"law": t.law.name, **dataclasses.asdict(t.law.params)},
+        "scenario": t.record,  # the keys it read: a scenario file's tables, --scenario's again
         # no machine paths in the file
         "config": {**dataclasses.asdict(cfg), "out": Path(cfg.out).name, "tensorboard": bool(cfg.tensorboard)},
         "seed": cfg.seed,
@@ -345,9 +326,12 @@ def describe(
         "final_loss": losses[1],
         "loss": "0.5 * mean((F_slip/output_scale - y)^2) over the training set",
         "train_seconds": round(seconds, 2),
-        "data": describe_data(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, controller=controller),
+        "data": {
+            **describe_data(seed=cfg.seed, n_profiles=cfg.n_profiles, samples=cfg.samples, controller=t.controller),
+            "sha256": digest,  # of the inputs' then the targets' float64 bytes (m/s, N)
+        },
         "torch_version": torch.__version__,
-        **stamp(sample_s=controller.sample_s),  # what trained it (the weights' own format is "version")
+        **stamp(sample_s=t.controller.sample_s),  # what trained it (the weights' own format is "version")
     }
 
 
@@ -364,29 +348,15 @@ def check_out(out: Path, force: bool = False) -> None:
     check_output_file(out, replace=force)
 
 
-def target_law(cfg: Config) -> FrictionLaw:
-    """The law by name, or the Karnopp law a friction identification found (its parameters checked)."""
-    if not cfg.friction.endswith(".json"):
-        return FRICTION_LAWS.get(cfg.friction)
-    params = load_identified(cfg.friction, cfg.friction_axis)
-    try:
-        return KARNOPP.with_params(FrictionParams(**params))  # type: ignore[return-value]
-    except InputError as exc:
-        raise InputError(f"{cfg.friction}: axis {cfg.friction_axis}'s parameters: {exc}") from None
-
-
 def main(argv: list[str] | None = None) -> NNWeights:
-    cfg = parse_config(sys.argv[1:] if argv is None else argv)
-    check_out(Path(cfg.out), cfg.force)
-    target_law(cfg)  # a bad identified.json is refused before torch loads
+    cfg, t = setup(sys.argv[1:] if argv is None else argv)
     progress.set_quiet(cfg.quiet or progress.quiet())
     import torch  # only here: importing torch costs about 1.5 s
 
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
-    friction, controller = target_law(cfg).scaled(cfg.friction_scale), cfg.controller()
     t0 = time.perf_counter()
-    x, y = make_data(cfg, torch, friction, controller)
+    x, y, digest = make_data(cfg, torch, t)
     model = make_model(cfg, torch)
     log = LossLog(cfg.tensorboard)
     try:
@@ -395,8 +365,8 @@ def main(argv: list[str] | None = None) -> NNWeights:
         log.close()
     elapsed = time.perf_counter() - t0
     print(f"loss {losses[0]:.3e} -> {losses[1]:.3e} in {elapsed:.1f} s")
-    weights = to_weights(cfg, model, describe(cfg, torch, friction, controller, losses, elapsed))
-    fit_now = fit_report(weights, friction=friction, controller=controller, mass_kg=cfg.mass_kg())
+    weights = to_weights(cfg, model, describe(cfg, torch, t, losses, elapsed, digest))
+    fit_now = fit_report(weights, friction=t.law, controller=t.controller, mass_kg=t.mass_kg)
     weights = dataclasses.replace(weights, meta={**weights.meta, "fit": fit_now})
     assert weights.to_dict()["format"] == FORMAT and weights.to_dict()["version"] == VERSION
     out = Path(cfg.out)
