@@ -182,7 +182,7 @@ BASES = {
         "train",
         "--steps",
         "5",
-        "--n_profiles",
+        "--n-profiles",
         "2",
         "--samples",
         "300",
@@ -373,7 +373,7 @@ OTHER_INTS = [
     ("compare-plants", "--fine-substeps", 1),
     ("video", "--workers", 1),
     ("train", "--seed", 0),
-    ("train", "--n_profiles", 1),
+    ("train", "--n-profiles", 1),
     ("train", "--samples", 6),
     ("train", "--steps", 1),
     ("train", "--batch", 1),
@@ -1399,9 +1399,10 @@ COMBOS = [  # (argv, tokens, fixtures); each must be refused
     (["video", "steps", "--weights", "w.json", "--out", "v.gif"], ("--weights",), W),
     (["sweep", "s.toml", "--address", "127.0.0.1:6379", "--out", "o"], ("--address",), []),
     (["train", "--quick", "--steps", "5"], ("--steps", "--quick"), []),
-    (["train", "--quick", "--friction_axis", "y", "--out", "w2.json"], ("friction_axis",), []),
-    (["train", "--quick", "--estimator_force_noise_n", "1", "--out", "w2.json"], ("estimator_force_noise_n",), []),
-    (["train", "--quick", "--estimator_disturbance", "--out", "w2.json"], ("estimator_disturbance",), []),
+    (["train", "--quick", "--friction-axis", "y", "--out", "w2.json"], ("--friction-axis",), []),
+    (["train", "--quick", "--estimator-force-noise-n", "1", "--out", "w2.json"], ("--estimator-force-noise-n",), []),
+    (["train", "--quick", "--estimator-disturbance", "--out", "w2.json"], ("--estimator-disturbance",), []),
+    (["train", "--quick", "--sensors", "encoder", "--out", "w2.json"], ("--sensors",), []),
     (["loop", "--compensator", "nn"], ("--compensator",), []),
     (["loop", "--friction", "lugre", "--out", "o"], ("--friction",), []),
     (["compare-plants", "--out", "o"], ("--out",), []),
@@ -1473,14 +1474,14 @@ TRAIN_VALUES = {
     "--hidden": ["0", "5,", ",", "5,-1", "257", "1,2,3,4,5,6,7,8", "5.5", "", "5;5", " 5 ", "8,8"],
     "--optimizer": ["Adam", "rmsprop", "", "sgd"],
     "--lr": ["nan", "0", "-1", "1e308", "1e6", "1e-310"],
-    "--lr_final_fraction": ["-0.1", "1.5", "nan", "0", "1"],
+    "--lr-final-fraction": ["-0.1", "1.5", "nan", "0", "1"],
     "--friction": ["bogus", "x.json", "lugre", "frictionless", "KARNOPP"],
-    "--friction_axis": ["z", "X", ""],
-    "--velocity_estimator": ["bogus", "kalman", "Observer"],
-    "--input_scale_m_s": ["0", "1e7", "-0.1"],
-    "--output_scale_n": ["-1", "inf"],
-    "--friction_scale": ["0", "nan", "1e-310"],
-    "--estimator_force_noise_n": ["-1", "nan"],
+    "--friction-axis": ["z", "X", ""],
+    "--velocity-estimator": ["bogus", "kalman", "Observer"],
+    "--input-scale-m-s": ["0", "1e7", "-0.1"],
+    "--output-scale-n": ["-1", "inf"],
+    "--friction-scale": ["0", "nan", "1e-310"],
+    "--estimator-force-noise-n": ["-1", "nan"],
 }
 TRAIN_BAD = {
     "0",
@@ -1514,16 +1515,16 @@ def fam_train(rng: random.Random) -> list[Case]:
     cases = []
     for option, values in TRAIN_VALUES.items():
         for value in pick(rng, values, 3):
-            bad = value in TRAIN_BAD and not (option == "--lr_final_fraction" and value == "0")
+            bad = value in TRAIN_BAD and not (option == "--lr-final-fraction" and value == "0")
             bad = bad or (option == "--lr" and value == "0")
-            bad = bad or (value == "0" and option in ("--input_scale_m_s", "--friction_scale"))
+            bad = bad or (value == "0" and option in ("--input-scale-m-s", "--friction-scale"))
             argv = on("train", [f"{option}={value}"])
             cases.append(
                 Case(
                     "train",
                     argv,
                     "refuse" if bad else "either",
-                    (option.lstrip("-"), value.strip()[:30]),
+                    (option.lstrip("-"), option.lstrip("-").replace("-", "_"), value.strip()[:30]),
                     check=("file", "w.json"),
                 )
             )
@@ -1579,7 +1580,7 @@ def fam_video(rng: random.Random) -> list[Case]:
                     "video",
                     argv,
                     expect if option != "--gl" else "refuse|fail|either",
-                    (option.lstrip("-"), value.strip()[:30]),
+                    (option.lstrip("-"), option.lstrip("-").replace("-", "_"), value.strip()[:30]),
                     check=("file", "v.gif"),
                 )
             )
@@ -1630,7 +1631,7 @@ def fam_commands(rng: random.Random) -> list[Case]:
                     "command-option",
                     argv,
                     expect,
-                    (option.lstrip("-"), value.strip()[:30]),
+                    (option.lstrip("-"), option.lstrip("-").replace("-", "_"), value.strip()[:30]),
                     files=needs(command),
                     check=("status0",),
                 )

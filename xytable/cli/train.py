@@ -44,7 +44,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "train", help="train the friction network (train/train.py); 'xytable train --help' for its options"
     )
-    p.add_argument("rest", nargs=argparse.REMAINDER, help="options of train/train.py, e.g. --quick --out FILE")
+    p.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="options of train/train.py, e.g. --quick --scenario FILE --out FILE"
+    )
     p.set_defaults(func=cmd_train)
 
 
