@@ -151,3 +151,13 @@ def test_a_users_sensor_is_found_again_in_a_fresh_process(tmp_path):
     code = "import pickle, sys; c = pickle.loads(open(sys.argv[1], 'rb').read()); print(c.sensor.bits)"
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "p.pkl")], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "16", out.stderr
+
+
+def test_training_data_read_a_users_converter_at_its_own_code():
+    """The network's inputs are what the loop reads: a 16-bit velocity converter's codes, not the paper's."""
+    from xytable.control.nn_data import quantize
+
+    v = np.linspace(-0.05, 0.05, 1001)
+    code = 0.01 / 16
+    assert np.array_equal(quantize(v, ControllerParams(sensors=ADC16)), np.floor(v / code + 0.5) * code)
+    assert np.array_equal(quantize(v, ControllerParams()), np.floor(v / 0.01 + 0.5) * 0.01)

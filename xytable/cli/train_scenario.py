@@ -162,15 +162,16 @@ def target(d: Described, axis: str) -> Target:
     idle = [k for k in d.cli if k.endswith(other)]
     if idle:
         raise UsageError(f"--{KEYS[idle[0]].option} does nothing when training {axis.upper()} (--friction-axis {axis})")
-    if axis == "y" and laws[0] == laws[1] and controller.velocity_estimator == "measured":
+    if axis == "y" and laws[0] == laws[1] and not controller.estimator.models:
         raise UsageError(
             "--friction-axis y gives the data of x: the axes' laws are the same, and the measured velocity does "
             "not depend on the axis' mass"
         )
-    if controller.sensors != "paper" and controller.velocity_estimator == "measured":
+    if not controller.sensor.converters and not controller.estimator.models:
         raise UsageError(
-            f"--sensors {controller.sensors} with the measured velocity: the training data are the paper's 1 cm/s "
-            "converter's code; train on --sensors paper, or for --velocity-estimator observer or kalman"
+            f"--sensors {controller.sensors} with the measured velocity: the training data are a velocity "
+            "converter's codes, and these sensors have none; train on --sensors paper (or another sensor model "
+            "with converters), or for --velocity-estimator observer or kalman"
         )
     return Target(laws[i], controller, d.scenario.params.axis_mass_kg[i], _record(d, axis))
 
