@@ -15,11 +15,10 @@ import numpy as np
 from gymnasium import spaces
 
 from xytable.analysis.contour import PathDistance
-from xytable.control import loop_model
-from xytable.control.loop_model import LoopModel
 from xytable.core.validate import InputError, InputTypeError, check_number
 from xytable.engine import words as W
 from xytable.engine.plants import AnalyticPlant, make_plant
+from xytable.envs.rewards import ideal_positions, reward_kind
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
 from xytable.sim.reference import reference
@@ -40,27 +39,9 @@ OBSERVATION = (
 )
 VELOCITY_SCALE_M_S = 1.0  # a normalised velocity's unit: the fastest feed of the circle grid (1 m/s)
 DTYPES = {"float64": np.float64, "float32": np.float32}
-REWARDS = ("contour", "ideal")
 # the scenario's own arguments, which path_params (the path's fields) may not set behind the env's back
 RESERVED = {"path", "duration_s", "friction", "compensator", "plant", "engine", "params", "variation", "metrics"}
 RENDER_MODES = ("rgb_array",)
-
-
-def ideal_positions(params: Params, inp: np.ndarray) -> np.ndarray:
-    """Where the ideal loop has each axis at each sample (n, 2): the same sampled cascade on a frictionless axis
-    with exact sensors (:mod:`xytable.control.loop_model`), from rest on the reference.  The distance from it
-    is the error that friction and the converters add to the loop's own lag, which no compensation removes."""
-    out = np.empty((len(inp), 2))
-    for axis, (c, mass) in enumerate(zip(params.axis_controllers, params.axis_mass_kg, strict=True)):
-        model = LoopModel(c.kp_per_s, c.kv_rad_s, c.ti_s, c.sample_s, c.velocity_ff, c.velocity_filter_s, mass)
-        words = [*model.words(), *[0.0] * len(loop_model.STATE)]
-        q, m = 0, len(loop_model.WORDS)
-        x_ref, v_ref = inp[:, W.input_column("ref", axis)].tolist(), inp[:, W.input_column("ref_vel", axis)].tolist()
-        col = out[:, axis]
-        for k in range(len(inp)):
-            col[k] = words[m + loop_model.X] if words[m + loop_model.PRIMED] else x_ref[0]
-            loop_model.advance(words, q, m, x_ref[k], v_ref[k])
-    return out
 
 
 def check_render_mode(render_mode: Any) -> str | None:
@@ -116,7 +97,7 @@ class Episode:
         dtype: Any,
         normalize: bool,
         warmup_s: float,
-        reward: str = "contour",
+        reward: Any = "contour",
     ) -> None:
         _check_randomisation(action_repeat, friction_scale_range, friction_spread_pct, reward_scale_per_m)
         if not isinstance(normalize, bool):
@@ -169,14 +150,9 @@ class Episode:
         self.n_samples: int = resolved(first)[2]
         self.distance = PathDistance(self.path, self.sample_s)
         self._offset_cache: dict[tuple[int, int], np.ndarray] = {}
-        if reward not in REWARDS:
-            raise InputError(f"unknown reward {reward!r}: choose one of {', '.join(REWARDS)}")
-        self.reward = reward
-        self.ideal = (
-            ideal_positions(self.params, reference(self.path, self.n_samples, self.sample_s))
-            if (reward == "ideal")
-            else None
-        )
+        self.reward = reward_kind(reward)
+        inputs = reference(self.path, self.n_samples, self.sample_s) if self.reward.needs_ideal_loop else None
+        self.ideal = None if inputs is None else ideal_positions(self.params, inputs)
         check_number("XYTableEnv", "warmup_s", warmup_s, positive=True)
         self.reset_samples = 1 + round(float(warmup_s) / self.sample_s)  # the samples a reset runs, no action
         if self.reset_samples >= self.n_samples:
@@ -266,7 +242,8 @@ class Episode:
     def rewards(self, recs: np.ndarray, first: np.ndarray, ran: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Minus the mean error (times ``reward_scale_per_m``) over each table's samples ``first[j]`` ..
         ``first[j] + ran[j] - 1`` (at least one), and the contour error (m) at the last of them.  The error is
-        the contour error, or with ``reward="ideal"`` the distance from where the ideal loop would be."""
+        the contour error, or for a reward that needs the ideal loop (``reward="ideal"``) the distance from
+        where the ideal loop would be."""
         n, width = len(first), int(ran.max(initial=1))
         flat = recs.reshape(-1, W.RECORD_WIDTH)
         if width == 1:  # one sample a step: no window to gather
