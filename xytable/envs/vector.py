@@ -15,7 +15,6 @@ infos and autoresets (``NEXT_STEP``, Gymnasium's default, or
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -26,76 +25,30 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from xytable.core.budget import check_memory, cores
+from xytable.core.budget import check_memory
 from xytable.core.validate import InputError
 from xytable.engine import compiled
 from xytable.engine import words as W
-from xytable.engine.engines import pick
 from xytable.engine.errors import status_error
 from xytable.engine.plants import AnalyticPlant
 from xytable.engine.twin import constants
 from xytable.envs.episode import Episode
+from xytable.envs.vector_checks import (
+    check_compiled,
+    check_count,
+    check_max_steps,
+    check_mode,
+    check_no_render,
+    check_workers,
+    finals,
+    masked,
+    restarted,
+    seeds,
+)
 from xytable.sim.run import prepare, servo_setup
 
-MAX_ENVS = 4096
 THREAD_MIN_SAMPLES = 4096  # samples in one call below which a second thread costs more than it saves
-_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
-
-
-def _check_count(num_envs: Any) -> int:
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= MAX_ENVS:
-        raise InputError(f"num_envs must be a whole number in 1..{MAX_ENVS}, got {num_envs!r}")
-    return int(num_envs)
-
-
-def _seeds(seed: Any, n: int) -> list[int | None]:
-    """Gymnasium's vector seeding: None (fresh entropy each), an int (seed + i for table i), or one per table."""
-    whole = lambda v: isinstance(v, int | np.integer) and not isinstance(v, bool) and v >= 0  # noqa: E731
-    if seed is None:
-        return [None] * n
-    if whole(seed):
-        return [int(seed) + i for i in range(n)]
-    if not isinstance(seed, list | tuple) or not all(v is None or whole(v) for v in seed):
-        raise InputError(f"seed must be None, a whole number >= 0, or a list of one per table, got {seed!r}")
-    if len(seed) != n:
-        raise InputError(f"seed: {len(seed)} seeds for {n} tables")
-    return [None if v is None else int(v) for v in seed]
-
-
-def _check_workers(workers: Any, n: int) -> int:
-    """Threads a long call is split over: 1 by default, since on the 2-core machine this was measured on a
-    second thread made every call slower (a pure compiled loop gained x1.17 from it, this step nothing)."""
-    if workers is None:
-        return 1
-    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or not 1 <= workers <= cores():
-        raise InputError(f"workers must be a whole number in 1..{cores()} (the cores), got {workers!r}")
-    return min(int(workers), n)
-
-
-def _mode(mode: Any) -> AutoresetMode:
-    with contextlib.suppress(ValueError):
-        mode = AutoresetMode(mode)
-    if mode not in _MODES:
-        names = ", ".join(m.value for m in _MODES)
-        raise InputError(f"autoreset_mode must be one of {names}, got {mode!r}")
-    return mode
-
-
-def _masked(out: dict[str, Any], values: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
-    """``values`` (per table) into the vector info ``out`` where ``mask`` holds, as Gymnasium lays it out: each
-    key's array (zero, or None, elsewhere) beside its mask ``_key``."""
-    if not mask.any():
-        return out
-    for key, v in values.items():
-        if key not in out and mask.all():  # the common case: every table has it, as it is
-            out[key], out[f"_{key}"] = v, mask.copy()
-            continue
-        if key not in out:
-            out[key] = np.full(len(mask), None, dtype=object) if v.dtype == object else np.zeros_like(v)
-            out[f"_{key}"] = np.zeros(len(mask), dtype=bool)
-        out[key][mask] = v[mask]
-        out[f"_{key}"] |= mask
-    return out
+ADVICE = "use fewer tables or shorter episodes"  # when the tables' records would not fit in memory
 
 
 class XYTableVectorEnv(VectorEnv):
@@ -159,41 +112,22 @@ class XYTableVectorEnv(VectorEnv):
         plant: str = "analytic",
         **names: Any,
     ) -> None:
-        n = _check_count(num_envs)
-        if render_mode is not None:
-            raise InputError(
-                f"render_mode {render_mode!r}: the batched environment does not render; render one "
-                "table with XYTableEnv(render_mode='rgb_array')"
-            )
+        n = check_count(num_envs)
+        check_no_render(render_mode)
         if plant != "analytic":
             raise InputError(f"plant {plant!r}: the batched environment runs the analytic twin (plant='analytic')")
-        self.autoreset_mode = _mode(autoreset_mode)
+        self.autoreset_mode = check_mode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.episode = ep = Episode(plant="analytic", **_defaults(names))
-        engine = pick(ep.plant.engine)
-        if not engine.releases_gil:
-            raise InputError(
-                f"the batched environment runs the compiled twin, and engine {ep.plant.engine!r} gives "
-                f"the {engine.name} engine here, which holds the GIL (if you asked for 'auto', the "
-                "compiled one is unavailable: pip install numba)"
-            )
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int | np.integer)
-            or max_episode_steps < 1
-        ):
-            raise InputError(f"max_episode_steps must be a positive whole number, got {max_episode_steps!r}")
-        self.max_episode_steps = max_episode_steps  # as Gymnasium's TimeLimit: truncated after this many steps
-        check_memory(
-            n * ep.n_samples * W.RECORD_WIDTH * 8,
-            what=f"num_envs {n}: the tables' records",
-            advice="use fewer tables or shorter episodes",
-        )
+        check_compiled(ep.plant.engine)
+        # as Gymnasium's TimeLimit: truncated after this many steps
+        self.max_episode_steps = check_max_steps(max_episode_steps)
+        check_memory(n * ep.n_samples * W.RECORD_WIDTH * 8, what=f"num_envs {n}: the tables' records", advice=ADVICE)
         self.num_envs, self.render_mode = n, None
         self.single_action_space, self.single_observation_space = ep.spaces()
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        self._workers = _check_workers(workers, n)
+        self._workers = check_workers(workers, n)
         self._pool: ThreadPoolExecutor | None = None
         self._start(n)
 
@@ -269,8 +203,7 @@ class XYTableVectorEnv(VectorEnv):
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
-        seeds = _seeds(seed, n)
-        for j, s in enumerate(seeds):
+        for j, s in enumerate(seeds(seed, n)):
             if s is not None:
                 self._rngs[j] = seeding.np_random(s)[0]
             self._new_episode(j)
@@ -282,7 +215,7 @@ class XYTableVectorEnv(VectorEnv):
         everyone = np.ones(n, dtype=bool)
         _, contour = self._last_contour()
         obs, info = self._observe(contour, everyone)
-        return obs, _masked(info, self._drawn_info(), everyone)
+        return obs, masked(info, self._drawn_info(), everyone)
 
     def _last_contour(self) -> tuple[np.ndarray, np.ndarray]:
         """The contour error at each table's last sample (what a reset's info reports)."""
@@ -299,7 +232,7 @@ class XYTableVectorEnv(VectorEnv):
 
     def _observe(self, contour: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour)
-        return obs, _masked({}, info, mask)
+        return obs, masked({}, info, mask)
 
     def _drawn_info(self) -> dict[str, np.ndarray]:
         return {"friction_scale": self._drawn[0].copy(), "friction_seed": self._drawn[1].copy()}
@@ -336,8 +269,8 @@ class XYTableVectorEnv(VectorEnv):
             errors = np.full(n, None, dtype=object)
             for j in np.flatnonzero(diverged):
                 errors[j] = str(status_error(ctxs[j]))
-            _masked(info, {"error": errors}, diverged)
-        _masked(info, self._drawn_info(), resetting)
+            masked(info, {"error": errors}, diverged)
+        masked(info, self._drawn_info(), resetting)
         self._ended = diverged | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP and self._ended.any():
             obs, info = self._reset_now(obs, info, self._ended)
@@ -348,33 +281,14 @@ class XYTableVectorEnv(VectorEnv):
     def _reset_now(self, obs: np.ndarray, info: dict[str, Any], ended: np.ndarray) -> tuple[np.ndarray, dict]:
         """SAME_STEP: the ended tables' last observation and info go to ``final_obs`` and ``final_info``,
         and they start again at once."""
-        n = self.num_envs
-        final_obs = np.full(n, None, dtype=object)
-        for j in np.flatnonzero(ended):
-            final_obs[j] = obs[j].copy()
-        final_info: dict[str, Any] = {}
-        for key in [k for k in info if not k.startswith("_")]:
-            _masked(final_info, {key: info[key]}, ended & info[f"_{key}"])
+        out = finals(obs, info, ended)
         for j in np.flatnonzero(ended):
             self._new_episode(int(j))
         self._run(ended.astype(np.int64) * self.episode.reset_samples)
         self._warmed(ended)
         _, contour = self._last_contour()
         fresh_obs, fresh = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour)
-        out = {
-            "final_obs": final_obs,
-            "_final_obs": ended.copy(),
-            "final_info": final_info,
-            "_final_info": ended.copy(),
-        }
-        for key, value in fresh.items():
-            mixed = np.where(ended.reshape(-1, *[1] * (value.ndim - 1)), value, info[key])
-            _masked(out, {key: mixed}, np.ones(n, dtype=bool))
-        for key in ("error", "friction_scale", "friction_seed"):
-            if key in info:
-                _masked(out, {key: info[key]}, info[f"_{key}"] & ~ended)
-        _masked(out, self._drawn_info(), ended)
-        return fresh_obs, out
+        return fresh_obs, restarted(out, info, fresh, self._drawn_info(), ended)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:
