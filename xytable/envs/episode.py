@@ -8,6 +8,7 @@ gives the serial one's numbers bit for bit on the same seeds.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -15,11 +16,12 @@ import numpy as np
 from gymnasium import spaces
 
 from xytable.analysis.contour import PathDistance
-from xytable.core.validate import InputError, InputTypeError, check_number
+from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import words as W
 from xytable.engine.plants import AnalyticPlant, make_plant
-from xytable.envs.rewards import ideal_positions, reward_kind
-from xytable.physics.params import Params
+from xytable.envs.randomize import Randomization
+from xytable.envs.rewards import ideal_positions
+from xytable.envs.settings import EnvSettings
 from xytable.physics.variation import Variation
 from xytable.sim.reference import reference
 from xytable.sim.scenario import Scenario
@@ -38,9 +40,6 @@ OBSERVATION = (
     "y_command_n",
 )
 VELOCITY_SCALE_M_S = 1.0  # a normalised velocity's unit: the fastest feed of the circle grid (1 m/s)
-DTYPES = {"float64": np.float64, "float32": np.float32}
-# the scenario's own arguments, which path_params (the path's fields) may not set behind the env's back
-RESERVED = {"path", "duration_s", "friction", "compensator", "plant", "engine", "params", "variation", "metrics"}
 RENDER_MODES = ("rgb_array",)
 
 
@@ -50,130 +49,78 @@ def check_render_mode(render_mode: Any) -> str | None:
     return render_mode
 
 
-def _dtype(dtype: Any) -> type:
-    for name, kind in DTYPES.items():
-        if dtype in (name, kind) or (isinstance(dtype, np.dtype) and dtype == kind):
-            return kind
-    raise InputError(f"dtype must be one of {', '.join(DTYPES)}, got {dtype!r}")
-
-
-def _check_randomisation(action_repeat: Any, scale_range: Any, spread_pct: Any, reward_scale: Any) -> None:
-    if isinstance(action_repeat, bool) or not isinstance(action_repeat, int | np.integer) or action_repeat < 1:
-        raise InputError(f"action_repeat must be a positive integer, got {action_repeat!r}")
-    if not isinstance(scale_range, tuple | list) or len(scale_range) != 2:
-        raise InputTypeError(f"friction_scale_range must be (lo, hi), got {scale_range!r}")
-    for name, value in zip(("lo", "hi"), scale_range, strict=True):
-        check_number("friction_scale_range", name, value, positive=True, allow_zero=False)
-    if not float(scale_range[0]) <= float(scale_range[1]):
-        raise InputError(f"friction_scale_range must be (lo, hi) with 0 < lo <= hi, got {scale_range!r}")
-    check_number("XYTableEnv", "reward_scale_per_m", reward_scale, positive=True, allow_zero=False)
-    check_number("XYTableEnv", "friction_spread_pct", spread_pct, positive=True)
-    try:
-        Variation(spread_pct=spread_pct)
-    except InputError as exc:
-        raise InputError(f"friction_spread_pct {spread_pct:g}: {exc}") from None
+def _with_plant(scenario: Scenario) -> Scenario:
+    """The scenario with its plant made (once, for every episode) and without metrics, which a step-wise run
+    of any length reports from ``result()``."""
+    if not isinstance(scenario, Scenario):
+        raise InputTypeError(f"scenario must be an xytable.Scenario, got {type(scenario).__name__}")
+    if scenario.repeats != 1:
+        raise InputError(
+            f"run.repeats {scenario.repeats}: an episode is one run; randomize= draws what changes between episodes"
+        )
+    s = scenario
+    plant = make_plant(s.plant, s.params, engine=s.engine) if isinstance(s.plant, str) else s.plant
+    return dataclasses.replace(s, plant=plant, metrics=False)
 
 
 class Episode:
     """One episode's definition, checked when made (not at the first reset): the scenario, its randomisation,
-    the spaces, and how an action becomes a force and a sample becomes an observation."""
+    the spaces, and how an action becomes a force and a sample becomes an observation.
+
+    Built from the :class:`~xytable.sim.scenario.Scenario` (the task), the env-only
+    :class:`~xytable.envs.settings.EnvSettings`, and the :class:`~xytable.envs.randomize.Randomization` each
+    reset draws."""
 
     def __init__(
-        self,
-        path: str,
-        *,
-        path_params: dict[str, float] | None,
-        duration_s: float | None,
-        friction: Any,
-        sensors: str,
-        compensator: Any,
-        friction_scale_range: tuple[float, float],
-        friction_spread_pct: float,
-        action_repeat: int,
-        params: Params | None,
-        plant: str,
-        engine: str,
-        reward_scale_per_m: float,
-        dtype: Any,
-        normalize: bool,
-        warmup_s: float,
-        reward: Any = "contour",
+        self, scenario: Scenario, settings: EnvSettings | None = None, randomize: Randomization | None = None
     ) -> None:
-        _check_randomisation(action_repeat, friction_scale_range, friction_spread_pct, reward_scale_per_m)
-        if not isinstance(normalize, bool):
-            raise InputTypeError(f"normalize must be True or False, got {normalize!r}")
-        if params is not None and not isinstance(params, Params):
-            raise InputTypeError(f"params must be an xytable.Params, got {params!r}")
-        if path_params is not None and not isinstance(path_params, dict):
-            raise InputTypeError(f"path_params must be a dict of the path's fields, got {path_params!r}")
-        taken = sorted(set(path_params or {}) & RESERVED)
-        if taken:
-            raise InputError(f"path_params {taken[0]!r} is not a field of the path: give it as the env's own argument")
-        self.dtype, self.normalize = _dtype(dtype), normalize
-        base = params or Params()
-        both = {"controller": {"sensors": sensors}, "controller_y": {"sensors": sensors}}
-        self.params = base.with_changes(
-            **(both if base.controller_y is not None else {"controller": both["controller"]})
-        )
-        if not isinstance(plant, str):
-            raise InputTypeError(f"plant must be a name (mujoco or analytic), got {plant!r}")
-        self.plant = make_plant(plant, self.params, engine=engine)  # one plant for every episode: loaded once
-        self.names = {
-            "path": path,
-            "duration_s": duration_s,
-            "friction": friction,
-            "compensator": compensator,
-            "plant": self.plant,
-            "engine": engine,
-            **(path_params or {}),
-        }
-        self.scale_range = (float(friction_scale_range[0]), float(friction_scale_range[1]))
-        self.spread_pct = float(friction_spread_pct)
-        self.action_repeat, self.reward_scale_per_m = int(action_repeat), float(reward_scale_per_m)
+        self.settings = settings = EnvSettings() if settings is None else settings
+        self.randomization = randomize = Randomization() if randomize is None else randomize
+        self.dtype, self.normalize = settings.dtype, settings.normalize
+        self.action_repeat, self.reward_scale_per_m = settings.action_repeat, settings.reward_scale_per_m
+        self.reward = settings.reward_kind
+        self.base = _with_plant(scenario)  # the scenario's own errors, as they are
+        assert not isinstance(self.base.plant, str)  # made, once for every episode
+        self.plant, self.params = self.base.plant, self.base.params
         self.sample_s = self.params.controller.sample_s
         self.force_limit_n = self.params.force_limit_n
         travel = self.params.table.travel_m
         pos, vel, force = travel, VELOCITY_SCALE_M_S, self.force_limit_n
-        self.obs_scale = np.array([pos, pos, vel, vel, pos, pos, vel, vel, force, force]) if normalize else None
-        first = self.scenario(Variation(spread_pct=self.spread_pct))  # the scenario's own errors, as they are
-        ends = [e for e in dict.fromkeys(self.scale_range[::-1]) if e != 1.0]  # the high end first: breakaway
-        for scale in ends:  # then each end of the randomisation, now rather than at a reset
-            try:
-                self.scenario(Variation(scale=scale, spread_pct=self.spread_pct))
-            except InputError as exc:
-                raise InputError(f"friction_scale_range {scale:g}: {exc}") from None
-        laws = resolved(first)[0]
+        self.obs_scale = np.array([pos, pos, vel, vel, pos, pos, vel, vel, force, force]) if self.normalize else None
+        randomize.check_ends(self.base)  # each end of the randomisation, now rather than at a reset
+        laws, _, self.n_samples = resolved(self.base)
         self.native_friction = any(law.native for law in laws)  # MuJoCo's own: friction not known per sample
         if isinstance(self.plant, AnalyticPlant):
             self.plant.check_laws(laws)
-        self.path = first.path
-        self.n_samples: int = resolved(first)[2]
+        self.path = self.base.path
         self.distance = PathDistance(self.path, self.sample_s)
         self._offset_cache: dict[tuple[int, int], np.ndarray] = {}
-        self.reward = reward_kind(reward)
         inputs = reference(self.path, self.n_samples, self.sample_s) if self.reward.needs_ideal_loop else None
         self.ideal = None if inputs is None else ideal_positions(self.params, inputs)
-        check_number("XYTableEnv", "warmup_s", warmup_s, positive=True)
-        self.reset_samples = 1 + round(float(warmup_s) / self.sample_s)  # the samples a reset runs, no action
-        if self.reset_samples >= self.n_samples:
+        self.reset_samples = self._reset_samples(settings.warmup_s)
+
+    def _reset_samples(self, warmup_s: float) -> int:
+        """The samples a reset runs with no action: the first, and the warm-up's."""
+        samples = 1 + round(warmup_s / self.sample_s)
+        if samples >= self.n_samples:
             run_s = self.n_samples * self.sample_s
             raise InputError(
                 f"warmup_s {warmup_s:g} leaves no episode: the run is {self.n_samples} samples "
                 f"({run_s:g} s); make duration_s longer than the warm-up"
             )
+        return samples
 
-    def scenario(self, variation: Variation) -> Scenario:
-        return Scenario.from_names(metrics=False, params=self.params, variation=variation, **self.names)
+    def draw(self, rng: np.random.Generator) -> tuple[Scenario, dict[str, Any]]:
+        """A reset's scenario, its randomised keys drawn from ``rng``, and what the reset's info says: the
+        friction's scale and spread seed, and each drawn key's value by its dotted name."""
+        drawn = self.randomization.draw(rng)
+        s = self.base.replace(**drawn) if drawn else self.base
+        v = s.variation or Variation()
+        return s, {"friction_scale": v.scale, "friction_seed": v.seed, **drawn}
 
-    def draw(self, rng: np.random.Generator) -> tuple[Variation, dict[str, Any]]:
-        """A reset's friction: its scale and spread seed drawn from ``rng``, and what the reset's info says."""
-        lo, hi = self.scale_range
-        scale = float(rng.uniform(lo, hi)) if hi > lo else lo
-        seed = int(rng.integers(2**31))
-        return Variation(scale=scale, spread_pct=self.spread_pct, seed=seed), {
-            "friction_scale": scale,
-            "friction_seed": seed,
-        }
+    def info_dtypes(self) -> dict[str, Any]:
+        """The numpy type of each value :meth:`draw` puts in a reset's info."""
+        return {"friction_scale": np.float64, "friction_seed": np.int64, **self.randomization.info_dtypes()}
 
     def spaces(self) -> tuple[spaces.Box, spaces.Box]:
         """The action and observation spaces of one table."""

@@ -1,12 +1,21 @@
 """The X-Y table as a Gymnasium environment: the agent adds a compensating force to the servo's command.
 
+    env = XYTableEnv(Scenario.from_names("square", plant="analytic", duration_s=0.5, metrics=False),
+                     randomize={"plant.scale": (0.8, 1.2)}, action_repeat=4)
+
+The run is a :class:`~xytable.sim.scenario.Scenario` (the task: the path, the
+plant and its friction, the servo and its sensors, the compensator, the
+duration), or a path name for ``Scenario.from_names(name, duration_s=1.0,
+metrics=False)``; ``randomize`` draws some of its keys per episode; the other
+arguments are the environment's own (:class:`~xytable.envs.settings.EnvSettings`).
+
 * **Action**: the force (N) per axis added to the command, within the
   amplifier's limit (±142 N at the carriage), or that force over the limit
   with ``normalize=True`` (so within ±1).  The servo, the friction and the
   plant run between actions on the compiled engine, one action per 250 µs
   sample, or held for ``action_repeat`` samples.
 * **Observation** (10 values, SI units, ``float64`` or ``dtype="float32"``):
-  the measured position (m) and velocity (m/s) of X and Y as the chosen
+  the measured position (m) and velocity (m/s) of X and Y as the scenario's
   sensors read them, the reference position and velocity, and the last
   command (N), each (X, Y).  ``normalize=True`` divides positions by the
   travel, velocities by 1 m/s and forces by the amplifier's limit.
@@ -18,29 +27,43 @@
   least-squares circle, leaves out and no compensation removes;
   ``reward="ideal"`` is minus the distance from where the ideal loop (the
   same cascade, frictionless, with exact sensors) would have the table: the
-  error that friction and the converters add.  A divergence costs the whole
+  error that friction and the converters add (the kinds:
+  :data:`xytable.envs.rewards.REWARDS`).  A divergence costs the whole
   travel once.
 * **Info**: the time (s), the contour error (m), the friction per axis (N)
   and the reference (m) at the step's last sample, and the sample time (s);
-  a reset's adds the friction it drew, a divergence's its reason (``error``).
-* **Episode**: the path (a registry name and ``path_params``) for
-  ``duration_s``; it is truncated at the end and terminated if the loop
-  diverges.  ``warmup_s`` runs the loop that long with no action at each
-  reset, so that the start-up transient (no compensation shortens it) is
-  not in the rewards.  The registration's ``max_episode_steps`` is the longest
-  episode a run allows, so Gymnasium's time limit never cuts one short; a
-  smaller one given to ``gymnasium.make`` truncates as it always does.
-* **Plant**: ``"mujoco"`` (the MJCF table) or ``"analytic"`` (the twin,
-  which the batched environment, :mod:`.vector`, runs).
-* **Domain randomisation**: each reset draws a friction scale from
-  ``friction_scale_range`` and a per-axis spread of ``friction_spread_pct``
-  (seeded from the env's generator), on any plant friction law.
+  a reset's adds the friction it runs (``friction_scale``, ``friction_seed``:
+  its variation's scale and spread seed) and each randomised key's draw by its
+  dotted name, a divergence's its reason (``error``).
+* **Episode**: the scenario's path for its duration; it is truncated at the
+  end and terminated if the loop diverges.  ``warmup_s`` runs the loop that
+  long with no action at each reset, so that the start-up transient (no
+  compensation shortens it) is not in the rewards.  The registration's
+  ``max_episode_steps`` is the longest episode a run allows, so Gymnasium's
+  time limit never cuts one short; a smaller one given to ``gymnasium.make``
+  truncates as it always does.
+* **Plant**: the scenario's ``plant.model``, ``"mujoco"`` (the MJCF table)
+  or ``"analytic"`` (the twin, which the batched environment,
+  :mod:`.vector`, runs), made once for every episode.
+* **Domain randomisation**: ``randomize`` maps the plant's variation keys to
+  (lo, hi) ranges, drawn at each reset from the env's seeded generator
+  (:mod:`xytable.envs.randomize`): ``{"plant.scale": (0.8, 1.2), "plant.seed":
+  (0, 2**31 - 1)}`` scales the friction levels and, with the scenario's
+  ``plant.spread_pct``, spreads them per axis anew each episode, on any plant
+  friction law.
 * **Rendering**: ``render_mode="rgb_array"`` draws the table at the last
   sample offscreen (``render_size`` pixels, height and width).
+
+The keywords of the run the environment took before (``path``,
+``path_params``, ``duration_s``, ``friction``, ``sensors``, ``compensator``,
+``params``, ``plant``, ``engine``, ``friction_scale_range``,
+``friction_spread_pct``) still work for one release, with a
+DeprecationWarning naming what replaces each (:mod:`xytable.envs.task`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium
@@ -50,7 +73,9 @@ from xytable.core.validate import InputError
 from xytable.engine import words as W
 from xytable.engine.errors import DivergenceError
 from xytable.envs.episode import OBSERVATION, RENDER_MODES, Episode, check_render_mode
-from xytable.physics.params import Params
+from xytable.envs.settings import EnvSettings
+from xytable.envs.task import split, task
+from xytable.sim.scenario import Scenario
 from xytable.sim.simulation import Simulation
 
 __all__ = ["OBSERVATION", "XYTableEnv"]
@@ -64,39 +89,28 @@ class XYTableEnv(gymnasium.Env):
     An action is the force (N) per axis added to the command, held for ``action_repeat`` 250 us samples; the
     observation is the 10 values of :data:`OBSERVATION` (measured position and velocity, reference position
     and velocity, last command, each X and Y, SI units); the reward is minus the mean contour error in um over
-    the step's samples.  An episode runs the path for ``duration_s`` and is truncated at its end, terminated
+    the step's samples.  An episode runs the scenario for its duration and is truncated at its end, terminated
     with a penalty of the whole travel if the loop diverges.  See the module docstring for the details.
-    ``gymnasium.make("xytable/XYTable-v0", ...)`` makes one.
+    ``gymnasium.make("xytable/XYTable-v0", scenario=..., randomize=...)`` makes one.
 
     Parameters
     ----------
-    path : str, default "circle"
-        A registered path name.
-    path_params : dict, optional
-        The path's fields (``radius_m`` in m, ``frequency_hz`` in Hz, ...).
-    duration_s : float or None, default 1.0
-        The episode's simulated time (s); None: the path's own.
-    friction : str or FrictionLaw or tuple, default "karnopp"
-        The plant's friction law per axis, as :func:`xytable.run` takes it.
-    sensors : {"paper", "encoder", "ideal"}, default "paper"
-        What the servo reads: the paper's converters (0.25 mm and 1 cm/s codes), an encoder on the screw (19 nm
-        counts), or exact values.
-    compensator : str or CompensatorLaw or tuple, default "none"
-        A compensator the agent's force is added to.
-    friction_scale_range : tuple of float, default (1.0, 1.0)
-        (lo, hi) of the factor on the friction levels each reset draws, 0 < lo <= hi.
-    friction_spread_pct : float, default 0.0
-        1-sigma random change (%) of the levels per axis, drawn at each reset.
+    scenario : str or Scenario, optional
+        The run (path, plant, friction, servo and sensors, compensator, duration in s): an
+        :class:`xytable.Scenario`, or a registered path name for ``Scenario.from_names(name, duration_s=1.0,
+        metrics=False)``; default ``"circle"``.  Its ``plant.model`` is made once, for every episode.
+    randomize : dict, optional
+        Dotted keys of the plant's friction variation and the (lo, hi) range each reset draws each from:
+        ``{"plant.scale": (0.8, 1.2), "plant.seed": (0, 2**31 - 1)}`` (see :mod:`xytable.envs.randomize`).
     action_repeat : int, default 1
         Samples each action is held for.
-    params : Params, optional
-        The machine and the servo (kg, m, 1/s, rad/s, s); its sensors are replaced by ``sensors``.
-    plant : {"mujoco", "analytic"}, default "mujoco"
-        The MJCF table or its analytic twin (loaded once, for every episode).
-    engine : {"auto", "fast", "python"}, default "auto"
-        The engine that steps the loop.
+    reward : {"contour", "ideal"}, default "contour"
+        Minus the contour error, or minus the distance from where the ideal loop (frictionless, exact sensors)
+        would have the table: the error that friction and the converters add.
     reward_scale_per_m : float, default 1e6
         The reward per m of error (1e6: in um).
+    warmup_s : float, default 0.0
+        Time (s) the loop runs with no action at each reset, so that the start-up transient is not rewarded.
     dtype : {"float64", "float32"}, default "float64"
         The spaces' dtype.
     normalize : bool, default False
@@ -106,29 +120,32 @@ class XYTableEnv(gymnasium.Env):
         Draw the table at the last sample offscreen.
     render_size : tuple of int, default (480, 640)
         (height, width) of a frame in pixels, each 16..4096.
-    warmup_s : float, default 0.0
-        Time (s) the loop runs with no action at each reset, so that the start-up transient is not rewarded.
-    reward : {"contour", "ideal"}, default "contour"
-        Minus the contour error, or minus the distance from where the ideal loop (frictionless, exact sensors)
-        would have the table: the error that friction and the converters add.
+    **deprecated
+        The keywords of the run taken before (``path``, ``duration_s``, ``sensors``, ``friction_scale_range``,
+        ...; the module docstring lists them): a DeprecationWarning naming what replaces each.
 
     Raises
     ------
     InputError
-        A bad value (an unknown render mode, reward or dtype, a render size out of bounds, a randomisation out
-        of range, a ``warmup_s`` that leaves no episode, a path field given in ``path_params`` that is the env's
-        own argument), or a scenario that cannot run, at either end of the randomisation.
+        A bad value (an unknown render mode, reward or dtype, a render size out of bounds, a randomised key
+        that is unknown or not drawn per episode, a range that is not (lo, hi) with lo <= hi, a ``warmup_s``
+        that leaves no episode, a scenario of several repeats, an unknown argument), or a scenario that cannot
+        run, at either end of a range (named by its key).
     InputTypeError
         A value of the wrong type.
 
     Examples
     --------
     >>> import numpy as np
+    >>> from xytable import Scenario
     >>> from xytable.envs import XYTableEnv
-    >>> env = XYTableEnv("circle", duration_s=0.2, plant="analytic", action_repeat=4)
+    >>> s = Scenario.from_names("circle", duration_s=0.2, plant="analytic", metrics=False)
+    >>> env = XYTableEnv(s, randomize={"plant.scale": (0.8, 1.2)}, action_repeat=4)
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, env.action_space.shape, sorted(info)[:3]
     ((10,), (2,), ['contour_error_m', 'friction_n', 'friction_scale'])
+    >>> bool(0.8 <= info["plant.scale"] <= 1.2), info["plant.scale"] == info["friction_scale"]
+    (True, True)
     >>> obs, reward, terminated, truncated, info = env.step(np.array([1.0, -1.0]))   # N
     >>> bool(reward <= 0.0), terminated, truncated, info["t_s"]                     # s
     (True, False, False, 0.001)
@@ -139,47 +156,24 @@ class XYTableEnv(gymnasium.Env):
 
     def __init__(
         self,
-        path: str = "circle",
+        scenario: str | Scenario | None = None,
         *,
-        path_params: dict[str, float] | None = None,
-        duration_s: float | None = 1.0,
-        friction: Any = "karnopp",
-        sensors: str = "paper",
-        compensator: Any = "none",
-        friction_scale_range: tuple[float, float] = (1.0, 1.0),
-        friction_spread_pct: float = 0.0,
+        randomize: Mapping[str, Any] | None = None,
         action_repeat: int = 1,
-        params: Params | None = None,
-        plant: str = "mujoco",
-        engine: str = "auto",
+        reward: str = "contour",
         reward_scale_per_m: float = 1e6,
+        warmup_s: float = 0.0,
         dtype: Any = "float64",
         normalize: bool = False,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 640),
-        warmup_s: float = 0.0,
-        reward: str = "contour",
+        **deprecated: Any,
     ) -> None:
         self.render_mode = check_render_mode(render_mode)
-        self.episode = Episode(
-            path,
-            path_params=path_params,
-            duration_s=duration_s,
-            friction=friction,
-            sensors=sensors,
-            compensator=compensator,
-            friction_scale_range=friction_scale_range,
-            friction_spread_pct=friction_spread_pct,
-            action_repeat=action_repeat,
-            params=params,
-            plant=plant,
-            engine=engine,
-            reward_scale_per_m=reward_scale_per_m,
-            dtype=dtype,
-            normalize=normalize,
-            warmup_s=warmup_s,
-            reward=reward,
-        )
+        settings = EnvSettings(action_repeat, reward, reward_scale_per_m, warmup_s, dtype, normalize)
+        _, old = split("XYTableEnv", deprecated, ())
+        run, randomization = task("XYTableEnv", scenario, randomize, old, plant="mujoco")
+        self.episode = Episode(run, settings, randomization)
         view = _View.checked(render_size)  # checked whether it renders or not: a bad size is a bad argument
         self._view = view if render_mode else None
         ep = self.episode
@@ -193,10 +187,10 @@ class XYTableEnv(gymnasium.Env):
         self.action_space, self.observation_space = ep.spaces()
         self.sim: Simulation | None = None
 
-    def _new_sim(self, variation: Any) -> None:
+    def _new_sim(self, scenario: Scenario) -> None:
         if self.sim is not None:
             self.sim.close()
-        self.sim = Simulation(self.episode.scenario(variation))
+        self.sim = Simulation(scenario)
         self._held = list(W.axis_words(self.sim.setup.ctx, "held"))  # the commands' words
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -211,8 +205,8 @@ class XYTableEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        variation, drawn = self.episode.draw(self.np_random)
-        self._new_sim(variation)
+        scenario, drawn = self.episode.draw(self.np_random)
+        self._new_sim(scenario)
         self.sim.advance(self.episode.reset_samples)  # type: ignore[union-attr]
         last = np.full(1, self.sim.samples_done - 1, np.intp)  # type: ignore[union-attr]
         _, contour = self.episode.rewards(self._arrays()[1], last, np.ones(1, np.intp))

@@ -1,22 +1,25 @@
 """Many X-Y tables stepped in one call: Gymnasium's vector environment on the compiled twin.
 
+    envs = XYTableVectorEnv(64, scenario=Scenario.from_names("circle", plant="analytic", duration_s=0.5,
+                                                             metrics=False), randomize={"plant.scale": (0.8, 1.2)})
     envs = gymnasium.make_vec("xytable/XYTable-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
 Each sub-environment is :class:`~xytable.envs.table.XYTableEnv` on the
-analytic twin (``plant="analytic"``), with the same arguments: every
-:meth:`step` runs all the tables' samples in one compiled call that holds
-no GIL (split over ``workers`` threads if asked), and computes the observations, rewards and infos for all of them
-with the serial environment's own functions.  So a sub-environment gives
-what :class:`gymnasium.vector.SyncVectorEnv` over the serial environment
-gives, bit for bit, on the same seeds: observations, rewards, endings,
-infos and autoresets (``NEXT_STEP``, Gymnasium's default, or
-``SAME_STEP``).
+analytic twin, with the same arguments (the scenario, on ``plant.model``
+``analytic``; ``randomize``; the env-only settings): every :meth:`step` runs
+all the tables' samples in one compiled call that holds no GIL (split over
+``workers`` threads if asked), and computes the observations, rewards and
+infos for all of them with the serial environment's own functions.  So a
+sub-environment gives what :class:`gymnasium.vector.SyncVectorEnv` over the
+serial environment gives, bit for bit, on the same seeds: observations,
+rewards, endings, infos and autoresets (``NEXT_STEP``, Gymnasium's default,
+or ``SAME_STEP``).
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -26,19 +29,22 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from xytable.core.budget import check_memory
-from xytable.core.validate import InputError
 from xytable.engine import compiled
 from xytable.engine import words as W
 from xytable.engine.errors import status_error
 from xytable.engine.plants import AnalyticPlant
 from xytable.engine.twin import constants
 from xytable.envs.episode import Episode
+from xytable.envs.settings import NAMES as SETTINGS
+from xytable.envs.settings import EnvSettings
+from xytable.envs.task import split, task
 from xytable.envs.vector_checks import (
     check_compiled,
     check_count,
     check_max_steps,
     check_mode,
     check_no_render,
+    check_twin,
     check_workers,
     finals,
     masked,
@@ -46,6 +52,7 @@ from xytable.envs.vector_checks import (
     seeds,
 )
 from xytable.sim.run import prepare, servo_setup
+from xytable.sim.scenario import Scenario
 
 THREAD_MIN_SAMPLES = 4096  # samples in one call below which a second thread costs more than it saves
 ADVICE = "use fewer tables or shorter episodes"  # when the tables' records would not fit in memory
@@ -63,6 +70,13 @@ class XYTableVectorEnv(VectorEnv):
     ----------
     num_envs : int, default 1
         The number of tables, 1..4096; their records must fit in the machine's memory.
+    scenario : str or Scenario, optional
+        The run, as :class:`~xytable.envs.table.XYTableEnv` takes it, on the analytic twin: a Scenario of
+        ``plant="analytic"``, or a path name for ``Scenario.from_names(name, duration_s=1.0, metrics=False,
+        plant="analytic")``; default ``"circle"``.
+    randomize : dict, optional
+        Dotted keys of the plant's friction variation and the (lo, hi) range each table's reset draws each from,
+        from the table's own generator (see :mod:`xytable.envs.randomize`).
     max_episode_steps : int, optional
         Truncate each table's episode after this many steps, as Gymnasium's ``TimeLimit`` does on the serial
         environment (:func:`gymnasium.make_vec` passes the registration's, which no episode reaches).
@@ -72,26 +86,27 @@ class XYTableVectorEnv(VectorEnv):
         Threads a call of at least :data:`THREAD_MIN_SAMPLES` samples is split over, up to the cores; default 1.
     render_mode : None
         The batched environment does not render (render one table with ``XYTableEnv``).
-    plant : {"analytic"}, default "analytic"
-        The compiled analytic twin, the only plant it runs.
-    **names
-        :class:`~xytable.envs.table.XYTableEnv`'s other arguments (``path``, ``duration_s`` in s,
-        ``friction_scale_range``, ``action_repeat``, ``warmup_s`` in s, ...), with its defaults.
+    **settings
+        :class:`~xytable.envs.table.XYTableEnv`'s env-only arguments (``action_repeat``, ``reward``,
+        ``reward_scale_per_m``, ``warmup_s`` in s, ``dtype``, ``normalize``), with its defaults; the deprecated
+        keywords of the run as it takes them (a path name's plant is the twin here).
 
     Raises
     ------
     InputError
         ``num_envs``, ``max_episode_steps``, ``autoreset_mode`` or ``workers`` out of range, a ``render_mode``,
-        a plant other than the twin, an engine that is not the compiled one (numba missing), records beyond the
-        machine's memory, an argument ``XYTableEnv`` does not take, or one it refuses.
+        a scenario on another plant than the twin, an engine that is not the compiled one (numba missing),
+        records beyond the machine's memory, an argument ``XYTableEnv`` does not take, or one it refuses.
 
     Examples
     --------
     >>> import numpy as np
+    >>> from xytable import Scenario
     >>> from xytable.envs import XYTableVectorEnv
-    >>> envs = XYTableVectorEnv(4, duration_s=0.2, friction_scale_range=(0.8, 1.2))
+    >>> s = Scenario.from_names("circle", duration_s=0.2, plant="analytic", metrics=False)
+    >>> envs = XYTableVectorEnv(4, scenario=s, randomize={"plant.scale": (0.8, 1.2)})
     >>> obs, info = envs.reset(seed=0)                   # table i seeded with 0 + i
-    >>> obs.shape, bool(np.all((0.8 <= info["friction_scale"]) & (info["friction_scale"] <= 1.2)))
+    >>> obs.shape, bool(np.all((0.8 <= info["plant.scale"]) & (info["plant.scale"] <= 1.2)))
     ((4, 10), True)
     >>> obs, rewards, terminated, truncated, info = envs.step(np.zeros((4, 2)))   # N per table and axis
     >>> rewards.shape, terminated.tolist(), truncated.tolist()
@@ -105,20 +120,23 @@ class XYTableVectorEnv(VectorEnv):
         self,
         num_envs: int = 1,
         *,
+        scenario: str | Scenario | None = None,
+        randomize: Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: Any = AutoresetMode.NEXT_STEP,
         workers: int | None = None,
         render_mode: str | None = None,
-        plant: str = "analytic",
-        **names: Any,
+        **settings: Any,
     ) -> None:
         n = check_count(num_envs)
         check_no_render(render_mode)
-        if plant != "analytic":
-            raise InputError(f"plant {plant!r}: the batched environment runs the analytic twin (plant='analytic')")
+        given, old = split("XYTableVectorEnv", settings, SETTINGS)
+        env_settings = EnvSettings(**given)
+        run, randomization = task("XYTableVectorEnv", scenario, randomize, old, plant="analytic")
+        check_twin(run)
         self.autoreset_mode = check_mode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
-        self.episode = ep = Episode(plant="analytic", **_defaults(names))
+        self.episode = ep = Episode(run, env_settings, randomization)
         check_compiled(ep.plant.engine)
         # as Gymnasium's TimeLimit: truncated after this many steps
         self.max_episode_steps = check_max_steps(max_episode_steps)
@@ -133,9 +151,8 @@ class XYTableVectorEnv(VectorEnv):
 
     def _start(self, n: int) -> None:
         ep = self.episode
-        variation = ep.draw(np.random.default_rng(0))[0]  # a template: each episode draws its own
-        job = prepare(ep.scenario(variation))
-        first = servo_setup(job.plant, job.path, ep.n_samples, job.friction, job.compensator, variation)
+        job = prepare(ep.draw(np.random.default_rng(0))[0])  # a template: each episode draws its own
+        first = servo_setup(job.plant, job.path, ep.n_samples, job.friction, job.compensator, job.variation)
         self._inp = first.inp
         self._inp_flat = first.inp.reshape(-1)
         self._ctxs = np.zeros((n, len(first.ctx)))
@@ -150,7 +167,7 @@ class XYTableVectorEnv(VectorEnv):
         self._batch: Any = None
         self._entry: Callable[..., object] | None = None  # the batch without numba's dispatch, once it has run
         self._rngs: list[np.random.Generator | None] = [None] * n
-        self._drawn = np.zeros(n), np.zeros(n, dtype=np.int64)
+        self._drawn = {key: np.zeros(n, dtype) for key, dtype in ep.info_dtypes().items()}
         self._ended = np.zeros(n, dtype=bool)
         self._steps = np.zeros(n, dtype=np.int64)  # steps since each table's reset
         self._started = False
@@ -160,16 +177,17 @@ class XYTableVectorEnv(VectorEnv):
         rng = self._rngs[j]
         if rng is None:
             rng = self._rngs[j] = seeding.np_random()[0]
-        variation, drawn = self.episode.draw(rng)
-        self._drawn[0][j], self._drawn[1][j] = drawn["friction_scale"], drawn["friction_seed"]
-        job = prepare(self.episode.scenario(variation))
+        scenario, drawn = self.episode.draw(rng)
+        for key, value in drawn.items():
+            self._drawn[key][j] = value
+        job = prepare(scenario)
         setup = servo_setup(
             job.plant,
             job.path,
             len(self._inp),
             job.friction,
             job.compensator,
-            variation,
+            job.variation,
             inputs=self._inp,
             record=self._recs[j],
         )
@@ -235,7 +253,7 @@ class XYTableVectorEnv(VectorEnv):
         return obs, masked({}, info, mask)
 
     def _drawn_info(self) -> dict[str, np.ndarray]:
-        return {"friction_scale": self._drawn[0].copy(), "friction_seed": self._drawn[1].copy()}
+        return {key: values.copy() for key, values in self._drawn.items()}
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._started:
@@ -294,18 +312,3 @@ class XYTableVectorEnv(VectorEnv):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-
-
-def _defaults(names: dict[str, Any]) -> dict[str, Any]:
-    """The serial environment's defaults for the arguments not given (its constructor's, read off it)."""
-    import inspect
-
-    from xytable.envs.table import XYTableEnv
-
-    sig = inspect.signature(XYTableEnv.__init__)
-    skip = ("self", "plant", "render_mode", "render_size")
-    known = {k: p.default for k, p in sig.parameters.items() if k not in skip}
-    unknown = sorted(set(names) - set(known))
-    if unknown:
-        raise InputError(f"unknown argument {unknown[0]!r} of the batched environment: it takes {', '.join(known)}")
-    return {**known, **names}

@@ -12,6 +12,8 @@ from gymnasium.vector import AutoresetMode
 from xytable.core.budget import cores
 from xytable.core.validate import InputError
 from xytable.engine.engines import pick
+from xytable.engine.plants import AnalyticPlant
+from xytable.sim.scenario import Scenario
 
 MAX_ENVS = 4096
 MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
@@ -89,6 +91,16 @@ def check_max_steps(max_episode_steps: Any) -> int | None:
     ):
         raise InputError(f"max_episode_steps must be a positive whole number, got {max_episode_steps!r}")
     return None if max_episode_steps is None else int(max_episode_steps)
+
+
+def check_twin(scenario: Scenario) -> None:
+    """Refuse a scenario on another plant than the twin, the only one the batched environment runs."""
+    if not (scenario.plant == "analytic" or isinstance(scenario.plant, AnalyticPlant)):
+        name = getattr(scenario.plant, "name", scenario.plant)
+        raise InputError(
+            f"plant.model {name!r}: the batched environment runs the analytic twin: "
+            "Scenario.from_names(..., plant='analytic'), or s.replace(**{'plant.model': 'analytic'})"
+        )
 
 
 def check_compiled(engine_name: str) -> None:
