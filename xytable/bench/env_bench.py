@@ -17,10 +17,14 @@ VECTOR_TABLES = 64
 def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]:
     """name -> (simulated seconds, the call to time): an episode of the circle with a zero action."""
     from xytable.envs import XYTableEnv, XYTableVectorEnv
+    from xytable.sim.scenario import Scenario
     from xytable.sim.simulation import Simulation
 
+    def circle(plant: str) -> Scenario:
+        return Scenario.from_names("circle", duration_s=duration_s, engine="fast", plant=plant, metrics=False)
+
     def episode(repeat: int) -> Callable[[], Any]:
-        env = XYTableEnv("circle", duration_s=duration_s, action_repeat=repeat, engine="fast")
+        env = XYTableEnv(circle("mujoco"), action_repeat=repeat)
         action = np.zeros(2)
 
         def go() -> None:
@@ -39,7 +43,7 @@ def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]
                 sim.step(force)
 
     def batched(repeat: int) -> Callable[[], Any]:
-        envs = XYTableVectorEnv(VECTOR_TABLES, duration_s=duration_s, action_repeat=repeat, engine="fast")
+        envs = XYTableVectorEnv(VECTOR_TABLES, scenario=circle("analytic"), action_repeat=repeat)
         actions = np.zeros((VECTOR_TABLES, 2))
 
         def go() -> None:
