@@ -169,6 +169,8 @@ def test_the_draws_and_the_info_of_a_scenarios_env():
     _, a = env.reset(seed=1)
     _, b = env.reset(seed=1)
     _, c = env.reset(seed=2)
+    as_arrays = XYTableEnv(s, randomize={"plant.scale": np.array([0.5, 1.5]), "plant.seed": np.array([10, 12])})
+    assert data_equivalence(as_arrays.reset(seed=1)[1], a, exact=True)  # numpy ranges, numpy scalars: the same
     assert data_equivalence(a, b, exact=True) and a["plant.scale"] != c["plant.scale"]
     assert a["friction_scale"] == a["plant.scale"] and a["friction_seed"] == a["plant.seed"] in (10, 11, 12)
     plain = XYTableEnv(s)  # nothing drawn: the scenario's own friction every episode
@@ -230,6 +232,8 @@ def test_gym_make_takes_both_kinds_of_keyword():
         ({3: (0, 1)}, "randomize keys are dotted scenario keys"),
         ([("plant.scale", (0.8, 1.2))], "randomize must be a dict"),
         ({"plant.scale": 1.1}, r"randomize\['plant.scale'\] must be a \(lo, hi\) range, got 1.1 \(a fixed value goes"),
+        ({"plant.scale": (0.8, 1.0, 1.2)}, r"randomize\['plant.scale'\] must be a \(lo, hi\) range, got \(0.8"),
+        ({"plant.scale": "0.8,1.2"}, r"randomize\['plant.scale'\] must be a \(lo, hi\) range, got '0.8,1.2'"),
         ({"plant.scale": (1.2, 0.8)}, r"randomize\['plant.scale'\] must be \(lo, hi\) with lo <= hi, got \(1.2, 0.8\)"),
         ({"plant.scale": (0.8, float("nan"))}, r"randomize\['plant.scale'\] hi must be a finite number, got nan"),
         ({"plant.scale": (True, 2.0)}, r"randomize\['plant.scale'\] lo must be a finite number, got True"),

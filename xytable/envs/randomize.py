@@ -52,7 +52,7 @@ def _refused_key(key: Any) -> InputError:
 def _range(key: str, value: Any) -> tuple[Any, Any]:
     """``value`` as the key's (lo, hi), each end of the key's type, lo <= hi."""
     said = f"randomize[{key!r}]"
-    if isinstance(value, str) or not isinstance(value, tuple | list) or len(value) != 2:
+    if not isinstance(value, tuple | list | np.ndarray) or np.shape(value) != (2,):
         raise InputTypeError(f"{said} must be a (lo, hi) range, got {value!r} (a fixed value goes in the Scenario)")
     ends = []
     for name, end in zip(("lo", "hi"), value, strict=True):
@@ -61,7 +61,7 @@ def _range(key: str, value: Any) -> tuple[Any, Any]:
         except InputError as exc:
             raise type(exc)(f"{said} {name} {exc}") from None
     if not ends[0] <= ends[1]:
-        raise InputError(f"{said} must be (lo, hi) with lo <= hi, got {tuple(value)!r}")
+        raise InputError(f"{said} must be (lo, hi) with lo <= hi, got {tuple(ends)!r}")
     return ends[0], ends[1]
 
 
