@@ -29,6 +29,7 @@ from xytable.envs import XYTableEnv
 from xytable.paths import Circle
 from xytable.physics.params import Params
 from xytable.sim.run_in import default_duration_s
+from xytable.sim.scenario import Scenario
 
 
 @dataclass
@@ -88,7 +89,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     cfg = Config(**vars(p.parse_args(argv)))
     path = {"radius_m": cfg.radius_m, "frequency_hz": cfg.frequency_hz}
     duration = cfg.duration_s or default_duration_s(Circle(**path), Params())
-    env = XYTableEnv("circle", path_params=path, duration_s=duration, sensors=cfg.sensors, friction=cfg.friction)
+    servo = {"controller.sensors": cfg.sensors}
+    s = Scenario.from_names("circle", **path, duration_s=duration, friction=cfg.friction, metrics=False, **servo)
+    env = XYTableEnv(s)
     observations, g_none = episode(env, None, cfg.seed)
     run_in = math.ceil(1.0 / cfg.frequency_hz / env.params.controller.sample_s)
     policy = fit(observations, run_in)

@@ -57,6 +57,7 @@ from xytable.paths import Circle
 from xytable.physics.params import Params
 from xytable.report.output import check_output_file
 from xytable.sim.run_in import default_duration_s, run_in
+from xytable.sim.scenario import Scenario
 
 
 def _opt(default: Any, help: str) -> Any:
@@ -131,7 +132,9 @@ def train(cfg: Config) -> tuple[PPO, VecNormalize]:
     warmup = run_in(Circle(), Params()).s
     envs = XYTableVectorEnv(
         cfg.num_envs,
-        duration_s=warmup + cfg.revolutions * Circle().period_s,
+        scenario=Scenario.from_names(
+            "circle", plant="analytic", duration_s=warmup + cfg.revolutions * Circle().period_s, metrics=False
+        ),
         warmup_s=warmup,
         action_repeat=cfg.action_repeat,
         dtype="float32",
@@ -178,9 +181,7 @@ def evaluate(policy: Any, cfg: Config, compensator: str = "none", venv: VecNorma
     duration = default_duration_s(Circle(), Params())
     warmup = run_in(Circle(), Params()).s
     env = XYTableEnv(
-        "circle",
-        duration_s=duration,
-        compensator=compensator,
+        Scenario.from_names("circle", duration_s=duration, compensator=compensator, metrics=False),
         action_repeat=cfg.action_repeat,
         dtype="float32",
         normalize=True,
