@@ -122,6 +122,6 @@ FEEDFORWARD_ADAPTIVE = dataclasses.replace(
     FEEDFORWARD,
     name="feedforward-adaptive",
     params=FeedforwardParams(adapt_rate_per_s=2.0),
-    doc="feedforward whose friction level is learnt from the feedback u_r (feedback-error learning, 0.5/s)",
+    doc="feedforward whose friction level is learnt from the feedback u_r (feedback-error learning, 2/s)",
     learns=True,
 )
