@@ -172,6 +172,28 @@ def test_the_adaptive_level_converges_to_the_plant_s_on_every_sensor_model(senso
         assert theta == pytest.approx([level, level], abs=0.05 if level == 0.0 else 0.05 * level), (level, theta)
 
 
+@pytest.mark.parametrize(
+    ("radius_m", "feed_m_s"), [(0.06, 0.4 * 2 * math.pi * 0.06), (0.15, 0.77)], ids=["0.06m-0.4Hz", "0.15m-0.77m/s"]
+)
+def test_on_a_frictionless_encoder_table_the_adaptive_level_adds_nothing_from_the_first_measured_revolution(
+    radius_m, feed_m_s
+):
+    """G within 0.1 um of none's (measured 0.009 and 0.007 um more).  The gradient-learnt level still held 1.6% of
+    its start theta = 1 when the metrics began: 4.6 um on 0.06 m at 0.4 Hz, 21 um on 0.15 m at 0.77 m/s."""
+    g = {
+        c: xytable.run(
+            "circle",
+            compensator=c,
+            friction="frictionless",
+            params=ENCODER,
+            plant="analytic",
+            **circle(radius_m, feed_m_s),
+        ).metrics["circular_deviation_m"]
+        for c in ("none", "feedforward-adaptive")
+    }
+    assert abs(g["feedforward-adaptive"] - g["none"]) <= 0.1e-6, g
+
+
 # --- bad input: refused before any run, the value named, nothing written ------------------------------------
 
 BAD = [
