@@ -126,8 +126,12 @@ def test_a_scenario_file_names_the_users_sensor_and_an_edit_is_another_run(tmp_p
             lambda: xytable.run("circle", params=_servo(velocity_estimator=f"{FILE}:WRONG_GAINS"), duration_s=0.1),
             r"its gains must be two finite vectors of 2 \(the state x, v\), got shapes \(5,\) and \(5,\)",
         ),
+        (
+            lambda: xytable.run("circle", params=_servo(velocity_estimator=f"{FILE}:RAISING_GAINS"), duration_s=0.1),
+            r"RAISING_GAINS': its gains raised ZeroDivisionError: division by zero",
+        ),
     ],
-    ids=["not-a-sensor", "typo", "not-an-estimator", "reading", "bits", "code", "field", "gains"],
+    ids=["not-a-sensor", "typo", "not-an-estimator", "reading", "bits", "code", "field", "gains", "raises"],
 )
 def test_a_bad_record_is_refused_by_name(make, message):
     with pytest.raises(InputError, match=message):

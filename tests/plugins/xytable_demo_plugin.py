@@ -103,4 +103,11 @@ def wrong_gains(design):
 
 
 WRONG_GAINS = Estimator("wrong", wrong_gains)
+
+
+def raising_gains(design):
+    return 1 / 0
+
+
+RAISING_GAINS = Estimator("raising", raising_gains)
 NOT_A_LAW = 42

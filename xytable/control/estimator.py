@@ -127,7 +127,7 @@ def estimator_words(
     parameters the model includes (None: a model without friction)."""
     lx, lv = np.zeros(3), np.zeros(3)
     if est.gains is not None:
-        gx, gv = (np.asarray(g, dtype=float) for g in est.gains(design))
+        gx, gv = _gains(est, design)
         n = 3 if design.disturbance else 2
         if gx.shape != (n,) or gv.shape != (n,) or not (np.isfinite(gx).all() and np.isfinite(gv).all()):
             raise InputError(
@@ -154,6 +154,16 @@ def estimator_words(
         est_f=0.0,
         est_primed=0.0,
     )
+
+
+def _gains(est: Estimator, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """The record's (L_x, L_v); a gains function that raises, or returns no pair, is the user's error, named."""
+    assert est.gains is not None
+    try:
+        gx, gv = (np.asarray(g, dtype=float) for g in est.gains(design))
+    except Exception as exc:  # a user's gains function: its failure is its own, named
+        raise InputError(f"velocity estimator {est.name!r}: its gains raised {type(exc).__name__}: {exc}") from None
+    return gx, gv
 
 
 def estimate(ctx: Words, a: int, xm: float, vm: float, f_next: float, e: EstimatorConstants) -> float:
