@@ -119,12 +119,12 @@ def test_a_scenario_file_names_the_users_sensor_and_an_edit_is_another_run(tmp_p
         (lambda: ControllerParams(sensors="encodr"), r"unknown sensors 'encodr' \(did you mean 'encoder'\?\)"),
         (lambda: ControllerParams(velocity_estimator=f"{FILE}:DEMO_ADC16"), r"not an xytable.physics.estimators"),
         (lambda: Sensor("s", 3.0, 1.0, 1.0), r"Sensor 's': reading 3.0 is none of"),
-        (lambda: Sensor("s", 1.0, 1.0, 1.0, bits=40), r"bits 40 is outside 2..32"),
+        (lambda: Sensor("s", 1.0, 1.0, 1.0, bits=40), r"bits must be a whole number in 2..32, got 40"),
         (lambda: Estimator("e", None, code=1.0), r"code 0 is the one without gains"),
         (lambda: Estimator("e", np.zeros, fields=("bandwidth",)), r"'bandwidth' is none of estimator_bandwidth_hz"),
         (
             lambda: xytable.run("circle", params=_servo(velocity_estimator=f"{FILE}:WRONG_GAINS"), duration_s=0.1),
-            r"its gains must be two finite vectors of 2 \(the state x, v\), got shapes \(5,\) and \(5,\)",
+            r"its gains must be two vectors of 2 \(the state x, v\), got shapes \(5,\) and \(5,\)",
         ),
         (
             lambda: xytable.run("circle", params=_servo(velocity_estimator=f"{FILE}:RAISING_GAINS"), duration_s=0.1),
@@ -165,3 +165,25 @@ def test_training_data_read_a_users_converter_at_its_own_code():
     code = 0.01 / 16
     assert np.array_equal(quantize(v, ControllerParams(sensors=ADC16)), np.floor(v / code + 0.5) * code)
     assert np.array_equal(quantize(v, ControllerParams()), np.floor(v / 0.01 + 0.5) * 0.01)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: Sensor("s", Sensor.READ_CONVERTERS, 1.0, 1.0, bits=14.5), r"bits must be a whole number in 2..32"),
+        (lambda: Sensor("s", Sensor.READ_COUNTS, 1.0, 1.0, counts_per_rev=1.5), r"counts_per_rev must be a whole"),
+        (lambda: Sensor("s", Sensor.READ_COUNTS, 1.0, 1.0, bits=14), r"bits does not apply to a reading of encoder"),
+        (lambda: Sensor("s", Sensor.READ_TRUE, 1.0, 1.0, counts_per_rev=8), r"counts_per_rev does not apply"),
+        (lambda: ControllerParams(sensors=SENSORS.get("encoder")), r"sensors takes a sensor model's name .*not Sensor"),
+    ],
+    ids=["bits-float", "counts-float", "bits-on-counts", "counts-on-true", "record-not-name"],
+)
+def test_a_field_that_cannot_apply_is_refused(make, message):
+    with pytest.raises(InputError, match=message):
+        make()
+
+
+def test_a_runs_record_gives_the_codes_its_sensor_read():
+    r = xytable.run("circle", params=_servo(sensors=ADC16), plant="analytic", duration_s=0.1, metrics=False)
+    servo = r.describe()["servo"][0]
+    assert servo["position_code_m"] == 0.25e-3 / 16 and servo["velocity_code_m_s"] == 0.01 / 16

@@ -129,11 +129,13 @@ def estimator_words(
     if est.gains is not None:
         gx, gv = _gains(est, design)
         n = 3 if design.disturbance else 2
-        if gx.shape != (n,) or gv.shape != (n,) or not (np.isfinite(gx).all() and np.isfinite(gv).all()):
+        if gx.shape != (n,) or gv.shape != (n,):
             raise InputError(
-                f"velocity estimator {est.name!r}: its gains must be two finite vectors of {n} (the state x, v"
+                f"velocity estimator {est.name!r}: its gains must be two vectors of {n} (the state x, v"
                 f"{', d' if design.disturbance else ''}), got shapes {gx.shape} and {gv.shape}"
             )
+        if not (np.isfinite(gx).all() and np.isfinite(gv).all()):
+            raise InputError(f"velocity estimator {est.name!r}: its gains must be finite, got L_x {gx} and L_v {gv}")
         lx[:n], lv[:n] = gx, gv
     mass_kg = design.mass_kg
     return ESTIMATOR_WORDS.pack(

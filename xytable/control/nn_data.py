@@ -168,7 +168,7 @@ def describe_data(*, seed: int, n_profiles: int, samples: int, controller: Contr
         "profiles": n_profiles,
         "samples_per_profile": samples,
         "sample_s": controller.sample_s,
-        "velocity_resolution_m_s": controller.velocity_resolution_m_s,
+        "velocity_resolution_m_s": controller.sensor.converter_codes(controller)[1],
         "velocity_estimator": controller.velocity_estimator,
         "estimator_disturbance": controller.estimator_disturbance,
         "estimator_friction": controller.estimator_friction,

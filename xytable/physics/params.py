@@ -149,6 +149,12 @@ class ControllerParams:
         counts = self.encoder_counts_per_rev
         if isinstance(counts, bool) or not isinstance(counts, int) or not 1 <= counts <= 1 << 40:
             raise InputError(f"ControllerParams.encoder_counts_per_rev must be an integer in 1..2^40, got {counts!r}")
+        for name, kind in (("sensors", "sensor model"), ("velocity_estimator", "velocity estimator")):
+            if not isinstance(getattr(self, name), str):
+                raise InputTypeError(
+                    f"ControllerParams.{name} takes a {kind}'s name (built in, module:NAME or file.py:NAME), not "
+                    f"{type(getattr(self, name)).__name__}"
+                )
         SENSORS.get(self.sensors)
         if not 0.0 <= self.velocity_ff <= 1.0:
             raise InputError(f"ControllerParams.velocity_ff must be in 0..1, got {self.velocity_ff}")

@@ -67,10 +67,19 @@ class Sensor:
     def __post_init__(self) -> None:
         if self.reading not in READINGS:
             raise InputError(f"Sensor {self.name!r}: reading {self.reading!r} is none of {sorted(READINGS)}")
-        if self.bits is not None and not MIN_BITS <= self.bits <= MAX_BITS:
-            raise InputError(f"Sensor {self.name!r}: bits {self.bits!r} is outside {MIN_BITS}..{MAX_BITS}")
-        if self.counts_per_rev is not None and not 1 <= self.counts_per_rev <= 1 << 40:
-            raise InputError(f"Sensor {self.name!r}: counts_per_rev {self.counts_per_rev!r} is outside 1..2^40")
+        for field, (lo, hi), applies in (
+            ("bits", (MIN_BITS, MAX_BITS), self.reading == READ_CONVERTERS),
+            ("counts_per_rev", (1, 1 << 40), self.reading == READ_COUNTS),
+        ):
+            value = getattr(self, field)
+            if value is None:
+                continue
+            if not applies:
+                raise InputError(
+                    f"Sensor {self.name!r}: {field} does not apply to a reading of {READINGS[self.reading]}"
+                )
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise InputError(f"Sensor {self.name!r}: {field} must be a whole number in {lo}..{hi}, got {value!r}")
         for name in ("observer_bandwidth_hz", "dob_bandwidth_hz"):
             if not getattr(self, name) > 0:
                 raise InputError(f"Sensor {self.name!r}: {name} must be positive, got {getattr(self, name)!r}")

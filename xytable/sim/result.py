@@ -72,12 +72,18 @@ class RunResult:
             "engine": self.engine,
             "duration_s": self.duration_s,
             "path": self.path.describe(),
-            "servo": [dataclasses.asdict(c) for c in self.params.axis_controllers],
+            "servo": [_servo(c, self.params.table.screw_lead_m) for c in self.params.axis_controllers],
             "friction_params": None
             if self.friction_laws is None
             else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
             "variation": None if self.variation is None else dataclasses.asdict(self.variation),
         }
+
+
+def _servo(c: Any, screw_lead_m: float) -> dict[str, Any]:
+    """A servo's fields, and the codes its sensor model reads (a user's 16-bit converter: 1/16 of the fields')."""
+    codes = {"position_code_m": c.position_code_m(screw_lead_m), "velocity_code_m_s": c.velocity_code_m_s(screw_lead_m)}
+    return {**dataclasses.asdict(c), **codes}
 
 
 def evaluate(result: RunResult) -> dict[str, Any]:
