@@ -109,11 +109,13 @@ def test_each_end_of_each_axis_has_its_own_backlash():
         ({"lateral_play_x_m": 8e-6, "cyclic_y_m": 0.5e-6}, "lateral play X"),
     ],
 )
-def test_the_causes_are_ranked_by_their_share_of_the_circularity(causes, first):
-    ranked = _diagnose(causes)["contributions"]
-    assert ranked[0]["cause"] == first and ranked[0]["percent_of_circularity"] > 70.0
-    assert [c["pv_m"] for c in ranked] == sorted((c["pv_m"] for c in ranked), reverse=True)
+def test_the_causes_are_ranked_by_their_share_of_the_radial_errors_variance(causes, first):
+    found = _diagnose(causes)
+    ranked = found["contributions"]
+    assert ranked[0]["cause"] == first and ranked[0]["share_percent"] > 70.0
+    assert [c["share_percent"] for c in ranked] == sorted((c["share_percent"] for c in ranked), reverse=True)
     assert ranked[-1]["pv_m"] < 0.05 * ranked[0]["pv_m"]  # a cause not injected is near nothing
+    assert sum(c["share_percent"] for c in ranked) + found["unexplained_percent"] == pytest.approx(100.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -122,9 +124,9 @@ def test_all_causes_together_with_noise_and_spikes(seed):
     _check(found, SIZES)
     spikes = found["reversal_spikes"]
     assert len(spikes) == 8  # four reversals in each direction
-    for s in spikes:
-        assert s["height_m"] == pytest.approx(4e-6, rel=0.2), s  # what the fit leaves at each reversal
-        assert 1.0 < s["width_deg"] < 6.0
+    for s in spikes:  # the fitted spike term: a Gaussian of 1 degree at 2 degrees after each reversal
+        assert s["height_m"] == pytest.approx(4e-6, rel=0.2), s
+        assert 1.0 < s["peak_deg"] < 3.0 and s["decay_deg"] == s["peak_deg"] / 2
 
 
 def test_signs_follow_the_causes():

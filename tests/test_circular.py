@@ -185,7 +185,7 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     assert [c[g] for c in columns] == [f"{r['bidirectional_deviation_m'] * 1e6:.1f} µm" for r in reports.values()]
     assert columns[0][labels.index("operator")] == "A. Tester" and columns[0][g] != columns[1][g]
     html, md = (out / "report.html").read_text(), (out / "report.md").read_text()
-    assert "A. Tester" in html and "% of circularity" in html and "| operator | A. Tester |" in md
+    assert "A. Tester" in html and "% of variance" in html and "| operator | A. Tester |" in md
 
 
 def test_a_measured_test_at_a_temperature_gives_d_at_20_c(tmp_path):

@@ -15,11 +15,20 @@ cyclic pitch, and x = R cos(theta) + cx, y = R sin(theta) + cy:
   ``(R / 2) a sin 2theta``, the same in both directions;
 * servo mismatch dt = tx - ty, each axis lagging its reference by t:
   ``s (v / 2) dt sin 2theta``, which changes sign with the direction;
-* backlash bx, by (lost motion: the axis stays b / 2 behind in the direction
-  of motion, ex = -(bx / 2) sign(vx)): ``-(bx / 2) sign(vx) cos`` and
-  ``-(by / 2) sign(vy) sin``, a step of b at each reversal of that axis,
-  fitted at each end of the axis apart (X+ where cos > 0, X- where cos < 0;
-  Y+ and Y- by sin), as a worn screw's lost motion differs along it;
+* backlash bx, by (lost motion that holds: the axis stays b / 2 behind in the
+  direction of motion, ex = -(bx / 2) sign(vx), from one reversal to the next):
+  ``-(bx / 2) sign(vx) cos`` and ``-(by / 2) sign(vy) sin``, a step of b at each
+  reversal of that axis that holds over the half-circle after it, at each end
+  of the axis apart (X+ where cos > 0, X- where cos < 0; Y+ and Y- by sin), as
+  a worn screw's lost motion differs along it;
+* friction's lost motion at each reversal (the axis sticks there and the loop
+  then catches up), in two terms continuous at the reversal, each of the form
+  ``(phi / 2L)^2 exp(2 - phi / L)``: the reversal spike after it (phi the arc
+  travelled since the reversal), of height h, and the approach before it (phi
+  the arc still to go), of height a; h and a per reversal and direction, the
+  decay length L per axis.  Each starts from 0 with its slope (the axis stands
+  still: its position neither jumps nor kinks), peaks at phi = 2L and decays as
+  exp(-phi / L), within a fraction of the half-circle (L up to 15 degrees);
 * lateral play lx, ly (the carriage shifts sideways in its guideways with its
   own direction of travel, ey = -(lx / 2) sign(vx)): ``-(lx / 2) sign(vx) sin``
   and ``-(ly / 2) sign(vy) cos``, no step at the reversal but an offset of
@@ -30,27 +39,56 @@ cyclic pitch, and x = R cos(theta) + cx, y = R sin(theta) + cy:
 * cyclic error of amplitude c along each axis at the pitch p:
   ``c sin(2 pi x / p + phi) cos``, and the same in y.
 
-Both directions are fitted together by linear least squares, leaving out
-+-:data:`EXCLUDE_DEG` around the four axis reversals, where stick-slip
-spikes would bias the steps.  The spikes are then measured on what the fit
-leaves: height (the signed extreme) and width (where the residual exceeds half
-of it), per axis and direction.  The fit is of the
-radial deviation alone, as a ballbar's is; centre offsets need a reference
-centre (given, or the commanded one of a simulated run).  About a
-least-squares centre they read what the least-squares circle took of the
-other causes' first harmonics (3/4 of a straightness, whose sin^3 and cos^3
-hold sin and cos), and are 0 only without them.
+So dr = sum of the terms + a residual.  The terms held over the circle (all
+but friction's) are fitted jointly over both directions by linear least
+squares, leaving out +-:data:`EXCLUDE_DEG` around the four axis reversals, with
+each end's step free: over the few tens of degrees a slow loop takes to catch
+up, friction's lost motion looks like a step that holds (on a table with
+friction and no backlash it is nearly all of that fit's steps), so those steps
+are not yet the backlash.  What tells the two apart everywhere is that a table
+cannot jump: friction's lost motion is continuous at the reversal (the axis
+stands still, then catches up), while backlash is a step there.  Each end's
+backlash is therefore measured on its own, as the jump of dr at the reversal: a
+least-squares fit, over +-w about the reversal and both directions, of the
+step's column beside, per direction, a cubic on each side sharing its value and
+slope at the reversal (whatever is continuous there: friction, the other
+terms).  w grows from :data:`STEP_MIN_DEG` in doubling steps to
+:data:`STEP_MAX_DEG` while the jump agrees with every narrower window's within
+:data:`STEP_AGREE` of that one's standard error (Lepski's rule: the widest
+window the data's curvature allows), and the step held over the half-circle is
+the backlash where it agrees with them all too (it is the more precise, and
+there is no friction's lost motion in it); else the jump is.  A jump's standard
+error is the fit's own (Bartlett weights over half the window, for the
+residual's correlation) with, in quadrature, the spread of the jumps the same
+fit reads where no axis reverses (:func:`_placebo`: the trace's own noise); a
+backlash's noise is :data:`NOISE_SE` of them, and a backlash within its noise
+is none the data can tell from 0.  Samples within :data:`STEP_GAP_DEG` of the
+reversal (or 2.5 samples) are left out of a jump's fit: where the axis actually
+turns is off the nominal angle by the other errors over R.  Friction's terms
+are then fitted, by least squares with the decay lengths searched
+(:data:`DECAY_DEG`), to what the other terms and the backlash leave, and what
+they leave is the residual.  The fit is of the radial deviation alone, as a
+ballbar's is; centre offsets need a reference centre (given, or the commanded
+one of a simulated run).  About a least-squares centre they read what the
+least-squares circle took of the other causes' first harmonics (3/4 of a
+straightness, whose sin^3 and cos^3 hold sin and cos), and are 0 only without
+them.
+
+Each cause's share (:func:`_contributions`) is its share of the variance of the
+radial error less the centre offset: cov(cause, total) / var(total).  The
+shares of the causes and of the unexplained residual add up to 100%; a cause
+correlated with others against the total has a negative share.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
 import numpy as np
 
-EXCLUDE_DEG = 8.0  # half-width left out of the fit around each reversal
-SPIKE_DEG = 20.0  # half-width searched for a spike in the fit's residual
+EXCLUDE_DEG = 8.0  # half-width the fit of the terms held over the circle leaves out around each reversal
 REVERSALS = ((0.0, "x"), (90.0, "y"), (180.0, "x"), (270.0, "y"))
 TERMS = (
     "offset_x",
@@ -73,8 +111,20 @@ TERMS = (
     "cyclic_y_cos",
 )
 BOTH_DIRECTIONS = ("servo", "lateral_x", "lateral_y")  # terms one direction cannot tell from others
-# The causes ranked by their share of the circularity, each the terms that make it up (the centre offset
-# and the mean radius do not change G, which is about the least-squares circle).
+ENDS = {"backlash_x_pos": 0.0, "backlash_y_pos": 90.0, "backlash_x_neg": 180.0, "backlash_y_neg": 270.0}
+STEP_MIN_DEG = 1.0  # the narrowest half-window of a step's fit (or STEP_MIN_SAMPLES samples, if wider)
+STEP_MIN_SAMPLES = 12
+STEP_MAX_DEG = 16.0  # the widest: a cubic on each side still follows the smooth terms over it
+STEP_GAP_DEG = 0.05  # left out about the reversal (or 2.5 samples): where the axis turns is off it by errors / R
+STEP_AGREE = 2.0  # a wider window is taken while its jump is within this many standard errors of each narrower one
+PLACEBO_DEG = tuple(float(d) for d in range(5, 90, 5))  # where, off each reversal, the placebo fits are
+HOLD_DEG = 180.0  # a step's window when the fit's step over the half-circle agrees with its jumps
+NOISE_SE = 3.0  # a step's noise, in standard errors: within it, the data show no backlash
+Piece = tuple[np.ndarray, np.ndarray, np.ndarray]  # one direction near a reversal: phi_deg, dr, the step's column
+DECAY_DEG = (0.25, 15.0)  # the spikes' decay lengths searched, per axis: their peaks 0.5 to 30 degrees on
+FIT_ROWS = 4000  # samples per pass the decay search uses (every k-th); the final fit uses all
+# The causes ranked by their share of the radial error's variance, each the terms that make it up (the centre
+# offset and the mean radius do not change G, which is about the least-squares circle).
 CAUSES = {
     "scale mismatch": ("scale",),
     "squareness": ("squareness",),
@@ -83,6 +133,8 @@ CAUSES = {
     "backlash X-": ("backlash_x_neg",),
     "backlash Y+": ("backlash_y_pos",),
     "backlash Y-": ("backlash_y_neg",),
+    "reversal spikes X": ("spikes_x",),
+    "reversal spikes Y": ("spikes_y",),
     "lateral play X": ("lateral_x",),
     "lateral play Y": ("lateral_y",),
     "straightness X": ("straightness_x",),
@@ -127,6 +179,170 @@ def _near_reversal(theta_deg: np.ndarray, half_deg: float) -> np.ndarray:
     return np.any(d < half_deg, axis=1)
 
 
+def _spike_columns(th_deg: np.ndarray, s: np.ndarray, decay_deg: tuple[float, float], ways: list[float]) -> np.ndarray:
+    """The friction terms at angles ``th_deg`` in directions ``s``: per reversal (:data:`REVERSALS`) and
+    direction in ``ways``, the spike after it and then, in the same order, the approach before it, each
+    ``(phi / 2L)^2 exp(2 - phi / L)`` with phi the arc from the reversal (in degrees, since it for the spike, to it
+    for the approach) and L the axis' decay length: 0 with its slope at the reversal, 1 at phi = 2L."""
+    cols = []
+    for sense in (1.0, -1.0):  # after the reversal, then before it
+        for angle, axis in REVERSALS:
+            u = ((sense * s * (th_deg - angle)) % 360.0) / decay_deg[0 if axis == "x" else 1]
+            shape = (u / 2.0) ** 2 * np.exp(2.0 - u)
+            cols += [np.where(s == way, shape, 0.0) for way in ways]
+    return np.column_stack(cols)
+
+
+def _bartlett(u: np.ndarray) -> float:
+    """The variance of ``sum(u)`` for correlated ``u`` (in order): Bartlett weights over half its length."""
+    n = len(u)
+    lags = max(1, n // 2)
+    spectrum = np.fft.rfft(u, 2 * n)
+    acf = np.fft.irfft(spectrum * np.conj(spectrum))[:lags]
+    weights = 1.0 - np.arange(lags) / lags
+    return max(float(acf[0] + 2.0 * np.sum(weights[1:] * acf[1:])), 0.0)
+
+
+def _step_fit(pieces: list[Piece], half_deg: float, gap_deg: float) -> tuple[float, float] | None:
+    """The jump (m) and its standard error over +-``half_deg`` of the reversal: the step's column beside, per
+    direction, a cubic on each side sharing value and slope at the reversal.  ``pieces`` holds, per direction,
+    (phi_deg: the signed arc from the reversal, + after it; dr; the step's column)."""
+    used = []
+    for phi, dr, col in pieces:
+        m = (np.abs(phi) <= half_deg) & (np.abs(phi) >= gap_deg)
+        after = phi[m] > 0
+        if np.count_nonzero(after) >= 4 and np.count_nonzero(~after) >= 4:
+            order = np.argsort(phi[m], kind="stable")  # in angle, for the correlation of the residual
+            used.append((phi[m][order] / half_deg, dr[m][order], col[m][order]))
+    if not used:
+        return None
+    blocks = []
+    for i, (x, _, col) in enumerate(used):
+        after = x > 0
+        block = np.zeros((len(x), 6 * len(used) + 1))
+        block[:, 6 * i : 6 * i + 6] = np.column_stack(
+            [
+                np.ones_like(x),
+                x,
+                np.where(after, x**2, 0.0),
+                np.where(after, 0.0, x**2),
+                np.where(after, x**3, 0.0),
+                np.where(after, 0.0, x**3),
+            ]
+        )
+        block[:, -1] = col
+        blocks.append(block)
+    a, y = np.vstack(blocks), np.concatenate([dr for _, dr, _ in used])
+    pinv = np.linalg.pinv(a)
+    coef = pinv @ y
+    u = pinv[-1] * (y - a @ coef)  # each sample's part of the jump's error
+    bounds = np.cumsum([0] + [len(x) for x, _, _ in used])
+    var = sum(_bartlett(u[lo:hi]) for lo, hi in itertools.pairwise(bounds))
+    return float(coef[-1]), math.sqrt(var)
+
+
+def _placebo(th_deg: np.ndarray, dr: np.ndarray, s: np.ndarray, ways: list[float], half: float, gap: float) -> float:
+    """The spread of the jumps the same fit reads where no axis reverses (:data:`PLACEBO_DEG` off the reversals,
+    clear of each reversal's window): the trace's own noise at that window, quantization and limit cycles
+    included.  The spread is 1.4826 times the median absolute jump (the standard deviation, for normal noise),
+    so that the few placebos that fall on a spike's peak do not make it."""
+    jumps = []
+    for quadrant in range(4):
+        for offset in PLACEBO_DEG:
+            if min(offset, 90.0 - offset) < half + gap:
+                continue
+            angle = 90.0 * quadrant + offset
+            pieces = []
+            for way in ways:
+                phi = (way * (th_deg[s == way] - angle) + 180.0) % 360.0 - 180.0
+                pieces.append((phi, dr[s == way], np.where(phi > 0, 0.5, -0.5)))
+            fit = _step_fit(pieces, half, gap)
+            if fit is not None:
+                jumps.append(fit[0])
+    return 1.4826 * float(np.median(np.abs(jumps))) if jumps else 0.0
+
+
+def _steps(th_deg: np.ndarray, dr: np.ndarray, s: np.ndarray, a: np.ndarray, ways: list[float]) -> dict[str, Any]:
+    """Each end's jump (:data:`ENDS`) from both directions' samples near its reversal, by Lepski's rule
+    (:data:`STEP_AGREE`): ``m`` (the jump), ``se_m`` (its standard error: the fit's own, with the placebo's
+    spread in quadrature), ``window_deg`` (the half-width) and ``chain``, each window's (jump, standard error)
+    up to the one taken; None for an end where no window holds enough samples on both sides."""
+    spacing = math.degrees(
+        max(
+            float(np.median(np.abs(np.diff(np.unwrap(np.radians(th_deg[s == way]))))))
+            for way in ways
+            if np.sum(s == way) > 1
+        )
+    )
+    first = max(STEP_MIN_DEG, STEP_MIN_SAMPLES * spacing)
+    gap = max(STEP_GAP_DEG, 2.5 * spacing)
+    halves = [first * 2.0**k for k in range(8) if first * 2.0**k <= max(STEP_MAX_DEG, first) * (1 + 1e-9)]
+    placebo: dict[float, float] = {}
+    out: dict[str, Any] = {}
+    for end, angle in ENDS.items():
+        col = a[:, TERMS.index(end)]
+        pieces = [
+            ((way * (th_deg[s == way] - angle) + 180.0) % 360.0 - 180.0, dr[s == way], col[s == way]) for way in ways
+        ]
+        chain: list[tuple[float, float, float]] = []
+        for half in halves:
+            fit = _step_fit(pieces, half, gap)
+            if fit is None:
+                continue
+            if half not in placebo:
+                placebo[half] = _placebo(th_deg, dr, s, ways, half, gap)
+            jump, se = fit[0], math.hypot(fit[1], placebo[half])
+            if chain and not _agrees(jump, chain):
+                break
+            chain.append((half, jump, se))
+        out[end] = (
+            {"m": chain[-1][1], "se_m": chain[-1][2], "window_deg": chain[-1][0], "chain": chain} if chain else None
+        )
+    return out
+
+
+def _agrees(value: float, chain: list[tuple[float, float, float]]) -> bool:
+    """Whether ``value`` is within :data:`STEP_AGREE` standard errors of every (half, jump, se) in ``chain``."""
+    return all(abs(value - jump) <= STEP_AGREE * max(se, 1e-10) for _, jump, se in chain)
+
+
+def _decays(rest: np.ndarray, th_deg: np.ndarray, s: np.ndarray, ways: list[float]) -> tuple[float, float]:
+    """The friction terms' decay lengths (deg, X and Y) that leave the least residual of ``rest``: a grid over
+    :data:`DECAY_DEG`, one axis at a time, then a golden-section search about each axis' best, on every k-th
+    sample."""
+    rows = slice(None, None, max(1, len(rest) // (FIT_ROWS * len(ways))))
+    y, th, ss = rest[rows], th_deg[rows], s[rows]
+
+    def cost(decay: list[float], i: int, value: float) -> float:
+        a = _spike_columns(th, ss, (value, decay[1]) if i == 0 else (decay[0], value), ways)
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        return float(np.sum((y - a @ coef) ** 2))
+
+    grid = np.geomspace(*DECAY_DEG, 25)
+    ratio = float(grid[1] / grid[0])
+    decay = [float(grid[12]), float(grid[12])]
+    for _ in range(2):
+        for i in (0, 1):
+            decay[i] = float(grid[int(np.argmin([cost(decay, i, float(g)) for g in grid]))])
+    golden = (math.sqrt(5) - 1) / 2
+    for i in (0, 1):  # on the log of the length, within a grid step either side
+        lo = math.log(max(decay[i] / ratio, DECAY_DEG[0]))
+        hi = math.log(min(decay[i] * ratio, DECAY_DEG[1]))
+        c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
+        fc, fd = cost(decay, i, math.exp(c)), cost(decay, i, math.exp(d))
+        for _ in range(12):
+            if fc < fd:
+                hi, d, fd = d, c, fc
+                c = hi - golden * (hi - lo)
+                fc = cost(decay, i, math.exp(c))
+            else:
+                lo, c, fc = c, d, fd
+                d = lo + golden * (hi - lo)
+                fd = cost(decay, i, math.exp(d))
+        decay[i] = math.exp((lo + hi) / 2)
+    return decay[0], decay[1]
+
+
 def diagnose(
     passes: dict[str, tuple[np.ndarray, np.ndarray]],
     *,
@@ -135,7 +351,8 @@ def diagnose(
     pitch_m: float,
     centre_m: tuple[float, float],
 ) -> dict[str, Any]:
-    """The diagnostic terms of ``passes`` ({"ccw"|"cw": (theta_deg (n,), dr_m (n,))}) about ``centre_m``.
+    """The diagnostic terms of ``passes`` ({"ccw"|"cw": (theta_deg (n,), dr_m (n,))}, each in time order)
+    about ``centre_m``.
 
     With one direction only, squareness and servo mismatch (both sin 2theta) cannot be told apart: their
     sum is reported as ``squareness_or_servo``.
@@ -143,41 +360,78 @@ def diagnose(
     th_deg = np.concatenate([p[0] for p in passes.values()])
     dr = np.concatenate([p[1] for p in passes.values()])
     s = np.concatenate([np.full(len(p[0]), 1.0 if k == "ccw" else -1.0) for k, p in passes.items()])
+    ways = [1.0 if k == "ccw" else -1.0 for k in passes]
     a = _columns(np.radians(th_deg), s, radius_m, feed_m_s, pitch_m)
+    names = [t for t in TERMS if len(passes) == 2 or t not in BOTH_DIRECTIONS]
+    base = a[:, [TERMS.index(t) for t in names]]
     keep = ~_near_reversal(th_deg, EXCLUDE_DEG)
-    names = list(TERMS)
-    if len(passes) == 1:  # servo is sin 2theta as squareness is; lateral play is a radius and a scale there
-        a = np.delete(a, [names.index(t) for t in BOTH_DIRECTIONS], axis=1)
-        names = [t for t in names if t not in BOTH_DIRECTIONS]
-    coef, *_ = np.linalg.lstsq(a[keep], dr[keep], rcond=None)
+    coef, *_ = np.linalg.lstsq(base[keep], dr[keep], rcond=None)  # each end's lost motion held over the half
     fit = dict(zip(names, coef.tolist(), strict=True))
-    residual = dr - a @ coef
-    out = _terms(fit, radius_m, feed_m_s, pitch_m, both=len(passes) == 2)
-    out["residual_rms_m"] = float(np.sqrt(np.mean(residual[keep] ** 2)))
-    out["contributions"] = _contributions(
-        a,
-        coef,
-        names,
-        dr - a[:, names.index("offset_x")] * fit["offset_x"] - a[:, names.index("offset_y")] * fit["offset_y"],
-    )
-    out["reversal_spikes"] = _spikes(passes, residual)
+    steps = _steps(th_deg, dr, s, a, ways)
+    for end, st in steps.items():
+        if st is None or _agrees(fit[end], st["chain"]):  # the hold agrees with the jump at every window: take it
+            steps[end] = {"m": fit[end], "se_m": None if st is None else st["se_m"], "window_deg": HOLD_DEG}
+    parts = {t: base[:, i] * coef[i] for i, t in enumerate(names) if t not in ENDS}
+    parts |= {end: st["m"] * a[:, TERMS.index(end)] for end, st in steps.items()}
+    rest = dr - np.sum(list(parts.values()), axis=0)  # friction's lost motion, and what no term explains
+    decay = _decays(rest, th_deg, s, ways)
+    friction = _spike_columns(th_deg, s, decay, ways)
+    spike, *_ = np.linalg.lstsq(friction, rest, rcond=None)
+    residual = rest - friction @ spike
+    out = _terms(fit, steps, radius_m, feed_m_s, pitch_m, both=len(passes) == 2)
+    out["residual_rms_m"] = float(np.sqrt(np.mean(residual**2)))
+    per = len(ways)
+    after = {(i, j): i * per + j for i in range(len(REVERSALS)) for j in range(per)}  # (reversal, way): its column
+    before = {key: col + len(after) for key, col in after.items()}  # and its approach's
+    for axis in "xy":
+        keys = [key for key in after if REVERSALS[key[0]][1] == axis]
+        cols = [after[key] for key in keys] + [before[key] for key in keys]
+        parts[f"spikes_{axis}"] = friction[:, cols] @ spike[cols]
+    offset = parts["offset_x"] + parts["offset_y"]
+    out["contributions"], out["unexplained_percent"] = _contributions(parts, residual, dr - offset, one_way=per == 1)
+    out["reversal_spikes"] = [
+        {
+            "direction": k,
+            "axis": axis,
+            "angle_deg": angle,
+            "height_m": float(spike[after[i, j]]),
+            "approach_m": float(spike[before[i, j]]),
+            "peak_deg": 2.0 * decay[0 if axis == "x" else 1],
+            "decay_deg": decay[0 if axis == "x" else 1],
+            "decay_s": math.radians(decay[0 if axis == "x" else 1]) * radius_m / feed_m_s,
+        }
+        for i, (angle, axis) in enumerate(REVERSALS)
+        for j, k in enumerate(passes)
+    ]
+    for axis in "xy":  # each axis' spikes in one: their mean height and their decay length
+        heights = [sp["height_m"] for sp in out["reversal_spikes"] if sp["axis"] == axis]
+        out[f"spike_{axis}_height_m"] = float(np.mean(heights))
+        out[f"spike_{axis}_decay_deg"] = decay[0 if axis == "x" else 1]
     out["centre_m"] = list(centre_m)
     return out
 
 
-def _terms(fit: dict[str, float], radius_m: float, feed_m_s: float, pitch_m: float, *, both: bool) -> dict:
+def _terms(
+    fit: dict[str, float], steps: dict[str, Any], radius_m: float, feed_m_s: float, pitch_m: float, *, both: bool
+) -> dict:
     sq = fit["squareness"]
     out: dict[str, Any] = {
         "centre_offset_x_m": fit["offset_x"],
         "centre_offset_y_m": fit["offset_y"],
         "mean_radial_deviation_m": fit["radius"],
         "scale_mismatch_um_per_m": fit["scale"] * 1e6,  # X less Y
-        "backlash_x_m": (fit["backlash_x_pos"] + fit["backlash_x_neg"]) / 2,
-        "backlash_y_m": (fit["backlash_y_pos"] + fit["backlash_y_neg"]) / 2,
-        "backlash_x_pos_m": fit["backlash_x_pos"],
-        "backlash_x_neg_m": fit["backlash_x_neg"],
-        "backlash_y_pos_m": fit["backlash_y_pos"],
-        "backlash_y_neg_m": fit["backlash_y_neg"],
+    }
+    for axis in "xy":
+        ends = [steps[f"backlash_{axis}_{end}"] for end in ("pos", "neg")]
+        for end, st in zip(("pos", "neg"), ends, strict=True):
+            out[f"backlash_{axis}_{end}_m"] = st["m"]
+            out[f"backlash_{axis}_{end}_noise_m"] = None if st["se_m"] is None else NOISE_SE * st["se_m"]
+        out[f"backlash_{axis}_m"] = (ends[0]["m"] + ends[1]["m"]) / 2
+        ses = [st["se_m"] for st in ends]
+        out[f"backlash_{axis}_noise_m"] = None if None in ses else NOISE_SE * math.hypot(*ses) / 2
+    labels = {"backlash_x_pos": "X+", "backlash_x_neg": "X-", "backlash_y_pos": "Y+", "backlash_y_neg": "Y-"}
+    out["backlash_window_deg"] = {labels[end]: st["window_deg"] for end, st in steps.items()}
+    out |= {
         "straightness_x_m": fit["straightness_x"],
         "straightness_y_m": fit["straightness_y"],
         "lateral_play_x_m": fit.get("lateral_x"),
@@ -203,55 +457,25 @@ def _terms(fit: dict[str, float], radius_m: float, feed_m_s: float, pitch_m: flo
     return out
 
 
-def _contributions(a: np.ndarray, coef: np.ndarray, names: list[str], dr: np.ndarray) -> list[dict[str, Any]]:
-    """Each cause's share of the circularity, largest first: the peak-to-valley of the radial error it alone
-    makes over the test, against the peak-to-valley of the measured radial error about the reference centre
-    less the fitted centre offset (the circularity the causes make up).  Causes do not add up to 100%:
-    their peaks fall at different angles."""
-    span = float(np.max(dr) - np.min(dr))
+def _contributions(
+    parts: dict[str, np.ndarray], residual: np.ndarray, total: np.ndarray, *, one_way: bool
+) -> tuple[list[dict[str, Any]], float | None]:
+    """Each cause's share of the radial error, largest first, and the unexplained residual's share (%).
+
+    ``total`` is the radial error less the centre offset (the circularity the causes make up); a part's share
+    is cov(part, total) / var(total), so that the causes' shares and the residual's add up to 100% (the mean
+    radius is a constant, of no variance).  ``pv_m`` is the peak-to-valley radial error the cause alone makes.
+    """
+    centred = total - np.mean(total)
+    var = float(centred @ centred)
+    share = lambda f: 100.0 * float((f - np.mean(f)) @ centred) / var if var > 0 else None  # noqa: E731
     out = []
     for cause, terms in CAUSES.items():
-        cols = [names.index(t) for t in terms if t in names]
-        if not cols:
+        fs = [parts[t] for t in terms if t in parts]
+        if not fs:
             continue
-        if cause == "squareness" and "servo" not in names:  # one direction: the sin 2theta term is both
+        if cause == "squareness" and one_way:  # one direction: the sin 2theta term is both
             cause = "squareness or servo mismatch"
-        shape = a[:, cols] @ coef[cols]
-        pv = float(np.max(shape) - np.min(shape))
-        out.append({"cause": cause, "pv_m": pv, "percent_of_circularity": 100.0 * pv / span if span > 0 else None})
-    return sorted(out, key=lambda c: -c["pv_m"])
-
-
-def _running_median(x: np.ndarray, width: int = 5) -> np.ndarray:
-    if len(x) < width:
-        return x
-    padded = np.pad(x, width // 2, mode="edge")
-    return np.median(np.lib.stride_tricks.sliding_window_view(padded, width), axis=1)
-
-
-def _spikes(passes: dict[str, tuple[np.ndarray, np.ndarray]], residual: np.ndarray) -> list[dict[str, Any]]:
-    """Per direction and reversal: the residual's signed extreme near it, and its width at half height."""
-    out, start = [], 0
-    for direction, (th_deg, _) in passes.items():
-        res = residual[start : start + len(th_deg)]
-        start += len(th_deg)
-        for angle, axis in REVERSALS:
-            d = (th_deg - angle + 180.0) % 360.0 - 180.0
-            sel = np.abs(d) < SPIKE_DEG
-            if not np.any(sel):
-                continue
-            order = np.argsort(d[sel])
-            dd, rr = d[sel][order], _running_median(res[sel][order])  # one sample astride a step is not a spike
-            i = int(np.argmax(np.abs(rr)))
-            height = float(rr[i])
-            wide = dd[np.abs(rr) >= abs(height) / 2]
-            out.append(
-                {
-                    "direction": direction,
-                    "axis": axis,
-                    "angle_deg": angle,
-                    "height_m": height,
-                    "width_deg": float(wide.max() - wide.min()) if len(wide) else 0.0,
-                }
-            )
-    return out
+        f = np.sum(fs, axis=0)
+        out.append({"cause": cause, "pv_m": float(np.max(f) - np.min(f)), "share_percent": share(f)})
+    return sorted(out, key=lambda c: -(c["share_percent"] or 0.0)), share(residual)

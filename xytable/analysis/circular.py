@@ -195,6 +195,8 @@ def evaluate_paths(
         for d in dirs.values():
             for s in d["reversal_spikes"]:
                 s["width_s"] = None
+        for s in report["diagnostics"]["reversal_spikes"]:
+            s["decay_s"] = None
     return report
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from xytable.report.polar_plot import condition_lines
+from xytable.analysis.ballbar import NOISE_SE
+from xytable.report.polar_plot import backlash_text, condition_lines, spike_text
 
 
 def markdown(reports: dict[str, dict[str, Any]]) -> str:
@@ -51,24 +52,35 @@ ENSEMBLE_FIGURES = {
     "bidirectional_deviation_m": "G(b)",
     "hysteresis_m": "H",
 }
+ENSEMBLE_DIAGNOSIS = {
+    "diagnostics.backlash_x_pos_m": "backlash X+",
+    "diagnostics.backlash_x_neg_m": "backlash X-",
+    "diagnostics.backlash_y_pos_m": "backlash Y+",
+    "diagnostics.backlash_y_neg_m": "backlash Y-",
+    "diagnostics.spike_x_height_m": "spike X",
+    "diagnostics.spike_y_height_m": "spike Y",
+}
 
 
 def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
-    """The ISO figures' spread over an ensemble's seeded repeats, where the runs are one."""
+    """The ISO figures' and the diagnosis' reversal terms' spread over an ensemble's seeded repeats, where the
+    runs are one."""
     runs = {label: rep["ensemble"] for label, rep in reports.items() if "ensemble" in rep}
     if not runs:
         return []
-    lines = [
-        "",
-        "| run | repeats | " + " | ".join(f"{n} [µm]" for n in ENSEMBLE_FIGURES.values()) + " |",
-        "|---|---|" + "---|" * len(ENSEMBLE_FIGURES),
-    ]
-    for label, e in runs.items():
-        cells = []
-        for key in ENSEMBLE_FIGURES:
-            s = e["figures"].get(key)
-            cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
-        lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
+    lines = []
+    for figures in (ENSEMBLE_FIGURES, ENSEMBLE_DIAGNOSIS):
+        lines += [
+            "",
+            "| run | repeats | " + " | ".join(f"{n} [µm]" for n in figures.values()) + " |",
+            "|---|---|" + "---|" * len(figures),
+        ]
+        for label, e in runs.items():
+            cells = []
+            for key in figures:
+                s = e["figures"].get(key)
+                cells.append("-" if s is None else f"{s['mean'] * 1e6:.1f} ± {(s['hi'] - s['mean']) * 1e6:.1f}")
+            lines.append(f"| {label} | {e['repeats']} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Mean ± the 95% half-interval over the seeded repeats (start phase, grid offsets); the figures "
@@ -80,50 +92,55 @@ def ensemble_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
 def diagnosis_markdown(reports: dict[str, dict[str, Any]]) -> list[str]:
     """The ballbar diagnosis, one row per run."""
     lines = [
-        "| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | backlash X / Y [µm] "
-        "| cyclic X / Y [µm] |",
-        "|---|---|---|---|---|---|---|",
+        "| run | centre X / Y [µm] | scale X-Y [µm/m] | squareness [µm/m] | servo X-Y [ms] | cyclic X / Y [µm] "
+        "| lateral play X / Y [µm] | straightness X / Y [µm] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for label, rep in reports.items():
         d = rep.get("diagnostics")
         if not d:
             continue
-        keys = ("centre_offset", "backlash", "cyclic")
-        pair = {k: f"{d[k + '_x_m'] * 1e6:.1f} / {d[k + '_y_m'] * 1e6:.1f}" for k in keys}
+        pair = {
+            k: f"{_um(d[k + '_x_m'])} / {_um(d[k + '_y_m'])}"
+            for k in ("centre_offset", "cyclic", "lateral_play", "straightness")
+        }
         sq = "-" if d["squareness_um_per_m"] is None else f"{d['squareness_um_per_m']:.1f}"
         servo = "-" if d["servo_mismatch_ms"] is None else f"{d['servo_mismatch_ms']:.3f}"
         lines.append(
             f"| {label} | {pair['centre_offset']} | {d['scale_mismatch_um_per_m']:.1f} | {sq} | {servo} | "
-            f"{pair['backlash']} | {pair['cyclic']} |"
+            f"{pair['cyclic']} | {pair['lateral_play']} | {pair['straightness']} |"
         )
-    return [*lines, "", *_more_diagnosis(reports)]
+    return [*lines, "", *_reversals(reports)]
 
 
 def _um(v: float | None) -> str:
     return "-" if v is None else f"{v * 1e6:.1f}"
 
 
-def _more_diagnosis(reports: dict[str, dict[str, Any]]) -> list[str]:
-    """Backlash at each end of each axis, lateral play, straightness, and the largest cause of the circularity."""
+def _reversals(reports: dict[str, dict[str, Any]]) -> list[str]:
+    """Backlash at each end of each axis with its noise, the friction spikes, and the largest cause."""
     lines = [
-        "| run | backlash X+ / X- [µm] | backlash Y+ / Y- [µm] | lateral play X / Y [µm] | straightness X / Y "
-        "[µm] | largest cause (% of circularity) |",
-        "|---|---|---|---|---|---|",
+        f"| run | backlash X+ / X- [µm] | backlash Y+ / Y- [µm] | noise X+ / X- / Y+ / Y- [µm] ({NOISE_SE:g} s.e.) "
+        "| reversal spike X / Y (friction) | largest cause (% of variance) | unexplained |",
+        "|---|---|---|---|---|---|---|",
     ]
     for label, rep in reports.items():
         d = rep.get("diagnostics")
         if not d:
             continue
-        pairs = [
-            f"{_um(d[a])} / {_um(d[b])}"
-            for a, b in (
-                ("backlash_x_pos_m", "backlash_x_neg_m"),
-                ("backlash_y_pos_m", "backlash_y_neg_m"),
-                ("lateral_play_x_m", "lateral_play_y_m"),
-                ("straightness_x_m", "straightness_y_m"),
-            )
-        ]
+        (bx, _), (by, _) = backlash_text(d, "x", unit=""), backlash_text(d, "y", unit="")
+        noise = " / ".join(_um(d[f"backlash_{e}_noise_m"]) for e in ("x_pos", "x_neg", "y_pos", "y_neg"))
         top = (d.get("contributions") or [None])[0]
-        cause = "-" if top is None else f"{top['cause']} ({top['percent_of_circularity'] or 0:.0f}%)"
-        lines.append(f"| {label} | " + " | ".join(pairs) + f" | {cause} |")
-    return lines
+        share = lambda v: "-" if v is None else f"{v:.0f}%"  # noqa: E731
+        cause = "-" if top is None else f"{top['cause']} ({share(top['share_percent'])})"
+        lines.append(
+            f"| {label} | {bx} | {by} | {noise} | {spike_text(d)} | {cause} | {share(d.get('unexplained_percent'))} |"
+        )
+    return [
+        *lines,
+        "",
+        f"A backlash within its noise ({NOISE_SE:g} standard errors of its jump at the reversal) is none the data "
+        "can tell from 0; friction's lost motion is the reversal spike, a transient after each reversal.  A cause's "
+        "share is its share of the radial error's variance: the causes' shares and the unexplained one add up to "
+        "100%.",
+    ]

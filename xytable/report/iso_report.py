@@ -7,6 +7,7 @@ import html
 from pathlib import Path
 from typing import Any
 
+from xytable.analysis.ballbar import NOISE_SE
 from xytable.report.polar_plot import sheet_lines
 
 STYLE = """body{font:14px/1.4 system-ui,sans-serif;max-width:1100px;margin:2em auto;color:#222}
@@ -42,11 +43,17 @@ def write_html(reports: dict[str, dict[str, Any]], sheet_png: Path, path: Path) 
             spikes = [
                 (
                     f"{s['direction']} {s['axis'].upper()} at {s['angle_deg']:g}°",
-                    f"{s['height_m'] * 1e6:+.1f} µm, {s['width_deg']:.1f}° wide",
+                    f"{s['height_m'] * 1e6:+.1f} µm, peak {s['peak_deg']:.1f}° after, decay {s['decay_deg']:.1f}°"
+                    + ("" if s.get("decay_s") is None else f" ({s['decay_s'] * 1e3:.0f} ms)"),
                 )
                 for s in rep["diagnostics"]["reversal_spikes"]
             ]
-            parts.append(_table(spikes, ("reversal spike (above the diagnosis)", "height, width")))
-    parts.append("<p>Diagnosis terms: see <code>xytable/analysis/ballbar.py</code> for each cause's model.</p>")
+            parts.append(_table(spikes, ("reversal spike (the diagnosis' friction term)", "height, peak, decay")))
+    parts.append(
+        "<p>Diagnosis terms: see <code>xytable/analysis/ballbar.py</code> for each cause's model.  A backlash within"
+        f" its noise ({NOISE_SE:g} standard errors) is none the data can tell from 0; a cause's share is its share"
+        " of the radial error's variance, cov(cause, total) / var(total), and the causes' shares and the"
+        " unexplained one add up to 100%.</p>"
+    )
     path.write_text("\n".join(parts) + "\n")
     return path.name

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from xytable.analysis.ballbar import NOISE_SE
 from xytable.analysis.metrics import polar
 from xytable.report.figure_parts import COLOURS
 
@@ -92,7 +93,7 @@ def sheet_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
     dg = rep.get("diagnostics")
     if dg:
         rows += [("", ""), ("Diagnosis", ""), *diagnosis_lines(dg)]
-        rows += [("", ""), ("Largest causes (% of circularity)", ""), *cause_lines(dg)]
+        rows += [("", ""), ("Largest causes (% of variance)", ""), *cause_lines(dg)]
     rows += [("", ""), ("Conditions", ""), *condition_lines(rep)]
     return rows
 
@@ -126,29 +127,71 @@ def condition_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def cause_lines(dg: dict[str, Any], top: int = 5) -> list[tuple[str, str]]:
-    """The ``top`` causes by their share of the circularity (:func:`xytable.analysis.ballbar.diagnose`)."""
-    return [
-        (f"{i}.", f"{c['cause']}: {c['pv_m'] * 1e6:.1f} µm ({c['percent_of_circularity'] or 0:.0f}%)")
+    """The ``top`` causes by their share of the radial error's variance (:func:`xytable.analysis.ballbar.diagnose`),
+    each with the peak-to-valley it makes alone, and the unexplained residual's share: with it they add up to
+    100%."""
+    rows = [
+        (f"{i}.", f"{_percent(c['share_percent'])} {c['cause']} ({c['pv_m'] * 1e6:.1f} µm p-v)")
         for i, c in enumerate(dg.get("contributions", [])[:top], start=1)
     ]  # a rank per row, runs side by side
+    if "unexplained_percent" in dg:
+        rows.append(("unexplained", _percent(dg["unexplained_percent"])))
+    return rows
+
+
+def _percent(v: float | None) -> str:
+    return "-" if v is None else f"{v:.0f}%"
 
 
 def _pair(a: float | None, b: float | None) -> str:
     return f"{_um(a)} / {_um(b)}"
 
 
+def backlash_text(dg: dict[str, Any], axis: str, unit: str = " µm") -> tuple[str, str]:
+    """An axis' backlash at each end, and their noise: "none above its noise" where neither end exceeds its own
+    (:data:`~xytable.analysis.ballbar.NOISE_SE` standard errors), else which end does."""
+    ends = [("+", f"backlash_{axis}_pos"), ("-", f"backlash_{axis}_neg")]
+    values = [dg.get(f"{key}_m") for _, key in ends]
+    noises = [dg.get(f"{key}_noise_m") for _, key in ends]
+    above = [
+        f"{axis.upper()}{sign}"
+        for (sign, _), v, n in zip(ends, values, noises, strict=True)
+        if v is not None and n is not None and abs(v) > n
+    ]
+    known = all(v is not None and n is not None for v, n in zip(values, noises, strict=True))
+    verdict = f"{', '.join(above)} above noise" if above else "none above its noise" if known else ""
+    value = f"{_num(values[0])} / {_num(values[1])}{unit}" + (f": {verdict}" if verdict else "")
+    return value, f"{_num(noises[0])} / {_num(noises[1])}{unit}"
+
+
+def _num(v: float | None) -> str:
+    return "-" if v is None else f"{v * 1e6:.1f}"
+
+
+def spike_text(dg: dict[str, Any]) -> str:
+    """The fitted reversal spikes per axis: their mean height and their decay length."""
+    if dg.get("spike_x_height_m") is None:
+        return "-"
+    heights = f"{dg['spike_x_height_m'] * 1e6:+.0f} / {dg['spike_y_height_m'] * 1e6:+.0f} µm"
+    return f"{heights}, decay {dg['spike_x_decay_deg']:.1f} / {dg['spike_y_decay_deg']:.1f}°"
+
+
 def diagnosis_lines(dg: dict[str, Any]) -> list[tuple[str, str]]:
     sq, servo = dg["squareness_um_per_m"], dg["servo_mismatch_ms"]
     one_way = "squareness_or_servo_m" in dg  # one direction: their sum, which it cannot split
     either = [("squareness or servo (one way)", _um(dg["squareness_or_servo_m"]))] if one_way else []
+    (bx, nx), (by, ny) = backlash_text(dg, "x"), backlash_text(dg, "y")
     return [
         ("centre offset X / Y", _pair(dg["centre_offset_x_m"], dg["centre_offset_y_m"])),
         ("scale mismatch X-Y", f"{dg['scale_mismatch_um_per_m']:.1f} µm/m"),
         ("squareness", "-" if sq is None else f"{sq:.1f} µm/m ({dg['squareness_arcsec']:.1f} arcsec)"),
         ("servo mismatch X-Y", "-" if servo is None else f"{servo:.3f} ms (X lags when > 0)"),
         *either,
-        ("backlash X+ / X-", _pair(dg["backlash_x_pos_m"], dg["backlash_x_neg_m"])),
-        ("backlash Y+ / Y-", _pair(dg["backlash_y_pos_m"], dg["backlash_y_neg_m"])),
+        ("backlash X+ / X-", bx),
+        ("backlash Y+ / Y-", by),
+        (f"backlash noise X+ / X- ({NOISE_SE:g} s.e.)", nx),
+        (f"backlash noise Y+ / Y- ({NOISE_SE:g} s.e.)", ny),
+        ("reversal spike X / Y (friction)", spike_text(dg)),
         ("lateral play X / Y", _pair(dg["lateral_play_x_m"], dg["lateral_play_y_m"])),
         ("straightness X / Y", _pair(dg["straightness_x_m"], dg["straightness_y_m"])),
         (f"cyclic X / Y ({dg['cyclic_pitch_m'] * 1e3:g} mm)", _pair(dg["cyclic_x_m"], dg["cyclic_y_m"])),
