@@ -165,7 +165,8 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     assert rep["conditions"]["sample_rate_hz"] == 4000.0 and rep["conditions"]["run_out_deg"] == 45.0
     assert rep["schema_version"] == 1 and rep["provenance"]["sample_s"] == 250e-6
     ranked = rep["diagnostics"]["contributions"]
-    assert ranked[0]["pv_m"] >= ranked[-1]["pv_m"] and {"backlash X+", "lateral play Y"} <= {c["cause"] for c in ranked}
+    assert ranked[0]["share_percent"] >= ranked[-1]["share_percent"]
+    assert {"backlash X+", "lateral play Y", "reversal spikes X"} <= {c["cause"] for c in ranked}
     reports = {"none": rep, "feedforward": rep["compared"]["feedforward"]}
     labels, columns = sheet_table(reports)
     for label in (
@@ -177,6 +178,9 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
         "capture / overshoot arc",
         "bar length (radius)",
         "backlash X+ / X-",
+        "backlash noise X+ / X- (3 s.e.)",
+        "reversal spike X / Y (friction)",
+        "unexplained",
         "lateral play X / Y",
         "straightness X / Y",
     ):
@@ -186,6 +190,7 @@ def test_the_sheet_carries_the_test_conditions_and_every_overlaid_runs_numbers(t
     assert columns[0][labels.index("operator")] == "A. Tester" and columns[0][g] != columns[1][g]
     html, md = (out / "report.html").read_text(), (out / "report.md").read_text()
     assert "A. Tester" in html and "% of variance" in html and "| operator | A. Tester |" in md
+    assert "none above its noise" in md and "none above its noise" in html  # Table 1's plant has no backlash
 
 
 def test_a_measured_test_at_a_temperature_gives_d_at_20_c(tmp_path):
