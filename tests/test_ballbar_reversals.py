@@ -62,7 +62,7 @@ def test_a_friction_spike_is_named_a_spike_and_not_backlash(stick_deg, decay_deg
     for spike in found["reversal_spikes"]:  # outwards: the axis stays behind at its extreme
         assert 0.4 * peak < spike["height_m"] < 1.5 * peak, spike  # the term's shape is the spike's only roughly
         assert 0.3 * stick_deg < spike["peak_deg"] < 3.0 * stick_deg + decay_deg, spike
-        assert spike["decay_s"] == pytest.approx(math.radians(spike["decay_deg"]) * R / FEED)
+        assert spike["decay_s"] == pytest.approx(math.radians(spike["decay_deg"]) * R / FEED, rel=0.01)
     assert {c["cause"] for c in found["contributions"][:2]} == {"reversal spikes X", "reversal spikes Y"}
 
 

@@ -389,6 +389,7 @@ def diagnose(
         parts[f"spikes_{axis}"] = friction[:, cols] @ spike[cols]
     offset = parts["offset_x"] + parts["offset_y"]
     out["contributions"], out["unexplained_percent"] = _contributions(parts, residual, dr - offset, one_way=per == 1)
+    omega = feed_m_s / (radius_m + float(np.mean(dr)))  # rad/s: the feed is along the radius traced
     out["reversal_spikes"] = [
         {
             "direction": k,
@@ -398,7 +399,7 @@ def diagnose(
             "approach_m": float(spike[before[i, j]]),
             "peak_deg": 2.0 * decay[0 if axis == "x" else 1],
             "decay_deg": decay[0 if axis == "x" else 1],
-            "decay_s": math.radians(decay[0 if axis == "x" else 1]) * radius_m / feed_m_s,
+            "decay_s": math.radians(decay[0 if axis == "x" else 1]) / omega,
         }
         for i, (angle, axis) in enumerate(REVERSALS)
         for j, k in enumerate(passes)

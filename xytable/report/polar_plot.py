@@ -131,7 +131,7 @@ def cause_lines(dg: dict[str, Any], top: int = 5) -> list[tuple[str, str]]:
     each with the peak-to-valley it makes alone, and the unexplained residual's share: with it they add up to
     100%."""
     rows = [
-        (f"{i}.", f"{_percent(c['share_percent'])} {c['cause']} ({c['pv_m'] * 1e6:.1f} µm p-v)")
+        (f"{i}.", f"{_percent(c['share_percent'])} {c['cause']} (p-v {c['pv_m'] * 1e6:.0f} µm)")
         for i, c in enumerate(dg.get("contributions", [])[:top], start=1)
     ]  # a rank per row, runs side by side
     if "unexplained_percent" in dg:
