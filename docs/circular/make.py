@@ -81,7 +81,7 @@ def held_steps(rep: dict) -> dict[str, float]:
     dr = np.concatenate([p[1] for p in passes.values()]) - radius
     s = np.concatenate([np.full(len(p[0]), 1.0 if k == "ccw" else -1.0) for k, p in passes.items()])
     a = ballbar._columns(np.radians(th), s, radius, rep["diagnostics"]["feed_m_s"], 0.02)
-    keep = ~ballbar._near_reversal(th, ballbar.EXCLUDE_DEG)
+    keep = ~ballbar.near_reversal(th, ballbar.EXCLUDE_DEG)
     coef, *_ = np.linalg.lstsq(a[keep], dr[keep], rcond=None)
     return {end: float(coef[ballbar.TERMS.index(f"backlash_{end}")]) for end in ENDS}
 
