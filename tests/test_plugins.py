@@ -106,27 +106,26 @@ def test_an_edit_of_the_users_law_is_another_run_for_the_cache(tmp_path):
     assert xytable.Scenario.from_names("circle", compensator=f"{edited / 'mine.py'}:DEMO_COULOMB").digest() != first
 
 
-def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path):
+@pytest.mark.parametrize(
+    ("argv", "recorded"),
+    [
+        (
+            ["demo-circle", "--compensator", "demo-coulomb", "--friction", "demo-coulomb-viscous"],
+            'name = "demo-circle"',
+        ),
+        (["circle", "--sensors", "demo-adc16", "--velocity-estimator", "demo-alpha-beta"], 'sensors = "demo-adc16"'),
+    ],
+    ids=["laws-and-path", "sensor-and-estimator"],
+)
+def test_installed_plugins_run_by_name_on_both_engines(installed, tmp_path, argv, recorded):
     metrics = []
     for engine in ("python", "fast"):
         out = tmp_path / engine
-        argv = ["run", "demo-circle", "--compensator", "demo-coulomb", "--friction", "demo-coulomb-viscous"]
-        r = _cli([*argv, "--engine", engine, "--duration", "6", "--out", str(out), "--quiet"], installed, tmp_path)
+        run = ["run", *argv, "--engine", engine, "--duration", "6", "--out", str(out), "--quiet"]
+        r = _cli(run, installed, tmp_path)
         assert r.returncode == 0, r.stderr
         metrics.append(json.loads((out / "metrics.json").read_text()))
-        assert 'name = "demo-circle"' in (out / "scenario.toml").read_text()
-    assert metrics[0]["circular_deviation_m"] == metrics[1]["circular_deviation_m"]
-
-
-def test_an_installed_sensor_and_estimator_run_by_name_on_both_engines(installed, tmp_path):
-    metrics = []
-    for engine in ("python", "fast"):
-        out = tmp_path / engine
-        argv = ["run", "circle", "--sensors", "demo-adc16", "--velocity-estimator", "demo-alpha-beta"]
-        r = _cli([*argv, "--engine", engine, "--duration", "6", "--out", str(out), "--quiet"], installed, tmp_path)
-        assert r.returncode == 0, r.stderr
-        metrics.append(json.loads((out / "metrics.json").read_text()))
-        assert 'sensors = "demo-adc16"' in (out / "scenario.toml").read_text()
+        assert recorded in (out / "scenario.toml").read_text()
     assert metrics[0]["circular_deviation_m"] == metrics[1]["circular_deviation_m"]
 
 
