@@ -159,6 +159,19 @@ def measure(ctx: Words, a: int, x: float, v: float, converters: Converters) -> t
     return xm, vm
 
 
+def scale_reading(x: float, converters: Converters) -> float:
+    """Kernel: what a linear scale on the carriage reads for position ``x`` (m), the closed loop's position:
+    the position converter (``paper``) or the encoder's step (``encoder``) as :func:`measure` reads the
+    motor, so that the two feedbacks differ only in where the position is read."""
+    rp, _, lo, hi, sensor, step, _, _, off = converters
+    if sensor == SENSOR_PAPER:
+        cx = (x / rp + off + 0.5) // 1.0
+        return ((lo if cx < lo else hi if cx > hi else cx) - off) * rp
+    if sensor == SENSOR_IDEAL:
+        return x
+    return ((x / step + off + 0.5) // 1.0 - off) * step
+
+
 def servo_law(
     x_ref: float, v_ref: float, x_meas: float, v_meas: float, u_c: float, integral: float, gains: Gains
 ) -> tuple[float, float, float]:

@@ -12,12 +12,26 @@ from typing import Any
 
 import numpy as np
 
-from xytable.engine.layout import IN_WIDTH, INP_ADDR, INV_DT, MAGIC, N_SAMPLES, REC_ADDR, ROW_WIDTH, SIZE, T_STEP
+from xytable.engine.layout import (
+    DRIVE_REC_ADDR,
+    DRIVE_WIDTH,
+    IN_WIDTH,
+    INP_ADDR,
+    INV_DT,
+    MAGIC,
+    N_SAMPLES,
+    PLANT,
+    REC_ADDR,
+    ROW_WIDTH,
+    SIZE,
+    T_STEP,
+)
 
 carray: Any = None
 as_f64: Any = None
 as_i64: Any = None
 step: Any = None
+step_compliant: Any = None
 run_offsets: Any = None
 NUSERDATA_W = USERDATA_W = TIME_W = QPOS_W = QVEL_W = CTRL_W = QFRC_W = D_WORDS = USERDATA_WORDS = 0
 
@@ -37,6 +51,9 @@ def control(m_ptr: Any, d_ptr: Any) -> None:
     inp = carray(as_f64(int(ctx[INP_ADDR])), (n * IN_WIDTH,))
     rec = carray(as_f64(int(ctx[REC_ADDR])), (n * ROW_WIDTH,))
     df = carray(d_ptr, (D_WORDS,), np.float64)
+    if ctx[PLANT] != 0.0:
+        compliant(ctx, inp, rec, dw, int(df[TIME_W] * ctx[INV_DT] + 0.5))
+        return
     qpos = carray(as_f64(dw[QPOS_W]), (2,))
     qvel = carray(as_f64(dw[QVEL_W]), (2,))
     i = int(df[TIME_W] * ctx[INV_DT] + 0.5)
@@ -45,5 +62,22 @@ def control(m_ptr: Any, d_ptr: Any) -> None:
     qfrc = carray(as_f64(dw[QFRC_W]), (2,))
     qfrc[0] -= fr0
     qfrc[1] -= fr1
+    ctrl[0] = c0
+    ctrl[1] = c1
+
+
+def compliant(ctx: Any, inp: Any, rec: Any, dw: Any, i: int) -> None:
+    """The compliant table's four bodies: the rotor and carriage of X, then of Y."""
+    drec = carray(as_f64(int(ctx[DRIVE_REC_ADDR])), (int(ctx[N_SAMPLES]) * DRIVE_WIDTH,))
+    qpos = carray(as_f64(dw[QPOS_W]), (4,))
+    qvel = carray(as_f64(dw[QVEL_W]), (4,))
+    s = (qpos[0], qpos[1], qvel[0], qvel[1], qpos[2], qpos[3], qvel[2], qvel[3])
+    p0, p1, p2, p3, c0, c1 = step_compliant(ctx, inp, rec, drec, run_offsets(ctx), i, 0, s, ctx[T_STEP])
+    ctrl = carray(as_f64(dw[CTRL_W]), (2,))
+    qfrc = carray(as_f64(dw[QFRC_W]), (4,))
+    qfrc[0] += p0
+    qfrc[1] += p1
+    qfrc[2] += p2
+    qfrc[3] += p3
     ctrl[0] = c0
     ctrl[1] = c1

@@ -33,12 +33,14 @@ import numpy as np
 
 from xytable.control import estimator, servo
 from xytable.core import interrupts, kernel_ids, law, progress, signals
-from xytable.engine import callback, diskcache, entries, kernels, layout, table, twin
+from xytable.engine import callback, compliant_twin, diskcache, entries, kernels, layout, table, twin
 from xytable.engine import step as _step
+from xytable.engine import step_compliant as _compliant
 from xytable.engine.codekey import code_key, files_of
 from xytable.engine.context import EngineUnavailable, Setup
 from xytable.engine.mjlayout import struct_layout
-from xytable.engine.python_engine import Between, step_in_chunks
+from xytable.engine.python_engine import Between, compliant_constants, step_in_chunks
+from xytable.physics import screw
 
 # The package's files the step is compiled from, hashed whole besides the code itself: a NamedTuple's fields
 # or a class the code builds are read by name, which the code's own digest would not show.
@@ -50,7 +52,10 @@ _SOURCES = (
     layout,
     kernels,
     _step,
+    _compliant,
+    screw,
     twin,
+    compliant_twin,
     callback,
     entries,
     table,
@@ -62,7 +67,12 @@ _STEP_ROOTS = (
     twin.integrate,
     twin.advance,
     twin.advance_batch,
+    _compliant.step_compliant,
+    _compliant.sample_compliant,
+    compliant_twin.advance_compliant,
+    compliant_twin.integrate_compliant,
     callback.control,
+    callback.compliant,
     layout.run_offsets,
     entries.table_friction,
     entries.table_compensator,
@@ -77,6 +87,7 @@ class Compiled(NamedTuple):
     twin: Any  # the analytic twin's integrator, compiled around the same step (GIL released)
     twin_advance: Any  # the same, from a state and a step on: a step-wise run
     twin_batch: Any  # the same over a batch of runs of one layout: a vector environment
+    twin_compliant: Any  # the compliant table's twin
 
 
 _lock = threading.RLock()
@@ -142,6 +153,9 @@ def _compiled() -> Compiled:
     fric, comp = table.table_calls()
     names = {"friction_x": fric, "friction_y": fric, "compensate_x": comp, "compensate_y": comp}
     names["servo_sample"] = kernels.jit(_step.servo_sample, inline, names=names)
+    sample = kernels.jit(_compliant.sample_compliant, inline, names={"servo_sample": names["servo_sample"]})
+    drive_names = {"friction_x": fric, "friction_y": fric, "friction_mx": fric, "friction_my": fric}
+    step_compliant = kernels.jit(_compliant.step_compliant, inline, names={**drive_names, "sample_compliant": sample})
     as_f64, as_i64 = table.pointer_casts()
     ns = {
         **offsets,
@@ -150,6 +164,7 @@ def _compiled() -> Compiled:
         "as_f64": as_f64,
         "as_i64": as_i64,
         "step": kernels.jit(_step.step, inline, names=names),
+        "step_compliant": step_compliant,
         "run_offsets": kernels.jit(layout.run_offsets, inline),
     }
     with diskcache.numba_cache("step", key, head) as directory:
@@ -170,13 +185,19 @@ def _compiled() -> Compiled:
     return Compiled(cfunc.ctypes, cached, time.process_time() - t0, *twins)
 
 
-def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, tuple[Any, Any, Any]]:
+def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, tuple[Any, Any, Any, Any]]:
+    inline = functools.partial(numba.njit, inline="always")
+    ns = {**ns, "compliant": inline(kernels.rebind(callback.compliant, ns))}
     cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
     jit = numba.njit(nogil=True, cache=cache)
     advance = jit(kernels.rebind(twin.advance, {"step": ns["step"]}))
     integrate = jit(kernels.rebind(twin.integrate, {"advance": advance}))
     batch = jit(kernels.rebind(twin.advance_batch, {"advance": advance}))
-    return cfunc, (integrate, advance, batch)
+    advance_c = jit(
+        kernels.with_callees(compliant_twin.advance_compliant, jit, names={"step_compliant": ns["step_compliant"]})
+    )
+    integrate_c = jit(kernels.rebind(compliant_twin.integrate_compliant, {"advance_compliant": advance_c}))
+    return cfunc, (integrate, advance, batch, integrate_c)
 
 
 @contextlib.contextmanager
@@ -220,6 +241,15 @@ def entry_point(fn: Any, args: tuple[Any, ...]) -> Any:
 
 def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
     """The twin's integrator (:mod:`.twin`) compiled: no MuJoCo call and no Python per step."""
+    if setup.compliant:
+        if fine_substeps != 1:
+            raise EngineUnavailable("the compliant twin repeats MuJoCo's own steps: fine_substeps must be 1")
+        assert setup.drive_rec is not None
+        served(setup).twin_compliant(
+            setup.ctx, setup.inp.reshape(-1), setup.rec.reshape(-1), setup.drive_rec.reshape(-1),
+            layout.run_offsets(setup.ctx), setup.n_steps, *map(float, start_m), *compliant_constants(setup),
+        )  # fmt: skip
+        return
     integrate = served(setup).twin
     fine, m0, m1, gear, h = twin.constants(setup, fine_substeps)
     q0, q1 = (float(c) for c in start_m)

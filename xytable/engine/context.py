@@ -40,6 +40,20 @@ class AxisSetup:
     force_limit_n: float = 0.0
     compensator: CompensatorLaw | None = None
     variation: Variation | None = None  # drift and ripple during the run (fixed factors are in ``friction``)
+    drive: DriveSetup | None = None  # the compliant table's motor side and screw; None: the rigid table
+
+
+@dataclass(frozen=True)
+class DriveSetup:
+    """One axis' compliant drive: the rotor in screw units, its friction law, and the screw's spring and damper
+    (``mass_kg`` of the :class:`AxisSetup` is then the carriage's, ``friction`` the guideway's)."""
+
+    motor_kg: float
+    motor_friction: FrictionLaw
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+    lo_m: float
+    hi_m: float
 
 
 @dataclass
@@ -53,6 +67,11 @@ class Setup:
     timestep_s: float
     substeps: int
     mark_unreached: bool = True  # a streamed run's files are removed on failure instead: no pages touched
+    drive_rec: np.ndarray | None = None  # (n_samples, DRIVE_WIDTH) on the compliant table: the motor side
+
+    @property
+    def compliant(self) -> bool:
+        return self.ctx[L.PLANT] == L.PLANT_COMPLIANT
 
     @property
     def n_samples(self) -> int:
@@ -72,11 +91,18 @@ class Setup:
         cx, cy = (a.compensator.python_kernel() if a.compensator is not None else None for a in self.axes)
         return fx, fy, cx, cy
 
+    def motor_kernels(self) -> tuple[Any, Any]:
+        """The motor side's friction X, Y as the Python engine runs them (None on the rigid table)."""
+        mx, my = (a.drive.motor_friction.python_kernel() if a.drive is not None else None for a in self.axes)
+        return mx, my
+
     def law_kernels(self) -> list[tuple[str, Any]]:
         """(kind, kernel) for each kernel the run calls through the law table: its laws', a sum's parts too."""
         out: list[tuple[str, Any]] = []
         for axis in self.axes:
             out += [(FRICTION, fn) for fn in axis.friction.kernels()]
+            if axis.drive is not None:
+                out += [(FRICTION, fn) for fn in axis.drive.motor_friction.kernels()]
             if axis.compensator is not None:
                 out += [(COMPENSATOR, fn) for fn in axis.compensator.kernels()]
         return out
@@ -94,6 +120,8 @@ class Setup:
         """Mark the rows the run did not complete (it stopped early, or failed) as NaN."""
         if self.mark_unreached:
             self.rec[int(self.ctx[L.ROWS]) :] = np.nan
+            if self.drive_rec is not None:
+                self.drive_rec[int(self.ctx[L.ROWS]) :] = np.nan
 
 
 def _law_block(kind: str, law: Any) -> tuple[list[float], list[float]]:
@@ -117,8 +145,10 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float, substeps: int) ->
     fp, fs = _law_block(FRICTION, axis.friction)
     cp, cs = _law_block(COMPENSATOR, axis.compensator)
     vary = axis.variation.words(axis.friction) if axis.variation is not None else []
+    d = axis.drive
+    fpm, fsm = _law_block(FRICTION, d.motor_friction if d is not None else None)
     fixed = L.AXIS_FIXED
-    starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp), len(cs)])
+    starts = np.cumsum([at + fixed, len(fp), len(fs), len(cp), len(cs), len(vary), len(fpm)])
     own = [
         axis.mass_kg,
         starts[0] + 1,
@@ -128,9 +158,14 @@ def _axis_words(axis: AxisSetup, at: int, screw_lead_m: float, substeps: int) ->
         starts[4] if vary else 0,
         starts[1] if fs else -1,
         0.0,
+        *(
+            (d.motor_kg, starts[5] + 1, starts[6], d.stiffness_n_per_m, d.damping_n_s_per_m, d.lo_m, d.hi_m)
+            if d is not None
+            else (0.0,) * 7
+        ),
     ]
     signals = [0.0] * (fixed - len(servo) - len(own))
-    return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary]
+    return [*servo, *own, *signals, *fp, *fs, *cp, *cs, *vary, *fpm, *fsm]
 
 
 def check_breakaway(law: FrictionLaw, force_limit_n: float, *, worst: float = 1.0, axis: str = "") -> None:
@@ -158,11 +193,14 @@ def pack(
     torque_limit_n_m: float,
     max_saturated_samples: int = 2000,
     record: np.ndarray | None = None,
+    feedback: float = L.FEEDBACK_MOTOR,
 ) -> Setup:
     """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
     servo = axes[0].controller is not None
     for axis in axes:  # a law whose discrete form is unstable on this axis at this step is refused here
         axis.friction.check(axis.mass_kg, timestep_s)
+        if axis.drive is not None:
+            axis.drive.motor_friction.check(axis.drive.motor_kg, timestep_s)
         if servo:
             check_breakaway(axis.friction, axis.force_limit_n)
     n = len(inputs)
@@ -192,4 +230,14 @@ def pack(
     ctx[L.ALL_SIGNALS] = servo and any(
         a.compensator is not None and not set(a.compensator.reads) <= set(ALWAYS_WRITTEN) for a in axes
     )
-    return Setup(ctx=ctx, inp=inp, rec=rec, axes=axes, timestep_s=timestep_s, substeps=substeps)
+    drive_rec = None
+    if axes[0].drive is not None:  # the compliant table: both axes have a drive
+        if axes[1].drive is None:
+            raise InputError("a compliant run needs the drive of both axes")
+        drive_rec = np.empty((n, L.DRIVE_WIDTH))
+        ctx[L.PLANT], ctx[L.FEEDBACK], ctx[L.DRIVE_REC_ADDR] = L.PLANT_COMPLIANT, feedback, drive_rec.ctypes.data
+    elif feedback != L.FEEDBACK_MOTOR:
+        raise InputError("the closed loop's linear scale is the compliant table's: the rigid table has one position")
+    setup = Setup(ctx=ctx, inp=inp, rec=rec, axes=axes, timestep_s=timestep_s, substeps=substeps)
+    setup.drive_rec = drive_rec
+    return setup

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 from xytable.engine import step as _step
+from xytable.engine import step_compliant as _compliant
 
 
 def rebind(fn: Callable[..., Any], names: dict[str, Any]) -> types.FunctionType:
@@ -31,6 +32,23 @@ def python_step(
     names = {"friction_x": fx, "friction_y": fy, "compensate_x": cx, "compensate_y": cy}
     names["servo_sample"] = rebind(_step.servo_sample, names)
     return rebind(_step.step, names)
+
+
+def python_step_compliant(
+    fx: Callable[..., float],
+    fy: Callable[..., float],
+    mx: Callable[..., float],
+    my: Callable[..., float],
+    cx: Callable[..., float],
+    cy: Callable[..., float],
+) -> Callable[..., tuple[float, float, float, float, float, float]]:
+    """The compliant table's step bound to these Python kernels: guideways, motor sides, compensators."""
+    names = {"friction_x": fx, "friction_y": fy, "compensate_x": cx, "compensate_y": cy}
+    sample = rebind(_compliant.sample_compliant, {"servo_sample": rebind(_step.servo_sample, names)})
+    return rebind(
+        _compliant.step_compliant, {"friction_x": fx, "friction_y": fy, "friction_mx": mx, "friction_my": my,
+                                    "sample_compliant": sample}
+    )  # fmt: skip
 
 
 _jitted: dict[tuple[Callable[..., Any], Callable[..., Any]], Any] = {}

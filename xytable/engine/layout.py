@@ -30,6 +30,9 @@ USERDATA_WORDS = 2  # mjData.userdata: MAGIC, then the context's address
 HEADER = Block(
     "size", "n_steps", "n_samples", "substeps", "t_step", "inv_dt", "travel", "gear", "t_lim", "servo", "max_sat",
     "inp_addr", "rec_addr", "axis_x", "axis_y", "all_signals",
+    # the compliant table (xytable.engine.step_compliant): which plant, which feedback, the motor side's record,
+    # and the carriages' positions at a sample for a closed loop's linear scales
+    "plant", "feedback", "drive_rec_addr", "scale_x", "scale_y", "fm_x", "fm_y", "fd_x", "fd_y",
     # state
     "call_step", "call_sub", "cmd_step", "c_x", "c_y", "f_x", "f_y", "fr_x", "fr_y",
     "saturated", "status", "status_at", "status_q_x", "status_q_y", "rows",
@@ -45,6 +48,7 @@ HEADER = Block(
 (
     SIZE, N_STEPS, N_SAMPLES, SUBSTEPS, T_STEP, INV_DT, TRAVEL, GEAR, T_LIM, SERVO, MAX_SAT,
     INP_ADDR, REC_ADDR, AXIS_X, AXIS_Y, ALL_SIGNALS,
+    PLANT, FEEDBACK, DRIVE_REC_ADDR, SCALE_X, SCALE_Y, FM_X, FM_Y, FD_X, FD_Y,
     CALL_STEP, CALL_SUB, CMD_STEP, C_X, C_Y, F_X, F_Y, FR_X, FR_Y,
     SATURATED, STATUS, STATUS_AT, STATUS_Q_X, STATUS_Q_Y, ROWS,
     SAT_AVG, FLIP_AVG, LAST_LIM_X, LAST_LIM_Y,
@@ -52,6 +56,8 @@ HEADER = Block(
     FAULT, FAULT_ID, FAULT_P, FAULT_S, FAULT_STEP, FAULT_ARGS,
 ) = HEADER  # fmt: skip
 STATUS_TRAVEL, STATUS_SATURATED, STATUS_COMPENSATOR, STATUS_LIMIT_CYCLE = 1.0, 2.0, 3.0, 4.0  # 0: the run is fine
+PLANT_RIGID, PLANT_COMPLIANT = 0.0, 1.0
+FEEDBACK_MOTOR, FEEDBACK_SCALE = 0.0, 1.0  # where the position loop reads: semi-closed (and rigid), closed
 STATUS_LAW = 5.0  # a law's kernel raised, or a friction law's output was not finite: FAULT says which
 FAULT_FRICTION_RAISED, FAULT_COMPENSATOR_RAISED, FAULT_FRICTION_NONFINITE = 1.0, 2.0, 3.0
 FAULT_UNSERVED = 4.0  # the compiled step met a context without its law tables: xytable's own bug
@@ -70,9 +76,16 @@ LIMIT_CYCLE_FLIPS_PER_S = 50.0
 # ``vary``: where the axis' friction variation block starts (0: none); ``fz``: the friction state word
 # the record keeps (-1: the law has none); ``action``: a force (N) added to the compensator's output, set
 # between samples by a step-wise caller (xytable.Simulation), 0 in a whole run.
-AXIS = Block("mass_kg", "fp", "fs", "cp", "cs", "vary", "fz", "action")
+# On the compliant table ``mass_kg`` is the carriage's, ``motor_kg`` the rotor's in screw units, ``fpm``/``fsm``
+# the motor side's friction law blocks, and the screw's stiffness (N/m), damping (N.s/m) and dead band (m).
+AXIS = Block(
+    "mass_kg", "fp", "fs", "cp", "cs", "vary", "fz", "action",
+    "motor_kg", "fpm", "fsm", "screw_k", "screw_c", "screw_lo", "screw_hi",
+)  # fmt: skip
 _A = len(SERVO_WORDS)
-MASS, FP, FS, CP, CS, VARY, FZ, ACTION = (_A + i for i in AXIS)
+MASS, FP, FS, CP, CS, VARY, FZ, ACTION, MOTOR_KG, FPM, FSM, SCREW_K, SCREW_C, SCREW_LO, SCREW_HI = (
+    _A + i for i in AXIS
+)
 SIG = _A + len(AXIS)  # the signal block
 HELD, U_R, U_C = SIG + U_PREV, SIG + U_R_PREV, SIG + U_C_PREV
 AXIS_FIXED = SIG + len(SIGNALS)  # words before the law blocks
@@ -90,6 +103,11 @@ ROW = Block("t", *(f"{axis}_{f}" for f in ROW_FIELDS for axis in "xy"))
     R_UR_X, R_UR_Y, R_UC_X, R_UC_Y, R_F_X, R_F_Y, R_FR_X, R_FR_Y, R_FZ_X, R_FZ_Y,
 ) = ROW  # fmt: skip
 ROW_WIDTH = len(ROW)
+# The compliant table's second record, per sample: the motor side and the screw's force (on the carriage).
+DRIVE_FIELDS = ("motor_pos", "motor_vel", "motor_friction", "screw_force")
+DRIVE_ROW = Block(*(f"{axis}_{f}" for f in DRIVE_FIELDS for axis in "xy"))
+D_MPOS_X, D_MPOS_Y, D_MVEL_X, D_MVEL_Y, D_MFR_X, D_MFR_Y, D_SCREW_X, D_SCREW_Y = DRIVE_ROW
+DRIVE_WIDTH = len(DRIVE_ROW)
 
 
 class AxisLayout(NamedTuple):
@@ -102,6 +120,8 @@ class AxisLayout(NamedTuple):
     compensator_state: int
     variation: int  # the variation block, 0: none
     state_word: int  # the friction state word the record keeps, -1: none
+    motor_friction_params: int  # the compliant table's motor-side law, 0: none
+    motor_friction_state: int
     gains: Gains
     converters: Converters
     estimator: EstimatorConstants
@@ -126,6 +146,8 @@ def axis_layout(ctx: Words, a: int) -> AxisLayout:
         int(ctx[a + CS]),
         int(ctx[a + VARY]),
         int(ctx[a + FZ]),
+        int(ctx[a + FPM]),
+        int(ctx[a + FSM]),
         gains,
         converters,
         estimator,

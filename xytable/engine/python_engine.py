@@ -17,10 +17,10 @@ import mujoco
 import numpy as np
 
 from xytable.core import interrupts
-from xytable.engine import faults, twin
+from xytable.engine import compliant_twin, faults, twin
 from xytable.engine import layout as L
-from xytable.engine.context import Setup
-from xytable.engine.kernels import python_step, rebind
+from xytable.engine.context import EngineUnavailable, Setup
+from xytable.engine.kernels import python_step, python_step_compliant, rebind
 from xytable.engine.mjlayout import struct_layout
 
 # mjfGeneric: void (*)(const mjModel*, mjData*)
@@ -95,6 +95,8 @@ def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], l
 
     The caller copies the list back into ``setup.ctx`` when it stops stepping.
     """
+    if setup.compliant:
+        return _compliant_callback(d, setup)
     ctx, inp, rec, lay, step_fn = _views(setup)
     # memoryviews: element access costs a tenth of numpy's in the per-step callback
     qpos, qvel, ctrl, qfrc = (_doubles(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
@@ -126,6 +128,38 @@ def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], l
     return CALLBACK(control), ctx, failure
 
 
+def _compliant_views(setup: Setup) -> tuple[list[float], Any, Any, Any, L.RunLayout, Callable[..., Any]]:
+    assert setup.drive_rec is not None
+    ctx: list[float] = setup.ctx.tolist()
+    step_fn = python_step_compliant(*setup.python_kernels()[:2], *setup.motor_kernels(), *setup.python_kernels()[2:])
+    return ctx, _doubles(setup.inp), _doubles(setup.rec), _doubles(setup.drive_rec), L.run_offsets(ctx), step_fn
+
+
+def _compliant_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], list[BaseException]]:
+    """The compliant table's ``mjcb_control``: four bodies, the rotor and carriage of X, then of Y."""
+    ctx, inp, rec, drec, lay, step_fn = _compliant_views(setup)
+    qpos, qvel, ctrl, qfrc = (_doubles(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
+    clock = memoryview((ctypes.c_double * 1).from_address(d._address + struct_layout().time)).cast("B").cast("d")
+    dt, address = setup.timestep_s, d._address
+    inv_dt = 1.0 / dt
+    failure: list[BaseException] = []
+
+    def control(_m: int, d_: int) -> None:
+        if d_ != address or failure:
+            return
+        try:
+            s = (qpos[0], qpos[1], qvel[0], qvel[1], qpos[2], qpos[3], qvel[2], qvel[3])
+            p0, p1, p2, p3, ctrl[0], ctrl[1] = step_fn(ctx, inp, rec, drec, lay, int(clock[0] * inv_dt + 0.5), 0, s, dt)
+            qfrc[0] += p0
+            qfrc[1] += p1
+            qfrc[2] += p2
+            qfrc[3] += p3
+        except BaseException as exc:
+            failure.append(exc)
+
+    return CALLBACK(control), ctx, failure
+
+
 def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps: int, between: Between | None) -> None:
     """Step ``d`` (already at its start state) through the run with a ctypes ``mjcb_control``."""
     control, ctx, failure = mujoco_callback(d, setup)
@@ -140,6 +174,9 @@ def run_mujoco(m: mujoco.MjModel, d: mujoco.MjData, setup: Setup, *, chunk_steps
 
 def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) -> None:
     """The twin's integrator (:mod:`.twin`) in CPython, ``fine_substeps`` per physics step."""
+    if setup.compliant:
+        _run_compliant_twin(setup, start_m, fine_substeps)
+        return
     ctx, inp, rec, lay, step_fn = _views(setup)
     integrate = rebind(twin.integrate, {"advance": rebind(twin.advance, {"step": step_fn})})
     fine, m0, m1, gear, h = twin.constants(setup, fine_substeps)
@@ -150,6 +187,27 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
         faults.reraise(exc, setup)
     finally:
         setup.ctx[:] = ctx
+
+
+def _run_compliant_twin(setup: Setup, start_m: tuple[float, float], fine_substeps: int) -> None:
+    if fine_substeps != 1:
+        raise EngineUnavailable("the compliant twin repeats MuJoCo's own steps: fine_substeps must be 1")
+    ctx, inp, rec, drec, lay, step_fn = _compliant_views(setup)
+    advance = rebind(compliant_twin.advance_compliant, {"step_compliant": step_fn})
+    integrate = rebind(compliant_twin.integrate_compliant, {"advance_compliant": advance})
+    try:
+        integrate(ctx, inp, rec, drec, lay, setup.n_steps, *map(float, start_m), *compliant_constants(setup))
+    except Exception as exc:
+        setup.ctx[:] = ctx
+        faults.reraise(exc, setup)
+    finally:
+        setup.ctx[:] = ctx
+
+
+def compliant_constants(setup: Setup) -> tuple[Any, float, float]:
+    """The compliant twin's inverse inertias (rotor, carriage of X then Y), gear and step."""
+    inv = np.array([1.0 / m for a in setup.axes for m in (a.drive.motor_kg, a.mass_kg)])  # type: ignore[union-attr]
+    return inv, float(setup.ctx[L.GEAR]), setup.timestep_s
 
 
 class TwinSession:

@@ -33,7 +33,7 @@ import math
 from typing import Any
 
 from xytable.control.estimator import estimate
-from xytable.control.servo import ESTIMATOR, INTEGRAL, measure, servo_law
+from xytable.control.servo import ESTIMATOR, INTEGRAL, measure, scale_reading, servo_law
 from xytable.core.law import Words
 from xytable.core.signals import A_REF, T_S, V_MEAS, V_RAW, V_REF, X_MEAS, X_REF, K
 from xytable.engine.layout import (
@@ -53,6 +53,8 @@ from xytable.engine.layout import (
     FAULT_P,
     FAULT_S,
     FAULT_STEP,
+    FEEDBACK,
+    FEEDBACK_MOTOR,
     FLIP_AVG,
     FR_X,
     FR_Y,
@@ -97,6 +99,8 @@ from xytable.engine.layout import (
     ROWS,
     SAT_AVG,
     SATURATED,
+    SCALE_X,
+    SCALE_Y,
     SERVO,
     SIG,
     STATUS,
@@ -154,6 +158,8 @@ def servo_sample(
     col = k * IN_WIDTH
     xm0, vm0 = measure(ctx, ax, q0, v0, conv0)
     xm1, vm1 = measure(ctx, ay, q1, v1, conv1)
+    if ctx[FEEDBACK] != FEEDBACK_MOTOR:  # closed loop: the position from the carriages' linear scales
+        xm0, xm1 = scale_reading(ctx[SCALE_X], conv0), scale_reading(ctx[SCALE_Y], conv1)
     # The velocity the loop reads: the converter's, or an estimator's from it, the position code and the force
     # applied over the sample now starting (held from the last sample's command).
     est0, est1 = x.estimator, y.estimator
@@ -204,6 +210,26 @@ def servo_sample(
         ctx[STATUS], ctx[STATUS_AT] = STATUS_LIMIT_CYCLE, k + 0.0
 
 
+def held_command(ctx: Words, inp: Words, lay: Any, i: int) -> tuple[float, float]:
+    """The forces (N, in screw units) applied over physics step ``i``, set at its first call: the servo's
+    output held from the last sample, or the open-loop profile, clamped to the motor's torque limit; the
+    torques for ``ctrl`` go into C_X, C_Y (MuJoCo makes ``gear * ctrl`` of them)."""
+    if i == ctx[CMD_STEP]:
+        return ctx[F_X], ctx[F_Y]
+    if ctx[SERVO] != 0.0:
+        u0, u1 = ctx[lay.x.block + HELD], ctx[lay.y.block + HELD]
+    else:
+        c = min(i // lay.substeps, int(ctx[N_SAMPLES]) - 1) * IN_WIDTH
+        u0, u1 = inp[c + IN_X], inp[c + IN_Y]
+    gear, t_lim = ctx[GEAR], ctx[T_LIM]
+    c0, c1 = u0 / gear, u1 / gear
+    c0 = t_lim if c0 > t_lim else -t_lim if c0 < -t_lim else c0
+    c1 = t_lim if c1 > t_lim else -t_lim if c1 < -t_lim else c1
+    f0, f1 = gear * c0, gear * c1
+    ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
+    return f0, f1
+
+
 def step(
     ctx: Words,
     inp: Words,
@@ -231,22 +257,7 @@ def step(
     x, y, substeps, n_steps = lay
     ax, fpx, fsx, vx, zx = x.block, x.friction_params, x.friction_state, x.variation, x.state_word
     ay, fpy, fsy, vy, zy = y.block, y.friction_params, y.friction_state, y.variation, y.state_word
-    if i != ctx[CMD_STEP]:
-        # The torques applied over this step, clamped to the motor's limit, and the forces MuJoCo
-        # makes of them (gear * ctrl): the servo's output held from the last sample, or the profile.
-        if ctx[SERVO] != 0.0:
-            u0, u1 = ctx[ax + HELD], ctx[ay + HELD]
-        else:
-            c = min(i // substeps, int(ctx[N_SAMPLES]) - 1) * IN_WIDTH
-            u0, u1 = inp[c + IN_X], inp[c + IN_Y]
-        gear, t_lim = ctx[GEAR], ctx[T_LIM]
-        c0, c1 = u0 / gear, u1 / gear
-        c0 = t_lim if c0 > t_lim else -t_lim if c0 < -t_lim else c0
-        c1 = t_lim if c1 > t_lim else -t_lim if c1 < -t_lim else c1
-        f0, f1 = gear * c0, gear * c1
-        ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
-    else:
-        f0, f1 = ctx[F_X], ctx[F_Y]
+    f0, f1 = held_command(ctx, inp, lay, i)
     if vx != 0:  # drift or ripple: this step's friction levels
         vary_levels(ctx, vx, fpx, i * ctx[T_STEP], q0)
     if vy != 0:

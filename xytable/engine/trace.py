@@ -11,7 +11,7 @@ import numpy as np
 
 from xytable.core.provenance import NPZ_KEY
 from xytable.core.validate import InputError
-from xytable.engine.layout import IN_AX, IN_VX, IN_X, ROW_FIELDS
+from xytable.engine.layout import DRIVE_FIELDS, IN_AX, IN_VX, IN_X, ROW_FIELDS
 
 TRACE_FIELDS = ("ref", "ref_vel", "ref_acc", *ROW_FIELDS)
 UNITS = {
@@ -134,6 +134,29 @@ class Trace:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """The arrays by their names with units, as ``trace.npz`` holds them."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+DRIVE_UNITS = {"motor_pos": "_m", "motor_vel": "_m_s", "motor_friction": "_n", "screw_force": "_n"}
+assert set(DRIVE_UNITS) == set(DRIVE_FIELDS)
+
+
+@dataclass
+class DriveTrace:
+    """The compliant table's motor side, per sample, (n, 2) with columns X, Y: the rotor's position and
+    velocity in screw units (its angle times lead / 2 pi, m and m/s), the motor side's friction (N), and
+    the screw's force on the carriage (N: spring and damper; 0 while the nut crosses its play)."""
+
+    motor_pos_m: np.ndarray
+    motor_vel_m_s: np.ndarray
+    motor_friction_n: np.ndarray
+    screw_force_n: np.ndarray
+
+    @classmethod
+    def from_record(cls, drec: np.ndarray) -> DriveTrace:
+        return cls(**{f + DRIVE_UNITS[f]: drec[:, 2 * i : 2 + 2 * i] for i, f in enumerate(DRIVE_FIELDS)})
+
+    def as_dict(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 from xytable.core.validate import InputError, PositiveFields, check_number
 from xytable.physics.params import Params
 
+MAX_BACKLASH_UM = 1000.0  # a millimetre of play: a worn-out nut, far past any a servo can hold
 STEEL_E_PA = 206e9  # Young's modulus of the screw's steel, as ball-screw catalogues take it (206 kN/mm^2)
 
 
@@ -89,12 +90,27 @@ DRIVES: dict[str, Drive] = {
 
 
 def drive(name: str | Drive) -> Drive:
-    """The variant named ``name`` (a :class:`Drive` passes through); an unknown name is refused with the known."""
+    """The variant named ``name`` (a :class:`Drive` passes through), or ``backlash-<n>um``: the single nut with
+    n um of play; an unknown name is refused with the known."""
     if isinstance(name, Drive):
         return name
-    if name not in DRIVES:
-        raise InputError(f"unknown drive {name!r}: choose one of {', '.join(DRIVES)}")
-    return DRIVES[name]
+    if not isinstance(name, str):
+        raise InputError(f"a drive is a name or an xytable Drive, got {type(name).__name__}")
+    if name in DRIVES:
+        return DRIVES[name]
+    size = name.removeprefix("backlash-").removesuffix("um")
+    try:
+        um = float(size) if name.startswith("backlash-") and name.endswith("um") else math.nan
+    except ValueError:
+        um = math.nan
+    if not 0.0 < um <= MAX_BACKLASH_UM:
+        raise InputError(
+            f"unknown drive {name!r}: choose one of {', '.join(DRIVES)}, or backlash-<n>um with n in "
+            f"(0, {MAX_BACKLASH_UM:g}] um"
+        )
+    return replace(
+        DRIVES["backlash-5um"], name=name, backlash_m=um * 1e-6, summary=f"a single nut with {um:g} um of play"
+    )
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,8 @@ def write_run(
         raise InputError(f"a streamed run's trace is trace/*.npy already: formats {list(formats)} do not apply")
     stamp = result.stamp(scenario_file)
     if "npz" in formats:
-        savez_blocks(tmp_dir / "trace.npz", {**result.trace.as_dict(), NPZ_KEY: npz_entry(stamp)})
+        drive = result.drive.as_dict() if result.drive is not None else {}
+        savez_blocks(tmp_dir / "trace.npz", {**result.trace.as_dict(), **drive, NPZ_KEY: npz_entry(stamp)})
     if "csv" in formats or "parquet" in formats:
         frame = result.to_dataframe()
         if "csv" in formats:

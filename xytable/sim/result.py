@@ -12,7 +12,7 @@ from xytable.analysis.contour import contour_metrics
 from xytable.analysis.metrics import circle_metrics, step_metrics, tracking_metrics
 from xytable.core import provenance
 from xytable.core.validate import InputError
-from xytable.engine.trace import Trace
+from xytable.engine.trace import DriveTrace, Trace
 from xytable.paths import Path
 from xytable.paths.families import CircleFamily, StepsFamily
 from xytable.physics.params import Params
@@ -39,6 +39,7 @@ class RunResult:
     variation: Variation | None = None
     window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
     scenario_digest: str = ""  # the digest of the Scenario it ran (Scenario.digest), as its outputs name it
+    drive: DriveTrace | None = None  # the compliant plants' motor side (trace.npz holds it too); None: rigid
 
     @property
     def run_in(self) -> RunIn:

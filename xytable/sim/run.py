@@ -13,10 +13,12 @@ import numpy as np
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.provenance import stamp
 from xytable.core.validate import InputError, InputTypeError
+from xytable.engine import layout
+from xytable.engine.compliant_plants import COMPLIANT_PLANTS
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
 from xytable.engine.python_engine import Between
-from xytable.engine.trace import Trace
+from xytable.engine.trace import DriveTrace, Trace
 from xytable.paths import Path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
@@ -47,15 +49,17 @@ def servo_setup(
     if inputs is None:
         inputs = reference(path, n, p.controller.sample_s)
         check_travel(path, inputs, p.table.travel_m)
+    drives = [plant.axis_laws(friction[i], i) if hasattr(plant, "axis_laws") else (friction[i], None) for i in (0, 1)]
     x, y = (
         AxisSetup(
             mass_kg=plant.mass_kg[i],
-            friction=friction[i],
+            friction=drives[i][0],  # on the compliant table, the guideway's part
             controller=p.axis_controllers[i],
             servo_mass_kg=p.axis_mass_kg[i],
             force_limit_n=p.force_limit_n,
             compensator=compensator[i],
             variation=variation,
+            drive=drives[i][1],
         )
         for i in range(2)
     )
@@ -75,6 +79,7 @@ def _pack(
         travel_m=p.table.travel_m,
         gear_rad_per_m=p.table.gear_rad_per_m,
         torque_limit_n_m=p.motor.torque_limit_n_m,
+        feedback=getattr(plant, "feedback_word", layout.FEEDBACK_MOTOR),
     )
 
 
@@ -225,8 +230,17 @@ class Job:
 def prepare(s: Scenario) -> Job:
     """The run of a (checked) Scenario: its plant made, its laws as the Scenario resolved them; nothing runs."""
     friction, compensator, n = resolved(s)
-    plant = make_plant(s.plant, s.params, engine=s.engine) if isinstance(s.plant, str) else s.plant
+    plant = scenario_plant(s) if isinstance(s.plant, str) else s.plant
     return Job(s.path, plant, friction, compensator, s.params, n, s.variation, s)
+
+
+def scenario_plant(s: Scenario) -> Plant:
+    """The plant a Scenario names: rigid (``mujoco``, ``analytic``) or compliant, with its drive's keys."""
+    name = str(s.plant)
+    if name in COMPLIANT_PLANTS:
+        kw = {"drive_name": s.drive, "feedback": s.feedback, "motor_share": s.motor_share, "engine": s.engine}
+        return COMPLIANT_PLANTS[name](s.params, **kw)
+    return make_plant(name, s.params, engine=s.engine)
 
 
 def _streamed(job: Job, directory: pathlib.Path, between: Between | None, metrics: bool) -> RunResult:
@@ -308,6 +322,7 @@ def finish(
         compensator_laws=job.compensator,
         compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
         scenario_digest=job.scenario.digest() if digest is None else digest,
+        drive=DriveTrace.from_record(setup.drive_rec[:n_done]) if setup.drive_rec is not None else None,
     )
     if metrics:
         result.metrics = evaluate(result)

@@ -124,6 +124,9 @@ class Scenario:
     params: Params = field(default_factory=Params)
     variation: Variation | None = None
     plant: str | Plant = "mujoco"  # "mujoco", "analytic", or a plant object to reuse (its model loaded once)
+    drive: str = "preloaded"  # the compliant plants' feed drive (xytable.physics.drive)
+    feedback: str = "semi-closed"  # the compliant plants' position loop: the motor, or a scale on the carriage
+    motor_share: float = 0.3  # the compliant plants' part of each friction level on the motor side
     engine: str = "auto"
     duration_s: float | None = None  # None: the path's own, long enough for its settled periods
     max_samples: int | None = None  # None: xytable.sim.bounds.MAX_SAMPLES (10 min)

@@ -24,7 +24,7 @@ from xytable.sim.ensemble import check_repeats, check_seed
 from xytable.sim.laws import compensator_laws, takes_nominal
 from xytable.sim.reference import peak_acceleration, reach
 from xytable.sim.run_in import check_settles, default_duration_s
-from xytable.sim.scenario_key import ENGINES, FORMATS, PLANTS
+from xytable.sim.scenario_key import COMPLIANT, ENGINES, FEEDBACKS, FORMATS, PLANTS
 
 TRAVEL_CHECK_SAMPLES = 200_000  # the reference is checked against the travel over at most this much of it
 
@@ -178,6 +178,7 @@ def _types(s: Any) -> None:
             raise ScenarioTypeError("compensator.name", f"must be a name or a CompensatorLaw, got {type(c).__name__}")
     if isinstance(s.plant, str) and s.plant not in PLANTS:
         raise ScenarioError("plant.model", f"must be one of {', '.join(PLANTS)} (or a plant object), got {s.plant!r}")
+    check_drive(s)
     if not isinstance(s.plant, str):
         from xytable.engine.plants import AnalyticPlant, MujocoPlant  # a plant object: MuJoCo is loaded already
 
@@ -239,3 +240,25 @@ def uses_network(s: Any) -> bool:
 def resolved(s: Any) -> tuple[tuple[FrictionLaw, FrictionLaw], tuple[CompensatorLaw, CompensatorLaw], int]:
     """The plant's laws (varied), the compensator's laws, and the run's samples, as the check resolved them."""
     return s._resolved
+
+
+def check_drive(s: Any) -> None:
+    """The compliant plants' keys: a drive by name, a feedback, a share; on a rigid plant, their defaults."""
+    from xytable.physics.drive import drive  # light: no MuJoCo
+
+    compliant = getattr(s.plant, "name", s.plant) in COMPLIANT
+    if s.feedback not in FEEDBACKS:
+        raise ScenarioError("plant.feedback", f"must be one of {', '.join(FEEDBACKS)}, got {s.feedback!r}")
+    if isinstance(s.motor_share, bool) or not isinstance(s.motor_share, int | float) or not 0 <= s.motor_share <= 1:
+        raise ScenarioError("plant.motor_share", f"must be a number in 0..1, got {s.motor_share!r}")
+    try:
+        drive(s.drive)
+    except InputError as exc:
+        raise ScenarioError("plant.drive", str(exc)) from None
+    if not compliant:
+        for key, value, default in (
+            ("plant.drive", s.drive, "preloaded"), ("plant.feedback", s.feedback, "semi-closed"),
+            ("plant.motor_share", s.motor_share, 0.3),
+        ):  # fmt: skip
+            if value != default:
+                raise ScenarioError(key, f"applies to the compliant plants ({', '.join(COMPLIANT)}), not {s.plant!r}")

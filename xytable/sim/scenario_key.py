@@ -14,7 +14,9 @@ from xytable.core.validate import InputTypeError
 KINDS = ("float", "int", "str", "bool", "list", "params")
 FORMATS = ("npz", "csv", "parquet")
 ENGINES = ("auto", "fast", "python")
-PLANTS = ("mujoco", "analytic")
+PLANTS = ("mujoco", "analytic", "compliant", "compliant-analytic")
+COMPLIANT = ("compliant", "compliant-analytic")  # the plants with a compliant feed drive (plant.drive, ...)
+FEEDBACKS = ("semi-closed", "closed")
 MISSING = object()  # a key the scenario does not write (a field of another path, a variation it has none of)
 
 Draft = dict[str, Any]

@@ -15,7 +15,7 @@ from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import DEFAULT_FORCE_NOISE_N, SERVO_GAINS, ControllerParams, Params
 from xytable.physics.sensors import SENSORS
 from xytable.physics.variation import DRIFT_SHAPES, Variation
-from xytable.sim.scenario_key import MISSING, PLANTS, Draft, Key
+from xytable.sim.scenario_key import FEEDBACKS, MISSING, PLANTS, Draft, Key
 
 # -- plant ---------------------------------------------------------------------------------------------------------
 
@@ -111,6 +111,36 @@ def plant_keys() -> list[Key]:
             option="plant",
             choices=PLANTS,
             alias="plant",
+        ),
+        Key(
+            "plant.drive",
+            "str",
+            "the compliant plants' feed drive: preloaded, backlash-5um, or backlash-<n>um (n um of the nut's play)",
+            lambda s: s.drive,
+            lambda d, v: d.__setitem__("drive", v),
+            option="drive",
+            alias="drive",
+        ),
+        Key(
+            "plant.feedback",
+            "str",
+            "the compliant plants' position loop: semi-closed (the motor's encoder) or closed (a scale on the "
+            "carriage); the velocity loop reads the motor",
+            lambda s: s.feedback,
+            lambda d, v: d.__setitem__("feedback", v),
+            option="feedback",
+            choices=FEEDBACKS,
+            alias="feedback",
+        ),
+        Key(
+            "plant.motor_share",
+            "float",
+            "the compliant plants' part of each friction level on the motor side, 0..1 (the rest on the guideways)",
+            lambda s: s.motor_share,
+            lambda d, v: d.__setitem__("motor_share", v),
+            option="motor-share",
+            positive=False,
+            alias="motor_share",
         ),
         Key(
             "plant.friction",

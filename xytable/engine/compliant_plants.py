@@ -1,0 +1,139 @@
+"""The compliant table's two plants: ``models/compliant.xml`` stepped by MuJoCo, and its twin.
+
+Both run :mod:`.step_compliant` on the same context, so a difference between
+them is a difference in the plant.  Each axis' friction law is split between
+the motor side (the motor's and the screw's support bearings, the seals) and
+the guideways: ``motor_share`` of every level on the rotor, the rest on the
+carriage (:data:`MOTOR_SHARE`), so that the rigid limit keeps Table 1's
+friction.  The position loop reads the motor (``semi-closed``) or a linear
+scale on the carriage (``closed``); the velocity loop reads the motor.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from xytable.core.law import FrictionLaw
+from xytable.core.validate import InputError, check_number
+from xytable.engine import layout as L
+from xytable.engine.context import DriveSetup, Setup
+from xytable.engine.engines import check_engine, pick
+from xytable.engine.errors import DivergenceError
+from xytable.engine.plants import finished, quiet_mujoco_log, raise_on_warnings
+from xytable.physics.compliant_model import compliant_axes, load_compliant_model
+from xytable.physics.drive import Drive, drive
+from xytable.physics.model import substeps_per_sample
+from xytable.physics.params import Params
+
+# ASSUMPTION: 30% of each friction level on the motor side (its bearings, the screw's support bearings, seals)
+# and 70% on the guideways; catalogues put a preloaded screw's and its bearings' drag torque at a few tenths of
+# the linear guides' friction on a table of this size.  The rigid table's law is the sum.
+MOTOR_SHARE = 0.3
+FEEDBACKS = {"semi-closed": L.FEEDBACK_MOTOR, "closed": L.FEEDBACK_SCALE}
+
+
+def check_feedback(name: str) -> float:
+    if name not in FEEDBACKS:
+        raise InputError(f"unknown feedback {name!r}: choose one of {', '.join(FEEDBACKS)}")
+    return FEEDBACKS[name]
+
+
+def check_share(share: float) -> float:
+    check_number("plant", "motor_share", share)
+    if not 0.0 <= share <= 1.0:
+        raise InputError(f"plant.motor_share must be in 0..1 (the motor side's part of each level), got {share!r}")
+    return float(share)
+
+
+def split(law: FrictionLaw, share: float) -> tuple[FrictionLaw, FrictionLaw]:
+    """(guideway, motor side) of ``law``: its levels times 1 - ``share`` and ``share``."""
+    if law.native:
+        raise InputError(f"friction law {law.name!r} is computed by MuJoCo on the rigid table's joints only")
+    if not law.levels:  # a law without levels (frictionless) has nothing to split
+        return law, law
+    return law.scaled(1.0 - share), law.scaled(share)
+
+
+class _Compliant:
+    """What both compliant plants share: the model, its bodies' inertias and the drive."""
+
+    name = "compliant"
+
+    def __init__(
+        self,
+        params: Params,
+        *,
+        drive_name: str | Drive = "preloaded",
+        feedback: str = "semi-closed",
+        motor_share: float = MOTOR_SHARE,
+        engine: str = "auto",
+    ) -> None:
+        self.params = params
+        self.drive = drive(drive_name)
+        self.feedback = feedback
+        self.feedback_word = check_feedback(feedback)
+        self.motor_share = check_share(motor_share)
+        self.engine = check_engine(engine)
+        self.engine_used: str | None = None
+        self.model = load_compliant_model(params, self.drive, nuserdata=L.USERDATA_WORDS)
+        self.timestep_s = float(self.model.opt.timestep)
+        self.substeps = substeps_per_sample(self.model, params.controller.sample_s)
+        self.axes = compliant_axes(self.model, params, self.drive)
+        data = mujoco.MjData(self.model)
+        mujoco.mj_fwdPosition(self.model, data)
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, data, full)  # MuJoCo's own inertias: the twin inverts the same numbers
+        self.motor_kg = tuple(float(full[a.rotor_dof, a.rotor_dof]) for a in self.axes)
+        self.mass_kg = tuple(float(full[a.carriage_dof, a.carriage_dof]) for a in self.axes)
+
+    def axis_laws(self, friction: FrictionLaw, axis: int) -> tuple[FrictionLaw, DriveSetup]:
+        """The guideway's law and the drive of ``axis`` for a run whose plant law is ``friction``."""
+        guide, motor = split(friction, self.motor_share)
+        lo, hi = (float(v) for v in self.model.tendon_lengthspring[self.axes[axis].tendon])
+        mech = self.axes[axis].mech
+        return guide, DriveSetup(self.motor_kg[axis], motor, mech.stiffness_n_per_m, mech.damping_n_s_per_m, lo, hi)
+
+    def describe(self) -> dict[str, Any]:
+        return {"drive": self.drive.name, "feedback": self.feedback, "motor_share": self.motor_share}
+
+
+class CompliantPlant(_Compliant):
+    """``models/compliant.xml`` stepped by MuJoCo with :mod:`.step_compliant` in ``mjcb_control``."""
+
+    name = "compliant"
+
+    def __init__(self, params: Params, **kw: Any) -> None:
+        super().__init__(params, **kw)
+        self.data = mujoco.MjData(self.model)
+
+    def run(self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int = 4000, between: Any = None) -> None:
+        engine = pick(self.engine, setup)
+        self.engine_used = engine.name
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, 0)
+        for axis, q in zip(self.axes, start_m, strict=True):  # both bodies at the start, the nut centred
+            d.qpos[axis.rotor_dof] = d.qpos[axis.carriage_dof] = q
+        with quiet_mujoco_log():
+            try:
+                finished(setup, engine.run_mujoco, m, d, setup, chunk_steps=chunk_steps, between=between)
+            except DivergenceError:
+                raise_on_warnings(d)
+                raise
+        raise_on_warnings(d)
+
+
+class CompliantTwin(_Compliant):
+    """The same two-mass dynamics without MuJoCo (:func:`xytable.engine.compliant_twin.advance_compliant`)."""
+
+    name = "compliant-analytic"
+
+    def run(self, setup: Setup, start_m: tuple[float, float]) -> None:
+        engine = pick(self.engine, setup)
+        self.engine_used = engine.name
+        finished(setup, engine.run_twin, setup, start_m, fine_substeps=1)
+
+
+COMPLIANT_PLANTS = {"compliant": CompliantPlant, "compliant-analytic": CompliantTwin}
