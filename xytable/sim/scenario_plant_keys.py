@@ -15,7 +15,7 @@ from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.params import DEFAULT_FORCE_NOISE_N, SERVO_GAINS, ControllerParams, Params
 from xytable.physics.sensors import SENSORS
 from xytable.physics.variation import DRIFT_SHAPES, Variation
-from xytable.sim.scenario_key import FEEDBACKS, MISSING, PLANTS, Draft, Key
+from xytable.sim.scenario_key import COMPLIANT, FEEDBACKS, MISSING, PLANTS, Draft, Key
 
 # -- plant ---------------------------------------------------------------------------------------------------------
 
@@ -99,6 +99,11 @@ VARIATION_OPTIONS = {  # Variation's fields as options: (option, help)
 assert set(VARIATION_OPTIONS) == {f.name for f in dataclasses.fields(Variation)}
 
 
+def _compliant(s: Any) -> bool:
+    """Whether the scenario's plant has the compliant drive: a rigid one's scenario does not write its keys."""
+    return getattr(s.plant, "name", s.plant) in COMPLIANT
+
+
 def plant_keys() -> list[Key]:
     names = ", ".join(FRICTION_LAWS.names())
     keys = [
@@ -116,7 +121,7 @@ def plant_keys() -> list[Key]:
             "plant.drive",
             "str",
             "the compliant plants' feed drive: preloaded, backlash-5um, or backlash-<n>um (n um of the nut's play)",
-            lambda s: s.drive,
+            lambda s: s.drive if _compliant(s) else MISSING,
             lambda d, v: d.__setitem__("drive", v),
             option="drive",
             alias="drive",
@@ -126,7 +131,7 @@ def plant_keys() -> list[Key]:
             "str",
             "the compliant plants' position loop: semi-closed (the motor's encoder) or closed (a scale on the "
             "carriage); the velocity loop reads the motor",
-            lambda s: s.feedback,
+            lambda s: s.feedback if _compliant(s) else MISSING,
             lambda d, v: d.__setitem__("feedback", v),
             option="feedback",
             choices=FEEDBACKS,
@@ -136,7 +141,7 @@ def plant_keys() -> list[Key]:
             "plant.motor_share",
             "float",
             "the compliant plants' part of each friction level on the motor side, 0..1 (the rest on the guideways)",
-            lambda s: s.motor_share,
+            lambda s: s.motor_share if _compliant(s) else MISSING,
             lambda d, v: d.__setitem__("motor_share", v),
             option="motor-share",
             positive=False,
