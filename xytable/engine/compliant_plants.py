@@ -97,7 +97,20 @@ class _Compliant:
         return guide, DriveSetup(self.motor_kg[axis], motor, mech.stiffness_n_per_m, mech.damping_n_s_per_m, lo, hi)
 
     def describe(self) -> dict[str, Any]:
-        return {"drive": self.drive.name, "feedback": self.feedback, "motor_share": self.motor_share}
+        """What metrics.json says of the drive: its variant, the loop's feedback, the friction's split, and
+        per axis the screw's stiffness, the dead band's width and the axial mode (undamped, closed form)."""
+        return {
+            "drive": self.drive.name,
+            "feedback": self.feedback,
+            "motor_share": self.motor_share,
+            "backlash_m": self.drive.backlash_m,
+            "stiffness_n_per_m": [a.mech.stiffness_n_per_m for a in self.axes],
+            "damping_n_s_per_m": [a.mech.damping_n_s_per_m for a in self.axes],
+            "motor_mass_kg": list(self.motor_kg),
+            "carriage_mass_kg": list(self.mass_kg),
+            "mode_hz": [a.mech.mode_hz for a in self.axes],
+            "physics_step_s": self.timestep_s,
+        }
 
 
 class CompliantPlant(_Compliant):

@@ -40,6 +40,7 @@ class RunResult:
     window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
     scenario_digest: str = ""  # the digest of the Scenario it ran (Scenario.digest), as its outputs name it
     drive: DriveTrace | None = None  # the compliant plants' motor side (trace.npz holds it too); None: rigid
+    drive_options: dict[str, Any] | None = None  # the compliant plants' drive, feedback and split, as they ran
 
     @property
     def run_in(self) -> RunIn:
@@ -78,6 +79,7 @@ class RunResult:
             if self.friction_laws is None
             else [{"law": law.name, **dataclasses.asdict(law.params)} for law in self.friction_laws],
             "variation": None if self.variation is None else dataclasses.asdict(self.variation),
+            **({"drive": self.drive_options} if self.drive_options is not None else {}),
         }
 
 

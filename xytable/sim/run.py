@@ -14,7 +14,7 @@ from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.provenance import stamp
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import layout
-from xytable.engine.compliant_plants import COMPLIANT_PLANTS
+from xytable.engine.compliant_plants import COMPLIANT_PLANTS, CompliantPlant
 from xytable.engine.context import AxisSetup, Setup, pack
 from xytable.engine.plants import MujocoPlant, Plant, make_plant
 from xytable.engine.python_engine import Between
@@ -171,7 +171,7 @@ def run(
     digest = s.digest()
     if between is None:
         plant_obj.run(setup, traj.start_m)
-    elif isinstance(plant_obj, MujocoPlant):
+    elif isinstance(plant_obj, MujocoPlant | CompliantPlant):
         plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
     else:
         raise InputError("between= applies to the MuJoCo plant only")
@@ -323,6 +323,7 @@ def finish(
         compensator_states=(setup.compensator_state(0), setup.compensator_state(1)),
         scenario_digest=job.scenario.digest() if digest is None else digest,
         drive=DriveTrace.from_record(setup.drive_rec[:n_done]) if setup.drive_rec is not None else None,
+        drive_options=job.plant.describe() if hasattr(job.plant, "describe") else None,
     )
     if metrics:
         result.metrics = evaluate(result)

@@ -110,7 +110,8 @@ def plant_keys() -> list[Key]:
         Key(
             "plant.model",
             "str",
-            "MuJoCo or the analytic twin",
+            "the rigid MJCF table (mujoco), its analytic twin, or the table with a compliant feed drive (compliant) "
+            "and its twin",
             lambda s: getattr(s.plant, "name", s.plant),
             lambda d, v: d.__setitem__("plant", v),
             option="plant",
