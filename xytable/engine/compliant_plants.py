@@ -25,6 +25,7 @@ from xytable.engine.errors import DivergenceError
 from xytable.engine.plants import finished, quiet_mujoco_log, raise_on_warnings
 from xytable.physics.compliant_model import compliant_axes, load_compliant_model
 from xytable.physics.drive import Drive, drive
+from xytable.physics.frictionless import FRICTIONLESS
 from xytable.physics.model import substeps_per_sample
 from xytable.physics.params import Params
 
@@ -54,7 +55,8 @@ def split(law: FrictionLaw, share: float) -> tuple[FrictionLaw, FrictionLaw]:
         raise InputError(f"friction law {law.name!r} is computed by MuJoCo on the rigid table's joints only")
     if not law.levels:  # a law without levels (frictionless) has nothing to split
         return law, law
-    return law.scaled(1.0 - share), law.scaled(share)
+    side = [law.scaled(f) if f > 0.0 else FRICTIONLESS for f in (1.0 - share, share)]  # all on one side: none
+    return side[0], side[1]
 
 
 class _Compliant:

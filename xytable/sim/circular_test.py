@@ -41,6 +41,8 @@ def pass_runs(
     variation: Any = None,
     nominal_friction: Any = None,
     start_phase: float = 0.0,
+    plant: str = "mujoco",
+    **drive: Any,
 ) -> list[dict[str, Any]]:
     """The two passes, ccw then cw, as :func:`xytable.sim.run.run` keywords: each a feed-in arc, the measured
     revolution and a 45-degree run-out.
@@ -48,7 +50,8 @@ def pass_runs(
     The feed-in arc is the loop's run-in (:mod:`xytable.sim.run_in`): at least a
     revolution, and as long as the start-up transient takes to fade, so a fast
     circle's first revolution is not measured.  ``start_phase`` (of a revolution)
-    is where both passes start, as an ensemble varies it.
+    is where both passes start, as an ensemble varies it.  ``plant`` is the table (the compliant one takes
+    ``drive``, ``feedback`` and ``motor_share`` too, :func:`xytable.run`'s keys).
     """
     for name, value in (("radius_m", radius_m), ("feed_m_s", feed_m_s)):  # the API as strict as the CLI
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
@@ -69,6 +72,8 @@ def pass_runs(
                 "variation": variation,
                 "nominal_friction": nominal_friction,
                 "metrics": False,
+                "plant": plant,
+                **drive,
             }
         )
     return out
