@@ -23,6 +23,7 @@ import numpy as np
 
 from xytable.batch import default_workers, run_batch, run_ensemble
 from xytable.bench import peers
+from xytable.bench.compliant_bench import compliant_methods, compliant_summary, format_compliant
 from xytable.bench.csv_bench import format_csv
 from xytable.bench.env_bench import env_methods, env_summary, format_env
 from xytable.control.compensators import COMPENSATORS
@@ -119,6 +120,7 @@ def _methods(duration_s: float, peer_s: float, ivp_s: float) -> dict[str, tuple[
     # the batched environment's own baseline: the compiled twin without compensation, in one whole run
     out["analytic_fast_none"] = (duration_s, partial(circle, compensator="none", plant=twin))
     out.update(env_methods(min(duration_s, 2.0)))
+    out.update(compliant_methods(duration_s))
     out["peer_numpy_euler"] = (peer_s, lambda: peers.numpy_euler(params, weights, peer_s))
     try:
         import scipy  # noqa: F401
@@ -276,6 +278,7 @@ def bench(
             "simulated_s": sim_s,
         }
     report["env"] = env_summary(report["methods"])
+    report["compliant"] = compliant_summary(report["methods"])
     ratio = {k: v["ratio_to_bare"] for k, v in report["methods"].items()}
     report["estimator_extra_to_bare"] = {
         est: ratio[f"mujoco_fast_none_{est}"] - ratio["mujoco_fast_none"] for est in ESTIMATOR_ROWS
@@ -326,6 +329,8 @@ def format_report(report: dict[str, Any]) -> str:
         )
     if "env" in report:
         lines += ["", *format_env(report["env"])]
+    if "compliant" in report:
+        lines += ["", *format_compliant(report["compliant"])]
     if "csv_read" in report:
         lines += ["", format_csv(report["csv_read"])]
     if "compile" in report:

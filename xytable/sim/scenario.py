@@ -227,6 +227,10 @@ class Scenario:
         """
         dotted = dotted_names(names)
         plant = dotted.pop("plant.model", "mujoco")
+        if not isinstance(plant, str) and hasattr(plant, "drive"):  # a compliant plant object: its drive's keys
+            for key, value in (("plant.drive", plant.drive.name), ("plant.feedback", plant.feedback),
+                               ("plant.motor_share", plant.motor_share)):  # fmt: skip
+                dotted.setdefault(key, value)
         if params is None:
             params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()
         if not isinstance(params, Params):

@@ -180,10 +180,18 @@ def _types(s: Any) -> None:
         raise ScenarioError("plant.model", f"must be one of {', '.join(PLANTS)} (or a plant object), got {s.plant!r}")
     check_drive(s)
     if not isinstance(s.plant, str):
-        from xytable.engine.plants import AnalyticPlant, MujocoPlant  # a plant object: MuJoCo is loaded already
+        from xytable.engine.compliant_plants import CompliantPlant, CompliantTwin  # MuJoCo is loaded already
+        from xytable.engine.plants import AnalyticPlant, MujocoPlant
 
-        if not isinstance(s.plant, MujocoPlant | AnalyticPlant):
+        if not isinstance(s.plant, MujocoPlant | AnalyticPlant | CompliantPlant | CompliantTwin):
             raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
+        if isinstance(s.plant, CompliantPlant | CompliantTwin):
+            own = {"plant.drive": s.plant.drive.name, "plant.feedback": s.plant.feedback,
+                   "plant.motor_share": s.plant.motor_share}  # fmt: skip
+            for key, value in (("plant.drive", s.drive), ("plant.feedback", s.feedback),
+                               ("plant.motor_share", s.motor_share)):  # fmt: skip
+                if value != own[key]:
+                    raise ScenarioError(key, f"is {value!r}, but the plant object was made with {own[key]!r}")
     if not isinstance(s.plant, str) and s.plant.params != s.params:
         raise ScenarioError(
             "plant.model",
