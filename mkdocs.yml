@@ -23,6 +23,7 @@ nav:
       - Velocity estimators: estimators.md
   - Identification from logs: identification.md
   - The circular test: circular-test.md
+  - The compliant feed drive: compliant.md
   - Scenario files and sweeps: scenarios.md
   - The Gymnasium environment: gymnasium.md
   - Writing your own law: laws.md

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from xytable.engine.plants import quiet_mujoco_log
 from xytable.physics.compliant_model import CompliantAxis
 
 
@@ -50,9 +51,10 @@ def ring(model: mujoco.MjModel, axis: CompliantAxis, *, cycles: int, stretch_m: 
     data.qvel[axis.carriage_dof] = -rate * m.motor_mass_kg / total
     n = math.ceil(cycles / (m.mode_hz * model.opt.timestep))
     out = np.empty(n)
-    for i in range(n):
-        mujoco.mj_step(model, data)
-        out[i] = data.qpos[axis.rotor_dof] - data.qpos[axis.carriage_dof]
+    with quiet_mujoco_log():  # a step past Euler's limit diverges: measured, not printed
+        for i in range(n):
+            mujoco.mj_step(model, data)
+            out[i] = data.qpos[axis.rotor_dof] - data.qpos[axis.carriage_dof]
     if data.warning.number.any():
         return np.full(n, np.nan)  # diverged: MuJoCo reset the state
     return out

@@ -26,6 +26,7 @@ from xytable.physics.variation import Variation
 from xytable.sim.reference import reference
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
+from xytable.sim.scenario_key import COMPLIANT
 
 OBSERVATION = (
     "x_meas_m",
@@ -59,6 +60,11 @@ def _with_plant(scenario: Scenario) -> Scenario:
             f"run.repeats {scenario.repeats}: an episode is one run; randomize= draws what changes between episodes"
         )
     s = scenario
+    if getattr(s.plant, "name", s.plant) in COMPLIANT:
+        raise InputError(
+            f"plant.model {getattr(s.plant, 'name', s.plant)!r}: the environments step the rigid table (mujoco, "
+            "analytic); the compliant plants run whole runs (xytable.run, run_batch)"
+        )
     plant = make_plant(s.plant, s.params, engine=s.engine) if isinstance(s.plant, str) else s.plant
     return dataclasses.replace(s, plant=plant, metrics=False)
 

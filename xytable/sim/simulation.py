@@ -105,8 +105,8 @@ class Simulation:
         s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
         if not (s.plant in ("mujoco", "analytic") or isinstance(s.plant, MujocoPlant | AnalyticPlant)):
             raise InputError(
-                f'Simulation steps the MuJoCo plant or the twin ("mujoco", "analytic" or a plant '
-                f"object), got {s.plant!r}"
+                f'Simulation steps the rigid MuJoCo plant or its twin ("mujoco", "analytic" or a plant '
+                f"object), got {getattr(s.plant, 'name', s.plant)!r}: the compliant plants run whole runs (xytable.run)"
             )
         if s.repeats != 1:
             raise InputError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
