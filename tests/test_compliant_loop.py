@@ -9,7 +9,7 @@ import pytest
 
 import xytable
 from xytable.cli import main
-from xytable.engine.compliant_plants import MOTOR_SHARE, split
+from xytable.engine.compliant_plants import MOTOR_SHARE, CompliantTwin, split
 from xytable.physics.karnopp import KARNOPP
 from xytable.sim.scenario_checks import ScenarioError
 
@@ -19,6 +19,7 @@ HELD_OUT = [
     dict(path="square", compensator="nn", drive="backlash-10um", feedback="closed", sensors="encoder"),
     dict(path="eight", friction="lugre", drive="preloaded", feedback="closed", compensator="feedforward"),
     dict(path="steps", drive="backlash-3um", feedback="semi-closed", sensors="ideal", motor_share=0.6),
+    dict(path="diamond", drive="backlash-7um", feedback="closed", friction_motor="lugre", compensator="dob"),
 ]
 
 
@@ -100,6 +101,8 @@ def test_the_drive_is_in_the_metrics_and_the_trace(tmp_path) -> None:
         (dict(plant="compliant", motor_share=1.5), "plant.motor_share", "0..1"),
         (dict(plant="mujoco", drive="backlash-5um"), "plant.drive", "applies to the compliant plants"),
         (dict(plant="analytic", feedback="closed"), "plant.feedback", "applies to the compliant plants"),
+        (dict(plant="compliant", friction_motor="stiction"), "plant.friction_motor", "unknown friction law 'stiction'"),
+        (dict(plant="mujoco", friction_motor="lugre"), "plant.friction_motor", "applies to the compliant plants"),
     ],
 )
 def test_bad_drive_keys_are_named_before_anything_runs(names: dict, key: str, message: str) -> None:
@@ -113,3 +116,26 @@ def test_the_cli_refuses_a_bad_drive_with_status_2(capsys: pytest.CaptureFixture
     err = capsys.readouterr().err
     assert "--drive loose: unknown drive 'loose'" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_plant_object_brings_its_drive_and_refuses_another() -> None:
+    plant = CompliantTwin(xytable.Params(), drive_name="backlash-4um", feedback="closed")
+    s = xytable.Scenario.from_names("circle", plant=plant)
+    assert (s.drive, s.feedback, s.motor_share, s.friction_motor) == ("backlash-4um", "closed", 0.3, "")
+    with pytest.raises(ScenarioError, match=r"plant\.drive: is 'preloaded', but the plant object was made with"):
+        xytable.Scenario.from_names("circle", plant=plant, drive="preloaded")
+
+
+def test_the_motor_side_runs_its_own_law() -> None:
+    """A frictionless motor side gives no motor friction at all; LuGre there gives friction the split Karnopp
+    does not; the guideways keep the plant's law (Karnopp: no state in the trace)."""
+    runs = {
+        law: xytable.run("circle", plant="compliant-analytic", friction_motor=law, duration_s=0.5, metrics=False)
+        for law in ("frictionless", "lugre", "")
+    }
+    assert runs["lugre"].drive_options["friction_motor"] == "lugre"
+    assert runs[""].drive_options["friction_motor"] is None
+    assert np.all(runs["frictionless"].drive.motor_friction_n == 0.0)
+    assert np.abs(runs["lugre"].drive.motor_friction_n - runs[""].drive.motor_friction_n).max() > 0.1
+    for r in runs.values():
+        assert np.all(np.isnan(r.trace.friction_state))  # the trace's friction state is the guideway's

@@ -49,14 +49,18 @@ def check_share(share: float) -> float:
     return float(share)
 
 
-def split(law: FrictionLaw, share: float) -> tuple[FrictionLaw, FrictionLaw]:
-    """(guideway, motor side) of ``law``: its levels times 1 - ``share`` and ``share``."""
+def split(law: FrictionLaw, share: float, motor: FrictionLaw | None = None) -> tuple[FrictionLaw, FrictionLaw]:
+    """(guideway, motor side): ``law``'s levels times 1 - ``share``, and ``motor``'s (default ``law``'s) times
+    ``share``."""
+    return _part(law, 1.0 - share), _part(law if motor is None else motor, share)
+
+
+def _part(law: FrictionLaw, factor: float) -> FrictionLaw:
     if law.native:
         raise InputError(f"friction law {law.name!r} is computed by MuJoCo on the rigid table's joints only")
-    if not law.levels:  # a law without levels (frictionless) has nothing to split
-        return law, law
-    side = [law.scaled(f) if f > 0.0 else FRICTIONLESS for f in (1.0 - share, share)]  # all on one side: none
-    return side[0], side[1]
+    if not law.levels:  # a law without levels (frictionless) has nothing to scale
+        return law
+    return law.scaled(factor) if factor > 0.0 else FRICTIONLESS  # all on the other side: none on this one
 
 
 class _Compliant:
@@ -71,6 +75,7 @@ class _Compliant:
         drive_name: str | Drive = "preloaded",
         feedback: str = "semi-closed",
         motor_share: float = MOTOR_SHARE,
+        motor_friction: FrictionLaw | None = None,
         engine: str = "auto",
     ) -> None:
         self.params = params
@@ -78,6 +83,8 @@ class _Compliant:
         self.feedback = feedback
         self.feedback_word = check_feedback(feedback)
         self.motor_share = check_share(motor_share)
+        self.motor_friction = motor_friction  # None: the plant's law, split
+        self.friction_motor = "" if motor_friction is None else motor_friction.name
         self.engine = check_engine(engine)
         self.engine_used: str | None = None
         self.model = load_compliant_model(params, self.drive, nuserdata=L.USERDATA_WORDS)
@@ -93,7 +100,7 @@ class _Compliant:
 
     def axis_laws(self, friction: FrictionLaw, axis: int) -> tuple[FrictionLaw, DriveSetup]:
         """The guideway's law and the drive of ``axis`` for a run whose plant law is ``friction``."""
-        guide, motor = split(friction, self.motor_share)
+        guide, motor = split(friction, self.motor_share, self.motor_friction)
         lo, hi = (float(v) for v in self.model.tendon_lengthspring[self.axes[axis].tendon])
         mech = self.axes[axis].mech
         return guide, DriveSetup(self.motor_kg[axis], motor, mech.stiffness_n_per_m, mech.damping_n_s_per_m, lo, hi)
@@ -105,6 +112,7 @@ class _Compliant:
             "drive": self.drive.name,
             "feedback": self.feedback,
             "motor_share": self.motor_share,
+            "friction_motor": self.friction_motor or None,
             "backlash_m": self.drive.backlash_m,
             "stiffness_n_per_m": [a.mech.stiffness_n_per_m for a in self.axes],
             "damping_n_s_per_m": [a.mech.damping_n_s_per_m for a in self.axes],

@@ -28,7 +28,7 @@ from xytable.sim.laws import law_name
 from xytable.sim.reference import reference
 from xytable.sim.result import RunResult, evaluate
 from xytable.sim.scenario import Scenario
-from xytable.sim.scenario_checks import resolved
+from xytable.sim.scenario_checks import motor_law, resolved
 
 BETWEEN_STEPS = 400  # 0.1 s of 250 us steps between calls of run(between=...)
 
@@ -238,7 +238,8 @@ def scenario_plant(s: Scenario) -> Plant:
     """The plant a Scenario names: rigid (``mujoco``, ``analytic``) or compliant, with its drive's keys."""
     name = str(s.plant)
     if name in COMPLIANT_PLANTS:
-        kw = {"drive_name": s.drive, "feedback": s.feedback, "motor_share": s.motor_share, "engine": s.engine}
+        kw = {"drive_name": s.drive, "feedback": s.feedback, "motor_share": s.motor_share, "engine": s.engine,
+              "motor_friction": motor_law(s)}  # fmt: skip
         return COMPLIANT_PLANTS[name](s.params, **kw)
     return make_plant(name, s.params, engine=s.engine)
 

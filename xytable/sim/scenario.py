@@ -127,6 +127,7 @@ class Scenario:
     drive: str = "preloaded"  # the compliant plants' feed drive (xytable.physics.drive)
     feedback: str = "semi-closed"  # the compliant plants' position loop: the motor, or a scale on the carriage
     motor_share: float = 0.3  # the compliant plants' part of each friction level on the motor side
+    friction_motor: str = ""  # the compliant plants' motor-side law by name; "": the plant's law, split
     engine: str = "auto"
     duration_s: float | None = None  # None: the path's own, long enough for its settled periods
     max_samples: int | None = None  # None: xytable.sim.bounds.MAX_SAMPLES (10 min)
@@ -229,7 +230,8 @@ class Scenario:
         plant = dotted.pop("plant.model", "mujoco")
         if not isinstance(plant, str) and hasattr(plant, "drive"):  # a compliant plant object: its drive's keys
             for key, value in (("plant.drive", plant.drive.name), ("plant.feedback", plant.feedback),
-                               ("plant.motor_share", plant.motor_share)):  # fmt: skip
+                               ("plant.motor_share", plant.motor_share),
+                               ("plant.friction_motor", plant.friction_motor)):  # fmt: skip
                 dotted.setdefault(key, value)
         if params is None:
             params = plant.params if not isinstance(plant, str) and hasattr(plant, "params") else Params()

@@ -186,12 +186,12 @@ def _types(s: Any) -> None:
         if not isinstance(s.plant, MujocoPlant | AnalyticPlant | CompliantPlant | CompliantTwin):
             raise ScenarioTypeError("plant.model", f"must be a plant's name or a plant object, got {s.plant!r}")
         if isinstance(s.plant, CompliantPlant | CompliantTwin):
-            own = {"plant.drive": s.plant.drive.name, "plant.feedback": s.plant.feedback,
-                   "plant.motor_share": s.plant.motor_share}  # fmt: skip
-            for key, value in (("plant.drive", s.drive), ("plant.feedback", s.feedback),
-                               ("plant.motor_share", s.motor_share)):  # fmt: skip
-                if value != own[key]:
-                    raise ScenarioError(key, f"is {value!r}, but the plant object was made with {own[key]!r}")
+            keys = ("plant.drive", "plant.feedback", "plant.motor_share", "plant.friction_motor")
+            mine = (s.drive, s.feedback, s.motor_share, s.friction_motor)
+            theirs = (s.plant.drive.name, s.plant.feedback, s.plant.motor_share, s.plant.friction_motor)
+            for key, value, own in zip(keys, mine, theirs, strict=True):
+                if value != own:
+                    raise ScenarioError(key, f"is {value!r}, but the plant object was made with {own!r}")
     if not isinstance(s.plant, str) and s.plant.params != s.params:
         raise ScenarioError(
             "plant.model",
@@ -263,10 +263,23 @@ def check_drive(s: Any) -> None:
         drive(s.drive)
     except InputError as exc:
         raise ScenarioError("plant.drive", str(exc)) from None
+    if not isinstance(s.friction_motor, str):
+        raise ScenarioTypeError("plant.friction_motor", f"must be a law's name, got {s.friction_motor!r}")
+    if s.friction_motor:
+        with blamed("plant.friction_motor"):
+            motor_law(s)
     if not compliant:
         for key, value, default in (
             ("plant.drive", s.drive, "preloaded"), ("plant.feedback", s.feedback, "semi-closed"),
-            ("plant.motor_share", s.motor_share, 0.3),
+            ("plant.motor_share", s.motor_share, 0.3), ("plant.friction_motor", s.friction_motor, ""),
         ):  # fmt: skip
             if value != default:
                 raise ScenarioError(key, f"applies to the compliant plants ({', '.join(COMPLIANT)}), not {s.plant!r}")
+
+
+def motor_law(s: Any) -> Any:
+    """The compliant plants' motor-side law of ``s``: its own by name, or None (the plant's law, split)."""
+    from xytable.core.law import FrictionLaw, resolve
+    from xytable.physics.friction import FRICTION_LAWS
+
+    return resolve(FRICTION_LAWS, s.friction_motor, FrictionLaw) if s.friction_motor else None

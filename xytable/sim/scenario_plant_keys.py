@@ -149,6 +149,16 @@ def plant_keys() -> list[Key]:
             alias="motor_share",
         ),
         Key(
+            "plant.friction_motor",
+            "str",
+            f"the compliant plants' motor-side friction law: {names}, or your own (module:NAME, file.py:NAME); its "
+            "levels times plant.motor_share (default: the plant's own law, split)",
+            lambda s: s.friction_motor if _compliant(s) and s.friction_motor else MISSING,
+            lambda d, v: d.__setitem__("friction_motor", v),
+            option="friction-motor",
+            alias="friction_motor",
+        ),
+        Key(
             "plant.friction",
             "str",
             f"plant friction law of both axes: {names}, or your own (module:NAME, file.py:NAME)",
