@@ -139,3 +139,13 @@ def test_the_motor_side_runs_its_own_law() -> None:
     assert np.abs(runs["lugre"].drive.motor_friction_n - runs[""].drive.motor_friction_n).max() > 0.1
     for r in runs.values():
         assert np.all(np.isnan(r.trace.friction_state))  # the trace's friction state is the guideway's
+
+
+def test_the_circular_test_runs_on_the_compliant_table(tmp_path) -> None:
+    out = tmp_path / "ct"
+    argv = ["circular-test", "--plant", "compliant", "--drive", "backlash-3um", "--feedback", "closed"]
+    assert main([*argv, "--radius", "0.02", "--feed", "0.1", "--out", str(out), "--quiet"]) == 0
+    conditions = json.loads((out / "report.json").read_text())["conditions"]
+    assert conditions["plant"] == "compliant"
+    assert (conditions["drive"]["drive"], conditions["drive"]["feedback"]) == ("backlash-3um", "closed")
+    assert main(["circular-test", "--drive", "backlash-3um", "--out", str(tmp_path / "rigid")]) == 2

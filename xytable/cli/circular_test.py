@@ -55,6 +55,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--direction", choices=("ccw", "cw"), help="an export's direction (default: from its angle)")
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
+    p.add_argument(
+        "--plant",
+        choices=("mujoco", "compliant"),
+        default="mujoco",
+        help="the rigid MJCF table, or the one with a compliant feed drive (--drive, --feedback, ...)",
+    )
     add_plant_options(p)
     add_ensemble_options(p)
     g = p.add_argument_group("test conditions (printed on the sheet; ISO 230-4 asks for them)")
@@ -127,6 +133,8 @@ def _measured(args: argparse.Namespace) -> dict[str, dict]:
     given = [o for o in ("weights",) if getattr(args, o) is not None] + [
         o.lstrip("-") for o in given_plant_options(args)
     ]
+    if args.plant != "mujoco":
+        given.insert(0, "plant")
     if given or args.compensator != "none":
         raise UsageError(f"--{(given or ['compensator'])[0]} does not apply to a measured path (--from-csv)")
     if args.repeats != 1:
@@ -176,8 +184,10 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     )
     if model_params(args) != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
-    plant = plant_from(args)
+    plant = args.plant_scenario = plant_from(args, base=Scenario(plant=args.plant))
     nominal = nominal_from(args, names, any_of=True)
+    drive = {"drive": plant.drive, "feedback": plant.feedback, "motor_share": plant.motor_share}
+    drive |= {"friction_motor": plant.friction_motor} if plant.friction_motor else {}
     radius, feed = args.radius or Circle().radius_m, args.feed or DEFAULT_FEED_M_S
     from xytable.sim.circular_test import simulate_repeats  # the engines: once the command line has been read
 
@@ -200,6 +210,8 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
                 repeats=check_repeats(args.repeats),
                 seed=args.seed,
                 run_all=_on_all_cores,
+                plant=args.plant,
+                **drive,
             )
             for name in names
         }
@@ -248,7 +260,8 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
         main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
     out = Path(args.out)
     # a measured path was not sampled by xytable; the simulated passes are runs of several scenarios (no one digest)
-    made = stamp(sample_s=None if args.from_csv is not None else plant_from(args).params.controller.sample_s)
+    sample_s = None if args.from_csv is not None else args.plant_scenario.params.controller.sample_s
+    made = stamp(sample_s=sample_s)
     from xytable.report import circular_markdown  # matplotlib: only for a report that will be written
     from xytable.report.iso_report import write_html
     from xytable.report.polar_plot import fig_polar
