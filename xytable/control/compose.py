@@ -79,7 +79,17 @@ def compose(first: CompensatorLaw, second: CompensatorLaw) -> CompensatorLaw:
         oracle=first.oracle or second.oracle,
         learns=first.learns or second.learns,
         parts=(*first.part_names, *second.part_names),
+        reports=_reports if first.reports is not None or second.reports is not None else None,
     )
+
+
+def _reports(p: Sum, state: Any) -> dict[str, float]:
+    """Each part's learned quantities from its own state words; a name both report is prefixed by its part's."""
+    split = len(p.first.state_words())
+    first, second = p.first.learned(state[:split]), p.second.learned(state[split:])
+    both = set(first) & set(second)
+    named = [(p.first.name, first), (p.second.name, second)]
+    return {(f"{part}.{k}" if k in both else k): v for part, values in named for k, v in values.items()}
 
 
 def _pack(p: Sum) -> list[float]:

@@ -165,6 +165,11 @@ def _initial_state(p: FeedforwardParams) -> list[float]:
     )
 
 
+def learned(_p: FeedforwardParams, state: Any) -> dict[str, float]:
+    """What feedforward-adaptive has learned: theta, the friction's level on the nominal curve (1: nominal)."""
+    return {"theta": float(state[THETA])}
+
+
 FEEDFORWARD = CompensatorLaw(
     name="feedforward",
     kernel=feedforward_compensation,
@@ -184,4 +189,5 @@ FEEDFORWARD_ADAPTIVE = dataclasses.replace(
     params=FeedforwardParams(adapt_rate_per_s=2.0),
     doc="feedforward whose friction level is fitted to the loop's answer to friction over the last 0.5 s (2/s)",
     learns=True,
+    reports=learned,
 )

@@ -201,6 +201,14 @@ def with_weights(law: CompensatorLaw, weights: Any) -> CompensatorLaw:
     return law.with_params(initial=weights)  # type: ignore[return-value]
 
 
+def learned(p: NNOnlineParams, state: Any) -> dict[str, float]:
+    """What the network has learned: how far its weights moved from their start, |w - w0| / |w0|."""
+    w0 = np.asarray(initial_weights(p))
+    w = np.asarray(state[WEIGHTS : WEIGHTS + N_W], dtype=float)
+    start = float(np.linalg.norm(w0)) or 1.0  # a start of all zeros (a user's): the change itself
+    return {"weight_change_rel": float(np.linalg.norm(w - w0)) / start}
+
+
 NN_ONLINE = CompensatorLaw(
     name="nn-online",
     kernel=online_compensation,
@@ -214,4 +222,5 @@ NN_ONLINE = CompensatorLaw(
     with_weights=with_weights,
     uses_network=True,
     learns=True,
+    reports=learned,
 )

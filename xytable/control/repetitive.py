@@ -31,6 +31,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from xytable.control import loop_model
 from xytable.control.learning import learner_bound_n
 from xytable.control.loop_model import LoopModel, inertial_force
@@ -126,6 +128,12 @@ def state_size(p: RepetitiveParams) -> int:
     return BUFFER + round(p.period_s / p.sample_s)
 
 
+def learned(_p: RepetitiveParams, state: Any) -> dict[str, float]:
+    """What the buffer holds: the rms over the period of the u_c it has learned (N)."""
+    buffer = np.asarray(state[BUFFER:], dtype=float)
+    return {"buffer_rms_n": float(np.sqrt(np.mean(buffer * buffer)))}
+
+
 REPETITIVE = CompensatorLaw(
     name="repetitive",
     kernel=repetitive_compensation,
@@ -136,4 +144,5 @@ REPETITIVE = CompensatorLaw(
     reads=("u_r_prev", "k", "x_ref", "v_ref"),
     for_run=for_run,
     learns=True,
+    reports=learned,
 )

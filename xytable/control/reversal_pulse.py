@@ -126,6 +126,11 @@ def for_run(law: CompensatorLaw, run: Any) -> CompensatorLaw:
     )
 
 
+def learned(_p: PulseParams, state: Any) -> dict[str, float]:
+    """What reversal-pulse-learn has learned: the pulse's height A before its acceleration term (N)."""
+    return {"pulse_height_n": float(state[LEARNED])}
+
+
 REVERSAL_PULSE = CompensatorLaw(
     name="reversal-pulse",
     kernel=pulse_compensation,
@@ -143,4 +148,5 @@ REVERSAL_PULSE_LEARN = dataclasses.replace(
     params=PulseParams(learn_gain=LEARN_GAIN_N_PER_M),
     doc="reversal-pulse whose amplitude adapts from the feedback's work after each reversal",
     learns=True,
+    reports=learned,
 )

@@ -375,6 +375,10 @@ class CompensatorLaw(Law):
         It adapts during the run (compare draws its learning curve).
     parts : tuple of str, default ()
         A sum's parts, by name; () for a law of its own.
+    reports : callable, optional
+        ``reports(params, state) -> {name: float}``: what it has learned, by name with its unit in the name
+        (``theta``, ``pulse_height_n``), from its parameters and one axis' state words (a numpy array).  A
+        run reports it in ``metrics.json``'s ``learned``, and once per period of the path in the trace.
 
     Raises
     ------
@@ -424,6 +428,14 @@ class CompensatorLaw(Law):
     oracle: bool = False  # by name, it knows the plant's own friction
     learns: bool = False  # it adapts during the run (compare draws its learning curve)
     parts: tuple[str, ...] = ()  # a sum's parts, by name; () for a law of its own
+    reports: Callable[[Any, Any], dict[str, float]] | None = None  # (params, state) -> learned, by name
+
+    def learned(self, state: Any) -> dict[str, float]:
+        """What it has learned by the state words ``state`` of one axis, by name; {} for a law that reports
+        nothing."""
+        if self.reports is None:
+            return {}
+        return {name: float(value) for name, value in self.reports(self.params, state).items()}
 
     @property
     def part_names(self) -> tuple[str, ...]:

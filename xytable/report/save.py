@@ -13,6 +13,7 @@ from xytable.analysis.csv_log import PATH_COLUMNS
 from xytable.core.provenance import NPZ_KEY, npz_entry, stamped, write_parquet
 from xytable.core.validate import InputError, InputTypeError
 from xytable.report.output import staged_output
+from xytable.sim.learned import npz_arrays
 from xytable.sim.result import RunResult
 from xytable.sim.scenario_key import FORMATS
 
@@ -88,7 +89,8 @@ def write_run(
         raise InputError(f"a streamed run's trace is trace/*.npy already: formats {list(formats)} do not apply")
     stamp = result.stamp(scenario_file)
     if "npz" in formats:
-        savez_blocks(tmp_dir / "trace.npz", {**result.trace.as_dict(), NPZ_KEY: npz_entry(stamp)})
+        arrays = {**result.trace.as_dict(), **npz_arrays(result.learned_per_period), NPZ_KEY: npz_entry(stamp)}
+        savez_blocks(tmp_dir / "trace.npz", arrays)
     if "csv" in formats or "parquet" in formats:
         frame = result.to_dataframe()
         if "csv" in formats:

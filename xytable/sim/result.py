@@ -17,6 +17,7 @@ from xytable.paths import Path
 from xytable.paths.families import CircleFamily, StepsFamily
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
+from xytable.sim import learned
 from xytable.sim.run_in import RunIn, run_in
 
 
@@ -39,6 +40,15 @@ class RunResult:
     variation: Variation | None = None
     window: RunResult | None = None  # a streamed run's last whole periods, in memory: its metrics and figures
     scenario_digest: str = ""  # the digest of the Scenario it ran (Scenario.digest), as its outputs name it
+    # What its learning compensators learned at each whole period of the path: {"t_s": (k,), name: (k, 2)};
+    # None for a run whose laws learn nothing, or one not run whole (streamed, step-wise)
+    learned_per_period: dict[str, np.ndarray] | None = None
+
+    @property
+    def learned(self) -> dict[str, dict[str, float | None]]:
+        """What its learning compensators learned by the end, by name and axis: ``{"theta": {"x": .., "y": ..}}``
+        (:attr:`CompensatorLaw.reports <xytable.core.law.CompensatorLaw>`); {} for laws that learn nothing."""
+        return learned.at_end(self.compensator_laws, self.compensator_states)
 
     @property
     def run_in(self) -> RunIn:
@@ -124,4 +134,6 @@ def evaluate(result: RunResult) -> dict[str, Any]:
     else:
         skipped["steps"] = f"step settling errors apply to the steps path, not {path.name}"
     out["skipped"] = skipped
+    if result.learned:
+        out["learned"] = result.learned
     return out

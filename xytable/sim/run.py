@@ -20,7 +20,7 @@ from xytable.engine.trace import Trace
 from xytable.paths import Path
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
-from xytable.sim import stream
+from xytable.sim import learned, stream
 from xytable.sim.bounds import check_travel
 from xytable.sim.laws import law_name
 from xytable.sim.reference import reference
@@ -164,13 +164,16 @@ def run(
     setup = servo_setup(plant_obj, traj, job.n_samples, job.friction, job.compensator, job.variation)
     # Before the steps, while Python's code is in the caches: after 5 s of MuJoCo it took 0.7 ms, not 0.15.
     digest = s.digest()
-    if between is None:
-        plant_obj.run(setup, traj.start_m)
+    samples = None
+    if between is None:  # a learner's run goes period by period, to sample what it learned
+        samples = learned.run(plant_obj, setup, traj, job.params.controller.sample_s)
     elif isinstance(plant_obj, MujocoPlant):
         plant_obj.run(setup, traj.start_m, chunk_steps=BETWEEN_STEPS, between=between)
     else:
         raise InputError("between= applies to the MuJoCo plant only")
-    return finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics, digest=digest)
+    result = finish(job, setup, plant_obj.engine_used, setup.n_samples, metrics=s.metrics, digest=digest)
+    result.learned_per_period = samples
+    return result
 
 
 def _record_dir(record_to: Any) -> pathlib.Path:
