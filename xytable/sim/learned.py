@@ -11,14 +11,15 @@ boundary.  A run whose laws report nothing runs as it always did.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from xytable.engine.context import Setup
-from xytable.engine.plants import MujocoPlant, Plant, recover_native_friction
-from xytable.engine.stepwise import Stepper
 from xytable.paths import Path
+
+if TYPE_CHECKING:
+    from xytable.engine.context import Setup
+    from xytable.engine.plants import Plant
 
 AXES = ("x", "y")
 Learned = dict[str, dict[str, float | None]]  # name -> axis -> value
@@ -55,6 +56,9 @@ def run(plant: Plant, setup: Setup, path: Path, sample_s: float) -> dict[str, np
     whole period, as ``{"t_s": (k,), name: (k, 2)}`` (NaN on an axis whose law does not report the name).
     None, and the plain run, where nothing reports, the path has no period, or MuJoCo takes several steps
     per sample (a step-wise run needs one)."""
+    from xytable.engine.plants import MujocoPlant, recover_native_friction  # MuJoCo: for a run, not a result
+    from xytable.engine.stepwise import Stepper
+
     laws = [a.compensator for a in setup.axes]
     period = period_samples(path, sample_s)
     if not reports(laws) or period is None or plant.substeps != 1:
