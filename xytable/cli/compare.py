@@ -27,8 +27,9 @@ from xytable.core.provenance import stamp, stamped
 from xytable.core.validate import InputError
 from xytable.paths.families import CircleFamily
 from xytable.physics.sensors import SENSORS
-from xytable.report import require
-from xytable.report.compare import compare, learning_lines, markdown, public, specs
+from xytable.report import learners, require
+from xytable.report.compare import compare, learning_lines, learns, markdown, public, specs
+from xytable.report.learners import horizon as learner_horizon
 from xytable.report.output import staged_output
 from xytable.sim.scenario import Scenario, ScenarioError
 from xytable.sim.scenario_checks import resolved
@@ -90,7 +91,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     nominal = nominal_from(args, names, any_of=True)
     repeats = base.params.controller.sensor.repeats if args.repeats is None else args.repeats
-    setting = base.replace(**{"run.repeats": repeats, "run.seed": args.seed})
+    setting = longer(base.replace(**{"run.repeats": repeats, "run.seed": args.seed}), names)
     reach = setting.params.force_limit_n / max(setting.params.axis_mass_kg)  # the amplifier's acceleration, m/s^2
     radius = setting.path.family(CircleFamily).nominal_radius_m if sweep else 0.0  # type: ignore[union-attr]
     for f in sweep:
@@ -100,7 +101,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 f"more than the amplifier's {reach:.3g} m/s^2"
             )
     try:  # every path and duration is checked before any run
-        points = [setting.replace(**{"path.feed_m_s": f}) for f in sweep]
+        points = [
+            longer(base.replace(**{"run.repeats": repeats, "run.seed": args.seed, "path.feed_m_s": f}), names)
+            for f in sweep
+        ]
     except ScenarioError as exc:
         raise UsageError(f"--feed-sweep: {exc}") from None
     repeat_specs(specs(["none"], setting)[0])  # the ensemble itself: its start phase
@@ -137,6 +141,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"  {line}", file=sys.stderr)
     print(f"wrote {args.out}")
     return 1 if failed else 0
+
+
+def longer(setting: Scenario, names: list[str]) -> Scenario:
+    """Without --duration, a comparison with a learner runs its settled revolutions (:mod:`.learners`)."""
+    if not any(learns(n) for n in names):
+        return setting
+    try:
+        return learner_horizon(setting)
+    except ScenarioError as exc:
+        raise UsageError(
+            f"the learners' {learners.REVOLUTIONS} settled revolutions do not fit: {exc}; give a --duration"
+        ) from None
 
 
 def sweep_point(

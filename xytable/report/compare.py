@@ -30,6 +30,7 @@ from xytable.paths import Path
 from xytable.paths.families import CircleFamily
 from xytable.physics.frictionless import FRICTIONLESS
 from xytable.physics.params import Params
+from xytable.report import learners
 from xytable.sim.laws import nominal_for, pair, parts
 from xytable.sim.result import RunResult
 from xytable.sim.run_in import SETTLE_RESIDUAL_M
@@ -111,6 +112,7 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
             else {"value": None, "lo": None, "hi": None}
         )
         row[f"{short}_ratio"], row[f"{short}_ratio_lo"], row[f"{short}_ratio_hi"] = r["value"], r["lo"], r["hi"]
+    row["learns"] = learns(name)
     if results[0].path.family(CircleFamily) is not None:
         curves = [
             deviation_per_revolution(r.trace.t_s, r.trace.pos_m, period_s=r.path.period_s, from_s=r.run_in.s)
@@ -118,6 +120,9 @@ def row_of(name: str, results: Sequence[RunResult], none: Sequence[RunResult], n
         ]
         n = min(len(c) for c in curves)
         row["G_per_revolution_m"] = [float(v) for v in np.mean([c[:n] for c in curves], axis=0)] if n else []
+        row.update(learners.trend(curves))
+    if row["learns"]:
+        row["learned"] = learners.learned(results)
     return row
 
 
@@ -237,7 +242,8 @@ def markdown(doc: dict[str, Any]) -> str:
 
 
 def learning_lines(doc: dict[str, Any]) -> list[str]:
-    """G per revolution of each learning compensator, first and last, against the offline network if run."""
+    """G per revolution of each learning compensator, first and last, against the offline network if run; its G
+    over the last revolutions and their trend, and what it learned (:func:`learners.lines`)."""
     by = {r["compensator"]: r for r in doc["rows"]}
     out = []
     for name, r in by.items():
@@ -248,6 +254,8 @@ def learning_lines(doc: dict[str, Any]) -> list[str]:
                 f"{name}: G per revolution after the run-in {curve[0] * 1e6:.1f} µm in the first, "
                 f"{curve[-1] * 1e6:.1f} µm in revolution {len(curve)}{offline}"
             )
+        if learns(name):
+            out += learners.lines(r)
     return out
 
 

@@ -20,6 +20,7 @@ from typing import Any
 
 from xytable.core.validate import InputError
 from xytable.report.compare import COLUMNS, GAPPED, REFERENCE
+from xytable.report.learners import TREND_KEYS, drift
 
 OPS: dict[str, Callable[[float, float], bool]] = {
     "<=": operator.le,
@@ -31,6 +32,7 @@ KEYS = (
     *(f"{k}{p}" for k in COLUMNS for p in ("", "_std", "_lo", "_hi")),
     *(f"{s}_ratio{p}" for s in GAPPED for p in ("", "_lo", "_hi")),
     *(f"closure_{s}" for s in GAPPED),
+    *(f"{k}{p}" for k in TREND_KEYS for p in ("", "_lo", "_hi")),
 )
 SPREAD_SUFFIXES = ("_std", "_lo", "_hi")  # what an ensemble of one run cannot give
 _FORM = re.compile(r"^\s*(?:([A-Za-z0-9_+\-]+)\s*:)?\s*([A-Za-z_]+)\s*(<=|>=|<|>)\s*(\S+)\s*$")
@@ -65,6 +67,9 @@ class Requirement:
                 out.append(f"{self.text}: {r['compensator']} has no {self.key} here (not measured)")
             elif not OPS[self.op](value, self.bound):
                 out.append(f"{self.text}: {r['compensator']} has {self.key} = {value:.4g}")
+            why = drift(r)
+            if why is not None:
+                out.append(f"{self.text}: {why}")
         return out
 
 
