@@ -83,3 +83,13 @@ def test_the_trend_keys_are_requirable():
     req = parse("repetitive:G_trend_m_per_rev_hi<=1e-6", ["none", "repetitive"])
     rows = [{"compensator": "repetitive", "learns": False, "repeats": 2, "G_trend_m_per_rev_hi": 2e-6}]
     assert req.failures(rows) == ["repetitive:G_trend_m_per_rev_hi<=1e-6: repetitive has G_trend_m_per_rev_hi = 2e-06"]
+
+
+def test_a_horizon_that_does_not_fit_is_refused_before_any_run(tmp_path, capsys):
+    """10 revolutions of a 200 s circle are 8.8e6 samples, over the run's bound: exit 2, nothing written."""
+    out = tmp_path / "slow"
+    argv = ["compare", "--plant", "analytic", "--frequency", "0.005", "--radius", "0.02", "--out", str(out)]
+    assert main([*argv, "--compensator", "none,repetitive"]) == 2
+    err = capsys.readouterr().err
+    assert "without --duration the learners get 10 settled revolutions" in err and "2200 s" in err
+    assert not out.exists()

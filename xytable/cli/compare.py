@@ -151,7 +151,8 @@ def longer(setting: Scenario, names: list[str]) -> Scenario:
         return learner_horizon(setting)
     except ScenarioError as exc:
         raise UsageError(
-            f"the learners' {learners.REVOLUTIONS} settled revolutions do not fit: {exc}; give a --duration"
+            f"without --duration the learners get {learners.REVOLUTIONS} settled revolutions, which do not fit "
+            f"here: {exc} (give a --duration of your own)"
         ) from None
 
 
