@@ -13,6 +13,7 @@ from xytable.analysis.csv_log import PATH_COLUMNS
 from xytable.core.provenance import NPZ_KEY, npz_entry, stamped, write_parquet
 from xytable.core.validate import InputError, InputTypeError
 from xytable.report.output import staged_output
+from xytable.sim.learned import npz_arrays
 from xytable.sim.result import RunResult
 from xytable.sim.scenario_key import FORMATS
 
@@ -89,7 +90,9 @@ def write_run(
     stamp = result.stamp(scenario_file)
     if "npz" in formats:
         drive = result.drive.as_dict() if result.drive is not None else {}
-        savez_blocks(tmp_dir / "trace.npz", {**result.trace.as_dict(), **drive, NPZ_KEY: npz_entry(stamp)})
+        learned = npz_arrays(result.learned_per_period)
+        arrays = {**result.trace.as_dict(), **drive, **learned, NPZ_KEY: npz_entry(stamp)}
+        savez_blocks(tmp_dir / "trace.npz", arrays)
     if "csv" in formats or "parquet" in formats:
         frame = result.to_dataframe()
         if "csv" in formats:
