@@ -27,6 +27,7 @@ sys.path.insert(0, str(HERE.parents[1]))  # this checkout's xytable, not an inst
 import numpy as np  # noqa: E402
 
 from xytable import Params  # noqa: E402
+from xytable.analysis.loop_drive import analyse_drive  # noqa: E402
 from xytable.analysis.metrics import circle_metrics  # noqa: E402
 from xytable.analysis.mode import measure_mode  # noqa: E402
 from xytable.analysis.spread import summary  # noqa: E402
@@ -46,6 +47,7 @@ FEEDBACKS = ("semi-closed", "closed")
 DRIVES = ("preloaded", "backlash-5um")
 REPEATS, SEED = 4, 0
 BACKLASH_UM = (3.0, 5.0, 10.0)
+KV_SWEEP = (40.0, 1000.0, 1500.0, 2500.0)
 SENSORS = ("paper", "encoder")
 ENDS = ("x_pos", "x_neg", "y_pos", "y_neg")
 LOOPS = {"Table 1 (Kv 40 rad/s)": {}, "Kv 251 rad/s, Kp 30/s": {"kv_rad_s": 251.0, "kp_per_s": 30.0}}
@@ -79,6 +81,18 @@ def twins(duration_s: float) -> list[dict]:
         rows.append({**case, "duration_s": duration_s,
                      "carriage_max_m": float(np.abs(mj.trace.pos_m - tw.trace.pos_m).max()),
                      "motor_max_m": float(np.abs(mj.drive.motor_pos_m - tw.drive.motor_pos_m).max())})  # fmt: skip
+    return rows
+
+
+def loops() -> list[dict]:
+    """The mode in the linear loop (xytable loop --plant compliant): per Kv, with the encoder (the paper's
+    converters refuse a Kv past about 1300 rad/s for their code size alone)."""
+    rows = []
+    for kv in KV_SWEEP:
+        params = Params().with_changes(controller={"sensors": "encoder", "kv_rad_s": kv})
+        for fb in FEEDBACKS:
+            for name, a in analyse_drive(params, "preloaded", fb)["axes"].items():
+                rows.append({"kv_rad_s": kv, "feedback": fb, "axis": name, **a})
     return rows
 
 
@@ -174,6 +188,20 @@ def twin_lines(rows: list[dict]) -> list[str]:
     return out
 
 
+def loop_lines(rows: list[dict]) -> list[str]:
+    out = ["### The mode in the loop (encoder sensors, the preloaded drive)", "",
+           "| Kv rad/s | feedback | axis | velocity loop at the mode, dB (rigid) | velocity loop GM dB | "
+           "largest closed-loop pole | stable |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        gm, stable = r["velocity_loop"]["gain_margin_db"], "yes" if r["stable"] else "no"
+        out.append(
+            f"| {r['kv_rad_s']:g} | {r['feedback']} | {r['axis'].upper()} | "
+            f"{r['velocity_loop_gain_at_resonance_db']:.1f} ({r['rigid_velocity_loop_gain_at_resonance_db']:.1f}) | "
+            f"{'–' if gm is None else f'{gm:.1f}'} | {r['largest_pole_radius']:.4f} | {stable} |"
+        )
+    return out
+
+
 def compensator_lines(data: dict) -> list[str]:
     out = [f"### Every compensator on the compliant table: µm, mean (95% interval) of {data['repeats']} repeats",
            "", "The compliant twin (equal to MuJoCo, above).  *tool*: the carriage, what a ballbar measures; "
@@ -209,7 +237,8 @@ def backlash_lines(rows: list[dict]) -> list[str]:
 
 def markdown(data: dict) -> str:
     out = ["<!-- written by docs/compliant/make.py: edit that, not this -->", ""]
-    out += [*mode_lines(data["modes"]), "", *twin_lines(data["twins"]), "", *compensator_lines(data)]
+    out += [*mode_lines(data["modes"]), "", *loop_lines(data["loops"]), "", *twin_lines(data["twins"]), ""]
+    out += compensator_lines(data)
     out += backlash_lines(data["backlash"])
     return "\n".join(out) + "\n"
 
@@ -223,6 +252,7 @@ def main() -> None:
         "circles": circles,
         "repeats": repeats,
         "modes": modes(),
+        "loops": loops(),
         "twins": twins(1.0 if args.quick else 3.0),
         "compensators": compensators(circles, repeats),
         "backlash": backlash(BACKLASH_UM[1:2] if args.quick else BACKLASH_UM),

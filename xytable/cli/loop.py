@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from xytable.cli.common import Formatter, add_out_option, claim_out
+from xytable.cli.common import Formatter, UsageError, add_out_option, claim_out
 from xytable.cli.plant_options import add_servo_options, gains_from
+from xytable.core.validate import InputError
 from xytable.report.output import staged_output
 
 
@@ -20,6 +21,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "simulated step (frictionless table, the chosen sensors) shows what they do.",
     )
     add_servo_options(p)
+    g = p.add_argument_group("the compliant table (its axial mode in the loop)")
+    g.add_argument(
+        "--plant", choices=("mujoco", "compliant"), default="mujoco", help="the rigid table, or the compliant one too"
+    )
+    g.add_argument("--drive", default="preloaded", help="the compliant table's drive (its play is left out: linear)")
+    g.add_argument("--feedback", choices=("semi-closed", "closed"), default="semi-closed", help="its position loop")
     add_out_option(p, "out/loop")
     p.set_defaults(func=cmd_loop)
 
@@ -29,9 +36,10 @@ def cmd_loop(args: argparse.Namespace) -> int:
     from xytable.report import loop_figures
 
     params = gains_from(args)
+    drive = _drive(args)
     claim_out(args)
     with staged_output(args.out, replace=args.force) as tmp:
-        names = loop_figures.write(params, tmp)
+        names = loop_figures.write(params, tmp, drive)
     doc = loop.analyse(params)
     for name, axis in doc["axes"].items():
         v, x = axis["velocity_loop"], axis["position_loop"]
@@ -41,6 +49,17 @@ def cmd_loop(args: argparse.Namespace) -> int:
             f"{_num(x['crossover_rad_s'], 'rad/s')}, PM {_num(x['phase_margin_deg'], '°')}; "
             f"{'stable' if axis['stable'] else 'UNSTABLE: a closed-loop pole lies outside the unit circle'}"
         )
+    if drive is not None:
+        from xytable.analysis.loop_drive import analyse_drive
+
+        for name, a in analyse_drive(params, *drive)["axes"].items():
+            gain, rigid = a["velocity_loop_gain_at_resonance_db"], a["rigid_velocity_loop_gain_at_resonance_db"]
+            print(
+                f"{name.upper()} on the compliant table: mode {a['resonance_hz']:.0f} Hz (antiresonance "
+                f"{a['antiresonance_hz']:.0f} Hz), velocity loop there {gain:.1f} dB (rigid {rigid:.1f} dB), "
+                f"GM {_num(a['velocity_loop']['gain_margin_db'], 'dB')}; "
+                f"{'stable' if a['stable'] else 'UNSTABLE: the mode is excited'}"
+            )
     from xytable.report.loop import not_simulated
 
     why = not_simulated(params)
@@ -52,3 +71,17 @@ def cmd_loop(args: argparse.Namespace) -> int:
 
 def _num(value: float | None, unit: str) -> str:
     return "none" if value is None else f"{value:.3g}{'' if unit == '°' else ' '}{unit}"
+
+
+def _drive(args: argparse.Namespace) -> tuple[str, str] | None:
+    """The compliant table's drive and feedback, checked before anything is written; None: the rigid table."""
+    if args.plant == "mujoco":
+        if args.drive != "preloaded" or args.feedback != "semi-closed":
+            raise UsageError("--drive and --feedback apply with --plant compliant")
+        return None
+    from xytable.physics.drive import drive
+
+    try:
+        return drive(args.drive).name, args.feedback
+    except InputError as exc:
+        raise UsageError(f"--drive {args.drive}: {exc}") from None

@@ -10,7 +10,7 @@ import numpy as np
 
 from xytable.core.validate import InputError
 from xytable.physics.drive import AxisDrive, Drive, axis_drives, drive
-from xytable.physics.model import ACTUATORS, JOINTS, models_dir
+from xytable.physics.model import ACTUATORS, JOINTS, actuator_problems, models_dir
 from xytable.physics.params import Params
 
 ROTORS = ("x_rotor", "y_rotor")
@@ -75,12 +75,7 @@ def check_compliant_model(model: mujoco.MjModel, params: Params, drive_: Drive) 
         coef = sorted(float(c) for c in model.wrap_prm[adr : adr + 2])
         if coef != [-1.0, 1.0]:
             problems.append(f"{name} screw: coefficients {coef} != (-1, 1): carriage and rotor, both in metres")
-    for name in ACTUATORS:
-        a = model.actuator(name)
-        if not _close(float(a.gear[0]), params.table.gear_rad_per_m):
-            problems.append(f"actuator {name}: gear {a.gear[0]} != {params.table.gear_rad_per_m} rad/m")
-        if not _close(float(a.ctrlrange[1]), params.motor.torque_limit_n_m):
-            problems.append(f"actuator {name}: ctrlrange {a.ctrlrange} != +-{params.motor.torque_limit_n_m} N.m")
+    problems += actuator_problems(model, params)
     if problems:
         raise InputError("the compliant MJCF disagrees with xytable.physics:\n  " + "\n  ".join(problems))
 

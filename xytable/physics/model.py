@@ -52,12 +52,7 @@ def check_model(model: mujoco.MjModel, params: Params, *, native: Sequence[str] 
         lo, hi = model.jnt_range[j.id]
         if not (_close(-lo, params.table.travel_m) and _close(hi, params.table.travel_m)):
             problems.append(f"joint {name}: range ({lo}, {hi}) != +-{params.table.travel_m} m")
-    for name in ACTUATORS:
-        a = model.actuator(name)
-        if not _close(float(a.gear[0]), params.table.gear_rad_per_m):
-            problems.append(f"actuator {name}: gear {a.gear[0]} != {params.table.gear_rad_per_m} rad/m")
-        if not _close(float(a.ctrlrange[1]), params.motor.torque_limit_n_m):
-            problems.append(f"actuator {name}: ctrlrange {a.ctrlrange} != +-{params.motor.torque_limit_n_m} N.m")
+    problems += actuator_problems(model, params)
     if not _close(
         model.opt.timestep, params.controller.sample_s / round(params.controller.sample_s / model.opt.timestep)
     ):
@@ -70,6 +65,18 @@ def check_model(model: mujoco.MjModel, params: Params, *, native: Sequence[str] 
         problems.append("the first keyframe must be 'home', with both axes at 0")
     if problems:
         raise InputError("the MJCF disagrees with xytable.physics.params:\n  " + "\n  ".join(problems))
+
+
+def actuator_problems(model: mujoco.MjModel, params: Params) -> list[str]:
+    """What the motors of a table's MJCF (rigid or compliant) get wrong against ``params``: gear, torque limit."""
+    problems = []
+    for name in ACTUATORS:
+        a = model.actuator(name)
+        if not _close(float(a.gear[0]), params.table.gear_rad_per_m):
+            problems.append(f"actuator {name}: gear {a.gear[0]} != {params.table.gear_rad_per_m} rad/m")
+        if not _close(float(a.ctrlrange[1]), params.motor.torque_limit_n_m):
+            problems.append(f"actuator {name}: ctrlrange {a.ctrlrange} != +-{params.motor.torque_limit_n_m} N.m")
+    return problems
 
 
 def axis_masses(model: mujoco.MjModel) -> tuple[float, float]:

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from xytable.analysis import loop
+from xytable.analysis import loop, loop_drive
 from xytable.core.provenance import stamped
 from xytable.physics.params import Params
 from xytable.report.loop import STEP_WINDOW_S, Steps, loop_report, not_simulated, simulated_steps
@@ -63,6 +63,8 @@ def bode(params: Params, report: dict[str, Any], path: Path) -> str:
                 at = (m["crossover_rad_s"], m["phase_margin_deg"] - 180)
                 offset = (5, 8 if attr == "velocity_open" else -14)
                 ax_p.annotate(text, at, fontsize=7, color=colour, xytext=offset, textcoords="offset points")
+    if "compliant" in report:
+        _drive_curves(params, report["compliant"], ax_m, ax_p)
     ax_m.axhline(0, color="k", lw=0.6)
     ax_p.axhline(-180, color="k", lw=0.6)
     ax_m.set_ylabel("magnitude [dB]")
@@ -75,6 +77,25 @@ def bode(params: Params, report: dict[str, Any], path: Path) -> str:
         a.grid(alpha=0.3, which="both")
     _caption(fig, params)
     return _save(fig, path)
+
+
+def _drive_curves(params: Params, drive: dict[str, Any], ax_m: Any, ax_p: Any) -> None:
+    """The compliant table's velocity loops, thin, with each axis' resonance marked."""
+    for axis, name in enumerate("xy"):
+        dl = loop_drive.drive_loop(params, axis, drive["drive"], drive["feedback"])
+        w = _omega(params.controller.sample_s)
+        h = loop.frequency_response(dl.velocity_open, w)
+        label = f"$L_v$ on the compliant table ({drive['drive']}), {name.upper()}"
+        style = "-" if axis == 0 else "--"
+        ax_m.semilogx(w, 20 * np.log10(np.abs(h)), style, color="tab:green", lw=0.8, label=label)
+        ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(h))), style, color="tab:green", lw=0.8)
+        ax_m.axvline(2 * np.pi * dl.mech.mode_hz, color="tab:green", lw=0.5, ls=":")
+        a = drive["axes"][name]
+        ax_m.annotate(
+            f"{name.upper()} mode {a['resonance_hz']:.0f} Hz, antiresonance {a['antiresonance_hz']:.0f} Hz",
+            (2 * np.pi * dl.mech.mode_hz, a["velocity_loop_gain_at_resonance_db"]),
+            fontsize=7, color="tab:green", xytext=(-150, 10 - 12 * axis), textcoords="offset points",
+        )  # fmt: skip
 
 
 def nyquist(params: Params, report: dict[str, Any], path: Path) -> str:
@@ -190,11 +211,14 @@ def draw(params: Params, report: dict[str, Any], steps: Steps | None, out_dir: P
     ]
 
 
-def write(params: Params, out_dir: Path) -> list[str]:
-    """loop.json, bode.png, nyquist.png, step.png and disturbance.png in ``out_dir``; returns their names."""
+def write(params: Params, out_dir: Path, drive: tuple[str, str] | None = None) -> list[str]:
+    """loop.json, bode.png, nyquist.png, step.png and disturbance.png in ``out_dir``; returns their names.
+    ``drive`` (its name, the feedback): the compliant table's loops too, in loop.json and the Bode plot."""
     why = not_simulated(params)
     steps = simulated_steps(params) if why is None else None
     report = loop_report(params, steps, *([why] if why else []))
+    if drive is not None:
+        report["compliant"] = loop_drive.analyse_drive(params, *drive)
     made = stamped(report, sample_s=params.controller.sample_s)  # the servo's loop: no scenario, no run
     (out_dir / "loop.json").write_text(json.dumps(made, indent=2) + "\n")
     return ["loop.json", *draw(params, report, steps, out_dir)]

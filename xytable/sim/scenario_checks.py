@@ -94,6 +94,10 @@ def check(s: Any) -> None:
         check_force(s.path, peak_acceleration(s.path, n, sample_s), s.params.axis_mass_kg, s.params.force_limit_n)
     try:
         check_stable(s.params)
+        if getattr(s.plant, "name", s.plant) in COMPLIANT:  # the screw's axial mode in the loop
+            from xytable.analysis.loop_drive import check_drive_stable
+
+            check_drive_stable(s.params, s.drive, s.feedback)
     except UnstableLoopError as exc:  # the axis' own table when it has one, or the element that is the cause
         table = "controller_y" if exc.axis == 1 and s.params.controller_y else "controller"
         # an element (the velocity filter) is both axes' servo's: its key is the controller table's
