@@ -95,8 +95,15 @@ def test_bench_reports_every_method():
         "simulation_step",
         "vector_env_64",
         "vector_env_64_x10",
+        "bare_mj_step_compliant",
+        "compliant_fast_nn",
+        "compliant_fast_none",
+        "compliant_analytic_fast_nn",
     }
     assert set(report["methods"]) == methods
+    compliant = report["compliant"]["ratio_to_bare_compliant"]  # to the compliant model's own bare step
+    assert set(compliant) == {"compliant_fast_nn", "compliant_fast_none", "compliant_analytic_fast_nn"}
+    assert all(v > 0 for v in compliant.values()) and report["compliant"]["target"] == {"compliant_fast_nn": 1.5}
     env = report["env"]
     for name in ("gym_env_step", "gym_env_step_x10", "simulation_step"):
         assert env[name]["env_steps_per_s"] > 0 and 0 < env[name]["ratio_to_fast_engine"] < 1.5, name
