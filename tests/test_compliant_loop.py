@@ -103,6 +103,8 @@ def test_the_drive_is_in_the_metrics_and_the_trace(tmp_path) -> None:
         (dict(plant="analytic", feedback="closed"), "plant.feedback", "applies to the compliant plants"),
         (dict(plant="compliant", friction_motor="stiction"), "plant.friction_motor", "unknown friction law 'stiction'"),
         (dict(plant="mujoco", friction_motor="lugre"), "plant.friction_motor", "applies to the compliant plants"),
+        (dict(plant="compliant", friction="mujoco-lugre"), "plant.friction", "computed by MuJoCo"),
+        (dict(plant="compliant", friction_motor="frictionloss"), "plant.friction_motor", "computed by MuJoCo"),
     ],
 )
 def test_bad_drive_keys_are_named_before_anything_runs(names: dict, key: str, message: str) -> None:
@@ -149,3 +151,20 @@ def test_the_circular_test_runs_on_the_compliant_table(tmp_path) -> None:
     assert conditions["plant"] == "compliant"
     assert (conditions["drive"]["drive"], conditions["drive"]["feedback"]) == ("backlash-3um", "closed")
     assert main(["circular-test", "--drive", "backlash-3um", "--out", str(tmp_path / "rigid")]) == 2
+
+
+@pytest.mark.parametrize("fmt", ["npz", "csv", "parquet"])
+def test_every_trace_format_keeps_the_motor_side(tmp_path, fmt: str) -> None:
+    out = tmp_path / fmt
+    argv = ["run", "circle", "--plant", "compliant-analytic", "--drive", "backlash-6um", "--duration", "5.2"]
+    assert main([*argv, "--format", fmt, "--out", str(out)]) == 0
+    saved = xytable.load_run(out)
+    assert saved.drive is not None and saved.trace is not None
+    assert saved.drive.motor_pos_m.shape == saved.trace.pos_m.shape == (20800, 2)
+    play = saved.drive.motor_pos_m - saved.trace.pos_m
+    assert 2.9e-6 < np.abs(play).max() < 3.5e-6  # half the 6 um play, and the screw's stretch
+    rigid = tmp_path / f"rigid-{fmt}"
+    assert (
+        main(["run", "circle", "--plant", "analytic", "--duration", "5.2", "--format", fmt, "--out", str(rigid)]) == 0
+    )
+    assert xytable.load_run(rigid).drive is None

@@ -88,6 +88,19 @@ def test_at_table_1s_gains_the_mode_costs_the_velocity_loop_gain_margin() -> Non
     assert drive_loop(xytable.Params(), 1).antiresonance_hz == pytest.approx(1494.12, abs=0.01)
 
 
+@pytest.mark.parametrize("feedback", ["semi-closed", "closed"])
+def test_far_below_the_mode_the_loops_are_the_rigid_ones(feedback: str) -> None:
+    """The position loop crosses over at 6.2 rad/s, three decades below the mode: its crossover and phase
+    margin are the rigid table's (1%, 1 degree), and so are the velocity loop's."""
+    params = xytable.Params()
+    rigid = loop.analyse(params)["axes"]
+    for name, a in analyse_drive(params, "preloaded", feedback)["axes"].items():
+        for which in ("position_loop", "velocity_loop"):
+            mine, theirs = a[which], rigid[name][which]
+            assert mine["crossover_rad_s"] == pytest.approx(theirs["crossover_rad_s"], rel=0.01), (name, which)
+            assert mine["phase_margin_deg"] == pytest.approx(theirs["phase_margin_deg"], abs=1.0), (name, which)
+
+
 def test_the_loop_command_shows_the_mode(tmp_path) -> None:
     out = tmp_path / "loop"
     assert main(["loop", "--plant", "compliant", "--feedback", "closed", "--out", str(out)]) == 0

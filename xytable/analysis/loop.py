@@ -168,9 +168,11 @@ def _margins(loop: Any) -> dict[str, float | None]:
     # loop is read on a grid from 0.1 rad/s to Nyquist: nearer DC its double integrator's phase sits on -180
     # degrees, and rounding makes crossings of nothing there.
     ct = _control()
-    if not hasattr(loop, "num"):
+    given = hasattr(loop, "frdata")  # a frequency response already (the compliant table's loops)
+    if not hasattr(loop, "num") and not given:
         loop = ct.frd(loop, np.geomspace(0.1, math.pi / loop.dt, 4000))
-    gm, pm, _sm, w_pc, w_gc, _wms = ct.stability_margins(loop, method="frd" if hasattr(loop, "num") else "best")
+    method = "frd" if hasattr(loop, "num") or given else "best"
+    gm, pm, _sm, w_pc, w_gc, _wms = ct.stability_margins(loop, method=method)
 
     def finite(x: float) -> float | None:
         return float(x) if x is not None and math.isfinite(x) else None

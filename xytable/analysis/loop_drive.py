@@ -31,6 +31,7 @@ from xytable.physics.drive import AxisDrive, axis_drives, drive
 from xytable.physics.params import Params
 
 FEEDBACKS = ("semi-closed", "closed")
+GRID = 8000  # frequencies of the loops' responses, 0.1 rad/s to Nyquist
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ class DriveLoop:
 
     axis: str
     mech: AxisDrive
-    velocity_open: Any
+    velocity_open: Any  # frequency responses (python-control FRD): margins and Bode read them
     position_open: Any
     closed: np.ndarray  # the closed loop's state matrix (its poles: a polynomial would lose them near z = 1)
 
@@ -84,6 +85,25 @@ def closed_matrix(params: Params, axis: int, mech: AxisDrive, feedback: str) -> 
     return out
 
 
+def responses(
+    params: Params, axis: int, mech: AxisDrive, feedback: str, omega_rad_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """L_v and L_x at these frequencies, each block evaluated on its own on the unit circle: the plant from
+    its state space (C (zI - A)^-1 B), the rest from their few coefficients.  A product of transfer
+    functions would lose the position loop's pole-zero cancellations near z = 1 to rounding."""
+    c = params.axis_controllers[axis]
+    t, m, a = c.sample_s, params.axis_mass_kg[axis], c.velocity_filter_alpha
+    ad, bd = zoh(mech, t)
+    z = np.exp(1j * omega_rad_s * t)
+    read = 0 if feedback == "semi-closed" else 2
+    resolvent = np.linalg.solve(z[:, None, None] * np.eye(4) - ad, np.broadcast_to(bd, (len(z), 4, 1)))[..., 0]
+    p_v, p_x = resolvent[:, 1], resolvent[:, read]
+    pi = m * c.kv_rad_s * (1.0 + (t / c.ti_s) * z / (z - 1.0))
+    velocity = pi / z * p_v * (a * z / (z - (1.0 - a)))
+    position = c.kp_per_s * pi / z * p_x / (1.0 + velocity)
+    return velocity, position
+
+
 def plant(mech: AxisDrive, sample_s: float) -> Any:
     """Force ``u`` (N, screw units) to the motor's velocity ``v``, the motor's position ``xm`` and the
     carriage's ``xc``: the two masses on the spring and damper, sampled by a zero-order hold."""
@@ -100,17 +120,11 @@ def drive_loop(params: Params, axis: int, drive_name: str = "preloaded", feedbac
     if c.estimator.models:
         raise InputError("the compliant table's loop analysis takes the measured velocity: no estimator's model")
     ct = loop._control()
-    t, m = c.sample_s, params.axis_mass_kg[axis]
+    t = c.sample_s
     mech = axis_drives(params, drive(drive_name))[axis]
-    drive_ss = plant(mech, t)
-    read = "xm" if feedback == "semi-closed" else "xc"
-    p_v, p_x = ct.ss2tf(drive_ss["v", "u"]), ct.ss2tf(drive_ss[read, "u"])  # for frequency responses only
-    a = c.velocity_filter_alpha
-    delay = ct.tf([1.0], [1.0, 0.0], t)
-    velocity_filter = ct.tf([a, 0.0], [1.0, a - 1.0], t)
-    pi = ct.tf([m * c.kv_rad_s * (1.0 + t / c.ti_s), -m * c.kv_rad_s], [1.0, -1.0], t)
-    velocity_open = pi * delay * p_v * velocity_filter
-    position_open = c.kp_per_s * pi * delay * p_x * ct.feedback(1, velocity_open)
+    w = np.geomspace(0.1, 0.999 * math.pi / t, GRID)
+    velocity, position = responses(params, axis, mech, feedback, w)
+    velocity_open, position_open = ct.frd(velocity, w), ct.frd(position, w)
     closed = closed_matrix(params, axis, mech, feedback)
     return DriveLoop("xy"[axis], mech, velocity_open, position_open, closed)
 
@@ -124,7 +138,7 @@ def analyse_drive(params: Params, drive_name: str = "preloaded", feedback: str =
         rigid = loop.axis_loop(params, axis)
         radius = _radius(dl)
         w = 2.0 * math.pi * dl.mech.mode_hz
-        gain = float(np.abs(loop.frequency_response(dl.velocity_open, np.array([w]))[0]))
+        gain = float(np.abs(responses(params, axis, dl.mech, feedback, np.array([w]))[0][0]))
         rigid_gain = float(np.abs(loop.frequency_response(rigid.velocity_open, np.array([w]))[0]))
         out["axes"][dl.axis] = {
             "velocity_loop": loop._margins(dl.velocity_open),

@@ -107,7 +107,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help=f"write the experiment's reference to this CSV ({REFERENCE_HEADER}), to run it on a real machine",
     )
     add_log_options(p)
-    add_plant_options(p, beliefs=False)  # identify runs no compensator
+    add_plant_options(p, beliefs=False, drive=False)  # identify runs no compensator, on the rigid table
     add_out_option(p, "out/identify")
     p.set_defaults(func=cmd_identify)
 

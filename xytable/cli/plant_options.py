@@ -8,7 +8,14 @@ import argparse
 from typing import Any
 
 from xytable.cli.common import UsageError
-from xytable.cli.scenario_options import PLANT_SECTIONS, SERVO_SECTIONS, add_scenario_options, given, scenario_from
+from xytable.cli.scenario_options import (
+    DRIVE_KEYS,
+    PLANT_SECTIONS,
+    SERVO_SECTIONS,
+    add_scenario_options,
+    given,
+    scenario_from,
+)
 from xytable.control.compensators import COMPENSATORS
 from xytable.physics.params import FrictionParams, Params
 from xytable.sim.laws import takes_nominal
@@ -18,10 +25,10 @@ from xytable.sim.scenario_keys import KEYS
 BELIEFS = ("compensator.model_params", "compensator.nominal")  # what the model-based compensators believe
 
 
-def add_plant_options(p: argparse.ArgumentParser, *, beliefs: bool = True) -> None:
-    """The plant's friction, its variation, the servo, and (with ``beliefs``) what the model-based compensators
-    believe."""
-    add_scenario_options(p, PLANT_SECTIONS, skip=("plant.model",))
+def add_plant_options(p: argparse.ArgumentParser, *, beliefs: bool = True, drive: bool = True) -> None:
+    """The plant's friction, its variation, the servo, (with ``drive``) the compliant table's drive, and (with
+    ``beliefs``) what the model-based compensators believe."""
+    add_scenario_options(p, PLANT_SECTIONS, skip=("plant.model", *(() if drive else DRIVE_KEYS)))
     if beliefs:
         add_scenario_options(
             p, ("compensator",), skip=[k for k in KEYS if k.startswith("compensator.") and k not in BELIEFS]

@@ -23,6 +23,8 @@ from xytable.sim.scenario_key import Key
 from xytable.sim.scenario_keys import KEYS
 
 PLANT_SECTIONS = ("plant", "controller", "controller_x", "controller_y")
+# the compliant plants' keys: a command that runs only the rigid table (video, identify) does not offer them
+DRIVE_KEYS = ("plant.drive", "plant.feedback", "plant.motor_share", "plant.friction_motor")
 SERVO_SECTIONS = ("controller", "controller_x", "controller_y")
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from xytable.cli.common import Formatter, compensator_names, finite_float, weights_for, workers_arg
 from xytable.cli.scenario_options import (
+    DRIVE_KEYS,
     PLANT_SECTIONS,
     add_option,
     add_scenario_options,
@@ -30,7 +31,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--compare", help="runs side by side, e.g. none,nn (overrides --compensator)")
     add_weights_option(p)
     add_option(p, KEYS["run.duration_s"])
-    add_scenario_options(p, ("path", *PLANT_SECTIONS), skip=("path.name", "plant.model"))  # the run, as xytable run
+    # the run, as xytable run, on the rigid table the scene renders
+    add_scenario_options(p, ("path", *PLANT_SECTIONS), skip=("path.name", "plant.model", *DRIVE_KEYS))
     p.add_argument("--fps", type=finite_float("fps"), default=30.0, help="frames per second")
     p.add_argument("--size", default="640x480", help="WIDTHxHEIGHT of each panel in pixels")
     p.add_argument(

@@ -156,8 +156,24 @@ class DriveTrace:
     def from_record(cls, drec: np.ndarray) -> DriveTrace:
         return cls(**{f + DRIVE_UNITS[f]: drec[:, 2 * i : 2 + 2 * i] for i, f in enumerate(DRIVE_FIELDS)})
 
+    @classmethod
+    def from_arrays(cls, arrays: Any) -> DriveTrace | None:
+        """From a trace.npz's arrays by name, or a table's ``x_``/``y_`` columns; None for a rigid run's."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        if all(n in arrays for n in names):
+            return cls(**{n: np.asarray(arrays[n]) for n in names})
+        if all(f"{a}_{n}" in arrays for n in names for a in "xy"):
+            return cls(
+                **{n: np.column_stack([np.asarray(arrays[f"{a}_{n}"], dtype=float) for a in "xy"]) for n in names}
+            )
+        return None
+
     def as_dict(self) -> dict[str, np.ndarray]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """One column per axis and field, as :meth:`Trace.columns` names them: ``x_motor_pos_m``, ..."""
+        return {f"{axis}_{name}": v[:, i] for name, v in self.as_dict().items() for i, axis in enumerate("xy")}
 
 
 def _alias(name: str) -> property:

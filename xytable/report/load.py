@@ -22,7 +22,7 @@ from xytable.core.files import METRICS_MAX_BYTES, SCENARIO_MAX_BYTES, read_text
 from xytable.core.provenance import read_stamp
 from xytable.core.validate import InputError
 from xytable.engine.layout import IN_WIDTH, ROW_WIDTH
-from xytable.engine.trace import Trace
+from xytable.engine.trace import DriveTrace, Trace
 
 TRACE_FILES = ("trace.npz", "trace", "trace.parquet", "trace.csv")  # the first one present is read
 SWEEP_FILES = ("results.parquet", "results.csv")
@@ -42,6 +42,7 @@ class SavedRun:
     trace: Trace | None
     scenario_toml: str | None
     stamp: dict[str, Any] | None
+    drive: DriveTrace | None = None  # the compliant table's motor side, where the run wrote it
 
 
 def load_run(directory: str | Path) -> SavedRun:
@@ -60,7 +61,8 @@ def load_run(directory: str | Path) -> SavedRun:
         _warn_unstamped(d / "metrics.json")
     with warnings.catch_warnings(record=True) as caught:  # an old layout's warning, raised again as the caller's
         warnings.simplefilter("always")
-        trace = next((_trace(d / name) for name in TRACE_FILES if (d / name).exists()), None)
+        found = next((d / name for name in TRACE_FILES if (d / name).exists()), None)
+        trace = _trace(found) if found is not None else None
     for w in caught:
         warnings.warn(w.message, w.category, stacklevel=2)
     scenario = d / "scenario.toml"
@@ -72,6 +74,7 @@ def load_run(directory: str | Path) -> SavedRun:
         if scenario.is_file()
         else None,
         stamp=None if stamp[0] is None else {"schema_version": stamp[0], "provenance": stamp[1]},
+        drive=_drive(found) if found is not None and not found.is_dir() else None,
     )
 
 
@@ -144,6 +147,20 @@ def _trace(path: Path) -> Trace:
     except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"cannot read the {what}: {exc}") from None
     return Trace.from_columns({c: frame[c].to_numpy() for c in frame.columns}, what=what)
+
+
+def _drive(path: Path) -> DriveTrace | None:
+    """The motor side a compliant run's trace file holds, or None (a rigid run's)."""
+    try:
+        if path.suffix == ".npz":
+            with np.load(path) as data:
+                return DriveTrace.from_arrays({k: data[k] for k in data.files})
+        import pandas as pd
+
+        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"cannot read the trace {path}: {exc}") from None
+    return DriveTrace.from_arrays({c: frame[c].to_numpy() for c in frame.columns})
 
 
 def _streamed(d: Path) -> Trace:

@@ -84,7 +84,7 @@ def _drive_curves(params: Params, drive: dict[str, Any], ax_m: Any, ax_p: Any) -
     for axis, name in enumerate("xy"):
         dl = loop_drive.drive_loop(params, axis, drive["drive"], drive["feedback"])
         w = _omega(params.controller.sample_s)
-        h = loop.frequency_response(dl.velocity_open, w)
+        h = loop_drive.responses(params, axis, dl.mech, drive["feedback"], w)[0]
         label = f"$L_v$ on the compliant table ({drive['drive']}), {name.upper()}"
         style = "-" if axis == 0 else "--"
         ax_m.semilogx(w, 20 * np.log10(np.abs(h)), style, color="tab:green", lw=0.8, label=label)

@@ -63,10 +63,12 @@ class RunResult:
 
     def to_dataframe(self) -> Any:
         """The trace as a pandas DataFrame: a row per sample, unit-suffixed columns (``t_s``, ``x_pos_m``,
-        ``y_friction_n``, ...).  pandas is imported here, not by a run."""
+        ``y_friction_n``, ...; on the compliant table ``x_motor_pos_m`` and the rest of :attr:`drive` too).
+        pandas is imported here, not by a run."""
         import pandas as pd
 
-        return pd.DataFrame(self.trace.columns())
+        drive = self.drive.columns() if self.drive is not None else {}  # the compliant table's motor side
+        return pd.DataFrame({**self.trace.columns(), **drive})
 
     def stamp(self, scenario_file: Any = None) -> dict[str, Any]:
         """The ``schema_version`` and ``provenance`` its outputs carry: the versions, the scenario's digest,

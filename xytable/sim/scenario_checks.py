@@ -271,7 +271,12 @@ def check_drive(s: Any) -> None:
         raise ScenarioTypeError("plant.friction_motor", f"must be a law's name, got {s.friction_motor!r}")
     if s.friction_motor:
         with blamed("plant.friction_motor"):
-            motor_law(s)
+            law = motor_law(s)
+        if compliant and law.native:
+            raise ScenarioError("plant.friction_motor", f"{law.name!r} is computed by MuJoCo on the rigid table only")
+    native = [law.name for law in s.friction if getattr(law, "native", False)]
+    if compliant and native:
+        raise ScenarioError("plant.friction", f"{native[0]!r} is computed by MuJoCo on the rigid table only")
     if not compliant:
         for key, value, default in (
             ("plant.drive", s.drive, "preloaded"), ("plant.feedback", s.feedback, "semi-closed"),
