@@ -27,14 +27,14 @@ sys.path.insert(0, str(HERE.parents[1]))  # this checkout's xytable, not an inst
 import numpy as np  # noqa: E402
 
 from xytable import Params  # noqa: E402
-from xytable.analysis.loop_drive import analyse_drive  # noqa: E402
+from xytable.analysis.loop_drive import analyse_drive, closed_matrix  # noqa: E402
 from xytable.analysis.metrics import circle_metrics  # noqa: E402
 from xytable.analysis.mode import measure_mode  # noqa: E402
 from xytable.analysis.spread import summary  # noqa: E402
 from xytable.batch import run_batch, variant  # noqa: E402
 from xytable.control.compensators import COMPENSATORS  # noqa: E402
 from xytable.physics.compliant_model import compliant_axes, load_compliant_model  # noqa: E402
-from xytable.physics.drive import drive  # noqa: E402
+from xytable.physics.drive import axis_drives, drive  # noqa: E402
 from xytable.sim.circular_test import simulate  # noqa: E402
 from xytable.sim.ensemble import variants  # noqa: E402
 from xytable.sim.run import run  # noqa: E402
@@ -94,6 +94,22 @@ def loops() -> list[dict]:
             for name, a in analyse_drive(params, "preloaded", fb)["axes"].items():
                 rows.append({"kv_rad_s": kv, "feedback": fb, "axis": name, **a})
     return rows
+
+
+def onset(axis: int, feedback: str = "semi-closed") -> float:
+    """The lowest Kv (rad/s, to 1 rad/s) at which the compliant table's closed loop on ``axis`` has a pole on
+    or outside the unit circle (encoder sensors), by bisection."""
+    mech = axis_drives(Params(), drive("preloaded"))[axis]
+
+    def unstable(kv: float) -> bool:
+        params = Params().with_changes(controller={"sensors": "encoder", "kv_rad_s": kv})
+        return bool(np.max(np.abs(np.linalg.eigvals(closed_matrix(params, axis, mech, feedback)))) >= 1.0)
+
+    lo, hi = 40.0, 6000.0
+    while hi - lo > 1.0:
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    return hi
 
 
 def _circle(r: Any, pos: np.ndarray) -> tuple[float, float]:
@@ -190,14 +206,14 @@ def twin_lines(rows: list[dict]) -> list[str]:
 
 def loop_lines(rows: list[dict]) -> list[str]:
     out = ["### The mode in the loop (encoder sensors, the preloaded drive)", "",
-           "| Kv rad/s | feedback | axis | velocity loop at the mode, dB (rigid) | velocity loop GM dB | "
+           "| Kv rad/s | feedback | axis | velocity loop at the mode, dB (rigid) | velocity loop GM dB (if stable) | "
            "largest closed-loop pole | stable |", "|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         gm, stable = r["velocity_loop"]["gain_margin_db"], "yes" if r["stable"] else "no"
         out.append(
             f"| {r['kv_rad_s']:g} | {r['feedback']} | {r['axis'].upper()} | "
             f"{r['velocity_loop_gain_at_resonance_db']:.1f} ({r['rigid_velocity_loop_gain_at_resonance_db']:.1f}) | "
-            f"{'–' if gm is None else f'{gm:.1f}'} | {r['largest_pole_radius']:.4f} | {stable} |"
+            f"{'–' if gm is None or not r['stable'] else f'{gm:.1f}'} | {r['largest_pole_radius']:.4f} | {stable} |"
         )
     return out
 
@@ -237,7 +253,12 @@ def backlash_lines(rows: list[dict]) -> list[str]:
 
 def markdown(data: dict) -> str:
     out = ["<!-- written by docs/compliant/make.py: edit that, not this -->", ""]
-    out += [*mode_lines(data["modes"]), "", *loop_lines(data["loops"]), "", *twin_lines(data["twins"]), ""]
+    onset_line = (
+        "The lowest Kv at which the loop is unstable (semi-closed, encoder), by bisection to 1 rad/s: "
+        + ", ".join(f"{axis.upper()} {kv:.0f} rad/s" for axis, kv in data["onset_kv_rad_s"].items())
+    )
+    out += [*mode_lines(data["modes"]), "", *loop_lines(data["loops"]), "", onset_line + ".", ""]
+    out += [*twin_lines(data["twins"]), ""]
     out += compensator_lines(data)
     out += backlash_lines(data["backlash"])
     return "\n".join(out) + "\n"
@@ -253,6 +274,7 @@ def main() -> None:
         "repeats": repeats,
         "modes": modes(),
         "loops": loops(),
+        "onset_kv_rad_s": {"x": onset(0), "y": onset(1)},
         "twins": twins(1.0 if args.quick else 3.0),
         "compensators": compensators(circles, repeats),
         "backlash": backlash(BACKLASH_UM[1:2] if args.quick else BACKLASH_UM),
