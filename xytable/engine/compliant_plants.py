@@ -24,15 +24,11 @@ from xytable.engine.engines import check_engine, pick
 from xytable.engine.errors import DivergenceError
 from xytable.engine.plants import finished, quiet_mujoco_log, raise_on_warnings
 from xytable.physics.compliant_model import compliant_axes, load_compliant_model
-from xytable.physics.drive import Drive, drive
+from xytable.physics.drive import MOTOR_SHARE, Drive, drive
 from xytable.physics.frictionless import FRICTIONLESS
 from xytable.physics.model import substeps_per_sample
 from xytable.physics.params import Params
 
-# ASSUMPTION: 30% of each friction level on the motor side (its bearings, the screw's support bearings, seals)
-# and 70% on the guideways; catalogues put a preloaded screw's and its bearings' drag torque at a few tenths of
-# the linear guides' friction on a table of this size.  The rigid table's law is the sum.
-MOTOR_SHARE = 0.3
 FEEDBACKS = {"semi-closed": L.FEEDBACK_MOTOR, "closed": L.FEEDBACK_SCALE}
 
 

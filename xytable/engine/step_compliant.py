@@ -147,23 +147,24 @@ def step_compliant(
         fm1 = friction_my(
             ctx, y.motor_friction_params, y.motor_friction_state, vm1, f1 + s1 + d1, qm1, ctx[ay + MOTOR_KG], dt
         )
-        if not (-INF < fr0 + fr1 + fm0 + fm1 < INF):  # NaN fails too: name the first law that gave it
-            if not (-INF < fr0 < INF):
-                fault(ctx, FAULT_FRICTION_NONFINITE, x.friction_params, x.friction_state, vc0, -s0 - d0, qc0, fr0, dt)
-            elif not (-INF < fr1 < INF):
-                fault(ctx, FAULT_FRICTION_NONFINITE, y.friction_params, y.friction_state, vc1, -s1 - d1, qc1, fr1, dt)
-            elif not (-INF < fm0 < INF):
-                fault(ctx, FAULT_FRICTION_NONFINITE, x.motor_friction_params, x.motor_friction_state, vm0, f0, qm0,
+        g0, g1, m0, m1 = -s0 - d0, -s1 - d1, f0 + s0 + d0, f1 + s1 + d1  # each side's other forces
+        if not (-INF < fr0 + fr1 + fm0 + fm1 < INF):  # NaN fails too: the first law whose inputs were finite
+            if not (-INF < fr0 < INF) and -INF < vc0 + g0 + qc0 < INF:
+                fault(ctx, FAULT_FRICTION_NONFINITE, x.friction_params, x.friction_state, vc0, g0, qc0, fr0, dt)
+            elif not (-INF < fr1 < INF) and -INF < vc1 + g1 + qc1 < INF:
+                fault(ctx, FAULT_FRICTION_NONFINITE, y.friction_params, y.friction_state, vc1, g1, qc1, fr1, dt)
+            elif not (-INF < fm0 < INF) and -INF < vm0 + m0 + qm0 < INF:
+                fault(ctx, FAULT_FRICTION_NONFINITE, x.motor_friction_params, x.motor_friction_state, vm0, m0, qm0,
                       fm0, dt)  # fmt: skip
-            else:
-                fault(ctx, FAULT_FRICTION_NONFINITE, y.motor_friction_params, y.motor_friction_state, vm1, f1, qm1,
+            elif not (-INF < fm1 < INF) and -INF < vm1 + m1 + qm1 < INF:
+                fault(ctx, FAULT_FRICTION_NONFINITE, y.motor_friction_params, y.motor_friction_state, vm1, m1, qm1,
                       fm1, dt)  # fmt: skip
         if ctx[STATUS] != 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         ctx[FR_X], ctx[FR_Y], ctx[FM_X], ctx[FM_Y], ctx[FD_X], ctx[FD_Y] = fr0, fr1, fm0, fm1, d0, d1
         k = i // lay.substeps
         if sub == 0 and i < lay.n_steps and k * lay.substeps == i:
-            forces = (f0, f1, fr0, fr1, fm0, fm1, -s0 - d0, -s1 - d1)
+            forces = (f0, f1, fr0, fr1, fm0, fm1, g0, g1)
             sample_compliant(ctx, inp, rec, drec, lay, i, state, forces)
             if ctx[STATUS] != 0.0:
                 return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0

@@ -24,11 +24,16 @@ and ``models/README.md`` says where each comes from.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 
 from xytable.core.validate import InputError, PositiveFields, check_number
 from xytable.physics.params import Params
 
+# ASSUMPTION: 30% of each friction level on the motor side (its own bearings, the screw's support bearings,
+# seals) and 70% on the guideways.  Table 1 gives the friction at the carriage only and does not split it;
+# the rigid table's law is the sum of the two sides, so the split changes where friction acts, not how much.
+MOTOR_SHARE = 0.3
 MAX_BACKLASH_UM = 1000.0  # a millimetre of play: a worn-out nut, far past any a servo can hold
 STEEL_E_PA = 206e9  # Young's modulus of the screw's steel, as ball-screw catalogues take it (206 kN/mm^2)
 
@@ -98,18 +103,15 @@ def drive(name: str | Drive) -> Drive:
         raise InputError(f"a drive is a name or an xytable Drive, got {type(name).__name__}")
     if name in DRIVES:
         return DRIVES[name]
-    size = name.removeprefix("backlash-").removesuffix("um")
-    try:
-        um = float(size) if name.startswith("backlash-") and name.endswith("um") else math.nan
-    except ValueError:
-        um = math.nan
+    match = re.fullmatch(r"backlash-((?:0|[1-9]\d*)(?:\.\d+)?)um", name)  # plain decimals: the name reads as its play
+    um = float(match.group(1)) if match else math.nan
     if not 0.0 < um <= MAX_BACKLASH_UM:
         raise InputError(
             f"unknown drive {name!r}: choose one of {', '.join(DRIVES)}, or backlash-<n>um with n in "
             f"(0, {MAX_BACKLASH_UM:g}] um"
         )
     return replace(
-        DRIVES["backlash-5um"], name=name, backlash_m=um * 1e-6, summary=f"a single nut with {um:g} um of play"
+        DRIVES["backlash-5um"], name=name, backlash_m=um / 1e6, summary=f"a single nut with {um:g} um of play"
     )
 
 

@@ -29,6 +29,7 @@ from xytable.core.files import WEIGHTS_MAX_BYTES, read_bytes
 from xytable.core.law import CompensatorLaw, FrictionLaw
 from xytable.core.validate import InputError, InputTypeError
 from xytable.paths import PATHS, Circle, Path, make_path
+from xytable.physics.drive import MOTOR_SHARE
 from xytable.physics.friction import FRICTION_LAWS
 from xytable.physics.karnopp import KARNOPP
 from xytable.physics.params import FrictionParams, Params
@@ -126,7 +127,7 @@ class Scenario:
     plant: str | Plant = "mujoco"  # "mujoco", "analytic", or a plant object to reuse (its model loaded once)
     drive: str = "preloaded"  # the compliant plants' feed drive (xytable.physics.drive)
     feedback: str = "semi-closed"  # the compliant plants' position loop: the motor, or a scale on the carriage
-    motor_share: float = 0.3  # the compliant plants' part of each friction level on the motor side
+    motor_share: float = MOTOR_SHARE  # the compliant plants' part of each friction level on the motor side
     friction_motor: str = ""  # the compliant plants' motor-side law by name; "": the plant's law, split
     engine: str = "auto"
     duration_s: float | None = None  # None: the path's own, long enough for its settled periods

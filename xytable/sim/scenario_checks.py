@@ -256,7 +256,7 @@ def resolved(s: Any) -> tuple[tuple[FrictionLaw, FrictionLaw], tuple[Compensator
 
 def check_drive(s: Any) -> None:
     """The compliant plants' keys: a drive by name, a feedback, a share; on a rigid plant, their defaults."""
-    from xytable.physics.drive import drive  # light: no MuJoCo
+    from xytable.physics.drive import MOTOR_SHARE, drive  # light: no MuJoCo
 
     compliant = getattr(s.plant, "name", s.plant) in COMPLIANT
     if s.feedback not in FEEDBACKS:
@@ -280,7 +280,7 @@ def check_drive(s: Any) -> None:
     if not compliant:
         for key, value, default in (
             ("plant.drive", s.drive, "preloaded"), ("plant.feedback", s.feedback, "semi-closed"),
-            ("plant.motor_share", s.motor_share, 0.3), ("plant.friction_motor", s.friction_motor, ""),
+            ("plant.motor_share", s.motor_share, MOTOR_SHARE), ("plant.friction_motor", s.friction_motor, ""),
         ):  # fmt: skip
             if value != default:
                 raise ScenarioError(key, f"applies to the compliant plants ({', '.join(COMPLIANT)}), not {s.plant!r}")
