@@ -5,16 +5,26 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 import xytable
 from xytable.analysis import loop
-from xytable.analysis.loop_drive import analyse_drive, closed_matrix, drive_loop, plant
+from xytable.analysis.loop_drive import analyse_drive, closed_matrix, drive_loop, zoh
 from xytable.cli import main
-from xytable.physics.drive import axis_drives, drive
+from xytable.physics.drive import AxisDrive, axis_drives, drive
 from xytable.sim.scenario_checks import ScenarioError
+
+
+def plant(mech: AxisDrive, sample_s: float) -> Any:  # python-control's system of the plant, for the checks below
+    """Force ``u`` (N, screw units) to the motor's velocity ``v``, the motor's position ``xm`` and the
+    carriage's ``xc``: the two masses on the spring and damper, sampled by a zero-order hold."""
+    ad, bd = zoh(mech, sample_s)
+    cc = np.array([[0.0, 1, 0, 0], [1.0, 0, 0, 0], [0.0, 0, 1, 0]])
+    return loop._control().ss(ad, bd, cc, np.zeros((3, 1)), sample_s, inputs="u", outputs=["v", "xm", "xc"])
+
 
 ENCODER = xytable.Params().with_changes(controller={"sensors": "encoder"})
 

@@ -104,14 +104,6 @@ def responses(
     return velocity, position
 
 
-def plant(mech: AxisDrive, sample_s: float) -> Any:
-    """Force ``u`` (N, screw units) to the motor's velocity ``v``, the motor's position ``xm`` and the
-    carriage's ``xc``: the two masses on the spring and damper, sampled by a zero-order hold."""
-    ad, bd = zoh(mech, sample_s)
-    cc = np.array([[0.0, 1, 0, 0], [1.0, 0, 0, 0], [0.0, 0, 1, 0]])
-    return loop._control().ss(ad, bd, cc, np.zeros((3, 1)), sample_s, inputs="u", outputs=["v", "xm", "xc"])
-
-
 def drive_loop(params: Params, axis: int, drive_name: str = "preloaded", feedback: str = "semi-closed") -> DriveLoop:
     """The loops of axis ``axis`` (0: X, 1: Y) on the compliant table with this drive and feedback."""
     if feedback not in FEEDBACKS:

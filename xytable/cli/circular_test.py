@@ -184,7 +184,7 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
     )
     if model_params(args) != "plant":
         raise UsageError("--model-params does not apply to circular-test: its model compensator uses the plant's")
-    plant = args.plant_scenario = plant_from(args, base=Scenario(plant=args.plant))
+    plant = _plant(args)
     nominal = nominal_from(args, names, any_of=True)
     drive = {"drive": plant.drive, "feedback": plant.feedback, "motor_share": plant.motor_share}
     drive |= {"friction_motor": plant.friction_motor} if plant.friction_motor else {}
@@ -217,6 +217,11 @@ def _simulated(args: argparse.Namespace) -> dict[str, dict]:
         }
     except ScenarioError as exc:  # the circle's keys are made from --radius and --feed: blame those
         raise _blamed_on_circle(exc, args, radius, feed) from None
+
+
+def _plant(args: argparse.Namespace) -> Scenario:
+    """The plant and servo the options describe, on the table ``--plant`` names."""
+    return plant_from(args, base=Scenario(plant=args.plant))
 
 
 def _blamed_on_circle(exc: ScenarioError, args: argparse.Namespace, radius: float, feed: float) -> Exception:
@@ -260,7 +265,7 @@ def cmd_circular_test(args: argparse.Namespace) -> int:
         main_report["compared"] = {k: circular.strip_private(v) for k, v in reports.items()}
     out = Path(args.out)
     # a measured path was not sampled by xytable; the simulated passes are runs of several scenarios (no one digest)
-    sample_s = None if args.from_csv is not None else args.plant_scenario.params.controller.sample_s
+    sample_s = None if args.from_csv is not None else _plant(args).params.controller.sample_s
     made = stamp(sample_s=sample_s)
     from xytable.report import circular_markdown  # matplotlib: only for a report that will be written
     from xytable.report.iso_report import write_html

@@ -257,7 +257,20 @@ def step(
     x, y, substeps, n_steps = lay
     ax, fpx, fsx, vx, zx = x.block, x.friction_params, x.friction_state, x.variation, x.state_word
     ay, fpy, fsy, vy, zy = y.block, y.friction_params, y.friction_state, y.variation, y.state_word
-    f0, f1 = held_command(ctx, inp, lay, i)
+    if i != ctx[CMD_STEP]:  # held_command, written out: the call cost the twin 12% and Python 5% (bench_against)
+        if ctx[SERVO] != 0.0:
+            u0, u1 = ctx[ax + HELD], ctx[ay + HELD]
+        else:
+            c = min(i // substeps, int(ctx[N_SAMPLES]) - 1) * IN_WIDTH
+            u0, u1 = inp[c + IN_X], inp[c + IN_Y]
+        gear, t_lim = ctx[GEAR], ctx[T_LIM]
+        c0, c1 = u0 / gear, u1 / gear
+        c0 = t_lim if c0 > t_lim else -t_lim if c0 < -t_lim else c0
+        c1 = t_lim if c1 > t_lim else -t_lim if c1 < -t_lim else c1
+        f0, f1 = gear * c0, gear * c1
+        ctx[C_X], ctx[C_Y], ctx[F_X], ctx[F_Y], ctx[CMD_STEP] = c0, c1, f0, f1, i
+    else:
+        f0, f1 = ctx[F_X], ctx[F_Y]
     if vx != 0:  # drift or ripple: this step's friction levels
         vary_levels(ctx, vx, fpx, i * ctx[T_STEP], q0)
     if vy != 0:

@@ -130,10 +130,10 @@ def step_compliant(
     qm0, qc0, vm0, vc0, qm1, qc1, vm1, vc1 = state
     x, y = lay.x, lay.y
     ax, ay = x.block, y.block
-    s0, d0 = screw_forces(ctx, ax, qm0, qc0, vm0, vc0)
-    s1, d1 = screw_forces(ctx, ay, qm1, qc1, vm1, vc1)
-    if not (i == ctx[CALL_STEP] and sub == ctx[CALL_SUB]):
+    if not (i == ctx[CALL_STEP] and sub == ctx[CALL_SUB]):  # a repeated call (mj_forward) returns the first's
         ctx[CALL_STEP], ctx[CALL_SUB] = i, sub
+        s0, d0 = screw_forces(ctx, ax, qm0, qc0, vm0, vc0)
+        s1, d1 = screw_forces(ctx, ay, qm1, qc1, vm1, vc1)
         f0, f1 = held_command(ctx, inp, lay, i)
         if x.variation != 0:  # drift or ripple: the guideways' levels this step
             vary_levels(ctx, x.variation, x.friction_params, i * ctx[T_STEP], qc0)
