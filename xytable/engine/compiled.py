@@ -71,6 +71,7 @@ _STEP_ROOTS = (
     _compliant.sample_compliant,
     compliant_twin.advance_compliant,
     compliant_twin.integrate_compliant,
+    compliant_twin.advance_compliant_batch,
     callback.control,
     callback.compliant,
     layout.run_offsets,
@@ -88,6 +89,8 @@ class Compiled(NamedTuple):
     twin_advance: Any  # the same, from a state and a step on: a step-wise run
     twin_batch: Any  # the same over a batch of runs of one layout: a vector environment
     twin_compliant: Any  # the compliant table's twin
+    twin_compliant_advance: Any  # the same from a state and a step on: a step-wise run
+    twin_compliant_batch: Any  # the same over a batch of runs of one layout: a vector environment
 
 
 _lock = threading.RLock()
@@ -185,7 +188,7 @@ def _compiled() -> Compiled:
     return Compiled(cfunc.ctypes, cached, time.process_time() - t0, *twins)
 
 
-def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, tuple[Any, Any, Any, Any]]:
+def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, tuple[Any, ...]]:
     inline = functools.partial(numba.njit, inline="always")
     ns = {**ns, "compliant": inline(kernels.rebind(callback.compliant, ns))}
     cfunc = numba.cfunc(nt.void(nt.voidptr, nt.voidptr), cache=cache)(kernels.rebind(callback.control, ns))
@@ -197,7 +200,8 @@ def _build(numba: Any, nt: Any, ns: dict[str, Any], cache: bool) -> tuple[Any, t
         kernels.with_callees(compliant_twin.advance_compliant, jit, names={"step_compliant": ns["step_compliant"]})
     )
     integrate_c = jit(kernels.rebind(compliant_twin.integrate_compliant, {"advance_compliant": advance_c}))
-    return cfunc, (integrate, advance, batch, integrate_c)
+    batch_c = jit(kernels.rebind(compliant_twin.advance_compliant_batch, {"advance_compliant": advance_c}))
+    return cfunc, (integrate, advance, batch, integrate_c, advance_c, batch_c)
 
 
 @contextlib.contextmanager

@@ -22,7 +22,7 @@ from xytable.engine import layout as L
 from xytable.engine.context import DriveSetup, Setup
 from xytable.engine.engines import check_engine, pick
 from xytable.engine.errors import DivergenceError
-from xytable.engine.plants import finished, quiet_mujoco_log, raise_on_warnings
+from xytable.engine.plants import OneData, finished, quiet_mujoco_log, raise_on_warnings
 from xytable.physics.compliant_model import compliant_axes, load_compliant_model
 from xytable.physics.drive import MOTOR_SHARE, Drive, drive
 from xytable.physics.frictionless import FRICTIONLESS
@@ -119,7 +119,7 @@ class _Compliant:
         }
 
 
-class CompliantPlant(_Compliant):
+class CompliantPlant(_Compliant, OneData):
     """``models/compliant.xml`` stepped by MuJoCo with :mod:`.step_compliant` in ``mjcb_control``."""
 
     name = "compliant"
@@ -128,13 +128,19 @@ class CompliantPlant(_Compliant):
         super().__init__(params, **kw)
         self.data = mujoco.MjData(self.model)
 
-    def run(self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int = 4000, between: Any = None) -> None:
-        engine = pick(self.engine, setup)
-        self.engine_used = engine.name
+    def at_rest(self, setup: Setup, start_m: tuple[float, float]) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The model and its data at rest at ``start_m``: both bodies of each axis there, the nut centred."""
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, 0)
-        for axis, q in zip(self.axes, start_m, strict=True):  # both bodies at the start, the nut centred
+        for axis, q in zip(self.axes, start_m, strict=True):
             d.qpos[axis.rotor_dof] = d.qpos[axis.carriage_dof] = q
+        return m, d
+
+    def run(self, setup: Setup, start_m: tuple[float, float], *, chunk_steps: int = 4000, between: Any = None) -> None:
+        self.claim(None)  # a whole run resets the data an open step-wise run holds: refused while one does
+        engine = pick(self.engine, setup)
+        self.engine_used = engine.name
+        m, d = self.at_rest(setup, start_m)
         with quiet_mujoco_log():
             try:
                 finished(setup, engine.run_mujoco, m, d, setup, chunk_steps=chunk_steps, between=between)

@@ -7,6 +7,8 @@ in MuJoCo's order: the tendon's length, its dead-band spring
 (the screw's damper and the friction on each side), the motor's torque,
 the inverse of the diagonal inertia.  ``tests/test_compliant.py`` holds an
 open-loop peer of MuJoCo's tendon step, written apart from this one.
+:func:`advance_compliant_batch` runs a batch of tables of one layout: the
+batched Gymnasium environment.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from xytable.core.law import Words
-from xytable.engine.layout import SCREW_HI, SCREW_K, SCREW_LO, STATUS
+from xytable.engine.layout import ROWS, SCREW_HI, SCREW_K, SCREW_LO, STATUS
 from xytable.physics.screw import spring
 
 step_compliant: Any = None  # bound by each engine to xytable.engine.step_compliant.step_compliant
@@ -72,3 +74,17 @@ def integrate_compliant(
     state = np.zeros(8)
     state[0], state[1], state[4], state[5] = q0, q0, q1, q1
     advance_compliant(ctx, inp, rec, drec, lay, state, 0, n_steps, inv, gear, h)
+
+
+def advance_compliant_batch(
+    ctxs: Any, inp: Words, recs: Any, drecs: Any, lay: Any, states: Any, counts: Any, lo: int, hi: int,
+    substeps: int, inv: Any, gear: float, h: float,
+) -> None:  # fmt: skip
+    """Tables ``lo`` .. ``hi - 1`` of a batch of one layout and one input: table ``j`` (its context ``ctxs[j]``,
+    records ``recs[j]`` and ``drecs[j]``, state ``states[j]`` as :func:`advance_compliant` keeps it) runs
+    ``counts[j]`` samples of ``substeps`` physics steps on from the sample its record has reached."""
+    for j in range(lo, hi):
+        if counts[j] > 0:
+            ctx = ctxs[j]
+            first = int(ctx[ROWS]) * substeps
+            advance_compliant(ctx, inp, recs[j], drecs[j], lay, states[j], first, counts[j] * substeps, inv, gear, h)

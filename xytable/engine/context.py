@@ -194,8 +194,10 @@ def pack(
     max_saturated_samples: int = 2000,
     record: np.ndarray | None = None,
     feedback: float = L.FEEDBACK_MOTOR,
+    drive_record: np.ndarray | None = None,
 ) -> Setup:
-    """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run."""
+    """The run's arrays: ``inputs`` (n, IN_WIDTH) is the reference, or (n, 2) forces for an open-loop run;
+    ``record`` and, on the compliant table, ``drive_record`` the caller's own records (a batch's rows)."""
     servo = axes[0].controller is not None
     for axis in axes:  # a law whose discrete form is unstable on this axis at this step is refused here
         axis.friction.check(axis.mass_kg, timestep_s)
@@ -234,7 +236,9 @@ def pack(
     if axes[0].drive is not None:  # the compliant table: both axes have a drive
         if axes[1].drive is None:
             raise InputError("a compliant run needs the drive of both axes")
-        drive_rec = np.empty((n, L.DRIVE_WIDTH))
+        drive_rec = np.empty((n, L.DRIVE_WIDTH)) if drive_record is None else drive_record
+        if drive_rec.shape != (n, L.DRIVE_WIDTH) or drive_rec.dtype != np.float64 or not drive_rec.flags.c_contiguous:
+            raise InputError(f"drive_record must be a C-contiguous float64 array of shape {(n, L.DRIVE_WIDTH)}")
         ctx[L.PLANT], ctx[L.FEEDBACK], ctx[L.DRIVE_REC_ADDR] = L.PLANT_COMPLIANT, feedback, drive_rec.ctypes.data
     elif feedback != L.FEEDBACK_MOTOR:
         raise InputError("the closed loop's linear scale is the compliant table's: the rigid table has one position")

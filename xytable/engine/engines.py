@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from xytable.core.validate import InputError
-from xytable.engine import compiled, python_engine
+from xytable.engine import compiled, python_engine, twin_sessions
 from xytable.engine.context import EngineUnavailable
 
 AUTO = "auto"
@@ -44,9 +44,14 @@ class Engine:
 
 
 PYTHON = Engine(
-    "python", False, python_engine.run_mujoco, python_engine.run_twin, python_engine.Session, python_engine.TwinSession
+    "python",
+    False,
+    python_engine.run_mujoco,
+    python_engine.run_twin,
+    python_engine.Session,
+    twin_sessions.python_twin_session,
 )
-FAST = Engine("fast", True, compiled.run_mujoco, compiled.run_twin, compiled.Session, compiled.TwinSession)
+FAST = Engine("fast", True, compiled.run_mujoco, compiled.run_twin, compiled.Session, twin_sessions.fast_twin_session)
 ENGINES = {e.name: e for e in (PYTHON, FAST)}
 NAMES = (AUTO, *ENGINES)  # what a run's engine may be
 

@@ -94,7 +94,28 @@ def finished(setup: Setup, runner: Any, *args: Any, **kwargs: Any) -> None:
         raise error
 
 
-class MujocoPlant:
+class OneData:
+    """A plant with one MjData, whose state an open step-wise run holds: :meth:`claim` refuses a second."""
+
+    _stepper: weakref.ref | None = None  # the open step-wise run on this plant's data, if any
+
+    def claim(self, stepper: object) -> None:
+        """``stepper`` (an open step-wise run) now owns this plant's data: refused while another one does."""
+        owner = self._stepper() if self._stepper is not None else None
+        if owner is not None and owner is not stepper and not getattr(owner, "_closed", True):
+            raise InputError(
+                f"this {type(self).__name__} is stepped by another open Simulation, whose state is its data: "
+                "close() that one first, or give each Simulation a plant of its own"
+            )
+        if stepper is not None:
+            self._stepper = weakref.ref(stepper)
+
+    def release(self, stepper: object) -> None:
+        if self._stepper is not None and self._stepper() is stepper:
+            self._stepper = None
+
+
+class MujocoPlant(OneData):
     """The MJCF table stepped by MuJoCo with the step in ``mjcb_control``.
 
     ``engine`` picks the callback: ``"python"``, the reference, a ctypes
@@ -117,22 +138,6 @@ class MujocoPlant:
         self.mass_kg = axis_masses(self.model)
         self._models: dict[Any, tuple[mujoco.MjModel, mujoco.MjData]] = {(): (self.model, self.data)}
         self._own_model = model is None
-        self._stepper: weakref.ref | None = None  # the open step-wise run on this plant's data, if any
-
-    def claim(self, stepper: object) -> None:
-        """``stepper`` (an open step-wise run) now owns this plant's data: refused while another one does."""
-        owner = self._stepper() if self._stepper is not None else None
-        if owner is not None and owner is not stepper and not getattr(owner, "_closed", True):
-            raise InputError(
-                "this MujocoPlant is stepped by another open Simulation, whose state is its data: "
-                "close() that one first, or give each Simulation a plant of its own"
-            )
-        if stepper is not None:
-            self._stepper = weakref.ref(stepper)
-
-    def release(self, stepper: object) -> None:
-        if self._stepper is not None and self._stepper() is stepper:
-            self._stepper = None
 
     def select_model(self, setup: Setup) -> None:
         """The model for the setup's friction: the table's own, or one with MuJoCo-computed laws added."""

@@ -128,7 +128,7 @@ def mujoco_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], l
     return CALLBACK(control), ctx, failure
 
 
-def _compliant_views(setup: Setup) -> tuple[list[float], Any, Any, Any, L.RunLayout, Callable[..., Any]]:
+def compliant_views(setup: Setup) -> tuple[list[float], Any, Any, Any, L.RunLayout, Callable[..., Any]]:
     assert setup.drive_rec is not None
     ctx: list[float] = setup.ctx.tolist()
     step_fn = python_step_compliant(*setup.python_kernels()[:2], *setup.motor_kernels(), *setup.python_kernels()[2:])
@@ -137,7 +137,7 @@ def _compliant_views(setup: Setup) -> tuple[list[float], Any, Any, Any, L.RunLay
 
 def _compliant_callback(d: mujoco.MjData, setup: Setup) -> tuple[Any, list[float], list[BaseException]]:
     """The compliant table's ``mjcb_control``: four bodies, the rotor and carriage of X, then of Y."""
-    ctx, inp, rec, drec, lay, step_fn = _compliant_views(setup)
+    ctx, inp, rec, drec, lay, step_fn = compliant_views(setup)
     qpos, qvel, ctrl, qfrc = (_doubles(a) for a in (d.qpos, d.qvel, d.ctrl, d.qfrc_passive))
     clock = memoryview((ctypes.c_double * 1).from_address(d._address + struct_layout().time)).cast("B").cast("d")
     dt, address = setup.timestep_s, d._address
@@ -192,7 +192,7 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
 def _run_compliant_twin(setup: Setup, start_m: tuple[float, float], fine_substeps: int) -> None:
     if fine_substeps != 1:
         raise EngineUnavailable("the compliant twin repeats MuJoCo's own steps: fine_substeps must be 1")
-    ctx, inp, rec, drec, lay, step_fn = _compliant_views(setup)
+    ctx, inp, rec, drec, lay, step_fn = compliant_views(setup)
     advance = rebind(compliant_twin.advance_compliant, {"step_compliant": step_fn})
     integrate = rebind(compliant_twin.integrate_compliant, {"advance_compliant": advance})
     try:

@@ -1,5 +1,6 @@
 """A run advanced from Python, some samples at a time, by the same engines as a whole run: on the MuJoCo plant
-or on the analytic twin.
+or on the analytic twin, of the rigid table or of the compliant one (whose sample is ``substeps`` physics
+steps: a run advances by whole samples).
 
 Between calls the caller may write context words (the axes' action words:
 a force added to the command).  The compiled engine works on ``setup.ctx``; the
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import layout as L
+from xytable.engine.compliant_plants import CompliantPlant, CompliantTwin
 from xytable.engine.context import Setup
 from xytable.engine.engines import pick
 from xytable.engine.errors import status_error
@@ -22,18 +24,21 @@ from xytable.engine.plants import AnalyticPlant, MujocoPlant, Plant, quiet_mujoc
 class Stepper:
     """``setup`` on ``plant``, from rest at ``start_m``; :meth:`advance` runs samples, :meth:`close` ends it."""
 
-    def __init__(self, plant: Plant, setup: Setup, start_m: tuple[float, float]) -> None:
-        if not isinstance(plant, MujocoPlant | AnalyticPlant):
+    def __init__(
+        self, plant: Plant | CompliantPlant | CompliantTwin, setup: Setup, start_m: tuple[float, float]
+    ) -> None:
+        if not isinstance(plant, MujocoPlant | AnalyticPlant | CompliantPlant | CompliantTwin):
             raise InputTypeError(f"a step-wise run needs the MuJoCo plant or the twin, got {type(plant).__name__}")
-        if plant.substeps != 1:
+        if plant.substeps != 1 and not setup.compliant:  # the compliant step records only at a sample's first
             raise InputError("a step-wise run needs one physics step per sample (timestep = sample time)")
         self._closed = True  # until the session exists: a failed start leaves nothing to close
         self.setup, self.plant, self.data = setup, plant, None
         engine = pick(plant.engine, setup)
         self.engine = engine.name
-        if isinstance(plant, AnalyticPlant):
-            plant.check_laws(a.friction for a in setup.axes)
-            self._session = engine.twin_session(setup, start_m, plant.fine_substeps)
+        if isinstance(plant, AnalyticPlant | CompliantTwin):
+            if isinstance(plant, AnalyticPlant):
+                plant.check_laws(a.friction for a in setup.axes)
+            self._session = engine.twin_session(setup, start_m, getattr(plant, "fine_substeps", 1))
             self._closed = False
             return
         plant.claim(self)  # one MjData per plant: a second run on it would step the first one's
@@ -69,7 +74,7 @@ class Stepper:
             return 0
         with quiet_mujoco_log():
             try:
-                self._session.advance(n)
+                self._session.advance(n * self.setup.substeps)  # a session advances by physics steps
             except Exception:
                 self.close()
                 raise
@@ -90,5 +95,5 @@ class Stepper:
         self._closed = True
         self._session.detach()
         self.setup.finish()
-        if isinstance(self.plant, MujocoPlant):
+        if isinstance(self.plant, MujocoPlant | CompliantPlant):
             self.plant.release(self)

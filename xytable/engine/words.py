@@ -32,6 +32,9 @@ _RECORD = {
 # The input's columns: the reference's position, velocity and acceleration, X then Y; "ref_state", x, y, vx, vy
 _INPUT = {"ref": (L.IN_X, 2), "ref_vel": (L.IN_VX, 2), "ref_acc": (L.IN_AX, 2), "ref_state": (L.IN_X, 4)}
 RECORD_WIDTH = L.ROW_WIDTH  # floats per recorded sample
+# The compliant table's second record (the motor side), by field, X then Y: a drive trace's names without units.
+_DRIVE = {"motor_pos": (L.D_MPOS_X, 2), "motor_vel": (L.D_MVEL_X, 2)}
+DRIVE_WIDTH = L.DRIVE_WIDTH  # floats per sample of the drive record
 
 
 def axis_words(ctx: Any, name: str) -> tuple[int, int]:
@@ -43,6 +46,12 @@ def axis_words(ctx: Any, name: str) -> tuple[int, int]:
 def record_columns(field: str) -> slice:
     """The record's columns of ``field`` (X and Y; "t" alone; "meas": x_m, y_m, vx_m, vy_m)."""
     start, n = _RECORD[field]
+    return slice(start, start + n)
+
+
+def drive_columns(field: str) -> slice:
+    """The compliant table's drive record's columns of ``field`` (X and Y): "motor_pos", "motor_vel"."""
+    start, n = _DRIVE[field]
     return slice(start, start + n)
 
 

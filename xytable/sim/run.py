@@ -43,8 +43,10 @@ def servo_setup(
     *,
     inputs: np.ndarray | None = None,
     record: np.ndarray | None = None,
+    drive_record: np.ndarray | None = None,
 ) -> Setup:
-    """The closed-loop run of ``path`` for ``n`` samples on ``plant``; a streamed run brings its own arrays."""
+    """The closed-loop run of ``path`` for ``n`` samples on ``plant``; a streamed run (or a batch) brings its own
+    arrays: the compliant table's ``drive_record`` too."""
     p = plant.params
     if inputs is None:
         inputs = reference(path, n, p.controller.sample_s)
@@ -63,15 +65,20 @@ def servo_setup(
         )
         for i in range(2)
     )
-    return _pack(plant, (x, y), inputs, record)
+    return _pack(plant, (x, y), inputs, record, drive_record)
 
 
 def _pack(
-    plant: Plant, axes: tuple[AxisSetup, AxisSetup], inputs: np.ndarray, record: np.ndarray | None = None
+    plant: Plant,
+    axes: tuple[AxisSetup, AxisSetup],
+    inputs: np.ndarray,
+    record: np.ndarray | None = None,
+    drive_record: np.ndarray | None = None,
 ) -> Setup:
     p = plant.params
     return pack(
         record=record,
+        drive_record=drive_record,
         axes=axes,
         inputs=inputs,
         timestep_s=plant.timestep_s,

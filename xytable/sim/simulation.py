@@ -6,9 +6,11 @@
     sim.state                  # the last sample: measurements, reference, command
     result = sim.result()      # a RunResult of the samples run so far, with metrics
 
-It runs the MuJoCo plant, or the analytic twin (``plant="analytic"``), on
-the engine a whole :func:`~xytable.sim.run.run` uses (the compiled one
-where numba is, else Python).  The force the caller
+It runs the MuJoCo plant, or the analytic twin (``plant="analytic"``), of
+the rigid table or of the compliant one (``plant="compliant"``,
+``"compliant-analytic"``: a sample is its 8 physics steps), on the engine a
+whole :func:`~xytable.sim.run.run` uses (the compiled one where numba is,
+else Python).  The force the caller
 sets goes into each axis' ``action`` word, which the step adds to the
 compensator's output: with a zero force every sample is bit for bit the
 whole run's.
@@ -25,7 +27,6 @@ import numpy as np
 
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import words as W
-from xytable.engine.plants import AnalyticPlant, MujocoPlant
 from xytable.engine.stepwise import Stepper
 from xytable.sim.run import RunResult, as_scenario, evaluate, finish, prepare, servo_setup
 from xytable.sim.scenario import Scenario
@@ -80,8 +81,7 @@ class Simulation:
     Raises
     ------
     InputError
-        A plant other than the MuJoCo table or the twin, a scenario of several repeats, or a scenario that cannot
-        run (as :func:`xytable.run` refuses it).
+        A scenario of several repeats, or a scenario that cannot run (as :func:`xytable.run` refuses it).
     InputTypeError
         A Scenario given with keywords, or a value of the wrong type.
 
@@ -103,11 +103,6 @@ class Simulation:
     def __init__(self, scenario: Scenario | Any = None, **names: Any) -> None:
         # metrics are result()'s, over what has run: a step-wise run may be of any length
         s = as_scenario(scenario, names if isinstance(scenario, Scenario) else {"metrics": False, **names})
-        if not (s.plant in ("mujoco", "analytic") or isinstance(s.plant, MujocoPlant | AnalyticPlant)):
-            raise InputError(
-                f'Simulation steps the rigid MuJoCo plant or its twin ("mujoco", "analytic" or a plant '
-                f"object), got {getattr(s.plant, 'name', s.plant)!r}: the compliant plants run whole runs (xytable.run)"
-            )
         if s.repeats != 1:
             raise InputError(f"a Simulation is one run; the scenario has {s.repeats} repeats")
         job = prepare(s)
