@@ -1,12 +1,18 @@
 """The compliant table in the step-wise API and the Gymnasium environments: a step-wise run is the whole run,
 the batched env is Gymnasium's SyncVectorEnv over the serial one, and MuJoCo's table is its twin, bit for bit."""
 
+import gymnasium
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.vector import AutoresetMode
 
 import xytable
 from xytable import Scenario
 from xytable.engine.compliant_plants import CompliantPlant
+from xytable.envs import XYTableEnv, XYTableVectorEnv
+
+DRAWS = {"plant.scale": (0.7, 1.3), "plant.seed": (0, 1000), "plant.spread_pct": (0.0, 10.0)}
 
 
 def _compliant(plant="compliant-analytic", **kw):
@@ -38,6 +44,80 @@ def test_an_action_moves_the_compliant_table_as_it_moves_the_rigid_one():
         a, b = still.state, pushed.state
         assert b.action_n.tolist() == [20.0, -20.0] and a.action_n.tolist() == [0.0, 0.0]
         assert b.pos_m[0] > a.pos_m[0] and b.pos_m[1] < a.pos_m[1]
+
+
+@pytest.mark.parametrize(
+    ("mode", "kw", "steps"),
+    [
+        (AutoresetMode.NEXT_STEP, {"drive": "backlash-5um"}, 300),
+        (AutoresetMode.SAME_STEP, {"drive": "backlash-8um", "feedback": "closed"}, 300),
+        (AutoresetMode.NEXT_STEP, {"feedback": "closed", "friction": "lugre", "motor_share": 0.5}, 300),
+    ],
+    ids=["backlash-semi-closed", "backlash-closed-same-step", "preloaded-lugre-closed"],
+)
+def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, steps):
+    repeat = 3 if mode == AutoresetMode.SAME_STEP else 1
+    s = _compliant(**kw)
+    vec = XYTableVectorEnv(3, scenario=s, randomize=DRAWS, autoreset_mode=mode, action_repeat=repeat)
+    one = [lambda: XYTableEnv(s, randomize=DRAWS, action_repeat=repeat)] * 3
+    sync = gymnasium.vector.SyncVectorEnv(one, autoreset_mode=mode)
+    first = vec.reset(seed=5), sync.reset(seed=5)
+    assert data_equivalence(*first, exact=True)
+    assert first[0][1]["motor_pos_m"].shape == (3, 2) and first[0][0].shape == (3, 10)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(steps):
+        actions = rng.uniform(-5, 5, (3, 2))
+        a, b = vec.step(actions), sync.step(actions)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
+            assert data_equivalence(x, y, exact=True), name
+        ends += int(a[2].sum() + a[3].sum())
+    assert ends >= 3  # every table ended at least once: the autoresets were compared too
+    vec.close()
+    sync.close()
+
+
+def test_the_serial_env_on_the_compliant_mujoco_table_is_its_twin_bit_for_bit():
+    runs = []
+    for plant in ("compliant", "compliant-analytic"):
+        env = XYTableEnv(_compliant(plant, drive="backlash-5um", feedback="closed"), randomize=DRAWS, action_repeat=2)
+        rng = np.random.default_rng(1)
+        out = [env.reset(seed=3)]
+        for _ in range(100):
+            out.append(env.step(rng.uniform(-5, 5, 2)))
+            if out[-1][2] or out[-1][3]:
+                out.append(env.reset())
+        runs.append(out)
+        env.close()
+    assert data_equivalence(*runs, exact=True)
+    assert runs[0][-1][-1]["motor_pos_m"].shape == (2,) and runs[0][-1][0].shape == (10,)
+
+
+def test_the_motor_position_in_the_info_is_the_drive_record():
+    env = XYTableEnv(_compliant(drive="backlash-5um"), action_repeat=5)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(2))
+    k = env.sim.samples_done - 1
+    assert np.array_equal(info["motor_pos_m"], env.sim.result(metrics=False).drive.motor_pos_m[k])
+    assert "motor_pos_m" not in XYTableEnv(_compliant(plant="analytic")).reset(seed=0)[1]
+
+
+@pytest.mark.parametrize(
+    ("scenario", "randomize", "message"),
+    [
+        ({}, {"plant.motor_share": (0.2, 0.4)}, r"randomize\['plant.motor_share'\]: the compliant plant's drive"),
+        ({}, {"plant.drive": ("backlash-5um", "backlash-6um")}, r"randomize\['plant.drive'\]: the compliant"),
+        (
+            {"motor_share": 1.0},
+            {"plant.ripple_pct": (0.0, 10.0)},
+            r"randomize\['plant.ripple_pct'\]: on the compliant plant drift and ripple vary the guideways",
+        ),
+    ],
+)
+def test_draws_the_compliant_table_cannot_take_are_refused_by_key(scenario, randomize, message):
+    with pytest.raises(xytable.InputError, match=message):
+        XYTableEnv(_compliant(**scenario), randomize=randomize)
+    XYTableEnv(_compliant(), randomize={"plant.ripple_pct": (0.0, 10.0)})  # the guideways' part varies
 
 
 def test_one_open_simulation_at_a_time_on_a_compliant_mujoco_plant_object():

@@ -278,7 +278,12 @@ def test_drift_on_mujocos_own_friction_is_refused_at_its_range_not_at_a_reset():
         (lambda: XYTableEnv("circle", reward=RewardKind("g", "mine")), "unknown reward"),
         (
             lambda: XYTableVectorEnv(2, scenario=Scenario.from_names("circle", duration_s=0.02, metrics=False)),
-            "plant.model 'mujoco': the batched environment runs the analytic twin",
+            "plant.model 'mujoco': the batched environment runs the twins (analytic, compliant-analytic)",
+        ),
+        (
+            lambda: XYTableVectorEnv(2, scenario=_twin(duration_s=0.02).replace(**{"plant.model": "compliant"})),
+            "plant.model 'compliant': the batched environment runs the twins (analytic, compliant-analytic): "
+            "Scenario.from_names(..., plant='compliant-analytic')",
         ),
         (lambda: XYTableVectorEnv(2, scenario="circle", render_size=(48, 64)), "unknown argument 'render_size'"),
     ],

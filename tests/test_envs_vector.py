@@ -122,7 +122,7 @@ def test_a_time_limit_truncates_as_gymnasiums_time_limit_does(mode):
         ({"num_envs": 2.5}, "got 2.5"),
         ({"num_envs": True}, "got True"),
         ({"render_mode": "human"}, "render_mode 'human'"),
-        ({"plant": "mujoco"}, "runs the analytic twin"),
+        ({"plant": "mujoco"}, r"runs the twins \(analytic, compliant-analytic\): .*plant=.analytic."),
         ({"autoreset_mode": "Sometimes"}, "autoreset_mode must be one of"),
         ({"autoreset_mode": AutoresetMode.DISABLED}, "autoreset_mode must be one of"),
         ({"dtype": "int8"}, "dtype must be one of float64, float32, got 'int8'"),

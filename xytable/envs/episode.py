@@ -18,12 +18,13 @@ from gymnasium import spaces
 from xytable.analysis.contour import PathDistance
 from xytable.core.validate import InputError, InputTypeError
 from xytable.engine import words as W
-from xytable.engine.plants import AnalyticPlant, make_plant
+from xytable.engine.plants import AnalyticPlant
 from xytable.envs.randomize import Randomization
 from xytable.envs.rewards import ideal_positions
 from xytable.envs.settings import EnvSettings
 from xytable.physics.variation import Variation
 from xytable.sim.reference import reference
+from xytable.sim.run import scenario_plant
 from xytable.sim.scenario import Scenario
 from xytable.sim.scenario_checks import resolved
 from xytable.sim.scenario_key import COMPLIANT
@@ -60,12 +61,7 @@ def _with_plant(scenario: Scenario) -> Scenario:
             f"run.repeats {scenario.repeats}: an episode is one run; randomize= draws what changes between episodes"
         )
     s = scenario
-    if getattr(s.plant, "name", s.plant) in COMPLIANT:
-        raise InputError(
-            f"plant.model {getattr(s.plant, 'name', s.plant)!r}: the environments step the rigid table (mujoco, "
-            "analytic); the compliant plants run whole runs (xytable.run, run_batch)"
-        )
-    plant = make_plant(s.plant, s.params, engine=s.engine) if isinstance(s.plant, str) else s.plant
+    plant = scenario_plant(s) if isinstance(s.plant, str) else s.plant  # a compliant one with its drive's keys
     return dataclasses.replace(s, plant=plant, metrics=False)
 
 
@@ -93,6 +89,8 @@ class Episode:
         travel = self.params.table.travel_m
         pos, vel, force = travel, VELOCITY_SCALE_M_S, self.force_limit_n
         self.obs_scale = np.array([pos, pos, vel, vel, pos, pos, vel, vel, force, force]) if self.normalize else None
+        self.compliant = self.plant.name in COMPLIANT  # two bodies an axis: the info adds the motor side
+        randomize.check_plant(self.base)
         randomize.check_ends(self.base)  # each end of the randomisation, now rather than at a reset
         laws, _, self.n_samples = resolved(self.base)
         self.native_friction = any(law.native for law in laws)  # MuJoCo's own: friction not known per sample
@@ -168,12 +166,20 @@ class Episode:
         return self._offset_cache[key]
 
     def observe(
-        self, ctxs: np.ndarray, recs: np.ndarray, inp: np.ndarray, held: list[int], contour_m: np.ndarray
+        self,
+        ctxs: np.ndarray,
+        recs: np.ndarray,
+        inp: np.ndarray,
+        held: list[int],
+        contour_m: np.ndarray,
+        drecs: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`), and
-        the info arrays: time (s), contour error (m), friction (N) and reference (m) there, sample time (s)."""
+        the info arrays: time (s), contour error (m), friction (N) and reference (m) there, sample time (s);
+        with the compliant table's drive records ``drecs``, the motor's position (m, in screw units) too."""
         k = W.samples_done(ctxs) - 1
-        rows = recs.reshape(-1, W.RECORD_WIDTH)[k + self._offsets(len(k), recs.shape[1])]
+        at = k + self._offsets(len(k), recs.shape[1])
+        rows = recs.reshape(-1, W.RECORD_WIDTH)[at]
         refs = inp[k]
         obs = np.concatenate(
             (rows[:, W.record_columns("meas")], refs[:, W.input_columns("ref_state")], ctxs[:, held]), axis=1
@@ -188,6 +194,8 @@ class Episode:
             "ref_m": refs[:, W.input_columns("ref")],
             "sample_s": np.full(len(k), self.sample_s),
         }
+        if drecs is not None:  # the same rows of the second record: the motor side's
+            info["motor_pos_m"] = drecs.reshape(-1, W.DRIVE_WIDTH)[at, W.drive_columns("motor_pos")]
         if self.obs_scale is not None:
             obs /= self.obs_scale
         return obs.astype(self.dtype, copy=False), info

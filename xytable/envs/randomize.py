@@ -25,11 +25,14 @@ import numpy as np
 from xytable.core.validate import InputError, InputTypeError
 from xytable.physics.variation import Variation
 from xytable.sim.scenario import Scenario
-from xytable.sim.scenario_key import convert
+from xytable.sim.scenario_key import COMPLIANT, convert
 from xytable.sim.scenario_keys import KEYS, ORDER
 from xytable.sim.scenario_plant_keys import VARIATION_OPTIONS
 
 RANDOMIZABLE = tuple(f"plant.{n}" for n in VARIATION_OPTIONS if KEYS[f"plant.{n}"].kind in ("float", "int"))
+# drift and ripple vary the levels during a run: on the compliant table, the guideways' part only
+IN_RUN = tuple(k for k in RANDOMIZABLE if k.startswith(("plant.drift", "plant.ripple")))
+DRIVE_KEYS = ("plant.drive", "plant.feedback", "plant.motor_share", "plant.friction_motor")  # the compliant drive's
 SEED_KEY = "plant.seed"  # a seed has no order: its ends are no extremes to check the scenario at
 INFO_DTYPES = {"float": np.float64, "int": np.int64}
 
@@ -38,6 +41,11 @@ def _refused_key(key: Any) -> InputError:
     if not isinstance(key, str):
         return InputTypeError(f"randomize keys are dotted scenario keys (str), got {key!r}")
     said = f"randomize[{key!r}]"
+    if key in DRIVE_KEYS:
+        return InputError(
+            f"{said}: the compliant plant's drive (its screw, play, feedback and friction split) is made once for "
+            f"every episode; set it in the Scenario, or draw one of {', '.join(RANDOMIZABLE)}"
+        )
     if key in KEYS:
         return InputError(
             f"{said}: not drawn per episode (the path, the duration, the servo and the plant are made once for "
@@ -94,6 +102,19 @@ class Randomization:
             else:
                 out[key] = float(rng.uniform(lo, hi))
         return out
+
+    def check_plant(self, base: Scenario) -> None:
+        """Refuse a draw that the scenario's plant cannot feel: on the compliant table drift and ripple vary the
+        guideways' levels, which ``plant.motor_share`` 1 leaves without friction."""
+        share = getattr(base.plant, "motor_share", base.motor_share)  # a plant object's own, as it runs
+        if getattr(base.plant, "name", base.plant) not in COMPLIANT or share < 1.0:
+            return
+        for key in self.ranges:
+            if key in IN_RUN:
+                raise InputError(
+                    f"{self.name(key)}: on the compliant plant drift and ripple vary the guideways' friction, and "
+                    "plant.motor_share 1 puts all of it on the motor side: no draw would change the run"
+                )
 
     def check_ends(self, base: Scenario) -> None:
         """Refuse a range now rather than at a reset: the scenario is built at each end of each range (the high

@@ -30,8 +30,9 @@ arguments are the environment's own (:class:`~xytable.envs.settings.EnvSettings`
   error that friction and the converters add (the kinds:
   :data:`xytable.envs.rewards.REWARDS`).  A divergence costs the whole
   travel once.
-* **Info**: the time (s), the contour error (m), the friction per axis (N)
-  and the reference (m) at the step's last sample, and the sample time (s);
+* **Info**: the time (s), the contour error (m), the friction per axis (N;
+  the guideway's on the compliant table) and the reference (m) at the
+  step's last sample, and the sample time (s);
   a reset's adds the friction it runs (``friction_scale``, ``friction_seed``:
   its variation's scale and spread seed) and each randomised key's draw by its
   dotted name, a divergence's its reason (``error``).
@@ -42,9 +43,17 @@ arguments are the environment's own (:class:`~xytable.envs.settings.EnvSettings`
   ``max_episode_steps`` is the longest episode a run allows, so Gymnasium's
   time limit never cuts one short; a smaller one given to ``gymnasium.make``
   truncates as it always does.
-* **Plant**: the scenario's ``plant.model``, ``"mujoco"`` (the MJCF table)
-  or ``"analytic"`` (the twin, which the batched environment,
-  :mod:`.vector`, runs), made once for every episode.
+* **Plant**: the scenario's ``plant.model``, made once for every episode:
+  ``"mujoco"`` (the MJCF table) or ``"analytic"`` (the twin, which the
+  batched environment, :mod:`.vector`, runs), or the compliant table,
+  ``"compliant"`` (MuJoCo) or ``"compliant-analytic"`` (its twin, which the
+  batched environment runs too), with its ``plant.drive``,
+  ``plant.feedback`` and friction split.  On the compliant table the
+  observation is the same 10 values (the measurements are what the
+  scenario's feedback reads: the motor's encoder, or the carriage's scale,
+  for the position; the motor for the velocity), the reward and the
+  rendering the carriage's, and the info adds the motor's position
+  (``motor_pos_m``, m in screw units, X and Y).
 * **Domain randomisation**: ``randomize`` maps the plant's variation keys to
   (lo, hi) ranges, drawn at each reset from the env's seeded generator
   (:mod:`xytable.envs.randomize`): ``{"plant.scale": (0.8, 1.2), "plant.seed":
@@ -200,7 +209,8 @@ class XYTableEnv(gymnasium.Env):
     def _observe(self, contour_m: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation and the info (scalars, and arrays per axis) at the last sample."""
         ctxs, recs, inp = self._arrays()
-        obs, info = self.episode.observe(ctxs, recs, inp, self._held, contour_m)
+        drive = self.sim.setup.drive_rec  # type: ignore[union-attr]
+        obs, info = self.episode.observe(ctxs, recs, inp, self._held, contour_m, None if drive is None else drive[None])
         return obs[0], {k: (v[0] if v.ndim > 1 else float(v[0])) for k, v in info.items()}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:

@@ -4,9 +4,11 @@
                                                              metrics=False), randomize={"plant.scale": (0.8, 1.2)})
     envs = gymnasium.make_vec("xytable/XYTable-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
-Each sub-environment is :class:`~xytable.envs.table.XYTableEnv` on the
-analytic twin, with the same arguments (the scenario, on ``plant.model``
-``analytic``; ``randomize``; the env-only settings): every :meth:`step` runs
+Each sub-environment is :class:`~xytable.envs.table.XYTableEnv` on a
+twin, with the same arguments (the scenario, on ``plant.model``
+``analytic``, or ``compliant-analytic``, the compliant table's twin with its
+drive, feedback and motor-side record, :mod:`.vector_batch`; ``randomize``;
+the env-only settings): every :meth:`step` runs
 all the tables' samples in one compiled call that holds no GIL (split over
 ``workers`` threads if asked), and computes the observations, rewards and
 infos for all of them with the serial environment's own functions.  So a
@@ -33,11 +35,11 @@ from xytable.engine import compiled
 from xytable.engine import words as W
 from xytable.engine.errors import status_error
 from xytable.engine.plants import AnalyticPlant
-from xytable.engine.twin import constants
 from xytable.envs.episode import Episode
 from xytable.envs.settings import NAMES as SETTINGS
 from xytable.envs.settings import EnvSettings
 from xytable.envs.task import split, task
+from xytable.envs.vector_batch import CompliantBatch, RigidBatch
 from xytable.envs.vector_checks import (
     check_compiled,
     check_count,
@@ -59,7 +61,7 @@ ADVICE = "use fewer tables or shorter episodes"  # when the tables' records woul
 
 
 class XYTableVectorEnv(VectorEnv):
-    """``num_envs`` tables of :class:`~xytable.envs.table.XYTableEnv` (on the twin); see the module docstring.
+    """``num_envs`` tables of :class:`~xytable.envs.table.XYTableEnv` (on a twin); see the module docstring.
 
     Every :meth:`step` runs all the tables' samples in one compiled call that holds no GIL, and a
     sub-environment gives what :class:`gymnasium.vector.SyncVectorEnv` over the serial environment gives, bit
@@ -71,9 +73,9 @@ class XYTableVectorEnv(VectorEnv):
     num_envs : int, default 1
         The number of tables, 1..4096; their records must fit in the machine's memory.
     scenario : str or Scenario, optional
-        The run, as :class:`~xytable.envs.table.XYTableEnv` takes it, on the analytic twin: a Scenario of
-        ``plant="analytic"``, or a path name for ``Scenario.from_names(name, duration_s=1.0, metrics=False,
-        plant="analytic")``; default ``"circle"``.
+        The run, as :class:`~xytable.envs.table.XYTableEnv` takes it, on a twin: a Scenario of
+        ``plant="analytic"`` or ``plant="compliant-analytic"``, or a path name for ``Scenario.from_names(name,
+        duration_s=1.0, metrics=False, plant="analytic")``; default ``"circle"``.
     randomize : dict, optional
         Dotted keys of the plant's friction variation and the (lo, hi) range each table's reset draws each from,
         from the table's own generator (see :mod:`xytable.envs.randomize`).
@@ -95,7 +97,7 @@ class XYTableVectorEnv(VectorEnv):
     ------
     InputError
         ``num_envs``, ``max_episode_steps``, ``autoreset_mode`` or ``workers`` out of range, a ``render_mode``,
-        a scenario on another plant than the twin, an engine that is not the compiled one (numba missing),
+        a scenario on another plant than a twin, an engine that is not the compiled one (numba missing),
         records beyond the machine's memory, an argument ``XYTableEnv`` does not take, or one it refuses.
 
     Examples
@@ -140,7 +142,10 @@ class XYTableVectorEnv(VectorEnv):
         check_compiled(ep.plant.engine)
         # as Gymnasium's TimeLimit: truncated after this many steps
         self.max_episode_steps = check_max_steps(max_episode_steps)
-        check_memory(n * ep.n_samples * W.RECORD_WIDTH * 8, what=f"num_envs {n}: the tables' records", advice=ADVICE)
+        kind = RigidBatch if isinstance(ep.plant, AnalyticPlant) else CompliantBatch
+        check_memory(
+            n * ep.n_samples * kind.bytes_per_sample(), what=f"num_envs {n}: the tables' records", advice=ADVICE
+        )
         self.num_envs, self.render_mode = n, None
         self.single_action_space, self.single_observation_space = ep.spaces()
         self.action_space = batch_space(self.single_action_space, n)
@@ -157,11 +162,14 @@ class XYTableVectorEnv(VectorEnv):
         self._inp_flat = first.inp.reshape(-1)
         self._ctxs = np.zeros((n, len(first.ctx)))
         self._recs = np.full((n, ep.n_samples, W.RECORD_WIDTH), np.nan)
-        self._flat = self._recs.reshape(n, -1)
-        self._states = np.zeros((n, 4))
         self._lay = W.run_layout(first.ctx)
-        assert isinstance(ep.plant, AnalyticPlant)  # __init__ made the episode's plant the twin
-        self._constants = constants(first, ep.plant.fine_substeps)
+        self._tables: RigidBatch | CompliantBatch  # the twin's own arrays and kernel (__init__ checked the twin)
+        if isinstance(ep.plant, AnalyticPlant):
+            self._tables = RigidBatch(first, n, ep.plant.fine_substeps)
+        else:
+            self._tables = CompliantBatch(first, n, ep.n_samples)
+        self._arrays = self._tables.arrays(self._ctxs, self._inp_flat, self._recs.reshape(n, -1), self._lay)
+        self._constants = self._tables.constants
         self._held = list(W.axis_words(first.ctx, "held"))
         self._action = W.axis_words(first.ctx, "action")
         self._batch: Any = None
@@ -190,19 +198,20 @@ class XYTableVectorEnv(VectorEnv):
             job.variation,
             inputs=self._inp,
             record=self._recs[j],
+            drive_record=self._tables.drive_record(j),
         )
         if len(setup.ctx) != self._ctxs.shape[1] or W.run_layout(setup.ctx) != self._lay:
             raise RuntimeError("a reset changed the run's layout")  # the laws are the same each episode
-        batch = compiled.served(setup).twin_batch  # a law new to the process may have rebuilt it
+        batch = self._tables.kernel(compiled.served(setup))  # a law new to the process may have rebuilt it
         if batch is not self._batch:
             self._batch, self._entry = batch, None
         self._ctxs[j] = setup.ctx
-        self._states[j] = (*job.path.start_m, 0.0, 0.0)
+        self._tables.at_rest(j, job.path.start_m)
 
     def _run(self, counts: np.ndarray) -> None:
         """``counts[j]`` samples of each table, in one compiled call, or one per thread when long enough."""
         n = self.num_envs
-        args = (self._ctxs, self._inp_flat, self._flat, self._lay, self._states, counts)
+        args = (*self._arrays, counts)
         if self._entry is None:
             self._batch(*args, 0, n, *self._constants)
             self._entry = compiled.entry_point(self._batch, (*args, 0, n, *self._constants))
@@ -249,7 +258,7 @@ class XYTableVectorEnv(VectorEnv):
                 raise error
 
     def _observe(self, contour: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-        obs, info = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour)
+        obs, info = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour, self._tables.drecs)
         return obs, masked({}, info, mask)
 
     def _drawn_info(self) -> dict[str, np.ndarray]:
@@ -305,7 +314,9 @@ class XYTableVectorEnv(VectorEnv):
         self._run(ended.astype(np.int64) * self.episode.reset_samples)
         self._warmed(ended)
         _, contour = self._last_contour()
-        fresh_obs, fresh = self.episode.observe(self._ctxs, self._recs, self._inp, self._held, contour)
+        fresh_obs, fresh = self.episode.observe(
+            self._ctxs, self._recs, self._inp, self._held, contour, self._tables.drecs
+        )
         return fresh_obs, restarted(out, info, fresh, self._drawn_info(), ended)
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode
 
 from xytable.core.budget import cores
 from xytable.core.validate import InputError
+from xytable.engine.compliant_plants import CompliantTwin
 from xytable.engine.engines import pick
 from xytable.engine.plants import AnalyticPlant
 from xytable.sim.scenario import Scenario
@@ -93,13 +94,17 @@ def check_max_steps(max_episode_steps: Any) -> int | None:
     return None if max_episode_steps is None else int(max_episode_steps)
 
 
+TWINS = ("analytic", "compliant-analytic")  # the plants the batched environment runs: the twins
+
+
 def check_twin(scenario: Scenario) -> None:
-    """Refuse a scenario on another plant than the twin, the only one the batched environment runs."""
-    if not (scenario.plant == "analytic" or isinstance(scenario.plant, AnalyticPlant)):
+    """Refuse a scenario on another plant than a twin, the only ones the batched environment runs."""
+    if not (scenario.plant in TWINS or isinstance(scenario.plant, AnalyticPlant | CompliantTwin)):
         name = getattr(scenario.plant, "name", scenario.plant)
+        twin = "compliant-analytic" if name == "compliant" else "analytic"
         raise InputError(
-            f"plant.model {name!r}: the batched environment runs the analytic twin: "
-            "Scenario.from_names(..., plant='analytic'), or s.replace(**{'plant.model': 'analytic'})"
+            f"plant.model {name!r}: the batched environment runs the twins ({', '.join(TWINS)}): "
+            f"Scenario.from_names(..., plant={twin!r}), or s.replace(**{{'plant.model': {twin!r}}})"
         )
 
 
