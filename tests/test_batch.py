@@ -95,6 +95,7 @@ def test_bench_reports_every_method():
         "simulation_step",
         "vector_env_64",
         "vector_env_64_x10",
+        "vector_env_64_compliant",
         "bare_mj_step_compliant",
         "compliant_fast_nn",
         "compliant_fast_none",
@@ -110,6 +111,7 @@ def test_bench_reports_every_method():
     assert env["gym_env_step_x10"]["env_steps_per_s"] < env["gym_env_step_x10"]["samples_per_s"]
     for name in ("vector_env_64", "vector_env_64_x10"):  # 64 tables a call: faster than one, whatever the load
         assert env[name]["samples_per_s"] > env["gym_env_step"]["samples_per_s"], name
+    assert 0 < env["vector_env_64_compliant"]["ratio_to_rigid_vector_env"] < 1.5  # 8 physics steps a sample
     for name, m in report["methods"].items():
         assert m["us_per_step"] > 0 and m["realtime_factor"] > 0, name
     assert report["methods"]["bare_mj_step"]["ratio_to_bare"] == 1.0

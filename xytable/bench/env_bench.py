@@ -1,5 +1,7 @@
 """The Gymnasium environments and the step-wise API in ``xytable bench``: steps per second, and the ratio to
-the fast engine running the same samples in one call.  The batched environment's samples are all its tables'."""
+the fast engine running the same samples in one call.  The batched environment's samples are all its tables';
+on the compliant twin (8 physics steps a sample, four bodies) its rate is also a ratio to the rigid batched
+environment's, timed in the same run."""
 
 from __future__ import annotations
 
@@ -9,8 +11,16 @@ from typing import Any
 import numpy as np
 
 # each method and its action_repeat; an env step is that many samples (of every table in the batched env)
-REPEATS = {"gym_env_step": 1, "gym_env_step_x10": 10, "simulation_step": 1, "vector_env_64": 1, "vector_env_64_x10": 10}
+REPEATS = {
+    "gym_env_step": 1,
+    "gym_env_step_x10": 10,
+    "simulation_step": 1,
+    "vector_env_64": 1,
+    "vector_env_64_x10": 10,
+    "vector_env_64_compliant": 1,
+}
 ENV_METHODS = tuple(REPEATS)
+RIGID_OF = {"vector_env_64_compliant": "vector_env_64"}  # the rigid batched env of the same tables and repeat
 VECTOR_TABLES = 64
 
 
@@ -42,8 +52,8 @@ def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]
             while not sim.done:
                 sim.step(force)
 
-    def batched(repeat: int) -> Callable[[], Any]:
-        envs = XYTableVectorEnv(VECTOR_TABLES, scenario=circle("analytic"), action_repeat=repeat)
+    def batched(repeat: int, plant: str = "analytic") -> Callable[[], Any]:
+        envs = XYTableVectorEnv(VECTOR_TABLES, scenario=circle(plant), action_repeat=repeat)
         actions = np.zeros((VECTOR_TABLES, 2))
 
         def go() -> None:
@@ -60,6 +70,7 @@ def env_methods(duration_s: float) -> dict[str, tuple[float, Callable[[], Any]]]
         "simulation_step": (duration_s, stepped),
         "vector_env_64": (total_s, batched(1)),
         "vector_env_64_x10": (total_s, batched(10)),
+        "vector_env_64_compliant": (total_s, batched(1, "compliant-analytic")),
     }
 
 
@@ -78,6 +89,9 @@ def env_summary(methods: dict[str, dict[str, Any]]) -> dict[str, Any]:
         }
         if name.startswith("vector"):  # it runs the twin: its own engine's rate is the fair baseline too
             out[name]["ratio_to_fast_twin"] = samples_per_s / twin
+        if name in RIGID_OF:  # the same tables on the rigid twin, in the same run: the load is the same
+            rigid_us = methods[RIGID_OF[name]]["us_per_step"]
+            out[name]["ratio_to_rigid_vector_env"] = rigid_us / methods[name]["us_per_step"]
     return out
 
 
@@ -93,8 +107,10 @@ def format_env(summary: dict[str, Any]) -> list[str]:
             if "ratio_to_fast_twin" in s
             else ""
         )
+        if "ratio_to_rigid_vector_env" in s:
+            twin = f", {s['ratio_to_rigid_vector_env']:.3f} of {RIGID_OF[name]}'s (the rigid twin's)"
         lines.append(
-            f"  {name:<18} {s['env_steps_per_s']:10,.0f} steps/s (action_repeat {s['action_repeat']}): "
+            f"  {name:<23} {s['env_steps_per_s']:10,.0f} steps/s (action_repeat {s['action_repeat']}): "
             f"{s['ratio_to_fast_engine']:.3f} of the fast engine's sample rate{twin}"
         )
     lines.append(f"  (the batched env's steps are counted per table: {VECTOR_TABLES} a call)")
