@@ -1,16 +1,18 @@
 """The compliant table in the step-wise API and the Gymnasium environments: a step-wise run is the whole run,
 the batched env is Gymnasium's SyncVectorEnv over the serial one, and MuJoCo's table is its twin, bit for bit."""
 
+import warnings
+
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.vector import AutoresetMode
 
 import xytable
 from xytable import Scenario
 from xytable.engine.compliant_plants import CompliantPlant
-from xytable.envs import XYTableEnv, XYTableVectorEnv
+from xytable.envs import OBSERVATION, OBSERVATION_MOTOR, XYTableEnv, XYTableVectorEnv
 
 DRAWS = {"plant.scale": (0.7, 1.3), "plant.seed": (0, 1000), "plant.spread_pct": (0.0, 10.0)}
 
@@ -47,26 +49,30 @@ def test_an_action_moves_the_compliant_table_as_it_moves_the_rigid_one():
 
 
 @pytest.mark.parametrize(
-    ("mode", "kw", "steps"),
+    ("mode", "kw", "settings"),
     [
-        (AutoresetMode.NEXT_STEP, {"drive": "backlash-5um"}, 300),
-        (AutoresetMode.SAME_STEP, {"drive": "backlash-8um", "feedback": "closed"}, 300),
-        (AutoresetMode.NEXT_STEP, {"feedback": "closed", "friction": "lugre", "motor_share": 0.5}, 300),
+        (AutoresetMode.NEXT_STEP, {"drive": "backlash-5um"}, {}),
+        (AutoresetMode.SAME_STEP, {"drive": "backlash-8um", "feedback": "closed"}, {"action_repeat": 3}),
+        (
+            AutoresetMode.NEXT_STEP,
+            {"feedback": "closed", "friction": "lugre", "motor_share": 0.5},
+            {"observe_motor": True, "normalize": True, "dtype": "float32"},
+        ),
     ],
-    ids=["backlash-semi-closed", "backlash-closed-same-step", "preloaded-lugre-closed"],
+    ids=["backlash-semi-closed", "backlash-closed-same-step", "lugre-closed-observe-motor"],
 )
-def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, steps):
-    repeat = 3 if mode == AutoresetMode.SAME_STEP else 1
+def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, settings):
     s = _compliant(**kw)
-    vec = XYTableVectorEnv(3, scenario=s, randomize=DRAWS, autoreset_mode=mode, action_repeat=repeat)
-    one = [lambda: XYTableEnv(s, randomize=DRAWS, action_repeat=repeat)] * 3
+    vec = XYTableVectorEnv(3, scenario=s, randomize=DRAWS, autoreset_mode=mode, **settings)
+    one = [lambda: XYTableEnv(s, randomize=DRAWS, **settings)] * 3
     sync = gymnasium.vector.SyncVectorEnv(one, autoreset_mode=mode)
     first = vec.reset(seed=5), sync.reset(seed=5)
     assert data_equivalence(*first, exact=True)
-    assert first[0][1]["motor_pos_m"].shape == (3, 2) and first[0][0].shape == (3, 10)
+    width = 12 if settings.get("observe_motor") else 10
+    assert first[0][1]["motor_pos_m"].shape == (3, 2) and first[0][0].shape == (3, width)
     rng = np.random.default_rng(0)
     ends = 0
-    for _ in range(steps):
+    for _ in range(300):
         actions = rng.uniform(-5, 5, (3, 2))
         a, b = vec.step(actions), sync.step(actions)
         for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
@@ -93,13 +99,26 @@ def test_the_serial_env_on_the_compliant_mujoco_table_is_its_twin_bit_for_bit():
     assert runs[0][-1][-1]["motor_pos_m"].shape == (2,) and runs[0][-1][0].shape == (10,)
 
 
-def test_the_motor_position_in_the_info_is_the_drive_record():
+def test_the_motor_position_in_the_info_and_the_observation_is_the_drive_record():
     env = XYTableEnv(_compliant(drive="backlash-5um"), action_repeat=5)
+    seen = XYTableEnv(_compliant(drive="backlash-5um"), action_repeat=5, observe_motor=True, normalize=True)
+    assert seen.observation_space.shape == (len(OBSERVATION) + len(OBSERVATION_MOTOR),) == (12,)
     env.reset(seed=0)
-    _, _, _, _, info = env.step(np.zeros(2))
+    seen.reset(seed=0)
+    obs, _, _, _, info = env.step(np.zeros(2))
+    wide, _, _, _, _ = seen.step(np.zeros(2))
     k = env.sim.samples_done - 1
     assert np.array_equal(info["motor_pos_m"], env.sim.result(metrics=False).drive.motor_pos_m[k])
+    travel = env.params.table.travel_m
+    assert np.array_equal(wide[-2:], info["motor_pos_m"] / travel) and np.array_equal(wide[:2], obs[:2] / travel)
     assert "motor_pos_m" not in XYTableEnv(_compliant(plant="analytic")).reset(seed=0)[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the checker's advice on unbounded spaces
+        check_env(seen, skip_render_check=True)
+    with pytest.raises(xytable.InputError, match="observe_motor=True: the motor side is the compliant table's"):
+        XYTableEnv(_compliant(plant="analytic"), observe_motor=True)
+    with pytest.raises(xytable.InputError, match="observe_motor must be True or False, got 1"):
+        XYTableEnv(_compliant(), observe_motor=1)
 
 
 @pytest.mark.parametrize(
@@ -118,6 +137,11 @@ def test_draws_the_compliant_table_cannot_take_are_refused_by_key(scenario, rand
     with pytest.raises(xytable.InputError, match=message):
         XYTableEnv(_compliant(**scenario), randomize=randomize)
     XYTableEnv(_compliant(), randomize={"plant.ripple_pct": (0.0, 10.0)})  # the guideways' part varies
+
+
+def test_the_deprecated_keywords_name_the_scenario_for_a_compliant_plant():
+    with pytest.warns(DeprecationWarning), pytest.raises(xytable.InputError, match=r"plant 'compliant': the depr"):
+        XYTableEnv(plant="compliant", duration_s=0.02)
 
 
 def test_one_open_simulation_at_a_time_on_a_compliant_mujoco_plant_object():

@@ -21,7 +21,7 @@ if ENV_ID not in gymnasium.registry:
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 
-from xytable.envs.table import OBSERVATION, XYTableEnv  # noqa: E402
+from xytable.envs.table import OBSERVATION, OBSERVATION_MOTOR, XYTableEnv  # noqa: E402
 from xytable.envs.vector import XYTableVectorEnv  # noqa: E402
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION", "XYTableEnv", "XYTableVectorEnv"]
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "OBSERVATION", "OBSERVATION_MOTOR", "XYTableEnv", "XYTableVectorEnv"]

@@ -41,6 +41,8 @@ OBSERVATION = (
     "x_command_n",
     "y_command_n",
 )
+# observe_motor=True appends these: the compliant table's motor position (m, in screw units), the drive record's
+OBSERVATION_MOTOR = ("x_motor_m", "y_motor_m")
 VELOCITY_SCALE_M_S = 1.0  # a normalised velocity's unit: the fastest feed of the circle grid (1 m/s)
 RENDER_MODES = ("rgb_array",)
 
@@ -88,8 +90,15 @@ class Episode:
         self.force_limit_n = self.params.force_limit_n
         travel = self.params.table.travel_m
         pos, vel, force = travel, VELOCITY_SCALE_M_S, self.force_limit_n
-        self.obs_scale = np.array([pos, pos, vel, vel, pos, pos, vel, vel, force, force]) if self.normalize else None
+        self.observe_motor = settings.observe_motor
+        scale = [pos, pos, vel, vel, pos, pos, vel, vel, force, force] + [pos, pos] * self.observe_motor
+        self.obs_scale = np.array(scale) if self.normalize else None
         self.compliant = self.plant.name in COMPLIANT  # two bodies an axis: the info adds the motor side
+        if self.observe_motor and not self.compliant:
+            raise InputError(
+                f"observe_motor=True: the motor side is the compliant table's (plant.model compliant or "
+                f"compliant-analytic), and plant.model {self.plant.name!r} has one body an axis"
+            )
         randomize.check_plant(self.base)
         randomize.check_ends(self.base)  # each end of the randomisation, now rather than at a reset
         laws, _, self.n_samples = resolved(self.base)
@@ -130,7 +139,8 @@ class Episode:
         """The action and observation spaces of one table."""
         limit = 1.0 if self.normalize else self.force_limit_n
         action = spaces.Box(-limit, limit, shape=(2,), dtype=self.dtype)
-        observation = spaces.Box(-np.inf, np.inf, shape=(len(OBSERVATION),), dtype=self.dtype)
+        width = len(OBSERVATION) + len(OBSERVATION_MOTOR) * self.observe_motor
+        observation = spaces.Box(-np.inf, np.inf, shape=(width,), dtype=self.dtype)
         return action, observation
 
     @property
@@ -174,9 +184,10 @@ class Episode:
         contour_m: np.ndarray,
         drecs: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`), and
-        the info arrays: time (s), contour error (m), friction (N) and reference (m) there, sample time (s);
-        with the compliant table's drive records ``drecs``, the motor's position (m, in screw units) too."""
+        """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`, then
+        :data:`OBSERVATION_MOTOR` if asked), and the info arrays: time (s), contour error (m), friction (N)
+        and reference (m) there, sample time (s); with the compliant table's drive records ``drecs``, the
+        motor's position (m, in screw units) too."""
         k = W.samples_done(ctxs) - 1
         at = k + self._offsets(len(k), recs.shape[1])
         rows = recs.reshape(-1, W.RECORD_WIDTH)[at]
@@ -196,6 +207,8 @@ class Episode:
         }
         if drecs is not None:  # the same rows of the second record: the motor side's
             info["motor_pos_m"] = drecs.reshape(-1, W.DRIVE_WIDTH)[at, W.drive_columns("motor_pos")]
+            if self.observe_motor:
+                obs = np.concatenate((obs, info["motor_pos_m"]), axis=1)
         if self.obs_scale is not None:
             obs /= self.obs_scale
         return obs.astype(self.dtype, copy=False), info

@@ -35,7 +35,9 @@ class EnvSettings:
     ``action_repeat`` samples (250 us each) per action; ``reward`` a name of
     :data:`~xytable.envs.rewards.REWARDS`; ``reward_scale_per_m`` the reward per m of error (1e6: um);
     ``warmup_s`` the time (s) each reset runs with no action; ``dtype`` the spaces' (float64 or float32);
-    ``normalize`` actions over the amplifier's limit and observations over the travel, 1 m/s and that limit.
+    ``normalize`` actions over the amplifier's limit and observations over the travel, 1 m/s and that limit;
+    ``observe_motor`` adds the compliant table's motor position to the observation
+    (:data:`~xytable.envs.episode.OBSERVATION_MOTOR`).
     """
 
     action_repeat: int = 1
@@ -44,6 +46,7 @@ class EnvSettings:
     warmup_s: float = 0.0
     dtype: Any = "float64"
     normalize: bool = False
+    observe_motor: bool = False
 
     def __post_init__(self) -> None:
         repeat = self.action_repeat
@@ -52,6 +55,8 @@ class EnvSettings:
         check_number("XYTableEnv", "reward_scale_per_m", self.reward_scale_per_m, positive=True, allow_zero=False)
         if not isinstance(self.normalize, bool):
             raise InputTypeError(f"normalize must be True or False, got {self.normalize!r}")
+        if not isinstance(self.observe_motor, bool):
+            raise InputTypeError(f"observe_motor must be True or False, got {self.observe_motor!r}")
         check_number("XYTableEnv", "warmup_s", self.warmup_s, positive=True)
         object.__setattr__(self, "action_repeat", int(repeat))
         object.__setattr__(self, "reward_scale_per_m", float(self.reward_scale_per_m))

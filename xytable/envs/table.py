@@ -53,7 +53,9 @@ arguments are the environment's own (:class:`~xytable.envs.settings.EnvSettings`
   scenario's feedback reads: the motor's encoder, or the carriage's scale,
   for the position; the motor for the velocity), the reward and the
   rendering the carriage's, and the info adds the motor's position
-  (``motor_pos_m``, m in screw units, X and Y).
+  (``motor_pos_m``, m in screw units, X and Y); ``observe_motor=True``
+  appends it to the observation (12 values, the last two
+  :data:`~xytable.envs.episode.OBSERVATION_MOTOR`).
 * **Domain randomisation**: ``randomize`` maps the plant's variation keys to
   (lo, hi) ranges, drawn at each reset from the env's seeded generator
   (:mod:`xytable.envs.randomize`): ``{"plant.scale": (0.8, 1.2), "plant.seed":
@@ -81,13 +83,13 @@ import numpy as np
 from xytable.core.validate import InputError
 from xytable.engine import words as W
 from xytable.engine.errors import DivergenceError
-from xytable.envs.episode import OBSERVATION, RENDER_MODES, Episode, check_render_mode
+from xytable.envs.episode import OBSERVATION, OBSERVATION_MOTOR, RENDER_MODES, Episode, check_render_mode
 from xytable.envs.settings import EnvSettings
 from xytable.envs.task import split, task
 from xytable.sim.scenario import Scenario
 from xytable.sim.simulation import Simulation
 
-__all__ = ["OBSERVATION", "XYTableEnv"]
+__all__ = ["OBSERVATION", "OBSERVATION_MOTOR", "XYTableEnv"]
 
 PLAYBACK_FPS = 50.0  # frames per second a recorded video plays at, at most: what every player takes
 
@@ -125,6 +127,9 @@ class XYTableEnv(gymnasium.Env):
     normalize : bool, default False
         Actions as fractions of the amplifier's limit (142 N), observations divided by the travel (m), 1 m/s
         and that limit.
+    observe_motor : bool, default False
+        On the compliant table, append the motor's position (m, in screw units, X and Y:
+        :data:`~xytable.envs.episode.OBSERVATION_MOTOR`) to the observation, 12 values; refused on the rigid one.
     render_mode : {"rgb_array"}, optional
         Draw the table at the last sample offscreen.
     render_size : tuple of int, default (480, 640)
@@ -138,8 +143,8 @@ class XYTableEnv(gymnasium.Env):
     InputError
         A bad value (an unknown render mode, reward or dtype, a render size out of bounds, a randomised key
         that is unknown or not drawn per episode, a range that is not (lo, hi) with lo <= hi, a ``warmup_s``
-        that leaves no episode, a scenario of several repeats, an unknown argument), or a scenario that cannot
-        run, at either end of a range (named by its key).
+        that leaves no episode, a scenario of several repeats, ``observe_motor`` on the rigid table, an unknown
+        argument), or a scenario that cannot run, at either end of a range (named by its key).
     InputTypeError
         A value of the wrong type.
 
@@ -174,12 +179,13 @@ class XYTableEnv(gymnasium.Env):
         warmup_s: float = 0.0,
         dtype: Any = "float64",
         normalize: bool = False,
+        observe_motor: bool = False,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 640),
         **deprecated: Any,
     ) -> None:
         self.render_mode = check_render_mode(render_mode)
-        settings = EnvSettings(action_repeat, reward, reward_scale_per_m, warmup_s, dtype, normalize)
+        settings = EnvSettings(action_repeat, reward, reward_scale_per_m, warmup_s, dtype, normalize, observe_motor)
         _, old = split("XYTableEnv", deprecated, ())
         run, randomization = task("XYTableEnv", scenario, randomize, old, plant="mujoco")
         self.episode = Episode(run, settings, randomization)

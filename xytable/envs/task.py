@@ -24,6 +24,7 @@ from xytable.envs.randomize import SEED_KEY, Randomization
 from xytable.physics.params import Params
 from xytable.physics.variation import Variation
 from xytable.sim.scenario import Scenario
+from xytable.sim.scenario_key import COMPLIANT
 
 DURATION_S = 1.0  # a path name's episode, s
 SEEDS = (0, 2**31 - 1)  # the spread seed's range each episode drew under the deprecated keywords
@@ -114,6 +115,11 @@ def legacy_scenario(words: dict[str, Any]) -> Scenario:
         raise InputError(f"path_params {taken[0]!r} is not a field of the path: give it as the env's own argument")
     if not isinstance(plant, str):
         raise InputTypeError(f"plant must be a name (mujoco or analytic), got {plant!r}")
+    if plant in COMPLIANT:  # its drive's keys have no deprecated keyword: it was never stepped by them
+        raise InputError(
+            f"plant {plant!r}: the deprecated keywords build the rigid table; give the compliant one as "
+            f"scenario=Scenario.from_names(path, plant={plant!r}, ...)"
+        )
     if plant not in PLANTS:
         raise InputError(f"unknown plant {plant!r}: choose one of {', '.join(PLANTS)}")
     base = params or Params()

@@ -90,8 +90,8 @@ class XYTableVectorEnv(VectorEnv):
         The batched environment does not render (render one table with ``XYTableEnv``).
     **settings
         :class:`~xytable.envs.table.XYTableEnv`'s env-only arguments (``action_repeat``, ``reward``,
-        ``reward_scale_per_m``, ``warmup_s`` in s, ``dtype``, ``normalize``), with its defaults; the deprecated
-        keywords of the run as it takes them (a path name's plant is the twin here).
+        ``reward_scale_per_m``, ``warmup_s`` in s, ``dtype``, ``normalize``, ``observe_motor``), with its
+        defaults; the deprecated keywords of the run as it takes them (a path name's plant is the twin here).
 
     Raises
     ------
