@@ -14,6 +14,8 @@ from xytable import Scenario
 from xytable.engine.compliant_plants import CompliantPlant
 from xytable.envs import OBSERVATION, OBSERVATION_MOTOR, XYTableEnv, XYTableVectorEnv
 
+# a saturation limit cycle at 0.13 s below the gains that excite the screw's mode (which the scenario refuses)
+DIVERGING = xytable.Params().with_changes(controller={"kv_rad_s": 1280.0, "kp_per_s": 40.0})
 DRAWS = {"plant.scale": (0.7, 1.3), "plant.seed": (0, 1000), "plant.spread_pct": (0.0, 10.0)}
 
 
@@ -58,8 +60,16 @@ def test_an_action_moves_the_compliant_table_as_it_moves_the_rigid_one():
             {"feedback": "closed", "friction": "lugre", "motor_share": 0.5},
             {"observe_motor": True, "normalize": True, "dtype": "float32"},
         ),
+        (AutoresetMode.NEXT_STEP, {"params": DIVERGING, "duration_s": 0.3}, {"action_repeat": 4}),
+        (AutoresetMode.SAME_STEP, {"params": DIVERGING, "duration_s": 0.3, "feedback": "closed"}, {"action_repeat": 4}),
     ],
-    ids=["backlash-semi-closed", "backlash-closed-same-step", "lugre-closed-observe-motor"],
+    ids=[
+        "backlash-semi-closed",
+        "backlash-closed-same-step",
+        "lugre-closed-observe-motor",
+        "diverging",
+        "diverging-same",
+    ],
 )
 def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, settings):
     s = _compliant(**kw)
@@ -71,14 +81,17 @@ def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mod
     width = 12 if settings.get("observe_motor") else 10
     assert first[0][1]["motor_pos_m"].shape == (3, 2) and first[0][0].shape == (3, width)
     rng = np.random.default_rng(0)
-    ends = 0
+    ends, errors = 0, 0
     for _ in range(300):
         actions = rng.uniform(-5, 5, (3, 2))
         a, b = vec.step(actions), sync.step(actions)
         for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
             assert data_equivalence(x, y, exact=True), name
         ends += int(a[2].sum() + a[3].sum())
+        info = a[4].get("final_info", a[4])
+        errors += sum("limit cycle" in e for e in info.get("error", []) if e is not None)
     assert ends >= 3  # every table ended at least once: the autoresets were compared too
+    assert (errors >= 3) == ("params" in kw)  # each diverging table at least once, with its reason
     vec.close()
     sync.close()
 

@@ -28,8 +28,8 @@ class Stepper:
         self, plant: Plant | CompliantPlant | CompliantTwin, setup: Setup, start_m: tuple[float, float]
     ) -> None:
         if not isinstance(plant, MujocoPlant | AnalyticPlant | CompliantPlant | CompliantTwin):
-            raise InputTypeError(f"a step-wise run needs the MuJoCo plant or the twin, got {type(plant).__name__}")
-        if plant.substeps != 1 and not setup.compliant:  # the compliant step records only at a sample's first
+            raise InputTypeError(f"a step-wise run needs a MuJoCo plant or a twin, got {type(plant).__name__}")
+        if plant.substeps != 1 and not setup.compliant:  # the compliant sample's 8 steps: advanced whole
             raise InputError("a step-wise run needs one physics step per sample (timestep = sample time)")
         self._closed = True  # until the session exists: a failed start leaves nothing to close
         self.setup, self.plant, self.data = setup, plant, None

@@ -184,10 +184,10 @@ class Episode:
         contour_m: np.ndarray,
         drecs: np.ndarray | None = None,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """The observation of each table (N, 10) from its last recorded sample (:data:`OBSERVATION`, then
-        :data:`OBSERVATION_MOTOR` if asked), and the info arrays: time (s), contour error (m), friction (N)
-        and reference (m) there, sample time (s); with the compliant table's drive records ``drecs``, the
-        motor's position (m, in screw units) too."""
+        """The observation of each table (N, 10; 12 with ``observe_motor``) from its last recorded sample
+        (:data:`OBSERVATION`, then :data:`OBSERVATION_MOTOR`), and the info arrays: time (s), contour error
+        (m), friction (N) and reference (m) there, sample time (s); with the compliant table's drive records
+        ``drecs``, the motor's position (m, in screw units) too."""
         k = W.samples_done(ctxs) - 1
         at = k + self._offsets(len(k), recs.shape[1])
         rows = recs.reshape(-1, W.RECORD_WIDTH)[at]

@@ -17,6 +17,7 @@ from xytable.engine.plants import AnalyticPlant
 from xytable.sim.scenario import Scenario
 
 MAX_ENVS = 4096
+TWINS = ("analytic", "compliant-analytic")  # the plants the batched environment runs: the twins
 MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
 
@@ -92,9 +93,6 @@ def check_max_steps(max_episode_steps: Any) -> int | None:
     ):
         raise InputError(f"max_episode_steps must be a positive whole number, got {max_episode_steps!r}")
     return None if max_episode_steps is None else int(max_episode_steps)
-
-
-TWINS = ("analytic", "compliant-analytic")  # the plants the batched environment runs: the twins
 
 
 def check_twin(scenario: Scenario) -> None:
