@@ -11,11 +11,13 @@ from gymnasium.vector import AutoresetMode
 
 from xytable.core.budget import cores
 from xytable.core.validate import InputError
+from xytable.engine.compliant_plants import CompliantTwin
 from xytable.engine.engines import pick
 from xytable.engine.plants import AnalyticPlant
 from xytable.sim.scenario import Scenario
 
 MAX_ENVS = 4096
+TWINS = ("analytic", "compliant-analytic")  # the plants the batched environment runs: the twins
 MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
 
 
@@ -94,12 +96,13 @@ def check_max_steps(max_episode_steps: Any) -> int | None:
 
 
 def check_twin(scenario: Scenario) -> None:
-    """Refuse a scenario on another plant than the twin, the only one the batched environment runs."""
-    if not (scenario.plant == "analytic" or isinstance(scenario.plant, AnalyticPlant)):
+    """Refuse a scenario on another plant than a twin, the only ones the batched environment runs."""
+    if not (scenario.plant in TWINS or isinstance(scenario.plant, AnalyticPlant | CompliantTwin)):
         name = getattr(scenario.plant, "name", scenario.plant)
+        twin = "compliant-analytic" if name == "compliant" else "analytic"
         raise InputError(
-            f"plant.model {name!r}: the batched environment runs the analytic twin: "
-            "Scenario.from_names(..., plant='analytic'), or s.replace(**{'plant.model': 'analytic'})"
+            f"plant.model {name!r}: the batched environment runs the twins ({', '.join(TWINS)}): "
+            f"Scenario.from_names(..., plant={twin!r}), or s.replace(**{{'plant.model': {twin!r}}})"
         )
 
 
