@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.vector import AutoresetMode
+from test_envs_vector import lockstep
 
 import xytable
 from xytable import Scenario
@@ -81,15 +82,7 @@ def test_the_batched_compliant_env_is_gymnasiums_sync_vector_env_bit_for_bit(mod
     width = 12 if settings.get("observe_motor") else 10
     assert first[0][1]["motor_pos_m"].shape == (3, 2) and first[0][0].shape == (3, width)
     rng = np.random.default_rng(0)
-    ends, errors = 0, 0
-    for _ in range(300):
-        actions = rng.uniform(-5, 5, (3, 2))
-        a, b = vec.step(actions), sync.step(actions)
-        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
-            assert data_equivalence(x, y, exact=True), name
-        ends += int(a[2].sum() + a[3].sum())
-        info = a[4].get("final_info", a[4])
-        errors += sum("limit cycle" in e for e in info.get("error", []) if e is not None)
+    ends, errors = lockstep(vec, sync, 300, lambda: rng.uniform(-5, 5, (3, 2)))
     assert ends >= 3  # every table ended at least once: the autoresets were compared too
     assert (errors >= 3) == ("params" in kw)  # each diverging table at least once, with its reason
     vec.close()

@@ -23,6 +23,21 @@ def _pair(n, mode, **kw):
     return vec, sync
 
 
+def lockstep(vec, sync, steps: int, draw) -> tuple[int, int]:
+    """Step ``vec`` and ``sync`` ``steps`` times on the same actions (``draw()``), asserting every output equal
+    to the bit; the number of endings and of limit-cycle errors seen."""
+    ends, errors = 0, 0
+    for _ in range(steps):
+        actions = draw()
+        a, b = vec.step(actions), sync.step(actions)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
+            assert data_equivalence(x, y, exact=True), name
+        ends += int(a[2].sum() + a[3].sum())
+        info = a[4].get("final_info", a[4])
+        errors += sum("limit cycle" in e for e in info.get("error", []) if e is not None)
+    return ends, errors
+
+
 @pytest.mark.parametrize(
     ("mode", "kw", "steps"),
     [
@@ -60,15 +75,8 @@ def test_the_batched_env_is_gymnasiums_sync_vector_env_bit_for_bit(mode, kw, ste
     first = vec.reset(seed=5), sync.reset(seed=5)
     assert data_equivalence(*first, exact=True)
     rng = np.random.default_rng(0)
-    ends, errors = 0, 0
-    for _ in range(steps):
-        actions = vec.action_space.sample() if kw.get("normalize") else rng.uniform(-5, 5, (3, 2))
-        a, b = vec.step(actions), sync.step(actions)
-        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), a, b, strict=True):
-            assert data_equivalence(x, y, exact=True), name
-        ends += int(a[2].sum() + a[3].sum())
-        info = a[4].get("final_info", a[4])
-        errors += sum("limit cycle" in e for e in info.get("error", []) if e is not None)
+    draw = vec.action_space.sample if kw.get("normalize") else lambda: rng.uniform(-5, 5, (3, 2))
+    ends, errors = lockstep(vec, sync, steps, draw)
     assert ends >= 3  # every table ended at least once: the autoresets were compared too
     assert errors == (3 if "params" in kw else 0)  # each diverging table, once, with its reason
     vec.close()

@@ -180,13 +180,7 @@ def run_twin(setup: Setup, start_m: tuple[float, float], *, fine_substeps: int) 
     ctx, inp, rec, lay, step_fn = _views(setup)
     integrate = rebind(twin.integrate, {"advance": rebind(twin.advance, {"step": step_fn})})
     fine, m0, m1, gear, h = twin.constants(setup, fine_substeps)
-    try:
-        integrate(ctx, inp, rec, lay, setup.n_steps, fine, *map(float, start_m), m0, m1, gear, h)
-    except Exception as exc:
-        setup.ctx[:] = ctx
-        faults.reraise(exc, setup)
-    finally:
-        setup.ctx[:] = ctx
+    on_copy(setup, ctx, integrate, ctx, inp, rec, lay, setup.n_steps, fine, *map(float, start_m), m0, m1, gear, h)
 
 
 def _run_compliant_twin(setup: Setup, start_m: tuple[float, float], fine_substeps: int) -> None:
@@ -195,8 +189,15 @@ def _run_compliant_twin(setup: Setup, start_m: tuple[float, float], fine_substep
     ctx, inp, rec, drec, lay, step_fn = compliant_views(setup)
     advance = rebind(compliant_twin.advance_compliant, {"step_compliant": step_fn})
     integrate = rebind(compliant_twin.integrate_compliant, {"advance_compliant": advance})
+    on_copy(setup, ctx, integrate, ctx, inp, rec, drec, lay, setup.n_steps, *map(float, start_m),
+            *compliant_constants(setup))  # fmt: skip
+
+
+def on_copy(setup: Setup, ctx: list, fn: Any, *args: Any) -> None:
+    """``fn(*args)`` on ``ctx``, a list copy of ``setup.ctx``, copied back after it, and after a fault before
+    the fault is raised as the step's own error."""
     try:
-        integrate(ctx, inp, rec, drec, lay, setup.n_steps, *map(float, start_m), *compliant_constants(setup))
+        fn(*args)
     except Exception as exc:
         setup.ctx[:] = ctx
         faults.reraise(exc, setup)
@@ -225,13 +226,8 @@ class TwinSession:
     def advance(self, n: int) -> None:
         ctx = self.ctx
         with interrupts.deferred():
-            try:
-                self._advance(ctx, *self._arrays, self.state, int(ctx[L.ROWS]), n, *self._constants)
-            except Exception as exc:
-                self.setup.ctx[:] = ctx
-                faults.reraise(exc, self.setup)
-            finally:
-                self.setup.ctx[:] = ctx
+            on_copy(self.setup, ctx, self._advance, ctx, *self._arrays, self.state, int(ctx[L.ROWS]), n,
+                    *self._constants)  # fmt: skip
 
     def detach(self) -> None:
         """Nothing outside this session holds the context."""

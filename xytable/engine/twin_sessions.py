@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from xytable.core import interrupts
-from xytable.engine import compiled, compliant_twin, faults, python_engine
+from xytable.engine import compiled, compliant_twin, python_engine
 from xytable.engine import layout as L
 from xytable.engine.context import EngineUnavailable, Setup
 from xytable.engine.kernels import rebind
@@ -84,15 +84,10 @@ class PythonCompliantSession:
 
     def advance(self, n: int) -> None:
         ctx = self.ctx
+        first = int(ctx[L.ROWS]) * self.setup.substeps
         with interrupts.deferred():
-            try:
-                first = int(ctx[L.ROWS]) * self.setup.substeps
-                self._advance(ctx, *self._arrays, self.state, first, n, *self._constants)
-            except Exception as exc:
-                self.setup.ctx[:] = ctx
-                faults.reraise(exc, self.setup)
-            finally:
-                self.setup.ctx[:] = ctx
+            python_engine.on_copy(self.setup, ctx, self._advance, ctx, *self._arrays, self.state, first, n,
+                                  *self._constants)  # fmt: skip
 
     def detach(self) -> None:
         """Nothing outside this session holds the context."""
