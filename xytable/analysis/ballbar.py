@@ -62,7 +62,14 @@ error is the fit's own (Bartlett weights over half the window, for the
 residual's correlation) with, in quadrature, the spread of the jumps the same
 fit reads where no axis reverses (:func:`~xytable.analysis.ballbar_reversals._placebo`: the trace's own noise); a
 backlash's noise is :data:`NOISE_SE` of them, and a backlash within its noise
-is none the data can tell from 0.  Samples within :data:`STEP_GAP_DEG` of the
+is none the data can tell from 0.  A drive's play does not jump (its carriage
+stands at the reversal while the nut crosses the play): it holds once the loop
+has caught up.  So where an end's lost motion held over the half-circle,
+fitted outside a growing arc after each reversal, settles once friction's has
+decayed (:func:`~xytable.analysis.ballbar_hold.settled_holds`), that is the
+end's backlash instead, with the noise that module gives it, where it differs
+from the jump by more than twice their noise (a jump cannot see a drive's play) or
+is the more precise.  Samples within :data:`STEP_GAP_DEG` of the
 reversal (or 2.5 samples) are left out of a jump's fit: where the axis actually
 turns is off the nominal angle by the other errors over R.  Friction's terms
 are then fitted, by least squares with the decay lengths searched
@@ -87,11 +94,15 @@ from typing import Any
 
 import numpy as np
 
+from xytable.analysis.ballbar_hold import preferred, settled_holds
 from xytable.analysis.ballbar_reversals import (
+    BOTH_DIRECTIONS,
     ENDS,
+    NOISE_SE,
     REVERSALS,
     TERMS,
     agrees,
+    columns,
     decays,
     near_reversal,
     spike_columns,
@@ -99,9 +110,7 @@ from xytable.analysis.ballbar_reversals import (
 )
 
 EXCLUDE_DEG = 8.0  # half-width the fit of the terms held over the circle leaves out around each reversal
-BOTH_DIRECTIONS = ("servo", "lateral_x", "lateral_y")  # terms one direction cannot tell from others
 HOLD_DEG = 180.0  # a step's window when the fit's step over the half-circle agrees with its jumps
-NOISE_SE = 3.0  # a step's noise, in standard errors: within it, the data show no backlash
 # The causes ranked by their share of the radial error's variance, each the terms that make it up (the centre
 # offset and the mean radius do not change G, which is about the least-squares circle).
 CAUSES = {
@@ -123,36 +132,6 @@ CAUSES = {
 }
 
 
-def _columns(th: np.ndarray, s: np.ndarray, radius_m: float, feed_m_s: float, pitch_m: float) -> np.ndarray:
-    """The basis of :data:`TERMS` at angles ``th`` (rad) in directions ``s``: one column per term."""
-    c, si = np.cos(th), np.sin(th)
-    vx, vy = -s * si, s * c  # the directions of the axes' velocities
-    kx, ky = 2 * math.pi * radius_m * c / pitch_m, 2 * math.pi * radius_m * si / pitch_m
-    bx, by = -np.sign(vx) * c / 2, -np.sign(vy) * si / 2
-    return np.column_stack(
-        [
-            c,
-            si,
-            np.ones_like(th),
-            radius_m / 2 * np.cos(2 * th),
-            radius_m / 2 * np.sin(2 * th),
-            s * feed_m_s / 2 * np.sin(2 * th),
-            bx * (c > 0),
-            bx * (c < 0),
-            by * (si > 0),
-            by * (si < 0),
-            -np.sign(vx) * si / 2,
-            -np.sign(vy) * c / 2,
-            si**3,
-            c**3,
-            np.sin(kx) * c,
-            np.cos(kx) * c,
-            np.sin(ky) * si,
-            np.cos(ky) * si,
-        ]
-    )
-
-
 def diagnose(
     passes: dict[str, tuple[np.ndarray, np.ndarray]],
     *,
@@ -171,7 +150,7 @@ def diagnose(
     dr = np.concatenate([p[1] for p in passes.values()])
     s = np.concatenate([np.full(len(p[0]), 1.0 if k == "ccw" else -1.0) for k, p in passes.items()])
     ways = [1.0 if k == "ccw" else -1.0 for k in passes]
-    a = _columns(np.radians(th_deg), s, radius_m, feed_m_s, pitch_m)
+    a = columns(np.radians(th_deg), s, radius_m, feed_m_s, pitch_m)
     names = [t for t in TERMS if len(passes) == 2 or t not in BOTH_DIRECTIONS]
     base = a[:, [TERMS.index(t) for t in names]]
     keep = ~near_reversal(th_deg, EXCLUDE_DEG)
@@ -181,6 +160,10 @@ def diagnose(
     for end, st in steps.items():
         if st is None or agrees(fit[end], st["chain"]):  # the hold agrees with the jump at every window: take it
             steps[end] = {"m": fit[end], "se_m": None if st is None else st["se_m"], "window_deg": HOLD_DEG}
+    settled = settled_holds(passes, radius_m=radius_m, feed_m_s=feed_m_s, pitch_m=pitch_m)
+    for end, held in settled.items():  # a drive's play holds once friction's lost motion has decayed
+        if held is not None and preferred(held, steps[end]):
+            steps[end] = {**held, "window_deg": None}
     parts = {t: base[:, i] * coef[i] for i, t in enumerate(names) if t not in ENDS}
     parts |= {end: st["m"] * a[:, TERMS.index(end)] for end, st in steps.items()}
     rest = dr - np.sum(list(parts.values()), axis=0)  # friction's lost motion, and what no term explains
@@ -242,6 +225,7 @@ def _terms(
         out[f"backlash_{axis}_noise_m"] = None if None in ses else NOISE_SE * math.hypot(*ses) / 2
     labels = {"backlash_x_pos": "X+", "backlash_x_neg": "X-", "backlash_y_pos": "Y+", "backlash_y_neg": "Y-"}
     out["backlash_window_deg"] = {labels[end]: st["window_deg"] for end, st in steps.items()}
+    out["backlash_after_deg"] = {labels[end]: st.get("after_deg") for end, st in steps.items()}
     out |= {
         "straightness_x_m": fit["straightness_x"],
         "straightness_y_m": fit["straightness_y"],

@@ -41,6 +41,38 @@ PLACEBO_DEG = tuple(float(d) for d in range(5, 90, 5))  # where, off each revers
 Piece = tuple[np.ndarray, np.ndarray, np.ndarray]  # one direction near a reversal: phi_deg, dr, the step's column
 DECAY_DEG = (0.25, 15.0)  # the spikes' decay lengths searched, per axis: their peaks 0.5 to 30 degrees on
 FIT_ROWS = 4000  # samples per pass the decay search uses (every k-th); the final fit uses all
+BOTH_DIRECTIONS = ("servo", "lateral_x", "lateral_y")  # terms one direction cannot tell from others
+NOISE_SE = 3.0  # a backlash's noise, in standard errors: within it, the data show no backlash
+
+
+def columns(th: np.ndarray, s: np.ndarray, radius_m: float, feed_m_s: float, pitch_m: float) -> np.ndarray:
+    """The basis of :data:`TERMS` at angles ``th`` (rad) in directions ``s``: one column per term."""
+    c, si = np.cos(th), np.sin(th)
+    vx, vy = -s * si, s * c  # the directions of the axes' velocities
+    kx, ky = 2 * math.pi * radius_m * c / pitch_m, 2 * math.pi * radius_m * si / pitch_m
+    bx, by = -np.sign(vx) * c / 2, -np.sign(vy) * si / 2
+    return np.column_stack(
+        [
+            c,
+            si,
+            np.ones_like(th),
+            radius_m / 2 * np.cos(2 * th),
+            radius_m / 2 * np.sin(2 * th),
+            s * feed_m_s / 2 * np.sin(2 * th),
+            bx * (c > 0),
+            bx * (c < 0),
+            by * (si > 0),
+            by * (si < 0),
+            -np.sign(vx) * si / 2,
+            -np.sign(vy) * c / 2,
+            si**3,
+            c**3,
+            np.sin(kx) * c,
+            np.cos(kx) * c,
+            np.sin(ky) * si,
+            np.cos(ky) * si,
+        ]
+    )
 
 
 def near_reversal(theta_deg: np.ndarray, half_deg: float) -> np.ndarray:

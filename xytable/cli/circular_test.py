@@ -57,9 +57,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--centre", help="X,Y of the centre in m, with --from-csv (default: least squares)")
     p.add_argument(
         "--plant",
-        choices=("mujoco", "compliant"),
+        choices=("mujoco", "analytic", "compliant", "compliant-analytic"),
         default="mujoco",
-        help="the rigid MJCF table, or the one with a compliant feed drive (--drive, --feedback, ...)",
+        help="the rigid MJCF table, or the one with a compliant feed drive (--drive, --feedback, ...); or "
+        "either's analytic twin (equal to it to the bit, and faster)",
     )
     add_plant_options(p)
     add_ensemble_options(p)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from xytable.analysis.ballbar import NOISE_SE
-from xytable.report.polar_plot import backlash_text, condition_lines, spike_text
+from xytable.report.polar_plot import backlash_text, condition_lines, read_as_text, spike_text
 
 
 def markdown(reports: dict[str, dict[str, Any]]) -> str:
@@ -121,8 +121,9 @@ def _reversals(reports: dict[str, dict[str, Any]]) -> list[str]:
     """Backlash at each end of each axis with its noise, the friction spikes, and the largest cause."""
     lines = [
         f"| run | backlash X+ / X- [µm] | backlash Y+ / Y- [µm] | noise X+ / X- / Y+ / Y- [µm] ({NOISE_SE:g} s.e.) "
-        "| reversal spike X / Y (friction) | largest cause (% of variance) | unexplained |",
-        "|---|---|---|---|---|---|---|",
+        "| read as X+ / X- / Y+ / Y- | reversal spike X / Y (friction) | largest cause (% of variance) "
+        "| unexplained |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for label, rep in reports.items():
         d = rep.get("diagnostics")
@@ -134,13 +135,18 @@ def _reversals(reports: dict[str, dict[str, Any]]) -> list[str]:
         share = lambda v: "-" if v is None else f"{v:.0f}%"  # noqa: E731
         cause = "-" if top is None else f"{top['cause']} ({share(top['share_percent'])})"
         lines.append(
-            f"| {label} | {bx} | {by} | {noise} | {spike_text(d)} | {cause} | {share(d.get('unexplained_percent'))} |"
+            f"| {label} | {bx} | {by} | {noise} | {read_as_text(d)} | {spike_text(d)} | {cause} "
+            f"| {share(d.get('unexplained_percent'))} |"
         )
     return [
         *lines,
         "",
-        f"A backlash within its noise ({NOISE_SE:g} standard errors of its jump at the reversal) is none the data "
-        "can tell from 0; friction's lost motion is the reversal spike, a transient after each reversal.  A cause's "
+        f"A backlash within its noise ({NOISE_SE:g} standard errors of its jump at the reversal, or of the lost "
+        "motion held once friction's has decayed) is none the data "
+        "can tell from 0; friction's lost motion is the reversal spike, a transient after each reversal.  *held>W°*: "
+        "the end's lost motion held beyond W° after the reversals, once friction's has decayed; *jump*: its jump at "
+        "the reversal, where the held one had not settled by 30° (a jump cannot see a drive's play: the carriage "
+        "stands while the nut crosses it).  A cause's "
         "share is its share of the radial error's variance: the causes' shares and the unexplained one add up to "
         "100%.",
     ]

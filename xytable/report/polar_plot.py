@@ -117,6 +117,7 @@ def condition_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
             ("sample rate", "-" if rate is None else f"{rate:.0f} Hz"),
             ("capture / overshoot arc", "-" if capture is None else f"{capture:.0f}° / {overshoot:.0f}°"),
             ("directions", ", ".join(c["directions"])),
+            ("plant", _plant(c)),
             ("sensors", c.get("sensors", "-")),
             ("compensator", c.get("compensator") or "-"),
             ("weights", c.get("weights_digest") or "-"),
@@ -124,6 +125,14 @@ def condition_lines(rep: dict[str, Any]) -> list[tuple[str, str]]:
             ("centring", c["centring"]),
         )
     ]
+
+
+def _plant(c: dict[str, Any]) -> str:
+    """The simulated table, with its drive's variant and feedback where it has one; '-' for a measured path."""
+    plant, drive = c.get("plant"), c.get("drive")
+    if plant is None:
+        return "-"
+    return str(plant) if not drive else f"{plant}, {drive.get('drive')}, {drive.get('feedback')}"
 
 
 def cause_lines(dg: dict[str, Any], top: int = 5) -> list[tuple[str, str]]:
@@ -164,6 +173,16 @@ def backlash_text(dg: dict[str, Any], axis: str, unit: str = " µm") -> tuple[st
     return value, f"{_num(noises[0])} / {_num(noises[1])}{unit}"
 
 
+def read_as_text(dg: dict[str, Any]) -> str:
+    """How each end's backlash was read: ``held>W°``, the lost motion held beyond W degrees after the
+    reversals (:mod:`xytable.analysis.ballbar_hold`), or ``jump``, at the reversal, where that had not
+    settled (a jump cannot see a drive's play: its carriage stands while the nut crosses it)."""
+    after = dg.get("backlash_after_deg")
+    if not after:
+        return "-"
+    return " / ".join("jump" if after.get(k) is None else f"held>{after[k]:g}°" for k in ("X+", "X-", "Y+", "Y-"))
+
+
 def _num(v: float | None) -> str:
     return "-" if v is None else f"{v * 1e6:.1f}"
 
@@ -191,6 +210,7 @@ def diagnosis_lines(dg: dict[str, Any]) -> list[tuple[str, str]]:
         ("backlash Y+ / Y-", by),
         (f"backlash noise X+ / X- ({NOISE_SE:g} s.e.)", nx),
         (f"backlash noise Y+ / Y- ({NOISE_SE:g} s.e.)", ny),
+        ("backlash read as X+ / X- / Y+ / Y-", read_as_text(dg)),
         ("reversal spike X / Y (friction)", spike_text(dg)),
         ("lateral play X / Y", _pair(dg["lateral_play_x_m"], dg["lateral_play_y_m"])),
         ("straightness X / Y", _pair(dg["straightness_x_m"], dg["straightness_y_m"])),
