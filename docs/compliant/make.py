@@ -4,11 +4,12 @@
 * the twin against MuJoCo in the closed loop, on held-out scenarios;
 * every compensator under both feedbacks, preloaded and with 5 um of play: G of the tool and of the motor,
   each over seeded repeats with its 95% interval;
-* the ballbar's backlash on the simulated circular test of the drive with play.
+* the ballbar's backlash on the simulated circular test of the drive with play, and the lost motion held
+  over the half-circle against the arc left out after each reversal (``held.py``).
 
 From the checkout::
 
-    python docs/compliant/make.py            # about three minutes on 2 cores (the compiled engine)
+    python docs/compliant/make.py            # about ten minutes on 2 cores (the compiled engine)
     python docs/compliant/make.py --quick    # one repeat, one circle: a look, not the page's numbers
 """
 
@@ -25,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # this checkout's xytable, not an installed one
 
 import numpy as np  # noqa: E402
+from held import held_lines, held_rows  # noqa: E402  (beside this script)
 
 from xytable import Params  # noqa: E402
 from xytable.analysis.loop_drive import analyse_drive, closed_matrix  # noqa: E402
@@ -47,9 +49,11 @@ FEEDBACKS = ("semi-closed", "closed")
 DRIVES = ("preloaded", "backlash-5um")
 REPEATS, SEED = 4, 0
 BACKLASH_UM = (3.0, 5.0, 10.0)
+BACKLASH_CIRCLES = [(0.1, 0.1), (0.05, 0.05), (0.15, 0.15), (0.15, 0.2), (0.1, 0.314)]  # radius m, feed m/s
 KV_SWEEP = (40.0, 1000.0, 1500.0, 2500.0)
 SENSORS = ("paper", "encoder")
 ENDS = ("x_pos", "x_neg", "y_pos", "y_neg")
+LABELS = ("X+", "X-", "Y+", "Y-")  # the same ends, as the report labels them
 LOOPS = {"Table 1 (Kv 40 rad/s)": {}, "Kv 251 rad/s, Kp 30/s": {"kv_rad_s": 251.0, "kp_per_s": 30.0}}
 TWIN_CASES = [
     dict(path="circle", radius_m=0.037, frequency_hz=0.8, drive="backlash-5um", feedback="semi-closed"),
@@ -148,20 +152,24 @@ def compensators(circles: list, repeats: int) -> list[dict]:
     return out
 
 
-def backlash(sizes: tuple) -> list[dict]:
-    """The ballbar's backlash per end on the circular test of the drive with play (encoder sensors)."""
+def backlash(sizes: tuple, circles: list) -> list[dict]:
+    """The ballbar's backlash per end on the circular test of the drive with play (encoder sensors, the twin,
+    equal to MuJoCo's table): at Kv 251 on every circle, at Table 1's gains on the first and the last."""
     rows = []
-    for loop, gains in LOOPS.items():
+    for i, ((radius, feed), (loop, gains)) in enumerate(itertools.product(circles, LOOPS.items())):
+        if not gains and 0 < i // len(LOOPS) < len(circles) - 1:
+            continue
         params = Params().with_changes(controller={"sensors": "encoder", **gains})
         for fb in FEEDBACKS:
             for b in sizes:
-                rep = simulate(compensator="none", radius_m=0.1, feed_m_s=0.314, params=params,
-                               plant="compliant", drive=f"backlash-{b:g}um", feedback=fb)  # fmt: skip
+                rep = simulate(compensator="none", radius_m=radius, feed_m_s=feed, params=params,
+                               plant="compliant-analytic", drive=f"backlash-{b:g}um", feedback=fb)  # fmt: skip
                 d = rep["diagnostics"]
                 ends = {
                     e: (d[f"backlash_{e}_m"], d[f"backlash_{e}_noise_m"]) for e in ("x_pos", "x_neg", "y_pos", "y_neg")
                 }
-                rows.append({"loop": loop, "feedback": fb, "backlash_m": b * 1e-6, "found": ends,
+                rows.append({"radius_m": radius, "feed_m_s": feed, "loop": loop, "feedback": fb,
+                             "backlash_m": b * 1e-6, "found": ends, "after_deg": d["backlash_after_deg"],
                              "g_m": rep["bidirectional_deviation_m"]})  # fmt: skip
     return rows
 
@@ -242,12 +250,18 @@ def compensator_lines(data: dict) -> list[str]:
 
 
 def backlash_lines(rows: list[dict]) -> list[str]:
-    out = ["### The ballbar's backlash on the drive with play (encoder sensors, 100 mm at 0.314 m/s, none)", "",
-           "Each end's jump at the reversal and its noise, µm, as `xytable circular-test` reports them.", "",
-           "| loop | feedback | play µm | X+ | X− | Y+ | Y− | G µm |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    out = ["### The ballbar's backlash on the drive with play (encoder sensors, none)", "",
+           "Each end's backlash and its noise, µm, as `xytable circular-test` reports them; *after*: the arc "
+           "after the reversals the held lost motion was read beyond, per end (– where friction's lost motion "
+           "did not settle by 30°, and the jump at the reversal was read).", "",
+           "| circle | loop | feedback | play µm | X+ | X− | Y+ | Y− | after X+ / X− / Y+ / Y− | G µm |",
+           "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         ends = " | ".join(f"{m * 1e6:.2f} ± {n * 1e6:.2f}" for m, n in r["found"].values())
-        out.append(f"| {r['loop']} | {r['feedback']} | {r['backlash_m'] * 1e6:g} | {ends} | {r['g_m'] * 1e6:.1f} |")
+        after = " / ".join("–" if r["after_deg"][e] is None else f"{r['after_deg'][e]:g}°" for e in LABELS)
+        circle = f"{r['radius_m'] * 1e3:g} mm at {r['feed_m_s']:g} m/s"
+        out.append(f"| {circle} | {r['loop']} | {r['feedback']} | {r['backlash_m'] * 1e6:g} | {ends} | {after} "
+                   f"| {r['g_m'] * 1e6:.1f} |")  # fmt: skip
     return out
 
 
@@ -260,7 +274,8 @@ def markdown(data: dict) -> str:
     out += [*mode_lines(data["modes"]), "", *loop_lines(data["loops"]), "", onset_line + ".", ""]
     out += [*twin_lines(data["twins"]), ""]
     out += compensator_lines(data)
-    out += backlash_lines(data["backlash"])
+    out += [*backlash_lines(data["backlash"]), ""]
+    out += held_lines(data["held"])
     return "\n".join(out) + "\n"
 
 
@@ -277,7 +292,10 @@ def main() -> None:
         "onset_kv_rad_s": {"x": onset(0), "y": onset(1)},
         "twins": twins(1.0 if args.quick else 3.0),
         "compensators": compensators(circles, repeats),
-        "backlash": backlash(BACKLASH_UM[1:2] if args.quick else BACKLASH_UM),
+        "backlash": backlash(
+            BACKLASH_UM[1:2] if args.quick else BACKLASH_UM, BACKLASH_CIRCLES[:1] if args.quick else BACKLASH_CIRCLES
+        ),
+        "held": held_rows(args.quick),
     }
     if args.quick:
         print(markdown(data))
