@@ -59,7 +59,7 @@ def test_a_drives_play_that_does_not_jump_is_recovered(b_um):
     for end in ENDS:
         b, noise = found[f"backlash_{end}_m"], found[f"backlash_{end}_noise_m"]
         assert b == pytest.approx(b_um * 1e-6, rel=0.1) and abs(b) > noise, (end, b, noise)
-    assert set(found["backlash_after_deg"].values()) <= {15.0, 20.0, 30.0}
+    assert set(found["backlash_after_deg"].values()) <= {20.0, 30.0}
     assert found["contributions"][0]["cause"].startswith(("backlash", "reversal spikes"))
 
 

@@ -1,10 +1,10 @@
 """Each end's lost motion held over the half-circle, with the arcs after the reversals left out.
 
-The diagnosis (:mod:`xytable.analysis.ballbar`) takes a drive's backlash as
-the jump of the radial error at the reversal.  A drive with play does not
-jump there: with friction on the carriage, the carriage stands while the nut
-crosses its play, and the play shows only as the step that holds once the
-loop has caught up, ``-(b / 2) sign(v)`` along the axis until its next
+The jump of the radial error at the reversal
+(:func:`~xytable.analysis.ballbar_reversals.step_fits`) cannot see a drive's
+play, which does not jump there: with friction on the carriage, the
+carriage stands while the nut crosses its play, and the play shows only as
+the step that holds once the loop has caught up, ``-(b / 2) sign(v)`` along the axis until its next
 reversal.  Friction's lost motion is the other thing that follows a
 reversal, and it is a transient: with integral action in the loop it decays.
 So the terms held over the circle (:func:`~xytable.analysis.ballbar_reversals.columns`)
@@ -15,8 +15,10 @@ a reversal (the axis in steady motion) stays in.
 What this reads is the backlash only where friction's lost motion has
 decayed within ``after_deg``; where it has not, the transient's tail is read
 as lost motion too, and nothing in the fit tells the two apart.
-``docs/compliant/make.py`` measures it against ``after_deg`` on the drive
-with play and on the rigid table.
+:func:`settled_holds` tells where it has, and :func:`preferred` whether the
+diagnosis (:func:`~xytable.analysis.ballbar.diagnose`) takes it for the jump;
+``docs/compliant/make.py`` measures it against ``after_deg`` on the drive with
+play and on the rigid table.
 """
 
 from __future__ import annotations
@@ -81,10 +83,10 @@ def settled_holds(
     """Each end's held lost motion where friction's has decayed, or None where the data do not show it has.
 
     The held lost motion is fitted with each arc of :data:`AFTER_DEG` left out; friction's tail makes it fall
-    (or rise) as the arc grows.  At the arc ``after_deg`` (15, 20 or 30 degrees: two wider arcs are left to
-    check it) it has settled where the step to it is at most 1 / :data:`SETTLE_RATIO` of the step before
-    (friction's tail decays), or where every step from there on is within its own noise or
-    :data:`FLAT_REL` of the value (it is flat).  Its ``se_m`` holds, beside the fit's own, in
+    (or rise) as the arc grows.  At the arc ``after_deg`` (20 or 30 degrees: a step before the step to it,
+    and two wider arcs to check it) it has settled where the step to it is at most 1 / :data:`SETTLE_RATIO`
+    of the step before (friction's tail decays), or where every step from there on is within its own noise
+    or :data:`FLAT_REL` of the value (it is flat).  Its ``se_m`` holds, beside the fit's own, in
     :data:`~xytable.analysis.ballbar_reversals.NOISE_SE` units, the tail still to come (if every later step
     shrank as much again; the step, where flat), and how far the wider arcs move it, less two of their own
     standard errors (a drift the fit does not model is noise).  Of the arcs that settle, the one of least
